@@ -1,0 +1,104 @@
+//! `quadsim bench`: the speed figures of the simulation core, measured here rather than asserted in tests.
+
+use std::path::Path;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::Result;
+use glam::DVec3;
+
+use crate::control::{Cascade, Controller};
+use crate::model::State;
+use crate::record::{Recorder, RunLog};
+use crate::scenario::Scenario;
+use crate::sim::{Simulation, Trace};
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Runs the benchmark and prints its figures.
+pub fn bench(path: Option<&Path>, repeat: usize) -> Result<ExitCode> {
+    let scenario = match path {
+        Some(p) => Scenario::load(p, &[])?,
+        None => Scenario::paper(),
+    };
+    let repeat = repeat.max(1);
+    let steps = scenario.sim.steps();
+    println!(
+        "quadsim bench: {} steps of {} s, controller {}",
+        steps,
+        scenario.sim.dt,
+        scenario.controller.kind.name()
+    );
+
+    // 1. The whole run without outputs.
+    Simulation::new(&scenario).run(&mut ());
+    let times: Vec<f64> = (0..repeat)
+        .map(|_| {
+            let start = Instant::now();
+            let metrics = Simulation::new(&scenario).run(&mut ());
+            std::hint::black_box(&metrics);
+            start.elapsed().as_secs_f64()
+        })
+        .collect();
+    let run = median(times.clone());
+    let best = times.iter().copied().fold(f64::INFINITY, f64::min);
+    println!(
+        "whole run, no outputs:      median {:.2} ms, best {:.2} ms ({:.0} ns/step, {:.0}× real time)",
+        run * 1e3,
+        best * 1e3,
+        run / steps as f64 * 1e9,
+        scenario.sim.duration / run
+    );
+
+    // 2. One controller update (command + observe) on its own.
+    let state = State {
+        position: DVec3::new(0.1, -0.2, 1.0),
+        ..State::default()
+    };
+    let model = scenario.model_params();
+    let mut controller = Cascade::new(&scenario.controller, &model, scenario.sim.dt, &state);
+    let n = 200_000;
+    let start = Instant::now();
+    for i in 0..n {
+        let t = i as f64 * scenario.sim.dt;
+        let reference = scenario.trajectory.reference(t);
+        let out = controller.command(t, &state, &reference);
+        controller.observe(scenario.sim.dt, &state, out.u);
+        std::hint::black_box(&out);
+    }
+    let per_update = start.elapsed().as_secs_f64() / n as f64;
+    println!(
+        "controller update:          {:.0} ns (command + observe, reference included)",
+        per_update * 1e9
+    );
+
+    // 3. The run with a full trace and the .rrd written.
+    let dir = std::env::temp_dir().join(format!("quadsim-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let rrd = dir.join("bench.rrd");
+    let start = Instant::now();
+    let mut sim = Simulation::new(&scenario);
+    let mut trace = Trace::new(1, sim.total_steps());
+    let metrics = sim.run(&mut trace);
+    let traced = start.elapsed().as_secs_f64();
+    let recorder = Recorder::create(&rrd, &scenario, &[scenario.controller.kind.name()])?;
+    recorder.log_run(&RunLog {
+        label: scenario.controller.kind.name(),
+        trace: &trace,
+        metrics: &metrics,
+    })?;
+    recorder.finish()?;
+    let total = start.elapsed().as_secs_f64();
+    let size = std::fs::metadata(&rrd)?.len();
+    std::fs::remove_dir_all(&dir)?;
+    println!(
+        "run + trace + .rrd at 1 kHz: {:.0} ms ({:.0} ms simulating with the trace), file {:.1} MB",
+        total * 1e3,
+        traced * 1e3,
+        size as f64 / 1e6
+    );
+    Ok(ExitCode::SUCCESS)
+}

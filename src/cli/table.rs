@@ -1,0 +1,118 @@
+//! Plain-text metric tables for the terminal.
+
+use crate::metrics::{Metrics, format_value};
+use crate::paper::TABLE4;
+
+fn axis_labels(n: usize, unit: &str) -> Vec<&'static str> {
+    match (n, unit) {
+        (4, _) => vec!["u1", "u2", "u3", "u4"],
+        (3, _) => vec!["x/φ", "y/θ", "z/ψ"],
+        (2, _) => vec!["min", "max"],
+        _ => vec![""],
+    }
+}
+
+/// The metrics of one run, a row per metric and a column per axis.
+pub fn print_run(m: &Metrics) {
+    println!(
+        "{:<44} {:>8} {:>11} {:>11} {:>11} {:>11}",
+        "metric", "unit", "x / φ / u1", "y / θ / u2", "z / ψ / u3", "u4"
+    );
+    for row in m.rows() {
+        let cells: Vec<String> = row
+            .values
+            .iter()
+            .map(|v| format!("{:>11}", format_value(*v)))
+            .collect();
+        let cells = if row.values.len() == 2 {
+            format!("{} {}", cells[0], cells[1]) + "   (min, max)"
+        } else {
+            cells.join(" ")
+        };
+        println!("{:<44} {:>8} {cells}", row.label, row.unit);
+    }
+}
+
+/// The paper's Table 4 beside ours.
+pub fn print_table4(m: &Metrics) {
+    let t = &TABLE4;
+    let none = [f64::NAN; 3];
+    let rows: [(&str, [f64; 3], [f64; 3]); 6] = [
+        ("Position RMSE (m)", t.position_rmse_m, m.position_rmse_m),
+        (
+            "Attitude RMSE (deg)",
+            t.attitude_rmse_deg,
+            m.attitude_rmse_deg,
+        ),
+        (
+            "Position dist. est. RMSE (N)",
+            t.force_estimation_rmse_n,
+            m.force_disturbance_estimation_rmse_n.unwrap_or(none),
+        ),
+        (
+            "Position dist. est. max error (N)",
+            t.force_estimation_max_error_n,
+            m.force_disturbance_estimation_max_error_n.unwrap_or(none),
+        ),
+        (
+            "Attitude dist. est. RMSE (rad/s²)",
+            t.attitude_estimation_rmse_rad_s2,
+            m.attitude_disturbance_estimation_rmse_rad_s2
+                .unwrap_or(none),
+        ),
+        (
+            "Attitude dist. est. max error (rad/s²)",
+            t.attitude_estimation_max_error_rad_s2,
+            m.attitude_disturbance_estimation_max_error_rad_s2
+                .unwrap_or(none),
+        ),
+    ];
+    println!();
+    println!(
+        "The paper's Table 4 (SMC-IESO, whole run) beside this run ({}):",
+        m.controller
+    );
+    println!(
+        "{:<40} {:>26}   {:>26}",
+        "indicator", "paper  x / y / z", "quadsim  x / y / z"
+    );
+    for (label, paper, ours) in rows {
+        let fmt = |v: [f64; 3]| {
+            v.iter()
+                .map(|x| format!("{:>8}", format_value(x.is_finite().then_some(*x))))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        println!("{label:<40} {}   {}", fmt(paper), fmt(ours));
+    }
+    println!(
+        "(attitude disturbance against the paper's truth, eq. 46; see the README for what differs and why)"
+    );
+}
+
+/// One table for several runs: a row per metric and axis, a column per controller.
+pub fn print_compare(runs: &[&Metrics]) {
+    if runs.is_empty() {
+        return;
+    }
+    print!("{:<52}", "metric");
+    for m in runs {
+        print!(" {:>11}", m.controller);
+    }
+    println!();
+    let rows: Vec<Vec<crate::metrics::Row>> = runs.iter().map(|m| m.rows()).collect();
+    for (i, row) in rows[0].iter().enumerate() {
+        let labels = axis_labels(row.values.len(), row.unit);
+        for (axis, label) in labels.iter().enumerate() {
+            let name = format!("{} {} ({})", row.label, label, row.unit);
+            print!("{name:<52}");
+            for r in &rows {
+                print!(
+                    " {:>11}",
+                    format_value(r[i].values.get(axis).copied().flatten())
+                );
+            }
+            println!();
+        }
+    }
+}

@@ -1,0 +1,365 @@
+//! The cascade of Figure 2, shared by every controller kind.
+//!
+//! Position loop (eqs. 14, 37): u_v = p̈_d − c ė − k_s sw(s) − (d̂ + k m e_o)/m, s = c e + ė;
+//! thrust and attitude commands (eqs. 14, 38): u1 = m (g + u_vz)/(cφ cθ),
+//! φ_d = asin(m (u_vx sψ − u_vy cψ)/u1), θ_d = atan((u_vx cψ + u_vy sψ)/(g + u_vz)), both limited (Remark 3);
+//! attitude loop (eq. 51): u_{j+1} = I_j (η̈_d − c ė − k_s sw(s) − D̂ − k e_o).
+//! PID kinds replace c ė + k_s sw(s) by kp e + ki ∫e + kd ė; kinds without observer drop the estimates.
+
+use glam::{DVec2, DVec3};
+
+use super::command_filter::CommandFilter;
+use super::params::{
+    ControllerKind, ControllerParams, LoopGains, ObserverFeed, PidLoopGains, XyObserverInput,
+};
+use super::{ControlOutput, Controller, Estimate};
+use crate::model::dynamics::EulerTrig;
+use crate::model::{State, VehicleParams};
+use crate::observer::{
+    Cubic, CubicNames, EsoGains, EsoLoop, ObserverReport, discrete_spectral_radius,
+    error_polynomial,
+};
+use crate::trajectory::Reference;
+
+/// Wraps an angle to (−π, π].
+#[inline]
+fn wrap_angle(a: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    if (-PI..=PI).contains(&a) {
+        a
+    } else {
+        a - TAU * ((a + PI) / TAU).floor()
+    }
+}
+
+/// One loop's observer with the gain its law applies to the innovation.
+#[derive(Clone, Debug)]
+struct ObservedLoop {
+    eso: EsoLoop,
+    /// k·m (position) or k (attitude): the compensation is d̂ + `innovation_gain` · e_o.
+    innovation_gain: DVec3,
+}
+
+impl ObservedLoop {
+    #[inline]
+    fn estimate(&self, y: DVec3) -> Estimate {
+        let innovation = self.eso.innovation(y);
+        let disturbance = self.eso.disturbance();
+        Estimate {
+            value: self.eso.value,
+            rate: self.eso.rate,
+            disturbance,
+            innovation,
+            compensated_disturbance: disturbance + self.innovation_gain * innovation,
+        }
+    }
+}
+
+/// The hierarchical controller, configured as one of the [`ControllerKind`]s.
+#[derive(Clone, Debug)]
+pub struct Cascade {
+    kind: ControllerKind,
+    params: ControllerParams,
+    model: VehicleParams,
+    max_tilt: f64,
+    filter: CommandFilter,
+    position_observer: Option<ObservedLoop>,
+    attitude_observer: Option<ObservedLoop>,
+    reports: Vec<ObserverReport>,
+    // What `observe` needs from the preceding `command`.
+    last_virtual_control: DVec3,
+    last_tilt_command: DVec2,
+    last_thrust_direction: DVec3,
+    last_position_error: DVec3,
+    last_attitude_error: DVec3,
+    // PID integrators.
+    position_integral: DVec3,
+    attitude_integral: DVec3,
+}
+
+impl Cascade {
+    /// A controller of `params.kind` that believes the vehicle is `model`, runs every `control_dt` seconds
+    /// and starts its observers on the measured `initial` state.
+    pub fn new(
+        params: &ControllerParams,
+        model: &VehicleParams,
+        control_dt: f64,
+        initial: &State,
+    ) -> Self {
+        let kind = params.kind;
+        let compensation = kind == ControllerKind::SmcIeso;
+        let mut reports = Vec::new();
+        let mut position_observer = None;
+        let mut attitude_observer = None;
+        if kind.has_observer() {
+            let trig = EulerTrig::new(initial.attitude);
+            let loops = [
+                (
+                    "position",
+                    &params.position,
+                    1.0 / model.mass,
+                    model.mass,
+                    ["x", "y", "z"],
+                    "β3/m",
+                ),
+                (
+                    "attitude",
+                    &params.attitude,
+                    1.0,
+                    1.0,
+                    ["φ", "θ", "ψ"],
+                    "β3",
+                ),
+            ];
+            for (name, gains, g, unit_scale, axes, beta3_name) in loops {
+                let k = if compensation { gains.k } else { DVec3::ZERO };
+                let axis_gains = observer_gains(gains, g, k, params.observer_feed);
+                let report = report(
+                    name,
+                    &axis_gains,
+                    g,
+                    k,
+                    axes,
+                    beta3_name,
+                    params,
+                    control_dt,
+                );
+                reports.push(report);
+                let (y0, rate0) = if name == "position" {
+                    (initial.position, initial.velocity)
+                } else {
+                    (initial.attitude, trig.euler_rates(initial.body_rate))
+                };
+                let eso = EsoLoop::new(
+                    axis_gains,
+                    g,
+                    control_dt,
+                    params.observer_discretization,
+                    y0,
+                    rate0,
+                );
+                let observed = ObservedLoop {
+                    eso,
+                    innovation_gain: k * unit_scale,
+                };
+                if name == "position" {
+                    position_observer = Some(observed);
+                } else {
+                    attitude_observer = Some(observed);
+                }
+            }
+        }
+        Self {
+            kind,
+            params: *params,
+            model: *model,
+            max_tilt: params.max_tilt_deg.to_radians(),
+            filter: CommandFilter::new(&params.command_filter, control_dt),
+            position_observer,
+            attitude_observer,
+            reports,
+            last_virtual_control: DVec3::ZERO,
+            last_tilt_command: DVec2::ZERO,
+            last_thrust_direction: DVec3::Z,
+            last_position_error: DVec3::ZERO,
+            last_attitude_error: DVec3::ZERO,
+            position_integral: DVec3::ZERO,
+            attitude_integral: DVec3::ZERO,
+        }
+    }
+
+    /// The feedback term of one loop and its sliding surface: c ė + k_s sw(s) for sliding mode,
+    /// kp e + ki ∫e + kd ė for PID (surface zero).
+    #[inline]
+    fn feedback(
+        &self,
+        smc: &LoopGains,
+        pid: &PidLoopGains,
+        e: DVec3,
+        de: DVec3,
+        integral: DVec3,
+    ) -> (DVec3, DVec3) {
+        if self.kind.is_sliding_mode() {
+            let s = smc.c * e + de;
+            let (sw, phi) = (self.params.switching, self.params.boundary_layer);
+            let reach = DVec3::new(sw.apply(s.x, phi), sw.apply(s.y, phi), sw.apply(s.z, phi));
+            (smc.c * de + smc.k_s * reach, s)
+        } else {
+            (pid.kp * e + pid.ki * integral + pid.kd * de, DVec3::ZERO)
+        }
+    }
+}
+
+/// Per-axis observer gains as wired: the bandwidth rule when ω0 is given, and β2 − k for the paper-eq16
+/// loop.
+fn observer_gains(gains: &LoopGains, g: f64, k: DVec3, feed: ObserverFeed) -> [EsoGains; 3] {
+    let base = match gains.omega0 {
+        Some(w) => EsoGains::from_bandwidth(w, g),
+        None => EsoGains {
+            beta1: gains.beta[0],
+            beta2: gains.beta[1],
+            beta3: gains.beta[2],
+        },
+    };
+    std::array::from_fn(|axis| match feed {
+        ObserverFeed::Applied => base,
+        ObserverFeed::PaperEq16 => EsoGains {
+            beta2: base.beta2 - k[axis],
+            ..base
+        },
+    })
+}
+
+/// The stability report of one loop: the first unstable axis, or the first axis when all are stable.
+#[allow(clippy::too_many_arguments)]
+fn report(
+    name: &str,
+    gains: &[EsoGains; 3],
+    g: f64,
+    k: DVec3,
+    axes: [&str; 3],
+    beta3_name: &str,
+    params: &ControllerParams,
+    h: f64,
+) -> ObserverReport {
+    let eq16 = params.observer_feed == ObserverFeed::PaperEq16 && k != DVec3::ZERO;
+    let names = CubicNames {
+        a2: "β1".into(),
+        a1: if eq16 {
+            "(β2 − k)".into()
+        } else {
+            "β2".into()
+        },
+        a0: beta3_name.into(),
+    };
+    let per_axis: Vec<ObserverReport> = (0..3)
+        .map(|axis| {
+            let polynomial: Cubic = error_polynomial(&gains[axis], g);
+            let routh_hurwitz = polynomial.routh_hurwitz(&names);
+            let radius =
+                discrete_spectral_radius(&gains[axis], g, h, params.observer_discretization);
+            let stable = routh_hurwitz.iter().all(|c| c.holds) && radius < 1.0;
+            ObserverReport {
+                name: name.into(),
+                axis: axes[axis].into(),
+                polynomial,
+                poles: polynomial.roots().iter().map(|z| [z.re, z.im]).collect(),
+                routh_hurwitz,
+                discrete_spectral_radius: radius,
+                stable,
+            }
+        })
+        .collect();
+    per_axis
+        .iter()
+        .find(|r| !r.stable)
+        .unwrap_or(&per_axis[0])
+        .clone()
+}
+
+impl Controller for Cascade {
+    fn kind(&self) -> ControllerKind {
+        self.kind
+    }
+
+    fn command(&mut self, _t: f64, x: &State, r: &Reference) -> ControlOutput {
+        let m = self.model.mass;
+        let g = self.model.gravity;
+        let trig = EulerTrig::new(x.attitude);
+        let p = &self.params;
+
+        // Position loop.
+        let e = x.position - r.position;
+        let de = x.velocity - r.velocity;
+        let position_estimate = self
+            .position_observer
+            .as_ref()
+            .map(|o| o.estimate(x.position));
+        let compensation = position_estimate.map_or(DVec3::ZERO, |est| est.compensated_disturbance);
+        let (feedback, position_surface) =
+            self.feedback(&p.position, &p.pid.position, e, de, self.position_integral);
+        let u_v = r.acceleration - feedback - compensation / m;
+        let thrust_direction = trig.thrust_direction();
+        let thrust = m * (g + u_v.z) / thrust_direction.z;
+
+        // Attitude commands (eq. 38) at the measured yaw, limited to ±max_tilt.
+        let (sy, cy) = (trig.sin_yaw, trig.cos_yaw);
+        let roll_arg = if thrust != 0.0 {
+            m * (u_v.x * sy - u_v.y * cy) / thrust
+        } else {
+            0.0
+        };
+        let roll_raw = roll_arg.clamp(-1.0, 1.0).asin();
+        let pitch_raw = ((u_v.x * cy + u_v.y * sy) / (g + u_v.z)).atan();
+        let roll = roll_raw.clamp(-self.max_tilt, self.max_tilt);
+        let pitch = pitch_raw.clamp(-self.max_tilt, self.max_tilt);
+        let tilt_command = DVec2::new(roll, pitch);
+        let (tilt_rate, tilt_accel) = self.filter.derivatives(tilt_command);
+        let eta_d = DVec3::new(roll, pitch, r.yaw);
+        let eta_rate_d = DVec3::new(tilt_rate.x, tilt_rate.y, r.yaw_rate);
+        let eta_accel_d = DVec3::new(tilt_accel.x, tilt_accel.y, r.yaw_acceleration);
+
+        // Attitude loop.
+        let mut e_a = x.attitude - eta_d;
+        e_a.z = wrap_angle(e_a.z);
+        let de_a = trig.euler_rates(x.body_rate) - eta_rate_d;
+        let attitude_estimate = self
+            .attitude_observer
+            .as_ref()
+            .map(|o| o.estimate(x.attitude));
+        let compensation_a =
+            attitude_estimate.map_or(DVec3::ZERO, |est| est.compensated_disturbance);
+        let (feedback_a, attitude_surface) = self.feedback(
+            &p.attitude,
+            &p.pid.attitude,
+            e_a,
+            de_a,
+            self.attitude_integral,
+        );
+        let torque = self.model.inertia * (eta_accel_d - feedback_a - compensation_a);
+
+        self.last_virtual_control = u_v;
+        self.last_tilt_command = tilt_command;
+        self.last_thrust_direction = thrust_direction;
+        self.last_position_error = e;
+        self.last_attitude_error = e_a;
+
+        ControlOutput {
+            u: [thrust, torque.x, torque.y, torque.z],
+            virtual_control: u_v,
+            attitude_desired: eta_d,
+            attitude_rate_desired: eta_rate_d,
+            attitude_accel_desired: eta_accel_d,
+            position_surface,
+            attitude_surface,
+            position_estimate,
+            attitude_estimate,
+            tilt_limited: roll != roll_raw || pitch != pitch_raw,
+        }
+    }
+
+    fn observe(&mut self, h: f64, x: &State, applied: [f64; 4]) {
+        if let Some(o) = &mut self.position_observer {
+            let mut a = self.last_thrust_direction * (applied[0] / self.model.mass)
+                - DVec3::Z * self.model.gravity;
+            if self.params.xy_observer_input == XyObserverInput::Commanded {
+                a.x = self.last_virtual_control.x;
+                a.y = self.last_virtual_control.y;
+            }
+            o.eso.update(x.position, a);
+        }
+        if let Some(o) = &mut self.attitude_observer {
+            let a = DVec3::new(applied[1], applied[2], applied[3]) / self.model.inertia;
+            o.eso.update(x.attitude, a);
+        }
+        self.filter.advance(self.last_tilt_command);
+        if !self.kind.is_sliding_mode() {
+            self.position_integral += h * self.last_position_error;
+            self.attitude_integral += h * self.last_attitude_error;
+        }
+    }
+
+    fn observer_reports(&self) -> Vec<ObserverReport> {
+        self.reports.clone()
+    }
+}

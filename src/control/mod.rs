@@ -1,0 +1,84 @@
+//! The hierarchical controllers of Section 3 and their baselines, behind one trait.
+//!
+//! Every controller is the same cascade (Figure 2): a position loop that produces the virtual control
+//! u_v, the thrust u1 and the attitude commands φ_d, θ_d (eqs. 14, 37–38), a command filter for their
+//! derivatives, and an attitude loop that produces u2..u4 (eq. 51). The kinds differ in the law of each loop
+//! (sliding mode or PID) and in what the extended state observers contribute.
+
+mod cascade;
+pub mod command_filter;
+mod params;
+pub mod switching;
+
+pub use cascade::Cascade;
+pub use command_filter::{CommandFilter, CommandFilterParams};
+pub use params::{
+    ControllerKind, ControllerParams, LoopGains, ObserverFeed, PidLoopGains, PidParams,
+    XyObserverInput,
+};
+pub use switching::Switching;
+
+use glam::DVec3;
+
+use crate::model::State;
+use crate::observer::ObserverReport;
+use crate::trajectory::Reference;
+
+/// What an extended state observer loop contributes at one control step (three axes).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Estimate {
+    /// Estimated output ŷ: position (m) or Euler angles (rad).
+    pub value: DVec3,
+    /// Estimated rate: velocity (m/s) or Euler-angle rates (rad/s).
+    pub rate: DVec3,
+    /// Raw disturbance estimate d̂: force (N) or attitude disturbance (rad/s²).
+    pub disturbance: DVec3,
+    /// Innovation e_o = y − ŷ.
+    pub innovation: DVec3,
+    /// What the law cancels: d̂ + k m e_o (N) or D̂ + k e_o (rad/s²); d̂ itself when k = 0.
+    pub compensated_disturbance: DVec3,
+}
+
+/// A control command and everything that went into it, for logging and plots.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ControlOutput {
+    /// Commanded thrust u1 (N) and torques u2..u4 (N·m).
+    pub u: [f64; 4],
+    /// Virtual control u_v (m/s²).
+    pub virtual_control: DVec3,
+    /// Attitude command (φ_d, θ_d, ψ_d) after the tilt limit (rad).
+    pub attitude_desired: DVec3,
+    /// Its rate (rad/s): command-filter estimates for φ, θ; analytic for ψ.
+    pub attitude_rate_desired: DVec3,
+    /// Its acceleration (rad/s²).
+    pub attitude_accel_desired: DVec3,
+    /// Position sliding surface s = c e + ė (m/s); zero for PID.
+    pub position_surface: DVec3,
+    /// Attitude sliding surface s = c e + ė (rad/s); zero for PID.
+    pub attitude_surface: DVec3,
+    /// Position-loop observer (None without observer).
+    pub position_estimate: Option<Estimate>,
+    /// Attitude-loop observer (None without observer).
+    pub attitude_estimate: Option<Estimate>,
+    /// The roll or pitch command hit the tilt limit.
+    pub tilt_limited: bool,
+}
+
+/// A flight controller: measured state and reference in, thrust and torques out.
+///
+/// The simulation calls [`Controller::command`] at t_k and then [`Controller::observe`] with what was
+/// actually applied, so observers and filters advance from (y_k, u_k) (EQUATIONS.md, decision 4).
+pub trait Controller: Send {
+    /// Which controller this is.
+    fn kind(&self) -> ControllerKind;
+
+    /// The command for the measured `state` at time `t` (s).
+    fn command(&mut self, t: f64, state: &State, reference: &Reference) -> ControlOutput;
+
+    /// Advances observers, filters and integrators over one control period `h` (s), given the measured
+    /// `state` at the start of the period and the thrust and torques `applied` over it.
+    fn observe(&mut self, h: f64, state: &State, applied: [f64; 4]);
+
+    /// Stability of each observer as wired (empty without observers).
+    fn observer_reports(&self) -> Vec<ObserverReport>;
+}

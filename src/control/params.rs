@@ -1,0 +1,230 @@
+//! Controller parameters: the `[controller]` table of a scenario. Defaults are Table 3 of the paper.
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+use super::command_filter::CommandFilterParams;
+use super::switching::Switching;
+use crate::observer::Discretization;
+
+/// The controllers quadsim offers (`--controller`, `controller.kind`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum ControllerKind {
+    /// The paper's SMC with the improved ESO: d̂ + k m e_o compensated.
+    #[serde(rename = "smc-ieso")]
+    SmcIeso,
+    /// SMC with a plain ESO: k = 0.
+    #[serde(rename = "smc-eso")]
+    SmcEso,
+    /// Standard SMC (eq. 9 and its attitude twin), no observer.
+    #[serde(rename = "smc")]
+    Smc,
+    /// PID with reference feed-forward, no observer.
+    #[serde(rename = "pid")]
+    Pid,
+    /// PID with reference feed-forward and ESO compensation of d̂.
+    #[serde(rename = "pid-eso")]
+    PidEso,
+}
+
+impl ControllerKind {
+    /// Every controller, in the order tables list them.
+    pub const ALL: [ControllerKind; 5] = [
+        Self::SmcIeso,
+        Self::SmcEso,
+        Self::Smc,
+        Self::Pid,
+        Self::PidEso,
+    ];
+
+    /// The command-line and scenario spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::SmcIeso => "smc-ieso",
+            Self::SmcEso => "smc-eso",
+            Self::Smc => "smc",
+            Self::Pid => "pid",
+            Self::PidEso => "pid-eso",
+        }
+    }
+
+    /// Parses the command-line spelling.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == name)
+    }
+
+    /// True for the kinds that run extended state observers.
+    pub fn has_observer(self) -> bool {
+        matches!(self, Self::SmcIeso | Self::SmcEso | Self::PidEso)
+    }
+
+    /// True for the sliding-mode kinds.
+    pub fn is_sliding_mode(self) -> bool {
+        matches!(self, Self::SmcIeso | Self::SmcEso | Self::Smc)
+    }
+}
+
+/// What the observers are fed (EQUATIONS.md, decision 1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ObserverFeed {
+    /// The control actually applied, compensation included: the standard ESO error dynamics
+    /// λ³ + β1 λ² + β2 λ + β3' (our reading).
+    #[serde(rename = "applied")]
+    Applied,
+    /// The loop whose error dynamics are the paper's eq. 16 (entry −β2 + k): λ³ + β1 λ² + (β2 − k) λ + β3',
+    /// i.e. the observer's second gain becomes β2 − k. Unstable at Table 3's k = β2.
+    #[serde(rename = "paper-eq16")]
+    PaperEq16,
+}
+
+/// What the x/y observers take as their acceleration input (EQUATIONS.md, decision 2).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum XyObserverInput {
+    /// The acceleration realised at the measured attitude, u1 (R(η) e3)_{x,y} / m, as eq. 10 does for z.
+    #[serde(rename = "realised")]
+    Realised,
+    /// The commanded virtual control u_vx, u_vy: the literal eq. 34.
+    #[serde(rename = "commanded")]
+    Commanded,
+}
+
+/// Sliding-mode and observer gains of one loop (`[controller.position]`, `[controller.attitude]`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LoopGains {
+    /// Sliding-surface slope c per axis (1/s): s = c e + ė.
+    pub c: DVec3,
+    /// Sliding gain k_s per axis (m/s² for position, rad/s² for attitude).
+    pub k_s: DVec3,
+    /// Observer gains (β1, β2, β3), shared by the three axes (1/s, 1/s², and 1/s³ times N/m or 1).
+    pub beta: [f64; 3],
+    /// Observer bandwidth ω0 (rad/s); when given it replaces `beta` by the bandwidth rule, with β3 scaled
+    /// so that all three error poles sit at −ω0.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub omega0: Option<f64>,
+    /// Observation-error compensation gain k per axis (1/s²).
+    pub k: DVec3,
+}
+
+impl LoopGains {
+    /// Table 3, position loop.
+    pub fn paper_position() -> Self {
+        Self {
+            c: DVec3::splat(2.0),
+            k_s: DVec3::splat(0.5),
+            beta: [300.0, 3.0e4, 1.0e6],
+            omega0: None,
+            k: DVec3::splat(3.0e4),
+        }
+    }
+
+    /// Table 3, attitude loop.
+    pub fn paper_attitude() -> Self {
+        Self {
+            c: DVec3::splat(10.0),
+            k_s: DVec3::splat(5.0),
+            beta: [300.0, 3.0e4, 1.0e6],
+            omega0: None,
+            k: DVec3::splat(3.0e4),
+        }
+    }
+}
+
+impl Default for LoopGains {
+    fn default() -> Self {
+        Self::paper_position()
+    }
+}
+
+/// PID gains of one loop (`[controller.pid.position]`, `[controller.pid.attitude]`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PidLoopGains {
+    /// Proportional gain per axis (1/s²).
+    pub kp: DVec3,
+    /// Integral gain per axis (1/s³).
+    pub ki: DVec3,
+    /// Derivative gain per axis (1/s).
+    pub kd: DVec3,
+}
+
+impl Default for PidLoopGains {
+    fn default() -> Self {
+        PidParams::default().position
+    }
+}
+
+/// PID gains for `pid` and `pid-eso` (`[controller.pid]`).
+///
+/// The defaults give the PID loop the closed-loop poles of the sliding-mode loop inside its boundary
+/// layer (−c and −k_s/Φ, with Table 3's gains and Φ = 0.1) plus an integral pole at half the slower one:
+/// position (s + 1)(s + 2)(s + 5), attitude (s + 5)(s + 10)(s + 50).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PidParams {
+    pub position: PidLoopGains,
+    pub attitude: PidLoopGains,
+}
+
+impl Default for PidParams {
+    fn default() -> Self {
+        Self {
+            position: PidLoopGains {
+                kp: DVec3::splat(17.0),
+                ki: DVec3::splat(10.0),
+                kd: DVec3::splat(8.0),
+            },
+            attitude: PidLoopGains {
+                kp: DVec3::splat(800.0),
+                ki: DVec3::splat(2500.0),
+                kd: DVec3::splat(65.0),
+            },
+        }
+    }
+}
+
+/// The `[controller]` table.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerParams {
+    /// Which controller flies (`smc-ieso`, `smc-eso`, `smc`, `pid`, `pid-eso`).
+    pub kind: ControllerKind,
+    /// Switching function of the sliding-mode laws (`sign`, `sat`, `tanh`).
+    pub switching: Switching,
+    /// Boundary layer Φ of `sat` and `tanh`, in units of s (m/s for position, rad/s for attitude).
+    pub boundary_layer: f64,
+    /// Roll and pitch command limit (deg), Remark 3.
+    pub max_tilt_deg: f64,
+    /// What the observers are fed: `applied` (our reading) or `paper-eq16`.
+    pub observer_feed: ObserverFeed,
+    /// Acceleration input of the x/y observers: `realised` (our reading) or `commanded` (eq. 34).
+    pub xy_observer_input: XyObserverInput,
+    /// How observers are discretised at the control period: `exact` or `euler`.
+    pub observer_discretization: Discretization,
+    /// Position loop (x, y, z).
+    pub position: LoopGains,
+    /// Attitude loop (φ, θ, ψ).
+    pub attitude: LoopGains,
+    /// Command filter for φ̇_d, φ̈_d, θ̇_d, θ̈_d.
+    pub command_filter: CommandFilterParams,
+    /// Gains of the PID baselines.
+    pub pid: PidParams,
+}
+
+impl Default for ControllerParams {
+    fn default() -> Self {
+        Self {
+            kind: ControllerKind::SmcIeso,
+            switching: Switching::Sat,
+            boundary_layer: 0.1,
+            max_tilt_deg: 80.0,
+            observer_feed: ObserverFeed::Applied,
+            xy_observer_input: XyObserverInput::Realised,
+            observer_discretization: Discretization::Exact,
+            position: LoopGains::paper_position(),
+            attitude: LoopGains::paper_attitude(),
+            command_filter: CommandFilterParams::default(),
+            pid: PidParams::default(),
+        }
+    }
+}

@@ -1,0 +1,221 @@
+//! External disturbances d_f (N, inertial frame) and d_τ (N·m, body frame).
+//!
+//! Each is a per-axis sum of: the paper's sinusoid A sin(2π f t + φ) (Section 4.1), further sinusoids, a
+//! constant, gusts (steps with optional cosine ramps, starting at a given time) and a seeded band-limited
+//! random signal. The random part is a random-phase multisine, so it is smooth, exactly repeatable for a
+//! seed, and can be evaluated at any instant, such as the stage times of RK4.
+
+use std::f64::consts::TAU;
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+use crate::rng::SplitMix64;
+
+/// One sinusoid per axis: A sin(2π f t + φ).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Sinusoid {
+    /// Amplitude A per axis (N or N·m).
+    pub amplitude: DVec3,
+    /// Frequency f per axis (Hz).
+    pub frequency: DVec3,
+    /// Phase φ per axis (rad).
+    pub phase: DVec3,
+}
+
+/// A gust: a step of `value` at `start` that lasts `duration`, with cosine ramps of `rise` at both ends.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Gust {
+    /// Start time (s).
+    pub start: f64,
+    /// How long the gust lasts, ramps included (s); `inf` for a permanent step.
+    pub duration: f64,
+    /// Peak value per axis (N or N·m).
+    pub value: DVec3,
+    /// Ramp time at each end (s); zero for an ideal step.
+    pub rise: f64,
+}
+
+impl Default for Gust {
+    fn default() -> Self {
+        Self {
+            start: 0.0,
+            duration: f64::INFINITY,
+            value: DVec3::ZERO,
+            rise: 0.0,
+        }
+    }
+}
+
+impl Gust {
+    /// The gust's value at time `t`.
+    pub fn value_at(&self, t: f64) -> DVec3 {
+        let local = t - self.start;
+        if local < 0.0 || local >= self.duration {
+            return DVec3::ZERO;
+        }
+        let edge = local.min(self.duration - local);
+        if self.rise > 0.0 && edge < self.rise {
+            self.value * (0.5 - 0.5 * (std::f64::consts::PI * edge / self.rise).cos())
+        } else {
+            self.value
+        }
+    }
+}
+
+/// Band-limited random disturbance: per axis, a sum of `components` sinusoids with frequencies drawn
+/// uniformly in (0, `bandwidth`] and random phases, scaled to the standard deviation `std`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RandomDisturbance {
+    /// Standard deviation per axis (N or N·m); zero turns the random part off.
+    pub std: DVec3,
+    /// Highest frequency present (Hz).
+    pub bandwidth: f64,
+    /// Number of sinusoids per axis.
+    pub components: u32,
+}
+
+impl Default for RandomDisturbance {
+    fn default() -> Self {
+        Self {
+            std: DVec3::ZERO,
+            bandwidth: 2.0,
+            components: 32,
+        }
+    }
+}
+
+/// One disturbance channel (`[disturbance.force]` or `[disturbance.torque]`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DisturbanceParams {
+    /// Amplitude A of the main sinusoid per axis (N or N·m).
+    pub amplitude: DVec3,
+    /// Frequency f of the main sinusoid per axis (Hz).
+    pub frequency: DVec3,
+    /// Phase φ of the main sinusoid per axis (rad).
+    pub phase: DVec3,
+    /// Constant offset per axis (N or N·m).
+    pub constant: DVec3,
+    /// Further sinusoids added to the main one.
+    pub sinusoids: Vec<Sinusoid>,
+    /// Gusts and steps.
+    pub gusts: Vec<Gust>,
+    /// Band-limited random part.
+    pub random: RandomDisturbance,
+}
+
+impl DisturbanceParams {
+    /// The paper's force disturbance (Section 4.1).
+    pub fn paper_force() -> Self {
+        use std::f64::consts::PI;
+        Self {
+            amplitude: DVec3::new(0.5, 0.4, 0.3),
+            frequency: DVec3::new(0.6, 0.8, 0.4),
+            phase: DVec3::new(0.0, PI / 3.0, PI / 6.0),
+            ..Self::default()
+        }
+    }
+
+    /// The paper's torque disturbance (Section 4.1).
+    pub fn paper_torque() -> Self {
+        use std::f64::consts::PI;
+        Self {
+            amplitude: DVec3::new(0.08, 0.08, 0.05),
+            frequency: DVec3::new(1.0, 0.7, 0.5),
+            phase: DVec3::new(PI / 4.0, PI / 2.0, 0.0),
+            ..Self::default()
+        }
+    }
+}
+
+/// One sinusoidal term on one axis, with its angular frequency precomputed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Term {
+    axis: usize,
+    amplitude: f64,
+    omega: f64,
+    phase: f64,
+}
+
+/// A disturbance channel compiled for evaluation: every sinusoid flattened into one list.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Disturbance {
+    terms: Vec<Term>,
+    constant: DVec3,
+    gusts: Vec<Gust>,
+}
+
+impl Disturbance {
+    /// Compiles `params`; `seed` fixes the random part.
+    pub fn new(params: &DisturbanceParams, seed: u64, stream: u64) -> Self {
+        let mut terms = Vec::new();
+        let mut push = |s: &Sinusoid| {
+            for axis in 0..3 {
+                if s.amplitude[axis] != 0.0 {
+                    terms.push(Term {
+                        axis,
+                        amplitude: s.amplitude[axis],
+                        omega: TAU * s.frequency[axis],
+                        phase: s.phase[axis],
+                    });
+                }
+            }
+        };
+        push(&Sinusoid {
+            amplitude: params.amplitude,
+            frequency: params.frequency,
+            phase: params.phase,
+        });
+        params.sinusoids.iter().for_each(&mut push);
+        let random = &params.random;
+        let n = random.components.max(1);
+        for axis in 0..3 {
+            let std = random.std[axis];
+            if std == 0.0 {
+                continue;
+            }
+            let mut rng = SplitMix64::stream(seed, stream * 3 + axis as u64);
+            // Equal amplitudes a with a² n / 2 = std², so the sum has the requested variance.
+            let amplitude = std * (2.0 / n as f64).sqrt();
+            for _ in 0..n {
+                let f = random.bandwidth * (1.0 - rng.uniform()); // in (0, bandwidth]
+                let phase = TAU * rng.uniform();
+                terms.push(Term {
+                    axis,
+                    amplitude,
+                    omega: TAU * f,
+                    phase,
+                });
+            }
+        }
+        Self {
+            terms,
+            constant: params.constant,
+            gusts: params.gusts.clone(),
+        }
+    }
+
+    /// The disturbance at time `t`.
+    #[inline]
+    pub fn at(&self, t: f64) -> DVec3 {
+        let mut d = self.constant;
+        for term in &self.terms {
+            d[term.axis] += term.amplitude * (term.omega * t + term.phase).sin();
+        }
+        for gust in &self.gusts {
+            d += gust.value_at(t);
+        }
+        d
+    }
+
+    /// True when the channel is zero at all times.
+    pub fn is_zero(&self) -> bool {
+        self.terms.is_empty()
+            && self.constant == DVec3::ZERO
+            && self.gusts.iter().all(|g| g.value == DVec3::ZERO)
+    }
+}

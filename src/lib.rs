@@ -1,0 +1,28 @@
+//! quadsim: a quadrotor flight-control simulator built around the SMC-IESO controller of
+//! Wu et al., "Attitude Control of a Quadcopter UAV Using Sliding Mode Control with an Improved Extended
+//! State Observer", Electronics 2025, 14, 4416, and the baselines it is compared with.
+//!
+//! The core (everything but `gui`) has no GUI dependency: `model` (the plant), `observer` (ESOs),
+//! `control` (controllers), `trajectory`, `disturbance`, `sim` (the loop), `metrics`, `scenario` and
+//! `record` (the only module that speaks Rerun).
+
+pub mod cli;
+pub mod control;
+pub mod disturbance;
+pub mod linalg;
+pub mod mesh;
+pub mod metrics;
+pub mod model;
+pub mod observer;
+pub mod output;
+pub mod paper;
+pub mod record;
+pub mod rng;
+pub mod scenario;
+pub mod sim;
+pub mod trajectory;
+
+pub use control::ControllerKind;
+pub use metrics::Metrics;
+pub use scenario::Scenario;
+pub use sim::{Simulation, StepRecord, Trace};

@@ -1,0 +1,172 @@
+//! Rigid-body dynamics of eqs. 1 and 4 with ZYX Euler angles, inertial z up:
+//!
+//! ṗ = v,  m v̇ = −m g e3 + R(η) e3 u1 + d_f,  η̇ = W(η) ω,  I ω̇ = u_τ − ω × (I ω) + d_τ.
+
+use glam::DVec3;
+
+use super::params::{RotorParams, VehicleParams};
+use super::rotor::Mixer;
+use super::state::State;
+
+/// What the plant is driven with over one integration step (held constant across the step).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PlantInput {
+    /// Ideal actuators: thrust u1 (N) and torques u2..u4 (N·m) applied as they are.
+    Wrench([f64; 4]),
+    /// Lagged motors: commanded rotor speeds (rad/s) that the rotor states follow with time constant τ.
+    RotorCommand([f64; 4]),
+}
+
+/// Sines and cosines of the Euler angles, computed once per evaluation and shared by R(η) and W(η).
+#[derive(Clone, Copy, Debug)]
+pub struct EulerTrig {
+    pub sin_roll: f64,
+    pub cos_roll: f64,
+    pub sin_pitch: f64,
+    pub cos_pitch: f64,
+    pub sin_yaw: f64,
+    pub cos_yaw: f64,
+}
+
+impl EulerTrig {
+    /// Evaluates the sines and cosines of (φ, θ, ψ).
+    #[inline]
+    pub fn new(attitude: DVec3) -> Self {
+        let (sin_roll, cos_roll) = attitude.x.sin_cos();
+        let (sin_pitch, cos_pitch) = attitude.y.sin_cos();
+        let (sin_yaw, cos_yaw) = attitude.z.sin_cos();
+        Self {
+            sin_roll,
+            cos_roll,
+            sin_pitch,
+            cos_pitch,
+            sin_yaw,
+            cos_yaw,
+        }
+    }
+
+    /// R(η) e3: the body z axis in the inertial frame, the direction of the thrust.
+    #[inline]
+    pub fn thrust_direction(&self) -> DVec3 {
+        let (sf, cf, st, ct, sp, cp) = self.unpack();
+        DVec3::new(cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct)
+    }
+
+    /// η̇ = W(η) ω (eq. 2).
+    #[inline]
+    pub fn euler_rates(&self, body_rate: DVec3) -> DVec3 {
+        let (sf, cf, _, ct, _, _) = self.unpack();
+        let tt = self.sin_pitch / ct;
+        let (p, q, r) = (body_rate.x, body_rate.y, body_rate.z);
+        DVec3::new(
+            p + (q * sf + r * cf) * tt,
+            q * cf - r * sf,
+            (q * sf + r * cf) / ct,
+        )
+    }
+
+    /// The full rotation matrix R(η) from body to inertial frame, as columns (body x, y, z axes).
+    pub fn rotation_columns(&self) -> [DVec3; 3] {
+        let (sf, cf, st, ct, sp, cp) = self.unpack();
+        [
+            DVec3::new(ct * cp, ct * sp, -st),
+            DVec3::new(sf * st * cp - cf * sp, sf * st * sp + cf * cp, sf * ct),
+            self.thrust_direction(),
+        ]
+    }
+
+    #[inline]
+    fn unpack(&self) -> (f64, f64, f64, f64, f64, f64) {
+        (
+            self.sin_roll,
+            self.cos_roll,
+            self.sin_pitch,
+            self.cos_pitch,
+            self.sin_yaw,
+            self.cos_yaw,
+        )
+    }
+}
+
+/// The gyroscopic (rigid-body coupling) torque −ω × (I ω) (N·m, body frame), the term the paper's Fig. 10
+/// plots and eq. 46 lumps into the attitude disturbance.
+#[inline]
+pub fn gyroscopic_torque(inertia: DVec3, body_rate: DVec3) -> DVec3 {
+    -body_rate.cross(inertia * body_rate)
+}
+
+/// η̈ = d/dt (W(η) ω) = Ẇ(η, η̇) ω + W(η) ω̇: the Euler-angle accelerations of a state whose body
+/// acceleration is `body_accel`.
+pub fn euler_accelerations(attitude: DVec3, body_rate: DVec3, body_accel: DVec3) -> DVec3 {
+    let trig = EulerTrig::new(attitude);
+    let rates = trig.euler_rates(body_rate);
+    let (sf, cf, st, ct) = (trig.sin_roll, trig.cos_roll, trig.sin_pitch, trig.cos_pitch);
+    let (dphi, dtheta) = (rates.x, rates.y);
+    let (q, r) = (body_rate.y, body_rate.z);
+    let tt = st / ct;
+    let sec2 = 1.0 / (ct * ct);
+    // Row by row, the derivative of W(η) along η̇, applied to ω.
+    let a = q * sf + r * cf; // first and third rows share this combination
+    let da = (q * cf - r * sf) * dphi; // its derivative through φ
+    let wdot_omega = DVec3::new(
+        da * tt + a * sec2 * dtheta,
+        (-q * sf - r * cf) * dphi,
+        da / ct + a * st * sec2 * dtheta,
+    );
+    wdot_omega + trig.euler_rates(body_accel)
+}
+
+/// The plant: vehicle parameters, its rotor options and its mixer.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plant {
+    pub params: VehicleParams,
+    pub rotors: RotorParams,
+    pub mixer: Mixer,
+}
+
+impl Plant {
+    /// A plant with the given vehicle and rotor parameters.
+    pub fn new(params: VehicleParams, rotors: RotorParams) -> Self {
+        Self {
+            params,
+            rotors,
+            mixer: Mixer::new(&params),
+        }
+    }
+
+    /// The thrust and torques the plant produces from `input` in state `x`.
+    #[inline]
+    pub fn wrench(&self, x: &State, input: &PlantInput) -> [f64; 4] {
+        match input {
+            PlantInput::Wrench(u) => *u,
+            PlantInput::RotorCommand(_) => self.mixer.wrench(x.rotor_speed.map(|w| w * w)),
+        }
+    }
+
+    /// ẋ = f(x, u, d_f, d_τ) of eq. 4, with the force disturbance `force` (N, inertial) and the torque
+    /// disturbance `torque` (N·m, body).
+    #[inline]
+    pub fn derivative(&self, x: &State, input: &PlantInput, force: DVec3, torque: DVec3) -> State {
+        let p = &self.params;
+        let u = self.wrench(x, input);
+        let trig = EulerTrig::new(x.attitude);
+        let accel =
+            trig.thrust_direction() * (u[0] / p.mass) + force / p.mass - DVec3::Z * p.gravity;
+        let torque_total =
+            DVec3::new(u[1], u[2], u[3]) + gyroscopic_torque(p.inertia, x.body_rate) + torque;
+        let rotor_speed = match input {
+            PlantInput::Wrench(_) => [0.0; 4],
+            PlantInput::RotorCommand(cmd) => {
+                let rate = 1.0 / self.rotors.time_constant;
+                std::array::from_fn(|i| (cmd[i] - x.rotor_speed[i]) * rate)
+            }
+        };
+        State {
+            position: x.velocity,
+            velocity: accel,
+            attitude: trig.euler_rates(x.body_rate),
+            body_rate: torque_total / p.inertia,
+            rotor_speed,
+        }
+    }
+}

@@ -1,0 +1,408 @@
+//! The simulation loop: one control step as EQUATIONS.md's decision 4 fixes it, at the controller's rate,
+//! with RK4 integration of the plant in between. The desktop app, the headless runs and the tests all
+//! drive this one loop.
+
+use std::time::Instant;
+
+use glam::DVec3;
+
+use crate::control::{Cascade, ControlOutput, Controller, ControllerKind};
+use crate::disturbance::Disturbance;
+use crate::metrics::{Metrics, MetricsAccumulator};
+use crate::model::dynamics::{euler_accelerations, gyroscopic_torque};
+use crate::model::{Mixer, Plant, PlantInput, State, rk4_from};
+use crate::observer::ObserverReport;
+use crate::scenario::Scenario;
+use crate::trajectory::{Reference, TrajectoryParams};
+
+/// Everything known about one integration step at its start time t_k.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepRecord {
+    /// Step index k.
+    pub step: usize,
+    /// t_k = k dt (s).
+    pub t: f64,
+    /// True state at t_k.
+    pub state: State,
+    /// Euler-angle rates η̇ = W(η) ω at t_k (rad/s).
+    pub euler_rate: DVec3,
+    /// Reference at t_k.
+    pub reference: Reference,
+    /// The controller's output held over this step.
+    pub control: ControlOutput,
+    /// Thrust and torques the plant produced (N, N·m).
+    pub applied: [f64; 4],
+    /// Rotor speeds (rad/s): the motor states with lag, else the realised command.
+    pub rotor_speed: [f64; 4],
+    /// The rotor command needed some ωi² < 0 or above the maximum speed.
+    pub unrealisable: bool,
+    /// True force disturbance d_f (N, inertial).
+    pub force_disturbance: DVec3,
+    /// True torque disturbance d_τ (N·m, body).
+    pub torque_disturbance: DVec3,
+    /// Gyroscopic torque −ω × (I ω) (N·m, body).
+    pub gyroscopic_torque: DVec3,
+    /// The paper's attitude-disturbance truth, eq. 46: (−ω × (I ω) + d_τ)/I (rad/s²).
+    pub attitude_disturbance: DVec3,
+    /// The truth of the observer's own model η̈ = u/I + D: η̈ − u/I (rad/s²), which also holds the W(η)
+    /// kinematics.
+    pub attitude_disturbance_kinematic: DVec3,
+}
+
+/// Receives every step of a run.
+pub trait StepSink {
+    /// Called once per integration step, in order.
+    fn record(&mut self, record: &StepRecord);
+}
+
+/// Discards everything.
+impl StepSink for () {
+    #[inline]
+    fn record(&mut self, _record: &StepRecord) {}
+}
+
+/// Keeps every `decimation`-th step, for plots, recordings and CSV.
+#[derive(Clone, Debug, Default)]
+pub struct Trace {
+    pub decimation: usize,
+    pub records: Vec<StepRecord>,
+}
+
+impl Trace {
+    /// A trace keeping one step in `decimation` (1 keeps all).
+    pub fn new(decimation: usize, capacity_steps: usize) -> Self {
+        let decimation = decimation.max(1);
+        Self {
+            decimation,
+            records: Vec::with_capacity(capacity_steps / decimation + 1),
+        }
+    }
+}
+
+impl StepSink for Trace {
+    fn record(&mut self, record: &StepRecord) {
+        if record.step % self.decimation == 0 {
+            self.records.push(*record);
+        }
+    }
+}
+
+/// Why a run stopped early.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Divergence {
+    /// When it was detected (s).
+    pub time: f64,
+    /// What went wrong, in a sentence.
+    pub cause: String,
+}
+
+/// Where a run stands.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Status {
+    Running,
+    Finished,
+    Diverged(Divergence),
+}
+
+/// The applied input over one control period.
+#[derive(Clone, Copy, Debug)]
+struct Actuation {
+    plant_input: PlantInput,
+    /// What the flight controller believes it applied (fed to the observers).
+    believed: [f64; 4],
+    speed: [f64; 4],
+    unrealisable: bool,
+}
+
+/// One run of a scenario.
+pub struct Simulation {
+    plant: Plant,
+    model_mixer: Mixer,
+    model_inertia: DVec3,
+    trajectory: TrajectoryParams,
+    force: Disturbance,
+    torque: Disturbance,
+    controller: Box<dyn Controller>,
+    dt: f64,
+    control_dt: f64,
+    control_every: usize,
+    total_steps: usize,
+    limits: crate::scenario::DivergenceParams,
+    step: usize,
+    state: State,
+    output: ControlOutput,
+    actuation: Actuation,
+    status: Status,
+    metrics: MetricsAccumulator,
+    wall_time: f64,
+}
+
+impl Simulation {
+    /// A run of `scenario` with its own controller.
+    pub fn new(scenario: &Scenario) -> Self {
+        Self::with_controller(scenario, scenario.controller.kind)
+    }
+
+    /// A run of `scenario` flown by `kind` instead of the scenario's controller.
+    pub fn with_controller(scenario: &Scenario, kind: ControllerKind) -> Self {
+        let vehicle = scenario.vehicle.params();
+        let model = scenario.model_params();
+        let plant = Plant::new(vehicle, scenario.vehicle.rotors);
+        let sim = &scenario.sim;
+        let control_every = sim.control_every();
+        let control_dt = control_every as f64 * sim.dt;
+        let v = &scenario.vehicle;
+        let mut state = State {
+            position: v.initial_position,
+            velocity: v.initial_velocity,
+            attitude: v.initial_attitude,
+            body_rate: v.initial_body_rate,
+            rotor_speed: [0.0; 4],
+        };
+        if plant.rotors.time_constant > 0.0 {
+            state.rotor_speed = [vehicle.hover_speed_squared().sqrt(); 4];
+        }
+        let mut params = scenario.controller;
+        params.kind = kind;
+        let controller = Box::new(Cascade::new(&params, &model, control_dt, &state));
+        let metrics = MetricsAccumulator::new(scenario, kind, controller.observer_reports());
+        Self {
+            plant,
+            model_mixer: Mixer::new(&model),
+            model_inertia: model.inertia,
+            trajectory: scenario.trajectory,
+            force: Disturbance::new(&scenario.disturbance.force, sim.seed, 0),
+            torque: Disturbance::new(&scenario.disturbance.torque, sim.seed, 1),
+            controller,
+            dt: sim.dt,
+            control_dt,
+            control_every,
+            total_steps: sim.steps(),
+            limits: sim.divergence,
+            step: 0,
+            state,
+            output: ControlOutput::default(),
+            actuation: Actuation {
+                plant_input: PlantInput::Wrench([0.0; 4]),
+                believed: [0.0; 4],
+                speed: [0.0; 4],
+                unrealisable: false,
+            },
+            status: Status::Running,
+            metrics,
+            wall_time: 0.0,
+        }
+    }
+
+    /// The current state.
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    /// Simulated time of the current state (s).
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.dt
+    }
+
+    /// Steps taken so far.
+    pub fn steps_done(&self) -> usize {
+        self.step
+    }
+
+    /// Steps in the whole run.
+    pub fn total_steps(&self) -> usize {
+        self.total_steps
+    }
+
+    /// The integration step (s).
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// Where the run stands.
+    pub fn status(&self) -> &Status {
+        &self.status
+    }
+
+    /// Which controller flies.
+    pub fn controller_kind(&self) -> ControllerKind {
+        self.controller.kind()
+    }
+
+    /// The observers' stability reports.
+    pub fn observer_reports(&self) -> Vec<ObserverReport> {
+        self.controller.observer_reports()
+    }
+
+    /// The metrics of the steps taken so far.
+    pub fn metrics(&self) -> Metrics {
+        let divergence = match &self.status {
+            Status::Diverged(d) => Some(d.clone()),
+            _ => None,
+        };
+        self.metrics
+            .finish(self.step, self.dt, self.wall_time, divergence)
+    }
+
+    /// The reference at time `t`.
+    pub fn reference(&self, t: f64) -> Reference {
+        self.trajectory.reference(t)
+    }
+
+    /// Runs to the end (or to divergence), handing every step to `sink`, and returns the metrics.
+    pub fn run(&mut self, sink: &mut impl StepSink) -> Metrics {
+        let start = Instant::now();
+        while self.step(sink) {}
+        self.wall_time += start.elapsed().as_secs_f64();
+        self.metrics()
+    }
+
+    /// Runs until simulated time `t` (or the end), handing steps to `sink`. Returns false once stopped.
+    pub fn run_until(&mut self, t: f64, sink: &mut impl StepSink) -> bool {
+        let start = Instant::now();
+        let target = ((t / self.dt).round() as usize).min(self.total_steps);
+        let mut running = self.status == Status::Running;
+        while running && self.step < target {
+            running = self.step(sink);
+        }
+        self.wall_time += start.elapsed().as_secs_f64();
+        running && self.step < self.total_steps
+    }
+
+    /// Takes one integration step. Returns false when the run has stopped (finished or diverged).
+    pub fn step(&mut self, sink: &mut impl StepSink) -> bool {
+        if self.status != Status::Running {
+            return false;
+        }
+        if self.step >= self.total_steps {
+            self.status = Status::Finished;
+            return false;
+        }
+        let t = self.step as f64 * self.dt;
+        let reference = self.trajectory.reference(t);
+        if let Some(cause) = self.divergence(&reference) {
+            self.status = Status::Diverged(Divergence { time: t, cause });
+            return false;
+        }
+
+        if self.step % self.control_every == 0 {
+            self.output = self.controller.command(t, &self.state, &reference);
+            self.actuation = self.actuate(self.output.u);
+            self.controller
+                .observe(self.control_dt, &self.state, self.actuation.believed);
+            if let PlantInput::Wrench(_) = self.actuation.plant_input {
+                self.state.rotor_speed = self.actuation.speed;
+            }
+        }
+
+        let input = self.actuation.plant_input;
+        let force = self.force.at(t);
+        let torque = self.torque.at(t);
+        let k1 = self.plant.derivative(&self.state, &input, force, torque);
+
+        let x = &self.state;
+        let inertia = self.plant.params.inertia;
+        let applied = self.plant.wrench(x, &input);
+        let gyro = gyroscopic_torque(inertia, x.body_rate);
+        let eta_accel = euler_accelerations(x.attitude, x.body_rate, k1.body_rate);
+        let believed_torque = DVec3::new(
+            self.actuation.believed[1],
+            self.actuation.believed[2],
+            self.actuation.believed[3],
+        );
+        let record = StepRecord {
+            step: self.step,
+            t,
+            state: *x,
+            euler_rate: k1.attitude,
+            reference,
+            control: self.output,
+            applied,
+            rotor_speed: if let PlantInput::RotorCommand(_) = input {
+                x.rotor_speed
+            } else {
+                self.actuation.speed
+            },
+            unrealisable: self.actuation.unrealisable,
+            force_disturbance: force,
+            torque_disturbance: torque,
+            gyroscopic_torque: gyro,
+            attitude_disturbance: (gyro + torque) / inertia,
+            attitude_disturbance_kinematic: eta_accel - believed_torque / self.model_inertia,
+        };
+        self.metrics.push(&record);
+        sink.record(&record);
+
+        let (plant, force_d, torque_d) = (&self.plant, &self.force, &self.torque);
+        self.state = rk4_from(t, self.dt, &self.state, &k1, |ts, xs| {
+            plant.derivative(xs, &input, force_d.at(ts), torque_d.at(ts))
+        });
+        self.step += 1;
+        true
+    }
+
+    /// Rotor speeds for the command `u` and what reaches the plant, with the rotor options applied.
+    fn actuate(&self, u: [f64; 4]) -> Actuation {
+        let rotors = &self.plant.rotors;
+        let max_sq = rotors.max_speed * rotors.max_speed;
+        let wanted = self.model_mixer.speed_squared(u);
+        let unrealisable = wanted.iter().any(|s| !(0.0..=max_sq).contains(s));
+        let lag = rotors.time_constant > 0.0;
+        let upper = if rotors.limits { max_sq } else { f64::INFINITY };
+        let realised = if rotors.limits || lag {
+            wanted.map(|s| s.clamp(0.0, upper))
+        } else {
+            wanted
+        };
+        let clamped = realised != wanted;
+        let believed = if clamped {
+            self.model_mixer.wrench(realised)
+        } else {
+            u
+        };
+        let speed = realised.map(|s| s.max(0.0).sqrt());
+        let plant_input = if lag {
+            PlantInput::RotorCommand(speed)
+        } else if self.plant.mixer == self.model_mixer {
+            PlantInput::Wrench(believed)
+        } else {
+            PlantInput::Wrench(self.plant.mixer.wrench(realised))
+        };
+        Actuation {
+            plant_input,
+            believed,
+            speed,
+            unrealisable,
+        }
+    }
+
+    /// Why the state at t_k counts as diverged, if it does.
+    fn divergence(&self, reference: &Reference) -> Option<String> {
+        let x = &self.state;
+        if !x.is_finite() {
+            return Some("the state became non-finite (NaN or infinity)".into());
+        }
+        let tilt = x.attitude.x.abs().max(x.attitude.y.abs()).to_degrees();
+        if tilt > self.limits.max_tilt_deg {
+            return Some(format!(
+                "roll or pitch reached {tilt:.1}°, past sim.divergence.max_tilt_deg = {}° (Euler angles are singular at 90°)",
+                self.limits.max_tilt_deg
+            ));
+        }
+        let error = (x.position - reference.position).length();
+        if error > self.limits.max_position_error {
+            return Some(format!(
+                "the position error reached {error:.1} m, past sim.divergence.max_position_error = {} m",
+                self.limits.max_position_error
+            ));
+        }
+        let rate = x.body_rate.abs().max_element();
+        if rate > self.limits.max_body_rate {
+            return Some(format!(
+                "a body rate reached {rate:.1} rad/s, past sim.divergence.max_body_rate = {} rad/s",
+                self.limits.max_body_rate
+            ));
+        }
+        None
+    }
+}

@@ -1,0 +1,140 @@
+//! Reference trajectories with analytic first and second derivatives: the paper's spiral (Section 4.1),
+//! hover / setpoint, circle and a figure-eight (Gerono lemniscate). Every kind shares the sinusoidal yaw
+//! reference ψ_d = ψ0 + Aψ sin(2π fψ t).
+
+use std::f64::consts::TAU;
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// Which path the reference follows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TrajectoryKind {
+    /// x = cx + R cos(ωs t), y = cy + R sin(ωs t), z = cz + h_r t (the paper's spiral).
+    Spiral,
+    /// A fixed setpoint at `center`.
+    Hover,
+    /// The spiral without climb: z = cz.
+    Circle,
+    /// Figure-eight: x = cx + R sin(ωs t), y = cy + (R/2) sin(2 ωs t), z = cz.
+    Lemniscate,
+}
+
+impl TrajectoryKind {
+    /// Every kind, in the order the user interface lists them.
+    pub const ALL: [TrajectoryKind; 4] =
+        [Self::Spiral, Self::Hover, Self::Circle, Self::Lemniscate];
+
+    /// The scenario-file spelling of the kind.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Spiral => "spiral",
+            Self::Hover => "hover",
+            Self::Circle => "circle",
+            Self::Lemniscate => "lemniscate",
+        }
+    }
+}
+
+/// Reference trajectory parameters (the `[trajectory]` table). Keys a kind does not use are ignored by it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrajectoryParams {
+    /// The path (`spiral`, `hover`, `circle`, `lemniscate`).
+    pub kind: TrajectoryKind,
+    /// Centre of the path, and its start height (m); the setpoint for `hover`.
+    pub center: DVec3,
+    /// Radius R of the spiral and circle, half-width of the figure-eight (m).
+    pub radius: f64,
+    /// Angular rate ωs along the path (rad/s).
+    pub angular_rate: f64,
+    /// Climb rate h_r of the spiral (m/s).
+    pub climb_rate: f64,
+    /// Constant yaw offset ψ0 (rad).
+    pub yaw_offset: f64,
+    /// Yaw amplitude Aψ (rad).
+    pub yaw_amplitude: f64,
+    /// Yaw frequency fψ (Hz).
+    pub yaw_frequency: f64,
+}
+
+impl Default for TrajectoryParams {
+    fn default() -> Self {
+        Self {
+            kind: TrajectoryKind::Spiral,
+            center: DVec3::new(0.0, 0.0, 1.0),
+            radius: 2.5,
+            angular_rate: 0.4,
+            climb_rate: 0.3,
+            yaw_offset: 0.0,
+            yaw_amplitude: 0.6,
+            yaw_frequency: 0.3,
+        }
+    }
+}
+
+/// The reference at one instant: position and yaw with their first two derivatives.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Reference {
+    /// p_d (m).
+    pub position: DVec3,
+    /// ṗ_d (m/s).
+    pub velocity: DVec3,
+    /// p̈_d (m/s²).
+    pub acceleration: DVec3,
+    /// ψ_d (rad).
+    pub yaw: f64,
+    /// ψ̇_d (rad/s).
+    pub yaw_rate: f64,
+    /// ψ̈_d (rad/s²).
+    pub yaw_acceleration: f64,
+}
+
+impl TrajectoryParams {
+    /// Evaluates the reference at time `t` (s).
+    pub fn reference(&self, t: f64) -> Reference {
+        let (position, velocity, acceleration) = self.path(t);
+        let w = TAU * self.yaw_frequency;
+        let (s, c) = (w * t).sin_cos();
+        let a = self.yaw_amplitude;
+        Reference {
+            position,
+            velocity,
+            acceleration,
+            yaw: self.yaw_offset + a * s,
+            yaw_rate: a * w * c,
+            yaw_acceleration: -a * w * w * s,
+        }
+    }
+
+    fn path(&self, t: f64) -> (DVec3, DVec3, DVec3) {
+        let (r, w, c) = (self.radius, self.angular_rate, self.center);
+        match self.kind {
+            TrajectoryKind::Hover => (c, DVec3::ZERO, DVec3::ZERO),
+            TrajectoryKind::Spiral | TrajectoryKind::Circle => {
+                let climb = if self.kind == TrajectoryKind::Spiral {
+                    self.climb_rate
+                } else {
+                    0.0
+                };
+                let (s, co) = (w * t).sin_cos();
+                (
+                    c + DVec3::new(r * co, r * s, climb * t),
+                    DVec3::new(-r * w * s, r * w * co, climb),
+                    DVec3::new(-r * w * w * co, -r * w * w * s, 0.0),
+                )
+            }
+            TrajectoryKind::Lemniscate => {
+                let (s1, c1) = (w * t).sin_cos();
+                let (s2, c2) = (2.0 * w * t).sin_cos();
+                let h = 0.5 * r;
+                (
+                    c + DVec3::new(r * s1, h * s2, 0.0),
+                    DVec3::new(r * w * c1, 2.0 * h * w * c2, 0.0),
+                    DVec3::new(-r * w * w * s1, -4.0 * h * w * w * s2, 0.0),
+                )
+            }
+        }
+    }
+}
