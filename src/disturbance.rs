@@ -40,12 +40,7 @@ pub struct Gust {
 
 impl Default for Gust {
     fn default() -> Self {
-        Self {
-            start: 0.0,
-            duration: f64::INFINITY,
-            value: DVec3::ZERO,
-            rise: 0.0,
-        }
+        Self { start: 0.0, duration: f64::INFINITY, value: DVec3::ZERO, rise: 0.0 }
     }
 }
 
@@ -80,11 +75,7 @@ pub struct RandomDisturbance {
 
 impl Default for RandomDisturbance {
     fn default() -> Self {
-        Self {
-            std: DVec3::ZERO,
-            bandwidth: 2.0,
-            components: 32,
-        }
+        Self { std: DVec3::ZERO, bandwidth: 2.0, components: 32 }
     }
 }
 
@@ -165,11 +156,7 @@ impl Disturbance {
                 }
             }
         };
-        push(&Sinusoid {
-            amplitude: params.amplitude,
-            frequency: params.frequency,
-            phase: params.phase,
-        });
+        push(&Sinusoid { amplitude: params.amplitude, frequency: params.frequency, phase: params.phase });
         params.sinusoids.iter().for_each(&mut push);
         let random = &params.random;
         let n = random.components.max(1);
@@ -184,19 +171,10 @@ impl Disturbance {
             for _ in 0..n {
                 let f = random.bandwidth * (1.0 - rng.uniform()); // in (0, bandwidth]
                 let phase = TAU * rng.uniform();
-                terms.push(Term {
-                    axis,
-                    amplitude,
-                    omega: TAU * f,
-                    phase,
-                });
+                terms.push(Term { axis, amplitude, omega: TAU * f, phase });
             }
         }
-        Self {
-            terms,
-            constant: params.constant,
-            gusts: params.gusts.clone(),
-        }
+        Self { terms, constant: params.constant, gusts: params.gusts.clone() }
     }
 
     /// The disturbance at time `t`.
@@ -214,8 +192,73 @@ impl Disturbance {
 
     /// True when the channel is zero at all times.
     pub fn is_zero(&self) -> bool {
-        self.terms.is_empty()
-            && self.constant == DVec3::ZERO
-            && self.gusts.iter().all(|g| g.value == DVec3::ZERO)
+        self.terms.is_empty() && self.constant == DVec3::ZERO && self.gusts.iter().all(|g| g.value == DVec3::ZERO)
+    }
+}
+
+/// Evaluates a disturbance channel at the three stage times of each RK4 step, t_k, t_k + h/2 and t_k + h.
+///
+/// The sinusoids are advanced by rotating their phasors (sin, cos) by the half step instead of calling
+/// `sin` twelve times a step; the phasors are re-anchored on an exact evaluation every [`Self::ANCHOR`]
+/// steps and whenever a step is not the continuation of the last one, so the values agree with
+/// [`Disturbance::at`] to about 1e-13 of the amplitude.
+#[derive(Clone, Debug)]
+pub struct DisturbanceSampler {
+    disturbance: Disturbance,
+    h: f64,
+    /// Rotation by ω h/2 per term: (cos, sin).
+    half_turn: Vec<(f64, f64)>,
+    /// Phasor (sin, cos) of each term at the start of the next expected step.
+    phasor: Vec<(f64, f64)>,
+    next_step: Option<usize>,
+}
+
+impl DisturbanceSampler {
+    /// Steps between exact re-evaluations of the phasors.
+    pub const ANCHOR: usize = 512;
+
+    /// A sampler for steps of `h` seconds.
+    pub fn new(disturbance: Disturbance, h: f64) -> Self {
+        let half_turn =
+            disturbance.terms.iter().map(|t| ((0.5 * t.omega * h).cos(), (0.5 * t.omega * h).sin())).collect();
+        let phasor = vec![(0.0, 1.0); disturbance.terms.len()];
+        Self { disturbance, h, half_turn, phasor, next_step: None }
+    }
+
+    /// The channel it samples.
+    pub fn disturbance(&self) -> &Disturbance {
+        &self.disturbance
+    }
+
+    /// The disturbance at t_k = k h, t_k + h/2 and t_k + h.
+    #[inline]
+    pub fn stages(&mut self, k: usize) -> [DVec3; 3] {
+        let t = k as f64 * self.h;
+        let t_end = (k + 1) as f64 * self.h;
+        if self.next_step != Some(k) || k % Self::ANCHOR == 0 {
+            for (p, term) in self.phasor.iter_mut().zip(&self.disturbance.terms) {
+                *p = (term.omega * t + term.phase).sin_cos();
+            }
+        }
+        let d = &self.disturbance;
+        let mut out = [d.constant; 3];
+        for ((p, &(c, s)), term) in self.phasor.iter_mut().zip(&self.half_turn).zip(&d.terms) {
+            let (s0, c0) = *p;
+            let (s1, c1) = (s0 * c + c0 * s, c0 * c - s0 * s);
+            let (s2, c2) = (s1 * c + c1 * s, c1 * c - s1 * s);
+            out[0][term.axis] += term.amplitude * s0;
+            out[1][term.axis] += term.amplitude * s1;
+            out[2][term.axis] += term.amplitude * s2;
+            *p = (s2, c2);
+        }
+        if !d.gusts.is_empty() {
+            for (value, time) in out.iter_mut().zip([t, t + 0.5 * self.h, t_end]) {
+                for gust in &d.gusts {
+                    *value += gust.value_at(time);
+                }
+            }
+        }
+        self.next_step = Some(k + 1);
+        out
     }
 }

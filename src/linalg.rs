@@ -7,10 +7,7 @@ use glam::DMat3;
 /// M is scaled by 2^−s until its norm is below 1/2; the series is summed until its terms stop mattering
 /// (at most 20 terms, error below 1e-17 relative there) and the result is squared s times.
 pub fn expm3(m: &DMat3) -> DMat3 {
-    let norm = [m.x_axis, m.y_axis, m.z_axis]
-        .iter()
-        .map(|c| c.x.abs() + c.y.abs() + c.z.abs())
-        .fold(0.0, f64::max);
+    let norm = [m.x_axis, m.y_axis, m.z_axis].iter().map(|c| c.x.abs() + c.y.abs() + c.z.abs()).fold(0.0, f64::max);
     let mut squarings = 0;
     let mut scale = 1.0;
     while norm * scale > 0.5 {
@@ -23,10 +20,7 @@ pub fn expm3(m: &DMat3) -> DMat3 {
     for k in 1..=20 {
         term = term * a * (1.0 / k as f64);
         sum += term;
-        let size = [term.x_axis, term.y_axis, term.z_axis]
-            .iter()
-            .map(|c| c.abs().max_element())
-            .fold(0.0, f64::max);
+        let size = [term.x_axis, term.y_axis, term.z_axis].iter().map(|c| c.abs().max_element()).fold(0.0, f64::max);
         if size < 1e-18 {
             break;
         }

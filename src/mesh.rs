@@ -18,10 +18,7 @@ impl MeshPart {
     /// The mean of the part's vertices.
     pub fn centroid(&self) -> [f32; 3] {
         let n = self.positions.len().max(1) as f32;
-        let s = self
-            .positions
-            .iter()
-            .fold([0.0; 3], |a, p| [a[0] + p[0], a[1] + p[1], a[2] + p[2]]);
+        let s = self.positions.iter().fold([0.0; 3], |a, p| [a[0] + p[0], a[1] + p[1], a[2] + p[2]]);
         [s[0] / n, s[1] / n, s[2] / n]
     }
 
@@ -53,10 +50,7 @@ impl Mesh {
     pub fn triangles(&self) -> impl Iterator<Item = ([f32; 3], [f32; 3], [u8; 3])> + '_ {
         self.parts.iter().flat_map(|p| {
             let c = p.color();
-            p.positions
-                .iter()
-                .zip(&p.normals)
-                .map(move |(v, n)| (*v, *n, c))
+            p.positions.iter().zip(&p.normals).map(move |(v, n)| (*v, *n, c))
         })
     }
 }
@@ -70,11 +64,7 @@ pub fn quadrotor() -> Mesh {
 pub fn parse_obj(text: &str) -> Result<Mesh, String> {
     let mut vertices: Vec<[f32; 3]> = Vec::new();
     let mut mesh = Mesh::default();
-    let mut current = MeshPart {
-        name: "default".into(),
-        material: "default".into(),
-        ..Default::default()
-    };
+    let mut current = MeshPart { name: "default".into(), material: "default".into(), ..Default::default() };
     for (line_no, line) in text.lines().enumerate() {
         let mut words = line.split_whitespace();
         match words.next() {
@@ -93,29 +83,17 @@ pub fn parse_obj(text: &str) -> Result<Mesh, String> {
                     .collect::<Result<_, _>>()
                     .map_err(|e| format!("line {}: bad vertex: {e}", line_no + 1))?;
                 if v.len() != 3 {
-                    return Err(format!(
-                        "line {}: a vertex needs three coordinates",
-                        line_no + 1
-                    ));
+                    return Err(format!("line {}: a vertex needs three coordinates", line_no + 1));
                 }
                 vertices.push([v[0], v[1], v[2]]);
             }
             Some("f") => {
                 let idx: Vec<usize> = words
                     .map(|w| {
-                        let i: isize = w
-                            .split('/')
-                            .next()
-                            .unwrap_or("")
-                            .parse()
-                            .map_err(|_| w.to_string())?;
+                        let i: isize = w.split('/').next().unwrap_or("").parse().map_err(|_| w.to_string())?;
                         let n = vertices.len() as isize;
                         let i = if i < 0 { n + i } else { i - 1 };
-                        if (0..n).contains(&i) {
-                            Ok(i as usize)
-                        } else {
-                            Err(w.to_string())
-                        }
+                        if (0..n).contains(&i) { Ok(i as usize) } else { Err(w.to_string()) }
                     })
                     .collect::<Result<_, String>>()
                     .map_err(|w| format!("line {}: bad face index `{w}`", line_no + 1))?;
@@ -141,11 +119,7 @@ pub fn parse_obj(text: &str) -> Result<Mesh, String> {
 fn face_normal(a: [f32; 3], b: [f32; 3], c: [f32; 3]) -> [f32; 3] {
     let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
     let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
-    let n = [
-        u[1] * v[2] - u[2] * v[1],
-        u[2] * v[0] - u[0] * v[2],
-        u[0] * v[1] - u[1] * v[0],
-    ];
+    let n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
     let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt().max(1e-12);
     [n[0] / len, n[1] / len, n[2] / len]
 }

@@ -28,18 +28,10 @@ impl AxisStats {
         self.n += 1;
     }
     fn rmse(&self) -> [f64; 3] {
-        if self.n == 0 {
-            [f64::NAN; 3]
-        } else {
-            (self.sum_sq / self.n as f64).to_array().map(f64::sqrt)
-        }
+        if self.n == 0 { [f64::NAN; 3] } else { (self.sum_sq / self.n as f64).to_array().map(f64::sqrt) }
     }
     fn max(&self) -> [f64; 3] {
-        if self.n == 0 {
-            [f64::NAN; 3]
-        } else {
-            self.max_abs.to_array()
-        }
+        if self.n == 0 { [f64::NAN; 3] } else { self.max_abs.to_array() }
     }
 }
 
@@ -69,10 +61,7 @@ struct Settling {
 
 impl Settling {
     fn new(band: DVec3) -> Self {
-        Self {
-            band,
-            last_outside: [None; 3],
-        }
+        Self { band, last_outside: [None; 3] }
     }
     #[inline]
     fn push(&mut self, t: f64, e: DVec3) {
@@ -127,11 +116,7 @@ pub struct MetricsAccumulator {
 
 impl MetricsAccumulator {
     /// An empty accumulator for a run of `scenario` flown by `controller`.
-    pub fn new(
-        scenario: &Scenario,
-        controller: ControllerKind,
-        observers: Vec<ObserverReport>,
-    ) -> Self {
+    pub fn new(scenario: &Scenario, controller: ControllerKind, observers: Vec<ObserverReport>) -> Self {
         let band = peak_bound(&scenario.disturbance.force) * scenario.metrics.settle_fraction;
         Self {
             controller,
@@ -163,13 +148,10 @@ impl MetricsAccumulator {
     #[inline]
     pub fn push(&mut self, r: &StepRecord) {
         let after = r.t >= self.transient - 1e-12;
-        self.position
-            .push(r.state.position - r.reference.position, after);
+        self.position.push(r.state.position - r.reference.position, after);
         let mut e_att = r.state.attitude - r.control.attitude_desired;
-        e_att.z = (e_att.z + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
-            - std::f64::consts::PI;
-        self.attitude
-            .push(e_att * (180.0 / std::f64::consts::PI), after);
+        e_att.z = (e_att.z + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        self.attitude.push(e_att * (180.0 / std::f64::consts::PI), after);
         if let Some(est) = &r.control.position_estimate {
             let raw = r.force_disturbance - est.disturbance;
             let compensated = r.force_disturbance - est.compensated_disturbance;
@@ -179,14 +161,10 @@ impl MetricsAccumulator {
             self.settle_compensated.push(r.t, compensated);
         }
         if let Some(est) = &r.control.attitude_estimate {
-            self.attitude_disturbance
-                .push(r.attitude_disturbance - est.disturbance, after);
-            self.attitude_disturbance_kinematic
-                .push(r.attitude_disturbance_kinematic - est.disturbance, after);
-            self.attitude_disturbance_compensated_kinematic.push(
-                r.attitude_disturbance_kinematic - est.compensated_disturbance,
-                after,
-            );
+            self.attitude_disturbance.push(r.attitude_disturbance - est.disturbance, after);
+            self.attitude_disturbance_kinematic.push(r.attitude_disturbance_kinematic - est.disturbance, after);
+            self.attitude_disturbance_compensated_kinematic
+                .push(r.attitude_disturbance_kinematic - est.compensated_disturbance, after);
         }
         self.thrust_min = self.thrust_min.min(r.applied[0]);
         self.thrust_max = self.thrust_max.max(r.applied[0]);
@@ -210,26 +188,14 @@ impl MetricsAccumulator {
     }
 
     /// The metrics after `steps` steps of `dt`, with the run's wall time and divergence.
-    pub fn finish(
-        &self,
-        steps: usize,
-        dt: f64,
-        wall_time_s: f64,
-        divergence: Option<Divergence>,
-    ) -> Metrics {
+    pub fn finish(&self, steps: usize, dt: f64, wall_time_s: f64, divergence: Option<Divergence>) -> Metrics {
         let duration = steps as f64 * dt;
-        let per_second =
-            |tv: [f64; 4], span: f64| tv.map(|v| if span > 0.0 { v / span } else { f64::NAN });
+        let per_second = |tv: [f64; 4], span: f64| tv.map(|v| if span > 0.0 { v / span } else { f64::NAN });
         let observed = |w: &Windowed, f: fn(&AxisStats) -> [f64; 3], after: bool| {
-            self.has_observer
-                .then(|| f(if after { &w.after } else { &w.all }))
+            self.has_observer.then(|| f(if after { &w.after } else { &w.all }))
         };
         let frac = |n: usize| {
-            if steps > 0 {
-                n as f64 / steps as f64
-            } else {
-                0.0
-            }
+            if steps > 0 { n as f64 / steps as f64 } else { 0.0 }
         };
         Metrics {
             controller: self.controller.name().to_string(),
@@ -246,26 +212,10 @@ impl MetricsAccumulator {
             attitude_max_error_deg: self.attitude.all.max(),
             attitude_max_error_after_transient_deg: self.attitude.after.max(),
             force_disturbance_estimation_rmse_n: observed(&self.force_raw, AxisStats::rmse, false),
-            force_disturbance_estimation_rmse_after_transient_n: observed(
-                &self.force_raw,
-                AxisStats::rmse,
-                true,
-            ),
-            force_disturbance_estimation_max_error_n: observed(
-                &self.force_raw,
-                AxisStats::max,
-                false,
-            ),
-            force_disturbance_estimation_max_error_after_transient_n: observed(
-                &self.force_raw,
-                AxisStats::max,
-                true,
-            ),
-            compensated_force_disturbance_estimation_rmse_n: observed(
-                &self.force_compensated,
-                AxisStats::rmse,
-                false,
-            ),
+            force_disturbance_estimation_rmse_after_transient_n: observed(&self.force_raw, AxisStats::rmse, true),
+            force_disturbance_estimation_max_error_n: observed(&self.force_raw, AxisStats::max, false),
+            force_disturbance_estimation_max_error_after_transient_n: observed(&self.force_raw, AxisStats::max, true),
+            compensated_force_disturbance_estimation_rmse_n: observed(&self.force_compensated, AxisStats::rmse, false),
             compensated_force_disturbance_estimation_rmse_after_transient_n: observed(
                 &self.force_compensated,
                 AxisStats::rmse,
@@ -276,11 +226,7 @@ impl MetricsAccumulator {
                 AxisStats::max,
                 false,
             ),
-            attitude_disturbance_estimation_rmse_rad_s2: observed(
-                &self.attitude_disturbance,
-                AxisStats::rmse,
-                false,
-            ),
+            attitude_disturbance_estimation_rmse_rad_s2: observed(&self.attitude_disturbance, AxisStats::rmse, false),
             attitude_disturbance_estimation_max_error_rad_s2: observed(
                 &self.attitude_disturbance,
                 AxisStats::max,
@@ -301,9 +247,7 @@ impl MetricsAccumulator {
                 AxisStats::rmse,
                 false,
             ),
-            force_disturbance_settling_time_s: self
-                .has_observer
-                .then(|| self.settle_raw.times(duration, dt)),
+            force_disturbance_settling_time_s: self.has_observer.then(|| self.settle_raw.times(duration, dt)),
             compensated_force_disturbance_settling_time_s: self
                 .has_observer
                 .then(|| self.settle_compensated.times(duration, dt)),
@@ -333,10 +277,7 @@ pub fn peak_bound(d: &DisturbanceParams) -> DVec3 {
     for s in &d.sinusoids {
         bound += s.amplitude.abs();
     }
-    let gust = d
-        .gusts
-        .iter()
-        .fold(DVec3::ZERO, |m, g| m.max(g.value.abs()));
+    let gust = d.gusts.iter().fold(DVec3::ZERO, |m, g| m.max(g.value.abs()));
     bound + gust
 }
 
@@ -415,56 +356,24 @@ fn maybe<const N: usize>(v: Option<[f64; N]>) -> Vec<Option<f64>> {
 impl Metrics {
     /// The main metrics as table rows, per axis (x, y, z / φ, θ, ψ) or per input (u1..u4).
     pub fn rows(&self) -> Vec<Row> {
-        let row = |label, unit, values| Row {
-            label,
-            unit,
-            values,
-        };
+        let row = |label, unit, values| Row { label, unit, values };
         let settle = |v: Option<[Option<f64>; 3]>| v.map_or(vec![None; 3], |a| a.to_vec());
         vec![
             row("position RMSE", "m", some(self.position_rmse_m)),
-            row(
-                "position RMSE after transient",
-                "m",
-                some(self.position_rmse_after_transient_m),
-            ),
+            row("position RMSE after transient", "m", some(self.position_rmse_after_transient_m)),
             row("position max error", "m", some(self.position_max_error_m)),
-            row(
-                "position max error after transient",
-                "m",
-                some(self.position_max_error_after_transient_m),
-            ),
+            row("position max error after transient", "m", some(self.position_max_error_after_transient_m)),
             row("attitude RMSE", "deg", some(self.attitude_rmse_deg)),
-            row(
-                "attitude RMSE after transient",
-                "deg",
-                some(self.attitude_rmse_after_transient_deg),
-            ),
-            row(
-                "attitude max error",
-                "deg",
-                some(self.attitude_max_error_deg),
-            ),
-            row(
-                "force dist. est. RMSE (d̂)",
-                "N",
-                maybe(self.force_disturbance_estimation_rmse_n),
-            ),
-            row(
-                "force dist. est. max error (d̂)",
-                "N",
-                maybe(self.force_disturbance_estimation_max_error_n),
-            ),
+            row("attitude RMSE after transient", "deg", some(self.attitude_rmse_after_transient_deg)),
+            row("attitude max error", "deg", some(self.attitude_max_error_deg)),
+            row("force dist. est. RMSE (d̂)", "N", maybe(self.force_disturbance_estimation_rmse_n)),
+            row("force dist. est. max error (d̂)", "N", maybe(self.force_disturbance_estimation_max_error_n)),
             row(
                 "force dist. est. RMSE (d̂ + k m e_o)",
                 "N",
                 maybe(self.compensated_force_disturbance_estimation_rmse_n),
             ),
-            row(
-                "force dist. est. settling (d̂)",
-                "s",
-                settle(self.force_disturbance_settling_time_s),
-            ),
+            row("force dist. est. settling (d̂)", "s", settle(self.force_disturbance_settling_time_s)),
             row(
                 "att. dist. est. RMSE (eq. 46 truth)",
                 "rad/s²",
@@ -480,31 +389,15 @@ impl Metrics {
                 "rad/s²",
                 maybe(self.attitude_disturbance_estimation_kinematic_rmse_rad_s2),
             ),
-            row(
-                "peak gyroscopic torque",
-                "N·m",
-                some(self.peak_gyroscopic_torque_nm),
-            ),
-            row(
-                "control total variation",
-                "/s",
-                some(self.control_total_variation_per_s),
-            ),
+            row("peak gyroscopic torque", "N·m", some(self.peak_gyroscopic_torque_nm)),
+            row("control total variation", "/s", some(self.control_total_variation_per_s)),
             row(
                 "control total variation after transient",
                 "/s",
                 some(self.control_total_variation_after_transient_per_s),
             ),
-            row(
-                "thrust min / max",
-                "N",
-                vec![Some(self.thrust_min_n), Some(self.thrust_max_n)],
-            ),
-            row(
-                "unrealisable rotor commands",
-                "fraction",
-                vec![Some(self.rotor_command_unrealisable_fraction)],
-            ),
+            row("thrust min / max", "N", vec![Some(self.thrust_min_n), Some(self.thrust_max_n)]),
+            row("unrealisable rotor commands", "fraction", vec![Some(self.rotor_command_unrealisable_fraction)]),
         ]
     }
 
@@ -519,29 +412,17 @@ impl Metrics {
         } else if self.observer_stable {
             "observers stable (Routh–Hurwitz)".to_string()
         } else {
-            self.observers
-                .iter()
-                .filter_map(|o| o.violation())
-                .collect::<Vec<_>>()
-                .join("; ")
+            self.observers.iter().filter_map(|o| o.violation()).collect::<Vec<_>>().join("; ")
         };
         format!("{}: {run}; {observers}", self.controller)
     }
 
     /// The metrics as a Markdown table, for recordings and reports.
     pub fn markdown(&self) -> String {
-        let mut out = format!(
-            "**{}**\n\n| metric | unit | values |\n|---|---|---|\n",
-            self.status_line()
-        );
+        let mut out = format!("**{}**\n\n| metric | unit | values |\n|---|---|---|\n", self.status_line());
         for r in self.rows() {
             let values: Vec<String> = r.values.iter().map(|v| format_value(*v)).collect();
-            out.push_str(&format!(
-                "| {} | {} | {} |\n",
-                r.label,
-                r.unit,
-                values.join(" · ")
-            ));
+            out.push_str(&format!("| {} | {} | {} |\n", r.label, r.unit, values.join(" · ")));
         }
         out
     }

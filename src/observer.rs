@@ -39,11 +39,7 @@ impl EsoGains {
     /// Gains from the bandwidth rule (Section 3.4): β1 = 3ω0, β2 = 3ω0², β3 = ω0³ / g, which puts all three
     /// error poles at −ω0 for a channel whose disturbance enters with gain g.
     pub fn from_bandwidth(omega0: f64, disturbance_gain: f64) -> Self {
-        Self {
-            beta1: 3.0 * omega0,
-            beta2: 3.0 * omega0 * omega0,
-            beta3: omega0.powi(3) / disturbance_gain,
-        }
+        Self { beta1: 3.0 * omega0, beta2: 3.0 * omega0 * omega0, beta3: omega0.powi(3) / disturbance_gain }
     }
 }
 
@@ -117,11 +113,7 @@ impl Cubic {
             RouthHurwitz::new(format!("{} > 0", names.a2), self.a2, 0.0),
             RouthHurwitz::new(format!("{} > 0", names.a1), self.a1, 0.0),
             RouthHurwitz::new(format!("{} > 0", names.a0), self.a0, 0.0),
-            RouthHurwitz::new(
-                format!("{}·{} > {}", names.a2, names.a1, names.a0),
-                self.a2 * self.a1,
-                self.a0,
-            ),
+            RouthHurwitz::new(format!("{}·{} > {}", names.a2, names.a1, names.a0), self.a2 * self.a1, self.a0),
         ]
     }
 }
@@ -146,12 +138,7 @@ pub struct RouthHurwitz {
 
 impl RouthHurwitz {
     fn new(condition: String, lhs: f64, rhs: f64) -> Self {
-        Self {
-            condition,
-            lhs,
-            rhs,
-            holds: lhs > rhs,
-        }
+        Self { condition, lhs, rhs, holds: lhs > rhs }
     }
 }
 
@@ -227,14 +214,7 @@ pub struct EsoLoop {
 impl EsoLoop {
     /// A loop of three channels with per-axis gains, disturbance gain `g`, control period `h`, started at
     /// the measured value and rate with a zero disturbance estimate.
-    pub fn new(
-        gains: [EsoGains; 3],
-        g: f64,
-        h: f64,
-        method: Discretization,
-        y0: DVec3,
-        rate0: DVec3,
-    ) -> Self {
+    pub fn new(gains: [EsoGains; 3], g: f64, h: f64, method: Discretization, y0: DVec3, rate0: DVec3) -> Self {
         let (f02, g0) = match method {
             Discretization::Exact => (0.5 * h * h, 0.5 * h * h),
             Discretization::Euler => (0.0, 0.0),
@@ -276,8 +256,7 @@ impl EsoLoop {
     #[inline]
     pub fn update(&mut self, y: DVec3, a: DVec3) {
         let e = y - self.value;
-        let value =
-            self.value + self.f01 * self.rate + self.f02 * self.accel + self.g0 * a + self.l[0] * e;
+        let value = self.value + self.f01 * self.rate + self.f02 * self.accel + self.g0 * a + self.l[0] * e;
         let rate = self.rate + self.f12 * self.accel + self.g1 * a + self.l[1] * e;
         let accel = self.accel + self.l[2] * e;
         self.value = value;
@@ -288,26 +267,14 @@ impl EsoLoop {
 
 /// The continuous error polynomial of a channel with gains `gains` and disturbance gain `g`.
 pub fn error_polynomial(gains: &EsoGains, g: f64) -> Cubic {
-    Cubic {
-        a2: gains.beta1,
-        a1: gains.beta2,
-        a0: g * gains.beta3,
-    }
+    Cubic { a2: gains.beta1, a1: gains.beta2, a0: g * gains.beta3 }
 }
 
 /// The chain-of-integrators model matrix F of the discrete observer.
 fn model_matrix(h: f64, method: Discretization) -> DMat3 {
-    let f02 = if method == Discretization::Exact {
-        0.5 * h * h
-    } else {
-        0.0
-    };
+    let f02 = if method == Discretization::Exact { 0.5 * h * h } else { 0.0 };
     // glam is column-major: columns are listed here.
-    DMat3::from_cols(
-        DVec3::new(1.0, 0.0, 0.0),
-        DVec3::new(h, 1.0, 0.0),
-        DVec3::new(f02, h, 1.0),
-    )
+    DMat3::from_cols(DVec3::new(1.0, 0.0, 0.0), DVec3::new(h, 1.0, 0.0), DVec3::new(f02, h, 1.0))
 }
 
 /// Innovation gain L of the discrete observer (value, rate and acceleration-unit disturbance rows).
@@ -342,19 +309,13 @@ pub fn discrete_polynomial(cubic: &Cubic, h: f64) -> [f64; 3] {
 /// Spectral radius of the discrete error dynamics F − L C of one channel.
 pub fn discrete_spectral_radius(gains: &EsoGains, g: f64, h: f64, method: Discretization) -> f64 {
     match method {
-        Discretization::Exact => error_polynomial(gains, g)
-            .roots()
-            .iter()
-            .map(|l| (l * h).exp().norm())
-            .fold(0.0, f64::max),
+        Discretization::Exact => {
+            error_polynomial(gains, g).roots().iter().map(|l| (l * h).exp().norm()).fold(0.0, f64::max)
+        }
         Discretization::Euler => {
             // F − L C for F = I + h A0 has characteristic polynomial (z − 1)³ + hβ1 (z − 1)² + h²β2 (z − 1)
             // + h³ g β3, i.e. z = 1 + h λ for the continuous poles λ.
-            error_polynomial(gains, g)
-                .roots()
-                .iter()
-                .map(|l| (l * h + 1.0).norm())
-                .fold(0.0, f64::max)
+            error_polynomial(gains, g).roots().iter().map(|l| (l * h + 1.0).norm()).fold(0.0, f64::max)
         }
     }
 }
@@ -364,4 +325,13 @@ pub fn discrete_error_matrix(gains: &EsoGains, g: f64, h: f64, method: Discretiz
     let l = discrete_gain(gains, g, h, method);
     let lc = DMat3::from_cols(DVec3::new(l[0], l[1], l[2]), DVec3::ZERO, DVec3::ZERO);
     model_matrix(h, method) - lc
+}
+
+/// The linear prediction of the disturbance-estimation error at angular frequency `omega` (rad/s):
+/// (d − d̂ − (k/g) e_o)/d = s (s² + β1 s + β2 − k) / (s³ + β1 s² + β2 s + g β3) at s = jω, for an observer fed
+/// the applied control. k = 0 gives the raw estimate d̂; k = β2 the paper's compensated d̂ + k m e_o.
+pub fn estimation_error_response(gains: &EsoGains, g: f64, k: f64, omega: f64) -> Complex64 {
+    let s = Complex64::new(0.0, omega);
+    let numerator = s * (s * s + s * gains.beta1 + (gains.beta2 - k));
+    numerator / error_polynomial(gains, g).eval(s)
 }

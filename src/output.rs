@@ -20,13 +20,8 @@ impl AtomicFile {
     /// Creates the temporary file for `target`.
     pub fn create(target: &Path) -> Result<Self> {
         let temp = partial_path(target);
-        let file = std::fs::File::create(&temp)
-            .with_context(|| format!("cannot write {}", target.display()))?;
-        Ok(Self {
-            target: target.to_path_buf(),
-            temp,
-            file: Some(std::io::BufWriter::new(file)),
-        })
+        let file = std::fs::File::create(&temp).with_context(|| format!("cannot write {}", target.display()))?;
+        Ok(Self { target: target.to_path_buf(), temp, file: Some(std::io::BufWriter::new(file)) })
     }
 
     /// The path the file will have.
@@ -41,9 +36,8 @@ impl AtomicFile {
             .and_then(|()| file.flush())
             .with_context(|| format!("cannot write {}", self.target.display()))?;
         drop(file);
-        std::fs::rename(&self.temp, &self.target).with_context(|| {
-            format!("cannot move the finished file to {}", self.target.display())
-        })?;
+        std::fs::rename(&self.temp, &self.target)
+            .with_context(|| format!("cannot move the finished file to {}", self.target.display()))?;
         Ok(self.target.clone())
     }
 }

@@ -9,14 +9,15 @@
 
 use std::path::{Path, PathBuf};
 
+use std::f64::consts::{PI, TAU};
+
 use glam::{DQuat, DVec3, EulerRot};
 use rerun::blueprint::{
-    Blueprint, Horizontal, Spatial3DView, Tabs, TextDocumentView, TimePanel, TimeSeriesView,
-    Vertical,
+    Blueprint, Horizontal, Spatial3DView, Tabs, TextDocumentView, TimePanel, TimeSeriesView, Vertical,
 };
 use rerun::{
-    Arrows3D, LineStrips3D, Mesh3D, RecordingStream, RecordingStreamBuilder, Scalars, SeriesLines,
-    TextDocument, TextLog, TimeColumn, Transform3D,
+    Arrows3D, LineStrips3D, Mesh3D, RecordingStream, RecordingStreamBuilder, Scalars, SeriesLines, TextDocument,
+    TextLog, TimeColumn, Transform3D,
 };
 
 use crate::metrics::Metrics;
@@ -43,8 +44,8 @@ pub mod paths {
     pub const TORQUE: &str = "control/torque";
     pub const ROTOR_SPEED: &str = "rotors/speed";
     pub const GYROSCOPIC_TORQUE: &str = "gyroscopic/torque";
-    pub const POSITION_SURFACE: &str = "sliding/position";
-    pub const ATTITUDE_SURFACE: &str = "sliding/attitude";
+    /// (s_x, s_y, s_z) in m/s, then (s_φ, s_θ, s_ψ) in rad/s.
+    pub const SLIDING_SURFACES: &str = "sliding/surfaces";
     pub const EVENTS: &str = "events";
     pub const METRICS: &str = "metrics";
     pub const WORLD_REFERENCE: &str = "world/reference";
@@ -56,8 +57,9 @@ pub mod paths {
     pub const SCENARIO: &str = "scenario";
 }
 
-/// Steps between two samples of the 3D pose and force arrow (the time series keep every step).
-pub const WORLD_DECIMATION: usize = 10;
+/// Sampling period (s) of the smooth series (states, references, true disturbances) and of the 3D pose and
+/// force arrow; everything that chatters or is compared with a truth is logged at every step.
+pub const SLOW_PERIOD: f64 = 0.01;
 /// Scale of the disturbance-force arrow (m per N).
 pub const FORCE_ARROW_SCALE: f64 = 1.0;
 /// Tracking error (m) at which the flown path is drawn fully red.
@@ -103,62 +105,37 @@ impl Recorder {
     /// several). Fails before anything is simulated when the location is not writable.
     pub fn create(target: &Path, scenario: &Scenario, labels: &[&str]) -> Result<Self> {
         let temp = partial_path(target);
-        std::fs::File::create(&temp).map_err(|e| RecordError::Output {
-            path: target.to_path_buf(),
-            message: e.to_string(),
-        })?;
+        std::fs::File::create(&temp)
+            .map_err(|e| RecordError::Output { path: target.to_path_buf(), message: e.to_string() })?;
         let prefixed = labels.len() > 1;
         let toml = scenario.to_toml();
         let rec = RecordingStreamBuilder::new("quadsim")
-            .recording_id(format!(
-                "quadsim-{}-{:016x}",
-                labels.join("-"),
-                fnv1a(toml.as_bytes())
-            ))
+            .recording_id(format!("quadsim-{}-{:016x}", labels.join("-"), fnv1a(toml.as_bytes())))
             .send_properties(true)
             .recording_name(format!("quadsim {}", labels.join(" vs ")))
             .recording_started(0i64)
             .enabled(true)
             .with_blueprint(blueprint(labels, prefixed))
             .save(&temp)
-            .map_err(|e| RecordError::Output {
-                path: target.to_path_buf(),
-                message: e.to_string(),
-            })?;
+            .map_err(|e| RecordError::Output { path: target.to_path_buf(), message: e.to_string() })?;
         rec.send_property(
             "quadsim",
             &rerun::AnyValues::default()
                 .with_component::<rerun::components::Text>("version", [env!("CARGO_PKG_VERSION")])
                 .with_component::<rerun::components::Text>("controllers", [labels.join(",")])
-                .with_component::<rerun::components::Text>(
-                    "description",
-                    [scenario.description.as_str()],
-                ),
+                .with_component::<rerun::components::Text>("description", [scenario.description.as_str()]),
         )
         .map_err(RecordError::rerun)?;
-        rec.log_static(
-            paths::SCENARIO,
-            &TextDocument::new(toml).with_media_type(rerun::MediaType::plain_text()),
-        )
-        .map_err(RecordError::rerun)?;
-        rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())
+        rec.log_static(paths::SCENARIO, &TextDocument::new(toml).with_media_type(rerun::MediaType::plain_text()))
             .map_err(RecordError::rerun)?;
+        rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP()).map_err(RecordError::rerun)?;
         log_reference(&rec, scenario)?;
-        Ok(Self {
-            rec,
-            temp,
-            target: target.to_path_buf(),
-            prefixed,
-        })
+        Ok(Self { rec, temp, target: target.to_path_buf(), prefixed })
     }
 
     /// Writes one run.
     pub fn log_run(&self, run: &RunLog) -> Result<()> {
-        let prefix = if self.prefixed {
-            format!("{}/", run.label)
-        } else {
-            String::new()
-        };
+        let prefix = if self.prefixed { format!("{}/", run.label) } else { String::new() };
         log_run(&self.rec, &prefix, run)
     }
 
@@ -167,43 +144,37 @@ impl Recorder {
         self.rec.flush_blocking().map_err(RecordError::rerun)?;
         self.rec.disconnect();
         drop(self.rec);
-        std::fs::rename(&self.temp, &self.target).map_err(|e| RecordError::Output {
-            path: self.target.clone(),
-            message: e.to_string(),
-        })?;
+        std::fs::rename(&self.temp, &self.target)
+            .map_err(|e| RecordError::Output { path: self.target.clone(), message: e.to_string() })?;
         Ok(self.target)
     }
 }
 
 /// The hidden name a file is written under before it is renamed to `target`.
 pub fn partial_path(target: &Path) -> PathBuf {
-    let name = target
-        .file_name()
-        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
+    let name = target.file_name().map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
     target.with_file_name(format!(".{name}.partial"))
 }
 
 fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
-        (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3)
-    })
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3))
 }
 
 const XYZ: [[u8; 3]; 3] = [[230, 70, 60], [70, 180, 70], [60, 110, 230]];
 const XYZ_LIGHT: [[u8; 3]; 3] = [[245, 160, 150], [160, 220, 160], [150, 180, 245]];
 const XYZ_DARK: [[u8; 3]; 3] = [[140, 30, 25], [30, 100, 30], [25, 50, 140]];
+const SURFACES: [[u8; 3]; 6] =
+    [[230, 70, 60], [70, 180, 70], [60, 110, 230], [140, 30, 25], [30, 100, 30], [25, 50, 140]];
+const ROTORS: [[u8; 3]; 4] = [[230, 70, 60], [70, 180, 70], [60, 110, 230], [200, 160, 40]];
 
 /// Logs the reference path, sampled at 100 Hz over the run.
 fn log_reference(rec: &RecordingStream, scenario: &Scenario) -> Result<()> {
     let n = (scenario.sim.duration * 100.0).ceil() as usize;
-    let points: Vec<[f32; 3]> = (0..=n)
-        .map(|i| f32x3(scenario.trajectory.reference(i as f64 * 0.01).position))
-        .collect();
+    let points: Vec<[f32; 3]> =
+        (0..=n).map(|i| f32x3(scenario.trajectory.reference(i as f64 * 0.01).position)).collect();
     rec.log_static(
         paths::WORLD_REFERENCE,
-        &LineStrips3D::new([points])
-            .with_colors([[120, 170, 255]])
-            .with_radii([0.008f32]),
+        &LineStrips3D::new([points]).with_colors([[120, 170, 255]]).with_radii([0.008f32]),
     )
     .map_err(RecordError::rerun)
 }
@@ -212,179 +183,103 @@ fn f32x3(v: DVec3) -> [f32; 3] {
     [v.x as f32, v.y as f32, v.z as f32]
 }
 
+/// Writes the time series of one run, named for the paper's figures.
+struct SeriesWriter<'a> {
+    rec: &'a RecordingStream,
+    prefix: &'a str,
+    label: String,
+    records: &'a [StepRecord],
+    slow: usize,
+}
+
+impl SeriesWriter<'_> {
+    /// Logs `f` of every step (or of every `slow`-th one) as N series with their names and colours.
+    fn series<const N: usize>(
+        &self,
+        path: &str,
+        names: [&str; N],
+        colors: [[u8; 3]; N],
+        slow: bool,
+        f: impl Fn(&StepRecord) -> [f64; N],
+    ) -> rerun::RecordingStreamResult<()> {
+        let entity = format!("{}{path}", self.prefix);
+        let every = if slow { self.slow } else { 1 };
+        let rows: Vec<&StepRecord> = self.records.iter().step_by(every).collect();
+        let flat: Vec<f64> = rows.iter().flat_map(|r| f(r)).collect();
+        self.rec.log_static(
+            entity.as_str(),
+            &SeriesLines::new().with_names(names.map(|n| format!("{}{n}", self.label))).with_colors(colors),
+        )?;
+        self.rec.send_columns(
+            entity.as_str(),
+            [TimeColumn::new_duration_secs("sim_time", rows.iter().map(|r| r.t))],
+            Scalars::new(flat).columns(std::iter::repeat_n(N, rows.len()))?,
+        )
+    }
+}
+
 fn log_run(rec: &RecordingStream, prefix: &str, run: &RunLog) -> Result<()> {
     let records = &run.trace.records;
-    let times: Vec<f64> = records.iter().map(|r| r.t).collect();
-    let time = || TimeColumn::new_duration_secs("sim_time", times.iter().copied());
-    let label = if prefix.is_empty() {
-        String::new()
-    } else {
-        format!("{} ", run.label)
+    let step = if records.len() > 1 { (records[1].t - records[0].t).max(1e-12) } else { 1.0 };
+    let w = SeriesWriter {
+        rec,
+        prefix,
+        label: if prefix.is_empty() { String::new() } else { format!("{} ", run.label) },
+        records,
+        slow: ((SLOW_PERIOD / step).round() as usize).max(1),
     };
-    let series3 =
-        |path: &str, names: [&str; 3], colors: [[u8; 3]; 3], f: &dyn Fn(&StepRecord) -> DVec3| {
-            let entity = format!("{prefix}{path}");
-            let flat: Vec<f64> = records.iter().flat_map(|r| f(r).to_array()).collect();
-            rec.log_static(
-                entity.as_str(),
-                &SeriesLines::new()
-                    .with_names(names.map(|n| format!("{label}{n}")))
-                    .with_colors(colors),
-            )?;
-            rec.send_columns(
-                entity.as_str(),
-                [time()],
-                Scalars::new(flat).columns(std::iter::repeat_n(3usize, records.len()))?,
-            )
-        };
     let deg = 180.0 / std::f64::consts::PI;
-    let xyz = ["x", "y", "z"];
-    let euler = ["φ", "θ", "ψ"];
+    let a = |v: DVec3| v.to_array();
+    let wrap = |e: DVec3| DVec3::new(e.x, e.y, (e.z + PI).rem_euclid(TAU) - PI);
+    let (xyz, euler) = (["x", "y", "z"], ["φ", "θ", "ψ"]);
     (|| -> rerun::RecordingStreamResult<()> {
-        series3(paths::POSITION_ACTUAL, xyz, XYZ, &|r| r.state.position)?;
-        series3(
-            paths::POSITION_DESIRED,
-            xyz.map(|a| {
-                if a == "x" {
-                    "x_d"
-                } else if a == "y" {
-                    "y_d"
-                } else {
-                    "z_d"
-                }
-            }),
-            XYZ_LIGHT,
-            &|r| r.reference.position,
-        )?;
-        series3(paths::POSITION_ERROR, xyz, XYZ, &|r| {
-            r.state.position - r.reference.position
+        use paths::*;
+        // Every step: what chatters or is measured against a truth.
+        w.series(POSITION_ERROR, xyz, XYZ, false, |r| a(r.state.position - r.reference.position))?;
+        w.series(ATTITUDE_ERROR, euler, XYZ, false, |r| a(wrap(r.state.attitude - r.control.attitude_desired) * deg))?;
+        w.series(THRUST, ["u1"], [[200, 120, 40]], false, |r| [r.control.u[0]])?;
+        w.series(TORQUE, ["u2", "u3", "u4"], XYZ, false, |r| [r.control.u[1], r.control.u[2], r.control.u[3]])?;
+        w.series(ROTOR_SPEED, ["ω1", "ω2", "ω3", "ω4"], ROTORS, false, |r| r.rotor_speed)?;
+        let names = ["s_x", "s_y", "s_z", "s_φ", "s_θ", "s_ψ"];
+        w.series(SLIDING_SURFACES, names, SURFACES, false, |r| {
+            let (p, q) = (r.control.position_surface, r.control.attitude_surface);
+            [p.x, p.y, p.z, q.x, q.y, q.z]
         })?;
-        series3(paths::ATTITUDE_ACTUAL, euler, XYZ, &|r| {
-            r.state.attitude * deg
-        })?;
-        series3(
-            paths::ATTITUDE_DESIRED,
-            ["φ_d", "θ_d", "ψ_d"],
-            XYZ_LIGHT,
-            &|r| r.control.attitude_desired * deg,
-        )?;
-        series3(paths::ATTITUDE_ERROR, euler, XYZ, &|r| {
-            let mut e = r.state.attitude - r.control.attitude_desired;
-            e.z = (e.z + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
-                - std::f64::consts::PI;
-            e * deg
-        })?;
-        series3(
-            paths::FORCE_TRUE,
-            ["d_fx", "d_fy", "d_fz"],
-            XYZ_LIGHT,
-            &|r| r.force_disturbance,
-        )?;
-        series3(
-            paths::ATTITUDE_DISTURBANCE_TRUE,
-            ["D_φ (eq. 46)", "D_θ (eq. 46)", "D_ψ (eq. 46)"],
-            XYZ_LIGHT,
-            &|r| r.attitude_disturbance,
-        )?;
-        series3(
-            paths::ATTITUDE_DISTURBANCE_KINEMATIC,
-            ["η̈_φ − u/I", "η̈_θ − u/I", "η̈_ψ − u/I"],
-            XYZ_DARK,
-            &|r| r.attitude_disturbance_kinematic,
-        )?;
-        if records
-            .first()
-            .is_some_and(|r| r.control.position_estimate.is_some())
-        {
-            let pos = |r: &StepRecord| r.control.position_estimate.unwrap_or_default();
-            series3(
-                paths::FORCE_ESTIMATED,
-                ["d̂x", "d̂y", "d̂z"],
-                XYZ,
-                &|r| pos(r).disturbance,
-            )?;
-            series3(
-                paths::FORCE_COMPENSATED,
-                ["d̂x + k m e_o", "d̂y + k m e_o", "d̂z + k m e_o"],
-                XYZ_DARK,
-                &|r| pos(r).compensated_disturbance,
-            )?;
-            series3(
-                paths::ESTIMATED_POSITION,
-                ["x̂", "ŷ", "ẑ"],
-                XYZ_DARK,
-                &|r| pos(r).value,
-            )?;
+        if records.first().is_some_and(|r| r.control.position_estimate.is_some()) {
+            let est = |r: &StepRecord| r.control.position_estimate.unwrap_or_default();
+            w.series(FORCE_ESTIMATED, ["d̂x", "d̂y", "d̂z"], XYZ, false, |r| a(est(r).disturbance))?;
+            let names = ["d̂x + k m e_o", "d̂y + k m e_o", "d̂z + k m e_o"];
+            w.series(FORCE_COMPENSATED, names, XYZ_DARK, false, |r| a(est(r).compensated_disturbance))?;
+            w.series(ESTIMATED_POSITION, ["x̂", "ŷ", "ẑ"], XYZ_DARK, true, |r| a(est(r).value))?;
         }
-        if records
-            .first()
-            .is_some_and(|r| r.control.attitude_estimate.is_some())
-        {
-            let att = |r: &StepRecord| r.control.attitude_estimate.unwrap_or_default();
-            series3(
-                paths::ATTITUDE_DISTURBANCE_ESTIMATED,
-                ["D̂_φ", "D̂_θ", "D̂_ψ"],
-                XYZ,
-                &|r| att(r).disturbance,
-            )?;
-            series3(
-                paths::ESTIMATED_ATTITUDE,
-                ["φ̂", "θ̂", "ψ̂"],
-                XYZ_DARK,
-                &|r| att(r).value * deg,
-            )?;
+        if records.first().is_some_and(|r| r.control.attitude_estimate.is_some()) {
+            let est = |r: &StepRecord| r.control.attitude_estimate.unwrap_or_default();
+            w.series(ATTITUDE_DISTURBANCE_ESTIMATED, ["D̂_φ", "D̂_θ", "D̂_ψ"], XYZ, false, |r| {
+                a(est(r).disturbance)
+            })?;
+            w.series(ESTIMATED_ATTITUDE, ["φ̂", "θ̂", "ψ̂"], XYZ_DARK, true, |r| a(est(r).value * deg))?;
         }
-        series3(paths::TORQUE, ["u2", "u3", "u4"], XYZ, &|r| {
-            DVec3::new(r.control.u[1], r.control.u[2], r.control.u[3])
-        })?;
-        series3(paths::GYROSCOPIC_TORQUE, ["x", "y", "z"], XYZ, &|r| {
-            r.gyroscopic_torque
-        })?;
-        series3(paths::POSITION_SURFACE, ["s_x", "s_y", "s_z"], XYZ, &|r| {
-            r.control.position_surface
-        })?;
-        series3(
-            paths::ATTITUDE_SURFACE,
-            ["s_φ", "s_θ", "s_ψ"],
-            XYZ,
-            &|r| r.control.attitude_surface,
-        )?;
+        // Every SLOW_PERIOD: smooth states and references.
+        w.series(POSITION_ACTUAL, xyz, XYZ, true, |r| a(r.state.position))?;
+        w.series(POSITION_DESIRED, ["x_d", "y_d", "z_d"], XYZ_LIGHT, true, |r| a(r.reference.position))?;
+        w.series(ATTITUDE_ACTUAL, euler, XYZ, true, |r| a(r.state.attitude * deg))?;
+        w.series(ATTITUDE_DESIRED, ["φ_d", "θ_d", "ψ_d"], XYZ_LIGHT, true, |r| a(r.control.attitude_desired * deg))?;
+        w.series(GYROSCOPIC_TORQUE, xyz, XYZ, true, |r| a(r.gyroscopic_torque))?;
+        w.series(FORCE_TRUE, ["d_fx", "d_fy", "d_fz"], XYZ_LIGHT, true, |r| a(r.force_disturbance))?;
+        let names = ["D_φ (eq. 46)", "D_θ (eq. 46)", "D_ψ (eq. 46)"];
+        w.series(ATTITUDE_DISTURBANCE_TRUE, names, XYZ_LIGHT, true, |r| a(r.attitude_disturbance))?;
+        let names = ["η̈_φ − u/I", "η̈_θ − u/I", "η̈_ψ − u/I"];
+        w.series(ATTITUDE_DISTURBANCE_KINEMATIC, names, XYZ_DARK, true, |r| a(r.attitude_disturbance_kinematic))?;
 
-        let thrust = format!("{prefix}{}", paths::THRUST);
+        log_world(rec, prefix, records, w.slow)?;
         rec.log_static(
-            thrust.as_str(),
-            &SeriesLines::new()
-                .with_names([format!("{label}u1")])
-                .with_colors([[200, 120, 40]]),
-        )?;
-        rec.send_columns(
-            thrust.as_str(),
-            [time()],
-            Scalars::new(records.iter().map(|r| r.control.u[0])).columns_of_unit_batches()?,
-        )?;
-        let rotors = format!("{prefix}{}", paths::ROTOR_SPEED);
-        rec.log_static(
-            rotors.as_str(),
-            &SeriesLines::new()
-                .with_names(["ω1", "ω2", "ω3", "ω4"].map(|n| format!("{label}{n}")))
-                .with_colors([[230, 70, 60], [70, 180, 70], [60, 110, 230], [200, 160, 40]]),
-        )?;
-        rec.send_columns(
-            rotors.as_str(),
-            [time()],
-            Scalars::new(records.iter().flat_map(|r| r.rotor_speed))
-                .columns(std::iter::repeat_n(4usize, records.len()))?,
-        )?;
-        log_world(rec, prefix, records)?;
-        rec.log_static(
-            format!("{prefix}{}", paths::METRICS).as_str(),
-            &TextDocument::new(run.metrics.markdown())
-                .with_media_type(rerun::MediaType::markdown()),
+            format!("{prefix}{}", METRICS).as_str(),
+            &TextDocument::new(run.metrics.markdown()).with_media_type(rerun::MediaType::markdown()),
         )?;
         if let Some(t) = run.metrics.divergence_time_s {
             let cause = run.metrics.divergence_cause.clone().unwrap_or_default();
             rec.send_columns(
-                format!("{prefix}{}", paths::EVENTS).as_str(),
+                format!("{prefix}{}", EVENTS).as_str(),
                 [TimeColumn::new_duration_secs("sim_time", [t])],
                 TextLog::new(format!("{} diverged at t = {t:.3} s: {cause}", run.label))
                     .with_level(rerun::components::TextLogLevel::ERROR)
@@ -396,11 +291,12 @@ fn log_run(rec: &RecordingStream, prefix: &str, run: &RunLog) -> Result<()> {
     .map_err(RecordError::rerun)
 }
 
-/// The 3D world of one run: mesh, pose, force arrow (every [`WORLD_DECIMATION`] steps) and the flown path.
+/// The 3D world of one run: mesh, pose and force arrow (every `every` steps) and the flown path.
 fn log_world(
     rec: &RecordingStream,
     prefix: &str,
     records: &[StepRecord],
+    every: usize,
 ) -> rerun::RecordingStreamResult<()> {
     let mesh = crate::mesh::quadrotor();
     let (mut positions, mut normals, mut colors) = (Vec::new(), Vec::new(), Vec::new());
@@ -409,9 +305,7 @@ fn log_world(
         normals.push(n);
         colors.push(c);
     }
-    let triangles: Vec<[u32; 3]> = (0..positions.len() as u32 / 3)
-        .map(|i| [3 * i, 3 * i + 1, 3 * i + 2])
-        .collect();
+    let triangles: Vec<[u32; 3]> = (0..positions.len() as u32 / 3).map(|i| [3 * i, 3 * i + 1, 3 * i + 2]).collect();
     rec.log_static(
         format!("{prefix}{}", paths::WORLD_BODY).as_str(),
         &Mesh3D::new(positions)
@@ -420,7 +314,7 @@ fn log_world(
             .with_triangle_indices(triangles),
     )?;
 
-    let sampled: Vec<&StepRecord> = records.iter().step_by(WORLD_DECIMATION).collect();
+    let sampled: Vec<&StepRecord> = records.iter().step_by(every).collect();
     let time = || TimeColumn::new_duration_secs("sim_time", sampled.iter().map(|r| r.t));
     rec.send_columns(
         format!("{prefix}{}", paths::WORLD_QUADROTOR).as_str(),
@@ -435,73 +329,51 @@ fn log_world(
             .columns_of_unit_batches()?,
     )?;
     let force = format!("{prefix}{}", paths::WORLD_FORCE);
-    rec.log_static(
-        force.as_str(),
-        &Arrows3D::update_fields().with_colors([[250, 200, 40]]),
-    )?;
+    rec.log_static(force.as_str(), &Arrows3D::update_fields().with_colors([[250, 200, 40]]))?;
     rec.send_columns(
         force.as_str(),
         [time()],
-        Arrows3D::from_vectors(
-            sampled
-                .iter()
-                .map(|r| f32x3(r.force_disturbance * FORCE_ARROW_SCALE)),
-        )
-        .with_origins(sampled.iter().map(|r| f32x3(r.state.position)))
-        .columns_of_unit_batches()?,
+        Arrows3D::from_vectors(sampled.iter().map(|r| f32x3(r.force_disturbance * FORCE_ARROW_SCALE)))
+            .with_origins(sampled.iter().map(|r| f32x3(r.state.position)))
+            .columns_of_unit_batches()?,
     )?;
 
     // The flown path, in segments coloured from green (on the reference) to red (≥ PATH_ERROR_SCALE).
-    const SEGMENT: usize = 50;
+    // Segments of SEGMENT samples; each ends where the next begins, so the path has no gaps.
+    const SEGMENT: usize = 10;
     let mut strips = Vec::new();
     let mut strip_colors = Vec::new();
-    for chunk in records.chunks(SEGMENT) {
+    for (i, chunk) in sampled.chunks(SEGMENT).enumerate() {
         let mut strip: Vec<[f32; 3]> = chunk.iter().map(|r| f32x3(r.state.position)).collect();
-        if let Some(next) = records.get(strips.len() * SEGMENT + chunk.len()) {
+        if let Some(next) = sampled.get((i + 1) * SEGMENT) {
             strip.push(f32x3(next.state.position));
         }
-        let error = chunk
-            .iter()
-            .map(|r| (r.state.position - r.reference.position).length())
-            .fold(0.0, f64::max);
+        let error = chunk.iter().map(|r| (r.state.position - r.reference.position).length()).fold(0.0, f64::max);
         strips.push(strip);
         strip_colors.push(error_color(error / PATH_ERROR_SCALE));
     }
     rec.log_static(
         format!("{prefix}{}", paths::WORLD_PATH).as_str(),
-        &LineStrips3D::new(strips)
-            .with_colors(strip_colors)
-            .with_radii([0.012f32]),
+        &LineStrips3D::new(strips).with_colors(strip_colors).with_radii([0.012f32]),
     )
 }
 
 /// Green → yellow → red for an error ratio in [0, 1].
 pub fn error_color(ratio: f64) -> [u8; 3] {
     let r = ratio.clamp(0.0, 1.0);
-    if r < 0.5 {
-        [(60.0 + 390.0 * r) as u8, 200, 60]
-    } else {
-        [250, (200.0 - 300.0 * (r - 0.5)) as u8, 50]
-    }
+    if r < 0.5 { [(60.0 + 390.0 * r) as u8, 200, 60] } else { [250, (200.0 - 300.0 * (r - 0.5)) as u8, 50] }
 }
 
 fn blueprint(labels: &[&str], prefixed: bool) -> Blueprint {
     let paths_of = |path: &str| -> Vec<String> {
-        if prefixed {
-            labels.iter().map(|l| format!("/{l}/{path}")).collect()
-        } else {
-            vec![format!("/{path}")]
-        }
+        if prefixed { labels.iter().map(|l| format!("/{l}/{path}")).collect() } else { vec![format!("/{path}")] }
     };
     let view = |name: &str, entities: &[&str]| -> rerun::blueprint::ContainerLike {
-        TimeSeriesView::new(name)
-            .with_contents(entities.iter().flat_map(|p| paths_of(p)))
-            .into()
+        TimeSeriesView::new(name).with_contents(entities.iter().flat_map(|p| paths_of(p))).into()
     };
-    let figure =
-        |name: &str,
-         views: Vec<rerun::blueprint::ContainerLike>|
-         -> rerun::blueprint::ContainerLike { Vertical::new(views).with_name(name).into() };
+    let figure = |name: &str, views: Vec<rerun::blueprint::ContainerLike>| -> rerun::blueprint::ContainerLike {
+        Vertical::new(views).with_name(name).into()
+    };
     let mut world = vec!["/world/**".to_string()];
     if prefixed {
         world.extend(labels.iter().map(|l| format!("/{l}/world/**")));
@@ -511,20 +383,14 @@ fn blueprint(labels: &[&str], prefixed: bool) -> Blueprint {
         figure(
             "Fig. 4 Position",
             vec![
-                view(
-                    "Position: actual and desired (m)",
-                    &[POSITION_ACTUAL, POSITION_DESIRED],
-                ),
+                view("Position: actual and desired (m)", &[POSITION_ACTUAL, POSITION_DESIRED]),
                 view("Position error (m)", &[POSITION_ERROR]),
             ],
         ),
         figure(
             "Fig. 5 Attitude",
             vec![
-                view(
-                    "Attitude: actual and desired (deg)",
-                    &[ATTITUDE_ACTUAL, ATTITUDE_DESIRED],
-                ),
+                view("Attitude: actual and desired (deg)", &[ATTITUDE_ACTUAL, ATTITUDE_DESIRED]),
                 view("Attitude error (deg)", &[ATTITUDE_ERROR]),
             ],
         ),
@@ -539,24 +405,14 @@ fn blueprint(labels: &[&str], prefixed: bool) -> Blueprint {
             "Fig. 7 Attitude disturbance",
             vec![view(
                 "Attitude disturbance: eq. 46 truth, kinematic truth and D̂ (rad/s²)",
-                &[
-                    ATTITUDE_DISTURBANCE_TRUE,
-                    ATTITUDE_DISTURBANCE_KINEMATIC,
-                    ATTITUDE_DISTURBANCE_ESTIMATED,
-                ],
+                &[ATTITUDE_DISTURBANCE_TRUE, ATTITUDE_DISTURBANCE_KINEMATIC, ATTITUDE_DISTURBANCE_ESTIMATED],
             )],
         ),
         figure(
             "Fig. 8 State estimation",
             vec![
-                view(
-                    "Position and its estimate (m)",
-                    &[POSITION_ACTUAL, ESTIMATED_POSITION],
-                ),
-                view(
-                    "Attitude and its estimate (deg)",
-                    &[ATTITUDE_ACTUAL, ESTIMATED_ATTITUDE],
-                ),
+                view("Position and its estimate (m)", &[POSITION_ACTUAL, ESTIMATED_POSITION]),
+                view("Attitude and its estimate (deg)", &[ATTITUDE_ACTUAL, ESTIMATED_ATTITUDE]),
             ],
         ),
         figure(
@@ -567,38 +423,21 @@ fn blueprint(labels: &[&str], prefixed: bool) -> Blueprint {
                 view("Rotor speeds (rad/s)", &[ROTOR_SPEED]),
             ],
         ),
-        figure(
-            "Fig. 10 Gyroscopic torques",
-            vec![view("−ω × (I ω) (N·m)", &[GYROSCOPIC_TORQUE])],
-        ),
+        figure("Fig. 10 Gyroscopic torques", vec![view("−ω × (I ω) (N·m)", &[GYROSCOPIC_TORQUE])]),
         figure(
             "Sliding surfaces",
-            vec![
-                view("Position surfaces s (m/s)", &[POSITION_SURFACE]),
-                view("Attitude surfaces s (rad/s)", &[ATTITUDE_SURFACE]),
-            ],
+            vec![view("Sliding surfaces: position (m/s) and attitude (rad/s)", &[SLIDING_SURFACES])],
         ),
         Horizontal::new(
-            std::iter::once(
-                TextDocumentView::new("Scenario")
-                    .with_origin(format!("/{SCENARIO}"))
-                    .into(),
-            )
-            .chain(
-                paths_of(METRICS)
-                    .into_iter()
-                    .map(|p| TextDocumentView::new("Metrics").with_origin(p).into()),
-            ),
+            std::iter::once(TextDocumentView::new("Scenario").with_origin(format!("/{SCENARIO}")).into())
+                .chain(paths_of(METRICS).into_iter().map(|p| TextDocumentView::new("Metrics").with_origin(p).into())),
         )
         .with_name("Scenario and metrics")
         .into(),
     ]);
     Blueprint::new(
         Horizontal::new([
-            Spatial3DView::new("Fig. 3 Trajectory")
-                .with_origin("/")
-                .with_contents(world)
-                .into(),
+            Spatial3DView::new("Fig. 3 Trajectory").with_origin("/").with_contents(world).into(),
             figures.into(),
         ])
         .with_column_shares([1.0, 1.4]),

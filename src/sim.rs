@@ -7,13 +7,16 @@ use std::time::Instant;
 use glam::DVec3;
 
 use crate::control::{Cascade, ControlOutput, Controller, ControllerKind};
-use crate::disturbance::Disturbance;
+use crate::disturbance::{Disturbance, DisturbanceSampler};
 use crate::metrics::{Metrics, MetricsAccumulator};
-use crate::model::dynamics::{euler_accelerations, gyroscopic_torque};
-use crate::model::{Mixer, Plant, PlantInput, State, rk4_from};
+use crate::model::dynamics::{EulerTrig, euler_accelerations, gyroscopic_torque, integrate_step};
+use crate::model::{Mixer, Plant, PlantInput, State};
 use crate::observer::ObserverReport;
 use crate::scenario::Scenario;
 use crate::trajectory::{Reference, TrajectoryParams};
+
+/// Steps between exact evaluations of the state's Euler-angle trigonometry.
+const TRIG_ANCHOR: usize = 64;
 
 /// Everything known about one integration step at its start time t_k.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -72,10 +75,7 @@ impl Trace {
     /// A trace keeping one step in `decimation` (1 keeps all).
     pub fn new(decimation: usize, capacity_steps: usize) -> Self {
         let decimation = decimation.max(1);
-        Self {
-            decimation,
-            records: Vec::with_capacity(capacity_steps / decimation + 1),
-        }
+        Self { decimation, records: Vec::with_capacity(capacity_steps / decimation + 1) }
     }
 }
 
@@ -120,8 +120,8 @@ pub struct Simulation {
     model_mixer: Mixer,
     model_inertia: DVec3,
     trajectory: TrajectoryParams,
-    force: Disturbance,
-    torque: Disturbance,
+    force: DisturbanceSampler,
+    torque: DisturbanceSampler,
     controller: Box<dyn Controller>,
     dt: f64,
     control_dt: f64,
@@ -133,6 +133,10 @@ pub struct Simulation {
     output: ControlOutput,
     actuation: Actuation,
     status: Status,
+    /// Trigonometry of `state.attitude`, carried from step to step by [`EulerTrig::near`] and recomputed
+    /// exactly every [`TRIG_ANCHOR`] steps.
+    trig: EulerTrig,
+    trig_angles: DVec3,
     metrics: MetricsAccumulator,
     wall_time: f64,
 }
@@ -171,8 +175,8 @@ impl Simulation {
             model_mixer: Mixer::new(&model),
             model_inertia: model.inertia,
             trajectory: scenario.trajectory,
-            force: Disturbance::new(&scenario.disturbance.force, sim.seed, 0),
-            torque: Disturbance::new(&scenario.disturbance.torque, sim.seed, 1),
+            force: DisturbanceSampler::new(Disturbance::new(&scenario.disturbance.force, sim.seed, 0), sim.dt),
+            torque: DisturbanceSampler::new(Disturbance::new(&scenario.disturbance.torque, sim.seed, 1), sim.dt),
             controller,
             dt: sim.dt,
             control_dt,
@@ -189,6 +193,8 @@ impl Simulation {
                 unrealisable: false,
             },
             status: Status::Running,
+            trig: EulerTrig::new(state.attitude),
+            trig_angles: state.attitude,
             metrics,
             wall_time: 0.0,
         }
@@ -240,8 +246,7 @@ impl Simulation {
             Status::Diverged(d) => Some(d.clone()),
             _ => None,
         };
-        self.metrics
-            .finish(self.step, self.dt, self.wall_time, divergence)
+        self.metrics.finish(self.step, self.dt, self.wall_time, divergence)
     }
 
     /// The reference at time `t`.
@@ -285,31 +290,32 @@ impl Simulation {
             return false;
         }
 
+        let trig = if self.step % TRIG_ANCHOR == 0 || self.trig_angles != self.state.attitude {
+            EulerTrig::new(self.state.attitude)
+        } else {
+            self.trig
+        };
         if self.step % self.control_every == 0 {
-            self.output = self.controller.command(t, &self.state, &reference);
+            self.output = self.controller.command(t, &self.state, &trig, &reference);
             self.actuation = self.actuate(self.output.u);
-            self.controller
-                .observe(self.control_dt, &self.state, self.actuation.believed);
+            self.controller.observe(self.control_dt, &self.state, self.actuation.believed);
             if let PlantInput::Wrench(_) = self.actuation.plant_input {
                 self.state.rotor_speed = self.actuation.speed;
             }
         }
 
         let input = self.actuation.plant_input;
-        let force = self.force.at(t);
-        let torque = self.torque.at(t);
-        let k1 = self.plant.derivative(&self.state, &input, force, torque);
-
+        let [force, force_mid, force_end] = self.force.stages(self.step);
+        let [torque, torque_mid, torque_end] = self.torque.stages(self.step);
         let x = &self.state;
+        let k1 = self.plant.derivative_with(x, &trig, &input, force, torque);
+
         let inertia = self.plant.params.inertia;
         let applied = self.plant.wrench(x, &input);
         let gyro = gyroscopic_torque(inertia, x.body_rate);
-        let eta_accel = euler_accelerations(x.attitude, x.body_rate, k1.body_rate);
-        let believed_torque = DVec3::new(
-            self.actuation.believed[1],
-            self.actuation.believed[2],
-            self.actuation.believed[3],
-        );
+        let eta_accel = euler_accelerations(&trig, x.body_rate, k1.body_rate);
+        let believed = &self.actuation.believed;
+        let believed_torque = DVec3::new(believed[1], believed[2], believed[3]);
         let record = StepRecord {
             step: self.step,
             t,
@@ -318,11 +324,7 @@ impl Simulation {
             reference,
             control: self.output,
             applied,
-            rotor_speed: if let PlantInput::RotorCommand(_) = input {
-                x.rotor_speed
-            } else {
-                self.actuation.speed
-            },
+            rotor_speed: if let PlantInput::RotorCommand(_) = input { x.rotor_speed } else { self.actuation.speed },
             unrealisable: self.actuation.unrealisable,
             force_disturbance: force,
             torque_disturbance: torque,
@@ -333,10 +335,11 @@ impl Simulation {
         self.metrics.push(&record);
         sink.record(&record);
 
-        let (plant, force_d, torque_d) = (&self.plant, &self.force, &self.torque);
-        self.state = rk4_from(t, self.dt, &self.state, &k1, |ts, xs| {
-            plant.derivative(xs, &input, force_d.at(ts), torque_d.at(ts))
-        });
+        let stages = [(force_mid, torque_mid), (force_end, torque_end)];
+        let next = integrate_step(&self.plant, x, &k1, &trig, &input, t, self.dt, stages);
+        self.trig = trig.near(x.attitude, next.attitude);
+        self.trig_angles = next.attitude;
+        self.state = next;
         self.step += 1;
         true
     }
@@ -349,17 +352,9 @@ impl Simulation {
         let unrealisable = wanted.iter().any(|s| !(0.0..=max_sq).contains(s));
         let lag = rotors.time_constant > 0.0;
         let upper = if rotors.limits { max_sq } else { f64::INFINITY };
-        let realised = if rotors.limits || lag {
-            wanted.map(|s| s.clamp(0.0, upper))
-        } else {
-            wanted
-        };
+        let realised = if rotors.limits || lag { self.model_mixer.desaturate(u, 0.0, upper) } else { wanted };
         let clamped = realised != wanted;
-        let believed = if clamped {
-            self.model_mixer.wrench(realised)
-        } else {
-            u
-        };
+        let believed = if clamped { self.model_mixer.wrench(realised) } else { u };
         let speed = realised.map(|s| s.max(0.0).sqrt());
         let plant_input = if lag {
             PlantInput::RotorCommand(speed)
@@ -368,12 +363,7 @@ impl Simulation {
         } else {
             PlantInput::Wrench(self.plant.mixer.wrench(realised))
         };
-        Actuation {
-            plant_input,
-            believed,
-            speed,
-            unrealisable,
-        }
+        Actuation { plant_input, believed, speed, unrealisable }
     }
 
     /// Why the state at t_k counts as diverged, if it does.

@@ -23,8 +23,7 @@ pub enum TrajectoryKind {
 
 impl TrajectoryKind {
     /// Every kind, in the order the user interface lists them.
-    pub const ALL: [TrajectoryKind; 4] =
-        [Self::Spiral, Self::Hover, Self::Circle, Self::Lemniscate];
+    pub const ALL: [TrajectoryKind; 4] = [Self::Spiral, Self::Hover, Self::Circle, Self::Lemniscate];
 
     /// The scenario-file spelling of the kind.
     pub fn name(self) -> &'static str {
@@ -113,11 +112,7 @@ impl TrajectoryParams {
         match self.kind {
             TrajectoryKind::Hover => (c, DVec3::ZERO, DVec3::ZERO),
             TrajectoryKind::Spiral | TrajectoryKind::Circle => {
-                let climb = if self.kind == TrajectoryKind::Spiral {
-                    self.climb_rate
-                } else {
-                    0.0
-                };
+                let climb = if self.kind == TrajectoryKind::Spiral { self.climb_rate } else { 0.0 };
                 let (s, co) = (w * t).sin_cos();
                 (
                     c + DVec3::new(r * co, r * s, climb * t),

@@ -26,12 +26,7 @@ pub fn bench(path: Option<&Path>, repeat: usize) -> Result<ExitCode> {
     };
     let repeat = repeat.max(1);
     let steps = scenario.sim.steps();
-    println!(
-        "quadsim bench: {} steps of {} s, controller {}",
-        steps,
-        scenario.sim.dt,
-        scenario.controller.kind.name()
-    );
+    println!("quadsim bench: {} steps of {} s, controller {}", steps, scenario.sim.dt, scenario.controller.kind.name());
 
     // 1. The whole run without outputs.
     Simulation::new(&scenario).run(&mut ());
@@ -54,10 +49,7 @@ pub fn bench(path: Option<&Path>, repeat: usize) -> Result<ExitCode> {
     );
 
     // 2. One controller update (command + observe) on its own.
-    let state = State {
-        position: DVec3::new(0.1, -0.2, 1.0),
-        ..State::default()
-    };
+    let state = State { position: DVec3::new(0.1, -0.2, 1.0), ..State::default() };
     let model = scenario.model_params();
     let mut controller = Cascade::new(&scenario.controller, &model, scenario.sim.dt, &state);
     let n = 200_000;
@@ -65,15 +57,13 @@ pub fn bench(path: Option<&Path>, repeat: usize) -> Result<ExitCode> {
     for i in 0..n {
         let t = i as f64 * scenario.sim.dt;
         let reference = scenario.trajectory.reference(t);
-        let out = controller.command(t, &state, &reference);
+        let trig = crate::model::dynamics::EulerTrig::new(state.attitude);
+        let out = controller.command(t, &state, &trig, &reference);
         controller.observe(scenario.sim.dt, &state, out.u);
         std::hint::black_box(&out);
     }
     let per_update = start.elapsed().as_secs_f64() / n as f64;
-    println!(
-        "controller update:          {:.0} ns (command + observe, reference included)",
-        per_update * 1e9
-    );
+    println!("controller update:          {:.0} ns (command + observe, reference included)", per_update * 1e9);
 
     // 3. The run with a full trace and the .rrd written.
     let dir = std::env::temp_dir().join(format!("quadsim-bench-{}", std::process::id()));
@@ -85,11 +75,7 @@ pub fn bench(path: Option<&Path>, repeat: usize) -> Result<ExitCode> {
     let metrics = sim.run(&mut trace);
     let traced = start.elapsed().as_secs_f64();
     let recorder = Recorder::create(&rrd, &scenario, &[scenario.controller.kind.name()])?;
-    recorder.log_run(&RunLog {
-        label: scenario.controller.kind.name(),
-        trace: &trace,
-        metrics: &metrics,
-    })?;
+    recorder.log_run(&RunLog { label: scenario.controller.kind.name(), trace: &trace, metrics: &metrics })?;
     recorder.finish()?;
     let total = start.elapsed().as_secs_f64();
     let size = std::fs::metadata(&rrd)?.len();

@@ -53,11 +53,7 @@ pub enum Command {
         #[command(flatten)]
         scenario: ScenarioArgs,
         /// Comma-separated controllers.
-        #[arg(
-            long,
-            value_delimiter = ',',
-            default_value = "smc-ieso,smc-eso,smc,pid,pid-eso"
-        )]
+        #[arg(long, value_delimiter = ',', default_value = "smc-ieso,smc-eso,smc,pid,pid-eso")]
         controllers: Vec<String>,
         /// Write one Rerun recording holding every run.
         #[arg(long, value_name = "PATH")]
@@ -95,25 +91,12 @@ pub fn main() -> ExitCode {
 
 fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
     match command {
-        Command::Run {
-            scenario,
-            controller,
-            rrd,
-            metrics,
-            csv,
-        } => run::run(
-            &scenario,
-            controller.as_deref(),
-            rrd.as_deref(),
-            metrics.as_deref(),
-            csv.as_deref(),
-        ),
-        Command::Compare {
-            scenario,
-            controllers,
-            rrd,
-            metrics,
-        } => run::compare(&scenario, &controllers, rrd.as_deref(), metrics.as_deref()),
+        Command::Run { scenario, controller, rrd, metrics, csv } => {
+            run::run(&scenario, controller.as_deref(), rrd.as_deref(), metrics.as_deref(), csv.as_deref())
+        }
+        Command::Compare { scenario, controllers, rrd, metrics } => {
+            run::compare(&scenario, &controllers, rrd.as_deref(), metrics.as_deref())
+        }
         Command::Bench { scenario, repeat } => bench::bench(scenario.as_deref(), repeat),
     }
 }

@@ -30,10 +30,7 @@ pub fn default_command() -> Result<ExitCode> {
 pub fn controller_kind(name: &str, flag: &str) -> Result<ControllerKind> {
     ControllerKind::from_name(name).ok_or_else(|| {
         let names: Vec<&str> = ControllerKind::ALL.iter().map(|k| k.name()).collect();
-        anyhow::anyhow!(
-            "{flag} {name}: unknown controller; expected one of {}",
-            names.join(", ")
-        )
+        anyhow::anyhow!("{flag} {name}: unknown controller; expected one of {}", names.join(", "))
     })
 }
 
@@ -51,19 +48,13 @@ pub fn load(args: &ScenarioArgs, controller: Option<&str>) -> Result<Scenario> {
 fn warn_unstable(sim: &Simulation) {
     for report in sim.observer_reports() {
         if let Some(violation) = report.violation() {
-            eprintln!(
-                "warning: {violation}; the run goes on so that you can see what instability does"
-            );
+            eprintln!("warning: {violation}; the run goes on so that you can see what instability does");
         }
     }
 }
 
 /// Runs `scenario` flown by `kind`, keeping a full trace when asked.
-pub fn simulate(
-    scenario: &Scenario,
-    kind: ControllerKind,
-    keep_trace: bool,
-) -> (Metrics, Option<Trace>) {
+pub fn simulate(scenario: &Scenario, kind: ControllerKind, keep_trace: bool) -> (Metrics, Option<Trace>) {
     let mut sim = Simulation::with_controller(scenario, kind);
     if keep_trace {
         let mut trace = Trace::new(1, sim.total_steps());
@@ -106,9 +97,7 @@ pub fn run(
     let scenario = load(args, controller)?;
     let kind = scenario.controller.kind;
     // Every output is opened before anything is simulated.
-    let recorder = rrd
-        .map(|p| Recorder::create(p, &scenario, &[kind.name()]))
-        .transpose()?;
+    let recorder = rrd.map(|p| Recorder::create(p, &scenario, &[kind.name()])).transpose()?;
     let metrics_file = metrics_path.map(AtomicFile::create).transpose()?;
     let csv_file = csv_path.map(AtomicFile::create).transpose()?;
 
@@ -117,11 +106,7 @@ pub fn run(
     drop(sim);
     let (metrics, trace) = simulate(&scenario, kind, recorder.is_some() || csv_file.is_some());
 
-    println!(
-        "quadsim run: {} — {}",
-        args.scenario.display(),
-        scenario.description
-    );
+    println!("quadsim run: {} — {}", args.scenario.display(), scenario.description);
     println!("{}", metrics.status_line());
     table::print_run(&metrics);
     if scenario.is_paper_experiment() {
@@ -129,11 +114,7 @@ pub fn run(
     }
 
     if let (Some(recorder), Some(trace)) = (recorder, &trace) {
-        recorder.log_run(&RunLog {
-            label: kind.name(),
-            trace,
-            metrics: &metrics,
-        })?;
+        recorder.log_run(&RunLog { label: kind.name(), trace, metrics: &metrics })?;
         let path = recorder.finish()?;
         println!("recording: {}", path.display());
     }
@@ -159,33 +140,23 @@ pub fn compare(
     rrd: Option<&Path>,
     metrics_path: Option<&Path>,
 ) -> Result<ExitCode> {
-    let kinds: Vec<ControllerKind> = controllers
-        .iter()
-        .map(|c| controller_kind(c.trim(), "--controllers"))
-        .collect::<Result<_>>()?;
+    let kinds: Vec<ControllerKind> =
+        controllers.iter().map(|c| controller_kind(c.trim(), "--controllers")).collect::<Result<_>>()?;
     if kinds.is_empty() {
         bail!("--controllers: give at least one controller");
     }
     let scenario = load(args, None)?;
     let labels: Vec<&str> = kinds.iter().map(|k| k.name()).collect();
-    let recorder = rrd
-        .map(|p| Recorder::create(p, &scenario, &labels))
-        .transpose()?;
+    let recorder = rrd.map(|p| Recorder::create(p, &scenario, &labels)).transpose()?;
     let metrics_file = metrics_path.map(AtomicFile::create).transpose()?;
     for &kind in &kinds {
         warn_unstable(&Simulation::with_controller(&scenario, kind));
     }
 
-    let runs: Vec<(Metrics, Option<Trace>)> = kinds
-        .par_iter()
-        .map(|&kind| simulate(&scenario, kind, recorder.is_some()))
-        .collect();
+    let runs: Vec<(Metrics, Option<Trace>)> =
+        kinds.par_iter().map(|&kind| simulate(&scenario, kind, recorder.is_some())).collect();
 
-    println!(
-        "quadsim compare: {} — {}",
-        args.scenario.display(),
-        scenario.description
-    );
+    println!("quadsim compare: {} — {}", args.scenario.display(), scenario.description);
     for (m, _) in &runs {
         println!("{}", m.status_line());
     }
@@ -195,20 +166,14 @@ pub fn compare(
     if let Some(recorder) = recorder {
         for (m, trace) in &runs {
             if let Some(trace) = trace {
-                recorder.log_run(&RunLog {
-                    label: &m.controller,
-                    trace,
-                    metrics: m,
-                })?;
+                recorder.log_run(&RunLog { label: &m.controller, trace, metrics: m })?;
             }
         }
         println!("recording: {}", recorder.finish()?.display());
     }
     if let Some(file) = metrics_file {
-        let object: serde_json::Map<String, serde_json::Value> = runs
-            .iter()
-            .map(|(m, _)| Ok((m.controller.clone(), serde_json::to_value(m)?)))
-            .collect::<Result<_>>()?;
+        let object: serde_json::Map<String, serde_json::Value> =
+            runs.iter().map(|(m, _)| Ok((m.controller.clone(), serde_json::to_value(m)?))).collect::<Result<_>>()?;
         let path = file.commit(serde_json::to_string_pretty(&object)?.as_bytes())?;
         println!("metrics: {}", path.display());
     }

@@ -19,11 +19,7 @@ pub fn print_run(m: &Metrics) {
         "metric", "unit", "x / φ / u1", "y / θ / u2", "z / ψ / u3", "u4"
     );
     for row in m.rows() {
-        let cells: Vec<String> = row
-            .values
-            .iter()
-            .map(|v| format!("{:>11}", format_value(*v)))
-            .collect();
+        let cells: Vec<String> = row.values.iter().map(|v| format!("{:>11}", format_value(*v))).collect();
         let cells = if row.values.len() == 2 {
             format!("{} {}", cells[0], cells[1]) + "   (min, max)"
         } else {
@@ -39,11 +35,7 @@ pub fn print_table4(m: &Metrics) {
     let none = [f64::NAN; 3];
     let rows: [(&str, [f64; 3], [f64; 3]); 6] = [
         ("Position RMSE (m)", t.position_rmse_m, m.position_rmse_m),
-        (
-            "Attitude RMSE (deg)",
-            t.attitude_rmse_deg,
-            m.attitude_rmse_deg,
-        ),
+        ("Attitude RMSE (deg)", t.attitude_rmse_deg, m.attitude_rmse_deg),
         (
             "Position dist. est. RMSE (N)",
             t.force_estimation_rmse_n,
@@ -57,37 +49,24 @@ pub fn print_table4(m: &Metrics) {
         (
             "Attitude dist. est. RMSE (rad/s²)",
             t.attitude_estimation_rmse_rad_s2,
-            m.attitude_disturbance_estimation_rmse_rad_s2
-                .unwrap_or(none),
+            m.attitude_disturbance_estimation_rmse_rad_s2.unwrap_or(none),
         ),
         (
             "Attitude dist. est. max error (rad/s²)",
             t.attitude_estimation_max_error_rad_s2,
-            m.attitude_disturbance_estimation_max_error_rad_s2
-                .unwrap_or(none),
+            m.attitude_disturbance_estimation_max_error_rad_s2.unwrap_or(none),
         ),
     ];
     println!();
-    println!(
-        "The paper's Table 4 (SMC-IESO, whole run) beside this run ({}):",
-        m.controller
-    );
-    println!(
-        "{:<40} {:>26}   {:>26}",
-        "indicator", "paper  x / y / z", "quadsim  x / y / z"
-    );
+    println!("The paper's Table 4 (SMC-IESO, whole run) beside this run ({}):", m.controller);
+    println!("{:<40} {:>26}   {:>26}", "indicator", "paper  x / y / z", "quadsim  x / y / z");
     for (label, paper, ours) in rows {
         let fmt = |v: [f64; 3]| {
-            v.iter()
-                .map(|x| format!("{:>8}", format_value(x.is_finite().then_some(*x))))
-                .collect::<Vec<_>>()
-                .join(" ")
+            v.iter().map(|x| format!("{:>8}", format_value(x.is_finite().then_some(*x)))).collect::<Vec<_>>().join(" ")
         };
         println!("{label:<40} {}   {}", fmt(paper), fmt(ours));
     }
-    println!(
-        "(attitude disturbance against the paper's truth, eq. 46; see the README for what differs and why)"
-    );
+    println!("(attitude disturbance against the paper's truth, eq. 46; see the README for what differs and why)");
 }
 
 /// One table for several runs: a row per metric and axis, a column per controller.
@@ -107,10 +86,7 @@ pub fn print_compare(runs: &[&Metrics]) {
             let name = format!("{} {} ({})", row.label, label, row.unit);
             print!("{name:<52}");
             for r in &rows {
-                print!(
-                    " {:>11}",
-                    format_value(r[i].values.get(axis).copied().flatten())
-                );
+                print!(" {:>11}", format_value(r[i].values.get(axis).copied().flatten()));
             }
             println!();
         }

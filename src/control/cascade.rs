@@ -9,15 +9,12 @@
 use glam::{DVec2, DVec3};
 
 use super::command_filter::CommandFilter;
-use super::params::{
-    ControllerKind, ControllerParams, LoopGains, ObserverFeed, PidLoopGains, XyObserverInput,
-};
+use super::params::{ControllerKind, ControllerParams, LoopGains, ObserverFeed, PidLoopGains, XyObserverInput};
 use super::{ControlOutput, Controller, Estimate};
 use crate::model::dynamics::EulerTrig;
 use crate::model::{State, VehicleParams};
 use crate::observer::{
-    Cubic, CubicNames, EsoGains, EsoLoop, ObserverReport, discrete_spectral_radius,
-    error_polynomial,
+    Cubic, CubicNames, EsoGains, EsoLoop, ObserverReport, discrete_spectral_radius, error_polynomial,
 };
 use crate::trajectory::Reference;
 
@@ -25,11 +22,7 @@ use crate::trajectory::Reference;
 #[inline]
 fn wrap_angle(a: f64) -> f64 {
     use std::f64::consts::{PI, TAU};
-    if (-PI..=PI).contains(&a) {
-        a
-    } else {
-        a - TAU * ((a + PI) / TAU).floor()
-    }
+    if (-PI..=PI).contains(&a) { a } else { a - TAU * ((a + PI) / TAU).floor() }
 }
 
 /// One loop's observer with the gain its law applies to the innovation.
@@ -72,6 +65,8 @@ pub struct Cascade {
     last_thrust_direction: DVec3,
     last_position_error: DVec3,
     last_attitude_error: DVec3,
+    last_command: [f64; 4],
+    last_tilt_limited: bool,
     // PID integrators.
     position_integral: DVec3,
     attitude_integral: DVec3,
@@ -80,12 +75,7 @@ pub struct Cascade {
 impl Cascade {
     /// A controller of `params.kind` that believes the vehicle is `model`, runs every `control_dt` seconds
     /// and starts its observers on the measured `initial` state.
-    pub fn new(
-        params: &ControllerParams,
-        model: &VehicleParams,
-        control_dt: f64,
-        initial: &State,
-    ) -> Self {
+    pub fn new(params: &ControllerParams, model: &VehicleParams, control_dt: f64, initial: &State) -> Self {
         let kind = params.kind;
         let compensation = kind == ControllerKind::SmcIeso;
         let mut reports = Vec::new();
@@ -94,54 +84,21 @@ impl Cascade {
         if kind.has_observer() {
             let trig = EulerTrig::new(initial.attitude);
             let loops = [
-                (
-                    "position",
-                    &params.position,
-                    1.0 / model.mass,
-                    model.mass,
-                    ["x", "y", "z"],
-                    "β3/m",
-                ),
-                (
-                    "attitude",
-                    &params.attitude,
-                    1.0,
-                    1.0,
-                    ["φ", "θ", "ψ"],
-                    "β3",
-                ),
+                ("position", &params.position, 1.0 / model.mass, model.mass, ["x", "y", "z"], "β3/m"),
+                ("attitude", &params.attitude, 1.0, 1.0, ["φ", "θ", "ψ"], "β3"),
             ];
             for (name, gains, g, unit_scale, axes, beta3_name) in loops {
                 let k = if compensation { gains.k } else { DVec3::ZERO };
                 let axis_gains = observer_gains(gains, g, k, params.observer_feed);
-                let report = report(
-                    name,
-                    &axis_gains,
-                    g,
-                    k,
-                    axes,
-                    beta3_name,
-                    params,
-                    control_dt,
-                );
+                let report = report(name, &axis_gains, g, k, axes, beta3_name, params, control_dt);
                 reports.push(report);
                 let (y0, rate0) = if name == "position" {
                     (initial.position, initial.velocity)
                 } else {
                     (initial.attitude, trig.euler_rates(initial.body_rate))
                 };
-                let eso = EsoLoop::new(
-                    axis_gains,
-                    g,
-                    control_dt,
-                    params.observer_discretization,
-                    y0,
-                    rate0,
-                );
-                let observed = ObservedLoop {
-                    eso,
-                    innovation_gain: k * unit_scale,
-                };
+                let eso = EsoLoop::new(axis_gains, g, control_dt, params.observer_discretization, y0, rate0);
+                let observed = ObservedLoop { eso, innovation_gain: k * unit_scale };
                 if name == "position" {
                     position_observer = Some(observed);
                 } else {
@@ -163,6 +120,8 @@ impl Cascade {
             last_thrust_direction: DVec3::Z,
             last_position_error: DVec3::ZERO,
             last_attitude_error: DVec3::ZERO,
+            last_command: [0.0; 4],
+            last_tilt_limited: false,
             position_integral: DVec3::ZERO,
             attitude_integral: DVec3::ZERO,
         }
@@ -171,14 +130,7 @@ impl Cascade {
     /// The feedback term of one loop and its sliding surface: c ė + k_s sw(s) for sliding mode,
     /// kp e + ki ∫e + kd ė for PID (surface zero).
     #[inline]
-    fn feedback(
-        &self,
-        smc: &LoopGains,
-        pid: &PidLoopGains,
-        e: DVec3,
-        de: DVec3,
-        integral: DVec3,
-    ) -> (DVec3, DVec3) {
+    fn feedback(&self, smc: &LoopGains, pid: &PidLoopGains, e: DVec3, de: DVec3, integral: DVec3) -> (DVec3, DVec3) {
         if self.kind.is_sliding_mode() {
             let s = smc.c * e + de;
             let (sw, phi) = (self.params.switching, self.params.boundary_layer);
@@ -195,18 +147,11 @@ impl Cascade {
 fn observer_gains(gains: &LoopGains, g: f64, k: DVec3, feed: ObserverFeed) -> [EsoGains; 3] {
     let base = match gains.omega0 {
         Some(w) => EsoGains::from_bandwidth(w, g),
-        None => EsoGains {
-            beta1: gains.beta[0],
-            beta2: gains.beta[1],
-            beta3: gains.beta[2],
-        },
+        None => EsoGains { beta1: gains.beta[0], beta2: gains.beta[1], beta3: gains.beta[2] },
     };
     std::array::from_fn(|axis| match feed {
         ObserverFeed::Applied => base,
-        ObserverFeed::PaperEq16 => EsoGains {
-            beta2: base.beta2 - k[axis],
-            ..base
-        },
+        ObserverFeed::PaperEq16 => EsoGains { beta2: base.beta2 - k[axis], ..base },
     })
 }
 
@@ -223,21 +168,15 @@ fn report(
     h: f64,
 ) -> ObserverReport {
     let eq16 = params.observer_feed == ObserverFeed::PaperEq16 && k != DVec3::ZERO;
-    let names = CubicNames {
-        a2: "β1".into(),
-        a1: if eq16 {
-            "(β2 − k)".into()
-        } else {
-            "β2".into()
-        },
-        a0: beta3_name.into(),
-    };
+    let names =
+        CubicNames {
+            a2: "β1".into(), a1: if eq16 { "(β2 − k)".into() } else { "β2".into() }, a0: beta3_name.into()
+        };
     let per_axis: Vec<ObserverReport> = (0..3)
         .map(|axis| {
             let polynomial: Cubic = error_polynomial(&gains[axis], g);
             let routh_hurwitz = polynomial.routh_hurwitz(&names);
-            let radius =
-                discrete_spectral_radius(&gains[axis], g, h, params.observer_discretization);
+            let radius = discrete_spectral_radius(&gains[axis], g, h, params.observer_discretization);
             let stable = routh_hurwitz.iter().all(|c| c.holds) && radius < 1.0;
             ObserverReport {
                 name: name.into(),
@@ -250,11 +189,7 @@ fn report(
             }
         })
         .collect();
-    per_axis
-        .iter()
-        .find(|r| !r.stable)
-        .unwrap_or(&per_axis[0])
-        .clone()
+    per_axis.iter().find(|r| !r.stable).unwrap_or(&per_axis[0]).clone()
 }
 
 impl Controller for Cascade {
@@ -262,33 +197,24 @@ impl Controller for Cascade {
         self.kind
     }
 
-    fn command(&mut self, _t: f64, x: &State, r: &Reference) -> ControlOutput {
+    fn command(&mut self, _t: f64, x: &State, trig: &EulerTrig, r: &Reference) -> ControlOutput {
         let m = self.model.mass;
         let g = self.model.gravity;
-        let trig = EulerTrig::new(x.attitude);
         let p = &self.params;
 
         // Position loop.
         let e = x.position - r.position;
         let de = x.velocity - r.velocity;
-        let position_estimate = self
-            .position_observer
-            .as_ref()
-            .map(|o| o.estimate(x.position));
+        let position_estimate = self.position_observer.as_ref().map(|o| o.estimate(x.position));
         let compensation = position_estimate.map_or(DVec3::ZERO, |est| est.compensated_disturbance);
-        let (feedback, position_surface) =
-            self.feedback(&p.position, &p.pid.position, e, de, self.position_integral);
+        let (feedback, position_surface) = self.feedback(&p.position, &p.pid.position, e, de, self.position_integral);
         let u_v = r.acceleration - feedback - compensation / m;
         let thrust_direction = trig.thrust_direction();
         let thrust = m * (g + u_v.z) / thrust_direction.z;
 
         // Attitude commands (eq. 38) at the measured yaw, limited to ±max_tilt.
         let (sy, cy) = (trig.sin_yaw, trig.cos_yaw);
-        let roll_arg = if thrust != 0.0 {
-            m * (u_v.x * sy - u_v.y * cy) / thrust
-        } else {
-            0.0
-        };
+        let roll_arg = if thrust != 0.0 { m * (u_v.x * sy - u_v.y * cy) / thrust } else { 0.0 };
         let roll_raw = roll_arg.clamp(-1.0, 1.0).asin();
         let pitch_raw = ((u_v.x * cy + u_v.y * sy) / (g + u_v.z)).atan();
         let roll = roll_raw.clamp(-self.max_tilt, self.max_tilt);
@@ -303,19 +229,10 @@ impl Controller for Cascade {
         let mut e_a = x.attitude - eta_d;
         e_a.z = wrap_angle(e_a.z);
         let de_a = trig.euler_rates(x.body_rate) - eta_rate_d;
-        let attitude_estimate = self
-            .attitude_observer
-            .as_ref()
-            .map(|o| o.estimate(x.attitude));
-        let compensation_a =
-            attitude_estimate.map_or(DVec3::ZERO, |est| est.compensated_disturbance);
-        let (feedback_a, attitude_surface) = self.feedback(
-            &p.attitude,
-            &p.pid.attitude,
-            e_a,
-            de_a,
-            self.attitude_integral,
-        );
+        let attitude_estimate = self.attitude_observer.as_ref().map(|o| o.estimate(x.attitude));
+        let compensation_a = attitude_estimate.map_or(DVec3::ZERO, |est| est.compensated_disturbance);
+        let (feedback_a, attitude_surface) =
+            self.feedback(&p.attitude, &p.pid.attitude, e_a, de_a, self.attitude_integral);
         let torque = self.model.inertia * (eta_accel_d - feedback_a - compensation_a);
 
         self.last_virtual_control = u_v;
@@ -323,6 +240,9 @@ impl Controller for Cascade {
         self.last_thrust_direction = thrust_direction;
         self.last_position_error = e;
         self.last_attitude_error = e_a;
+        let tilt_limited = roll != roll_raw || pitch != pitch_raw;
+        self.last_tilt_limited = tilt_limited;
+        self.last_command = [thrust, torque.x, torque.y, torque.z];
 
         ControlOutput {
             u: [thrust, torque.x, torque.y, torque.z],
@@ -334,14 +254,13 @@ impl Controller for Cascade {
             attitude_surface,
             position_estimate,
             attitude_estimate,
-            tilt_limited: roll != roll_raw || pitch != pitch_raw,
+            tilt_limited,
         }
     }
 
     fn observe(&mut self, h: f64, x: &State, applied: [f64; 4]) {
         if let Some(o) = &mut self.position_observer {
-            let mut a = self.last_thrust_direction * (applied[0] / self.model.mass)
-                - DVec3::Z * self.model.gravity;
+            let mut a = self.last_thrust_direction * (applied[0] / self.model.mass) - DVec3::Z * self.model.gravity;
             if self.params.xy_observer_input == XyObserverInput::Commanded {
                 a.x = self.last_virtual_control.x;
                 a.y = self.last_virtual_control.y;
@@ -353,9 +272,16 @@ impl Controller for Cascade {
             o.eso.update(x.attitude, a);
         }
         self.filter.advance(self.last_tilt_command);
+        // Conditional integration against wind-up: the integrators hold while the rotors cannot realise
+        // the command (attitude loop) or the tilt command is limited (position loop).
         if !self.kind.is_sliding_mode() {
-            self.position_integral += h * self.last_position_error;
-            self.attitude_integral += h * self.last_attitude_error;
+            let saturated = applied != self.last_command;
+            if !saturated && !self.last_tilt_limited {
+                self.position_integral += h * self.last_position_error;
+            }
+            if !saturated {
+                self.attitude_integral += h * self.last_attitude_error;
+            }
         }
     }
 

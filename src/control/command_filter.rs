@@ -18,10 +18,7 @@ pub struct CommandFilterParams {
 
 impl Default for CommandFilterParams {
     fn default() -> Self {
-        Self {
-            natural_frequency: 50.0,
-            damping: 1.0,
-        }
+        Self { natural_frequency: 50.0, damping: 1.0 }
     }
 }
 

@@ -12,15 +12,13 @@ pub mod switching;
 
 pub use cascade::Cascade;
 pub use command_filter::{CommandFilter, CommandFilterParams};
-pub use params::{
-    ControllerKind, ControllerParams, LoopGains, ObserverFeed, PidLoopGains, PidParams,
-    XyObserverInput,
-};
+pub use params::{ControllerKind, ControllerParams, LoopGains, ObserverFeed, PidLoopGains, PidParams, XyObserverInput};
 pub use switching::Switching;
 
 use glam::DVec3;
 
 use crate::model::State;
+use crate::model::dynamics::EulerTrig;
 use crate::observer::ObserverReport;
 use crate::trajectory::Reference;
 
@@ -72,8 +70,9 @@ pub trait Controller: Send {
     /// Which controller this is.
     fn kind(&self) -> ControllerKind;
 
-    /// The command for the measured `state` at time `t` (s).
-    fn command(&mut self, t: f64, state: &State, reference: &Reference) -> ControlOutput;
+    /// The command for the measured `state` at time `t` (s); `trig` holds the sines and cosines of its
+    /// Euler angles, computed once per step and shared with the plant evaluation.
+    fn command(&mut self, t: f64, state: &State, trig: &EulerTrig, reference: &Reference) -> ControlOutput;
 
     /// Advances observers, filters and integrators over one control period `h` (s), given the measured
     /// `state` at the start of the period and the thrust and torques `applied` over it.

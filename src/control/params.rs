@@ -29,13 +29,7 @@ pub enum ControllerKind {
 
 impl ControllerKind {
     /// Every controller, in the order tables list them.
-    pub const ALL: [ControllerKind; 5] = [
-        Self::SmcIeso,
-        Self::SmcEso,
-        Self::Smc,
-        Self::Pid,
-        Self::PidEso,
-    ];
+    pub const ALL: [ControllerKind; 5] = [Self::SmcIeso, Self::SmcEso, Self::Smc, Self::Pid, Self::PidEso];
 
     /// The command-line and scenario spelling.
     pub fn name(self) -> &'static str {
@@ -169,16 +163,8 @@ pub struct PidParams {
 impl Default for PidParams {
     fn default() -> Self {
         Self {
-            position: PidLoopGains {
-                kp: DVec3::splat(17.0),
-                ki: DVec3::splat(10.0),
-                kd: DVec3::splat(8.0),
-            },
-            attitude: PidLoopGains {
-                kp: DVec3::splat(800.0),
-                ki: DVec3::splat(2500.0),
-                kd: DVec3::splat(65.0),
-            },
+            position: PidLoopGains { kp: DVec3::splat(17.0), ki: DVec3::splat(10.0), kd: DVec3::splat(8.0) },
+            attitude: PidLoopGains { kp: DVec3::splat(800.0), ki: DVec3::splat(2500.0), kd: DVec3::splat(65.0) },
         }
     }
 }
@@ -199,7 +185,8 @@ pub struct ControllerParams {
     pub observer_feed: ObserverFeed,
     /// Acceleration input of the x/y observers: `realised` (our reading) or `commanded` (eq. 34).
     pub xy_observer_input: XyObserverInput,
-    /// How observers are discretised at the control period: `exact` or `euler`.
+    /// How observers are discretised at the control period: `euler` (the default, under which k = β2
+    /// cancels the β2 e_o term of eq. 13 exactly, step by step) or `exact` (pole-mapped).
     pub observer_discretization: Discretization,
     /// Position loop (x, y, z).
     pub position: LoopGains,
@@ -220,7 +207,7 @@ impl Default for ControllerParams {
             max_tilt_deg: 80.0,
             observer_feed: ObserverFeed::Applied,
             xy_observer_input: XyObserverInput::Realised,
-            observer_discretization: Discretization::Exact,
+            observer_discretization: Discretization::Euler,
             position: LoopGains::paper_position(),
             attitude: LoopGains::paper_attitude(),
             command_filter: CommandFilterParams::default(),

@@ -35,14 +35,23 @@ impl EulerTrig {
         let (sin_roll, cos_roll) = attitude.x.sin_cos();
         let (sin_pitch, cos_pitch) = attitude.y.sin_cos();
         let (sin_yaw, cos_yaw) = attitude.z.sin_cos();
-        Self {
-            sin_roll,
-            cos_roll,
-            sin_pitch,
-            cos_pitch,
-            sin_yaw,
-            cos_yaw,
+        Self { sin_roll, cos_roll, sin_pitch, cos_pitch, sin_yaw, cos_yaw }
+    }
+
+    /// The trigonometry of `angles`, which lie close to `base_angles` whose trigonometry is `self`: each
+    /// angle is reached by the addition theorems from the small increment, whose sine and cosine come from
+    /// their Taylor series (exact to rounding for |δ| ≤ 1/16 rad; beyond that, the library functions).
+    /// RK4's later stages differ from the first by h·η̇, so this replaces nine sin/cos pairs a step.
+    #[inline]
+    pub fn near(&self, base_angles: DVec3, angles: DVec3) -> Self {
+        let d = angles - base_angles;
+        if d.abs().max_element() > 0.0625 {
+            return Self::new(angles);
         }
+        let (sr, cr) = rotate(self.sin_roll, self.cos_roll, d.x);
+        let (sp, cp) = rotate(self.sin_pitch, self.cos_pitch, d.y);
+        let (sy, cy) = rotate(self.sin_yaw, self.cos_yaw, d.z);
+        Self { sin_roll: sr, cos_roll: cr, sin_pitch: sp, cos_pitch: cp, sin_yaw: sy, cos_yaw: cy }
     }
 
     /// R(η) e3: the body z axis in the inertial frame, the direction of the thrust.
@@ -58,11 +67,7 @@ impl EulerTrig {
         let (sf, cf, _, ct, _, _) = self.unpack();
         let tt = self.sin_pitch / ct;
         let (p, q, r) = (body_rate.x, body_rate.y, body_rate.z);
-        DVec3::new(
-            p + (q * sf + r * cf) * tt,
-            q * cf - r * sf,
-            (q * sf + r * cf) / ct,
-        )
+        DVec3::new(p + (q * sf + r * cf) * tt, q * cf - r * sf, (q * sf + r * cf) / ct)
     }
 
     /// The full rotation matrix R(η) from body to inertial frame, as columns (body x, y, z axes).
@@ -77,15 +82,18 @@ impl EulerTrig {
 
     #[inline]
     fn unpack(&self) -> (f64, f64, f64, f64, f64, f64) {
-        (
-            self.sin_roll,
-            self.cos_roll,
-            self.sin_pitch,
-            self.cos_pitch,
-            self.sin_yaw,
-            self.cos_yaw,
-        )
+        (self.sin_roll, self.cos_roll, self.sin_pitch, self.cos_pitch, self.sin_yaw, self.cos_yaw)
     }
+}
+
+/// (sin, cos) of a + d from (sin a, cos a) and a small d.
+#[inline]
+fn rotate(s: f64, c: f64, d: f64) -> (f64, f64) {
+    let d2 = d * d;
+    let sd = d * (1.0 + d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0 + d2 * (-1.0 / 5040.0 + d2 * (1.0 / 362_880.0)))));
+    let cd =
+        1.0 + d2 * (-0.5 + d2 * (1.0 / 24.0 + d2 * (-1.0 / 720.0 + d2 * (1.0 / 40_320.0 + d2 * (-1.0 / 3_628_800.0)))));
+    (s * cd + c * sd, c * cd - s * sd)
 }
 
 /// The gyroscopic (rigid-body coupling) torque −ω × (I ω) (N·m, body frame), the term the paper's Fig. 10
@@ -97,8 +105,7 @@ pub fn gyroscopic_torque(inertia: DVec3, body_rate: DVec3) -> DVec3 {
 
 /// η̈ = d/dt (W(η) ω) = Ẇ(η, η̇) ω + W(η) ω̇: the Euler-angle accelerations of a state whose body
 /// acceleration is `body_accel`.
-pub fn euler_accelerations(attitude: DVec3, body_rate: DVec3, body_accel: DVec3) -> DVec3 {
-    let trig = EulerTrig::new(attitude);
+pub fn euler_accelerations(trig: &EulerTrig, body_rate: DVec3, body_accel: DVec3) -> DVec3 {
     let rates = trig.euler_rates(body_rate);
     let (sf, cf, st, ct) = (trig.sin_roll, trig.cos_roll, trig.sin_pitch, trig.cos_pitch);
     let (dphi, dtheta) = (rates.x, rates.y);
@@ -108,11 +115,8 @@ pub fn euler_accelerations(attitude: DVec3, body_rate: DVec3, body_accel: DVec3)
     // Row by row, the derivative of W(η) along η̇, applied to ω.
     let a = q * sf + r * cf; // first and third rows share this combination
     let da = (q * cf - r * sf) * dphi; // its derivative through φ
-    let wdot_omega = DVec3::new(
-        da * tt + a * sec2 * dtheta,
-        (-q * sf - r * cf) * dphi,
-        da / ct + a * st * sec2 * dtheta,
-    );
+    let wdot_omega =
+        DVec3::new(da * tt + a * sec2 * dtheta, (-q * sf - r * cf) * dphi, da / ct + a * st * sec2 * dtheta);
     wdot_omega + trig.euler_rates(body_accel)
 }
 
@@ -127,11 +131,7 @@ pub struct Plant {
 impl Plant {
     /// A plant with the given vehicle and rotor parameters.
     pub fn new(params: VehicleParams, rotors: RotorParams) -> Self {
-        Self {
-            params,
-            rotors,
-            mixer: Mixer::new(&params),
-        }
+        Self { params, rotors, mixer: Mixer::new(&params) }
     }
 
     /// The thrust and torques the plant produces from `input` in state `x`.
@@ -147,13 +147,23 @@ impl Plant {
     /// disturbance `torque` (N·m, body).
     #[inline]
     pub fn derivative(&self, x: &State, input: &PlantInput, force: DVec3, torque: DVec3) -> State {
+        self.derivative_with(x, &EulerTrig::new(x.attitude), input, force, torque)
+    }
+
+    /// [`Plant::derivative`] with the trigonometry of `x.attitude` supplied by the caller.
+    #[inline]
+    pub fn derivative_with(
+        &self,
+        x: &State,
+        trig: &EulerTrig,
+        input: &PlantInput,
+        force: DVec3,
+        torque: DVec3,
+    ) -> State {
         let p = &self.params;
         let u = self.wrench(x, input);
-        let trig = EulerTrig::new(x.attitude);
-        let accel =
-            trig.thrust_direction() * (u[0] / p.mass) + force / p.mass - DVec3::Z * p.gravity;
-        let torque_total =
-            DVec3::new(u[1], u[2], u[3]) + gyroscopic_torque(p.inertia, x.body_rate) + torque;
+        let accel = trig.thrust_direction() * (u[0] / p.mass) + force / p.mass - DVec3::Z * p.gravity;
+        let torque_total = DVec3::new(u[1], u[2], u[3]) + gyroscopic_torque(p.inertia, x.body_rate) + torque;
         let rotor_speed = match input {
             PlantInput::Wrench(_) => [0.0; 4],
             PlantInput::RotorCommand(cmd) => {
@@ -169,4 +179,25 @@ impl Plant {
             rotor_speed,
         }
     }
+}
+
+/// One RK4 step of the plant from t_k over h with `input` held: `k1` and `trig` are the derivative and
+/// trigonometry at the start, `disturbances` the (force, torque) pairs at t_k + h/2 and t_k + h.
+#[must_use]
+#[inline]
+pub fn integrate_step(
+    plant: &Plant,
+    x: &State,
+    k1: &State,
+    trig: &EulerTrig,
+    input: &PlantInput,
+    t: f64,
+    h: f64,
+    disturbances: [(DVec3, DVec3); 2],
+) -> State {
+    let threshold = t + 0.75 * h;
+    super::integrator::rk4_from(t, h, x, k1, |ts, xs| {
+        let (force, torque) = if ts < threshold { disturbances[0] } else { disturbances[1] };
+        plant.derivative_with(xs, &trig.near(x.attitude, xs.attitude), input, force, torque)
+    })
 }

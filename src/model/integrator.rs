@@ -4,6 +4,13 @@
 pub trait OdeState: Copy {
     /// Returns `self + h * rate`.
     fn add_scaled(&self, rate: &Self, h: f64) -> Self;
+
+    /// Returns `self + h/6 (k1 + 2 k2 + 2 k3 + k4)`, the last line of RK4; override to do it in one pass.
+    #[inline]
+    fn rk4_combine(&self, k: [&Self; 4], h: f64) -> Self {
+        let sixth = h / 6.0;
+        self.add_scaled(k[0], sixth).add_scaled(k[1], 2.0 * sixth).add_scaled(k[2], 2.0 * sixth).add_scaled(k[3], sixth)
+    }
 }
 
 impl OdeState for f64 {
@@ -38,9 +45,5 @@ pub fn rk4_from<S: OdeState>(t: f64, h: f64, x: &S, k1: &S, mut f: impl FnMut(f6
     let k2 = f(t + half, &x.add_scaled(&k1, half));
     let k3 = f(t + half, &x.add_scaled(&k2, half));
     let k4 = f(t + h, &x.add_scaled(&k3, h));
-    let sixth = h / 6.0;
-    x.add_scaled(&k1, sixth)
-        .add_scaled(&k2, 2.0 * sixth)
-        .add_scaled(&k3, 2.0 * sixth)
-        .add_scaled(&k4, sixth)
+    x.rk4_combine([&k1, &k2, &k3, &k4], h)
 }

@@ -56,10 +56,6 @@ pub struct RotorParams {
 
 impl Default for RotorParams {
     fn default() -> Self {
-        Self {
-            limits: false,
-            max_speed: 2500.0,
-            time_constant: 0.0,
-        }
+        Self { limits: false, max_speed: 2500.0, time_constant: 0.0 }
     }
 }

@@ -45,11 +45,44 @@ impl Mixer {
         let yaw = u[3] / self.drag; // S1 − S2 + S3 − S4
         let odd = 0.5 * (total + yaw); // S1 + S3
         let even = 0.5 * (total - yaw); // S2 + S4
-        [
-            0.5 * (odd - pitch),
-            0.5 * (even - roll),
-            0.5 * (odd + pitch),
-            0.5 * (even + roll),
-        ]
+        [0.5 * (odd - pitch), 0.5 * (even - roll), 0.5 * (odd + pitch), 0.5 * (even + roll)]
+    }
+
+    /// The squared rotor speeds within [lower, upper] closest in priority to the command `u`: the yaw
+    /// torque is given up first, then the thrust is shifted to make room for roll and pitch, and roll and
+    /// pitch are scaled down last, as flight stacks' mixers keep the vehicle upright before anything else.
+    /// A realisable command is returned unchanged.
+    pub fn desaturate(&self, u: [f64; 4], lower: f64, upper: f64) -> [f64; 4] {
+        let fits = |s: &[f64; 4]| s.iter().all(|x| (lower..=upper).contains(x));
+        let wanted = self.speed_squared(u);
+        if fits(&wanted) {
+            return wanted;
+        }
+        let yaw = self.speed_squared([0.0, 0.0, 0.0, u[3]]);
+        let mut tilt = self.speed_squared([0.0, u[1], u[2], 0.0]);
+        let thrust = u[0] / (4.0 * self.lift);
+        let mut base: [f64; 4] = std::array::from_fn(|i| thrust + tilt[i]);
+        if !fits(&base) {
+            let (lo, hi) = tilt.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+            if hi - lo > upper - lower {
+                let scale = (upper - lower) / (hi - lo);
+                tilt = tilt.map(|x| x * scale);
+            }
+            let (lo, hi) = tilt.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+            let collective = thrust.clamp(lower - lo, (upper - hi).max(lower - lo));
+            base = std::array::from_fn(|i| collective + tilt[i]);
+        }
+        // The largest fraction of the yaw torque that still fits.
+        let alpha = (0..4).fold(1.0f64, |alpha, i| {
+            let limit = if yaw[i] > 0.0 {
+                (upper - base[i]) / yaw[i]
+            } else if yaw[i] < 0.0 {
+                (lower - base[i]) / yaw[i]
+            } else {
+                f64::INFINITY
+            };
+            alpha.min(limit.max(0.0))
+        });
+        std::array::from_fn(|i| (base[i] + alpha * yaw[i]).clamp(lower, upper))
     }
 }

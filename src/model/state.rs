@@ -45,4 +45,21 @@ impl OdeState for State {
             rotor_speed,
         }
     }
+
+    #[inline]
+    fn rk4_combine(&self, k: [&Self; 4], h: f64) -> Self {
+        let (a, b) = (h / 6.0, h / 3.0);
+        let mix = |x: DVec3, f: fn(&Self) -> DVec3| x + a * (f(k[0]) + f(k[3])) + b * (f(k[1]) + f(k[2]));
+        Self {
+            position: mix(self.position, |s| s.position),
+            velocity: mix(self.velocity, |s| s.velocity),
+            attitude: mix(self.attitude, |s| s.attitude),
+            body_rate: mix(self.body_rate, |s| s.body_rate),
+            rotor_speed: std::array::from_fn(|i| {
+                self.rotor_speed[i]
+                    + a * (k[0].rotor_speed[i] + k[3].rotor_speed[i])
+                    + b * (k[1].rotor_speed[i] + k[2].rotor_speed[i])
+            }),
+        }
+    }
 }

@@ -36,13 +36,7 @@ pub struct SimParams {
 
 impl Default for SimParams {
     fn default() -> Self {
-        Self {
-            duration: 60.0,
-            dt: 0.001,
-            control_dt: None,
-            seed: 0,
-            divergence: DivergenceParams::default(),
-        }
+        Self { duration: 60.0, dt: 0.001, control_dt: None, seed: 0, divergence: DivergenceParams::default() }
     }
 }
 
@@ -54,8 +48,7 @@ impl SimParams {
 
     /// Integration steps per control update.
     pub fn control_every(&self) -> usize {
-        self.control_dt
-            .map_or(1, |c| (c / self.dt).round().max(1.0) as usize)
+        self.control_dt.map_or(1, |c| (c / self.dt).round().max(1.0) as usize)
     }
 }
 
@@ -73,11 +66,7 @@ pub struct DivergenceParams {
 
 impl Default for DivergenceParams {
     fn default() -> Self {
-        Self {
-            max_position_error: 100.0,
-            max_tilt_deg: 89.0,
-            max_body_rate: 100.0,
-        }
+        Self { max_position_error: 100.0, max_tilt_deg: 89.0, max_body_rate: 100.0 }
     }
 }
 
@@ -186,10 +175,7 @@ pub struct DisturbanceSection {
 
 impl Default for DisturbanceSection {
     fn default() -> Self {
-        Self {
-            force: DisturbanceParams::paper_force(),
-            torque: DisturbanceParams::paper_torque(),
-        }
+        Self { force: DisturbanceParams::paper_force(), torque: DisturbanceParams::paper_torque() }
     }
 }
 
@@ -205,10 +191,7 @@ pub struct MetricsParams {
 
 impl Default for MetricsParams {
     fn default() -> Self {
-        Self {
-            transient: 5.0,
-            settle_fraction: 0.2,
-        }
+        Self { transient: 5.0, settle_fraction: 0.2 }
     }
 }
 
@@ -230,9 +213,7 @@ pub struct Scenario {
 impl Default for Scenario {
     fn default() -> Self {
         Self {
-            description:
-                "The paper's Section 4 experiment: spiral with sinusoidal yaw and disturbances"
-                    .into(),
+            description: "The paper's Section 4 experiment: spiral with sinusoidal yaw and disturbances".into(),
             sim: SimParams::default(),
             vehicle: VehicleSection::default(),
             model: ModelSection::default(),
@@ -249,32 +230,19 @@ impl Default for Scenario {
 pub enum ScenarioError {
     /// The file could not be read.
     #[error("{source_name}: cannot read the scenario: {message}")]
-    Read {
-        source_name: String,
-        message: String,
-    },
+    Read { source_name: String, message: String },
     /// The file is not valid TOML.
     #[error("{source_name}: not valid TOML: {message}")]
-    Syntax {
-        source_name: String,
-        message: String,
-    },
+    Syntax { source_name: String, message: String },
     /// A `--set KEY=VALUE` could not be applied.
     #[error("--set {assignment}: {message}")]
     Override { assignment: String, message: String },
     /// A key is unknown or a value has the wrong type.
     #[error("{source_name}: {key}: {message}")]
-    Schema {
-        source_name: String,
-        key: String,
-        message: String,
-    },
+    Schema { source_name: String, key: String, message: String },
     /// One or more values are out of range.
     #[error("{source_name}: {}", problems.join("; "))]
-    Invalid {
-        source_name: String,
-        problems: Vec<String>,
-    },
+    Invalid { source_name: String, problems: Vec<String> },
 }
 
 impl Scenario {
@@ -286,25 +254,17 @@ impl Scenario {
     /// Reads a scenario file and applies `KEY=VALUE` overrides, then validates it.
     pub fn load(path: &Path, overrides: &[String]) -> Result<Self, ScenarioError> {
         let source_name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Read {
-            source_name: source_name.clone(),
-            message: e.to_string(),
-        })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ScenarioError::Read { source_name: source_name.clone(), message: e.to_string() })?;
         Self::from_toml_str(&text, &source_name, overrides)
     }
 
     /// Parses scenario text (named `source_name` in errors), applies overrides and validates.
-    pub fn from_toml_str(
-        text: &str,
-        source_name: &str,
-        overrides: &[String],
-    ) -> Result<Self, ScenarioError> {
-        let mut table: toml::Table =
-            text.parse()
-                .map_err(|e: toml::de::Error| ScenarioError::Syntax {
-                    source_name: source_name.to_string(),
-                    message: e.to_string().trim_end().replace('\n', " "),
-                })?;
+    pub fn from_toml_str(text: &str, source_name: &str, overrides: &[String]) -> Result<Self, ScenarioError> {
+        let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| ScenarioError::Syntax {
+            source_name: source_name.to_string(),
+            message: e.to_string().trim_end().replace('\n', " "),
+        })?;
         for assignment in overrides {
             apply_override(&mut table, assignment)?;
         }
@@ -313,19 +273,14 @@ impl Scenario {
 
     /// Builds a validated scenario from a parsed TOML table.
     pub fn from_table(table: toml::Table, source_name: &str) -> Result<Self, ScenarioError> {
-        let scenario: Scenario = serde_path_to_error::deserialize(toml::Value::Table(table))
-            .map_err(|e| {
-                let key = e.path().to_string();
-                ScenarioError::Schema {
-                    source_name: source_name.to_string(),
-                    key: if key == "." {
-                        "(top level)".into()
-                    } else {
-                        key
-                    },
-                    message: e.into_inner().to_string().trim_end().replace('\n', " "),
-                }
-            })?;
+        let scenario: Scenario = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+            let key = e.path().to_string();
+            ScenarioError::Schema {
+                source_name: source_name.to_string(),
+                key: if key == "." { "(top level)".into() } else { key },
+                message: e.into_inner().to_string().trim_end().replace('\n', " "),
+            }
+        })?;
         scenario.validate(source_name)?;
         Ok(scenario)
     }
@@ -336,10 +291,7 @@ impl Scenario {
         if problems.is_empty() {
             Ok(())
         } else {
-            Err(ScenarioError::Invalid {
-                source_name: source_name.to_string(),
-                problems,
-            })
+            Err(ScenarioError::Invalid { source_name: source_name.to_string(), problems })
         }
     }
 

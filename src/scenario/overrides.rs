@@ -9,20 +9,14 @@ use super::{Scenario, ScenarioError};
 
 /// Applies one `KEY=VALUE` assignment to `table`.
 pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), ScenarioError> {
-    let fail = |message: String| ScenarioError::Override {
-        assignment: assignment.to_string(),
-        message,
-    };
-    let (key, raw) = assignment
-        .split_once('=')
-        .ok_or_else(|| fail("expected KEY=VALUE, e.g. vehicle.mass=1.4".into()))?;
+    let fail = |message: String| ScenarioError::Override { assignment: assignment.to_string(), message };
+    let (key, raw) =
+        assignment.split_once('=').ok_or_else(|| fail("expected KEY=VALUE, e.g. vehicle.mass=1.4".into()))?;
     let key = key.trim();
     let (path, index) = split_index(key).map_err(fail)?;
     let segments: Vec<&str> = path.split('.').collect();
     if segments.iter().any(|s| s.is_empty()) {
-        return Err(fail(format!(
-            "`{key}` is not a dotted key such as controller.position.k_s"
-        )));
+        return Err(fail(format!("`{key}` is not a dotted key such as controller.position.k_s")));
     }
     let mut value = parse_value(raw.trim());
     let default = lookup(&Scenario::default().to_table(), &segments).cloned();
@@ -30,21 +24,15 @@ pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), S
 
     if let Some(i) = index {
         let Some(toml::Value::Array(mut items)) = current else {
-            return Err(fail(format!(
-                "`{path}` is not a list, so `[{i}]` cannot select a component"
-            )));
+            return Err(fail(format!("`{path}` is not a list, so `[{i}]` cannot select a component")));
         };
         if i >= items.len() {
-            return Err(fail(format!(
-                "`{path}` has {} components; index {i} is out of range",
-                items.len()
-            )));
+            return Err(fail(format!("`{path}` has {} components; index {i} is out of range", items.len())));
         }
         items[i] = value;
         value = toml::Value::Array(items);
     } else if let Some(toml::Value::Array(items)) = &current {
-        let numeric =
-            |v: &toml::Value| matches!(v, toml::Value::Float(_) | toml::Value::Integer(_));
+        let numeric = |v: &toml::Value| matches!(v, toml::Value::Float(_) | toml::Value::Integer(_));
         if numeric(&value) && !items.is_empty() && items.iter().all(numeric) {
             value = toml::Value::Array(vec![value; items.len()]);
         }
@@ -55,16 +43,11 @@ pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), S
     let mut walked = Vec::new();
     for segment in parents {
         walked.push(*segment);
-        let entry = node
-            .entry(segment.to_string())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let entry = node.entry(segment.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
         node = match entry {
             toml::Value::Table(t) => t,
             _ => {
-                return Err(fail(format!(
-                    "`{}` is a value, not a table",
-                    walked.join(".")
-                )));
+                return Err(fail(format!("`{}` is a value, not a table", walked.join("."))));
             }
         };
     }

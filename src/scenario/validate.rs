@@ -17,41 +17,18 @@ struct Range {
 
 impl Range {
     const fn closed(lo: f64, hi: f64) -> Self {
-        Self {
-            lo,
-            hi,
-            lo_open: false,
-            hi_open: false,
-        }
+        Self { lo, hi, lo_open: false, hi_open: false }
     }
     /// (lo, hi]
     const fn positive(hi: f64) -> Self {
-        Self {
-            lo: 0.0,
-            hi,
-            lo_open: true,
-            hi_open: false,
-        }
+        Self { lo: 0.0, hi, lo_open: true, hi_open: false }
     }
     const fn open(lo: f64, hi: f64) -> Self {
-        Self {
-            lo,
-            hi,
-            lo_open: true,
-            hi_open: true,
-        }
+        Self { lo, hi, lo_open: true, hi_open: true }
     }
     fn contains(&self, x: f64) -> bool {
-        let above = if self.lo_open {
-            x > self.lo
-        } else {
-            x >= self.lo
-        };
-        let below = if self.hi_open {
-            x < self.hi
-        } else {
-            x <= self.hi
-        };
+        let above = if self.lo_open { x > self.lo } else { x >= self.lo };
+        let below = if self.hi_open { x < self.hi } else { x <= self.hi };
         x.is_finite() && above && below
     }
     fn text(&self) -> String {
@@ -73,18 +50,9 @@ struct Checker {
 impl Checker {
     fn num(&mut self, key: &str, x: f64, range: Range, unit: &str) {
         if !range.contains(x) {
-            let unit = if unit.is_empty() {
-                String::new()
-            } else {
-                format!(" {unit}")
-            };
-            let what = if x.is_nan() {
-                "is not a number".to_string()
-            } else {
-                format!("= {x}{unit} is out of range")
-            };
-            self.problems
-                .push(format!("{key} {what}: allowed {}{unit}", range.text()));
+            let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
+            let what = if x.is_nan() { "is not a number".to_string() } else { format!("= {x}{unit} is out of range") };
+            self.problems.push(format!("{key} {what}: allowed {}{unit}", range.text()));
         }
     }
     fn vec3(&mut self, key: &str, v: DVec3, range: Range, unit: &str) {
@@ -106,127 +74,36 @@ pub fn problems(s: &Scenario) -> Vec<String> {
     c.num("sim.duration", sim.duration, Range::positive(86_400.0), "s");
     c.num("sim.dt", sim.dt, Range::closed(1e-6, 0.1), "s");
     if let Some(control_dt) = sim.control_dt {
-        c.num(
-            "sim.control_dt",
-            control_dt,
-            Range::closed(sim.dt, 1.0),
-            "s",
-        );
+        c.num("sim.control_dt", control_dt, Range::closed(sim.dt, 1.0), "s");
         let ratio = control_dt / sim.dt;
         if ratio.is_finite() && (ratio - ratio.round()).abs() > 1e-9 * ratio {
-            c.fail(format!(
-                "sim.control_dt = {control_dt} s must be a whole multiple of sim.dt = {} s",
-                sim.dt
-            ));
+            c.fail(format!("sim.control_dt = {control_dt} s must be a whole multiple of sim.dt = {} s", sim.dt));
         }
     }
     if sim.duration.is_finite() && sim.dt > 0.0 && sim.duration / sim.dt > 5e8 {
-        c.fail(format!(
-            "sim.duration / sim.dt = {:.3e} steps: at most 5e8 allowed",
-            sim.duration / sim.dt
-        ));
+        c.fail(format!("sim.duration / sim.dt = {:.3e} steps: at most 5e8 allowed", sim.duration / sim.dt));
     }
     let div = &sim.divergence;
-    c.num(
-        "sim.divergence.max_position_error",
-        div.max_position_error,
-        Range::positive(BIG),
-        "m",
-    );
-    c.num(
-        "sim.divergence.max_tilt_deg",
-        div.max_tilt_deg,
-        Range::open(0.0, 90.0),
-        "deg",
-    );
-    c.num(
-        "sim.divergence.max_body_rate",
-        div.max_body_rate,
-        Range::positive(BIG),
-        "rad/s",
-    );
+    c.num("sim.divergence.max_position_error", div.max_position_error, Range::positive(BIG), "m");
+    c.num("sim.divergence.max_tilt_deg", div.max_tilt_deg, Range::open(0.0, 90.0), "deg");
+    c.num("sim.divergence.max_body_rate", div.max_body_rate, Range::positive(BIG), "rad/s");
 
     let v = &s.vehicle;
     c.num("vehicle.mass", v.mass, Range::positive(1000.0), "kg");
-    c.vec3(
-        "vehicle.inertia",
-        v.inertia,
-        Range::positive(1000.0),
-        "kg·m²",
-    );
-    c.num(
-        "vehicle.arm_length",
-        v.arm_length,
-        Range::positive(10.0),
-        "m",
-    );
-    c.num(
-        "vehicle.lift_coefficient",
-        v.lift_coefficient,
-        Range::positive(1.0),
-        "N·s²/rad²",
-    );
-    c.num(
-        "vehicle.drag_coefficient",
-        v.drag_coefficient,
-        Range::positive(1.0),
-        "N·m·s²/rad²",
-    );
-    c.num(
-        "vehicle.gravity",
-        v.gravity,
-        Range::closed(0.0, 100.0),
-        "m/s²",
-    );
-    c.vec3(
-        "vehicle.initial_position",
-        v.initial_position,
-        Range::closed(-BIG, BIG),
-        "m",
-    );
-    c.vec3(
-        "vehicle.initial_velocity",
-        v.initial_velocity,
-        Range::closed(-1000.0, 1000.0),
-        "m/s",
-    );
+    c.vec3("vehicle.inertia", v.inertia, Range::positive(1000.0), "kg·m²");
+    c.num("vehicle.arm_length", v.arm_length, Range::positive(10.0), "m");
+    c.num("vehicle.lift_coefficient", v.lift_coefficient, Range::positive(1.0), "N·s²/rad²");
+    c.num("vehicle.drag_coefficient", v.drag_coefficient, Range::positive(1.0), "N·m·s²/rad²");
+    c.num("vehicle.gravity", v.gravity, Range::closed(0.0, 100.0), "m/s²");
+    c.vec3("vehicle.initial_position", v.initial_position, Range::closed(-BIG, BIG), "m");
+    c.vec3("vehicle.initial_velocity", v.initial_velocity, Range::closed(-1000.0, 1000.0), "m/s");
     let tilt = Range::open(-std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2);
-    c.num(
-        "vehicle.initial_attitude[0]",
-        v.initial_attitude.x,
-        tilt,
-        "rad",
-    );
-    c.num(
-        "vehicle.initial_attitude[1]",
-        v.initial_attitude.y,
-        tilt,
-        "rad",
-    );
-    c.num(
-        "vehicle.initial_attitude[2]",
-        v.initial_attitude.z,
-        Range::closed(-100.0, 100.0),
-        "rad",
-    );
-    c.vec3(
-        "vehicle.initial_body_rate",
-        v.initial_body_rate,
-        Range::closed(-1000.0, 1000.0),
-        "rad/s",
-    );
-    c.num(
-        "vehicle.rotors.max_speed",
-        v.rotors.max_speed,
-        Range::positive(1e5),
-        "rad/s",
-    );
-    c.num(
-        "vehicle.rotors.time_constant",
-        v.rotors.time_constant,
-        Range::closed(0.0, 10.0),
-        "s",
-    );
+    c.num("vehicle.initial_attitude[0]", v.initial_attitude.x, tilt, "rad");
+    c.num("vehicle.initial_attitude[1]", v.initial_attitude.y, tilt, "rad");
+    c.num("vehicle.initial_attitude[2]", v.initial_attitude.z, Range::closed(-100.0, 100.0), "rad");
+    c.vec3("vehicle.initial_body_rate", v.initial_body_rate, Range::closed(-1000.0, 1000.0), "rad/s");
+    c.num("vehicle.rotors.max_speed", v.rotors.max_speed, Range::positive(1e5), "rad/s");
+    c.num("vehicle.rotors.time_constant", v.rotors.time_constant, Range::closed(0.0, 10.0), "s");
 
     let m = &s.model;
     if let Some(x) = m.mass {
@@ -239,20 +116,10 @@ pub fn problems(s: &Scenario) -> Vec<String> {
         c.num("model.arm_length", x, Range::positive(10.0), "m");
     }
     if let Some(x) = m.lift_coefficient {
-        c.num(
-            "model.lift_coefficient",
-            x,
-            Range::positive(1.0),
-            "N·s²/rad²",
-        );
+        c.num("model.lift_coefficient", x, Range::positive(1.0), "N·s²/rad²");
     }
     if let Some(x) = m.drag_coefficient {
-        c.num(
-            "model.drag_coefficient",
-            x,
-            Range::positive(1.0),
-            "N·m·s²/rad²",
-        );
+        c.num("model.drag_coefficient", x, Range::positive(1.0), "N·m·s²/rad²");
     }
     if let Some(x) = m.gravity {
         c.num("model.gravity", x, Range::closed(0.0, 100.0), "m/s²");
@@ -261,70 +128,19 @@ pub fn problems(s: &Scenario) -> Vec<String> {
     let t = &s.trajectory;
     c.vec3("trajectory.center", t.center, Range::closed(-BIG, BIG), "m");
     c.num("trajectory.radius", t.radius, Range::closed(0.0, 1e4), "m");
-    c.num(
-        "trajectory.angular_rate",
-        t.angular_rate,
-        Range::closed(-100.0, 100.0),
-        "rad/s",
-    );
-    c.num(
-        "trajectory.climb_rate",
-        t.climb_rate,
-        Range::closed(-100.0, 100.0),
-        "m/s",
-    );
-    c.num(
-        "trajectory.yaw_offset",
-        t.yaw_offset,
-        Range::closed(-100.0, 100.0),
-        "rad",
-    );
-    c.num(
-        "trajectory.yaw_amplitude",
-        t.yaw_amplitude,
-        Range::closed(0.0, 10.0),
-        "rad",
-    );
-    c.num(
-        "trajectory.yaw_frequency",
-        t.yaw_frequency,
-        Range::closed(0.0, 100.0),
-        "Hz",
-    );
+    c.num("trajectory.angular_rate", t.angular_rate, Range::closed(-100.0, 100.0), "rad/s");
+    c.num("trajectory.climb_rate", t.climb_rate, Range::closed(-100.0, 100.0), "m/s");
+    c.num("trajectory.yaw_offset", t.yaw_offset, Range::closed(-100.0, 100.0), "rad");
+    c.num("trajectory.yaw_amplitude", t.yaw_amplitude, Range::closed(0.0, 10.0), "rad");
+    c.num("trajectory.yaw_frequency", t.yaw_frequency, Range::closed(0.0, 100.0), "Hz");
 
-    let nyquist = if sim.dt > 0.0 {
-        0.5 / sim.dt
-    } else {
-        f64::INFINITY
-    };
-    disturbance(
-        &mut c,
-        "disturbance.force",
-        &s.disturbance.force,
-        "N",
-        nyquist,
-    );
-    disturbance(
-        &mut c,
-        "disturbance.torque",
-        &s.disturbance.torque,
-        "N·m",
-        nyquist,
-    );
+    let nyquist = if sim.dt > 0.0 { 0.5 / sim.dt } else { f64::INFINITY };
+    disturbance(&mut c, "disturbance.force", &s.disturbance.force, "N", nyquist);
+    disturbance(&mut c, "disturbance.torque", &s.disturbance.torque, "N·m", nyquist);
 
     let ctl = &s.controller;
-    c.num(
-        "controller.boundary_layer",
-        ctl.boundary_layer,
-        Range::positive(1e3),
-        "",
-    );
-    c.num(
-        "controller.max_tilt_deg",
-        ctl.max_tilt_deg,
-        Range::open(0.0, 90.0),
-        "deg",
-    );
+    c.num("controller.boundary_layer", ctl.boundary_layer, Range::positive(1e3), "");
+    c.num("controller.max_tilt_deg", ctl.max_tilt_deg, Range::open(0.0, 90.0), "deg");
     gains(&mut c, "controller.position", &ctl.position, "m/s²");
     gains(&mut c, "controller.attitude", &ctl.attitude, "rad/s²");
     c.num(
@@ -333,156 +149,57 @@ pub fn problems(s: &Scenario) -> Vec<String> {
         Range::positive(1e4),
         "rad/s",
     );
-    c.num(
-        "controller.command_filter.damping",
-        ctl.command_filter.damping,
-        Range::positive(10.0),
-        "",
-    );
-    for (name, g) in [
-        ("position", &ctl.pid.position),
-        ("attitude", &ctl.pid.attitude),
-    ] {
-        c.vec3(
-            &format!("controller.pid.{name}.kp"),
-            g.kp,
-            Range::closed(0.0, 1e8),
-            "1/s²",
-        );
-        c.vec3(
-            &format!("controller.pid.{name}.ki"),
-            g.ki,
-            Range::closed(0.0, 1e8),
-            "1/s³",
-        );
-        c.vec3(
-            &format!("controller.pid.{name}.kd"),
-            g.kd,
-            Range::closed(0.0, 1e8),
-            "1/s",
-        );
+    c.num("controller.command_filter.damping", ctl.command_filter.damping, Range::positive(10.0), "");
+    for (name, g) in [("position", &ctl.pid.position), ("attitude", &ctl.pid.attitude)] {
+        c.vec3(&format!("controller.pid.{name}.kp"), g.kp, Range::closed(0.0, 1e8), "1/s²");
+        c.vec3(&format!("controller.pid.{name}.ki"), g.ki, Range::closed(0.0, 1e8), "1/s³");
+        c.vec3(&format!("controller.pid.{name}.kd"), g.kd, Range::closed(0.0, 1e8), "1/s");
     }
 
-    c.num(
-        "metrics.transient",
-        s.metrics.transient,
-        Range::closed(0.0, sim.duration.max(0.0)),
-        "s",
-    );
-    c.num(
-        "metrics.settle_fraction",
-        s.metrics.settle_fraction,
-        Range::open(0.0, 1.0),
-        "",
-    );
+    c.num("metrics.transient", s.metrics.transient, Range::closed(0.0, 86_400.0), "s");
+    c.num("metrics.settle_fraction", s.metrics.settle_fraction, Range::open(0.0, 1.0), "");
     c.problems
 }
 
 fn disturbance(c: &mut Checker, key: &str, d: &DisturbanceParams, unit: &str, nyquist: f64) {
     let freq = Range::closed(0.0, nyquist);
-    c.vec3(
-        &format!("{key}.amplitude"),
-        d.amplitude,
-        Range::closed(-1e4, 1e4),
-        unit,
-    );
+    c.vec3(&format!("{key}.amplitude"), d.amplitude, Range::closed(-1e4, 1e4), unit);
     c.vec3(&format!("{key}.frequency"), d.frequency, freq, "Hz");
-    c.vec3(
-        &format!("{key}.phase"),
-        d.phase,
-        Range::closed(-1e3, 1e3),
-        "rad",
-    );
-    c.vec3(
-        &format!("{key}.constant"),
-        d.constant,
-        Range::closed(-1e4, 1e4),
-        unit,
-    );
+    c.vec3(&format!("{key}.phase"), d.phase, Range::closed(-1e3, 1e3), "rad");
+    c.vec3(&format!("{key}.constant"), d.constant, Range::closed(-1e4, 1e4), unit);
     for (i, s) in d.sinusoids.iter().enumerate() {
-        c.vec3(
-            &format!("{key}.sinusoids[{i}].amplitude"),
-            s.amplitude,
-            Range::closed(-1e4, 1e4),
-            unit,
-        );
-        c.vec3(
-            &format!("{key}.sinusoids[{i}].frequency"),
-            s.frequency,
-            freq,
-            "Hz",
-        );
-        c.vec3(
-            &format!("{key}.sinusoids[{i}].phase"),
-            s.phase,
-            Range::closed(-1e3, 1e3),
-            "rad",
-        );
+        c.vec3(&format!("{key}.sinusoids[{i}].amplitude"), s.amplitude, Range::closed(-1e4, 1e4), unit);
+        c.vec3(&format!("{key}.sinusoids[{i}].frequency"), s.frequency, freq, "Hz");
+        c.vec3(&format!("{key}.sinusoids[{i}].phase"), s.phase, Range::closed(-1e3, 1e3), "rad");
     }
     for (i, g) in d.gusts.iter().enumerate() {
         let k = format!("{key}.gusts[{i}]");
         c.num(&format!("{k}.start"), g.start, Range::closed(0.0, 1e7), "s");
         if g.duration.is_nan() || g.duration <= 0.0 {
-            c.fail(format!(
-                "{k}.duration = {} s is out of range: allowed (0, inf] s",
-                g.duration
-            ));
+            c.fail(format!("{k}.duration = {} s is out of range: allowed (0, inf] s", g.duration));
         }
-        c.vec3(
-            &format!("{k}.value"),
-            g.value,
-            Range::closed(-1e4, 1e4),
-            unit,
-        );
+        c.vec3(&format!("{k}.value"), g.value, Range::closed(-1e4, 1e4), unit);
         c.num(&format!("{k}.rise"), g.rise, Range::closed(0.0, 1e4), "s");
         if g.rise > 0.0 && 2.0 * g.rise > g.duration {
-            c.fail(format!(
-                "{k}.rise = {} s: two ramps must fit in duration = {} s",
-                g.rise, g.duration
-            ));
+            c.fail(format!("{k}.rise = {} s: two ramps must fit in duration = {} s", g.rise, g.duration));
         }
     }
     let r = &d.random;
-    c.vec3(
-        &format!("{key}.random.std"),
-        r.std,
-        Range::closed(0.0, 1e4),
-        unit,
-    );
+    c.vec3(&format!("{key}.random.std"), r.std, Range::closed(0.0, 1e4), unit);
     c.num(
         &format!("{key}.random.bandwidth"),
         r.bandwidth,
-        Range {
-            lo: 0.0,
-            hi: nyquist,
-            lo_open: true,
-            hi_open: false,
-        },
+        Range { lo: 0.0, hi: nyquist, lo_open: true, hi_open: false },
         "Hz",
     );
-    c.num(
-        &format!("{key}.random.components"),
-        f64::from(r.components),
-        Range::closed(1.0, 4096.0),
-        "",
-    );
+    c.num(&format!("{key}.random.components"), f64::from(r.components), Range::closed(1.0, 4096.0), "");
 }
 
 fn gains(c: &mut Checker, key: &str, g: &LoopGains, ks_unit: &str) {
     c.vec3(&format!("{key}.c"), g.c, Range::closed(0.0, 1e4), "1/s");
-    c.vec3(
-        &format!("{key}.k_s"),
-        g.k_s,
-        Range::closed(0.0, 1e5),
-        ks_unit,
-    );
+    c.vec3(&format!("{key}.k_s"), g.k_s, Range::closed(0.0, 1e5), ks_unit);
     for (i, b) in g.beta.iter().enumerate() {
-        c.num(
-            &format!("{key}.beta[{i}]"),
-            *b,
-            Range::closed(0.0, 1e13),
-            "",
-        );
+        c.num(&format!("{key}.beta[{i}]"), *b, Range::closed(0.0, 1e13), "");
     }
     if let Some(w) = g.omega0 {
         c.num(&format!("{key}.omega0"), w, Range::positive(1e5), "rad/s");

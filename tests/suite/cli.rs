@@ -1,0 +1,180 @@
+//! The `quadsim` binary end to end: outputs, exit codes and error messages.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use crate::common::root;
+
+fn quadsim(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_quadsim")).args(args).current_dir(root()).output().expect("quadsim runs")
+}
+
+fn text(out: &[u8]) -> String {
+    String::from_utf8_lossy(out).into_owned()
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn paper() -> String {
+    root().join("scenarios/paper_spiral.toml").display().to_string()
+}
+
+#[test]
+fn run_prints_table4_and_writes_every_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let (metrics, rrd, csv) = (dir.path().join("m.json"), dir.path().join("p.rrd"), dir.path().join("p.csv"));
+    let out = quadsim(&[
+        "run",
+        &paper(),
+        "--metrics",
+        metrics.to_str().unwrap(),
+        "--rrd",
+        rrd.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    let stdout = text(&out.stdout);
+    assert!(out.status.success(), "{stdout}\n{}", text(&out.stderr));
+    assert!(stdout.contains("The paper's Table 4"), "{stdout}");
+    assert!(stdout.contains("0.6328"), "the paper's x position RMSE is printed beside ours");
+    let m = json(&metrics);
+    for key in [
+        "position_rmse_m",
+        "position_rmse_after_transient_m",
+        "position_max_error_m",
+        "attitude_rmse_deg",
+        "attitude_rmse_after_transient_deg",
+        "force_disturbance_estimation_rmse_n",
+        "compensated_force_disturbance_estimation_rmse_n",
+        "peak_gyroscopic_torque_nm",
+    ] {
+        assert_eq!(m[key].as_array().map(Vec::len), Some(3), "{key}: {}", m[key]);
+    }
+    assert_eq!(m["control_total_variation_per_s"].as_array().unwrap().len(), 4);
+    assert!(m["thrust_min_n"].as_f64().unwrap() < m["thrust_max_n"].as_f64().unwrap());
+    assert_eq!(m["diverged"], false);
+    assert_eq!(m["divergence_time_s"], serde_json::Value::Null);
+    assert_eq!(m["observer_stable"], true);
+    assert_eq!(m["steps"], 60_000);
+    assert!(m["wall_time_s"].as_f64().unwrap() > 0.0);
+    let contents = crate::recording::read(&rrd);
+    assert!(contents.has_footer);
+    let lines = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(lines.lines().count(), 60_001, "a header and one row per step");
+}
+
+#[test]
+fn compare_writes_one_table_one_json_and_one_recording() {
+    let dir = tempfile::tempdir().unwrap();
+    let (metrics, rrd) = (dir.path().join("c.json"), dir.path().join("c.rrd"));
+    let out = quadsim(&[
+        "compare",
+        &paper(),
+        "--controllers",
+        "smc-ieso,smc,pid",
+        "--set",
+        "sim.duration=4",
+        "--metrics",
+        metrics.to_str().unwrap(),
+        "--rrd",
+        rrd.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    assert!(stdout.contains("smc-ieso") && stdout.contains("pid"), "{stdout}");
+    let m = json(&metrics);
+    for name in ["smc-ieso", "smc", "pid"] {
+        assert_eq!(m[name]["controller"], name);
+        assert_eq!(m[name]["steps"], 4000);
+    }
+    assert_eq!(m["pid"]["force_disturbance_estimation_rmse_n"], serde_json::Value::Null, "no observer, no estimate");
+    let contents = crate::recording::read(&rrd);
+    for name in ["smc-ieso", "smc", "pid"] {
+        assert!(contents.scalars.contains_key(&format!("{name}/position/error")), "{name} in the recording");
+    }
+}
+
+#[test]
+fn set_changes_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a.json"), dir.path().join("b.json"));
+    let args = |path: &PathBuf| {
+        vec![
+            "run".to_string(),
+            paper(),
+            "--set".into(),
+            "sim.duration=3".into(),
+            "--metrics".into(),
+            path.display().to_string(),
+        ]
+    };
+    assert!(quadsim(&args(&a).iter().map(String::as_str).collect::<Vec<_>>()).status.success());
+    let mut with_mass = args(&b);
+    with_mass.extend(["--set".into(), "vehicle.mass=1.5".into()]);
+    assert!(quadsim(&with_mass.iter().map(String::as_str).collect::<Vec<_>>()).status.success());
+    assert_ne!(json(&a)["thrust_max_n"], json(&b)["thrust_max_n"]);
+}
+
+#[test]
+fn bad_input_is_a_clear_error_and_exit_code_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "[vehicle]\nmass = 2000.0\n").unwrap();
+    let out = quadsim(&["run", bad.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    assert!(err.contains("bad.toml") && err.contains("vehicle.mass = 2000 kg") && err.contains("(0, 1000]"), "{err}");
+
+    let out = quadsim(&["run", &paper(), "--controller", "lqr"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("--controller lqr: unknown controller; expected one of smc-ieso"),
+        "{}",
+        text(&out.stderr)
+    );
+
+    let out = quadsim(&["run", &paper(), "--set", "controller.position.k_s=[1, 1]"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("controller.position.k_s"), "{}", text(&out.stderr));
+
+    let out = quadsim(&["run", "no/such/scenario.toml"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("no/such/scenario.toml: cannot read the scenario"), "{}", text(&out.stderr));
+}
+
+#[test]
+fn an_unwritable_output_is_reported_before_simulating() {
+    let out = quadsim(&["run", &paper(), "--metrics", "/nonexistent-dir/m.json"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("/nonexistent-dir/m.json"), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).is_empty(), "nothing was simulated or printed: {}", text(&out.stdout));
+    let out = quadsim(&["run", &paper(), "--rrd", "/nonexistent-dir/p.rrd"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("/nonexistent-dir/p.rrd"), "{}", text(&out.stderr));
+}
+
+#[test]
+fn a_diverging_run_exits_1_and_still_writes_its_outputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let (metrics, rrd) = (dir.path().join("d.json"), dir.path().join("d.rrd"));
+    let out = quadsim(&[
+        "run",
+        &paper(),
+        "--set",
+        "controller.observer_feed=paper-eq16",
+        "--metrics",
+        metrics.to_str().unwrap(),
+        "--rrd",
+        rrd.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = text(&out.stderr);
+    assert!(err.contains("Routh–Hurwitz condition") && err.contains("diverged at t = "), "{err}");
+    let m = json(&metrics);
+    assert_eq!(m["diverged"], true);
+    assert!(m["divergence_time_s"].as_f64().unwrap() > 0.0);
+    assert_eq!(m["observer_stable"], false);
+    assert!(crate::recording::read(&rrd).has_footer);
+}

@@ -1,0 +1,11 @@
+//! quadsim's test suite, one binary: math (integrator, trajectories, mixer, observers), physics (the plant
+//! against closed forms and finite differences), the paper's experiment, scenarios and bad input,
+//! recordings read back with Rerun's decoder, and the command line end to end.
+
+mod cli;
+mod common;
+mod experiment;
+mod math;
+mod physics;
+mod recording;
+mod scenarios;

@@ -1,0 +1,132 @@
+//! Recordings read back with Rerun's own decoder and compared value by value with the run.
+
+use std::collections::BTreeMap;
+use std::io::BufReader;
+use std::path::Path;
+
+use quadsim::record::{Recorder, RunLog, paths};
+use quadsim::sim::Trace;
+use quadsim::{Scenario, Simulation};
+use rerun::external::re_log_encoding::DecoderApp;
+use rerun::log::{Chunk, LogMsg};
+use rerun::{EntityPath, StoreKind, TimelineName};
+
+use crate::common::paper_with;
+
+/// What a recording holds: scalar rows per entity (time in s, values), static texts, and store kinds.
+#[derive(Default)]
+pub struct Contents {
+    pub scalars: BTreeMap<String, Vec<(f64, Vec<f64>)>>,
+    pub texts: BTreeMap<String, String>,
+    pub has_footer: bool,
+    pub has_blueprint: bool,
+    pub entities: Vec<String>,
+}
+
+/// Decodes a whole `.rrd` file.
+pub fn read(path: &Path) -> Contents {
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut decoder = DecoderApp::decode_eager(BufReader::new(file)).expect("an rrd file");
+    let timeline = TimelineName::from("sim_time");
+    let scalars = rerun::Scalars::descriptor_scalars().component;
+    let text = rerun::TextDocument::descriptor_text().component;
+    let log_text = rerun::TextLog::descriptor_text().component;
+    let mut out = Contents::default();
+    for msg in &mut decoder {
+        let LogMsg::ArrowMsg(store, arrow) = msg.expect("a valid message") else { continue };
+        if store.kind() == StoreKind::Blueprint {
+            out.has_blueprint = true;
+            continue;
+        }
+        let chunk = Chunk::from_arrow_msg(&arrow).expect("a chunk");
+        let entity = chunk.entity_path().to_string();
+        let entity = entity.trim_start_matches('/').to_string();
+        if !out.entities.contains(&entity) {
+            out.entities.push(entity.clone());
+        }
+        for (t, values) in chunk.iter_component_indices(timeline, scalars).zip(chunk.iter_slices::<f64>(scalars)) {
+            out.scalars.entry(entity.clone()).or_default().push((t.0.as_i64() as f64 * 1e-9, values.to_vec()));
+        }
+        for component in [text, log_text] {
+            for s in chunk.iter_slices::<String>(component) {
+                if let Some(first) = s.first() {
+                    out.texts.insert(entity.clone(), first.as_str().to_string());
+                }
+            }
+        }
+    }
+    out.has_footer =
+        decoder.rrd_manifests().expect("readable manifests").iter().any(|m| m.store_id.kind() == StoreKind::Recording);
+    for rows in out.scalars.values_mut() {
+        rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    }
+    let _ = EntityPath::from("unused");
+    out
+}
+
+fn record(scenario: &Scenario, path: &Path) -> (quadsim::Metrics, Trace) {
+    let kind = scenario.controller.kind;
+    let recorder = Recorder::create(path, scenario, &[kind.name()]).unwrap();
+    let mut sim = Simulation::new(scenario);
+    let mut trace = Trace::new(1, sim.total_steps());
+    let metrics = sim.run(&mut trace);
+    recorder.log_run(&RunLog { label: kind.name(), trace: &trace, metrics: &metrics }).unwrap();
+    recorder.finish().unwrap();
+    (metrics, trace)
+}
+
+#[test]
+fn a_recording_holds_the_run_value_by_value() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.rrd");
+    let scenario = paper_with(&["sim.duration=3"]);
+    let (_, trace) = record(&scenario, &path);
+    let contents = read(&path);
+    assert!(contents.has_footer, "footer written");
+    assert!(contents.has_blueprint, "blueprint embedded");
+
+    let rows = &contents.scalars[paths::POSITION_ERROR];
+    assert_eq!(rows.len(), trace.records.len(), "position/error at every step");
+    for (row, r) in rows.iter().zip(&trace.records) {
+        assert!((row.0 - r.t).abs() < 1e-9, "time {} vs {}", row.0, r.t);
+        let e = r.state.position - r.reference.position;
+        assert_eq!(row.1, e.to_array().to_vec(), "position error at t = {}", r.t);
+    }
+    let thrust = &contents.scalars[paths::THRUST];
+    assert_eq!(thrust.len(), trace.records.len());
+    assert_eq!(thrust[1234].1, vec![trace.records[1234].control.u[0]]);
+    let estimated = &contents.scalars[paths::FORCE_ESTIMATED];
+    let est = trace.records[2000].control.position_estimate.unwrap();
+    assert_eq!(estimated[2000].1, est.disturbance.to_array().to_vec());
+    // Smooth series are kept at 100 Hz.
+    let actual = &contents.scalars[paths::POSITION_ACTUAL];
+    assert_eq!(actual.len(), trace.records.len() / 10);
+    assert_eq!(actual[30].1, trace.records[300].state.position.to_array().to_vec());
+
+    // The effective scenario, loadable again, and the metrics are stored.
+    let toml = &contents.texts[paths::SCENARIO];
+    assert_eq!(Scenario::from_toml_str(toml, "stored", &[]).unwrap(), scenario);
+    assert!(contents.texts[paths::METRICS].contains("position RMSE"));
+    for entity in
+        [paths::WORLD_QUADROTOR, paths::WORLD_BODY, paths::WORLD_PATH, paths::WORLD_REFERENCE, "__properties/quadsim"]
+    {
+        assert!(contents.entities.iter().any(|e| e == entity), "{entity} missing from {:?}", contents.entities);
+    }
+}
+
+#[test]
+fn a_diverged_run_leaves_a_complete_recording() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("diverged.rrd");
+    let (metrics, trace) = record(&paper_with(&["controller.observer_feed=paper-eq16", "sim.duration=5"]), &path);
+    assert!(metrics.diverged);
+    let contents = read(&path);
+    assert!(contents.has_footer);
+    let rows = &contents.scalars[paths::POSITION_ERROR];
+    assert_eq!(rows.len(), trace.records.len());
+    let last = rows.last().unwrap().0;
+    assert!(last < metrics.divergence_time_s.unwrap(), "rows stop at the divergence");
+    let event = &contents.texts[paths::EVENTS];
+    assert!(event.contains("diverged at t ="), "{event}");
+    assert!(!quadsim::record::partial_path(&path).exists(), "no partial file left");
+}
