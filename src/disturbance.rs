@@ -235,7 +235,7 @@ impl DisturbanceSampler {
     pub fn stages(&mut self, k: usize) -> [DVec3; 3] {
         let t = k as f64 * self.h;
         let t_end = (k + 1) as f64 * self.h;
-        if self.next_step != Some(k) || k % Self::ANCHOR == 0 {
+        if self.next_step != Some(k) || k.is_multiple_of(Self::ANCHOR) {
             for (p, term) in self.phasor.iter_mut().zip(&self.disturbance.terms) {
                 *p = (term.omega * t + term.phase).sin_cos();
             }

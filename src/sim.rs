@@ -81,7 +81,7 @@ impl Trace {
 
 impl StepSink for Trace {
     fn record(&mut self, record: &StepRecord) {
-        if record.step % self.decimation == 0 {
+        if record.step.is_multiple_of(self.decimation) {
             self.records.push(*record);
         }
     }
@@ -290,12 +290,12 @@ impl Simulation {
             return false;
         }
 
-        let trig = if self.step % TRIG_ANCHOR == 0 || self.trig_angles != self.state.attitude {
+        let trig = if self.step.is_multiple_of(TRIG_ANCHOR) || self.trig_angles != self.state.attitude {
             EulerTrig::new(self.state.attitude)
         } else {
             self.trig
         };
-        if self.step % self.control_every == 0 {
+        if self.step.is_multiple_of(self.control_every) {
             self.output = self.controller.command(t, &self.state, &trig, &reference);
             self.actuation = self.actuate(self.output.u);
             self.controller.observe(self.control_dt, &self.state, self.actuation.believed);

@@ -185,6 +185,7 @@ impl Plant {
 /// trigonometry at the start, `disturbances` the (force, torque) pairs at t_k + h/2 and t_k + h.
 #[must_use]
 #[inline]
+#[allow(clippy::too_many_arguments)] // the inputs of one step; a struct would only rename them
 pub fn integrate_step(
     plant: &Plant,
     x: &State,
