@@ -9,6 +9,8 @@
 pub mod cli;
 pub mod control;
 pub mod disturbance;
+#[cfg(feature = "gui")]
+pub mod gui;
 pub mod linalg;
 pub mod mesh;
 pub mod metrics;

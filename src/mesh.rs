@@ -25,8 +25,8 @@ impl MeshPart {
     /// The display colour of the part's material (sRGB).
     pub fn color(&self) -> [u8; 3] {
         match self.material.as_str() {
-            "body" => [60, 64, 72],
-            "arm" => [90, 94, 102],
+            "body" => [175, 180, 190],
+            "arm" => [120, 124, 134],
             "motor" => [170, 120, 40],
             "rotor_front" => [230, 80, 60],
             _ => [200, 205, 215],

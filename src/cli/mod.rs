@@ -62,6 +62,24 @@ pub enum Command {
         #[arg(long, value_name = "PATH")]
         metrics: Option<PathBuf>,
     },
+    /// Open the desktop app (the default without a command).
+    #[cfg(feature = "gui")]
+    Gui {
+        /// Scenario file (default: the paper's experiment).
+        scenario: Option<PathBuf>,
+        /// Override a scenario key, as for `run`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        overrides: Vec<String>,
+        /// Render the window once to this PNG and exit.
+        #[arg(long, value_name = "PNG")]
+        screenshot: Option<PathBuf>,
+        /// Simulated time of the screenshot (s).
+        #[arg(long, default_value_t = 10.0, value_name = "SECONDS")]
+        at: f64,
+        /// Window size, WxH pixels.
+        #[arg(long, value_name = "WxH")]
+        size: Option<String>,
+    },
     /// Measure the simulation's speed (ns per step, ns per controller update, recording cost).
     Bench {
         /// Scenario file (default: the paper's experiment).
@@ -98,5 +116,13 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
             run::compare(&scenario, &controllers, rrd.as_deref(), metrics.as_deref())
         }
         Command::Bench { scenario, repeat } => bench::bench(scenario.as_deref(), repeat),
+        #[cfg(feature = "gui")]
+        Command::Gui { scenario, overrides, screenshot, at, size } => crate::gui::launch(crate::gui::GuiArgs {
+            scenario,
+            overrides,
+            screenshot,
+            at,
+            size: size.as_deref().map(crate::gui::parse_size).transpose()?,
+        }),
     }
 }

@@ -17,6 +17,11 @@ use crate::sim::{Simulation, Trace};
 
 /// With no subcommand: the desktop app when built in, else a pointer to the headless commands.
 pub fn default_command() -> Result<ExitCode> {
+    #[cfg(feature = "gui")]
+    {
+        crate::gui::launch(crate::gui::GuiArgs::default())
+    }
+    #[cfg(not(feature = "gui"))]
     {
         eprintln!(
             "quadsim was built without the desktop app (feature `gui`). Try:\n  \

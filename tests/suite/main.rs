@@ -5,6 +5,8 @@
 mod cli;
 mod common;
 mod experiment;
+#[cfg(feature = "gui")]
+mod gui;
 mod math;
 mod physics;
 mod recording;

@@ -1,0 +1,634 @@
+//! The desktop app: the live run in 3D with its plots, the parameters, the whole-run preview with A/B
+//! metrics, and export. The simulation advances in `logic`, never in drawing code; `ui` draws a snapshot.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use eframe::egui;
+use glam::Vec3;
+use image::ImageEncoder as _;
+
+use super::live::LiveRun;
+use super::preview::{Preview, PreviewWorker};
+use super::scene::{Camera, Geometry, SceneRenderer, srgb};
+use super::{panel, plots};
+use crate::mesh::Mesh;
+use crate::metrics::{Metrics, format_value};
+use crate::observer::ObserverReport;
+use crate::record::{Recorder, RunLog, error_color};
+use crate::scenario::Scenario;
+use crate::sim::{Simulation, Trace};
+
+/// How the app was started.
+#[derive(Clone, Debug, Default)]
+pub struct AppOptions {
+    /// The scenario file opened first (None: the paper's experiment).
+    pub scenario_path: Option<PathBuf>,
+    /// The scenario itself, already loaded and validated.
+    pub scenario: Option<Scenario>,
+    /// Screenshot mode: simulate to `at`, render the window once to `path`, exit.
+    pub screenshot: Option<ScreenshotRequest>,
+    /// Start playing at once.
+    pub autoplay: bool,
+}
+
+/// `--screenshot PATH --at SECONDS`.
+#[derive(Clone, Debug)]
+pub struct ScreenshotRequest {
+    pub path: PathBuf,
+    pub at: f64,
+}
+
+/// Playback speed limits (× real time); the top of the slider means "as fast as it goes".
+const MIN_SPEED: f64 = 0.1;
+const MAX_SPEED: f64 = 100.0;
+/// Wall time a frame may spend simulating.
+const FRAME_BUDGET: Duration = Duration::from_millis(6);
+
+/// CPU-side time of the last frame's parts, for the benchmark and the status bar.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FrameTimes {
+    pub simulate: Duration,
+    pub scene_build: Duration,
+    pub scene_upload: Duration,
+    pub ui: Duration,
+}
+
+/// The application state.
+pub struct QuadsimApp {
+    scenario_files: Vec<PathBuf>,
+    scenario_path: Option<PathBuf>,
+    /// The settings the panel edits.
+    pub settings: Scenario,
+    settings_error: Option<String>,
+    /// The run being played.
+    pub live: LiveRun,
+    pub playing: bool,
+    /// Playback speed (× real time); `MAX_SPEED` means as fast as it goes.
+    pub speed: f64,
+    /// Scrubbed time, or None to follow the live end.
+    pub view_time: Option<f64>,
+    worker: PreviewWorker,
+    requested: Option<(u64, Scenario)>,
+    /// The preview of the current settings (B) and of the previous ones (A).
+    pub preview: Option<Preview>,
+    pub previous: Option<Preview>,
+    pin_a: bool,
+    observers: Vec<ObserverReport>,
+    scene: Option<SceneRenderer>,
+    texture: Option<egui::TextureId>,
+    render_state: Option<eframe::egui_wgpu::RenderState>,
+    /// The 3D camera.
+    pub camera: Camera,
+    pub follow: bool,
+    /// The last viewport size of the 3D view (pixels).
+    pub view_size: [u32; 2],
+    mesh: Mesh,
+    export_scenario: String,
+    export_rrd: String,
+    status: String,
+    screenshot: Option<ScreenshotRequest>,
+    screenshot_stage: u32,
+    screenshot_done: Arc<AtomicBool>,
+    /// Timings of the last frame.
+    pub frame_times: FrameTimes,
+    last_frame: Option<Instant>,
+}
+
+impl QuadsimApp {
+    /// Builds the app; `cc.wgpu_render_state` provides the GPU for the 3D view (without it the view is
+    /// replaced by a note).
+    pub fn new(cc: &eframe::CreationContext<'_>, options: AppOptions) -> Self {
+        let settings = options.scenario.clone().unwrap_or_else(Scenario::paper);
+        let ctx = cc.egui_ctx.clone();
+        let worker = PreviewWorker::new(move || ctx.request_repaint());
+        let render_state = cc.wgpu_render_state.clone();
+        let scene = render_state.as_ref().map(|rs| SceneRenderer::new(&rs.device));
+        let mut app = Self {
+            scenario_files: scenario_files(),
+            scenario_path: options.scenario_path.clone(),
+            live: LiveRun::new(settings.clone()),
+            observers: Simulation::new(&settings).observer_reports(),
+            settings,
+            settings_error: None,
+            playing: options.autoplay,
+            speed: 1.0,
+            view_time: None,
+            worker,
+            requested: None,
+            preview: None,
+            previous: None,
+            pin_a: false,
+            scene,
+            texture: None,
+            render_state,
+            camera: Camera::default(),
+            follow: false,
+            view_size: [1, 1],
+            mesh: crate::mesh::quadrotor(),
+            export_scenario: "scenarios/tuned.toml".into(),
+            export_rrd: "tuned.rrd".into(),
+            status: String::new(),
+            screenshot: options.screenshot,
+            screenshot_stage: 0,
+            screenshot_done: Arc::new(AtomicBool::new(false)),
+            frame_times: FrameTimes::default(),
+            last_frame: None,
+        };
+        app.request_preview();
+        app
+    }
+
+    /// Asks for a preview of the current settings if they changed and are valid.
+    fn request_preview(&mut self) {
+        if self.requested.as_ref().is_some_and(|(_, s)| s == &self.settings) {
+            return;
+        }
+        match self.settings.validate("settings") {
+            Ok(()) => {
+                self.settings_error = None;
+                self.observers = Simulation::new(&self.settings).observer_reports();
+                let generation = self.worker.request(self.settings.clone());
+                self.requested = Some((generation, self.settings.clone()));
+            }
+            Err(e) => self.settings_error = Some(e.to_string()),
+        }
+    }
+
+    /// True once the preview of the current settings has arrived.
+    pub fn preview_settled(&self) -> bool {
+        match (&self.requested, &self.preview) {
+            (Some((g, _)), Some(p)) => p.generation == *g,
+            _ => false,
+        }
+    }
+
+    /// Blocks until the preview of the current settings arrives (tests and screenshots).
+    pub fn wait_for_preview(&mut self, timeout: Duration) -> bool {
+        self.request_preview();
+        if self.preview_settled() {
+            return true;
+        }
+        let Some((generation, _)) = self.requested.clone() else { return false };
+        match self.worker.wait(generation, timeout) {
+            Some(p) => {
+                self.accept_preview(p);
+                true
+            }
+            None => false,
+        }
+    }
+
+    fn accept_preview(&mut self, p: Preview) {
+        if !self.pin_a || self.previous.is_none() {
+            self.previous = self.preview.take();
+        }
+        self.preview = Some(p);
+    }
+
+    /// Restarts the live run with the current settings.
+    pub fn restart(&mut self) {
+        self.live = LiveRun::new(self.settings.clone());
+        self.view_time = None;
+    }
+
+    /// Replaces the settings by a scenario file's.
+    pub fn open(&mut self, path: &Path) {
+        match Scenario::load(path, &[]) {
+            Ok(s) => {
+                self.settings = s;
+                self.scenario_path = Some(path.to_path_buf());
+                self.status = format!("opened {}", path.display());
+                self.restart();
+                self.request_preview();
+            }
+            Err(e) => self.status = e.to_string(),
+        }
+    }
+
+    /// Saves the current settings as a scenario file, loadable by `quadsim run`.
+    pub fn save_scenario(&mut self, path: &Path) -> anyhow::Result<()> {
+        let file = crate::output::AtomicFile::create(path)?;
+        file.commit(self.settings.to_toml().as_bytes())?;
+        self.status = format!("saved {}", path.display());
+        Ok(())
+    }
+
+    /// Writes the full run of the current settings through the core's recorder: the file `quadsim run
+    /// --rrd` writes for the saved scenario.
+    pub fn export_recording(&mut self, path: &Path) -> anyhow::Result<()> {
+        let kind = self.settings.controller.kind;
+        let recorder = Recorder::create(path, &self.settings, &[kind.name()])?;
+        let mut sim = Simulation::new(&self.settings);
+        let mut trace = Trace::new(1, sim.total_steps());
+        let metrics = sim.run(&mut trace);
+        recorder.log_run(&RunLog { label: kind.name(), trace: &trace, metrics: &metrics })?;
+        recorder.finish()?;
+        self.status = format!("recorded {}", path.display());
+        Ok(())
+    }
+
+    /// Advances the live run by one frame of wall time `dt` at the playback speed.
+    pub fn advance(&mut self, dt: f64) {
+        let start = Instant::now();
+        if self.playing && self.view_time.is_none() && self.live.running() {
+            let target = if self.speed >= MAX_SPEED { f64::INFINITY } else { self.live.time() + dt * self.speed };
+            self.live.advance_to(target.min(self.live.scenario.sim.duration), FRAME_BUDGET);
+        }
+        if !self.live.running() {
+            self.playing = false;
+        }
+        self.frame_times.simulate = start.elapsed();
+    }
+
+    /// Builds what the 3D view draws at the shown time.
+    pub fn geometry(&self) -> Geometry {
+        let mut g = Geometry::default();
+        let shown = self.live.record_at(self.view_time).copied();
+        let center = shown.map_or(Vec3::ZERO, |r| r.state.position.as_vec3());
+        g.grid(Vec3::new(center.x, center.y, 0.0), 8.0, 0.5);
+        // Reference.
+        let s = &self.live.scenario;
+        let n = (s.sim.duration * 20.0).ceil() as usize;
+        let reference: Vec<Vec3> =
+            (0..=n).map(|i| s.trajectory.reference(i as f64 * 0.05).position.as_vec3()).collect();
+        let blue = srgb([110, 160, 255], 1.0);
+        g.polyline(&reference, |_| blue);
+        // Predicted path of the current settings (B) and its ghost of the previous settings (A).
+        for (preview, color) in [(&self.previous, [230, 150, 60]), (&self.preview, [235, 235, 240])] {
+            if let Some(p) = preview {
+                let path: Vec<Vec3> = p.trace.records.iter().map(|r| r.state.position.as_vec3()).collect();
+                let c = srgb(color, 0.55);
+                g.polyline(&path, |_| c);
+            }
+        }
+        // Flown path up to the shown time, coloured by tracking error.
+        let until = shown.map_or(0.0, |r| r.t);
+        let flown: Vec<&crate::sim::StepRecord> =
+            self.live.history.records.iter().take_while(|r| r.t <= until).collect();
+        let points: Vec<Vec3> = flown.iter().map(|r| r.state.position.as_vec3()).collect();
+        g.polyline(&points, |i| {
+            let r = flown[i];
+            srgb(error_color((r.state.position - r.reference.position).length() / crate::record::PATH_ERROR_SCALE), 1.0)
+        });
+        if let Some(r) = shown {
+            g.quadrotor(&self.mesh, r.state.position, r.state.attitude, self.live.rotor_angles, true);
+            let arrow = (r.force_disturbance * crate::record::FORCE_ARROW_SCALE).as_vec3();
+            g.arrow(r.state.position.as_vec3(), arrow, srgb([250, 200, 40], 1.0));
+        }
+        g
+    }
+
+    /// Renders the 3D view at `size` pixels into the app's texture; returns its egui id.
+    pub fn render_scene(&mut self, size: [u32; 2]) -> Option<egui::TextureId> {
+        let build = Instant::now();
+        if self.follow
+            && let Some(r) = self.live.record_at(self.view_time)
+        {
+            self.camera.target = r.state.position.as_vec3();
+        }
+        let geometry = self.geometry();
+        self.frame_times.scene_build = build.elapsed();
+        let upload = Instant::now();
+        let rs = self.render_state.as_ref()?;
+        let scene = self.scene.as_mut()?;
+        let (view, recreated) = scene.render(&rs.device, &rs.queue, size, &self.camera, &geometry);
+        let mut renderer = rs.renderer.write();
+        match self.texture {
+            Some(id) if recreated => {
+                renderer.update_egui_texture_from_wgpu_texture(&rs.device, view, eframe::wgpu::FilterMode::Linear, id)
+            }
+            Some(_) => {}
+            None => {
+                self.texture =
+                    Some(renderer.register_native_texture(&rs.device, view, eframe::wgpu::FilterMode::Linear))
+            }
+        }
+        self.view_size = size;
+        self.frame_times.scene_upload = upload.elapsed();
+        self.texture
+    }
+
+    /// The last rendered 3D view as RGBA8 pixels (tests).
+    pub fn scene_pixels(&self) -> Option<([u32; 2], Vec<u8>)> {
+        let rs = self.render_state.as_ref()?;
+        self.scene.as_ref()?.read_pixels(&rs.device, &rs.queue)
+    }
+
+    fn top_bar(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal_wrapped(|ui| {
+            ui.heading("quadsim");
+            let label = self.scenario_path.as_ref().map_or("paper experiment".to_string(), |p| p.display().to_string());
+            let mut chosen = None;
+            egui::ComboBox::from_label("Scenario").selected_text(label).show_ui(ui, |ui| {
+                for f in &self.scenario_files {
+                    if ui.selectable_label(self.scenario_path.as_ref() == Some(f), f.display().to_string()).clicked() {
+                        chosen = Some(f.clone());
+                    }
+                }
+            });
+            if let Some(f) = chosen {
+                self.open(&f);
+            }
+            ui.separator();
+            let play = if self.playing { "Pause" } else { "Play" };
+            if ui.button(play).clicked() {
+                self.playing = !self.playing;
+                self.view_time = None;
+            }
+            if ui.button("Step").on_hover_text("one control period").clicked() {
+                self.playing = false;
+                self.view_time = None;
+                for _ in 0..self.live.scenario.sim.control_every() {
+                    self.live.step();
+                }
+            }
+            if ui.button("Reset").on_hover_text("back to t = 0 with the run's settings").clicked() {
+                self.live = LiveRun::new(self.live.scenario.clone());
+                self.view_time = None;
+            }
+            if ui.button("Restart with new gains").clicked() {
+                self.restart();
+            }
+            ui.add(
+                egui::Slider::new(&mut self.speed, MIN_SPEED..=MAX_SPEED)
+                    .logarithmic(true)
+                    .text("Speed")
+                    .custom_formatter(|v, _| if v >= MAX_SPEED { "max".into() } else { format!("{v:.1}×") }),
+            );
+            let end = self.live.time();
+            let mut t = self.view_time.unwrap_or(end);
+            if ui.add(egui::Slider::new(&mut t, 0.0..=end.max(1e-3)).text("Time").suffix(" s")).changed() {
+                self.playing = false;
+                self.view_time = (t < end - 1e-9).then_some(t);
+            }
+        });
+    }
+
+    fn metrics_panel(&mut self, ui: &mut egui::Ui) {
+        ui.heading("Live run");
+        let live = self.live.sim.metrics();
+        ui.label(live.status_line());
+        if self.live.scenario != self.settings {
+            ui.colored_label(
+                egui::Color32::from_rgb(230, 180, 60),
+                "the settings changed: Restart with new gains to fly them",
+            );
+        }
+        metrics_grid(ui, "live", &[("live", &live)]);
+        ui.separator();
+        ui.heading("Whole-run preview");
+        if let Some(e) = &self.settings_error {
+            ui.colored_label(egui::Color32::from_rgb(240, 90, 80), e);
+        }
+        match (&self.previous, &self.preview) {
+            (_, None) => {
+                ui.label("simulating…");
+            }
+            (previous, Some(b)) => {
+                let settled = self.preview_settled();
+                ui.label(format!(
+                    "B: current settings, {} ({:.1} ms){}",
+                    b.metrics.controller,
+                    b.elapsed.as_secs_f64() * 1e3,
+                    if settled { "" } else { " — updating…" }
+                ));
+                let mut columns = vec![("B", &b.metrics)];
+                if let Some(a) = previous {
+                    columns.insert(0, ("A", &a.metrics));
+                }
+                metrics_grid(ui, "preview", &columns);
+            }
+        }
+        ui.checkbox(&mut self.pin_a, "Pin A (keep it while tuning)");
+        ui.separator();
+        ui.heading("Observers");
+        if self.observers.is_empty() {
+            ui.label("this controller has no observer");
+        }
+        for o in &self.observers {
+            let poles: Vec<String> = o
+                .poles
+                .iter()
+                .map(|p| if p[1].abs() < 1e-9 { format!("{:.1}", p[0]) } else { format!("{:.1}{:+.1}j", p[0], p[1]) })
+                .collect();
+            ui.label(format!("{} ({}): poles {}", o.name, o.axis, poles.join(", ")));
+            match o.violation() {
+                None => ui.colored_label(
+                    egui::Color32::from_rgb(110, 200, 110),
+                    "stable (Routh–Hurwitz, discrete radius < 1)",
+                ),
+                Some(v) => ui.colored_label(egui::Color32::from_rgb(240, 90, 80), format!("UNSTABLE: {v}")),
+            };
+        }
+        ui.separator();
+        ui.heading("Export");
+        ui.horizontal(|ui| {
+            ui.add(egui::TextEdit::singleline(&mut self.export_scenario).desired_width(150.0).hint_text("file.toml"))
+                .labelled_by(ui.label("Scenario").id);
+            if ui.button("Save scenario").clicked() {
+                let path = PathBuf::from(&self.export_scenario);
+                if let Err(e) = self.save_scenario(&path) {
+                    self.status = format!("{e:#}");
+                }
+            }
+        });
+        ui.horizontal(|ui| {
+            ui.add(egui::TextEdit::singleline(&mut self.export_rrd).desired_width(150.0).hint_text("file.rrd"))
+                .labelled_by(ui.label("Recording").id);
+            if ui.button("Export .rrd").clicked() {
+                let path = PathBuf::from(&self.export_rrd);
+                if let Err(e) = self.export_recording(&path) {
+                    self.status = format!("{e:#}");
+                }
+            }
+        });
+        if !self.status.is_empty() {
+            ui.label(&self.status);
+        }
+    }
+
+    fn view3d(&mut self, ui: &mut egui::Ui) {
+        let size = ui.available_size();
+        let ppp = ui.pixels_per_point();
+        let px = [(size.x * ppp).round().max(16.0) as u32, (size.y * ppp).round().max(16.0) as u32];
+        match self.render_scene(px) {
+            Some(id) => {
+                let response = ui.add(
+                    egui::Image::new((id, size))
+                        .sense(egui::Sense::click_and_drag())
+                        .alt_text("3D view of the quadrotor"),
+                );
+                if response.dragged_by(egui::PointerButton::Primary) {
+                    let d = response.drag_delta();
+                    self.camera.orbit(d.x, d.y);
+                }
+                if response.dragged_by(egui::PointerButton::Secondary)
+                    || response.dragged_by(egui::PointerButton::Middle)
+                {
+                    let d = response.drag_delta();
+                    self.follow = false;
+                    self.camera.pan(d.x, d.y, size.y);
+                }
+                if response.hovered() {
+                    let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+                    if scroll != 0.0 {
+                        self.camera.zoom((-scroll * 0.002).exp());
+                    }
+                }
+                let overlay =
+                    egui::Rect::from_min_size(response.rect.min + egui::vec2(8.0, 8.0), egui::vec2(320.0, 24.0));
+                ui.scope_builder(egui::UiBuilder::new().max_rect(overlay), |ui| {
+                    ui.horizontal(|ui| {
+                        if ui.checkbox(&mut self.follow, "Follow").changed() && self.follow {
+                            self.camera.distance = self.camera.distance.min(3.5);
+                        }
+                        if ui.button("Reset view").clicked() {
+                            self.camera = Camera::default();
+                            self.follow = false;
+                        }
+                        ui.label(format!("t = {:.2} s", self.view_time.unwrap_or(self.live.time())));
+                    });
+                });
+            }
+            None => {
+                ui.label("The 3D view needs the wgpu renderer.");
+            }
+        }
+    }
+
+    fn screenshot_logic(&mut self, ctx: &egui::Context) {
+        let Some(request) = self.screenshot.clone() else { return };
+        if self.screenshot_done.load(Ordering::SeqCst) {
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+            return;
+        }
+        match self.screenshot_stage {
+            0 => {
+                self.live.advance_to(request.at, Duration::from_secs(600));
+                self.wait_for_preview(Duration::from_secs(120));
+                self.follow = true;
+                self.camera.distance = 3.5;
+            }
+            // A few frames for the layout to settle and the scene texture to be shown.
+            1..=3 => {}
+            4 => {
+                let path = request.path.clone();
+                let done = Arc::clone(&self.screenshot_done);
+                let repaint = ctx.clone();
+                ctx.request_screenshot(move |image| {
+                    if let Err(e) = save_png(&path, &image) {
+                        eprintln!("error: cannot write the screenshot {}: {e:#}", path.display());
+                    }
+                    done.store(true, Ordering::SeqCst);
+                    repaint.request_repaint();
+                });
+            }
+            _ => {}
+        }
+        self.screenshot_stage += 1;
+        ctx.request_repaint();
+    }
+}
+
+impl eframe::App for QuadsimApp {
+    fn logic(&mut self, ctx: &egui::Context, _frame: &mut eframe::Frame) {
+        let now = Instant::now();
+        let dt = self.last_frame.map_or(0.0, |t| now.duration_since(t).as_secs_f64().min(0.1));
+        self.last_frame = Some(now);
+        if let Some(p) = self.worker.poll() {
+            self.accept_preview(p);
+        }
+        self.advance(dt);
+        self.screenshot_logic(ctx);
+        if self.playing {
+            ctx.request_repaint();
+        }
+    }
+
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        let start = Instant::now();
+        egui::Panel::top("top").show(ui, |ui| self.top_bar(ui));
+        egui::Panel::left("parameters").resizable(true).default_size(330.0).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                if panel::parameters(ui, &mut self.settings) {
+                    self.request_preview();
+                }
+            });
+        });
+        egui::Panel::right("metrics").resizable(true).default_size(380.0).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| self.metrics_panel(ui));
+        });
+        egui::Panel::bottom("plots").resizable(true).default_size(330.0).show(ui, |ui| {
+            plots::show(ui, &self.live.history, self.view_time);
+        });
+        egui::CentralPanel::default().show(ui, |ui| self.view3d(ui));
+        self.frame_times.ui = start.elapsed();
+    }
+}
+
+/// The metrics a control engineer watches while tuning, as a grid with one column per run.
+fn metrics_grid(ui: &mut egui::Ui, id: &str, columns: &[(&str, &Metrics)]) {
+    type Pick = fn(&Metrics) -> Vec<Option<f64>>;
+    let rows: Vec<(&str, Pick)> = vec![
+        ("pos. RMSE after transient (m)", |m| m.position_rmse_after_transient_m.iter().map(|x| Some(*x)).collect()),
+        ("pos. RMSE whole run (m)", |m| m.position_rmse_m.iter().map(|x| Some(*x)).collect()),
+        ("att. RMSE after transient (°)", |m| m.attitude_rmse_after_transient_deg.iter().map(|x| Some(*x)).collect()),
+        ("d̂ + k m e_o RMSE (N)", |m| {
+            m.compensated_force_disturbance_estimation_rmse_n
+                .map_or(vec![None; 3], |v| v.iter().map(|x| Some(*x)).collect())
+        }),
+        ("chattering u2..u4 (/s)", |m| {
+            m.control_total_variation_after_transient_per_s[1..].iter().map(|x| Some(*x)).collect()
+        }),
+        ("thrust min / max (N)", |m| vec![Some(m.thrust_min_n), Some(m.thrust_max_n)]),
+    ];
+    egui::Grid::new(id).striped(true).num_columns(columns.len() + 1).show(ui, |ui| {
+        ui.label("");
+        for (name, _) in columns {
+            ui.strong(*name);
+        }
+        ui.end_row();
+        for (label, pick) in &rows {
+            ui.label(*label);
+            for (_, m) in columns {
+                let values: Vec<String> = pick(m).into_iter().map(format_value).collect();
+                ui.monospace(values.join("  "));
+            }
+            ui.end_row();
+        }
+        ui.label("diverged");
+        for (_, m) in columns {
+            ui.label(m.divergence_time_s.map_or("no".into(), |t| format!("at {t:.2} s")));
+        }
+        ui.end_row();
+    });
+}
+
+/// The `.toml` files of `scenarios/` in the working directory, sorted.
+fn scenario_files() -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir("scenarios")
+        .into_iter()
+        .flatten()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    files
+}
+
+/// Writes an egui image as PNG (write, then rename).
+pub fn save_png(path: &Path, image: &egui::ColorImage) -> anyhow::Result<()> {
+    let [w, h] = image.size;
+    let mut bytes = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut bytes).write_image(
+        image.as_raw(),
+        w as u32,
+        h as u32,
+        image::ExtendedColorType::Rgba8,
+    )?;
+    crate::output::AtomicFile::create(path)?.commit(&bytes)?;
+    Ok(())
+}

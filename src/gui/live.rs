@@ -1,0 +1,99 @@
+//! The run the 3D view plays back: the simulation core advanced a little each frame, with a history of
+//! recent states for the plots, the flown path and the time scrubber.
+
+use std::time::{Duration, Instant};
+
+use crate::scenario::Scenario;
+use crate::sim::{Simulation, StepRecord, StepSink, Trace};
+
+/// Sampling period of the history (s).
+const HISTORY_PERIOD: f64 = 0.01;
+
+/// Keeps the history and the latest step.
+struct LiveSink<'a> {
+    history: &'a mut Trace,
+    last: &'a mut Option<StepRecord>,
+}
+
+impl StepSink for LiveSink<'_> {
+    fn record(&mut self, record: &StepRecord) {
+        self.history.record(record);
+        *self.last = Some(*record);
+    }
+}
+
+/// A run in progress.
+pub struct LiveRun {
+    /// The settings it was started with.
+    pub scenario: Scenario,
+    pub sim: Simulation,
+    /// Every step kept at [`HISTORY_PERIOD`].
+    pub history: Trace,
+    /// The latest step taken.
+    pub last: Option<StepRecord>,
+    /// Visual rotor angles (rad), advanced in proportion to the rotor speeds.
+    pub rotor_angles: [f32; 4],
+}
+
+impl LiveRun {
+    /// A run of `scenario` at t = 0.
+    pub fn new(scenario: Scenario) -> Self {
+        let sim = Simulation::new(&scenario);
+        let decimation = ((HISTORY_PERIOD / scenario.sim.dt).round() as usize).max(1);
+        let history = Trace::new(decimation, sim.total_steps());
+        let mut run = Self { scenario, sim, history, last: None, rotor_angles: [0.0; 4] };
+        run.step(); // the state at t = 0, with the first command
+        run
+    }
+
+    /// Simulated time of the latest step (s).
+    pub fn time(&self) -> f64 {
+        self.last.map_or(0.0, |r| r.t)
+    }
+
+    /// True while the run can go on.
+    pub fn running(&self) -> bool {
+        self.sim.status() == &crate::sim::Status::Running && self.sim.steps_done() < self.sim.total_steps()
+    }
+
+    /// Takes one integration step.
+    pub fn step(&mut self) -> bool {
+        let mut sink = LiveSink { history: &mut self.history, last: &mut self.last };
+        self.sim.step(&mut sink)
+    }
+
+    /// Advances towards simulated time `t`, spending at most `budget` of wall time. Returns the simulated
+    /// time actually advanced.
+    pub fn advance_to(&mut self, t: f64, budget: Duration) -> f64 {
+        let start = Instant::now();
+        let before = self.time();
+        let target = ((t / self.sim.dt()).round() as usize).min(self.sim.total_steps());
+        while self.sim.steps_done() < target {
+            if !self.step() {
+                break;
+            }
+            if self.sim.steps_done().is_multiple_of(256) && start.elapsed() > budget {
+                break;
+            }
+        }
+        let advanced = self.time() - before;
+        if let Some(r) = &self.last {
+            // A rotor turning at ω appears to turn at ω/400: hover (1566 rad/s) is about 0.6 turns a second.
+            // Rotors 1 and 3 turn clockwise seen from above (their drag torque is +d ω² about z), 2 and 4
+            // anticlockwise.
+            for (i, (angle, w)) in self.rotor_angles.iter_mut().zip(r.rotor_speed).enumerate() {
+                let direction = if i % 2 == 0 { -1.0 } else { 1.0 };
+                *angle = (*angle + direction * (w * advanced / 400.0) as f32) % std::f32::consts::TAU;
+            }
+        }
+        advanced
+    }
+
+    /// The kept step closest to time `t` (for the scrubber), or the latest one.
+    pub fn record_at(&self, t: Option<f64>) -> Option<&StepRecord> {
+        let Some(t) = t else { return self.last.as_ref() };
+        let records = &self.history.records;
+        let i = records.partition_point(|r| r.t < t);
+        records.get(i.min(records.len().saturating_sub(1)))
+    }
+}

@@ -1,0 +1,92 @@
+//! The desktop app (feature `gui`): eframe with the wgpu backend, egui_plot, and our own wgpu pass for
+//! the 3D view. It drives the same `Simulation` as the headless commands.
+
+mod app;
+mod live;
+mod panel;
+mod plots;
+mod preview;
+pub mod scene;
+mod widgets;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use eframe::egui;
+
+pub use app::{AppOptions, FrameTimes, QuadsimApp, ScreenshotRequest};
+pub use live::LiveRun;
+pub use preview::{Preview, PreviewWorker};
+
+use crate::scenario::Scenario;
+
+/// `quadsim gui` options.
+#[derive(Clone, Debug, Default)]
+pub struct GuiArgs {
+    pub scenario: Option<PathBuf>,
+    pub overrides: Vec<String>,
+    pub screenshot: Option<PathBuf>,
+    pub at: f64,
+    pub size: Option<[u32; 2]>,
+}
+
+/// Parses `WxH`.
+pub fn parse_size(text: &str) -> Result<[u32; 2]> {
+    let (w, h) = text.split_once(['x', 'X']).with_context(|| format!("--size {text}: expected WxH, e.g. 1280x800"))?;
+    let parse = |v: &str| v.trim().parse::<u32>().ok().filter(|v| (64..=8192).contains(v));
+    match (parse(w), parse(h)) {
+        (Some(w), Some(h)) => Ok([w, h]),
+        _ => bail!("--size {text}: width and height must be whole numbers of pixels in [64, 8192]"),
+    }
+}
+
+/// Opens the desktop app; with a screenshot path, renders one window to it and exits.
+pub fn launch(args: GuiArgs) -> Result<ExitCode> {
+    let scenario = match &args.scenario {
+        Some(p) => Scenario::load(p, &args.overrides)?,
+        None => Scenario::paper().with_overrides(&args.overrides)?,
+    };
+    if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
+        eprintln!(
+            "error: quadsim gui needs a display, and neither DISPLAY nor WAYLAND_DISPLAY is set.\n\
+             Without one, use the headless commands:\n  \
+             quadsim run scenarios/paper_spiral.toml --rrd paper.rrd   (then: rerun paper.rrd)\n  \
+             quadsim compare scenarios/paper_spiral.toml --controllers smc-ieso,smc,pid\n\
+             or start the app under a virtual display: xvfb-run quadsim gui"
+        );
+        return Ok(ExitCode::from(2));
+    }
+    if let Some(path) = &args.screenshot {
+        // Fail before opening a window if the picture could not be written.
+        drop(crate::output::AtomicFile::create(path)?);
+    }
+    let size = args.size.unwrap_or([1440, 900]);
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_inner_size([size[0] as f32, size[1] as f32])
+            .with_title("quadsim")
+            .with_resizable(args.screenshot.is_none()),
+        renderer: eframe::Renderer::Wgpu,
+        ..Default::default()
+    };
+    let app_options = AppOptions {
+        scenario_path: args.scenario.clone(),
+        scenario: Some(scenario),
+        screenshot: args.screenshot.clone().map(|path| ScreenshotRequest { path, at: args.at }),
+        autoplay: args.screenshot.is_none(),
+    };
+    eframe::run_native("quadsim", options, Box::new(move |cc| Ok(Box::new(QuadsimApp::new(cc, app_options)))))
+        .map_err(|e| {
+            anyhow::anyhow!(
+                "the desktop app could not start: {e}. The headless commands need no display: quadsim run --help"
+            )
+        })?;
+    if let Some(path) = &args.screenshot {
+        if !path.exists() {
+            bail!("the window closed before the screenshot {} was written", path.display());
+        }
+        println!("screenshot: {}", path.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,140 @@
+//! The side panel: every parameter of the scenario the user may tune, grouped as a control engineer
+//! looks for them. It edits a copy of the scenario; the app notices the change and re-simulates.
+
+use super::widgets::{choice, slider, vec3};
+use crate::control::{ControllerKind, ObserverFeed, Switching, XyObserverInput};
+use crate::observer::Discretization;
+use crate::scenario::Scenario;
+use crate::trajectory::TrajectoryKind;
+use eframe::egui;
+
+const XYZ: [&str; 3] = ["x", "y", "z"];
+const EULER: [&str; 3] = ["φ", "θ", "ψ"];
+
+/// Draws the parameter sections; returns true when any value changed.
+pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
+    let mut changed = false;
+    let c = &mut s.controller;
+    egui::CollapsingHeader::new("Controller").default_open(true).show(ui, |ui| {
+        changed |= choice(ui, "Controller", &mut c.kind, &ControllerKind::ALL, ControllerKind::name);
+        if c.kind.is_sliding_mode() {
+            changed |= choice(ui, "Switching function", &mut c.switching, &Switching::ALL, Switching::name);
+            if c.switching != Switching::Sign {
+                changed |= slider(ui, "Boundary layer Φ", &mut c.boundary_layer, 1e-3..=10.0, "", true);
+            }
+        }
+        changed |= slider(ui, "Tilt limit", &mut c.max_tilt_deg, 5.0..=89.0, "°", false);
+    });
+    if c.kind.is_sliding_mode() {
+        egui::CollapsingHeader::new("Sliding-mode gains").default_open(true).show(ui, |ui| {
+            changed |= vec3(ui, "Position c", &mut c.position.c, 0.0..=20.0, "1/s", false, XYZ);
+            changed |= vec3(ui, "Position k_s", &mut c.position.k_s, 0.0..=20.0, "m/s²", false, XYZ);
+            changed |= vec3(ui, "Attitude c", &mut c.attitude.c, 0.0..=100.0, "1/s", false, EULER);
+            changed |= vec3(ui, "Attitude k_s", &mut c.attitude.k_s, 0.0..=100.0, "rad/s²", false, EULER);
+        });
+    } else {
+        egui::CollapsingHeader::new("PID gains").default_open(true).show(ui, |ui| {
+            for (name, g, axes) in [("Position", &mut c.pid.position, XYZ), ("Attitude", &mut c.pid.attitude, EULER)] {
+                changed |= vec3(ui, &format!("{name} kp"), &mut g.kp, 0.0..=5000.0, "1/s²", false, axes);
+                changed |= vec3(ui, &format!("{name} ki"), &mut g.ki, 0.0..=20000.0, "1/s³", false, axes);
+                changed |= vec3(ui, &format!("{name} kd"), &mut g.kd, 0.0..=500.0, "1/s", false, axes);
+            }
+        });
+    }
+    if c.kind.has_observer() {
+        egui::CollapsingHeader::new("Observers (ESO)").default_open(true).show(ui, |ui| {
+            for (name, gains, axes) in [("Position", &mut c.position, XYZ), ("Attitude", &mut c.attitude, EULER)] {
+                ui.label(egui::RichText::new(format!("{name} loop")).strong());
+                let mut bandwidth = gains.omega0.is_some();
+                if ui.checkbox(&mut bandwidth, format!("{name}: bandwidth ω0 (triple pole)")).changed() {
+                    gains.omega0 = bandwidth.then_some(100.0);
+                    changed = true;
+                }
+                if let Some(w) = &mut gains.omega0 {
+                    changed |= slider(ui, &format!("{name} ω0"), w, 1.0..=2000.0, "rad/s", true);
+                } else {
+                    changed |= slider(ui, &format!("{name} β1"), &mut gains.beta[0], 1.0..=1e4, "", true);
+                    changed |= slider(ui, &format!("{name} β2"), &mut gains.beta[1], 1.0..=1e7, "", true);
+                    changed |= slider(ui, &format!("{name} β3"), &mut gains.beta[2], 1.0..=1e10, "", true);
+                }
+                if c.kind == ControllerKind::SmcIeso {
+                    changed |= vec3(ui, &format!("{name} k"), &mut gains.k, 0.0..=1e6, "1/s²", false, axes);
+                }
+            }
+            let feeds = [ObserverFeed::Applied, ObserverFeed::PaperEq16];
+            changed |= choice(ui, "Observer feed", &mut c.observer_feed, &feeds, |f| match f {
+                ObserverFeed::Applied => "applied",
+                ObserverFeed::PaperEq16 => "paper-eq16",
+            });
+            let inputs = [XyObserverInput::Realised, XyObserverInput::Commanded];
+            changed |= choice(ui, "x/y observer input", &mut c.xy_observer_input, &inputs, |f| match f {
+                XyObserverInput::Realised => "realised",
+                XyObserverInput::Commanded => "commanded (eq. 34)",
+            });
+            let methods = [Discretization::Euler, Discretization::Exact];
+            changed |= choice(ui, "Discretisation", &mut c.observer_discretization, &methods, |m| match m {
+                Discretization::Euler => "euler",
+                Discretization::Exact => "exact",
+            });
+        });
+    }
+    egui::CollapsingHeader::new("Command filter").show(ui, |ui| {
+        changed |= slider(ui, "Filter ωn", &mut c.command_filter.natural_frequency, 1.0..=500.0, "rad/s", true);
+        changed |= slider(ui, "Filter ζ", &mut c.command_filter.damping, 0.1..=3.0, "", false);
+    });
+    egui::CollapsingHeader::new("Disturbances").show(ui, |ui| {
+        for (name, d, unit, axes) in
+            [("Force", &mut s.disturbance.force, "N", XYZ), ("Torque", &mut s.disturbance.torque, "N·m", EULER)]
+        {
+            let big = if unit == "N" { 5.0 } else { 0.5 };
+            changed |= vec3(ui, &format!("{name} amplitude"), &mut d.amplitude, -big..=big, unit, false, axes);
+            changed |= vec3(ui, &format!("{name} frequency"), &mut d.frequency, 0.0..=20.0, "Hz", false, axes);
+            changed |= vec3(ui, &format!("{name} phase"), &mut d.phase, -7.0..=7.0, "rad", false, axes);
+            changed |= vec3(ui, &format!("{name} constant"), &mut d.constant, -big..=big, unit, false, axes);
+        }
+    });
+    egui::CollapsingHeader::new("Vehicle and model").show(ui, |ui| {
+        let v = &mut s.vehicle;
+        changed |= slider(ui, "Mass", &mut v.mass, 0.2..=10.0, "kg", false);
+        changed |= vec3(ui, "Inertia", &mut v.inertia, 0.005..=0.5, "kg·m²", true, XYZ);
+        let mut same = s.model.mass.is_none() && s.model.inertia.is_none();
+        if ui.checkbox(&mut same, "Controller's model = vehicle").changed() {
+            s.model.mass = (!same).then_some(v.mass);
+            s.model.inertia = (!same).then_some(v.inertia);
+            changed = true;
+        }
+        if let Some(m) = &mut s.model.mass {
+            changed |= slider(ui, "Model mass", m, 0.2..=10.0, "kg", false);
+        }
+        if let Some(i) = &mut s.model.inertia {
+            changed |= vec3(ui, "Model inertia", i, 0.005..=0.5, "kg·m²", true, XYZ);
+        }
+        changed |= ui.checkbox(&mut v.rotors.limits, "Rotor speed limits").changed();
+        changed |= slider(ui, "Max rotor speed", &mut v.rotors.max_speed, 500.0..=5000.0, "rad/s", false);
+        changed |= slider(ui, "Motor time constant", &mut v.rotors.time_constant, 0.0..=0.1, "s", false);
+    });
+    egui::CollapsingHeader::new("Trajectory").show(ui, |ui| {
+        let t = &mut s.trajectory;
+        changed |= choice(ui, "Path", &mut t.kind, &TrajectoryKind::ALL, TrajectoryKind::name);
+        changed |= slider(ui, "Radius", &mut t.radius, 0.0..=20.0, "m", false);
+        changed |= slider(ui, "Angular rate", &mut t.angular_rate, -3.0..=3.0, "rad/s", false);
+        changed |= slider(ui, "Climb rate", &mut t.climb_rate, -2.0..=2.0, "m/s", false);
+        changed |= slider(ui, "Yaw amplitude", &mut t.yaw_amplitude, 0.0..=3.0, "rad", false);
+        changed |= slider(ui, "Yaw frequency", &mut t.yaw_frequency, 0.0..=2.0, "Hz", false);
+        let mut center = t.center;
+        if vec3(ui, "Centre", &mut center, -20.0..=20.0, "m", false, XYZ) {
+            t.center = center;
+            changed = true;
+        }
+    });
+    egui::CollapsingHeader::new("Simulation").show(ui, |ui| {
+        changed |= slider(ui, "Duration", &mut s.sim.duration, 1.0..=300.0, "s", false);
+        let mut start = s.vehicle.initial_position;
+        if vec3(ui, "Start position", &mut start, -20.0..=20.0, "m", false, XYZ) {
+            s.vehicle.initial_position = start;
+            changed = true;
+        }
+        changed |= slider(ui, "Transient window", &mut s.metrics.transient, 0.0..=60.0, "s", false);
+    });
+    changed
+}

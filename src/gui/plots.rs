@@ -1,0 +1,135 @@
+//! Live plots of the run: tracking errors, disturbances true against estimated, control inputs, rotor
+//! speeds and sliding surfaces, on a shared time axis.
+
+use eframe::egui;
+use egui_plot::{Corner, Legend, Line, Plot, PlotPoints, VLine};
+
+use crate::sim::{StepRecord, Trace};
+
+const COLORS: [egui::Color32; 6] = [
+    egui::Color32::from_rgb(230, 80, 70),
+    egui::Color32::from_rgb(80, 190, 80),
+    egui::Color32::from_rgb(80, 130, 240),
+    egui::Color32::from_rgb(240, 170, 160),
+    egui::Color32::from_rgb(170, 225, 170),
+    egui::Color32::from_rgb(170, 190, 245),
+];
+
+/// One series: a name, a colour and a value per record.
+struct Series<'a> {
+    name: &'a str,
+    color: egui::Color32,
+    value: Box<dyn Fn(&StepRecord) -> f64 + 'a>,
+}
+
+fn series<'a>(name: &'a str, color: usize, value: impl Fn(&StepRecord) -> f64 + 'a) -> Series<'a> {
+    Series { name, color: COLORS[color], value: Box::new(value) }
+}
+
+fn plot(ui: &mut egui::Ui, id: &str, title: &str, records: &[StepRecord], cursor: Option<f64>, lines: Vec<Series>) {
+    ui.label(egui::RichText::new(title).small().strong());
+    let link = egui::Id::unique("quadsim-time-axis");
+    Plot::new(id)
+        .height(130.0)
+        .legend(Legend::default().position(Corner::LeftTop).background_alpha(0.6).text_style(egui::TextStyle::Small))
+        .link_axis(link, [true, false])
+        .link_cursor(link, [true, false])
+        .show(ui, |p| {
+            for s in &lines {
+                let points: PlotPoints = records.iter().map(|r| [r.t, (s.value)(r)]).collect();
+                p.line(Line::new(s.name, points).color(s.color).width(1.2));
+            }
+            if let Some(t) = cursor {
+                p.vline(VLine::new("", t).color(egui::Color32::GRAY));
+            }
+        });
+}
+
+/// Draws the plot grid for the history of a run; `cursor` marks the scrubbed time.
+pub fn show(ui: &mut egui::Ui, history: &Trace, cursor: Option<f64>) {
+    let r = &history.records;
+    let deg = 180.0 / std::f64::consts::PI;
+    ui.columns(3, |cols| {
+        plot(
+            &mut cols[0],
+            "pos_err",
+            "Position error (m)",
+            r,
+            cursor,
+            vec![
+                series("e_x", 0, |r| r.state.position.x - r.reference.position.x),
+                series("e_y", 1, |r| r.state.position.y - r.reference.position.y),
+                series("e_z", 2, |r| r.state.position.z - r.reference.position.z),
+            ],
+        );
+        plot(
+            &mut cols[0],
+            "att_err",
+            "Attitude error (deg)",
+            r,
+            cursor,
+            vec![
+                series("e_φ", 0, move |r| (r.state.attitude.x - r.control.attitude_desired.x) * deg),
+                series("e_θ", 1, move |r| (r.state.attitude.y - r.control.attitude_desired.y) * deg),
+                series("e_ψ", 2, move |r| (r.state.attitude.z - r.control.attitude_desired.z) * deg),
+            ],
+        );
+        let est = |r: &StepRecord| r.control.position_estimate.unwrap_or_default();
+        plot(
+            &mut cols[1],
+            "force",
+            "Force disturbance: true (light) and d̂ (N)",
+            r,
+            cursor,
+            vec![
+                series("d_x", 3, |r| r.force_disturbance.x),
+                series("d_y", 4, |r| r.force_disturbance.y),
+                series("d_z", 5, |r| r.force_disturbance.z),
+                series("d̂_x", 0, move |r| est(r).disturbance.x),
+                series("d̂_y", 1, move |r| est(r).disturbance.y),
+                series("d̂_z", 2, move |r| est(r).disturbance.z),
+            ],
+        );
+        plot(
+            &mut cols[1],
+            "torque",
+            "Torques u2..u4 (N·m)",
+            r,
+            cursor,
+            vec![
+                series("u2", 0, |r| r.control.u[1]),
+                series("u3", 1, |r| r.control.u[2]),
+                series("u4", 2, |r| r.control.u[3]),
+            ],
+        );
+        plot(
+            &mut cols[2],
+            "rotors",
+            "Thrust u1 (N) and rotor speeds / 100 (rad/s)",
+            r,
+            cursor,
+            vec![
+                series("u1", 3, |r| r.control.u[0]),
+                series("ω1/100", 0, |r| r.rotor_speed[0] / 100.0),
+                series("ω2/100", 1, |r| r.rotor_speed[1] / 100.0),
+                series("ω3/100", 2, |r| r.rotor_speed[2] / 100.0),
+                series("ω4/100", 4, |r| r.rotor_speed[3] / 100.0),
+            ],
+        );
+        plot(
+            &mut cols[2],
+            "surfaces",
+            "Sliding surfaces s",
+            r,
+            cursor,
+            vec![
+                series("s_x", 0, |r| r.control.position_surface.x),
+                series("s_y", 1, |r| r.control.position_surface.y),
+                series("s_z", 2, |r| r.control.position_surface.z),
+                series("s_φ", 3, |r| r.control.attitude_surface.x),
+                series("s_θ", 4, |r| r.control.attitude_surface.y),
+                series("s_ψ", 5, |r| r.control.attitude_surface.z),
+            ],
+        );
+    });
+}

@@ -1,0 +1,123 @@
+//! What the 3D view draws, built on the CPU each frame as plain vertex lists.
+
+use bytemuck::{Pod, Zeroable};
+use glam::{DQuat, DVec3, EulerRot, Quat, Vec3};
+
+use crate::mesh::Mesh;
+
+/// One vertex: world position, normal (zero for unlit lines) and linear RGBA colour.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Vertex {
+    pub position: [f32; 3],
+    pub normal: [f32; 3],
+    pub color: [f32; 4],
+}
+
+/// Linear RGBA from 8-bit sRGB.
+pub fn srgb(c: [u8; 3], alpha: f32) -> [f32; 4] {
+    let lin = |v: u8| {
+        let v = f32::from(v) / 255.0;
+        if v <= 0.04045 { v / 12.92 } else { ((v + 0.055) / 1.055).powf(2.4) }
+    };
+    [lin(c[0]), lin(c[1]), lin(c[2]), alpha]
+}
+
+/// Triangles and lines of one frame.
+#[derive(Clone, Debug, Default)]
+pub struct Geometry {
+    pub triangles: Vec<Vertex>,
+    pub lines: Vec<Vertex>,
+}
+
+impl Geometry {
+    /// A line segment.
+    pub fn line(&mut self, a: Vec3, b: Vec3, color: [f32; 4]) {
+        self.lines.push(Vertex { position: a.into(), normal: [0.0; 3], color });
+        self.lines.push(Vertex { position: b.into(), normal: [0.0; 3], color });
+    }
+
+    /// A polyline through `points`, each segment coloured by its start point's colour.
+    pub fn polyline(&mut self, points: &[Vec3], color: impl Fn(usize) -> [f32; 4]) {
+        for (i, w) in points.windows(2).enumerate() {
+            let c = color(i);
+            self.line(w[0], w[1], c);
+        }
+    }
+
+    /// The ground grid on z = 0: `extent` metres each way, a line every `spacing` metres.
+    pub fn grid(&mut self, center: Vec3, extent: f32, spacing: f32) {
+        let n = (extent / spacing).round() as i32;
+        let (cx, cy) = ((center.x / spacing).round() * spacing, (center.y / spacing).round() * spacing);
+        for i in -n..=n {
+            let major = i % 2 == 0;
+            let c = if i == 0 {
+                srgb([110, 110, 125], 1.0)
+            } else if major {
+                srgb([70, 72, 80], 1.0)
+            } else {
+                srgb([52, 54, 60], 1.0)
+            };
+            let o = i as f32 * spacing;
+            self.line(Vec3::new(cx + o, cy - extent, 0.0), Vec3::new(cx + o, cy + extent, 0.0), c);
+            self.line(Vec3::new(cx - extent, cy + o, 0.0), Vec3::new(cx + extent, cy + o, 0.0), c);
+        }
+    }
+
+    /// An arrow from `origin` along `vector`, with a two-stroke head.
+    pub fn arrow(&mut self, origin: Vec3, vector: Vec3, color: [f32; 4]) {
+        let len = vector.length();
+        if len < 1e-4 {
+            return;
+        }
+        let tip = origin + vector;
+        let dir = vector / len;
+        let side = dir.cross(if dir.z.abs() < 0.9 { Vec3::Z } else { Vec3::X }).normalize();
+        let head = 0.2 * len.min(1.0);
+        self.line(origin, tip, color);
+        self.line(tip, tip - head * dir + 0.5 * head * side, color);
+        self.line(tip, tip - head * dir - 0.5 * head * side, color);
+    }
+
+    /// The quadrotor mesh at `position` with ZYX Euler angles `attitude`, rotor i turned by `rotor_angles[i]`
+    /// about body z, and its body axes; with `shadow`, its projection on the ground and a drop line.
+    pub fn quadrotor(&mut self, mesh: &Mesh, position: DVec3, attitude: DVec3, rotor_angles: [f32; 4], shadow: bool) {
+        let q = DQuat::from_euler(EulerRot::ZYX, attitude.z, attitude.y, attitude.x);
+        let rotation = Quat::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32);
+        let origin = position.as_vec3();
+        let start = self.triangles.len();
+        for part in &mesh.parts {
+            let spin = part.name.strip_prefix("rotor").and_then(|i| i.parse::<usize>().ok()).map(|i| {
+                let c = part.centroid();
+                (Vec3::new(c[0], c[1], 0.0), Quat::from_rotation_z(rotor_angles[(i - 1).min(3)]))
+            });
+            let color = srgb(part.color(), 1.0);
+            for (p, n) in part.positions.iter().zip(&part.normals) {
+                let (mut p, mut n) = (Vec3::from(*p), Vec3::from(*n));
+                if let Some((axis, turn)) = spin {
+                    p = axis + turn * (p - axis);
+                    n = turn * n;
+                }
+                let world = origin + rotation * p;
+                self.triangles.push(Vertex { position: world.into(), normal: (rotation * n).into(), color });
+            }
+        }
+        if shadow {
+            let shade = srgb([22, 22, 26], 1.0);
+            let flat: Vec<Vertex> = self.triangles[start..]
+                .iter()
+                .map(|v| Vertex {
+                    position: [v.position[0], v.position[1], 0.003],
+                    normal: [0.0, 0.0, 1.0],
+                    color: shade,
+                })
+                .collect();
+            self.triangles.extend(flat);
+            self.line(origin, Vec3::new(origin.x, origin.y, 0.0), srgb([140, 140, 150], 1.0));
+        }
+        let axes = [(Vec3::X, [230, 70, 60]), (Vec3::Y, [70, 190, 70]), (Vec3::Z, [70, 120, 240])];
+        for (axis, c) in axes {
+            self.line(origin, origin + rotation * axis * 0.35, srgb(c, 1.0));
+        }
+    }
+}

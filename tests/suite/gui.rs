@@ -1,0 +1,187 @@
+//! The desktop app driven through egui_kittest on software Vulkan (lavapipe): sliders move the preview,
+//! controllers switch, playback pauses and steps, scenarios export and reload, and the 3D view puts the
+//! quadrotor and the spiral where the camera's projection says.
+
+use std::time::Duration;
+
+use eframe::egui;
+use egui::accesskit::Role;
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable as _;
+use glam::Vec3;
+use quadsim::gui::{AppOptions, QuadsimApp};
+use quadsim::{ControllerKind, Scenario};
+
+const WAIT: Duration = Duration::from_secs(60);
+
+fn harness(scenario: Scenario) -> Harness<'static, QuadsimApp> {
+    let options = AppOptions { scenario: Some(scenario), ..AppOptions::default() };
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .with_max_steps(12)
+        .wgpu()
+        .build_eframe(move |cc| QuadsimApp::new(cc, options));
+    assert!(h.state_mut().wait_for_preview(WAIT), "the first preview arrives");
+    h.run_ok();
+    h
+}
+
+fn short_paper() -> Scenario {
+    Scenario::paper().with_overrides(&["sim.duration=8".into()]).unwrap()
+}
+
+#[test]
+fn moving_a_gain_slider_updates_the_preview_and_keeps_the_old_metrics_as_a() {
+    let mut h = harness(short_paper());
+    let before = h.state().preview.as_ref().unwrap().metrics.clone();
+    h.get_by_role_and_label(Role::Slider, "Position k_s").set_value_accesskit(2.0);
+    h.run_ok();
+    assert_eq!(h.state().settings.controller.position.k_s.to_array(), [2.0; 3], "the slider sets all axes");
+    assert!(h.state_mut().wait_for_preview(WAIT));
+    h.run_ok();
+    let app = h.state();
+    let after = &app.preview.as_ref().unwrap().metrics;
+    assert_ne!(after.position_rmse_m, before.position_rmse_m, "the preview follows the new gain");
+    assert!(after.position_rmse_m[0] < before.position_rmse_m[0], "a larger k_s shortens the x reaching phase");
+    assert_eq!(app.previous.as_ref().unwrap().metrics.position_rmse_m, before.position_rmse_m, "A is the old B");
+    assert!(h.query_by_label_contains("Whole-run preview").is_some());
+}
+
+#[test]
+fn switching_controllers_shows_their_gains() {
+    let mut h = harness(short_paper());
+    h.get_by_role_and_label(Role::ComboBox, "Controller").click();
+    h.run_ok();
+    h.get_by_role_and_label(Role::Button, "pid").click();
+    h.run_ok();
+    assert_eq!(h.state().settings.controller.kind, ControllerKind::Pid);
+    assert!(h.query_by_role_and_label(Role::Slider, "Position kp").is_some(), "the PID gains are shown");
+    assert!(h.query_by_role_and_label(Role::Slider, "Position k_s").is_none(), "the sliding gains are not");
+    assert!(h.state_mut().wait_for_preview(WAIT));
+    assert_eq!(h.state().preview.as_ref().unwrap().metrics.controller, "pid");
+    h.run_ok();
+    assert!(h.query_by_label_contains("this controller has no observer").is_some());
+}
+
+#[test]
+fn play_pause_step_and_restart() {
+    let mut h = harness(short_paper());
+    let t0 = h.state().live.time();
+    h.get_by_label("Step").click();
+    h.run_ok();
+    let dt = h.state().live.scenario.sim.dt;
+    assert!((h.state().live.time() - t0 - dt).abs() < 1e-12, "one control period");
+    h.get_by_label_contains("Play").click();
+    h.step();
+    h.step(); // the button shows its new label on the frame after the click
+    assert!(h.state().playing);
+    h.state_mut().advance(0.5); // half a second of wall time at 1×
+    assert!(h.state().live.time() > 0.4, "t = {}", h.state().live.time());
+    h.get_by_label_contains("Pause").click();
+    h.step();
+    assert!(!h.state().playing);
+    let paused = h.state().live.time();
+    h.state_mut().advance(0.5);
+    assert_eq!(h.state().live.time(), paused, "a paused run stays put");
+    h.state_mut().settings.controller.attitude.c = glam::DVec3::splat(12.0);
+    h.run_ok();
+    h.get_by_label("Restart with new gains").click();
+    h.run_ok();
+    assert_eq!(h.state().live.time(), 0.0);
+    assert_eq!(h.state().live.scenario.controller.attitude.c.x, 12.0);
+}
+
+#[test]
+fn an_unstable_observer_gain_is_reported_at_once() {
+    let mut h = harness(short_paper());
+    h.get_by_role_and_label(Role::Slider, "Attitude β2").set_value_accesskit(100.0);
+    h.run_ok();
+    h.run_ok();
+    assert!(
+        h.query_by_label_contains("UNSTABLE: attitude observer (φ) violates the Routh–Hurwitz condition β1·β2 > β3")
+            .is_some(),
+        "the observers panel names the violated condition"
+    );
+}
+
+#[test]
+fn exported_scenarios_reload_and_recordings_match_the_headless_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut h = harness(short_paper());
+    h.state_mut().settings.vehicle.mass = 1.3;
+    let toml = dir.path().join("tuned.toml");
+    h.state_mut().save_scenario(&toml).unwrap();
+    let loaded = Scenario::load(&toml, &[]).unwrap();
+    assert_eq!(loaded, h.state().settings);
+    let rrd = dir.path().join("tuned.rrd");
+    h.state_mut().export_recording(&rrd).unwrap();
+    let contents = crate::recording::read(&rrd);
+    assert!(contents.has_footer);
+    assert_eq!(Scenario::from_toml_str(&contents.texts["scenario"], "stored", &[]).unwrap(), loaded);
+    let rows = &contents.scalars["position/error"];
+    let mut sim = quadsim::Simulation::new(&loaded);
+    let mut trace = quadsim::Trace::new(1, sim.total_steps());
+    sim.run(&mut trace);
+    assert_eq!(rows.len(), trace.records.len());
+    let r = &trace.records[4321];
+    assert_eq!(rows[4321].1, (r.state.position - r.reference.position).to_array().to_vec());
+}
+
+/// The colour at pixel (x, y) of an RGBA8 image `w` wide.
+fn pixel(pixels: &[u8], w: u32, x: f32, y: f32) -> [u8; 3] {
+    let i = ((y.round() as u32 * w + x.round() as u32) * 4) as usize;
+    [pixels[i], pixels[i + 1], pixels[i + 2]]
+}
+
+#[test]
+fn the_3d_view_draws_what_the_camera_projects() {
+    let mut h = harness(short_paper());
+    {
+        let app = h.state_mut();
+        app.camera.target = Vec3::new(0.0, 0.0, 0.5); // the quadrotor's start
+        app.camera.distance = 2.0;
+        app.camera.pitch = 0.9;
+    }
+    h.run_ok();
+    let app = h.state();
+    let ([w, height], pixels) = app.scene_pixels().expect("the view was rendered");
+    assert_eq!([w, height], app.view_size);
+    // The quadrotor's body sits at the camera target, which projects to the centre.
+    let quad = app.camera.project(Vec3::new(0.0, 0.0, 0.5), [w, height]).unwrap();
+    assert!((quad[0] - w as f32 / 2.0).abs() < 1.0 && (quad[1] - height as f32 / 2.0).abs() < 1.0);
+    let body = pixel(&pixels, w, quad[0], quad[1]);
+    assert!(body.iter().all(|&c| c > 90), "the light-grey body is drawn at its projection: {body:?}");
+    let mut luma: Vec<u8> = pixels.chunks_exact(4).map(|p| p[1]).collect();
+    luma.sort_unstable();
+    assert!(luma[luma.len() / 2] < 45, "most of the view is dark background and grid: median {}", luma[luma.len() / 2]);
+
+    // The reference spiral, seen from far above, is drawn in blue along its projected path.
+    {
+        let app = h.state_mut();
+        app.camera.target = Vec3::new(0.0, 0.0, 1.0);
+        app.camera.distance = 12.0;
+        app.camera.pitch = 1.45;
+    }
+    h.run_ok();
+    let app = h.state();
+    let ([w, height], pixels) = app.scene_pixels().unwrap();
+    let reference = &app.live.scenario.trajectory;
+    let mut blue = 0;
+    let samples = [0.5, 1.5, 2.5, 3.5, 4.5, 5.5, 6.5, 7.5];
+    for t in samples {
+        let p = reference.reference(t).position.as_vec3();
+        let [x, y] = app.camera.project(p, [w, height]).unwrap();
+        // Lines are one pixel wide and anti-aliased: look in a 5×5 neighbourhood for the bluest pixel.
+        let best = (-2..=2)
+            .flat_map(|dx| (-2..=2).map(move |dy| (dx as f32, dy as f32)))
+            .map(|(dx, dy)| {
+                pixel(&pixels, w, (x + dx).clamp(0.0, w as f32 - 1.0), (y + dy).clamp(0.0, height as f32 - 1.0))
+            })
+            .max_by_key(|c| i32::from(c[2]) - i32::from(c[0]))
+            .unwrap();
+        if best[2] > 120 && i32::from(best[2]) > i32::from(best[0]) + 40 {
+            blue += 1;
+        }
+    }
+    assert!(blue >= samples.len() - 1, "the spiral is blue where it projects ({blue} of {})", samples.len());
+}
