@@ -123,11 +123,11 @@ impl DisturbanceParams {
     }
 }
 
-/// One sinusoidal term on one axis, with its angular frequency precomputed.
+/// One sinusoidal term on one axis, with its angular frequency precomputed. The amplitude is a vector
+/// along its axis, so terms add without indexing.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Term {
-    axis: usize,
-    amplitude: f64,
+    amplitude: DVec3,
     omega: f64,
     phase: f64,
 }
@@ -148,8 +148,7 @@ impl Disturbance {
             for axis in 0..3 {
                 if s.amplitude[axis] != 0.0 {
                     terms.push(Term {
-                        axis,
-                        amplitude: s.amplitude[axis],
+                        amplitude: s.amplitude[axis] * DVec3::AXES[axis],
                         omega: TAU * s.frequency[axis],
                         phase: s.phase[axis],
                     });
@@ -171,7 +170,7 @@ impl Disturbance {
             for _ in 0..n {
                 let f = random.bandwidth * (1.0 - rng.uniform()); // in (0, bandwidth]
                 let phase = TAU * rng.uniform();
-                terms.push(Term { axis, amplitude, omega: TAU * f, phase });
+                terms.push(Term { amplitude: amplitude * DVec3::AXES[axis], omega: TAU * f, phase });
             }
         }
         Self { terms, constant: params.constant, gusts: params.gusts.clone() }
@@ -182,7 +181,7 @@ impl Disturbance {
     pub fn at(&self, t: f64) -> DVec3 {
         let mut d = self.constant;
         for term in &self.terms {
-            d[term.axis] += term.amplitude * (term.omega * t + term.phase).sin();
+            d += term.amplitude * (term.omega * t + term.phase).sin();
         }
         for gust in &self.gusts {
             d += gust.value_at(t);
@@ -246,9 +245,9 @@ impl DisturbanceSampler {
             let (s0, c0) = *p;
             let (s1, c1) = (s0 * c + c0 * s, c0 * c - s0 * s);
             let (s2, c2) = (s1 * c + c1 * s, c1 * c - s1 * s);
-            out[0][term.axis] += term.amplitude * s0;
-            out[1][term.axis] += term.amplitude * s1;
-            out[2][term.axis] += term.amplitude * s2;
+            out[0] += term.amplitude * s0;
+            out[1] += term.amplitude * s1;
+            out[2] += term.amplitude * s2;
             *p = (s2, c2);
         }
         if !d.gusts.is_empty() {

@@ -13,7 +13,7 @@ use crate::model::dynamics::{EulerTrig, euler_accelerations, gyroscopic_torque, 
 use crate::model::{Mixer, Plant, PlantInput, State};
 use crate::observer::ObserverReport;
 use crate::scenario::Scenario;
-use crate::trajectory::{Reference, TrajectoryParams};
+use crate::trajectory::{Reference, ReferenceSampler, TrajectoryParams};
 
 /// Steps between exact evaluations of the state's Euler-angle trigonometry.
 const TRIG_ANCHOR: usize = 64;
@@ -120,6 +120,7 @@ pub struct Simulation {
     model_mixer: Mixer,
     model_inertia: DVec3,
     trajectory: TrajectoryParams,
+    reference: ReferenceSampler,
     force: DisturbanceSampler,
     torque: DisturbanceSampler,
     controller: Box<dyn Controller>,
@@ -175,6 +176,7 @@ impl Simulation {
             model_mixer: Mixer::new(&model),
             model_inertia: model.inertia,
             trajectory: scenario.trajectory,
+            reference: ReferenceSampler::new(scenario.trajectory, sim.dt),
             force: DisturbanceSampler::new(Disturbance::new(&scenario.disturbance.force, sim.seed, 0), sim.dt),
             torque: DisturbanceSampler::new(Disturbance::new(&scenario.disturbance.torque, sim.seed, 1), sim.dt),
             controller,
@@ -284,7 +286,7 @@ impl Simulation {
             return false;
         }
         let t = self.step as f64 * self.dt;
-        let reference = self.trajectory.reference(t);
+        let reference = self.reference.at_step(self.step);
         if let Some(cause) = self.divergence(&reference) {
             self.status = Status::Diverged(Divergence { time: t, cause });
             return false;

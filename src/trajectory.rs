@@ -90,12 +90,48 @@ pub struct Reference {
     pub yaw_acceleration: f64,
 }
 
+/// sin and cos of one angle.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Phase {
+    sin: f64,
+    cos: f64,
+}
+
+impl Phase {
+    fn of(angle: f64) -> Self {
+        let (sin, cos) = angle.sin_cos();
+        Self { sin, cos }
+    }
+
+    /// The phase turned further by the angle whose sine and cosine `by` holds.
+    fn turned(self, by: Phase) -> Self {
+        Self { sin: self.sin * by.cos + self.cos * by.sin, cos: self.cos * by.cos - self.sin * by.sin }
+    }
+}
+
+/// The phases a reference needs at time t: ωs t, 2 ωs t and 2π fψ t.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Phases {
+    path: Phase,
+    double: Phase,
+    yaw: Phase,
+}
+
 impl TrajectoryParams {
     /// Evaluates the reference at time `t` (s).
     pub fn reference(&self, t: f64) -> Reference {
-        let (position, velocity, acceleration) = self.path(t);
+        self.reference_at_phases(t, &self.phases(t))
+    }
+
+    fn phases(&self, t: f64) -> Phases {
+        let w = self.angular_rate;
+        Phases { path: Phase::of(w * t), double: Phase::of(2.0 * w * t), yaw: Phase::of(TAU * self.yaw_frequency * t) }
+    }
+
+    fn reference_at_phases(&self, t: f64, p: &Phases) -> Reference {
+        let (position, velocity, acceleration) = self.path(t, p);
         let w = TAU * self.yaw_frequency;
-        let (s, c) = (w * t).sin_cos();
+        let (s, c) = (p.yaw.sin, p.yaw.cos);
         let a = self.yaw_amplitude;
         Reference {
             position,
@@ -107,13 +143,13 @@ impl TrajectoryParams {
         }
     }
 
-    fn path(&self, t: f64) -> (DVec3, DVec3, DVec3) {
+    fn path(&self, t: f64, p: &Phases) -> (DVec3, DVec3, DVec3) {
         let (r, w, c) = (self.radius, self.angular_rate, self.center);
         match self.kind {
             TrajectoryKind::Hover => (c, DVec3::ZERO, DVec3::ZERO),
             TrajectoryKind::Spiral | TrajectoryKind::Circle => {
                 let climb = if self.kind == TrajectoryKind::Spiral { self.climb_rate } else { 0.0 };
-                let (s, co) = (w * t).sin_cos();
+                let (s, co) = (p.path.sin, p.path.cos);
                 (
                     c + DVec3::new(r * co, r * s, climb * t),
                     DVec3::new(-r * w * s, r * w * co, climb),
@@ -121,8 +157,8 @@ impl TrajectoryParams {
                 )
             }
             TrajectoryKind::Lemniscate => {
-                let (s1, c1) = (w * t).sin_cos();
-                let (s2, c2) = (2.0 * w * t).sin_cos();
+                let (s1, c1) = (p.path.sin, p.path.cos);
+                let (s2, c2) = (p.double.sin, p.double.cos);
                 let h = 0.5 * r;
                 (
                     c + DVec3::new(r * s1, h * s2, 0.0),
@@ -131,5 +167,42 @@ impl TrajectoryParams {
                 )
             }
         }
+    }
+}
+
+/// Evaluates a reference at t_k = k h step after step, advancing its phases by rotation instead of
+/// calling sin and cos; exact evaluations re-anchor them every [`ReferenceSampler::ANCHOR`] steps and
+/// whenever a step is not the continuation of the last one.
+#[derive(Clone, Debug)]
+pub struct ReferenceSampler {
+    params: TrajectoryParams,
+    h: f64,
+    step: Phases,
+    now: Phases,
+    next: Option<usize>,
+}
+
+impl ReferenceSampler {
+    /// Steps between exact evaluations.
+    pub const ANCHOR: usize = 512;
+
+    /// A sampler of `params` for steps of `h` seconds.
+    pub fn new(params: TrajectoryParams, h: f64) -> Self {
+        let step = params.phases(h);
+        Self { params, h, step, now: Phases::default(), next: None }
+    }
+
+    /// The reference at t_k = k h.
+    #[inline]
+    pub fn at_step(&mut self, k: usize) -> Reference {
+        let t = k as f64 * self.h;
+        if self.next != Some(k) || k.is_multiple_of(Self::ANCHOR) {
+            self.now = self.params.phases(t);
+        }
+        let reference = self.params.reference_at_phases(t, &self.now);
+        let (n, s) = (self.now, self.step);
+        self.now = Phases { path: n.path.turned(s.path), double: n.double.turned(s.double), yaw: n.yaw.turned(s.yaw) };
+        self.next = Some(k + 1);
+        reference
     }
 }

@@ -52,8 +52,13 @@ const FRAME_BUDGET: Duration = Duration::from_millis(6);
 pub struct FrameTimes {
     pub simulate: Duration,
     pub scene_build: Duration,
+    /// Vertex and uniform upload and command recording; with a software renderer (lavapipe) the submit
+    /// also rasterises, which is GPU work done on the CPU and is counted in `scene_submit`.
     pub scene_upload: Duration,
+    pub scene_submit: Duration,
+    /// The whole `ui` pass (the scene's parts included), and the plots' share of it.
     pub ui: Duration,
+    pub ui_plots: Duration,
 }
 
 /// The application state.
@@ -94,7 +99,6 @@ pub struct QuadsimApp {
     screenshot_done: Arc<AtomicBool>,
     /// Timings of the last frame.
     pub frame_times: FrameTimes,
-    last_frame: Option<Instant>,
 }
 
 impl QuadsimApp {
@@ -135,7 +139,6 @@ impl QuadsimApp {
             screenshot_stage: 0,
             screenshot_done: Arc::new(AtomicBool::new(false)),
             frame_times: FrameTimes::default(),
-            last_frame: None,
         };
         app.request_preview();
         app
@@ -291,10 +294,11 @@ impl QuadsimApp {
         }
         let geometry = self.geometry();
         self.frame_times.scene_build = build.elapsed();
-        let upload = Instant::now();
         let rs = self.render_state.as_ref()?;
         let scene = self.scene.as_mut()?;
-        let (view, recreated) = scene.render(&rs.device, &rs.queue, size, &self.camera, &geometry);
+        let (view, recreated, timings) = scene.render(&rs.device, &rs.queue, size, &self.camera, &geometry);
+        self.frame_times.scene_upload = timings.0;
+        self.frame_times.scene_submit = timings.1;
         let mut renderer = rs.renderer.write();
         match self.texture {
             Some(id) if recreated => {
@@ -307,7 +311,6 @@ impl QuadsimApp {
             }
         }
         self.view_size = size;
-        self.frame_times.scene_upload = upload.elapsed();
         self.texture
     }
 
@@ -535,9 +538,8 @@ impl QuadsimApp {
 
 impl eframe::App for QuadsimApp {
     fn logic(&mut self, ctx: &egui::Context, _frame: &mut eframe::Frame) {
-        let now = Instant::now();
-        let dt = self.last_frame.map_or(0.0, |t| now.duration_since(t).as_secs_f64().min(0.1));
-        self.last_frame = Some(now);
+        // Wall time since the last frame, as egui measured it (capped, so a stall does not leap ahead).
+        let dt = f64::from(ctx.input(|i| i.unstable_dt)).min(0.1);
         if let Some(p) = self.worker.poll() {
             self.accept_preview(p);
         }
@@ -561,9 +563,11 @@ impl eframe::App for QuadsimApp {
         egui::Panel::right("metrics").resizable(true).default_size(380.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| self.metrics_panel(ui));
         });
+        let plots_start = Instant::now();
         egui::Panel::bottom("plots").resizable(true).default_size(330.0).show(ui, |ui| {
             plots::show(ui, &self.live.history, self.view_time);
         });
+        self.frame_times.ui_plots = plots_start.elapsed();
         egui::CentralPanel::default().show(ui, |ui| self.view3d(ui));
         self.frame_times.ui = start.elapsed();
     }

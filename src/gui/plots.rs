@@ -26,7 +26,12 @@ fn series<'a>(name: &'a str, color: usize, value: impl Fn(&StepRecord) -> f64 + 
     Series { name, color: COLORS[color], value: Box::new(value) }
 }
 
+/// At most this many points per line: more than a plot's width in pixels, and it keeps the UI's cost flat
+/// however long the run.
+const MAX_POINTS: usize = 1200;
+
 fn plot(ui: &mut egui::Ui, id: &str, title: &str, records: &[StepRecord], cursor: Option<f64>, lines: Vec<Series>) {
+    let stride = records.len().div_ceil(MAX_POINTS).max(1);
     ui.label(egui::RichText::new(title).small().strong());
     let link = egui::Id::unique("quadsim-time-axis");
     Plot::new(id)
@@ -36,7 +41,7 @@ fn plot(ui: &mut egui::Ui, id: &str, title: &str, records: &[StepRecord], cursor
         .link_cursor(link, [true, false])
         .show(ui, |p| {
             for s in &lines {
-                let points: PlotPoints = records.iter().map(|r| [r.t, (s.value)(r)]).collect();
+                let points: PlotPoints = records.iter().step_by(stride).map(|r| [r.t, (s.value)(r)]).collect();
                 p.line(Line::new(s.name, points).color(s.color).width(1.2));
             }
             if let Some(t) = cursor {

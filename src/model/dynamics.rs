@@ -40,12 +40,12 @@ impl EulerTrig {
 
     /// The trigonometry of `angles`, which lie close to `base_angles` whose trigonometry is `self`: each
     /// angle is reached by the addition theorems from the small increment, whose sine and cosine come from
-    /// their Taylor series (exact to rounding for |δ| ≤ 1/16 rad; beyond that, the library functions).
+    /// their Taylor series (exact to rounding for |δ| ≤ 1/64 rad; beyond that, the library functions).
     /// RK4's later stages differ from the first by h·η̇, so this replaces nine sin/cos pairs a step.
     #[inline]
     pub fn near(&self, base_angles: DVec3, angles: DVec3) -> Self {
         let d = angles - base_angles;
-        if d.abs().max_element() > 0.0625 {
+        if d.abs().max_element() > 1.0 / 64.0 {
             return Self::new(angles);
         }
         let (sr, cr) = rotate(self.sin_roll, self.cos_roll, d.x);

@@ -20,13 +20,14 @@ pub struct State {
 }
 
 impl State {
-    /// True when every component is a finite number.
+    /// True when every component is a finite number. One sum suffices: NaN and infinities propagate
+    /// through it (and a sum that overflows from finite parts belongs to a diverged run anyway).
+    #[inline]
     pub fn is_finite(&self) -> bool {
-        self.position.is_finite()
-            && self.velocity.is_finite()
-            && self.attitude.is_finite()
-            && self.body_rate.is_finite()
-            && self.rotor_speed.iter().all(|w| w.is_finite())
+        let r = self.rotor_speed;
+        let sum =
+            (self.position + self.velocity + self.attitude + self.body_rate).element_sum() + r[0] + r[1] + r[2] + r[3];
+        sum.is_finite()
     }
 }
 

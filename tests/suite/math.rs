@@ -68,6 +68,25 @@ fn trajectory_derivatives_match_finite_differences() {
 }
 
 #[test]
+fn the_reference_sampler_agrees_with_the_reference() {
+    for kind in TrajectoryKind::ALL {
+        let traj = TrajectoryParams { kind, ..TrajectoryParams::default() };
+        let h = 0.001;
+        let mut sampler = quadsim::trajectory::ReferenceSampler::new(traj, h);
+        let mut worst: f64 = 0.0;
+        for k in (0..60_000).chain(7..50) {
+            let (a, b) = (sampler.at_step(k), traj.reference(k as f64 * h));
+            worst = worst
+                .max((a.position - b.position).abs().max_element())
+                .max((a.acceleration - b.acceleration).abs().max_element())
+                .max((a.yaw - b.yaw).abs())
+                .max((a.yaw_acceleration - b.yaw_acceleration).abs());
+        }
+        assert!(worst < 1e-12, "{kind:?}: sampler drifted by {worst:e}");
+    }
+}
+
+#[test]
 fn spiral_is_the_papers() {
     let r = TrajectoryParams::default().reference(10.0);
     assert_close(r.position.x, 2.5 * (0.4f64 * 10.0).cos(), 1e-12, "x_d");

@@ -165,8 +165,9 @@ impl SceneRenderer {
         })
     }
 
-    /// Draws `geometry` seen by `camera` into a texture of `size` pixels, returning its view and whether the
-    /// texture was (re)created, in which case egui must be told about the new view.
+    /// Draws `geometry` seen by `camera` into a texture of `size` pixels, returning its view, whether the
+    /// texture was (re)created (then egui must be told about the new view), and the time spent uploading and
+    /// recording, and submitting.
     pub fn render(
         &mut self,
         device: &wgpu::Device,
@@ -174,7 +175,8 @@ impl SceneRenderer {
         size: [u32; 2],
         camera: &Camera,
         geometry: &Geometry,
-    ) -> (&wgpu::TextureView, bool) {
+    ) -> (&wgpu::TextureView, bool, (std::time::Duration, std::time::Duration)) {
+        let start = std::time::Instant::now();
         let size = [size[0].max(1), size[1].max(1)];
         let recreated = self.target.as_ref().is_none_or(|t| t.size != size);
         if recreated {
@@ -232,8 +234,11 @@ impl SceneRenderer {
                 pass.draw(tris..tris + geometry.lines.len() as u32, 0..1);
             }
         }
-        queue.submit([encoder.finish()]);
-        (&self.target.as_ref().expect("created above").resolve_view, recreated)
+        let command = encoder.finish();
+        let recorded = start.elapsed();
+        queue.submit([command]);
+        let submitted = start.elapsed() - recorded;
+        (&self.target.as_ref().expect("created above").resolve_view, recreated, (recorded, submitted))
     }
 
     /// The last rendered image as RGBA8 rows (sRGB), for tests and screenshots of the view alone.
