@@ -6,6 +6,7 @@
 //! `control` (controllers), `trajectory`, `disturbance`, `sim` (the loop), `metrics`, `scenario` and
 //! `record` (the only module that speaks Rerun).
 
+pub mod analysis;
 pub mod cli;
 pub mod control;
 pub mod disturbance;

@@ -1,0 +1,230 @@
+//! `quadsim freqresp`: disturbance rejection against frequency. A sinusoidal force disturbance on one axis
+//! of a hovering vehicle is swept over frequency; the steady-state tracking error and estimation errors are
+//! measured per unit of disturbance and drawn beside the linear predictions, for ESO against IESO (eq. 20
+//! claims IESO improves low frequencies).
+//!
+//! Predictions: the estimation error of an observer fed the applied control is
+//! E(s)/D(s) = s (s² + β1 s + β2 − k)/(s³ + β1 s² + β2 s + g β3) (k = 0 for d̂, k for d̂ + k m e_o); inside the
+//! boundary layer the sliding loop turns the residual into a tracking error
+//! e/d = E/D · 1/(m (s + k_s/Φ)(s + c)).
+
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+use glam::DVec3;
+use num_complex::Complex64;
+use serde::Serialize;
+
+use super::plot::{self, Curve, Format, PALETTE};
+use super::spec::{GridAxis, Value};
+use super::{Job, prepare_out, run_jobs, write_tables};
+use crate::control::{ControllerKind, Switching};
+use crate::figure;
+use crate::observer::{EsoGains, estimation_error_response};
+use crate::scenario::Scenario;
+use crate::trajectory::TrajectoryKind;
+
+/// What to sweep.
+#[derive(Clone, Debug)]
+pub struct FreqRespArgs {
+    /// 0, 1, 2 for x, y, z.
+    pub axis: usize,
+    /// Disturbance amplitude (N).
+    pub amplitude: f64,
+    pub frequencies: GridAxis,
+    pub controllers: Vec<ControllerKind>,
+    pub out: PathBuf,
+}
+
+/// One frequency of one controller: measured and predicted gains.
+#[derive(Clone, Debug, Serialize)]
+pub struct Point {
+    pub controller: String,
+    pub frequency_hz: f64,
+    /// Steady-state tracking error amplitude per disturbance amplitude (m/N).
+    pub tracking_gain_m_per_n: f64,
+    pub tracking_gain_predicted_m_per_n: Option<f64>,
+    /// |d − d̂| / |d|.
+    pub estimation_gain: Option<f64>,
+    pub estimation_gain_predicted: Option<f64>,
+    /// |d − d̂ − k m e_o| / |d|.
+    pub compensated_estimation_gain: Option<f64>,
+    pub compensated_estimation_gain_predicted: Option<f64>,
+}
+
+/// The hover scenario the sweep perturbs, with no disturbance but the swept one.
+pub fn hover(base: &Scenario, args: &FreqRespArgs) -> Scenario {
+    let mut s = base.clone();
+    let start = s.vehicle.initial_position;
+    s.trajectory.kind = TrajectoryKind::Hover;
+    s.trajectory.center = start;
+    s.trajectory.yaw_amplitude = 0.0;
+    s.trajectory.yaw_offset = s.vehicle.initial_attitude.z;
+    s.disturbance.force = Default::default();
+    s.disturbance.torque = Default::default();
+    let mut a = DVec3::ZERO;
+    a[args.axis] = args.amplitude;
+    s.disturbance.force.amplitude = a;
+    s.metrics.transient = 3.0;
+    s
+}
+
+/// Runs the sweep, writes `results.csv`/`.json`, `freqresp.json` and `freqresp.png`.
+pub fn freqresp(base: &Scenario, args: &FreqRespArgs) -> Result<(Vec<Point>, Vec<PathBuf>)> {
+    if args.axis > 2 {
+        bail!("--axis: x, y or z");
+    }
+    if args.amplitude.is_nan() || args.amplitude <= 0.0 {
+        bail!("--amplitude {}: must be above zero (N)", args.amplitude);
+    }
+    prepare_out(&args.out)?;
+    let scenario = hover(base, args);
+    let axis_key = ["x", "y", "z"][args.axis];
+    let jobs: Vec<Job> = args
+        .controllers
+        .iter()
+        .flat_map(|&controller| {
+            args.frequencies.values.iter().map(move |&f| {
+                let mut frequency = [0.0; 3];
+                frequency[args.axis] = f;
+                // Ten periods of steady state after the transient, and at least five seconds.
+                let duration = 3.0 + (10.0 / f).max(5.0);
+                Job {
+                    controller,
+                    keys: vec![
+                        ("disturbance.force.frequency".into(), Value::Vector(frequency.to_vec())),
+                        ("sim.duration".into(), Value::Scalar(duration)),
+                    ],
+                }
+            })
+        })
+        .collect();
+    let rows = run_jobs(&scenario, &jobs, "freqresp")?;
+    let (csv, json) = write_tables(&args.out, &rows)?;
+
+    let c = &scenario.controller;
+    let m = scenario.model_params().mass;
+    let g = 1.0 / m;
+    let gains = match c.position.omega0 {
+        Some(w) => EsoGains::from_bandwidth(w, g),
+        None => EsoGains { beta1: c.position.beta[0], beta2: c.position.beta[1], beta3: c.position.beta[2] },
+    };
+    let (cc, ks) = (c.position.c[args.axis], c.position.k_s[args.axis]);
+    let k = c.position.k[args.axis];
+    let sqrt2 = 2f64.sqrt();
+    let points: Vec<Point> = rows
+        .iter()
+        .zip(&jobs)
+        .map(|(row, job)| {
+            let f = match &job.keys[0].1 {
+                Value::Vector(v) => v[args.axis],
+                _ => 0.0,
+            };
+            let w = std::f64::consts::TAU * f;
+            let m_ = &row.metrics;
+            let kind = row.controller;
+            let residual = match kind {
+                ControllerKind::SmcIeso => Some(estimation_error_response(&gains, g, k, w)),
+                ControllerKind::SmcEso => Some(estimation_error_response(&gains, g, 0.0, w)),
+                ControllerKind::Smc => Some(Complex64::new(1.0, 0.0)),
+                _ => None,
+            };
+            let linear_loop = kind.is_sliding_mode() && c.switching != Switching::Sign;
+            let s = Complex64::new(0.0, w);
+            let tracking =
+                residual.filter(|_| linear_loop).map(|r| (r / ((s + ks / c.boundary_layer) * (s + cc) * m)).norm());
+            let measured = |v: Option<[f64; 3]>| v.map(|v| v[args.axis] * sqrt2 / args.amplitude);
+            Point {
+                controller: kind.name().into(),
+                frequency_hz: f,
+                tracking_gain_m_per_n: m_.position_rmse_after_transient_m[args.axis] * sqrt2 / args.amplitude,
+                tracking_gain_predicted_m_per_n: tracking,
+                estimation_gain: measured(m_.force_disturbance_estimation_rmse_after_transient_n),
+                estimation_gain_predicted: kind
+                    .has_observer()
+                    .then(|| estimation_error_response(&gains, g, 0.0, w).norm()),
+                compensated_estimation_gain: measured(
+                    m_.compensated_force_disturbance_estimation_rmse_after_transient_n,
+                )
+                .filter(|_| kind == ControllerKind::SmcIeso),
+                compensated_estimation_gain_predicted: (kind == ControllerKind::SmcIeso)
+                    .then(|| estimation_error_response(&gains, g, k, w).norm()),
+            }
+        })
+        .collect();
+    let data = args.out.join("freqresp.json");
+    crate::output::AtomicFile::create(&data)?.commit(serde_json::to_string_pretty(&points)?.as_bytes())?;
+
+    let mut tracking = Vec::new();
+    let mut estimation = Vec::new();
+    for (i, &kind) in args.controllers.iter().enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        let mine: Vec<&Point> = points.iter().filter(|p| p.controller == kind.name()).collect();
+        let pts = |f: fn(&Point) -> Option<f64>| -> Vec<(f64, f64)> {
+            mine.iter().filter_map(|p| f(p).map(|v| (p.frequency_hz, v))).collect()
+        };
+        tracking.push(Curve {
+            markers: true,
+            ..Curve::line(format!("{} simulated", kind.name()), pts(|p| Some(p.tracking_gain_m_per_n)), color)
+        });
+        let predicted = pts(|p| p.tracking_gain_predicted_m_per_n);
+        if !predicted.is_empty() {
+            tracking.push(Curve {
+                dashed: true,
+                ..Curve::line(format!("{} linear prediction", kind.name()), predicted, color)
+            });
+        }
+        if kind.has_observer() {
+            estimation.push(Curve {
+                markers: true,
+                ..Curve::line(format!("{} d estimate, simulated", kind.name()), pts(|p| p.estimation_gain), color)
+            });
+            estimation.push(Curve {
+                dashed: true,
+                ..Curve::line(
+                    format!("{} d estimate, predicted", kind.name()),
+                    pts(|p| p.estimation_gain_predicted),
+                    color,
+                )
+            });
+            if kind == ControllerKind::SmcIeso {
+                let c2 = PALETTE[(i + 3) % PALETTE.len()];
+                estimation.push(Curve {
+                    markers: true,
+                    ..Curve::line("smc-ieso d + k m e_o, simulated", pts(|p| p.compensated_estimation_gain), c2)
+                });
+                estimation.push(Curve {
+                    dashed: true,
+                    ..Curve::line(
+                        "smc-ieso d + k m e_o, predicted",
+                        pts(|p| p.compensated_estimation_gain_predicted),
+                        c2,
+                    )
+                });
+            }
+        }
+    }
+    let picture = args.out.join("freqresp.png");
+    figure!(&picture, Format::Png, (1100, 900), |area| {
+        let (top, bottom) = area.split_vertically(450);
+        plot::lines(
+            &top,
+            &format!("Tracking error per unit force disturbance on {axis_key}"),
+            "frequency (Hz)",
+            "|e| / |d| (m/N)",
+            &tracking,
+            true,
+            true,
+        )?;
+        plot::lines(
+            &bottom,
+            "Disturbance estimation error, relative",
+            "frequency (Hz)",
+            "|d − estimate| / |d|",
+            &estimation,
+            true,
+            true,
+        )
+    })?;
+    Ok((points, vec![csv, json, data, picture]))
+}

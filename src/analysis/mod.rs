@@ -1,0 +1,205 @@
+//! Tuning and analysis on the simulation core: grid sweeps, Monte Carlo, automatic tuning, the paper's
+//! figures and report, and the frequency response of disturbance rejection. Every command runs its points
+//! in parallel (rayon), writes `results.csv` and `results.json` (one row per run: the varied keys, then the
+//! metrics), its pictures, and optionally one recording.
+
+pub mod freqresp;
+pub mod montecarlo;
+pub mod plot;
+pub mod report;
+pub mod spec;
+pub mod sweep;
+pub mod tune;
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+
+use crate::control::ControllerKind;
+use crate::metrics::Metrics;
+use crate::output::AtomicFile;
+use crate::record::{Recorder, RunLog};
+use crate::scenario::Scenario;
+use crate::sim::{Simulation, Trace};
+use spec::Value;
+
+/// One run of a table: its controller, the keys it varied, and its metrics.
+#[derive(Clone, Debug)]
+pub struct Row {
+    pub controller: ControllerKind,
+    pub keys: Vec<(String, Value)>,
+    pub metrics: Metrics,
+}
+
+/// A run to make: the base scenario with these keys set.
+#[derive(Clone, Debug)]
+pub struct Job {
+    pub controller: ControllerKind,
+    pub keys: Vec<(String, Value)>,
+}
+
+impl Job {
+    /// The scenario of this run, validated.
+    pub fn scenario(&self, base: &Scenario) -> Result<Scenario> {
+        let mut overrides: Vec<String> = self.keys.iter().map(|(k, v)| v.assignment(k)).collect();
+        overrides.push(format!("controller.kind=\"{}\"", self.controller.name()));
+        base.with_overrides(&overrides).with_context(|| {
+            let keys: Vec<String> = self.keys.iter().map(|(k, v)| v.assignment(k)).collect();
+            format!("the point {} is not a valid scenario", keys.join(" "))
+        })
+    }
+}
+
+/// A progress bar on a terminal, nothing otherwise.
+pub fn progress(len: usize, what: &str) -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(len as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} runs, {per_sec}, eta {eta}")
+            .expect("a valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_message(what.to_string());
+    bar
+}
+
+/// Runs every job on all cores, in order of the jobs whatever the thread count. Every job's scenario is
+/// validated before anything runs.
+pub fn run_jobs(base: &Scenario, jobs: &[Job], what: &str) -> Result<Vec<Row>> {
+    let scenarios: Vec<Scenario> = jobs.iter().map(|j| j.scenario(base)).collect::<Result<_>>()?;
+    let bar = progress(jobs.len(), what);
+    let rows = jobs
+        .par_iter()
+        .zip(scenarios.par_iter())
+        .map(|(job, scenario)| {
+            let metrics = Simulation::new(scenario).run(&mut ());
+            bar.inc(1);
+            Row { controller: job.controller, keys: job.keys.clone(), metrics }
+        })
+        .collect();
+    bar.finish_and_clear();
+    Ok(rows)
+}
+
+/// Creates the output folder and checks it is writable, before any simulation.
+pub fn prepare_out(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create the output folder {}", dir.display()))?;
+    drop(
+        AtomicFile::create(&dir.join("results.json"))
+            .with_context(|| format!("the output folder {} is not writable", dir.display()))?,
+    );
+    Ok(())
+}
+
+/// Writes `results.csv` and `results.json` into `dir`.
+pub fn write_tables(dir: &Path, rows: &[Row]) -> Result<(PathBuf, PathBuf)> {
+    let json_rows: Vec<serde_json::Value> = rows
+        .iter()
+        .map(|row| {
+            let mut object = serde_json::Map::new();
+            object.insert("controller".into(), row.controller.name().into());
+            for (key, value) in &row.keys {
+                let v = match value {
+                    Value::Scalar(x) => serde_json::json!(x),
+                    Value::Vector(x) => serde_json::json!(x),
+                    Value::Integer(x) => serde_json::json!(x),
+                };
+                object.insert(key.clone(), v);
+            }
+            if let serde_json::Value::Object(metrics) = serde_json::to_value(&row.metrics).expect("metrics serialise") {
+                for (k, v) in metrics {
+                    if k != "controller" && k != "observers" {
+                        object.insert(k, v);
+                    }
+                }
+            }
+            serde_json::Value::Object(object)
+        })
+        .collect();
+    let json_path = dir.join("results.json");
+    AtomicFile::create(&json_path)?.commit(serde_json::to_string_pretty(&json_rows)?.as_bytes())?;
+
+    // CSV: the same columns, arrays spread over `name[i]` columns.
+    let mut header: Vec<String> = Vec::new();
+    let mut lines: Vec<Vec<String>> = Vec::new();
+    for object in &json_rows {
+        let mut cells: Vec<(String, String)> = Vec::new();
+        for (k, v) in object.as_object().expect("an object") {
+            match v {
+                serde_json::Value::Array(items) => {
+                    for (i, item) in items.iter().enumerate() {
+                        cells.push((format!("{k}[{i}]"), csv_cell(item)));
+                    }
+                }
+                other => cells.push((k.clone(), csv_cell(other))),
+            }
+        }
+        if header.is_empty() {
+            header = cells.iter().map(|(k, _)| k.clone()).collect();
+        }
+        lines.push(
+            header
+                .iter()
+                .map(|h| cells.iter().find(|(k, _)| k == h).map(|(_, v)| v.clone()).unwrap_or_default())
+                .collect(),
+        );
+    }
+    let mut csv = header.join(",");
+    csv.push('\n');
+    for line in lines {
+        csv.push_str(&line.join(","));
+        csv.push('\n');
+    }
+    let csv_path = dir.join("results.csv");
+    AtomicFile::create(&csv_path)?.commit(csv.as_bytes())?;
+    Ok((csv_path, json_path))
+}
+
+fn csv_cell(v: &serde_json::Value) -> String {
+    match v {
+        serde_json::Value::Null => String::new(),
+        serde_json::Value::String(s) => format!("\"{}\"", s.replace('"', "\"\"")),
+        serde_json::Value::Array(items) => items.iter().map(csv_cell).collect::<Vec<_>>().join(";"),
+        other => other.to_string(),
+    }
+}
+
+/// Writes one recording holding the chosen runs, each under its own label, re-simulated with a full trace.
+pub fn record(path: &Path, base: &Scenario, runs: &[(String, Job)]) -> Result<PathBuf> {
+    let labels: Vec<&str> = runs.iter().map(|(l, _)| l.as_str()).collect();
+    let recorder = Recorder::create(path, base, &labels)?;
+    for (label, job) in runs {
+        let scenario = job.scenario(base)?;
+        let mut sim = Simulation::new(&scenario);
+        let mut trace = Trace::new(1, sim.total_steps());
+        let metrics = sim.run(&mut trace);
+        recorder.log_run(&RunLog { label, trace: &trace, metrics: &metrics })?;
+    }
+    Ok(recorder.finish()?)
+}
+
+/// Picks the best and worst `n` rows by `key` (lower is better; NaN counts as worst), as labelled jobs.
+pub fn best_and_worst(rows: &[Row], n: usize, key: impl Fn(&Row) -> f64) -> Vec<(String, Job)> {
+    let mut order: Vec<usize> = (0..rows.len()).collect();
+    let score = |i: usize| {
+        let v = key(&rows[i]);
+        if v.is_nan() { f64::INFINITY } else { v }
+    };
+    order.sort_by(|&a, &b| score(a).total_cmp(&score(b)));
+    let mut chosen: Vec<(String, usize)> =
+        order.iter().take(n).enumerate().map(|(k, &i)| (format!("best{}-run{i:04}", k + 1), i)).collect();
+    for (k, &i) in order.iter().rev().take(n).enumerate() {
+        if !chosen.iter().any(|(_, j)| *j == i) {
+            chosen.push((format!("worst{}-run{i:04}", k + 1), i));
+        }
+    }
+    chosen
+        .into_iter()
+        .map(|(label, i)| (label, Job { controller: rows[i].controller, keys: rows[i].keys.clone() }))
+        .collect()
+}

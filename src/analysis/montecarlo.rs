@@ -1,0 +1,174 @@
+//! `quadsim montecarlo`: seeded random plant/model mismatch and disturbance draws, the same draws for every
+//! controller (common random numbers), run in parallel; distribution statistics and histograms.
+
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+use serde::Serialize;
+
+use super::plot::{self, Format};
+use super::spec::{MetricSelector, Value, Variation, value_of};
+use super::sweep::slug;
+use super::{Job, Row, best_and_worst, prepare_out, record, run_jobs, write_tables};
+use crate::control::ControllerKind;
+use crate::figure;
+use crate::rng::SplitMix64;
+use crate::scenario::Scenario;
+
+/// What to vary.
+#[derive(Clone, Debug)]
+pub struct MonteCarloArgs {
+    pub runs: usize,
+    pub variations: Vec<Variation>,
+    pub seed: u64,
+    pub controllers: Vec<ControllerKind>,
+    pub out: PathBuf,
+    pub rrd: Option<PathBuf>,
+    pub rrd_runs: usize,
+}
+
+/// Distribution of one metric for one controller, over the runs that did not diverge.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Stats {
+    pub metric: String,
+    pub controller: String,
+    pub mean: f64,
+    pub p5: f64,
+    pub p50: f64,
+    pub p95: f64,
+    pub max: f64,
+    /// Of all runs.
+    pub diverged_fraction: f64,
+    pub runs: usize,
+}
+
+/// The metrics summarised.
+pub const SUMMARY_METRICS: [&str; 5] = [
+    "position_rmse_after_transient_m.norm",
+    "attitude_rmse_after_transient_deg.norm",
+    "compensated_force_disturbance_estimation_rmse_n.norm",
+    "control_total_variation_after_transient_per_s.sum",
+    "thrust_max_n",
+];
+
+/// What a Monte Carlo study produced.
+#[derive(Debug)]
+pub struct MonteCarloOutput {
+    pub rows: Vec<Row>,
+    pub stats: Vec<Stats>,
+    pub files: Vec<PathBuf>,
+}
+
+/// `base` with the controller's model written out, so that drawing `vehicle.*` keys varies the plant
+/// alone: a Monte Carlo of plant/model mismatch.
+pub fn pin_model(base: &Scenario) -> Scenario {
+    let mut s = base.clone();
+    let m = base.model_params();
+    s.model = crate::scenario::ModelSection {
+        mass: Some(m.mass),
+        inertia: Some(m.inertia),
+        arm_length: Some(m.arm_length),
+        lift_coefficient: Some(m.lift_coefficient),
+        drag_coefficient: Some(m.drag_coefficient),
+        gravity: Some(m.gravity),
+    };
+    s
+}
+
+/// The draws of run `index`: the same for every controller.
+pub fn draws(base: &Scenario, variations: &[Variation], seed: u64, index: usize) -> Result<Vec<(String, Value)>> {
+    let mut rng = SplitMix64::stream(seed, index as u64);
+    let mut keys = Vec::new();
+    for v in variations {
+        keys.push((v.key.clone(), v.sample(&value_of(base, &v.key)?, &mut rng)));
+    }
+    // Each run has its own random disturbances (when the scenario has any).
+    keys.push(("sim.seed".into(), Value::Integer((rng.next_u64() >> 12) as i64)));
+    Ok(keys)
+}
+
+/// Percentile (nearest rank) of sorted values.
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let rank = ((p / 100.0) * (sorted.len() - 1) as f64).round() as usize;
+    sorted[rank.min(sorted.len() - 1)]
+}
+
+/// Statistics of `metric` over the rows of `controller`.
+pub fn stats(rows: &[Row], controller: ControllerKind, metric: &MetricSelector) -> Stats {
+    let mine: Vec<&Row> = rows.iter().filter(|r| r.controller == controller).collect();
+    let mut values: Vec<f64> = mine
+        .iter()
+        .filter(|r| !r.metrics.diverged)
+        .map(|r| metric.eval(&r.metrics))
+        .filter(|v| v.is_finite())
+        .collect();
+    values.sort_by(f64::total_cmp);
+    let diverged = mine.iter().filter(|r| r.metrics.diverged).count();
+    Stats {
+        metric: metric.text().to_string(),
+        controller: controller.name().to_string(),
+        mean: if values.is_empty() { f64::NAN } else { values.iter().sum::<f64>() / values.len() as f64 },
+        p5: percentile(&values, 5.0),
+        p50: percentile(&values, 50.0),
+        p95: percentile(&values, 95.0),
+        max: values.last().copied().unwrap_or(f64::NAN),
+        diverged_fraction: if mine.is_empty() { 0.0 } else { diverged as f64 / mine.len() as f64 },
+        runs: mine.len(),
+    }
+}
+
+/// Runs the study and writes its outputs.
+pub fn montecarlo(base: &Scenario, args: &MonteCarloArgs) -> Result<MonteCarloOutput> {
+    if args.runs == 0 {
+        bail!("--runs: give at least one run");
+    }
+    prepare_out(&args.out)?;
+    let base = &pin_model(base);
+    let draws: Vec<Vec<(String, Value)>> =
+        (0..args.runs).map(|i| draws(base, &args.variations, args.seed, i)).collect::<Result<_>>()?;
+    let jobs: Vec<Job> = args
+        .controllers
+        .iter()
+        .flat_map(|&controller| draws.iter().map(move |keys| Job { controller, keys: keys.clone() }))
+        .collect();
+    let rows = run_jobs(base, &jobs, "montecarlo")?;
+    let (csv, json) = write_tables(&args.out, &rows)?;
+    let mut files = vec![csv, json];
+    let mut all = Vec::new();
+    for name in SUMMARY_METRICS {
+        let metric = MetricSelector::parse(name)?;
+        let per: Vec<Stats> = args.controllers.iter().map(|&c| stats(&rows, c, &metric)).collect();
+        let samples: Vec<(String, Vec<f64>)> = args
+            .controllers
+            .iter()
+            .map(|&c| {
+                let v = rows
+                    .iter()
+                    .filter(|r| r.controller == c && !r.metrics.diverged)
+                    .map(|r| metric.eval(&r.metrics))
+                    .filter(|v| v.is_finite())
+                    .collect();
+                (c.name().to_string(), v)
+            })
+            .collect();
+        if samples.iter().any(|(_, v)| !v.is_empty()) {
+            let path = args.out.join(format!("histogram_{}.png", slug(name)));
+            let title = format!("{name} over {} runs", args.runs);
+            figure!(&path, Format::Png, (900, 520), |area| plot::histograms(&area, &title, name, &samples, 30))?;
+            files.push(path);
+        }
+        all.extend(per);
+    }
+    let summary = args.out.join("summary.json");
+    crate::output::AtomicFile::create(&summary)?.commit(serde_json::to_string_pretty(&all)?.as_bytes())?;
+    files.push(summary);
+    if let Some(path) = &args.rrd {
+        let metric = MetricSelector::parse(SUMMARY_METRICS[0])?;
+        let chosen = best_and_worst(&rows, args.rrd_runs, |r| metric.eval(&r.metrics));
+        files.push(record(path, base, &chosen)?);
+    }
+    Ok(MonteCarloOutput { rows, stats: all, files })
+}

@@ -1,0 +1,496 @@
+//! `quadsim report`: the paper's Figures 3–10 regenerated from our runs (PNG and SVG), and a Markdown
+//! report: our Table 4 beside the paper's, the comparative claims of Section 4.3 marked reproduced or not
+//! with the numbers, and what the paper-literal variants do.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use anyhow::Result;
+use rayon::prelude::*;
+
+use super::plot::{self, Curve, Format, PALETTE};
+use super::prepare_out;
+use crate::control::ControllerKind;
+use crate::figure;
+use crate::metrics::{Metrics, format_value};
+use crate::output::AtomicFile;
+use crate::paper;
+use crate::scenario::Scenario;
+use crate::sim::{Simulation, StepRecord, Trace};
+
+/// Report options.
+#[derive(Clone, Debug)]
+pub struct ReportArgs {
+    pub out: PathBuf,
+    /// Also write every figure as SVG.
+    pub svg: bool,
+}
+
+/// A run of the report, with its trace at 100 Hz.
+struct Run {
+    kind: ControllerKind,
+    metrics: Metrics,
+    trace: Trace,
+}
+
+fn run(scenario: &Scenario, kind: ControllerKind) -> Run {
+    let mut sim = Simulation::with_controller(scenario, kind);
+    let mut trace = Trace::new(((0.01 / scenario.sim.dt).round() as usize).max(1), sim.total_steps());
+    let metrics = sim.run(&mut trace);
+    Run { kind, metrics, trace }
+}
+
+fn quick(scenario: &Scenario, overrides: &[&str]) -> Result<Metrics> {
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    Ok(Simulation::new(&scenario.with_overrides(&overrides)?).run(&mut ()))
+}
+
+/// A time series of one quantity.
+fn series(records: &[StepRecord], f: impl Fn(&StepRecord) -> f64) -> Vec<(f64, f64)> {
+    records.iter().map(|r| (r.t, f(r))).collect()
+}
+
+const AXES: [&str; 3] = ["x", "y", "z"];
+const EULER: [&str; 3] = ["φ", "θ", "ψ"];
+const DEG: f64 = 180.0 / std::f64::consts::PI;
+
+/// What the report produced.
+#[derive(Debug)]
+pub struct ReportOutput {
+    pub markdown: PathBuf,
+    pub figures: Vec<PathBuf>,
+}
+
+/// Builds the report for `scenario` (its own controller is the one the figures show first).
+pub fn report(scenario: &Scenario, source: &str, args: &ReportArgs) -> Result<ReportOutput> {
+    prepare_out(&args.out)?;
+    let main_kind = scenario.controller.kind;
+    let kinds: Vec<ControllerKind> =
+        std::iter::once(main_kind).chain(ControllerKind::ALL.into_iter().filter(|k| *k != main_kind)).collect();
+    let runs: Vec<Run> = kinds.par_iter().map(|&k| run(scenario, k)).collect();
+    let main = &runs[0];
+    let find = |k: ControllerKind| runs.iter().find(|r| r.kind == k).expect("every controller ran");
+
+    let mut figures = Vec::new();
+    let formats: Vec<Format> = if args.svg { vec![Format::Png, Format::Svg] } else { vec![Format::Png] };
+    for format in formats {
+        let ext = if format == Format::Png { "png" } else { "svg" };
+        let path = |name: &str| args.out.join(format!("{name}.{ext}"));
+        figures.extend(draw_figures(&path, format, main, &runs)?);
+    }
+
+    // The numbers behind the claims.
+    let ieso = &find(ControllerKind::SmcIeso).metrics;
+    let pid = &find(ControllerKind::Pid).metrics;
+    let smc = &find(ControllerKind::Smc).metrics;
+    let eso = &find(ControllerKind::SmcEso).metrics;
+    let eq16 = quick(scenario, &["controller.kind=smc-ieso", "controller.observer_feed=paper-eq16"])?;
+    let commanded = quick(scenario, &["controller.kind=smc-ieso", "controller.xy_observer_input=commanded"])?;
+    let sign = quick(scenario, &["controller.kind=smc-ieso", "controller.switching=sign"])?;
+    let yaw = |kind: &str, k: f64| -> Result<(f64, f64)> {
+        let m = quick(
+            scenario,
+            &[&format!("controller.kind={kind}"), "controller.switching=sign", &format!("controller.attitude.k_s={k}")],
+        )?;
+        Ok((m.attitude_rmse_after_transient_deg[2], m.control_total_variation_after_transient_per_s[3]))
+    };
+    let (ieso_yaw, ieso_tv) = yaw("smc-ieso", 1.0)?;
+    let mut smc_needed = None;
+    for k in [1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0] {
+        let (rmse, tv) = yaw("smc", k)?;
+        if rmse <= ieso_yaw {
+            smc_needed = Some((k, rmse, tv));
+            break;
+        }
+    }
+
+    let markdown = markdown(
+        scenario,
+        source,
+        &runs,
+        ieso,
+        pid,
+        smc,
+        eso,
+        &eq16,
+        &commanded,
+        &sign,
+        (ieso_yaw, ieso_tv, smc_needed),
+        &figures,
+    );
+    let md_path = args.out.join("report.md");
+    AtomicFile::create(&md_path)?.commit(markdown.as_bytes())?;
+    Ok(ReportOutput { markdown: md_path, figures })
+}
+
+fn norm(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+#[allow(clippy::too_many_arguments)] // the report's sections each need their own runs
+fn markdown(
+    scenario: &Scenario,
+    source: &str,
+    runs: &[Run],
+    ieso: &Metrics,
+    pid: &Metrics,
+    smc: &Metrics,
+    eso: &Metrics,
+    eq16: &Metrics,
+    commanded: &Metrics,
+    sign: &Metrics,
+    yaw: (f64, f64, Option<(f64, f64, f64)>),
+    figures: &[PathBuf],
+) -> String {
+    let mut md = String::new();
+    let f = |v: f64| format_value(Some(v));
+    let _ = writeln!(md, "# Reproduction report\n");
+    let _ = writeln!(md, "Scenario `{source}`: {}.\n", scenario.description);
+    let _ = writeln!(md, "Generated by `quadsim report` (quadsim {}).\n", env!("CARGO_PKG_VERSION"));
+
+    let _ = writeln!(md, "## Table 4, whole run (SMC-IESO)\n");
+    if !scenario.is_paper_experiment() {
+        let _ = writeln!(
+            md,
+            "_This scenario is not the paper's experiment; the paper's figures are shown for reference only._\n"
+        );
+    }
+    let _ = writeln!(md, "| indicator | paper x | y | z | quadsim x | y | z |\n|---|---|---|---|---|---|---|");
+    let t = &paper::TABLE4;
+    let none = [f64::NAN; 3];
+    let rows: [(&str, [f64; 3], [f64; 3]); 6] = [
+        ("position RMSE (m)", t.position_rmse_m, ieso.position_rmse_m),
+        ("attitude RMSE (deg)", t.attitude_rmse_deg, ieso.attitude_rmse_deg),
+        (
+            "force-disturbance estimation RMSE (N)",
+            t.force_estimation_rmse_n,
+            ieso.force_disturbance_estimation_rmse_n.unwrap_or(none),
+        ),
+        (
+            "force-disturbance estimation max error (N)",
+            t.force_estimation_max_error_n,
+            ieso.force_disturbance_estimation_max_error_n.unwrap_or(none),
+        ),
+        (
+            "attitude-disturbance estimation RMSE (rad/s², eq. 46 truth)",
+            t.attitude_estimation_rmse_rad_s2,
+            ieso.attitude_disturbance_estimation_rmse_rad_s2.unwrap_or(none),
+        ),
+        (
+            "attitude-disturbance estimation max error (rad/s²)",
+            t.attitude_estimation_max_error_rad_s2,
+            ieso.attitude_disturbance_estimation_max_error_rad_s2.unwrap_or(none),
+        ),
+    ];
+    for (label, p, q) in rows {
+        let _ = writeln!(
+            md,
+            "| {label} | {} | {} | {} | {} | {} | {} |",
+            f(p[0]),
+            f(p[1]),
+            f(p[2]),
+            f(q[0]),
+            f(q[1]),
+            f(q[2])
+        );
+    }
+
+    let _ = writeln!(md, "\n## Controllers on this scenario\n");
+    let _ = writeln!(
+        md,
+        "| controller | position RMSE (m) | after transient (m) | attitude RMSE after transient (deg) | chattering u2..u4 (/s) | status |\n|---|---|---|---|---|---|"
+    );
+    for r in runs {
+        let m = &r.metrics;
+        let v = |a: [f64; 3]| a.iter().map(|x| f(*x)).collect::<Vec<_>>().join(" / ");
+        let tv = m.control_total_variation_after_transient_per_s;
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} |",
+            r.kind.name(),
+            v(m.position_rmse_m),
+            v(m.position_rmse_after_transient_m),
+            v(m.attitude_rmse_after_transient_deg),
+            v([tv[1], tv[2], tv[3]]),
+            m.divergence_time_s.map_or("flew".into(), |t| format!("diverged at {t:.2} s"))
+        );
+    }
+
+    let _ = writeln!(md, "\n## The paper's claims (Section 4.3)\n");
+    let verdict = |ok: bool| if ok { "**reproduced**" } else { "**not reproduced**" };
+    let gain = |ours: f64, theirs: f64| 1.0 - ours / theirs;
+    let pos_whole = gain(norm(ieso.position_rmse_m), norm(pid.position_rmse_m));
+    let pos_after = gain(norm(ieso.position_rmse_after_transient_m), norm(pid.position_rmse_after_transient_m));
+    let att_whole = gain(norm(ieso.attitude_rmse_deg), norm(pid.attitude_rmse_deg));
+    let att_after = gain(norm(ieso.attitude_rmse_after_transient_deg), norm(pid.attitude_rmse_after_transient_deg));
+    let _ = writeln!(
+        md,
+        "1. *Position accuracy about 40 % better than PID*: {} on the whole run (SMC-IESO's position RMSE is {:+.0} % \
+         better than PID's: {} m against {} m, norm over x, y, z); after the {} s transient it is {:+.0} % ({} m against {} m).",
+        verdict(pos_whole >= 0.75 * paper::IMPROVEMENT_VS_PID[0]),
+        100.0 * pos_whole,
+        f(norm(ieso.position_rmse_m)),
+        f(norm(pid.position_rmse_m)),
+        scenario.metrics.transient,
+        100.0 * pos_after,
+        f(norm(ieso.position_rmse_after_transient_m)),
+        f(norm(pid.position_rmse_after_transient_m)),
+    );
+    let _ = writeln!(
+        md,
+        "2. *Attitude accuracy about 20 % better than PID*: {} on the whole run ({:+.0} %: {}° against {}°); after the \
+         transient {:+.0} %.",
+        verdict(att_whole >= 0.75 * paper::IMPROVEMENT_VS_PID[1]),
+        100.0 * att_whole,
+        f(norm(ieso.attitude_rmse_deg)),
+        f(norm(pid.attitude_rmse_deg)),
+        100.0 * att_after,
+    );
+    let tv = |m: &Metrics| m.control_total_variation_after_transient_per_s[1..].iter().sum::<f64>();
+    let (ieso_yaw, ieso_tv, needed) = yaw;
+    let chatter = match needed {
+        Some((k, rmse, smc_tv)) => format!(
+            "with the sign function, SMC-IESO tracks yaw to {}° RMSE at k_s = 1 rad/s² with a u4 total variation of {}/s; \
+             standard SMC needs k_s = {k} for the same tracking ({}°) and its u4 varies {}/s, {:.1}× as much. With the \
+             default boundary layer no controller chatters: u2..u4 vary {}/s (SMC-IESO) against {}/s (SMC).",
+            f(ieso_yaw),
+            f(ieso_tv),
+            f(rmse),
+            f(smc_tv),
+            smc_tv / ieso_tv,
+            f(tv(ieso)),
+            f(tv(smc))
+        ),
+        None => "standard SMC did not reach SMC-IESO's yaw tracking with k_s ≤ 8".into(),
+    };
+    let chatter_ok = needed.is_some_and(|(k, _, smc_tv)| k > 1.0 && smc_tv > 1.5 * ieso_tv);
+    let _ =
+        writeln!(md, "3. *Less chattering than standard SMC at similar tracking*: {}; {chatter}", verdict(chatter_ok));
+    let settle = ieso.force_disturbance_settling_time_s.unwrap_or([None; 3]);
+    let settled = settle.iter().all(|t| t.is_some_and(|t| t <= paper::ESTIMATION_TIME_S));
+    let _ = writeln!(
+        md,
+        "4. *Disturbances estimated within 0.1 s*: {}; d̂ enters {:.0} % of the disturbance amplitude for good after {} s.",
+        verdict(settled),
+        100.0 * scenario.metrics.settle_fraction,
+        settle.iter().map(|t| t.map_or("never".into(), |t| format!("{t:.3}"))).collect::<Vec<_>>().join(", ")
+    );
+    let peak = ieso.peak_gyroscopic_torque_nm.iter().copied().fold(0.0, f64::max);
+    let _ = writeln!(
+        md,
+        "5. *Gyroscopic torques up to about 0.01 N·m*: {}; the peak is {} N·m.",
+        verdict((0.3..3.0).contains(&(peak / paper::GYROSCOPIC_PEAK_NM))),
+        f(peak)
+    );
+    let _ = writeln!(
+        md,
+        "6. *Better estimation than a plain ESO*: {}; what SMC-IESO cancels, d̂ + k m e_o, has RMSE {} N against the \
+         plain ESO's d̂ {} N (after the transient, x / y / z).",
+        verdict(
+            (0..3).all(|i| ieso.compensated_force_disturbance_estimation_rmse_after_transient_n.unwrap_or(none)[i]
+                < eso.force_disturbance_estimation_rmse_after_transient_n.unwrap_or(none)[i])
+        ),
+        ieso.compensated_force_disturbance_estimation_rmse_after_transient_n.unwrap_or(none).map(f).join(" / "),
+        eso.force_disturbance_estimation_rmse_after_transient_n.unwrap_or(none).map(f).join(" / "),
+    );
+    let _ = writeln!(
+        md,
+        "7. *Thrust within 10.5–13 N*: the thrust spans {}–{} N over the whole run (the start included).",
+        f(ieso.thrust_min_n),
+        f(ieso.thrust_max_n)
+    );
+
+    let _ = writeln!(md, "\n## The paper-literal variants\n");
+    let describe = |m: &Metrics| match (m.divergence_time_s, &m.divergence_cause) {
+        (Some(t), Some(c)) => format!("diverges at t = {t:.3} s ({c})"),
+        _ => "flies".to_string(),
+    };
+    let violation = eq16.observers.iter().filter_map(|o| o.violation()).collect::<Vec<_>>().join("; ");
+    let _ = writeln!(
+        md,
+        "- `controller.observer_feed = paper-eq16` (eq. 16's observer error matrix): {violation}; the run {}.",
+        describe(eq16)
+    );
+    let _ = writeln!(
+        md,
+        "- `controller.xy_observer_input = commanded` (eq. 34 literally): the run {}.",
+        describe(commanded)
+    );
+    let _ = writeln!(
+        md,
+        "- `controller.switching = sign` (eq. 9's sign function): the run {}; attitude RMSE {}° (the paper: 4.19 / 3.77 / 0.19°).",
+        describe(sign),
+        sign.attitude_rmse_deg.map(f).join(" / ")
+    );
+
+    let _ = writeln!(md, "\n## Figures\n");
+    for p in figures.iter().filter(|p| p.extension().is_some_and(|e| e == "png")) {
+        let name = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let _ = writeln!(md, "![{name}]({name})");
+    }
+    md
+}
+
+/// Draws Figures 3–10 in one format.
+fn draw_figures(path: &dyn Fn(&str) -> PathBuf, format: Format, main: &Run, runs: &[Run]) -> Result<Vec<PathBuf>> {
+    let r = &main.trace.records;
+    let name = main.kind.name();
+    let mut files = Vec::new();
+    let comparison: Vec<&Run> = runs
+        .iter()
+        .filter(|x| matches!(x.kind, ControllerKind::SmcIeso | ControllerKind::Smc | ControllerKind::Pid))
+        .collect();
+
+    let p = path("fig03_trajectory");
+    let actual: Vec<[f64; 3]> = r.iter().map(|x| x.state.position.to_array()).collect();
+    let desired: Vec<[f64; 3]> = r.iter().map(|x| x.reference.position.to_array()).collect();
+    figure!(&p, format, (1000, 800), |area| plot::paths3d(
+        &area,
+        "Fig. 3: trajectory tracking",
+        &[("desired".into(), desired.clone(), PALETTE[2]), (format!("{name} flown"), actual.clone(), PALETTE[0]),]
+    ))?;
+    files.push(p);
+
+    // Figures 4 and 5: actual against desired, and the errors of SMC-IESO against the baselines.
+    for (fig, title, labels, unit, value, desired) in [
+        (
+            "fig04_position",
+            "Fig. 4: position tracking",
+            AXES,
+            "m",
+            (|x: &StepRecord, i: usize| x.state.position[i]) as fn(&StepRecord, usize) -> f64,
+            (|x: &StepRecord, i: usize| x.reference.position[i]) as fn(&StepRecord, usize) -> f64,
+        ),
+        (
+            "fig05_attitude",
+            "Fig. 5: attitude tracking",
+            EULER,
+            "deg",
+            |x: &StepRecord, i: usize| x.state.attitude[i] * DEG,
+            |x: &StepRecord, i: usize| x.control.attitude_desired[i] * DEG,
+        ),
+    ] {
+        let p = path(fig);
+        figure!(&p, format, (1300, 1000), |area| {
+            let area = area.titled(title, ("sans-serif", 22)).map_err(plot::plot_error)?;
+            let panels = area.split_evenly((3, 2));
+            for i in 0..3 {
+                let tracking = [
+                    Curve::line(format!("{} desired", labels[i]), series(r, |x| desired(x, i)), PALETTE[2]),
+                    Curve::line(format!("{} {name}", labels[i]), series(r, |x| value(x, i)), PALETTE[0]),
+                ];
+                plot::lines(
+                    &panels[2 * i],
+                    &format!("{} ({unit})", labels[i]),
+                    "t (s)",
+                    unit,
+                    &tracking,
+                    false,
+                    false,
+                )?;
+                let errors: Vec<Curve> = comparison
+                    .iter()
+                    .enumerate()
+                    .map(|(k, run)| {
+                        let e = series(&run.trace.records, |x| value(x, i) - desired(x, i));
+                        Curve::line(run.kind.name(), e, PALETTE[[0, 3, 4][k.min(2)]])
+                    })
+                    .collect();
+                plot::lines(
+                    &panels[2 * i + 1],
+                    &format!("error in {} ({unit})", labels[i]),
+                    "t (s)",
+                    unit,
+                    &errors,
+                    false,
+                    false,
+                )?;
+            }
+            Ok::<_, anyhow::Error>(())
+        })?;
+        files.push(p);
+    }
+
+    let est = |x: &StepRecord| x.control.position_estimate.unwrap_or_default();
+    let att = |x: &StepRecord| x.control.attitude_estimate.unwrap_or_default();
+    let p = path("fig06_force_disturbance");
+    figure!(&p, format, (1200, 1000), |area| {
+        let area = area
+            .titled("Fig. 6: position-loop disturbance estimation", ("sans-serif", 22))
+            .map_err(plot::plot_error)?;
+        for (i, panel) in area.split_evenly((3, 1)).iter().enumerate() {
+            let curves = [
+                Curve::line("true d_f", series(r, |x| x.force_disturbance[i]), PALETTE[2]),
+                Curve::line("estimated d", series(r, |x| est(x).disturbance[i]), PALETTE[0]),
+                Curve::line("estimated d + k m e_o", series(r, |x| est(x).compensated_disturbance[i]), PALETTE[1]),
+            ];
+            plot::lines(panel, &format!("{} (N)", AXES[i]), "t (s)", "N", &curves, false, false)?;
+        }
+        Ok::<_, anyhow::Error>(())
+    })?;
+    files.push(p);
+
+    let p = path("fig07_attitude_disturbance");
+    figure!(&p, format, (1200, 1000), |area| {
+        let area = area
+            .titled("Fig. 7: attitude-loop disturbance estimation", ("sans-serif", 22))
+            .map_err(plot::plot_error)?;
+        for (i, panel) in area.split_evenly((3, 1)).iter().enumerate() {
+            let curves = [
+                Curve::line("true, eq. 46", series(r, |x| x.attitude_disturbance[i]), PALETTE[2]),
+                Curve::line("true, η'' − u/I", series(r, |x| x.attitude_disturbance_kinematic[i]), PALETTE[6]),
+                Curve::line("estimated D", series(r, |x| att(x).disturbance[i]), PALETTE[0]),
+            ];
+            plot::lines(panel, &format!("{} (rad/s²)", EULER[i]), "t (s)", "rad/s²", &curves, false, false)?;
+        }
+        Ok::<_, anyhow::Error>(())
+    })?;
+    files.push(p);
+
+    let p = path("fig08_state_estimation");
+    figure!(&p, format, (1300, 1000), |area| {
+        let area = area.titled("Fig. 8: state estimation", ("sans-serif", 22)).map_err(plot::plot_error)?;
+        let panels = area.split_evenly((3, 2));
+        for i in 0..3 {
+            let position = [
+                Curve::line(AXES[i], series(r, |x| x.state.position[i]), PALETTE[2]),
+                Curve {
+                    dashed: true,
+                    ..Curve::line(format!("{} estimated", AXES[i]), series(r, |x| est(x).value[i]), PALETTE[0])
+                },
+            ];
+            plot::lines(&panels[2 * i], &format!("{} (m)", AXES[i]), "t (s)", "m", &position, false, false)?;
+            let attitude = [
+                Curve::line(EULER[i], series(r, |x| x.state.attitude[i] * DEG), PALETTE[2]),
+                Curve {
+                    dashed: true,
+                    ..Curve::line(format!("{} estimated", EULER[i]), series(r, |x| att(x).value[i] * DEG), PALETTE[0])
+                },
+            ];
+            plot::lines(&panels[2 * i + 1], &format!("{} (deg)", EULER[i]), "t (s)", "deg", &attitude, false, false)?;
+        }
+        Ok::<_, anyhow::Error>(())
+    })?;
+    files.push(p);
+
+    let p = path("fig09_control");
+    figure!(&p, format, (1200, 1000), |area| {
+        let area = area.titled("Fig. 9: control signals", ("sans-serif", 22)).map_err(plot::plot_error)?;
+        let names = ["u1 (N)", "u2 (N·m)", "u3 (N·m)", "u4 (N·m)"];
+        for (i, panel) in area.split_evenly((4, 1)).iter().enumerate() {
+            let curves = [Curve::line(name, series(r, |x| x.control.u[i]), PALETTE[i])];
+            plot::lines(panel, names[i], "t (s)", names[i], &curves, false, false)?;
+        }
+        Ok::<_, anyhow::Error>(())
+    })?;
+    files.push(p);
+
+    let p = path("fig10_gyroscopic");
+    figure!(&p, format, (1200, 560), |area| {
+        let curves: Vec<Curve> =
+            (0..3).map(|i| Curve::line(AXES[i], series(r, |x| x.gyroscopic_torque[i]), PALETTE[i])).collect();
+        plot::lines(&area, "Fig. 10: gyroscopic torques −ω × (I ω)", "t (s)", "N·m", &curves, false, false)
+    })?;
+    files.push(p);
+    Ok(files)
+}

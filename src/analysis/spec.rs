@@ -1,0 +1,389 @@
+//! The small languages of the analysis commands: grid axes (`KEY=START..END:N`), random variations
+//! (`KEY=±20%`), metric selectors (`position_rmse_after_transient_m[1]`, `….max`) and objectives
+//! (`position_rmse_after_transient_m.norm + 0.01*control_total_variation_after_transient_per_s.sum`).
+//! Every parse error says what was expected, with an example.
+
+use anyhow::{Context, Result, bail};
+
+use crate::metrics::Metrics;
+use crate::rng::SplitMix64;
+use crate::scenario::Scenario;
+
+/// One value of a scenario key: a number (also for a vector key: it sets every component), or a list.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Value {
+    Scalar(f64),
+    Vector(Vec<f64>),
+    /// A whole number (seeds).
+    Integer(i64),
+}
+
+impl Value {
+    /// The `--set` form of `key = self`.
+    pub fn assignment(&self, key: &str) -> String {
+        match self {
+            Value::Scalar(v) => format!("{key}={v:?}"),
+            Value::Vector(v) => {
+                format!("{key}=[{}]", v.iter().map(|x| format!("{x:?}")).collect::<Vec<_>>().join(", "))
+            }
+            Value::Integer(i) => format!("{key}={i}"),
+        }
+    }
+
+    /// A number for tables: the value, or the mean of the components.
+    pub fn scalar(&self) -> f64 {
+        match self {
+            Value::Scalar(v) => *v,
+            Value::Vector(v) => v.iter().sum::<f64>() / v.len().max(1) as f64,
+            Value::Integer(i) => *i as f64,
+        }
+    }
+}
+
+/// The numeric value of `key` in `scenario` (a number or a list of numbers).
+pub fn value_of(scenario: &Scenario, key: &str) -> Result<Value> {
+    let table = scenario.to_table();
+    let mut node = &toml::Value::Table(table);
+    for segment in key.split('.') {
+        node =
+            node.get(segment).with_context(|| format!("`{key}` is not a scenario key (see the README's key table)"))?;
+    }
+    let number = |v: &toml::Value| v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
+    match node {
+        toml::Value::Array(items) => {
+            let values: Option<Vec<f64>> = items.iter().map(number).collect();
+            values.map(Value::Vector).with_context(|| format!("`{key}` is not numeric"))
+        }
+        other => number(other).map(Value::Scalar).with_context(|| format!("`{key}` is not numeric")),
+    }
+}
+
+fn split_assignment<'a>(text: &'a str, flag: &str, example: &str) -> Result<(&'a str, &'a str)> {
+    let (key, spec) =
+        text.split_once('=').with_context(|| format!("{flag} {text}: expected KEY=SPEC, e.g. {example}"))?;
+    let key = key.trim();
+    if key.is_empty() || key.split('.').any(str::is_empty) {
+        bail!("{flag} {text}: `{key}` is not a dotted scenario key, e.g. {example}");
+    }
+    Ok((key, spec.trim()))
+}
+
+fn number(text: &str, what: &str) -> Result<f64> {
+    let v: f64 = text.trim().parse().with_context(|| format!("`{}` is not a number ({what})", text.trim()))?;
+    if !v.is_finite() {
+        bail!("`{}` is not a finite number ({what})", text.trim());
+    }
+    Ok(v)
+}
+
+/// One axis of a grid: a key and its values.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GridAxis {
+    pub key: String,
+    pub values: Vec<f64>,
+    pub log: bool,
+}
+
+impl GridAxis {
+    /// Parses `KEY=START..END:N`, `KEY=START..END:N:log` or `KEY=[a, b, c]`.
+    pub fn parse(text: &str) -> Result<Self> {
+        let example = "controller.position.k_s=0.1..2:8 or controller.boundary_layer=0.01..1:6:log";
+        let (key, spec) = split_assignment(text, "--grid", example)?;
+        let fail = |why: String| {
+            anyhow::anyhow!("--grid {text}: {why}; expected START..END:N[:log] or [a, b, c], e.g. {example}")
+        };
+        if let Some(list) = spec.strip_prefix('[').and_then(|s| s.strip_suffix(']')) {
+            let values: Vec<f64> = list
+                .split(',')
+                .map(|v| number(v, "a grid value"))
+                .collect::<Result<_>>()
+                .map_err(|e| fail(e.to_string()))?;
+            if values.is_empty() {
+                return Err(fail("the list is empty".into()));
+            }
+            return Ok(Self { key: key.into(), values, log: false });
+        }
+        let (range, rest) = spec.split_once(':').ok_or_else(|| fail("no `:N` point count".into()))?;
+        let (start, end) = range.split_once("..").ok_or_else(|| fail("no `..` between START and END".into()))?;
+        let (count, log) = match rest.split_once(':') {
+            Some((n, "log")) => (n, true),
+            Some((_, other)) => return Err(fail(format!("`{other}` is not `log`"))),
+            None => (rest, false),
+        };
+        let start = number(start, "START").map_err(|e| fail(e.to_string()))?;
+        let end = number(end, "END").map_err(|e| fail(e.to_string()))?;
+        let n: usize = count.trim().parse().map_err(|_| fail(format!("`{count}` is not a whole number of points")))?;
+        if !(1..=10_000).contains(&n) {
+            return Err(fail(format!("N = {n} points: allowed 1 to 10000")));
+        }
+        if log && (start <= 0.0 || end <= 0.0) {
+            return Err(fail("a log grid needs START and END above zero".into()));
+        }
+        let at = |i: usize| {
+            let f = if n == 1 { 0.0 } else { i as f64 / (n - 1) as f64 };
+            if log { (start.ln() + f * (end.ln() - start.ln())).exp() } else { start + f * (end - start) }
+        };
+        Ok(Self { key: key.into(), values: (0..n).map(at).collect(), log })
+    }
+}
+
+/// The cartesian product of grid axes, the last axis fastest.
+pub fn grid_points(axes: &[GridAxis]) -> Vec<Vec<f64>> {
+    axes.iter().fold(vec![vec![]], |points, axis| {
+        points.iter().flat_map(|p| axis.values.iter().map(move |v| [p.as_slice(), &[*v]].concat())).collect()
+    })
+}
+
+/// How a Monte Carlo run draws one key.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Draw {
+    /// ±fraction of the scenario's value, uniform; a vector's components all scale by the same factor.
+    Relative(f64),
+    /// ±amount around the scenario's value, uniform; every component shifts by the same amount.
+    Absolute(f64),
+    /// Uniform in [low, high], every component set to it.
+    Uniform(f64, f64),
+    /// Normal with mean and standard deviation, every component set to it.
+    Normal(f64, f64),
+}
+
+/// One `--vary KEY=DIST`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Variation {
+    pub key: String,
+    pub draw: Draw,
+}
+
+impl Variation {
+    /// Parses `KEY=±20%`, `KEY=±0.1`, `KEY=uniform(a,b)` or `KEY=normal(mean,std)` (`+-` for `±`).
+    pub fn parse(text: &str) -> Result<Self> {
+        let example = "vehicle.mass=±20% or disturbance.force.amplitude=uniform(0,1)";
+        let (key, spec) = split_assignment(text, "--vary", example)?;
+        let fail = |why: String| {
+            anyhow::anyhow!("--vary {text}: {why}; expected ±P%, ±A, uniform(a,b) or normal(mean,std), e.g. {example}")
+        };
+        let args = |body: &str| -> Result<(f64, f64)> {
+            let (a, b) = body.split_once(',').ok_or_else(|| fail("two arguments are needed".into()))?;
+            Ok((
+                number(a, "first argument").map_err(|e| fail(e.to_string()))?,
+                number(b, "second argument").map_err(|e| fail(e.to_string()))?,
+            ))
+        };
+        let draw = if let Some(rest) = spec.strip_prefix('±').or_else(|| spec.strip_prefix("+-")) {
+            match rest.strip_suffix('%') {
+                Some(p) => Draw::Relative(number(p, "a percentage").map_err(|e| fail(e.to_string()))?.abs() / 100.0),
+                None => Draw::Absolute(number(rest, "an amount").map_err(|e| fail(e.to_string()))?.abs()),
+            }
+        } else if let Some(body) = spec.strip_prefix("uniform(").and_then(|s| s.strip_suffix(')')) {
+            let (a, b) = args(body)?;
+            if b < a {
+                return Err(fail("uniform(a, b) needs a ≤ b".into()));
+            }
+            Draw::Uniform(a, b)
+        } else if let Some(body) = spec.strip_prefix("normal(").and_then(|s| s.strip_suffix(')')) {
+            let (m, s) = args(body)?;
+            if s < 0.0 {
+                return Err(fail("normal(mean, std) needs std ≥ 0".into()));
+            }
+            Draw::Normal(m, s)
+        } else {
+            return Err(fail(format!("`{spec}` is no distribution")));
+        };
+        Ok(Self { key: key.into(), draw })
+    }
+
+    /// Draws a value of the key around `base`.
+    pub fn sample(&self, base: &Value, rng: &mut SplitMix64) -> Value {
+        let u = 2.0 * rng.uniform() - 1.0;
+        let map = |f: &dyn Fn(f64) -> f64| match base {
+            Value::Scalar(v) => Value::Scalar(f(*v)),
+            Value::Integer(v) => Value::Scalar(f(*v as f64)),
+            Value::Vector(v) => Value::Vector(v.iter().map(|x| f(*x)).collect()),
+        };
+        let set = |x: f64| match base {
+            Value::Vector(v) => Value::Vector(vec![x; v.len()]),
+            _ => Value::Scalar(x),
+        };
+        match self.draw {
+            Draw::Relative(p) => map(&|x| x * (1.0 + p * u)),
+            Draw::Absolute(a) => map(&|x| x + a * u),
+            Draw::Uniform(a, b) => set(a + (b - a) * rng.uniform()),
+            Draw::Normal(m, s) => set(m + s * rng.normal()),
+        }
+    }
+}
+
+/// How a selector reduces a per-axis metric to one number.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Reduce {
+    Scalar,
+    Index(usize),
+    Max,
+    Mean,
+    Sum,
+    Norm,
+}
+
+/// A metric reduced to one number: `NAME`, `NAME[i]`, `NAME.max`, `.mean`, `.sum` or `.norm`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MetricSelector {
+    pub name: String,
+    reduce: Reduce,
+    text: String,
+}
+
+impl MetricSelector {
+    /// Parses and checks a selector against the metric names and shapes.
+    pub fn parse(text: &str) -> Result<Self> {
+        let text = text.trim();
+        let (name, reduce) = if let Some((name, index)) = text.strip_suffix(']').and_then(|t| t.split_once('[')) {
+            let i: usize =
+                index.parse().with_context(|| format!("metric {text}: `[{index}]` is not a component index"))?;
+            (name, Reduce::Index(i))
+        } else if let Some((name, op)) = text.rsplit_once('.') {
+            let reduce = match op {
+                "max" => Reduce::Max,
+                "mean" => Reduce::Mean,
+                "sum" => Reduce::Sum,
+                "norm" => Reduce::Norm,
+                _ => bail!("metric {text}: `.{op}` is not one of .max, .mean, .sum, .norm"),
+            };
+            (name, reduce)
+        } else {
+            (text, Reduce::Scalar)
+        };
+        let sample = serde_json::to_value(sample_metrics())?;
+        let Some(value) = sample.get(name) else {
+            let names: Vec<&String> = sample.as_object().map(|o| o.keys().collect()).unwrap_or_default();
+            bail!(
+                "metric {text}: `{name}` is not a metric; known: {}",
+                names.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
+            );
+        };
+        let components = match value {
+            serde_json::Value::Array(a) => Some(a.len()),
+            serde_json::Value::Number(_) | serde_json::Value::Bool(_) => None,
+            // Null in the sample: an optional per-axis metric, absent without observer; treat as 3 axes.
+            serde_json::Value::Null => Some(3),
+            _ => bail!("metric {text}: `{name}` is not numeric"),
+        };
+        match (components, reduce) {
+            (Some(n), Reduce::Scalar) => {
+                bail!(
+                    "metric {text}: `{name}` has {n} components; pick one with {name}[0] or reduce it with {name}.max, .mean, .sum or .norm"
+                )
+            }
+            (Some(n), Reduce::Index(i)) if i >= n => {
+                bail!("metric {text}: `{name}` has {n} components, so [{i}] is out of range")
+            }
+            (None, r) if r != Reduce::Scalar => {
+                bail!("metric {text}: `{name}` is a single number; write it without [i] or .max")
+            }
+            _ => {}
+        }
+        Ok(Self { name: name.into(), reduce, text: text.into() })
+    }
+
+    /// The selected number; NaN where the metric is null (no observer, empty window). Booleans count as
+    /// 0 or 1.
+    pub fn eval(&self, m: &Metrics) -> f64 {
+        let value = serde_json::to_value(m).ok().and_then(|v| v.get(&self.name).cloned()).unwrap_or_default();
+        let as_f64 = |v: &serde_json::Value| v.as_f64().or_else(|| v.as_bool().map(f64::from)).unwrap_or(f64::NAN);
+        let items: Vec<f64> = match &value {
+            serde_json::Value::Array(a) => a.iter().map(as_f64).collect(),
+            other => vec![as_f64(other)],
+        };
+        match self.reduce {
+            Reduce::Scalar => items.first().copied().unwrap_or(f64::NAN),
+            Reduce::Index(i) => items.get(i).copied().unwrap_or(f64::NAN),
+            Reduce::Max => items.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            Reduce::Mean => items.iter().sum::<f64>() / items.len() as f64,
+            Reduce::Sum => items.iter().sum(),
+            Reduce::Norm => items.iter().map(|x| x * x).sum::<f64>().sqrt(),
+        }
+    }
+
+    /// The selector as written.
+    pub fn text(&self) -> &str {
+        &self.text
+    }
+}
+
+/// Metrics of a one-step run with observers, to know every metric's name and shape.
+fn sample_metrics() -> Metrics {
+    let scenario = Scenario::paper();
+    let mut sim = crate::sim::Simulation::new(&scenario);
+    sim.run_until(scenario.sim.dt, &mut ());
+    sim.metrics()
+}
+
+/// Splits `a + 2*b - c` into signed terms; a `+` or `-` inside a number's exponent (`1e-3`) is not a split.
+fn split_terms(text: &str) -> Vec<(f64, String)> {
+    let mut terms = Vec::new();
+    let mut sign = 1.0;
+    let mut current = String::new();
+    let chars: Vec<char> = text.chars().collect();
+    for (i, &c) in chars.iter().enumerate() {
+        let exponent = i >= 2 && matches!(chars[i - 1], 'e' | 'E') && chars[i - 2].is_ascii_digit();
+        if (c == '+' || c == '-') && !exponent {
+            if !current.trim().is_empty() {
+                terms.push((sign, current.trim().to_string()));
+            }
+            current.clear();
+            sign = if c == '-' { -1.0 } else { 1.0 };
+        } else {
+            current.push(c);
+        }
+    }
+    if !current.trim().is_empty() {
+        terms.push((sign, current.trim().to_string()));
+    }
+    terms
+}
+
+/// The cost of a diverged run (the "infinite" cost of a divergence, finite so that optimisers can rank).
+pub const DIVERGED_COST: f64 = 1e12;
+
+/// A weighted sum of metric selectors.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Objective {
+    pub terms: Vec<(f64, MetricSelector)>,
+    text: String,
+}
+
+impl Objective {
+    /// Parses `[w*]SELECTOR + [w*]SELECTOR - …`.
+    pub fn parse(text: &str) -> Result<Self> {
+        let example = "position_rmse_after_transient_m.norm + 0.01*control_total_variation_after_transient_per_s.sum";
+        let mut terms = Vec::new();
+        for (sign, raw) in split_terms(text) {
+            let (weight, selector) = match raw.split_once('*') {
+                Some((w, s)) => {
+                    (number(w, "a weight").with_context(|| format!("--objective {text}: e.g. {example}"))?, s)
+                }
+                None => (1.0, raw.as_str()),
+            };
+            terms
+                .push((sign * weight, MetricSelector::parse(selector).with_context(|| format!("--objective {text}"))?));
+        }
+        if terms.is_empty() {
+            bail!("--objective {text}: no terms; e.g. {example}");
+        }
+        Ok(Self { terms, text: text.into() })
+    }
+
+    /// The objective of a run: the weighted sum, or [`DIVERGED_COST`] for a diverged run or an undefined
+    /// term.
+    pub fn eval(&self, m: &Metrics) -> f64 {
+        if m.diverged {
+            return DIVERGED_COST;
+        }
+        let v: f64 = self.terms.iter().map(|(w, s)| w * s.eval(m)).sum();
+        if v.is_finite() { v } else { DIVERGED_COST }
+    }
+
+    /// The objective as written.
+    pub fn text(&self) -> &str {
+        &self.text
+    }
+}

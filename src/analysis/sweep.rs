@@ -1,0 +1,147 @@
+//! `quadsim sweep`: a grid over any scenario keys, every point run in parallel, with a line plot (one key)
+//! or heat maps (two keys) of the chosen metrics.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Result, bail};
+
+use super::plot::{self, Curve, Format, PALETTE};
+use super::spec::{GridAxis, MetricSelector, Value, grid_points, value_of};
+use super::{Job, Row, best_and_worst, prepare_out, record, run_jobs, write_tables};
+use crate::control::ControllerKind;
+use crate::figure;
+use crate::scenario::Scenario;
+
+/// What to sweep.
+#[derive(Clone, Debug)]
+pub struct SweepArgs {
+    pub axes: Vec<GridAxis>,
+    pub controllers: Vec<ControllerKind>,
+    /// The metrics pictured (the tables hold all).
+    pub metrics: Vec<MetricSelector>,
+    pub out: PathBuf,
+    pub rrd: Option<PathBuf>,
+    /// Best and worst runs (by the first metric) put into the recording.
+    pub rrd_runs: usize,
+}
+
+/// What a sweep produced.
+#[derive(Debug)]
+pub struct SweepOutput {
+    pub rows: Vec<Row>,
+    pub files: Vec<PathBuf>,
+}
+
+/// A file-name-safe form of a metric selector or key.
+pub fn slug(text: &str) -> String {
+    text.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect()
+}
+
+/// Runs the sweep and writes its outputs.
+pub fn sweep(base: &Scenario, args: &SweepArgs) -> Result<SweepOutput> {
+    if args.axes.is_empty() {
+        bail!("--grid: give at least one axis, e.g. --grid controller.position.k_s=0.1..2:8");
+    }
+    for axis in &args.axes {
+        value_of(base, &axis.key)?;
+    }
+    prepare_out(&args.out)?;
+    let points = grid_points(&args.axes);
+    let jobs: Vec<Job> = args
+        .controllers
+        .iter()
+        .flat_map(|&controller| {
+            points.iter().map(move |p| Job {
+                controller,
+                keys: args.axes.iter().zip(p).map(|(a, v)| (a.key.clone(), Value::Scalar(*v))).collect(),
+            })
+        })
+        .collect();
+    let rows = run_jobs(base, &jobs, "sweep")?;
+    let (csv, json) = write_tables(&args.out, &rows)?;
+    let mut files = vec![csv, json];
+    files.extend(pictures(&args.out, args, &rows)?);
+    if let Some(path) = &args.rrd {
+        let metric = args.metrics.first().cloned();
+        let chosen = best_and_worst(&rows, args.rrd_runs, |r| metric.as_ref().map_or(0.0, |m| m.eval(&r.metrics)));
+        files.push(record(path, base, &chosen)?);
+    }
+    Ok(SweepOutput { rows, files })
+}
+
+/// An axis's values and label as a heat map draws them.
+fn axis_values(axis: &GridAxis) -> (Vec<f64>, String) {
+    if axis.log {
+        (axis.values.iter().map(|v| v.log10()).collect(), format!("log10 {}", axis.key))
+    } else {
+        (axis.values.clone(), axis.key.clone())
+    }
+}
+
+fn pictures(out: &Path, args: &SweepArgs, rows: &[Row]) -> Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    let per_controller = |c: ControllerKind| rows.iter().filter(move |r| r.controller == c);
+    match args.axes.as_slice() {
+        [axis] => {
+            for metric in &args.metrics {
+                let curves: Vec<Curve> = args
+                    .controllers
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &c)| {
+                        let points = per_controller(c)
+                            .filter(|r| !r.metrics.diverged)
+                            .map(|r| (r.keys[0].1.scalar(), metric.eval(&r.metrics)))
+                            .collect();
+                        Curve { markers: true, ..Curve::line(c.name(), points, PALETTE[k % PALETTE.len()]) }
+                    })
+                    .collect();
+                let path = out.join(format!("sweep_{}.png", slug(metric.text())));
+                let title = format!("{} against {}", metric.text(), axis.key);
+                figure!(&path, Format::Png, (900, 560), |area| plot::lines(
+                    &area,
+                    &title,
+                    &axis.key,
+                    metric.text(),
+                    &curves,
+                    axis.log,
+                    false
+                ))?;
+                files.push(path);
+            }
+        }
+        [x, y] => {
+            for metric in &args.metrics {
+                for &c in &args.controllers {
+                    let values: Vec<Vec<f64>> = x
+                        .values
+                        .iter()
+                        .map(|&xv| {
+                            y.values
+                                .iter()
+                                .map(|&yv| {
+                                    per_controller(c)
+                                        .find(|r| r.keys[0].1.scalar() == xv && r.keys[1].1.scalar() == yv)
+                                        .map_or(f64::NAN, |r| {
+                                            if r.metrics.diverged { f64::NAN } else { metric.eval(&r.metrics) }
+                                        })
+                                })
+                                .collect()
+                        })
+                        .collect();
+                    let path = out.join(format!("heatmap_{}_{}.png", slug(metric.text()), c.name()));
+                    let title = format!("{} ({}), grey: diverged", metric.text(), c.name());
+                    // Log-spaced axes are drawn in log10, so that every cell has the same width.
+                    let (xs, xl) = axis_values(x);
+                    let (ys, yl) = axis_values(y);
+                    figure!(&path, Format::Png, (900, 640), |area| plot::heat_map(
+                        &area, &title, &xl, &yl, &xs, &ys, &values
+                    ))?;
+                    files.push(path);
+                }
+            }
+        }
+        _ => {}
+    }
+    Ok(files)
+}
