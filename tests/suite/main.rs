@@ -2,6 +2,7 @@
 //! against closed forms and finite differences), the paper's experiment, scenarios and bad input,
 //! recordings read back with Rerun's decoder, and the command line end to end.
 
+mod analysis;
 mod cli;
 mod common;
 mod experiment;

@@ -1,0 +1,222 @@
+//! The analysis commands: their tables agree with single runs, they repeat whatever the thread count, the
+//! optimiser improves a bad start, the report and pictures come out and plot the right data, the frequency
+//! response matches its linear prediction, and bad specifications are refused with a clear message.
+
+use quadsim::analysis::freqresp::{FreqRespArgs, freqresp};
+use quadsim::analysis::montecarlo::{MonteCarloArgs, montecarlo};
+use quadsim::analysis::plot::{self, Curve, Format, PALETTE};
+use quadsim::analysis::report::{ReportArgs, report};
+use quadsim::analysis::spec::{GridAxis, MetricSelector, Objective, Variation};
+use quadsim::analysis::sweep::{SweepArgs, sweep};
+use quadsim::analysis::tune::{TuneArgs, tune};
+use quadsim::analysis::{Job, Row};
+use quadsim::{ControllerKind, Metrics, Scenario, Simulation};
+
+use crate::common::paper_with;
+
+fn without_wall_time(mut m: Metrics) -> Metrics {
+    m.wall_time_s = 0.0;
+    m
+}
+
+/// Every row's metrics equal a single run of the same point.
+fn assert_rows_are_single_runs(base: &Scenario, rows: &[Row]) {
+    for row in rows {
+        let job = Job { controller: row.controller, keys: row.keys.clone() };
+        let single = Simulation::new(&job.scenario(base).unwrap()).run(&mut ());
+        assert_eq!(without_wall_time(row.metrics.clone()), without_wall_time(single), "{:?}", row.keys);
+    }
+}
+
+#[test]
+fn a_sweep_is_the_same_as_single_runs_and_pictures_its_metric() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = paper_with(&["sim.duration=4", "metrics.transient=2"]);
+    let args = SweepArgs {
+        axes: vec![
+            GridAxis::parse("controller.position.k_s=0.5..1.5:2").unwrap(),
+            GridAxis::parse("controller.boundary_layer=[0.05, 0.2]").unwrap(),
+        ],
+        controllers: vec![ControllerKind::SmcIeso, ControllerKind::Smc],
+        metrics: vec![MetricSelector::parse("position_rmse_after_transient_m.norm").unwrap()],
+        out: dir.path().to_path_buf(),
+        rrd: Some(dir.path().join("sweep.rrd")),
+        rrd_runs: 1,
+    };
+    let out = sweep(&base, &args).unwrap();
+    assert_eq!(out.rows.len(), 8);
+    assert_rows_are_single_runs(&base, &out.rows);
+    for name in ["results.csv", "results.json", "heatmap_position_rmse_after_transient_m_norm_smc-ieso.png", "sweep.rrd"] {
+        assert!(dir.path().join(name).exists(), "{name}");
+    }
+    let csv = std::fs::read_to_string(dir.path().join("results.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert!(header.starts_with("controller,controller.position.k_s,controller.boundary_layer,"), "{header}");
+    assert!(header.contains("position_rmse_m[0]"));
+    assert_eq!(csv.lines().count(), 9);
+    let contents = crate::recording::read(&dir.path().join("sweep.rrd"));
+    assert!(contents.has_footer);
+    assert!(contents.scalars.keys().any(|k| k.starts_with("best1-run")), "{:?}", contents.scalars.keys().collect::<Vec<_>>());
+}
+
+#[test]
+fn monte_carlo_repeats_whatever_the_thread_count_and_matches_single_runs() {
+    let base = paper_with(&["sim.duration=3", "metrics.transient=1"]);
+    let run = |threads: usize, dir: &std::path::Path| {
+        let args = MonteCarloArgs {
+            runs: 6,
+            variations: vec![Variation::parse("vehicle.mass=±20%").unwrap(), Variation::parse("disturbance.force.amplitude=uniform(0,1)").unwrap()],
+            seed: 11,
+            controllers: vec![ControllerKind::SmcIeso, ControllerKind::SmcEso],
+            out: dir.to_path_buf(),
+            rrd: None,
+            rrd_runs: 0,
+        };
+        rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| montecarlo(&base, &args).unwrap())
+    };
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let one = run(1, a.path());
+    let two = run(2, b.path());
+    assert_eq!(one.rows.len(), 12);
+    for (x, y) in one.rows.iter().zip(&two.rows) {
+        assert_eq!(x.keys, y.keys);
+        assert_eq!(without_wall_time(x.metrics.clone()), without_wall_time(y.metrics.clone()));
+    }
+    assert_eq!(one.stats, two.stats);
+    // The plant varies, the controller's model does not: the draws are plant/model mismatch.
+    let pinned = quadsim::analysis::montecarlo::pin_model(&base);
+    assert_rows_are_single_runs(&pinned, &one.rows);
+    let masses: Vec<f64> = one.rows.iter().map(|r| r.keys[0].1.scalar()).collect();
+    assert!(masses.iter().all(|m| (0.96..=1.44).contains(m)) && masses[0] != masses[1], "{masses:?}");
+    // Both controllers saw the same draws.
+    assert_eq!(one.rows[0].keys, one.rows[6].keys);
+    assert!(a.path().join("histogram_position_rmse_after_transient_m_norm.png").exists());
+    assert!(a.path().join("summary.json").exists());
+}
+
+#[test]
+fn tuning_improves_a_deliberately_bad_start() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = Scenario::load(&crate::common::root().join("scenarios/hover_gust.toml"), &["controller.position.k_s=0.02".into()]).unwrap();
+    let args = TuneArgs {
+        objective: Objective::parse("position_rmse_after_transient_m.norm").unwrap(),
+        params: vec!["controller.position.k_s".into()],
+        budget: 20,
+        robust_runs: 0,
+        variations: vec![],
+        seed: 1,
+        controller: ControllerKind::SmcIeso,
+        out: dir.path().to_path_buf(),
+    };
+    let out = tune(&base, &args).unwrap();
+    assert!(out.evaluations <= 20, "{} evaluations", out.evaluations);
+    assert!(out.best_cost < 0.5 * out.start_cost, "{} → {}", out.start_cost, out.best_cost);
+    assert!(out.best[0] > 0.02);
+    let tuned = Scenario::load(&dir.path().join("tuned.toml"), &[]).unwrap();
+    assert_eq!(tuned.controller.position.k_s.x, out.best[0]);
+    let rerun = Simulation::new(&tuned).run(&mut ());
+    assert_eq!(args.objective.eval(&rerun), out.best_cost, "the tuned file reproduces the tuned cost");
+}
+
+#[test]
+fn the_report_writes_every_figure_and_its_verdicts() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = paper_with(&["sim.duration=12"]);
+    let out = report(&base, "test", &ReportArgs { out: dir.path().to_path_buf(), svg: true }).unwrap();
+    let md = std::fs::read_to_string(&out.markdown).unwrap();
+    for text in ["## Table 4", "| position RMSE (m) | 0.6328", "reproduced", "paper-eq16", "diverges at t ="] {
+        assert!(md.contains(text), "{text} missing from the report");
+    }
+    assert_eq!(out.figures.len(), 16, "eight figures, PNG and SVG");
+    for f in out.figures.iter().filter(|f| f.extension().is_some_and(|e| e == "png")) {
+        let image = image::open(f).unwrap().to_rgb8();
+        assert!(image.width() >= 1000 && image.height() >= 500, "{}", f.display());
+        let colored = image.pixels().filter(|p| p[0].abs_diff(p[2]) > 60).count();
+        assert!(colored > 1000, "{} has almost no coloured pixels", f.display());
+    }
+    for f in out.figures.iter().filter(|f| f.extension().is_some_and(|e| e == "svg")) {
+        assert!(std::fs::read_to_string(f).unwrap().contains("<svg"));
+    }
+}
+
+#[test]
+fn a_plot_axis_covers_its_data_and_no_more() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("line.png");
+    let points: Vec<(f64, f64)> = (0..100).map(|i| (i as f64 * 0.1, (i as f64 * 0.1).sin() * 3.0 + 1.0)).collect();
+    let curves = [Curve::line("sine", points.clone(), PALETTE[0])];
+    let axes = quadsim::figure!(&path, Format::Png, (640, 400), |area| plot::lines(&area, "t", "x", "y", &curves, false, false)).unwrap();
+    let (ymin, ymax) = points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
+    assert!(axes.y.start <= ymin && axes.y.end >= ymax, "{:?} does not cover [{ymin}, {ymax}]", axes.y);
+    assert!(axes.y.end - axes.y.start < 1.2 * (ymax - ymin), "{:?} is much wider than the data", axes.y);
+    assert!(axes.x.start <= 0.0 && axes.x.end >= 9.9 && axes.x.end < 10.5);
+    let image = image::open(&path).unwrap().to_rgb8();
+    assert_eq!((image.width(), image.height()), (640, 400));
+    let red = image.pixels().filter(|p| p[0] > 150 && p[1] < 120 && p[2] < 120).count();
+    assert!(red > 300, "the curve is drawn in its colour ({red} pixels)");
+}
+
+#[test]
+fn the_frequency_response_on_z_matches_the_linear_prediction() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = FreqRespArgs {
+        axis: 2,
+        amplitude: 0.5,
+        frequencies: GridAxis::parse("f=0.1..5:4:log").unwrap(),
+        controllers: vec![ControllerKind::SmcEso, ControllerKind::SmcIeso],
+        out: dir.path().to_path_buf(),
+    };
+    let (points, files) = freqresp(&Scenario::paper(), &args).unwrap();
+    assert_eq!(points.len(), 8);
+    let close = |a: f64, b: f64, floor: f64, what: &str| {
+        assert!((a - b).abs() < 0.05 * b + floor, "{what}: simulated {a} vs predicted {b}")
+    };
+    for p in &points {
+        close(p.tracking_gain_m_per_n, p.tracking_gain_predicted_m_per_n.unwrap(), 0.0, "tracking");
+        // A sampled estimate compared at t_k can lag the continuous one by up to half a step: a relative
+        // error up to ω h / 2, visible only where the predicted error itself is that small.
+        let floor = std::f64::consts::TAU * p.frequency_hz * Scenario::paper().sim.dt / 2.0;
+        close(p.estimation_gain.unwrap(), p.estimation_gain_predicted.unwrap(), floor, "estimation");
+        if let (Some(a), Some(b)) = (p.compensated_estimation_gain, p.compensated_estimation_gain_predicted) {
+            close(a, b, floor, "compensated estimation");
+        }
+    }
+    // Eq. 20's claim: the compensation helps most at low frequency.
+    let low = &points[4];
+    assert!(low.compensated_estimation_gain.unwrap() * 30.0 < low.estimation_gain.unwrap(), "{low:?}");
+    assert!(files.iter().any(|f| f.ends_with("freqresp.png")));
+}
+
+#[test]
+fn bad_specifications_are_refused_with_an_example() {
+    let err = |r: anyhow::Result<()>| format!("{:#}", r.unwrap_err());
+    let grid = |s: &str| GridAxis::parse(s).map(|_| ());
+    assert!(err(grid("controller.position.k_s=0.1-2:5")).contains("no `..`"));
+    assert!(err(grid("controller.position.k_s=0.1..2")).contains("no `:N`"));
+    assert!(err(grid("controller.position.k_s=0..2:5:log")).contains("above zero"));
+    assert!(err(grid("k_s")).contains("expected KEY=SPEC"));
+    let vary = |s: &str| Variation::parse(s).map(|_| ());
+    assert!(err(vary("vehicle.mass=20%")).contains("is no distribution"));
+    assert!(err(vary("vehicle.mass=uniform(2,1)")).contains("a ≤ b"));
+    let metric = |s: &str| MetricSelector::parse(s).map(|_| ());
+    assert!(err(metric("position_rmse")).contains("is not a metric"));
+    assert!(err(metric("position_rmse_m")).contains("has 3 components"));
+    assert!(err(metric("position_rmse_m[3]")).contains("out of range"));
+    assert!(err(metric("thrust_max_n.max")).contains("single number"));
+    assert!(err(Objective::parse("2*").map(|_| ())).contains("--objective"));
+    let o = Objective::parse("position_rmse_after_transient_m.norm - 1e-3*thrust_max_n").unwrap();
+    assert_eq!(o.terms.len(), 2);
+    assert_eq!(o.terms[1].0, -1e-3);
+    // A point outside the allowed ranges is named before anything runs.
+    let dir = tempfile::tempdir().unwrap();
+    let args = SweepArgs {
+        axes: vec![GridAxis::parse("vehicle.mass=-1..1:3").unwrap()],
+        controllers: vec![ControllerKind::SmcIeso],
+        metrics: vec![],
+        out: dir.path().to_path_buf(),
+        rrd: None,
+        rrd_runs: 0,
+    };
+    let message = format!("{:#}", sweep(&Scenario::paper(), &args).unwrap_err());
+    assert!(message.contains("vehicle.mass=-1.0") && message.contains("out of range"), "{message}");
+}
