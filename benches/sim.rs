@@ -120,8 +120,37 @@ fn gui_frames() {
     println!("live run reached t = {:.2} s", app.live.time());
 }
 
+/// Sweep throughput: paper runs per second through the sweep machinery on one thread and on all cores.
+fn sweep_throughput() {
+    use quadsim::analysis::spec::Value;
+    use quadsim::analysis::{Job, run_jobs};
+    let paper = Scenario::paper();
+    let jobs: Vec<Job> = (0..48)
+        .map(|i| Job {
+            controller: quadsim::ControllerKind::SmcIeso,
+            keys: vec![("controller.position.k_s".into(), Value::Scalar(0.3 + 0.02 * i as f64))],
+        })
+        .collect();
+    let rate = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a thread pool");
+        pool.install(|| run_jobs(&paper, &jobs[..4], "warm-up").expect("runs"));
+        let start = std::time::Instant::now();
+        pool.install(|| run_jobs(&paper, &jobs, "bench").expect("runs"));
+        jobs.len() as f64 / start.elapsed().as_secs_f64()
+    };
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let one = rate(1);
+    let all = rate(cores);
+    println!(
+        "sweep throughput, 60 s paper runs: {one:.1} runs/s on 1 thread, {all:.1} runs/s on {cores} threads \
+         (parallel efficiency {:.0} %)",
+        100.0 * all / (one * cores as f64)
+    );
+}
+
 fn main() {
     benches();
+    sweep_throughput();
     Criterion::default().configure_from_args().final_summary();
     #[cfg(feature = "gui")]
     gui_frames();

@@ -171,6 +171,8 @@ pub fn tune(base: &Scenario, args: &TuneArgs) -> Result<TuneOutput> {
     let history = problem.history.into_inner().expect("history lock");
 
     let (csv, json) = write_tables(&args.out, &history)?;
+    let costs: Vec<f64> = history.iter().map(|r| args.objective.eval(&r.metrics)).collect();
+    let picture = convergence(&args.out, &costs, args.objective.text())?;
     let path = args.out.join("tuned.toml");
     let header = format!(
         "# Tuned by quadsim tune: objective {} from {start_cost:.6} to {best_cost:.6} in {evaluations} evaluations.\n",
@@ -186,6 +188,32 @@ pub fn tune(base: &Scenario, args: &TuneArgs) -> Result<TuneOutput> {
         before,
         after,
         tuned,
-        files: vec![csv, json, path],
+        files: vec![csv, json, path, picture],
     })
+}
+
+/// The objective of every evaluation and the best so far, against the evaluation count.
+fn convergence(out: &std::path::Path, costs: &[f64], objective: &str) -> Result<PathBuf> {
+    use super::plot::{self, Curve, Format, PALETTE};
+    let finite = |v: f64| if v < DIVERGED_COST { v } else { f64::NAN };
+    let evaluated: Vec<(f64, f64)> = costs.iter().enumerate().map(|(i, c)| (i as f64, finite(*c))).collect();
+    let mut best = f64::INFINITY;
+    let best_so_far: Vec<(f64, f64)> = costs
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            best = best.min(*c);
+            (i as f64, finite(best))
+        })
+        .collect();
+    let curves = [
+        Curve { markers: true, ..Curve::line("evaluated", evaluated, PALETTE[6]) },
+        Curve::line("best so far", best_so_far, PALETTE[0]),
+    ];
+    let path = out.join("convergence.png");
+    let log = costs.iter().all(|c| *c > 0.0);
+    crate::figure!(&path, Format::Png, (900, 520), |area| {
+        plot::lines(&area, &format!("Nelder–Mead on {objective}"), "evaluation", "objective", &curves, false, log)
+    })?;
+    Ok(path)
 }

@@ -189,7 +189,8 @@ pub fn run_tune(
 pub fn run_report(s: &ScenarioArgs, out: &Path, no_svg: bool) -> Result<ExitCode> {
     let base = load(s, None)?;
     let start = std::time::Instant::now();
-    let result = report(&base, &s.scenario.display().to_string(), &ReportArgs { out: out.to_path_buf(), svg: !no_svg })?;
+    let result =
+        report(&base, &s.scenario.display().to_string(), &ReportArgs { out: out.to_path_buf(), svg: !no_svg })?;
     println!("quadsim report: {} figures in {:.1} s", result.figures.len(), start.elapsed().as_secs_f64());
     println!("wrote {}", result.markdown.display());
     print_files(&result.figures);

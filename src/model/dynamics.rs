@@ -64,10 +64,12 @@ impl EulerTrig {
     /// η̇ = W(η) ω (eq. 2).
     #[inline]
     pub fn euler_rates(&self, body_rate: DVec3) -> DVec3 {
-        let (sf, cf, _, ct, _, _) = self.unpack();
-        let tt = self.sin_pitch / ct;
+        let (sf, cf) = (self.sin_roll, self.cos_roll);
+        // One division for both tan θ and sec θ.
+        let sec = 1.0 / self.cos_pitch;
         let (p, q, r) = (body_rate.x, body_rate.y, body_rate.z);
-        DVec3::new(p + (q * sf + r * cf) * tt, q * cf - r * sf, (q * sf + r * cf) / ct)
+        let a = (q * sf + r * cf) * sec;
+        DVec3::new(p + a * self.sin_pitch, q * cf - r * sf, a)
     }
 
     /// The full rotation matrix R(η) from body to inertial frame, as columns (body x, y, z axes).
@@ -126,12 +128,21 @@ pub struct Plant {
     pub params: VehicleParams,
     pub rotors: RotorParams,
     pub mixer: Mixer,
+    /// 1/m and 1/I, so that a derivative multiplies instead of divides.
+    inverse_mass: f64,
+    inverse_inertia: DVec3,
 }
 
 impl Plant {
     /// A plant with the given vehicle and rotor parameters.
     pub fn new(params: VehicleParams, rotors: RotorParams) -> Self {
-        Self { params, rotors, mixer: Mixer::new(&params) }
+        Self {
+            params,
+            rotors,
+            mixer: Mixer::new(&params),
+            inverse_mass: 1.0 / params.mass,
+            inverse_inertia: DVec3::ONE / params.inertia,
+        }
     }
 
     /// The thrust and torques the plant produces from `input` in state `x`.
@@ -162,7 +173,7 @@ impl Plant {
     ) -> State {
         let p = &self.params;
         let u = self.wrench(x, input);
-        let accel = trig.thrust_direction() * (u[0] / p.mass) + force / p.mass - DVec3::Z * p.gravity;
+        let accel = (trig.thrust_direction() * u[0] + force) * self.inverse_mass - DVec3::Z * p.gravity;
         let torque_total = DVec3::new(u[1], u[2], u[3]) + gyroscopic_torque(p.inertia, x.body_rate) + torque;
         let rotor_speed = match input {
             PlantInput::Wrench(_) => [0.0; 4],
@@ -175,7 +186,7 @@ impl Plant {
             position: x.velocity,
             velocity: accel,
             attitude: trig.euler_rates(x.body_rate),
-            body_rate: torque_total / p.inertia,
+            body_rate: torque_total * self.inverse_inertia,
             rotor_speed,
         }
     }

@@ -46,7 +46,9 @@ fn a_sweep_is_the_same_as_single_runs_and_pictures_its_metric() {
     let out = sweep(&base, &args).unwrap();
     assert_eq!(out.rows.len(), 8);
     assert_rows_are_single_runs(&base, &out.rows);
-    for name in ["results.csv", "results.json", "heatmap_position_rmse_after_transient_m_norm_smc-ieso.png", "sweep.rrd"] {
+    for name in
+        ["results.csv", "results.json", "heatmap_position_rmse_after_transient_m_norm_smc-ieso.png", "sweep.rrd"]
+    {
         assert!(dir.path().join(name).exists(), "{name}");
     }
     let csv = std::fs::read_to_string(dir.path().join("results.csv")).unwrap();
@@ -56,7 +58,11 @@ fn a_sweep_is_the_same_as_single_runs_and_pictures_its_metric() {
     assert_eq!(csv.lines().count(), 9);
     let contents = crate::recording::read(&dir.path().join("sweep.rrd"));
     assert!(contents.has_footer);
-    assert!(contents.scalars.keys().any(|k| k.starts_with("best1-run")), "{:?}", contents.scalars.keys().collect::<Vec<_>>());
+    assert!(
+        contents.scalars.keys().any(|k| k.starts_with("best1-run")),
+        "{:?}",
+        contents.scalars.keys().collect::<Vec<_>>()
+    );
 }
 
 #[test]
@@ -65,14 +71,21 @@ fn monte_carlo_repeats_whatever_the_thread_count_and_matches_single_runs() {
     let run = |threads: usize, dir: &std::path::Path| {
         let args = MonteCarloArgs {
             runs: 6,
-            variations: vec![Variation::parse("vehicle.mass=±20%").unwrap(), Variation::parse("disturbance.force.amplitude=uniform(0,1)").unwrap()],
+            variations: vec![
+                Variation::parse("vehicle.mass=±20%").unwrap(),
+                Variation::parse("disturbance.force.amplitude=uniform(0,1)").unwrap(),
+            ],
             seed: 11,
             controllers: vec![ControllerKind::SmcIeso, ControllerKind::SmcEso],
             out: dir.to_path_buf(),
             rrd: None,
             rrd_runs: 0,
         };
-        rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| montecarlo(&base, &args).unwrap())
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| montecarlo(&base, &args).unwrap())
     };
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let one = run(1, a.path());
@@ -97,7 +110,11 @@ fn monte_carlo_repeats_whatever_the_thread_count_and_matches_single_runs() {
 #[test]
 fn tuning_improves_a_deliberately_bad_start() {
     let dir = tempfile::tempdir().unwrap();
-    let base = Scenario::load(&crate::common::root().join("scenarios/hover_gust.toml"), &["controller.position.k_s=0.02".into()]).unwrap();
+    let base = Scenario::load(
+        &crate::common::root().join("scenarios/hover_gust.toml"),
+        &["controller.position.k_s=0.02".into()],
+    )
+    .unwrap();
     let args = TuneArgs {
         objective: Objective::parse("position_rmse_after_transient_m.norm").unwrap(),
         params: vec!["controller.position.k_s".into()],
@@ -145,7 +162,10 @@ fn a_plot_axis_covers_its_data_and_no_more() {
     let path = dir.path().join("line.png");
     let points: Vec<(f64, f64)> = (0..100).map(|i| (i as f64 * 0.1, (i as f64 * 0.1).sin() * 3.0 + 1.0)).collect();
     let curves = [Curve::line("sine", points.clone(), PALETTE[0])];
-    let axes = quadsim::figure!(&path, Format::Png, (640, 400), |area| plot::lines(&area, "t", "x", "y", &curves, false, false)).unwrap();
+    let axes = quadsim::figure!(&path, Format::Png, (640, 400), |area| plot::lines(
+        &area, "t", "x", "y", &curves, false, false
+    ))
+    .unwrap();
     let (ymin, ymax) = points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
     assert!(axes.y.start <= ymin && axes.y.end >= ymax, "{:?} does not cover [{ymin}, {ymax}]", axes.y);
     assert!(axes.y.end - axes.y.start < 1.2 * (ymax - ymin), "{:?} is much wider than the data", axes.y);
