@@ -34,6 +34,9 @@ pub struct FreqRespArgs {
     pub frequencies: GridAxis,
     pub controllers: Vec<ControllerKind>,
     pub out: PathBuf,
+    /// Also record the runs of lowest and highest tracking gain (`rrd_runs` of each).
+    pub rrd: Option<PathBuf>,
+    pub rrd_runs: usize,
 }
 
 /// One frequency of one controller: measured and predicted gains.
@@ -226,5 +229,11 @@ pub fn freqresp(base: &Scenario, args: &FreqRespArgs) -> Result<(Vec<Point>, Vec
             true,
         )
     })?;
-    Ok((points, vec![csv, json, data, picture]))
+    let mut files = vec![csv, json, data, picture];
+    if let Some(rrd) = &args.rrd {
+        let chosen =
+            super::best_and_worst(&rows, args.rrd_runs, |r| r.metrics.position_rmse_after_transient_m[args.axis]);
+        files.push(super::record(rrd, &scenario, &chosen)?);
+    }
+    Ok((points, files))
 }

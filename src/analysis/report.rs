@@ -24,6 +24,8 @@ pub struct ReportArgs {
     pub out: PathBuf,
     /// Also write every figure as SVG.
     pub svg: bool,
+    /// Also record every controller's run, side by side.
+    pub rrd: Option<PathBuf>,
 }
 
 /// A run of the report, with its trace at 100 Hz.
@@ -120,6 +122,11 @@ pub fn report(scenario: &Scenario, source: &str, args: &ReportArgs) -> Result<Re
     );
     let md_path = args.out.join("report.md");
     AtomicFile::create(&md_path)?.commit(markdown.as_bytes())?;
+    if let Some(rrd) = &args.rrd {
+        let runs: Vec<(String, super::Job)> =
+            kinds.iter().map(|&k| (k.name().to_string(), super::Job { controller: k, keys: vec![] })).collect();
+        figures.push(super::record(rrd, scenario, &runs)?);
+    }
     Ok(ReportOutput { markdown: md_path, figures })
 }
 

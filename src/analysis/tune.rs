@@ -33,6 +33,8 @@ pub struct TuneArgs {
     pub seed: u64,
     pub controller: ControllerKind,
     pub out: PathBuf,
+    /// Also record the run before and after tuning.
+    pub rrd: Option<PathBuf>,
 }
 
 /// The result of a tuning.
@@ -64,12 +66,17 @@ struct Problem<'a> {
 #[error("the evaluation budget is spent")]
 struct BudgetSpent;
 
+/// The run of the parameter values `x`.
+fn problem_job(args: &TuneArgs, x: &[f64]) -> Job {
+    let keys = args.params.iter().cloned().zip(x.iter().map(|v| Value::Scalar(*v))).collect();
+    Job { controller: args.controller, keys }
+}
+
 impl Problem<'_> {
     fn job(&self, x: &[f64], extra: &[(String, Value)]) -> Job {
-        let mut keys: Vec<(String, Value)> =
-            self.args.params.iter().cloned().zip(x.iter().map(|v| Value::Scalar(*v))).collect();
-        keys.extend(extra.iter().cloned());
-        Job { controller: self.args.controller, keys }
+        let mut job = problem_job(self.args, x);
+        job.keys.extend(extra.iter().cloned());
+        job
     }
 
     /// The objective at `x` and the metrics of its first run.
@@ -179,17 +186,12 @@ pub fn tune(base: &Scenario, args: &TuneArgs) -> Result<TuneOutput> {
         args.objective.text()
     );
     AtomicFile::create(&path)?.commit((header + &tuned.to_toml()).as_bytes())?;
-    Ok(TuneOutput {
-        start,
-        best,
-        start_cost,
-        best_cost,
-        evaluations,
-        before,
-        after,
-        tuned,
-        files: vec![csv, json, path, picture],
-    })
+    let mut files = vec![csv, json, path, picture];
+    if let Some(rrd) = &args.rrd {
+        let runs = [("before".to_string(), problem_job(args, &start)), ("after".to_string(), problem_job(args, &best))];
+        files.push(super::record(rrd, &base, &runs)?);
+    }
+    Ok(TuneOutput { start, best, start_cost, best_cost, evaluations, before, after, tuned, files })
 }
 
 /// The objective of every evaluation and the best so far, against the evaluation count.

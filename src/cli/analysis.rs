@@ -126,19 +126,24 @@ pub fn run_montecarlo(
     Ok(ExitCode::SUCCESS)
 }
 
+/// The options of `quadsim tune`.
+pub struct TuneOptions {
+    pub objective: String,
+    pub params: Vec<String>,
+    pub budget: usize,
+    pub robust: usize,
+    pub vary: Vec<String>,
+    pub seed: u64,
+    pub controller: Option<String>,
+    pub out: PathBuf,
+    pub rrd: Option<PathBuf>,
+}
+
 /// `quadsim tune`.
-#[allow(clippy::too_many_arguments)] // one per command-line option
-pub fn run_tune(
-    s: &ScenarioArgs,
-    objective: &str,
-    params: &[String],
-    budget: usize,
-    robust: usize,
-    vary: &[String],
-    seed: u64,
-    controller: Option<&str>,
-    out: &Path,
-) -> Result<ExitCode> {
+pub fn run_tune(s: &ScenarioArgs, o: &TuneOptions) -> Result<ExitCode> {
+    let (objective, params, budget, robust, vary, seed) =
+        (&o.objective, &o.params, o.budget, o.robust, &o.vary, o.seed);
+    let controller = o.controller.as_deref();
     let objective = Objective::parse(objective)?;
     let variations: Vec<Variation> = vary.iter().map(|v| Variation::parse(v)).collect::<Result<_>>()?;
     if robust > 0 && variations.is_empty() {
@@ -153,7 +158,8 @@ pub fn run_tune(
         variations,
         seed,
         controller: base.controller.kind,
-        out: out.to_path_buf(),
+        out: o.out.clone(),
+        rrd: o.rrd.clone(),
     };
     let result = tune(&base, &args)?;
     println!(
@@ -186,11 +192,11 @@ pub fn run_tune(
 }
 
 /// `quadsim report`.
-pub fn run_report(s: &ScenarioArgs, out: &Path, no_svg: bool) -> Result<ExitCode> {
+pub fn run_report(s: &ScenarioArgs, out: &Path, no_svg: bool, rrd: Option<PathBuf>) -> Result<ExitCode> {
     let base = load(s, None)?;
     let start = std::time::Instant::now();
     let result =
-        report(&base, &s.scenario.display().to_string(), &ReportArgs { out: out.to_path_buf(), svg: !no_svg })?;
+        report(&base, &s.scenario.display().to_string(), &ReportArgs { out: out.to_path_buf(), svg: !no_svg, rrd })?;
     println!("quadsim report: {} figures in {:.1} s", result.figures.len(), start.elapsed().as_secs_f64());
     println!("wrote {}", result.markdown.display());
     print_files(&result.figures);
@@ -204,7 +210,7 @@ pub fn run_freqresp(
     amplitude: f64,
     frequencies: &str,
     controllers: &[String],
-    out: &Path,
+    output: &OutputArgs,
 ) -> Result<ExitCode> {
     let axis = match axis {
         "x" => 0,
@@ -220,7 +226,15 @@ pub fn run_freqresp(
     let names: Vec<String> =
         if controllers.is_empty() { vec!["smc-eso".into(), "smc-ieso".into()] } else { controllers.to_vec() };
     let controllers = kinds(&names, base.controller.kind, "--controllers")?;
-    let args = FreqRespArgs { axis, amplitude, frequencies, controllers, out: out.to_path_buf() };
+    let args = FreqRespArgs {
+        axis,
+        amplitude,
+        frequencies,
+        controllers,
+        out: output.out.clone(),
+        rrd: output.rrd.clone(),
+        rrd_runs: output.rrd_runs,
+    };
     let (points, files) = freqresp(&base, &args)?;
     println!("quadsim freqresp: {} points", points.len());
     println!(

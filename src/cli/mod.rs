@@ -143,6 +143,9 @@ pub enum Command {
         controller: Option<String>,
         #[arg(long, value_name = "DIR")]
         out: PathBuf,
+        /// Also record the runs before and after tuning.
+        #[arg(long, value_name = "PATH")]
+        rrd: Option<PathBuf>,
     },
     /// Regenerate the paper's Figures 3–10 and a reproduction report.
     Report {
@@ -153,6 +156,9 @@ pub enum Command {
         /// PNG only.
         #[arg(long)]
         no_svg: bool,
+        /// Also record every controller's run in one recording.
+        #[arg(long, value_name = "PATH")]
+        rrd: Option<PathBuf>,
     },
     /// Frequency response of disturbance rejection, ESO against IESO, with the linear predictions.
     Freqresp {
@@ -170,8 +176,8 @@ pub enum Command {
         /// Controllers (default: smc-eso,smc-ieso).
         #[arg(long, value_delimiter = ',')]
         controllers: Vec<String>,
-        #[arg(long, value_name = "DIR")]
-        out: PathBuf,
+        #[command(flatten)]
+        output: analysis::OutputArgs,
     },
     /// Measure the simulation's speed (ns per step, ns per controller update, recording cost).
     Bench {
@@ -215,12 +221,13 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         Command::Montecarlo { scenario, runs, vary, seed, controllers, output } => {
             analysis::run_montecarlo(&scenario, runs, &vary, seed, &controllers, &output)
         }
-        Command::Tune { scenario, objective, params, budget, robust, vary, seed, controller, out } => {
-            analysis::run_tune(&scenario, &objective, &params, budget, robust, &vary, seed, controller.as_deref(), &out)
+        Command::Tune { scenario, objective, params, budget, robust, vary, seed, controller, out, rrd } => {
+            let tune = analysis::TuneOptions { objective, params, budget, robust, vary, seed, controller, out, rrd };
+            analysis::run_tune(&scenario, &tune)
         }
-        Command::Report { scenario, out, no_svg } => analysis::run_report(&scenario, &out, no_svg),
-        Command::Freqresp { scenario, axis, amplitude, frequencies, controllers, out } => {
-            analysis::run_freqresp(&scenario, &axis, amplitude, &frequencies, &controllers, &out)
+        Command::Report { scenario, out, no_svg, rrd } => analysis::run_report(&scenario, &out, no_svg, rrd),
+        Command::Freqresp { scenario, axis, amplitude, frequencies, controllers, output } => {
+            analysis::run_freqresp(&scenario, &axis, amplitude, &frequencies, &controllers, &output)
         }
         #[cfg(feature = "gui")]
         Command::Gui { scenario, overrides, screenshot, at, size } => crate::gui::launch(crate::gui::GuiArgs {

@@ -124,6 +124,7 @@ fn tuning_improves_a_deliberately_bad_start() {
         seed: 1,
         controller: ControllerKind::SmcIeso,
         out: dir.path().to_path_buf(),
+        rrd: Some(dir.path().join("tune.rrd")),
     };
     let out = tune(&base, &args).unwrap();
     assert!(out.evaluations <= 20, "{} evaluations", out.evaluations);
@@ -133,13 +134,17 @@ fn tuning_improves_a_deliberately_bad_start() {
     assert_eq!(tuned.controller.position.k_s.x, out.best[0]);
     let rerun = Simulation::new(&tuned).run(&mut ());
     assert_eq!(args.objective.eval(&rerun), out.best_cost, "the tuned file reproduces the tuned cost");
+    let contents = crate::recording::read(&dir.path().join("tune.rrd"));
+    assert!(
+        contents.scalars.contains_key("before/position/error") && contents.scalars.contains_key("after/position/error")
+    );
 }
 
 #[test]
 fn the_report_writes_every_figure_and_its_verdicts() {
     let dir = tempfile::tempdir().unwrap();
     let base = paper_with(&["sim.duration=12"]);
-    let out = report(&base, "test", &ReportArgs { out: dir.path().to_path_buf(), svg: true }).unwrap();
+    let out = report(&base, "test", &ReportArgs { out: dir.path().to_path_buf(), svg: true, rrd: None }).unwrap();
     let md = std::fs::read_to_string(&out.markdown).unwrap();
     for text in ["## Table 4", "| position RMSE (m) | 0.6328", "reproduced", "paper-eq16", "diverges at t ="] {
         assert!(md.contains(text), "{text} missing from the report");
@@ -185,6 +190,8 @@ fn the_frequency_response_on_z_matches_the_linear_prediction() {
         frequencies: GridAxis::parse("f=0.1..5:4:log").unwrap(),
         controllers: vec![ControllerKind::SmcEso, ControllerKind::SmcIeso],
         out: dir.path().to_path_buf(),
+        rrd: None,
+        rrd_runs: 0,
     };
     let (points, files) = freqresp(&Scenario::paper(), &args).unwrap();
     assert_eq!(points.len(), 8);
