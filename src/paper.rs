@@ -22,6 +22,37 @@ pub const TABLE4: Table4 = Table4 {
     attitude_estimation_max_error_rad_s2: [1.6420, 1.7778, 0.7964],
 };
 
+/// Table 4's rows, the paper's values beside `m`'s: (indicator with unit, paper x/y/z, ours x/y/z). The
+/// attitude-disturbance rows use the paper's truth, eq. 46; NaN where `m` has no observer.
+pub fn table4_rows(m: &crate::metrics::Metrics) -> [(&'static str, [f64; 3], [f64; 3]); 6] {
+    let t = &TABLE4;
+    let none = [f64::NAN; 3];
+    [
+        ("position RMSE (m)", t.position_rmse_m, m.position_rmse_m),
+        ("attitude RMSE (deg)", t.attitude_rmse_deg, m.attitude_rmse_deg),
+        (
+            "force-disturbance estimation RMSE (N)",
+            t.force_estimation_rmse_n,
+            m.force_disturbance_estimation_rmse_n.unwrap_or(none),
+        ),
+        (
+            "force-disturbance estimation max error (N)",
+            t.force_estimation_max_error_n,
+            m.force_disturbance_estimation_max_error_n.unwrap_or(none),
+        ),
+        (
+            "attitude-disturbance estimation RMSE (rad/s²)",
+            t.attitude_estimation_rmse_rad_s2,
+            m.attitude_disturbance_estimation_rmse_rad_s2.unwrap_or(none),
+        ),
+        (
+            "attitude-disturbance estimation max error (rad/s²)",
+            t.attitude_estimation_max_error_rad_s2,
+            m.attitude_disturbance_estimation_max_error_rad_s2.unwrap_or(none),
+        ),
+    ]
+}
+
 /// Section 4.2: the thrust u1 stays within 10.5–13 N.
 pub const THRUST_RANGE_N: [f64; 2] = [10.5, 13.0];
 /// Section 4.2: gyroscopic torques reach about 0.01 N·m.

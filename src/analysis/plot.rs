@@ -27,6 +27,19 @@ pub struct Axes {
     pub y: Range<f64>,
 }
 
+/// Draws a chart's series labels in the figures' common style.
+macro_rules! legend {
+    ($chart:expr) => {
+        $chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK.mix(0.4))
+            .label_font((FONT, 12))
+            .draw()
+            .map_err(plot_error)?
+    };
+}
+
 /// Output formats.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
@@ -187,13 +200,7 @@ pub fn lines<DB: DrawingBackend>(
                 }
             }
             if curves.iter().any(|c| !c.label.is_empty()) {
-                chart
-                    .configure_series_labels()
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(BLACK.mix(0.4))
-                    .label_font((FONT, 12))
-                    .draw()
-                    .map_err(plot_error)?;
+                legend!(chart);
             }
         }};
     }
@@ -327,13 +334,7 @@ pub fn histograms<DB: DrawingBackend>(
             .label(label.as_str())
             .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], color.mix(0.6).filled()));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.4))
-        .label_font((FONT, 12))
-        .draw()
-        .map_err(plot_error)?;
+    legend!(chart);
     Ok(Axes { x, y })
 }
 
@@ -373,12 +374,6 @@ pub fn paths3d<DB: DrawingBackend>(
             .label(label.as_str())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.4))
-        .label_font((FONT, 12))
-        .draw()
-        .map_err(plot_error)?;
+    legend!(chart);
     Ok(())
 }

@@ -163,32 +163,8 @@ fn markdown(
         );
     }
     let _ = writeln!(md, "| indicator | paper x | y | z | quadsim x | y | z |\n|---|---|---|---|---|---|---|");
-    let t = &paper::TABLE4;
     let none = [f64::NAN; 3];
-    let rows: [(&str, [f64; 3], [f64; 3]); 6] = [
-        ("position RMSE (m)", t.position_rmse_m, ieso.position_rmse_m),
-        ("attitude RMSE (deg)", t.attitude_rmse_deg, ieso.attitude_rmse_deg),
-        (
-            "force-disturbance estimation RMSE (N)",
-            t.force_estimation_rmse_n,
-            ieso.force_disturbance_estimation_rmse_n.unwrap_or(none),
-        ),
-        (
-            "force-disturbance estimation max error (N)",
-            t.force_estimation_max_error_n,
-            ieso.force_disturbance_estimation_max_error_n.unwrap_or(none),
-        ),
-        (
-            "attitude-disturbance estimation RMSE (rad/s², eq. 46 truth)",
-            t.attitude_estimation_rmse_rad_s2,
-            ieso.attitude_disturbance_estimation_rmse_rad_s2.unwrap_or(none),
-        ),
-        (
-            "attitude-disturbance estimation max error (rad/s²)",
-            t.attitude_estimation_max_error_rad_s2,
-            ieso.attitude_disturbance_estimation_max_error_rad_s2.unwrap_or(none),
-        ),
-    ];
+    let rows = paper::table4_rows(ieso);
     for (label, p, q) in rows {
         let _ = writeln!(
             md,

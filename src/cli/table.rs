@@ -1,7 +1,6 @@
 //! Plain-text metric tables for the terminal.
 
 use crate::metrics::{Metrics, format_value};
-use crate::paper::TABLE4;
 
 fn axis_labels(n: usize, unit: &str) -> Vec<&'static str> {
     match (n, unit) {
@@ -31,40 +30,15 @@ pub fn print_run(m: &Metrics) {
 
 /// The paper's Table 4 beside ours.
 pub fn print_table4(m: &Metrics) {
-    let t = &TABLE4;
-    let none = [f64::NAN; 3];
-    let rows: [(&str, [f64; 3], [f64; 3]); 6] = [
-        ("Position RMSE (m)", t.position_rmse_m, m.position_rmse_m),
-        ("Attitude RMSE (deg)", t.attitude_rmse_deg, m.attitude_rmse_deg),
-        (
-            "Position dist. est. RMSE (N)",
-            t.force_estimation_rmse_n,
-            m.force_disturbance_estimation_rmse_n.unwrap_or(none),
-        ),
-        (
-            "Position dist. est. max error (N)",
-            t.force_estimation_max_error_n,
-            m.force_disturbance_estimation_max_error_n.unwrap_or(none),
-        ),
-        (
-            "Attitude dist. est. RMSE (rad/s²)",
-            t.attitude_estimation_rmse_rad_s2,
-            m.attitude_disturbance_estimation_rmse_rad_s2.unwrap_or(none),
-        ),
-        (
-            "Attitude dist. est. max error (rad/s²)",
-            t.attitude_estimation_max_error_rad_s2,
-            m.attitude_disturbance_estimation_max_error_rad_s2.unwrap_or(none),
-        ),
-    ];
+    let rows = crate::paper::table4_rows(m);
     println!();
     println!("The paper's Table 4 (SMC-IESO, whole run) beside this run ({}):", m.controller);
-    println!("{:<40} {:>26}   {:>26}", "indicator", "paper  x / y / z", "quadsim  x / y / z");
+    println!("{:<52} {:>26}   {:>26}", "indicator", "paper  x / y / z", "quadsim  x / y / z");
     for (label, paper, ours) in rows {
         let fmt = |v: [f64; 3]| {
             v.iter().map(|x| format!("{:>8}", format_value(x.is_finite().then_some(*x)))).collect::<Vec<_>>().join(" ")
         };
-        println!("{label:<40} {}   {}", fmt(paper), fmt(ours));
+        println!("{label:<52} {}   {}", fmt(paper), fmt(ours));
     }
     println!("(attitude disturbance against the paper's truth, eq. 46; see the README for what differs and why)");
 }
