@@ -148,10 +148,8 @@ impl MetricsAccumulator {
     #[inline]
     pub fn push(&mut self, r: &StepRecord) {
         let after = r.t >= self.transient - 1e-12;
-        self.position.push(r.state.position - r.reference.position, after);
-        let mut e_att = r.state.attitude - r.control.attitude_desired;
-        e_att.z = (e_att.z + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
-        self.attitude.push(e_att * (180.0 / std::f64::consts::PI), after);
+        self.position.push(r.position_error(), after);
+        self.attitude.push(r.attitude_error() * (180.0 / std::f64::consts::PI), after);
         if let Some(est) = &r.control.position_estimate {
             let raw = r.force_disturbance - est.disturbance;
             let compensated = r.force_disturbance - est.compensated_disturbance;

@@ -7,7 +7,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
-use crate::record::partial_path;
+/// The hidden name a file is written under before it is renamed to `target`.
+pub fn partial_path(target: &Path) -> PathBuf {
+    let name = target.file_name().map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
+    target.with_file_name(format!(".{name}.partial"))
+}
 
 /// A file being written; renamed to its target by [`AtomicFile::commit`], removed if dropped uncommitted.
 pub struct AtomicFile {

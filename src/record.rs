@@ -9,8 +9,6 @@
 
 use std::path::{Path, PathBuf};
 
-use std::f64::consts::{PI, TAU};
-
 use glam::{DQuat, DVec3, EulerRot};
 use rerun::blueprint::{
     Blueprint, Horizontal, Spatial3DView, Tabs, TextDocumentView, TimePanel, TimeSeriesView, Vertical,
@@ -21,6 +19,7 @@ use rerun::{
 };
 
 use crate::metrics::Metrics;
+use crate::output::partial_path;
 use crate::scenario::Scenario;
 use crate::sim::{StepRecord, Trace};
 
@@ -150,12 +149,6 @@ impl Recorder {
     }
 }
 
-/// The hidden name a file is written under before it is renamed to `target`.
-pub fn partial_path(target: &Path) -> PathBuf {
-    let name = target.file_name().map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
-    target.with_file_name(format!(".{name}.partial"))
-}
-
 fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3))
 }
@@ -230,13 +223,12 @@ fn log_run(rec: &RecordingStream, prefix: &str, run: &RunLog) -> Result<()> {
     };
     let deg = 180.0 / std::f64::consts::PI;
     let a = |v: DVec3| v.to_array();
-    let wrap = |e: DVec3| DVec3::new(e.x, e.y, (e.z + PI).rem_euclid(TAU) - PI);
     let (xyz, euler) = (["x", "y", "z"], ["φ", "θ", "ψ"]);
     (|| -> rerun::RecordingStreamResult<()> {
         use paths::*;
         // Every step: what chatters or is measured against a truth.
-        w.series(POSITION_ERROR, xyz, XYZ, false, |r| a(r.state.position - r.reference.position))?;
-        w.series(ATTITUDE_ERROR, euler, XYZ, false, |r| a(wrap(r.state.attitude - r.control.attitude_desired) * deg))?;
+        w.series(POSITION_ERROR, xyz, XYZ, false, |r| a(r.position_error()))?;
+        w.series(ATTITUDE_ERROR, euler, XYZ, false, |r| a(r.attitude_error() * deg))?;
         w.series(THRUST, ["u1"], [[200, 120, 40]], false, |r| [r.control.u[0]])?;
         w.series(TORQUE, ["u2", "u3", "u4"], XYZ, false, |r| [r.control.u[1], r.control.u[2], r.control.u[3]])?;
         w.series(ROTOR_SPEED, ["ω1", "ω2", "ω3", "ω4"], ROTORS, false, |r| r.rotor_speed)?;
@@ -348,7 +340,7 @@ fn log_world(
         if let Some(next) = sampled.get((i + 1) * SEGMENT) {
             strip.push(f32x3(next.state.position));
         }
-        let error = chunk.iter().map(|r| (r.state.position - r.reference.position).length()).fold(0.0, f64::max);
+        let error = chunk.iter().map(|r| r.position_error().length()).fold(0.0, f64::max);
         strips.push(strip);
         strip_colors.push(error_color(error / PATH_ERROR_SCALE));
     }

@@ -52,6 +52,21 @@ pub struct StepRecord {
     pub attitude_disturbance_kinematic: DVec3,
 }
 
+impl StepRecord {
+    /// p − p_d (m).
+    #[inline]
+    pub fn position_error(&self) -> DVec3 {
+        self.state.position - self.reference.position
+    }
+
+    /// η − η_d against the limited command, yaw the short way round (rad).
+    #[inline]
+    pub fn attitude_error(&self) -> DVec3 {
+        let e = self.state.attitude - self.control.attitude_desired;
+        DVec3::new(e.x, e.y, crate::model::dynamics::wrap_angle(e.z))
+    }
+}
+
 /// Receives every step of a run.
 pub trait StepSink {
     /// Called once per integration step, in order.

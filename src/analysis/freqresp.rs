@@ -20,7 +20,7 @@ use super::spec::{GridAxis, Value};
 use super::{Job, prepare_out, run_jobs, write_tables};
 use crate::control::{ControllerKind, Switching};
 use crate::figure;
-use crate::observer::{EsoGains, estimation_error_response};
+use crate::observer::estimation_error_response;
 use crate::scenario::Scenario;
 use crate::trajectory::TrajectoryKind;
 
@@ -108,10 +108,7 @@ pub fn freqresp(base: &Scenario, args: &FreqRespArgs) -> Result<(Vec<Point>, Vec
     let c = &scenario.controller;
     let m = scenario.model_params().mass;
     let g = 1.0 / m;
-    let gains = match c.position.omega0 {
-        Some(w) => EsoGains::from_bandwidth(w, g),
-        None => EsoGains { beta1: c.position.beta[0], beta2: c.position.beta[1], beta3: c.position.beta[2] },
-    };
+    let gains = c.position.observer_gains(g);
     let (cc, ks) = (c.position.c[args.axis], c.position.k_s[args.axis]);
     let k = c.position.k[args.axis];
     let sqrt2 = 2f64.sqrt();

@@ -43,11 +43,9 @@ impl Value {
 /// The numeric value of `key` in `scenario` (a number or a list of numbers).
 pub fn value_of(scenario: &Scenario, key: &str) -> Result<Value> {
     let table = scenario.to_table();
-    let mut node = &toml::Value::Table(table);
-    for segment in key.split('.') {
-        node =
-            node.get(segment).with_context(|| format!("`{key}` is not a scenario key (see the README's key table)"))?;
-    }
+    let segments: Vec<&str> = key.split('.').collect();
+    let node = crate::scenario::lookup(&table, &segments)
+        .with_context(|| format!("`{key}` is not a scenario key (see the README's key table)"))?;
     let number = |v: &toml::Value| v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
     match node {
         toml::Value::Array(items) => {

@@ -11,19 +11,12 @@ use glam::{DVec2, DVec3};
 use super::command_filter::CommandFilter;
 use super::params::{ControllerKind, ControllerParams, LoopGains, ObserverFeed, PidLoopGains, XyObserverInput};
 use super::{ControlOutput, Controller, Estimate};
-use crate::model::dynamics::EulerTrig;
+use crate::model::dynamics::{EulerTrig, wrap_angle};
 use crate::model::{State, VehicleParams};
 use crate::observer::{
     Cubic, CubicNames, EsoGains, EsoLoop, ObserverReport, discrete_spectral_radius, error_polynomial,
 };
 use crate::trajectory::Reference;
-
-/// Wraps an angle to (−π, π].
-#[inline]
-fn wrap_angle(a: f64) -> f64 {
-    use std::f64::consts::{PI, TAU};
-    if (-PI..=PI).contains(&a) { a } else { a - TAU * ((a + PI) / TAU).floor() }
-}
 
 /// One loop's observer with the gain its law applies to the innovation.
 #[derive(Clone, Debug)]
@@ -145,10 +138,7 @@ impl Cascade {
 /// Per-axis observer gains as wired: the bandwidth rule when ω0 is given, and β2 − k for the paper-eq16
 /// loop.
 fn observer_gains(gains: &LoopGains, g: f64, k: DVec3, feed: ObserverFeed) -> [EsoGains; 3] {
-    let base = match gains.omega0 {
-        Some(w) => EsoGains::from_bandwidth(w, g),
-        None => EsoGains { beta1: gains.beta[0], beta2: gains.beta[1], beta3: gains.beta[2] },
-    };
+    let base = gains.observer_gains(g);
     std::array::from_fn(|axis| match feed {
         ObserverFeed::Applied => base,
         ObserverFeed::PaperEq16 => EsoGains { beta2: base.beta2 - k[axis], ..base },

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::command_filter::CommandFilterParams;
 use super::switching::Switching;
-use crate::observer::Discretization;
+use crate::observer::{Discretization, EsoGains};
 
 /// The controllers quadsim offers (`--controller`, `controller.kind`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -120,6 +120,17 @@ impl LoopGains {
             beta: [300.0, 3.0e4, 1.0e6],
             omega0: None,
             k: DVec3::splat(3.0e4),
+        }
+    }
+}
+
+impl LoopGains {
+    /// The observer gains of one axis whose disturbance enters with gain `g`: the bandwidth rule when ω0
+    /// is given, else `beta`.
+    pub fn observer_gains(&self, g: f64) -> EsoGains {
+        match self.omega0 {
+            Some(w) => EsoGains::from_bandwidth(w, g),
+            None => EsoGains { beta1: self.beta[0], beta2: self.beta[1], beta3: self.beta[2] },
         }
     }
 }

@@ -274,7 +274,7 @@ impl QuadsimApp {
         let points: Vec<Vec3> = flown.iter().map(|r| r.state.position.as_vec3()).collect();
         g.polyline(&points, |i| {
             let r = flown[i];
-            srgb(error_color((r.state.position - r.reference.position).length() / crate::record::PATH_ERROR_SCALE), 1.0)
+            srgb(error_color(r.position_error().length() / crate::record::PATH_ERROR_SCALE), 1.0)
         });
         if let Some(r) = shown {
             g.quadrotor(&self.mesh, r.state.position, r.state.attitude, self.live.rotor_angles, true);

@@ -62,9 +62,9 @@ pub fn show(ui: &mut egui::Ui, history: &Trace, cursor: Option<f64>) {
             r,
             cursor,
             vec![
-                series("e_x", 0, |r| r.state.position.x - r.reference.position.x),
-                series("e_y", 1, |r| r.state.position.y - r.reference.position.y),
-                series("e_z", 2, |r| r.state.position.z - r.reference.position.z),
+                series("e_x", 0, |r| r.position_error().x),
+                series("e_y", 1, |r| r.position_error().y),
+                series("e_z", 2, |r| r.position_error().z),
             ],
         );
         plot(
@@ -74,9 +74,9 @@ pub fn show(ui: &mut egui::Ui, history: &Trace, cursor: Option<f64>) {
             r,
             cursor,
             vec![
-                series("e_φ", 0, move |r| (r.state.attitude.x - r.control.attitude_desired.x) * deg),
-                series("e_θ", 1, move |r| (r.state.attitude.y - r.control.attitude_desired.y) * deg),
-                series("e_ψ", 2, move |r| (r.state.attitude.z - r.control.attitude_desired.z) * deg),
+                series("e_φ", 0, move |r| r.attitude_error().x * deg),
+                series("e_θ", 1, move |r| r.attitude_error().y * deg),
+                series("e_ψ", 2, move |r| r.attitude_error().z * deg),
             ],
         );
         let est = |r: &StepRecord| r.control.position_estimate.unwrap_or_default();

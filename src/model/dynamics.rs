@@ -88,6 +88,13 @@ impl EulerTrig {
     }
 }
 
+/// Wraps an angle to [−π, π]: angle errors (yaw especially) are measured the short way round.
+#[inline]
+pub fn wrap_angle(a: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    if (-PI..=PI).contains(&a) { a } else { a - TAU * ((a + PI) / TAU).floor() }
+}
+
 /// (sin, cos) of a + d from (sin a, cos a) and a small d.
 #[inline]
 fn rotate(s: f64, c: f64, d: f64) -> (f64, f64) {

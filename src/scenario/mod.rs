@@ -15,7 +15,7 @@ use crate::disturbance::DisturbanceParams;
 use crate::model::{RotorParams, VehicleParams};
 use crate::trajectory::TrajectoryParams;
 
-pub use overrides::apply_override;
+pub use overrides::{apply_override, lookup};
 
 /// Integration and stopping settings (`[sim]`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

@@ -74,7 +74,8 @@ fn parse_value(raw: &str) -> toml::Value {
         .unwrap_or_else(|| toml::Value::String(raw.to_string()))
 }
 
-fn lookup<'a>(table: &'a toml::Table, segments: &[&str]) -> Option<&'a toml::Value> {
+/// The value at the dotted path `segments` of a scenario table, if there is one.
+pub fn lookup<'a>(table: &'a toml::Table, segments: &[&str]) -> Option<&'a toml::Value> {
     let (last, parents) = segments.split_last()?;
     let mut node = table;
     for segment in parents {

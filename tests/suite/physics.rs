@@ -168,7 +168,6 @@ fn torque_free_rotation_conserves_energy_and_momentum() {
 fn simulation_integrator_is_fourth_order_with_disturbances_at_stage_times() {
     // The step function the simulation uses, on the full nonlinear plant with a held input and sinusoidal
     // force and torque disturbances; Richardson's ratio of successive differences must be about 2⁴.
-    let p = VehicleParams::default();
     let plant = plant();
     let input = PlantInput::Wrench([12.5, 0.004, -0.003, 0.002]);
     let force = |t: f64| DVec3::new(0.5 * (3.0 * t).sin(), 0.4 * (5.0 * t).cos(), 0.3 * (2.0 * t).sin());
@@ -195,7 +194,6 @@ fn simulation_integrator_is_fourth_order_with_disturbances_at_stage_times() {
         let ratio = (f(&a) - f(&b)).length() / (f(&b) - f(&c)).length();
         assert!((13.0..19.0).contains(&ratio), "{name}: Richardson ratio {ratio}, expected about 16");
     }
-    let _ = p;
 }
 
 #[test]

@@ -9,7 +9,7 @@ use quadsim::sim::Trace;
 use quadsim::{Scenario, Simulation};
 use rerun::external::re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
-use rerun::{EntityPath, StoreKind, TimelineName};
+use rerun::{StoreKind, TimelineName};
 
 use crate::common::paper_with;
 
@@ -60,7 +60,6 @@ pub fn read(path: &Path) -> Contents {
     for rows in out.scalars.values_mut() {
         rows.sort_by(|a, b| a.0.total_cmp(&b.0));
     }
-    let _ = EntityPath::from("unused");
     out
 }
 
@@ -128,5 +127,5 @@ fn a_diverged_run_leaves_a_complete_recording() {
     assert!(last < metrics.divergence_time_s.unwrap(), "rows stop at the divergence");
     let event = &contents.texts[paths::EVENTS];
     assert!(event.contains("diverged at t ="), "{event}");
-    assert!(!quadsim::record::partial_path(&path).exists(), "no partial file left");
+    assert!(!quadsim::output::partial_path(&path).exists(), "no partial file left");
 }
