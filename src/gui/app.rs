@@ -252,13 +252,8 @@ impl QuadsimApp {
         let shown = self.live.record_at(self.view_time).copied();
         let center = shown.map_or(Vec3::ZERO, |r| r.state.position.as_vec3());
         g.grid(Vec3::new(center.x, center.y, 0.0), 8.0, 0.5);
-        // Reference.
-        let s = &self.live.scenario;
-        let n = (s.sim.duration * 20.0).ceil() as usize;
-        let reference: Vec<Vec3> =
-            (0..=n).map(|i| s.trajectory.reference(i as f64 * 0.05).position.as_vec3()).collect();
         let blue = srgb([110, 160, 255], 1.0);
-        g.polyline(&reference, |_| blue);
+        g.polyline(&self.live.reference_path, |_| blue);
         // Predicted path of the current settings (B) and its ghost of the previous settings (A).
         for (preview, color) in [(&self.previous, [230, 150, 60]), (&self.preview, [235, 235, 240])] {
             if let Some(p) = preview {

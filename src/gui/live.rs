@@ -33,6 +33,8 @@ pub struct LiveRun {
     pub last: Option<StepRecord>,
     /// Visual rotor angles (rad), advanced in proportion to the rotor speeds.
     pub rotor_angles: [f32; 4],
+    /// The reference path sampled at 20 Hz, computed once for the 3D view.
+    pub reference_path: Vec<glam::Vec3>,
 }
 
 impl LiveRun {
@@ -41,7 +43,10 @@ impl LiveRun {
         let sim = Simulation::new(&scenario);
         let decimation = ((HISTORY_PERIOD / scenario.sim.dt).round() as usize).max(1);
         let history = Trace::new(decimation, sim.total_steps());
-        let mut run = Self { scenario, sim, history, last: None, rotor_angles: [0.0; 4] };
+        let n = (scenario.sim.duration * 20.0).ceil() as usize;
+        let reference_path =
+            (0..=n).map(|i| scenario.trajectory.reference(i as f64 * 0.05).position.as_vec3()).collect();
+        let mut run = Self { scenario, sim, history, last: None, rotor_angles: [0.0; 4], reference_path };
         run.step(); // the state at t = 0, with the first command
         run
     }
