@@ -98,6 +98,8 @@ pub struct MetricsAccumulator {
     attitude: Windowed,
     force_raw: Windowed,
     force_compensated: Windowed,
+    force_total_raw: Windowed,
+    force_total_compensated: Windowed,
     attitude_disturbance: Windowed,
     attitude_disturbance_kinematic: Windowed,
     attitude_disturbance_compensated_kinematic: Windowed,
@@ -127,6 +129,8 @@ impl MetricsAccumulator {
             attitude: Windowed::default(),
             force_raw: Windowed::default(),
             force_compensated: Windowed::default(),
+            force_total_raw: Windowed::default(),
+            force_total_compensated: Windowed::default(),
             attitude_disturbance: Windowed::default(),
             attitude_disturbance_kinematic: Windowed::default(),
             attitude_disturbance_compensated_kinematic: Windowed::default(),
@@ -157,6 +161,8 @@ impl MetricsAccumulator {
             self.force_compensated.push(compensated, after);
             self.settle_raw.push(r.t, raw);
             self.settle_compensated.push(r.t, compensated);
+            self.force_total_raw.push(r.force_disturbance_total - est.disturbance, after);
+            self.force_total_compensated.push(r.force_disturbance_total - est.compensated_disturbance, after);
         }
         if let Some(est) = &r.control.attitude_estimate {
             self.attitude_disturbance.push(r.attitude_disturbance - est.disturbance, after);
@@ -223,6 +229,22 @@ impl MetricsAccumulator {
                 &self.force_compensated,
                 AxisStats::max,
                 false,
+            ),
+            force_disturbance_estimation_total_rmse_n: observed(&self.force_total_raw, AxisStats::rmse, false),
+            force_disturbance_estimation_total_rmse_after_transient_n: observed(
+                &self.force_total_raw,
+                AxisStats::rmse,
+                true,
+            ),
+            compensated_force_disturbance_estimation_total_rmse_n: observed(
+                &self.force_total_compensated,
+                AxisStats::rmse,
+                false,
+            ),
+            compensated_force_disturbance_estimation_total_rmse_after_transient_n: observed(
+                &self.force_total_compensated,
+                AxisStats::rmse,
+                true,
             ),
             attitude_disturbance_estimation_rmse_rad_s2: observed(&self.attitude_disturbance, AxisStats::rmse, false),
             attitude_disturbance_estimation_max_error_rad_s2: observed(
@@ -307,6 +329,13 @@ pub struct Metrics {
     pub compensated_force_disturbance_estimation_rmse_n: Option<[f64; 3]>,
     pub compensated_force_disturbance_estimation_rmse_after_transient_n: Option<[f64; 3]>,
     pub compensated_force_disturbance_estimation_max_error_n: Option<[f64; 3]>,
+    /// The same against the total disturbance of the observer's model (injected + what the controller's
+    /// model does not explain, see `StepRecord::force_disturbance_total`): d_total − d̂ (N).
+    pub force_disturbance_estimation_total_rmse_n: Option<[f64; 3]>,
+    pub force_disturbance_estimation_total_rmse_after_transient_n: Option<[f64; 3]>,
+    /// d_total − (d̂ + k m e_o) (N).
+    pub compensated_force_disturbance_estimation_total_rmse_n: Option<[f64; 3]>,
+    pub compensated_force_disturbance_estimation_total_rmse_after_transient_n: Option<[f64; 3]>,
     /// D − D̂ with the paper's truth, eq. 46 (rad/s²).
     pub attitude_disturbance_estimation_rmse_rad_s2: Option<[f64; 3]>,
     pub attitude_disturbance_estimation_max_error_rad_s2: Option<[f64; 3]>,
@@ -371,6 +400,11 @@ impl Metrics {
                 "N",
                 maybe(self.compensated_force_disturbance_estimation_rmse_n),
             ),
+            row(
+                "force dist. est. RMSE vs total (d̂ + k m e_o)",
+                "N",
+                maybe(self.compensated_force_disturbance_estimation_total_rmse_n),
+            ),
             row("force dist. est. settling (d̂)", "s", settle(self.force_disturbance_settling_time_s)),
             row(
                 "att. dist. est. RMSE (eq. 46 truth)",
@@ -396,7 +430,22 @@ impl Metrics {
             ),
             row("thrust min / max", "N", vec![Some(self.thrust_min_n), Some(self.thrust_max_n)]),
             row("unrealisable rotor commands", "fraction", vec![Some(self.rotor_command_unrealisable_fraction)]),
+            row("tilt-limited steps", "fraction", vec![Some(self.tilt_limited_fraction)]),
         ]
+    }
+
+    /// What in the run is probably not what was meant, each in a sentence.
+    pub fn warnings(&self) -> Vec<String> {
+        let mut warnings = Vec::new();
+        if self.tilt_limited_fraction > 0.5 {
+            warnings.push(format!(
+                "{} spent {:.0} % of the run with its roll or pitch command at controller.max_tilt_deg: the tilt \
+                 limit, not the controller, shaped this run",
+                self.controller,
+                100.0 * self.tilt_limited_fraction
+            ));
+        }
+        warnings
     }
 
     /// A one-paragraph status line: finished, or diverged when and why; and the observers' verdict.
@@ -426,10 +475,12 @@ impl Metrics {
     }
 }
 
-/// A metric value for tables: four significant digits, "—" when not applicable.
+/// A metric value for tables: four significant digits, "—" when not applicable, "n/a" when undefined
+/// (NaN: an empty window, such as "after transient" in a run no longer than the transient; null in JSON).
 pub fn format_value(v: Option<f64>) -> String {
     match v {
         None => "—".into(),
+        Some(x) if x.is_nan() => "n/a".into(),
         Some(x) if !x.is_finite() => format!("{x}"),
         Some(0.0) => "0".into(),
         Some(x) if x.abs() >= 1e5 || x.abs() < 1e-3 => format!("{x:.3e}"),

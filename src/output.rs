@@ -1,55 +1,296 @@
-//! Output files that appear under their final name only once complete: written to a hidden `.NAME.partial`
-//! beside the target, then renamed. Creating one checks that the location is writable, so commands can
-//! report an unwritable output before they simulate anything.
+//! Outputs that never clobber. Every file quadsim writes goes through [`Output`], which knows what it is
+//! writing to:
+//!
+//! - `-`: standard output (the caller's human-readable text then goes to standard error, see
+//!   `cli::console`);
+//! - a regular file, new or existing: written to a hidden partial file beside it
+//!   (`.NAME.PID.partial`), fsynced, renamed over the target, and the folder fsynced, so the name holds
+//!   either the old content or the whole new one, even across a power loss;
+//! - a character device or a FIFO (`/dev/null`, `/dev/full`, a named pipe): written through directly,
+//!   never renamed over, and a failed write (ENOSPC, EPIPE) is an error;
+//! - a symlink: followed, and its final target treated as above (the link stays a link);
+//! - a directory, a block device, a socket, a missing folder, a read-only location: an error naming the
+//!   flag and the path, raised by [`Output::create`], which commands call before they simulate anything.
+//!
+//! Every partial file is registered while it exists. [`install_signal_handlers`] makes SIGINT and SIGTERM
+//! remove them all, say what was stopped, and exit with 128 + the signal number (130, 143); completed
+//! outputs are left as they are.
 
-use std::io::Write;
+use std::fs::File;
+use std::io::{BufWriter, IsTerminal, Write};
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 
-/// The hidden name a file is written under before it is renamed to `target`.
+/// The partial files that exist now, removed by a signal.
+static PARTIALS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+/// Which flag took standard output, if one did.
+static STDOUT_TAKEN: Mutex<Option<String>> = Mutex::new(None);
+/// What the process is doing, for the message a signal prints.
+static ACTIVITY: Mutex<String> = Mutex::new(String::new());
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// The hidden name a file is written under before it is renamed to `target`: `.NAME.PID.partial`, so
+/// that two processes writing the same target never share a partial file.
 pub fn partial_path(target: &Path) -> PathBuf {
     let name = target.file_name().map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
-    target.with_file_name(format!(".{name}.partial"))
+    target.with_file_name(format!(".{name}.{}.partial", std::process::id()))
 }
 
-/// A file being written; renamed to its target by [`AtomicFile::commit`], removed if dropped uncommitted.
-pub struct AtomicFile {
-    target: PathBuf,
-    temp: PathBuf,
-    file: Option<std::io::BufWriter<std::fs::File>>,
+/// True once an output has claimed standard output: human-readable text must then go elsewhere.
+pub fn stdout_is_taken() -> bool {
+    lock(&STDOUT_TAKEN).is_some()
 }
 
-impl AtomicFile {
-    /// Creates the temporary file for `target`.
-    pub fn create(target: &Path) -> Result<Self> {
-        let temp = partial_path(target);
-        let file = std::fs::File::create(&temp).with_context(|| format!("cannot write {}", target.display()))?;
-        Ok(Self { target: target.to_path_buf(), temp, file: Some(std::io::BufWriter::new(file)) })
+/// A registered partial file: removed when dropped, unless [`Partial::persist`] moved it into place.
+pub struct Partial {
+    path: Option<PathBuf>,
+}
+
+impl Partial {
+    /// Registers `path` (not yet created) as a partial file.
+    pub fn register(path: PathBuf) -> Self {
+        lock(&PARTIALS).push(path.clone());
+        Self { path: Some(path) }
     }
 
-    /// The path the file will have.
-    pub fn target(&self) -> &Path {
-        &self.target
+    /// Where the partial file is.
+    pub fn path(&self) -> &Path {
+        self.path.as_deref().expect("a partial file not yet persisted")
     }
 
-    /// Writes all of `bytes`, flushes and renames the file to its target.
-    pub fn commit(mut self, bytes: &[u8]) -> Result<PathBuf> {
-        let mut file = self.file.take().expect("an uncommitted file is open");
-        file.write_all(bytes)
-            .and_then(|()| file.flush())
-            .with_context(|| format!("cannot write {}", self.target.display()))?;
-        drop(file);
-        std::fs::rename(&self.temp, &self.target)
-            .with_context(|| format!("cannot move the finished file to {}", self.target.display()))?;
-        Ok(self.target.clone())
+    /// Fsyncs the partial file, renames it to `target` and fsyncs the folder. The rename happens under the
+    /// registry's lock, so a signal sees the file either as partial (and removes it) or as finished.
+    pub fn persist(mut self, target: &Path) -> std::io::Result<()> {
+        let path = self.path.take().expect("persisted once");
+        let result = File::open(&path).and_then(|f| f.sync_all()).and_then(|()| {
+            let mut partials = lock(&PARTIALS);
+            let renamed = std::fs::rename(&path, target);
+            partials.retain(|p| p != &path);
+            renamed
+        });
+        if result.is_err() {
+            let _ = std::fs::remove_file(&path);
+            lock(&PARTIALS).retain(|p| p != &path);
+        }
+        result?;
+        let folder = target.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        // Some file systems cannot fsync a folder; the rename itself has happened.
+        let _ = File::open(folder).and_then(|f| f.sync_all());
+        Ok(())
     }
 }
 
-impl Drop for AtomicFile {
+impl Drop for Partial {
     fn drop(&mut self) {
-        if self.file.is_some() {
-            let _ = std::fs::remove_file(&self.temp);
+        if let Some(path) = self.path.take() {
+            let _ = std::fs::remove_file(&path);
+            lock(&PARTIALS).retain(|p| p != &path);
         }
     }
+}
+
+/// Where an [`Output`] goes.
+enum Destination {
+    Stdout,
+    /// A regular file, replaced whole by `partial` on commit.
+    Replace {
+        target: PathBuf,
+        partial: Partial,
+    },
+    /// A character device or FIFO, written directly.
+    Through {
+        path: PathBuf,
+    },
+}
+
+/// One output of a command (a `--metrics`, `--csv` or `--rrd` file, a file in `--out`), opened before the
+/// work starts and committed when it is complete. Dropped uncommitted, it leaves nothing behind.
+pub struct Output {
+    flag: String,
+    shown: String,
+    destination: Destination,
+    writer: Option<Box<dyn Write + Send>>,
+}
+
+impl Output {
+    /// Opens the output `path` given to `flag` (`-` for standard output), checking that it can be
+    /// written.
+    pub fn create(flag: &str, path: &Path) -> Result<Self> {
+        Self::open(flag, path, false)
+    }
+
+    /// As [`Output::create`], for binary data: standard output is refused when it is a terminal.
+    pub fn create_binary(flag: &str, path: &Path) -> Result<Self> {
+        Self::open(flag, path, true)
+    }
+
+    fn open(flag: &str, path: &Path, binary: bool) -> Result<Self> {
+        let shown = path.display().to_string();
+        let fail = |what: String| anyhow::anyhow!("{flag} {shown}: {what}");
+        if path.as_os_str() == "-" {
+            if binary && std::io::stdout().is_terminal() {
+                bail!(fail("standard output is a terminal; pipe it (`| rerun -`) or give a file name".into()));
+            }
+            let mut taken = lock(&STDOUT_TAKEN);
+            if let Some(other) = taken.as_ref() {
+                bail!(fail(format!("standard output is already taken by {other}")));
+            }
+            *taken = Some(flag.to_string());
+            let writer: Box<dyn Write + Send> = Box::new(std::io::stdout());
+            return Ok(Self { flag: flag.into(), shown, destination: Destination::Stdout, writer: Some(writer) });
+        }
+        let resolved = follow_links(path).map_err(|e| fail(e.to_string()))?;
+        let kind = match std::fs::metadata(&resolved) {
+            Ok(meta) => Some(meta.file_type()),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+            Err(e) => bail!(fail(e.to_string())),
+        };
+        use std::os::unix::fs::FileTypeExt;
+        match kind {
+            Some(t) if t.is_dir() => bail!(fail("is a folder; give the name of a file to write".into())),
+            Some(t) if t.is_char_device() || t.is_fifo() => {
+                // Opening a FIFO waits for its reader, as any writer's does.
+                let file = std::fs::OpenOptions::new()
+                    .write(true)
+                    .open(&resolved)
+                    .map_err(|e| fail(format!("cannot open for writing: {e}")))?;
+                Ok(Self {
+                    flag: flag.into(),
+                    shown,
+                    destination: Destination::Through { path: resolved },
+                    writer: Some(Box::new(BufWriter::new(file))),
+                })
+            }
+            Some(t) if t.is_block_device() || t.is_socket() => bail!(fail(format!(
+                "is a {}; quadsim writes regular files, character devices (such as /dev/null) and FIFOs",
+                if t.is_socket() { "socket" } else { "block device" }
+            ))),
+            _ => {
+                let folder = resolved.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+                if !folder.is_dir() {
+                    bail!(fail(format!("the folder {} does not exist", folder.display())));
+                }
+                let partial = Partial::register(partial_path(&resolved));
+                let file = std::fs::OpenOptions::new()
+                    .write(true)
+                    .create(true)
+                    .truncate(true)
+                    .open(partial.path())
+                    .map_err(|e| fail(format!("cannot write into {}: {e}", folder.display())))?;
+                Ok(Self {
+                    flag: flag.into(),
+                    shown,
+                    destination: Destination::Replace { target: resolved, partial },
+                    writer: Some(Box::new(BufWriter::new(file))),
+                })
+            }
+        }
+    }
+
+    /// The path as it was given (`-` for standard output).
+    pub fn shown(&self) -> &str {
+        &self.shown
+    }
+
+    /// Writes all of `bytes` and commits.
+    pub fn commit_bytes(mut self, bytes: &[u8]) -> Result<String> {
+        let result = self.write_all(bytes);
+        result.map_err(|e| self.error(&e))?;
+        self.commit()
+    }
+
+    /// Flushes what was written and puts it in place: the rename for a regular file, a flush for the
+    /// others. Returns the path as given.
+    pub fn commit(mut self) -> Result<String> {
+        let mut writer = self.writer.take().expect("an output is committed once");
+        writer.flush().map_err(|e| self.error(&e))?;
+        drop(writer);
+        match std::mem::replace(&mut self.destination, Destination::Stdout) {
+            Destination::Replace { target, partial } => partial.persist(&target).map_err(|e| {
+                anyhow::anyhow!("{} {}: cannot move the finished file into place: {e}", self.flag, self.shown)
+            })?,
+            Destination::Through { .. } | Destination::Stdout => {}
+        }
+        Ok(std::mem::take(&mut self.shown))
+    }
+
+    fn error(&self, e: &std::io::Error) -> anyhow::Error {
+        let what = match &self.destination {
+            Destination::Stdout => "standard output".to_string(),
+            Destination::Replace { target, .. } | Destination::Through { path: target } => target.display().to_string(),
+        };
+        anyhow::anyhow!("{} {}: cannot write {what}: {e}", self.flag, self.shown)
+    }
+}
+
+impl Write for Output {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.writer.as_mut().expect("an uncommitted output").write(buf)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.writer.as_mut().expect("an uncommitted output").flush()
+    }
+}
+
+/// The final target of `path` through any symlinks (at most 40, as the kernel allows); a dangling link
+/// gives the missing path it points at.
+fn follow_links(path: &Path) -> Result<PathBuf> {
+    let mut current = path.to_path_buf();
+    for _ in 0..40 {
+        match std::fs::symlink_metadata(&current) {
+            Ok(meta) if meta.file_type().is_symlink() => {
+                let link = std::fs::read_link(&current)?;
+                current = match current.parent() {
+                    Some(parent) if link.is_relative() => parent.join(link),
+                    _ => link,
+                };
+            }
+            _ => return Ok(current),
+        }
+    }
+    bail!("too many levels of symbolic links")
+}
+
+/// Says what the process is doing, for the message a signal prints ("run scenarios/paper_spiral.toml").
+pub fn set_activity(what: impl Into<String>) {
+    *lock(&ACTIVITY) = what.into();
+}
+
+/// Makes SIGINT and SIGTERM stop the process promptly: every partial file is removed, completed outputs
+/// stay, a line says what was stopped, and the exit status is 128 + the signal (130, 143).
+pub fn install_signal_handlers() -> Result<()> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let mut signals =
+        signal_hook::iterator::Signals::new([SIGINT, SIGTERM]).context("cannot install the signal handlers")?;
+    std::thread::Builder::new()
+        .name("signals".into())
+        .spawn(move || {
+            if let Some(signal) = signals.forever().next() {
+                let partials = lock(&PARTIALS);
+                let removed: Vec<String> = partials
+                    .iter()
+                    .filter(|p| std::fs::remove_file(p).is_ok())
+                    .map(|p| p.display().to_string())
+                    .collect();
+                let name = if signal == SIGINT { "SIGINT" } else { "SIGTERM" };
+                let activity = lock(&ACTIVITY).clone();
+                let activity =
+                    if activity.is_empty() { String::new() } else { format!(": stopped `quadsim {activity}`") };
+                let removed = if removed.is_empty() {
+                    String::new()
+                } else {
+                    format!("; removed the unfinished {}", removed.join(", "))
+                };
+                eprintln!("quadsim: {name}{activity}{removed}; finished outputs are kept");
+                std::process::exit(128 + signal);
+            }
+        })
+        .context("cannot start the signal thread")?;
+    Ok(())
 }

@@ -3,23 +3,27 @@
 //! One `.rrd` holds the 3D world (reference, flown path coloured by tracking error, the quadrotor's pose
 //! and mesh, the disturbance force arrow), the time series of the paper's Figures 3–10 on the timeline
 //! `sim_time` (s), the effective scenario (TOML), the metrics and the quadsim version, and a blueprint that
-//! lays the views out like the paper's figures. Time series are written with the columnar API. The file is
-//! written under a temporary name and renamed once its footer is on disk, so the path asked for never holds
-//! a half-written recording.
+//! lays the views out like the paper's figures. Time series are written with the columnar API. The stream
+//! is encoded into an [`Output`], so a file appears under its name only once its footer is written and
+//! synced, and a device or pipe is written through.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
 
 use glam::{DQuat, DVec3, EulerRot};
 use rerun::blueprint::{
     Blueprint, Horizontal, Spatial3DView, Tabs, TextDocumentView, TimePanel, TimeSeriesView, Vertical,
 };
+use rerun::external::re_log_encoding::{CrateVersion, Encoder, EncodingOptions};
+use rerun::log::LogMsg;
+use rerun::sink::{LogSink, SinkFlushError};
 use rerun::{
     Arrows3D, LineStrips3D, Mesh3D, RecordingStream, RecordingStreamBuilder, Scalars, SeriesLines, TextDocument,
     TextLog, TimeColumn, Transform3D,
 };
 
 use crate::metrics::Metrics;
-use crate::output::partial_path;
+use crate::output::Output;
 use crate::scenario::Scenario;
 use crate::sim::{StepRecord, Trace};
 
@@ -32,6 +36,8 @@ pub mod paths {
     pub const ATTITUDE_DESIRED: &str = "attitude/desired";
     pub const ATTITUDE_ERROR: &str = "attitude/error";
     pub const FORCE_TRUE: &str = "disturbance/force/true";
+    /// The total disturbance of the position observer's model (injected + unmodelled), N.
+    pub const FORCE_TOTAL: &str = "disturbance/force/total";
     pub const FORCE_ESTIMATED: &str = "disturbance/force/estimated";
     pub const FORCE_COMPENSATED: &str = "disturbance/force/compensated";
     pub const ATTITUDE_DISTURBANCE_TRUE: &str = "disturbance/attitude/true";
@@ -91,23 +97,71 @@ pub struct RunLog<'a> {
     pub metrics: &'a Metrics,
 }
 
-/// A recording being written.
+/// A recording being written. The encoded stream goes straight into an [`Output`] (a partial file renamed
+/// when complete, a device or FIFO, or standard output), and a failed write is an error of
+/// [`Recorder::finish`], not a log line.
 pub struct Recorder {
     rec: RecordingStream,
-    temp: PathBuf,
-    target: PathBuf,
+    sink: Arc<Mutex<SinkState>>,
     prefixed: bool,
+    rate: Option<f64>,
+}
+
+/// The encoder of a [`Recorder`]'s stream and the first error it met.
+struct SinkState {
+    encoder: Option<Encoder<Output>>,
+    error: Option<String>,
+}
+
+/// Rerun's side of a [`Recorder`]: encodes each message into the output as it arrives.
+struct OutputSink(Arc<Mutex<SinkState>>);
+
+impl OutputSink {
+    fn state(&self) -> std::sync::MutexGuard<'_, SinkState> {
+        self.0.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+}
+
+impl LogSink for OutputSink {
+    fn send(&self, msg: LogMsg) {
+        let mut state = self.state();
+        let SinkState { encoder, error } = &mut *state;
+        if let (Some(encoder), None) = (encoder.as_mut(), error.as_ref())
+            && let Err(e) = encoder.append(&msg)
+        {
+            *error = Some(e.to_string());
+        }
+    }
+
+    fn flush_blocking(&self, _timeout: std::time::Duration) -> std::result::Result<(), SinkFlushError> {
+        let mut state = self.state();
+        if let Some(e) = &state.error {
+            return Err(SinkFlushError::failed(e.clone()));
+        }
+        match state.encoder.as_mut().map(Encoder::flush_blocking) {
+            Some(Err(e)) => Err(SinkFlushError::failed(e.to_string())),
+            _ => Ok(()),
+        }
+    }
+
+    fn defers_finalization_to_shutdown(&self) -> bool {
+        true
+    }
 }
 
 impl Recorder {
-    /// Starts a recording at `target` for runs labelled `labels` (prefixed entity paths when there are
-    /// several). Fails before anything is simulated when the location is not writable.
-    pub fn create(target: &Path, scenario: &Scenario, labels: &[&str]) -> Result<Self> {
-        let temp = partial_path(target);
-        std::fs::File::create(&temp)
-            .map_err(|e| RecordError::Output { path: target.to_path_buf(), message: e.to_string() })?;
+    /// Starts a recording into `output` for runs labelled `labels` (prefixed entity paths when there are
+    /// several). Open the output before simulating, so that an unwritable one is reported first.
+    pub fn create(output: Output, scenario: &Scenario, labels: &[&str]) -> Result<Self> {
+        let shown = output.shown().to_string();
+        let fail =
+            |e: &dyn std::fmt::Display| RecordError::Output { path: shown.clone().into(), message: e.to_string() };
+        let encoder = Encoder::new_eager(CrateVersion::LOCAL, EncodingOptions::PROTOBUF_COMPRESSED, output)
+            .map_err(|e| fail(&e))?;
+        let sink = Arc::new(Mutex::new(SinkState { encoder: Some(encoder), error: None }));
         let prefixed = labels.len() > 1;
         let toml = scenario.to_toml();
+        let sinks: Vec<Box<dyn LogSink>> = vec![Box::new(OutputSink(sink.clone()))];
         let rec = RecordingStreamBuilder::new("quadsim")
             .recording_id(format!("quadsim-{}-{:016x}", labels.join("-"), fnv1a(toml.as_bytes())))
             .send_properties(true)
@@ -115,8 +169,8 @@ impl Recorder {
             .recording_started(0i64)
             .enabled(true)
             .with_blueprint(blueprint(labels, prefixed))
-            .save(&temp)
-            .map_err(|e| RecordError::Output { path: target.to_path_buf(), message: e.to_string() })?;
+            .set_sinks(sinks)
+            .map_err(|e| fail(&e))?;
         rec.send_property(
             "quadsim",
             &rerun::AnyValues::default()
@@ -129,23 +183,37 @@ impl Recorder {
             .map_err(RecordError::rerun)?;
         rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP()).map_err(RecordError::rerun)?;
         log_reference(&rec, scenario)?;
-        Ok(Self { rec, temp, target: target.to_path_buf(), prefixed })
+        Ok(Self { rec, sink, prefixed, rate: None })
+    }
+
+    /// Logs every series at most `hz` times per simulated second (`--rrd-rate`), for long runs; by default
+    /// what chatters is logged at every step and the smooth series at 1/[`SLOW_PERIOD`].
+    pub fn with_rate(mut self, hz: Option<f64>) -> Self {
+        self.rate = hz;
+        self
     }
 
     /// Writes one run.
     pub fn log_run(&self, run: &RunLog) -> Result<()> {
         let prefix = if self.prefixed { format!("{}/", run.label) } else { String::new() };
-        log_run(&self.rec, &prefix, run)
+        log_run(&self.rec, &prefix, run, self.rate)
     }
 
-    /// Writes the footer and moves the file to the path asked for.
-    pub fn finish(self) -> Result<PathBuf> {
+    /// Writes the footer and puts the recording in place. Returns the path as it was given.
+    pub fn finish(self) -> Result<String> {
         self.rec.flush_blocking().map_err(RecordError::rerun)?;
+        let encoder = {
+            let mut state = self.sink.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            if let Some(e) = state.error.take() {
+                return Err(RecordError::Rerun(e));
+            }
+            state.encoder.take()
+        };
+        let mut encoder = encoder.ok_or_else(|| RecordError::Rerun("the recording was already finished".into()))?;
+        encoder.finish().map_err(RecordError::rerun)?;
+        let output = encoder.into_inner().map_err(RecordError::rerun)?;
         self.rec.disconnect();
-        drop(self.rec);
-        std::fs::rename(&self.temp, &self.target)
-            .map_err(|e| RecordError::Output { path: self.target.clone(), message: e.to_string() })?;
-        Ok(self.target)
+        output.commit().map_err(|e| RecordError::Rerun(format!("{e:#}")))
     }
 }
 
@@ -182,6 +250,8 @@ struct SeriesWriter<'a> {
     prefix: &'a str,
     label: String,
     records: &'a [StepRecord],
+    /// Records between two samples of the series logged "every step", and of the smooth ones.
+    fast: usize,
     slow: usize,
 }
 
@@ -196,7 +266,7 @@ impl SeriesWriter<'_> {
         f: impl Fn(&StepRecord) -> [f64; N],
     ) -> rerun::RecordingStreamResult<()> {
         let entity = format!("{}{path}", self.prefix);
-        let every = if slow { self.slow } else { 1 };
+        let every = if slow { self.slow } else { self.fast };
         let rows: Vec<&StepRecord> = self.records.iter().step_by(every).collect();
         let flat: Vec<f64> = rows.iter().flat_map(|r| f(r)).collect();
         self.rec.log_static(
@@ -211,15 +281,17 @@ impl SeriesWriter<'_> {
     }
 }
 
-fn log_run(rec: &RecordingStream, prefix: &str, run: &RunLog) -> Result<()> {
+fn log_run(rec: &RecordingStream, prefix: &str, run: &RunLog, rate: Option<f64>) -> Result<()> {
     let records = &run.trace.records;
     let step = if records.len() > 1 { (records[1].t - records[0].t).max(1e-12) } else { 1.0 };
+    let fast = rate.map_or(1, |hz| ((1.0 / (hz * step)).round() as usize).max(1));
     let w = SeriesWriter {
         rec,
         prefix,
         label: if prefix.is_empty() { String::new() } else { format!("{} ", run.label) },
         records,
-        slow: ((SLOW_PERIOD / step).round() as usize).max(1),
+        fast,
+        slow: ((SLOW_PERIOD / step).round() as usize).max(fast),
     };
     let deg = 180.0 / std::f64::consts::PI;
     let a = |v: DVec3| v.to_array();
@@ -258,6 +330,8 @@ fn log_run(rec: &RecordingStream, prefix: &str, run: &RunLog) -> Result<()> {
         w.series(ATTITUDE_DESIRED, ["φ_d", "θ_d", "ψ_d"], XYZ_LIGHT, true, |r| a(r.control.attitude_desired * deg))?;
         w.series(GYROSCOPIC_TORQUE, xyz, XYZ, true, |r| a(r.gyroscopic_torque))?;
         w.series(FORCE_TRUE, ["d_fx", "d_fy", "d_fz"], XYZ_LIGHT, true, |r| a(r.force_disturbance))?;
+        let names = ["d_x total", "d_y total", "d_z total"];
+        w.series(FORCE_TOTAL, names, XYZ_DARK, true, |r| a(r.force_disturbance_total))?;
         let names = ["D_φ (eq. 46)", "D_θ (eq. 46)", "D_ψ (eq. 46)"];
         w.series(ATTITUDE_DISTURBANCE_TRUE, names, XYZ_LIGHT, true, |r| a(r.attitude_disturbance))?;
         let names = ["η̈_φ − u/I", "η̈_θ − u/I", "η̈_ψ − u/I"];
@@ -389,8 +463,8 @@ fn blueprint(labels: &[&str], prefixed: bool) -> Blueprint {
         figure(
             "Fig. 6 Force disturbance",
             vec![view(
-                "Force disturbance: true, d̂ and d̂ + k m e_o (N)",
-                &[FORCE_TRUE, FORCE_ESTIMATED, FORCE_COMPENSATED],
+                "Force disturbance: injected, total, d̂ and d̂ + k m e_o (N)",
+                &[FORCE_TRUE, FORCE_TOTAL, FORCE_ESTIMATED, FORCE_COMPENSATED],
             )],
         ),
         figure(

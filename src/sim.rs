@@ -39,8 +39,13 @@ pub struct StepRecord {
     pub rotor_speed: [f64; 4],
     /// The rotor command needed some ωi² < 0 or above the maximum speed.
     pub unrealisable: bool,
-    /// True force disturbance d_f (N, inertial).
+    /// True force disturbance d_f (N, inertial): the one injected.
     pub force_disturbance: DVec3,
+    /// The total force disturbance in the position observer's own model p̈ = a + d/m̂ (N, inertial):
+    /// m̂ p̈ − u1 R(η) e3 + m̂ ĝ e3 with the controller's model m̂, ĝ and the thrust it believes it applied.
+    /// It equals d_f when the model is the vehicle; under mismatch (mass, motor lag, rotor limits) it
+    /// also holds what the model does not explain, which is what an observer estimates.
+    pub force_disturbance_total: DVec3,
     /// True torque disturbance d_τ (N·m, body).
     pub torque_disturbance: DVec3,
     /// Gyroscopic torque −ω × (I ω) (N·m, body).
@@ -134,6 +139,8 @@ pub struct Simulation {
     plant: Plant,
     model_mixer: Mixer,
     model_inertia: DVec3,
+    model_mass: f64,
+    model_gravity: f64,
     trajectory: TrajectoryParams,
     reference: ReferenceSampler,
     force: DisturbanceSampler,
@@ -190,6 +197,8 @@ impl Simulation {
             plant,
             model_mixer: Mixer::new(&model),
             model_inertia: model.inertia,
+            model_mass: model.mass,
+            model_gravity: model.gravity,
             trajectory: scenario.trajectory,
             reference: ReferenceSampler::new(scenario.trajectory, sim.dt),
             force: DisturbanceSampler::new(Disturbance::new(&scenario.disturbance.force, sim.seed, 0), sim.dt),
@@ -344,6 +353,8 @@ impl Simulation {
             rotor_speed: if let PlantInput::RotorCommand(_) = input { x.rotor_speed } else { self.actuation.speed },
             unrealisable: self.actuation.unrealisable,
             force_disturbance: force,
+            force_disturbance_total: self.model_mass * (k1.velocity + DVec3::Z * self.model_gravity)
+                - trig.thrust_direction() * believed[0],
             torque_disturbance: torque,
             gyroscopic_torque: gyro,
             attitude_disturbance: (gyro + torque) / inertia,

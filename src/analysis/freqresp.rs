@@ -80,7 +80,7 @@ pub fn freqresp(base: &Scenario, args: &FreqRespArgs) -> Result<(Vec<Point>, Vec
     if args.amplitude.is_nan() || args.amplitude <= 0.0 {
         bail!("--amplitude {}: must be above zero (N)", args.amplitude);
     }
-    prepare_out(&args.out)?;
+    let rrd = prepare_out(&args.out, args.rrd.as_deref())?;
     let scenario = hover(base, args);
     let axis_key = ["x", "y", "z"][args.axis];
     let jobs: Vec<Job> = args
@@ -153,7 +153,7 @@ pub fn freqresp(base: &Scenario, args: &FreqRespArgs) -> Result<(Vec<Point>, Vec
         })
         .collect();
     let data = args.out.join("freqresp.json");
-    crate::output::AtomicFile::create(&data)?.commit(serde_json::to_string_pretty(&points)?.as_bytes())?;
+    crate::output::Output::create("--out", &data)?.commit_bytes(serde_json::to_string_pretty(&points)?.as_bytes())?;
 
     let mut tracking = Vec::new();
     let mut estimation = Vec::new();
@@ -227,7 +227,7 @@ pub fn freqresp(base: &Scenario, args: &FreqRespArgs) -> Result<(Vec<Point>, Vec
         )
     })?;
     let mut files = vec![csv, json, data, picture];
-    if let Some(rrd) = &args.rrd {
+    if let Some(rrd) = rrd {
         let chosen =
             super::best_and_worst(&rows, args.rrd_runs, |r| r.metrics.position_rmse_after_transient_m[args.axis]);
         files.push(super::record(rrd, &scenario, &chosen)?);

@@ -20,7 +20,7 @@ use rayon::prelude::*;
 
 use crate::control::ControllerKind;
 use crate::metrics::Metrics;
-use crate::output::AtomicFile;
+use crate::output::Output;
 use crate::record::{Recorder, RunLog};
 use crate::scenario::Scenario;
 use crate::sim::{Simulation, Trace};
@@ -86,14 +86,18 @@ pub fn run_jobs(base: &Scenario, jobs: &[Job], what: &str) -> Result<Vec<Row>> {
     Ok(rows)
 }
 
-/// Creates the output folder and checks it is writable, before any simulation.
-pub fn prepare_out(dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create the output folder {}", dir.display()))?;
+/// Creates the output folder and checks it is writable, and opens the `--rrd` output, before any
+/// simulation.
+pub fn prepare_out(dir: &Path, rrd: Option<&Path>) -> Result<Option<Output>> {
+    if dir.exists() && !dir.is_dir() {
+        anyhow::bail!("--out {}: is not a folder; give a folder for the results", dir.display());
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("--out {}: cannot create the folder", dir.display()))?;
     drop(
-        AtomicFile::create(&dir.join("results.json"))
-            .with_context(|| format!("the output folder {} is not writable", dir.display()))?,
+        Output::create("--out", &dir.join("results.json"))
+            .with_context(|| format!("--out {}: the folder is not writable", dir.display()))?,
     );
-    Ok(())
+    rrd.map(|p| Output::create_binary("--rrd", p)).transpose()
 }
 
 /// Writes `results.csv` and `results.json` into `dir`.
@@ -122,7 +126,7 @@ pub fn write_tables(dir: &Path, rows: &[Row]) -> Result<(PathBuf, PathBuf)> {
         })
         .collect();
     let json_path = dir.join("results.json");
-    AtomicFile::create(&json_path)?.commit(serde_json::to_string_pretty(&json_rows)?.as_bytes())?;
+    Output::create("--out", &json_path)?.commit_bytes(serde_json::to_string_pretty(&json_rows)?.as_bytes())?;
 
     // CSV: the same columns, arrays spread over `name[i]` columns.
     let mut header: Vec<String> = Vec::new();
@@ -156,7 +160,7 @@ pub fn write_tables(dir: &Path, rows: &[Row]) -> Result<(PathBuf, PathBuf)> {
         csv.push('\n');
     }
     let csv_path = dir.join("results.csv");
-    AtomicFile::create(&csv_path)?.commit(csv.as_bytes())?;
+    Output::create("--out", &csv_path)?.commit_bytes(csv.as_bytes())?;
     Ok((csv_path, json_path))
 }
 
@@ -170,9 +174,9 @@ fn csv_cell(v: &serde_json::Value) -> String {
 }
 
 /// Writes one recording holding the chosen runs, each under its own label, re-simulated with a full trace.
-pub fn record(path: &Path, base: &Scenario, runs: &[(String, Job)]) -> Result<PathBuf> {
+pub fn record(output: Output, base: &Scenario, runs: &[(String, Job)]) -> Result<PathBuf> {
     let labels: Vec<&str> = runs.iter().map(|(l, _)| l.as_str()).collect();
-    let recorder = Recorder::create(path, base, &labels)?;
+    let recorder = Recorder::create(output, base, &labels)?;
     for (label, job) in runs {
         let scenario = job.scenario(base)?;
         let mut sim = Simulation::new(&scenario);
@@ -180,7 +184,7 @@ pub fn record(path: &Path, base: &Scenario, runs: &[(String, Job)]) -> Result<Pa
         let metrics = sim.run(&mut trace);
         recorder.log_run(&RunLog { label, trace: &trace, metrics: &metrics })?;
     }
-    Ok(recorder.finish()?)
+    Ok(recorder.finish()?.into())
 }
 
 /// Picks the best and worst `n` rows by `key` (lower is better; NaN counts as worst), as labelled jobs.

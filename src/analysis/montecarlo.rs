@@ -57,6 +57,8 @@ pub struct MonteCarloOutput {
     pub rows: Vec<Row>,
     pub stats: Vec<Stats>,
     pub files: Vec<PathBuf>,
+    /// Draws that fell outside their key's range and were drawn again.
+    pub redrawn: usize,
 }
 
 /// `base` with the controller's model written out, so that drawing `vehicle.*` keys varies the plant
@@ -75,16 +77,39 @@ pub fn pin_model(base: &Scenario) -> Scenario {
     s
 }
 
-/// The draws of run `index`: the same for every controller.
-pub fn draws(base: &Scenario, variations: &[Variation], seed: u64, index: usize) -> Result<Vec<(String, Value)>> {
+/// Draws of run `index`, the same for every controller, and how many draws fell outside their key's
+/// allowed range and were drawn again (so a `normal(…)` is truncated to the range, not an abort).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Draws {
+    pub keys: Vec<(String, Value)>,
+    pub redrawn: usize,
+}
+
+/// The most draws tried for one key of one run before the distribution is declared outside the range.
+const MAX_REDRAWS: usize = 1000;
+
+/// The draws of run `index`: they depend on (`seed`, `index`) alone.
+pub fn draws(base: &Scenario, variations: &[Variation], seed: u64, index: usize) -> Result<Draws> {
     let mut rng = SplitMix64::stream(seed, index as u64);
     let mut keys = Vec::new();
+    let mut redrawn = 0;
     for v in variations {
-        keys.push((v.key.clone(), v.sample(&value_of(base, &v.key)?, &mut rng)));
+        let around = value_of(base, &v.key)?;
+        let mut value = v.sample(&around, &mut rng);
+        let mut tries = 0;
+        while let Err(e) = base.with_overrides(&[value.assignment(&v.key)]) {
+            tries += 1;
+            if tries == MAX_REDRAWS {
+                bail!("--vary {}: {MAX_REDRAWS} draws in a row fell outside the key's range ({e})", v.key);
+            }
+            value = v.sample(&around, &mut rng);
+        }
+        redrawn += tries;
+        keys.push((v.key.clone(), value));
     }
     // Each run has its own random disturbances (when the scenario has any).
     keys.push(("sim.seed".into(), Value::Integer((rng.next_u64() >> 12) as i64)));
-    Ok(keys)
+    Ok(Draws { keys, redrawn })
 }
 
 /// Percentile (nearest rank) of sorted values.
@@ -125,10 +150,12 @@ pub fn montecarlo(base: &Scenario, args: &MonteCarloArgs) -> Result<MonteCarloOu
     if args.runs == 0 {
         bail!("--runs: give at least one run");
     }
-    prepare_out(&args.out)?;
+    let rrd = prepare_out(&args.out, args.rrd.as_deref())?;
     let base = &pin_model(base);
-    let draws: Vec<Vec<(String, Value)>> =
+    let draws: Vec<Draws> =
         (0..args.runs).map(|i| draws(base, &args.variations, args.seed, i)).collect::<Result<_>>()?;
+    let redrawn = draws.iter().map(|d| d.redrawn).sum();
+    let draws: Vec<Vec<(String, Value)>> = draws.into_iter().map(|d| d.keys).collect();
     let jobs: Vec<Job> = args
         .controllers
         .iter()
@@ -163,12 +190,12 @@ pub fn montecarlo(base: &Scenario, args: &MonteCarloArgs) -> Result<MonteCarloOu
         all.extend(per);
     }
     let summary = args.out.join("summary.json");
-    crate::output::AtomicFile::create(&summary)?.commit(serde_json::to_string_pretty(&all)?.as_bytes())?;
+    crate::output::Output::create("--out", &summary)?.commit_bytes(serde_json::to_string_pretty(&all)?.as_bytes())?;
     files.push(summary);
-    if let Some(path) = &args.rrd {
+    if let Some(rrd) = rrd {
         let metric = MetricSelector::parse(SUMMARY_METRICS[0])?;
         let chosen = best_and_worst(&rows, args.rrd_runs, |r| metric.eval(&r.metrics));
-        files.push(record(path, base, &chosen)?);
+        files.push(record(rrd, base, &chosen)?);
     }
-    Ok(MonteCarloOutput { rows, stats: all, files })
+    Ok(MonteCarloOutput { rows, stats: all, files, redrawn })
 }

@@ -103,18 +103,18 @@ macro_rules! figure {
         use plotters::prelude::*;
         let path: &std::path::Path = $path;
         $crate::analysis::plot::register_font();
-        let temp = $crate::analysis::plot::partial_image_path(path);
+        let temp = $crate::output::Partial::register($crate::analysis::plot::partial_image_path(path));
         let result = (|| -> anyhow::Result<_> {
             match $format {
                 $crate::analysis::plot::Format::Png => {
-                    let $area = BitMapBackend::new(&temp, $size).into_drawing_area();
+                    let $area = BitMapBackend::new(temp.path(), $size).into_drawing_area();
                     $area.fill(&WHITE).map_err($crate::analysis::plot::plot_error)?;
                     let value = $body?;
                     $area.present().map_err($crate::analysis::plot::plot_error)?;
                     Ok(value)
                 }
                 $crate::analysis::plot::Format::Svg => {
-                    let $area = SVGBackend::new(&temp, $size).into_drawing_area();
+                    let $area = SVGBackend::new(temp.path(), $size).into_drawing_area();
                     $area.fill(&WHITE).map_err($crate::analysis::plot::plot_error)?;
                     let value = $body?;
                     $area.present().map_err($crate::analysis::plot::plot_error)?;
@@ -123,23 +123,21 @@ macro_rules! figure {
             }
         })();
         match result {
-            Ok(value) => std::fs::rename(&temp, path)
+            Ok(value) => temp
+                .persist(path)
                 .map(|()| value)
-                .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display())),
-            Err(e) => {
-                let _ = std::fs::remove_file(&temp);
-                Err(e.context(format!("cannot draw {}", path.display())))
-            }
+                .map_err(|e| anyhow::anyhow!("--out: cannot write {}: {e}", path.display())),
+            Err(e) => Err(e.context(format!("cannot draw {}", path.display()))),
         }
     }};
 }
 
-/// The hidden name an image is drawn under before it is renamed: `.NAME.partial.EXT`, since the bitmap
-/// backend picks its encoder by extension.
+/// The hidden name an image is drawn under before it is renamed: `.NAME.PID.partial.EXT`, since the
+/// bitmap backend picks its encoder by extension.
 pub fn partial_image_path(path: &std::path::Path) -> std::path::PathBuf {
     let stem = path.file_stem().map_or_else(|| "figure".into(), |s| s.to_string_lossy().into_owned());
     let ext = path.extension().map_or_else(|| "png".into(), |s| s.to_string_lossy().into_owned());
-    path.with_file_name(format!(".{stem}.partial.{ext}"))
+    path.with_file_name(format!(".{stem}.{}.partial.{ext}", std::process::id()))
 }
 
 /// Converts a plotters error.

@@ -13,7 +13,7 @@ use super::prepare_out;
 use crate::control::ControllerKind;
 use crate::figure;
 use crate::metrics::{Metrics, format_value};
-use crate::output::AtomicFile;
+use crate::output::Output;
 use crate::paper;
 use crate::scenario::Scenario;
 use crate::sim::{Simulation, StepRecord, Trace};
@@ -65,7 +65,7 @@ pub struct ReportOutput {
 
 /// Builds the report for `scenario` (its own controller is the one the figures show first).
 pub fn report(scenario: &Scenario, source: &str, args: &ReportArgs) -> Result<ReportOutput> {
-    prepare_out(&args.out)?;
+    let rrd = prepare_out(&args.out, args.rrd.as_deref())?;
     let main_kind = scenario.controller.kind;
     let kinds: Vec<ControllerKind> =
         std::iter::once(main_kind).chain(ControllerKind::ALL.into_iter().filter(|k| *k != main_kind)).collect();
@@ -121,8 +121,8 @@ pub fn report(scenario: &Scenario, source: &str, args: &ReportArgs) -> Result<Re
         &figures,
     );
     let md_path = args.out.join("report.md");
-    AtomicFile::create(&md_path)?.commit(markdown.as_bytes())?;
-    if let Some(rrd) = &args.rrd {
+    Output::create("--out", &md_path)?.commit_bytes(markdown.as_bytes())?;
+    if let Some(rrd) = rrd {
         let runs: Vec<(String, super::Job)> =
             kinds.iter().map(|&k| (k.name().to_string(), super::Job { controller: k, keys: vec![] })).collect();
         figures.push(super::record(rrd, scenario, &runs)?);

@@ -41,12 +41,29 @@ impl Value {
 }
 
 /// The numeric value of `key` in `scenario` (a number or a list of numbers).
+/// A per-component key (`controller.position.k_s[0]`) gives that component.
 pub fn value_of(scenario: &Scenario, key: &str) -> Result<Value> {
     let table = scenario.to_table();
-    let segments: Vec<&str> = key.split('.').collect();
-    let node = crate::scenario::lookup(&table, &segments)
-        .with_context(|| format!("`{key}` is not a scenario key (see the README's key table)"))?;
+    let (name, index) = match key.strip_suffix(']').and_then(|k| k.split_once('[')) {
+        Some((name, i)) => (
+            name,
+            Some(i.parse::<usize>().with_context(|| format!("`{key}`: `[{i}]` is not a component index such as [0]"))?),
+        ),
+        None => (key, None),
+    };
+    let segments: Vec<&str> = name.split('.').collect();
+    let node = crate::scenario::lookup(&table, &segments).with_context(|| match crate::scenario::suggest(name) {
+        Some(near) => format!("`{key}` is not a scenario key; did you mean `{near}`?"),
+        None => format!("`{key}` is not a scenario key (see the README's key table, or `quadsim show`)"),
+    })?;
     let number = |v: &toml::Value| v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
+    if let Some(i) = index {
+        let items = node.as_array().with_context(|| format!("`{name}` is not a list, so `[{i}]` selects nothing"))?;
+        let item = items
+            .get(i)
+            .with_context(|| format!("`{name}` has {} components; index {i} is out of range", items.len()))?;
+        return number(item).map(Value::Scalar).with_context(|| format!("`{key}` is not numeric"));
+    }
     match node {
         toml::Value::Array(items) => {
             let values: Option<Vec<f64>> = items.iter().map(number).collect();

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 
 use super::plot::{self, Curve, Format, PALETTE};
 use super::spec::{GridAxis, MetricSelector, Value, grid_points, value_of};
@@ -43,9 +43,25 @@ pub fn sweep(base: &Scenario, args: &SweepArgs) -> Result<SweepOutput> {
         bail!("--grid: give at least one axis, e.g. --grid controller.position.k_s=0.1..2:8");
     }
     for axis in &args.axes {
-        value_of(base, &axis.key)?;
+        value_of(base, &axis.key).with_context(|| format!("--grid {}", axis.key))?;
+        let ignoring: Vec<&str> =
+            args.controllers.iter().filter(|c| c.ignores(&axis.key).is_some()).map(|c| c.name()).collect();
+        if ignoring.len() == args.controllers.len() {
+            let why = args.controllers[0].ignores(&axis.key).unwrap_or_default();
+            bail!(
+                "--grid {}: {} does not use this key ({why}), so the sweep would change nothing",
+                axis.key,
+                ignoring.join(", ")
+            );
+        } else if !ignoring.is_empty() {
+            eprintln!(
+                "warning: --grid {}: {} ignore this key; their rows repeat one run",
+                axis.key,
+                ignoring.join(", ")
+            );
+        }
     }
-    prepare_out(&args.out)?;
+    let rrd = prepare_out(&args.out, args.rrd.as_deref())?;
     let points = grid_points(&args.axes);
     let jobs: Vec<Job> = args
         .controllers
@@ -61,10 +77,10 @@ pub fn sweep(base: &Scenario, args: &SweepArgs) -> Result<SweepOutput> {
     let (csv, json) = write_tables(&args.out, &rows)?;
     let mut files = vec![csv, json];
     files.extend(pictures(&args.out, args, &rows)?);
-    if let Some(path) = &args.rrd {
+    if let Some(rrd) = rrd {
         let metric = args.metrics.first().cloned();
         let chosen = best_and_worst(&rows, args.rrd_runs, |r| metric.as_ref().map_or(0.0, |m| m.eval(&r.metrics)));
-        files.push(record(path, base, &chosen)?);
+        files.push(record(rrd, base, &chosen)?);
     }
     Ok(SweepOutput { rows, files })
 }

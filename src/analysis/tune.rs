@@ -15,7 +15,7 @@ use super::spec::{DIVERGED_COST, Objective, Value, Variation, value_of};
 use super::{Job, Row, prepare_out, write_tables};
 use crate::control::ControllerKind;
 use crate::metrics::Metrics;
-use crate::output::AtomicFile;
+use crate::output::Output;
 use crate::scenario::Scenario;
 use crate::sim::Simulation;
 
@@ -136,12 +136,22 @@ pub fn tune(base: &Scenario, args: &TuneArgs) -> Result<TuneOutput> {
             args.params.len()
         );
     }
+    for key in &args.params {
+        if let Some(why) = args.controller.ignores(key) {
+            bail!(
+                "--params {key}: {} does not use this key ({why}), so tuning it would change nothing; \
+                 choose another --controller or another key",
+                args.controller.name()
+            );
+        }
+    }
     let mut base = if args.robust_runs > 0 { pin_model(base) } else { base.clone() };
     base.controller.kind = args.controller;
-    prepare_out(&args.out)?;
+    let rrd = prepare_out(&args.out, args.rrd.as_deref())?;
     let start: Vec<f64> = args.params.iter().map(|k| value_of(&base, k).map(|v| v.scalar())).collect::<Result<_>>()?;
-    let draws =
-        (0..args.robust_runs).map(|i| draws(&base, &args.variations, args.seed, i)).collect::<Result<Vec<_>>>()?;
+    let draws = (0..args.robust_runs)
+        .map(|i| draws(&base, &args.variations, args.seed, i).map(|d| d.keys))
+        .collect::<Result<Vec<_>>>()?;
     let problem = Problem {
         base: &base,
         args,
@@ -185,9 +195,9 @@ pub fn tune(base: &Scenario, args: &TuneArgs) -> Result<TuneOutput> {
         "# Tuned by quadsim tune: objective {} from {start_cost:.6} to {best_cost:.6} in {evaluations} evaluations.\n",
         args.objective.text()
     );
-    AtomicFile::create(&path)?.commit((header + &tuned.to_toml()).as_bytes())?;
+    Output::create("--out", &path)?.commit_bytes((header + &tuned.to_toml()).as_bytes())?;
     let mut files = vec![csv, json, path, picture];
-    if let Some(rrd) = &args.rrd {
+    if let Some(rrd) = rrd {
         let runs = [("before".to_string(), problem_job(args, &start)), ("after".to_string(), problem_job(args, &best))];
         files.push(super::record(rrd, &base, &runs)?);
     }

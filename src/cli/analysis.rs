@@ -3,6 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use super::console::say;
 use anyhow::{Result, bail};
 
 use super::ScenarioArgs;
@@ -39,7 +40,7 @@ fn kinds(names: &[String], scenario_kind: ControllerKind, flag: &str) -> Result<
 
 fn print_files(files: &[PathBuf]) {
     for f in files {
-        println!("wrote {}", f.display());
+        say!("wrote {}", f.display());
     }
 }
 
@@ -59,22 +60,25 @@ pub fn run_sweep(
         SweepArgs { axes, controllers, metrics, out: out.out.clone(), rrd: out.rrd.clone(), rrd_runs: out.rrd_runs };
     let result = sweep(&base, &args)?;
     let diverged = result.rows.iter().filter(|r| r.metrics.diverged).count();
-    println!("quadsim sweep: {} runs ({} diverged)", result.rows.len(), diverged);
+    say!("quadsim sweep: {} runs ({} diverged)", result.rows.len(), diverged);
     for m in &args.metrics {
         let best = result
             .rows
             .iter()
-            .filter(|r| !r.metrics.diverged)
+            .filter(|r| !r.metrics.diverged && m.eval(&r.metrics).is_finite())
             .min_by(|a, b| m.eval(&a.metrics).total_cmp(&m.eval(&b.metrics)));
-        if let Some(best) = best {
-            let keys: Vec<String> = best.keys.iter().map(|(k, v)| v.assignment(k)).collect();
-            println!(
-                "lowest {}: {} at {} ({})",
-                m.text(),
-                format_value(Some(m.eval(&best.metrics))),
-                keys.join(" "),
-                best.controller.name()
-            );
+        match best {
+            Some(best) => {
+                let keys: Vec<String> = best.keys.iter().map(|(k, v)| v.assignment(k)).collect();
+                say!(
+                    "lowest {}: {} at {} ({})",
+                    m.text(),
+                    format_value(Some(m.eval(&best.metrics))),
+                    keys.join(" "),
+                    best.controller.name()
+                );
+            }
+            None => say!("lowest {}: n/a (no run that did not diverge has a value of it)", m.text()),
         }
     }
     print_files(&result.files);
@@ -103,14 +107,28 @@ pub fn run_montecarlo(
         rrd_runs: out.rrd_runs,
     };
     let result = montecarlo(&base, &args)?;
-    println!("quadsim montecarlo: {runs} draws × {} controllers, seed {seed}", args.controllers.len());
-    println!(
+    say!("quadsim montecarlo: {runs} draws × {} controllers, seed {seed}", args.controllers.len());
+    if result.redrawn > 0 {
+        say!(
+            "{} draws fell outside their key's allowed range and were drawn again (the distributions are \
+             truncated to the ranges)",
+            result.redrawn
+        );
+    }
+    say!(
         "{:<56} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>9}",
-        "metric", "controller", "mean", "p5", "p50", "p95", "max", "diverged"
+        "metric",
+        "controller",
+        "mean",
+        "p5",
+        "p50",
+        "p95",
+        "max",
+        "diverged"
     );
     for st in &result.stats {
         let v = |x: f64| format_value(x.is_finite().then_some(x));
-        println!(
+        say!(
             "{:<56} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>8.1}%",
             st.metric,
             st.controller,
@@ -162,17 +180,12 @@ pub fn run_tune(s: &ScenarioArgs, o: &TuneOptions) -> Result<ExitCode> {
         rrd: o.rrd.clone(),
     };
     let result = tune(&base, &args)?;
-    println!(
-        "quadsim tune: {} on {}, {} evaluations",
-        args.objective.text(),
-        args.controller.name(),
-        result.evaluations
-    );
-    println!("{:<44} {:>14} {:>14}", "parameter", "before", "after");
+    say!("quadsim tune: {} on {}, {} evaluations", args.objective.text(), args.controller.name(), result.evaluations);
+    say!("{:<44} {:>14} {:>14}", "parameter", "before", "after");
     for (i, p) in args.params.iter().enumerate() {
-        println!("{p:<44} {:>14} {:>14}", format_value(Some(result.start[i])), format_value(Some(result.best[i])));
+        say!("{p:<44} {:>14} {:>14}", format_value(Some(result.start[i])), format_value(Some(result.best[i])));
     }
-    println!(
+    say!(
         "{:<44} {:>14} {:>14}",
         "objective",
         format_value(Some(result.start_cost)),
@@ -180,7 +193,7 @@ pub fn run_tune(s: &ScenarioArgs, o: &TuneOptions) -> Result<ExitCode> {
     );
     for term in &args.objective.terms {
         let sel = &term.1;
-        println!(
+        say!(
             "{:<44} {:>14} {:>14}",
             sel.text(),
             format_value(Some(sel.eval(&result.before))),
@@ -197,8 +210,8 @@ pub fn run_report(s: &ScenarioArgs, out: &Path, no_svg: bool, rrd: Option<PathBu
     let start = std::time::Instant::now();
     let result =
         report(&base, &s.scenario.display().to_string(), &ReportArgs { out: out.to_path_buf(), svg: !no_svg, rrd })?;
-    println!("quadsim report: {} figures in {:.1} s", result.figures.len(), start.elapsed().as_secs_f64());
-    println!("wrote {}", result.markdown.display());
+    say!("quadsim report: {} figures in {:.1} s", result.figures.len(), start.elapsed().as_secs_f64());
+    say!("wrote {}", result.markdown.display());
     print_files(&result.figures);
     Ok(ExitCode::SUCCESS)
 }
@@ -236,14 +249,21 @@ pub fn run_freqresp(
         rrd_runs: output.rrd_runs,
     };
     let (points, files) = freqresp(&base, &args)?;
-    println!("quadsim freqresp: {} points", points.len());
-    println!(
+    say!("quadsim freqresp: {} points", points.len());
+    say!(
         "{:<10} {:>10} {:>14} {:>14} {:>12} {:>12} {:>14} {:>14}",
-        "controller", "f (Hz)", "|e|/|d| m/N", "predicted", "d̂ error", "predicted", "d̂+kme error", "predicted"
+        "controller",
+        "f (Hz)",
+        "|e|/|d| m/N",
+        "predicted",
+        "d̂ error",
+        "predicted",
+        "d̂+kme error",
+        "predicted"
     );
     let v = |x: Option<f64>| format_value(x);
     for p in &points {
-        println!(
+        say!(
             "{:<10} {:>10} {:>14} {:>14} {:>12} {:>12} {:>14} {:>14}",
             p.controller,
             v(Some(p.frequency_hz)),

@@ -4,6 +4,7 @@ use std::path::Path;
 use std::process::ExitCode;
 use std::time::Instant;
 
+use super::console::say;
 use anyhow::Result;
 use glam::DVec3;
 
@@ -26,7 +27,7 @@ pub fn bench(path: Option<&Path>, repeat: usize) -> Result<ExitCode> {
     };
     let repeat = repeat.max(1);
     let steps = scenario.sim.steps();
-    println!("quadsim bench: {} steps of {} s, controller {}", steps, scenario.sim.dt, scenario.controller.kind.name());
+    say!("quadsim bench: {} steps of {} s, controller {}", steps, scenario.sim.dt, scenario.controller.kind.name());
 
     // 1. The whole run without outputs.
     Simulation::new(&scenario).run(&mut ());
@@ -40,7 +41,7 @@ pub fn bench(path: Option<&Path>, repeat: usize) -> Result<ExitCode> {
         .collect();
     let run = median(times.clone());
     let best = times.iter().copied().fold(f64::INFINITY, f64::min);
-    println!(
+    say!(
         "whole run, no outputs:      median {:.2} ms, best {:.2} ms ({:.0} ns/step, {:.0}× real time)",
         run * 1e3,
         best * 1e3,
@@ -63,7 +64,7 @@ pub fn bench(path: Option<&Path>, repeat: usize) -> Result<ExitCode> {
         std::hint::black_box(&out);
     }
     let per_update = start.elapsed().as_secs_f64() / n as f64;
-    println!("controller update:          {:.0} ns (command + observe, reference included)", per_update * 1e9);
+    say!("controller update:          {:.0} ns (command + observe, reference included)", per_update * 1e9);
 
     // 3. The run with a full trace and the .rrd written.
     let dir = std::env::temp_dir().join(format!("quadsim-bench-{}", std::process::id()));
@@ -74,13 +75,14 @@ pub fn bench(path: Option<&Path>, repeat: usize) -> Result<ExitCode> {
     let mut trace = Trace::new(1, sim.total_steps());
     let metrics = sim.run(&mut trace);
     let traced = start.elapsed().as_secs_f64();
-    let recorder = Recorder::create(&rrd, &scenario, &[scenario.controller.kind.name()])?;
+    let output = crate::output::Output::create_binary("--rrd", &rrd)?;
+    let recorder = Recorder::create(output, &scenario, &[scenario.controller.kind.name()])?;
     recorder.log_run(&RunLog { label: scenario.controller.kind.name(), trace: &trace, metrics: &metrics })?;
     recorder.finish()?;
     let total = start.elapsed().as_secs_f64();
     let size = std::fs::metadata(&rrd)?.len();
     std::fs::remove_dir_all(&dir)?;
-    println!(
+    say!(
         "run + trace + .rrd at 1 kHz: {:.0} ms ({:.0} ms simulating with the trace), file {:.1} MB",
         total * 1e3,
         traced * 1e3,

@@ -2,6 +2,7 @@
 
 mod analysis;
 mod bench;
+mod console;
 mod csv;
 mod run;
 mod table;
@@ -39,27 +40,42 @@ pub enum Command {
         /// Controller: smc-ieso, smc-eso, smc, pid or pid-eso (default: the scenario's).
         #[arg(long, value_name = "NAME")]
         controller: Option<String>,
-        /// Write a Rerun recording.
+        /// Write a Rerun recording (`-`: standard output, when it is not a terminal).
         #[arg(long, value_name = "PATH")]
         rrd: Option<PathBuf>,
-        /// Write the metrics as JSON.
+        /// Log every series of the recording at most this often (Hz), for long runs.
+        #[arg(long, value_name = "HZ")]
+        rrd_rate: Option<f64>,
+        /// Write the metrics as JSON (`-`: standard output).
         #[arg(long, value_name = "PATH")]
         metrics: Option<PathBuf>,
-        /// Write every step as CSV.
+        /// Write every step as CSV (`-`: standard output).
         #[arg(long, value_name = "PATH")]
         csv: Option<PathBuf>,
+    },
+    /// Print the effective scenario (the file over the defaults, with every --set applied) as TOML that
+    /// `quadsim run` loads as it is.
+    Show {
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        /// Controller: smc-ieso, smc-eso, smc, pid or pid-eso (default: the scenario's).
+        #[arg(long, value_name = "NAME")]
+        controller: Option<String>,
     },
     /// Run several controllers on one scenario and print one table.
     Compare {
         #[command(flatten)]
         scenario: ScenarioArgs,
         /// Comma-separated controllers.
-        #[arg(long, value_delimiter = ',', default_value = "smc-ieso,smc-eso,smc,pid,pid-eso")]
+        #[arg(long, alias = "controller", value_delimiter = ',', default_value = "smc-ieso,smc-eso,smc,pid,pid-eso")]
         controllers: Vec<String>,
-        /// Write one Rerun recording holding every run.
+        /// Write one Rerun recording holding every run (`-`: standard output, when it is not a terminal).
         #[arg(long, value_name = "PATH")]
         rrd: Option<PathBuf>,
-        /// Write the metrics as JSON, keyed by controller.
+        /// Log every series of the recording at most this often (Hz), for long runs.
+        #[arg(long, value_name = "HZ")]
+        rrd_rate: Option<f64>,
+        /// Write the metrics as JSON, keyed by controller (`-`: standard output).
         #[arg(long, value_name = "PATH")]
         metrics: Option<PathBuf>,
     },
@@ -88,8 +104,8 @@ pub enum Command {
         /// A grid axis: KEY=START..END:N, KEY=START..END:N:log or KEY=[a,b,c]; repeat for more axes.
         #[arg(long, value_name = "KEY=SPEC", required = true)]
         grid: Vec<String>,
-        /// Controllers to sweep (default: the scenario's).
-        #[arg(long = "controller", value_delimiter = ',', value_name = "NAME")]
+        /// Controllers to sweep, comma-separated (default: the scenario's).
+        #[arg(long, alias = "controller", value_delimiter = ',', value_name = "NAMES")]
         controllers: Vec<String>,
         /// Metrics to picture: NAME, NAME[i], NAME.max|mean|sum|norm (repeatable).
         #[arg(long, value_name = "METRIC", default_values_t = [
@@ -107,13 +123,13 @@ pub enum Command {
         /// Number of draws.
         #[arg(long, default_value_t = 100)]
         runs: usize,
-        /// A varied key: KEY=±20%, KEY=±0.1, KEY=uniform(a,b) or KEY=normal(mean,std) (repeatable).
+        /// A varied key: KEY=±20% (or +-20%), KEY=±0.1, KEY=uniform(a,b) or KEY=normal(mean,std) (repeatable).
         #[arg(long, value_name = "KEY=DIST")]
         vary: Vec<String>,
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// Controllers, each flown on the same draws (default: the scenario's).
-        #[arg(long, value_delimiter = ',', value_name = "NAMES")]
+        /// Controllers, each flown on the same draws, comma-separated (default: the scenario's).
+        #[arg(long, alias = "controller", value_delimiter = ',', value_name = "NAMES")]
         controllers: Vec<String>,
         #[command(flatten)]
         output: analysis::OutputArgs,
@@ -173,8 +189,8 @@ pub enum Command {
         /// Frequencies (Hz) as START..END:N[:log] or [a,b,c].
         #[arg(long, default_value = "0.05..20:14:log")]
         frequencies: String,
-        /// Controllers (default: smc-eso,smc-ieso).
-        #[arg(long, value_delimiter = ',')]
+        /// Controllers, comma-separated (default: smc-eso,smc-ieso).
+        #[arg(long, alias = "controller", value_delimiter = ',', value_name = "NAMES")]
         controllers: Vec<String>,
         #[command(flatten)]
         output: analysis::OutputArgs,
@@ -193,6 +209,11 @@ pub enum Command {
 /// an output that cannot be written.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    let activity: Vec<String> = std::env::args().skip(1).collect();
+    crate::output::set_activity(if activity.is_empty() { "gui".to_string() } else { activity.join(" ") });
+    if let Err(err) = crate::output::install_signal_handlers() {
+        eprintln!("warning: {err:#}; Ctrl-C may leave partial files behind");
+    }
     let result = match cli.command {
         Some(command) => dispatch(command),
         None => run::default_command(),
@@ -208,12 +229,16 @@ pub fn main() -> ExitCode {
 
 fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
     match command {
-        Command::Run { scenario, controller, rrd, metrics, csv } => {
-            run::run(&scenario, controller.as_deref(), rrd.as_deref(), metrics.as_deref(), csv.as_deref())
+        Command::Run { scenario, controller, rrd, rrd_rate, metrics, csv } => {
+            let paths =
+                run::OutputPaths { rrd: rrd.as_deref(), rrd_rate, metrics: metrics.as_deref(), csv: csv.as_deref() };
+            run::run(&scenario, controller.as_deref(), paths)
         }
-        Command::Compare { scenario, controllers, rrd, metrics } => {
-            run::compare(&scenario, &controllers, rrd.as_deref(), metrics.as_deref())
+        Command::Compare { scenario, controllers, rrd, rrd_rate, metrics } => {
+            let paths = run::OutputPaths { rrd: rrd.as_deref(), rrd_rate, metrics: metrics.as_deref(), csv: None };
+            run::compare(&scenario, &controllers, paths)
         }
+        Command::Show { scenario, controller } => run::show(&scenario, controller.as_deref()),
         Command::Bench { scenario, repeat } => bench::bench(scenario.as_deref(), repeat),
         Command::Sweep { scenario, grid, controllers, metric, output } => {
             analysis::run_sweep(&scenario, &grid, &controllers, &metric, &output)

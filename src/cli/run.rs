@@ -3,6 +3,7 @@
 use std::path::Path;
 use std::process::ExitCode;
 
+use super::console::say;
 use anyhow::{Result, bail};
 use rayon::prelude::*;
 
@@ -10,7 +11,7 @@ use super::ScenarioArgs;
 use super::{csv, table};
 use crate::control::ControllerKind;
 use crate::metrics::Metrics;
-use crate::output::AtomicFile;
+use crate::output::Output;
 use crate::record::{Recorder, RunLog};
 use crate::scenario::Scenario;
 use crate::sim::{Simulation, Trace};
@@ -40,13 +41,30 @@ pub fn controller_kind(name: &str, flag: &str) -> Result<ControllerKind> {
 }
 
 /// Loads the scenario with its overrides, and the controller given by `--controller`.
+/// Prints the scenario's warnings once (an empty metric window, a tilt limit given in radians, ...).
 pub fn load(args: &ScenarioArgs, controller: Option<&str>) -> Result<Scenario> {
-    let mut overrides = args.overrides.clone();
-    if let Some(name) = controller {
-        controller_kind(name, "--controller")?;
-        overrides.push(format!("controller.kind=\"{name}\""));
+    let kind = controller.map(|name| controller_kind(name, "--controller")).transpose()?;
+    let mut scenario = Scenario::load(&args.scenario, &args.overrides)?;
+    if let Some(kind) = kind {
+        scenario.controller.kind = kind;
     }
-    Ok(Scenario::load(&args.scenario, &overrides)?)
+    for warning in scenario.warnings() {
+        eprintln!("warning: {warning}");
+    }
+    Ok(scenario)
+}
+
+/// `quadsim show`: the effective scenario as loadable TOML.
+pub fn show(args: &ScenarioArgs, controller: Option<&str>) -> Result<ExitCode> {
+    let scenario = load(args, controller)?;
+    say!(
+        "# The effective scenario of {}{}: every key, defaults included.\n\
+         # [model] keys left out equal the vehicle's; quadsim run loads this file as it is.",
+        args.scenario.display(),
+        args.overrides.iter().map(|o| format!(" --set {o}")).collect::<String>()
+    );
+    say!("{}", scenario.to_toml().trim_end());
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Prints a warning for each unstable observer; the run goes on.
@@ -91,45 +109,68 @@ fn divergence_error(metrics: &[&Metrics]) -> Option<String> {
     })
 }
 
+/// Where `run` and `compare` write, opened before anything is simulated.
+pub struct Outputs {
+    pub rrd: Option<Recorder>,
+    pub metrics: Option<Output>,
+    pub csv: Option<Output>,
+}
+
+/// The output flags of `run` and `compare`.
+#[derive(Clone, Copy, Default)]
+pub struct OutputPaths<'a> {
+    pub rrd: Option<&'a Path>,
+    pub rrd_rate: Option<f64>,
+    pub metrics: Option<&'a Path>,
+    pub csv: Option<&'a Path>,
+}
+
+impl OutputPaths<'_> {
+    /// Opens every output, so that an unwritable one is reported before anything is simulated.
+    pub fn open(&self, scenario: &Scenario, labels: &[&str]) -> Result<Outputs> {
+        if let Some(hz) = self.rrd_rate
+            && !(hz.is_finite() && hz > 0.0)
+        {
+            bail!("--rrd-rate {hz}: give a rate above zero, in Hz (e.g. 100)");
+        }
+        let rrd = self.rrd.map(|p| Output::create_binary("--rrd", p)).transpose()?;
+        let metrics = self.metrics.map(|p| Output::create("--metrics", p)).transpose()?;
+        let csv = self.csv.map(|p| Output::create("--csv", p)).transpose()?;
+        let rrd = rrd.map(|o| Recorder::create(o, scenario, labels).map(|r| r.with_rate(self.rrd_rate))).transpose()?;
+        Ok(Outputs { rrd, metrics, csv })
+    }
+}
+
 /// `quadsim run`.
-pub fn run(
-    args: &ScenarioArgs,
-    controller: Option<&str>,
-    rrd: Option<&Path>,
-    metrics_path: Option<&Path>,
-    csv_path: Option<&Path>,
-) -> Result<ExitCode> {
+pub fn run(args: &ScenarioArgs, controller: Option<&str>, paths: OutputPaths) -> Result<ExitCode> {
     let scenario = load(args, controller)?;
     let kind = scenario.controller.kind;
-    // Every output is opened before anything is simulated.
-    let recorder = rrd.map(|p| Recorder::create(p, &scenario, &[kind.name()])).transpose()?;
-    let metrics_file = metrics_path.map(AtomicFile::create).transpose()?;
-    let csv_file = csv_path.map(AtomicFile::create).transpose()?;
+    let outputs = paths.open(&scenario, &[kind.name()])?;
 
     let sim = Simulation::new(&scenario);
     warn_unstable(&sim);
     drop(sim);
-    let (metrics, trace) = simulate(&scenario, kind, recorder.is_some() || csv_file.is_some());
+    let (metrics, trace) = simulate(&scenario, kind, outputs.rrd.is_some() || outputs.csv.is_some());
 
-    println!("quadsim run: {} — {}", args.scenario.display(), scenario.description);
-    println!("{}", metrics.status_line());
+    say!("quadsim run: {} — {}", args.scenario.display(), scenario.description);
+    say!("{}", metrics.status_line());
+    for warning in metrics.warnings() {
+        eprintln!("warning: {warning}");
+    }
     table::print_run(&metrics);
     if scenario.is_paper_experiment() {
         table::print_table4(&metrics);
     }
 
-    if let (Some(recorder), Some(trace)) = (recorder, &trace) {
+    if let (Some(recorder), Some(trace)) = (outputs.rrd, &trace) {
         recorder.log_run(&RunLog { label: kind.name(), trace, metrics: &metrics })?;
-        let path = recorder.finish()?;
-        println!("recording: {}", path.display());
+        say!("recording: {}", recorder.finish()?);
     }
-    if let Some(file) = metrics_file {
-        let path = file.commit(serde_json::to_string_pretty(&metrics)?.as_bytes())?;
-        println!("metrics: {}", path.display());
+    if let Some(file) = outputs.metrics {
+        say!("metrics: {}", file.commit_bytes(serde_json::to_string_pretty(&metrics)?.as_bytes())?);
     }
-    if let (Some(file), Some(trace)) = (csv_file, &trace) {
-        let path = file.commit(csv::trace_csv(trace).as_bytes())?;
-        println!("csv: {}", path.display());
+    if let (Some(file), Some(trace)) = (outputs.csv, &trace) {
+        say!("csv: {}", file.commit_bytes(csv::trace_csv(trace).as_bytes())?);
     }
     if let Some(message) = divergence_error(&[&metrics]) {
         eprintln!("error: {message}");
@@ -139,12 +180,7 @@ pub fn run(
 }
 
 /// `quadsim compare`.
-pub fn compare(
-    args: &ScenarioArgs,
-    controllers: &[String],
-    rrd: Option<&Path>,
-    metrics_path: Option<&Path>,
-) -> Result<ExitCode> {
+pub fn compare(args: &ScenarioArgs, controllers: &[String], paths: OutputPaths) -> Result<ExitCode> {
     let kinds: Vec<ControllerKind> =
         controllers.iter().map(|c| controller_kind(c.trim(), "--controllers")).collect::<Result<_>>()?;
     if kinds.is_empty() {
@@ -152,35 +188,36 @@ pub fn compare(
     }
     let scenario = load(args, None)?;
     let labels: Vec<&str> = kinds.iter().map(|k| k.name()).collect();
-    let recorder = rrd.map(|p| Recorder::create(p, &scenario, &labels)).transpose()?;
-    let metrics_file = metrics_path.map(AtomicFile::create).transpose()?;
+    let outputs = paths.open(&scenario, &labels)?;
     for &kind in &kinds {
         warn_unstable(&Simulation::with_controller(&scenario, kind));
     }
 
     let runs: Vec<(Metrics, Option<Trace>)> =
-        kinds.par_iter().map(|&kind| simulate(&scenario, kind, recorder.is_some())).collect();
+        kinds.par_iter().map(|&kind| simulate(&scenario, kind, outputs.rrd.is_some())).collect();
 
-    println!("quadsim compare: {} — {}", args.scenario.display(), scenario.description);
+    say!("quadsim compare: {} — {}", args.scenario.display(), scenario.description);
     for (m, _) in &runs {
-        println!("{}", m.status_line());
+        say!("{}", m.status_line());
+        for warning in m.warnings() {
+            eprintln!("warning: {warning}");
+        }
     }
     let all: Vec<&Metrics> = runs.iter().map(|(m, _)| m).collect();
     table::print_compare(&all);
 
-    if let Some(recorder) = recorder {
+    if let Some(recorder) = outputs.rrd {
         for (m, trace) in &runs {
             if let Some(trace) = trace {
                 recorder.log_run(&RunLog { label: &m.controller, trace, metrics: m })?;
             }
         }
-        println!("recording: {}", recorder.finish()?.display());
+        say!("recording: {}", recorder.finish()?);
     }
-    if let Some(file) = metrics_file {
+    if let Some(file) = outputs.metrics {
         let object: serde_json::Map<String, serde_json::Value> =
             runs.iter().map(|(m, _)| Ok((m.controller.clone(), serde_json::to_value(m)?))).collect::<Result<_>>()?;
-        let path = file.commit(serde_json::to_string_pretty(&object)?.as_bytes())?;
-        println!("metrics: {}", path.display());
+        say!("metrics: {}", file.commit_bytes(serde_json::to_string_pretty(&object)?.as_bytes())?);
     }
     if let Some(message) = divergence_error(&all) {
         eprintln!("error: {message}");

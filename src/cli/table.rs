@@ -1,5 +1,6 @@
 //! Plain-text metric tables for the terminal.
 
+use super::console::say;
 use crate::metrics::{Metrics, format_value};
 
 fn axis_labels(n: usize, unit: &str) -> Vec<&'static str> {
@@ -13,10 +14,7 @@ fn axis_labels(n: usize, unit: &str) -> Vec<&'static str> {
 
 /// The metrics of one run, a row per metric and a column per axis.
 pub fn print_run(m: &Metrics) {
-    println!(
-        "{:<44} {:>8} {:>11} {:>11} {:>11} {:>11}",
-        "metric", "unit", "x / φ / u1", "y / θ / u2", "z / ψ / u3", "u4"
-    );
+    say!("{:<44} {:>8} {:>11} {:>11} {:>11} {:>11}", "metric", "unit", "x / φ / u1", "y / θ / u2", "z / ψ / u3", "u4");
     for row in m.rows() {
         let cells: Vec<String> = row.values.iter().map(|v| format!("{:>11}", format_value(*v))).collect();
         let cells = if row.values.len() == 2 {
@@ -24,23 +22,23 @@ pub fn print_run(m: &Metrics) {
         } else {
             cells.join(" ")
         };
-        println!("{:<44} {:>8} {cells}", row.label, row.unit);
+        say!("{:<44} {:>8} {cells}", row.label, row.unit);
     }
 }
 
 /// The paper's Table 4 beside ours.
 pub fn print_table4(m: &Metrics) {
     let rows = crate::paper::table4_rows(m);
-    println!();
-    println!("The paper's Table 4 (SMC-IESO, whole run) beside this run ({}):", m.controller);
-    println!("{:<52} {:>26}   {:>26}", "indicator", "paper  x / y / z", "quadsim  x / y / z");
+    say!();
+    say!("The paper's Table 4 (SMC-IESO, whole run) beside this run ({}):", m.controller);
+    say!("{:<52} {:>26}   {:>26}", "indicator", "paper  x / y / z", "quadsim  x / y / z");
     for (label, paper, ours) in rows {
         let fmt = |v: [f64; 3]| {
             v.iter().map(|x| format!("{:>8}", format_value(x.is_finite().then_some(*x)))).collect::<Vec<_>>().join(" ")
         };
-        println!("{label:<52} {}   {}", fmt(paper), fmt(ours));
+        say!("{label:<52} {}   {}", fmt(paper), fmt(ours));
     }
-    println!("(attitude disturbance against the paper's truth, eq. 46; see the README for what differs and why)");
+    say!("(attitude disturbance against the paper's truth, eq. 46; see the README for what differs and why)");
 }
 
 /// One table for several runs: a row per metric and axis, a column per controller.
@@ -48,21 +46,21 @@ pub fn print_compare(runs: &[&Metrics]) {
     if runs.is_empty() {
         return;
     }
-    print!("{:<52}", "metric");
+    let mut header = format!("{:<52}", "metric");
     for m in runs {
-        print!(" {:>11}", m.controller);
+        header += &format!(" {:>11}", m.controller);
     }
-    println!();
+    say!("{header}");
     let rows: Vec<Vec<crate::metrics::Row>> = runs.iter().map(|m| m.rows()).collect();
     for (i, row) in rows[0].iter().enumerate() {
         let labels = axis_labels(row.values.len(), row.unit);
         for (axis, label) in labels.iter().enumerate() {
             let name = format!("{} {} ({})", row.label, label, row.unit);
-            print!("{name:<52}");
+            let mut line = format!("{name:<52}");
             for r in &rows {
-                print!(" {:>11}", format_value(r[i].values.get(axis).copied().flatten()));
+                line += &format!(" {:>11}", format_value(r[i].values.get(axis).copied().flatten()));
             }
-            println!();
+            say!("{line}");
         }
     }
 }

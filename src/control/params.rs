@@ -56,6 +56,31 @@ impl ControllerKind {
     pub fn is_sliding_mode(self) -> bool {
         matches!(self, Self::SmcIeso | Self::SmcEso | Self::Smc)
     }
+
+    /// Why this controller does not read the scenario key `key` (`controller.pid.position.kp[0]`), if it
+    /// does not: tuning or sweeping such a key changes nothing.
+    pub fn ignores(self, key: &str) -> Option<&'static str> {
+        let key = key.split_once('[').map_or(key, |(k, _)| k);
+        let rest = key.strip_prefix("controller.")?;
+        let field = rest.rsplit('.').next().unwrap_or(rest);
+        let in_loop = rest.starts_with("position.") || rest.starts_with("attitude.");
+        if rest.starts_with("pid.") && !matches!(self, Self::Pid | Self::PidEso) {
+            Some("it is a PID gain")
+        } else if (in_loop && matches!(field, "c" | "k_s") || matches!(rest, "switching" | "boundary_layer"))
+            && !self.is_sliding_mode()
+        {
+            Some("it shapes the sliding-mode law")
+        } else if (in_loop && matches!(field, "beta" | "omega0")
+            || matches!(rest, "observer_feed" | "xy_observer_input" | "observer_discretization"))
+            && !self.has_observer()
+        {
+            Some("it configures the observers")
+        } else if in_loop && field == "k" && self != Self::SmcIeso {
+            Some("it is the IESO's compensation gain k, which only smc-ieso applies")
+        } else {
+            None
+        }
+    }
 }
 
 /// What the observers are fed (EQUATIONS.md, decision 1).

@@ -32,6 +32,9 @@ pub struct AppOptions {
     pub screenshot: Option<ScreenshotRequest>,
     /// Start playing at once.
     pub autoplay: bool,
+    /// Why the scenario asked for could not be loaded: shown in the app, which opens the paper's
+    /// experiment instead.
+    pub load_error: Option<String>,
 }
 
 /// `--screenshot PATH --at SECONDS`.
@@ -132,9 +135,9 @@ impl QuadsimApp {
             follow: false,
             view_size: [1, 1],
             mesh: crate::mesh::quadrotor(),
-            export_scenario: "scenarios/tuned.toml".into(),
+            export_scenario: "tuned.toml".into(),
             export_rrd: "tuned.rrd".into(),
-            status: String::new(),
+            status: options.load_error.map(|e| format!("could not open the scenario: {e}")).unwrap_or_default(),
             screenshot: options.screenshot,
             screenshot_stage: 0,
             screenshot_done: Arc::new(AtomicBool::new(false)),
@@ -213,8 +216,8 @@ impl QuadsimApp {
 
     /// Saves the current settings as a scenario file, loadable by `quadsim run`.
     pub fn save_scenario(&mut self, path: &Path) -> anyhow::Result<()> {
-        let file = crate::output::AtomicFile::create(path)?;
-        file.commit(self.settings.to_toml().as_bytes())?;
+        let file = crate::output::Output::create("save scenario", path)?;
+        file.commit_bytes(self.settings.to_toml().as_bytes())?;
         self.status = format!("saved {}", path.display());
         Ok(())
     }
@@ -223,7 +226,8 @@ impl QuadsimApp {
     /// --rrd` writes for the saved scenario.
     pub fn export_recording(&mut self, path: &Path) -> anyhow::Result<()> {
         let kind = self.settings.controller.kind;
-        let recorder = Recorder::create(path, &self.settings, &[kind.name()])?;
+        let output = crate::output::Output::create_binary("export .rrd", path)?;
+        let recorder = Recorder::create(output, &self.settings, &[kind.name()])?;
         let mut sim = Simulation::new(&self.settings);
         let mut trace = Trace::new(1, sim.total_steps());
         let metrics = sim.run(&mut trace);
@@ -444,7 +448,9 @@ impl QuadsimApp {
             }
         });
         if !self.status.is_empty() {
-            ui.label(&self.status);
+            let failed = self.status.starts_with("could not") || self.status.contains("cannot");
+            let color = if failed { egui::Color32::from_rgb(240, 90, 80) } else { ui.visuals().text_color() };
+            ui.colored_label(color, &self.status);
         }
     }
 
@@ -575,7 +581,7 @@ fn metrics_grid(ui: &mut egui::Ui, id: &str, columns: &[(&str, &Metrics)]) {
         ("pos. RMSE after transient (m)", |m| m.position_rmse_after_transient_m.iter().map(|x| Some(*x)).collect()),
         ("pos. RMSE whole run (m)", |m| m.position_rmse_m.iter().map(|x| Some(*x)).collect()),
         ("att. RMSE after transient (°)", |m| m.attitude_rmse_after_transient_deg.iter().map(|x| Some(*x)).collect()),
-        ("d̂ + k m e_o RMSE (N)", |m| {
+        ("d_hat + k m e_o RMSE (N)", |m| {
             m.compensated_force_disturbance_estimation_rmse_n
                 .map_or(vec![None; 3], |v| v.iter().map(|x| Some(*x)).collect())
         }),
@@ -628,6 +634,6 @@ pub fn save_png(path: &Path, image: &egui::ColorImage) -> anyhow::Result<()> {
         h as u32,
         image::ExtendedColorType::Rgba8,
     )?;
-    crate::output::AtomicFile::create(path)?.commit(&bytes)?;
+    crate::output::Output::create("--screenshot", path)?.commit_bytes(&bytes)?;
     Ok(())
 }

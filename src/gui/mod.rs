@@ -43,9 +43,17 @@ pub fn parse_size(text: &str) -> Result<[u32; 2]> {
 
 /// Opens the desktop app; with a screenshot path, renders one window to it and exits.
 pub fn launch(args: GuiArgs) -> Result<ExitCode> {
-    let scenario = match &args.scenario {
-        Some(p) => Scenario::load(p, &args.overrides)?,
-        None => Scenario::paper().with_overrides(&args.overrides)?,
+    // A scenario that does not load is shown as an error in the app, which opens the paper's experiment.
+    let loaded = match &args.scenario {
+        Some(p) => Scenario::load(p, &args.overrides),
+        None => Scenario::paper().with_overrides(&args.overrides),
+    };
+    let (scenario, load_error) = match loaded {
+        Ok(s) => (s, None),
+        Err(e) => {
+            eprintln!("error: {e}; the app opens the paper's experiment instead");
+            (Scenario::paper(), Some(e.to_string()))
+        }
     };
     if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
         eprintln!(
@@ -57,9 +65,15 @@ pub fn launch(args: GuiArgs) -> Result<ExitCode> {
         );
         return Ok(ExitCode::from(2));
     }
+    if args.screenshot.is_some() && args.at > scenario.sim.duration {
+        eprintln!(
+            "warning: --at {} s is past the end of the run (sim.duration = {} s): the screenshot shows t = {} s",
+            args.at, scenario.sim.duration, scenario.sim.duration
+        );
+    }
     if let Some(path) = &args.screenshot {
         // Fail before opening a window if the picture could not be written.
-        drop(crate::output::AtomicFile::create(path)?);
+        drop(crate::output::Output::create("--screenshot", path)?);
     }
     let size = args.size.unwrap_or([1440, 900]);
     let options = eframe::NativeOptions {
@@ -71,10 +85,11 @@ pub fn launch(args: GuiArgs) -> Result<ExitCode> {
         ..Default::default()
     };
     let app_options = AppOptions {
-        scenario_path: args.scenario.clone(),
+        scenario_path: args.scenario.clone().filter(|_| load_error.is_none()),
         scenario: Some(scenario),
         screenshot: args.screenshot.clone().map(|path| ScreenshotRequest { path, at: args.at }),
         autoplay: args.screenshot.is_none(),
+        load_error,
     };
     eframe::run_native("quadsim", options, Box::new(move |cc| Ok(Box::new(QuadsimApp::new(cc, app_options)))))
         .map_err(|e| {

@@ -36,7 +36,14 @@ fn plot(ui: &mut egui::Ui, id: &str, title: &str, records: &[StepRecord], cursor
     let link = egui::Id::unique("quadsim-time-axis");
     Plot::new(id)
         .height(130.0)
-        .legend(Legend::default().position(Corner::LeftTop).background_alpha(0.6).text_style(egui::TextStyle::Small))
+        .legend(
+            // Axis order (φ, θ, ψ), not alphabetical order, which would put θ first.
+            Legend::default()
+                .position(Corner::LeftTop)
+                .background_alpha(0.6)
+                .text_style(egui::TextStyle::Small)
+                .follow_insertion_order(true),
+        )
         .link_axis(link, [true, false])
         .link_cursor(link, [true, false])
         .show(ui, |p| {
@@ -83,16 +90,16 @@ pub fn show(ui: &mut egui::Ui, history: &Trace, cursor: Option<f64>) {
         plot(
             &mut cols[1],
             "force",
-            "Force disturbance: true (light) and d̂ (N)",
+            "Force disturbance: true (light) and estimated d_hat (N)",
             r,
             cursor,
             vec![
                 series("d_x", 3, |r| r.force_disturbance.x),
                 series("d_y", 4, |r| r.force_disturbance.y),
                 series("d_z", 5, |r| r.force_disturbance.z),
-                series("d̂_x", 0, move |r| est(r).disturbance.x),
-                series("d̂_y", 1, move |r| est(r).disturbance.y),
-                series("d̂_z", 2, move |r| est(r).disturbance.z),
+                series("d_hat_x", 0, move |r| est(r).disturbance.x),
+                series("d_hat_y", 1, move |r| est(r).disturbance.y),
+                series("d_hat_z", 2, move |r| est(r).disturbance.z),
             ],
         );
         plot(

@@ -2,6 +2,7 @@
 //! controller's model of it, the reference, the disturbances, the controller and the metric window.
 //! Every key has a default, and the defaults are the paper's Section 4 experiment.
 
+mod merge;
 mod overrides;
 mod validate;
 
@@ -15,7 +16,9 @@ use crate::disturbance::DisturbanceParams;
 use crate::model::{RotorParams, VehicleParams};
 use crate::trajectory::TrajectoryParams;
 
+pub use merge::{defaults, keys, suggest};
 pub use overrides::{apply_override, lookup};
+pub use validate::Problem;
 
 /// Integration and stopping settings (`[sim]`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -240,9 +243,42 @@ pub enum ScenarioError {
     /// A key is unknown or a value has the wrong type.
     #[error("{source_name}: {key}: {message}")]
     Schema { source_name: String, key: String, message: String },
-    /// One or more values are out of range.
-    #[error("{source_name}: {}", problems.join("; "))]
-    Invalid { source_name: String, problems: Vec<String> },
+    /// One or more values are out of range; each problem is named with where its value came from (the
+    /// file, or the `--set` that gave it).
+    #[error("{}", problem_list(problems))]
+    Invalid { problems: Vec<(String, Problem)> },
+}
+
+fn problem_list(problems: &[(String, Problem)]) -> String {
+    let mut text = String::new();
+    let mut last: Option<&str> = None;
+    for (origin, problem) in problems {
+        if last == Some(origin.as_str()) {
+            text += "; ";
+        } else {
+            if last.is_some() {
+                text += "; ";
+            }
+            text += origin;
+            text += ": ";
+            last = Some(origin);
+        }
+        text += &problem.message;
+    }
+    text
+}
+
+/// The `--set` assignment among `overrides` that gave the value of `key`, or of a table holding it, or of a
+/// key inside it (the last one that did), if any.
+fn blame<'a>(key: &str, overrides: &'a [String]) -> Option<&'a str> {
+    let within = |inner: &str, outer: &str| {
+        inner == outer || inner.strip_prefix(outer).is_some_and(|rest| rest.starts_with('.') || rest.starts_with('['))
+    };
+    overrides.iter().rev().map(String::as_str).find(|assignment| {
+        let set = assignment.split_once('=').map_or(*assignment, |(k, _)| k).trim();
+        let set = set.split_once('[').map_or(set, |(k, _)| k);
+        within(key, set) || within(set, key)
+    })
 }
 
 impl Scenario {
@@ -259,30 +295,57 @@ impl Scenario {
         Self::from_toml_str(&text, &source_name, overrides)
     }
 
-    /// Parses scenario text (named `source_name` in errors), applies overrides and validates.
+    /// Parses scenario text (named `source_name` in errors), merges it over the defaults key by key,
+    /// applies overrides and validates.
     pub fn from_toml_str(text: &str, source_name: &str, overrides: &[String]) -> Result<Self, ScenarioError> {
-        let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| ScenarioError::Syntax {
+        let file: toml::Table = text.parse().map_err(|e: toml::de::Error| ScenarioError::Syntax {
             source_name: source_name.to_string(),
-            message: e.to_string().trim_end().replace('\n', " "),
+            message: e.to_string().trim_end().to_string(),
         })?;
+        let mut table = merge::over_defaults(file);
         for assignment in overrides {
             apply_override(&mut table, assignment)?;
         }
-        Self::from_table(table, source_name)
+        Self::build(table, source_name, overrides)
     }
 
-    /// Builds a validated scenario from a parsed TOML table.
+    /// Builds a validated scenario from a parsed TOML table (merged over the defaults key by key).
     pub fn from_table(table: toml::Table, source_name: &str) -> Result<Self, ScenarioError> {
+        Self::build(merge::over_defaults(table), source_name, &[])
+    }
+
+    /// Deserialises and validates `table`; a problem with a key that one of `overrides` set is blamed on
+    /// that `--set`, every other on `source_name`.
+    fn build(table: toml::Table, source_name: &str, overrides: &[String]) -> Result<Self, ScenarioError> {
+        let origin =
+            |key: &str| blame(key, overrides).map_or_else(|| source_name.to_string(), |a| format!("--set {a}"));
         let scenario: Scenario = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
             let key = e.path().to_string();
+            let mut message = e.into_inner().to_string().trim_end().replace('\n', " ");
+            // An unknown field: name the whole key and the nearest real one.
+            let unknown = message.strip_prefix("unknown field `").and_then(|m| m.split_once('`')).map(|(f, _)| f);
+            let full = match unknown {
+                Some(field) if key == "." => field.to_string(),
+                Some(field) if !key.ends_with(field) => format!("{key}.{field}"),
+                _ => key.clone(),
+            };
+            if unknown.is_some()
+                && let Some(near) = suggest(&full)
+            {
+                message = format!("{message}; did you mean `{near}`?");
+            }
             ScenarioError::Schema {
-                source_name: source_name.to_string(),
+                source_name: origin(&full),
                 key: if key == "." { "(top level)".into() } else { key },
-                message: e.into_inner().to_string().trim_end().replace('\n', " "),
+                message,
             }
         })?;
-        scenario.validate(source_name)?;
-        Ok(scenario)
+        let problems = validate::problems(&scenario);
+        if problems.is_empty() {
+            Ok(scenario)
+        } else {
+            Err(ScenarioError::Invalid { problems: problems.into_iter().map(|p| (origin(&p.key), p)).collect() })
+        }
     }
 
     /// Checks every value against its allowed range.
@@ -291,7 +354,9 @@ impl Scenario {
         if problems.is_empty() {
             Ok(())
         } else {
-            Err(ScenarioError::Invalid { source_name: source_name.to_string(), problems })
+            Err(ScenarioError::Invalid {
+                problems: problems.into_iter().map(|p| (source_name.to_string(), p)).collect(),
+            })
         }
     }
 
@@ -301,7 +366,7 @@ impl Scenario {
         for assignment in overrides {
             apply_override(&mut table, assignment)?;
         }
-        Self::from_table(table, "(scenario)")
+        Self::build(table, "(scenario)", overrides)
     }
 
     /// The effective scenario as a TOML table, every key explicit.
@@ -312,6 +377,27 @@ impl Scenario {
     /// The effective scenario as TOML text, loadable by `quadsim run`.
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("a scenario always serialises")
+    }
+
+    /// What is valid but probably not what was meant, each in a sentence.
+    pub fn warnings(&self) -> Vec<String> {
+        let mut warnings = Vec::new();
+        if self.metrics.transient >= self.sim.duration {
+            warnings.push(format!(
+                "metrics.transient = {} s is not before the end of the run (sim.duration = {} s): the \
+                 \"after transient\" window is empty, so its metrics are n/a (null in JSON)",
+                self.metrics.transient, self.sim.duration
+            ));
+        }
+        if self.controller.max_tilt_deg < 2.0 {
+            warnings.push(format!(
+                "controller.max_tilt_deg = {}° is a very small tilt limit; the key is in degrees (radians \
+                 would be {:.1}°)",
+                self.controller.max_tilt_deg,
+                self.controller.max_tilt_deg.to_degrees()
+            ));
+        }
+        warnings
     }
 
     /// The controller's model of the vehicle.

@@ -3,9 +3,9 @@
 //!
 //! VALUE is read as a TOML value (`1.4`, `[1, 1, 1]`, `true`, `"sat"`); a bare word that is no TOML value is
 //! taken as a string (`controller.kind=smc`). A number given for a three-component key sets all three
-//! components, and `KEY[i]=VALUE` sets one component.
+//! components, as in a file (see `merge`), and `KEY[i]=VALUE` sets one component.
 
-use super::{Scenario, ScenarioError};
+use super::{ScenarioError, merge};
 
 /// Applies one `KEY=VALUE` assignment to `table`.
 pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), ScenarioError> {
@@ -19,8 +19,7 @@ pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), S
         return Err(fail(format!("`{key}` is not a dotted key such as controller.position.k_s")));
     }
     let mut value = parse_value(raw.trim());
-    let default = lookup(&Scenario::default().to_table(), &segments).cloned();
-    let current = lookup(table, &segments).cloned().or(default);
+    let current = current_value(table, &segments);
 
     if let Some(i) = index {
         let Some(toml::Value::Array(mut items)) = current else {
@@ -31,11 +30,8 @@ pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), S
         }
         items[i] = value;
         value = toml::Value::Array(items);
-    } else if let Some(toml::Value::Array(items)) = &current {
-        let numeric = |v: &toml::Value| matches!(v, toml::Value::Float(_) | toml::Value::Integer(_));
-        if numeric(&value) && !items.is_empty() && items.iter().all(numeric) {
-            value = toml::Value::Array(vec![value; items.len()]);
-        }
+    } else {
+        value = merge::shaped(value, merge::template_value(&segments));
     }
 
     let (last, parents) = segments.split_last().expect("at least one segment");
@@ -72,6 +68,16 @@ fn parse_value(raw: &str) -> toml::Value {
         .ok()
         .and_then(|mut t| t.remove("v"))
         .unwrap_or_else(|| toml::Value::String(raw.to_string()))
+}
+
+/// What `segments` holds now: the table's value, else (for the controller's model) the vehicle's, else the
+/// template's.
+fn current_value(table: &toml::Table, segments: &[&str]) -> Option<toml::Value> {
+    let vehicle = (segments.first() == Some(&"model")).then(|| [&["vehicle"], &segments[1..]].concat());
+    lookup(table, segments)
+        .or_else(|| vehicle.and_then(|v| lookup(table, &v)))
+        .or_else(|| merge::template_value(segments))
+        .cloned()
 }
 
 /// The value at the dotted path `segments` of a scenario table, if there is one.

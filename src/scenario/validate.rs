@@ -42,9 +42,16 @@ impl Range {
     }
 }
 
+/// One value out of range: the key it belongs to, and the whole message (which names the key again).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Problem {
+    pub key: String,
+    pub message: String,
+}
+
 #[derive(Default)]
 struct Checker {
-    problems: Vec<String>,
+    problems: Vec<Problem>,
 }
 
 impl Checker {
@@ -52,7 +59,7 @@ impl Checker {
         if !range.contains(x) {
             let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
             let what = if x.is_nan() { "is not a number".to_string() } else { format!("= {x}{unit} is out of range") };
-            self.problems.push(format!("{key} {what}: allowed {}{unit}", range.text()));
+            self.fail(key, format!("{key} {what}: allowed {}{unit}", range.text()));
         }
     }
     fn vec3(&mut self, key: &str, v: DVec3, range: Range, unit: &str) {
@@ -60,15 +67,15 @@ impl Checker {
             self.num(&format!("{key}[{i}]"), v[i], range, unit);
         }
     }
-    fn fail(&mut self, message: String) {
-        self.problems.push(message);
+    fn fail(&mut self, key: &str, message: String) {
+        self.problems.push(Problem { key: key.to_string(), message });
     }
 }
 
 const BIG: f64 = 1e6;
 
 /// Every problem found in `s`, empty when it is valid.
-pub fn problems(s: &Scenario) -> Vec<String> {
+pub fn problems(s: &Scenario) -> Vec<Problem> {
     let mut c = Checker::default();
     let sim = &s.sim;
     c.num("sim.duration", sim.duration, Range::positive(86_400.0), "s");
@@ -77,11 +84,17 @@ pub fn problems(s: &Scenario) -> Vec<String> {
         c.num("sim.control_dt", control_dt, Range::closed(sim.dt, 1.0), "s");
         let ratio = control_dt / sim.dt;
         if ratio.is_finite() && (ratio - ratio.round()).abs() > 1e-9 * ratio {
-            c.fail(format!("sim.control_dt = {control_dt} s must be a whole multiple of sim.dt = {} s", sim.dt));
+            c.fail(
+                "sim.control_dt",
+                format!("sim.control_dt = {control_dt} s must be a whole multiple of sim.dt = {} s", sim.dt),
+            );
         }
     }
     if sim.duration.is_finite() && sim.dt > 0.0 && sim.duration / sim.dt > 5e8 {
-        c.fail(format!("sim.duration / sim.dt = {:.3e} steps: at most 5e8 allowed", sim.duration / sim.dt));
+        c.fail(
+            "sim.duration",
+            format!("sim.duration / sim.dt = {:.3e} steps: at most 5e8 allowed", sim.duration / sim.dt),
+        );
     }
     let div = &sim.divergence;
     c.num("sim.divergence.max_position_error", div.max_position_error, Range::positive(BIG), "m");
@@ -176,12 +189,18 @@ fn disturbance(c: &mut Checker, key: &str, d: &DisturbanceParams, unit: &str, ny
         let k = format!("{key}.gusts[{i}]");
         c.num(&format!("{k}.start"), g.start, Range::closed(0.0, 1e7), "s");
         if g.duration.is_nan() || g.duration <= 0.0 {
-            c.fail(format!("{k}.duration = {} s is out of range: allowed (0, inf] s", g.duration));
+            c.fail(
+                &format!("{k}.duration"),
+                format!("{k}.duration = {} s is out of range: allowed (0, inf] s", g.duration),
+            );
         }
         c.vec3(&format!("{k}.value"), g.value, Range::closed(-1e4, 1e4), unit);
         c.num(&format!("{k}.rise"), g.rise, Range::closed(0.0, 1e4), "s");
         if g.rise > 0.0 && 2.0 * g.rise > g.duration {
-            c.fail(format!("{k}.rise = {} s: two ramps must fit in duration = {} s", g.rise, g.duration));
+            c.fail(
+                &format!("{k}.rise"),
+                format!("{k}.rise = {} s: two ramps must fit in duration = {} s", g.rise, g.duration),
+            );
         }
     }
     let r = &d.random;

@@ -7,7 +7,7 @@ use std::time::Duration;
 use eframe::egui;
 use egui::accesskit::Role;
 use egui_kittest::Harness;
-use egui_kittest::kittest::Queryable as _;
+use egui_kittest::kittest::{NodeT as _, Queryable as _};
 use glam::Vec3;
 use quadsim::gui::{AppOptions, QuadsimApp};
 use quadsim::{ControllerKind, Scenario};
@@ -184,4 +184,92 @@ fn the_3d_view_draws_what_the_camera_projects() {
         }
     }
     assert!(blue >= samples.len() - 1, "the spiral is blue where it projects ({blue} of {})", samples.len());
+}
+
+#[test]
+fn a_scenario_that_fails_to_load_is_shown_in_the_app() {
+    let options = AppOptions {
+        load_error: Some("bad.toml: vehicle.mass = -1 kg is out of range: allowed (0, 1000] kg".into()),
+        ..AppOptions::default()
+    };
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .with_max_steps(12)
+        .wgpu()
+        .build_eframe(move |cc| QuadsimApp::new(cc, options));
+    h.run_ok();
+    assert!(h.query_by_label_contains("could not open the scenario: bad.toml: vehicle.mass").is_some());
+    assert_eq!(h.state().settings, Scenario::paper(), "the app opens the paper's experiment instead");
+}
+
+#[test]
+fn a_run_that_diverges_in_live_play_stops_with_its_cause_and_can_be_exported() {
+    // The literal eq. 16 observer diverges at 0.71 s.
+    let s = Scenario::paper()
+        .with_overrides(&["sim.duration=3".into(), "controller.observer_feed=paper-eq16".into()])
+        .unwrap();
+    let mut h = harness(s);
+    h.state_mut().live.advance_to(3.0, Duration::from_secs(60));
+    h.run_ok();
+    assert!(!h.state().live.running(), "the live run stopped");
+    assert!(h.query_by_label_contains("DIVERGED at t = 0.").is_some(), "the cause is shown");
+    let dir = tempfile::tempdir().unwrap();
+    let rrd = dir.path().join("diverged.rrd");
+    h.state_mut().export_recording(&rrd).unwrap();
+    let contents = crate::recording::read(&rrd);
+    assert!(contents.has_footer);
+    assert!(contents.texts["events"].contains("diverged at t ="), "{}", contents.texts["events"]);
+}
+
+/// Everything the 3D view draws is finite.
+fn geometry_is_finite(app: &QuadsimApp) -> bool {
+    let g = app.geometry();
+    g.triangles.iter().chain(&g.lines).all(|v| v.position.iter().chain(&v.color).all(|x| x.is_finite()))
+}
+
+#[test]
+fn random_slider_moves_never_panic_nor_draw_nan() {
+    // A seeded walk over every slider of the panel: each step sets one slider to a random point of its
+    // range (ends included), plays a little, and checks the 3D view's geometry and the plotted history.
+    let mut h = harness(Scenario::paper().with_overrides(&["sim.duration=2".into()]).unwrap());
+    let mut rng = quadsim::rng::SplitMix64::new(20261214);
+    let mut moved = 0;
+    for step in 0..240 {
+        let sliders: Vec<(String, f64, f64)> = h
+            .query_all_by_role(Role::Slider)
+            .filter_map(|n| {
+                let node = n.accesskit_node();
+                Some((node.label()?.to_string(), node.min_numeric_value()?, node.max_numeric_value()?))
+            })
+            .collect();
+        assert!(!sliders.is_empty());
+        let (label, lo, hi) = &sliders[(rng.next_u64() % sliders.len() as u64) as usize];
+        let u = rng.uniform();
+        let value = match rng.next_u64() % 4 {
+            0 => *lo,
+            1 => *hi,
+            _ => lo + (hi - lo) * u,
+        };
+        if let Some(node) = h.query_all_by_role_and_label(Role::Slider, label).next() {
+            node.set_value_accesskit(value);
+            moved += 1;
+        }
+        h.run_ok();
+        if step % 20 == 0 {
+            let t = h.state().live.time() + 0.2;
+            h.state_mut().live.advance_to(t, Duration::from_secs(10));
+            h.run_ok();
+        }
+        let app = h.state();
+        assert!(geometry_is_finite(app), "step {step}: {label} = {value} put a non-finite value into the 3D view");
+        assert!(
+            app.live
+                .history
+                .records
+                .iter()
+                .all(|r| r.state.position.is_finite() && r.control.u.iter().all(|u| u.is_finite())),
+            "step {step}: {label} = {value} put a non-finite value into the plots"
+        );
+    }
+    assert!(moved > 200, "{moved} slider moves");
 }

@@ -9,6 +9,8 @@ mod experiment;
 #[cfg(feature = "gui")]
 mod gui;
 mod math;
+mod outputs;
 mod physics;
+mod properties;
 mod recording;
 mod scenarios;

@@ -65,7 +65,8 @@ pub fn read(path: &Path) -> Contents {
 
 fn record(scenario: &Scenario, path: &Path) -> (quadsim::Metrics, Trace) {
     let kind = scenario.controller.kind;
-    let recorder = Recorder::create(path, scenario, &[kind.name()]).unwrap();
+    let output = quadsim::output::Output::create_binary("--rrd", path).unwrap();
+    let recorder = Recorder::create(output, scenario, &[kind.name()]).unwrap();
     let mut sim = Simulation::new(scenario);
     let mut trace = Trace::new(1, sim.total_steps());
     let metrics = sim.run(&mut trace);

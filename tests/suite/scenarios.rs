@@ -120,3 +120,152 @@ fn bandwidth_replaces_beta() {
         assert!((p[0] + 50.0).abs() < 0.01 && p[1].abs() < 0.01, "poles {:?}", position.poles);
     }
 }
+
+/// The dotted paths of every table of the default scenario that holds two or more plain keys.
+fn tables_with_keys() -> Vec<(String, Vec<(String, toml::Value)>)> {
+    fn walk(prefix: &str, table: &toml::Table, out: &mut Vec<(String, Vec<(String, toml::Value)>)>) {
+        let plain: Vec<(String, toml::Value)> =
+            table.iter().filter(|(_, v)| !v.is_table()).map(|(k, v)| (k.clone(), v.clone())).collect();
+        if !prefix.is_empty() && plain.len() >= 2 {
+            out.push((prefix.to_string(), plain));
+        }
+        for (k, v) in table {
+            if let toml::Value::Table(t) = v {
+                let path = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                walk(&path, t, out);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk("", quadsim::scenario::defaults(), &mut out);
+    out
+}
+
+#[test]
+fn every_table_merges_key_by_key_over_the_defaults() {
+    // Giving one key of a table (at its default value) must leave the whole scenario the paper's: before
+    // the fix, the other keys of [disturbance.force], [controller.attitude], ... fell to their structs'
+    // zero defaults.
+    let tables = tables_with_keys();
+    assert!(
+        tables.iter().any(|(t, _)| t == "disturbance.force"),
+        "{:?}",
+        tables.iter().map(|t| &t.0).collect::<Vec<_>>()
+    );
+    for (table, keys) in tables {
+        for (key, value) in keys {
+            let mut one = toml::Table::new();
+            one.insert(key.clone(), value);
+            let text = format!("[{table}]\n{}", toml::to_string(&one).unwrap());
+            let s = load_str(&text).unwrap_or_else(|e| panic!("{text}: {e}"));
+            assert_eq!(s, Scenario::paper(), "a file giving only {table}.{key} lost the other defaults:\n{text}");
+        }
+    }
+}
+
+#[test]
+fn a_gust_alone_keeps_the_papers_sinusoids_and_files_agree_with_set() {
+    let s = load_str("[[disturbance.force.gusts]]\nstart = 10.0\nvalue = [2.0, 0.0, 0.0]\n").unwrap();
+    let paper = Scenario::paper();
+    assert_eq!(s.disturbance.force.amplitude, paper.disturbance.force.amplitude);
+    assert_eq!(s.disturbance.force.frequency, paper.disturbance.force.frequency);
+    assert_eq!(s.disturbance.force.phase, paper.disturbance.force.phase);
+    assert_eq!(s.disturbance.force.gusts.len(), 1);
+    assert_eq!(s.disturbance.force.gusts[0].duration, f64::INFINITY, "the gust's own defaults");
+    let m = crate::common::run(&s.with_overrides(&["sim.duration=12".into()]).unwrap());
+    let y = m.force_disturbance_estimation_rmse_n.unwrap()[1];
+    assert!(y > 0.01, "the paper's y sinusoid is still estimated (RMSE {y} N), not zero");
+
+    let file = load_str("[disturbance.force]\nconstant = [0.1, 0.0, 0.0]\n").unwrap();
+    let set = Scenario::paper().with_overrides(&["disturbance.force.constant=[0.1, 0, 0]".into()]).unwrap();
+    assert_eq!(file, set, "a file and --set give the same scenario");
+    assert_eq!(file.disturbance.force.amplitude, paper.disturbance.force.amplitude);
+}
+
+#[test]
+fn a_number_sets_every_component_in_files_as_in_set() {
+    let s = load_str(
+        "[controller.position]\nk_s = 1.0\n[model]\ninertia = 0.05\n\
+         [[disturbance.force.gusts]]\nstart = 1.0\nvalue = 2\n",
+    )
+    .unwrap();
+    assert_eq!(s.controller.position.k_s.to_array(), [1.0; 3]);
+    assert_eq!(s.model.inertia.map(|i| i.to_array()), Some([0.05; 3]), "model keys take the vehicle's shape");
+    assert_eq!(s.disturbance.force.gusts[0].value.to_array(), [2.0; 3], "so do the entries of lists of tables");
+    let set =
+        Scenario::paper().with_overrides(&["controller.position.k_s=1.0".into(), "model.inertia=0.05".into()]).unwrap();
+    assert_eq!(set.controller.position.k_s, s.controller.position.k_s);
+    assert_eq!(set.model.inertia, s.model.inertia);
+    // The controller's model takes a component of the vehicle's own value.
+    let one = Scenario::paper().with_overrides(&["vehicle.inertia=0.1".into(), "model.inertia[2]=0.2".into()]).unwrap();
+    assert_eq!(one.model.inertia.map(|i| i.to_array()), Some([0.1, 0.1, 0.2]));
+}
+
+#[test]
+fn set_errors_name_the_set_and_file_errors_the_file() {
+    let m = Scenario::from_toml_str("", "paper.toml", &["vehicle.mass=-1".into()]).unwrap_err().to_string();
+    assert_eq!(m, "--set vehicle.mass=-1: vehicle.mass = -1 kg is out of range: allowed (0, 1000] kg");
+    let m = Scenario::from_toml_str("[vehicle]\nmass = -1.0\n", "paper.toml", &["vehicle.inertia[1]=0".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(m.starts_with("paper.toml: vehicle.mass = -1 kg"), "{m}");
+    assert!(m.contains("--set vehicle.inertia[1]=0: vehicle.inertia[1] = 0 kg·m²"), "{m}");
+    let m = Scenario::from_toml_str("", "paper.toml", &["controller.kind=bang".into()]).unwrap_err().to_string();
+    assert!(m.starts_with("--set controller.kind=bang"), "{m}");
+}
+
+#[test]
+fn typos_suggest_the_nearest_key() {
+    let m = Scenario::paper().with_overrides(&["vehicle.mas=1.3".into()]).unwrap_err().to_string();
+    assert!(m.contains("did you mean `vehicle.mass`?"), "{m}");
+    assert!(m.starts_with("--set vehicle.mas=1.3"), "{m}");
+    let m = message(load_str("[controller.position]\nks = [1, 1, 1]\n"));
+    assert!(m.contains("did you mean `controller.position.k_s`?"), "{m}");
+    assert_eq!(quadsim::scenario::suggest("trajectory.raduis"), Some("trajectory.radius"));
+    assert_eq!(quadsim::scenario::suggest("something.else.entirely"), None);
+}
+
+#[test]
+fn toml_syntax_errors_keep_the_line_and_caret() {
+    let m = message(load_str("[sim]\nduration = = 3\n"));
+    assert!(m.contains('\n') && m.contains('^'), "the caret under the line is kept:\n{m}");
+}
+
+#[test]
+fn a_run_no_longer_than_its_transient_warns_and_says_n_a() {
+    let s = Scenario::paper().with_overrides(&["sim.duration=3".into()]).unwrap();
+    let warnings = s.warnings();
+    assert!(warnings.iter().any(|w| w.contains("window is empty")), "{warnings:?}");
+    assert!(Scenario::paper().warnings().is_empty());
+    let m = crate::common::run(&s);
+    assert!(m.position_rmse_after_transient_m[0].is_nan());
+    assert_eq!(quadsim::metrics::format_value(Some(f64::NAN)), "n/a");
+    let json = serde_json::to_value(&m).unwrap();
+    assert!(json["position_rmse_after_transient_m"][0].is_null(), "{}", json["position_rmse_after_transient_m"]);
+}
+
+#[test]
+fn the_total_force_disturbance_is_the_injected_one_without_mismatch_and_what_the_observer_tracks_with_it() {
+    // Without mismatch, m̂ p̈ − u1 R e3 + m̂ ĝ e3 is d_f itself, step by step.
+    struct MaxGap(f64);
+    impl quadsim::sim::StepSink for MaxGap {
+        fn record(&mut self, r: &quadsim::StepRecord) {
+            self.0 = self.0.max((r.force_disturbance_total - r.force_disturbance).abs().max_element());
+        }
+    }
+    let paper = Scenario::paper().with_overrides(&["sim.duration=20".into()]).unwrap();
+    let mut gap = MaxGap(0.0);
+    let exact = quadsim::Simulation::new(&paper).run(&mut gap);
+    assert!(gap.0 < 1e-9, "total − injected = {:e} N without mismatch", gap.0);
+    // With a 20 % heavier plant the observer estimates the total: against it the compensated estimate is as
+    // good as without mismatch, against the injected disturbance alone it is off by the unmodelled weight.
+    let heavy = paper.with_overrides(&["vehicle.mass=1.44".into(), "model.mass=1.2".into()]).unwrap();
+    let m = crate::common::run(&heavy);
+    let injected = m.compensated_force_disturbance_estimation_rmse_after_transient_n.unwrap();
+    let total = m.compensated_force_disturbance_estimation_total_rmse_after_transient_n.unwrap();
+    let reference = exact.compensated_force_disturbance_estimation_rmse_after_transient_n.unwrap();
+    assert!(injected[2] > 1.0, "z against the injected truth: {injected:?} N (the 0.2·m̂·g it cannot know)");
+    for axis in 0..3 {
+        assert!(total[axis] < 3.0 * reference[axis] + 1e-3, "axis {axis}: {total:?} vs {reference:?} without mismatch");
+    }
+}

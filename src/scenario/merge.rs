@@ -1,0 +1,159 @@
+//! How a scenario file and `--set` meet the defaults. One rule for both:
+//! - every table merges key by key over the paper's defaults, so a file that gives one key of a table
+//!   keeps the other keys' defaults (`[disturbance.force]` with only `constant` keeps the paper's
+//!   sinusoids); a list of tables (`[[disturbance.force.gusts]]`) replaces the default list, and each of
+//!   its entries has its own defaults;
+//! - a number given for a key whose value is a list of numbers sets every component (`k_s = 1.0`).
+//!
+//! What a key's value looks like is read from a template: the default scenario with one entry in every
+//! list of tables, every optional key present, and the controller's model spelled out as the vehicle.
+
+use std::sync::OnceLock;
+
+use toml::{Table, Value};
+
+use super::Scenario;
+use crate::disturbance::{Gust, Sinusoid};
+
+/// The default scenario as a table, every non-optional key explicit.
+pub fn defaults() -> &'static Table {
+    static DEFAULTS: OnceLock<Table> = OnceLock::new();
+    DEFAULTS.get_or_init(|| Scenario::default().to_table())
+}
+
+/// The shape of every key: [`defaults`] with the optional keys and one entry in each list of tables.
+fn template() -> &'static Table {
+    static TEMPLATE: OnceLock<Table> = OnceLock::new();
+    TEMPLATE.get_or_init(|| {
+        let mut s = Scenario::default();
+        let vehicle = s.vehicle.params();
+        s.model = super::ModelSection {
+            mass: Some(vehicle.mass),
+            inertia: Some(vehicle.inertia),
+            arm_length: Some(vehicle.arm_length),
+            lift_coefficient: Some(vehicle.lift_coefficient),
+            drag_coefficient: Some(vehicle.drag_coefficient),
+            gravity: Some(vehicle.gravity),
+        };
+        s.sim.control_dt = Some(s.sim.dt);
+        for d in [&mut s.disturbance.force, &mut s.disturbance.torque] {
+            d.sinusoids.push(Sinusoid::default());
+            d.gusts.push(Gust { duration: 1.0, ..Gust::default() });
+        }
+        s.controller.position.omega0 = Some(1.0);
+        s.controller.attitude.omega0 = Some(1.0);
+        s.to_table()
+    })
+}
+
+/// The template's value at `segments` (list entries are looked up in the list's first entry).
+pub fn template_value(segments: &[&str]) -> Option<&'static Value> {
+    let mut node = template().get(*segments.first()?)?;
+    for segment in &segments[1..] {
+        node = match node {
+            Value::Table(t) => t.get(*segment)?,
+            Value::Array(items) => items.first()?.as_table()?.get(*segment)?,
+            _ => return None,
+        };
+    }
+    Some(node)
+}
+
+/// The default scenario with `file` merged over it.
+pub fn over_defaults(file: Table) -> Table {
+    let mut table = defaults().clone();
+    merge(&mut table, file, Some(template()));
+    table
+}
+
+/// Merges `over` into `base` key by key; `shape` is the template of this level.
+fn merge(base: &mut Table, over: Table, shape: Option<&Table>) {
+    for (key, value) in over {
+        let key_shape = shape.and_then(|s| s.get(&key));
+        match (base.get_mut(&key), value) {
+            (Some(Value::Table(b)), Value::Table(o)) => merge(b, o, key_shape.and_then(Value::as_table)),
+            (_, value) => {
+                base.insert(key, shaped(value, key_shape));
+            }
+        }
+    }
+}
+
+/// `value` as the key whose template is `shape` takes it: a number for a list of numbers becomes that
+/// many copies; tables and lists of tables are shaped entry by entry.
+pub fn shaped(value: Value, shape: Option<&Value>) -> Value {
+    match (value, shape) {
+        (v @ (Value::Float(_) | Value::Integer(_)), Some(Value::Array(items)))
+            if !items.is_empty() && items.iter().all(is_number) =>
+        {
+            Value::Array(vec![v; items.len()])
+        }
+        (Value::Table(t), Some(Value::Table(s))) => Value::Table(
+            t.into_iter()
+                .map(|(k, v)| {
+                    let child = s.get(&k);
+                    (k, shaped(v, child))
+                })
+                .collect(),
+        ),
+        (Value::Array(items), Some(Value::Array(s))) if items.iter().all(Value::is_table) => {
+            let entry = s.first();
+            Value::Array(items.into_iter().map(|v| shaped(v, entry)).collect())
+        }
+        (v, _) => v,
+    }
+}
+
+fn is_number(v: &Value) -> bool {
+    matches!(v, Value::Float(_) | Value::Integer(_))
+}
+
+/// Every dotted key a scenario has (lists of tables as `KEY[i].FIELD`).
+pub fn keys() -> &'static [String] {
+    static KEYS: OnceLock<Vec<String>> = OnceLock::new();
+    KEYS.get_or_init(|| {
+        fn walk(prefix: &str, table: &Table, out: &mut Vec<String>) {
+            for (k, v) in table {
+                let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                match v {
+                    Value::Table(t) => walk(&key, t, out),
+                    Value::Array(items) if items.first().is_some_and(Value::is_table) => {
+                        walk(&format!("{key}[i]"), items[0].as_table().expect("a table"), out);
+                    }
+                    _ => out.push(key),
+                }
+            }
+        }
+        let mut out = Vec::new();
+        walk("", template(), &mut out);
+        out
+    })
+}
+
+/// The scenario key nearest to `key` by edit distance, when one is near enough to be a typo of it.
+pub fn suggest(key: &str) -> Option<&'static str> {
+    // Among equally near keys, one that holds every letter of the typo in order (`ks` → `k_s`, not `k`).
+    let subsequence = |k: &str| {
+        let mut letters = k.chars();
+        key.chars().all(|c| letters.any(|l| l == c))
+    };
+    let (best, distance, _) =
+        keys().iter().map(|k| (k, edit_distance(key, k), !subsequence(k))).min_by_key(|(_, d, s)| (*d, *s))?;
+    (distance > 0 && distance <= (key.chars().count() / 4).max(2)).then_some(best.as_str())
+}
+
+/// Levenshtein distance between `a` and `b`, in characters.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut diagonal = row[0];
+        row[0] = i + 1;
+        for (j, cb) in b.iter().enumerate() {
+            let next = (row[j + 1] + 1).min(row[j] + 1).min(diagonal + usize::from(ca != *cb));
+            diagonal = row[j + 1];
+            row[j + 1] = next;
+        }
+    }
+    row[b.len()]
+}
