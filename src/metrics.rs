@@ -8,6 +8,7 @@ use serde::Serialize;
 
 use crate::control::ControllerKind;
 use crate::disturbance::DisturbanceParams;
+pub use crate::format::format_value;
 use crate::observer::ObserverReport;
 use crate::scenario::Scenario;
 use crate::sim::{Divergence, StepRecord};
@@ -368,8 +369,22 @@ pub struct Metrics {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Row {
     pub label: &'static str,
+    /// The unit of every value; for a per-input row, `unit_of` gives u1's and u2..u4's apart.
     pub unit: &'static str,
+    /// What each value is of: x, y, z; φ, θ, ψ; u1..u4; min, max; or one unnamed value.
+    pub axes: &'static [&'static str],
     pub values: Vec<Option<f64>>,
+}
+
+impl Row {
+    /// The unit of value `i`: per-input rates are N/s for the thrust u1 and N·m/s for the torques.
+    pub fn unit_of(&self, i: usize) -> &'static str {
+        match (self.unit, i) {
+            ("N/s | N·m/s", 0) => "N/s",
+            ("N/s | N·m/s", _) => "N·m/s",
+            (unit, _) => unit,
+        }
+    }
 }
 
 fn some<const N: usize>(v: [f64; N]) -> Vec<Option<f64>> {
@@ -383,7 +398,16 @@ fn maybe<const N: usize>(v: Option<[f64; N]>) -> Vec<Option<f64>> {
 impl Metrics {
     /// The main metrics as table rows, per axis (x, y, z / φ, θ, ψ) or per input (u1..u4).
     pub fn rows(&self) -> Vec<Row> {
-        let row = |label, unit, values| Row { label, unit, values };
+        let row = |label: &'static str, unit, values: Vec<Option<f64>>| {
+            let axes: &'static [&'static str] = match values.len() {
+                4 => &["u1", "u2", "u3", "u4"],
+                3 if label.starts_with("att") => &["φ", "θ", "ψ"],
+                3 => &["x", "y", "z"],
+                2 => &["min", "max"],
+                _ => &[""],
+            };
+            Row { label, unit, axes, values }
+        };
         let settle = |v: Option<[Option<f64>; 3]>| v.map_or(vec![None; 3], |a| a.to_vec());
         vec![
             row("position RMSE", "m", some(self.position_rmse_m)),
@@ -422,13 +446,13 @@ impl Metrics {
                 maybe(self.attitude_disturbance_estimation_kinematic_rmse_rad_s2),
             ),
             row("peak gyroscopic torque", "N·m", some(self.peak_gyroscopic_torque_nm)),
-            row("control total variation", "/s", some(self.control_total_variation_per_s)),
+            row("control total variation", "N/s | N·m/s", some(self.control_total_variation_per_s)),
             row(
                 "control total variation after transient",
-                "/s",
+                "N/s | N·m/s",
                 some(self.control_total_variation_after_transient_per_s),
             ),
-            row("thrust min / max", "N", vec![Some(self.thrust_min_n), Some(self.thrust_max_n)]),
+            row("thrust", "N", vec![Some(self.thrust_min_n), Some(self.thrust_max_n)]),
             row("unrealisable rotor commands", "fraction", vec![Some(self.rotor_command_unrealisable_fraction)]),
             row("tilt-limited steps", "fraction", vec![Some(self.tilt_limited_fraction)]),
         ]
@@ -472,21 +496,5 @@ impl Metrics {
             out.push_str(&format!("| {} | {} | {} |\n", r.label, r.unit, values.join(" · ")));
         }
         out
-    }
-}
-
-/// A metric value for tables: four significant digits, "—" when not applicable, "n/a" when undefined
-/// (NaN: an empty window, such as "after transient" in a run no longer than the transient; null in JSON).
-pub fn format_value(v: Option<f64>) -> String {
-    match v {
-        None => "—".into(),
-        Some(x) if x.is_nan() => "n/a".into(),
-        Some(x) if !x.is_finite() => format!("{x}"),
-        Some(0.0) => "0".into(),
-        Some(x) if x.abs() >= 1e5 || x.abs() < 1e-3 => format!("{x:.3e}"),
-        Some(x) => {
-            let digits = (3 - x.abs().log10().floor() as i32).clamp(0, 6) as usize;
-            format!("{x:.digits$}")
-        }
     }
 }

@@ -11,6 +11,7 @@
 //! place a triple pole at −ω0 even though they follow the bandwidth rule; [`EsoGains::from_bandwidth`]
 //! scales β3 by 1/g so that they do.
 
+use crate::format::format_value;
 use glam::{DMat3, DVec3};
 use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
@@ -171,7 +172,7 @@ impl ObserverReport {
             .routh_hurwitz
             .iter()
             .filter(|c| !c.holds)
-            .map(|c| format!("{} ({:.4e} ≤ {:.4e})", c.condition, c.lhs, c.rhs))
+            .map(|c| format!("{} ({} ≤ {})", c.condition, format_value(Some(c.lhs)), format_value(Some(c.rhs))))
             .collect();
         Some(if failed.is_empty() {
             format!(

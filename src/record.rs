@@ -193,6 +193,17 @@ impl Recorder {
         self
     }
 
+    /// Stores `values` (key, value) as the recording properties `__properties/<name>`: what one run of an
+    /// analysis varied.
+    pub fn log_properties(&self, name: &str, values: &[(String, String)]) -> Result<()> {
+        let mut any = rerun::AnyValues::default();
+        for (key, value) in values {
+            let field = rerun::ComponentIdentifier::try_new(key).map_err(RecordError::rerun)?;
+            any = any.with_component::<rerun::components::Text>(field, [value.as_str()]);
+        }
+        self.rec.send_property(name, &any).map_err(RecordError::rerun)
+    }
+
     /// Writes one run.
     pub fn log_run(&self, run: &RunLog) -> Result<()> {
         let prefix = if self.prefixed { format!("{}/", run.label) } else { String::new() };

@@ -174,32 +174,65 @@ fn csv_cell(v: &serde_json::Value) -> String {
 }
 
 /// Writes one recording holding the chosen runs, each under its own label, re-simulated with a full trace.
+/// Each run's entity name carries its varied values (`smc-ieso-best1-run0003-k_s-1.25`), and its recording
+/// properties (`__properties/<name>`) hold every varied key with its value.
 pub fn record(output: Output, base: &Scenario, runs: &[(String, Job)]) -> Result<PathBuf> {
-    let labels: Vec<&str> = runs.iter().map(|(l, _)| l.as_str()).collect();
+    let names: Vec<String> = runs.iter().map(|(label, job)| run_name(label, &job.keys)).collect();
+    let labels: Vec<&str> = names.iter().map(String::as_str).collect();
     let recorder = Recorder::create(output, base, &labels)?;
-    for (label, job) in runs {
+    for (name, (_, job)) in names.iter().zip(runs) {
         let scenario = job.scenario(base)?;
         let mut sim = Simulation::new(&scenario);
         let mut trace = Trace::new(1, sim.total_steps());
         let metrics = sim.run(&mut trace);
-        recorder.log_run(&RunLog { label, trace: &trace, metrics: &metrics })?;
+        let mut varied: Vec<(String, String)> = job.keys.iter().map(|(k, v)| (k.clone(), v.text())).collect();
+        varied.push(("controller.kind".into(), job.controller.name().into()));
+        recorder.log_properties(name, &varied)?;
+        recorder.log_run(&RunLog { label: name, trace: &trace, metrics: &metrics })?;
     }
     Ok(recorder.finish()?.into())
 }
 
-/// Picks the best and worst `n` rows by `key` (lower is better; NaN counts as worst), as labelled jobs.
+/// A run's entity name: its label, then each varied key's last segment and value, in the characters an
+/// entity path keeps as they are (letters, digits, `-`, `_`, `.`). The per-run seed is left out.
+fn run_name(label: &str, keys: &[(String, Value)]) -> String {
+    let mut name = label.to_string();
+    for (key, value) in keys.iter().filter(|(k, _)| k != "sim.seed") {
+        let last = key.rsplit('.').next().unwrap_or(key);
+        let value = match value {
+            Value::Vector(v) if v.windows(2).all(|w| w[0] == w[1]) => spec::short(v[0]),
+            Value::Vector(v) => v.iter().map(|x| spec::short(*x)).collect::<Vec<_>>().join("_"),
+            other => spec::short(other.scalar()),
+        };
+        name += &format!("-{last}-{value}");
+    }
+    name.chars().map(|c| if c.is_alphanumeric() || matches!(c, '_' | '-' | '.') { c } else { '_' }).collect()
+}
+
+/// Picks, for each controller, its best and worst `n` rows by `key` (lower is better; NaN counts as
+/// worst), as jobs labelled `<controller>-best1-run0007`.
 pub fn best_and_worst(rows: &[Row], n: usize, key: impl Fn(&Row) -> f64) -> Vec<(String, Job)> {
-    let mut order: Vec<usize> = (0..rows.len()).collect();
     let score = |i: usize| {
         let v = key(&rows[i]);
         if v.is_nan() { f64::INFINITY } else { v }
     };
-    order.sort_by(|&a, &b| score(a).total_cmp(&score(b)));
-    let mut chosen: Vec<(String, usize)> =
-        order.iter().take(n).enumerate().map(|(k, &i)| (format!("best{}-run{i:04}", k + 1), i)).collect();
-    for (k, &i) in order.iter().rev().take(n).enumerate() {
-        if !chosen.iter().any(|(_, j)| *j == i) {
-            chosen.push((format!("worst{}-run{i:04}", k + 1), i));
+    let mut controllers: Vec<ControllerKind> = Vec::new();
+    for r in rows {
+        if !controllers.contains(&r.controller) {
+            controllers.push(r.controller);
+        }
+    }
+    let mut chosen: Vec<(String, usize)> = Vec::new();
+    for c in controllers {
+        let mut order: Vec<usize> = (0..rows.len()).filter(|&i| rows[i].controller == c).collect();
+        order.sort_by(|&a, &b| score(a).total_cmp(&score(b)));
+        for (k, &i) in order.iter().take(n).enumerate() {
+            chosen.push((format!("{}-best{}-run{i:04}", c.name(), k + 1), i));
+        }
+        for (k, &i) in order.iter().rev().take(n).enumerate() {
+            if !chosen.iter().any(|(_, j)| *j == i) {
+                chosen.push((format!("{}-worst{}-run{i:04}", c.name(), k + 1), i));
+            }
         }
     }
     chosen

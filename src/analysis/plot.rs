@@ -27,17 +27,53 @@ pub struct Axes {
     pub y: Range<f64>,
 }
 
-/// Draws a chart's series labels in the figures' common style.
+/// Draws a chart's series labels in the figures' common style, in the corner given (by default the upper
+/// right).
 macro_rules! legend {
     ($chart:expr) => {
+        legend!($chart, SeriesLabelPosition::UpperRight)
+    };
+    ($chart:expr, $position:expr) => {
         $chart
             .configure_series_labels()
+            .position($position)
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK.mix(0.4))
             .label_font((FONT, 12))
             .draw()
             .map_err(plot_error)?
     };
+}
+
+/// The corner of the plot whose third of each axis holds the fewest of `points`: where a legend hides
+/// the least data. Ranges are in the axes' own scale (`log` for a logarithmic axis).
+fn emptiest_corner(points: &[(f64, f64)], x: &Range<f64>, y: &Range<f64>, log: (bool, bool)) -> SeriesLabelPosition {
+    let unit = |v: f64, r: &Range<f64>, log: bool| {
+        if log {
+            (v.log10() - r.start.log10()) / (r.end.log10() - r.start.log10())
+        } else {
+            (v - r.start) / (r.end - r.start)
+        }
+    };
+    let corners = [
+        (SeriesLabelPosition::UpperRight, true, true),
+        (SeriesLabelPosition::UpperLeft, false, true),
+        (SeriesLabelPosition::LowerRight, true, false),
+        (SeriesLabelPosition::LowerLeft, false, false),
+    ];
+    let count = |right: bool, upper: bool| {
+        points
+            .iter()
+            .filter(|p| {
+                let (u, v) = (unit(p.0, x, log.0), unit(p.1, y, log.1));
+                (if right { u > 0.6 } else { u < 0.4 }) && (if upper { v > 0.6 } else { v < 0.4 })
+            })
+            .count()
+    };
+    corners
+        .into_iter()
+        .min_by_key(|&(_, right, upper)| count(right, upper))
+        .map_or(SeriesLabelPosition::UpperRight, |c| c.0)
 }
 
 /// Output formats.
@@ -178,11 +214,23 @@ pub fn lines<DB: DrawingBackend>(
                     .filter(|p| p.0.is_finite() && p.1.is_finite() && (!log_y || p.1 > 0.0))
                     .collect();
                 if c.markers {
+                    // Overlapping markers of different curves stay apart: filled circles, open circles,
+                    // crosses, triangles, in turn.
+                    let shape =
+                        curves.iter().take_while(|other| !std::ptr::eq(*other, c)).filter(|o| o.markers).count() % 4;
+                    let marker = move |p: (f64, f64)| -> DynElement<'static, DB, (f64, f64)> {
+                        match shape {
+                            0 => Circle::new(p, 3, color.filled()).into_dyn(),
+                            1 => Circle::new(p, 5, color.stroke_width(2)).into_dyn(),
+                            2 => Cross::new(p, 5, color.stroke_width(2)).into_dyn(),
+                            _ => TriangleMarker::new(p, 5, color.stroke_width(2)).into_dyn(),
+                        }
+                    };
                     chart
-                        .draw_series(pts.iter().map(|p| Circle::new(*p, 3, color.filled())))
+                        .draw_series(pts.iter().map(|p| marker(*p)))
                         .map_err(plot_error)?
                         .label(c.label.as_str())
-                        .legend(move |(x, y)| Circle::new((x + 10, y), 3, color.filled()));
+                        .legend(move |(x, y)| marker_legend(shape, (x + 10, y), color));
                 } else if c.dashed {
                     chart
                         .draw_series(DashedLineSeries::new(pts, 6, 4, color.stroke_width(2)))
@@ -198,7 +246,8 @@ pub fn lines<DB: DrawingBackend>(
                 }
             }
             if curves.iter().any(|c| !c.label.is_empty()) {
-                legend!(chart);
+                let all: Vec<(f64, f64)> = curves.iter().flat_map(|c| c.points.iter().copied()).collect();
+                legend!(chart, emptiest_corner(&all, &x, &y, (log_x, log_y)));
             }
         }};
     }
@@ -211,6 +260,28 @@ pub fn lines<DB: DrawingBackend>(
         }
     }
     Ok(Axes { x, y })
+}
+
+/// The legend entry of marker `shape` (see `lines`).
+fn marker_legend<DB: DrawingBackend>(
+    shape: usize,
+    at: (i32, i32),
+    color: RGBColor,
+) -> DynElement<'static, DB, (i32, i32)> {
+    match shape {
+        0 => Circle::new(at, 3, color.filled()).into_dyn(),
+        1 => Circle::new(at, 5, color.stroke_width(2)).into_dyn(),
+        2 => Cross::new(at, 5, color.stroke_width(2)).into_dyn(),
+        _ => TriangleMarker::new(at, 5, color.stroke_width(2)).into_dyn(),
+    }
+}
+
+/// True when the positive finite values of `curves` span more than two decades: a log axis shows them.
+pub fn spans_decades(curves: &[Curve]) -> bool {
+    let values = curves.iter().flat_map(|c| c.points.iter().map(|p| p.1)).filter(|v| v.is_finite());
+    let (lo, hi, all_positive) =
+        values.fold((f64::INFINITY, f64::NEG_INFINITY, true), |(a, b, pos), v| (a.min(v), b.max(v), pos && v > 0.0));
+    all_positive && lo.is_finite() && hi / lo > 100.0
 }
 
 /// A heat map of `values[i][j]` over the grid `xs[i]` × `ys[j]`, NaN drawn grey (diverged or undefined).
@@ -244,18 +315,31 @@ pub fn heat_map<DB: DrawingBackend>(
     let (lo, hi) = if lo.is_finite() { (scale(lo), scale(hi)) } else { (0.0, 1.0) };
     let (lo, hi) = if hi > lo { (lo, hi) } else { (lo, lo + 1.0) };
     let title = if log { format!("{title}; colour: log10") } else { title.to_string() };
+    // One segment per grid value, ticked with the value itself: every cell is as wide as the next, on
+    // linear and log grids alike.
+    let (nx, ny) = (xs.len(), ys.len());
     let mut chart = ChartBuilder::on(&plot)
         .caption(&title, (FONT, 18))
         .margin(12)
         .x_label_area_size(42)
         .y_label_area_size(70)
-        .build_cartesian_2d(x.clone(), y.clone())
+        .build_cartesian_2d((0..nx.max(1) - 1).into_segmented(), (0..ny.max(1) - 1).into_segmented())
         .map_err(plot_error)?;
+    let tick = |values: &[f64], v: &SegmentValue<usize>| match v {
+        SegmentValue::CenterOf(i) if *i < values.len() => {
+            format!("{}", format!("{:.2e}", values[*i]).parse::<f64>().unwrap_or(values[*i]))
+        }
+        _ => String::new(),
+    };
     chart
         .configure_mesh()
         .disable_mesh()
         .x_desc(x_label)
         .y_desc(y_label)
+        .x_labels(nx)
+        .y_labels(ny)
+        .x_label_formatter(&|v| tick(xs, v))
+        .y_label_formatter(&|v| tick(ys, v))
         .label_style((FONT, 13))
         .draw()
         .map_err(plot_error)?;
@@ -266,9 +350,11 @@ pub fn heat_map<DB: DrawingBackend>(
             } else {
                 RGBColor(170, 170, 170)
             };
-            chart
-                .draw_series(std::iter::once(Rectangle::new([(ex[i], ey[j]), (ex[i + 1], ey[j + 1])], color.filled())))
-                .map_err(plot_error)?;
+            let corners = [
+                (SegmentValue::Exact(i), SegmentValue::Exact(j)),
+                (SegmentValue::Exact(i + 1), SegmentValue::Exact(j + 1)),
+            ];
+            chart.draw_series(std::iter::once(Rectangle::new(corners, color.filled()))).map_err(plot_error)?;
         }
     }
     // Colour bar.
@@ -321,16 +407,18 @@ pub fn histograms<DB: DrawingBackend>(
         .build_cartesian_2d(x.clone(), y.clone())
         .map_err(plot_error)?;
     chart.configure_mesh().x_desc(x_label).y_desc("runs").label_style((FONT, 13)).draw().map_err(plot_error)?;
+    // Side by side within each bin, so that no colour mixes with another.
+    let slot = width / samples.len().max(1) as f64;
     for (k, ((label, _), c)) in samples.iter().zip(&counts).enumerate() {
         let color = PALETTE[k % PALETTE.len()];
         chart
             .draw_series(c.iter().enumerate().map(|(i, n)| {
-                let x0 = x.start + i as f64 * width;
-                Rectangle::new([(x0, 0.0), (x0 + width, *n as f64)], color.mix(0.45).filled())
+                let x0 = x.start + i as f64 * width + k as f64 * slot;
+                Rectangle::new([(x0, 0.0), (x0 + slot, *n as f64)], color.filled())
             }))
             .map_err(plot_error)?
             .label(label.as_str())
-            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], color.mix(0.6).filled()));
+            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], color.filled()));
     }
     legend!(chart);
     Ok(Axes { x, y })

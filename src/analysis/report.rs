@@ -130,6 +130,17 @@ pub fn report(scenario: &Scenario, source: &str, args: &ReportArgs) -> Result<Re
     Ok(ReportOutput { markdown: md_path, figures })
 }
 
+/// `ours` against `theirs` for an error (lower is better), in words: "31 % lower than PID's" or "3.1× PID's".
+fn relative(ours: f64, theirs: f64) -> String {
+    if !(ours.is_finite() && theirs.is_finite() && theirs > 0.0) {
+        "n/a".into()
+    } else if ours <= theirs {
+        format!("{:.0} % lower than PID's", 100.0 * (1.0 - ours / theirs))
+    } else {
+        format!("{:.1}× PID's (higher)", ours / theirs)
+    }
+}
+
 fn norm(v: [f64; 3]) -> f64 {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
@@ -181,7 +192,7 @@ fn markdown(
     let _ = writeln!(md, "\n## Controllers on this scenario\n");
     let _ = writeln!(
         md,
-        "| controller | position RMSE (m) | after transient (m) | attitude RMSE after transient (deg) | chattering u2..u4 (/s) | status |\n|---|---|---|---|---|---|"
+        "| controller | position RMSE (m) | after transient (m) | attitude RMSE after transient (deg) | chattering u2..u4 (N·m/s) | status |\n|---|---|---|---|---|---|"
     );
     for r in runs {
         let m = &r.metrics;
@@ -200,42 +211,65 @@ fn markdown(
     }
 
     let _ = writeln!(md, "\n## The paper's claims (Section 4.3)\n");
-    let verdict = |ok: bool| if ok { "**reproduced**" } else { "**not reproduced**" };
-    let gain = |ours: f64, theirs: f64| 1.0 - ours / theirs;
-    let pos_whole = gain(norm(ieso.position_rmse_m), norm(pid.position_rmse_m));
-    let pos_after = gain(norm(ieso.position_rmse_after_transient_m), norm(pid.position_rmse_after_transient_m));
-    let att_whole = gain(norm(ieso.attitude_rmse_deg), norm(pid.attitude_rmse_deg));
-    let att_after = gain(norm(ieso.attitude_rmse_after_transient_deg), norm(pid.attitude_rmse_after_transient_deg));
+    let paper_experiment = scenario.is_paper_experiment();
+    if !paper_experiment {
+        let _ = writeln!(
+            md,
+            "_The paper's claims are about its own experiment. This scenario is not it, so each verdict below says \
+             whether the claim holds **here**, not whether the paper is reproduced._\n"
+        );
+    }
+    let verdict = |ok: bool| match (paper_experiment, ok) {
+        (true, true) => "**reproduced**",
+        (true, false) => "**not reproduced**",
+        (false, true) => "**holds on this scenario**",
+        (false, false) => "**does not hold on this scenario**",
+    };
+    let transient = scenario.metrics.transient;
+    // One verdict per window, each with its numbers.
+    let windows = |whole: bool, after: bool| {
+        format!("{} on the whole run, {} after the {transient} s transient", verdict(whole), verdict(after))
+    };
+    let better = |ours: f64, theirs: f64| relative(ours, theirs);
+    let required = |claim: f64, ours: f64, theirs: f64| 1.0 - ours / theirs >= 0.75 * claim;
+    let (pos_whole, pid_pos_whole) = (norm(ieso.position_rmse_m), norm(pid.position_rmse_m));
+    let (pos_after, pid_pos_after) =
+        (norm(ieso.position_rmse_after_transient_m), norm(pid.position_rmse_after_transient_m));
+    let (att_whole, pid_att_whole) = (norm(ieso.attitude_rmse_deg), norm(pid.attitude_rmse_deg));
+    let (att_after, pid_att_after) =
+        (norm(ieso.attitude_rmse_after_transient_deg), norm(pid.attitude_rmse_after_transient_deg));
+    let claim = paper::IMPROVEMENT_VS_PID;
     let _ = writeln!(
         md,
-        "1. *Position accuracy about 40 % better than PID*: {} on the whole run (SMC-IESO's position RMSE is {:+.0} % \
-         better than PID's: {} m against {} m, norm over x, y, z); after the {} s transient it is {:+.0} % ({} m against {} m).",
-        verdict(pos_whole >= 0.75 * paper::IMPROVEMENT_VS_PID[0]),
-        100.0 * pos_whole,
-        f(norm(ieso.position_rmse_m)),
-        f(norm(pid.position_rmse_m)),
-        scenario.metrics.transient,
-        100.0 * pos_after,
-        f(norm(ieso.position_rmse_after_transient_m)),
-        f(norm(pid.position_rmse_after_transient_m)),
+        "1. *Position accuracy about 40 % better than PID* (counted as reached from 30 %): {}. Whole run: SMC-IESO's \
+         position RMSE is {} ({} m against {} m, norm over x, y, z); after the transient it is {} ({} m against {} m).",
+        windows(required(claim[0], pos_whole, pid_pos_whole), required(claim[0], pos_after, pid_pos_after)),
+        better(pos_whole, pid_pos_whole),
+        f(pos_whole),
+        f(pid_pos_whole),
+        better(pos_after, pid_pos_after),
+        f(pos_after),
+        f(pid_pos_after),
     );
     let _ = writeln!(
         md,
-        "2. *Attitude accuracy about 20 % better than PID*: {} on the whole run ({:+.0} %: {}° against {}°); after the \
-         transient {:+.0} %.",
-        verdict(att_whole >= 0.75 * paper::IMPROVEMENT_VS_PID[1]),
-        100.0 * att_whole,
-        f(norm(ieso.attitude_rmse_deg)),
-        f(norm(pid.attitude_rmse_deg)),
-        100.0 * att_after,
+        "2. *Attitude accuracy about 20 % better than PID* (counted as reached from 15 %): {}. Whole run: {} ({}° \
+         against {}°); after the transient: {} ({}° against {}°).",
+        windows(required(claim[1], att_whole, pid_att_whole), required(claim[1], att_after, pid_att_after)),
+        better(att_whole, pid_att_whole),
+        f(att_whole),
+        f(pid_att_whole),
+        better(att_after, pid_att_after),
+        f(att_after),
+        f(pid_att_after),
     );
     let tv = |m: &Metrics| m.control_total_variation_after_transient_per_s[1..].iter().sum::<f64>();
     let (ieso_yaw, ieso_tv, needed) = yaw;
     let chatter = match needed {
         Some((k, rmse, smc_tv)) => format!(
-            "with the sign function, SMC-IESO tracks yaw to {}° RMSE at k_s = 1 rad/s² with a u4 total variation of {}/s; \
-             standard SMC needs k_s = {k} for the same tracking ({}°) and its u4 varies {}/s, {:.1}× as much. With the \
-             default boundary layer no controller chatters: u2..u4 vary {}/s (SMC-IESO) against {}/s (SMC).",
+            "with the sign function, SMC-IESO tracks yaw to {}° RMSE at k_s = 1 rad/s² with a u4 total variation of {} N·m/s; \
+             standard SMC needs k_s = {k} for the same tracking ({}°) and its u4 varies {} N·m/s, {:.1}× as much. With the \
+             default boundary layer no controller chatters: u2..u4 vary {} N·m/s (SMC-IESO) against {} N·m/s (SMC).",
             f(ieso_yaw),
             f(ieso_tv),
             f(rmse),
@@ -401,13 +435,32 @@ fn draw_figures(path: &dyn Fn(&str) -> PathBuf, format: Format, main: &Run, runs
         let area = area
             .titled("Fig. 6: position-loop disturbance estimation", ("sans-serif", 22))
             .map_err(plot::plot_error)?;
-        for (i, panel) in area.split_evenly((3, 1)).iter().enumerate() {
+        // Each axis: the signals, and beside them their errors, which the overlaid lines hide.
+        let panels = area.split_evenly((3, 2));
+        for i in 0..3 {
             let curves = [
                 Curve::line("true d_f", series(r, |x| x.force_disturbance[i]), PALETTE[2]),
                 Curve::line("estimated d", series(r, |x| est(x).disturbance[i]), PALETTE[0]),
                 Curve::line("estimated d + k m e_o", series(r, |x| est(x).compensated_disturbance[i]), PALETTE[1]),
             ];
-            plot::lines(panel, &format!("{} (N)", AXES[i]), "t (s)", "N", &curves, false, false)?;
+            plot::lines(&panels[2 * i], &format!("{} (N)", AXES[i]), "t (s)", "N", &curves, false, false)?;
+            let errors = [
+                Curve::line("d_f − d", series(r, |x| x.force_disturbance[i] - est(x).disturbance[i]), PALETTE[0]),
+                Curve::line(
+                    "d_f − (d + k m e_o)",
+                    series(r, |x| x.force_disturbance[i] - est(x).compensated_disturbance[i]),
+                    PALETTE[1],
+                ),
+            ];
+            plot::lines(
+                &panels[2 * i + 1],
+                &format!("estimation error in {} (N)", AXES[i]),
+                "t (s)",
+                "N",
+                &errors,
+                false,
+                false,
+            )?;
         }
         Ok::<_, anyhow::Error>(())
     })?;

@@ -30,6 +30,15 @@ impl Value {
         }
     }
 
+    /// The value as a person reads it: `1.25`, `[1.2, 1.2, 1.4]`.
+    pub fn text(&self) -> String {
+        match self {
+            Value::Scalar(v) => short(*v),
+            Value::Vector(v) => format!("[{}]", v.iter().map(|x| short(*x)).collect::<Vec<_>>().join(", ")),
+            Value::Integer(i) => i.to_string(),
+        }
+    }
+
     /// A number for tables: the value, or the mean of the components.
     pub fn scalar(&self) -> f64 {
         match self {
@@ -38,6 +47,12 @@ impl Value {
             Value::Integer(i) => *i as f64,
         }
     }
+}
+
+/// `x` to at most 6 significant digits, without trailing zeros (`0.5`, `1.2346e-5`).
+pub fn short(x: f64) -> String {
+    let rounded: f64 = format!("{x:.5e}").parse().unwrap_or(x);
+    format!("{rounded}")
 }
 
 /// The numeric value of `key` in `scenario` (a number or a list of numbers).
@@ -134,9 +149,11 @@ impl GridAxis {
         if log && (start <= 0.0 || end <= 0.0) {
             return Err(fail("a log grid needs START and END above zero".into()));
         }
+        // Rounded to 12 significant digits, so that 0.1..0.5:5 gives 0.5 and not 0.49999999999999994.
+        let tidy = |x: f64| format!("{x:.11e}").parse::<f64>().unwrap_or(x);
         let at = |i: usize| {
             let f = if n == 1 { 0.0 } else { i as f64 / (n - 1) as f64 };
-            if log { (start.ln() + f * (end.ln() - start.ln())).exp() } else { start + f * (end - start) }
+            tidy(if log { (start.ln() + f * (end.ln() - start.ln())).exp() } else { start + f * (end - start) })
         };
         Ok(Self { key: key.into(), values: (0..n).map(at).collect(), log })
     }

@@ -85,15 +85,6 @@ pub fn sweep(base: &Scenario, args: &SweepArgs) -> Result<SweepOutput> {
     Ok(SweepOutput { rows, files })
 }
 
-/// An axis's values and label as a heat map draws them.
-fn axis_values(axis: &GridAxis) -> (Vec<f64>, String) {
-    if axis.log {
-        (axis.values.iter().map(|v| v.log10()).collect(), format!("log10 {}", axis.key))
-    } else {
-        (axis.values.clone(), axis.key.clone())
-    }
-}
-
 fn pictures(out: &Path, args: &SweepArgs, rows: &[Row]) -> Result<Vec<PathBuf>> {
     let mut files = Vec::new();
     let per_controller = |c: ControllerKind| rows.iter().filter(move |r| r.controller == c);
@@ -114,6 +105,7 @@ fn pictures(out: &Path, args: &SweepArgs, rows: &[Row]) -> Result<Vec<PathBuf>> 
                     .collect();
                 let path = out.join(format!("sweep_{}.png", slug(metric.text())));
                 let title = format!("{} against {}", metric.text(), axis.key);
+                let log_y = plot::spans_decades(&curves);
                 figure!(&path, Format::Png, (900, 560), |area| plot::lines(
                     &area,
                     &title,
@@ -121,7 +113,7 @@ fn pictures(out: &Path, args: &SweepArgs, rows: &[Row]) -> Result<Vec<PathBuf>> 
                     metric.text(),
                     &curves,
                     axis.log,
-                    false
+                    log_y
                 ))?;
                 files.push(path);
             }
@@ -147,17 +139,18 @@ fn pictures(out: &Path, args: &SweepArgs, rows: &[Row]) -> Result<Vec<PathBuf>> 
                         .collect();
                     let path = out.join(format!("heatmap_{}_{}.png", slug(metric.text()), c.name()));
                     let title = format!("{} ({}), grey: diverged", metric.text(), c.name());
-                    // Log-spaced axes are drawn in log10, so that every cell has the same width.
-                    let (xs, xl) = axis_values(x);
-                    let (ys, yl) = axis_values(y);
                     figure!(&path, Format::Png, (900, 640), |area| plot::heat_map(
-                        &area, &title, &xl, &yl, &xs, &ys, &values
+                        &area, &title, &x.key, &y.key, &x.values, &y.values, &values
                     ))?;
                     files.push(path);
                 }
             }
         }
-        _ => {}
+        axes => eprintln!(
+            "note: a sweep over {} keys draws no picture (one key gives a line plot, two a heat map); \
+             results.csv and results.json hold every run",
+            axes.len()
+        ),
     }
     Ok(files)
 }

@@ -223,7 +223,8 @@ fn convergence(out: &std::path::Path, costs: &[f64], objective: &str) -> Result<
         Curve::line("best so far", best_so_far, PALETTE[0]),
     ];
     let path = out.join("convergence.png");
-    let log = costs.iter().all(|c| *c > 0.0);
+    // A log axis only when the costs span decades: within one, it would show no tick label at all.
+    let log = plot::spans_decades(&curves);
     crate::figure!(&path, Format::Png, (900, 520), |area| {
         plot::lines(&area, &format!("Nelder–Mead on {objective}"), "evaluation", "objective", &curves, false, log)
     })?;

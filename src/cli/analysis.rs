@@ -210,7 +210,9 @@ pub fn run_report(s: &ScenarioArgs, out: &Path, no_svg: bool, rrd: Option<PathBu
     let start = std::time::Instant::now();
     let result =
         report(&base, &s.scenario.display().to_string(), &ReportArgs { out: out.to_path_buf(), svg: !no_svg, rrd })?;
-    say!("quadsim report: {} figures in {:.1} s", result.figures.len(), start.elapsed().as_secs_f64());
+    let count = |ext: &str| result.figures.iter().filter(|p| p.extension().is_some_and(|e| e == ext)).count();
+    let formats = if no_svg { "PNG" } else { "PNG and SVG" };
+    say!("quadsim report: {} figures ({formats}) in {:.1} s", count("png"), start.elapsed().as_secs_f64());
     say!("wrote {}", result.markdown.display());
     print_files(&result.figures);
     Ok(ExitCode::SUCCESS)

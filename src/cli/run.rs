@@ -76,11 +76,12 @@ fn warn_unstable(sim: &Simulation) {
     }
 }
 
-/// Runs `scenario` flown by `kind`, keeping a full trace when asked.
-pub fn simulate(scenario: &Scenario, kind: ControllerKind, keep_trace: bool) -> (Metrics, Option<Trace>) {
+/// Runs `scenario` flown by `kind`, keeping one step in `keep_trace` of them when asked (the metrics see
+/// every step).
+pub fn simulate(scenario: &Scenario, kind: ControllerKind, keep_trace: Option<usize>) -> (Metrics, Option<Trace>) {
     let mut sim = Simulation::with_controller(scenario, kind);
-    if keep_trace {
-        let mut trace = Trace::new(1, sim.total_steps());
+    if let Some(decimation) = keep_trace {
+        let mut trace = Trace::new(decimation, sim.total_steps());
         let metrics = sim.run(&mut trace);
         (metrics, Some(trace))
     } else {
@@ -126,6 +127,14 @@ pub struct OutputPaths<'a> {
 }
 
 impl OutputPaths<'_> {
+    /// One step in how many the trace must keep: every step for a CSV, else what `--rrd-rate` logs.
+    fn decimation(&self, scenario: &Scenario) -> usize {
+        match (self.rrd_rate, self.csv) {
+            (Some(hz), None) => ((1.0 / (hz * scenario.sim.dt)).round() as usize).max(1),
+            _ => 1,
+        }
+    }
+
     /// Opens every output, so that an unwritable one is reported before anything is simulated.
     pub fn open(&self, scenario: &Scenario, labels: &[&str]) -> Result<Outputs> {
         if let Some(hz) = self.rrd_rate
@@ -150,7 +159,8 @@ pub fn run(args: &ScenarioArgs, controller: Option<&str>, paths: OutputPaths) ->
     let sim = Simulation::new(&scenario);
     warn_unstable(&sim);
     drop(sim);
-    let (metrics, trace) = simulate(&scenario, kind, outputs.rrd.is_some() || outputs.csv.is_some());
+    let keep = (outputs.rrd.is_some() || outputs.csv.is_some()).then(|| paths.decimation(&scenario));
+    let (metrics, trace) = simulate(&scenario, kind, keep);
 
     say!("quadsim run: {} — {}", args.scenario.display(), scenario.description);
     say!("{}", metrics.status_line());
@@ -189,12 +199,12 @@ pub fn compare(args: &ScenarioArgs, controllers: &[String], paths: OutputPaths) 
     let scenario = load(args, None)?;
     let labels: Vec<&str> = kinds.iter().map(|k| k.name()).collect();
     let outputs = paths.open(&scenario, &labels)?;
+    let keep = outputs.rrd.is_some().then(|| paths.decimation(&scenario));
     for &kind in &kinds {
         warn_unstable(&Simulation::with_controller(&scenario, kind));
     }
 
-    let runs: Vec<(Metrics, Option<Trace>)> =
-        kinds.par_iter().map(|&kind| simulate(&scenario, kind, outputs.rrd.is_some())).collect();
+    let runs: Vec<(Metrics, Option<Trace>)> = kinds.par_iter().map(|&kind| simulate(&scenario, kind, keep)).collect();
 
     say!("quadsim compare: {} — {}", args.scenario.display(), scenario.description);
     for (m, _) in &runs {

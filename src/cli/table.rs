@@ -3,18 +3,9 @@
 use super::console::say;
 use crate::metrics::{Metrics, format_value};
 
-fn axis_labels(n: usize, unit: &str) -> Vec<&'static str> {
-    match (n, unit) {
-        (4, _) => vec!["u1", "u2", "u3", "u4"],
-        (3, _) => vec!["x/φ", "y/θ", "z/ψ"],
-        (2, _) => vec!["min", "max"],
-        _ => vec![""],
-    }
-}
-
 /// The metrics of one run, a row per metric and a column per axis.
 pub fn print_run(m: &Metrics) {
-    say!("{:<44} {:>8} {:>11} {:>11} {:>11} {:>11}", "metric", "unit", "x / φ / u1", "y / θ / u2", "z / ψ / u3", "u4");
+    say!("{:<44} {:>12} {:>11} {:>11} {:>11} {:>11}", "metric", "unit", "x / φ / u1", "y / θ / u2", "z / ψ / u3", "u4");
     for row in m.rows() {
         let cells: Vec<String> = row.values.iter().map(|v| format!("{:>11}", format_value(*v))).collect();
         let cells = if row.values.len() == 2 {
@@ -22,7 +13,7 @@ pub fn print_run(m: &Metrics) {
         } else {
             cells.join(" ")
         };
-        say!("{:<44} {:>8} {cells}", row.label, row.unit);
+        say!("{:<44} {:>12} {cells}", row.label, row.unit);
     }
 }
 
@@ -53,9 +44,12 @@ pub fn print_compare(runs: &[&Metrics]) {
     say!("{header}");
     let rows: Vec<Vec<crate::metrics::Row>> = runs.iter().map(|m| m.rows()).collect();
     for (i, row) in rows[0].iter().enumerate() {
-        let labels = axis_labels(row.values.len(), row.unit);
-        for (axis, label) in labels.iter().enumerate() {
-            let name = format!("{} {} ({})", row.label, label, row.unit);
+        for (axis, label) in row.axes.iter().enumerate() {
+            let name = if label.is_empty() {
+                format!("{} ({})", row.label, row.unit)
+            } else {
+                format!("{} {label} ({})", row.label, row.unit_of(axis))
+            };
             let mut line = format!("{name:<52}");
             for r in &rows {
                 line += &format!(" {:>11}", format_value(r[i].values.get(axis).copied().flatten()));

@@ -585,7 +585,7 @@ fn metrics_grid(ui: &mut egui::Ui, id: &str, columns: &[(&str, &Metrics)]) {
             m.compensated_force_disturbance_estimation_rmse_n
                 .map_or(vec![None; 3], |v| v.iter().map(|x| Some(*x)).collect())
         }),
-        ("chattering u2..u4 (/s)", |m| {
+        ("chattering u2..u4 (N·m/s)", |m| {
             m.control_total_variation_after_transient_per_s[1..].iter().map(|x| Some(*x)).collect()
         }),
         ("thrust min / max (N)", |m| vec![Some(m.thrust_min_n), Some(m.thrust_max_n)]),

@@ -186,7 +186,10 @@ impl Default for DisturbanceSection {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MetricsParams {
-    /// Start of the "after transient" window (s).
+    /// Start of the "after transient" window (s). The default, 15 s, is when the paper's vehicle has
+    /// finished reaching: its x sliding surface starts at s_x(0) = c e_x(0) = −5 m/s and is driven to the
+    /// boundary layer at k_s = 0.5 m/s², which takes 10 s; inside the layer the error then decays with time
+    /// constants Φ/k_s = 0.2 s and 1/c = 0.5 s, and five of the slower one end by 12.5 s.
     pub transient: f64,
     /// Settling band of the force-disturbance estimate, as a fraction of the disturbance's peak.
     pub settle_fraction: f64,
@@ -194,7 +197,7 @@ pub struct MetricsParams {
 
 impl Default for MetricsParams {
     fn default() -> Self {
-        Self { transient: 5.0, settle_fraction: 0.2 }
+        Self { transient: 15.0, settle_fraction: 0.2 }
     }
 }
 

@@ -35,8 +35,8 @@ impl Range {
         format!(
             "{}{}, {}{}",
             if self.lo_open { '(' } else { '[' },
-            self.lo,
-            self.hi,
+            crate::format::format_number(self.lo),
+            crate::format::format_number(self.hi),
             if self.hi_open { ')' } else { ']' }
         )
     }

@@ -58,11 +58,12 @@ fn a_sweep_is_the_same_as_single_runs_and_pictures_its_metric() {
     assert_eq!(csv.lines().count(), 9);
     let contents = crate::recording::read(&dir.path().join("sweep.rrd"));
     assert!(contents.has_footer);
-    assert!(
-        contents.scalars.keys().any(|k| k.starts_with("best1-run")),
-        "{:?}",
-        contents.scalars.keys().collect::<Vec<_>>()
-    );
+    // The best and worst run of each controller, named with the values they were flown with.
+    let names: Vec<&String> = contents.scalars.keys().collect();
+    for prefix in ["smc-ieso-best1-run", "smc-ieso-worst1-run", "smc-best1-run", "smc-worst1-run"] {
+        let run = names.iter().find(|k| k.starts_with(prefix)).unwrap_or_else(|| panic!("{prefix}: {names:?}"));
+        assert!(run.contains("-k_s-") && run.contains("-boundary_layer-"), "{run}");
+    }
 }
 
 #[test]
@@ -135,9 +136,10 @@ fn tuning_improves_a_deliberately_bad_start() {
     let rerun = Simulation::new(&tuned).run(&mut ());
     assert_eq!(args.objective.eval(&rerun), out.best_cost, "the tuned file reproduces the tuned cost");
     let contents = crate::recording::read(&dir.path().join("tune.rrd"));
-    assert!(
-        contents.scalars.contains_key("before/position/error") && contents.scalars.contains_key("after/position/error")
-    );
+    let names: Vec<&String> = contents.scalars.keys().collect();
+    assert!(contents.scalars.contains_key("before-k_s-0.02/position/error"), "{names:?}");
+    let after = format!("after-k_s-{}/position/error", quadsim::analysis::spec::short(out.best[0]));
+    assert!(contents.scalars.contains_key(&after), "{after} in {names:?}");
 }
 
 #[test]
