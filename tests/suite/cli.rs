@@ -178,3 +178,59 @@ fn a_diverging_run_exits_1_and_still_writes_its_outputs() {
     assert_eq!(m["observer_stable"], false);
     assert!(crate::recording::read(&rrd).has_footer);
 }
+
+#[test]
+fn show_prints_the_effective_scenario_loadably() {
+    let dir = tempfile::tempdir().unwrap();
+    let gust = dir.path().join("gust.toml");
+    std::fs::write(&gust, "[[disturbance.force.gusts]]\nstart = 2.0\nvalue = 1.0\n").unwrap();
+    let out = quadsim(&["show", gust.to_str().unwrap(), "--set", "vehicle.mass=1.3", "--controller", "pid"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let shown = dir.path().join("shown.toml");
+    std::fs::write(&shown, &out.stdout).unwrap();
+    let back = quadsim::Scenario::load(&shown, &[]).unwrap();
+    let expected = quadsim::Scenario::load(&gust, &["vehicle.mass=1.3".into(), "controller.kind=pid".into()]).unwrap();
+    assert_eq!(back, expected, "show's TOML loads as the scenario that would run");
+    assert_eq!(back.disturbance.force.amplitude, quadsim::Scenario::paper().disturbance.force.amplitude);
+    assert_eq!(back.disturbance.force.gusts[0].value.to_array(), [1.0; 3]);
+}
+
+#[test]
+fn keys_a_controller_ignores_are_refused_and_out_of_range_draws_are_redrawn() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().to_str().unwrap();
+    let out = quadsim(&[
+        "tune",
+        &paper(),
+        "--params",
+        "controller.pid.position.kp",
+        "--objective",
+        "position_rmse_m.norm",
+        "--out",
+        d,
+    ]);
+    let stderr = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("smc-ieso does not use this key (it is a PID gain)"), "{stderr}");
+    // normal(1.2, 1) puts about 11 % of the draws at or below zero mass: each is drawn again, and counted.
+    let out = quadsim(&[
+        "montecarlo",
+        &paper(),
+        "--set",
+        "sim.duration=0.5",
+        "--runs",
+        "40",
+        "--vary",
+        "vehicle.mass=normal(1.2,1)",
+        "--out",
+        d,
+    ]);
+    let stdout = text(&out.stdout);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(stdout.contains("were drawn again"), "{stdout}");
+    let rows: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("results.json")).unwrap()).unwrap();
+    let masses: Vec<f64> = rows.as_array().unwrap().iter().map(|r| r["vehicle.mass"].as_f64().unwrap()).collect();
+    assert_eq!(masses.len(), 40);
+    assert!(masses.iter().all(|m| *m > 0.0 && *m <= 1000.0), "{masses:?}");
+}
