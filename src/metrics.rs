@@ -253,6 +253,16 @@ impl MetricsAccumulator {
                 AxisStats::max,
                 false,
             ),
+            attitude_disturbance_estimation_rmse_after_transient_rad_s2: observed(
+                &self.attitude_disturbance,
+                AxisStats::rmse,
+                true,
+            ),
+            attitude_disturbance_estimation_max_error_after_transient_rad_s2: observed(
+                &self.attitude_disturbance,
+                AxisStats::max,
+                true,
+            ),
             attitude_disturbance_estimation_kinematic_rmse_rad_s2: observed(
                 &self.attitude_disturbance_kinematic,
                 AxisStats::rmse,
@@ -340,6 +350,10 @@ pub struct Metrics {
     /// D − D̂ with the paper's truth, eq. 46 (rad/s²).
     pub attitude_disturbance_estimation_rmse_rad_s2: Option<[f64; 3]>,
     pub attitude_disturbance_estimation_max_error_rad_s2: Option<[f64; 3]>,
+    /// The same after the transient: the whole-run maxima are the disturbances at t = 0, when D̂ starts from
+    /// zero.
+    pub attitude_disturbance_estimation_rmse_after_transient_rad_s2: Option<[f64; 3]>,
+    pub attitude_disturbance_estimation_max_error_after_transient_rad_s2: Option<[f64; 3]>,
     /// (η̈ − u/I) − D̂: the truth of the observer's own model (rad/s²).
     pub attitude_disturbance_estimation_kinematic_rmse_rad_s2: Option<[f64; 3]>,
     pub attitude_disturbance_estimation_kinematic_max_error_rad_s2: Option<[f64; 3]>,
@@ -439,6 +453,11 @@ impl Metrics {
                 "att. dist. est. max error (eq. 46 truth)",
                 "rad/s²",
                 maybe(self.attitude_disturbance_estimation_max_error_rad_s2),
+            ),
+            row(
+                "att. dist. est. max error after transient (eq. 46)",
+                "rad/s²",
+                maybe(self.attitude_disturbance_estimation_max_error_after_transient_rad_s2),
             ),
             row(
                 "att. dist. est. RMSE (kinematic truth)",

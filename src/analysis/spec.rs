@@ -67,10 +67,11 @@ pub fn value_of(scenario: &Scenario, key: &str) -> Result<Value> {
         None => (key, None),
     };
     let segments: Vec<&str> = name.split('.').collect();
-    let node = crate::scenario::lookup(&table, &segments).with_context(|| match crate::scenario::suggest(name) {
-        Some(near) => format!("`{key}` is not a scenario key; did you mean `{near}`?"),
-        None => format!("`{key}` is not a scenario key (see the README's key table, or `quadsim show`)"),
-    })?;
+    let node =
+        crate::scenario::current_value(&table, &segments).with_context(|| match crate::scenario::suggest(name) {
+            Some(near) => format!("`{key}` is not a scenario key; did you mean `{near}`?"),
+            None => format!("`{key}` is not a scenario key (see the README's key table, or `quadsim show`)"),
+        })?;
     let number = |v: &toml::Value| v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
     if let Some(i) = index {
         let items = node.as_array().with_context(|| format!("`{name}` is not a list, so `[{i}]` selects nothing"))?;
@@ -79,7 +80,7 @@ pub fn value_of(scenario: &Scenario, key: &str) -> Result<Value> {
             .with_context(|| format!("`{name}` has {} components; index {i} is out of range", items.len()))?;
         return number(item).map(Value::Scalar).with_context(|| format!("`{key}` is not numeric"));
     }
-    match node {
+    match &node {
         toml::Value::Array(items) => {
             let values: Option<Vec<f64>> = items.iter().map(number).collect();
             values.map(Value::Vector).with_context(|| format!("`{key}` is not numeric"))

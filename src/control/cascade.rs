@@ -104,7 +104,7 @@ impl Cascade {
             params: *params,
             model: *model,
             max_tilt: params.max_tilt_deg.to_radians(),
-            filter: CommandFilter::new(&params.command_filter, control_dt),
+            filter: CommandFilter::new(&params.command_filter, params.command_derivatives, control_dt),
             position_observer,
             attitude_observer,
             reports,
@@ -126,7 +126,7 @@ impl Cascade {
     fn feedback(&self, smc: &LoopGains, pid: &PidLoopGains, e: DVec3, de: DVec3, integral: DVec3) -> (DVec3, DVec3) {
         if self.kind.is_sliding_mode() {
             let s = smc.c * e + de;
-            let (sw, phi) = (self.params.switching, self.params.boundary_layer);
+            let (sw, phi) = self.params.switching_of(smc);
             let reach = DVec3::new(sw.apply(s.x, phi), sw.apply(s.y, phi), sw.apply(s.z, phi));
             (smc.c * de + smc.k_s * reach, s)
         } else {

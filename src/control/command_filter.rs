@@ -1,10 +1,43 @@
-//! The second-order command filter that supplies φ̇_d, φ̈_d, θ̇_d, θ̈_d to eq. 51 (EQUATIONS.md, decision 3):
-//! ẋ1 = x2, ẋ2 = ωn² (u − x1) − 2ζωn x2, discretised exactly for an input held over the control period.
+//! Where eq. 51 gets φ̇_d, φ̈_d, θ̇_d, θ̈_d from, which the paper does not say (`controller.command_derivatives`):
+//! - `filter` (EQUATIONS.md, decision 3): the second-order command filter ẋ1 = x2,
+//!   ẋ2 = ωn² (u − x1) − 2ζωn x2, discretised exactly for an input held over the control period; its rate
+//!   and acceleration are the derivatives;
+//! - `none`: the derivatives taken as zero, as a paper that does not mention them may have done;
+//! - `difference`: backward differences of the command over the control period h, r_k = (u_k − u_{k−1})/h
+//!   and a_k = (r_k − r_{k−1})/h (zero at the first step), each passed through a first-order low-pass
+//!   y_k = y_{k−1} + (1 − e^{−h/τ}) (x_k − y_{k−1}) when `controller.command_filter.difference_time_constant`
+//!   τ > 0.
 
 use glam::{DMat3, DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
 use crate::linalg::expm3;
+
+/// How the command derivatives are obtained (`controller.command_derivatives`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CommandDerivatives {
+    /// The second-order command filter.
+    Filter,
+    /// Zero.
+    None,
+    /// Backward differences, optionally low-passed.
+    Difference,
+}
+
+impl CommandDerivatives {
+    /// Every option, in the order the user interface lists them.
+    pub const ALL: [CommandDerivatives; 3] = [Self::Filter, Self::None, Self::Difference];
+
+    /// The scenario-file spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Filter => "filter",
+            Self::None => "none",
+            Self::Difference => "difference",
+        }
+    }
+}
 
 /// Filter parameters (`[controller.command_filter]`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -14,17 +47,28 @@ pub struct CommandFilterParams {
     pub natural_frequency: f64,
     /// Damping ratio ζ.
     pub damping: f64,
+    /// Time constant τ of the low-pass on the backward differences (s); 0 leaves them raw.
+    pub difference_time_constant: f64,
 }
 
 impl Default for CommandFilterParams {
     fn default() -> Self {
-        Self { natural_frequency: 50.0, damping: 1.0 }
+        Self { natural_frequency: 50.0, damping: 1.0, difference_time_constant: 0.0 }
     }
 }
 
 /// A bank of identical second-order filters, one per component of a `DVec2` input (roll and pitch).
 #[derive(Clone, Debug, PartialEq)]
 pub struct CommandFilter {
+    mode: CommandDerivatives,
+    h: f64,
+    /// Gain 1 − e^{−h/τ} of the difference low-pass (1: none).
+    smoothing: f64,
+    /// The difference mode's last command and raw rate, and its last (low-passed) outputs.
+    previous: DVec2,
+    previous_rate: DVec2,
+    rate_out: DVec2,
+    accel_out: DVec2,
     omega: f64,
     zeta: f64,
     /// Zero-order-hold transition: x⁺ = Φ x + Γ u, for x = (x1, x2).
@@ -38,8 +82,8 @@ pub struct CommandFilter {
 }
 
 impl CommandFilter {
-    /// A filter advanced in steps of `h` seconds.
-    pub fn new(params: &CommandFilterParams, h: f64) -> Self {
+    /// Derivatives by `mode`, advanced in steps of `h` seconds.
+    pub fn new(params: &CommandFilterParams, mode: CommandDerivatives, h: f64) -> Self {
         let (w, z) = (params.natural_frequency, params.damping);
         // exp of [[A, B], [0, 0]] h gives Φ in its top-left block and Γ in its last column.
         let m = DMat3::from_cols(
@@ -48,7 +92,15 @@ impl CommandFilter {
             DVec3::new(0.0, w * w, 0.0),
         ) * h;
         let e = expm3(&m);
+        let tau = params.difference_time_constant;
         Self {
+            mode,
+            h,
+            smoothing: if tau > 0.0 { 1.0 - (-h / tau).exp() } else { 1.0 },
+            previous: DVec2::ZERO,
+            previous_rate: DVec2::ZERO,
+            rate_out: DVec2::ZERO,
+            accel_out: DVec2::ZERO,
             omega: w,
             zeta: z,
             phi: [[e.x_axis.x, e.y_axis.x], [e.x_axis.y, e.y_axis.y]],
@@ -66,16 +118,38 @@ impl CommandFilter {
         if !self.started {
             self.value = u;
             self.rate = DVec2::ZERO;
+            self.previous = u;
             self.started = true;
         }
-        let w = self.omega;
-        let accel = w * w * (u - self.value) - 2.0 * self.zeta * w * self.rate;
-        (self.rate, accel)
+        match self.mode {
+            CommandDerivatives::Filter => {
+                let w = self.omega;
+                let accel = w * w * (u - self.value) - 2.0 * self.zeta * w * self.rate;
+                (self.rate, accel)
+            }
+            CommandDerivatives::None => (DVec2::ZERO, DVec2::ZERO),
+            CommandDerivatives::Difference => {
+                let raw_rate = (u - self.previous) / self.h;
+                // The acceleration differences the rate before its low-pass, so that τ smooths each once.
+                let raw_accel = (raw_rate - self.previous_rate) / self.h;
+                let a = self.smoothing;
+                (self.rate_out + a * (raw_rate - self.rate_out), self.accel_out + a * (raw_accel - self.accel_out))
+            }
+        }
     }
 
     /// Advances the filter over one control period with the input `u` held.
     #[inline]
     pub fn advance(&mut self, u: DVec2) {
+        if self.mode == CommandDerivatives::Difference {
+            // Keep what `derivatives` used and produced for this `u`.
+            let (rate, accel) = self.derivatives(u);
+            self.previous_rate = (u - self.previous) / self.h;
+            self.previous = u;
+            self.rate_out = rate;
+            self.accel_out = accel;
+            return;
+        }
         let (x1, x2) = (self.value, self.rate);
         self.value = self.phi[0][0] * x1 + self.phi[0][1] * x2 + self.gamma[0] * u;
         self.rate = self.phi[1][0] * x1 + self.phi[1][1] * x2 + self.gamma[1] * u;

@@ -11,7 +11,7 @@ mod params;
 pub mod switching;
 
 pub use cascade::Cascade;
-pub use command_filter::{CommandFilter, CommandFilterParams};
+pub use command_filter::{CommandDerivatives, CommandFilter, CommandFilterParams};
 pub use params::{ControllerKind, ControllerParams, LoopGains, ObserverFeed, PidLoopGains, PidParams, XyObserverInput};
 pub use switching::Switching;
 

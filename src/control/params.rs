@@ -3,7 +3,7 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use super::command_filter::CommandFilterParams;
+use super::command_filter::{CommandDerivatives, CommandFilterParams};
 use super::switching::Switching;
 use crate::observer::{Discretization, EsoGains};
 
@@ -66,7 +66,8 @@ impl ControllerKind {
         let in_loop = rest.starts_with("position.") || rest.starts_with("attitude.");
         if rest.starts_with("pid.") && !matches!(self, Self::Pid | Self::PidEso) {
             Some("it is a PID gain")
-        } else if (in_loop && matches!(field, "c" | "k_s") || matches!(rest, "switching" | "boundary_layer"))
+        } else if (in_loop && matches!(field, "c" | "k_s" | "switching" | "boundary_layer")
+            || matches!(rest, "switching" | "boundary_layer"))
             && !self.is_sliding_mode()
         {
             Some("it shapes the sliding-mode law")
@@ -123,6 +124,13 @@ pub struct LoopGains {
     pub omega0: Option<f64>,
     /// Observation-error compensation gain k per axis (1/s²).
     pub k: DVec3,
+    /// This loop's switching function; left out, `controller.switching` (the shorthand for both loops).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub switching: Option<Switching>,
+    /// This loop's boundary layer Φ (m/s for position, rad/s for attitude); left out,
+    /// `controller.boundary_layer`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub boundary_layer: Option<f64>,
 }
 
 impl LoopGains {
@@ -134,6 +142,8 @@ impl LoopGains {
             beta: [300.0, 3.0e4, 1.0e6],
             omega0: None,
             k: DVec3::splat(3.0e4),
+            switching: None,
+            boundary_layer: None,
         }
     }
 
@@ -145,6 +155,8 @@ impl LoopGains {
             beta: [300.0, 3.0e4, 1.0e6],
             omega0: None,
             k: DVec3::splat(3.0e4),
+            switching: None,
+            boundary_layer: None,
         }
     }
 }
@@ -211,10 +223,15 @@ impl Default for PidParams {
 pub struct ControllerParams {
     /// Which controller flies (`smc-ieso`, `smc-eso`, `smc`, `pid`, `pid-eso`).
     pub kind: ControllerKind,
-    /// Switching function of the sliding-mode laws (`sign`, `sat`, `tanh`).
+    /// Switching function of the sliding-mode laws (`sign`, `sat`, `tanh`): the shorthand for both loops,
+    /// each of which may set its own (`controller.position.switching`).
     pub switching: Switching,
-    /// Boundary layer Φ of `sat` and `tanh`, in units of s (m/s for position, rad/s for attitude).
+    /// Boundary layer Φ of `sat` and `tanh`, in units of s (m/s for position, rad/s for attitude): the
+    /// shorthand for both loops, each of which may set its own.
     pub boundary_layer: f64,
+    /// How the attitude loop gets φ̇_d, φ̈_d, θ̇_d, θ̈_d: `filter` (the command filter), `none` (taken as
+    /// zero) or `difference` (backward differences, optionally low-passed).
+    pub command_derivatives: CommandDerivatives,
     /// Roll and pitch command limit (deg), Remark 3.
     pub max_tilt_deg: f64,
     /// What the observers are fed: `applied` (our reading) or `paper-eq16`.
@@ -234,12 +251,21 @@ pub struct ControllerParams {
     pub pid: PidParams,
 }
 
+impl ControllerParams {
+    /// The switching function and boundary layer one loop uses: its own, else the shorthand's.
+    #[inline]
+    pub fn switching_of(&self, gains: &LoopGains) -> (Switching, f64) {
+        (gains.switching.unwrap_or(self.switching), gains.boundary_layer.unwrap_or(self.boundary_layer))
+    }
+}
+
 impl Default for ControllerParams {
     fn default() -> Self {
         Self {
             kind: ControllerKind::SmcIeso,
             switching: Switching::Sat,
             boundary_layer: 0.1,
+            command_derivatives: CommandDerivatives::Filter,
             max_tilt_deg: 80.0,
             observer_feed: ObserverFeed::Applied,
             xy_observer_input: XyObserverInput::Realised,

@@ -2,7 +2,7 @@
 //! looks for them. It edits a copy of the scenario; the app notices the change and re-simulates.
 
 use super::widgets::{choice, slider, vec3};
-use crate::control::{ControllerKind, ObserverFeed, Switching, XyObserverInput};
+use crate::control::{CommandDerivatives, ControllerKind, ObserverFeed, Switching, XyObserverInput};
 use crate::observer::Discretization;
 use crate::scenario::Scenario;
 use crate::trajectory::TrajectoryKind;
@@ -21,6 +21,34 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
             changed |= choice(ui, "Switching function", &mut c.switching, &Switching::ALL, Switching::name);
             if c.switching != Switching::Sign {
                 changed |= slider(ui, "Boundary layer Φ", &mut c.boundary_layer, 1e-3..=10.0, "", true);
+            }
+            // Each loop may have its own; unticked, both follow the shorthand above.
+            let loops = [&c.position, &c.attitude];
+            let mut per_loop = loops.iter().any(|g| g.switching.is_some() || g.boundary_layer.is_some());
+            if ui.checkbox(&mut per_loop, "Switching per loop").changed() {
+                let (sw, phi) = (c.switching, c.boundary_layer);
+                for g in [&mut c.position, &mut c.attitude] {
+                    g.switching = per_loop.then_some(sw);
+                    g.boundary_layer = per_loop.then_some(phi);
+                }
+                changed = true;
+            }
+            if per_loop {
+                let (sw, phi) = (c.switching, c.boundary_layer);
+                for (name, g, unit) in [("Position", &mut c.position, "m/s"), ("Attitude", &mut c.attitude, "rad/s")] {
+                    let mut own = g.switching.unwrap_or(sw);
+                    if choice(ui, &format!("{name} switching"), &mut own, &Switching::ALL, Switching::name) {
+                        g.switching = Some(own);
+                        changed = true;
+                    }
+                    if own != Switching::Sign {
+                        let mut layer = g.boundary_layer.unwrap_or(phi);
+                        if slider(ui, &format!("{name} Φ"), &mut layer, 1e-3..=10.0, unit, true) {
+                            g.boundary_layer = Some(layer);
+                            changed = true;
+                        }
+                    }
+                }
             }
         }
         changed |= slider(ui, "Tilt limit", &mut c.max_tilt_deg, 5.0..=89.0, "°", false);
@@ -79,8 +107,24 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
         });
     }
     egui::CollapsingHeader::new("Command filter").show(ui, |ui| {
-        changed |= slider(ui, "Filter ωn", &mut c.command_filter.natural_frequency, 1.0..=500.0, "rad/s", true);
-        changed |= slider(ui, "Filter ζ", &mut c.command_filter.damping, 0.1..=3.0, "", false);
+        changed |= choice(
+            ui,
+            "Command derivatives",
+            &mut c.command_derivatives,
+            &CommandDerivatives::ALL,
+            CommandDerivatives::name,
+        );
+        match c.command_derivatives {
+            CommandDerivatives::Filter => {
+                changed |= slider(ui, "Filter ωn", &mut c.command_filter.natural_frequency, 1.0..=500.0, "rad/s", true);
+                changed |= slider(ui, "Filter ζ", &mut c.command_filter.damping, 0.1..=3.0, "", false);
+            }
+            CommandDerivatives::Difference => {
+                let tau = &mut c.command_filter.difference_time_constant;
+                changed |= slider(ui, "Difference low-pass τ", tau, 0.0..=0.5, "s", false);
+            }
+            CommandDerivatives::None => {}
+        }
     });
     egui::CollapsingHeader::new("Disturbances").show(ui, |ui| {
         for (name, d, unit, axes) in

@@ -40,8 +40,11 @@ fn template() -> &'static Table {
             d.sinusoids.push(Sinusoid::default());
             d.gusts.push(Gust { duration: 1.0, ..Gust::default() });
         }
-        s.controller.position.omega0 = Some(1.0);
-        s.controller.attitude.omega0 = Some(1.0);
+        for gains in [&mut s.controller.position, &mut s.controller.attitude] {
+            gains.omega0 = Some(1.0);
+            gains.switching = Some(s.controller.switching);
+            gains.boundary_layer = Some(s.controller.boundary_layer);
+        }
         s.to_table()
     })
 }

@@ -70,12 +70,19 @@ fn parse_value(raw: &str) -> toml::Value {
         .unwrap_or_else(|| toml::Value::String(raw.to_string()))
 }
 
-/// What `segments` holds now: the table's value, else (for the controller's model) the vehicle's, else the
-/// template's.
-fn current_value(table: &toml::Table, segments: &[&str]) -> Option<toml::Value> {
-    let vehicle = (segments.first() == Some(&"model")).then(|| [&["vehicle"], &segments[1..]].concat());
+/// What `segments` holds now in a scenario table: its own value, else the value an optional key falls back
+/// to (the controller's model: the vehicle's; a loop's switching or boundary layer: the shorthand's), else
+/// the template's.
+pub fn current_value(table: &toml::Table, segments: &[&str]) -> Option<toml::Value> {
+    let fallback: Option<Vec<&str>> = match segments {
+        ["model", rest @ ..] => Some([&["vehicle"], rest].concat()),
+        ["controller", "position" | "attitude", field @ ("switching" | "boundary_layer")] => {
+            Some(vec!["controller", field])
+        }
+        _ => None,
+    };
     lookup(table, segments)
-        .or_else(|| vehicle.and_then(|v| lookup(table, &v)))
+        .or_else(|| fallback.and_then(|f| lookup(table, &f)))
         .or_else(|| merge::template_value(segments))
         .cloned()
 }

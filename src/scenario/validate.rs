@@ -163,6 +163,12 @@ pub fn problems(s: &Scenario) -> Vec<Problem> {
         "rad/s",
     );
     c.num("controller.command_filter.damping", ctl.command_filter.damping, Range::positive(10.0), "");
+    c.num(
+        "controller.command_filter.difference_time_constant",
+        ctl.command_filter.difference_time_constant,
+        Range::closed(0.0, 10.0),
+        "s",
+    );
     for (name, g) in [("position", &ctl.pid.position), ("attitude", &ctl.pid.attitude)] {
         c.vec3(&format!("controller.pid.{name}.kp"), g.kp, Range::closed(0.0, 1e8), "1/s²");
         c.vec3(&format!("controller.pid.{name}.ki"), g.ki, Range::closed(0.0, 1e8), "1/s³");
@@ -215,6 +221,9 @@ fn disturbance(c: &mut Checker, key: &str, d: &DisturbanceParams, unit: &str, ny
 }
 
 fn gains(c: &mut Checker, key: &str, g: &LoopGains, ks_unit: &str) {
+    if let Some(phi) = g.boundary_layer {
+        c.num(&format!("{key}.boundary_layer"), phi, Range::positive(1e3), "");
+    }
     c.vec3(&format!("{key}.c"), g.c, Range::closed(0.0, 1e4), "1/s");
     c.vec3(&format!("{key}.k_s"), g.k_s, Range::closed(0.0, 1e5), ks_unit);
     for (i, b) in g.beta.iter().enumerate() {

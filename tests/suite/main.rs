@@ -10,6 +10,7 @@ mod experiment;
 mod gui;
 mod math;
 mod outputs;
+mod paper_like;
 mod physics;
 mod properties;
 mod recording;

@@ -273,9 +273,9 @@ fn eso_converges_to_a_constant_disturbance() {
 
 #[test]
 fn command_filter_matches_the_critically_damped_step_response() {
-    let params = CommandFilterParams { natural_frequency: 50.0, damping: 1.0 };
+    let params = CommandFilterParams { natural_frequency: 50.0, damping: 1.0, ..CommandFilterParams::default() };
     let h = 0.001;
-    let mut f = CommandFilter::new(&params, h);
+    let mut f = CommandFilter::new(&params, quadsim::control::CommandDerivatives::Filter, h);
     f.derivatives(glam::DVec2::ZERO); // start at rest on 0
     let u = glam::DVec2::new(0.3, -0.1);
     for k in 1..=200 {
