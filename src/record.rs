@@ -25,7 +25,7 @@ use rerun::{
 use crate::metrics::Metrics;
 use crate::output::Output;
 use crate::scenario::Scenario;
-use crate::sim::{StepRecord, Trace};
+use crate::sim::{StepRecord, StepSink, Trace};
 
 /// Entity paths relative to a run's prefix (empty for a single run, `"<controller>/"` in a comparison).
 pub mod paths {
@@ -204,10 +204,22 @@ impl Recorder {
         self.rec.send_property(name, &any).map_err(RecordError::rerun)
     }
 
-    /// Writes one run.
+    /// A sink that streams one run labelled `label` into the recording as it goes, for a run whose records
+    /// arrive every `record_period` seconds (the integration step, times the trace's decimation).
+    pub fn run_sink(&self, label: &str, record_period: f64) -> RunSink {
+        let prefix = if self.prefixed { format!("{label}/") } else { String::new() };
+        RunSink::new(self.rec.clone(), prefix, label, record_period, self.rate)
+    }
+
+    /// Writes one whole run, kept in a trace.
     pub fn log_run(&self, run: &RunLog) -> Result<()> {
-        let prefix = if self.prefixed { format!("{}/", run.label) } else { String::new() };
-        log_run(&self.rec, &prefix, run, self.rate)
+        let records = &run.trace.records;
+        let period = if records.len() > 1 { (records[1].t - records[0].t).max(1e-12) } else { 1.0 };
+        let mut sink = self.run_sink(run.label, period);
+        for r in records {
+            sink.record(r);
+        }
+        sink.finish(run.metrics)
     }
 
     /// Writes the footer and puts the recording in place. Returns the path as it was given.
@@ -255,59 +267,73 @@ fn f32x3(v: DVec3) -> [f32; 3] {
     [v.x as f32, v.y as f32, v.z as f32]
 }
 
-/// Writes the time series of one run, named for the paper's figures.
-struct SeriesWriter<'a> {
-    rec: &'a RecordingStream,
-    prefix: &'a str,
+/// Records per chunk a [`RunSink`] buffers before it writes them: memory stays flat in the run's length.
+const CHUNK_RECORDS: usize = 16_384;
+
+/// One run streamed into a recording as it goes: a [`StepSink`] that buffers [`CHUNK_RECORDS`] records,
+/// writes their columns and forgets them. What needs the whole run (the flown path, at the smooth rate,
+/// and the metrics) is written by [`RunSink::finish`].
+pub struct RunSink {
+    rec: RecordingStream,
+    prefix: String,
     label: String,
-    records: &'a [StepRecord],
     /// Records between two samples of the series logged "every step", and of the smooth ones.
     fast: usize,
     slow: usize,
+    buffer: Vec<StepRecord>,
+    /// Index, among all records this sink was given, of `buffer[0]`.
+    offset: usize,
+    /// The flown path at the smooth rate: position and tracking error.
+    path: Vec<([f32; 3], f64)>,
+    error: Option<RecordError>,
 }
 
-impl SeriesWriter<'_> {
-    /// Logs `f` of every step (or of every `slow`-th one) as N series with their names and colours.
-    fn series<const N: usize>(
-        &self,
-        path: &str,
-        names: [&str; N],
-        colors: [[u8; 3]; N],
-        slow: bool,
-        f: impl Fn(&StepRecord) -> [f64; N],
-    ) -> rerun::RecordingStreamResult<()> {
-        let entity = format!("{}{path}", self.prefix);
-        let every = if slow { self.slow } else { self.fast };
-        let rows: Vec<&StepRecord> = self.records.iter().step_by(every).collect();
-        let flat: Vec<f64> = rows.iter().flat_map(|r| f(r)).collect();
-        self.rec.log_static(
-            entity.as_str(),
-            &SeriesLines::new().with_names(names.map(|n| format!("{}{n}", self.label))).with_colors(colors),
-        )?;
-        self.rec.send_columns(
-            entity.as_str(),
-            [TimeColumn::new_duration_secs("sim_time", rows.iter().map(|r| r.t))],
-            Scalars::new(flat).columns(std::iter::repeat_n(N, rows.len()))?,
-        )
+impl RunSink {
+    fn new(rec: RecordingStream, prefix: String, label: &str, record_period: f64, rate: Option<f64>) -> Self {
+        let fast = rate.map_or(1, |hz| ((1.0 / (hz * record_period)).round() as usize).max(1));
+        Self {
+            rec,
+            label: if prefix.is_empty() { String::new() } else { format!("{label} ") },
+            prefix,
+            fast,
+            slow: ((SLOW_PERIOD / record_period).round() as usize).max(fast),
+            buffer: Vec::with_capacity(CHUNK_RECORDS),
+            offset: 0,
+            path: Vec::new(),
+            error: None,
+        }
     }
-}
 
-fn log_run(rec: &RecordingStream, prefix: &str, run: &RunLog, rate: Option<f64>) -> Result<()> {
-    let records = &run.trace.records;
-    let step = if records.len() > 1 { (records[1].t - records[0].t).max(1e-12) } else { 1.0 };
-    let fast = rate.map_or(1, |hz| ((1.0 / (hz * step)).round() as usize).max(1));
-    let w = SeriesWriter {
-        rec,
-        prefix,
-        label: if prefix.is_empty() { String::new() } else { format!("{} ", run.label) },
-        records,
-        fast,
-        slow: ((SLOW_PERIOD / step).round() as usize).max(fast),
-    };
-    let deg = 180.0 / std::f64::consts::PI;
-    let a = |v: DVec3| v.to_array();
-    let (xyz, euler) = (["x", "y", "z"], ["φ", "θ", "ψ"]);
-    (|| -> rerun::RecordingStreamResult<()> {
+    /// Writes the buffered records' columns.
+    fn flush(&mut self) {
+        if self.buffer.is_empty() || self.error.is_some() {
+            self.buffer.clear();
+            return;
+        }
+        let first = self.offset == 0;
+        let result = self.write_chunk(first);
+        if let Err(e) = result {
+            self.error = Some(RecordError::rerun(e));
+        }
+        self.offset += self.buffer.len();
+        self.buffer.clear();
+    }
+
+    /// The time series of the buffered records, named for the paper's figures, and the 3D pose.
+    fn write_chunk(&mut self, first: bool) -> rerun::RecordingStreamResult<()> {
+        let w = SeriesWriter {
+            rec: &self.rec,
+            prefix: &self.prefix,
+            label: &self.label,
+            records: &self.buffer,
+            offset: self.offset,
+            fast: self.fast,
+            slow: self.slow,
+            first,
+        };
+        let deg = 180.0 / std::f64::consts::PI;
+        let a = |v: DVec3| v.to_array();
+        let (xyz, euler) = (["x", "y", "z"], ["φ", "θ", "ψ"]);
         use paths::*;
         // Every step: what chatters or is measured against a truth.
         w.series(POSITION_ERROR, xyz, XYZ, false, |r| a(r.position_error()))?;
@@ -320,14 +346,14 @@ fn log_run(rec: &RecordingStream, prefix: &str, run: &RunLog, rate: Option<f64>)
             let (p, q) = (r.control.position_surface, r.control.attitude_surface);
             [p.x, p.y, p.z, q.x, q.y, q.z]
         })?;
-        if records.first().is_some_and(|r| r.control.position_estimate.is_some()) {
+        if self.buffer[0].control.position_estimate.is_some() {
             let est = |r: &StepRecord| r.control.position_estimate.unwrap_or_default();
             w.series(FORCE_ESTIMATED, ["d̂x", "d̂y", "d̂z"], XYZ, false, |r| a(est(r).disturbance))?;
             let names = ["d̂x + k m e_o", "d̂y + k m e_o", "d̂z + k m e_o"];
             w.series(FORCE_COMPENSATED, names, XYZ_DARK, false, |r| a(est(r).compensated_disturbance))?;
             w.series(ESTIMATED_POSITION, ["x̂", "ŷ", "ẑ"], XYZ_DARK, true, |r| a(est(r).value))?;
         }
-        if records.first().is_some_and(|r| r.control.attitude_estimate.is_some()) {
+        if self.buffer[0].control.attitude_estimate.is_some() {
             let est = |r: &StepRecord| r.control.attitude_estimate.unwrap_or_default();
             w.series(ATTITUDE_DISTURBANCE_ESTIMATED, ["D̂_φ", "D̂_θ", "D̂_ψ"], XYZ, false, |r| {
                 a(est(r).disturbance)
@@ -347,51 +373,131 @@ fn log_run(rec: &RecordingStream, prefix: &str, run: &RunLog, rate: Option<f64>)
         w.series(ATTITUDE_DISTURBANCE_TRUE, names, XYZ_LIGHT, true, |r| a(r.attitude_disturbance))?;
         let names = ["η̈_φ − u/I", "η̈_θ − u/I", "η̈_ψ − u/I"];
         w.series(ATTITUDE_DISTURBANCE_KINEMATIC, names, XYZ_DARK, true, |r| a(r.attitude_disturbance_kinematic))?;
+        let sampled = w.sampled(true);
+        self.path.extend(sampled.iter().map(|r| (f32x3(r.state.position), r.position_error().length())));
+        log_pose(&self.rec, &self.prefix, &sampled, first)
+    }
 
-        log_world(rec, prefix, records, w.slow)?;
-        rec.log_static(
-            format!("{prefix}{}", METRICS).as_str(),
-            &TextDocument::new(run.metrics.markdown()).with_media_type(rerun::MediaType::markdown()),
-        )?;
-        if let Some(t) = run.metrics.divergence_time_s {
-            let cause = run.metrics.divergence_cause.clone().unwrap_or_default();
-            rec.send_columns(
-                format!("{prefix}{}", EVENTS).as_str(),
-                [TimeColumn::new_duration_secs("sim_time", [t])],
-                TextLog::new(format!("{} diverged at t = {t:.3} s: {cause}", run.label))
-                    .with_level(rerun::components::TextLogLevel::ERROR)
-                    .columns_of_unit_batches()?,
-            )?;
+    /// Writes what is left and what needs the whole run: the flown path, the metrics, a divergence event.
+    pub fn finish(mut self, metrics: &Metrics) -> Result<()> {
+        self.flush();
+        if let Some(e) = self.error.take() {
+            return Err(e);
         }
-        Ok(())
-    })()
-    .map_err(RecordError::rerun)
+        let (rec, prefix) = (&self.rec, &self.prefix);
+        (|| -> rerun::RecordingStreamResult<()> {
+            log_path(rec, prefix, &self.path)?;
+            rec.log_static(
+                format!("{prefix}{}", paths::METRICS).as_str(),
+                &TextDocument::new(metrics.markdown()).with_media_type(rerun::MediaType::markdown()),
+            )?;
+            if let Some(t) = metrics.divergence_time_s {
+                let cause = metrics.divergence_cause.clone().unwrap_or_default();
+                let name =
+                    if self.label.is_empty() { metrics.controller.clone() } else { self.label.trim().to_string() };
+                rec.send_columns(
+                    format!("{prefix}{}", paths::EVENTS).as_str(),
+                    [TimeColumn::new_duration_secs("sim_time", [t])],
+                    TextLog::new(format!("{name} diverged at t = {t:.3} s: {cause}"))
+                        .with_level(rerun::components::TextLogLevel::ERROR)
+                        .columns_of_unit_batches()?,
+                )?;
+            }
+            Ok(())
+        })()
+        .map_err(RecordError::rerun)
+    }
 }
 
-/// The 3D world of one run: mesh, pose and force arrow (every `every` steps) and the flown path.
-fn log_world(
+impl StepSink for RunSink {
+    fn record(&mut self, record: &StepRecord) {
+        self.buffer.push(*record);
+        if self.buffer.len() >= CHUNK_RECORDS {
+            self.flush();
+        }
+    }
+}
+
+/// Writes the time series of one chunk of a run.
+struct SeriesWriter<'a> {
+    rec: &'a RecordingStream,
+    prefix: &'a str,
+    label: &'a str,
+    records: &'a [StepRecord],
+    /// Index of `records[0]` in the run: a series sampled every k records keeps the run's phase.
+    offset: usize,
+    fast: usize,
+    slow: usize,
+    /// The run's first chunk, which also writes each series' static names and colours.
+    first: bool,
+}
+
+impl SeriesWriter<'_> {
+    /// The chunk's records a series logged every step (`slow` false) or at the smooth rate keeps.
+    fn sampled(&self, slow: bool) -> Vec<&StepRecord> {
+        let every = if slow { self.slow } else { self.fast };
+        let skip = (every - self.offset % every) % every;
+        self.records.iter().skip(skip).step_by(every).collect()
+    }
+
+    /// Logs `f` of every kept record as N series with their names and colours.
+    fn series<const N: usize>(
+        &self,
+        path: &str,
+        names: [&str; N],
+        colors: [[u8; 3]; N],
+        slow: bool,
+        f: impl Fn(&StepRecord) -> [f64; N],
+    ) -> rerun::RecordingStreamResult<()> {
+        let entity = format!("{}{path}", self.prefix);
+        let rows = self.sampled(slow);
+        if rows.is_empty() {
+            return Ok(());
+        }
+        let flat: Vec<f64> = rows.iter().flat_map(|r| f(r)).collect();
+        if self.first {
+            self.rec.log_static(
+                entity.as_str(),
+                &SeriesLines::new().with_names(names.map(|n| format!("{}{n}", self.label))).with_colors(colors),
+            )?;
+        }
+        self.rec.send_columns(
+            entity.as_str(),
+            [TimeColumn::new_duration_secs("sim_time", rows.iter().map(|r| r.t))],
+            Scalars::new(flat).columns(std::iter::repeat_n(N, rows.len()))?,
+        )
+    }
+}
+
+/// The quadrotor's mesh (once) and its pose and force arrow at the smooth rate, for one chunk.
+fn log_pose(
     rec: &RecordingStream,
     prefix: &str,
-    records: &[StepRecord],
-    every: usize,
+    sampled: &[&StepRecord],
+    first: bool,
 ) -> rerun::RecordingStreamResult<()> {
-    let mesh = crate::mesh::quadrotor();
-    let (mut positions, mut normals, mut colors) = (Vec::new(), Vec::new(), Vec::new());
-    for (p, n, c) in mesh.triangles() {
-        positions.push(p);
-        normals.push(n);
-        colors.push(c);
+    let force = format!("{prefix}{}", paths::WORLD_FORCE);
+    if first {
+        let mesh = crate::mesh::quadrotor();
+        let (mut positions, mut normals, mut colors) = (Vec::new(), Vec::new(), Vec::new());
+        for (p, n, c) in mesh.triangles() {
+            positions.push(p);
+            normals.push(n);
+            colors.push(c);
+        }
+        let triangles: Vec<[u32; 3]> = (0..positions.len() as u32 / 3).map(|i| [3 * i, 3 * i + 1, 3 * i + 2]).collect();
+        rec.log_static(
+            format!("{prefix}{}", paths::WORLD_BODY).as_str(),
+            &Mesh3D::new(positions)
+                .with_vertex_normals(normals)
+                .with_vertex_colors(colors)
+                .with_triangle_indices(triangles),
+        )?;
+        rec.log_static(force.as_str(), &Arrows3D::update_fields().with_colors([[250, 200, 40]]))?;
     }
-    let triangles: Vec<[u32; 3]> = (0..positions.len() as u32 / 3).map(|i| [3 * i, 3 * i + 1, 3 * i + 2]).collect();
-    rec.log_static(
-        format!("{prefix}{}", paths::WORLD_BODY).as_str(),
-        &Mesh3D::new(positions)
-            .with_vertex_normals(normals)
-            .with_vertex_colors(colors)
-            .with_triangle_indices(triangles),
-    )?;
-
-    let sampled: Vec<&StepRecord> = records.iter().step_by(every).collect();
+    if sampled.is_empty() {
+        return Ok(());
+    }
     let time = || TimeColumn::new_duration_secs("sim_time", sampled.iter().map(|r| r.t));
     rec.send_columns(
         format!("{prefix}{}", paths::WORLD_QUADROTOR).as_str(),
@@ -405,27 +511,27 @@ fn log_world(
             }))
             .columns_of_unit_batches()?,
     )?;
-    let force = format!("{prefix}{}", paths::WORLD_FORCE);
-    rec.log_static(force.as_str(), &Arrows3D::update_fields().with_colors([[250, 200, 40]]))?;
     rec.send_columns(
         force.as_str(),
         [time()],
         Arrows3D::from_vectors(sampled.iter().map(|r| f32x3(r.force_disturbance * FORCE_ARROW_SCALE)))
             .with_origins(sampled.iter().map(|r| f32x3(r.state.position)))
             .columns_of_unit_batches()?,
-    )?;
+    )
+}
 
-    // The flown path, in segments coloured from green (on the reference) to red (≥ PATH_ERROR_SCALE).
-    // Segments of SEGMENT samples; each ends where the next begins, so the path has no gaps.
+/// The flown path, in segments coloured from green (on the reference) to red (≥ PATH_ERROR_SCALE).
+/// Segments of SEGMENT samples; each ends where the next begins, so the path has no gaps.
+fn log_path(rec: &RecordingStream, prefix: &str, path: &[([f32; 3], f64)]) -> rerun::RecordingStreamResult<()> {
     const SEGMENT: usize = 10;
     let mut strips = Vec::new();
     let mut strip_colors = Vec::new();
-    for (i, chunk) in sampled.chunks(SEGMENT).enumerate() {
-        let mut strip: Vec<[f32; 3]> = chunk.iter().map(|r| f32x3(r.state.position)).collect();
-        if let Some(next) = sampled.get((i + 1) * SEGMENT) {
-            strip.push(f32x3(next.state.position));
+    for (i, chunk) in path.chunks(SEGMENT).enumerate() {
+        let mut strip: Vec<[f32; 3]> = chunk.iter().map(|p| p.0).collect();
+        if let Some(next) = path.get((i + 1) * SEGMENT) {
+            strip.push(next.0);
         }
-        let error = chunk.iter().map(|r| r.position_error().length()).fold(0.0, f64::max);
+        let error = chunk.iter().map(|p| p.1).fold(0.0, f64::max);
         strips.push(strip);
         strip_colors.push(error_color(error / PATH_ERROR_SCALE));
     }

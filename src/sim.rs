@@ -84,6 +84,32 @@ impl StepSink for () {
     fn record(&mut self, _record: &StepRecord) {}
 }
 
+/// A sink that may be absent (an output not asked for).
+impl<S: StepSink> StepSink for Option<S> {
+    #[inline]
+    fn record(&mut self, record: &StepRecord) {
+        if let Some(sink) = self {
+            sink.record(record);
+        }
+    }
+}
+
+/// Two sinks, each given every step: the caller composes what a run feeds.
+impl<A: StepSink, B: StepSink> StepSink for (A, B) {
+    #[inline]
+    fn record(&mut self, record: &StepRecord) {
+        self.0.record(record);
+        self.1.record(record);
+    }
+}
+
+impl<S: StepSink + ?Sized> StepSink for &mut S {
+    #[inline]
+    fn record(&mut self, record: &StepRecord) {
+        (**self).record(record);
+    }
+}
+
 /// Keeps every `decimation`-th step, for plots, recordings and CSV.
 #[derive(Clone, Debug, Default)]
 pub struct Trace {

@@ -1,14 +1,52 @@
 //! `--csv`: every step of a run as one CSV row, SI units (angles in rad), each column named with its unit.
 
-use std::fmt::Write;
+use std::fmt::Write as _;
+use std::io::Write as _;
 
-use crate::sim::Trace;
+use crate::output::Output;
+use crate::sim::{StepRecord, StepSink};
 
-/// The CSV text of a trace: a header row, then one row per kept step.
-pub fn trace_csv(trace: &Trace) -> String {
+/// Streams every step into an output as a CSV row, so memory stays flat in the run's length.
+pub struct CsvSink {
+    out: Output,
+    line: String,
+    error: Option<std::io::Error>,
+}
+
+impl CsvSink {
+    /// Writes the header row.
+    pub fn new(mut out: Output) -> Self {
+        let error = writeln!(out, "{}", HEADER.join(",")).err();
+        Self { out, line: String::with_capacity(1024), error }
+    }
+
+    /// Puts the file in place; a write that failed on the way is the error.
+    pub fn finish(self) -> anyhow::Result<String> {
+        if let Some(e) = self.error {
+            anyhow::bail!("--csv {}: cannot write: {e}", self.out.shown());
+        }
+        self.out.commit()
+    }
+}
+
+impl StepSink for CsvSink {
+    fn record(&mut self, r: &StepRecord) {
+        if self.error.is_some() {
+            return;
+        }
+        self.line.clear();
+        row(r, &mut self.line);
+        if let Err(e) = self.out.write_all(self.line.as_bytes()) {
+            self.error = Some(e);
+        }
+    }
+}
+
+/// The columns.
+const HEADER: [&str; 54] = {
     // Every column carries its unit as a suffix, as the JSON keys do: m, m_s (m/s), rad, rad_s (rad/s),
     // rad_s2 (rad/s²), n (N), nm (N·m). Angles are in radians here; the recording shows degrees.
-    let header = [
+    [
         "t_s",
         "x_m",
         "y_m",
@@ -63,10 +101,12 @@ pub fn trace_csv(trace: &Trace) -> String {
         "s_roll_rad_s",
         "s_pitch_rad_s",
         "s_yaw_rad_s",
-    ];
-    let mut out = header.join(",");
-    out.push('\n');
-    for r in &trace.records {
+    ]
+};
+
+/// One row of the CSV, newline included, appended to `line`.
+fn row(r: &StepRecord, line: &mut String) {
+    {
         let pos = r.control.position_estimate.unwrap_or_default();
         let att = r.control.attitude_estimate.unwrap_or_default();
         let c = &r.control;
@@ -96,15 +136,13 @@ pub fn trace_csv(trace: &Trace) -> String {
         ] {
             values.extend(v.to_array());
         }
-        let mut line = String::with_capacity(values.len() * 12);
+        debug_assert_eq!(values.len(), HEADER.len());
         for (i, v) in values.iter().enumerate() {
             if i > 0 {
                 line.push(',');
             }
             let _ = write!(line, "{v}");
         }
-        out.push_str(&line);
-        out.push('\n');
+        line.push('\n');
     }
-    out
 }

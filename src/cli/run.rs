@@ -12,9 +12,9 @@ use super::{csv, table};
 use crate::control::ControllerKind;
 use crate::metrics::Metrics;
 use crate::output::Output;
-use crate::record::{Recorder, RunLog};
+use crate::record::Recorder;
 use crate::scenario::Scenario;
-use crate::sim::{Simulation, Trace};
+use crate::sim::Simulation;
 
 /// With no subcommand: the desktop app when built in, else a pointer to the headless commands.
 pub fn default_command() -> Result<ExitCode> {
@@ -76,19 +76,6 @@ fn warn_unstable(sim: &Simulation) {
     }
 }
 
-/// Runs `scenario` flown by `kind`, keeping one step in `keep_trace` of them when asked (the metrics see
-/// every step).
-pub fn simulate(scenario: &Scenario, kind: ControllerKind, keep_trace: Option<usize>) -> (Metrics, Option<Trace>) {
-    let mut sim = Simulation::with_controller(scenario, kind);
-    if let Some(decimation) = keep_trace {
-        let mut trace = Trace::new(decimation, sim.total_steps());
-        let metrics = sim.run(&mut trace);
-        (metrics, Some(trace))
-    } else {
-        (sim.run(&mut ()), None)
-    }
-}
-
 fn divergence_error(metrics: &[&Metrics]) -> Option<String> {
     let lines: Vec<String> = metrics
         .iter()
@@ -127,14 +114,6 @@ pub struct OutputPaths<'a> {
 }
 
 impl OutputPaths<'_> {
-    /// One step in how many the trace must keep: every step for a CSV, else what `--rrd-rate` logs.
-    fn decimation(&self, scenario: &Scenario) -> usize {
-        match (self.rrd_rate, self.csv) {
-            (Some(hz), None) => ((1.0 / (hz * scenario.sim.dt)).round() as usize).max(1),
-            _ => 1,
-        }
-    }
-
     /// Opens every output, so that an unwritable one is reported before anything is simulated.
     pub fn open(&self, scenario: &Scenario, labels: &[&str]) -> Result<Outputs> {
         if let Some(hz) = self.rrd_rate
@@ -156,11 +135,12 @@ pub fn run(args: &ScenarioArgs, controller: Option<&str>, paths: OutputPaths) ->
     let kind = scenario.controller.kind;
     let outputs = paths.open(&scenario, &[kind.name()])?;
 
-    let sim = Simulation::new(&scenario);
+    // The run streams into its outputs as it goes: memory does not grow with its length.
+    let mut sim = Simulation::new(&scenario);
     warn_unstable(&sim);
-    drop(sim);
-    let keep = (outputs.rrd.is_some() || outputs.csv.is_some()).then(|| paths.decimation(&scenario));
-    let (metrics, trace) = simulate(&scenario, kind, keep);
+    let mut recording = outputs.rrd.as_ref().map(|r| r.run_sink(kind.name(), scenario.sim.dt));
+    let mut csv = outputs.csv.map(csv::CsvSink::new);
+    let metrics = sim.run(&mut (&mut recording, &mut csv));
 
     say!("quadsim run: {} — {}", args.scenario.display(), scenario.description);
     say!("{}", metrics.status_line());
@@ -172,15 +152,15 @@ pub fn run(args: &ScenarioArgs, controller: Option<&str>, paths: OutputPaths) ->
         table::print_table4(&metrics);
     }
 
-    if let (Some(recorder), Some(trace)) = (outputs.rrd, &trace) {
-        recorder.log_run(&RunLog { label: kind.name(), trace, metrics: &metrics })?;
+    if let (Some(recorder), Some(recording)) = (outputs.rrd, recording) {
+        recording.finish(&metrics)?;
         say!("recording: {}", recorder.finish()?);
     }
     if let Some(file) = outputs.metrics {
         say!("metrics: {}", file.commit_bytes(serde_json::to_string_pretty(&metrics)?.as_bytes())?);
     }
-    if let (Some(file), Some(trace)) = (outputs.csv, &trace) {
-        say!("csv: {}", file.commit_bytes(csv::trace_csv(trace).as_bytes())?);
+    if let Some(csv) = csv {
+        say!("csv: {}", csv.finish()?);
     }
     if let Some(message) = divergence_error(&[&metrics]) {
         eprintln!("error: {message}");
@@ -199,34 +179,41 @@ pub fn compare(args: &ScenarioArgs, controllers: &[String], paths: OutputPaths) 
     let scenario = load(args, None)?;
     let labels: Vec<&str> = kinds.iter().map(|k| k.name()).collect();
     let outputs = paths.open(&scenario, &labels)?;
-    let keep = outputs.rrd.is_some().then(|| paths.decimation(&scenario));
     for &kind in &kinds {
         warn_unstable(&Simulation::with_controller(&scenario, kind));
     }
 
-    let runs: Vec<(Metrics, Option<Trace>)> = kinds.par_iter().map(|&kind| simulate(&scenario, kind, keep)).collect();
+    // Each run streams into the recording from its own thread.
+    let dt = scenario.sim.dt;
+    let runs: Vec<Result<Metrics>> = kinds
+        .par_iter()
+        .map(|&kind| {
+            let mut recording = outputs.rrd.as_ref().map(|r| r.run_sink(kind.name(), dt));
+            let metrics = Simulation::with_controller(&scenario, kind).run(&mut recording);
+            if let Some(recording) = recording {
+                recording.finish(&metrics)?;
+            }
+            Ok(metrics)
+        })
+        .collect();
+    let runs: Vec<Metrics> = runs.into_iter().collect::<Result<_>>()?;
 
     say!("quadsim compare: {} — {}", args.scenario.display(), scenario.description);
-    for (m, _) in &runs {
+    for m in &runs {
         say!("{}", m.status_line());
         for warning in m.warnings() {
             eprintln!("warning: {warning}");
         }
     }
-    let all: Vec<&Metrics> = runs.iter().map(|(m, _)| m).collect();
+    let all: Vec<&Metrics> = runs.iter().collect();
     table::print_compare(&all);
 
     if let Some(recorder) = outputs.rrd {
-        for (m, trace) in &runs {
-            if let Some(trace) = trace {
-                recorder.log_run(&RunLog { label: &m.controller, trace, metrics: m })?;
-            }
-        }
         say!("recording: {}", recorder.finish()?);
     }
     if let Some(file) = outputs.metrics {
         let object: serde_json::Map<String, serde_json::Value> =
-            runs.iter().map(|(m, _)| Ok((m.controller.clone(), serde_json::to_value(m)?))).collect::<Result<_>>()?;
+            runs.iter().map(|m| Ok((m.controller.clone(), serde_json::to_value(m)?))).collect::<Result<_>>()?;
         say!("metrics: {}", file.commit_bytes(serde_json::to_string_pretty(&object)?.as_bytes())?);
     }
     if let Some(message) = divergence_error(&all) {

@@ -130,3 +130,37 @@ fn a_diverged_run_leaves_a_complete_recording() {
     assert!(event.contains("diverged at t ="), "{event}");
     assert!(!quadsim::output::partial_path(&path).exists(), "no partial file left");
 }
+
+#[test]
+fn a_recording_streamed_in_chunks_keeps_every_row_and_the_smooth_rate_phase() {
+    // 40 000 steps cross two chunk boundaries of the streaming recorder; the run goes through the command
+    // line, which streams the steps into the file as they are taken.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("long.rrd");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_quadsim"))
+        .current_dir(crate::common::root())
+        .args(["run", "scenarios/paper_spiral.toml", "--set", "sim.duration=40", "--rrd", path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let contents = read(&path);
+    assert!(contents.has_footer);
+    let scenario = paper_with(&["sim.duration=40"]);
+    let mut sim = Simulation::new(&scenario);
+    let mut trace = Trace::new(1, sim.total_steps());
+    sim.run(&mut trace);
+    let errors = &contents.scalars[paths::POSITION_ERROR];
+    assert_eq!(errors.len(), 40_000);
+    for k in [0, 16_383, 16_384, 16_385, 32_768, 39_999] {
+        let r = &trace.records[k];
+        assert_eq!(errors[k].1, r.position_error().to_array().to_vec(), "step {k}");
+    }
+    // The smooth series stay at 100 Hz on t = 0, 0.01, 0.02, ... across the chunk boundaries.
+    let actual = &contents.scalars[paths::POSITION_ACTUAL];
+    assert_eq!(actual.len(), 4_000);
+    for (i, row) in actual.iter().enumerate() {
+        assert!((row.0 - i as f64 * 0.01).abs() < 1e-9, "row {i} at t = {}", row.0);
+    }
+    assert_eq!(actual[1638].1, trace.records[16_380].state.position.to_array().to_vec());
+    assert_eq!(actual[1639].1, trace.records[16_390].state.position.to_array().to_vec());
+}
