@@ -17,7 +17,7 @@ use crate::model::{RotorParams, VehicleParams};
 use crate::trajectory::TrajectoryParams;
 
 pub use merge::{defaults, keys, suggest};
-pub use overrides::{apply_override, current_value, lookup};
+pub use overrides::{apply_override, current_value, lookup, parse_value};
 pub use validate::Problem;
 
 /// Integration and stopping settings (`[sim]`).

@@ -62,7 +62,8 @@ fn split_index(key: &str) -> Result<(&str, Option<usize>), String> {
     }
 }
 
-fn parse_value(raw: &str) -> toml::Value {
+/// VALUE as `--set` reads it: a TOML value, or else the text as a string.
+pub fn parse_value(raw: &str) -> toml::Value {
     format!("v = {raw}")
         .parse::<toml::Table>()
         .ok()

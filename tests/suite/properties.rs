@@ -2,6 +2,7 @@
 //! scenario files never panic, and always either give a scenario that runs or an error naming the key.
 
 use proptest::prelude::*;
+use quadsim::scenario::parse_value;
 use quadsim::{Scenario, Simulation};
 
 /// Runs `s` for at most 0.2 simulated seconds: it must not panic, whatever it does.
@@ -92,15 +93,6 @@ fn mutation() -> impl Strategy<Value = Mutation> {
         (any::<usize>(), "[a-z_]{1,10}").prop_map(|(i, k)| Mutation::Rename(i, k)),
         (any::<usize>(), "[a-z_]{1,10}", value_text()).prop_map(|(i, k, v)| Mutation::Insert(i, k, v)),
     ]
-}
-
-/// Parses what a user typed as a TOML value (as `--set` does), or keeps it as a string.
-fn parse_value(text: &str) -> toml::Value {
-    format!("v = {text}")
-        .parse::<toml::Table>()
-        .ok()
-        .and_then(|mut t| t.remove("v"))
-        .unwrap_or_else(|| toml::Value::String(text.to_string()))
 }
 
 /// Applies `m` to `table`; returns the key it touched.
