@@ -24,6 +24,7 @@ pub mod record;
 pub mod rng;
 pub mod scenario;
 pub mod sim;
+pub mod step;
 pub mod trajectory;
 
 pub use control::ControllerKind;

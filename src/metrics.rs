@@ -11,7 +11,7 @@ use crate::disturbance::DisturbanceParams;
 pub use crate::format::format_value;
 use crate::observer::ObserverReport;
 use crate::scenario::Scenario;
-use crate::sim::{Divergence, StepRecord};
+use crate::step::{Divergence, StepRecord};
 
 /// Root-mean-square and largest absolute value per axis.
 #[derive(Clone, Copy, Debug, Default)]

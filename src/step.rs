@@ -1,0 +1,134 @@
+//! What one integration step hands on: the [`StepRecord`] (truth, reference, command, disturbances at
+//! t_k), the [`StepSink`]s a caller composes to receive them (metrics, recorder, CSV, the app's history),
+//! and why a run stopped. Its own module, so that the loop (`sim`) and the accumulators (`metrics`,
+//! `record`) depend on it and not on each other.
+
+use glam::DVec3;
+
+use crate::control::ControlOutput;
+use crate::model::State;
+use crate::trajectory::Reference;
+
+/// Everything known about one integration step at its start time t_k.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepRecord {
+    /// Step index k.
+    pub step: usize,
+    /// t_k = k dt (s).
+    pub t: f64,
+    /// True state at t_k.
+    pub state: State,
+    /// Euler-angle rates η̇ = W(η) ω at t_k (rad/s).
+    pub euler_rate: DVec3,
+    /// Reference at t_k.
+    pub reference: Reference,
+    /// The controller's output held over this step.
+    pub control: ControlOutput,
+    /// Thrust and torques the plant produced (N, N·m).
+    pub applied: [f64; 4],
+    /// Rotor speeds (rad/s): the motor states with lag, else the realised command.
+    pub rotor_speed: [f64; 4],
+    /// The rotor command needed some ωi² < 0 or above the maximum speed.
+    pub unrealisable: bool,
+    /// True force disturbance d_f (N, inertial): the one injected.
+    pub force_disturbance: DVec3,
+    /// The total force disturbance in the position observer's own model p̈ = a + d/m̂ (N, inertial):
+    /// m̂ p̈ − u1 R(η) e3 + m̂ ĝ e3 with the controller's model m̂, ĝ and the thrust it believes it applied.
+    /// It equals d_f when the model is the vehicle; under mismatch (mass, motor lag, rotor limits) it
+    /// also holds what the model does not explain, which is what an observer estimates.
+    pub force_disturbance_total: DVec3,
+    /// True torque disturbance d_τ (N·m, body).
+    pub torque_disturbance: DVec3,
+    /// Gyroscopic torque −ω × (I ω) (N·m, body).
+    pub gyroscopic_torque: DVec3,
+    /// The paper's attitude-disturbance truth, eq. 46: (−ω × (I ω) + d_τ)/I (rad/s²).
+    pub attitude_disturbance: DVec3,
+    /// The truth of the observer's own model η̈ = u/I + D: η̈ − u/I (rad/s²), which also holds the W(η)
+    /// kinematics.
+    pub attitude_disturbance_kinematic: DVec3,
+}
+
+impl StepRecord {
+    /// p − p_d (m).
+    #[inline]
+    pub fn position_error(&self) -> DVec3 {
+        self.state.position - self.reference.position
+    }
+
+    /// η − η_d against the limited command, yaw the short way round (rad).
+    #[inline]
+    pub fn attitude_error(&self) -> DVec3 {
+        let e = self.state.attitude - self.control.attitude_desired;
+        DVec3::new(e.x, e.y, crate::model::dynamics::wrap_angle(e.z))
+    }
+}
+
+/// Receives every step of a run.
+pub trait StepSink {
+    /// Called once per integration step, in order.
+    fn record(&mut self, record: &StepRecord);
+}
+
+/// Discards everything.
+impl StepSink for () {
+    #[inline]
+    fn record(&mut self, _record: &StepRecord) {}
+}
+
+/// A sink that may be absent (an output not asked for).
+impl<S: StepSink> StepSink for Option<S> {
+    #[inline]
+    fn record(&mut self, record: &StepRecord) {
+        if let Some(sink) = self {
+            sink.record(record);
+        }
+    }
+}
+
+/// Two sinks, each given every step: the caller composes what a run feeds.
+impl<A: StepSink, B: StepSink> StepSink for (A, B) {
+    #[inline]
+    fn record(&mut self, record: &StepRecord) {
+        self.0.record(record);
+        self.1.record(record);
+    }
+}
+
+impl<S: StepSink + ?Sized> StepSink for &mut S {
+    #[inline]
+    fn record(&mut self, record: &StepRecord) {
+        (**self).record(record);
+    }
+}
+
+/// Keeps every `decimation`-th step, for plots, recordings and CSV.
+#[derive(Clone, Debug, Default)]
+pub struct Trace {
+    pub decimation: usize,
+    pub records: Vec<StepRecord>,
+}
+
+impl Trace {
+    /// A trace keeping one step in `decimation` (1 keeps all).
+    pub fn new(decimation: usize, capacity_steps: usize) -> Self {
+        let decimation = decimation.max(1);
+        Self { decimation, records: Vec::with_capacity(capacity_steps / decimation + 1) }
+    }
+}
+
+impl StepSink for Trace {
+    fn record(&mut self, record: &StepRecord) {
+        if record.step.is_multiple_of(self.decimation) {
+            self.records.push(*record);
+        }
+    }
+}
+
+/// Why a run stopped early.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Divergence {
+    /// When it was detected (s).
+    pub time: f64,
+    /// What went wrong, in a sentence.
+    pub cause: String,
+}
