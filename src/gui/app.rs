@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use eframe::egui;
@@ -17,9 +17,9 @@ use super::{panel, plots};
 use crate::mesh::Mesh;
 use crate::metrics::{Metrics, format_value};
 use crate::observer::ObserverReport;
-use crate::record::{Recorder, RunLog, error_color};
+use crate::record::{Recorder, error_color};
 use crate::scenario::Scenario;
-use crate::sim::{Simulation, Trace};
+use crate::sim::Simulation;
 
 /// How the app was started.
 #[derive(Clone, Debug, Default)]
@@ -102,6 +102,25 @@ pub struct QuadsimApp {
     screenshot_done: Arc<AtomicBool>,
     /// Timings of the last frame.
     pub frame_times: FrameTimes,
+    /// The recording being exported, if one is.
+    export: Option<Export>,
+}
+
+/// A recording being written on its own thread.
+struct Export {
+    path: PathBuf,
+    steps: Arc<AtomicUsize>,
+    total: usize,
+    handle: std::thread::JoinHandle<anyhow::Result<String>>,
+}
+
+/// Counts the steps an export has simulated, for its progress bar.
+struct Progress<'a>(&'a AtomicUsize);
+
+impl crate::sim::StepSink for Progress<'_> {
+    fn record(&mut self, _record: &crate::sim::StepRecord) {
+        self.0.fetch_add(1, Ordering::Relaxed);
+    }
 }
 
 impl QuadsimApp {
@@ -142,6 +161,7 @@ impl QuadsimApp {
             screenshot_stage: 0,
             screenshot_done: Arc::new(AtomicBool::new(false)),
             frame_times: FrameTimes::default(),
+            export: None,
         };
         app.request_preview();
         app
@@ -222,19 +242,49 @@ impl QuadsimApp {
         Ok(())
     }
 
-    /// Writes the full run of the current settings through the core's recorder: the file `quadsim run
-    /// --rrd` writes for the saved scenario.
+    /// Starts writing the full run of the current settings through the core's recorder, on its own thread
+    /// (the UI goes on and shows its progress): the file `quadsim run --rrd` writes for the saved scenario.
+    /// An output that cannot be written is the error at once.
     pub fn export_recording(&mut self, path: &Path) -> anyhow::Result<()> {
-        let kind = self.settings.controller.kind;
+        if self.export.is_some() {
+            anyhow::bail!("an export is already running");
+        }
+        let settings = self.settings.clone();
+        let kind = settings.controller.kind;
         let output = crate::output::Output::create_binary("export .rrd", path)?;
-        let recorder = Recorder::create(output, &self.settings, &[kind.name()])?;
-        let mut sim = Simulation::new(&self.settings);
-        let mut trace = Trace::new(1, sim.total_steps());
-        let metrics = sim.run(&mut trace);
-        recorder.log_run(&RunLog { label: kind.name(), trace: &trace, metrics: &metrics })?;
-        recorder.finish()?;
-        self.status = format!("recorded {}", path.display());
+        let recorder = Recorder::create(output, &settings, &[kind.name()])?;
+        let steps = Arc::new(AtomicUsize::new(0));
+        let counter = steps.clone();
+        let handle = std::thread::Builder::new().name("export".into()).spawn(move || {
+            let mut sim = Simulation::new(&settings);
+            let mut recording = recorder.run_sink(kind.name(), settings.sim.dt);
+            let metrics = sim.run(&mut (&mut recording, Progress(&counter)));
+            recording.finish(&metrics)?;
+            Ok(recorder.finish()?)
+        })?;
+        let total = self.settings.sim.steps();
+        self.export = Some(Export { path: path.to_path_buf(), steps, total, handle });
+        self.status = format!("exporting {}", path.display());
         Ok(())
+    }
+
+    /// The export's progress in [0, 1], while one runs.
+    pub fn export_progress(&self) -> Option<f32> {
+        self.export.as_ref().map(|e| e.steps.load(Ordering::Relaxed) as f32 / e.total.max(1) as f32)
+    }
+
+    /// Takes the finished export's outcome into the status line; with `wait`, blocks until it finishes.
+    pub fn poll_export(&mut self, wait: bool) -> Option<anyhow::Result<String>> {
+        if !wait && !self.export.as_ref()?.handle.is_finished() {
+            return None;
+        }
+        let export = self.export.take()?;
+        let result = export.handle.join().unwrap_or_else(|_| Err(anyhow::anyhow!("the export thread panicked")));
+        self.status = match &result {
+            Ok(_) => format!("recorded {}", export.path.display()),
+            Err(e) => format!("cannot export {}: {e:#}", export.path.display()),
+        };
+        Some(result)
     }
 
     /// Advances the live run by one frame of wall time `dt` at the playback speed.
@@ -440,13 +490,19 @@ impl QuadsimApp {
         ui.horizontal(|ui| {
             ui.add(egui::TextEdit::singleline(&mut self.export_rrd).desired_width(150.0).hint_text("file.rrd"))
                 .labelled_by(ui.label("Recording").id);
-            if ui.button("Export .rrd").clicked() {
+            let idle = self.export.is_none();
+            if ui.add_enabled(idle, egui::Button::new("Export .rrd")).clicked() {
                 let path = PathBuf::from(&self.export_rrd);
                 if let Err(e) = self.export_recording(&path) {
                     self.status = format!("{e:#}");
                 }
             }
         });
+        if let Some(fraction) = self.export_progress() {
+            ui.add(
+                egui::ProgressBar::new(fraction).show_percentage().text(format!("exporting {:.0} %", 100.0 * fraction)),
+            );
+        }
         if !self.status.is_empty() {
             let failed = self.status.starts_with("could not") || self.status.contains("cannot");
             let color = if failed { egui::Color32::from_rgb(240, 90, 80) } else { ui.visuals().text_color() };
@@ -543,6 +599,10 @@ impl eframe::App for QuadsimApp {
         let dt = f64::from(ctx.input(|i| i.unstable_dt)).min(0.1);
         if let Some(p) = self.worker.poll() {
             self.accept_preview(p);
+        }
+        if self.export.is_some() {
+            self.poll_export(false);
+            ctx.request_repaint_after(Duration::from_millis(50));
         }
         self.advance(dt);
         self.screenshot_logic(ctx);

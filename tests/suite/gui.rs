@@ -115,6 +115,11 @@ fn exported_scenarios_reload_and_recordings_match_the_headless_ones() {
     assert_eq!(loaded, h.state().settings);
     let rrd = dir.path().join("tuned.rrd");
     h.state_mut().export_recording(&rrd).unwrap();
+    // The export runs on its own thread; the UI shows its progress meanwhile.
+    h.run_ok();
+    assert!(h.state_mut().poll_export(true).expect("an export was running").is_ok());
+    h.run_ok();
+    assert!(h.query_by_label_contains("recorded").is_some());
     let contents = crate::recording::read(&rrd);
     assert!(contents.has_footer);
     assert_eq!(Scenario::from_toml_str(&contents.texts["scenario"], "stored", &[]).unwrap(), loaded);
@@ -216,6 +221,7 @@ fn a_run_that_diverges_in_live_play_stops_with_its_cause_and_can_be_exported() {
     let dir = tempfile::tempdir().unwrap();
     let rrd = dir.path().join("diverged.rrd");
     h.state_mut().export_recording(&rrd).unwrap();
+    h.state_mut().poll_export(true).unwrap().unwrap();
     let contents = crate::recording::read(&rrd);
     assert!(contents.has_footer);
     assert!(contents.texts["events"].contains("diverged at t ="), "{}", contents.texts["events"]);
