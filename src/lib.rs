@@ -17,6 +17,7 @@ pub mod linalg;
 pub mod mesh;
 pub mod metrics;
 pub mod model;
+pub mod named;
 pub mod observer;
 pub mod output;
 pub mod paper;

@@ -14,18 +14,18 @@
 use crate::format::format_value;
 use glam::{DMat3, DVec3};
 use num_complex::Complex64;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
-/// How the continuous observer is turned into a per-control-step update.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Discretization {
-    /// The discrete observer whose error poles are e^{λ h} for the continuous design's poles λ, with the
-    /// exact zero-order-hold model of the chain of integrators: stable exactly when the design is, at any
-    /// control period.
-    Exact,
-    /// Forward Euler of the continuous observer, as a plain simulation loop would do it; error poles 1 + λ h.
-    Euler,
+crate::named_enum! {
+    /// How the continuous observer is turned into a per-control-step update.
+    pub enum Discretization {
+        /// The discrete observer whose error poles are e^{λ h} for the continuous design's poles λ, with the
+        /// exact zero-order-hold model of the chain of integrators: stable exactly when the design is, at any
+        /// control period.
+        Exact => "exact",
+        /// Forward Euler of the continuous observer, as a plain simulation loop would do it; error poles 1 + λ h.
+        Euler => "euler",
+    }
 }
 
 /// The three gains of one channel.

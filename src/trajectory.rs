@@ -7,32 +7,17 @@ use std::f64::consts::TAU;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-/// Which path the reference follows.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum TrajectoryKind {
-    /// x = cx + R cos(ωs t), y = cy + R sin(ωs t), z = cz + h_r t (the paper's spiral).
-    Spiral,
-    /// A fixed setpoint at `center`.
-    Hover,
-    /// The spiral without climb: z = cz.
-    Circle,
-    /// Figure-eight: x = cx + R sin(ωs t), y = cy + (R/2) sin(2 ωs t), z = cz.
-    Lemniscate,
-}
-
-impl TrajectoryKind {
-    /// Every kind, in the order the user interface lists them.
-    pub const ALL: [TrajectoryKind; 4] = [Self::Spiral, Self::Hover, Self::Circle, Self::Lemniscate];
-
-    /// The scenario-file spelling of the kind.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Spiral => "spiral",
-            Self::Hover => "hover",
-            Self::Circle => "circle",
-            Self::Lemniscate => "lemniscate",
-        }
+crate::named_enum! {
+    /// Which path the reference follows.
+    pub enum TrajectoryKind {
+        /// x = cx + R cos(ωs t), y = cy + R sin(ωs t), z = cz + h_r t (the paper's spiral).
+        Spiral => "spiral",
+        /// A fixed setpoint at `center`.
+        Hover => "hover",
+        /// The spiral without climb: z = cz.
+        Circle => "circle",
+        /// Figure-eight: x = cx + R sin(ωs t), y = cy + (R/2) sin(2 ωs t), z = cz.
+        Lemniscate => "lemniscate",
     }
 }
 

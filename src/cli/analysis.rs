@@ -7,7 +7,7 @@ use super::console::say;
 use anyhow::{Result, bail};
 
 use super::ScenarioArgs;
-use super::run::{controller_kind, load};
+use super::run::load;
 use crate::analysis::freqresp::{FreqRespArgs, freqresp};
 use crate::analysis::montecarlo::{MonteCarloArgs, montecarlo};
 use crate::analysis::report::{ReportArgs, report};
@@ -31,11 +31,9 @@ pub struct OutputArgs {
     pub rrd_runs: usize,
 }
 
-fn kinds(names: &[String], scenario_kind: ControllerKind, flag: &str) -> Result<Vec<ControllerKind>> {
-    if names.is_empty() {
-        return Ok(vec![scenario_kind]);
-    }
-    names.iter().map(|n| controller_kind(n.trim(), flag)).collect()
+/// The controllers given, or the scenario's own.
+fn kinds(given: &[ControllerKind], scenario_kind: ControllerKind) -> Vec<ControllerKind> {
+    if given.is_empty() { vec![scenario_kind] } else { given.to_vec() }
 }
 
 fn print_files(files: &[PathBuf]) {
@@ -48,14 +46,14 @@ fn print_files(files: &[PathBuf]) {
 pub fn run_sweep(
     s: &ScenarioArgs,
     grid: &[String],
-    controllers: &[String],
+    controllers: &[ControllerKind],
     metrics: &[String],
     out: &OutputArgs,
 ) -> Result<ExitCode> {
     let axes: Vec<GridAxis> = grid.iter().map(|g| GridAxis::parse(g)).collect::<Result<_>>()?;
     let metrics: Vec<MetricSelector> = metrics.iter().map(|m| MetricSelector::parse(m)).collect::<Result<_>>()?;
     let base = load(s, None)?;
-    let controllers = kinds(controllers, base.controller.kind, "--controller")?;
+    let controllers = kinds(controllers, base.controller.kind);
     let args =
         SweepArgs { axes, controllers, metrics, out: out.out.clone(), rrd: out.rrd.clone(), rrd_runs: out.rrd_runs };
     let result = sweep(&base, &args)?;
@@ -91,12 +89,12 @@ pub fn run_montecarlo(
     runs: usize,
     vary: &[String],
     seed: u64,
-    controllers: &[String],
+    controllers: &[ControllerKind],
     out: &OutputArgs,
 ) -> Result<ExitCode> {
     let variations: Vec<Variation> = vary.iter().map(|v| Variation::parse(v)).collect::<Result<_>>()?;
     let base = load(s, None)?;
-    let controllers = kinds(controllers, base.controller.kind, "--controllers")?;
+    let controllers = kinds(controllers, base.controller.kind);
     let args = MonteCarloArgs {
         runs,
         variations,
@@ -152,7 +150,7 @@ pub struct TuneOptions {
     pub robust: usize,
     pub vary: Vec<String>,
     pub seed: u64,
-    pub controller: Option<String>,
+    pub controller: Option<ControllerKind>,
     pub out: PathBuf,
     pub rrd: Option<PathBuf>,
 }
@@ -161,7 +159,7 @@ pub struct TuneOptions {
 pub fn run_tune(s: &ScenarioArgs, o: &TuneOptions) -> Result<ExitCode> {
     let (objective, params, budget, robust, vary, seed) =
         (&o.objective, &o.params, o.budget, o.robust, &o.vary, o.seed);
-    let controller = o.controller.as_deref();
+    let controller = o.controller;
     let objective = Objective::parse(objective)?;
     let variations: Vec<Variation> = vary.iter().map(|v| Variation::parse(v)).collect::<Result<_>>()?;
     if robust > 0 && variations.is_empty() {
@@ -224,7 +222,7 @@ pub fn run_freqresp(
     axis: &str,
     amplitude: f64,
     frequencies: &str,
-    controllers: &[String],
+    controllers: &[ControllerKind],
     output: &OutputArgs,
 ) -> Result<ExitCode> {
     let axis = match axis {
@@ -238,9 +236,11 @@ pub fn run_freqresp(
         bail!("--frequencies: every frequency must be above zero (Hz)");
     }
     let base = load(s, None)?;
-    let names: Vec<String> =
-        if controllers.is_empty() { vec!["smc-eso".into(), "smc-ieso".into()] } else { controllers.to_vec() };
-    let controllers = kinds(&names, base.controller.kind, "--controllers")?;
+    let controllers = if controllers.is_empty() {
+        vec![ControllerKind::SmcEso, ControllerKind::SmcIeso]
+    } else {
+        controllers.to_vec()
+    };
     let args = FreqRespArgs {
         axis,
         amplitude,

@@ -12,6 +12,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+use crate::control::ControllerKind;
+
 /// Quadrotor flight-control simulator: the SMC-IESO controller of Electronics 2025, 14, 4416, and its
 /// baselines.
 #[derive(Debug, Parser)]
@@ -39,7 +41,7 @@ pub enum Command {
         scenario: ScenarioArgs,
         /// Controller: smc-ieso, smc-eso, smc, pid or pid-eso (default: the scenario's).
         #[arg(long, value_name = "NAME")]
-        controller: Option<String>,
+        controller: Option<ControllerKind>,
         /// Write a Rerun recording (`-`: standard output, when it is not a terminal).
         #[arg(long, value_name = "PATH")]
         rrd: Option<PathBuf>,
@@ -60,7 +62,7 @@ pub enum Command {
         scenario: ScenarioArgs,
         /// Controller: smc-ieso, smc-eso, smc, pid or pid-eso (default: the scenario's).
         #[arg(long, value_name = "NAME")]
-        controller: Option<String>,
+        controller: Option<ControllerKind>,
     },
     /// Run several controllers on one scenario and print one table.
     Compare {
@@ -68,7 +70,7 @@ pub enum Command {
         scenario: ScenarioArgs,
         /// Comma-separated controllers.
         #[arg(long, alias = "controller", value_delimiter = ',', default_value = "smc-ieso,smc-eso,smc,pid,pid-eso")]
-        controllers: Vec<String>,
+        controllers: Vec<ControllerKind>,
         /// Write one Rerun recording holding every run (`-`: standard output, when it is not a terminal).
         #[arg(long, value_name = "PATH")]
         rrd: Option<PathBuf>,
@@ -106,7 +108,7 @@ pub enum Command {
         grid: Vec<String>,
         /// Controllers to sweep, comma-separated (default: the scenario's).
         #[arg(long, alias = "controller", value_delimiter = ',', value_name = "NAMES")]
-        controllers: Vec<String>,
+        controllers: Vec<ControllerKind>,
         /// Metrics to picture: NAME, NAME[i], NAME.max|mean|sum|norm (repeatable).
         #[arg(long, value_name = "METRIC", default_values_t = [
             "position_rmse_after_transient_m.norm".to_string(),
@@ -130,7 +132,7 @@ pub enum Command {
         seed: u64,
         /// Controllers, each flown on the same draws, comma-separated (default: the scenario's).
         #[arg(long, alias = "controller", value_delimiter = ',', value_name = "NAMES")]
-        controllers: Vec<String>,
+        controllers: Vec<ControllerKind>,
         #[command(flatten)]
         output: analysis::OutputArgs,
     },
@@ -156,7 +158,7 @@ pub enum Command {
         seed: u64,
         /// Controller to tune (default: the scenario's).
         #[arg(long)]
-        controller: Option<String>,
+        controller: Option<ControllerKind>,
         #[arg(long, value_name = "DIR")]
         out: PathBuf,
         /// Also record the runs before and after tuning.
@@ -191,7 +193,7 @@ pub enum Command {
         frequencies: String,
         /// Controllers, comma-separated (default: smc-eso,smc-ieso).
         #[arg(long, alias = "controller", value_delimiter = ',', value_name = "NAMES")]
-        controllers: Vec<String>,
+        controllers: Vec<ControllerKind>,
         #[command(flatten)]
         output: analysis::OutputArgs,
     },
@@ -232,13 +234,13 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         Command::Run { scenario, controller, rrd, rrd_rate, metrics, csv } => {
             let paths =
                 run::OutputPaths { rrd: rrd.as_deref(), rrd_rate, metrics: metrics.as_deref(), csv: csv.as_deref() };
-            run::run(&scenario, controller.as_deref(), paths)
+            run::run(&scenario, controller, paths)
         }
         Command::Compare { scenario, controllers, rrd, rrd_rate, metrics } => {
             let paths = run::OutputPaths { rrd: rrd.as_deref(), rrd_rate, metrics: metrics.as_deref(), csv: None };
             run::compare(&scenario, &controllers, paths)
         }
-        Command::Show { scenario, controller } => run::show(&scenario, controller.as_deref()),
+        Command::Show { scenario, controller } => run::show(&scenario, controller),
         Command::Bench { scenario, repeat } => bench::bench(scenario.as_deref(), repeat),
         Command::Sweep { scenario, grid, controllers, metric, output } => {
             analysis::run_sweep(&scenario, &grid, &controllers, &metric, &output)

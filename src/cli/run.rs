@@ -32,18 +32,9 @@ pub fn default_command() -> Result<ExitCode> {
     }
 }
 
-/// Parses a controller name given on the command line.
-pub fn controller_kind(name: &str, flag: &str) -> Result<ControllerKind> {
-    ControllerKind::from_name(name).ok_or_else(|| {
-        let names: Vec<&str> = ControllerKind::ALL.iter().map(|k| k.name()).collect();
-        anyhow::anyhow!("{flag} {name}: unknown controller; expected one of {}", names.join(", "))
-    })
-}
-
 /// Loads the scenario with its overrides, and the controller given by `--controller`.
 /// Prints the scenario's warnings once (an empty metric window, a tilt limit given in radians, ...).
-pub fn load(args: &ScenarioArgs, controller: Option<&str>) -> Result<Scenario> {
-    let kind = controller.map(|name| controller_kind(name, "--controller")).transpose()?;
+pub fn load(args: &ScenarioArgs, kind: Option<ControllerKind>) -> Result<Scenario> {
     let mut scenario = Scenario::load(&args.scenario, &args.overrides)?;
     if let Some(kind) = kind {
         scenario.controller.kind = kind;
@@ -55,7 +46,7 @@ pub fn load(args: &ScenarioArgs, controller: Option<&str>) -> Result<Scenario> {
 }
 
 /// `quadsim show`: the effective scenario as loadable TOML.
-pub fn show(args: &ScenarioArgs, controller: Option<&str>) -> Result<ExitCode> {
+pub fn show(args: &ScenarioArgs, controller: Option<ControllerKind>) -> Result<ExitCode> {
     let scenario = load(args, controller)?;
     say!(
         "# The effective scenario of {}{}: every key, defaults included.\n\
@@ -130,7 +121,7 @@ impl OutputPaths<'_> {
 }
 
 /// `quadsim run`.
-pub fn run(args: &ScenarioArgs, controller: Option<&str>, paths: OutputPaths) -> Result<ExitCode> {
+pub fn run(args: &ScenarioArgs, controller: Option<ControllerKind>, paths: OutputPaths) -> Result<ExitCode> {
     let scenario = load(args, controller)?;
     let kind = scenario.controller.kind;
     let outputs = paths.open(&scenario, &[kind.name()])?;
@@ -170,16 +161,14 @@ pub fn run(args: &ScenarioArgs, controller: Option<&str>, paths: OutputPaths) ->
 }
 
 /// `quadsim compare`.
-pub fn compare(args: &ScenarioArgs, controllers: &[String], paths: OutputPaths) -> Result<ExitCode> {
-    let kinds: Vec<ControllerKind> =
-        controllers.iter().map(|c| controller_kind(c.trim(), "--controllers")).collect::<Result<_>>()?;
+pub fn compare(args: &ScenarioArgs, kinds: &[ControllerKind], paths: OutputPaths) -> Result<ExitCode> {
     if kinds.is_empty() {
         bail!("--controllers: give at least one controller");
     }
     let scenario = load(args, None)?;
     let labels: Vec<&str> = kinds.iter().map(|k| k.name()).collect();
     let outputs = paths.open(&scenario, &labels)?;
-    for &kind in &kinds {
+    for &kind in kinds {
         warn_unstable(&Simulation::with_controller(&scenario, kind));
     }
 

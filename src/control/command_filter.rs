@@ -13,29 +13,15 @@ use serde::{Deserialize, Serialize};
 
 use crate::linalg::expm3;
 
-/// How the command derivatives are obtained (`controller.command_derivatives`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum CommandDerivatives {
-    /// The second-order command filter.
-    Filter,
-    /// Zero.
-    None,
-    /// Backward differences, optionally low-passed.
-    Difference,
-}
-
-impl CommandDerivatives {
-    /// Every option, in the order the user interface lists them.
-    pub const ALL: [CommandDerivatives; 3] = [Self::Filter, Self::None, Self::Difference];
-
-    /// The scenario-file spelling.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Filter => "filter",
-            Self::None => "none",
-            Self::Difference => "difference",
-        }
+crate::named_enum! {
+    /// How the command derivatives are obtained (`controller.command_derivatives`).
+    pub enum CommandDerivatives {
+        /// The second-order command filter.
+        Filter => "filter",
+        /// Zero.
+        None => "none",
+        /// Backward differences, optionally low-passed.
+        Difference => "difference",
     }
 }
 

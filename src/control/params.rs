@@ -7,46 +7,23 @@ use super::command_filter::{CommandDerivatives, CommandFilterParams};
 use super::switching::Switching;
 use crate::observer::{Discretization, EsoGains};
 
-/// The controllers quadsim offers (`--controller`, `controller.kind`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum ControllerKind {
-    /// The paper's SMC with the improved ESO: d̂ + k m e_o compensated.
-    #[serde(rename = "smc-ieso")]
-    SmcIeso,
-    /// SMC with a plain ESO: k = 0.
-    #[serde(rename = "smc-eso")]
-    SmcEso,
-    /// Standard SMC (eq. 9 and its attitude twin), no observer.
-    #[serde(rename = "smc")]
-    Smc,
-    /// PID with reference feed-forward, no observer.
-    #[serde(rename = "pid")]
-    Pid,
-    /// PID with reference feed-forward and ESO compensation of d̂.
-    #[serde(rename = "pid-eso")]
-    PidEso,
+crate::named_enum! {
+    /// The controllers quadsim offers (`--controller`, `controller.kind`).
+    pub enum ControllerKind {
+        /// The paper's SMC with the improved ESO: d̂ + k m e_o compensated.
+        SmcIeso => "smc-ieso",
+        /// SMC with a plain ESO: k = 0.
+        SmcEso => "smc-eso",
+        /// Standard SMC (eq. 9 and its attitude twin), no observer.
+        Smc => "smc",
+        /// PID with reference feed-forward, no observer.
+        Pid => "pid",
+        /// PID with reference feed-forward and ESO compensation of d̂.
+        PidEso => "pid-eso",
+    }
 }
 
 impl ControllerKind {
-    /// Every controller, in the order tables list them.
-    pub const ALL: [ControllerKind; 5] = [Self::SmcIeso, Self::SmcEso, Self::Smc, Self::Pid, Self::PidEso];
-
-    /// The command-line and scenario spelling.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::SmcIeso => "smc-ieso",
-            Self::SmcEso => "smc-eso",
-            Self::Smc => "smc",
-            Self::Pid => "pid",
-            Self::PidEso => "pid-eso",
-        }
-    }
-
-    /// Parses the command-line spelling.
-    pub fn from_name(name: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|k| k.name() == name)
-    }
-
     /// True for the kinds that run extended state observers.
     pub fn has_observer(self) -> bool {
         matches!(self, Self::SmcIeso | Self::SmcEso | Self::PidEso)
@@ -84,28 +61,26 @@ impl ControllerKind {
     }
 }
 
-/// What the observers are fed (EQUATIONS.md, decision 1).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum ObserverFeed {
-    /// The control actually applied, compensation included: the standard ESO error dynamics
-    /// λ³ + β1 λ² + β2 λ + β3' (our reading).
-    #[serde(rename = "applied")]
-    Applied,
-    /// The loop whose error dynamics are the paper's eq. 16 (entry −β2 + k): λ³ + β1 λ² + (β2 − k) λ + β3',
-    /// i.e. the observer's second gain becomes β2 − k. Unstable at Table 3's k = β2.
-    #[serde(rename = "paper-eq16")]
-    PaperEq16,
+crate::named_enum! {
+    /// What the observers are fed (EQUATIONS.md, decision 1).
+    pub enum ObserverFeed {
+        /// The control actually applied, compensation included: the standard ESO error dynamics
+        /// λ³ + β1 λ² + β2 λ + β3' (our reading).
+        Applied => "applied",
+        /// The loop whose error dynamics are the paper's eq. 16 (entry −β2 + k): λ³ + β1 λ² + (β2 − k) λ + β3',
+        /// i.e. the observer's second gain becomes β2 − k. Unstable at Table 3's k = β2.
+        PaperEq16 => "paper-eq16",
+    }
 }
 
-/// What the x/y observers take as their acceleration input (EQUATIONS.md, decision 2).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum XyObserverInput {
-    /// The acceleration realised at the measured attitude, u1 (R(η) e3)_{x,y} / m, as eq. 10 does for z.
-    #[serde(rename = "realised")]
-    Realised,
-    /// The commanded virtual control u_vx, u_vy: the literal eq. 34.
-    #[serde(rename = "commanded")]
-    Commanded,
+crate::named_enum! {
+    /// What the x/y observers take as their acceleration input (EQUATIONS.md, decision 2).
+    pub enum XyObserverInput {
+        /// The acceleration realised at the measured attitude, u1 (R(η) e3)_{x,y} / m, as eq. 10 does for z.
+        Realised => "realised",
+        /// The commanded virtual control u_vx, u_vy: the literal eq. 34.
+        Commanded => "commanded",
+    }
 }
 
 /// Sliding-mode and observer gains of one loop (`[controller.position]`, `[controller.attitude]`).

@@ -89,21 +89,11 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
                     changed |= vec3(ui, &format!("{name} k"), &mut gains.k, 0.0..=1e6, "1/s²", false, axes);
                 }
             }
-            let feeds = [ObserverFeed::Applied, ObserverFeed::PaperEq16];
-            changed |= choice(ui, "Observer feed", &mut c.observer_feed, &feeds, |f| match f {
-                ObserverFeed::Applied => "applied",
-                ObserverFeed::PaperEq16 => "paper-eq16",
-            });
-            let inputs = [XyObserverInput::Realised, XyObserverInput::Commanded];
-            changed |= choice(ui, "x/y observer input", &mut c.xy_observer_input, &inputs, |f| match f {
-                XyObserverInput::Realised => "realised",
-                XyObserverInput::Commanded => "commanded (eq. 34)",
-            });
-            let methods = [Discretization::Euler, Discretization::Exact];
-            changed |= choice(ui, "Discretisation", &mut c.observer_discretization, &methods, |m| match m {
-                Discretization::Euler => "euler",
-                Discretization::Exact => "exact",
-            });
+            changed |= choice(ui, "Observer feed", &mut c.observer_feed, &ObserverFeed::ALL, ObserverFeed::name);
+            let inputs = &XyObserverInput::ALL;
+            changed |= choice(ui, "x/y observer input", &mut c.xy_observer_input, inputs, XyObserverInput::name);
+            let methods = &Discretization::ALL;
+            changed |= choice(ui, "Discretisation", &mut c.observer_discretization, methods, Discretization::name);
         });
     }
     egui::CollapsingHeader::new("Command filter").show(ui, |ui| {

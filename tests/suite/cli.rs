@@ -130,7 +130,10 @@ fn bad_input_is_a_clear_error_and_exit_code_2() {
     let out = quadsim(&["run", &paper(), "--controller", "lqr"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(
-        text(&out.stderr).contains("--controller lqr: unknown controller; expected one of smc-ieso"),
+        {
+            let e = text(&out.stderr);
+            e.contains("'lqr'") && e.contains("--controller") && e.contains("smc-ieso, smc-eso, smc, pid, pid-eso")
+        },
         "{}",
         text(&out.stderr)
     );
