@@ -205,55 +205,89 @@ impl Simulation {
     }
 
     /// Takes one integration step. Returns false when the run has stopped (finished or diverged).
+    ///
+    /// The phases of decision 4: sense the state, control (at the controller's rate: command, actuate,
+    /// observe), account for the step (its record, to the metrics and the caller's sink), integrate.
     pub fn step(&mut self, sink: &mut impl StepSink) -> bool {
+        let Some((t, reference)) = self.begin_step() else { return false };
+        let trig = self.sense();
+        if self.step.is_multiple_of(self.control_every) {
+            self.control(t, &trig, &reference);
+        }
+        let [force, force_mid, force_end] = self.force.stages(self.step);
+        let [torque, torque_mid, torque_end] = self.torque.stages(self.step);
+        let k1 = self.plant.derivative_with(&self.state, &trig, &self.actuation.plant_input, force, torque);
+        let record = self.account(t, reference, &trig, &k1, force, torque);
+        self.metrics.push(&record);
+        sink.record(&record);
+        self.integrate(t, &trig, &k1, [(force_mid, torque_mid), (force_end, torque_end)]);
+        true
+    }
+
+    /// The time and reference of the step about to be taken, or None (and the status says why) when the
+    /// run has finished or the state at t_k counts as diverged.
+    fn begin_step(&mut self) -> Option<(f64, Reference)> {
         if self.status != Status::Running {
-            return false;
+            return None;
         }
         if self.step >= self.total_steps {
             self.status = Status::Finished;
-            return false;
+            return None;
         }
         let t = self.step as f64 * self.dt;
         let reference = self.reference.at_step(self.step);
         if let Some(cause) = self.divergence(&reference) {
             self.status = Status::Diverged(Divergence { time: t, cause });
-            return false;
+            return None;
         }
+        Some((t, reference))
+    }
 
-        let trig = if self.step.is_multiple_of(TRIG_ANCHOR) || self.trig_angles != self.state.attitude {
+    /// The trigonometry of the measured attitude (the truth, through the ideal measurement), carried from the
+    /// previous step and recomputed exactly every [`TRIG_ANCHOR`] steps.
+    fn sense(&self) -> EulerTrig {
+        if self.step.is_multiple_of(TRIG_ANCHOR) || self.trig_angles != self.state.attitude {
             EulerTrig::new(self.state.attitude)
         } else {
             self.trig
-        };
-        if self.step.is_multiple_of(self.control_every) {
-            self.output = self.controller.command(t, &self.state, &trig, &reference);
-            self.actuation = self.actuate(self.output.u);
-            self.controller.observe(self.control_dt, &self.state, self.actuation.believed);
-            if let PlantInput::Wrench(_) = self.actuation.plant_input {
-                self.state.rotor_speed = self.actuation.speed;
-            }
         }
+    }
 
-        let input = self.actuation.plant_input;
-        let [force, force_mid, force_end] = self.force.stages(self.step);
-        let [torque, torque_mid, torque_end] = self.torque.stages(self.step);
+    /// One control period's work: the command, what the rotors realise of it, and the observers' update.
+    fn control(&mut self, t: f64, trig: &EulerTrig, reference: &Reference) {
+        self.output = self.controller.command(t, &self.state, trig, reference);
+        self.actuation = self.actuate(self.output.u);
+        self.controller.observe(self.control_dt, &self.state, self.actuation.believed);
+        if let PlantInput::Wrench(_) = self.actuation.plant_input {
+            self.state.rotor_speed = self.actuation.speed;
+        }
+    }
+
+    /// Everything known about the step at t_k, for the metrics and the sinks.
+    fn account(
+        &self,
+        t: f64,
+        reference: Reference,
+        trig: &EulerTrig,
+        k1: &State,
+        force: DVec3,
+        torque: DVec3,
+    ) -> StepRecord {
         let x = &self.state;
-        let k1 = self.plant.derivative_with(x, &trig, &input, force, torque);
-
+        let input = &self.actuation.plant_input;
         let inertia = self.plant.params.inertia;
-        let applied = self.plant.wrench(x, &input);
         let gyro = gyroscopic_torque(inertia, x.body_rate);
-        let eta_accel = euler_accelerations(&trig, x.body_rate, k1.body_rate);
+        let eta_accel = euler_accelerations(trig, x.body_rate, k1.body_rate);
         let believed = &self.actuation.believed;
         let believed_torque = DVec3::new(believed[1], believed[2], believed[3]);
-        let record = StepRecord {
+        StepRecord {
             step: self.step,
             t,
             state: *x,
             euler_rate: k1.attitude,
             reference,
             control: self.output,
-            applied,
+            applied: self.plant.wrench(x, input),
             rotor_speed: if let PlantInput::RotorCommand(_) = input { x.rotor_speed } else { self.actuation.speed },
             unrealisable: self.actuation.unrealisable,
             force_disturbance: force,
@@ -263,17 +297,18 @@ impl Simulation {
             gyroscopic_torque: gyro,
             attitude_disturbance: (gyro + torque) / inertia,
             attitude_disturbance_kinematic: eta_accel - believed_torque / self.model_inertia,
-        };
-        self.metrics.push(&record);
-        sink.record(&record);
+        }
+    }
 
-        let stages = [(force_mid, torque_mid), (force_end, torque_end)];
-        let next = integrate_step(&self.plant, x, &k1, &trig, &input, t, self.dt, stages);
+    /// RK4 over one step with the input held and the disturbances at the stage times; the trigonometry is
+    /// carried to the new attitude.
+    fn integrate(&mut self, t: f64, trig: &EulerTrig, k1: &State, stages: [(DVec3, DVec3); 2]) {
+        let x = &self.state;
+        let next = integrate_step(&self.plant, x, k1, trig, &self.actuation.plant_input, t, self.dt, stages);
         self.trig = trig.near(x.attitude, next.attitude);
         self.trig_angles = next.attitude;
         self.state = next;
         self.step += 1;
-        true
     }
 
     /// Rotor speeds for the command `u` and what reaches the plant, with the rotor options applied.
