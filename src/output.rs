@@ -27,6 +27,9 @@ use anyhow::{Context, Result, bail};
 static PARTIALS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 /// Which flag took standard output, if one did.
 static STDOUT_TAKEN: Mutex<Option<String>> = Mutex::new(None);
+/// The regular files being written now (their final names, folders canonical) and the flag of each: two
+/// outputs of one command must not name the same file.
+static TARGETS: Mutex<Vec<(PathBuf, String)>> = Mutex::new(Vec::new());
 /// What the process is doing, for the message a signal prints.
 static ACTIVITY: Mutex<String> = Mutex::new(String::new());
 
@@ -34,11 +37,24 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
-/// The hidden name a file is written under before it is renamed to `target`: `.NAME.PID.partial`, so
-/// that two processes writing the same target never share a partial file.
+/// The hidden name a file is written under before it is renamed to `target`: `.NAME.PID.N.partial`, with
+/// the process id and a counter, so that no two outputs ever share a partial file (two processes, or two
+/// flags of one command naming the same file).
 pub fn partial_path(target: &Path) -> PathBuf {
+    static COUNTER: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let name = target.file_name().map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
-    target.with_file_name(format!(".{name}.{}.partial", std::process::id()))
+    target.with_file_name(format!(".{name}.{}.{n}.partial", std::process::id()))
+}
+
+/// True for a path that names one of this process's own file descriptors (`/dev/stdout`, `/dev/fd/3`,
+/// `/proc/self/fd/1`, as `>(cmd)` gives): written through, never replaced, whatever it refers to.
+fn names_a_descriptor(path: &Path) -> bool {
+    let text = path.to_string_lossy();
+    ["/dev/stdout", "/dev/stderr"].contains(&text.as_ref())
+        || text.starts_with("/dev/fd/")
+        || text.starts_with("/proc/self/fd/")
+        || text.starts_with(&format!("/proc/{}/fd/", std::process::id()))
 }
 
 /// True once an output has claimed standard output: human-readable text must then go elsewhere.
@@ -52,10 +68,20 @@ pub struct Partial {
 }
 
 impl Partial {
-    /// Registers `path` (not yet created) as a partial file.
+    /// Registers `path` (not yet created) as a partial file, for a writer that creates it itself (the
+    /// figures' bitmap backend).
     pub fn register(path: PathBuf) -> Self {
         lock(&PARTIALS).push(path.clone());
         Self { path: Some(path) }
+    }
+
+    /// Creates `path` as a new file (never an existing one, nor through a symlink planted there) and
+    /// registers it, both under the registry's lock, so that a signal in between cannot leave it behind.
+    fn create(path: PathBuf) -> std::io::Result<(Self, File)> {
+        let mut partials = lock(&PARTIALS);
+        let file = std::fs::OpenOptions::new().write(true).create_new(true).open(&path)?;
+        partials.push(path.clone());
+        Ok((Self { path: Some(path) }, file))
     }
 
     /// Where the partial file is.
@@ -144,6 +170,19 @@ impl Output {
             let writer: Box<dyn Write + Send> = Box::new(std::io::stdout());
             return Ok(Self { flag: flag.into(), shown, destination: Destination::Stdout, writer: Some(writer) });
         }
+        if names_a_descriptor(path) {
+            // Appending keeps what a redirected stdout already holds (`>> log`), and a pipe does not care.
+            let file = std::fs::OpenOptions::new()
+                .append(true)
+                .open(path)
+                .map_err(|e| fail(format!("cannot open for writing: {e}")))?;
+            return Ok(Self {
+                flag: flag.into(),
+                shown,
+                destination: Destination::Through { path: path.to_path_buf() },
+                writer: Some(Box::new(BufWriter::new(file))),
+            });
+        }
         let resolved = follow_links(path).map_err(|e| fail(e.to_string()))?;
         let kind = match std::fs::metadata(&resolved) {
             Ok(meta) => Some(meta.file_type()),
@@ -175,13 +214,23 @@ impl Output {
                 if !folder.is_dir() {
                     bail!(fail(format!("the folder {} does not exist", folder.display())));
                 }
-                let partial = Partial::register(partial_path(&resolved));
-                let file = std::fs::OpenOptions::new()
-                    .write(true)
-                    .create(true)
-                    .truncate(true)
-                    .open(partial.path())
-                    .map_err(|e| fail(format!("cannot write into {}: {e}", folder.display())))?;
+                if resolved.file_name().is_none() {
+                    bail!(fail("names no file; give the name of a file to write".into()));
+                }
+                let key = std::fs::canonicalize(folder)
+                    .unwrap_or_else(|_| folder.to_path_buf())
+                    .join(resolved.file_name().unwrap_or_default());
+                {
+                    let mut targets = lock(&TARGETS);
+                    if let Some((_, other)) = targets.iter().find(|(t, _)| t == &key) {
+                        bail!(fail(format!("is also the file of {other}; give each output its own file")));
+                    }
+                    targets.push((key, flag.to_string()));
+                }
+                let (partial, file) = Partial::create(partial_path(&resolved)).map_err(|e| {
+                    release_target(&resolved);
+                    fail(format!("cannot write into {}: {e}", folder.display()))
+                })?;
                 Ok(Self {
                     flag: flag.into(),
                     shown,
@@ -211,9 +260,12 @@ impl Output {
         writer.flush().map_err(|e| self.error(&e))?;
         drop(writer);
         match std::mem::replace(&mut self.destination, Destination::Stdout) {
-            Destination::Replace { target, partial } => partial.persist(&target).map_err(|e| {
-                anyhow::anyhow!("{} {}: cannot move the finished file into place: {e}", self.flag, self.shown)
-            })?,
+            Destination::Replace { target, partial } => {
+                release_target(&target);
+                partial.persist(&target).map_err(|e| {
+                    anyhow::anyhow!("{} {}: cannot move the finished file into place: {e}", self.flag, self.shown)
+                })?
+            }
             Destination::Through { .. } | Destination::Stdout => {}
         }
         Ok(std::mem::take(&mut self.shown))
@@ -226,6 +278,27 @@ impl Output {
         };
         anyhow::anyhow!("{} {}: cannot write {what}: {e}", self.flag, self.shown)
     }
+}
+
+impl Drop for Output {
+    /// An output dropped before it was committed gives standard output or its file name back (a check
+    /// that only opened it, or a command that failed).
+    fn drop(&mut self) {
+        match &self.destination {
+            Destination::Stdout if self.writer.is_some() => *lock(&STDOUT_TAKEN) = None,
+            Destination::Replace { target, .. } => release_target(target),
+            _ => {}
+        }
+    }
+}
+
+/// Forgets that `target` (a final name) is being written.
+fn release_target(target: &Path) {
+    let folder = target.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let key = std::fs::canonicalize(folder)
+        .unwrap_or_else(|_| folder.to_path_buf())
+        .join(target.file_name().unwrap_or_default());
+    lock(&TARGETS).retain(|(t, _)| t != &key);
 }
 
 impl Write for Output {
@@ -287,7 +360,7 @@ pub fn install_signal_handlers() -> Result<()> {
                 } else {
                     format!("; removed the unfinished {}", removed.join(", "))
                 };
-                eprintln!("quadsim: {name}{activity}{removed}; finished outputs are kept");
+                let _ = writeln!(std::io::stderr(), "quadsim: {name}{activity}{removed}; finished outputs are kept");
                 std::process::exit(128 + signal);
             }
         })

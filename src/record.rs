@@ -290,7 +290,8 @@ pub struct RunSink {
 
 impl RunSink {
     fn new(rec: RecordingStream, prefix: String, label: &str, record_period: f64, rate: Option<f64>) -> Self {
-        let fast = rate.map_or(1, |hz| ((1.0 / (hz * record_period)).round() as usize).max(1));
+        // At most `hz`: the whole number of records per sample rounded up (less a hair for 1/(100 · 0.001)).
+        let fast = rate.map_or(1, |hz| ((1.0 / (hz * record_period) - 1e-9).ceil() as usize).max(1));
         Self {
             rec,
             label: if prefix.is_empty() { String::new() } else { format!("{label} ") },

@@ -168,12 +168,14 @@ macro_rules! figure {
     }};
 }
 
-/// The hidden name an image is drawn under before it is renamed: `.NAME.PID.partial.EXT`, since the
-/// bitmap backend picks its encoder by extension.
+/// The hidden name an image is drawn under before it is renamed: the output's own partial name
+/// (`.NAME.PID.N.partial`) with the image's extension again, since the bitmap backend picks its encoder by
+/// extension.
 pub fn partial_image_path(path: &std::path::Path) -> std::path::PathBuf {
-    let stem = path.file_stem().map_or_else(|| "figure".into(), |s| s.to_string_lossy().into_owned());
     let ext = path.extension().map_or_else(|| "png".into(), |s| s.to_string_lossy().into_owned());
-    path.with_file_name(format!(".{stem}.{}.partial.{ext}", std::process::id()))
+    let partial = crate::output::partial_path(path);
+    partial
+        .with_file_name(format!("{}.{ext}", partial.file_name().map_or_else(Default::default, |n| n.to_string_lossy())))
 }
 
 /// Converts a plotters error.

@@ -1,6 +1,7 @@
 //! `quadsim sweep`: a grid over any scenario keys, every point run in parallel, with a line plot (one key)
 //! or heat maps (two keys) of the chosen metrics.
 
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
@@ -54,7 +55,8 @@ pub fn sweep(base: &Scenario, args: &SweepArgs) -> Result<SweepOutput> {
                 ignoring.join(", ")
             );
         } else if !ignoring.is_empty() {
-            eprintln!(
+            let _ = writeln!(
+                std::io::stderr(),
                 "warning: --grid {}: {} ignore this key; their rows repeat one run",
                 axis.key,
                 ignoring.join(", ")
@@ -146,11 +148,14 @@ fn pictures(out: &Path, args: &SweepArgs, rows: &[Row]) -> Result<Vec<PathBuf>> 
                 }
             }
         }
-        axes => eprintln!(
-            "note: a sweep over {} keys draws no picture (one key gives a line plot, two a heat map); \
-             results.csv and results.json hold every run",
-            axes.len()
-        ),
+        axes => {
+            let _ = writeln!(
+                std::io::stderr(),
+                "note: a sweep over {} keys draws no picture (one key gives a line plot, two a heat map); \
+                 results.csv and results.json hold every run",
+                axes.len()
+            );
+        }
     }
     Ok(files)
 }

@@ -16,10 +16,22 @@ macro_rules! say {
 }
 pub(crate) use say;
 
+/// Prints one line to standard error, as `eprintln!` would, without its panic when standard error is a
+/// closed pipe (`2>&1 | head`): a warning that nobody reads must not cost the outputs.
+macro_rules! tell {
+    ($($arg:tt)*) => { $crate::cli::console::error_line(format_args!($($arg)*)) };
+}
+pub(crate) use tell;
+
+/// Writes `args` and a newline to standard error, ignoring a failure.
+pub fn error_line(args: fmt::Arguments) {
+    let _ = writeln!(std::io::stderr().lock(), "{args}");
+}
+
 /// Writes `args` and a newline to the console.
 pub fn line(args: fmt::Arguments) {
     if crate::output::stdout_is_taken() {
-        let _ = writeln!(std::io::stderr().lock(), "{args}");
+        error_line(args);
         return;
     }
     if CLOSED.load(Ordering::Relaxed) {

@@ -13,6 +13,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 use crate::control::ControllerKind;
+use console::tell;
 
 /// Quadrotor flight-control simulator: the SMC-IESO controller of Electronics 2025, 14, 4416, and its
 /// baselines.
@@ -214,7 +215,7 @@ pub fn main() -> ExitCode {
     let activity: Vec<String> = std::env::args().skip(1).collect();
     crate::output::set_activity(if activity.is_empty() { "gui".to_string() } else { activity.join(" ") });
     if let Err(err) = crate::output::install_signal_handlers() {
-        eprintln!("warning: {err:#}; Ctrl-C may leave partial files behind");
+        tell!("warning: {err:#}; Ctrl-C may leave partial files behind");
     }
     let result = match cli.command {
         Some(command) => dispatch(command),
@@ -223,7 +224,7 @@ pub fn main() -> ExitCode {
     match result {
         Ok(code) => code,
         Err(err) => {
-            eprintln!("error: {err:#}");
+            tell!("error: {err:#}");
             ExitCode::from(2)
         }
     }

@@ -3,7 +3,7 @@
 use std::path::Path;
 use std::process::ExitCode;
 
-use super::console::say;
+use super::console::{say, tell};
 use anyhow::{Result, bail};
 use rayon::prelude::*;
 
@@ -24,7 +24,7 @@ pub fn default_command() -> Result<ExitCode> {
     }
     #[cfg(not(feature = "gui"))]
     {
-        eprintln!(
+        tell!(
             "quadsim was built without the desktop app (feature `gui`). Try:\n  \
              quadsim run scenarios/paper_spiral.toml --rrd paper.rrd\n  quadsim --help"
         );
@@ -40,7 +40,7 @@ pub fn load(args: &ScenarioArgs, kind: Option<ControllerKind>) -> Result<Scenari
         scenario.controller.kind = kind;
     }
     for warning in scenario.warnings() {
-        eprintln!("warning: {warning}");
+        tell!("warning: {warning}");
     }
     Ok(scenario)
 }
@@ -62,7 +62,7 @@ pub fn show(args: &ScenarioArgs, controller: Option<ControllerKind>) -> Result<E
 fn warn_unstable(sim: &Simulation) {
     for report in sim.observer_reports() {
         if let Some(violation) = report.violation() {
-            eprintln!("warning: {violation}; the run goes on so that you can see what instability does");
+            tell!("warning: {violation}; the run goes on so that you can see what instability does");
         }
     }
 }
@@ -136,7 +136,7 @@ pub fn run(args: &ScenarioArgs, controller: Option<ControllerKind>, paths: Outpu
     say!("quadsim run: {} — {}", args.scenario.display(), scenario.description);
     say!("{}", metrics.status_line());
     for warning in metrics.warnings() {
-        eprintln!("warning: {warning}");
+        tell!("warning: {warning}");
     }
     table::print_run(&metrics);
     if scenario.is_paper_experiment() {
@@ -154,7 +154,7 @@ pub fn run(args: &ScenarioArgs, controller: Option<ControllerKind>, paths: Outpu
         say!("csv: {}", csv.finish()?);
     }
     if let Some(message) = divergence_error(&[&metrics]) {
-        eprintln!("error: {message}");
+        tell!("error: {message}");
         return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
@@ -191,7 +191,7 @@ pub fn compare(args: &ScenarioArgs, kinds: &[ControllerKind], paths: OutputPaths
     for m in &runs {
         say!("{}", m.status_line());
         for warning in m.warnings() {
-            eprintln!("warning: {warning}");
+            tell!("warning: {warning}");
         }
     }
     let all: Vec<&Metrics> = runs.iter().collect();
@@ -206,7 +206,7 @@ pub fn compare(args: &ScenarioArgs, kinds: &[ControllerKind], paths: OutputPaths
         say!("metrics: {}", file.commit_bytes(serde_json::to_string_pretty(&object)?.as_bytes())?);
     }
     if let Some(message) = divergence_error(&all) {
-        eprintln!("error: {message}");
+        tell!("error: {message}");
         return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)

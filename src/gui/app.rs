@@ -694,6 +694,6 @@ pub fn save_png(path: &Path, image: &egui::ColorImage) -> anyhow::Result<()> {
         h as u32,
         image::ExtendedColorType::Rgba8,
     )?;
-    crate::output::Output::create("--screenshot", path)?.commit_bytes(&bytes)?;
+    crate::output::Output::create_binary("--screenshot", path)?.commit_bytes(&bytes)?;
     Ok(())
 }

@@ -263,3 +263,42 @@ fn a_closed_pipe_ends_the_text_quietly_and_the_files_are_still_written() {
     assert!(!stderr.contains("panicked") && !stderr.contains("Broken pipe"), "{stderr}");
     assert!(metrics.exists(), "the metrics were still written");
 }
+
+#[test]
+fn two_flags_naming_one_file_are_refused_before_anything_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("a.json");
+    let other = dir.path().join(".").join("a.json");
+    let out = run(&["run", &paper(), "--metrics", file.to_str().unwrap(), "--csv", other.to_str().unwrap()]);
+    let stderr = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("--csv") && stderr.contains("is also the file of --metrics"), "{stderr}");
+    assert!(!file.exists() && partials(dir.path()).is_empty());
+}
+
+#[test]
+fn dev_stdout_is_written_through_to_the_pipe() {
+    let out = run(&["run", &paper(), "--set", "sim.duration=0.5", "--csv", "/dev/stdout"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    let header = stdout.lines().find(|l| l.starts_with("t_s,")).expect("the CSV header on the pipe");
+    assert!(header.contains("dfx_total_n"));
+    assert_eq!(stdout.lines().filter(|l| l.starts_with(|c: char| c.is_ascii_digit())).count(), 500);
+}
+
+#[test]
+fn a_closed_stderr_costs_no_output() {
+    // The short run warns (its after-transient window is empty) into a stderr nobody reads any more.
+    let dir = tempfile::tempdir().unwrap();
+    let metrics = dir.path().join("m.json");
+    let mut child = quadsim()
+        .args(["run", &paper(), "--set", "sim.duration=3", "--metrics", metrics.to_str().unwrap()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stderr.take());
+    let status = child.wait().unwrap();
+    assert!(status.success(), "{status:?}");
+    assert!(metrics.exists(), "the metrics were written");
+}

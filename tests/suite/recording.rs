@@ -128,7 +128,12 @@ fn a_diverged_run_leaves_a_complete_recording() {
     assert!(last < metrics.divergence_time_s.unwrap(), "rows stop at the divergence");
     let event = &contents.texts[paths::EVENTS];
     assert!(event.contains("diverged at t ="), "{event}");
-    assert!(!quadsim::output::partial_path(&path).exists(), "no partial file left");
+    let left: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+        .filter(|n| n.contains(".partial"))
+        .collect();
+    assert!(left.is_empty(), "no partial file left: {left:?}");
 }
 
 #[test]
