@@ -347,7 +347,13 @@ impl Scenario {
         if problems.is_empty() {
             Ok(scenario)
         } else {
-            Err(ScenarioError::Invalid { problems: problems.into_iter().map(|p| (origin(&p.key), p)).collect() })
+            // A problem is the --set's that gave its key, else the --set's of a key it depends on, else the file's.
+            let origin_of = |p: &Problem| {
+                blame(&p.key, overrides)
+                    .or_else(|| p.also.iter().find_map(|k| blame(k, overrides)))
+                    .map_or_else(|| source_name.to_string(), |a| format!("--set {a}"))
+            };
+            Err(ScenarioError::Invalid { problems: problems.into_iter().map(|p| (origin_of(&p), p)).collect() })
         }
     }
 

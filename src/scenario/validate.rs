@@ -46,12 +46,17 @@ impl Range {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Problem {
     pub key: String,
+    /// Other keys the check depends on (`sim.dt` for a frequency's Nyquist limit): a `--set` of one of
+    /// them may be what put the value out of range.
+    pub also: Vec<&'static str>,
     pub message: String,
 }
 
 #[derive(Default)]
 struct Checker {
     problems: Vec<Problem>,
+    /// The keys the checks being made now also depend on.
+    depends: Vec<&'static str>,
 }
 
 impl Checker {
@@ -68,7 +73,14 @@ impl Checker {
         }
     }
     fn fail(&mut self, key: &str, message: String) {
-        self.problems.push(Problem { key: key.to_string(), message });
+        self.problems.push(Problem { key: key.to_string(), also: self.depends.clone(), message });
+    }
+
+    /// Runs `check` with its problems also depending on `key`.
+    fn depending_on(&mut self, key: &'static str, check: impl FnOnce(&mut Self)) {
+        self.depends.push(key);
+        check(self);
+        self.depends.pop();
     }
 }
 
@@ -81,20 +93,24 @@ pub fn problems(s: &Scenario) -> Vec<Problem> {
     c.num("sim.duration", sim.duration, Range::positive(86_400.0), "s");
     c.num("sim.dt", sim.dt, Range::closed(1e-6, 0.1), "s");
     if let Some(control_dt) = sim.control_dt {
-        c.num("sim.control_dt", control_dt, Range::closed(sim.dt, 1.0), "s");
-        let ratio = control_dt / sim.dt;
-        if ratio.is_finite() && (ratio - ratio.round()).abs() > 1e-9 * ratio {
-            c.fail(
-                "sim.control_dt",
-                format!("sim.control_dt = {control_dt} s must be a whole multiple of sim.dt = {} s", sim.dt),
-            );
-        }
+        c.depending_on("sim.dt", |c| {
+            c.num("sim.control_dt", control_dt, Range::closed(sim.dt, 1.0), "s");
+            let ratio = control_dt / sim.dt;
+            if ratio.is_finite() && (ratio - ratio.round()).abs() > 1e-9 * ratio {
+                c.fail(
+                    "sim.control_dt",
+                    format!("sim.control_dt = {control_dt} s must be a whole multiple of sim.dt = {} s", sim.dt),
+                );
+            }
+        });
     }
     if sim.duration.is_finite() && sim.dt > 0.0 && sim.duration / sim.dt > 5e8 {
-        c.fail(
-            "sim.duration",
-            format!("sim.duration / sim.dt = {:.3e} steps: at most 5e8 allowed", sim.duration / sim.dt),
-        );
+        c.depending_on("sim.dt", |c| {
+            c.fail(
+                "sim.duration",
+                format!("sim.duration / sim.dt = {:.3e} steps: at most 5e8 allowed", sim.duration / sim.dt),
+            )
+        });
     }
     let div = &sim.divergence;
     c.num("sim.divergence.max_position_error", div.max_position_error, Range::positive(BIG), "m");
@@ -183,12 +199,12 @@ pub fn problems(s: &Scenario) -> Vec<Problem> {
 fn disturbance(c: &mut Checker, key: &str, d: &DisturbanceParams, unit: &str, nyquist: f64) {
     let freq = Range::closed(0.0, nyquist);
     c.vec3(&format!("{key}.amplitude"), d.amplitude, Range::closed(-1e4, 1e4), unit);
-    c.vec3(&format!("{key}.frequency"), d.frequency, freq, "Hz");
+    c.depending_on("sim.dt", |c| c.vec3(&format!("{key}.frequency"), d.frequency, freq, "Hz"));
     c.vec3(&format!("{key}.phase"), d.phase, Range::closed(-1e3, 1e3), "rad");
     c.vec3(&format!("{key}.constant"), d.constant, Range::closed(-1e4, 1e4), unit);
     for (i, s) in d.sinusoids.iter().enumerate() {
         c.vec3(&format!("{key}.sinusoids[{i}].amplitude"), s.amplitude, Range::closed(-1e4, 1e4), unit);
-        c.vec3(&format!("{key}.sinusoids[{i}].frequency"), s.frequency, freq, "Hz");
+        c.depending_on("sim.dt", |c| c.vec3(&format!("{key}.sinusoids[{i}].frequency"), s.frequency, freq, "Hz"));
         c.vec3(&format!("{key}.sinusoids[{i}].phase"), s.phase, Range::closed(-1e3, 1e3), "rad");
     }
     for (i, g) in d.gusts.iter().enumerate() {
@@ -211,12 +227,14 @@ fn disturbance(c: &mut Checker, key: &str, d: &DisturbanceParams, unit: &str, ny
     }
     let r = &d.random;
     c.vec3(&format!("{key}.random.std"), r.std, Range::closed(0.0, 1e4), unit);
-    c.num(
-        &format!("{key}.random.bandwidth"),
-        r.bandwidth,
-        Range { lo: 0.0, hi: nyquist, lo_open: true, hi_open: false },
-        "Hz",
-    );
+    c.depending_on("sim.dt", |c| {
+        c.num(
+            &format!("{key}.random.bandwidth"),
+            r.bandwidth,
+            Range { lo: 0.0, hi: nyquist, lo_open: true, hi_open: false },
+            "Hz",
+        )
+    });
     c.num(&format!("{key}.random.components"), f64::from(r.components), Range::closed(1.0, 4096.0), "");
 }
 

@@ -212,6 +212,11 @@ fn set_errors_name_the_set_and_file_errors_the_file() {
     assert!(m.contains("--set vehicle.inertia[1]=0: vehicle.inertia[1] = 0 kg·m²"), "{m}");
     let m = Scenario::from_toml_str("", "paper.toml", &["controller.kind=bang".into()]).unwrap_err().to_string();
     assert!(m.starts_with("--set controller.kind=bang"), "{m}");
+    // A check of two keys blames the --set of either: the file's control_dt was fine until --set sim.dt.
+    let m = Scenario::from_toml_str("[sim]\ncontrol_dt = 0.01\n", "slow.toml", &["sim.dt=0.003".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(m.starts_with("--set sim.dt=0.003: sim.control_dt = 0.01 s must be a whole multiple"), "{m}");
 }
 
 #[test]
