@@ -168,13 +168,14 @@ fn sigterm_mid_run_removes_the_partial_recording_and_exits_143() {
     let rrd = dir.path().join("long.rrd");
     let metrics = dir.path().join("long.json");
     let mut child = quadsim()
-        .args(["run", &paper(), "--set", "sim.duration=300", "--rrd", rrd.to_str().unwrap()])
+        .args(["run", &paper(), "--set", "sim.duration=1800", "--rrd", rrd.to_str().unwrap()])
         .args(["--metrics", metrics.to_str().unwrap()])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    // Wait until the outputs are open (their partial files exist), then stop it mid-run.
+    // Wait until the outputs are open (their partial files exist), then stop it mid-run (the run takes a few
+    // seconds, so it is still running however late this thread wakes up).
     let start = Instant::now();
     while partials(dir.path()).len() < 2 {
         assert!(start.elapsed() < Duration::from_secs(30), "the partial files never appeared");
