@@ -295,9 +295,8 @@ impl MetricSelector {
         };
         let components = match value {
             serde_json::Value::Array(a) => Some(a.len()),
-            serde_json::Value::Number(_) | serde_json::Value::Bool(_) => None,
-            // Null in the sample: an optional per-axis metric, absent without observer; treat as 3 axes.
-            serde_json::Value::Null => Some(3),
+            // Null in the sample: a number not yet defined (no step taken) or not applicable (no divergence).
+            serde_json::Value::Number(_) | serde_json::Value::Bool(_) | serde_json::Value::Null => None,
             _ => bail!("metric {text}: `{name}` is not numeric"),
         };
         match (components, reduce) {
@@ -342,12 +341,10 @@ impl MetricSelector {
     }
 }
 
-/// Metrics of a one-step run with observers, to know every metric's name and shape.
+/// The metrics of a run with observers that has not taken a step, to know every metric's name and shape
+/// without simulating anything (undefined values serialise as null, per-axis ones keep their length).
 fn sample_metrics() -> Metrics {
-    let scenario = Scenario::paper();
-    let mut sim = crate::sim::Simulation::new(&scenario);
-    sim.run_until(scenario.sim.dt, &mut ());
-    sim.metrics()
+    crate::sim::Simulation::new(&Scenario::paper()).metrics()
 }
 
 /// Splits `a + 2*b - c` into signed terms; a `+` or `-` inside a number's exponent (`1e-3`) is not a split.
