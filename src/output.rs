@@ -104,7 +104,7 @@ impl Partial {
             lock(&PARTIALS).retain(|p| p != &path);
         }
         result?;
-        let folder = target.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let folder = folder_of(target);
         // Some file systems cannot fsync a folder; the rename itself has happened.
         let _ = File::open(folder).and_then(|f| f.sync_all());
         Ok(())
@@ -210,16 +210,14 @@ impl Output {
                 if t.is_socket() { "socket" } else { "block device" }
             ))),
             _ => {
-                let folder = resolved.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+                let folder = folder_of(&resolved);
                 if !folder.is_dir() {
                     bail!(fail(format!("the folder {} does not exist", folder.display())));
                 }
                 if resolved.file_name().is_none() {
                     bail!(fail("names no file; give the name of a file to write".into()));
                 }
-                let key = std::fs::canonicalize(folder)
-                    .unwrap_or_else(|_| folder.to_path_buf())
-                    .join(resolved.file_name().unwrap_or_default());
+                let key = target_key(&resolved);
                 {
                     let mut targets = lock(&TARGETS);
                     if let Some((_, other)) = targets.iter().find(|(t, _)| t == &key) {
@@ -294,11 +292,19 @@ impl Drop for Output {
 
 /// Forgets that `target` (a final name) is being written.
 fn release_target(target: &Path) {
-    let folder = target.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let key = std::fs::canonicalize(folder)
-        .unwrap_or_else(|_| folder.to_path_buf())
-        .join(target.file_name().unwrap_or_default());
+    let key = target_key(target);
     lock(&TARGETS).retain(|(t, _)| t != &key);
+}
+
+/// The folder a file is in (`.` for a bare name).
+fn folder_of(path: &Path) -> &Path {
+    path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."))
+}
+
+/// A file's name with its folder made canonical: two spellings of one file (`a.json`, `./a.json`) agree.
+fn target_key(path: &Path) -> PathBuf {
+    let folder = folder_of(path);
+    std::fs::canonicalize(folder).unwrap_or_else(|_| folder.to_path_buf()).join(path.file_name().unwrap_or_default())
 }
 
 impl Write for Output {

@@ -106,43 +106,41 @@ const HEADER: [&str; 54] = {
 
 /// One row of the CSV, newline included, appended to `line`.
 fn row(r: &StepRecord, line: &mut String) {
-    {
-        let pos = r.control.position_estimate.unwrap_or_default();
-        let att = r.control.attitude_estimate.unwrap_or_default();
-        let c = &r.control;
-        let mut values = vec![r.t];
-        for v in [
-            r.state.position,
-            r.state.velocity,
-            r.state.attitude,
-            r.state.body_rate,
-            r.reference.position,
-            c.attitude_desired,
-        ] {
-            values.extend(v.to_array());
-        }
-        values.extend(c.u);
-        values.extend(r.rotor_speed);
-        for v in [
-            r.force_disturbance,
-            r.force_disturbance_total,
-            pos.disturbance,
-            pos.compensated_disturbance,
-            r.torque_disturbance,
-            r.attitude_disturbance,
-            att.disturbance,
-            c.position_surface,
-            c.attitude_surface,
-        ] {
-            values.extend(v.to_array());
-        }
-        debug_assert_eq!(values.len(), HEADER.len());
-        for (i, v) in values.iter().enumerate() {
-            if i > 0 {
-                line.push(',');
-            }
-            let _ = write!(line, "{v}");
-        }
-        line.push('\n');
+    let pos = r.control.position_estimate.unwrap_or_default();
+    let att = r.control.attitude_estimate.unwrap_or_default();
+    let c = &r.control;
+    let mut values = vec![r.t];
+    for v in [
+        r.state.position,
+        r.state.velocity,
+        r.state.attitude,
+        r.state.body_rate,
+        r.reference.position,
+        c.attitude_desired,
+    ] {
+        values.extend(v.to_array());
     }
+    values.extend(c.u);
+    values.extend(r.rotor_speed);
+    for v in [
+        r.force_disturbance,
+        r.force_disturbance_total,
+        pos.disturbance,
+        pos.compensated_disturbance,
+        r.torque_disturbance,
+        r.attitude_disturbance,
+        att.disturbance,
+        c.position_surface,
+        c.attitude_surface,
+    ] {
+        values.extend(v.to_array());
+    }
+    debug_assert_eq!(values.len(), HEADER.len());
+    for (i, v) in values.iter().enumerate() {
+        if i > 0 {
+            line.push(',');
+        }
+        let _ = write!(line, "{v}");
+    }
+    line.push('\n');
 }
