@@ -11,8 +11,8 @@ use std::time::Duration;
 use criterion::{Criterion, criterion_group};
 use glam::DVec3;
 use quadsim::control::{Cascade, Controller};
+use quadsim::measurement::Measurement;
 use quadsim::model::State;
-use quadsim::model::dynamics::EulerTrig;
 use quadsim::{Scenario, Simulation, Trace};
 
 fn core(c: &mut Criterion) {
@@ -33,13 +33,13 @@ fn core(c: &mut Criterion) {
 
     let state =
         State { position: DVec3::new(0.1, -0.2, 1.0), attitude: DVec3::new(0.02, -0.01, 0.3), ..State::default() };
-    let trig = EulerTrig::new(state.attitude);
+    let measured = Measurement::of_state(3.0, &state);
     let reference = paper.trajectory.reference(3.0);
-    let mut controller = Cascade::new(&paper.controller, &paper.model_params(), paper.sim.dt, &state);
+    let mut controller = Cascade::new(&paper.controller, &paper.model_params(), paper.sim.dt, &measured);
     c.bench_function("controller update (command + observe)", |b| {
         b.iter(|| {
-            let out = controller.command(3.0, black_box(&state), &trig, &reference);
-            controller.observe(0.001, &state, out.u);
+            let out = controller.command(black_box(&measured), &reference);
+            controller.observe(0.001, &measured, out.u);
             black_box(out)
         })
     });

@@ -3,7 +3,7 @@
 //! State Observer", Electronics 2025, 14, 4416, and the baselines it is compared with.
 //!
 //! The core (everything but `gui`) has no GUI dependency: `model` (the plant), `observer` (ESOs),
-//! `control` (controllers), `trajectory`, `disturbance`, `sim` (the loop), `metrics`, `scenario` and
+//! `measurement` (what the controller sees of the truth), `control` (controllers), `trajectory`, `disturbance`, `sim` (the loop), `metrics`, `scenario` and
 //! `record` (the only module that speaks Rerun).
 
 pub mod analysis;
@@ -14,6 +14,7 @@ pub mod format;
 #[cfg(feature = "gui")]
 pub mod gui;
 pub mod linalg;
+pub mod measurement;
 pub mod mesh;
 pub mod metrics;
 pub mod model;

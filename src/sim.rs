@@ -8,6 +8,7 @@ use glam::DVec3;
 
 use crate::control::{Cascade, ControlOutput, Controller, ControllerKind};
 use crate::disturbance::{Disturbance, DisturbanceSampler};
+use crate::measurement::Measurement;
 use crate::metrics::{Metrics, MetricsAccumulator};
 use crate::model::dynamics::{EulerTrig, euler_accelerations, gyroscopic_torque, integrate_step};
 use crate::model::{Mixer, Plant, PlantInput, State};
@@ -95,7 +96,7 @@ impl Simulation {
         }
         let mut params = scenario.controller;
         params.kind = kind;
-        let controller = Box::new(Cascade::new(&params, &model, control_dt, &state));
+        let controller = Box::new(Cascade::new(&params, &model, control_dt, &Measurement::of_state(0.0, &state)));
         let metrics = MetricsAccumulator::new(scenario, kind, controller.observer_reports());
         Self {
             plant,
@@ -253,11 +254,13 @@ impl Simulation {
         }
     }
 
-    /// One control period's work: the command, what the rotors realise of it, and the observers' update.
+    /// One control period's work: the measurement (the ideal sensor), the command, what the rotors realise
+    /// of it, and the observers' update.
     fn control(&mut self, t: f64, trig: &EulerTrig, reference: &Reference) {
-        self.output = self.controller.command(t, &self.state, trig, reference);
+        let measured = Measurement::ideal(t, &self.state, *trig);
+        self.output = self.controller.command(&measured, reference);
         self.actuation = self.actuate(self.output.u);
-        self.controller.observe(self.control_dt, &self.state, self.actuation.believed);
+        self.controller.observe(self.control_dt, &measured, self.actuation.believed);
         if let PlantInput::Wrench(_) = self.actuation.plant_input {
             self.state.rotor_speed = self.actuation.speed;
         }

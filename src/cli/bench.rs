@@ -9,6 +9,7 @@ use anyhow::Result;
 use glam::DVec3;
 
 use crate::control::{Cascade, Controller};
+use crate::measurement::Measurement;
 use crate::model::State;
 use crate::record::{Recorder, RunLog};
 use crate::scenario::Scenario;
@@ -52,15 +53,16 @@ pub fn bench(path: Option<&Path>, repeat: usize) -> Result<ExitCode> {
     // 2. One controller update (command + observe) on its own.
     let state = State { position: DVec3::new(0.1, -0.2, 1.0), ..State::default() };
     let model = scenario.model_params();
-    let mut controller = Cascade::new(&scenario.controller, &model, scenario.sim.dt, &state);
+    let measured = Measurement::of_state(0.0, &state);
+    let mut controller = Cascade::new(&scenario.controller, &model, scenario.sim.dt, &measured);
     let n = 200_000;
     let start = Instant::now();
     for i in 0..n {
         let t = i as f64 * scenario.sim.dt;
         let reference = scenario.trajectory.reference(t);
-        let trig = crate::model::dynamics::EulerTrig::new(state.attitude);
-        let out = controller.command(t, &state, &trig, &reference);
-        controller.observe(scenario.sim.dt, &state, out.u);
+        let measured = Measurement::of_state(t, &state);
+        let out = controller.command(&measured, &reference);
+        controller.observe(scenario.sim.dt, &measured, out.u);
         std::hint::black_box(&out);
     }
     let per_update = start.elapsed().as_secs_f64() / n as f64;

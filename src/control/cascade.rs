@@ -11,8 +11,9 @@ use glam::{DVec2, DVec3};
 use super::command_filter::CommandFilter;
 use super::params::{ControllerKind, ControllerParams, LoopGains, ObserverFeed, PidLoopGains, XyObserverInput};
 use super::{ControlOutput, Controller, Estimate};
-use crate::model::dynamics::{EulerTrig, wrap_angle};
-use crate::model::{State, VehicleParams};
+use crate::measurement::Measurement;
+use crate::model::VehicleParams;
+use crate::model::dynamics::wrap_angle;
 use crate::observer::{
     Cubic, CubicNames, EsoGains, EsoLoop, ObserverReport, discrete_spectral_radius, error_polynomial,
 };
@@ -67,15 +68,14 @@ pub struct Cascade {
 
 impl Cascade {
     /// A controller of `params.kind` that believes the vehicle is `model`, runs every `control_dt` seconds
-    /// and starts its observers on the measured `initial` state.
-    pub fn new(params: &ControllerParams, model: &VehicleParams, control_dt: f64, initial: &State) -> Self {
+    /// and starts its observers on the `initial` measurement.
+    pub fn new(params: &ControllerParams, model: &VehicleParams, control_dt: f64, initial: &Measurement) -> Self {
         let kind = params.kind;
         let compensation = kind == ControllerKind::SmcIeso;
         let mut reports = Vec::new();
         let mut position_observer = None;
         let mut attitude_observer = None;
         if kind.has_observer() {
-            let trig = EulerTrig::new(initial.attitude);
             let loops = [
                 ("position", &params.position, 1.0 / model.mass, model.mass, ["x", "y", "z"], "β3/m"),
                 ("attitude", &params.attitude, 1.0, 1.0, ["φ", "θ", "ψ"], "β3"),
@@ -88,7 +88,7 @@ impl Cascade {
                 let (y0, rate0) = if name == "position" {
                     (initial.position, initial.velocity)
                 } else {
-                    (initial.attitude, trig.euler_rates(initial.body_rate))
+                    (initial.attitude, initial.euler_rates())
                 };
                 let eso = EsoLoop::new(axis_gains, g, control_dt, params.observer_discretization, y0, rate0);
                 let observed = ObservedLoop { eso, innovation_gain: k * unit_scale };
@@ -187,7 +187,8 @@ impl Controller for Cascade {
         self.kind
     }
 
-    fn command(&mut self, _t: f64, x: &State, trig: &EulerTrig, r: &Reference) -> ControlOutput {
+    fn command(&mut self, x: &Measurement, r: &Reference) -> ControlOutput {
+        let trig = x.trig();
         let m = self.model.mass;
         let g = self.model.gravity;
         let p = &self.params;
@@ -218,7 +219,7 @@ impl Controller for Cascade {
         // Attitude loop.
         let mut e_a = x.attitude - eta_d;
         e_a.z = wrap_angle(e_a.z);
-        let de_a = trig.euler_rates(x.body_rate) - eta_rate_d;
+        let de_a = x.euler_rates() - eta_rate_d;
         let attitude_estimate = self.attitude_observer.as_ref().map(|o| o.estimate(x.attitude));
         let compensation_a = attitude_estimate.map_or(DVec3::ZERO, |est| est.compensated_disturbance);
         let (feedback_a, attitude_surface) =
@@ -248,7 +249,7 @@ impl Controller for Cascade {
         }
     }
 
-    fn observe(&mut self, h: f64, x: &State, applied: [f64; 4]) {
+    fn observe(&mut self, h: f64, x: &Measurement, applied: [f64; 4]) {
         if let Some(o) = &mut self.position_observer {
             let mut a = self.last_thrust_direction * (applied[0] / self.model.mass) - DVec3::Z * self.model.gravity;
             if self.params.xy_observer_input == XyObserverInput::Commanded {

@@ -17,8 +17,7 @@ pub use switching::Switching;
 
 use glam::DVec3;
 
-use crate::model::State;
-use crate::model::dynamics::EulerTrig;
+use crate::measurement::Measurement;
 use crate::observer::ObserverReport;
 use crate::trajectory::Reference;
 
@@ -62,7 +61,8 @@ pub struct ControlOutput {
     pub tilt_limited: bool,
 }
 
-/// A flight controller: measured state and reference in, thrust and torques out.
+/// A flight controller: measurement and reference in, thrust and torques out. It never sees the plant's
+/// state: whatever it knows comes through the [`Measurement`].
 ///
 /// The simulation calls [`Controller::command`] at t_k and then [`Controller::observe`] with what was
 /// actually applied, so observers and filters advance from (y_k, u_k) (EQUATIONS.md, decision 4).
@@ -70,13 +70,12 @@ pub trait Controller: Send {
     /// Which controller this is.
     fn kind(&self) -> ControllerKind;
 
-    /// The command for the measured `state` at time `t` (s); `trig` holds the sines and cosines of its
-    /// Euler angles, computed once per step and shared with the plant evaluation.
-    fn command(&mut self, t: f64, state: &State, trig: &EulerTrig, reference: &Reference) -> ControlOutput;
+    /// The command for `measured` (taken at its sample time) and the reference at that time.
+    fn command(&mut self, measured: &Measurement, reference: &Reference) -> ControlOutput;
 
-    /// Advances observers, filters and integrators over one control period `h` (s), given the measured
-    /// `state` at the start of the period and the thrust and torques `applied` over it.
-    fn observe(&mut self, h: f64, state: &State, applied: [f64; 4]);
+    /// Advances observers, filters and integrators over one control period `h` (s), given the measurement
+    /// at the start of the period and the thrust and torques `applied` over it.
+    fn observe(&mut self, h: f64, measured: &Measurement, applied: [f64; 4]);
 
     /// Stability of each observer as wired (empty without observers).
     fn observer_reports(&self) -> Vec<ObserverReport>;

@@ -4,8 +4,8 @@
 
 use glam::DVec3;
 use quadsim::control::{Cascade, ControlOutput, Controller};
+use quadsim::measurement::Measurement;
 use quadsim::model::State;
-use quadsim::model::dynamics::EulerTrig;
 use quadsim::sim::StepSink;
 use quadsim::{Scenario, Simulation, StepRecord};
 
@@ -60,8 +60,9 @@ fn first_command(overrides: &[&str]) -> (ControlOutput, Scenario) {
         body_rate: DVec3::new(0.004, -0.003, 0.002),
         rotor_speed: [0.0; 4],
     };
-    let mut c = Cascade::new(&s.controller, &model, s.sim.dt, &x);
-    (c.command(0.0, &x, &EulerTrig::new(x.attitude), &r), s)
+    let measured = Measurement::of_state(0.0, &x);
+    let mut c = Cascade::new(&s.controller, &model, s.sim.dt, &measured);
+    (c.command(&measured, &r), s)
 }
 
 #[test]

@@ -1,0 +1,68 @@
+//! What the flight computer knows at a control step: the one door between the plant's truth and the
+//! controller.
+//!
+//! The plant keeps the truth ([`State`]); a controller sees only a [`Measurement`] — position p, velocity v,
+//! ZYX Euler angles η and body rate ω at the sample time — and derives what else it needs from it (the
+//! sines and cosines of η, the Euler rates η̇ = W(η) ω). Today's loop measures through the ideal sensor:
+//! the truth at t_k, whose trigonometry the integrator already carries, so nothing changes numerically.
+//! Sensors and estimators produce a measurement from samples instead.
+
+use glam::DVec3;
+
+use crate::model::State;
+use crate::model::dynamics::EulerTrig;
+
+/// The flight computer's knowledge of the vehicle at one instant.
+#[derive(Clone, Copy, Debug)]
+pub struct Measurement {
+    /// Sample time (s).
+    pub time: f64,
+    /// Position p (m, inertial, z up).
+    pub position: DVec3,
+    /// Velocity ṗ (m/s, inertial).
+    pub velocity: DVec3,
+    /// ZYX Euler angles (φ, θ, ψ) (rad).
+    pub attitude: DVec3,
+    /// Body rate ω (rad/s, body frame).
+    pub body_rate: DVec3,
+    /// Sines and cosines of `attitude`; private so that it can only be the trigonometry of `attitude`.
+    trig: EulerTrig,
+}
+
+impl Measurement {
+    /// A measurement of these values; the trigonometry of `attitude` is evaluated here.
+    pub fn new(time: f64, position: DVec3, velocity: DVec3, attitude: DVec3, body_rate: DVec3) -> Self {
+        Self { time, position, velocity, attitude, body_rate, trig: EulerTrig::new(attitude) }
+    }
+
+    /// The truth as an ideal sensor reports it.
+    pub fn of_state(time: f64, state: &State) -> Self {
+        Self::new(time, state.position, state.velocity, state.attitude, state.body_rate)
+    }
+
+    /// The ideal sensor inside the loop: the truth at t_k with `trig`, the integrator's trigonometry of
+    /// `state.attitude` (carried by the addition theorems, equal to a fresh evaluation to rounding).
+    pub(crate) fn ideal(time: f64, state: &State, trig: EulerTrig) -> Self {
+        debug_assert!((trig.sin_pitch - state.attitude.y.sin()).abs() < 1e-9, "trig of another attitude");
+        Self {
+            time,
+            position: state.position,
+            velocity: state.velocity,
+            attitude: state.attitude,
+            body_rate: state.body_rate,
+            trig,
+        }
+    }
+
+    /// Sines and cosines of the measured Euler angles.
+    #[inline]
+    pub fn trig(&self) -> &EulerTrig {
+        &self.trig
+    }
+
+    /// Measured Euler-angle rates η̇ = W(η) ω (eq. 2).
+    #[inline]
+    pub fn euler_rates(&self) -> DVec3 {
+        self.trig.euler_rates(self.body_rate)
+    }
+}
