@@ -44,12 +44,15 @@ pub struct Job {
 impl Job {
     /// The scenario of this run, validated.
     pub fn scenario(&self, base: &Scenario) -> Result<Scenario> {
-        let mut overrides: Vec<String> = self.keys.iter().map(|(k, v)| v.assignment(k)).collect();
-        overrides.push(format!("controller.kind=\"{}\"", self.controller.name()));
-        base.with_overrides(&overrides).with_context(|| {
+        let context = || {
             let keys: Vec<String> = self.keys.iter().map(|(k, v)| v.assignment(k)).collect();
             format!("the point {} is not a valid scenario", keys.join(" "))
-        })
+        };
+        let settings: Vec<_> =
+            self.keys.iter().map(|(k, v)| v.setting(k)).collect::<Result<_, _>>().with_context(context)?;
+        let mut scenario = base.with_settings(&settings).with_context(context)?;
+        scenario.controller.kind = self.controller;
+        Ok(scenario)
     }
 }
 

@@ -97,7 +97,7 @@ pub fn draws(base: &Scenario, variations: &[Variation], seed: u64, index: usize)
         let around = value_of(base, &v.key)?;
         let mut value = v.sample(&around, &mut rng);
         let mut tries = 0;
-        while let Err(e) = base.with_overrides(&[value.assignment(&v.key)]) {
+        while let Err(e) = value.setting(&v.key).and_then(|s| base.with_settings(&[s])) {
             tries += 1;
             if tries == MAX_REDRAWS {
                 bail!("--vary {}: {MAX_REDRAWS} draws in a row fell outside the key's range ({e})", v.key);

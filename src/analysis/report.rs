@@ -10,13 +10,14 @@ use rayon::prelude::*;
 
 use super::plot::{self, Curve, Format, PALETTE};
 use super::prepare_out;
-use crate::control::ControllerKind;
+use crate::control::{ControllerKind, ControllerParams, ObserverFeed, Switching, XyObserverInput};
 use crate::figure;
 use crate::metrics::{Metrics, format_value};
 use crate::output::Output;
 use crate::paper;
 use crate::scenario::Scenario;
 use crate::sim::{Simulation, StepRecord, Trace};
+use glam::DVec3;
 
 /// Report options.
 #[derive(Clone, Debug)]
@@ -42,9 +43,13 @@ fn run(scenario: &Scenario, kind: ControllerKind) -> Run {
     Run { kind, metrics, trace }
 }
 
-fn quick(scenario: &Scenario, overrides: &[&str]) -> Result<Metrics> {
-    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    Ok(Simulation::new(&scenario.with_overrides(&overrides)?).run(&mut ()))
+/// The metrics of `scenario` flown by `kind` with `edit` made to it (typed fields, checked as a file is).
+fn quick(scenario: &Scenario, kind: ControllerKind, edit: impl FnOnce(&mut ControllerParams)) -> Result<Metrics> {
+    let mut scenario = scenario.clone();
+    scenario.controller.kind = kind;
+    edit(&mut scenario.controller);
+    scenario.validate("(report)")?;
+    Ok(Simulation::new(&scenario).run(&mut ()))
 }
 
 /// A time series of one quantity.
@@ -86,20 +91,20 @@ pub fn report(scenario: &Scenario, source: &str, args: &ReportArgs) -> Result<Re
     let pid = &find(ControllerKind::Pid).metrics;
     let smc = &find(ControllerKind::Smc).metrics;
     let eso = &find(ControllerKind::SmcEso).metrics;
-    let eq16 = quick(scenario, &["controller.kind=smc-ieso", "controller.observer_feed=paper-eq16"])?;
-    let commanded = quick(scenario, &["controller.kind=smc-ieso", "controller.xy_observer_input=commanded"])?;
-    let sign = quick(scenario, &["controller.kind=smc-ieso", "controller.switching=sign"])?;
-    let yaw = |kind: &str, k: f64| -> Result<(f64, f64)> {
-        let m = quick(
-            scenario,
-            &[&format!("controller.kind={kind}"), "controller.switching=sign", &format!("controller.attitude.k_s={k}")],
-        )?;
+    let eq16 = quick(scenario, ControllerKind::SmcIeso, |c| c.observer_feed = ObserverFeed::PaperEq16)?;
+    let commanded = quick(scenario, ControllerKind::SmcIeso, |c| c.xy_observer_input = XyObserverInput::Commanded)?;
+    let sign = quick(scenario, ControllerKind::SmcIeso, |c| c.switching = Switching::Sign)?;
+    let yaw = |kind: ControllerKind, k: f64| -> Result<(f64, f64)> {
+        let m = quick(scenario, kind, |c| {
+            c.switching = Switching::Sign;
+            c.attitude.k_s = DVec3::splat(k);
+        })?;
         Ok((m.attitude_rmse_after_transient_deg[2], m.control_total_variation_after_transient_per_s[3]))
     };
-    let (ieso_yaw, ieso_tv) = yaw("smc-ieso", 1.0)?;
+    let (ieso_yaw, ieso_tv) = yaw(ControllerKind::SmcIeso, 1.0)?;
     let mut smc_needed = None;
     for k in [1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0] {
-        let (rmse, tv) = yaw("smc", k)?;
+        let (rmse, tv) = yaw(ControllerKind::Smc, k)?;
         if rmse <= ieso_yaw {
             smc_needed = Some((k, rmse, tv));
             break;

@@ -7,7 +7,7 @@ use anyhow::{Context, Result, bail};
 
 use crate::metrics::Metrics;
 use crate::rng::SplitMix64;
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, ScenarioError, Setting};
 
 /// One value of a scenario key: a number (also for a vector key: it sets every component), or a list.
 #[derive(Clone, Debug, PartialEq)]
@@ -18,7 +18,22 @@ pub enum Value {
     Integer(i64),
 }
 
+impl From<&Value> for toml::Value {
+    fn from(value: &Value) -> Self {
+        match value {
+            Value::Scalar(v) => toml::Value::Float(*v),
+            Value::Vector(v) => toml::Value::Array(v.iter().map(|x| toml::Value::Float(*x)).collect()),
+            Value::Integer(i) => toml::Value::Integer(*i),
+        }
+    }
+}
+
 impl Value {
+    /// The edit `key = self` of a scenario.
+    pub fn setting(&self, key: &str) -> Result<Setting, ScenarioError> {
+        Setting::new(key, self)
+    }
+
     /// The `--set` form of `key = self`.
     pub fn assignment(&self, key: &str) -> String {
         match self {

@@ -13,6 +13,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 use crate::control::ControllerKind;
+use crate::scenario::Setting;
 use console::tell;
 
 /// Quadrotor flight-control simulator: the SMC-IESO controller of Electronics 2025, 14, 4416, and its
@@ -31,7 +32,7 @@ pub struct ScenarioArgs {
     pub scenario: PathBuf,
     /// Override a scenario key, e.g. --set vehicle.mass=1.4 --set controller.position.k_s=[1,1,1].
     #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub overrides: Vec<String>,
+    pub overrides: Vec<Setting>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -89,7 +90,7 @@ pub enum Command {
         scenario: Option<PathBuf>,
         /// Override a scenario key, as for `run`.
         #[arg(long = "set", value_name = "KEY=VALUE")]
-        overrides: Vec<String>,
+        overrides: Vec<Setting>,
         /// Render the window once to this PNG and exit.
         #[arg(long, value_name = "PNG")]
         screenshot: Option<PathBuf>,

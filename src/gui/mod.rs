@@ -19,13 +19,13 @@ pub use app::{AppOptions, FrameTimes, QuadsimApp, ScreenshotRequest};
 pub use live::LiveRun;
 pub use preview::{Preview, PreviewWorker};
 
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, Setting};
 
 /// `quadsim gui` options.
 #[derive(Clone, Debug, Default)]
 pub struct GuiArgs {
     pub scenario: Option<PathBuf>,
-    pub overrides: Vec<String>,
+    pub overrides: Vec<Setting>,
     pub screenshot: Option<PathBuf>,
     pub at: f64,
     pub size: Option<[u32; 2]>,
@@ -46,7 +46,7 @@ pub fn launch(args: GuiArgs) -> Result<ExitCode> {
     // A scenario that does not load is shown as an error in the app, which opens the paper's experiment.
     let loaded = match &args.scenario {
         Some(p) => Scenario::load(p, &args.overrides),
-        None => Scenario::paper().with_overrides(&args.overrides),
+        None => Scenario::paper().with_settings(&args.overrides),
     };
     let (scenario, load_error) = match loaded {
         Ok(s) => (s, None),

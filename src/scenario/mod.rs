@@ -17,7 +17,7 @@ use crate::model::{RotorParams, VehicleParams};
 use crate::trajectory::TrajectoryParams;
 
 pub use merge::{defaults, keys, suggest};
-pub use overrides::{apply_override, current_value, lookup, parse_value};
+pub use overrides::{Setting, current_value, lookup, parse_value};
 pub use validate::Problem;
 
 /// Integration and stopping settings (`[sim]`).
@@ -271,17 +271,10 @@ fn problem_list(problems: &[(String, Problem)]) -> String {
     text
 }
 
-/// The `--set` assignment among `overrides` that gave the value of `key`, or of a table holding it, or of a
-/// key inside it (the last one that did), if any.
-fn blame<'a>(key: &str, overrides: &'a [String]) -> Option<&'a str> {
-    let within = |inner: &str, outer: &str| {
-        inner == outer || inner.strip_prefix(outer).is_some_and(|rest| rest.starts_with('.') || rest.starts_with('['))
-    };
-    overrides.iter().rev().map(String::as_str).find(|assignment| {
-        let set = assignment.split_once('=').map_or(*assignment, |(k, _)| k).trim();
-        let set = set.split_once('[').map_or(set, |(k, _)| k);
-        within(key, set) || within(set, key)
-    })
+/// The edit among `settings` that gave the value of `key`, or of a table holding it, or of a key inside
+/// it (the last one that did), if any.
+fn blame<'a>(key: &str, settings: &'a [Setting]) -> Option<&'a Setting> {
+    settings.iter().rev().find(|s| s.covers(key))
 }
 
 impl Scenario {
@@ -290,26 +283,26 @@ impl Scenario {
         Self::default()
     }
 
-    /// Reads a scenario file and applies `KEY=VALUE` overrides, then validates it.
-    pub fn load(path: &Path, overrides: &[String]) -> Result<Self, ScenarioError> {
+    /// Reads a scenario file and applies `settings` (`--set`), then validates it.
+    pub fn load(path: &Path, settings: &[Setting]) -> Result<Self, ScenarioError> {
         let source_name = path.display().to_string();
         let text = std::fs::read_to_string(path)
             .map_err(|e| ScenarioError::Read { source_name: source_name.clone(), message: e.to_string() })?;
-        Self::from_toml_str(&text, &source_name, overrides)
+        Self::from_toml_str(&text, &source_name, settings)
     }
 
     /// Parses scenario text (named `source_name` in errors), merges it over the defaults key by key,
-    /// applies overrides and validates.
-    pub fn from_toml_str(text: &str, source_name: &str, overrides: &[String]) -> Result<Self, ScenarioError> {
+    /// applies `settings` and validates.
+    pub fn from_toml_str(text: &str, source_name: &str, settings: &[Setting]) -> Result<Self, ScenarioError> {
         let file: toml::Table = text.parse().map_err(|e: toml::de::Error| ScenarioError::Syntax {
             source_name: source_name.to_string(),
             message: e.to_string().trim_end().to_string(),
         })?;
         let mut table = merge::over_defaults(file);
-        for assignment in overrides {
-            apply_override(&mut table, assignment)?;
+        for setting in settings {
+            setting.apply(&mut table)?;
         }
-        Self::build(table, source_name, overrides)
+        Self::build(table, source_name, settings)
     }
 
     /// Builds a validated scenario from a parsed TOML table (merged over the defaults key by key).
@@ -317,11 +310,10 @@ impl Scenario {
         Self::build(merge::over_defaults(table), source_name, &[])
     }
 
-    /// Deserialises and validates `table`; a problem with a key that one of `overrides` set is blamed on
+    /// Deserialises and validates `table`; a problem with a key that one of `settings` set is blamed on
     /// that `--set`, every other on `source_name`.
-    fn build(table: toml::Table, source_name: &str, overrides: &[String]) -> Result<Self, ScenarioError> {
-        let origin =
-            |key: &str| blame(key, overrides).map_or_else(|| source_name.to_string(), |a| format!("--set {a}"));
+    fn build(table: toml::Table, source_name: &str, settings: &[Setting]) -> Result<Self, ScenarioError> {
+        let origin = |key: &str| blame(key, settings).map_or_else(|| source_name.to_string(), |s| format!("--set {s}"));
         let scenario: Scenario = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
             let key = e.path().to_string();
             let mut message = e.into_inner().to_string().trim_end().replace('\n', " ");
@@ -349,9 +341,9 @@ impl Scenario {
         } else {
             // A problem is the --set's that gave its key, else the --set's of a key it depends on, else the file's.
             let origin_of = |p: &Problem| {
-                blame(&p.key, overrides)
-                    .or_else(|| p.also.iter().find_map(|k| blame(k, overrides)))
-                    .map_or_else(|| source_name.to_string(), |a| format!("--set {a}"))
+                blame(&p.key, settings)
+                    .or_else(|| p.also.iter().find_map(|k| blame(k, settings)))
+                    .map_or_else(|| source_name.to_string(), |s| format!("--set {s}"))
             };
             Err(ScenarioError::Invalid { problems: problems.into_iter().map(|p| (origin_of(&p), p)).collect() })
         }
@@ -369,13 +361,26 @@ impl Scenario {
         }
     }
 
-    /// The scenario with `overrides` applied, validated; `self` is left as it is.
-    pub fn with_overrides(&self, overrides: &[String]) -> Result<Self, ScenarioError> {
+    /// The scenario with `settings` applied in order, validated as a file is; `self` is left as it is.
+    pub fn with_settings(&self, settings: &[Setting]) -> Result<Self, ScenarioError> {
         let mut table = self.to_table();
-        for assignment in overrides {
-            apply_override(&mut table, assignment)?;
+        for setting in settings {
+            setting.apply(&mut table)?;
         }
-        Self::build(table, "(scenario)", overrides)
+        Self::build(table, "(scenario)", settings)
+    }
+
+    /// Sets one key (`controller.position.k_s`, `vehicle.inertia[2]`) to `value` with the file's checks; on
+    /// an error `self` is left as it was.
+    pub fn set(&mut self, key: &str, value: impl Into<toml::Value>) -> Result<(), ScenarioError> {
+        *self = self.with_settings(&[Setting::new(key, value)?])?;
+        Ok(())
+    }
+
+    /// [`Scenario::with_settings`] for edits written as `KEY=VALUE` text (tests, scripts).
+    pub fn with_overrides(&self, assignments: &[String]) -> Result<Self, ScenarioError> {
+        let settings: Vec<Setting> = assignments.iter().map(|a| Setting::parse(a)).collect::<Result<_, _>>()?;
+        self.with_settings(&settings)
     }
 
     /// The effective scenario as a TOML table, every key explicit.

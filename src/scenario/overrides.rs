@@ -1,5 +1,5 @@
-//! `--set KEY=VALUE`: dotted keys into the scenario's TOML table, before it is deserialised and validated,
-//! so an override meets exactly the checks a file does.
+//! Settings (`--set KEY=VALUE`, a swept or drawn value): dotted keys written into the scenario's TOML
+//! table, which is then deserialised and validated, so an edit meets exactly the checks a file does.
 //!
 //! VALUE is read as a TOML value (`1.4`, `[1, 1, 1]`, `true`, `"sat"`); a bare word that is no TOML value is
 //! taken as a string (`controller.kind=smc`). A number given for a three-component key sets all three
@@ -7,48 +7,110 @@
 
 use super::{ScenarioError, merge};
 
-/// Applies one `KEY=VALUE` assignment to `table`.
-pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), ScenarioError> {
-    let fail = |message: String| ScenarioError::Override { assignment: assignment.to_string(), message };
-    let (key, raw) =
-        assignment.split_once('=').ok_or_else(|| fail("expected KEY=VALUE, e.g. vehicle.mass=1.4".into()))?;
-    let key = key.trim();
-    let (path, index) = split_index(key).map_err(fail)?;
-    let segments: Vec<&str> = path.split('.').collect();
-    if segments.iter().any(|s| s.is_empty()) {
-        return Err(fail(format!("`{key}` is not a dotted key such as controller.position.k_s")));
-    }
-    let mut value = parse_value(raw.trim());
-    let current = current_value(table, &segments);
+/// One edit of a scenario — `KEY=VALUE` or `KEY[i]=VALUE` — parsed once where it enters (a `--set`, a
+/// swept or drawn value, the GUI) and then applied through [`crate::Scenario::set`] and its kin, which meet
+/// it with the file's own checks.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Setting {
+    /// The dotted key, without the component index.
+    key: String,
+    index: Option<usize>,
+    value: toml::Value,
+    /// The edit as it was given, for messages.
+    text: String,
+}
 
-    if let Some(i) = index {
-        let Some(toml::Value::Array(mut items)) = current else {
-            return Err(fail(format!("`{path}` is not a list, so `[{i}]` cannot select a component")));
-        };
-        if i >= items.len() {
-            return Err(fail(format!("`{path}` has {} components; index {i} is out of range", items.len())));
+impl Setting {
+    /// Parses `KEY=VALUE`; VALUE as described in the module's documentation.
+    pub fn parse(assignment: &str) -> Result<Self, ScenarioError> {
+        let fail = |message: String| ScenarioError::Override { assignment: assignment.to_string(), message };
+        let (key, raw) =
+            assignment.split_once('=').ok_or_else(|| fail("expected KEY=VALUE, e.g. vehicle.mass=1.4".into()))?;
+        let mut setting = Self::new(key.trim(), parse_value(raw.trim())).map_err(|e| match e {
+            ScenarioError::Override { message, .. } => fail(message),
+            other => other,
+        })?;
+        setting.text = assignment.to_string();
+        Ok(setting)
+    }
+
+    /// The edit `key = value`; `key` may end in a component index (`vehicle.inertia[2]`).
+    pub fn new(key: &str, value: impl Into<toml::Value>) -> Result<Self, ScenarioError> {
+        let value = value.into();
+        let text = format!("{key}={value}");
+        let fail = |message: String| ScenarioError::Override { assignment: text.clone(), message };
+        let (path, index) = split_index(key).map_err(fail)?;
+        if path.split('.').any(str::is_empty) {
+            return Err(fail(format!("`{key}` is not a dotted key such as controller.position.k_s")));
         }
-        items[i] = value;
-        value = toml::Value::Array(items);
-    } else {
-        value = merge::shaped(value, merge::template_value(&segments));
+        Ok(Self { key: path.to_string(), index, value, text })
     }
 
-    let (last, parents) = segments.split_last().expect("at least one segment");
-    let mut node = table;
-    let mut walked = Vec::new();
-    for segment in parents {
-        walked.push(*segment);
-        let entry = node.entry(segment.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        node = match entry {
-            toml::Value::Table(t) => t,
-            _ => {
-                return Err(fail(format!("`{}` is a value, not a table", walked.join("."))));
-            }
-        };
+    /// The dotted key it sets (without a component index).
+    pub fn key(&self) -> &str {
+        &self.key
     }
-    node.insert(last.to_string(), value);
-    Ok(())
+
+    /// The edit as it was given.
+    pub fn text(&self) -> &str {
+        &self.text
+    }
+
+    /// Writes the value into a scenario table.
+    pub(super) fn apply(&self, table: &mut toml::Table) -> Result<(), ScenarioError> {
+        let fail = |message: String| ScenarioError::Override { assignment: self.text.clone(), message };
+        let segments: Vec<&str> = self.key.split('.').collect();
+        let path = &self.key;
+        let value = match self.index {
+            Some(i) => {
+                let Some(toml::Value::Array(mut items)) = current_value(table, &segments) else {
+                    return Err(fail(format!("`{path}` is not a list, so `[{i}]` cannot select a component")));
+                };
+                if i >= items.len() {
+                    return Err(fail(format!("`{path}` has {} components; index {i} is out of range", items.len())));
+                }
+                items[i] = self.value.clone();
+                toml::Value::Array(items)
+            }
+            None => merge::shaped(self.value.clone(), merge::template_value(&segments)),
+        };
+        let (last, parents) = segments.split_last().expect("at least one segment");
+        let mut node = table;
+        let mut walked = Vec::new();
+        for segment in parents {
+            walked.push(*segment);
+            let entry = node.entry(segment.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            node = match entry {
+                toml::Value::Table(t) => t,
+                _ => return Err(fail(format!("`{}` is a value, not a table", walked.join(".")))),
+            };
+        }
+        node.insert(last.to_string(), value);
+        Ok(())
+    }
+
+    /// True when this edit gave the value of `key`, of a table holding it, or of a key inside it.
+    pub(super) fn covers(&self, key: &str) -> bool {
+        let within = |inner: &str, outer: &str| {
+            inner == outer
+                || inner.strip_prefix(outer).is_some_and(|rest| rest.starts_with('.') || rest.starts_with('['))
+        };
+        within(key, &self.key) || within(&self.key, key)
+    }
+}
+
+impl std::str::FromStr for Setting {
+    type Err = ScenarioError;
+
+    fn from_str(assignment: &str) -> Result<Self, Self::Err> {
+        Self::parse(assignment)
+    }
+}
+
+impl std::fmt::Display for Setting {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.text)
+    }
 }
 
 /// Splits `name[3]` into (`name`, Some(3)).

@@ -113,7 +113,7 @@ fn tuning_improves_a_deliberately_bad_start() {
     let dir = tempfile::tempdir().unwrap();
     let base = Scenario::load(
         &crate::common::root().join("scenarios/hover_gust.toml"),
-        &["controller.position.k_s=0.02".into()],
+        &["controller.position.k_s=0.02".parse().unwrap()],
     )
     .unwrap();
     let args = TuneArgs {

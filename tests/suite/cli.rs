@@ -192,7 +192,9 @@ fn show_prints_the_effective_scenario_loadably() {
     let shown = dir.path().join("shown.toml");
     std::fs::write(&shown, &out.stdout).unwrap();
     let back = quadsim::Scenario::load(&shown, &[]).unwrap();
-    let expected = quadsim::Scenario::load(&gust, &["vehicle.mass=1.3".into(), "controller.kind=pid".into()]).unwrap();
+    let expected =
+        quadsim::Scenario::load(&gust, &["vehicle.mass=1.3".parse().unwrap(), "controller.kind=pid".parse().unwrap()])
+            .unwrap();
     assert_eq!(back, expected, "show's TOML loads as the scenario that would run");
     assert_eq!(back.disturbance.force.amplitude, quadsim::Scenario::paper().disturbance.force.amplitude);
     assert_eq!(back.disturbance.force.gusts[0].value.to_array(), [1.0; 3]);

@@ -195,7 +195,11 @@ fn paper_like_is_a_limit_cycle_between_the_sign_switched_position_loop_and_the_l
     // command's derivatives forward shrinks the error it leaves.
     let quiet = Scenario::load(
         &file,
-        &["sim.duration=30".into(), "disturbance.force.amplitude=0".into(), "disturbance.torque.amplitude=0".into()],
+        &[
+            "sim.duration=30".parse().unwrap(),
+            "disturbance.force.amplitude=0".parse().unwrap(),
+            "disturbance.torque.amplitude=0".parse().unwrap(),
+        ],
     )
     .unwrap();
     let quiet_after: Vec<StepRecord> = steps(&quiet).into_iter().filter(|r| r.t >= s.metrics.transient).collect();

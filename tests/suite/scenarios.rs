@@ -71,6 +71,32 @@ fn nan_is_rejected() {
 }
 
 #[test]
+fn typed_set_is_the_file_and_leaves_the_scenario_whole_on_error() {
+    // The typed path and the file give the same scenario, component edits and broadcasts included.
+    let mut typed = Scenario::paper();
+    typed.set("vehicle.mass", 1.4).unwrap();
+    typed.set("controller.position.k_s", toml::Value::Array(vec![1.0.into(), 2.0.into(), 3.0.into()])).unwrap();
+    typed.set("controller.attitude.c", 7.0).unwrap();
+    typed.set("vehicle.inertia[2]", 0.06).unwrap();
+    typed.set("controller.kind", "smc").unwrap();
+    let file = load_str(
+        "[vehicle]\nmass = 1.4\ninertia = [0.035, 0.045, 0.06]\n\
+         [controller]\nkind = \"smc\"\n[controller.position]\nk_s = [1, 2, 3]\n[controller.attitude]\nc = [7, 7, 7]\n",
+    )
+    .unwrap();
+    assert_eq!(typed, file);
+    // An edit out of range is refused with the key, the value and the range, and changes nothing.
+    let before = typed.clone();
+    let m = typed.set("vehicle.mass", -3.0).unwrap_err().to_string();
+    assert!(m.contains("vehicle.mass = -3 kg is out of range: allowed (0, 1000] kg"), "{m}");
+    assert!(m.starts_with("--set vehicle.mass=-3"), "the edit is named: {m}");
+    let m = typed.set("vehicle.masss", 1.0).unwrap_err().to_string();
+    assert!(m.contains("did you mean `vehicle.mass`"), "{m}");
+    assert!(typed.set("controller.kind", "bang").is_err());
+    assert_eq!(typed, before);
+}
+
+#[test]
 fn overrides_use_dotted_keys_with_the_files_checks() {
     let s = Scenario::paper()
         .with_overrides(&[
@@ -203,17 +229,19 @@ fn a_number_sets_every_component_in_files_as_in_set() {
 
 #[test]
 fn set_errors_name_the_set_and_file_errors_the_file() {
-    let m = Scenario::from_toml_str("", "paper.toml", &["vehicle.mass=-1".into()]).unwrap_err().to_string();
+    let m = Scenario::from_toml_str("", "paper.toml", &["vehicle.mass=-1".parse().unwrap()]).unwrap_err().to_string();
     assert_eq!(m, "--set vehicle.mass=-1: vehicle.mass = -1 kg is out of range: allowed (0, 1000] kg");
-    let m = Scenario::from_toml_str("[vehicle]\nmass = -1.0\n", "paper.toml", &["vehicle.inertia[1]=0".into()])
-        .unwrap_err()
-        .to_string();
+    let m =
+        Scenario::from_toml_str("[vehicle]\nmass = -1.0\n", "paper.toml", &["vehicle.inertia[1]=0".parse().unwrap()])
+            .unwrap_err()
+            .to_string();
     assert!(m.starts_with("paper.toml: vehicle.mass = -1 kg"), "{m}");
     assert!(m.contains("--set vehicle.inertia[1]=0: vehicle.inertia[1] = 0 kg·m²"), "{m}");
-    let m = Scenario::from_toml_str("", "paper.toml", &["controller.kind=bang".into()]).unwrap_err().to_string();
+    let m =
+        Scenario::from_toml_str("", "paper.toml", &["controller.kind=bang".parse().unwrap()]).unwrap_err().to_string();
     assert!(m.starts_with("--set controller.kind=bang"), "{m}");
     // A check of two keys blames the --set of either: the file's control_dt was fine until --set sim.dt.
-    let m = Scenario::from_toml_str("[sim]\ncontrol_dt = 0.01\n", "slow.toml", &["sim.dt=0.003".into()])
+    let m = Scenario::from_toml_str("[sim]\ncontrol_dt = 0.01\n", "slow.toml", &["sim.dt=0.003".parse().unwrap()])
         .unwrap_err()
         .to_string();
     assert!(m.starts_with("--set sim.dt=0.003: sim.control_dt = 0.01 s must be a whole multiple"), "{m}");
