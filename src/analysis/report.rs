@@ -12,7 +12,7 @@ use super::plot::{self, Curve, Format, PALETTE};
 use super::prepare_out;
 use crate::control::{ControllerKind, ControllerParams, ObserverFeed, Switching, XyObserverInput};
 use crate::figure;
-use crate::metrics::{Metrics, format_value};
+use crate::metrics::{MetricDef, Metrics, format_value};
 use crate::output::Output;
 use crate::paper;
 use crate::scenario::Scenario;
@@ -56,6 +56,14 @@ fn quick(scenario: &Scenario, kind: ControllerKind, edit: impl FnOnce(&mut Contr
 fn series(records: &[StepRecord], f: impl Fn(&StepRecord) -> f64) -> Vec<(f64, f64)> {
     records.iter().map(|r| (r.t, f(r))).collect()
 }
+
+/// The columns of the report's table of controllers, from the metric registry.
+const REPORT_METRICS: [&str; 4] = [
+    "position_rmse_m",
+    "position_rmse_after_transient_m",
+    "attitude_rmse_after_transient_deg",
+    "control_total_variation_after_transient_per_s",
+];
 
 const AXES: [&str; 3] = ["x", "y", "z"];
 const EULER: [&str; 3] = ["φ", "θ", "ψ"];
@@ -195,22 +203,24 @@ fn markdown(
     }
 
     let _ = writeln!(md, "\n## Controllers on this scenario\n");
-    let _ = writeln!(
-        md,
-        "| controller | position RMSE (m) | after transient (m) | attitude RMSE after transient (deg) | chattering u2..u4 (N·m/s) | status |\n|---|---|---|---|---|---|"
-    );
+    let columns: Vec<&MetricDef> =
+        REPORT_METRICS.iter().map(|k| MetricDef::find(k).expect("a registered metric")).collect();
+    let headings: Vec<String> = columns.iter().map(|d| d.heading()).collect();
+    let _ =
+        writeln!(md, "| controller | {} | status |\n|---|{}---|", headings.join(" | "), "---|".repeat(columns.len()));
     for r in runs {
         let m = &r.metrics;
-        let v = |a: [f64; 3]| a.iter().map(|x| f(*x)).collect::<Vec<_>>().join(" / ");
-        let tv = m.control_total_variation_after_transient_per_s;
+        let cells: Vec<String> = columns
+            .iter()
+            .map(|d| {
+                d.values(m).unwrap_or_default().iter().map(|x| f(x.unwrap_or(f64::NAN))).collect::<Vec<_>>().join(" / ")
+            })
+            .collect();
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} |",
             r.kind.name(),
-            v(m.position_rmse_m),
-            v(m.position_rmse_after_transient_m),
-            v(m.attitude_rmse_after_transient_deg),
-            v([tv[1], tv[2], tv[3]]),
+            cells.join(" | "),
             m.divergence_time_s.map_or("flew".into(), |t| format!("diverged at {t:.2} s"))
         );
     }

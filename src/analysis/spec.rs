@@ -5,7 +5,7 @@
 
 use anyhow::{Context, Result, bail};
 
-use crate::metrics::Metrics;
+use crate::metrics::{METRICS, MetricDef, Metrics};
 use crate::rng::SplitMix64;
 use crate::scenario::{Scenario, ScenarioError, Setting};
 
@@ -272,16 +272,17 @@ enum Reduce {
     Norm,
 }
 
-/// A metric reduced to one number: `NAME`, `NAME[i]`, `NAME.max`, `.mean`, `.sum` or `.norm`.
+/// A metric reduced to one number: `NAME`, `NAME[i]`, `NAME.max`, `.mean`, `.sum` or `.norm`, resolved
+/// once against the metric registry.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MetricSelector {
-    pub name: String,
+    pub metric: &'static MetricDef,
     reduce: Reduce,
     text: String,
 }
 
 impl MetricSelector {
-    /// Parses and checks a selector against the metric names and shapes.
+    /// Parses and checks a selector against the registry's names and shapes.
     pub fn parse(text: &str) -> Result<Self> {
         let text = text.trim();
         let (name, reduce) = if let Some((name, index)) = text.strip_suffix(']').and_then(|t| t.split_once('[')) {
@@ -300,46 +301,38 @@ impl MetricSelector {
         } else {
             (text, Reduce::Scalar)
         };
-        let sample = serde_json::to_value(sample_metrics())?;
-        let Some(value) = sample.get(name) else {
-            let names: Vec<&String> = sample.as_object().map(|o| o.keys().collect()).unwrap_or_default();
-            bail!(
-                "metric {text}: `{name}` is not a metric; known: {}",
-                names.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
-            );
+        let Some(metric) = MetricDef::find(name) else {
+            let names: Vec<&str> = METRICS.iter().filter(|d| d.is_numeric()).map(|d| d.key).collect();
+            bail!("metric {text}: `{name}` is not a metric; known: {}", names.join(", "));
         };
-        let components = match value {
-            serde_json::Value::Array(a) => Some(a.len()),
-            // Null in the sample: a number not yet defined (no step taken) or not applicable (no divergence).
-            serde_json::Value::Number(_) | serde_json::Value::Bool(_) | serde_json::Value::Null => None,
-            _ => bail!("metric {text}: `{name}` is not numeric"),
-        };
-        match (components, reduce) {
-            (Some(n), Reduce::Scalar) => {
-                bail!(
-                    "metric {text}: `{name}` has {n} components; pick one with {name}[0] or reduce it with {name}.max, .mean, .sum or .norm"
-                )
-            }
-            (Some(n), Reduce::Index(i)) if i >= n => {
+        if !metric.is_numeric() {
+            bail!("metric {text}: `{name}` is not numeric");
+        }
+        let n = metric.shape.len();
+        match reduce {
+            Reduce::Scalar if n > 1 => bail!(
+                "metric {text}: `{name}` has {n} components; pick one with {name}[0] or reduce it with {name}.max, .mean, .sum or .norm"
+            ),
+            Reduce::Index(i) if n > 1 && i >= n => {
                 bail!("metric {text}: `{name}` has {n} components, so [{i}] is out of range")
             }
-            (None, r) if r != Reduce::Scalar => {
+            r if n == 1 && r != Reduce::Scalar => {
                 bail!("metric {text}: `{name}` is a single number; write it without [i] or .max")
             }
             _ => {}
         }
-        Ok(Self { name: name.into(), reduce, text: text.into() })
+        Ok(Self { metric, reduce, text: text.into() })
     }
 
-    /// The selected number; NaN where the metric is null (no observer, empty window). Booleans count as
-    /// 0 or 1.
+    /// The metric's key.
+    pub fn name(&self) -> &'static str {
+        self.metric.key
+    }
+
+    /// The selected number; NaN where the metric is null (no observer, empty window). Flags count as 0 or 1.
     pub fn eval(&self, m: &Metrics) -> f64 {
-        let value = serde_json::to_value(m).ok().and_then(|v| v.get(&self.name).cloned()).unwrap_or_default();
-        let as_f64 = |v: &serde_json::Value| v.as_f64().or_else(|| v.as_bool().map(f64::from)).unwrap_or(f64::NAN);
-        let items: Vec<f64> = match &value {
-            serde_json::Value::Array(a) => a.iter().map(as_f64).collect(),
-            other => vec![as_f64(other)],
-        };
+        let items: Vec<f64> =
+            self.metric.values(m).unwrap_or_default().into_iter().map(|v| v.unwrap_or(f64::NAN)).collect();
         match self.reduce {
             Reduce::Scalar => items.first().copied().unwrap_or(f64::NAN),
             Reduce::Index(i) => items.get(i).copied().unwrap_or(f64::NAN),
@@ -354,12 +347,6 @@ impl MetricSelector {
     pub fn text(&self) -> &str {
         &self.text
     }
-}
-
-/// The metrics of a run with observers that has not taken a step, to know every metric's name and shape
-/// without simulating anything (undefined values serialise as null, per-axis ones keep their length).
-fn sample_metrics() -> Metrics {
-    crate::sim::Simulation::new(&Scenario::paper()).metrics()
 }
 
 /// Splits `a + 2*b - c` into signed terms; a `+` or `-` inside a number's exponent (`1e-3`) is not a split.

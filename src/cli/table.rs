@@ -8,12 +8,7 @@ pub fn print_run(m: &Metrics) {
     say!("{:<44} {:>12} {:>11} {:>11} {:>11} {:>11}", "metric", "unit", "x / φ / u1", "y / θ / u2", "z / ψ / u3", "u4");
     for row in m.rows() {
         let cells: Vec<String> = row.values.iter().map(|v| format!("{:>11}", format_value(*v))).collect();
-        let cells = if row.values.len() == 2 {
-            format!("{} {}", cells[0], cells[1]) + "   (min, max)"
-        } else {
-            cells.join(" ")
-        };
-        say!("{:<44} {:>12} {cells}", row.label, row.unit);
+        say!("{:<44} {:>12} {}", row.label, row.unit, cells.join(" "));
     }
 }
 

@@ -15,7 +15,7 @@ use super::preview::{Preview, PreviewWorker};
 use super::scene::{Camera, Geometry, SceneRenderer, srgb};
 use super::{panel, plots};
 use crate::mesh::Mesh;
-use crate::metrics::{Metrics, format_value};
+use crate::metrics::{MetricDef, Metrics, format_value};
 use crate::observer::ObserverReport;
 use crate::record::{Recorder, error_color};
 use crate::scenario::Scenario;
@@ -634,32 +634,30 @@ impl eframe::App for QuadsimApp {
     }
 }
 
-/// The metrics a control engineer watches while tuning, as a grid with one column per run.
+/// The metrics a control engineer watches while tuning, from the registry.
+const GRID_METRICS: [&str; 7] = [
+    "position_rmse_after_transient_m",
+    "position_rmse_m",
+    "attitude_rmse_after_transient_deg",
+    "compensated_force_disturbance_estimation_rmse_n",
+    "control_total_variation_after_transient_per_s",
+    "thrust_min_n",
+    "thrust_max_n",
+];
+
+/// [`GRID_METRICS`] as a grid with one column per run.
 fn metrics_grid(ui: &mut egui::Ui, id: &str, columns: &[(&str, &Metrics)]) {
-    type Pick = fn(&Metrics) -> Vec<Option<f64>>;
-    let rows: Vec<(&str, Pick)> = vec![
-        ("pos. RMSE after transient (m)", |m| m.position_rmse_after_transient_m.iter().map(|x| Some(*x)).collect()),
-        ("pos. RMSE whole run (m)", |m| m.position_rmse_m.iter().map(|x| Some(*x)).collect()),
-        ("att. RMSE after transient (°)", |m| m.attitude_rmse_after_transient_deg.iter().map(|x| Some(*x)).collect()),
-        ("d_hat + k m e_o RMSE (N)", |m| {
-            m.compensated_force_disturbance_estimation_rmse_n
-                .map_or(vec![None; 3], |v| v.iter().map(|x| Some(*x)).collect())
-        }),
-        ("chattering u2..u4 (N·m/s)", |m| {
-            m.control_total_variation_after_transient_per_s[1..].iter().map(|x| Some(*x)).collect()
-        }),
-        ("thrust min / max (N)", |m| vec![Some(m.thrust_min_n), Some(m.thrust_max_n)]),
-    ];
     egui::Grid::new(id).striped(true).num_columns(columns.len() + 1).show(ui, |ui| {
         ui.label("");
         for (name, _) in columns {
             ui.strong(*name);
         }
         ui.end_row();
-        for (label, pick) in &rows {
-            ui.label(*label);
+        for key in GRID_METRICS {
+            let metric = MetricDef::find(key).expect("a registered metric");
+            ui.label(metric.heading());
             for (_, m) in columns {
-                let values: Vec<String> = pick(m).into_iter().map(format_value).collect();
+                let values: Vec<String> = metric.values(m).unwrap_or_default().into_iter().map(format_value).collect();
                 ui.monospace(values.join("  "));
             }
             ui.end_row();

@@ -9,6 +9,7 @@ mod experiment;
 #[cfg(feature = "gui")]
 mod gui;
 mod math;
+mod metric_table;
 mod outputs;
 mod paper_like;
 mod physics;

@@ -1,0 +1,157 @@
+//! What the paper's Table 4 and Section 4.2 measure, and what a control engineer adds to it, accumulated
+//! step by step so that a run needs no trace to be scored.
+//!
+//! Every error statistic is kept for the whole run and for the window t ≥ `metrics.transient`. The
+//! [`registry`] is the one table of what each metric is (JSON key, label, unit, shape, window, getter): the
+//! JSON, the CSV of the analysis tools, the terminal tables, the app's grid, the report and the metric
+//! selectors all read it.
+
+mod accumulator;
+pub mod registry;
+
+pub use crate::format::format_value;
+use crate::observer::ObserverReport;
+pub use accumulator::{MetricsAccumulator, peak_bound};
+pub use registry::{METRICS, MetricDef, Shape};
+
+/// The metrics of one run. Field names are the JSON keys (see [`registry`]) and carry their units; `[x, y, z]` per axis,
+/// `[u1, u2, u3, u4]` per control input; null where a quantity does not apply (no observer) or is undefined.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Metrics {
+    pub controller: String,
+    pub steps: usize,
+    /// Simulated time actually run (s).
+    pub sim_time_s: f64,
+    /// Wall time of the simulation loop alone (s).
+    pub wall_time_s: f64,
+    pub transient_s: f64,
+    pub position_rmse_m: [f64; 3],
+    pub position_rmse_after_transient_m: [f64; 3],
+    pub position_max_error_m: [f64; 3],
+    pub position_max_error_after_transient_m: [f64; 3],
+    pub attitude_rmse_deg: [f64; 3],
+    pub attitude_rmse_after_transient_deg: [f64; 3],
+    pub attitude_max_error_deg: [f64; 3],
+    pub attitude_max_error_after_transient_deg: [f64; 3],
+    /// d_f − d̂ (N).
+    pub force_disturbance_estimation_rmse_n: Option<[f64; 3]>,
+    pub force_disturbance_estimation_rmse_after_transient_n: Option<[f64; 3]>,
+    pub force_disturbance_estimation_max_error_n: Option<[f64; 3]>,
+    pub force_disturbance_estimation_max_error_after_transient_n: Option<[f64; 3]>,
+    /// d_f − (d̂ + k m e_o) (N): what the law actually cancels.
+    pub compensated_force_disturbance_estimation_rmse_n: Option<[f64; 3]>,
+    pub compensated_force_disturbance_estimation_rmse_after_transient_n: Option<[f64; 3]>,
+    pub compensated_force_disturbance_estimation_max_error_n: Option<[f64; 3]>,
+    /// The same against the total disturbance of the observer's model (injected + what the controller's
+    /// model does not explain, see `StepRecord::force_disturbance_total`): d_total − d̂ (N).
+    pub force_disturbance_estimation_total_rmse_n: Option<[f64; 3]>,
+    pub force_disturbance_estimation_total_rmse_after_transient_n: Option<[f64; 3]>,
+    /// d_total − (d̂ + k m e_o) (N).
+    pub compensated_force_disturbance_estimation_total_rmse_n: Option<[f64; 3]>,
+    pub compensated_force_disturbance_estimation_total_rmse_after_transient_n: Option<[f64; 3]>,
+    /// D − D̂ with the paper's truth, eq. 46 (rad/s²).
+    pub attitude_disturbance_estimation_rmse_rad_s2: Option<[f64; 3]>,
+    pub attitude_disturbance_estimation_max_error_rad_s2: Option<[f64; 3]>,
+    /// The same after the transient: the whole-run maxima are the disturbances at t = 0, when D̂ starts from
+    /// zero.
+    pub attitude_disturbance_estimation_rmse_after_transient_rad_s2: Option<[f64; 3]>,
+    pub attitude_disturbance_estimation_max_error_after_transient_rad_s2: Option<[f64; 3]>,
+    /// (η̈ − u/I) − D̂: the truth of the observer's own model (rad/s²).
+    pub attitude_disturbance_estimation_kinematic_rmse_rad_s2: Option<[f64; 3]>,
+    pub attitude_disturbance_estimation_kinematic_max_error_rad_s2: Option<[f64; 3]>,
+    /// (η̈ − u/I) − (D̂ + k e_o) (rad/s²).
+    pub compensated_attitude_disturbance_estimation_kinematic_rmse_rad_s2: Option<[f64; 3]>,
+    /// When |d_f − d̂| entered the band `settle_fraction` × peak |d_f| for good (s).
+    pub force_disturbance_settling_time_s: Option<[Option<f64>; 3]>,
+    pub compensated_force_disturbance_settling_time_s: Option<[Option<f64>; 3]>,
+    pub thrust_min_n: f64,
+    pub thrust_max_n: f64,
+    /// Σ|u[k] − u[k−1]| / T: chattering.
+    pub control_total_variation_per_s: [f64; 4],
+    pub control_total_variation_after_transient_per_s: [f64; 4],
+    pub peak_gyroscopic_torque_nm: [f64; 3],
+    /// Fraction of steps whose rotor command needed ωi² < 0 or above the maximum speed.
+    pub rotor_command_unrealisable_fraction: f64,
+    /// Fraction of steps whose roll or pitch command hit the tilt limit.
+    pub tilt_limited_fraction: f64,
+    pub observer_stable: bool,
+    pub observers: Vec<ObserverReport>,
+    pub diverged: bool,
+    pub divergence_time_s: Option<f64>,
+    pub divergence_cause: Option<String>,
+}
+
+/// One line of a metrics table: a metric of the run and its values per component (None: not applicable).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    pub metric: &'static MetricDef,
+    pub label: &'static str,
+    pub unit: &'static str,
+    /// What each value is of: x, y, z; φ, θ, ψ; u1..u4; or one unnamed value.
+    pub axes: &'static [&'static str],
+    pub values: Vec<Option<f64>>,
+}
+
+impl Row {
+    /// The unit of value `i`: per-input rates are N/s for the thrust u1 and N·m/s for the torques.
+    pub fn unit_of(&self, i: usize) -> &'static str {
+        self.metric.unit_of(i)
+    }
+}
+
+impl Metrics {
+    /// The run's metric table: the registry's metrics marked for it, per axis or per input.
+    pub fn rows(&self) -> Vec<Row> {
+        METRICS
+            .iter()
+            .filter(|d| d.table)
+            .map(|d| Row {
+                metric: d,
+                label: d.label,
+                unit: d.unit,
+                axes: d.shape.axes(),
+                values: d.values(self).expect("table metrics are numeric"),
+            })
+            .collect()
+    }
+
+    /// What in the run is probably not what was meant, each in a sentence.
+    pub fn warnings(&self) -> Vec<String> {
+        let mut warnings = Vec::new();
+        if self.tilt_limited_fraction > 0.5 {
+            warnings.push(format!(
+                "{} spent {:.0} % of the run with its roll or pitch command at controller.max_tilt_deg: the tilt \
+                 limit, not the controller, shaped this run",
+                self.controller,
+                100.0 * self.tilt_limited_fraction
+            ));
+        }
+        warnings
+    }
+
+    /// A one-paragraph status line: finished, or diverged when and why; and the observers' verdict.
+    pub fn status_line(&self) -> String {
+        let run = match (&self.divergence_time_s, &self.divergence_cause) {
+            (Some(t), Some(cause)) => format!("DIVERGED at t = {t:.3} s: {cause}"),
+            _ => format!("finished {:.3} s in {} steps", self.sim_time_s, self.steps),
+        };
+        let observers = if self.observers.is_empty() {
+            "no observer".to_string()
+        } else if self.observer_stable {
+            "observers stable (Routh–Hurwitz)".to_string()
+        } else {
+            self.observers.iter().filter_map(|o| o.violation()).collect::<Vec<_>>().join("; ")
+        };
+        format!("{}: {run}; {observers}", self.controller)
+    }
+
+    /// The metrics as a Markdown table, for recordings and reports.
+    pub fn markdown(&self) -> String {
+        let mut out = format!("**{}**\n\n| metric | unit | values |\n|---|---|---|\n", self.status_line());
+        for r in self.rows() {
+            let values: Vec<String> = r.values.iter().map(|v| format_value(*v)).collect();
+            out.push_str(&format!("| {} | {} | {} |\n", r.label, r.unit, values.join(" · ")));
+        }
+        out
+    }
+}

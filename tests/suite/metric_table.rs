@@ -1,0 +1,104 @@
+//! The metric registry against what it must agree with: the README's documented keys and order, the JSON,
+//! the units the keys' suffixes promise, and the selectors.
+
+use quadsim::metrics::{METRICS, MetricDef, Shape};
+use quadsim::{Scenario, Simulation};
+
+use crate::common::{paper_with, root};
+
+/// The keys of the README's Metrics table, in order, read from the README itself.
+fn readme_keys() -> Vec<String> {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let section = readme.split("\n## Metrics\n").nth(1).expect("a Metrics section");
+    let section = section.split("\n## ").next().unwrap();
+    let mut keys = Vec::new();
+    for line in section.lines().filter(|l| l.starts_with("| `")) {
+        let first_cell = line.trim_start_matches('|').split(" | ").next().unwrap();
+        keys.extend(first_cell.split('`').skip(1).step_by(2).map(str::to_string));
+    }
+    keys
+}
+
+#[test]
+fn the_registry_is_the_readmes_table_and_the_json() {
+    let registry: Vec<String> = METRICS.iter().map(|d| d.key.to_string()).collect();
+    assert_eq!(readme_keys(), registry, "README's Metrics table lists the registry's keys in its order");
+    let m = Simulation::new(&paper_with(&["sim.duration=0.5"])).run(&mut ());
+    let json = serde_json::to_value(&m).unwrap();
+    let keys: Vec<String> = json.as_object().unwrap().keys().cloned().collect();
+    assert_eq!(keys, registry, "the JSON's keys are the registry's, in order");
+    let mut unique = registry.clone();
+    unique.sort();
+    unique.dedup();
+    assert_eq!(unique.len(), registry.len(), "one definition per key");
+}
+
+#[test]
+fn keys_carry_the_unit_of_their_registry_entry() {
+    let suffix_units = [
+        ("_rad_s2", "rad/s²"),
+        ("_per_s", "N/s | N·m/s"),
+        ("_nm", "N·m"),
+        ("_deg", "deg"),
+        ("_fraction", "fraction"),
+        ("_m", "m"),
+        ("_n", "N"),
+        ("_s", "s"),
+    ];
+    for d in METRICS.iter().filter(|d| !d.unit.is_empty()) {
+        let (_, unit) = suffix_units
+            .iter()
+            .find(|(suffix, _)| d.key.ends_with(suffix))
+            .unwrap_or_else(|| panic!("{} has a unit but no unit suffix", d.key));
+        assert_eq!(d.unit, *unit, "{}", d.key);
+    }
+}
+
+#[test]
+fn every_numeric_metric_reads_back_as_the_json_has_it() {
+    // The JSON (serde's own encoding of each typed getter) and the numeric view the tables and selectors use
+    // must agree component by component, null for null, for a run with observers and one without.
+    for kind in ["smc-ieso", "pid"] {
+        let m = Simulation::new(&paper_with(&["sim.duration=1", &format!("controller.kind={kind}")])).run(&mut ());
+        let json = serde_json::to_value(&m).unwrap();
+        for d in METRICS.iter().filter(|d| d.is_numeric()) {
+            let values = d.values(&m).unwrap();
+            assert_eq!(values.len(), d.shape.len(), "{}", d.key);
+            let from_json: Vec<Option<f64>> = match &json[d.key] {
+                serde_json::Value::Array(a) => a.iter().map(|v| v.as_f64()).collect(),
+                serde_json::Value::Null => vec![None; d.shape.len()],
+                serde_json::Value::Bool(b) => vec![Some(f64::from(u8::from(*b)))],
+                v => vec![v.as_f64()],
+            };
+            assert_eq!(values, from_json, "{} ({kind})", d.key);
+        }
+    }
+}
+
+#[test]
+fn selectors_resolve_to_registry_entries_without_a_run() {
+    use quadsim::analysis::spec::MetricSelector;
+    let s = MetricSelector::parse("position_rmse_m.norm").unwrap();
+    assert_eq!(s.metric, MetricDef::find("position_rmse_m").unwrap());
+    assert_eq!(s.metric.shape, Shape::Position);
+    let m = Simulation::new(&Scenario::paper().with_overrides(&["sim.duration=2".into()]).unwrap()).run(&mut ());
+    let [x, y, z] = m.position_rmse_m;
+    assert_eq!(s.eval(&m), (x * x + y * y + z * z).sqrt());
+    assert_eq!(MetricSelector::parse("tilt_limited_fraction").unwrap().eval(&m), m.tilt_limited_fraction);
+    assert_eq!(MetricSelector::parse("diverged").unwrap().eval(&m), 0.0);
+    let e = MetricSelector::parse("divergence_cause").unwrap_err().to_string();
+    assert!(e.contains("is not numeric"), "{e}");
+    let e = MetricSelector::parse("position_rmse").unwrap_err().to_string();
+    assert!(e.contains("is not a metric; known: ") && e.contains("position_rmse_m"), "{e}");
+}
+
+#[test]
+fn the_run_table_is_the_registrys_table_metrics() {
+    let m = Simulation::new(&paper_with(&["sim.duration=0.5"])).run(&mut ());
+    let rows = m.rows();
+    let marked: Vec<&str> = METRICS.iter().filter(|d| d.table).map(|d| d.key).collect();
+    assert_eq!(rows.iter().map(|r| r.metric.key).collect::<Vec<_>>(), marked);
+    for r in &rows {
+        assert_eq!(r.values.len(), r.axes.len(), "{}", r.label);
+    }
+}
