@@ -10,7 +10,7 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group};
 use glam::DVec3;
-use quadsim::control::{Cascade, Controller};
+use quadsim::control::Controller;
 use quadsim::measurement::Measurement;
 use quadsim::model::State;
 use quadsim::{Scenario, Simulation, Trace};
@@ -35,7 +35,7 @@ fn core(c: &mut Criterion) {
         State { position: DVec3::new(0.1, -0.2, 1.0), attitude: DVec3::new(0.02, -0.01, 0.3), ..State::default() };
     let measured = Measurement::of_state(3.0, &state);
     let reference = paper.trajectory.reference(3.0);
-    let mut controller = Cascade::new(&paper.controller, &paper.model_params(), paper.sim.dt, &measured);
+    let mut controller = quadsim::control::build(&paper.controller, &paper.model_params(), paper.sim.dt, &measured);
     c.bench_function("controller update (command + observe)", |b| {
         b.iter(|| {
             let out = controller.command(black_box(&measured), &reference);

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use glam::DVec3;
 
-use crate::control::{Cascade, ControlOutput, Controller, ControllerKind};
+use crate::control::{ControlOutput, Controller, ControllerKind};
 use crate::disturbance::{Disturbance, DisturbanceSampler};
 use crate::measurement::Measurement;
 use crate::metrics::{Metrics, MetricsAccumulator};
@@ -96,7 +96,7 @@ impl Simulation {
         }
         let mut params = scenario.controller;
         params.kind = kind;
-        let controller = Box::new(Cascade::new(&params, &model, control_dt, &Measurement::of_state(0.0, &state)));
+        let controller = crate::control::build(&params, &model, control_dt, &Measurement::of_state(0.0, &state));
         let metrics = MetricsAccumulator::new(scenario, kind, controller.observer_reports());
         Self {
             plant,

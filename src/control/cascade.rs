@@ -4,12 +4,13 @@
 //! thrust and attitude commands (eqs. 14, 38): u1 = m (g + u_vz)/(cφ cθ),
 //! φ_d = asin(m (u_vx sψ − u_vy cψ)/u1), θ_d = atan((u_vx cψ + u_vy sψ)/(g + u_vz)), both limited (Remark 3);
 //! attitude loop (eq. 51): u_{j+1} = I_j (η̈_d − c ė − k_s sw(s) − D̂ − k e_o).
-//! PID kinds replace c ė + k_s sw(s) by kp e + ki ∫e + kd ė; kinds without observer drop the estimates.
+//! The loop laws (sliding mode, PID) are the `law` module's types; kinds without observer drop the estimates.
 
 use glam::{DVec2, DVec3};
 
 use super::command_filter::CommandFilter;
-use super::params::{ControllerKind, ControllerParams, LoopGains, ObserverFeed, PidLoopGains, XyObserverInput};
+use super::law::{Loop, LoopLaw};
+use super::params::{ControllerKind, ControllerParams, LoopGains, ObserverFeed, Observers, XyObserverInput};
 use super::{ControlOutput, Controller, Estimate};
 use crate::measurement::Measurement;
 use crate::model::VehicleParams;
@@ -27,7 +28,34 @@ struct ObservedLoop {
     innovation_gain: DVec3,
 }
 
+/// What tells the two observed loops apart.
+struct LoopSpec {
+    name: &'static str,
+    axes: [&'static str; 3],
+    /// The name of β3 in the error polynomial: β3/m for position (the disturbance enters as d/m).
+    beta3_name: &'static str,
+    /// The gain g with which the disturbance enters: 1/m (position) or 1 (attitude).
+    input_gain: f64,
+    /// m (position) or 1 (attitude): the compensation is d̂ + k·`unit_scale`·e_o.
+    unit_scale: f64,
+}
+
 impl ObservedLoop {
+    /// The observer of one loop, started at `(y0, rate0)`, with its stability report.
+    fn new(
+        spec: &LoopSpec,
+        gains: &LoopGains,
+        params: &ControllerParams,
+        h: f64,
+        (y0, rate0): (DVec3, DVec3),
+    ) -> (Self, ObserverReport) {
+        let k = if params.kind.design().1 == Observers::Ieso { gains.k } else { DVec3::ZERO };
+        let axis_gains = observer_gains(gains, spec.input_gain, k, params.observer_feed);
+        let report = report(spec, &axis_gains, k, params, h);
+        let eso = EsoLoop::new(axis_gains, spec.input_gain, h, params.observer_discretization, y0, rate0);
+        (Self { eso, innovation_gain: k * spec.unit_scale }, report)
+    }
+
     #[inline]
     fn estimate(&self, y: DVec3) -> Estimate {
         let innovation = self.eso.innovation(y);
@@ -42,11 +70,13 @@ impl ObservedLoop {
     }
 }
 
-/// The hierarchical controller, configured as one of the [`ControllerKind`]s.
+/// The hierarchical controller: a position law and an attitude law of type `L`, optional observers.
 #[derive(Clone, Debug)]
-pub struct Cascade {
+pub struct Cascade<L: LoopLaw> {
     kind: ControllerKind,
     params: ControllerParams,
+    position_law: L,
+    attitude_law: L,
     model: VehicleParams,
     max_tilt: f64,
     filter: CommandFilter,
@@ -61,47 +91,44 @@ pub struct Cascade {
     last_attitude_error: DVec3,
     last_command: [f64; 4],
     last_tilt_limited: bool,
-    // PID integrators.
-    position_integral: DVec3,
-    attitude_integral: DVec3,
 }
 
-impl Cascade {
-    /// A controller of `params.kind` that believes the vehicle is `model`, runs every `control_dt` seconds
-    /// and starts its observers on the `initial` measurement.
+impl<L: LoopLaw> Cascade<L> {
+    /// A controller configured by `params` that believes the vehicle is `model`, runs every `control_dt`
+    /// seconds and starts its observers on the `initial` measurement.
     pub fn new(params: &ControllerParams, model: &VehicleParams, control_dt: f64, initial: &Measurement) -> Self {
-        let kind = params.kind;
-        let compensation = kind == ControllerKind::SmcIeso;
         let mut reports = Vec::new();
         let mut position_observer = None;
         let mut attitude_observer = None;
-        if kind.has_observer() {
-            let loops = [
-                ("position", &params.position, 1.0 / model.mass, model.mass, ["x", "y", "z"], "β3/m"),
-                ("attitude", &params.attitude, 1.0, 1.0, ["φ", "θ", "ψ"], "β3"),
-            ];
-            for (name, gains, g, unit_scale, axes, beta3_name) in loops {
-                let k = if compensation { gains.k } else { DVec3::ZERO };
-                let axis_gains = observer_gains(gains, g, k, params.observer_feed);
-                let report = report(name, &axis_gains, g, k, axes, beta3_name, params, control_dt);
-                reports.push(report);
-                let (y0, rate0) = if name == "position" {
-                    (initial.position, initial.velocity)
-                } else {
-                    (initial.attitude, initial.euler_rates())
-                };
-                let eso = EsoLoop::new(axis_gains, g, control_dt, params.observer_discretization, y0, rate0);
-                let observed = ObservedLoop { eso, innovation_gain: k * unit_scale };
-                if name == "position" {
-                    position_observer = Some(observed);
-                } else {
-                    attitude_observer = Some(observed);
-                }
-            }
+        if params.kind.has_observer() {
+            let position = LoopSpec {
+                name: "position",
+                axes: ["x", "y", "z"],
+                beta3_name: "β3/m",
+                input_gain: 1.0 / model.mass,
+                unit_scale: model.mass,
+            };
+            let attitude = LoopSpec {
+                name: "attitude",
+                axes: ["φ", "θ", "ψ"],
+                beta3_name: "β3",
+                input_gain: 1.0,
+                unit_scale: 1.0,
+            };
+            let start = (initial.position, initial.velocity);
+            let (observer, report) = ObservedLoop::new(&position, &params.position, params, control_dt, start);
+            position_observer = Some(observer);
+            reports.push(report);
+            let start = (initial.attitude, initial.euler_rates());
+            let (observer, report) = ObservedLoop::new(&attitude, &params.attitude, params, control_dt, start);
+            attitude_observer = Some(observer);
+            reports.push(report);
         }
         Self {
-            kind,
+            kind: params.kind,
             params: *params,
+            position_law: L::new(params, Loop::Position),
+            attitude_law: L::new(params, Loop::Attitude),
             model: *model,
             max_tilt: params.max_tilt_deg.to_radians(),
             filter: CommandFilter::new(&params.command_filter, params.command_derivatives, control_dt),
@@ -115,22 +142,6 @@ impl Cascade {
             last_attitude_error: DVec3::ZERO,
             last_command: [0.0; 4],
             last_tilt_limited: false,
-            position_integral: DVec3::ZERO,
-            attitude_integral: DVec3::ZERO,
-        }
-    }
-
-    /// The feedback term of one loop and its sliding surface: c ė + k_s sw(s) for sliding mode,
-    /// kp e + ki ∫e + kd ė for PID (surface zero).
-    #[inline]
-    fn feedback(&self, smc: &LoopGains, pid: &PidLoopGains, e: DVec3, de: DVec3, integral: DVec3) -> (DVec3, DVec3) {
-        if self.kind.is_sliding_mode() {
-            let s = smc.c * e + de;
-            let (sw, phi) = self.params.switching_of(smc);
-            let reach = DVec3::new(sw.apply(s.x, phi), sw.apply(s.y, phi), sw.apply(s.z, phi));
-            (smc.c * de + smc.k_s * reach, s)
-        } else {
-            (pid.kp * e + pid.ki * integral + pid.kd * de, DVec3::ZERO)
         }
     }
 }
@@ -146,31 +157,22 @@ fn observer_gains(gains: &LoopGains, g: f64, k: DVec3, feed: ObserverFeed) -> [E
 }
 
 /// The stability report of one loop: the first unstable axis, or the first axis when all are stable.
-#[allow(clippy::too_many_arguments)]
-fn report(
-    name: &str,
-    gains: &[EsoGains; 3],
-    g: f64,
-    k: DVec3,
-    axes: [&str; 3],
-    beta3_name: &str,
-    params: &ControllerParams,
-    h: f64,
-) -> ObserverReport {
+fn report(spec: &LoopSpec, gains: &[EsoGains; 3], k: DVec3, params: &ControllerParams, h: f64) -> ObserverReport {
     let eq16 = params.observer_feed == ObserverFeed::PaperEq16 && k != DVec3::ZERO;
-    let names =
-        CubicNames {
-            a2: "β1".into(), a1: if eq16 { "(β2 − k)".into() } else { "β2".into() }, a0: beta3_name.into()
-        };
+    let names = CubicNames {
+        a2: "β1".into(),
+        a1: if eq16 { "(β2 − k)".into() } else { "β2".into() },
+        a0: spec.beta3_name.into(),
+    };
     let per_axis: Vec<ObserverReport> = (0..3)
         .map(|axis| {
-            let polynomial: Cubic = error_polynomial(&gains[axis], g);
+            let polynomial: Cubic = error_polynomial(&gains[axis], spec.input_gain);
             let routh_hurwitz = polynomial.routh_hurwitz(&names);
-            let radius = discrete_spectral_radius(&gains[axis], g, h, params.observer_discretization);
+            let radius = discrete_spectral_radius(&gains[axis], spec.input_gain, h, params.observer_discretization);
             let stable = routh_hurwitz.iter().all(|c| c.holds) && radius < 1.0;
             ObserverReport {
-                name: name.into(),
-                axis: axes[axis].into(),
+                name: spec.name.into(),
+                axis: spec.axes[axis].into(),
                 polynomial,
                 poles: polynomial.roots().iter().map(|z| [z.re, z.im]).collect(),
                 routh_hurwitz,
@@ -182,7 +184,7 @@ fn report(
     per_axis.iter().find(|r| !r.stable).unwrap_or(&per_axis[0]).clone()
 }
 
-impl Controller for Cascade {
+impl<L: LoopLaw> Controller for Cascade<L> {
     fn kind(&self) -> ControllerKind {
         self.kind
     }
@@ -191,14 +193,13 @@ impl Controller for Cascade {
         let trig = x.trig();
         let m = self.model.mass;
         let g = self.model.gravity;
-        let p = &self.params;
 
         // Position loop.
         let e = x.position - r.position;
         let de = x.velocity - r.velocity;
         let position_estimate = self.position_observer.as_ref().map(|o| o.estimate(x.position));
         let compensation = position_estimate.map_or(DVec3::ZERO, |est| est.compensated_disturbance);
-        let (feedback, position_surface) = self.feedback(&p.position, &p.pid.position, e, de, self.position_integral);
+        let (feedback, position_surface) = self.position_law.feedback(e, de);
         let u_v = r.acceleration - feedback - compensation / m;
         let thrust_direction = trig.thrust_direction();
         let thrust = m * (g + u_v.z) / thrust_direction.z;
@@ -222,8 +223,7 @@ impl Controller for Cascade {
         let de_a = x.euler_rates() - eta_rate_d;
         let attitude_estimate = self.attitude_observer.as_ref().map(|o| o.estimate(x.attitude));
         let compensation_a = attitude_estimate.map_or(DVec3::ZERO, |est| est.compensated_disturbance);
-        let (feedback_a, attitude_surface) =
-            self.feedback(&p.attitude, &p.pid.attitude, e_a, de_a, self.attitude_integral);
+        let (feedback_a, attitude_surface) = self.attitude_law.feedback(e_a, de_a);
         let torque = self.model.inertia * (eta_accel_d - feedback_a - compensation_a);
 
         self.last_virtual_control = u_v;
@@ -263,17 +263,11 @@ impl Controller for Cascade {
             o.eso.update(x.attitude, a);
         }
         self.filter.advance(self.last_tilt_command);
-        // Conditional integration against wind-up: the integrators hold while the rotors cannot realise
-        // the command (attitude loop) or the tilt command is limited (position loop).
-        if !self.kind.is_sliding_mode() {
-            let saturated = applied != self.last_command;
-            if !saturated && !self.last_tilt_limited {
-                self.position_integral += h * self.last_position_error;
-            }
-            if !saturated {
-                self.attitude_integral += h * self.last_attitude_error;
-            }
-        }
+        // The laws' own state (PID integrators) holds while the rotors cannot realise the command (both
+        // loops) or the tilt command is limited (position loop).
+        let saturated = applied != self.last_command;
+        self.position_law.advance(h, self.last_position_error, saturated || self.last_tilt_limited);
+        self.attitude_law.advance(h, self.last_attitude_error, saturated);
     }
 
     fn observer_reports(&self) -> Vec<ObserverReport> {

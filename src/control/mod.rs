@@ -7,17 +7,22 @@
 
 mod cascade;
 pub mod command_filter;
+pub mod law;
 mod params;
 pub mod switching;
 
 pub use cascade::Cascade;
 pub use command_filter::{CommandDerivatives, CommandFilter, CommandFilterParams};
-pub use params::{ControllerKind, ControllerParams, LoopGains, ObserverFeed, PidLoopGains, PidParams, XyObserverInput};
+pub use law::{LoopLaw, Pid, SlidingMode};
+pub use params::{
+    ControllerKind, ControllerParams, Law, LoopGains, ObserverFeed, Observers, PidLoopGains, PidParams, XyObserverInput,
+};
 pub use switching::Switching;
 
 use glam::DVec3;
 
 use crate::measurement::Measurement;
+use crate::model::VehicleParams;
 use crate::observer::ObserverReport;
 use crate::trajectory::Reference;
 
@@ -79,4 +84,18 @@ pub trait Controller: Send {
 
     /// Stability of each observer as wired (empty without observers).
     fn observer_reports(&self) -> Vec<ObserverReport>;
+}
+
+/// The controller `params.kind` names, believing the vehicle is `model`, run every `control_dt` seconds and
+/// started on the `initial` measurement: the cascade with the kind's law (the one place a law is chosen).
+pub fn build(
+    params: &ControllerParams,
+    model: &VehicleParams,
+    control_dt: f64,
+    initial: &Measurement,
+) -> Box<dyn Controller> {
+    match params.kind.design().0 {
+        Law::SlidingMode => Box::new(Cascade::<SlidingMode>::new(params, model, control_dt, initial)),
+        Law::Pid => Box::new(Cascade::<Pid>::new(params, model, control_dt, initial)),
+    }
 }

@@ -23,15 +23,44 @@ crate::named_enum! {
     }
 }
 
+/// The law both loops of a controller kind use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Law {
+    SlidingMode,
+    Pid,
+}
+
+/// What a controller kind's extended state observers contribute.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Observers {
+    /// No observer.
+    None,
+    /// Compensation by d̂ (k = 0).
+    Eso,
+    /// Compensation by d̂ + k m e_o (position) and D̂ + k e_o (attitude): the paper's IESO.
+    Ieso,
+}
+
 impl ControllerKind {
+    /// What the kind is made of: one line per kind.
+    pub fn design(self) -> (Law, Observers) {
+        match self {
+            Self::SmcIeso => (Law::SlidingMode, Observers::Ieso),
+            Self::SmcEso => (Law::SlidingMode, Observers::Eso),
+            Self::Smc => (Law::SlidingMode, Observers::None),
+            Self::Pid => (Law::Pid, Observers::None),
+            Self::PidEso => (Law::Pid, Observers::Eso),
+        }
+    }
+
     /// True for the kinds that run extended state observers.
     pub fn has_observer(self) -> bool {
-        matches!(self, Self::SmcIeso | Self::SmcEso | Self::PidEso)
+        self.design().1 != Observers::None
     }
 
     /// True for the sliding-mode kinds.
     pub fn is_sliding_mode(self) -> bool {
-        matches!(self, Self::SmcIeso | Self::SmcEso | Self::Smc)
+        self.design().0 == Law::SlidingMode
     }
 
     /// Why this controller does not read the scenario key `key` (`controller.pid.position.kp[0]`), if it
@@ -53,7 +82,7 @@ impl ControllerKind {
             && !self.has_observer()
         {
             Some("it configures the observers")
-        } else if in_loop && field == "k" && self != Self::SmcIeso {
+        } else if in_loop && field == "k" && self.design().1 != Observers::Ieso {
             Some("it is the IESO's compensation gain k, which only smc-ieso applies")
         } else {
             None

@@ -3,7 +3,7 @@
 //! `scenarios/paper_like.toml` (checked as a mechanism, not against Table 4's numbers).
 
 use glam::DVec3;
-use quadsim::control::{Cascade, ControlOutput, Controller};
+use quadsim::control::ControlOutput;
 use quadsim::measurement::Measurement;
 use quadsim::model::State;
 use quadsim::sim::StepSink;
@@ -61,7 +61,7 @@ fn first_command(overrides: &[&str]) -> (ControlOutput, Scenario) {
         rotor_speed: [0.0; 4],
     };
     let measured = Measurement::of_state(0.0, &x);
-    let mut c = Cascade::new(&s.controller, &model, s.sim.dt, &measured);
+    let mut c = quadsim::control::build(&s.controller, &model, s.sim.dt, &measured);
     (c.command(&measured, &r), s)
 }
 
