@@ -219,8 +219,7 @@ impl Simulation {
         let [torque, torque_mid, torque_end] = self.torque.stages(self.step);
         let k1 = self.plant.derivative_with(&self.state, &trig, &self.actuation.plant_input, force, torque);
         let record = self.account(t, reference, &trig, &k1, force, torque);
-        self.metrics.push(&record);
-        sink.record(&record);
+        (&mut self.metrics, &mut *sink).record(&record);
         self.integrate(t, &trig, &k1, [(force_mid, torque_mid), (force_end, torque_end)]);
         true
     }

@@ -17,7 +17,7 @@ use serde::Serialize;
 
 use super::plot::{self, Curve, Format, PALETTE};
 use super::spec::{GridAxis, Value};
-use super::{Job, prepare_out, run_jobs, write_tables};
+use super::{Job, OutputArgs, prepare_out, run_jobs, write_tables};
 use crate::control::{ControllerKind, Switching};
 use crate::figure;
 use crate::observer::estimation_error_response;
@@ -25,18 +25,42 @@ use crate::scenario::Scenario;
 use crate::trajectory::TrajectoryKind;
 
 /// What to sweep.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, clap::Args)]
 pub struct FreqRespArgs {
-    /// 0, 1, 2 for x, y, z.
+    /// Axis of the force disturbance: x, y or z (0, 1, 2 inside).
+    #[arg(long, default_value = "x", value_parser = axis_index)]
     pub axis: usize,
     /// Disturbance amplitude (N).
+    #[arg(long, default_value_t = 0.5)]
     pub amplitude: f64,
+    /// Frequencies (Hz) as START..END:N[:log] or [a,b,c].
+    #[arg(long, default_value = "0.05..20:14:log", value_parser = frequencies)]
     pub frequencies: GridAxis,
+    /// Controllers, comma-separated.
+    #[arg(long, alias = "controller", value_delimiter = ',', value_name = "NAMES", default_values_t = [ControllerKind::SmcEso, ControllerKind::SmcIeso])]
     pub controllers: Vec<ControllerKind>,
-    pub out: PathBuf,
-    /// Also record the runs of lowest and highest tracking gain (`rrd_runs` of each).
-    pub rrd: Option<PathBuf>,
-    pub rrd_runs: usize,
+    /// Also record the runs of lowest and highest tracking gain (`--rrd-runs` of each).
+    #[command(flatten)]
+    pub output: OutputArgs,
+}
+
+/// `--axis x|y|z` as 0, 1, 2.
+fn axis_index(text: &str) -> anyhow::Result<usize> {
+    match text {
+        "x" => Ok(0),
+        "y" => Ok(1),
+        "z" => Ok(2),
+        other => anyhow::bail!("--axis {other}: expected x, y or z"),
+    }
+}
+
+/// `--frequencies` as a grid axis of positive frequencies (Hz).
+fn frequencies(text: &str) -> anyhow::Result<GridAxis> {
+    let axis = GridAxis::parse(&format!("frequency={text}"))?;
+    if axis.values.iter().any(|f| *f <= 0.0) {
+        anyhow::bail!("--frequencies: every frequency must be above zero (Hz)");
+    }
+    Ok(axis)
 }
 
 /// One frequency of one controller: measured and predicted gains.
@@ -80,7 +104,7 @@ pub fn freqresp(base: &Scenario, args: &FreqRespArgs) -> Result<(Vec<Point>, Vec
     if args.amplitude.is_nan() || args.amplitude <= 0.0 {
         bail!("--amplitude {}: must be above zero (N)", args.amplitude);
     }
-    let rrd = prepare_out(&args.out, args.rrd.as_deref())?;
+    let rrd = prepare_out(&args.output.out, args.output.rrd.as_deref())?;
     let scenario = hover(base, args);
     let axis_key = ["x", "y", "z"][args.axis];
     let jobs: Vec<Job> = args
@@ -103,7 +127,7 @@ pub fn freqresp(base: &Scenario, args: &FreqRespArgs) -> Result<(Vec<Point>, Vec
         })
         .collect();
     let rows = run_jobs(&scenario, &jobs, "freqresp")?;
-    let (csv, json) = write_tables(&args.out, &rows)?;
+    let (csv, json) = write_tables(&args.output.out, &rows)?;
 
     let c = &scenario.controller;
     let m = scenario.model_params().mass;
@@ -152,7 +176,7 @@ pub fn freqresp(base: &Scenario, args: &FreqRespArgs) -> Result<(Vec<Point>, Vec
             }
         })
         .collect();
-    let data = args.out.join("freqresp.json");
+    let data = args.output.out.join("freqresp.json");
     crate::output::Output::create("--out", &data)?.commit_bytes(serde_json::to_string_pretty(&points)?.as_bytes())?;
 
     let mut tracking = Vec::new();
@@ -204,7 +228,7 @@ pub fn freqresp(base: &Scenario, args: &FreqRespArgs) -> Result<(Vec<Point>, Vec
             }
         }
     }
-    let picture = args.out.join("freqresp.png");
+    let picture = args.output.out.join("freqresp.png");
     figure!(&picture, Format::Png, (1100, 900), |area| {
         let (top, bottom) = area.split_vertically(450);
         plot::lines(
@@ -228,8 +252,9 @@ pub fn freqresp(base: &Scenario, args: &FreqRespArgs) -> Result<(Vec<Point>, Vec
     })?;
     let mut files = vec![csv, json, data, picture];
     if let Some(rrd) = rrd {
-        let chosen =
-            super::best_and_worst(&rows, args.rrd_runs, |r| r.metrics.position_rmse_after_transient_m[args.axis]);
+        let chosen = super::best_and_worst(&rows, args.output.rrd_runs, |r| {
+            r.metrics.position_rmse_after_transient_m[args.axis]
+        });
         files.push(super::record(rrd, &scenario, &chosen)?);
     }
     Ok((points, files))

@@ -26,6 +26,20 @@ use crate::scenario::Scenario;
 use crate::sim::{Simulation, Trace};
 use spec::Value;
 
+/// Options shared by the analysis commands.
+#[derive(Debug, clap::Args, Clone)]
+pub struct OutputArgs {
+    /// Folder for results.csv, results.json and the pictures.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Also write one recording of the best and worst runs.
+    #[arg(long, value_name = "PATH")]
+    pub rrd: Option<PathBuf>,
+    /// How many best and how many worst runs go into the recording.
+    #[arg(long, default_value_t = 3, value_name = "N")]
+    pub rrd_runs: usize,
+}
+
 /// One run of a table: its controller, the keys it varied, and its metrics.
 #[derive(Clone, Debug)]
 pub struct Row {

@@ -9,22 +9,28 @@ use serde::Serialize;
 use super::plot::{self, Format};
 use super::spec::{MetricSelector, Value, Variation, value_of};
 use super::sweep::slug;
-use super::{Job, Row, best_and_worst, prepare_out, record, run_jobs, write_tables};
+use super::{Job, OutputArgs, Row, best_and_worst, prepare_out, record, run_jobs, write_tables};
 use crate::control::ControllerKind;
 use crate::figure;
 use crate::rng::SplitMix64;
 use crate::scenario::Scenario;
 
 /// What to vary.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, clap::Args)]
 pub struct MonteCarloArgs {
+    /// Number of draws.
+    #[arg(long, default_value_t = 100)]
     pub runs: usize,
+    /// A varied key: KEY=±20% (or +-20%), KEY=±0.1, KEY=uniform(a,b) or KEY=normal(mean,std) (repeatable).
+    #[arg(long = "vary", value_name = "KEY=DIST")]
     pub variations: Vec<Variation>,
+    #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Controllers, each flown on the same draws, comma-separated (default: the scenario's).
+    #[arg(long, alias = "controller", value_delimiter = ',', value_name = "NAMES")]
     pub controllers: Vec<ControllerKind>,
-    pub out: PathBuf,
-    pub rrd: Option<PathBuf>,
-    pub rrd_runs: usize,
+    #[command(flatten)]
+    pub output: OutputArgs,
 }
 
 /// Distribution of one metric for one controller, over the runs that did not diverge.
@@ -150,7 +156,7 @@ pub fn montecarlo(base: &Scenario, args: &MonteCarloArgs) -> Result<MonteCarloOu
     if args.runs == 0 {
         bail!("--runs: give at least one run");
     }
-    let rrd = prepare_out(&args.out, args.rrd.as_deref())?;
+    let rrd = prepare_out(&args.output.out, args.output.rrd.as_deref())?;
     let base = &pin_model(base);
     let draws: Vec<Draws> =
         (0..args.runs).map(|i| draws(base, &args.variations, args.seed, i)).collect::<Result<_>>()?;
@@ -162,7 +168,7 @@ pub fn montecarlo(base: &Scenario, args: &MonteCarloArgs) -> Result<MonteCarloOu
         .flat_map(|&controller| draws.iter().map(move |keys| Job { controller, keys: keys.clone() }))
         .collect();
     let rows = run_jobs(base, &jobs, "montecarlo")?;
-    let (csv, json) = write_tables(&args.out, &rows)?;
+    let (csv, json) = write_tables(&args.output.out, &rows)?;
     let mut files = vec![csv, json];
     let mut all = Vec::new();
     for name in SUMMARY_METRICS {
@@ -182,19 +188,19 @@ pub fn montecarlo(base: &Scenario, args: &MonteCarloArgs) -> Result<MonteCarloOu
             })
             .collect();
         if samples.iter().any(|(_, v)| !v.is_empty()) {
-            let path = args.out.join(format!("histogram_{}.png", slug(name)));
+            let path = args.output.out.join(format!("histogram_{}.png", slug(name)));
             let title = format!("{name} over {} runs", args.runs);
             figure!(&path, Format::Png, (900, 520), |area| plot::histograms(&area, &title, name, &samples, 30))?;
             files.push(path);
         }
         all.extend(per);
     }
-    let summary = args.out.join("summary.json");
+    let summary = args.output.out.join("summary.json");
     crate::output::Output::create("--out", &summary)?.commit_bytes(serde_json::to_string_pretty(&all)?.as_bytes())?;
     files.push(summary);
     if let Some(rrd) = rrd {
         let metric = MetricSelector::parse(SUMMARY_METRICS[0])?;
-        let chosen = best_and_worst(&rows, args.rrd_runs, |r| metric.eval(&r.metrics));
+        let chosen = best_and_worst(&rows, args.output.rrd_runs, |r| metric.eval(&r.metrics));
         files.push(record(rrd, base, &chosen)?);
     }
     Ok(MonteCarloOutput { rows, stats: all, files, redrawn })

@@ -20,12 +20,15 @@ use crate::sim::{Simulation, StepRecord, Trace};
 use glam::DVec3;
 
 /// Report options.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, clap::Args)]
 pub struct ReportArgs {
+    #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
-    /// Also write every figure as SVG.
-    pub svg: bool,
-    /// Also record every controller's run, side by side.
+    /// PNG only (no SVG beside each figure).
+    #[arg(long)]
+    pub no_svg: bool,
+    /// Also record every controller's run in one recording.
+    #[arg(long, value_name = "PATH")]
     pub rrd: Option<PathBuf>,
 }
 
@@ -87,7 +90,7 @@ pub fn report(scenario: &Scenario, source: &str, args: &ReportArgs) -> Result<Re
     let find = |k: ControllerKind| runs.iter().find(|r| r.kind == k).expect("every controller ran");
 
     let mut figures = Vec::new();
-    let formats: Vec<Format> = if args.svg { vec![Format::Png, Format::Svg] } else { vec![Format::Png] };
+    let formats: Vec<Format> = if !args.no_svg { vec![Format::Png, Format::Svg] } else { vec![Format::Png] };
     for format in formats {
         let ext = if format == Format::Png { "png" } else { "svg" };
         let path = |name: &str| args.out.join(format!("{name}.{ext}"));

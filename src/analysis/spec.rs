@@ -419,3 +419,39 @@ impl Objective {
         &self.text
     }
 }
+
+impl std::str::FromStr for GridAxis {
+    type Err = anyhow::Error;
+
+    /// The whole chain of causes in one message: the command line shows only this text.
+    fn from_str(text: &str) -> Result<Self> {
+        Self::parse(text).map_err(|e| anyhow::anyhow!("{e:#}"))
+    }
+}
+
+impl std::str::FromStr for Variation {
+    type Err = anyhow::Error;
+
+    /// The whole chain of causes in one message: the command line shows only this text.
+    fn from_str(text: &str) -> Result<Self> {
+        Self::parse(text).map_err(|e| anyhow::anyhow!("{e:#}"))
+    }
+}
+
+impl std::str::FromStr for Objective {
+    type Err = anyhow::Error;
+
+    /// The whole chain of causes in one message: the command line shows only this text.
+    fn from_str(text: &str) -> Result<Self> {
+        Self::parse(text).map_err(|e| anyhow::anyhow!("{e:#}"))
+    }
+}
+
+impl std::str::FromStr for MetricSelector {
+    type Err = anyhow::Error;
+
+    /// The whole chain of causes in one message: the command line shows only this text.
+    fn from_str(text: &str) -> Result<Self> {
+        Self::parse(text).map_err(|e| anyhow::anyhow!("{e:#}"))
+    }
+}

@@ -8,22 +8,28 @@ use anyhow::{Context, Result, bail};
 
 use super::plot::{self, Curve, Format, PALETTE};
 use super::spec::{GridAxis, MetricSelector, Value, grid_points, value_of};
-use super::{Job, Row, best_and_worst, prepare_out, record, run_jobs, write_tables};
+use super::{Job, OutputArgs, Row, best_and_worst, prepare_out, record, run_jobs, write_tables};
 use crate::control::ControllerKind;
 use crate::figure;
 use crate::scenario::Scenario;
 
 /// What to sweep.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, clap::Args)]
 pub struct SweepArgs {
+    /// A grid axis: KEY=START..END:N, KEY=START..END:N:log or KEY=[a,b,c]; repeat for more axes.
+    #[arg(long = "grid", value_name = "KEY=SPEC", required = true)]
     pub axes: Vec<GridAxis>,
+    /// Controllers to sweep, comma-separated (default: the scenario's).
+    #[arg(long, alias = "controller", value_delimiter = ',', value_name = "NAMES")]
     pub controllers: Vec<ControllerKind>,
-    /// The metrics pictured (the tables hold all).
+    /// Metrics to picture: NAME, NAME[i], NAME.max|mean|sum|norm (repeatable; the tables hold all).
+    #[arg(long = "metric", value_name = "METRIC", default_values = [
+        "position_rmse_after_transient_m.norm",
+        "control_total_variation_after_transient_per_s.sum",
+    ])]
     pub metrics: Vec<MetricSelector>,
-    pub out: PathBuf,
-    pub rrd: Option<PathBuf>,
-    /// Best and worst runs (by the first metric) put into the recording.
-    pub rrd_runs: usize,
+    #[command(flatten)]
+    pub output: OutputArgs,
 }
 
 /// What a sweep produced.
@@ -63,7 +69,7 @@ pub fn sweep(base: &Scenario, args: &SweepArgs) -> Result<SweepOutput> {
             );
         }
     }
-    let rrd = prepare_out(&args.out, args.rrd.as_deref())?;
+    let rrd = prepare_out(&args.output.out, args.output.rrd.as_deref())?;
     let points = grid_points(&args.axes);
     let jobs: Vec<Job> = args
         .controllers
@@ -76,12 +82,13 @@ pub fn sweep(base: &Scenario, args: &SweepArgs) -> Result<SweepOutput> {
         })
         .collect();
     let rows = run_jobs(base, &jobs, "sweep")?;
-    let (csv, json) = write_tables(&args.out, &rows)?;
+    let (csv, json) = write_tables(&args.output.out, &rows)?;
     let mut files = vec![csv, json];
-    files.extend(pictures(&args.out, args, &rows)?);
+    files.extend(pictures(&args.output.out, args, &rows)?);
     if let Some(rrd) = rrd {
         let metric = args.metrics.first().cloned();
-        let chosen = best_and_worst(&rows, args.rrd_runs, |r| metric.as_ref().map_or(0.0, |m| m.eval(&r.metrics)));
+        let chosen =
+            best_and_worst(&rows, args.output.rrd_runs, |r| metric.as_ref().map_or(0.0, |m| m.eval(&r.metrics)));
         files.push(record(rrd, base, &chosen)?);
     }
     Ok(SweepOutput { rows, files })

@@ -19,22 +19,39 @@ use crate::output::Output;
 use crate::scenario::Scenario;
 use crate::sim::Simulation;
 
-/// What to tune.
-#[derive(Clone, Debug)]
+/// What to tune: the options of `quadsim tune`, as the command line gives them.
+#[derive(Clone, Debug, clap::Args)]
 pub struct TuneArgs {
+    /// Weighted sum of metrics, e.g. "position_rmse_after_transient_m.norm + 0.01*control_total_variation_after_transient_per_s.sum".
+    #[arg(long)]
     pub objective: Objective,
-    /// Keys to tune; a vector key is tuned as one number that sets all its components.
+    /// Keys to tune, comma-separated (a vector key is tuned as one number setting all components).
+    #[arg(long, value_delimiter = ',', required = true, value_parser = trimmed)]
     pub params: Vec<String>,
-    /// Objective evaluations allowed.
+    /// Objective evaluations.
+    #[arg(long, default_value_t = 60)]
     pub budget: usize,
-    /// Average the objective over this many Monte Carlo draws of `variations` (0: the scenario alone).
+    /// Average the objective over this many Monte Carlo draws of --vary (0: the scenario alone).
+    #[arg(long = "robust", default_value_t = 0)]
     pub robust_runs: usize,
+    /// A varied key of the robust draws, as for montecarlo (repeatable).
+    #[arg(long = "vary", value_name = "KEY=DIST")]
     pub variations: Vec<Variation>,
+    #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    pub controller: ControllerKind,
+    /// Controller to tune (default: the scenario's).
+    #[arg(long)]
+    pub controller: Option<ControllerKind>,
+    #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
-    /// Also record the run before and after tuning.
+    /// Also record the runs before and after tuning.
+    #[arg(long, value_name = "PATH")]
     pub rrd: Option<PathBuf>,
+}
+
+/// A key as written, without the spaces around it.
+fn trimmed(text: &str) -> Result<String, std::convert::Infallible> {
+    Ok(text.trim().to_string())
 }
 
 /// The result of a tuning.
@@ -67,14 +84,14 @@ struct Problem<'a> {
 struct BudgetSpent;
 
 /// The run of the parameter values `x`.
-fn problem_job(args: &TuneArgs, x: &[f64]) -> Job {
+fn problem_job(args: &TuneArgs, controller: ControllerKind, x: &[f64]) -> Job {
     let keys = args.params.iter().cloned().zip(x.iter().map(|v| Value::Scalar(*v))).collect();
-    Job { controller: args.controller, keys }
+    Job { controller, keys }
 }
 
 impl Problem<'_> {
     fn job(&self, x: &[f64], extra: &[(String, Value)]) -> Job {
-        let mut job = problem_job(self.args, x);
+        let mut job = problem_job(self.args, self.base.controller.kind, x);
         job.keys.extend(extra.iter().cloned());
         job
     }
@@ -94,7 +111,7 @@ impl Problem<'_> {
         let first = metrics.into_iter().next();
         if let Some(m) = &first {
             self.history.lock().expect("history lock").push(Row {
-                controller: self.args.controller,
+                controller: self.base.controller.kind,
                 keys: self.job(x, &[]).keys,
                 metrics: m.clone(),
             });
@@ -123,6 +140,7 @@ impl CostFunction for &Problem<'_> {
 
 /// Tunes and writes `tuned.toml` and the evaluation history.
 pub fn tune(base: &Scenario, args: &TuneArgs) -> Result<TuneOutput> {
+    let kind = args.controller.unwrap_or(base.controller.kind);
     if args.params.is_empty() {
         bail!(
             "--params: give at least one key to tune, e.g. --params controller.position.k_s,controller.boundary_layer"
@@ -137,16 +155,19 @@ pub fn tune(base: &Scenario, args: &TuneArgs) -> Result<TuneOutput> {
         );
     }
     for key in &args.params {
-        if let Some(why) = args.controller.ignores(key) {
+        if let Some(why) = kind.ignores(key) {
             bail!(
                 "--params {key}: {} does not use this key ({why}), so tuning it would change nothing; \
                  choose another --controller or another key",
-                args.controller.name()
+                kind.name()
             );
         }
     }
     let mut base = if args.robust_runs > 0 { pin_model(base) } else { base.clone() };
-    base.controller.kind = args.controller;
+    if let Some(kind) = args.controller {
+        base.controller.kind = kind;
+    }
+    let controller = base.controller.kind;
     let rrd = prepare_out(&args.out, args.rrd.as_deref())?;
     let start: Vec<f64> = args.params.iter().map(|k| value_of(&base, k).map(|v| v.scalar())).collect::<Result<_>>()?;
     let draws = (0..args.robust_runs)
@@ -198,7 +219,10 @@ pub fn tune(base: &Scenario, args: &TuneArgs) -> Result<TuneOutput> {
     Output::create("--out", &path)?.commit_bytes((header + &tuned.to_toml()).as_bytes())?;
     let mut files = vec![csv, json, path, picture];
     if let Some(rrd) = rrd {
-        let runs = [("before".to_string(), problem_job(args, &start)), ("after".to_string(), problem_job(args, &best))];
+        let runs = [
+            ("before".to_string(), problem_job(args, controller, &start)),
+            ("after".to_string(), problem_job(args, controller, &best)),
+        ];
         files.push(super::record(rrd, &base, &runs)?);
     }
     Ok(TuneOutput { start, best, start_cost, best_cost, evaluations, before, after, tuned, files })

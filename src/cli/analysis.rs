@@ -1,6 +1,6 @@
 //! The analysis commands: `sweep`, `montecarlo`, `tune`, `report` and `freqresp`.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use super::console::say;
@@ -11,25 +11,10 @@ use super::run::load;
 use crate::analysis::freqresp::{FreqRespArgs, freqresp};
 use crate::analysis::montecarlo::{MonteCarloArgs, montecarlo};
 use crate::analysis::report::{ReportArgs, report};
-use crate::analysis::spec::{GridAxis, MetricSelector, Objective, Variation};
 use crate::analysis::sweep::{SweepArgs, sweep};
 use crate::analysis::tune::{TuneArgs, tune};
 use crate::control::ControllerKind;
 use crate::metrics::format_value;
-
-/// Options shared by the analysis commands.
-#[derive(Debug, clap::Args, Clone)]
-pub struct OutputArgs {
-    /// Folder for results.csv, results.json and the pictures.
-    #[arg(long, value_name = "DIR")]
-    pub out: PathBuf,
-    /// Also write one recording of the best and worst runs.
-    #[arg(long, value_name = "PATH")]
-    pub rrd: Option<PathBuf>,
-    /// How many best and how many worst runs go into the recording.
-    #[arg(long, default_value_t = 3, value_name = "N")]
-    pub rrd_runs: usize,
-}
 
 /// The controllers given, or the scenario's own.
 fn kinds(given: &[ControllerKind], scenario_kind: ControllerKind) -> Vec<ControllerKind> {
@@ -43,19 +28,9 @@ fn print_files(files: &[PathBuf]) {
 }
 
 /// `quadsim sweep`.
-pub fn run_sweep(
-    s: &ScenarioArgs,
-    grid: &[String],
-    controllers: &[ControllerKind],
-    metrics: &[String],
-    out: &OutputArgs,
-) -> Result<ExitCode> {
-    let axes: Vec<GridAxis> = grid.iter().map(|g| GridAxis::parse(g)).collect::<Result<_>>()?;
-    let metrics: Vec<MetricSelector> = metrics.iter().map(|m| MetricSelector::parse(m)).collect::<Result<_>>()?;
+pub fn run_sweep(s: &ScenarioArgs, mut args: SweepArgs) -> Result<ExitCode> {
     let base = load(s, None)?;
-    let controllers = kinds(controllers, base.controller.kind);
-    let args =
-        SweepArgs { axes, controllers, metrics, out: out.out.clone(), rrd: out.rrd.clone(), rrd_runs: out.rrd_runs };
+    args.controllers = kinds(&args.controllers, base.controller.kind);
     let result = sweep(&base, &args)?;
     let diverged = result.rows.iter().filter(|r| r.metrics.diverged).count();
     say!("quadsim sweep: {} runs ({} diverged)", result.rows.len(), diverged);
@@ -84,26 +59,10 @@ pub fn run_sweep(
 }
 
 /// `quadsim montecarlo`.
-pub fn run_montecarlo(
-    s: &ScenarioArgs,
-    runs: usize,
-    vary: &[String],
-    seed: u64,
-    controllers: &[ControllerKind],
-    out: &OutputArgs,
-) -> Result<ExitCode> {
-    let variations: Vec<Variation> = vary.iter().map(|v| Variation::parse(v)).collect::<Result<_>>()?;
+pub fn run_montecarlo(s: &ScenarioArgs, mut args: MonteCarloArgs) -> Result<ExitCode> {
     let base = load(s, None)?;
-    let controllers = kinds(controllers, base.controller.kind);
-    let args = MonteCarloArgs {
-        runs,
-        variations,
-        seed,
-        controllers,
-        out: out.out.clone(),
-        rrd: out.rrd.clone(),
-        rrd_runs: out.rrd_runs,
-    };
+    args.controllers = kinds(&args.controllers, base.controller.kind);
+    let (runs, seed) = (args.runs, args.seed);
     let result = montecarlo(&base, &args)?;
     say!("quadsim montecarlo: {runs} draws × {} controllers, seed {seed}", args.controllers.len());
     if result.redrawn > 0 {
@@ -142,43 +101,22 @@ pub fn run_montecarlo(
     Ok(ExitCode::SUCCESS)
 }
 
-/// The options of `quadsim tune`.
-pub struct TuneOptions {
-    pub objective: String,
-    pub params: Vec<String>,
-    pub budget: usize,
-    pub robust: usize,
-    pub vary: Vec<String>,
-    pub seed: u64,
-    pub controller: Option<ControllerKind>,
-    pub out: PathBuf,
-    pub rrd: Option<PathBuf>,
-}
-
 /// `quadsim tune`.
-pub fn run_tune(s: &ScenarioArgs, o: &TuneOptions) -> Result<ExitCode> {
-    let (objective, params, budget, robust, vary, seed) =
-        (&o.objective, &o.params, o.budget, o.robust, &o.vary, o.seed);
-    let controller = o.controller;
-    let objective = Objective::parse(objective)?;
-    let variations: Vec<Variation> = vary.iter().map(|v| Variation::parse(v)).collect::<Result<_>>()?;
-    if robust > 0 && variations.is_empty() {
-        bail!("--robust {robust}: give the draws to average over with --vary, e.g. --vary vehicle.mass=±20%");
+pub fn run_tune(s: &ScenarioArgs, args: &TuneArgs) -> Result<ExitCode> {
+    if args.robust_runs > 0 && args.variations.is_empty() {
+        bail!(
+            "--robust {}: give the draws to average over with --vary, e.g. --vary vehicle.mass=±20%",
+            args.robust_runs
+        );
     }
-    let base = load(s, controller)?;
-    let args = TuneArgs {
-        objective,
-        params: params.iter().map(|p| p.trim().to_string()).collect(),
-        budget,
-        robust_runs: robust,
-        variations,
-        seed,
-        controller: base.controller.kind,
-        out: o.out.clone(),
-        rrd: o.rrd.clone(),
-    };
+    let base = load(s, args.controller)?;
     let result = tune(&base, &args)?;
-    say!("quadsim tune: {} on {}, {} evaluations", args.objective.text(), args.controller.name(), result.evaluations);
+    say!(
+        "quadsim tune: {} on {}, {} evaluations",
+        args.objective.text(),
+        base.controller.kind.name(),
+        result.evaluations
+    );
     say!("{:<44} {:>14} {:>14}", "parameter", "before", "after");
     for (i, p) in args.params.iter().enumerate() {
         say!("{p:<44} {:>14} {:>14}", format_value(Some(result.start[i])), format_value(Some(result.best[i])));
@@ -203,13 +141,12 @@ pub fn run_tune(s: &ScenarioArgs, o: &TuneOptions) -> Result<ExitCode> {
 }
 
 /// `quadsim report`.
-pub fn run_report(s: &ScenarioArgs, out: &Path, no_svg: bool, rrd: Option<PathBuf>) -> Result<ExitCode> {
+pub fn run_report(s: &ScenarioArgs, args: &ReportArgs) -> Result<ExitCode> {
     let base = load(s, None)?;
     let start = std::time::Instant::now();
-    let result =
-        report(&base, &s.scenario.display().to_string(), &ReportArgs { out: out.to_path_buf(), svg: !no_svg, rrd })?;
+    let result = report(&base, &s.scenario.display().to_string(), args)?;
     let count = |ext: &str| result.figures.iter().filter(|p| p.extension().is_some_and(|e| e == ext)).count();
-    let formats = if no_svg { "PNG" } else { "PNG and SVG" };
+    let formats = if args.no_svg { "PNG" } else { "PNG and SVG" };
     say!("quadsim report: {} figures ({formats}) in {:.1} s", count("png"), start.elapsed().as_secs_f64());
     say!("wrote {}", result.markdown.display());
     print_files(&result.figures);
@@ -217,40 +154,9 @@ pub fn run_report(s: &ScenarioArgs, out: &Path, no_svg: bool, rrd: Option<PathBu
 }
 
 /// `quadsim freqresp`.
-pub fn run_freqresp(
-    s: &ScenarioArgs,
-    axis: &str,
-    amplitude: f64,
-    frequencies: &str,
-    controllers: &[ControllerKind],
-    output: &OutputArgs,
-) -> Result<ExitCode> {
-    let axis = match axis {
-        "x" => 0,
-        "y" => 1,
-        "z" => 2,
-        other => bail!("--axis {other}: expected x, y or z"),
-    };
-    let frequencies = GridAxis::parse(&format!("frequency={frequencies}"))?;
-    if frequencies.values.iter().any(|f| *f <= 0.0) {
-        bail!("--frequencies: every frequency must be above zero (Hz)");
-    }
+pub fn run_freqresp(s: &ScenarioArgs, args: &FreqRespArgs) -> Result<ExitCode> {
     let base = load(s, None)?;
-    let controllers = if controllers.is_empty() {
-        vec![ControllerKind::SmcEso, ControllerKind::SmcIeso]
-    } else {
-        controllers.to_vec()
-    };
-    let args = FreqRespArgs {
-        axis,
-        amplitude,
-        frequencies,
-        controllers,
-        out: output.out.clone(),
-        rrd: output.rrd.clone(),
-        rrd_runs: output.rrd_runs,
-    };
-    let (points, files) = freqresp(&base, &args)?;
+    let (points, files) = freqresp(&base, args)?;
     say!("quadsim freqresp: {} points", points.len());
     say!(
         "{:<10} {:>10} {:>14} {:>14} {:>12} {:>12} {:>14} {:>14}",

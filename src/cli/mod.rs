@@ -105,99 +105,36 @@ pub enum Command {
     Sweep {
         #[command(flatten)]
         scenario: ScenarioArgs,
-        /// A grid axis: KEY=START..END:N, KEY=START..END:N:log or KEY=[a,b,c]; repeat for more axes.
-        #[arg(long, value_name = "KEY=SPEC", required = true)]
-        grid: Vec<String>,
-        /// Controllers to sweep, comma-separated (default: the scenario's).
-        #[arg(long, alias = "controller", value_delimiter = ',', value_name = "NAMES")]
-        controllers: Vec<ControllerKind>,
-        /// Metrics to picture: NAME, NAME[i], NAME.max|mean|sum|norm (repeatable).
-        #[arg(long, value_name = "METRIC", default_values_t = [
-            "position_rmse_after_transient_m.norm".to_string(),
-            "control_total_variation_after_transient_per_s.sum".to_string(),
-        ])]
-        metric: Vec<String>,
         #[command(flatten)]
-        output: analysis::OutputArgs,
+        args: crate::analysis::sweep::SweepArgs,
     },
     /// Seeded random mismatch and disturbance draws, run in parallel, with statistics and histograms.
     Montecarlo {
         #[command(flatten)]
         scenario: ScenarioArgs,
-        /// Number of draws.
-        #[arg(long, default_value_t = 100)]
-        runs: usize,
-        /// A varied key: KEY=±20% (or +-20%), KEY=±0.1, KEY=uniform(a,b) or KEY=normal(mean,std) (repeatable).
-        #[arg(long, value_name = "KEY=DIST")]
-        vary: Vec<String>,
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Controllers, each flown on the same draws, comma-separated (default: the scenario's).
-        #[arg(long, alias = "controller", value_delimiter = ',', value_name = "NAMES")]
-        controllers: Vec<ControllerKind>,
         #[command(flatten)]
-        output: analysis::OutputArgs,
+        args: crate::analysis::montecarlo::MonteCarloArgs,
     },
     /// Tune gains with Nelder–Mead against a weighted sum of metrics.
     Tune {
         #[command(flatten)]
         scenario: ScenarioArgs,
-        /// Weighted sum of metrics, e.g. "position_rmse_after_transient_m.norm + 0.01*control_total_variation_after_transient_per_s.sum".
-        #[arg(long)]
-        objective: String,
-        /// Keys to tune, comma-separated (a vector key is tuned as one number setting all components).
-        #[arg(long, value_delimiter = ',', required = true)]
-        params: Vec<String>,
-        /// Objective evaluations.
-        #[arg(long, default_value_t = 60)]
-        budget: usize,
-        /// Average the objective over this many Monte Carlo draws of --vary (0: the scenario alone).
-        #[arg(long, default_value_t = 0)]
-        robust: usize,
-        #[arg(long, value_name = "KEY=DIST")]
-        vary: Vec<String>,
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Controller to tune (default: the scenario's).
-        #[arg(long)]
-        controller: Option<ControllerKind>,
-        #[arg(long, value_name = "DIR")]
-        out: PathBuf,
-        /// Also record the runs before and after tuning.
-        #[arg(long, value_name = "PATH")]
-        rrd: Option<PathBuf>,
+        #[command(flatten)]
+        args: crate::analysis::tune::TuneArgs,
     },
     /// Regenerate the paper's Figures 3–10 and a reproduction report.
     Report {
         #[command(flatten)]
         scenario: ScenarioArgs,
-        #[arg(long, value_name = "DIR")]
-        out: PathBuf,
-        /// PNG only.
-        #[arg(long)]
-        no_svg: bool,
-        /// Also record every controller's run in one recording.
-        #[arg(long, value_name = "PATH")]
-        rrd: Option<PathBuf>,
+        #[command(flatten)]
+        args: crate::analysis::report::ReportArgs,
     },
     /// Frequency response of disturbance rejection, ESO against IESO, with the linear predictions.
     Freqresp {
         #[command(flatten)]
         scenario: ScenarioArgs,
-        /// Axis of the force disturbance: x, y or z.
-        #[arg(long, default_value = "x")]
-        axis: String,
-        /// Disturbance amplitude (N).
-        #[arg(long, default_value_t = 0.5)]
-        amplitude: f64,
-        /// Frequencies (Hz) as START..END:N[:log] or [a,b,c].
-        #[arg(long, default_value = "0.05..20:14:log")]
-        frequencies: String,
-        /// Controllers, comma-separated (default: smc-eso,smc-ieso).
-        #[arg(long, alias = "controller", value_delimiter = ',', value_name = "NAMES")]
-        controllers: Vec<ControllerKind>,
         #[command(flatten)]
-        output: analysis::OutputArgs,
+        args: crate::analysis::freqresp::FreqRespArgs,
     },
     /// Measure the simulation's speed (ns per step, ns per controller update, recording cost).
     Bench {
@@ -244,20 +181,11 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         }
         Command::Show { scenario, controller } => run::show(&scenario, controller),
         Command::Bench { scenario, repeat } => bench::bench(scenario.as_deref(), repeat),
-        Command::Sweep { scenario, grid, controllers, metric, output } => {
-            analysis::run_sweep(&scenario, &grid, &controllers, &metric, &output)
-        }
-        Command::Montecarlo { scenario, runs, vary, seed, controllers, output } => {
-            analysis::run_montecarlo(&scenario, runs, &vary, seed, &controllers, &output)
-        }
-        Command::Tune { scenario, objective, params, budget, robust, vary, seed, controller, out, rrd } => {
-            let tune = analysis::TuneOptions { objective, params, budget, robust, vary, seed, controller, out, rrd };
-            analysis::run_tune(&scenario, &tune)
-        }
-        Command::Report { scenario, out, no_svg, rrd } => analysis::run_report(&scenario, &out, no_svg, rrd),
-        Command::Freqresp { scenario, axis, amplitude, frequencies, controllers, output } => {
-            analysis::run_freqresp(&scenario, &axis, amplitude, &frequencies, &controllers, &output)
-        }
+        Command::Sweep { scenario, args } => analysis::run_sweep(&scenario, args),
+        Command::Montecarlo { scenario, args } => analysis::run_montecarlo(&scenario, args),
+        Command::Tune { scenario, args } => analysis::run_tune(&scenario, &args),
+        Command::Report { scenario, args } => analysis::run_report(&scenario, &args),
+        Command::Freqresp { scenario, args } => analysis::run_freqresp(&scenario, &args),
         #[cfg(feature = "gui")]
         Command::Gui { scenario, overrides, screenshot, at, size } => crate::gui::launch(crate::gui::GuiArgs {
             scenario,

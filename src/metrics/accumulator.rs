@@ -9,7 +9,7 @@ use crate::control::ControllerKind;
 use crate::disturbance::DisturbanceParams;
 use crate::observer::ObserverReport;
 use crate::scenario::Scenario;
-use crate::step::{Divergence, StepRecord};
+use crate::step::{Divergence, StepRecord, StepSink};
 
 /// Root-mean-square and largest absolute value per axis.
 #[derive(Clone, Copy, Debug, Default)]
@@ -296,6 +296,15 @@ impl MetricsAccumulator {
             divergence_time_s: divergence.as_ref().map(|d| d.time),
             divergence_cause: divergence.map(|d| d.cause),
         }
+    }
+}
+
+/// The accumulator is a sink like any other: the loop hands it every step, and a caller may compose a
+/// second one (another transient, another run's window) with its recorder.
+impl StepSink for MetricsAccumulator {
+    #[inline]
+    fn record(&mut self, record: &StepRecord) {
+        self.push(record);
     }
 }
 

@@ -9,7 +9,7 @@ use quadsim::analysis::report::{ReportArgs, report};
 use quadsim::analysis::spec::{GridAxis, MetricSelector, Objective, Variation};
 use quadsim::analysis::sweep::{SweepArgs, sweep};
 use quadsim::analysis::tune::{TuneArgs, tune};
-use quadsim::analysis::{Job, Row};
+use quadsim::analysis::{Job, OutputArgs, Row};
 use quadsim::{ControllerKind, Metrics, Scenario, Simulation};
 
 use crate::common::paper_with;
@@ -39,9 +39,7 @@ fn a_sweep_is_the_same_as_single_runs_and_pictures_its_metric() {
         ],
         controllers: vec![ControllerKind::SmcIeso, ControllerKind::Smc],
         metrics: vec![MetricSelector::parse("position_rmse_after_transient_m.norm").unwrap()],
-        out: dir.path().to_path_buf(),
-        rrd: Some(dir.path().join("sweep.rrd")),
-        rrd_runs: 1,
+        output: OutputArgs { out: dir.path().to_path_buf(), rrd: Some(dir.path().join("sweep.rrd")), rrd_runs: 1 },
     };
     let out = sweep(&base, &args).unwrap();
     assert_eq!(out.rows.len(), 8);
@@ -78,9 +76,7 @@ fn monte_carlo_repeats_whatever_the_thread_count_and_matches_single_runs() {
             ],
             seed: 11,
             controllers: vec![ControllerKind::SmcIeso, ControllerKind::SmcEso],
-            out: dir.to_path_buf(),
-            rrd: None,
-            rrd_runs: 0,
+            output: OutputArgs { out: dir.to_path_buf(), rrd: None, rrd_runs: 0 },
         };
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -123,7 +119,7 @@ fn tuning_improves_a_deliberately_bad_start() {
         robust_runs: 0,
         variations: vec![],
         seed: 1,
-        controller: ControllerKind::SmcIeso,
+        controller: Some(ControllerKind::SmcIeso),
         out: dir.path().to_path_buf(),
         rrd: Some(dir.path().join("tune.rrd")),
     };
@@ -146,7 +142,7 @@ fn tuning_improves_a_deliberately_bad_start() {
 fn the_report_writes_every_figure_and_its_verdicts() {
     let dir = tempfile::tempdir().unwrap();
     let base = paper_with(&["sim.duration=12"]);
-    let out = report(&base, "test", &ReportArgs { out: dir.path().to_path_buf(), svg: true, rrd: None }).unwrap();
+    let out = report(&base, "test", &ReportArgs { out: dir.path().to_path_buf(), no_svg: false, rrd: None }).unwrap();
     let md = std::fs::read_to_string(&out.markdown).unwrap();
     for text in ["## Table 4", "| position RMSE (m) | 0.6328", "reproduced", "paper-eq16", "diverges at t ="] {
         assert!(md.contains(text), "{text} missing from the report");
@@ -191,9 +187,7 @@ fn the_frequency_response_on_z_matches_the_linear_prediction() {
         amplitude: 0.5,
         frequencies: GridAxis::parse("f=0.1..5:4:log").unwrap(),
         controllers: vec![ControllerKind::SmcEso, ControllerKind::SmcIeso],
-        out: dir.path().to_path_buf(),
-        rrd: None,
-        rrd_runs: 0,
+        output: OutputArgs { out: dir.path().to_path_buf(), rrd: None, rrd_runs: 0 },
     };
     let (points, files) = freqresp(&Scenario::paper(), &args).unwrap();
     assert_eq!(points.len(), 8);
@@ -242,9 +236,7 @@ fn bad_specifications_are_refused_with_an_example() {
         axes: vec![GridAxis::parse("vehicle.mass=-1..1:3").unwrap()],
         controllers: vec![ControllerKind::SmcIeso],
         metrics: vec![],
-        out: dir.path().to_path_buf(),
-        rrd: None,
-        rrd_runs: 0,
+        output: OutputArgs { out: dir.path().to_path_buf(), rrd: None, rrd_runs: 0 },
     };
     let message = format!("{:#}", sweep(&Scenario::paper(), &args).unwrap_err());
     assert!(message.contains("vehicle.mass=-1.0") && message.contains("out of range"), "{message}");
