@@ -10,7 +10,6 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group};
 use glam::DVec3;
-use quadsim::control::Controller;
 use quadsim::measurement::Measurement;
 use quadsim::model::State;
 use quadsim::{Scenario, Simulation, Trace};

@@ -308,7 +308,7 @@ impl MetricSelector {
         if !metric.is_numeric() {
             bail!("metric {text}: `{name}` is not numeric");
         }
-        let n = metric.shape.len();
+        let n = metric.shape.components();
         match reduce {
             Reduce::Scalar if n > 1 => bail!(
                 "metric {text}: `{name}` has {n} components; pick one with {name}[0] or reduce it with {name}.max, .mean, .sum or .norm"

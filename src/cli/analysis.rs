@@ -110,7 +110,7 @@ pub fn run_tune(s: &ScenarioArgs, args: &TuneArgs) -> Result<ExitCode> {
         );
     }
     let base = load(s, args.controller)?;
-    let result = tune(&base, &args)?;
+    let result = tune(&base, args)?;
     say!(
         "quadsim tune: {} on {}, {} evaluations",
         args.objective.text(),

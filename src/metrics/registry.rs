@@ -35,7 +35,7 @@ impl Shape {
     }
 
     /// How many components.
-    pub fn len(self) -> usize {
+    pub fn components(self) -> usize {
         self.axes().len()
     }
 }

@@ -63,10 +63,10 @@ fn every_numeric_metric_reads_back_as_the_json_has_it() {
         let json = serde_json::to_value(&m).unwrap();
         for d in METRICS.iter().filter(|d| d.is_numeric()) {
             let values = d.values(&m).unwrap();
-            assert_eq!(values.len(), d.shape.len(), "{}", d.key);
+            assert_eq!(values.len(), d.shape.components(), "{}", d.key);
             let from_json: Vec<Option<f64>> = match &json[d.key] {
                 serde_json::Value::Array(a) => a.iter().map(|v| v.as_f64()).collect(),
-                serde_json::Value::Null => vec![None; d.shape.len()],
+                serde_json::Value::Null => vec![None; d.shape.components()],
                 serde_json::Value::Bool(b) => vec![Some(f64::from(u8::from(*b)))],
                 v => vec![v.as_f64()],
             };
