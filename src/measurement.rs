@@ -12,20 +12,15 @@ use glam::DVec3;
 use crate::model::State;
 use crate::model::dynamics::EulerTrig;
 
-/// The flight computer's knowledge of the vehicle at one instant.
+/// The flight computer's knowledge of the vehicle at one instant. Read-only once made, so that the
+/// trigonometry it carries is always that of its attitude.
 #[derive(Clone, Copy, Debug)]
 pub struct Measurement {
-    /// Sample time (s).
-    pub time: f64,
-    /// Position p (m, inertial, z up).
-    pub position: DVec3,
-    /// Velocity ṗ (m/s, inertial).
-    pub velocity: DVec3,
-    /// ZYX Euler angles (φ, θ, ψ) (rad).
-    pub attitude: DVec3,
-    /// Body rate ω (rad/s, body frame).
-    pub body_rate: DVec3,
-    /// Sines and cosines of `attitude`; private so that it can only be the trigonometry of `attitude`.
+    time: f64,
+    position: DVec3,
+    velocity: DVec3,
+    attitude: DVec3,
+    body_rate: DVec3,
     trig: EulerTrig,
 }
 
@@ -52,6 +47,36 @@ impl Measurement {
             body_rate: state.body_rate,
             trig,
         }
+    }
+
+    /// Sample time (s).
+    #[inline]
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Position p (m, inertial, z up).
+    #[inline]
+    pub fn position(&self) -> DVec3 {
+        self.position
+    }
+
+    /// Velocity ṗ (m/s, inertial).
+    #[inline]
+    pub fn velocity(&self) -> DVec3 {
+        self.velocity
+    }
+
+    /// ZYX Euler angles (φ, θ, ψ) (rad).
+    #[inline]
+    pub fn attitude(&self) -> DVec3 {
+        self.attitude
+    }
+
+    /// Body rate ω (rad/s, body frame).
+    #[inline]
+    pub fn body_rate(&self) -> DVec3 {
+        self.body_rate
     }
 
     /// Sines and cosines of the measured Euler angles.

@@ -90,7 +90,7 @@ pub fn report(scenario: &Scenario, source: &str, args: &ReportArgs) -> Result<Re
     let find = |k: ControllerKind| runs.iter().find(|r| r.kind == k).expect("every controller ran");
 
     let mut figures = Vec::new();
-    let formats: Vec<Format> = if !args.no_svg { vec![Format::Png, Format::Svg] } else { vec![Format::Png] };
+    let formats: Vec<Format> = if args.no_svg { vec![Format::Png] } else { vec![Format::Png, Format::Svg] };
     for format in formats {
         let ext = if format == Format::Png { "png" } else { "svg" };
         let path = |name: &str| args.out.join(format!("{name}.{ext}"));

@@ -420,38 +420,18 @@ impl Objective {
     }
 }
 
-impl std::str::FromStr for GridAxis {
-    type Err = anyhow::Error;
+/// `FromStr` through each spec's `parse`, with the whole chain of causes in one message: the command line
+/// (clap's value parser) shows only this text.
+macro_rules! from_str_by_parse {
+    ($($spec:ty),*) => {$(
+        impl std::str::FromStr for $spec {
+            type Err = anyhow::Error;
 
-    /// The whole chain of causes in one message: the command line shows only this text.
-    fn from_str(text: &str) -> Result<Self> {
-        Self::parse(text).map_err(|e| anyhow::anyhow!("{e:#}"))
-    }
+            fn from_str(text: &str) -> Result<Self> {
+                Self::parse(text).map_err(|e| anyhow::anyhow!("{e:#}"))
+            }
+        }
+    )*};
 }
 
-impl std::str::FromStr for Variation {
-    type Err = anyhow::Error;
-
-    /// The whole chain of causes in one message: the command line shows only this text.
-    fn from_str(text: &str) -> Result<Self> {
-        Self::parse(text).map_err(|e| anyhow::anyhow!("{e:#}"))
-    }
-}
-
-impl std::str::FromStr for Objective {
-    type Err = anyhow::Error;
-
-    /// The whole chain of causes in one message: the command line shows only this text.
-    fn from_str(text: &str) -> Result<Self> {
-        Self::parse(text).map_err(|e| anyhow::anyhow!("{e:#}"))
-    }
-}
-
-impl std::str::FromStr for MetricSelector {
-    type Err = anyhow::Error;
-
-    /// The whole chain of causes in one message: the command line shows only this text.
-    fn from_str(text: &str) -> Result<Self> {
-        Self::parse(text).map_err(|e| anyhow::anyhow!("{e:#}"))
-    }
-}
+from_str_by_parse!(GridAxis, Variation, Objective, MetricSelector);

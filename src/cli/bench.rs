@@ -49,7 +49,8 @@ pub fn bench(path: Option<&Path>, repeat: usize) -> Result<ExitCode> {
         scenario.sim.duration / run
     );
 
-    // 2. One controller update (command + observe) on its own.
+    // 2. One controller update (command + observe) on its own, on one measurement (the loop carries its
+    // trigonometry from step to step, so making one is not part of an update there).
     let state = State { position: DVec3::new(0.1, -0.2, 1.0), ..State::default() };
     let model = scenario.model_params();
     let measured = Measurement::of_state(0.0, &state);
@@ -59,7 +60,6 @@ pub fn bench(path: Option<&Path>, repeat: usize) -> Result<ExitCode> {
     for i in 0..n {
         let t = i as f64 * scenario.sim.dt;
         let reference = scenario.trajectory.reference(t);
-        let measured = Measurement::of_state(t, &state);
         let out = controller.command(&measured, &reference);
         controller.observe(scenario.sim.dt, &measured, out.u);
         std::hint::black_box(&out);

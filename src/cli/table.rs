@@ -8,7 +8,7 @@ pub fn print_run(m: &Metrics) {
     say!("{:<44} {:>12} {:>11} {:>11} {:>11} {:>11}", "metric", "unit", "x / φ / u1", "y / θ / u2", "z / ψ / u3", "u4");
     for row in m.rows() {
         let cells: Vec<String> = row.values.iter().map(|v| format!("{:>11}", format_value(*v))).collect();
-        say!("{:<44} {:>12} {}", row.label, row.unit, cells.join(" "));
+        say!("{:<44} {:>12} {}", row.metric.label, row.metric.unit, cells.join(" "));
     }
 }
 
@@ -39,11 +39,12 @@ pub fn print_compare(runs: &[&Metrics]) {
     say!("{header}");
     let rows: Vec<Vec<crate::metrics::Row>> = runs.iter().map(|m| m.rows()).collect();
     for (i, row) in rows[0].iter().enumerate() {
-        for (axis, label) in row.axes.iter().enumerate() {
+        let metric = row.metric;
+        for (axis, label) in metric.shape.axes().iter().enumerate() {
             let name = if label.is_empty() {
-                format!("{} ({})", row.label, row.unit)
+                format!("{} ({})", metric.label, metric.unit)
             } else {
-                format!("{} {label} ({})", row.label, row.unit_of(axis))
+                format!("{} {label} ({})", metric.label, metric.unit_of(axis))
             };
             let mut line = format!("{name:<52}");
             for r in &rows {

@@ -73,7 +73,6 @@ impl ObservedLoop {
 /// The hierarchical controller: a position law and an attitude law of type `L`, optional observers.
 #[derive(Clone, Debug)]
 pub struct Cascade<L: LoopLaw> {
-    kind: ControllerKind,
     params: ControllerParams,
     position_law: L,
     attitude_law: L,
@@ -115,17 +114,16 @@ impl<L: LoopLaw> Cascade<L> {
                 input_gain: 1.0,
                 unit_scale: 1.0,
             };
-            let start = (initial.position, initial.velocity);
+            let start = (initial.position(), initial.velocity());
             let (observer, report) = ObservedLoop::new(&position, &params.position, params, control_dt, start);
             position_observer = Some(observer);
             reports.push(report);
-            let start = (initial.attitude, initial.euler_rates());
+            let start = (initial.attitude(), initial.euler_rates());
             let (observer, report) = ObservedLoop::new(&attitude, &params.attitude, params, control_dt, start);
             attitude_observer = Some(observer);
             reports.push(report);
         }
         Self {
-            kind: params.kind,
             params: *params,
             position_law: L::new(params, Loop::Position),
             attitude_law: L::new(params, Loop::Attitude),
@@ -186,7 +184,7 @@ fn report(spec: &LoopSpec, gains: &[EsoGains; 3], k: DVec3, params: &ControllerP
 
 impl<L: LoopLaw> Controller for Cascade<L> {
     fn kind(&self) -> ControllerKind {
-        self.kind
+        self.params.kind
     }
 
     fn command(&mut self, x: &Measurement, r: &Reference) -> ControlOutput {
@@ -195,9 +193,9 @@ impl<L: LoopLaw> Controller for Cascade<L> {
         let g = self.model.gravity;
 
         // Position loop.
-        let e = x.position - r.position;
-        let de = x.velocity - r.velocity;
-        let position_estimate = self.position_observer.as_ref().map(|o| o.estimate(x.position));
+        let e = x.position() - r.position;
+        let de = x.velocity() - r.velocity;
+        let position_estimate = self.position_observer.as_ref().map(|o| o.estimate(x.position()));
         let compensation = position_estimate.map_or(DVec3::ZERO, |est| est.compensated_disturbance);
         let (feedback, position_surface) = self.position_law.feedback(e, de);
         let u_v = r.acceleration - feedback - compensation / m;
@@ -218,10 +216,10 @@ impl<L: LoopLaw> Controller for Cascade<L> {
         let eta_accel_d = DVec3::new(tilt_accel.x, tilt_accel.y, r.yaw_acceleration);
 
         // Attitude loop.
-        let mut e_a = x.attitude - eta_d;
+        let mut e_a = x.attitude() - eta_d;
         e_a.z = wrap_angle(e_a.z);
         let de_a = x.euler_rates() - eta_rate_d;
-        let attitude_estimate = self.attitude_observer.as_ref().map(|o| o.estimate(x.attitude));
+        let attitude_estimate = self.attitude_observer.as_ref().map(|o| o.estimate(x.attitude()));
         let compensation_a = attitude_estimate.map_or(DVec3::ZERO, |est| est.compensated_disturbance);
         let (feedback_a, attitude_surface) = self.attitude_law.feedback(e_a, de_a);
         let torque = self.model.inertia * (eta_accel_d - feedback_a - compensation_a);
@@ -256,11 +254,11 @@ impl<L: LoopLaw> Controller for Cascade<L> {
                 a.x = self.last_virtual_control.x;
                 a.y = self.last_virtual_control.y;
             }
-            o.eso.update(x.position, a);
+            o.eso.update(x.position(), a);
         }
         if let Some(o) = &mut self.attitude_observer {
             let a = DVec3::new(applied[1], applied[2], applied[3]) / self.model.inertia;
-            o.eso.update(x.attitude, a);
+            o.eso.update(x.attitude(), a);
         }
         self.filter.advance(self.last_tilt_command);
         // The laws' own state (PID integrators) holds while the rotors cannot realise the command (both

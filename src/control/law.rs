@@ -21,6 +21,17 @@ pub enum Loop {
     Attitude,
 }
 
+impl Loop {
+    /// This loop's part of a pair of per-loop settings.
+    #[inline]
+    pub fn pick<'a, T>(self, position: &'a T, attitude: &'a T) -> &'a T {
+        match self {
+            Loop::Position => position,
+            Loop::Attitude => attitude,
+        }
+    }
+}
+
 /// One loop's feedback law.
 pub trait LoopLaw: Clone + std::fmt::Debug + Send + 'static {
     /// The law of `which` loop as the scenario's `[controller]` table configures it.
@@ -46,10 +57,7 @@ pub struct SlidingMode {
 
 impl LoopLaw for SlidingMode {
     fn new(params: &ControllerParams, which: Loop) -> Self {
-        let gains = match which {
-            Loop::Position => &params.position,
-            Loop::Attitude => &params.attitude,
-        };
+        let gains = which.pick(&params.position, &params.attitude);
         let (switching, boundary_layer) = params.switching_of(gains);
         Self { c: gains.c, k_s: gains.k_s, switching, boundary_layer }
     }
@@ -57,7 +65,7 @@ impl LoopLaw for SlidingMode {
     #[inline]
     fn feedback(&self, e: DVec3, de: DVec3) -> (DVec3, DVec3) {
         let s = self.c * e + de;
-        let (sw, phi) = (self.switching, self.boundary_layer);
+        let (sw, phi) = (self.switching, self.boundary_layer); // short names for the three axes below
         let reach = DVec3::new(sw.apply(s.x, phi), sw.apply(s.y, phi), sw.apply(s.z, phi));
         (self.c * de + self.k_s * reach, s)
     }
@@ -77,10 +85,7 @@ pub struct Pid {
 
 impl LoopLaw for Pid {
     fn new(params: &ControllerParams, which: Loop) -> Self {
-        let gains = match which {
-            Loop::Position => &params.pid.position,
-            Loop::Attitude => &params.pid.attitude,
-        };
+        let gains = which.pick(&params.pid.position, &params.pid.attitude);
         Self { kp: gains.kp, ki: gains.ki, kd: gains.kd, integral: DVec3::ZERO }
     }
 

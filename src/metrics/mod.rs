@@ -81,22 +81,12 @@ pub struct Metrics {
     pub divergence_cause: Option<String>,
 }
 
-/// One line of a metrics table: a metric of the run and its values per component (None: not applicable).
+/// One line of a metrics table: a metric of the run (its label, unit and axes are the registry's) and its
+/// values per component (None: not applicable).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Row {
     pub metric: &'static MetricDef,
-    pub label: &'static str,
-    pub unit: &'static str,
-    /// What each value is of: x, y, z; φ, θ, ψ; u1..u4; or one unnamed value.
-    pub axes: &'static [&'static str],
     pub values: Vec<Option<f64>>,
-}
-
-impl Row {
-    /// The unit of value `i`: per-input rates are N/s for the thrust u1 and N·m/s for the torques.
-    pub fn unit_of(&self, i: usize) -> &'static str {
-        self.metric.unit_of(i)
-    }
 }
 
 impl Metrics {
@@ -105,13 +95,7 @@ impl Metrics {
         METRICS
             .iter()
             .filter(|d| d.table)
-            .map(|d| Row {
-                metric: d,
-                label: d.label,
-                unit: d.unit,
-                axes: d.shape.axes(),
-                values: d.values(self).expect("table metrics are numeric"),
-            })
+            .map(|d| Row { metric: d, values: d.values(self).expect("table metrics are numeric") })
             .collect()
     }
 
@@ -150,7 +134,7 @@ impl Metrics {
         let mut out = format!("**{}**\n\n| metric | unit | values |\n|---|---|---|\n", self.status_line());
         for r in self.rows() {
             let values: Vec<String> = r.values.iter().map(|v| format_value(*v)).collect();
-            out.push_str(&format!("| {} | {} | {} |\n", r.label, r.unit, values.join(" · ")));
+            out.push_str(&format!("| {} | {} | {} |\n", r.metric.label, r.metric.unit, values.join(" · ")));
         }
         out
     }

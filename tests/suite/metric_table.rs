@@ -23,10 +23,11 @@ fn readme_keys() -> Vec<String> {
 fn the_registry_is_the_readmes_table_and_the_json() {
     let registry: Vec<String> = METRICS.iter().map(|d| d.key.to_string()).collect();
     assert_eq!(readme_keys(), registry, "README's Metrics table lists the registry's keys in its order");
+    // End to end: what `--metrics` writes has the README's keys in the README's order.
     let m = Simulation::new(&paper_with(&["sim.duration=0.5"])).run(&mut ());
     let json = serde_json::to_value(&m).unwrap();
     let keys: Vec<String> = json.as_object().unwrap().keys().cloned().collect();
-    assert_eq!(keys, registry, "the JSON's keys are the registry's, in order");
+    assert_eq!(keys, readme_keys(), "the JSON's keys are the README's, in order");
     let mut unique = registry.clone();
     unique.sort();
     unique.dedup();
@@ -76,7 +77,7 @@ fn every_numeric_metric_reads_back_as_the_json_has_it() {
 }
 
 #[test]
-fn selectors_resolve_to_registry_entries_without_a_run() {
+fn selectors_resolve_to_registry_entries_and_read_their_getters() {
     use quadsim::analysis::spec::MetricSelector;
     let s = MetricSelector::parse("position_rmse_m.norm").unwrap();
     assert_eq!(s.metric, MetricDef::find("position_rmse_m").unwrap());
@@ -93,12 +94,16 @@ fn selectors_resolve_to_registry_entries_without_a_run() {
 }
 
 #[test]
-fn the_run_table_is_the_registrys_table_metrics() {
-    let m = Simulation::new(&paper_with(&["sim.duration=0.5"])).run(&mut ());
+fn the_run_table_has_one_row_per_label_and_a_value_per_axis_even_without_observers() {
+    let m = Simulation::new(&paper_with(&["sim.duration=0.5", "controller.kind=pid"])).run(&mut ());
     let rows = m.rows();
-    let marked: Vec<&str> = METRICS.iter().filter(|d| d.table).map(|d| d.key).collect();
-    assert_eq!(rows.iter().map(|r| r.metric.key).collect::<Vec<_>>(), marked);
+    let mut labels: Vec<&str> = rows.iter().map(|r| r.metric.label).collect();
+    labels.sort();
+    labels.dedup();
+    assert_eq!(labels.len(), rows.len(), "labels tell the rows apart");
     for r in &rows {
-        assert_eq!(r.values.len(), r.axes.len(), "{}", r.label);
+        assert_eq!(r.values.len(), r.metric.shape.axes().len(), "{}", r.metric.label);
     }
+    let observed = rows.iter().find(|r| r.metric.key == "force_disturbance_estimation_rmse_n").unwrap();
+    assert_eq!(observed.values, vec![None; 3], "no observer: n/a per axis, not a missing cell");
 }
