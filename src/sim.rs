@@ -77,7 +77,7 @@ impl Simulation {
 
     /// A run of `scenario` flown by `kind` instead of the scenario's controller.
     pub fn with_controller(scenario: &Scenario, kind: ControllerKind) -> Self {
-        let vehicle = scenario.vehicle.params();
+        let vehicle = scenario.vehicle.params;
         let model = scenario.model_params();
         let plant = Plant::new(vehicle, scenario.vehicle.rotors);
         let sim = &scenario.sim;

@@ -129,12 +129,12 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
     });
     egui::CollapsingHeader::new("Vehicle and model").show(ui, |ui| {
         let v = &mut s.vehicle;
-        changed |= slider(ui, "Mass", &mut v.mass, 0.2..=10.0, "kg", false);
-        changed |= vec3(ui, "Inertia", &mut v.inertia, 0.005..=0.5, "kg·m²", true, XYZ);
+        changed |= slider(ui, "Mass", &mut v.params.mass, 0.2..=10.0, "kg", false);
+        changed |= vec3(ui, "Inertia", &mut v.params.inertia, 0.005..=0.5, "kg·m²", true, XYZ);
         let mut same = s.model.mass.is_none() && s.model.inertia.is_none();
         if ui.checkbox(&mut same, "Controller's model = vehicle").changed() {
-            s.model.mass = (!same).then_some(v.mass);
-            s.model.inertia = (!same).then_some(v.inertia);
+            s.model.mass = (!same).then_some(v.params.mass);
+            s.model.inertia = (!same).then_some(v.params.inertia);
             changed = true;
         }
         if let Some(m) = &mut s.model.mass {

@@ -4,8 +4,10 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 /// Rigid-body and rotor coefficients of a "+"-configuration quadrotor (Table 2 by default).
+/// Its keys are `[vehicle]`'s own (flattened there, so serde cannot deny unknown ones; the scenario's
+/// template check does).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(default)]
 pub struct VehicleParams {
     /// Mass m (kg).
     pub mass: f64,

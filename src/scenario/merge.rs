@@ -12,6 +12,8 @@ use std::sync::OnceLock;
 
 use toml::{Table, Value};
 
+use serde::Deserialize;
+
 use super::Scenario;
 use crate::disturbance::{Gust, Sinusoid};
 
@@ -26,15 +28,7 @@ fn template() -> &'static Table {
     static TEMPLATE: OnceLock<Table> = OnceLock::new();
     TEMPLATE.get_or_init(|| {
         let mut s = Scenario::default();
-        let vehicle = s.vehicle.params();
-        s.model = super::ModelSection {
-            mass: Some(vehicle.mass),
-            inertia: Some(vehicle.inertia),
-            arm_length: Some(vehicle.arm_length),
-            lift_coefficient: Some(vehicle.lift_coefficient),
-            drag_coefficient: Some(vehicle.drag_coefficient),
-            gravity: Some(vehicle.gravity),
-        };
+        s.model = s.vehicle.params.into();
         s.sim.control_dt = Some(s.sim.dt);
         for d in [&mut s.disturbance.force, &mut s.disturbance.torque] {
             d.sinusoids.push(Sinusoid::default());
@@ -109,6 +103,69 @@ pub fn shaped(value: Value, shape: Option<&Value>) -> Value {
 
 fn is_number(v: &Value) -> bool {
     matches!(v, Value::Float(_) | Value::Integer(_))
+}
+
+/// A key of a scenario table that no scenario has: the dotted path of the table holding it (empty at the
+/// top level; a list entry with its index, `disturbance.force.gusts[0]`), its name, and the names that
+/// table allows.
+#[derive(Clone, Debug, PartialEq)]
+pub struct UnknownKey {
+    pub table: String,
+    pub field: String,
+    pub expected: Vec<String>,
+}
+
+/// The first key of `table` (a scenario merged over the defaults) that the template does not have; lists of
+/// tables are checked entry by entry. This, not serde, is what rejects unknown keys, so that a section may
+/// embed another struct (`[vehicle]` holds `VehicleParams`'s keys beside its own).
+pub fn unknown_key(table: &Table) -> Option<UnknownKey> {
+    fn walk(path: &str, table: &Table, shape: &Table) -> Option<UnknownKey> {
+        for (key, value) in table {
+            let child = if path.is_empty() { key.clone() } else { format!("{path}.{key}") };
+            let Some(key_shape) = shape.get(key) else {
+                return Some(UnknownKey {
+                    table: path.to_string(),
+                    field: key.clone(),
+                    expected: shape.keys().cloned().collect(),
+                });
+            };
+            let found = match (value, key_shape) {
+                (Value::Table(t), Value::Table(s)) => walk(&child, t, s),
+                (Value::Array(items), Value::Array(s)) => match s.first() {
+                    Some(Value::Table(entry)) => items
+                        .iter()
+                        .enumerate()
+                        .filter_map(|(i, v)| Some((i, v.as_table()?)))
+                        .find_map(|(i, t)| walk(&format!("{child}[{i}]"), t, entry)),
+                    _ => None,
+                },
+                _ => None,
+            };
+            if found.is_some() {
+                return found;
+            }
+        }
+        None
+    }
+    walk("", table, template())
+}
+
+/// When a value of the table at `path` (a dotted path into `table`) does not deserialise, the key of that
+/// table that is to blame: the first whose value alone, over the defaults, does not deserialise either.
+/// None when `path` is no table of `table` or no single key is to blame.
+pub fn culprit(table: &Table, path: &str) -> Option<String> {
+    let segments: Vec<&str> = path.split('.').collect();
+    let section = super::lookup(table, &segments)?.as_table()?;
+    section.keys().find_map(|key| {
+        let mut trial = defaults().clone();
+        let mut node = &mut trial;
+        for segment in &segments {
+            node = node.get_mut(*segment)?.as_table_mut()?;
+        }
+        node.insert(key.clone(), section[key].clone());
+        let fails = Scenario::deserialize(Value::Table(trial)).is_err();
+        fails.then(|| format!("{path}.{key}"))
+    })
 }
 
 /// Every dotted key a scenario has (lists of tables as `KEY[i].FIELD`).

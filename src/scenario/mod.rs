@@ -73,22 +73,14 @@ impl Default for DivergenceParams {
     }
 }
 
-/// The plant (`[vehicle]`): Table 2, the initial state and the rotor options.
+/// The plant (`[vehicle]`): its physical parameters (Table 2, the keys of [`VehicleParams`] written in
+/// the table itself), the initial state and the rotor options. Unknown keys are rejected by
+/// `merge::unknown_key` (serde cannot deny them beside a flattened struct).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(default)]
 pub struct VehicleSection {
-    /// Mass m (kg).
-    pub mass: f64,
-    /// Moments of inertia (Ix, Iy, Iz) (kg·m²).
-    pub inertia: DVec3,
-    /// Arm length l (m).
-    pub arm_length: f64,
-    /// Lift coefficient b (N·s²/rad²).
-    pub lift_coefficient: f64,
-    /// Drag coefficient d (N·m·s²/rad²).
-    pub drag_coefficient: f64,
-    /// Gravity g (m/s²).
-    pub gravity: f64,
+    #[serde(flatten)]
+    pub params: VehicleParams,
     /// Initial position (m).
     pub initial_position: DVec3,
     /// Initial velocity (m/s).
@@ -103,14 +95,8 @@ pub struct VehicleSection {
 
 impl Default for VehicleSection {
     fn default() -> Self {
-        let p = VehicleParams::default();
         Self {
-            mass: p.mass,
-            inertia: p.inertia,
-            arm_length: p.arm_length,
-            lift_coefficient: p.lift_coefficient,
-            drag_coefficient: p.drag_coefficient,
-            gravity: p.gravity,
+            params: VehicleParams::default(),
             initial_position: DVec3::new(0.0, 0.0, 0.5),
             initial_velocity: DVec3::ZERO,
             initial_attitude: DVec3::ZERO,
@@ -120,21 +106,8 @@ impl Default for VehicleSection {
     }
 }
 
-impl VehicleSection {
-    /// The physical parameters.
-    pub fn params(&self) -> VehicleParams {
-        VehicleParams {
-            mass: self.mass,
-            inertia: self.inertia,
-            arm_length: self.arm_length,
-            lift_coefficient: self.lift_coefficient,
-            drag_coefficient: self.drag_coefficient,
-            gravity: self.gravity,
-        }
-    }
-}
-
-/// The controller's model of the vehicle (`[model]`); every key left out equals the vehicle's.
+/// The controller's model of the vehicle (`[model]`): a partial override of [`VehicleParams`], every key
+/// left out equal to the vehicle's.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ModelSection {
@@ -150,6 +123,20 @@ pub struct ModelSection {
     pub drag_coefficient: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gravity: Option<f64>,
+}
+
+/// A model that gives every parameter: these.
+impl From<VehicleParams> for ModelSection {
+    fn from(p: VehicleParams) -> Self {
+        Self {
+            mass: Some(p.mass),
+            inertia: Some(p.inertia),
+            arm_length: Some(p.arm_length),
+            lift_coefficient: Some(p.lift_coefficient),
+            drag_coefficient: Some(p.drag_coefficient),
+            gravity: Some(p.gravity),
+        }
+    }
 }
 
 impl ModelSection {
@@ -314,23 +301,38 @@ impl Scenario {
     /// that `--set`, every other on `source_name`.
     fn build(table: toml::Table, source_name: &str, settings: &[Setting]) -> Result<Self, ScenarioError> {
         let origin = |key: &str| blame(key, settings).map_or_else(|| source_name.to_string(), |s| format!("--set {s}"));
-        let scenario: Scenario = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
-            let key = e.path().to_string();
-            let mut message = e.into_inner().to_string().trim_end().replace('\n', " ");
-            // An unknown field: name the whole key and the nearest real one.
-            let unknown = message.strip_prefix("unknown field `").and_then(|m| m.split_once('`')).map(|(f, _)| f);
-            let full = match unknown {
-                Some(field) if key == "." => field.to_string(),
-                Some(field) if !key.ends_with(field) => format!("{key}.{field}"),
-                _ => key.clone(),
+        // An unknown key: name the table, the key, what the table allows and the nearest real key.
+        if let Some(unknown) = merge::unknown_key(&table) {
+            let full = if unknown.table.is_empty() {
+                unknown.field.clone()
+            } else {
+                format!("{}.{}", unknown.table, unknown.field)
             };
-            if unknown.is_some()
-                && let Some(near) = suggest(&full)
-            {
+            let expected: Vec<String> = unknown.expected.iter().map(|k| format!("`{k}`")).collect();
+            let mut message = format!("unknown field `{}`, expected one of {}", unknown.field, expected.join(", "));
+            if !unknown.table.is_empty() {
+                // A list entry's table is named as the list.
+                let list = unknown.table.strip_suffix(']').and_then(|t| t.rsplit_once('[')).map(|(t, _)| t);
+                message = format!("{message} in `{}`", list.unwrap_or(&unknown.table));
+            }
+            if let Some(near) = suggest(&full) {
                 message = format!("{message}; did you mean `{near}`?");
             }
+            return Err(ScenarioError::Schema { source_name: origin(&full), key: full, message });
+        }
+        let scenario: Scenario = serde_path_to_error::deserialize(toml::Value::Table(table.clone())).map_err(|e| {
+            let path = e.path().to_string();
+            let mut message = e.into_inner().to_string().trim_end().replace('\n', " ");
+            // serde names no key inside a flattened struct (`[vehicle]`'s physical parameters): find it.
+            let key = match merge::culprit(&table, &path) {
+                Some(key) => {
+                    message = message.replace(&format!(" in `{path}`"), &format!(" in `{key}`"));
+                    key
+                }
+                None => path,
+            };
             ScenarioError::Schema {
-                source_name: origin(&full),
+                source_name: origin(&key),
                 key: if key == "." { "(top level)".into() } else { key },
                 message,
             }
@@ -416,7 +418,7 @@ impl Scenario {
 
     /// The controller's model of the vehicle.
     pub fn model_params(&self) -> VehicleParams {
-        self.model.resolve(&self.vehicle.params())
+        self.model.resolve(&self.vehicle.params)
     }
 
     /// True when the experiment (vehicle, model, reference, disturbances, duration and step) is the

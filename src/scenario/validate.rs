@@ -2,7 +2,7 @@
 
 use glam::DVec3;
 
-use super::Scenario;
+use super::{ModelSection, Scenario};
 use crate::control::LoopGains;
 use crate::disturbance::DisturbanceParams;
 
@@ -86,6 +86,29 @@ impl Checker {
 
 const BIG: f64 = 1e6;
 
+/// The ranges of the physical parameters under `prefix` (`vehicle` or `model`), for each one given.
+fn physical(c: &mut Checker, prefix: &str, p: &ModelSection) {
+    let key = |field: &str| format!("{prefix}.{field}");
+    if let Some(x) = p.mass {
+        c.num(&key("mass"), x, Range::positive(1000.0), "kg");
+    }
+    if let Some(x) = p.inertia {
+        c.vec3(&key("inertia"), x, Range::positive(1000.0), "kg·m²");
+    }
+    if let Some(x) = p.arm_length {
+        c.num(&key("arm_length"), x, Range::positive(10.0), "m");
+    }
+    if let Some(x) = p.lift_coefficient {
+        c.num(&key("lift_coefficient"), x, Range::positive(1.0), "N·s²/rad²");
+    }
+    if let Some(x) = p.drag_coefficient {
+        c.num(&key("drag_coefficient"), x, Range::positive(1.0), "N·m·s²/rad²");
+    }
+    if let Some(x) = p.gravity {
+        c.num(&key("gravity"), x, Range::closed(0.0, 100.0), "m/s²");
+    }
+}
+
 /// Every problem found in `s`, empty when it is valid.
 pub fn problems(s: &Scenario) -> Vec<Problem> {
     let mut c = Checker::default();
@@ -118,12 +141,7 @@ pub fn problems(s: &Scenario) -> Vec<Problem> {
     c.num("sim.divergence.max_body_rate", div.max_body_rate, Range::positive(BIG), "rad/s");
 
     let v = &s.vehicle;
-    c.num("vehicle.mass", v.mass, Range::positive(1000.0), "kg");
-    c.vec3("vehicle.inertia", v.inertia, Range::positive(1000.0), "kg·m²");
-    c.num("vehicle.arm_length", v.arm_length, Range::positive(10.0), "m");
-    c.num("vehicle.lift_coefficient", v.lift_coefficient, Range::positive(1.0), "N·s²/rad²");
-    c.num("vehicle.drag_coefficient", v.drag_coefficient, Range::positive(1.0), "N·m·s²/rad²");
-    c.num("vehicle.gravity", v.gravity, Range::closed(0.0, 100.0), "m/s²");
+    physical(&mut c, "vehicle", &v.params.into());
     c.vec3("vehicle.initial_position", v.initial_position, Range::closed(-BIG, BIG), "m");
     c.vec3("vehicle.initial_velocity", v.initial_velocity, Range::closed(-1000.0, 1000.0), "m/s");
     let tilt = Range::open(-std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2);
@@ -134,25 +152,8 @@ pub fn problems(s: &Scenario) -> Vec<Problem> {
     c.num("vehicle.rotors.max_speed", v.rotors.max_speed, Range::positive(1e5), "rad/s");
     c.num("vehicle.rotors.time_constant", v.rotors.time_constant, Range::closed(0.0, 10.0), "s");
 
-    let m = &s.model;
-    if let Some(x) = m.mass {
-        c.num("model.mass", x, Range::positive(1000.0), "kg");
-    }
-    if let Some(x) = m.inertia {
-        c.vec3("model.inertia", x, Range::positive(1000.0), "kg·m²");
-    }
-    if let Some(x) = m.arm_length {
-        c.num("model.arm_length", x, Range::positive(10.0), "m");
-    }
-    if let Some(x) = m.lift_coefficient {
-        c.num("model.lift_coefficient", x, Range::positive(1.0), "N·s²/rad²");
-    }
-    if let Some(x) = m.drag_coefficient {
-        c.num("model.drag_coefficient", x, Range::positive(1.0), "N·m·s²/rad²");
-    }
-    if let Some(x) = m.gravity {
-        c.num("model.gravity", x, Range::closed(0.0, 100.0), "m/s²");
-    }
+    // The model's own keys only: one left out is the vehicle's, already checked.
+    physical(&mut c, "model", &s.model);
 
     let t = &s.trajectory;
     c.vec3("trajectory.center", t.center, Range::closed(-BIG, BIG), "m");

@@ -108,7 +108,7 @@ fn an_unstable_observer_gain_is_reported_at_once() {
 fn exported_scenarios_reload_and_recordings_match_the_headless_ones() {
     let dir = tempfile::tempdir().unwrap();
     let mut h = harness(short_paper());
-    h.state_mut().settings.vehicle.mass = 1.3;
+    h.state_mut().settings.vehicle.params.mass = 1.3;
     let toml = dir.path().join("tuned.toml");
     h.state_mut().save_scenario(&toml).unwrap();
     let loaded = Scenario::load(&toml, &[]).unwrap();

@@ -76,7 +76,7 @@ fn a_loops_own_switching_changes_that_loop_by_exactly_its_law() {
     let sa = base.attitude_surface;
     assert!(sa.abs().max_element() < phi && sa.abs().min_element() > 0.0, "inside the layer: {sa:?}");
     for i in 0..3 {
-        let expected = -s.vehicle.inertia[i] * s.controller.attitude.k_s[i] * (sa[i].signum() - sa[i] / phi);
+        let expected = -s.vehicle.params.inertia[i] * s.controller.attitude.k_s[i] * (sa[i].signum() - sa[i] / phi);
         let moved = att.u[i + 1] - base.u[i + 1];
         assert!((moved - expected).abs() < 1e-12 * (1.0 + expected.abs()), "axis {i}: {moved} vs {expected}");
     }
@@ -92,7 +92,7 @@ fn a_loops_own_switching_changes_that_loop_by_exactly_its_law() {
     let (thick, _) = first_command(&["controller.attitude.boundary_layer=0.2"]);
     assert_eq!(thick.virtual_control, base.virtual_control);
     for i in 0..3 {
-        let expected = s.vehicle.inertia[i] * s.controller.attitude.k_s[i] * (sa[i] / phi - sa[i] / (2.0 * phi));
+        let expected = s.vehicle.params.inertia[i] * s.controller.attitude.k_s[i] * (sa[i] / phi - sa[i] / (2.0 * phi));
         assert!((thick.u[i + 1] - base.u[i + 1] - expected).abs() < 1e-12, "axis {i}");
     }
 }
@@ -163,7 +163,7 @@ fn paper_like_is_a_limit_cycle_between_the_sign_switched_position_loop_and_the_l
     assert!(sz > 500.0, "z switches {sz:.0} times a second");
 
     // Each x/y switch steps the tilt command by about 2 k_s m/u1 ≈ 2 k_s/g (the sign term flips by 2 k_s).
-    let expected = (2.0 * s.controller.position.k_s.x / s.vehicle.gravity).to_degrees();
+    let expected = (2.0 * s.controller.position.k_s.x / s.vehicle.params.gravity).to_degrees();
     let mut jumps: Vec<f64> = after
         .windows(2)
         .filter(|w| {

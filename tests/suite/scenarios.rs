@@ -39,6 +39,12 @@ fn unknown_keys_are_rejected_with_their_path() {
     assert!(m.contains("unknown field"), "{m}");
     let m = message(load_str("[controller.position]\nks = [1, 1, 1]\n"));
     assert!(m.contains("controller.position") && m.contains("ks"), "{m}");
+    // In a list of tables, named with the entry's index and the nearest key.
+    let m = message(load_str("[[disturbance.force.gusts]]\nstart = 1.0\nrize = 0.1\n"));
+    assert!(m.contains("disturbance.force.gusts[0].rize") && m.contains("did you mean"), "{m}");
+    // Every key of a section checked, whether serde reads it into the section or a struct inside it.
+    let m = message(load_str("[vehicle]\nmass = 1.2\nlift_coeficient = 1e-6\n"));
+    assert!(m.contains("vehicle.lift_coeficient") && m.contains("`vehicle.lift_coefficient`"), "{m}");
 }
 
 #[test]
@@ -107,10 +113,10 @@ fn overrides_use_dotted_keys_with_the_files_checks() {
             "controller.kind=smc".into(),
         ])
         .unwrap();
-    assert_eq!(s.vehicle.mass, 1.4);
+    assert_eq!(s.vehicle.params.mass, 1.4);
     assert_eq!(s.controller.position.k_s.to_array(), [1.0, 2.0, 3.0]);
     assert_eq!(s.controller.attitude.c.to_array(), [7.0; 3], "a scalar sets every component");
-    assert_eq!(s.vehicle.inertia.z, 0.06);
+    assert_eq!(s.vehicle.params.inertia.z, 0.06);
     assert_eq!(s.controller.kind, quadsim::ControllerKind::Smc);
     let m = Scenario::paper().with_overrides(&["vehicle.mass=-3".into()]).unwrap_err().to_string();
     assert!(m.contains("vehicle.mass = -3 kg is out of range"), "{m}");
