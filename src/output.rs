@@ -57,6 +57,23 @@ fn names_a_descriptor(path: &Path) -> bool {
         || text.starts_with(&format!("/proc/{}/fd/", std::process::id()))
 }
 
+/// True for a descriptor path that names standard output itself: writing there takes it, as `-` does.
+fn names_stdout(path: &Path) -> bool {
+    let text = path.to_string_lossy();
+    ["/dev/stdout", "/dev/fd/1", "/proc/self/fd/1"].contains(&text.as_ref())
+        || text == format!("/proc/{}/fd/1", std::process::id())
+}
+
+/// Claims standard output for `flag`: refused when another output has it; human text then goes to stderr.
+fn claim_stdout(flag: &str) -> std::result::Result<(), String> {
+    let mut taken = lock(&STDOUT_TAKEN);
+    if let Some(other) = taken.as_ref() {
+        return Err(format!("standard output is already taken by {other}"));
+    }
+    *taken = Some(flag.to_string());
+    Ok(())
+}
+
 /// True once an output has claimed standard output: human-readable text must then go elsewhere.
 pub fn stdout_is_taken() -> bool {
     lock(&STDOUT_TAKEN).is_some()
@@ -162,12 +179,9 @@ impl Output {
             if binary && std::io::stdout().is_terminal() {
                 bail!(fail("standard output is a terminal; pipe it (`| rerun -`) or give a file name".into()));
             }
-            let mut taken = lock(&STDOUT_TAKEN);
-            if let Some(other) = taken.as_ref() {
-                bail!(fail(format!("standard output is already taken by {other}")));
-            }
-            *taken = Some(flag.to_string());
-            let writer: Box<dyn Write + Send> = Box::new(std::io::stdout());
+            claim_stdout(flag).map_err(fail)?;
+            // Buffered: standard output alone flushes at every newline, a write per CSV row.
+            let writer: Box<dyn Write + Send> = Box::new(BufWriter::new(std::io::stdout()));
             return Ok(Self { flag: flag.into(), shown, destination: Destination::Stdout, writer: Some(writer) });
         }
         if names_a_descriptor(path) {
@@ -176,6 +190,11 @@ impl Output {
                 .append(true)
                 .open(path)
                 .map_err(|e| fail(format!("cannot open for writing: {e}")))?;
+            if names_stdout(path) {
+                claim_stdout(flag).map_err(fail)?;
+                let writer: Box<dyn Write + Send> = Box::new(BufWriter::new(file));
+                return Ok(Self { flag: flag.into(), shown, destination: Destination::Stdout, writer: Some(writer) });
+            }
             return Ok(Self {
                 flag: flag.into(),
                 shown,

@@ -285,6 +285,10 @@ fn dev_stdout_is_written_through_to_the_pipe() {
     let header = stdout.lines().find(|l| l.starts_with("t_s,")).expect("the CSV header on the pipe");
     assert!(header.contains("dfx_total_n"));
     assert_eq!(stdout.lines().filter(|l| l.starts_with(|c: char| c.is_ascii_digit())).count(), 500);
+    // /dev/stdout takes standard output as `-` does: the data alone there, the table on stderr.
+    assert_eq!(stdout.lines().next(), Some(header), "the header comes first");
+    assert_eq!(stdout.lines().count(), 501, "nothing but the CSV on stdout: {}", &stdout[..stdout.len().min(300)]);
+    assert!(text(&out.stderr).contains("position RMSE"), "the table went to stderr");
 }
 
 #[test]
