@@ -113,10 +113,13 @@ impl Partial {
         let result = File::open(&path).and_then(|f| f.sync_all()).and_then(|()| {
             let mut partials = lock(&PARTIALS);
             let renamed = std::fs::rename(&path, target);
-            partials.retain(|p| p != &path);
+            if renamed.is_ok() {
+                partials.retain(|p| p != &path);
+            }
             renamed
         });
         if result.is_err() {
+            // Still registered until it is gone, so that a signal now removes it too.
             let _ = std::fs::remove_file(&path);
             lock(&PARTIALS).retain(|p| p != &path);
         }

@@ -25,7 +25,7 @@ use rerun::{
 use crate::metrics::Metrics;
 use crate::output::Output;
 use crate::scenario::Scenario;
-use crate::sim::{StepRecord, StepSink, Trace};
+use crate::sim::{StepRecord, StepSink};
 
 /// Entity paths relative to a run's prefix (empty for a single run, `"<controller>/"` in a comparison).
 pub mod paths {
@@ -88,14 +88,6 @@ impl RecordError {
 }
 
 type Result<T> = std::result::Result<T, RecordError>;
-
-/// One run to put into a recording.
-pub struct RunLog<'a> {
-    /// The controller's name; also the entity prefix in a comparison.
-    pub label: &'a str,
-    pub trace: &'a Trace,
-    pub metrics: &'a Metrics,
-}
 
 /// A recording being written. The encoded stream goes straight into an [`Output`] (a partial file renamed
 /// when complete, a device or FIFO, or standard output), and a failed write is an error of
@@ -211,17 +203,6 @@ impl Recorder {
         RunSink::new(self.rec.clone(), prefix, label, record_period, self.rate)
     }
 
-    /// Writes one whole run, kept in a trace.
-    pub fn log_run(&self, run: &RunLog) -> Result<()> {
-        let records = &run.trace.records;
-        let period = if records.len() > 1 { (records[1].t - records[0].t).max(1e-12) } else { 1.0 };
-        let mut sink = self.run_sink(run.label, period);
-        for r in records {
-            sink.record(r);
-        }
-        sink.finish(run.metrics)
-    }
-
     /// Writes the footer and puts the recording in place. Returns the path as it was given.
     pub fn finish(self) -> Result<String> {
         self.rec.flush_blocking().map_err(RecordError::rerun)?;
@@ -326,10 +307,8 @@ impl RunSink {
             rec: &self.rec,
             prefix: &self.prefix,
             label: &self.label,
-            records: &self.buffer,
-            offset: self.offset,
-            fast: self.fast,
-            slow: self.slow,
+            every_step: sampled(&self.buffer, self.offset, self.fast),
+            smooth: sampled(&self.buffer, self.offset, self.slow),
             first,
         };
         let deg = 180.0 / std::f64::consts::PI;
@@ -374,9 +353,8 @@ impl RunSink {
         w.series(ATTITUDE_DISTURBANCE_TRUE, names, XYZ_LIGHT, true, |r| a(r.attitude_disturbance))?;
         let names = ["η̈_φ − u/I", "η̈_θ − u/I", "η̈_ψ − u/I"];
         w.series(ATTITUDE_DISTURBANCE_KINEMATIC, names, XYZ_DARK, true, |r| a(r.attitude_disturbance_kinematic))?;
-        let sampled = w.sampled(true);
-        self.path.extend(sampled.iter().map(|r| (f32x3(r.state.position), r.position_error().length())));
-        log_pose(&self.rec, &self.prefix, &sampled, first)
+        self.path.extend(w.smooth.iter().map(|r| (f32x3(r.state.position), r.position_error().length())));
+        log_pose(&self.rec, &self.prefix, &w.smooth, first)
     }
 
     /// Writes what is left and what needs the whole run: the flown path, the metrics, a divergence event.
@@ -424,23 +402,22 @@ struct SeriesWriter<'a> {
     rec: &'a RecordingStream,
     prefix: &'a str,
     label: &'a str,
-    records: &'a [StepRecord],
-    /// Index of `records[0]` in the run: a series sampled every k records keeps the run's phase.
-    offset: usize,
-    fast: usize,
-    slow: usize,
+    /// The chunk's records that the series logged "every step" keep (every one, or at `--rrd-rate`).
+    every_step: Vec<&'a StepRecord>,
+    /// Those the smooth series keep.
+    smooth: Vec<&'a StepRecord>,
     /// The run's first chunk, which also writes each series' static names and colours.
     first: bool,
 }
 
-impl SeriesWriter<'_> {
-    /// The chunk's records a series logged every step (`slow` false) or at the smooth rate keeps.
-    fn sampled(&self, slow: bool) -> Vec<&StepRecord> {
-        let every = if slow { self.slow } else { self.fast };
-        let skip = (every - self.offset % every) % every;
-        self.records.iter().skip(skip).step_by(every).collect()
-    }
+/// The records of a chunk whose first record is the run's `offset`-th that a series sampled every `every`
+/// records keeps: the run's phase, whatever the chunk boundaries.
+fn sampled(records: &[StepRecord], offset: usize, every: usize) -> Vec<&StepRecord> {
+    let skip = (every - offset % every) % every;
+    records.iter().skip(skip).step_by(every).collect()
+}
 
+impl SeriesWriter<'_> {
     /// Logs `f` of every kept record as N series with their names and colours.
     fn series<const N: usize>(
         &self,
@@ -451,7 +428,7 @@ impl SeriesWriter<'_> {
         f: impl Fn(&StepRecord) -> [f64; N],
     ) -> rerun::RecordingStreamResult<()> {
         let entity = format!("{}{path}", self.prefix);
-        let rows = self.sampled(slow);
+        let rows = if slow { &self.smooth } else { &self.every_step };
         if rows.is_empty() {
             return Ok(());
         }

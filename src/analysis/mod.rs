@@ -21,9 +21,9 @@ use rayon::prelude::*;
 use crate::control::ControllerKind;
 use crate::metrics::Metrics;
 use crate::output::Output;
-use crate::record::{Recorder, RunLog};
+use crate::record::Recorder;
 use crate::scenario::Scenario;
-use crate::sim::{Simulation, Trace};
+use crate::sim::Simulation;
 use spec::Value;
 
 /// Options shared by the analysis commands.
@@ -190,7 +190,7 @@ fn csv_cell(v: &serde_json::Value) -> String {
     }
 }
 
-/// Writes one recording holding the chosen runs, each under its own label, re-simulated with a full trace.
+/// Writes one recording holding the chosen runs, each under its own label, re-simulated and streamed in.
 /// Each run's entity name carries its varied values (`smc-ieso-best1-run0003-k_s-1.25`), and its recording
 /// properties (`__properties/<name>`) hold every varied key with its value.
 pub fn record(output: Output, base: &Scenario, runs: &[(String, Job)]) -> Result<PathBuf> {
@@ -199,13 +199,12 @@ pub fn record(output: Output, base: &Scenario, runs: &[(String, Job)]) -> Result
     let recorder = Recorder::create(output, base, &labels)?;
     for (name, (_, job)) in names.iter().zip(runs) {
         let scenario = job.scenario(base)?;
-        let mut sim = Simulation::new(&scenario);
-        let mut trace = Trace::new(1, sim.total_steps());
-        let metrics = sim.run(&mut trace);
         let mut varied: Vec<(String, String)> = job.keys.iter().map(|(k, v)| (k.clone(), v.text())).collect();
         varied.push(("controller.kind".into(), job.controller.name().into()));
         recorder.log_properties(name, &varied)?;
-        recorder.log_run(&RunLog { label: name, trace: &trace, metrics: &metrics })?;
+        let mut sink = recorder.run_sink(name, scenario.sim.dt);
+        let metrics = Simulation::new(&scenario).run(&mut sink);
+        sink.finish(&metrics)?;
     }
     Ok(recorder.finish()?.into())
 }

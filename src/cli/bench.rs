@@ -10,9 +10,9 @@ use glam::DVec3;
 
 use crate::measurement::Measurement;
 use crate::model::State;
-use crate::record::{Recorder, RunLog};
+use crate::record::Recorder;
 use crate::scenario::Scenario;
-use crate::sim::{Simulation, Trace};
+use crate::sim::Simulation;
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -67,27 +67,20 @@ pub fn bench(path: Option<&Path>, repeat: usize) -> Result<ExitCode> {
     let per_update = start.elapsed().as_secs_f64() / n as f64;
     say!("controller update:          {:.0} ns (command + observe, reference included)", per_update * 1e9);
 
-    // 3. The run with a full trace and the .rrd written.
+    // 3. The run streamed into an .rrd, as `quadsim run --rrd` does.
     let dir = std::env::temp_dir().join(format!("quadsim-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let rrd = dir.join("bench.rrd");
     let start = Instant::now();
-    let mut sim = Simulation::new(&scenario);
-    let mut trace = Trace::new(1, sim.total_steps());
-    let metrics = sim.run(&mut trace);
-    let traced = start.elapsed().as_secs_f64();
     let output = crate::output::Output::create_binary("--rrd", &rrd)?;
     let recorder = Recorder::create(output, &scenario, &[scenario.controller.kind.name()])?;
-    recorder.log_run(&RunLog { label: scenario.controller.kind.name(), trace: &trace, metrics: &metrics })?;
+    let mut sink = recorder.run_sink(scenario.controller.kind.name(), scenario.sim.dt);
+    let metrics = Simulation::new(&scenario).run(&mut sink);
+    sink.finish(&metrics)?;
     recorder.finish()?;
     let total = start.elapsed().as_secs_f64();
     let size = std::fs::metadata(&rrd)?.len();
     std::fs::remove_dir_all(&dir)?;
-    say!(
-        "run + trace + .rrd at 1 kHz: {:.0} ms ({:.0} ms simulating with the trace), file {:.1} MB",
-        total * 1e3,
-        traced * 1e3,
-        size as f64 / 1e6
-    );
+    say!("run streamed into an .rrd at 1 kHz: {:.0} ms, file {:.1} MB", total * 1e3, size as f64 / 1e6);
     Ok(ExitCode::SUCCESS)
 }

@@ -104,12 +104,23 @@ const HEADER: [&str; 54] = {
     ]
 };
 
-/// One row of the CSV, newline included, appended to `line`.
+/// One row of the CSV, newline included, appended to `line` (written value by value: no allocation per
+/// step).
 fn row(r: &StepRecord, line: &mut String) {
     let pos = r.control.position_estimate.unwrap_or_default();
     let att = r.control.attitude_estimate.unwrap_or_default();
     let c = &r.control;
-    let mut values = vec![r.t];
+    let mut columns = 0;
+    let mut put = |values: &[f64]| {
+        for v in values {
+            if columns > 0 {
+                line.push(',');
+            }
+            let _ = write!(line, "{v}");
+            columns += 1;
+        }
+    };
+    put(&[r.t]);
     for v in [
         r.state.position,
         r.state.velocity,
@@ -118,10 +129,10 @@ fn row(r: &StepRecord, line: &mut String) {
         r.reference.position,
         c.attitude_desired,
     ] {
-        values.extend(v.to_array());
+        put(&v.to_array());
     }
-    values.extend(c.u);
-    values.extend(r.rotor_speed);
+    put(&c.u);
+    put(&r.rotor_speed);
     for v in [
         r.force_disturbance,
         r.force_disturbance_total,
@@ -133,14 +144,8 @@ fn row(r: &StepRecord, line: &mut String) {
         c.position_surface,
         c.attitude_surface,
     ] {
-        values.extend(v.to_array());
+        put(&v.to_array());
     }
-    debug_assert_eq!(values.len(), HEADER.len());
-    for (i, v) in values.iter().enumerate() {
-        if i > 0 {
-            line.push(',');
-        }
-        let _ = write!(line, "{v}");
-    }
+    debug_assert_eq!(columns, HEADER.len());
     line.push('\n');
 }

@@ -168,17 +168,18 @@ pub fn compare(args: &ScenarioArgs, kinds: &[ControllerKind], paths: OutputPaths
     let scenario = load(args, None)?;
     let labels: Vec<&str> = kinds.iter().map(|k| k.name()).collect();
     let outputs = paths.open(&scenario, &labels)?;
-    for &kind in kinds {
-        warn_unstable(&Simulation::with_controller(&scenario, kind));
+    let sims: Vec<Simulation> = kinds.iter().map(|&kind| Simulation::with_controller(&scenario, kind)).collect();
+    for sim in &sims {
+        warn_unstable(sim);
     }
 
     // Each run streams into the recording from its own thread.
     let dt = scenario.sim.dt;
-    let runs: Vec<Result<Metrics>> = kinds
-        .par_iter()
-        .map(|&kind| {
-            let mut recording = outputs.rrd.as_ref().map(|r| r.run_sink(kind.name(), dt));
-            let metrics = Simulation::with_controller(&scenario, kind).run(&mut recording);
+    let runs: Vec<Result<Metrics>> = sims
+        .into_par_iter()
+        .map(|mut sim| {
+            let mut recording = outputs.rrd.as_ref().map(|r| r.run_sink(sim.controller_kind().name(), dt));
+            let metrics = sim.run(&mut recording);
             if let Some(recording) = recording {
                 recording.finish(&metrics)?;
             }

@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 use std::io::BufReader;
 use std::path::Path;
 
-use quadsim::record::{Recorder, RunLog, paths};
+use quadsim::record::{Recorder, paths};
 use quadsim::sim::Trace;
 use quadsim::{Scenario, Simulation};
 use rerun::external::re_log_encoding::DecoderApp;
@@ -69,8 +69,9 @@ fn record(scenario: &Scenario, path: &Path) -> (quadsim::Metrics, Trace) {
     let recorder = Recorder::create(output, scenario, &[kind.name()]).unwrap();
     let mut sim = Simulation::new(scenario);
     let mut trace = Trace::new(1, sim.total_steps());
-    let metrics = sim.run(&mut trace);
-    recorder.log_run(&RunLog { label: kind.name(), trace: &trace, metrics: &metrics }).unwrap();
+    let mut sink = recorder.run_sink(kind.name(), scenario.sim.dt);
+    let metrics = sim.run(&mut (&mut trace, &mut sink));
+    sink.finish(&metrics).unwrap();
     recorder.finish().unwrap();
     (metrics, trace)
 }
