@@ -13,7 +13,7 @@ use super::{Job, OutputArgs, Row, best_and_worst, prepare_out, record, run_jobs,
 use crate::control::ControllerKind;
 use crate::figure;
 use crate::rng::SplitMix64;
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, Setting};
 
 /// What to vary.
 #[derive(Clone, Debug, clap::Args)]
@@ -71,15 +71,7 @@ pub struct MonteCarloOutput {
 /// alone: a Monte Carlo of plant/model mismatch.
 pub fn pin_model(base: &Scenario) -> Scenario {
     let mut s = base.clone();
-    let m = base.model_params();
-    s.model = crate::scenario::ModelSection {
-        mass: Some(m.mass),
-        inertia: Some(m.inertia),
-        arm_length: Some(m.arm_length),
-        lift_coefficient: Some(m.lift_coefficient),
-        drag_coefficient: Some(m.drag_coefficient),
-        gravity: Some(m.gravity),
-    };
+    s.model = base.model_params().into();
     s
 }
 
@@ -94,21 +86,34 @@ pub struct Draws {
 /// The most draws tried for one key of one run before the distribution is declared outside the range.
 const MAX_REDRAWS: usize = 1000;
 
-/// The draws of run `index`: they depend on (`seed`, `index`) alone.
+/// The draws of run `index`: they depend on (`seed`, `index`) alone. Each key's draw is checked together
+/// with the draws before it, so that a check of two keys (a gust's rise against its duration) redraws
+/// rather than failing the study later.
 pub fn draws(base: &Scenario, variations: &[Variation], seed: u64, index: usize) -> Result<Draws> {
     let mut rng = SplitMix64::stream(seed, index as u64);
     let mut keys = Vec::new();
+    let mut accepted: Vec<Setting> = Vec::new();
     let mut redrawn = 0;
     for v in variations {
         let around = value_of(base, &v.key)?;
         let mut value = v.sample(&around, &mut rng);
         let mut tries = 0;
-        while let Err(e) = value.setting(&v.key).and_then(|s| base.with_settings(&[s])) {
-            tries += 1;
-            if tries == MAX_REDRAWS {
-                bail!("--vary {}: {MAX_REDRAWS} draws in a row fell outside the key's range ({e})", v.key);
+        loop {
+            let mut settings = accepted.clone();
+            settings.push(value.setting(&v.key)?);
+            match base.with_settings(&settings) {
+                Ok(_) => {
+                    accepted = settings;
+                    break;
+                }
+                Err(e) => {
+                    tries += 1;
+                    if tries == MAX_REDRAWS {
+                        bail!("--vary {}: {MAX_REDRAWS} draws in a row fell outside the key's range ({e})", v.key);
+                    }
+                    value = v.sample(&around, &mut rng);
+                }
             }
-            value = v.sample(&around, &mut rng);
         }
         redrawn += tries;
         keys.push((v.key.clone(), value));

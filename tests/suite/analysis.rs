@@ -241,3 +241,23 @@ fn bad_specifications_are_refused_with_an_example() {
     let message = format!("{:#}", sweep(&Scenario::paper(), &args).unwrap_err());
     assert!(message.contains("vehicle.mass=-1.0") && message.contains("out of range"), "{message}");
 }
+
+#[test]
+fn monte_carlo_draws_meet_checks_that_join_two_keys() {
+    // A disturbance frequency must stay below the Nyquist rate of the drawn step: drawn alone, each key is
+    // in range; together they must be too, or the study would fail when it runs them.
+    use quadsim::analysis::montecarlo::draws;
+    let base = paper_with(&["sim.duration=1"]);
+    let vary = [
+        Variation::parse("sim.dt=uniform(0.001,0.004)").unwrap(),
+        Variation::parse("disturbance.force.frequency=uniform(0,400)").unwrap(),
+    ];
+    let mut redrawn = 0;
+    for i in 0..40 {
+        let d = draws(&base, &vary, 5, i).unwrap();
+        redrawn += d.redrawn;
+        let job = Job { controller: ControllerKind::SmcIeso, keys: d.keys };
+        job.scenario(&base).unwrap_or_else(|e| panic!("run {i}: {e:#}"));
+    }
+    assert!(redrawn > 0, "some combinations were out of range and drawn again");
+}
