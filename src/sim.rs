@@ -14,7 +14,7 @@ use crate::model::dynamics::{EulerTrig, euler_accelerations, gyroscopic_torque, 
 use crate::model::{Mixer, Plant, PlantInput, State};
 use crate::observer::ObserverReport;
 use crate::scenario::Scenario;
-use crate::trajectory::{Reference, ReferenceSampler, TrajectoryParams};
+use crate::trajectory::{Reference, ReferenceSampler};
 
 pub use crate::step::{Divergence, StepRecord, StepSink, Trace};
 
@@ -46,7 +46,6 @@ pub struct Simulation {
     model_inertia: DVec3,
     model_mass: f64,
     model_gravity: f64,
-    trajectory: TrajectoryParams,
     reference: ReferenceSampler,
     force: DisturbanceSampler,
     torque: DisturbanceSampler,
@@ -62,11 +61,24 @@ pub struct Simulation {
     actuation: Actuation,
     status: Status,
     /// Trigonometry of `state.attitude`, carried from step to step by [`EulerTrig::near`] and recomputed
-    /// exactly every [`TRIG_ANCHOR`] steps.
+    /// exactly every [`TRIG_ANCHOR`] steps (only `integrate` changes the attitude, and it carries this).
     trig: EulerTrig,
-    trig_angles: DVec3,
     metrics: MetricsAccumulator,
     wall_time: f64,
+}
+
+/// `scenario`'s controller flown as `kind`, believing the controller's model, started on `initial`.
+fn controller(scenario: &Scenario, kind: ControllerKind, initial: &State) -> Box<dyn Controller> {
+    let mut params = scenario.controller;
+    params.kind = kind;
+    let control_dt = scenario.sim.control_every() as f64 * scenario.sim.dt;
+    crate::control::build(&params, &scenario.model_params(), control_dt, &Measurement::of_state(0.0, initial))
+}
+
+/// The stability reports of `scenario`'s observers as wired, without preparing a run (they do not depend
+/// on the state the observers start from).
+pub fn observer_reports(scenario: &Scenario) -> Vec<ObserverReport> {
+    controller(scenario, scenario.controller.kind, &State::default()).observer_reports()
 }
 
 impl Simulation {
@@ -94,9 +106,7 @@ impl Simulation {
         if plant.rotors.time_constant > 0.0 {
             state.rotor_speed = [vehicle.hover_speed_squared().sqrt(); 4];
         }
-        let mut params = scenario.controller;
-        params.kind = kind;
-        let controller = crate::control::build(&params, &model, control_dt, &Measurement::of_state(0.0, &state));
+        let controller = controller(scenario, kind, &state);
         let metrics = MetricsAccumulator::new(scenario, kind, controller.observer_reports());
         Self {
             plant,
@@ -104,7 +114,6 @@ impl Simulation {
             model_inertia: model.inertia,
             model_mass: model.mass,
             model_gravity: model.gravity,
-            trajectory: scenario.trajectory,
             reference: ReferenceSampler::new(scenario.trajectory, sim.dt),
             force: DisturbanceSampler::new(Disturbance::new(&scenario.disturbance.force, sim.seed, 0), sim.dt),
             torque: DisturbanceSampler::new(Disturbance::new(&scenario.disturbance.torque, sim.seed, 1), sim.dt),
@@ -125,7 +134,6 @@ impl Simulation {
             },
             status: Status::Running,
             trig: EulerTrig::new(state.attitude),
-            trig_angles: state.attitude,
             metrics,
             wall_time: 0.0,
         }
@@ -178,11 +186,6 @@ impl Simulation {
             _ => None,
         };
         self.metrics.finish(self.step, self.dt, self.wall_time, divergence)
-    }
-
-    /// The reference at time `t`.
-    pub fn reference(&self, t: f64) -> Reference {
-        self.trajectory.reference(t)
     }
 
     /// Runs to the end (or to divergence), handing every step to `sink`, and returns the metrics.
@@ -246,11 +249,7 @@ impl Simulation {
     /// The trigonometry of the measured attitude (the truth, through the ideal measurement), carried from the
     /// previous step and recomputed exactly every [`TRIG_ANCHOR`] steps.
     fn sense(&self) -> EulerTrig {
-        if self.step.is_multiple_of(TRIG_ANCHOR) || self.trig_angles != self.state.attitude {
-            EulerTrig::new(self.state.attitude)
-        } else {
-            self.trig
-        }
+        if self.step.is_multiple_of(TRIG_ANCHOR) { EulerTrig::new(self.state.attitude) } else { self.trig }
     }
 
     /// One control period's work: the measurement (the ideal sensor), the command, what the rotors realise
@@ -308,7 +307,6 @@ impl Simulation {
         let x = &self.state;
         let next = integrate_step(&self.plant, x, k1, trig, &self.actuation.plant_input, t, self.dt, stages);
         self.trig = trig.near(x.attitude, next.attitude);
-        self.trig_angles = next.attitude;
         self.state = next;
         self.step += 1;
     }

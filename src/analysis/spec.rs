@@ -324,11 +324,6 @@ impl MetricSelector {
         Ok(Self { metric, reduce, text: text.into() })
     }
 
-    /// The metric's key.
-    pub fn name(&self) -> &'static str {
-        self.metric.key
-    }
-
     /// The selected number; NaN where the metric is null (no observer, empty window). Flags count as 0 or 1.
     pub fn eval(&self, m: &Metrics) -> f64 {
         let items: Vec<f64> =

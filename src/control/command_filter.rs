@@ -127,6 +127,9 @@ impl CommandFilter {
     /// Advances the filter over one control period with the input `u` held.
     #[inline]
     pub fn advance(&mut self, u: DVec2) {
+        if self.mode == CommandDerivatives::None {
+            return; // nothing to keep: the derivatives are zero
+        }
         if self.mode == CommandDerivatives::Difference {
             // Keep what `derivatives` used and produced for this `u`.
             let (rate, accel) = self.derivatives(u);

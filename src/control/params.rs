@@ -70,7 +70,7 @@ impl ControllerKind {
         let rest = key.strip_prefix("controller.")?;
         let field = rest.rsplit('.').next().unwrap_or(rest);
         let in_loop = rest.starts_with("position.") || rest.starts_with("attitude.");
-        if rest.starts_with("pid.") && !matches!(self, Self::Pid | Self::PidEso) {
+        if rest.starts_with("pid.") && self.design().0 != Law::Pid {
             Some("it is a PID gain")
         } else if (in_loop && matches!(field, "c" | "k_s" | "switching" | "boundary_layer")
             || matches!(rest, "switching" | "boundary_layer"))

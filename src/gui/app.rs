@@ -136,7 +136,7 @@ impl QuadsimApp {
             scenario_files: scenario_files(),
             scenario_path: options.scenario_path.clone(),
             live: LiveRun::new(settings.clone()),
-            observers: Simulation::new(&settings).observer_reports(),
+            observers: crate::sim::observer_reports(&settings),
             settings,
             settings_error: None,
             playing: options.autoplay,
@@ -175,7 +175,7 @@ impl QuadsimApp {
         match self.settings.validate("settings") {
             Ok(()) => {
                 self.settings_error = None;
-                self.observers = Simulation::new(&self.settings).observer_reports();
+                self.observers = crate::sim::observer_reports(&self.settings);
                 let generation = self.worker.request(self.settings.clone());
                 self.requested = Some((generation, self.settings.clone()));
             }

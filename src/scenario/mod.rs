@@ -292,11 +292,6 @@ impl Scenario {
         Self::build(table, source_name, settings)
     }
 
-    /// Builds a validated scenario from a parsed TOML table (merged over the defaults key by key).
-    pub fn from_table(table: toml::Table, source_name: &str) -> Result<Self, ScenarioError> {
-        Self::build(merge::over_defaults(table), source_name, &[])
-    }
-
     /// Deserialises and validates `table`; a problem with a key that one of `settings` set is blamed on
     /// that `--set`, every other on `source_name`.
     fn build(table: toml::Table, source_name: &str, settings: &[Setting]) -> Result<Self, ScenarioError> {

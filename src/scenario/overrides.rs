@@ -46,11 +46,6 @@ impl Setting {
         Ok(Self { key: path.to_string(), index, value, text })
     }
 
-    /// The dotted key it sets (without a component index).
-    pub fn key(&self) -> &str {
-        &self.key
-    }
-
     /// The edit as it was given.
     pub fn text(&self) -> &str {
         &self.text

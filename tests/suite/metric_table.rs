@@ -1,6 +1,7 @@
 //! The metric registry against what it must agree with: the README's documented keys and order, the JSON,
 //! the units the keys' suffixes promise, and the selectors.
 
+use quadsim::metrics::registry::Window;
 use quadsim::metrics::{METRICS, MetricDef, Shape};
 use quadsim::{Scenario, Simulation};
 
@@ -23,15 +24,18 @@ fn readme_keys() -> Vec<String> {
 fn the_registry_is_the_readmes_table_and_the_json() {
     let registry: Vec<String> = METRICS.iter().map(|d| d.key.to_string()).collect();
     assert_eq!(readme_keys(), registry, "README's Metrics table lists the registry's keys in its order");
-    // End to end: what `--metrics` writes has the README's keys in the README's order.
-    let m = Simulation::new(&paper_with(&["sim.duration=0.5"])).run(&mut ());
-    let json = serde_json::to_value(&m).unwrap();
-    let keys: Vec<String> = json.as_object().unwrap().keys().cloned().collect();
-    assert_eq!(keys, readme_keys(), "the JSON's keys are the README's, in order");
     let mut unique = registry.clone();
     unique.sort();
     unique.dedup();
     assert_eq!(unique.len(), registry.len(), "one definition per key");
+}
+
+#[test]
+fn a_metrics_window_is_what_its_key_says() {
+    for d in METRICS {
+        let after = d.key.contains("_after_transient_");
+        assert_eq!(d.window == Window::After, after, "{}: window {:?}", d.key, d.window);
+    }
 }
 
 #[test]

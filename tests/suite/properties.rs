@@ -2,14 +2,15 @@
 //! scenario files never panic, and always either give a scenario that runs or an error naming the key.
 
 use proptest::prelude::*;
-use quadsim::scenario::parse_value;
+use quadsim::scenario::{ScenarioError, parse_value};
 use quadsim::{Scenario, Simulation};
 
-/// Runs `s` for at most 0.2 simulated seconds: it must not panic, whatever it does.
+/// Runs `s` for at most 0.2 simulated seconds: it must not panic, and a run whose numbers stop being
+/// finite must say that it diverged.
 fn run_briefly(mut s: Scenario) {
     s.sim.duration = s.sim.duration.min(0.2).max(s.sim.dt);
     let m = Simulation::new(&s).run(&mut ());
-    assert!(m.steps >= 1 || m.diverged);
+    assert!(m.diverged || m.position_rmse_m.iter().all(|x| x.is_finite()), "non-finite without divergence: {m:?}");
 }
 
 /// A value as a user might type it after `=`: numbers of every size and sign, NaN and infinity, lists,
@@ -62,6 +63,25 @@ proptest! {
     }
 }
 
+/// True when the dotted keys `a` and `b` are one key, or one holds the other (component indices aside).
+fn related(a: &str, b: &str) -> bool {
+    let plain = |k: &str| {
+        let mut out = String::new();
+        let mut depth = 0;
+        for c in k.chars() {
+            match c {
+                '[' => depth += 1,
+                ']' => depth -= 1,
+                _ if depth == 0 => out.push(c),
+                _ => {}
+            }
+        }
+        out
+    };
+    let (a, b) = (plain(a), plain(b));
+    a == b || a.starts_with(&format!("{b}.")) || b.starts_with(&format!("{a}."))
+}
+
 /// Every leaf of `table` as (dotted path, value).
 fn leaves(prefix: &str, table: &toml::Table, out: &mut Vec<String>) {
     for (k, v) in table {
@@ -95,7 +115,16 @@ fn mutation() -> impl Strategy<Value = Mutation> {
     ]
 }
 
-/// Applies `m` to `table`; returns the key it touched.
+impl Mutation {
+    /// Which leaf it changes (modulo the number of leaves).
+    fn index(&self) -> usize {
+        match self {
+            Mutation::Remove(i) | Mutation::Replace(i, _) | Mutation::Rename(i, _) | Mutation::Insert(i, _, _) => *i,
+        }
+    }
+}
+
+/// Applies `m` to `table`; returns the dotted key it touched.
 fn apply(table: &mut toml::Table, m: &Mutation) -> Option<String> {
     let mut paths = Vec::new();
     leaves("", table, &mut paths);
@@ -108,32 +137,28 @@ fn apply(table: &mut toml::Table, m: &Mutation) -> Option<String> {
         let (last, parents) = segments.split_last().map(|(l, p)| (l.clone(), p.to_vec())).unwrap();
         (parents, last)
     };
-    let (path, key) = match m {
-        Mutation::Remove(i) | Mutation::Replace(i, _) | Mutation::Rename(i, _) | Mutation::Insert(i, _, _) => {
-            let path = pick(*i);
-            let (parents, last) = split(&path);
-            (parents, last)
-        }
-    };
+    let (path, key) = split(&pick(m.index()));
     let parents: Vec<&str> = path.iter().map(String::as_str).collect();
+    let dotted =
+        |name: &str| if parents.is_empty() { name.to_string() } else { format!("{}.{name}", parents.join(".")) };
     let node = table_at(table, &parents);
     match m {
         Mutation::Remove(_) => {
             node.remove(&key);
-            Some(key)
+            Some(dotted(&key))
         }
         Mutation::Replace(_, v) => {
             node.insert(key.clone(), parse_value(v));
-            Some(key)
+            Some(dotted(&key))
         }
         Mutation::Rename(_, new) => {
             let v = node.remove(&key)?;
             node.insert(new.clone(), v);
-            Some(new.clone())
+            Some(dotted(new))
         }
         Mutation::Insert(_, new, v) => {
             node.insert(new.clone(), parse_value(v));
-            Some(new.clone())
+            Some(dotted(new))
         }
     }
 }
@@ -158,10 +183,21 @@ proptest! {
             Err(e) => {
                 let m = e.to_string();
                 prop_assert!(m.starts_with("mutated.toml: "), "{m}");
-                // The key changed, or the one a changed key put out of range (sim.dt moves the Nyquist limit).
-                let names_key = touched.iter().any(|k| m.contains(k.as_str()))
-                    || quadsim::scenario::keys().iter().any(|k| m.contains(k.split('[').next().unwrap_or(k)));
-                prop_assert!(names_key, "the error names no key ({touched:?} changed):\n{m}\n{text}");
+                // Each problem is at a changed key (or inside or around it), or at a key whose check depends
+                // on a changed one (sim.dt moves the Nyquist limit).
+                let near_touched = |key: &str| touched.iter().any(|t| related(key, t));
+                match &e {
+                    ScenarioError::Schema { key, .. } => {
+                        prop_assert!(near_touched(key), "{key} is not a changed key ({touched:?}):\n{m}\n{text}");
+                    }
+                    ScenarioError::Invalid { problems } => {
+                        for (_, p) in problems {
+                            let ok = near_touched(&p.key) || p.also.iter().any(|k| near_touched(k));
+                            prop_assert!(ok, "{} is not a changed key ({touched:?}):\n{m}\n{text}", p.key);
+                        }
+                    }
+                    other => prop_assert!(false, "unexpected error {other:?}"),
+                }
             }
         }
     }
