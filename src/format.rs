@@ -17,6 +17,12 @@ pub fn format_value(v: Option<f64>) -> String {
     }
 }
 
+/// `x` rounded to `digits` significant digits (through its decimal form, so that 0.49999999999999994
+/// rounded to 12 is 0.5 exactly).
+pub fn round_sig(x: f64, digits: usize) -> f64 {
+    format!("{x:.*e}", digits.max(1) - 1).parse().unwrap_or(x)
+}
+
 /// A bound or a parameter as an error message shows it: short decimals as typed (`0.001`, `1e6`), ±π/2
 /// by name, anything longer to six significant digits.
 pub fn format_number(x: f64) -> String {

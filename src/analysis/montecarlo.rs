@@ -132,15 +132,19 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
     sorted[rank.min(sorted.len() - 1)]
 }
 
+/// The finite values of `metric` over the runs of `controller` that did not diverge, in run order.
+fn finite_values(rows: &[Row], controller: ControllerKind, metric: &MetricSelector) -> Vec<f64> {
+    rows.iter()
+        .filter(|r| r.controller == controller && !r.metrics.diverged)
+        .map(|r| metric.eval(&r.metrics))
+        .filter(|v| v.is_finite())
+        .collect()
+}
+
 /// Statistics of `metric` over the rows of `controller`.
 pub fn stats(rows: &[Row], controller: ControllerKind, metric: &MetricSelector) -> Stats {
     let mine: Vec<&Row> = rows.iter().filter(|r| r.controller == controller).collect();
-    let mut values: Vec<f64> = mine
-        .iter()
-        .filter(|r| !r.metrics.diverged)
-        .map(|r| metric.eval(&r.metrics))
-        .filter(|v| v.is_finite())
-        .collect();
+    let mut values = finite_values(rows, controller, metric);
     values.sort_by(f64::total_cmp);
     let diverged = mine.iter().filter(|r| r.metrics.diverged).count();
     Stats {
@@ -179,19 +183,8 @@ pub fn montecarlo(base: &Scenario, args: &MonteCarloArgs) -> Result<MonteCarloOu
     for name in SUMMARY_METRICS {
         let metric = MetricSelector::parse(name)?;
         let per: Vec<Stats> = args.controllers.iter().map(|&c| stats(&rows, c, &metric)).collect();
-        let samples: Vec<(String, Vec<f64>)> = args
-            .controllers
-            .iter()
-            .map(|&c| {
-                let v = rows
-                    .iter()
-                    .filter(|r| r.controller == c && !r.metrics.diverged)
-                    .map(|r| metric.eval(&r.metrics))
-                    .filter(|v| v.is_finite())
-                    .collect();
-                (c.name().to_string(), v)
-            })
-            .collect();
+        let samples: Vec<(String, Vec<f64>)> =
+            args.controllers.iter().map(|&c| (c.name().to_string(), finite_values(&rows, c, &metric))).collect();
         if samples.iter().any(|(_, v)| !v.is_empty()) {
             let path = args.output.out.join(format!("histogram_{}.png", slug(name)));
             let title = format!("{name} over {} runs", args.runs);

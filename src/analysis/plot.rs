@@ -329,7 +329,7 @@ pub fn heat_map<DB: DrawingBackend>(
         .map_err(plot_error)?;
     let tick = |values: &[f64], v: &SegmentValue<usize>| match v {
         SegmentValue::CenterOf(i) if *i < values.len() => {
-            format!("{}", format!("{:.2e}", values[*i]).parse::<f64>().unwrap_or(values[*i]))
+            format!("{}", crate::format::round_sig(values[*i], 3))
         }
         _ => String::new(),
     };

@@ -66,21 +66,14 @@ impl Value {
 
 /// `x` to at most 6 significant digits, without trailing zeros (`0.5`, `1.2346e-5`).
 pub fn short(x: f64) -> String {
-    let rounded: f64 = format!("{x:.5e}").parse().unwrap_or(x);
-    format!("{rounded}")
+    format!("{}", crate::format::round_sig(x, 6))
 }
 
 /// The numeric value of `key` in `scenario` (a number or a list of numbers).
 /// A per-component key (`controller.position.k_s[0]`) gives that component.
 pub fn value_of(scenario: &Scenario, key: &str) -> Result<Value> {
     let table = scenario.to_table();
-    let (name, index) = match key.strip_suffix(']').and_then(|k| k.split_once('[')) {
-        Some((name, i)) => (
-            name,
-            Some(i.parse::<usize>().with_context(|| format!("`{key}`: `[{i}]` is not a component index such as [0]"))?),
-        ),
-        None => (key, None),
-    };
+    let (name, index) = crate::scenario::split_index(key).map_err(|e| anyhow::anyhow!("`{key}`: {e}"))?;
     let segments: Vec<&str> = name.split('.').collect();
     let node =
         crate::scenario::current_value(&table, &segments).with_context(|| match crate::scenario::suggest(name) {
@@ -166,10 +159,10 @@ impl GridAxis {
             return Err(fail("a log grid needs START and END above zero".into()));
         }
         // Rounded to 12 significant digits, so that 0.1..0.5:5 gives 0.5 and not 0.49999999999999994.
-        let tidy = |x: f64| format!("{x:.11e}").parse::<f64>().unwrap_or(x);
         let at = |i: usize| {
             let f = if n == 1 { 0.0 } else { i as f64 / (n - 1) as f64 };
-            tidy(if log { (start.ln() + f * (end.ln() - start.ln())).exp() } else { start + f * (end - start) })
+            let x = if log { (start.ln() + f * (end.ln() - start.ln())).exp() } else { start + f * (end - start) };
+            crate::format::round_sig(x, 12)
         };
         Ok(Self { key: key.into(), values: (0..n).map(at).collect(), log })
     }
@@ -285,9 +278,8 @@ impl MetricSelector {
     /// Parses and checks a selector against the registry's names and shapes.
     pub fn parse(text: &str) -> Result<Self> {
         let text = text.trim();
-        let (name, reduce) = if let Some((name, index)) = text.strip_suffix(']').and_then(|t| t.split_once('[')) {
-            let i: usize =
-                index.parse().with_context(|| format!("metric {text}: `[{index}]` is not a component index"))?;
+        let (name, index) = crate::scenario::split_index(text).map_err(|e| anyhow::anyhow!("metric {text}: {e}"))?;
+        let (name, reduce) = if let Some(i) = index {
             (name, Reduce::Index(i))
         } else if let Some((name, op)) = text.rsplit_once('.') {
             let reduce = match op {

@@ -115,6 +115,28 @@ pub struct UnknownKey {
     pub expected: Vec<String>,
 }
 
+impl UnknownKey {
+    /// The whole dotted key.
+    pub fn key(&self) -> String {
+        if self.table.is_empty() { self.field.clone() } else { format!("{}.{}", self.table, self.field) }
+    }
+
+    /// What is wrong, what the table allows and the nearest real key.
+    pub fn message(&self) -> String {
+        let expected: Vec<String> = self.expected.iter().map(|k| format!("`{k}`")).collect();
+        let mut message = format!("unknown field `{}`, expected one of {}", self.field, expected.join(", "));
+        if !self.table.is_empty() {
+            // A list entry's table is named as the list.
+            let list = self.table.strip_suffix(']').and_then(|t| t.rsplit_once('[')).map(|(t, _)| t);
+            message = format!("{message} in `{}`", list.unwrap_or(&self.table));
+        }
+        if let Some(near) = suggest(&self.key()) {
+            message = format!("{message}; did you mean `{near}`?");
+        }
+        message
+    }
+}
+
 /// The first key of `table` (a scenario merged over the defaults) that the template does not have; lists of
 /// tables are checked entry by entry. This, not serde, is what rejects unknown keys, so that a section may
 /// embed another struct (`[vehicle]` holds `VehicleParams`'s keys beside its own).

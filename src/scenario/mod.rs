@@ -17,7 +17,7 @@ use crate::model::{RotorParams, VehicleParams};
 use crate::trajectory::TrajectoryParams;
 
 pub use merge::{defaults, keys, suggest};
-pub use overrides::{Setting, current_value, lookup, parse_value};
+pub use overrides::{Setting, current_value, lookup, parse_value, split_index};
 pub use validate::Problem;
 
 /// Integration and stopping settings (`[sim]`).
@@ -264,6 +264,14 @@ fn blame<'a>(key: &str, settings: &'a [Setting]) -> Option<&'a Setting> {
     settings.iter().rev().find(|s| s.covers(key))
 }
 
+/// Where the value of `key` came from: the `--set` that gave it, else the `--set` of a key its check
+/// depends on (`also`), else the file `source_name`.
+fn origin(key: &str, also: &[&str], source_name: &str, settings: &[Setting]) -> String {
+    blame(key, settings)
+        .or_else(|| also.iter().find_map(|k| blame(k, settings)))
+        .map_or_else(|| source_name.to_string(), |s| format!("--set {s}"))
+}
+
 impl Scenario {
     /// The paper's experiment (Section 4.1, Tables 2–3).
     pub fn paper() -> Self {
@@ -295,25 +303,10 @@ impl Scenario {
     /// Deserialises and validates `table`; a problem with a key that one of `settings` set is blamed on
     /// that `--set`, every other on `source_name`.
     fn build(table: toml::Table, source_name: &str, settings: &[Setting]) -> Result<Self, ScenarioError> {
-        let origin = |key: &str| blame(key, settings).map_or_else(|| source_name.to_string(), |s| format!("--set {s}"));
-        // An unknown key: name the table, the key, what the table allows and the nearest real key.
+        let origin = |key: &str| origin(key, &[], source_name, settings);
         if let Some(unknown) = merge::unknown_key(&table) {
-            let full = if unknown.table.is_empty() {
-                unknown.field.clone()
-            } else {
-                format!("{}.{}", unknown.table, unknown.field)
-            };
-            let expected: Vec<String> = unknown.expected.iter().map(|k| format!("`{k}`")).collect();
-            let mut message = format!("unknown field `{}`, expected one of {}", unknown.field, expected.join(", "));
-            if !unknown.table.is_empty() {
-                // A list entry's table is named as the list.
-                let list = unknown.table.strip_suffix(']').and_then(|t| t.rsplit_once('[')).map(|(t, _)| t);
-                message = format!("{message} in `{}`", list.unwrap_or(&unknown.table));
-            }
-            if let Some(near) = suggest(&full) {
-                message = format!("{message}; did you mean `{near}`?");
-            }
-            return Err(ScenarioError::Schema { source_name: origin(&full), key: full, message });
+            let key = unknown.key();
+            return Err(ScenarioError::Schema { source_name: origin(&key), message: unknown.message(), key });
         }
         let scenario: Scenario = serde_path_to_error::deserialize(toml::Value::Table(table.clone())).map_err(|e| {
             let path = e.path().to_string();
@@ -332,30 +325,23 @@ impl Scenario {
                 message,
             }
         })?;
-        let problems = validate::problems(&scenario);
-        if problems.is_empty() {
-            Ok(scenario)
-        } else {
-            // A problem is the --set's that gave its key, else the --set's of a key it depends on, else the file's.
-            let origin_of = |p: &Problem| {
-                blame(&p.key, settings)
-                    .or_else(|| p.also.iter().find_map(|k| blame(k, settings)))
-                    .map_or_else(|| source_name.to_string(), |s| format!("--set {s}"))
-            };
-            Err(ScenarioError::Invalid { problems: problems.into_iter().map(|p| (origin_of(&p), p)).collect() })
-        }
+        scenario.check(source_name, settings)?;
+        Ok(scenario)
     }
 
     /// Checks every value against its allowed range.
     pub fn validate(&self, source_name: &str) -> Result<(), ScenarioError> {
+        self.check(source_name, &[])
+    }
+
+    /// Every value out of range, each named with where it came from (a `--set` of `settings`, or the file).
+    fn check(&self, source_name: &str, settings: &[Setting]) -> Result<(), ScenarioError> {
         let problems = validate::problems(self);
         if problems.is_empty() {
-            Ok(())
-        } else {
-            Err(ScenarioError::Invalid {
-                problems: problems.into_iter().map(|p| (source_name.to_string(), p)).collect(),
-            })
+            return Ok(());
         }
+        let problems = problems.into_iter().map(|p| (origin(&p.key, &p.also, source_name, settings), p)).collect();
+        Err(ScenarioError::Invalid { problems })
     }
 
     /// The scenario with `settings` applied in order, validated as a file is; `self` is left as it is.

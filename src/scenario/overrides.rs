@@ -109,7 +109,7 @@ impl std::fmt::Display for Setting {
 }
 
 /// Splits `name[3]` into (`name`, Some(3)).
-fn split_index(key: &str) -> Result<(&str, Option<usize>), String> {
+pub fn split_index(key: &str) -> Result<(&str, Option<usize>), String> {
     match key.strip_suffix(']').and_then(|k| k.split_once('[')) {
         None => Ok((key, None)),
         Some((name, index)) => index
