@@ -30,8 +30,8 @@ fn core(c: &mut Criterion) {
     });
     group.finish();
 
-    let state =
-        State { position: DVec3::new(0.1, -0.2, 1.0), attitude: DVec3::new(0.02, -0.01, 0.3), ..State::default() };
+    let attitude = quadsim::model::quaternion::from_euler(DVec3::new(0.02, -0.01, 0.3));
+    let state = State { position: DVec3::new(0.1, -0.2, 1.0), attitude, ..State::default() };
     let measured = Measurement::of_state(3.0, &state);
     let reference = paper.trajectory.reference(3.0);
     let mut controller = quadsim::control::build(&paper.controller, &paper.model_params(), paper.sim.dt, &measured);

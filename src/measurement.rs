@@ -4,13 +4,13 @@
 //! The plant keeps the truth ([`State`]); a controller sees only a [`Measurement`] — position p, velocity v,
 //! ZYX Euler angles η and body rate ω at the sample time — and derives what else it needs from it (the
 //! sines and cosines of η, the Euler rates η̇ = W(η) ω). Today's loop measures through the ideal sensor:
-//! the truth at t_k, whose trigonometry the integrator already carries, so nothing changes numerically.
+//! the truth at t_k, its attitude seen as the Euler angles of the plant's quaternion.
 //! Sensors and estimators produce a measurement from samples instead.
 
 use glam::DVec3;
 
 use crate::model::State;
-use crate::model::dynamics::EulerTrig;
+use crate::model::euler::{EulerTrig, EulerView};
 
 /// The flight computer's knowledge of the vehicle at one instant. Read-only once made, so that the
 /// trigonometry it carries is always that of its attitude.
@@ -32,20 +32,19 @@ impl Measurement {
 
     /// The truth as an ideal sensor reports it.
     pub fn of_state(time: f64, state: &State) -> Self {
-        Self::new(time, state.position, state.velocity, state.attitude, state.body_rate)
+        Self::ideal(time, state, &state.euler())
     }
 
-    /// The ideal sensor inside the loop: the truth at t_k with `trig`, the integrator's trigonometry of
-    /// `state.attitude` (carried by the addition theorems, equal to a fresh evaluation to rounding).
-    pub(crate) fn ideal(time: f64, state: &State, trig: EulerTrig) -> Self {
-        debug_assert!((trig.sin_pitch - state.attitude.y.sin()).abs() < 1e-9, "trig of another attitude");
+    /// The ideal sensor inside the loop: the truth at t_k, with `euler` the Euler view of its attitude that
+    /// the loop has already derived.
+    pub(crate) fn ideal(time: f64, state: &State, euler: &EulerView) -> Self {
         Self {
             time,
             position: state.position,
             velocity: state.velocity,
-            attitude: state.attitude,
+            attitude: euler.angles,
             body_rate: state.body_rate,
-            trig,
+            trig: euler.trig,
         }
     }
 

@@ -10,7 +10,7 @@
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
-use glam::{DQuat, DVec3, EulerRot};
+use glam::DVec3;
 use rerun::blueprint::{
     Blueprint, Horizontal, Spatial3DView, Tabs, TextDocumentView, TimePanel, TimeSeriesView, Vertical,
 };
@@ -343,7 +343,7 @@ impl RunSink {
         // Every SLOW_PERIOD: smooth states and references.
         w.series(POSITION_ACTUAL, xyz, XYZ, true, |r| a(r.state.position))?;
         w.series(POSITION_DESIRED, ["x_d", "y_d", "z_d"], XYZ_LIGHT, true, |r| a(r.reference.position))?;
-        w.series(ATTITUDE_ACTUAL, euler, XYZ, true, |r| a(r.state.attitude * deg))?;
+        w.series(ATTITUDE_ACTUAL, euler, XYZ, true, |r| a(r.attitude * deg))?;
         w.series(ATTITUDE_DESIRED, ["φ_d", "θ_d", "ψ_d"], XYZ_LIGHT, true, |r| a(r.control.attitude_desired * deg))?;
         w.series(GYROSCOPIC_TORQUE, xyz, XYZ, true, |r| a(r.gyroscopic_torque))?;
         w.series(FORCE_TRUE, ["d_fx", "d_fy", "d_fz"], XYZ_LIGHT, true, |r| a(r.force_disturbance))?;
@@ -483,8 +483,7 @@ fn log_pose(
         Transform3D::new()
             .with_many_translation(sampled.iter().map(|r| f32x3(r.state.position)))
             .with_many_quaternion(sampled.iter().map(|r| {
-                let a = r.state.attitude;
-                let q = DQuat::from_euler(EulerRot::ZYX, a.z, a.y, a.x);
+                let q = r.state.attitude;
                 rerun::Quaternion::from_xyzw([q.x as f32, q.y as f32, q.z as f32, q.w as f32])
             }))
             .columns_of_unit_batches()?,

@@ -10,16 +10,14 @@ use crate::control::{ControlOutput, Controller, ControllerKind};
 use crate::disturbance::{Disturbance, DisturbanceSampler};
 use crate::measurement::Measurement;
 use crate::metrics::{Metrics, MetricsAccumulator};
-use crate::model::dynamics::{EulerTrig, euler_accelerations, gyroscopic_torque, integrate_step};
-use crate::model::{Mixer, Plant, PlantInput, State};
+use crate::model::dynamics::{Environment, gyroscopic_torque, integrate_step};
+use crate::model::euler::{EulerView, euler_accelerations};
+use crate::model::{Mixer, Plant, PlantInput, State, quaternion};
 use crate::observer::ObserverReport;
 use crate::scenario::Scenario;
 use crate::trajectory::{Reference, ReferenceSampler};
 
 pub use crate::step::{Divergence, StepRecord, StepSink, Trace};
-
-/// Steps between exact evaluations of the state's Euler-angle trigonometry.
-const TRIG_ANCHOR: usize = 64;
 
 /// Where a run stands.
 #[derive(Clone, Debug, PartialEq)]
@@ -60,9 +58,8 @@ pub struct Simulation {
     output: ControlOutput,
     actuation: Actuation,
     status: Status,
-    /// Trigonometry of `state.attitude`, carried from step to step by [`EulerTrig::near`] and recomputed
-    /// exactly every [`TRIG_ANCHOR`] steps (only `integrate` changes the attitude, and it carries this).
-    trig: EulerTrig,
+    /// The pitch the controller last measured (rad), to name its Euler singularity when a run fails near it.
+    measured_pitch: f64,
     metrics: MetricsAccumulator,
     wall_time: f64,
 }
@@ -99,7 +96,7 @@ impl Simulation {
         let mut state = State {
             position: v.initial_position,
             velocity: v.initial_velocity,
-            attitude: v.initial_attitude,
+            attitude: quaternion::from_euler(v.initial_attitude),
             body_rate: v.initial_body_rate,
             rotor_speed: [0.0; 4],
         };
@@ -133,7 +130,7 @@ impl Simulation {
                 unrealisable: false,
             },
             status: Status::Running,
-            trig: EulerTrig::new(state.attitude),
+            measured_pitch: v.initial_attitude.y,
             metrics,
             wall_time: 0.0,
         }
@@ -210,21 +207,31 @@ impl Simulation {
 
     /// Takes one integration step. Returns false when the run has stopped (finished or diverged).
     ///
-    /// The phases of decision 4: sense the state, control (at the controller's rate: command, actuate,
-    /// observe), account for the step (its record, to the metrics and the caller's sink), integrate.
+    /// The phases of decision 4: sense the state (its Euler view), control (at the controller's rate:
+    /// command, actuate, observe), account for the step (its record, to the metrics and the caller's sink),
+    /// integrate.
     pub fn step(&mut self, sink: &mut impl StepSink) -> bool {
         let Some((t, reference)) = self.begin_step() else { return false };
-        let trig = self.sense();
-        if self.step.is_multiple_of(self.control_every) {
-            self.control(t, &trig, &reference);
+        let euler = self.state.euler();
+        if self.step.is_multiple_of(self.control_every)
+            && let Err(cause) = self.control(t, &euler, &reference)
+        {
+            self.status = Status::Diverged(Divergence { time: t, cause });
+            return false;
         }
-        let [force, force_mid, force_end] = self.force.stages(self.step);
-        let [torque, torque_mid, torque_end] = self.torque.stages(self.step);
-        let k1 = self.plant.derivative_with(&self.state, &trig, &self.actuation.plant_input, force, torque);
-        let record = self.account(t, reference, &trig, &k1, force, torque);
+        let [env, env_mid, env_end] = self.environment();
+        let k1 = self.plant.derivative(&self.state, &self.actuation.plant_input, &env);
+        let record = self.account(t, reference, &euler, &k1, &env);
         (&mut self.metrics, &mut *sink).record(&record);
-        self.integrate(t, &trig, &k1, [(force_mid, torque_mid), (force_end, torque_end)]);
+        self.integrate(t, &k1, [env_mid, env_end]);
         true
+    }
+
+    /// The world at the stage times t_k, t_k + h/2, t_k + h of this step.
+    fn environment(&mut self) -> [Environment; 3] {
+        let force = self.force.stages(self.step);
+        let torque = self.torque.stages(self.step);
+        std::array::from_fn(|i| Environment { force: force[i], torque: torque[i], wind: DVec3::ZERO })
     }
 
     /// The time and reference of the step about to be taken, or None (and the status says why) when the
@@ -246,51 +253,61 @@ impl Simulation {
         Some((t, reference))
     }
 
-    /// The trigonometry of the measured attitude (the truth, through the ideal measurement), carried from the
-    /// previous step and recomputed exactly every [`TRIG_ANCHOR`] steps.
-    fn sense(&self) -> EulerTrig {
-        if self.step.is_multiple_of(TRIG_ANCHOR) { EulerTrig::new(self.state.attitude) } else { self.trig }
-    }
-
     /// One control period's work: the measurement (the ideal sensor), the command, what the rotors realise
-    /// of it, and the observers' update.
-    fn control(&mut self, t: f64, trig: &EulerTrig, reference: &Reference) {
-        let measured = Measurement::ideal(t, &self.state, *trig);
+    /// of it, and the observers' update. A command that is not a number stops the run, saying why.
+    fn control(&mut self, t: f64, euler: &EulerView, reference: &Reference) -> Result<(), String> {
+        let measured = Measurement::ideal(t, &self.state, euler);
+        self.measured_pitch = euler.angles.y;
         self.output = self.controller.command(&measured, reference);
+        if !self.output.u.iter().all(|u| u.is_finite()) {
+            return Err(format!("the controller's command became non-finite{}", self.singularity_note()));
+        }
         self.actuation = self.actuate(self.output.u);
         self.controller.observe(self.control_dt, &measured, self.actuation.believed);
         if let PlantInput::Wrench(_) = self.actuation.plant_input {
             self.state.rotor_speed = self.actuation.speed;
         }
+        Ok(())
+    }
+
+    /// When the controller last measured a pitch within 5° of ±90°, a clause saying so: its ZYX Euler
+    /// angles are singular there (the plant's quaternion is not), which is then the likely cause.
+    fn singularity_note(&self) -> String {
+        let pitch = self.measured_pitch.to_degrees();
+        if pitch.abs() > 85.0 {
+            format!(
+                " (the controller measured pitch θ = {pitch:.1}°, near ±90° where its ZYX Euler angles are \
+                 singular; the plant itself is not)"
+            )
+        } else {
+            String::new()
+        }
     }
 
     /// Everything known about the step at t_k, for the metrics and the sinks.
-    fn account(
-        &self,
-        t: f64,
-        reference: Reference,
-        trig: &EulerTrig,
-        k1: &State,
-        force: DVec3,
-        torque: DVec3,
-    ) -> StepRecord {
+    fn account(&self, t: f64, reference: Reference, euler: &EulerView, k1: &State, env: &Environment) -> StepRecord {
         let x = &self.state;
         let input = &self.actuation.plant_input;
         let inertia = self.plant.params.inertia;
         let gyro = gyroscopic_torque(inertia, x.body_rate);
+        let trig = &euler.trig;
         let eta_accel = euler_accelerations(trig, x.body_rate, k1.body_rate);
+        let (force, torque) = (env.force, env.torque);
         let believed = &self.actuation.believed;
         let believed_torque = DVec3::new(believed[1], believed[2], believed[3]);
         StepRecord {
             step: self.step,
             t,
             state: *x,
-            euler_rate: k1.attitude,
+            attitude: euler.angles,
+            euler_rate: trig.euler_rates(x.body_rate),
             reference,
             control: self.output,
             applied: self.plant.wrench(x, input),
             rotor_speed: if let PlantInput::RotorCommand(_) = input { x.rotor_speed } else { self.actuation.speed },
             unrealisable: self.actuation.unrealisable,
+            wind: env.wind,
+            drag_force: self.plant.drag_force(x.attitude, x.velocity, env.wind),
             force_disturbance: force,
             force_disturbance_total: self.model_mass * (k1.velocity + DVec3::Z * self.model_gravity)
                 - trig.thrust_direction() * believed[0],
@@ -301,13 +318,10 @@ impl Simulation {
         }
     }
 
-    /// RK4 over one step with the input held and the disturbances at the stage times; the trigonometry is
-    /// carried to the new attitude.
-    fn integrate(&mut self, t: f64, trig: &EulerTrig, k1: &State, stages: [(DVec3, DVec3); 2]) {
-        let x = &self.state;
-        let next = integrate_step(&self.plant, x, k1, trig, &self.actuation.plant_input, t, self.dt, stages);
-        self.trig = trig.near(x.attitude, next.attitude);
-        self.state = next;
+    /// RK4 over one step with the input held and the world at the stage times.
+    fn integrate(&mut self, t: f64, k1: &State, stages: [Environment; 2]) {
+        let input = &self.actuation.plant_input;
+        self.state = integrate_step(&self.plant, &self.state, k1, input, (t, self.dt), stages);
         self.step += 1;
     }
 
@@ -335,14 +349,19 @@ impl Simulation {
 
     /// Why the state at t_k counts as diverged, if it does.
     fn divergence(&self, reference: &Reference) -> Option<String> {
+        self.limit_passed(reference).map(|cause| cause + &self.singularity_note())
+    }
+
+    /// The divergence limit the state at t_k has passed, if any.
+    fn limit_passed(&self, reference: &Reference) -> Option<String> {
         let x = &self.state;
         if !x.is_finite() {
             return Some("the state became non-finite (NaN or infinity)".into());
         }
-        let tilt = x.attitude.x.abs().max(x.attitude.y.abs()).to_degrees();
+        let tilt = quaternion::tilt(x.attitude).to_degrees();
         if tilt > self.limits.max_tilt_deg {
             return Some(format!(
-                "roll or pitch reached {tilt:.1}°, past sim.divergence.max_tilt_deg = {}° (Euler angles are singular at 90°)",
+                "the tilt (body z axis from the vertical) reached {tilt:.1}°, past sim.divergence.max_tilt_deg = {}°",
                 self.limits.max_tilt_deg
             ));
         }

@@ -7,6 +7,7 @@ use glam::DVec3;
 
 use crate::control::ControlOutput;
 use crate::model::State;
+use crate::model::euler::wrap_angle;
 use crate::trajectory::Reference;
 
 /// Everything known about one integration step at its start time t_k.
@@ -18,6 +19,8 @@ pub struct StepRecord {
     pub t: f64,
     /// True state at t_k.
     pub state: State,
+    /// Its ZYX Euler angles η = (φ, θ, ψ) (rad), the view of `state.attitude` the paper's plots use.
+    pub attitude: DVec3,
     /// Euler-angle rates η̇ = W(η) ω at t_k (rad/s).
     pub euler_rate: DVec3,
     /// Reference at t_k.
@@ -30,6 +33,10 @@ pub struct StepRecord {
     pub rotor_speed: [f64; 4],
     /// The rotor command needed some ωi² < 0 or above the maximum speed.
     pub unrealisable: bool,
+    /// Wind: the air's velocity at t_k (m/s, inertial).
+    pub wind: DVec3,
+    /// Airframe drag on the vehicle (N, inertial); zero without drag coefficients.
+    pub drag_force: DVec3,
     /// True force disturbance d_f (N, inertial): the one injected.
     pub force_disturbance: DVec3,
     /// The total force disturbance in the position observer's own model p̈ = a + d/m̂ (N, inertial):
@@ -58,8 +65,8 @@ impl StepRecord {
     /// η − η_d against the limited command, yaw the short way round (rad).
     #[inline]
     pub fn attitude_error(&self) -> DVec3 {
-        let e = self.state.attitude - self.control.attitude_desired;
-        DVec3::new(e.x, e.y, crate::model::dynamics::wrap_angle(e.z))
+        let e = self.attitude - self.control.attitude_desired;
+        DVec3::new(e.x, e.y, wrap_angle(e.z))
     }
 }
 

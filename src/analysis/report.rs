@@ -83,8 +83,9 @@ pub struct ReportOutput {
 pub fn report(scenario: &Scenario, source: &str, args: &ReportArgs) -> Result<ReportOutput> {
     let rrd = prepare_out(&args.out, args.rrd.as_deref())?;
     let main_kind = scenario.controller.kind;
-    let kinds: Vec<ControllerKind> =
-        std::iter::once(main_kind).chain(ControllerKind::ALL.into_iter().filter(|k| *k != main_kind)).collect();
+    let kinds: Vec<ControllerKind> = std::iter::once(main_kind)
+        .chain(ControllerKind::ALL.into_iter().filter(|k| *k != main_kind && k.is_feedback()))
+        .collect();
     let runs: Vec<Run> = kinds.par_iter().map(|&k| run(scenario, k)).collect();
     let main = &runs[0];
     let find = |k: ControllerKind| runs.iter().find(|r| r.kind == k).expect("every controller ran");
@@ -401,7 +402,7 @@ fn draw_figures(path: &dyn Fn(&str) -> PathBuf, format: Format, main: &Run, runs
             "Fig. 5: attitude tracking",
             EULER,
             "deg",
-            |x: &StepRecord, i: usize| x.state.attitude[i] * DEG,
+            |x: &StepRecord, i: usize| x.attitude[i] * DEG,
             |x: &StepRecord, i: usize| x.control.attitude_desired[i] * DEG,
         ),
     ] {
@@ -515,7 +516,7 @@ fn draw_figures(path: &dyn Fn(&str) -> PathBuf, format: Format, main: &Run, runs
             ];
             plot::lines(&panels[2 * i], &format!("{} (m)", AXES[i]), "t (s)", "m", &position, false, false)?;
             let attitude = [
-                Curve::line(EULER[i], series(r, |x| x.state.attitude[i] * DEG), PALETTE[2]),
+                Curve::line(EULER[i], series(r, |x| x.attitude[i] * DEG), PALETTE[2]),
                 Curve {
                     dashed: true,
                     ..Curve::line(format!("{} estimated", EULER[i]), series(r, |x| att(x).value[i] * DEG), PALETTE[0])

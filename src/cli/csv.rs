@@ -121,14 +121,9 @@ fn row(r: &StepRecord, line: &mut String) {
         }
     };
     put(&[r.t]);
-    for v in [
-        r.state.position,
-        r.state.velocity,
-        r.state.attitude,
-        r.state.body_rate,
-        r.reference.position,
-        c.attitude_desired,
-    ] {
+    for v in
+        [r.state.position, r.state.velocity, r.attitude, r.state.body_rate, r.reference.position, c.attitude_desired]
+    {
         put(&v.to_array());
     }
     put(&c.u);

@@ -14,7 +14,7 @@ use super::params::{ControllerKind, ControllerParams, LoopGains, ObserverFeed, O
 use super::{ControlOutput, Controller, Estimate};
 use crate::measurement::Measurement;
 use crate::model::VehicleParams;
-use crate::model::dynamics::wrap_angle;
+use crate::model::euler::wrap_angle;
 use crate::observer::{
     Cubic, CubicNames, EsoGains, EsoLoop, ObserverReport, discrete_spectral_radius, error_polynomial,
 };

@@ -8,12 +8,14 @@
 mod cascade;
 pub mod command_filter;
 pub mod law;
+mod open_loop;
 mod params;
 pub mod switching;
 
 pub use cascade::Cascade;
 pub use command_filter::{CommandDerivatives, CommandFilter, CommandFilterParams};
 pub use law::{LoopLaw, Pid, SlidingMode};
+pub use open_loop::OpenLoop;
 pub use params::{
     ControllerKind, ControllerParams, Law, LoopGains, ObserverFeed, Observers, PidLoopGains, PidParams, XyObserverInput,
 };
@@ -97,5 +99,6 @@ pub fn build(
     match params.kind.design().0 {
         Law::SlidingMode => Box::new(Cascade::<SlidingMode>::new(params, model, control_dt, initial)),
         Law::Pid => Box::new(Cascade::<Pid>::new(params, model, control_dt, initial)),
+        Law::OpenLoop => Box::new(OpenLoop::new(params, model)),
     }
 }

@@ -20,6 +20,9 @@ crate::named_enum! {
         Pid => "pid",
         /// PID with reference feed-forward and ESO compensation of d̂.
         PidEso => "pid-eso",
+        /// No feedback: a constant thrust (`controller.open_loop_thrust`) and zero torques, for exercising
+        /// the plant alone.
+        None => "none",
     }
 }
 
@@ -28,6 +31,8 @@ crate::named_enum! {
 pub enum Law {
     SlidingMode,
     Pid,
+    /// No loop at all (the kind `none`).
+    OpenLoop,
 }
 
 /// What a controller kind's extended state observers contribute.
@@ -50,7 +55,13 @@ impl ControllerKind {
             Self::Smc => (Law::SlidingMode, Observers::None),
             Self::Pid => (Law::Pid, Observers::None),
             Self::PidEso => (Law::Pid, Observers::Eso),
+            Self::None => (Law::OpenLoop, Observers::None),
         }
+    }
+
+    /// True for the kinds that close a loop (every kind but `none`): the ones a comparison flies.
+    pub fn is_feedback(self) -> bool {
+        self.design().0 != Law::OpenLoop
     }
 
     /// True for the kinds that run extended state observers.
@@ -70,7 +81,11 @@ impl ControllerKind {
         let rest = key.strip_prefix("controller.")?;
         let field = rest.rsplit('.').next().unwrap_or(rest);
         let in_loop = rest.starts_with("position.") || rest.starts_with("attitude.");
-        if rest.starts_with("pid.") && self.design().0 != Law::Pid {
+        if !self.is_feedback() && !matches!(rest, "kind" | "open_loop_thrust") {
+            Some("the open-loop controller none reads only controller.open_loop_thrust")
+        } else if self.is_feedback() && rest == "open_loop_thrust" {
+            Some("it is the thrust of the open-loop controller none")
+        } else if rest.starts_with("pid.") && self.design().0 != Law::Pid {
             Some("it is a PID gain")
         } else if (in_loop && matches!(field, "c" | "k_s" | "switching" | "boundary_layer")
             || matches!(rest, "switching" | "boundary_layer"))
@@ -225,7 +240,7 @@ impl Default for PidParams {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerParams {
-    /// Which controller flies (`smc-ieso`, `smc-eso`, `smc`, `pid`, `pid-eso`).
+    /// Which controller flies (`smc-ieso`, `smc-eso`, `smc`, `pid`, `pid-eso`, or `none`: open loop).
     pub kind: ControllerKind,
     /// Switching function of the sliding-mode laws (`sign`, `sat`, `tanh`): the shorthand for both loops,
     /// each of which may set its own (`controller.position.switching`).
@@ -253,6 +268,9 @@ pub struct ControllerParams {
     pub command_filter: CommandFilterParams,
     /// Gains of the PID baselines.
     pub pid: PidParams,
+    /// Thrust of the open-loop controller `none`, as a multiple of the model's weight m̂ ĝ (1 holds it,
+    /// 0 is free fall).
+    pub open_loop_thrust: f64,
 }
 
 impl ControllerParams {
@@ -278,6 +296,7 @@ impl Default for ControllerParams {
             attitude: LoopGains::paper_attitude(),
             command_filter: CommandFilterParams::default(),
             pid: PidParams::default(),
+            open_loop_thrust: 1.0,
         }
     }
 }

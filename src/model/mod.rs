@@ -1,14 +1,16 @@
-//! The quadrotor plant of the paper (eqs. 1–4): parameters, state, rigid-body dynamics, the rotor mixer
-//! (eq. 3) and the fixed-step integrator.
+//! The quadrotor plant of the paper (eqs. 1–4): parameters, state (attitude as a quaternion), rigid-body
+//! dynamics, the Euler-angle view of the attitude, the rotor mixer (eq. 3) and the fixed-step integrator.
 
 pub mod dynamics;
+pub mod euler;
 pub mod integrator;
 pub mod params;
+pub mod quaternion;
 pub mod rotor;
 pub mod state;
 
-pub use dynamics::{Plant, PlantInput};
+pub use dynamics::{Environment, Plant, PlantInput};
 pub use integrator::{OdeState, rk4, rk4_from};
-pub use params::{RotorParams, VehicleParams};
+pub use params::{DragParams, RotorParams, VehicleParams};
 pub use rotor::Mixer;
 pub use state::State;

@@ -61,3 +61,28 @@ impl Default for RotorParams {
         Self { limits: false, max_speed: 2500.0, time_constant: 0.0 }
     }
 }
+
+/// Airframe drag (`[vehicle.drag]`), in body axes, on the velocity relative to the air v_a:
+/// f = −linear ∘ v_a − quadratic ∘ |v_a| ∘ v_a. Zero (the paper's vehicle) by default.
+///
+/// Typical values for a 1.2 kg quadrotor: `linear` ≈ (0.3, 0.3, 0.1) N·s/m, the rotor (induced) drag that
+/// blade flapping produces in proportion to the rotor thrust, identified at 0.2–0.5 N·s/m per kg of vehicle
+/// in the horizontal plane and less along the rotor axis (Faessler, Franchi & Scaramuzza, RA-L 2018; Kai
+/// et al. 2017); `quadratic` ≈ (0.02, 0.02, 0.05) N·s²/m², ½ ρ C_d A with ρ = 1.225 kg/m³, C_d ≈ 1 and a
+/// frontal area of 0.03–0.04 m² sideways and 0.08 m² from above (RotorPy's parasitic-drag model).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DragParams {
+    /// Linear (rotor) drag coefficients per body axis (N·s/m).
+    pub linear: DVec3,
+    /// Quadratic (parasitic) drag coefficients per body axis (N·s²/m²).
+    pub quadratic: DVec3,
+}
+
+impl DragParams {
+    /// True when there is no drag at all (then the wind has no effect on the vehicle).
+    #[inline]
+    pub fn is_none(&self) -> bool {
+        self.linear == DVec3::ZERO && self.quadratic == DVec3::ZERO
+    }
+}

@@ -1,6 +1,7 @@
-//! The 12-state rigid body of eq. 4, plus the four rotor speeds when motors have lag.
+//! The rigid body of eq. 4 with the attitude as a unit quaternion (13 states), plus the four rotor speeds
+//! when motors have lag.
 
-use glam::DVec3;
+use glam::{DQuat, DVec3};
 
 use super::integrator::OdeState;
 
@@ -11,8 +12,9 @@ pub struct State {
     pub position: DVec3,
     /// Velocity v in the inertial frame (m/s).
     pub velocity: DVec3,
-    /// ZYX Euler angles η = (φ, θ, ψ): roll, pitch, yaw (rad).
-    pub attitude: DVec3,
+    /// Attitude q, body to inertial frame (unit; in a derivative, q̇). The Euler angles are a view of it:
+    /// [`State::euler`].
+    pub attitude: DQuat,
     /// Body angular velocity ω = (p, q, r) (rad/s).
     pub body_rate: DVec3,
     /// Rotor speeds ωi (rad/s); a state only with motor lag, otherwise the last commanded speeds.
@@ -25,9 +27,14 @@ impl State {
     #[inline]
     pub fn is_finite(&self) -> bool {
         let r = self.rotor_speed;
-        let sum =
-            (self.position + self.velocity + self.attitude + self.body_rate).element_sum() + r[0] + r[1] + r[2] + r[3];
-        sum.is_finite()
+        let sum = (self.position + self.velocity + self.body_rate).element_sum() + r[0] + r[1] + r[2] + r[3];
+        sum.is_finite() && self.attitude.is_finite()
+    }
+
+    /// The ZYX Euler angles (φ, θ, ψ) of the attitude and their sines and cosines.
+    #[inline]
+    pub fn euler(&self) -> super::euler::EulerView {
+        super::euler::EulerView::of(self.attitude)
     }
 }
 
@@ -41,7 +48,7 @@ impl OdeState for State {
         Self {
             position: self.position + h * rate.position,
             velocity: self.velocity + h * rate.velocity,
-            attitude: self.attitude + h * rate.attitude,
+            attitude: self.attitude + rate.attitude * h,
             body_rate: self.body_rate + h * rate.body_rate,
             rotor_speed,
         }
@@ -54,7 +61,7 @@ impl OdeState for State {
         Self {
             position: mix(self.position, |s| s.position),
             velocity: mix(self.velocity, |s| s.velocity),
-            attitude: mix(self.attitude, |s| s.attitude),
+            attitude: self.attitude + (k[0].attitude + k[3].attitude) * a + (k[1].attitude + k[2].attitude) * b,
             body_rate: mix(self.body_rate, |s| s.body_rate),
             rotor_speed: std::array::from_fn(|i| {
                 self.rotor_speed[i]

@@ -61,7 +61,9 @@ impl SimParams {
 pub struct DivergenceParams {
     /// Largest tolerated distance from the reference (m).
     pub max_position_error: f64,
-    /// Largest tolerated |roll| or |pitch| (deg); Euler angles are singular at 90°.
+    /// Largest tolerated tilt, the angle of the body z axis from the vertical (deg); 180, the default, never
+    /// stops a run (the plant's quaternion has no singularity; the Euler-angle controllers' own singularity
+    /// at ±90° pitch is named when a run fails near it).
     pub max_tilt_deg: f64,
     /// Largest tolerated body rate component (rad/s).
     pub max_body_rate: f64,
@@ -69,7 +71,7 @@ pub struct DivergenceParams {
 
 impl Default for DivergenceParams {
     fn default() -> Self {
-        Self { max_position_error: 100.0, max_tilt_deg: 89.0, max_body_rate: 100.0 }
+        Self { max_position_error: 100.0, max_tilt_deg: 180.0, max_body_rate: 100.0 }
     }
 }
 

@@ -137,7 +137,7 @@ pub fn problems(s: &Scenario) -> Vec<Problem> {
     }
     let div = &sim.divergence;
     c.num("sim.divergence.max_position_error", div.max_position_error, Range::positive(BIG), "m");
-    c.num("sim.divergence.max_tilt_deg", div.max_tilt_deg, Range::open(0.0, 90.0), "deg");
+    c.num("sim.divergence.max_tilt_deg", div.max_tilt_deg, Range::positive(180.0), "deg");
     c.num("sim.divergence.max_body_rate", div.max_body_rate, Range::positive(BIG), "rad/s");
 
     let v = &s.vehicle;
@@ -171,6 +171,7 @@ pub fn problems(s: &Scenario) -> Vec<Problem> {
     let ctl = &s.controller;
     c.num("controller.boundary_layer", ctl.boundary_layer, Range::positive(1e3), "");
     c.num("controller.max_tilt_deg", ctl.max_tilt_deg, Range::open(0.0, 90.0), "deg");
+    c.num("controller.open_loop_thrust", ctl.open_loop_thrust, Range::closed(0.0, 4.0), "× weight");
     gains(&mut c, "controller.position", &ctl.position, "m/s²");
     gains(&mut c, "controller.attitude", &ctl.attitude, "rad/s²");
     c.num(

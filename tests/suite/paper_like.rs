@@ -56,7 +56,7 @@ fn first_command(overrides: &[&str]) -> (ControlOutput, Scenario) {
     let x = State {
         position: r.position + DVec3::new(0.001, -0.002, 0.0005),
         velocity: r.velocity + DVec3::new(-0.001, 0.0005, 0.0),
-        attitude: DVec3::new(0.002, -0.001, 0.001),
+        attitude: quadsim::model::quaternion::from_euler(DVec3::new(0.002, -0.001, 0.001)),
         body_rate: DVec3::new(0.004, -0.003, 0.002),
         rotor_speed: [0.0; 4],
     };

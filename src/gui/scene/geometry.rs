@@ -1,7 +1,7 @@
 //! What the 3D view draws, built on the CPU each frame as plain vertex lists.
 
 use bytemuck::{Pod, Zeroable};
-use glam::{DQuat, DVec3, EulerRot, Quat, Vec3};
+use glam::{DQuat, DVec3, Quat, Vec3};
 
 use crate::mesh::Mesh;
 
@@ -79,10 +79,9 @@ impl Geometry {
         self.line(tip, tip - head * dir - 0.5 * head * side, color);
     }
 
-    /// The quadrotor mesh at `position` with ZYX Euler angles `attitude`, rotor i turned by `rotor_angles[i]`
-    /// about body z, and its body axes; with `shadow`, its projection on the ground and a drop line.
-    pub fn quadrotor(&mut self, mesh: &Mesh, position: DVec3, attitude: DVec3, rotor_angles: [f32; 4], shadow: bool) {
-        let q = DQuat::from_euler(EulerRot::ZYX, attitude.z, attitude.y, attitude.x);
+    /// The quadrotor mesh at `position` with attitude `q`, rotor i turned by `rotor_angles[i]` about body z,
+    /// and its body axes; with `shadow`, its projection on the ground and a drop line.
+    pub fn quadrotor(&mut self, mesh: &Mesh, position: DVec3, q: DQuat, rotor_angles: [f32; 4], shadow: bool) {
         let rotation = Quat::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32);
         let origin = position.as_vec3();
         let start = self.triangles.len();

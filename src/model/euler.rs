@@ -1,0 +1,124 @@
+//! The ZYX Euler-angle view of the attitude (φ, θ, ψ) the paper's controllers, metrics and plots use,
+//! derived from the plant's quaternion; singular at θ = ±90°, where W(η) is not defined.
+//!
+//! R(η) = R_z(ψ) R_y(θ) R_x(φ); η̇ = W(η) ω (eq. 2). From R(q)'s entries:
+//! sin θ = −R31, cos θ = √(R11² + R21²) ≥ 0, (sin φ, cos φ) = (R32, R33)/cos θ, (sin ψ, cos ψ) = (R21, R11)/cos θ,
+//! so the sines and cosines need no trigonometric function, and the angles are atan2's of the same entries.
+
+use glam::{DQuat, DVec3};
+
+/// Sines and cosines of the Euler angles, computed once and shared by R(η) and W(η).
+#[derive(Clone, Copy, Debug)]
+pub struct EulerTrig {
+    pub sin_roll: f64,
+    pub cos_roll: f64,
+    pub sin_pitch: f64,
+    pub cos_pitch: f64,
+    pub sin_yaw: f64,
+    pub cos_yaw: f64,
+}
+
+impl EulerTrig {
+    /// Evaluates the sines and cosines of (φ, θ, ψ).
+    #[inline]
+    pub fn new(attitude: DVec3) -> Self {
+        let (sin_roll, cos_roll) = attitude.x.sin_cos();
+        let (sin_pitch, cos_pitch) = attitude.y.sin_cos();
+        let (sin_yaw, cos_yaw) = attitude.z.sin_cos();
+        Self { sin_roll, cos_roll, sin_pitch, cos_pitch, sin_yaw, cos_yaw }
+    }
+
+    /// R(η) e3: the body z axis in the inertial frame, the direction of the thrust.
+    #[inline]
+    pub fn thrust_direction(&self) -> DVec3 {
+        let (sf, cf, st, ct, sp, cp) = self.unpack();
+        DVec3::new(cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct)
+    }
+
+    /// η̇ = W(η) ω (eq. 2).
+    #[inline]
+    pub fn euler_rates(&self, body_rate: DVec3) -> DVec3 {
+        let (sf, cf) = (self.sin_roll, self.cos_roll);
+        // One division for both tan θ and sec θ.
+        let sec = 1.0 / self.cos_pitch;
+        let (p, q, r) = (body_rate.x, body_rate.y, body_rate.z);
+        let a = (q * sf + r * cf) * sec;
+        DVec3::new(p + a * self.sin_pitch, q * cf - r * sf, a)
+    }
+
+    /// The full rotation matrix R(η) from body to inertial frame, as columns (body x, y, z axes).
+    pub fn rotation_columns(&self) -> [DVec3; 3] {
+        let (sf, cf, st, ct, sp, cp) = self.unpack();
+        [
+            DVec3::new(ct * cp, ct * sp, -st),
+            DVec3::new(sf * st * cp - cf * sp, sf * st * sp + cf * cp, sf * ct),
+            self.thrust_direction(),
+        ]
+    }
+
+    #[inline]
+    fn unpack(&self) -> (f64, f64, f64, f64, f64, f64) {
+        (self.sin_roll, self.cos_roll, self.sin_pitch, self.cos_pitch, self.sin_yaw, self.cos_yaw)
+    }
+}
+
+/// The Euler angles of an attitude and their sines and cosines, consistent with each other to rounding.
+#[derive(Clone, Copy, Debug)]
+pub struct EulerView {
+    /// (φ, θ, ψ) (rad): φ, ψ in [−π, π], θ in [−π/2, π/2].
+    pub angles: DVec3,
+    pub trig: EulerTrig,
+}
+
+impl EulerView {
+    /// The view of the unit quaternion `q`. At θ = ±90° exactly (cos θ = 0) φ is taken as 0 and the
+    /// rotation about the vertical is all ψ.
+    #[inline]
+    pub fn of(q: DQuat) -> Self {
+        let (w, x, y, z) = (q.w, q.x, q.y, q.z);
+        let r11 = 1.0 - 2.0 * (y * y + z * z);
+        let r21 = 2.0 * (x * y + w * z);
+        let r31 = 2.0 * (x * z - w * y);
+        let r32 = 2.0 * (y * z + w * x);
+        let r33 = 1.0 - 2.0 * (x * x + y * y);
+        let sin_pitch = (-r31).clamp(-1.0, 1.0);
+        let cos_pitch = (r11 * r11 + r21 * r21).sqrt();
+        let (sin_roll, cos_roll, sin_yaw, cos_yaw) = if cos_pitch > 1e-12 {
+            let inv = 1.0 / cos_pitch;
+            (r32 * inv, r33 * inv, r21 * inv, r11 * inv)
+        } else {
+            // Gimbal lock: R = R_z(ψ) R_y(±90°), whose R12 = −sin ψ, R22 = cos ψ.
+            let r12 = 2.0 * (x * y - w * z);
+            let r22 = 1.0 - 2.0 * (x * x + z * z);
+            let n = (r12 * r12 + r22 * r22).sqrt();
+            (0.0, 1.0, -r12 / n, r22 / n)
+        };
+        let trig = EulerTrig { sin_roll, cos_roll, sin_pitch, cos_pitch, sin_yaw, cos_yaw };
+        let angles = DVec3::new(sin_roll.atan2(cos_roll), sin_pitch.atan2(cos_pitch), sin_yaw.atan2(cos_yaw));
+        Self { angles, trig }
+    }
+}
+
+/// Wraps an angle to [−π, π]: angle errors (yaw especially) are measured the short way round.
+#[inline]
+pub fn wrap_angle(a: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    if (-PI..=PI).contains(&a) { a } else { a - TAU * ((a + PI) / TAU).floor() }
+}
+
+/// η̈ = d/dt (W(η) ω) = Ẇ(η, η̇) ω + W(η) ω̇: the Euler-angle accelerations of a state whose body
+/// acceleration is `body_accel`.
+pub fn euler_accelerations(trig: &EulerTrig, body_rate: DVec3, body_accel: DVec3) -> DVec3 {
+    let rates = trig.euler_rates(body_rate);
+    let (sf, cf, st, ct) = (trig.sin_roll, trig.cos_roll, trig.sin_pitch, trig.cos_pitch);
+    let (dphi, dtheta) = (rates.x, rates.y);
+    let (q, r) = (body_rate.y, body_rate.z);
+    let tt = st / ct;
+    let sec2 = 1.0 / (ct * ct);
+    // Row by row, the derivative of W(η) along η̇, applied to ω.
+    let a = q * sf + r * cf; // first and third rows share this combination
+    let da = (q * cf - r * sf) * dphi; // its derivative through φ
+    let wdot_omega =
+        DVec3::new(da * tt + a * sec2 * dtheta, (-q * sf - r * cf) * dphi, da / ct + a * st * sec2 * dtheta);
+    wdot_omega + trig.euler_rates(body_accel)
+}
