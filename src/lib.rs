@@ -10,6 +10,7 @@ pub mod analysis;
 pub mod cli;
 pub mod control;
 pub mod disturbance;
+pub mod fault;
 pub mod format;
 #[cfg(feature = "gui")]
 pub mod gui;

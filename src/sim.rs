@@ -8,6 +8,7 @@ use glam::DVec3;
 
 use crate::control::{ControlOutput, Controller, ControllerKind};
 use crate::disturbance::{Disturbance, DisturbanceSampler};
+use crate::fault::{FaultSchedule, RotorFault};
 use crate::measurement::Measurement;
 use crate::metrics::{Metrics, MetricsAccumulator};
 use crate::model::dynamics::{Environment, gyroscopic_torque, integrate_step};
@@ -41,6 +42,8 @@ struct Actuation {
 pub struct Simulation {
     plant: Plant,
     model_mixer: Mixer,
+    model_params: crate::model::VehicleParams,
+    faults: FaultSchedule,
     model_inertia: DVec3,
     model_mass: f64,
     model_gravity: f64,
@@ -108,6 +111,8 @@ impl Simulation {
         Self {
             plant,
             model_mixer: Mixer::new(&model),
+            model_params: model,
+            faults: FaultSchedule::new(&scenario.faults),
             model_inertia: model.inertia,
             model_mass: model.mass,
             model_gravity: model.gravity,
@@ -174,6 +179,19 @@ impl Simulation {
     /// The observers' stability reports.
     pub fn observer_reports(&self) -> Vec<ObserverReport> {
         self.controller.observer_reports()
+    }
+
+    /// Applies `fault` now, whatever its `start` (the app's "fail rotor now").
+    pub fn inject_fault(&mut self, fault: &RotorFault) {
+        self.faults.apply(fault);
+        self.effectiveness_changed();
+    }
+
+    /// Rebuilds the plant's mixer, and the model's when it knows, from the rotors' effectiveness.
+    fn effectiveness_changed(&mut self) {
+        let now = self.faults.effectiveness();
+        self.plant.set_effectiveness(now.plant);
+        self.model_mixer = Mixer::with_rotors(&self.model_params, now.model, now.model);
     }
 
     /// The metrics of the steps taken so far.
@@ -245,6 +263,9 @@ impl Simulation {
             return None;
         }
         let t = self.step as f64 * self.dt;
+        if !self.faults.due(t).is_empty() {
+            self.effectiveness_changed();
+        }
         let reference = self.reference.at_step(self.step);
         if let Some(cause) = self.divergence(&reference) {
             self.status = Status::Diverged(Divergence { time: t, cause });
@@ -306,6 +327,7 @@ impl Simulation {
             applied: self.plant.wrench(x, input),
             rotor_speed: if let PlantInput::RotorCommand(_) = input { x.rotor_speed } else { self.actuation.speed },
             unrealisable: self.actuation.unrealisable,
+            rotor_effectiveness: self.faults.effectiveness().plant,
             wind: env.wind,
             drag_force: self.plant.drag_force(x.attitude, x.velocity, env.wind),
             force_disturbance: force,

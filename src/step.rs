@@ -33,6 +33,8 @@ pub struct StepRecord {
     pub rotor_speed: [f64; 4],
     /// The rotor command needed some ωi² < 0 or above the maximum speed.
     pub unrealisable: bool,
+    /// Each rotor's effectiveness η_i (1 healthy, 0 stopped; faults change it).
+    pub rotor_effectiveness: [f64; 4],
     /// Wind: the air's velocity at t_k (m/s, inertial).
     pub wind: DVec3,
     /// Airframe drag on the vehicle (N, inertial); zero without drag coefficients.

@@ -60,10 +60,15 @@ impl Plant {
             params,
             rotors,
             drag: DragParams::default(),
-            mixer: Mixer::new(&params),
+            mixer: rotors.mixer(&params, [1.0; 4]),
             inverse_mass: 1.0 / params.mass,
             inverse_inertia: DVec3::ONE / params.inertia,
         }
+    }
+
+    /// Sets the effectiveness η_i of each rotor (1 healthy, 0 stopped): faults change the plant's mixer.
+    pub fn set_effectiveness(&mut self, effectiveness: [f64; 4]) {
+        self.mixer = self.rotors.mixer(&self.params, effectiveness);
     }
 
     /// This plant with airframe drag.

@@ -12,5 +12,5 @@ pub mod state;
 pub use dynamics::{Environment, Plant, PlantInput};
 pub use integrator::{OdeState, rk4, rk4_from};
 pub use params::{DragParams, RotorParams, VehicleParams};
-pub use rotor::Mixer;
+pub use rotor::{Frame, Mixer};
 pub use state::State;

@@ -3,7 +3,9 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-/// Rigid-body and rotor coefficients of a "+"-configuration quadrotor (Table 2 by default).
+use super::rotor::Frame;
+
+/// Rigid-body and rotor coefficients of a quadrotor (Table 2 and its "+" frame by default).
 /// Its keys are `[vehicle]`'s own (flattened there, so serde cannot deny unknown ones; the scenario's
 /// template check does).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -21,6 +23,8 @@ pub struct VehicleParams {
     pub drag_coefficient: f64,
     /// Gravitational acceleration g (m/s²).
     pub gravity: f64,
+    /// Where the rotors sit: `plus` (the paper's, on the body axes) or `x` (between them).
+    pub frame: Frame,
 }
 
 impl Default for VehicleParams {
@@ -32,6 +36,7 @@ impl Default for VehicleParams {
             lift_coefficient: 1.2e-6,
             drag_coefficient: 2.3e-8,
             gravity: 9.81,
+            frame: Frame::Plus,
         }
     }
 }
@@ -54,11 +59,25 @@ pub struct RotorParams {
     /// First-order motor time constant τ (s): τ ω̇i = ωi,cmd − ωi. Zero means ideal motors.
     /// A lagged motor cannot spin backwards, so a non-zero τ implies ωi² ≥ 0.
     pub time_constant: f64,
+    /// Each rotor's lift coefficient error ε_i (a fraction): b_i = b (1 + ε_i), manufacturing spread the
+    /// controller's model does not know.
+    pub lift_error: [f64; 4],
+    /// Each rotor's drag (reaction-torque) coefficient error δ_i: d_i = d (1 + δ_i).
+    pub drag_error: [f64; 4],
 }
 
 impl Default for RotorParams {
     fn default() -> Self {
-        Self { limits: false, max_speed: 2500.0, time_constant: 0.0 }
+        Self { limits: false, max_speed: 2500.0, time_constant: 0.0, lift_error: [0.0; 4], drag_error: [0.0; 4] }
+    }
+}
+
+impl RotorParams {
+    /// The plant's mixer: `params`' rotors with these coefficient errors and the effectiveness η_i of each.
+    pub fn mixer(&self, params: &VehicleParams, effectiveness: [f64; 4]) -> super::Mixer {
+        let lift = std::array::from_fn(|i| (1.0 + self.lift_error[i]) * effectiveness[i]);
+        let drag = std::array::from_fn(|i| (1.0 + self.drag_error[i]) * effectiveness[i]);
+        super::Mixer::with_rotors(params, lift, drag)
     }
 }
 

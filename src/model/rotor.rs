@@ -1,51 +1,104 @@
-//! The rotor mixer of eq. 3 for the "+" configuration, in both directions.
+//! The rotor mixer (eq. 3, generalised): squared rotor speeds s_i = ωi² to the thrust u1 and the body
+//! torques u2..u4, and back.
 //!
-//! Rotor 1 sits on +x, 2 on −y, 3 on −x, 4 on +y; rotors 1 and 3 turn the other way from 2 and 4:
-//! u1 = b Σ ωi², u2 = l b (ω4² − ω2²), u3 = l b (ω3² − ω1²), u4 = d (ω1² − ω2² + ω3² − ω4²).
+//! Rotor i sits at r_i = l (cos α_i, sin α_i, 0) in the body frame, lifts b_i s_i along body z and reacts
+//! with the torque c_i d_i s_i about it (c_i = +1 for a rotor turning clockwise seen from above). So
+//!
+//! u1 = Σ b_i s_i,  u2 = Σ l sin α_i b_i s_i,  u3 = −Σ l cos α_i b_i s_i,  u4 = Σ c_i d_i s_i.
+//!
+//! The paper's "+" frame has rotor 1 on +x, 2 on −y, 3 on −x, 4 on +y (α = 0°, −90°, 180°, 90°),
+//! c = (+1, −1, +1, −1), which gives eq. 3 exactly: u2 = l b (s4 − s2), u3 = l b (s3 − s1),
+//! u4 = d (s1 − s2 + s3 − s4). The "x" frame turns every arm by +45° (rotor 1 front-left of +x), with the
+//! same spins. b_i = b (1 + ε_i) η_i and d_i = d (1 + δ_i) η_i carry each rotor's coefficient errors
+//! and its effectiveness η_i (a fault; 0 is a stopped rotor).
+
+use glam::{DMat4, DVec4};
 
 use super::params::VehicleParams;
+
+crate::named_enum! {
+    /// Where the rotors sit (`vehicle.frame`).
+    pub enum Frame {
+        /// The paper's: rotors on the body axes.
+        Plus => "plus",
+        /// Rotors between the body axes (45° from them).
+        X => "x",
+    }
+}
+
+impl Frame {
+    /// Arm angles α_i (deg), from body x towards body y.
+    pub fn arm_angles_deg(self) -> [f64; 4] {
+        let plus = [0.0, -90.0, 180.0, 90.0];
+        match self {
+            Self::Plus => plus,
+            Self::X => plus.map(|a| a + 45.0),
+        }
+    }
+
+    /// Reaction-torque signs c_i: +1 for the rotors turning clockwise seen from above (1 and 3).
+    pub const SPINS: [f64; 4] = [1.0, -1.0, 1.0, -1.0];
+}
+
+/// (cos α, sin α) of an angle in degrees, exact at multiples of 90° (so the "+" frame's zeros are zeros).
+fn arm_direction(deg: f64) -> (f64, f64) {
+    let quarter = (deg / 90.0).round();
+    let (s, c) = (deg - 90.0 * quarter).to_radians().sin_cos();
+    match (quarter as i64).rem_euclid(4) {
+        0 => (c, s),
+        1 => (-s, c),
+        2 => (-c, -s),
+        _ => (s, -c),
+    }
+}
 
 /// Maps squared rotor speeds (rad²/s²) to the thrust u1 (N) and body torques u2..u4 (N·m), and back.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Mixer {
-    lift: f64,
-    arm_lift: f64,
-    drag: f64,
+    /// u = M s.
+    matrix: DMat4,
+    /// s = M⁻¹ u.
+    inverse: DMat4,
 }
 
 impl Mixer {
-    /// The mixer of a vehicle with the given arm length and lift and drag coefficients.
+    /// The nominal mixer of a vehicle: its frame, arm length and lift and drag coefficients.
     pub fn new(params: &VehicleParams) -> Self {
-        Self {
-            lift: params.lift_coefficient,
-            arm_lift: params.arm_length * params.lift_coefficient,
-            drag: params.drag_coefficient,
-        }
+        Self::with_rotors(params, [1.0; 4], [1.0; 4])
+    }
+
+    /// The mixer whose rotor i lifts `lift_scale[i]` b and reacts with `drag_scale[i]` d. Where a rotor is
+    /// stopped (a scale of zero) M has no inverse, and [`Mixer::speed_squared`] returns NaN: only the
+    /// plant's mixer, which never inverts, may have one.
+    pub fn with_rotors(params: &VehicleParams, lift_scale: [f64; 4], drag_scale: [f64; 4]) -> Self {
+        let (l, b, d) = (params.arm_length, params.lift_coefficient, params.drag_coefficient);
+        let angles = params.frame.arm_angles_deg();
+        let column = |i: usize| {
+            let (cos, sin) = arm_direction(angles[i]);
+            let lift = b * lift_scale[i];
+            DVec4::new(lift, l * sin * lift, -l * cos * lift, Frame::SPINS[i] * d * drag_scale[i])
+        };
+        let matrix = DMat4::from_cols(column(0), column(1), column(2), column(3));
+        let inverse = if matrix.determinant() != 0.0 { matrix.inverse() } else { DMat4::NAN };
+        Self { matrix, inverse }
+    }
+
+    /// The matrix M of u = M s, row by row (u1..u4).
+    pub fn matrix(&self) -> [[f64; 4]; 4] {
+        self.matrix.transpose().to_cols_array_2d()
     }
 
     /// Eq. 3: u = M ω², with ω² the squared rotor speeds.
     #[inline]
     pub fn wrench(&self, speed_sq: [f64; 4]) -> [f64; 4] {
-        let [s1, s2, s3, s4] = speed_sq;
-        [
-            self.lift * (s1 + s2 + s3 + s4),
-            self.arm_lift * (s4 - s2),
-            self.arm_lift * (s3 - s1),
-            self.drag * (s1 - s2 + s3 - s4),
-        ]
+        (self.matrix * DVec4::from_array(speed_sq)).to_array()
     }
 
     /// The inverse of eq. 3: the squared rotor speeds that produce `u`. Entries may come out negative, which
     /// no real rotor can do; the caller decides what to do with such a command.
     #[inline]
     pub fn speed_squared(&self, u: [f64; 4]) -> [f64; 4] {
-        let total = u[0] / self.lift; // S1 + S2 + S3 + S4
-        let roll = u[1] / self.arm_lift; // S4 − S2
-        let pitch = u[2] / self.arm_lift; // S3 − S1
-        let yaw = u[3] / self.drag; // S1 − S2 + S3 − S4
-        let odd = 0.5 * (total + yaw); // S1 + S3
-        let even = 0.5 * (total - yaw); // S2 + S4
-        [0.5 * (odd - pitch), 0.5 * (even - roll), 0.5 * (odd + pitch), 0.5 * (even + roll)]
+        (self.inverse * DVec4::from_array(u)).to_array()
     }
 
     /// The squared rotor speeds within [lower, upper] closest in priority to the command `u`: the yaw
@@ -60,17 +113,31 @@ impl Mixer {
         }
         let yaw = self.speed_squared([0.0, 0.0, 0.0, u[3]]);
         let mut tilt = self.speed_squared([0.0, u[1], u[2], 0.0]);
-        let thrust = u[0] / (4.0 * self.lift);
-        let mut base: [f64; 4] = std::array::from_fn(|i| thrust + tilt[i]);
+        // The collective direction: the speeds that give thrust alone (equal on a symmetric nominal frame).
+        let unit_thrust = self.speed_squared([1.0, 0.0, 0.0, 0.0]);
+        let thrust = u[0];
+        let at = |collective: f64, tilt: &[f64; 4]| -> [f64; 4] {
+            std::array::from_fn(|i| collective * unit_thrust[i] + tilt[i])
+        };
+        let mut base = at(thrust, &tilt);
         if !fits(&base) {
-            let (lo, hi) = tilt.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
-            if hi - lo > upper - lower {
-                let scale = (upper - lower) / (hi - lo);
-                tilt = tilt.map(|x| x * scale);
+            // Scale roll and pitch down until they fit at some thrust, then pick the thrust nearest the
+            // command that keeps every rotor inside [lower, upper].
+            let span = |t: &[f64; 4]| -> f64 {
+                let (lo, hi) = range(&std::array::from_fn::<f64, 4, _>(|i| t[i] / unit_thrust[i]));
+                hi - lo
+            };
+            let room = (upper - lower) / unit_thrust.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+            let need = span(&tilt);
+            if need > room {
+                tilt = tilt.map(|x| x * room / need);
             }
-            let (lo, hi) = tilt.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
-            let collective = thrust.clamp(lower - lo, (upper - hi).max(lower - lo));
-            base = std::array::from_fn(|i| collective + tilt[i]);
+            let ratios: [f64; 4] = std::array::from_fn(|i| tilt[i] / unit_thrust[i]);
+            let (lo, hi) = range(&ratios);
+            let min_s = unit_thrust.iter().cloned().fold(f64::INFINITY, f64::min);
+            let max_s = unit_thrust.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+            let collective = thrust.clamp(lower / min_s - lo, (upper / max_s - hi).max(lower / min_s - lo));
+            base = at(collective, &tilt);
         }
         // The largest fraction of the yaw torque that still fits.
         let alpha = (0..4).fold(1.0f64, |alpha, i| {
@@ -85,4 +152,8 @@ impl Mixer {
         });
         std::array::from_fn(|i| (base[i] + alpha * yaw[i]).clamp(lower, upper))
     }
+}
+
+fn range(values: &[f64; 4]) -> (f64, f64) {
+    values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)))
 }

@@ -34,6 +34,7 @@ fn template() -> &'static Table {
             d.sinusoids.push(Sinusoid::default());
             d.gusts.push(Gust { duration: 1.0, ..Gust::default() });
         }
+        s.faults.rotors.push(crate::fault::RotorFault::default());
         for gains in [&mut s.controller.position, &mut s.controller.attitude] {
             gains.omega0 = Some(1.0);
             gains.switching = Some(s.controller.switching);

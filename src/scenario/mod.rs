@@ -13,7 +13,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::control::ControllerParams;
 use crate::disturbance::DisturbanceParams;
-use crate::model::{RotorParams, VehicleParams};
+use crate::fault::FaultsSection;
+use crate::model::{Frame, RotorParams, VehicleParams};
 use crate::trajectory::TrajectoryParams;
 
 pub use merge::{defaults, keys, suggest};
@@ -125,6 +126,8 @@ pub struct ModelSection {
     pub drag_coefficient: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gravity: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub frame: Option<Frame>,
 }
 
 /// A model that gives every parameter: these.
@@ -137,6 +140,7 @@ impl From<VehicleParams> for ModelSection {
             lift_coefficient: Some(p.lift_coefficient),
             drag_coefficient: Some(p.drag_coefficient),
             gravity: Some(p.gravity),
+            frame: Some(p.frame),
         }
     }
 }
@@ -151,6 +155,7 @@ impl ModelSection {
             lift_coefficient: self.lift_coefficient.unwrap_or(vehicle.lift_coefficient),
             drag_coefficient: self.drag_coefficient.unwrap_or(vehicle.drag_coefficient),
             gravity: self.gravity.unwrap_or(vehicle.gravity),
+            frame: self.frame.unwrap_or(vehicle.frame),
         }
     }
 }
@@ -201,6 +206,7 @@ pub struct Scenario {
     pub model: ModelSection,
     pub trajectory: TrajectoryParams,
     pub disturbance: DisturbanceSection,
+    pub faults: FaultsSection,
     pub controller: ControllerParams,
     pub metrics: MetricsParams,
 }
@@ -214,6 +220,7 @@ impl Default for Scenario {
             model: ModelSection::default(),
             trajectory: TrajectoryParams::default(),
             disturbance: DisturbanceSection::default(),
+            faults: FaultsSection::default(),
             controller: ControllerParams::default(),
             metrics: MetricsParams::default(),
         }
@@ -412,6 +419,7 @@ impl Scenario {
             && self.model_params() == paper.model_params()
             && self.trajectory == paper.trajectory
             && self.disturbance == paper.disturbance
+            && self.faults == paper.faults
             && self.sim.duration == paper.sim.duration
             && self.sim.dt == paper.sim.dt
             && self.sim.control_every() == 1

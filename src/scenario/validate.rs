@@ -144,13 +144,33 @@ pub fn problems(s: &Scenario) -> Vec<Problem> {
     physical(&mut c, "vehicle", &v.params.into());
     c.vec3("vehicle.initial_position", v.initial_position, Range::closed(-BIG, BIG), "m");
     c.vec3("vehicle.initial_velocity", v.initial_velocity, Range::closed(-1000.0, 1000.0), "m/s");
-    let tilt = Range::open(-std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2);
-    c.num("vehicle.initial_attitude[0]", v.initial_attitude.x, tilt, "rad");
-    c.num("vehicle.initial_attitude[1]", v.initial_attitude.y, tilt, "rad");
+    use std::f64::consts::{FRAC_PI_2, PI};
+    c.num("vehicle.initial_attitude[0]", v.initial_attitude.x, Range::closed(-PI, PI), "rad");
+    c.num("vehicle.initial_attitude[1]", v.initial_attitude.y, Range::closed(-FRAC_PI_2, FRAC_PI_2), "rad");
     c.num("vehicle.initial_attitude[2]", v.initial_attitude.z, Range::closed(-100.0, 100.0), "rad");
     c.vec3("vehicle.initial_body_rate", v.initial_body_rate, Range::closed(-1000.0, 1000.0), "rad/s");
     c.num("vehicle.rotors.max_speed", v.rotors.max_speed, Range::positive(1e5), "rad/s");
     c.num("vehicle.rotors.time_constant", v.rotors.time_constant, Range::closed(0.0, 10.0), "s");
+    for i in 0..4 {
+        let spread = Range { lo: -1.0, hi: 1.0, lo_open: true, hi_open: false };
+        c.num(&format!("vehicle.rotors.lift_error[{i}]"), v.rotors.lift_error[i], spread, "");
+        c.num(&format!("vehicle.rotors.drag_error[{i}]"), v.rotors.drag_error[i], spread, "");
+    }
+    for (i, f) in s.faults.rotors.iter().enumerate() {
+        let k = format!("faults.rotors[{i}]");
+        c.num(&format!("{k}.rotor"), f64::from(f.rotor), Range::closed(1.0, 4.0), "");
+        c.num(&format!("{k}.start"), f.start, Range::closed(0.0, 1e7), "s");
+        c.num(&format!("{k}.effectiveness"), f.effectiveness, Range::closed(0.0, 1.0), "");
+        if f.known && f.effectiveness == 0.0 {
+            c.fail(
+                &format!("{k}.known"),
+                format!(
+                    "{k}.known = true with effectiveness = 0: the controller's mixer cannot allocate with a \
+                     stopped rotor it knows of; leave the fault unknown or give an effectiveness in (0, 1]"
+                ),
+            );
+        }
+    }
 
     // The model's own keys only: one left out is the vehicle's, already checked.
     physical(&mut c, "model", &s.model);

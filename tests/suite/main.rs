@@ -16,3 +16,4 @@ mod physics;
 mod properties;
 mod recording;
 mod scenarios;
+mod world;
