@@ -73,14 +73,14 @@ fn hover_trim_with_a_weakened_rotor_matches_the_hand_computation() {
     assert_eq!(r.rotor_effectiveness, [0.7, 1.0, 1.0, 1.0]);
     let healthy = (2_452_500.0f64).sqrt();
     let expected = [healthy / 0.7f64.sqrt(), healthy, healthy, healthy];
-    for i in 0..4 {
-        assert_close(r.rotor_speed[i], expected[i], 1e-3 * expected[i], &format!("rotor {} trim speed", i + 1));
+    for (i, (speed, want)) in r.rotor_speed.iter().zip(expected).enumerate() {
+        assert_close(*speed, want, 1e-3 * want, &format!("rotor {} trim speed", i + 1));
     }
     assert!(r.position_error().length() < 1e-3, "and the vehicle holds its place: {}", r.position_error());
     // Known to the controller, the allocation is right from the start and the result the same.
     let known = hover(&["faults.rotors=[{ rotor = 1, start = 2.0, effectiveness = 0.7, known = true }]"]);
-    for i in 0..4 {
-        assert_close(known.rotor_speed[i], expected[i], 1e-3 * expected[i], "known fault trim");
+    for (speed, want) in known.rotor_speed.iter().zip(expected) {
+        assert_close(*speed, want, 1e-3 * want, "known fault trim");
     }
 }
 
