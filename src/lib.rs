@@ -29,6 +29,7 @@ pub mod scenario;
 pub mod sim;
 pub mod step;
 pub mod trajectory;
+pub mod wind;
 
 pub use control::ControllerKind;
 pub use metrics::Metrics;

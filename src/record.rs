@@ -49,6 +49,14 @@ pub mod paths {
     pub const TORQUE: &str = "control/torque";
     pub const ROTOR_SPEED: &str = "rotors/speed";
     pub const GYROSCOPIC_TORQUE: &str = "gyroscopic/torque";
+    /// The air's velocity (m/s, inertial); logged once the run has wind, drag or a fault.
+    pub const AIR_VELOCITY: &str = "air/velocity";
+    /// The airframe drag (N, inertial).
+    pub const DRAG_FORCE: &str = "air/drag";
+    /// Each rotor's effectiveness η (1 healthy, 0 stopped).
+    pub const ROTOR_EFFECTIVENESS: &str = "rotors/effectiveness";
+    /// The wind as an arrow at the vehicle (1 m per m/s).
+    pub const WORLD_WIND: &str = "world/wind";
     /// (s_x, s_y, s_z) in m/s, then (s_φ, s_θ, s_ψ) in rad/s.
     pub const SLIDING_SURFACES: &str = "sliding/surfaces";
     pub const EVENTS: &str = "events";
@@ -266,6 +274,11 @@ pub struct RunSink {
     offset: usize,
     /// The flown path at the smooth rate: position and tracking error.
     path: Vec<([f32; 3], f64)>,
+    /// The world's series (air, rotor effectiveness) have begun: from the first chunk with wind, drag or
+    /// a fault on, so that a recording of the paper's ideal world has none of them.
+    world_started: bool,
+    /// Rotor effectiveness of the last record seen, to log each fault as an event.
+    effectiveness: [f64; 4],
     error: Option<RecordError>,
 }
 
@@ -282,6 +295,8 @@ impl RunSink {
             buffer: Vec::with_capacity(CHUNK_RECORDS),
             offset: 0,
             path: Vec::new(),
+            world_started: false,
+            effectiveness: [1.0; 4],
             error: None,
         }
     }
@@ -354,7 +369,48 @@ impl RunSink {
         let names = ["η̈_φ − u/I", "η̈_θ − u/I", "η̈_ψ − u/I"];
         w.series(ATTITUDE_DISTURBANCE_KINEMATIC, names, XYZ_DARK, true, |r| a(r.attitude_disturbance_kinematic))?;
         self.path.extend(w.smooth.iter().map(|r| (f32x3(r.state.position), r.position_error().length())));
-        log_pose(&self.rec, &self.prefix, &w.smooth, first)
+        log_pose(&self.rec, &self.prefix, &w.smooth, first)?;
+        let eventful =
+            |r: &StepRecord| r.wind != DVec3::ZERO || r.drag_force != DVec3::ZERO || r.rotor_effectiveness != [1.0; 4];
+        if self.world_started || self.buffer.iter().any(eventful) {
+            let w = SeriesWriter { first: !self.world_started, ..w };
+            w.series(AIR_VELOCITY, ["w_x", "w_y", "w_z"], XYZ, true, |r| a(r.wind))?;
+            w.series(DRAG_FORCE, ["drag_x", "drag_y", "drag_z"], XYZ, true, |r| a(r.drag_force))?;
+            w.series(ROTOR_EFFECTIVENESS, ["η1", "η2", "η3", "η4"], ROTORS, true, |r| r.rotor_effectiveness)?;
+            let wind = format!("{}{WORLD_WIND}", self.prefix);
+            self.rec.send_columns(
+                wind.as_str(),
+                [TimeColumn::new_duration_secs("sim_time", w.smooth.iter().map(|r| r.t))],
+                Arrows3D::from_vectors(w.smooth.iter().map(|r| f32x3(r.wind)))
+                    .with_origins(w.smooth.iter().map(|r| f32x3(r.state.position)))
+                    .with_colors(w.smooth.iter().map(|_| rerun::Color::from_rgb(120, 200, 255)))
+                    .columns_of_unit_batches()?,
+            )?;
+            self.world_started = true;
+        }
+        self.fault_events()
+    }
+
+    /// Logs each change of a rotor's effectiveness in the buffer as a warning event.
+    fn fault_events(&mut self) -> rerun::RecordingStreamResult<()> {
+        let events = format!("{}{}", self.prefix, paths::EVENTS);
+        for r in &self.buffer {
+            for (i, (&now, before)) in r.rotor_effectiveness.iter().zip(&mut self.effectiveness).enumerate() {
+                if now != *before {
+                    let what =
+                        if now == 0.0 { "stopped".to_string() } else { format!("effectiveness {before} → {now}") };
+                    self.rec.send_columns(
+                        events.as_str(),
+                        [TimeColumn::new_duration_secs("sim_time", [r.t])],
+                        TextLog::new(format!("{}rotor {} fault at t = {:.3} s: {what}", self.label, i + 1, r.t))
+                            .with_level(rerun::components::TextLogLevel::WARN)
+                            .columns_of_unit_batches()?,
+                    )?;
+                    *before = now;
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Writes what is left and what needs the whole run: the flown path, the metrics, a divergence event.

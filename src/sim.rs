@@ -17,6 +17,7 @@ use crate::model::{Mixer, Plant, PlantInput, State, quaternion};
 use crate::observer::ObserverReport;
 use crate::scenario::Scenario;
 use crate::trajectory::{Reference, ReferenceSampler};
+use crate::wind::WindSampler;
 
 pub use crate::step::{Divergence, StepRecord, StepSink, Trace};
 
@@ -50,6 +51,8 @@ pub struct Simulation {
     reference: ReferenceSampler,
     force: DisturbanceSampler,
     torque: DisturbanceSampler,
+    /// The wind, or None when the air is still.
+    wind: Option<WindSampler>,
     controller: Box<dyn Controller>,
     dt: f64,
     control_dt: f64,
@@ -91,7 +94,7 @@ impl Simulation {
     pub fn with_controller(scenario: &Scenario, kind: ControllerKind) -> Self {
         let vehicle = scenario.vehicle.params;
         let model = scenario.model_params();
-        let plant = Plant::new(vehicle, scenario.vehicle.rotors);
+        let plant = Plant::new(vehicle, scenario.vehicle.rotors).with_drag(scenario.vehicle.drag);
         let sim = &scenario.sim;
         let control_every = sim.control_every();
         let control_dt = control_every as f64 * sim.dt;
@@ -119,6 +122,7 @@ impl Simulation {
             reference: ReferenceSampler::new(scenario.trajectory, sim.dt),
             force: DisturbanceSampler::new(Disturbance::new(&scenario.disturbance.force, sim.seed, 0), sim.dt),
             torque: DisturbanceSampler::new(Disturbance::new(&scenario.disturbance.torque, sim.seed, 1), sim.dt),
+            wind: Some(WindSampler::new(&scenario.wind, sim.dt, sim.seed)).filter(|w| !w.is_calm()),
             controller,
             dt: sim.dt,
             control_dt,
@@ -249,7 +253,8 @@ impl Simulation {
     fn environment(&mut self) -> [Environment; 3] {
         let force = self.force.stages(self.step);
         let torque = self.torque.stages(self.step);
-        std::array::from_fn(|i| Environment { force: force[i], torque: torque[i], wind: DVec3::ZERO })
+        let wind = self.wind.as_mut().map_or([DVec3::ZERO; 3], |w| w.stages(self.step));
+        std::array::from_fn(|i| Environment { force: force[i], torque: torque[i], wind: wind[i] })
     }
 
     /// The time and reference of the step about to be taken, or None (and the status says why) when the

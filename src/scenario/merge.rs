@@ -35,6 +35,11 @@ fn template() -> &'static Table {
             d.gusts.push(Gust { duration: 1.0, ..Gust::default() });
         }
         s.faults.rotors.push(crate::fault::RotorFault::default());
+        s.wind.gusts.push(Gust { duration: 1.0, ..Gust::default() });
+        let turbulence = &mut s.wind.turbulence;
+        turbulence.airspeed = Some(1.0);
+        turbulence.intensity = Some(turbulence.intensities());
+        turbulence.scale_length = Some(turbulence.scale_lengths());
         for gains in [&mut s.controller.position, &mut s.controller.attitude] {
             gains.omega0 = Some(1.0);
             gains.switching = Some(s.controller.switching);

@@ -14,8 +14,9 @@ use serde::{Deserialize, Serialize};
 use crate::control::ControllerParams;
 use crate::disturbance::DisturbanceParams;
 use crate::fault::FaultsSection;
-use crate::model::{Frame, RotorParams, VehicleParams};
+use crate::model::{DragParams, Frame, RotorParams, VehicleParams};
 use crate::trajectory::TrajectoryParams;
+use crate::wind::WindParams;
 
 pub use merge::{defaults, keys, suggest};
 pub use overrides::{Setting, current_value, lookup, parse_value, split_index};
@@ -92,8 +93,10 @@ pub struct VehicleSection {
     pub initial_attitude: DVec3,
     /// Initial body rates (p, q, r) (rad/s).
     pub initial_body_rate: DVec3,
-    /// Rotor limits and motor lag.
+    /// Rotor limits, motor lag and coefficient errors.
     pub rotors: RotorParams,
+    /// Airframe drag on the velocity relative to the air (none by default: then wind moves nothing).
+    pub drag: DragParams,
 }
 
 impl Default for VehicleSection {
@@ -105,6 +108,7 @@ impl Default for VehicleSection {
             initial_attitude: DVec3::ZERO,
             initial_body_rate: DVec3::ZERO,
             rotors: RotorParams::default(),
+            drag: DragParams::default(),
         }
     }
 }
@@ -206,6 +210,7 @@ pub struct Scenario {
     pub model: ModelSection,
     pub trajectory: TrajectoryParams,
     pub disturbance: DisturbanceSection,
+    pub wind: WindParams,
     pub faults: FaultsSection,
     pub controller: ControllerParams,
     pub metrics: MetricsParams,
@@ -220,6 +225,7 @@ impl Default for Scenario {
             model: ModelSection::default(),
             trajectory: TrajectoryParams::default(),
             disturbance: DisturbanceSection::default(),
+            wind: WindParams::default(),
             faults: FaultsSection::default(),
             controller: ControllerParams::default(),
             metrics: MetricsParams::default(),
@@ -420,6 +426,7 @@ impl Scenario {
             && self.trajectory == paper.trajectory
             && self.disturbance == paper.disturbance
             && self.faults == paper.faults
+            && self.wind == paper.wind
             && self.sim.duration == paper.sim.duration
             && self.sim.dt == paper.sim.dt
             && self.sim.control_every() == 1

@@ -4,7 +4,8 @@ use glam::DVec3;
 
 use super::{ModelSection, Scenario};
 use crate::control::LoopGains;
-use crate::disturbance::DisturbanceParams;
+use crate::disturbance::{DisturbanceParams, Gust};
+use crate::wind::TurbulenceModel;
 
 /// An interval of allowed values.
 #[derive(Clone, Copy, Debug)]
@@ -188,6 +189,8 @@ pub fn problems(s: &Scenario) -> Vec<Problem> {
     disturbance(&mut c, "disturbance.force", &s.disturbance.force, "N", nyquist);
     disturbance(&mut c, "disturbance.torque", &s.disturbance.torque, "N·m", nyquist);
 
+    air(&mut c, s);
+
     let ctl = &s.controller;
     c.num("controller.boundary_layer", ctl.boundary_layer, Range::positive(1e3), "");
     c.num("controller.max_tilt_deg", ctl.max_tilt_deg, Range::open(0.0, 90.0), "deg");
@@ -229,7 +232,23 @@ fn disturbance(c: &mut Checker, key: &str, d: &DisturbanceParams, unit: &str, ny
         c.depending_on("sim.dt", |c| c.vec3(&format!("{key}.sinusoids[{i}].frequency"), s.frequency, freq, "Hz"));
         c.vec3(&format!("{key}.sinusoids[{i}].phase"), s.phase, Range::closed(-1e3, 1e3), "rad");
     }
-    for (i, g) in d.gusts.iter().enumerate() {
+    gusts(c, key, &d.gusts, unit);
+    let r = &d.random;
+    c.vec3(&format!("{key}.random.std"), r.std, Range::closed(0.0, 1e4), unit);
+    c.depending_on("sim.dt", |c| {
+        c.num(
+            &format!("{key}.random.bandwidth"),
+            r.bandwidth,
+            Range { lo: 0.0, hi: nyquist, lo_open: true, hi_open: false },
+            "Hz",
+        )
+    });
+    c.num(&format!("{key}.random.components"), f64::from(r.components), Range::closed(1.0, 4096.0), "");
+}
+
+/// Checks the gusts under `key` (`disturbance.force`, `wind`), whose values are in `unit`.
+fn gusts(c: &mut Checker, key: &str, gusts: &[Gust], unit: &str) {
+    for (i, g) in gusts.iter().enumerate() {
         let k = format!("{key}.gusts[{i}]");
         c.num(&format!("{k}.start"), g.start, Range::closed(0.0, 1e7), "s");
         if g.duration.is_nan() || g.duration <= 0.0 {
@@ -247,17 +266,38 @@ fn disturbance(c: &mut Checker, key: &str, d: &DisturbanceParams, unit: &str, ny
             );
         }
     }
-    let r = &d.random;
-    c.vec3(&format!("{key}.random.std"), r.std, Range::closed(0.0, 1e4), unit);
-    c.depending_on("sim.dt", |c| {
-        c.num(
-            &format!("{key}.random.bandwidth"),
-            r.bandwidth,
-            Range { lo: 0.0, hi: nyquist, lo_open: true, hi_open: false },
-            "Hz",
-        )
-    });
-    c.num(&format!("{key}.random.components"), f64::from(r.components), Range::closed(1.0, 4096.0), "");
+}
+
+/// Checks the airframe drag and the wind.
+fn air(c: &mut Checker, s: &Scenario) {
+    let drag = &s.vehicle.drag;
+    c.vec3("vehicle.drag.linear", drag.linear, Range::closed(0.0, 1e3), "N·s/m");
+    c.vec3("vehicle.drag.quadratic", drag.quadratic, Range::closed(0.0, 1e3), "N·s²/m²");
+    let w = &s.wind;
+    c.vec3("wind.mean", w.mean, Range::closed(-100.0, 100.0), "m/s");
+    gusts(c, "wind", &w.gusts, "m/s");
+    let t = &w.turbulence;
+    c.num("wind.turbulence.wind_speed_6m", t.wind_speed_6m, Range::closed(0.0, 50.0), "m/s");
+    c.num("wind.turbulence.height", t.height, Range::positive(304.8), "m");
+    if let Some(v) = t.airspeed {
+        c.num("wind.turbulence.airspeed", v, Range::positive(100.0), "m/s");
+    }
+    if let Some(sigma) = t.intensity {
+        c.vec3("wind.turbulence.intensity", sigma, Range::closed(0.0, 20.0), "m/s");
+    }
+    if let Some(l) = t.scale_length {
+        c.vec3("wind.turbulence.scale_length", l, Range::positive(1e4), "m");
+    }
+    if t.model == TurbulenceModel::Dryden && t.airspeed.is_none() && t.airspeed_for(w.mean) <= 0.0 {
+        c.depending_on("wind.mean", |c| {
+            c.fail(
+                "wind.turbulence.airspeed",
+                "wind.turbulence.model = dryden needs an airspeed V to turn the spatial spectra into time: \
+                 give wind.mean a horizontal component or wind.turbulence.airspeed in (0, 100] m/s"
+                    .into(),
+            )
+        });
+    }
 }
 
 fn gains(c: &mut Checker, key: &str, g: &LoopGains, ks_unit: &str) {

@@ -170,3 +170,39 @@ fn a_recording_streamed_in_chunks_keeps_every_row_and_the_smooth_rate_phase() {
     assert_eq!(actual[1638].1, trace.records[16_380].state.position.to_array().to_vec());
     assert_eq!(actual[1639].1, trace.records[16_390].state.position.to_array().to_vec());
 }
+
+#[test]
+fn a_recording_holds_the_air_the_rotors_and_each_fault() {
+    // The paper's ideal world records none of the world's series; wind, drag and a fault bring them in,
+    // value by value, with the fault as an event at its time.
+    let dir = tempfile::tempdir().unwrap();
+    let ideal = dir.path().join("ideal.rrd");
+    record(&paper_with(&["sim.duration=1"]), &ideal);
+    let contents = read(&ideal);
+    for entity in [paths::AIR_VELOCITY, paths::DRAG_FORCE, paths::ROTOR_EFFECTIVENESS, paths::WORLD_WIND] {
+        assert!(!contents.entities.iter().any(|e| e == entity), "{entity} in the paper's recording");
+    }
+    let path = dir.path().join("world.rrd");
+    let scenario = paper_with(&[
+        "sim.duration=3",
+        "wind.mean=[2, -1, 0]",
+        "vehicle.drag.linear=[0.3, 0.3, 0.1]",
+        "faults.rotors=[{ rotor = 2, start = 1.5, effectiveness = 0.6 }]",
+    ]);
+    let (_, trace) = record(&scenario, &path);
+    let contents = read(&path);
+    let air = &contents.scalars[paths::AIR_VELOCITY];
+    let drag = &contents.scalars[paths::DRAG_FORCE];
+    let eff = &contents.scalars[paths::ROTOR_EFFECTIVENESS];
+    assert_eq!(air.len(), 300, "100 Hz");
+    for (i, ((a, d), e)) in air.iter().zip(drag).zip(eff).enumerate() {
+        let r = &trace.records[10 * i];
+        assert_eq!(a.1, vec![2.0, -1.0, 0.0]);
+        assert_eq!(d.1, r.drag_force.to_array().to_vec());
+        assert_eq!(e.1, r.rotor_effectiveness.to_vec());
+        assert_eq!(e.1[1], if r.t < 1.5 { 1.0 } else { 0.6 }, "at t = {}", r.t);
+    }
+    let event = &contents.texts[paths::EVENTS];
+    assert!(event.contains("rotor 2 fault at t = 1.500 s: effectiveness 1 → 0.6"), "{event}");
+    assert!(contents.entities.iter().any(|e| e == paths::WORLD_WIND));
+}

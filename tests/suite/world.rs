@@ -108,3 +108,182 @@ fn bad_fault_keys_name_the_key_and_range() {
     let m = msg("vehicle.frame=h");
     assert!(m.contains("vehicle.frame") && m.contains("plus") && m.contains("x"), "{m}");
 }
+
+/// The open-loop vehicle (`none`) in calm paper conditions with `extra`, flown for `seconds`; the states at
+/// every 0.1 s.
+fn open_loop(extra: &[&str], seconds: f64) -> Vec<quadsim::StepRecord> {
+    let base = ["disturbance.force.amplitude=0", "disturbance.torque.amplitude=0", "controller.kind=none"];
+    let duration = format!("sim.duration={seconds}");
+    let s = paper_with(&[&base[..], extra, &[duration.as_str(), "sim.divergence.max_position_error=1e6"]].concat());
+    let mut trace = Trace::new(100, (seconds * 1000.0) as usize);
+    let m = Simulation::new(&s).run(&mut trace);
+    assert!(m.divergence_cause.is_none(), "{:?}", m.divergence_cause);
+    trace.records
+}
+
+#[test]
+fn falling_through_still_air_reaches_the_terminal_velocity_of_its_drag() {
+    // No thrust, m v̇ = −m g − c v (linear): v = −(m g / c)(1 − e^{−c t/m}); with quadratic drag
+    // m v̇ = −m g + c_q v², v = −v_t tanh(g t / v_t), v_t = √(m g / c_q).
+    let (m, g) = (1.2, 9.81);
+    let records = open_loop(&["controller.open_loop_thrust=0", "vehicle.drag.linear=[0, 0, 0.6]"], 10.0);
+    for r in &records {
+        let expected = -(m * g / 0.6) * (1.0 - (-0.6 * r.t / m).exp());
+        assert_close(r.state.velocity.z, expected, 1e-9, &format!("linear drag fall at t = {}", r.t));
+    }
+    let records = open_loop(&["controller.open_loop_thrust=0", "vehicle.drag.quadratic=[0, 0, 0.05]"], 10.0);
+    let vt = (m * g / 0.05f64).sqrt();
+    for r in &records {
+        assert_close(r.state.velocity.z, -vt * (g * r.t / vt).tanh(), 1e-8, &format!("quadratic drag fall at {}", r.t));
+    }
+    let last = records.last().expect("records").state.velocity.z;
+    assert!((last + vt).abs() < 0.01 * vt, "terminal velocity {last} vs −{vt}");
+}
+
+#[test]
+fn a_level_vehicle_drifts_with_a_steady_wind_as_its_drag_says() {
+    // Hover thrust and no torque keep the vehicle level; a wind w = 3 m/s along x then drags it along:
+    // linear drag, m ė = −c e for e = w − v: v = w (1 − e^{−c t/m}); quadratic, m ė = −c_q e²:
+    // v = w − w / (1 + c_q w t / m). The drag force recorded is c (w − v) (body = inertial when level).
+    let records = open_loop(&["wind.mean=[3, 0, 0]", "vehicle.drag.linear=[0.4, 0.4, 0.1]"], 10.0);
+    for r in &records {
+        let v = 3.0 * (1.0 - (-0.4 * r.t / 1.2).exp());
+        assert_close(r.state.velocity.x, v, 1e-9, &format!("linear drift at t = {}", r.t));
+        assert_close(r.drag_force.x, 0.4 * (3.0 - r.state.velocity.x), 1e-9, "recorded drag");
+        assert_eq!(r.wind, DVec3::new(3.0, 0.0, 0.0));
+        assert!(r.state.velocity.z.abs() < 1e-9 && r.state.velocity.y.abs() < 1e-12);
+    }
+    let records = open_loop(&["wind.mean=[3, 0, 0]", "vehicle.drag.quadratic=[0.03, 0.03, 0.06]"], 10.0);
+    for r in &records {
+        let v = 3.0 - 3.0 / (1.0 + 0.03 * 3.0 * r.t / 1.2);
+        assert_close(r.state.velocity.x, v, 1e-9, &format!("quadratic drift at t = {}", r.t));
+    }
+    // Without drag coefficients the wind moves nothing.
+    let records = open_loop(&["wind.mean=[3, 0, 0]"], 2.0);
+    assert!(records.iter().all(|r| r.state.velocity == DVec3::ZERO && r.drag_force == DVec3::ZERO));
+}
+
+/// In-place radix-2 FFT of (re, im) pairs; `data.len()` a power of two.
+fn fft(data: &mut [(f64, f64)]) {
+    let n = data.len();
+    let mut j = 0;
+    for i in 1..n {
+        let mut bit = n >> 1;
+        while j & bit != 0 {
+            j ^= bit;
+            bit >>= 1;
+        }
+        j |= bit;
+        if i < j {
+            data.swap(i, j);
+        }
+    }
+    let mut len = 2;
+    while len <= n {
+        let angle = -std::f64::consts::TAU / len as f64;
+        for start in (0..n).step_by(len) {
+            for k in 0..len / 2 {
+                let (s, c) = (angle * k as f64).sin_cos();
+                let (a, b) = (data[start + k], data[start + k + len / 2]);
+                let t = (b.0 * c - b.1 * s, b.0 * s + b.1 * c);
+                data[start + k] = (a.0 + t.0, a.1 + t.1);
+                data[start + k + len / 2] = (a.0 - t.0, a.1 - t.1);
+            }
+        }
+        len <<= 1;
+    }
+}
+
+#[test]
+fn dryden_turbulence_has_the_dryden_spectra() {
+    // 2²¹ samples at h = 0.01 s of turbulence with σ = (1.0, 0.8, 0.5) m/s, L = (20, 20, 10) m, V = 10 m/s.
+    // Welch's estimate with K = 256 Hann segments of 8192 samples, averaged over B = 4 bins two apart
+    // (nearly independent), is Φ̄ χ²_ν/ν with ν = 2 K B = 2048: its relative standard deviation is
+    // √(2/ν) = 3.1 %, and each estimate must lie within ±4 of them (a 1-in-15 000 band) of the
+    // analytic spectrum averaged over the same bins. The sample variances must be σ² within 10 %.
+    use quadsim::wind::{Dryden, TurbulenceModel, TurbulenceParams};
+    let params = TurbulenceParams {
+        model: TurbulenceModel::Dryden,
+        airspeed: Some(10.0),
+        intensity: Some(DVec3::new(1.0, 0.8, 0.5)),
+        scale_length: Some(DVec3::new(20.0, 20.0, 10.0)),
+        ..TurbulenceParams::default()
+    };
+    let (h, segment, segments) = (0.01, 8192usize, 256usize);
+    let mut dryden = Dryden::new(&params, DVec3::new(10.0, 0.0, 0.0), h, 42);
+    let samples: Vec<DVec3> = (0..segment * segments)
+        .map(|_| {
+            let c = dryden.components();
+            dryden.advance();
+            c
+        })
+        .collect();
+    let v = 10.0;
+    let sigma = [1.0, 0.8, 0.5];
+    let length = [20.0, 20.0, 10.0];
+    let phi = |axis: usize, w: f64| {
+        let (s, l) = (sigma[axis], length[axis]);
+        let x = l * w / v;
+        if axis == 0 {
+            s * s * 2.0 * l / (std::f64::consts::PI * v) / (1.0 + x * x)
+        } else {
+            s * s * l / (std::f64::consts::PI * v) * (1.0 + 3.0 * x * x) / ((1.0 + x * x) * (1.0 + x * x))
+        }
+    };
+    let window: Vec<f64> =
+        (0..segment).map(|n| 0.5 - 0.5 * (std::f64::consts::TAU * n as f64 / segment as f64).cos()).collect();
+    let power: f64 = window.iter().map(|w| w * w).sum();
+    let band = 4.0 * (2.0 / (2.0 * segments as f64 * 4.0)).sqrt();
+    for axis in 0..3 {
+        let values: Vec<f64> = samples.iter().map(|c| c[axis]).collect();
+        let variance = values.iter().map(|x| x * x).sum::<f64>() / values.len() as f64;
+        assert_close(variance, sigma[axis] * sigma[axis], 0.1 * sigma[axis] * sigma[axis], "turbulence variance");
+        let mut psd = vec![0.0; segment / 2];
+        for chunk in values.chunks(segment) {
+            let mut data: Vec<(f64, f64)> = chunk.iter().zip(&window).map(|(x, w)| (x * w, 0.0)).collect();
+            fft(&mut data);
+            for (k, p) in psd.iter_mut().enumerate() {
+                // One-sided, per rad/s: 2 h |X|² / Σw² / (2π).
+                *p += h * (data[k].0 * data[k].0 + data[k].1 * data[k].1) / (std::f64::consts::PI * power);
+            }
+        }
+        let df = 1.0 / (segment as f64 * h);
+        for f in [0.03, 0.1, 0.3, 1.0, 3.0] {
+            let k0 = (f / df).round() as usize;
+            let bins = [k0, k0 + 2, k0 + 4, k0 + 6];
+            let estimate = bins.iter().map(|&k| psd[k] / segments as f64).sum::<f64>() / 4.0;
+            let expected = bins.iter().map(|&k| phi(axis, std::f64::consts::TAU * k as f64 * df)).sum::<f64>() / 4.0;
+            let ratio = estimate / expected;
+            assert!(
+                (ratio - 1.0).abs() < band,
+                "axis {axis} at {f} Hz: estimate/Dryden = {ratio:.3} (band ±{band:.3})"
+            );
+        }
+    }
+}
+
+#[test]
+fn low_altitude_dryden_parameters_are_mil_f_8785c() {
+    // By hand at h = 10 m = 32.81 ft: 0.177 + 0.000823 · 32.81 = 0.20400; L_u = L_v = 32.81 / 0.20400^1.2
+    // = 221.0 ft = 67.37 m, L_w = 10 m; σ_w = 0.1 W₂₀ and σ_u = σ_v = σ_w / 0.20400^0.4 = 1.889 σ_w.
+    let t = quadsim::wind::TurbulenceParams { wind_speed_6m: 15.4, height: 10.0, ..Default::default() };
+    let (l, s) = (t.scale_lengths(), t.intensities());
+    assert_close(l.x, 67.37, 0.01, "L_u");
+    assert_close(l.z, 10.0, 1e-9, "L_w");
+    assert_close(s.z, 1.54, 1e-9, "σ_w");
+    assert_close(s.x / s.z, 1.889, 0.001, "σ_u / σ_w");
+}
+
+#[test]
+fn bad_air_keys_name_the_key_and_range() {
+    let msg = |sets: &[&str]| {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        quadsim::Scenario::paper().with_overrides(&sets).expect_err("must be refused").to_string()
+    };
+    let m = msg(&["vehicle.drag.linear[1]=-0.2"]);
+    assert!(m.contains("vehicle.drag.linear[1] = -0.2 N·s/m is out of range: allowed [0, 1000] N·s/m"), "{m}");
+    let m = msg(&["wind.turbulence.intensity=[1, 1, 30]"]);
+    assert!(m.contains("wind.turbulence.intensity[2] = 30 m/s is out of range: allowed [0, 20] m/s"), "{m}");
+    let m = msg(&["wind.turbulence.model=dryden"]);
+    assert!(m.contains("wind.turbulence.airspeed") && m.contains("needs an airspeed"), "{m}");
+}
