@@ -66,6 +66,11 @@ pub struct Simulation {
     status: Status,
     /// The pitch the controller last measured (rad), to name its Euler singularity when a run fails near it.
     measured_pitch: f64,
+    /// The ground touched the vehicle at the last step's start (a new touch is checked for a crash), and
+    /// the speed the vehicle had then.
+    touching: bool,
+    last_speed: f64,
+    crash_speed: f64,
     metrics: MetricsAccumulator,
     wall_time: f64,
 }
@@ -94,7 +99,9 @@ impl Simulation {
     pub fn with_controller(scenario: &Scenario, kind: ControllerKind) -> Self {
         let vehicle = scenario.vehicle.params;
         let model = scenario.model_params();
-        let plant = Plant::new(vehicle, scenario.vehicle.rotors).with_drag(scenario.vehicle.drag);
+        let plant = Plant::new(vehicle, scenario.vehicle.rotors)
+            .with_drag(scenario.vehicle.drag)
+            .with_ground(scenario.contact());
         let sim = &scenario.sim;
         let control_every = sim.control_every();
         let control_dt = control_every as f64 * sim.dt;
@@ -140,6 +147,9 @@ impl Simulation {
             },
             status: Status::Running,
             measured_pitch: v.initial_attitude.y,
+            touching: scenario.contact().is_some_and(|c| c.lowest(state.position, state.attitude) < 0.0),
+            crash_speed: scenario.ground.crash_speed,
+            last_speed: state.velocity.length(),
             metrics,
             wall_time: 0.0,
         }
@@ -272,7 +282,12 @@ impl Simulation {
             self.effectiveness_changed();
         }
         let reference = self.reference.at_step(self.step);
-        if let Some(cause) = self.divergence(&reference) {
+        let cause = self.divergence(&reference);
+        if self.plant.ground.is_some() {
+            self.touching = self.plant.contact(&self.state).0 != DVec3::ZERO;
+            self.last_speed = self.state.velocity.length();
+        }
+        if let Some(cause) = cause {
             self.status = Status::Diverged(Divergence { time: t, cause });
             return None;
         }
@@ -335,6 +350,7 @@ impl Simulation {
             rotor_effectiveness: self.faults.effectiveness().plant,
             wind: env.wind,
             drag_force: self.plant.drag_force(x.attitude, x.velocity, env.wind),
+            contact_force: self.plant.contact(x).0,
             force_disturbance: force,
             force_disturbance_total: self.model_mass * (k1.velocity + DVec3::Z * self.model_gravity)
                 - trig.thrust_direction() * believed[0],
@@ -384,6 +400,18 @@ impl Simulation {
         let x = &self.state;
         if !x.is_finite() {
             return Some("the state became non-finite (NaN or infinity)".into());
+        }
+        if self.plant.ground.is_some() {
+            // The speed of the last step in the air: by this step's start the contact has braked it.
+            let touching = self.plant.contact(x).0 != DVec3::ZERO;
+            let speed = self.last_speed;
+            if touching && !self.touching && speed > self.crash_speed {
+                return Some(format!(
+                    "hit the ground at t = {:.3} s, v = {speed:.2} m/s, above ground.crash_speed = {} m/s",
+                    self.time(),
+                    self.crash_speed
+                ));
+            }
         }
         let tilt = quaternion::tilt(x.attitude).to_degrees();
         if tilt > self.limits.max_tilt_deg {

@@ -39,6 +39,8 @@ pub struct StepRecord {
     pub wind: DVec3,
     /// Airframe drag on the vehicle (N, inertial); zero without drag coefficients.
     pub drag_force: DVec3,
+    /// The ground's force on the vehicle (N, inertial); zero in the air or without a ground.
+    pub contact_force: DVec3,
     /// True force disturbance d_f (N, inertial): the one injected.
     pub force_disturbance: DVec3,
     /// The total force disturbance in the position observer's own model p̈ = a + d/m̂ (N, inertial):

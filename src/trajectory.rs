@@ -1,6 +1,11 @@
 //! Reference trajectories with analytic first and second derivatives: the paper's spiral (Section 4.1),
-//! hover / setpoint, circle and a figure-eight (Gerono lemniscate). Every kind shares the sinusoidal yaw
-//! reference ψ_d = ψ0 + Aψ sin(2π fψ t).
+//! hover / setpoint, circle, a figure-eight (Gerono lemniscate) and a take-off and landing. Every kind
+//! shares the sinusoidal yaw reference ψ_d = ψ0 + Aψ sin(2π fψ t).
+//!
+//! Take-off: at the pad (x_c, y_c, z_pad) for `hold` seconds, a climb to `center` over
+//! T = (z_c − z_pad)/h_r, a hover of `hover_time`, the same descent and rest on the pad. Climb and descent
+//! follow the minimum-jerk profile z = z_pad + Δz σ(τ), σ = 10τ³ − 15τ⁴ + 6τ⁵, τ = (t − t0)/T, whose
+//! velocity and acceleration are zero at both ends (peak speed 1.875 h_r).
 
 use std::f64::consts::TAU;
 
@@ -18,6 +23,8 @@ crate::named_enum! {
         Circle => "circle",
         /// Figure-eight: x = cx + R sin(ωs t), y = cy + (R/2) sin(2 ωs t), z = cz.
         Lemniscate => "lemniscate",
+        /// From rest on the pad up to `center`, a hover, and back down to rest.
+        Takeoff => "takeoff",
     }
 }
 
@@ -33,8 +40,16 @@ pub struct TrajectoryParams {
     pub radius: f64,
     /// Angular rate ωs along the path (rad/s).
     pub angular_rate: f64,
-    /// Climb rate h_r of the spiral (m/s).
+    /// Climb rate h_r of the spiral, and the mean climb and descent rate of `takeoff` (m/s).
     pub climb_rate: f64,
+    /// Height of the reference on the pad (`takeoff`) (m): a little below the centre of mass resting on its
+    /// feet (0.1 m on the default legs), so that the controller presses the vehicle onto the pad instead of
+    /// hovering on tiptoe.
+    pub pad_height: f64,
+    /// Time on the pad before the climb (`takeoff`) (s).
+    pub hold: f64,
+    /// Time hovering at `center` before the descent (`takeoff`) (s).
+    pub hover_time: f64,
     /// Constant yaw offset ψ0 (rad).
     pub yaw_offset: f64,
     /// Yaw amplitude Aψ (rad).
@@ -51,6 +66,9 @@ impl Default for TrajectoryParams {
             radius: 2.5,
             angular_rate: 0.4,
             climb_rate: 0.3,
+            pad_height: 0.08,
+            hold: 1.0,
+            hover_time: 5.0,
             yaw_offset: 0.0,
             yaw_amplitude: 0.6,
             yaw_frequency: 0.3,
@@ -140,6 +158,24 @@ impl TrajectoryParams {
                     DVec3::new(-r * w * s, r * w * co, climb),
                     DVec3::new(-r * w * w * co, -r * w * w * s, 0.0),
                 )
+            }
+            TrajectoryKind::Takeoff => {
+                let (pad, rise) = (self.pad_height, c.z - self.pad_height);
+                let climb = rise.abs() / self.climb_rate.abs();
+                let descent_start = self.hold + climb + self.hover_time;
+                let (tau, sign) = if t < descent_start {
+                    ((t - self.hold) / climb, 1.0)
+                } else {
+                    ((t - descent_start) / climb, -1.0)
+                };
+                let tau = tau.clamp(0.0, 1.0);
+                let moving = tau > 0.0 && tau < 1.0;
+                let (t2, t3) = (tau * tau, tau * tau * tau);
+                let s = t3 * (10.0 - 15.0 * tau + 6.0 * t2);
+                let ds = if moving { 30.0 * t2 * (1.0 - tau) * (1.0 - tau) / climb } else { 0.0 };
+                let dds = if moving { 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / (climb * climb) } else { 0.0 };
+                let z = if sign > 0.0 { pad + rise * s } else { c.z - rise * s };
+                (DVec3::new(c.x, c.y, z), DVec3::Z * (sign * rise * ds), DVec3::Z * (sign * rise * dds))
             }
             TrajectoryKind::Lemniscate => {
                 let (s1, c1) = (p.path.sin, p.path.cos);

@@ -4,10 +4,12 @@
 //!
 //! with the airframe drag in body axes on the velocity relative to the air, v_a = R(q)ᵀ (v − w):
 //! f_drag = −D_lin v_a − D_quad |v_a| ∘ v_a (component-wise). The paper's plant is the case D = 0, where the
-//! wind w moves nothing, and its Euler-angle form η̇ = W(η) ω is the view of [`super::euler`].
+//! wind w moves nothing, and its Euler-angle form η̇ = W(η) ω is the view of [`super::euler`]. With a
+//! ground ([`super::ground`]) its contact force and torque join the sums.
 
 use glam::{DQuat, DVec3};
 
+use super::ground::Contact;
 use super::params::{DragParams, RotorParams, VehicleParams};
 use super::quaternion;
 use super::rotor::Mixer;
@@ -48,6 +50,8 @@ pub struct Plant {
     pub drag: DragParams,
     /// The rotors as they are (coefficient errors and faults included): what lagged motors produce.
     pub mixer: Mixer,
+    /// The ground, if there is one.
+    pub ground: Option<Contact>,
     /// 1/m and 1/I, so that a derivative multiplies instead of divides.
     inverse_mass: f64,
     inverse_inertia: DVec3,
@@ -61,6 +65,7 @@ impl Plant {
             rotors,
             drag: DragParams::default(),
             mixer: rotors.mixer(&params, [1.0; 4]),
+            ground: None,
             inverse_mass: 1.0 / params.mass,
             inverse_inertia: DVec3::ONE / params.inertia,
         }
@@ -69,6 +74,21 @@ impl Plant {
     /// Sets the effectiveness η_i of each rotor (1 healthy, 0 stopped): faults change the plant's mixer.
     pub fn set_effectiveness(&mut self, effectiveness: [f64; 4]) {
         self.mixer = self.rotors.mixer(&self.params, effectiveness);
+    }
+
+    /// This plant standing on (or above) a ground of `contact`.
+    pub fn with_ground(mut self, contact: Option<Contact>) -> Self {
+        self.ground = contact;
+        self
+    }
+
+    /// The ground's force (N, inertial) and torque (N·m, body) on the vehicle in state `x`.
+    #[inline]
+    pub fn contact(&self, x: &State) -> (DVec3, DVec3) {
+        match &self.ground {
+            Some(g) => g.wrench(x.position, x.attitude, x.velocity, x.body_rate),
+            None => (DVec3::ZERO, DVec3::ZERO),
+        }
     }
 
     /// This plant with airframe drag.
@@ -104,9 +124,11 @@ impl Plant {
         let p = &self.params;
         let u = self.wrench(x, input);
         let q = x.attitude;
-        let force = quaternion::body_z(q) * u[0] + env.force + self.drag_force(q, x.velocity, env.wind);
+        let (contact_force, contact_torque) = self.contact(x);
+        let force = quaternion::body_z(q) * u[0] + env.force + self.drag_force(q, x.velocity, env.wind) + contact_force;
         let accel = force * self.inverse_mass - DVec3::Z * p.gravity;
-        let torque_total = DVec3::new(u[1], u[2], u[3]) + gyroscopic_torque(p.inertia, x.body_rate) + env.torque;
+        let torque_total =
+            DVec3::new(u[1], u[2], u[3]) + gyroscopic_torque(p.inertia, x.body_rate) + env.torque + contact_torque;
         let rotor_speed = match input {
             PlantInput::Wrench(_) => [0.0; 4],
             PlantInput::RotorCommand(cmd) => {

@@ -3,6 +3,7 @@
 
 pub mod dynamics;
 pub mod euler;
+pub mod ground;
 pub mod integrator;
 pub mod params;
 pub mod quaternion;

@@ -52,6 +52,14 @@ fn arm_direction(deg: f64) -> (f64, f64) {
     }
 }
 
+/// The rotor hubs' positions r_i = l (cos α_i, sin α_i, 0) in the body frame (m).
+pub fn hubs(params: &VehicleParams) -> [glam::DVec3; 4] {
+    params.frame.arm_angles_deg().map(|a| {
+        let (cos, sin) = arm_direction(a);
+        glam::DVec3::new(cos, sin, 0.0) * params.arm_length
+    })
+}
+
 /// Maps squared rotor speeds (rad²/s²) to the thrust u1 (N) and body torques u2..u4 (N·m), and back.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Mixer {

@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 use crate::control::ControllerParams;
 use crate::disturbance::DisturbanceParams;
 use crate::fault::FaultsSection;
+use crate::model::ground::GroundParams;
 use crate::model::{DragParams, Frame, RotorParams, VehicleParams};
 use crate::trajectory::TrajectoryParams;
 use crate::wind::WindParams;
@@ -97,6 +98,8 @@ pub struct VehicleSection {
     pub rotors: RotorParams,
     /// Airframe drag on the velocity relative to the air (none by default: then wind moves nothing).
     pub drag: DragParams,
+    /// How far the feet of the landing gear reach below the centre of mass (m), for the ground.
+    pub leg_length: f64,
 }
 
 impl Default for VehicleSection {
@@ -109,6 +112,7 @@ impl Default for VehicleSection {
             initial_body_rate: DVec3::ZERO,
             rotors: RotorParams::default(),
             drag: DragParams::default(),
+            leg_length: 0.1,
         }
     }
 }
@@ -211,6 +215,7 @@ pub struct Scenario {
     pub trajectory: TrajectoryParams,
     pub disturbance: DisturbanceSection,
     pub wind: WindParams,
+    pub ground: GroundParams,
     pub faults: FaultsSection,
     pub controller: ControllerParams,
     pub metrics: MetricsParams,
@@ -226,6 +231,7 @@ impl Default for Scenario {
             trajectory: TrajectoryParams::default(),
             disturbance: DisturbanceSection::default(),
             wind: WindParams::default(),
+            ground: GroundParams::default(),
             faults: FaultsSection::default(),
             controller: ControllerParams::default(),
             metrics: MetricsParams::default(),
@@ -412,6 +418,14 @@ impl Scenario {
         warnings
     }
 
+    /// The vehicle's contact with the ground, when there is a ground.
+    pub fn contact(&self) -> Option<crate::model::ground::Contact> {
+        let v = &self.vehicle;
+        self.ground.enabled.then(|| {
+            crate::model::ground::Contact::new(&self.ground, crate::model::rotor::hubs(&v.params), v.leg_length)
+        })
+    }
+
     /// The controller's model of the vehicle.
     pub fn model_params(&self) -> VehicleParams {
         self.model.resolve(&self.vehicle.params)
@@ -427,6 +441,7 @@ impl Scenario {
             && self.disturbance == paper.disturbance
             && self.faults == paper.faults
             && self.wind == paper.wind
+            && self.ground == paper.ground
             && self.sim.duration == paper.sim.duration
             && self.sim.dt == paper.sim.dt
             && self.sim.control_every() == 1

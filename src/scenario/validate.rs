@@ -181,6 +181,25 @@ pub fn problems(s: &Scenario) -> Vec<Problem> {
     c.num("trajectory.radius", t.radius, Range::closed(0.0, 1e4), "m");
     c.num("trajectory.angular_rate", t.angular_rate, Range::closed(-100.0, 100.0), "rad/s");
     c.num("trajectory.climb_rate", t.climb_rate, Range::closed(-100.0, 100.0), "m/s");
+    c.num("trajectory.pad_height", t.pad_height, Range::closed(0.0, 10.0), "m");
+    c.num("trajectory.hold", t.hold, Range::closed(0.0, 1e6), "s");
+    c.num("trajectory.hover_time", t.hover_time, Range::closed(0.0, 1e6), "s");
+    if t.kind == crate::trajectory::TrajectoryKind::Takeoff {
+        if t.climb_rate == 0.0 {
+            c.fail("trajectory.climb_rate", "trajectory.climb_rate = 0 m/s: a takeoff needs a climb rate".into());
+        }
+        if t.center.z <= t.pad_height {
+            c.depending_on("trajectory.pad_height", |c| {
+                c.fail(
+                    "trajectory.center[2]",
+                    format!(
+                        "trajectory.center[2] = {} m must be above trajectory.pad_height = {} m for a takeoff",
+                        t.center.z, t.pad_height
+                    ),
+                )
+            });
+        }
+    }
     c.num("trajectory.yaw_offset", t.yaw_offset, Range::closed(-100.0, 100.0), "rad");
     c.num("trajectory.yaw_amplitude", t.yaw_amplitude, Range::closed(0.0, 10.0), "rad");
     c.num("trajectory.yaw_frequency", t.yaw_frequency, Range::closed(0.0, 100.0), "Hz");
@@ -190,6 +209,7 @@ pub fn problems(s: &Scenario) -> Vec<Problem> {
     disturbance(&mut c, "disturbance.torque", &s.disturbance.torque, "N·m", nyquist);
 
     air(&mut c, s);
+    ground(&mut c, s);
 
     let ctl = &s.controller;
     c.num("controller.boundary_layer", ctl.boundary_layer, Range::positive(1e3), "");
@@ -265,6 +285,49 @@ fn gusts(c: &mut Checker, key: &str, gusts: &[Gust], unit: &str) {
                 format!("{k}.rise = {} s: two ramps must fit in duration = {} s", g.rise, g.duration),
             );
         }
+    }
+}
+
+/// Checks the ground and where the vehicle starts on it.
+fn ground(c: &mut Checker, s: &Scenario) {
+    let g = &s.ground;
+    c.num("vehicle.leg_length", s.vehicle.leg_length, Range::closed(0.0, 10.0), "m");
+    c.num("ground.stiffness", g.stiffness, Range::positive(1e7), "N/m");
+    c.num("ground.damping", g.damping, Range::closed(0.0, 1e5), "N·s/m");
+    c.num("ground.friction", g.friction, Range::closed(0.0, 5.0), "");
+    c.num("ground.crash_speed", g.crash_speed, Range::positive(1e3), "m/s");
+    let Some(contact) = s.contact() else { return };
+    let v = &s.vehicle;
+    // RK4 integrates the contact spring only if a step is a small part of its period: ω_n h ≤ 0.5.
+    let omega = (g.stiffness / v.params.mass).sqrt();
+    if omega * s.sim.dt > 0.5 && s.sim.dt > 0.0 {
+        c.depending_on("sim.dt", |c| {
+            c.fail(
+                "ground.stiffness",
+                format!(
+                    "ground.stiffness = {} N/m is too stiff for sim.dt = {} s: its natural frequency √(k/m) = \
+                     {omega:.0} rad/s needs ω h ≤ 0.5, i.e. k ≤ {:.0} N/m or sim.dt ≤ {:.2e} s",
+                    g.stiffness,
+                    s.sim.dt,
+                    v.params.mass * (0.5 / s.sim.dt).powi(2),
+                    0.5 / omega
+                ),
+            )
+        });
+    }
+    let q = crate::model::quaternion::from_euler(v.initial_attitude);
+    let lowest = contact.lowest(v.initial_position, q);
+    if lowest < -1e-9 {
+        c.depending_on("vehicle.initial_attitude", |c| {
+            c.fail(
+                "vehicle.initial_position[2]",
+                format!(
+                    "vehicle.initial_position[2] = {} m puts a foot or rotor {:.3} m below the ground (vehicle.leg_length \
+                     = {} m): with ground.enabled the vehicle must start at or above z = 0",
+                    v.initial_position.z, -lowest, v.leg_length
+                ),
+            )
+        });
     }
 }
 

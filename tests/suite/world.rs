@@ -287,3 +287,73 @@ fn bad_air_keys_name_the_key_and_range() {
     let m = msg(&["wind.turbulence.model=dryden"]);
     assert!(m.contains("wind.turbulence.airspeed") && m.contains("needs an airspeed"), "{m}");
 }
+
+#[test]
+fn the_ground_carries_the_vehicle_and_friction_stops_it() {
+    // On its feet with no thrust: the contact spring settles at a sink of m g / k below touching.
+    let (m, g, k) = (1.2, 9.81, 2e4);
+    let on_ground = ["ground.enabled=true", "controller.open_loop_thrust=0", "vehicle.initial_position=[0, 0, 0.1]"];
+    let records = open_loop(&on_ground, 3.0);
+    let last = records.last().expect("records");
+    assert_close(last.state.position.z, 0.1 - m * g / k, 1e-6, "resting height");
+    assert!(last.state.velocity.length() < 1e-6, "at rest: {}", last.state.velocity);
+    assert_close(last.contact_force.z, m * g, 1e-4, "the ground carries the weight");
+    // Sliding at 1 m/s: Coulomb friction decelerates at μ g, stopping in v/(μ g) = 0.170 s after
+    // v²/(2 μ g) = 0.0850 m (within the regularisation and the rocking on the feet: 5 %).
+    let sliding = [&on_ground[..], &["vehicle.initial_velocity=[1, 0, 0]"]];
+    let records = open_loop(&sliding.concat(), 1.0);
+    let last = records.last().expect("records");
+    assert_close(last.state.position.x, 1.0 / (2.0 * 0.6 * g), 0.05 * 0.085, "sliding distance");
+    assert!(last.state.velocity.x.abs() < 1e-3, "stopped: {}", last.state.velocity.x);
+}
+
+#[test]
+fn a_fall_onto_the_ground_is_a_crash_at_the_speed_of_free_fall() {
+    // From z = 3 m with the feet 0.1 m below: t = √(2 · 2.9 / g) = 0.7689 s, v = g t = 7.543 m/s.
+    let s = paper_with(&[
+        "disturbance.force.amplitude=0",
+        "disturbance.torque.amplitude=0",
+        "controller.kind=none",
+        "controller.open_loop_thrust=0",
+        "ground.enabled=true",
+        "vehicle.initial_position=[0, 0, 3]",
+        "sim.duration=3",
+    ]);
+    let m = Simulation::new(&s).run(&mut ());
+    let cause = m.divergence_cause.expect("a crash");
+    assert!(cause.starts_with("hit the ground at t = 0.769 s, v = "), "{cause}");
+    // The speed is the last one before the touch: at most one step (g h = 0.01 m/s) short of 7.543.
+    let v: f64 = cause["hit the ground at t = 0.769 s, v = ".len()..].split(' ').next().unwrap().parse().unwrap();
+    assert!((7.53..=7.55).contains(&v), "{cause}");
+    assert_close(m.divergence_time_s.expect("its time"), 0.769, 1.5e-3, "crash time");
+}
+
+#[test]
+fn a_takeoff_climbs_hovers_and_lands_back_on_the_pad() {
+    let s = crate::common::root().join("scenarios/takeoff_landing.toml");
+    let s = quadsim::Scenario::load(&s, &[]).expect("shipped scenario");
+    let mut trace = Trace::new(10, s.sim.steps());
+    let m = Simulation::new(&s).run(&mut trace);
+    assert!(m.divergence_cause.is_none(), "{:?}", m.divergence_cause);
+    let top = trace.records.iter().map(|r| r.state.position.z).fold(f64::NEG_INFINITY, f64::max);
+    assert_close(top, s.trajectory.center.z, 0.05, "hover height");
+    let first = &trace.records[100]; // t = 1 s, on the pad
+    let last = trace.records.last().expect("records");
+    assert!(first.contact_force.z > 0.0 && last.contact_force.z > 0.0, "starts and ends on the ground");
+    assert!(trace.records.iter().any(|r| r.contact_force == DVec3::ZERO), "and flies in between");
+    assert!((last.state.position - first.state.position).length() < 0.02, "back on the pad");
+}
+
+#[test]
+fn bad_ground_keys_name_the_key_and_range() {
+    let msg = |sets: &[&str]| {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        quadsim::Scenario::paper().with_overrides(&sets).expect_err("must be refused").to_string()
+    };
+    let m = msg(&["ground.enabled=true", "trajectory.kind=takeoff", "vehicle.initial_position=[0, 0, 0.05]"]);
+    assert!(m.contains("vehicle.initial_position[2] = 0.05 m puts a foot or rotor 0.050 m below the ground"), "{m}");
+    let m = msg(&["ground.enabled=true", "ground.stiffness=1e6", "vehicle.initial_position=[0, 0, 1]"]);
+    assert!(m.contains("ground.stiffness = 1000000 N/m is too stiff for sim.dt = 0.001 s"), "{m}");
+    let m = msg(&["ground.friction=-1"]);
+    assert!(m.contains("ground.friction = -1 is out of range: allowed [0, 5]"), "{m}");
+}
