@@ -14,6 +14,7 @@ use super::live::LiveRun;
 use super::preview::{Preview, PreviewWorker};
 use super::scene::{Camera, Geometry, SceneRenderer, srgb};
 use super::{panel, plots};
+use crate::fault::RotorFault;
 use crate::mesh::Mesh;
 use crate::metrics::{MetricDef, Metrics, format_value};
 use crate::observer::ObserverReport;
@@ -84,6 +85,8 @@ pub struct QuadsimApp {
     pub preview: Option<Preview>,
     pub previous: Option<Preview>,
     pin_a: bool,
+    /// The rotor and effectiveness "Fail rotor now" applies to the live run.
+    pub live_fault: RotorFault,
     observers: Vec<ObserverReport>,
     scene: Option<SceneRenderer>,
     texture: Option<egui::TextureId>,
@@ -147,6 +150,7 @@ impl QuadsimApp {
             preview: None,
             previous: None,
             pin_a: false,
+            live_fault: RotorFault { rotor: 1, start: 0.0, effectiveness: 0.5, known: false },
             scene,
             texture: None,
             render_state,
@@ -212,6 +216,29 @@ impl QuadsimApp {
             self.previous = self.preview.take();
         }
         self.preview = Some(p);
+    }
+
+    /// "Fail rotor now": which rotor, to what effectiveness, and the button.
+    fn live_fault_row(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal_wrapped(|ui| {
+            let mut rotor = f64::from(self.live_fault.rotor);
+            if ui.add(egui::Slider::new(&mut rotor, 1.0..=4.0).step_by(1.0).text("Live fault rotor")).changed() {
+                self.live_fault.rotor = rotor as u32;
+            }
+            ui.add(egui::Slider::new(&mut self.live_fault.effectiveness, 0.0..=1.0).text("Live fault η"));
+            let fail = ui
+                .button("Fail rotor now")
+                .on_hover_text("sets the rotor's effectiveness to η in the live run, now, unknown to the controller");
+            if fail.clicked() {
+                self.fail_rotor_now();
+            }
+        });
+    }
+
+    /// The live fault's rotor loses its effectiveness now, in the live run only.
+    pub fn fail_rotor_now(&mut self) {
+        let fault = RotorFault { start: self.live.time(), ..self.live_fault };
+        self.live.sim.inject_fault(&fault);
     }
 
     /// Restarts the live run with the current settings.
@@ -326,9 +353,20 @@ impl QuadsimApp {
             srgb(error_color(r.position_error().length() / crate::record::PATH_ERROR_SCALE), 1.0)
         });
         if let Some(r) = shown {
-            g.quadrotor(&self.mesh, r.state.position, r.state.attitude, self.live.rotor_angles, true);
+            let pose = (r.state.position, r.state.attitude);
+            g.quadrotor(&self.mesh, pose, self.live.rotor_angles, r.rotor_effectiveness, true);
             let arrow = (r.force_disturbance * crate::record::FORCE_ARROW_SCALE).as_vec3();
             g.arrow(r.state.position.as_vec3(), arrow, srgb([250, 200, 40], 1.0));
+            if r.wind != glam::DVec3::ZERO {
+                // The air's velocity, 0.2 m per m/s, drawn upwind of the vehicle so it points at it.
+                let wind = (r.wind * 0.2).as_vec3();
+                g.arrow(r.state.position.as_vec3() - wind, wind, srgb([120, 200, 255], 1.0));
+            }
+            if r.contact_force != glam::DVec3::ZERO {
+                // The ground's push, 0.05 m per N, from the ground under the vehicle.
+                let foot = Vec3::new(r.state.position.x as f32, r.state.position.y as f32, 0.0);
+                g.arrow(foot, (r.contact_force * 0.05).as_vec3(), srgb([90, 220, 120], 1.0));
+            }
         }
         g
     }
@@ -404,6 +442,7 @@ impl QuadsimApp {
             if ui.button("Restart with new gains").clicked() {
                 self.restart();
             }
+
             ui.add(
                 egui::Slider::new(&mut self.speed, MIN_SPEED..=MAX_SPEED)
                     .logarithmic(true)
@@ -423,6 +462,7 @@ impl QuadsimApp {
         ui.heading("Live run");
         let live = self.live.sim.metrics();
         ui.label(live.status_line());
+        self.live_fault_row(ui);
         if self.live.scenario != self.settings {
             ui.colored_label(
                 egui::Color32::from_rgb(230, 180, 60),

@@ -86,8 +86,15 @@ impl LiveRun {
             // A rotor turning at ω appears to turn at ω/400: hover (1566 rad/s) is about 0.6 turns a second.
             // Rotors 1 and 3 turn clockwise seen from above (their drag torque is +d ω² about z), 2 and 4
             // anticlockwise.
+            // A stopped rotor (effectiveness 0) stands still.
             for (i, (angle, w)) in self.rotor_angles.iter_mut().zip(r.rotor_speed).enumerate() {
-                let direction = if i % 2 == 0 { -1.0 } else { 1.0 };
+                let direction = if r.rotor_effectiveness[i] == 0.0 {
+                    0.0
+                } else if i % 2 == 0 {
+                    -1.0
+                } else {
+                    1.0
+                };
                 *angle = (*angle + direction * (w * advanced / 400.0) as f32) % std::f32::consts::TAU;
             }
         }

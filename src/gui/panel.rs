@@ -3,9 +3,12 @@
 
 use super::widgets::{choice, slider, vec3};
 use crate::control::{CommandDerivatives, ControllerKind, ObserverFeed, Switching, XyObserverInput};
+use crate::fault::RotorFault;
+use crate::model::Frame;
 use crate::observer::Discretization;
 use crate::scenario::Scenario;
 use crate::trajectory::TrajectoryKind;
+use crate::wind::TurbulenceModel;
 use eframe::egui;
 
 const XYZ: [&str; 3] = ["x", "y", "z"];
@@ -51,9 +54,15 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
                 }
             }
         }
-        changed |= slider(ui, "Tilt limit", &mut c.max_tilt_deg, 5.0..=89.0, "°", false);
+        if c.kind.is_feedback() {
+            changed |= slider(ui, "Tilt limit", &mut c.max_tilt_deg, 5.0..=89.0, "°", false);
+        } else {
+            changed |= slider(ui, "Open-loop thrust", &mut c.open_loop_thrust, 0.0..=4.0, "× weight", false);
+        }
     });
-    if c.kind.is_sliding_mode() {
+    if !c.kind.is_feedback() {
+        // The open loop has no gains.
+    } else if c.kind.is_sliding_mode() {
         egui::CollapsingHeader::new("Sliding-mode gains").default_open(true).show(ui, |ui| {
             changed |= vec3(ui, "Position c", &mut c.position.c, 0.0..=20.0, "1/s", false, XYZ);
             changed |= vec3(ui, "Position k_s", &mut c.position.k_s, 0.0..=20.0, "m/s²", false, XYZ);
@@ -127,6 +136,7 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
             changed |= vec3(ui, &format!("{name} constant"), &mut d.constant, -big..=big, unit, false, axes);
         }
     });
+    changed |= world(ui, s);
     egui::CollapsingHeader::new("Vehicle and model").show(ui, |ui| {
         let v = &mut s.vehicle;
         changed |= slider(ui, "Mass", &mut v.params.mass, 0.2..=10.0, "kg", false);
@@ -146,6 +156,10 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
         changed |= ui.checkbox(&mut v.rotors.limits, "Rotor speed limits").changed();
         changed |= slider(ui, "Max rotor speed", &mut v.rotors.max_speed, 500.0..=5000.0, "rad/s", false);
         changed |= slider(ui, "Motor time constant", &mut v.rotors.time_constant, 0.0..=0.1, "s", false);
+        changed |= choice(ui, "Frame", &mut v.params.frame, &Frame::ALL, Frame::name);
+        for (i, e) in v.rotors.lift_error.iter_mut().enumerate() {
+            changed |= slider(ui, &format!("Rotor {} lift error", i + 1), e, -0.5..=0.5, "", false);
+        }
     });
     egui::CollapsingHeader::new("Trajectory").show(ui, |ui| {
         let t = &mut s.trajectory;
@@ -169,6 +183,76 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
             changed = true;
         }
         changed |= slider(ui, "Transient window", &mut s.metrics.transient, 0.0..=60.0, "s", false);
+    });
+    changed
+}
+
+/// The "Wind & faults" section: the air, the rotor faults and the ground. Returns true when any changed.
+fn world(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
+    let mut changed = false;
+    egui::CollapsingHeader::new("Wind & faults").show(ui, |ui| {
+        ui.label(egui::RichText::new("Air").strong());
+        let w = &mut s.wind;
+        changed |= vec3(ui, "Mean wind", &mut w.mean, -15.0..=15.0, "m/s", false, XYZ);
+        let t = &mut w.turbulence;
+        changed |= choice(ui, "Turbulence", &mut t.model, &TurbulenceModel::ALL, TurbulenceModel::name);
+        if t.model == TurbulenceModel::Dryden {
+            changed |= slider(ui, "Wind at 6 m (W20)", &mut t.wind_speed_6m, 0.0..=30.0, "m/s", false);
+            changed |= slider(ui, "Height", &mut t.height, 1.0..=300.0, "m", true);
+            let mut own = t.airspeed.is_some();
+            if ui.checkbox(&mut own, "Airspeed of the frozen field (else the mean wind's)").changed() {
+                t.airspeed = own.then_some(5.0);
+                changed = true;
+            }
+            if let Some(v) = &mut t.airspeed {
+                changed |= slider(ui, "Airspeed V", v, 0.1..=30.0, "m/s", false);
+            }
+        }
+        let d = &mut s.vehicle.drag;
+        changed |= vec3(ui, "Rotor drag (linear)", &mut d.linear, 0.0..=2.0, "N·s/m", false, XYZ);
+        changed |= vec3(ui, "Parasitic drag (quadratic)", &mut d.quadratic, 0.0..=0.2, "N·s²/m²", false, XYZ);
+        if d.is_none() && (w.mean != glam::DVec3::ZERO || w.turbulence.model != TurbulenceModel::None) {
+            ui.colored_label(egui::Color32::from_rgb(230, 170, 60), "No drag: the wind moves nothing.");
+        }
+
+        ui.label(egui::RichText::new("Rotor faults (scheduled)").strong());
+        let duration = s.sim.duration;
+        let mut remove = None;
+        for (i, f) in s.faults.rotors.iter_mut().enumerate() {
+            ui.horizontal(|ui| {
+                let mut rotor = f.rotor as f64;
+                if ui.add(egui::Slider::new(&mut rotor, 1.0..=4.0).step_by(1.0).text("rotor")).changed() {
+                    f.rotor = rotor as u32;
+                    changed = true;
+                }
+                if ui.small_button("Remove").on_hover_text("remove this fault").clicked() {
+                    remove = Some(i);
+                }
+            });
+            changed |= slider(ui, &format!("Fault {} at", i + 1), &mut f.start, 0.0..=duration, "s", false);
+            changed |=
+                slider(ui, &format!("Fault {} effectiveness η", i + 1), &mut f.effectiveness, 0.0..=1.0, "", false);
+            changed |= ui.checkbox(&mut f.known, format!("Fault {} known to the controller", i + 1)).changed();
+        }
+        if let Some(i) = remove {
+            s.faults.rotors.remove(i);
+            changed = true;
+        }
+        if ui.button("Add a rotor fault").clicked() {
+            s.faults.rotors.push(RotorFault { start: 0.5 * duration, effectiveness: 0.7, ..RotorFault::default() });
+            changed = true;
+        }
+
+        ui.label(egui::RichText::new("Ground").strong());
+        let g = &mut s.ground;
+        changed |= ui.checkbox(&mut g.enabled, "Ground at z = 0").changed();
+        if g.enabled {
+            changed |= slider(ui, "Friction μ", &mut g.friction, 0.0..=2.0, "", false);
+            changed |= slider(ui, "Crash speed", &mut g.crash_speed, 0.1..=20.0, "m/s", true);
+            changed |= slider(ui, "Contact stiffness", &mut g.stiffness, 1e3..=1e5, "N/m", true);
+            changed |= slider(ui, "Contact damping", &mut g.damping, 0.0..=1000.0, "N·s/m", false);
+            changed |= slider(ui, "Leg length", &mut s.vehicle.leg_length, 0.0..=0.5, "m", false);
+        }
     });
     changed
 }

@@ -171,21 +171,52 @@ fn runs_are_deterministic() {
     assert_ne!(run(&other).position_rmse_m, a.position_rmse_m, "the seed matters");
 }
 
+/// The README's "what each controller survives" table: scenario name → the five cells, in the order
+/// smc-ieso, smc-eso, smc, pid, pid-eso.
+fn survival_table() -> std::collections::BTreeMap<String, Vec<String>> {
+    let readme = std::fs::read_to_string(crate::common::root().join("README.md")).unwrap();
+    let section = readme.split("### A harsher world").nth(1).expect("the README's survival table");
+    section
+        .lines()
+        .skip_while(|l| !l.starts_with("| scenario"))
+        .skip(2)
+        .take_while(|l| l.starts_with('|'))
+        .map(|l| {
+            let cells: Vec<String> = l.split('|').map(|c| c.trim().to_string()).collect();
+            let name = cells[1].split('`').nth(1).expect("a scenario name in backquotes").to_string();
+            (name, cells[2..7].to_vec())
+        })
+        .collect()
+}
+
 #[test]
-fn every_shipped_scenario_runs() {
+fn every_shipped_scenario_runs_and_fails_only_where_the_readme_says() {
+    // Each scenario flies with every controller; a run may diverge or crash only where the README's
+    // survival table says it does, and every run the table calls a crash or a divergence must be one.
+    let table = survival_table();
+    assert_eq!(table.len(), 4, "{table:?}");
     let dir = crate::common::root().join("scenarios");
     let mut count = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "toml") {
             let scenario = Scenario::load(&path, &[]).unwrap_or_else(|e| panic!("{e}"));
-            let m = run(&scenario);
-            assert!(!m.diverged, "{}: {}", path.display(), m.status_line());
-            assert!(m.observer_stable, "{}", path.display());
+            let name = path.file_stem().unwrap().to_string_lossy().to_string();
+            for (i, kind) in ControllerKind::ALL.into_iter().filter(|k| k.is_feedback()).enumerate() {
+                let m = Simulation::with_controller(&scenario, kind).run(&mut ());
+                let said = table.get(&name).map(|cells| &cells[i]);
+                let fails = said.is_some_and(|c| c.contains("crashes") || c.contains("diverges"));
+                assert_eq!(m.diverged, fails, "{name} with {kind}: {} (README: {said:?})", m.status_line());
+                if let Some(cell) = said.filter(|c| c.contains("crashes")) {
+                    let cause = m.divergence_cause.unwrap_or_default();
+                    assert!(cause.contains("hit the ground"), "{name} with {kind}: {cause} (README: {cell})");
+                }
+            }
+            assert!(run(&scenario).observer_stable, "{}", path.display());
             count += 1;
         }
     }
-    assert!(count >= 5, "only {count} scenarios");
+    assert!(count >= 11, "only {count} scenarios");
 }
 
 #[test]

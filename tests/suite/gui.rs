@@ -15,9 +15,14 @@ use quadsim::{ControllerKind, Scenario};
 const WAIT: Duration = Duration::from_secs(60);
 
 fn harness(scenario: Scenario) -> Harness<'static, QuadsimApp> {
+    harness_sized(scenario, 800.0)
+}
+
+/// [`harness`] in a window `height` pixels tall (widgets scrolled out of the panel are not in the tree).
+fn harness_sized(scenario: Scenario, height: f32) -> Harness<'static, QuadsimApp> {
     let options = AppOptions { scenario: Some(scenario), ..AppOptions::default() };
     let mut h = Harness::builder()
-        .with_size(egui::vec2(1280.0, 800.0))
+        .with_size(egui::vec2(1280.0, height))
         .with_max_steps(12)
         .wgpu()
         .build_eframe(move |cc| QuadsimApp::new(cc, options));
@@ -278,4 +283,37 @@ fn random_slider_moves_never_panic_nor_draw_nan() {
         );
     }
     assert!(moved > 200, "{moved} slider moves");
+}
+
+#[test]
+fn wind_and_faults_panel_and_fail_rotor_now() {
+    let mut h = harness_sized(short_paper(), 2400.0);
+    // The panel: a mean wind through rotor drag reaches the preview.
+    h.get_by_label("Wind & faults").click();
+    h.run_ok();
+    h.get_by_role_and_label(Role::Slider, "Mean wind").set_value_accesskit(4.0);
+    h.run_ok();
+    assert!(h.query_by_label_contains("No drag: the wind moves nothing.").is_some(), "says why nothing moves yet");
+    h.get_by_role_and_label(Role::Slider, "Rotor drag (linear)").set_value_accesskit(0.5);
+    h.run_ok();
+    assert_eq!(h.state().settings.wind.mean.to_array(), [4.0; 3]);
+    assert!(h.state_mut().wait_for_preview(WAIT));
+    h.get_by_label("Add a rotor fault").click();
+    h.run_ok();
+    assert_eq!(h.state().settings.faults.rotors.len(), 1, "a scheduled fault is added");
+    // Live: rotor 3 fails to η = 0 now; the run's rotor stops and the view paints it red.
+    h.state_mut().live.advance_to(1.0, WAIT);
+    h.get_by_role_and_label(Role::Slider, "Live fault rotor").set_value_accesskit(3.0);
+    h.get_by_role_and_label(Role::Slider, "Live fault η").set_value_accesskit(0.0);
+    h.run_ok();
+    h.get_by_label("Fail rotor now").click();
+    h.run_ok();
+    h.state_mut().live.advance_to(1.2, WAIT);
+    h.run_ok();
+    let app = h.state();
+    let last = app.live.last.expect("a step");
+    assert_eq!(last.rotor_effectiveness, [1.0, 1.0, 0.0, 1.0]);
+    let fault = quadsim::gui::scene::srgb(quadsim::gui::scene::geometry::FAULT_COLOR, 1.0);
+    assert!(app.geometry().triangles.iter().any(|v| v.color == fault), "the stopped rotor is drawn magenta");
+    assert!(app.settings.faults.rotors.iter().all(|f| f.rotor == 1), "the live fault is not a setting");
 }

@@ -14,6 +14,9 @@ pub struct Vertex {
     pub color: [f32; 4],
 }
 
+/// The colour of a rotor that has lost all its effectiveness.
+pub const FAULT_COLOR: [u8; 3] = [235, 50, 235];
+
 /// Linear RGBA from 8-bit sRGB.
 pub fn srgb(c: [u8; 3], alpha: f32) -> [f32; 4] {
     let lin = |v: u8| {
@@ -79,18 +82,33 @@ impl Geometry {
         self.line(tip, tip - head * dir - 0.5 * head * side, color);
     }
 
-    /// The quadrotor mesh at `position` with attitude `q`, rotor i turned by `rotor_angles[i]` about body z,
-    /// and its body axes; with `shadow`, its projection on the ground and a drop line.
-    pub fn quadrotor(&mut self, mesh: &Mesh, position: DVec3, q: DQuat, rotor_angles: [f32; 4], shadow: bool) {
+    /// The quadrotor mesh at `pose` (position, attitude), rotor i turned by `rotor_angles[i]` about body z and
+    /// tinted towards [`FAULT_COLOR`] as its effectiveness `effectiveness[i]` falls below 1, and its body axes; with `shadow`, its
+    /// projection on the ground and a drop line.
+    pub fn quadrotor(
+        &mut self,
+        mesh: &Mesh,
+        (position, q): (DVec3, DQuat),
+        rotor_angles: [f32; 4],
+        effectiveness: [f64; 4],
+        shadow: bool,
+    ) {
         let rotation = Quat::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32);
         let origin = position.as_vec3();
         let start = self.triangles.len();
         for part in &mesh.parts {
-            let spin = part.name.strip_prefix("rotor").and_then(|i| i.parse::<usize>().ok()).map(|i| {
+            let rotor = part.name.strip_prefix("rotor").and_then(|i| i.parse::<usize>().ok()).map(|i| (i - 1).min(3));
+            let spin = rotor.map(|i| {
                 let c = part.centroid();
-                (Vec3::new(c[0], c[1], 0.0), Quat::from_rotation_z(rotor_angles[(i - 1).min(3)]))
+                (Vec3::new(c[0], c[1], 0.0), Quat::from_rotation_z(rotor_angles[i]))
             });
-            let color = srgb(part.color(), 1.0);
+            let mut color = srgb(part.color(), 1.0);
+            if let Some(i) = rotor {
+                // Healthy keeps the mesh's colour (the front rotor is red); a stopped rotor is magenta.
+                let loss = (1.0 - effectiveness[i]).clamp(0.0, 1.0) as f32;
+                let fault = srgb(FAULT_COLOR, 1.0);
+                color = std::array::from_fn(|k| (1.0 - loss) * color[k] + loss * fault[k]);
+            }
             for (p, n) in part.positions.iter().zip(&part.normals) {
                 let (mut p, mut n) = (Vec3::from(*p), Vec3::from(*n));
                 if let Some((axis, turn)) = spin {
