@@ -55,6 +55,8 @@ pub mod paths {
     pub const DRAG_FORCE: &str = "air/drag";
     /// Each rotor's effectiveness η (1 healthy, 0 stopped).
     pub const ROTOR_EFFECTIVENESS: &str = "rotors/effectiveness";
+    /// The ground's force on the vehicle (N, inertial); logged once the run has touched the ground.
+    pub const CONTACT_FORCE: &str = "ground/contact";
     /// The wind as an arrow at the vehicle (1 m per m/s).
     pub const WORLD_WIND: &str = "world/wind";
     /// (s_x, s_y, s_z) in m/s, then (s_φ, s_θ, s_ψ) in rad/s.
@@ -274,8 +276,9 @@ pub struct RunSink {
     offset: usize,
     /// The flown path at the smooth rate: position and tracking error.
     path: Vec<([f32; 3], f64)>,
-    /// The world's series (air, rotor effectiveness) have begun: from the first chunk with wind, drag or
-    /// a fault on, so that a recording of the paper's ideal world has none of them.
+    /// The world's series (air, rotor effectiveness, ground contact) have begun: from the first chunk with
+    /// wind, drag, a fault or a touch of the ground on, so that a recording of the paper's ideal world has
+    /// none of them.
     world_started: bool,
     /// Rotor effectiveness of the last record seen, to log each fault as an event.
     effectiveness: [f64; 4],
@@ -370,13 +373,19 @@ impl RunSink {
         w.series(ATTITUDE_DISTURBANCE_KINEMATIC, names, XYZ_DARK, true, |r| a(r.attitude_disturbance_kinematic))?;
         self.path.extend(w.smooth.iter().map(|r| (f32x3(r.state.position), r.position_error().length())));
         log_pose(&self.rec, &self.prefix, &w.smooth, first)?;
-        let eventful =
-            |r: &StepRecord| r.wind != DVec3::ZERO || r.drag_force != DVec3::ZERO || r.rotor_effectiveness != [1.0; 4];
+        let eventful = |r: &StepRecord| {
+            r.wind != DVec3::ZERO
+                || r.drag_force != DVec3::ZERO
+                || r.contact_force != DVec3::ZERO
+                || r.rotor_effectiveness != [1.0; 4]
+        };
         if self.world_started || self.buffer.iter().any(eventful) {
             let w = SeriesWriter { first: !self.world_started, ..w };
             w.series(AIR_VELOCITY, ["w_x", "w_y", "w_z"], XYZ, true, |r| a(r.wind))?;
             w.series(DRAG_FORCE, ["drag_x", "drag_y", "drag_z"], XYZ, true, |r| a(r.drag_force))?;
             w.series(ROTOR_EFFECTIVENESS, ["η1", "η2", "η3", "η4"], ROTORS, true, |r| r.rotor_effectiveness)?;
+            let names = ["contact_x", "contact_y", "contact_z"];
+            w.series(CONTACT_FORCE, names, XYZ, true, |r| a(r.contact_force))?;
             let wind = format!("{}{WORLD_WIND}", self.prefix);
             self.rec.send_columns(
                 wind.as_str(),

@@ -179,7 +179,9 @@ fn a_recording_holds_the_air_the_rotors_and_each_fault() {
     let ideal = dir.path().join("ideal.rrd");
     record(&paper_with(&["sim.duration=1"]), &ideal);
     let contents = read(&ideal);
-    for entity in [paths::AIR_VELOCITY, paths::DRAG_FORCE, paths::ROTOR_EFFECTIVENESS, paths::WORLD_WIND] {
+    for entity in
+        [paths::AIR_VELOCITY, paths::DRAG_FORCE, paths::ROTOR_EFFECTIVENESS, paths::CONTACT_FORCE, paths::WORLD_WIND]
+    {
         assert!(!contents.entities.iter().any(|e| e == entity), "{entity} in the paper's recording");
     }
     let path = dir.path().join("world.rrd");
@@ -204,5 +206,6 @@ fn a_recording_holds_the_air_the_rotors_and_each_fault() {
     }
     let event = &contents.texts[paths::EVENTS];
     assert!(event.contains("rotor 2 fault at t = 1.500 s: effectiveness 1 → 0.6"), "{event}");
+    assert!(contents.scalars[paths::CONTACT_FORCE].iter().all(|row| row.1 == vec![0.0; 3]), "in the air");
     assert!(contents.entities.iter().any(|e| e == paths::WORLD_WIND));
 }
