@@ -21,6 +21,9 @@ use crate::wind::WindSampler;
 
 pub use crate::step::{Divergence, StepRecord, StepSink, Trace};
 
+/// Steps between fresh evaluations of the attitude's Euler view.
+const EULER_ANCHOR: usize = 64;
+
 /// Where a run stands.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Status {
@@ -66,6 +69,9 @@ pub struct Simulation {
     status: Status,
     /// The pitch the controller last measured (rad), to name its Euler singularity when a run fails near it.
     measured_pitch: f64,
+    /// The Euler view of the state's attitude, carried by [`EulerView::following`] from step to step and
+    /// evaluated afresh every [`EULER_ANCHOR`] steps (only `integrate` changes the attitude).
+    euler: EulerView,
     /// The ground touched the vehicle at the last step's start (a new touch is checked for a crash), and
     /// the speed the vehicle had then.
     touching: bool,
@@ -147,6 +153,7 @@ impl Simulation {
             },
             status: Status::Running,
             measured_pitch: v.initial_attitude.y,
+            euler: state.euler(),
             touching: scenario.contact().is_some_and(|c| c.lowest(state.position, state.attitude) < 0.0),
             crash_speed: scenario.ground.crash_speed,
             last_speed: state.velocity.length(),
@@ -244,7 +251,7 @@ impl Simulation {
     /// integrate.
     pub fn step(&mut self, sink: &mut impl StepSink) -> bool {
         let Some((t, reference)) = self.begin_step() else { return false };
-        let euler = self.state.euler();
+        let euler = self.euler;
         if self.step.is_multiple_of(self.control_every)
             && let Err(cause) = self.control(t, &euler, &reference)
         {
@@ -366,6 +373,8 @@ impl Simulation {
         let input = &self.actuation.plant_input;
         self.state = integrate_step(&self.plant, &self.state, k1, input, (t, self.dt), stages);
         self.step += 1;
+        let q = self.state.attitude;
+        self.euler = if self.step.is_multiple_of(EULER_ANCHOR) { EulerView::of(q) } else { self.euler.following(q) };
     }
 
     /// Rotor speeds for the command `u` and what reaches the plant, with the rotor options applied.
@@ -413,8 +422,11 @@ impl Simulation {
                 ));
             }
         }
-        let tilt = quaternion::tilt(x.attitude).to_degrees();
-        if tilt > self.limits.max_tilt_deg {
+        // cos(tilt) is body z's vertical component: compared with the limit's cosine, no acos a step.
+        if self.limits.max_tilt_deg < 180.0
+            && quaternion::body_z(x.attitude).z < self.limits.max_tilt_deg.to_radians().cos()
+        {
+            let tilt = quaternion::tilt(x.attitude).to_degrees();
             return Some(format!(
                 "the tilt (body z axis from the vertical) reached {tilt:.1}°, past sim.divergence.max_tilt_deg = {}°",
                 self.limits.max_tilt_deg

@@ -123,12 +123,12 @@ enum Axis {
 }
 
 impl Axis {
-    fn first(sigma: f64, length: f64, v: f64, h: f64, rng: &mut SplitMix64) -> Self {
+    fn first(sigma: f64, length: f64, v: f64, h: f64, rng: &mut Gaussian) -> Self {
         let a = (-v * h / length).exp();
         Self::First { a, b: sigma * (1.0 - a * a).sqrt(), x: sigma * rng.normal() }
     }
 
-    fn second(sigma: f64, length: f64, v: f64, h: f64, rng: &mut SplitMix64) -> Self {
+    fn second(sigma: f64, length: f64, v: f64, h: f64, rng: &mut Gaussian) -> Self {
         let a = v / length;
         let e = (-a * h).exp();
         let phi = DMat2::from_cols(DVec2::new(1.0 + a * h, -a * a * h), DVec2::new(h, 1.0 - a * h)) * e;
@@ -147,7 +147,7 @@ impl Axis {
         }
     }
 
-    fn advance(&mut self, rng: &mut SplitMix64) {
+    fn advance(&mut self, rng: &mut Gaussian) {
         match self {
             Self::First { a, b, x } => *x = *a * *x + *b * rng.normal(),
             Self::Second { phi, chol, x, .. } => {
@@ -166,20 +166,40 @@ fn cholesky(q: DMat2) -> DMat2 {
     DMat2::from_cols(DVec2::new(l11, l21), DVec2::new(0.0, l22))
 }
 
+/// Standard normal draws, both of each Box–Muller pair used.
+#[derive(Clone, Debug)]
+struct Gaussian {
+    rng: SplitMix64,
+    spare: Option<f64>,
+}
+
+impl Gaussian {
+    fn normal(&mut self) -> f64 {
+        if let Some(z) = self.spare.take() {
+            return z;
+        }
+        let u1 = 1.0 - self.rng.uniform(); // in (0, 1], so the logarithm is finite
+        let (s, c) = (std::f64::consts::TAU * self.rng.uniform()).sin_cos();
+        let r = (-2.0 * u1.ln()).sqrt();
+        self.spare = Some(r * s);
+        r * c
+    }
+}
+
 /// Dryden turbulence in the inertial frame, one value per step.
 #[derive(Clone, Debug)]
 pub struct Dryden {
     axes: [Axis; 3],
     /// Turbulence axes (u, v, w) in the inertial frame.
     frame: [DVec3; 3],
-    rng: SplitMix64,
+    rng: Gaussian,
 }
 
 impl Dryden {
     /// Turbulence of `params` with mean wind `mean`, sampled every `h` seconds, seeded by `seed`.
     pub fn new(params: &TurbulenceParams, mean: DVec3, h: f64, seed: u64) -> Self {
         let (sigma, length, v) = (params.intensities(), params.scale_lengths(), params.airspeed_for(mean));
-        let mut rng = SplitMix64::stream(seed, 7);
+        let mut rng = Gaussian { rng: SplitMix64::stream(seed, 7), spare: None };
         let axes = [
             Axis::first(sigma.x, length.x, v, h, &mut rng),
             Axis::second(sigma.y, length.y, v, h, &mut rng),

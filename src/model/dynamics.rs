@@ -7,7 +7,7 @@
 //! wind w moves nothing, and its Euler-angle form η̇ = W(η) ω is the view of [`super::euler`]. With a
 //! ground ([`super::ground`]) its contact force and torque join the sums.
 
-use glam::{DQuat, DVec3};
+use glam::{DMat3, DQuat, DVec3};
 
 use super::ground::Contact;
 use super::params::{DragParams, RotorParams, VehicleParams};
@@ -52,6 +52,8 @@ pub struct Plant {
     pub mixer: Mixer,
     /// The ground, if there is one.
     pub ground: Option<Contact>,
+    /// Neither drag nor ground: the paper's plant, whose derivative needs only the thrust direction.
+    bare: bool,
     /// 1/m and 1/I, so that a derivative multiplies instead of divides.
     inverse_mass: f64,
     inverse_inertia: DVec3,
@@ -66,6 +68,7 @@ impl Plant {
             drag: DragParams::default(),
             mixer: rotors.mixer(&params, [1.0; 4]),
             ground: None,
+            bare: true,
             inverse_mass: 1.0 / params.mass,
             inverse_inertia: DVec3::ONE / params.inertia,
         }
@@ -79,14 +82,21 @@ impl Plant {
     /// This plant standing on (or above) a ground of `contact`.
     pub fn with_ground(mut self, contact: Option<Contact>) -> Self {
         self.ground = contact;
+        self.bare = self.drag.is_none() && self.ground.is_none();
         self
     }
 
     /// The ground's force (N, inertial) and torque (N·m, body) on the vehicle in state `x`.
     #[inline]
     pub fn contact(&self, x: &State) -> (DVec3, DVec3) {
+        self.contact_with(x, &quaternion::matrix(x.attitude))
+    }
+
+    /// [`Plant::contact`] with the state's rotation matrix given.
+    #[inline]
+    fn contact_with(&self, x: &State, rotation: &DMat3) -> (DVec3, DVec3) {
         match &self.ground {
-            Some(g) => g.wrench(x.position, x.attitude, x.velocity, x.body_rate),
+            Some(g) => g.wrench(x.position, rotation, x.velocity, x.body_rate),
             None => (DVec3::ZERO, DVec3::ZERO),
         }
     }
@@ -94,6 +104,7 @@ impl Plant {
     /// This plant with airframe drag.
     pub fn with_drag(mut self, drag: DragParams) -> Self {
         self.drag = drag;
+        self.bare = self.drag.is_none() && self.ground.is_none();
         self
     }
 
@@ -110,12 +121,18 @@ impl Plant {
     /// `wind`; exactly zero without drag coefficients.
     #[inline]
     pub fn drag_force(&self, q: DQuat, velocity: DVec3, wind: DVec3) -> DVec3 {
+        self.drag_with(&quaternion::matrix(q), velocity, wind)
+    }
+
+    /// [`Plant::drag_force`] with the rotation matrix given.
+    #[inline]
+    fn drag_with(&self, rotation: &DMat3, velocity: DVec3, wind: DVec3) -> DVec3 {
         if self.drag.is_none() {
             return DVec3::ZERO;
         }
-        let air = quaternion::rotate_inverse(q, velocity - wind);
+        let air = rotation.transpose() * (velocity - wind);
         let body = -(self.drag.linear * air) - self.drag.quadratic * air.abs() * air;
-        quaternion::rotate(q, body)
+        *rotation * body
     }
 
     /// ẋ = f(x, u, env) of the module's equations.
@@ -124,8 +141,14 @@ impl Plant {
         let p = &self.params;
         let u = self.wrench(x, input);
         let q = x.attitude;
-        let (contact_force, contact_torque) = self.contact(x);
-        let force = quaternion::body_z(q) * u[0] + env.force + self.drag_force(q, x.velocity, env.wind) + contact_force;
+        // The paper's plant needs only the thrust direction; drag and contact rotate more, with one matrix.
+        let (thrust_direction, drag, (contact_force, contact_torque)) = if self.bare {
+            (quaternion::body_z(q), DVec3::ZERO, (DVec3::ZERO, DVec3::ZERO))
+        } else {
+            let rotation = quaternion::matrix(q);
+            (rotation.z_axis, self.drag_with(&rotation, x.velocity, env.wind), self.contact_with(x, &rotation))
+        };
+        let force = thrust_direction * u[0] + env.force + drag + contact_force;
         let accel = force * self.inverse_mass - DVec3::Z * p.gravity;
         let torque_total =
             DVec3::new(u[1], u[2], u[3]) + gyroscopic_torque(p.inertia, x.body_rate) + env.torque + contact_torque;

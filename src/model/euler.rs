@@ -75,6 +75,46 @@ impl EulerView {
     /// rotation about the vertical is all ψ.
     #[inline]
     pub fn of(q: DQuat) -> Self {
+        let trig = Self::trig_of(q);
+        let angles = DVec3::new(
+            trig.sin_roll.atan2(trig.cos_roll),
+            trig.sin_pitch.atan2(trig.cos_pitch),
+            trig.sin_yaw.atan2(trig.cos_yaw),
+        );
+        Self { angles, trig }
+    }
+
+    /// The view of `q`, an attitude close to this view's: each angle is this one's plus the small
+    /// difference whose sine and cosine the addition theorems give, its arctangent from the series
+    /// t − t³/3 + … + t⁹/9 (exact to rounding for |t| ≤ 1/64; beyond that, atan2). Successive steps of a
+    /// run differ by h ω, so this replaces three atan2 a step; the caller re-anchors on [`EulerView::of`]
+    /// now and then so that rounding cannot accumulate.
+    #[inline]
+    pub fn following(&self, q: DQuat) -> Self {
+        let trig = Self::trig_of(q);
+        let (a, b) = (&self.trig, &trig);
+        let step = |angle: f64, (s0, c0): (f64, f64), (s1, c1): (f64, f64)| {
+            let (s, c) = (s1 * c0 - c1 * s0, c1 * c0 + s1 * s0);
+            if c > 0.0 && s.abs() < c * (1.0 / 64.0) {
+                let t = s / c;
+                let t2 = t * t;
+                let d = t * (1.0 + t2 * (-1.0 / 3.0 + t2 * (1.0 / 5.0 + t2 * (-1.0 / 7.0 + t2 * (1.0 / 9.0)))));
+                wrap_angle(angle + d)
+            } else {
+                s1.atan2(c1)
+            }
+        };
+        let angles = DVec3::new(
+            step(self.angles.x, (a.sin_roll, a.cos_roll), (b.sin_roll, b.cos_roll)),
+            step(self.angles.y, (a.sin_pitch, a.cos_pitch), (b.sin_pitch, b.cos_pitch)),
+            step(self.angles.z, (a.sin_yaw, a.cos_yaw), (b.sin_yaw, b.cos_yaw)),
+        );
+        Self { angles, trig }
+    }
+
+    /// The sines and cosines of the Euler angles of `q`, from R(q)'s entries.
+    #[inline]
+    fn trig_of(q: DQuat) -> EulerTrig {
         let (w, x, y, z) = (q.w, q.x, q.y, q.z);
         let r11 = 1.0 - 2.0 * (y * y + z * z);
         let r21 = 2.0 * (x * y + w * z);
@@ -93,9 +133,7 @@ impl EulerView {
             let n = (r12 * r12 + r22 * r22).sqrt();
             (0.0, 1.0, -r12 / n, r22 / n)
         };
-        let trig = EulerTrig { sin_roll, cos_roll, sin_pitch, cos_pitch, sin_yaw, cos_yaw };
-        let angles = DVec3::new(sin_roll.atan2(cos_roll), sin_pitch.atan2(cos_pitch), sin_yaw.atan2(cos_yaw));
-        Self { angles, trig }
+        EulerTrig { sin_roll, cos_roll, sin_pitch, cos_pitch, sin_yaw, cos_yaw }
     }
 }
 

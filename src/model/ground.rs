@@ -13,7 +13,7 @@
 //! so that RK4 can integrate it; a resting vehicle creeps at most at v_ε times the ratio of the pushing
 //! force to μ N.
 
-use glam::{DQuat, DVec3};
+use glam::{DMat3, DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
 use super::quaternion;
@@ -74,26 +74,26 @@ impl Contact {
         self.points.iter().map(|r| p.z + quaternion::rotate(q, *r).z).fold(f64::INFINITY, f64::min)
     }
 
-    /// The ground's force (N, inertial) and torque (N·m, body) on a vehicle at position `p`, attitude `q`,
-    /// velocity `v` and body rate `w`; zero when no point touches.
+    /// The ground's force (N, inertial) and torque (N·m, body) on a vehicle at position `p` with rotation
+    /// matrix `rotation` (body to inertial), velocity `v` and body rate `w`; zero when no point touches.
     #[inline]
-    pub fn wrench(&self, p: DVec3, q: DQuat, v: DVec3, w: DVec3) -> (DVec3, DVec3) {
+    pub fn wrench(&self, p: DVec3, rotation: &DMat3, v: DVec3, w: DVec3) -> (DVec3, DVec3) {
         if p.z > self.reach {
             return (DVec3::ZERO, DVec3::ZERO);
         }
         let (mut force, mut torque) = (DVec3::ZERO, DVec3::ZERO);
         for r in &self.points {
-            let height = p.z + quaternion::rotate(q, *r).z;
+            let height = p.z + (*rotation * *r).z;
             if height >= 0.0 {
                 continue;
             }
-            let velocity = v + quaternion::rotate(q, w.cross(*r));
+            let velocity = v + *rotation * w.cross(*r);
             let normal = (-self.stiffness * height - self.damping * velocity.z).max(0.0);
             let slip = DVec3::new(velocity.x, velocity.y, 0.0);
             let scale = (slip.length_squared() + FRICTION_VELOCITY * FRICTION_VELOCITY).sqrt();
             let f = DVec3::Z * normal - slip * (self.friction * normal / scale);
             force += f;
-            torque += r.cross(quaternion::rotate_inverse(q, f));
+            torque += r.cross(rotation.transpose() * f);
         }
         (force, torque)
     }

@@ -12,7 +12,7 @@
 //! ZYX Euler angles (φ, θ, ψ), the paper's, are q = q_z(ψ) ⊗ q_y(θ) ⊗ q_x(φ): see [`from_euler`] and
 //! [`super::euler::EulerView`] for the way back.
 
-use glam::{DQuat, DVec3};
+use glam::{DMat3, DQuat, DVec3};
 
 /// The quaternion of the ZYX Euler angles `eta` = (φ, θ, ψ): R = R_z(ψ) R_y(θ) R_x(φ).
 pub fn from_euler(eta: DVec3) -> DQuat {
@@ -33,6 +33,22 @@ pub fn rotate(q: DQuat, v: DVec3) -> DVec3 {
     let (w, u) = (q.w, DVec3::new(q.x, q.y, q.z));
     let n = w * w + u.length_squared();
     ((w * w - u.length_squared()) * v + 2.0 * u.dot(v) * u + 2.0 * w * u.cross(v)) / n
+}
+
+/// R(q/|q|) as a matrix (columns: the body axes in the inertial frame), for a stage that rotates several
+/// vectors: one division instead of one per rotation.
+#[inline]
+pub fn matrix(q: DQuat) -> DMat3 {
+    let (w, x, y, z) = (q.w, q.x, q.y, q.z);
+    let s = 2.0 / (w * w + x * x + y * y + z * z);
+    let (xx, yy, zz) = (x * x * s, y * y * s, z * z * s);
+    let (xy, xz, yz) = (x * y * s, x * z * s, y * z * s);
+    let (wx, wy, wz) = (w * x * s, w * y * s, w * z * s);
+    DMat3::from_cols(
+        DVec3::new(1.0 - yy - zz, xy + wz, xz - wy),
+        DVec3::new(xy - wz, 1.0 - xx - zz, yz + wx),
+        DVec3::new(xz + wy, yz - wx, 1.0 - xx - yy),
+    )
 }
 
 /// R(q/|q|)ᵀ v: the inertial vector `v` in the body frame.

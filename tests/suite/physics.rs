@@ -416,3 +416,29 @@ fn the_open_loop_controller_exercises_the_plant_from_a_scenario() {
     assert!((sim.state().position - s.vehicle.initial_position).length() < 1e-9, "hover thrust holds");
     assert_close(sim.state().euler().angles.z, 2.0, 1e-9, "a free yaw spin turns 2 rad in 1 s");
 }
+
+#[test]
+fn the_carried_euler_view_matches_the_fresh_one() {
+    // A tumble's attitude step by step: the view carried by the addition theorems and the arctangent series
+    // stays within rounding of the fresh atan2 view over 64 steps (the anchor), through the ±π wrap of roll.
+    let plant = plant();
+    let mut x = State {
+        attitude: quaternion::from_euler(DVec3::new(3.1, 0.4, -3.1)),
+        body_rate: DVec3::new(2.0, -0.7, -1.5),
+        ..State::default()
+    };
+    let mut carried = x.euler();
+    let mut worst: f64 = 0.0;
+    for _ in 0..64 {
+        x = fly(&plant, x, PlantInput::Wrench([0.0; 4]), 1e-3, 1);
+        let fresh = x.euler();
+        let one = EulerView::of(x.attitude);
+        carried = carried.following(x.attitude);
+        let wrapped = |d: DVec3| DVec3::new(d.x.sin().abs(), d.y.abs(), d.z.sin().abs());
+        worst = worst.max(wrapped(carried.angles - fresh.angles).max_element());
+        assert!(wrapped(one.angles - fresh.angles).max_element() == 0.0);
+    }
+    assert!(worst < 1e-14, "carried view off by {worst:e}");
+    let end = x.euler().angles;
+    assert!(end.x < 0.0, "the roll went through ±π: {end}");
+}
