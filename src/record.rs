@@ -650,6 +650,14 @@ fn blueprint(labels: &[&str], prefixed: bool) -> Blueprint {
         ),
         figure("Fig. 10 Gyroscopic torques", vec![view("−ω × (I ω) (N·m)", &[GYROSCOPIC_TORQUE])]),
         figure(
+            "Wind, faults, ground",
+            vec![
+                view("Air velocity w (m/s) and drag (N)", &[AIR_VELOCITY, DRAG_FORCE]),
+                view("Rotor effectiveness η", &[ROTOR_EFFECTIVENESS]),
+                view("Ground contact force (N)", &[CONTACT_FORCE]),
+            ],
+        ),
+        figure(
             "Sliding surfaces",
             vec![view("Sliding surfaces: position (m/s) and attitude (rad/s)", &[SLIDING_SURFACES])],
         ),
