@@ -46,6 +46,18 @@ impl Mesh {
         self.parts.iter().find(|p| p.name == name)
     }
 
+    /// The mesh turned by `deg` degrees about body z: the shipped mesh is the "+" frame (rotor 1 on +x);
+    /// turned by rotor 1's arm angle it is any frame whose arms are evenly spaced (45° for "x").
+    pub fn turned(mut self, deg: f64) -> Self {
+        let (s, c) = (deg.to_radians().sin() as f32, deg.to_radians().cos() as f32);
+        let turn = |v: &mut [f32; 3]| *v = [c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]];
+        for part in &mut self.parts {
+            part.positions.iter_mut().for_each(turn);
+            part.normals.iter_mut().for_each(turn);
+        }
+        self
+    }
+
     /// All triangles with their colours, in one list.
     pub fn triangles(&self) -> impl Iterator<Item = ([f32; 3], [f32; 3], [u8; 3])> + '_ {
         self.parts.iter().flat_map(|p| {

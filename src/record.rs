@@ -107,6 +107,8 @@ pub struct Recorder {
     sink: Arc<Mutex<SinkState>>,
     prefixed: bool,
     rate: Option<f64>,
+    /// How far the mesh turns to put its rotors on the frame's arms (deg).
+    mesh_turn: f64,
 }
 
 /// The encoder of a [`Recorder`]'s stream and the first error it met.
@@ -185,7 +187,8 @@ impl Recorder {
             .map_err(RecordError::rerun)?;
         rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP()).map_err(RecordError::rerun)?;
         log_reference(&rec, scenario)?;
-        Ok(Self { rec, sink, prefixed, rate: None })
+        let mesh_turn = scenario.vehicle.params.frame.arm_angles_deg()[0];
+        Ok(Self { rec, sink, prefixed, rate: None, mesh_turn })
     }
 
     /// Logs every series at most `hz` times per simulated second (`--rrd-rate`), for long runs; by default
@@ -210,7 +213,7 @@ impl Recorder {
     /// arrive every `record_period` seconds (the integration step, times the trace's decimation).
     pub fn run_sink(&self, label: &str, record_period: f64) -> RunSink {
         let prefix = if self.prefixed { format!("{label}/") } else { String::new() };
-        RunSink::new(self.rec.clone(), prefix, label, record_period, self.rate)
+        RunSink::new(self.rec.clone(), prefix, label, record_period, self.rate).with_mesh_turn(self.mesh_turn)
     }
 
     /// Writes the footer and puts the recording in place. Returns the path as it was given.
@@ -282,6 +285,8 @@ pub struct RunSink {
     world_started: bool,
     /// Rotor effectiveness of the last record seen, to log each fault as an event.
     effectiveness: [f64; 4],
+    /// The mesh's turn onto the frame's arms (deg).
+    mesh_turn: f64,
     error: Option<RecordError>,
 }
 
@@ -300,8 +305,14 @@ impl RunSink {
             path: Vec::new(),
             world_started: false,
             effectiveness: [1.0; 4],
+            mesh_turn: 0.0,
             error: None,
         }
+    }
+
+    fn with_mesh_turn(mut self, deg: f64) -> Self {
+        self.mesh_turn = deg;
+        self
     }
 
     /// Writes the buffered records' columns.
@@ -372,7 +383,7 @@ impl RunSink {
         let names = ["η̈_φ − u/I", "η̈_θ − u/I", "η̈_ψ − u/I"];
         w.series(ATTITUDE_DISTURBANCE_KINEMATIC, names, XYZ_DARK, true, |r| a(r.attitude_disturbance_kinematic))?;
         self.path.extend(w.smooth.iter().map(|r| (f32x3(r.state.position), r.position_error().length())));
-        log_pose(&self.rec, &self.prefix, &w.smooth, first)?;
+        log_pose(&self.rec, &self.prefix, &w.smooth, first.then_some(self.mesh_turn))?;
         let eventful = |r: &StepRecord| {
             r.wind != DVec3::ZERO
                 || r.drag_force != DVec3::ZERO
@@ -512,16 +523,17 @@ impl SeriesWriter<'_> {
     }
 }
 
-/// The quadrotor's mesh (once) and its pose and force arrow at the smooth rate, for one chunk.
+/// The quadrotor's mesh (once, turned by `mesh_turn` onto the frame's arms, in the first chunk) and its pose
+/// and force arrow at the smooth rate, for one chunk.
 fn log_pose(
     rec: &RecordingStream,
     prefix: &str,
     sampled: &[&StepRecord],
-    first: bool,
+    mesh_turn: Option<f64>,
 ) -> rerun::RecordingStreamResult<()> {
     let force = format!("{prefix}{}", paths::WORLD_FORCE);
-    if first {
-        let mesh = crate::mesh::quadrotor();
+    if let Some(turn) = mesh_turn {
+        let mesh = crate::mesh::quadrotor().turned(turn);
         let (mut positions, mut normals, mut colors) = (Vec::new(), Vec::new(), Vec::new());
         for (p, n, c) in mesh.triangles() {
             positions.push(p);

@@ -354,7 +354,8 @@ impl QuadsimApp {
         });
         if let Some(r) = shown {
             let pose = (r.state.position, r.state.attitude);
-            g.quadrotor(&self.mesh, pose, self.live.rotor_angles, r.rotor_effectiveness, true);
+            let turn = self.live.scenario.vehicle.params.frame.arm_angles_deg()[0];
+            g.quadrotor(&self.mesh, pose, (turn, self.live.rotor_angles), r.rotor_effectiveness, true);
             let arrow = (r.force_disturbance * crate::record::FORCE_ARROW_SCALE).as_vec3();
             g.arrow(r.state.position.as_vec3(), arrow, srgb([250, 200, 40], 1.0));
             if r.wind != glam::DVec3::ZERO {

@@ -82,18 +82,20 @@ impl Geometry {
         self.line(tip, tip - head * dir - 0.5 * head * side, color);
     }
 
-    /// The quadrotor mesh at `pose` (position, attitude), rotor i turned by `rotor_angles[i]` about body z and
+    /// The quadrotor mesh at `pose` (position, attitude), turned by `turn` degrees about body z onto the
+    /// frame's arms, rotor i turned by `rotor_angles[i]` about its own axis and
     /// tinted towards [`FAULT_COLOR`] as its effectiveness `effectiveness[i]` falls below 1, and its body axes; with `shadow`, its
     /// projection on the ground and a drop line.
     pub fn quadrotor(
         &mut self,
         mesh: &Mesh,
         (position, q): (DVec3, DQuat),
-        rotor_angles: [f32; 4],
+        (turn, rotor_angles): (f64, [f32; 4]),
         effectiveness: [f64; 4],
         shadow: bool,
     ) {
-        let rotation = Quat::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32);
+        let attitude = Quat::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32);
+        let rotation = attitude * Quat::from_rotation_z(turn.to_radians() as f32);
         let origin = position.as_vec3();
         let start = self.triangles.len();
         for part in &mesh.parts {
@@ -134,7 +136,7 @@ impl Geometry {
         }
         let axes = [(Vec3::X, [230, 70, 60]), (Vec3::Y, [70, 190, 70]), (Vec3::Z, [70, 120, 240])];
         for (axis, c) in axes {
-            self.line(origin, origin + rotation * axis * 0.35, srgb(c, 1.0));
+            self.line(origin, origin + attitude * axis * 0.35, srgb(c, 1.0));
         }
     }
 }
