@@ -34,10 +34,16 @@ impl SplitMix64 {
         (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 
-    /// A standard normal draw (Box–Muller).
+    /// A standard normal draw (Box–Muller): the first of [`SplitMix64::normal_pair`].
     pub fn normal(&mut self) -> f64 {
+        self.normal_pair().0
+    }
+
+    /// Two independent standard normal draws from two uniforms (Box–Muller).
+    pub fn normal_pair(&mut self) -> (f64, f64) {
         let u1 = 1.0 - self.uniform(); // in (0, 1], so the logarithm is finite
-        let u2 = self.uniform();
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+        let (s, c) = (std::f64::consts::TAU * self.uniform()).sin_cos();
+        let r = (-2.0 * u1.ln()).sqrt();
+        (r * c, r * s)
     }
 }

@@ -39,6 +39,8 @@ struct Actuation {
     /// What the flight controller believes it applied (fed to the observers).
     believed: [f64; 4],
     speed: [f64; 4],
+    /// The squared rotor speeds realised (negative where an unlimited command asks for it).
+    realised: [f64; 4],
     unrealisable: bool,
 }
 
@@ -70,12 +72,13 @@ pub struct Simulation {
     /// The pitch the controller last measured (rad), to name its Euler singularity when a run fails near it.
     measured_pitch: f64,
     /// The Euler view of the state's attitude, carried by [`EulerView::following`] from step to step and
-    /// evaluated afresh every [`EULER_ANCHOR`] steps (only `integrate` changes the attitude).
+    /// evaluated afresh every [`EULER_ANCHOR`] steps (only `integrate` changes the attitude); roll and yaw
+    /// are continuous, not wrapped.
     euler: EulerView,
     /// The ground touched the vehicle at the last step's start (a new touch is checked for a crash), and
-    /// the speed the vehicle had then.
+    /// the vehicle's descent rate −v_z then (m/s).
     touching: bool,
-    last_speed: f64,
+    descent: f64,
     crash_speed: f64,
     metrics: MetricsAccumulator,
     wall_time: f64,
@@ -124,7 +127,7 @@ impl Simulation {
         }
         let controller = controller(scenario, kind, &state);
         let metrics = MetricsAccumulator::new(scenario, kind, controller.observer_reports());
-        Self {
+        let mut sim = Self {
             plant,
             model_mixer: Mixer::new(&model),
             model_params: model,
@@ -149,17 +152,21 @@ impl Simulation {
                 plant_input: PlantInput::Wrench([0.0; 4]),
                 believed: [0.0; 4],
                 speed: [0.0; 4],
+                realised: [0.0; 4],
                 unrealisable: false,
             },
             status: Status::Running,
             measured_pitch: v.initial_attitude.y,
             euler: state.euler(),
-            touching: scenario.contact().is_some_and(|c| c.lowest(state.position, state.attitude) < 0.0),
+            touching: false,
             crash_speed: scenario.ground.crash_speed,
-            last_speed: state.velocity.length(),
+            descent: -state.velocity.z,
             metrics,
             wall_time: 0.0,
-        }
+        };
+        // A vehicle that starts on the ground has not just landed there.
+        sim.touching = sim.plant.ground.is_some() && sim.touches();
+        sim
     }
 
     /// The current state.
@@ -208,11 +215,15 @@ impl Simulation {
         self.effectiveness_changed();
     }
 
-    /// Rebuilds the plant's mixer, and the model's when it knows, from the rotors' effectiveness.
+    /// Rebuilds the plant's mixer, and the model's when it knows, from the rotors' effectiveness; with ideal
+    /// motors the wrench held until the next control step changes at once, as the rotors' thrust does.
     fn effectiveness_changed(&mut self) {
         let now = self.faults.effectiveness();
         self.plant.set_effectiveness(now.plant);
         self.model_mixer = Mixer::with_rotors(&self.model_params, now.model, now.model);
+        if let PlantInput::Wrench(_) = self.actuation.plant_input {
+            self.actuation.plant_input = PlantInput::Wrench(self.plant.mixer.wrench(self.actuation.realised));
+        }
     }
 
     /// The metrics of the steps taken so far.
@@ -289,11 +300,10 @@ impl Simulation {
             self.effectiveness_changed();
         }
         let reference = self.reference.at_step(self.step);
-        let cause = self.divergence(&reference);
-        if self.plant.ground.is_some() {
-            self.touching = self.plant.contact(&self.state).0 != DVec3::ZERO;
-            self.last_speed = self.state.velocity.length();
-        }
+        let touching = self.plant.ground.is_some() && self.touches();
+        let cause = self.crash(touching).or_else(|| self.divergence(&reference));
+        self.touching = touching;
+        self.descent = -self.state.velocity.z;
         if let Some(cause) = cause {
             self.status = Status::Diverged(Divergence { time: t, cause });
             return None;
@@ -374,7 +384,8 @@ impl Simulation {
         self.state = integrate_step(&self.plant, &self.state, k1, input, (t, self.dt), stages);
         self.step += 1;
         let q = self.state.attitude;
-        self.euler = if self.step.is_multiple_of(EULER_ANCHOR) { EulerView::of(q) } else { self.euler.following(q) };
+        self.euler =
+            if self.step.is_multiple_of(EULER_ANCHOR) { self.euler.anchored(q) } else { self.euler.following(q) };
     }
 
     /// Rotor speeds for the command `u` and what reaches the plant, with the rotor options applied.
@@ -396,7 +407,26 @@ impl Simulation {
         } else {
             PlantInput::Wrench(self.plant.mixer.wrench(realised))
         };
-        Actuation { plant_input, believed, speed, unrealisable }
+        Actuation { plant_input, believed, speed, realised, unrealisable }
+    }
+
+    /// True when the ground pushes on the vehicle now.
+    fn touches(&self) -> bool {
+        self.plant.contact(&self.state).0 != DVec3::ZERO
+    }
+
+    /// A touch-down (`touching` now, not at the last step) faster than the crash speed, said as such. The
+    /// speed is the descent rate of the last step in the air: by this step's start the contact has braked
+    /// it. A landing that glides sideways is not a crash; a fall is.
+    fn crash(&self, touching: bool) -> Option<String> {
+        (touching && !self.touching && self.descent > self.crash_speed).then(|| {
+            format!(
+                "hit the ground at t = {:.3} s, v = {:.2} m/s downwards, above ground.crash_speed = {} m/s",
+                self.time(),
+                self.descent,
+                self.crash_speed
+            )
+        })
     }
 
     /// Why the state at t_k counts as diverged, if it does.
@@ -409,18 +439,6 @@ impl Simulation {
         let x = &self.state;
         if !x.is_finite() {
             return Some("the state became non-finite (NaN or infinity)".into());
-        }
-        if self.plant.ground.is_some() {
-            // The speed of the last step in the air: by this step's start the contact has braked it.
-            let touching = self.plant.contact(x).0 != DVec3::ZERO;
-            let speed = self.last_speed;
-            if touching && !self.touching && speed > self.crash_speed {
-                return Some(format!(
-                    "hit the ground at t = {:.3} s, v = {speed:.2} m/s, above ground.crash_speed = {} m/s",
-                    self.time(),
-                    self.crash_speed
-                ));
-            }
         }
         // cos(tilt) is body z's vertical component: compared with the limit's cosine, no acos a step.
         if self.limits.max_tilt_deg < 180.0

@@ -125,7 +125,8 @@ enum Axis {
 impl Axis {
     fn first(sigma: f64, length: f64, v: f64, h: f64, rng: &mut Gaussian) -> Self {
         let a = (-v * h / length).exp();
-        Self::First { a, b: sigma * (1.0 - a * a).sqrt(), x: sigma * rng.normal() }
+        // 1 − a² without cancellation when V h ≪ L.
+        Self::First { a, b: sigma * (-(-2.0 * v * h / length).exp_m1()).sqrt(), x: sigma * rng.normal() }
     }
 
     fn second(sigma: f64, length: f64, v: f64, h: f64, rng: &mut Gaussian) -> Self {
@@ -133,8 +134,7 @@ impl Axis {
         let e = (-a * h).exp();
         let phi = DMat2::from_cols(DVec2::new(1.0 + a * h, -a * a * h), DVec2::new(h, 1.0 - a * h)) * e;
         let p = DMat2::from_diagonal(DVec2::new(1.0 / (4.0 * a * a * a), 1.0 / (4.0 * a)));
-        let q = p - phi * p * phi.transpose();
-        let chol = cholesky(q);
+        let chol = cholesky(shaping_noise_covariance(a, h));
         let c = DVec2::new(a * a, 3f64.sqrt() * a) * (sigma / a.sqrt());
         let x = DVec2::new(p.x_axis.x.sqrt() * rng.normal(), p.y_axis.y.sqrt() * rng.normal());
         Self::Second { phi, chol, c, x }
@@ -158,6 +158,30 @@ impl Axis {
     }
 }
 
+/// The one-step noise covariance Q = P − Φ P Φᵀ of the second-order shaping filter (pole −a, unit white
+/// noise, step h), in closed form so that nothing cancels when a h ≪ 1 (P − Φ P Φᵀ itself would subtract
+/// two numbers of size 1/(4a³) to get one of size h³/3). With y = 2 a h and E = e^{−y}:
+/// Q₁₁ = (1 − E (1 + y + y²/2))/(4a³) = E Σ_{k≥3} y^k/k! /(4a³), Q₂₁ = E h²/2,
+/// Q₂₂ = (1 − E (1 − y + y²/2))/(4a) = (−expm1(−y) + E (y − y²/2))/(4a).
+pub fn shaping_noise_covariance(a: f64, h: f64) -> DMat2 {
+    let y = 2.0 * a * h;
+    let e = (-y).exp();
+    // The tail of e^y's series from y³/3! on: positive terms only, summed until they stop mattering.
+    let (mut term, mut tail, mut k) = (y * y * y / 6.0, 0.0, 3.0);
+    while term > 1e-17 * tail || tail == 0.0 {
+        tail += term;
+        k += 1.0;
+        term *= y / k;
+        if term == 0.0 || k > 400.0 {
+            break;
+        }
+    }
+    let q11 = if y < 1.0 { e * tail } else { 1.0 - e * (1.0 + y + 0.5 * y * y) } / (4.0 * a * a * a);
+    let q21 = e * h * h / 2.0;
+    let q22 = (-(-y).exp_m1() + e * (y - 0.5 * y * y)) / (4.0 * a);
+    DMat2::from_cols(DVec2::new(q11, q21), DVec2::new(q21, q22))
+}
+
 /// The lower Cholesky factor of a symmetric positive semi-definite 2×2 matrix.
 fn cholesky(q: DMat2) -> DMat2 {
     let l11 = q.x_axis.x.max(0.0).sqrt();
@@ -178,11 +202,9 @@ impl Gaussian {
         if let Some(z) = self.spare.take() {
             return z;
         }
-        let u1 = 1.0 - self.rng.uniform(); // in (0, 1], so the logarithm is finite
-        let (s, c) = (std::f64::consts::TAU * self.rng.uniform()).sin_cos();
-        let r = (-2.0 * u1.ln()).sqrt();
-        self.spare = Some(r * s);
-        r * c
+        let (first, second) = self.rng.normal_pair();
+        self.spare = Some(second);
+        first
     }
 }
 

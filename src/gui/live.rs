@@ -88,13 +88,9 @@ impl LiveRun {
             // anticlockwise.
             // A stopped rotor (effectiveness 0) stands still.
             for (i, (angle, w)) in self.rotor_angles.iter_mut().zip(r.rotor_speed).enumerate() {
-                let direction = if r.rotor_effectiveness[i] == 0.0 {
-                    0.0
-                } else if i % 2 == 0 {
-                    -1.0
-                } else {
-                    1.0
-                };
+                // Frame::SPINS is +1 for a clockwise rotor, which turns negatively about +z.
+                let direction =
+                    if r.rotor_effectiveness[i] == 0.0 { 0.0 } else { -crate::model::Frame::SPINS[i] as f32 };
                 *angle = (*angle + direction * (w * advanced / 400.0) as f32) % std::f32::consts::TAU;
             }
         }

@@ -193,7 +193,10 @@ fn world(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
     egui::CollapsingHeader::new("Wind & faults").show(ui, |ui| {
         ui.label(egui::RichText::new("Air").strong());
         let w = &mut s.wind;
-        changed |= vec3(ui, "Mean wind", &mut w.mean, -15.0..=15.0, "m/s", false, XYZ);
+        // Each component alone: one slider for all three would blow as hard upwards as sideways.
+        for (i, axis) in ["x", "y", "z (updraft)"].iter().enumerate() {
+            changed |= slider(ui, &format!("Mean wind {axis}"), &mut w.mean[i], -15.0..=15.0, "m/s", false);
+        }
         let t = &mut w.turbulence;
         changed |= choice(ui, "Turbulence", &mut t.model, &TurbulenceModel::ALL, TurbulenceModel::name);
         if t.model == TurbulenceModel::Dryden {

@@ -87,8 +87,12 @@ impl EulerView {
     /// The view of `q`, an attitude close to this view's: each angle is this one's plus the small
     /// difference whose sine and cosine the addition theorems give, its arctangent from the series
     /// t − t³/3 + … + t⁹/9 (exact to rounding for |t| ≤ 1/64; beyond that, atan2). Successive steps of a
-    /// run differ by h ω, so this replaces three atan2 a step; the caller re-anchors on [`EulerView::of`]
-    /// now and then so that rounding cannot accumulate.
+    /// run differ by h ω, so this replaces three atan2 a step; the caller re-anchors with
+    /// [`EulerView::anchored`] now and then so that rounding cannot accumulate.
+    ///
+    /// Roll and yaw stay continuous, as the paper's Euler states are: they are not wrapped to [−π, π], so
+    /// an observer fed them never sees a 2π jump (the yaw error of a controller is wrapped where it is
+    /// formed).
     #[inline]
     pub fn following(&self, q: DQuat) -> Self {
         let trig = Self::trig_of(q);
@@ -99,9 +103,9 @@ impl EulerView {
                 let t = s / c;
                 let t2 = t * t;
                 let d = t * (1.0 + t2 * (-1.0 / 3.0 + t2 * (1.0 / 5.0 + t2 * (-1.0 / 7.0 + t2 * (1.0 / 9.0)))));
-                wrap_angle(angle + d)
+                angle + d
             } else {
-                s1.atan2(c1)
+                nearest_turn(s1.atan2(c1), angle)
             }
         };
         let angles = DVec3::new(
@@ -110,6 +114,16 @@ impl EulerView {
             step(self.angles.z, (a.sin_yaw, a.cos_yaw), (b.sin_yaw, b.cos_yaw)),
         );
         Self { angles, trig }
+    }
+
+    /// The fresh view of `q` ([`EulerView::of`]) with roll and yaw moved by whole turns to lie nearest this
+    /// view's: the re-anchoring of a carried, continuous view.
+    #[inline]
+    pub fn anchored(&self, q: DQuat) -> Self {
+        let mut fresh = Self::of(q);
+        fresh.angles.x = nearest_turn(fresh.angles.x, self.angles.x);
+        fresh.angles.z = nearest_turn(fresh.angles.z, self.angles.z);
+        fresh
     }
 
     /// The sines and cosines of the Euler angles of `q`, from R(q)'s entries.
@@ -123,9 +137,11 @@ impl EulerView {
         let r33 = 1.0 - 2.0 * (x * x + y * y);
         let sin_pitch = (-r31).clamp(-1.0, 1.0);
         let cos_pitch = (r11 * r11 + r21 * r21).sqrt();
-        let (sin_roll, cos_roll, sin_yaw, cos_yaw) = if cos_pitch > 1e-12 {
-            let inv = 1.0 / cos_pitch;
-            (r32 * inv, r33 * inv, r21 * inv, r11 * inv)
+        let roll_norm = (r32 * r32 + r33 * r33).sqrt();
+        let (sin_roll, cos_roll, sin_yaw, cos_yaw) = if cos_pitch > 1e-12 && roll_norm > 1e-12 {
+            // Each pair by its own norm (both equal cos θ), so that each stays a unit pair near the lock.
+            let (roll, yaw) = (1.0 / roll_norm, 1.0 / cos_pitch);
+            (r32 * roll, r33 * roll, r21 * yaw, r11 * yaw)
         } else {
             // Gimbal lock: R = R_z(ψ) R_y(±90°), whose R12 = −sin ψ, R22 = cos ψ.
             let r12 = 2.0 * (x * y - w * z);
@@ -135,6 +151,13 @@ impl EulerView {
         };
         EulerTrig { sin_roll, cos_roll, sin_pitch, cos_pitch, sin_yaw, cos_yaw }
     }
+}
+
+/// `angle` plus the whole number of turns that puts it nearest `near`.
+#[inline]
+fn nearest_turn(angle: f64, near: f64) -> f64 {
+    use std::f64::consts::TAU;
+    angle + TAU * ((near - angle) / TAU).round()
 }
 
 /// Wraps an angle to [−π, π]: angle errors (yaw especially) are measured the short way round.

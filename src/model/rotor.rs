@@ -129,23 +129,25 @@ impl Mixer {
         };
         let mut base = at(thrust, &tilt);
         if !fits(&base) {
-            // Scale roll and pitch down until they fit at some thrust, then pick the thrust nearest the
-            // command that keeps every rotor inside [lower, upper].
-            let span = |t: &[f64; 4]| -> f64 {
-                let (lo, hi) = range(&std::array::from_fn::<f64, 4, _>(|i| t[i] / unit_thrust[i]));
-                hi - lo
-            };
-            let room = (upper - lower) / unit_thrust.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-            let need = span(&tilt);
-            if need > room {
-                tilt = tilt.map(|x| x * room / need);
+            // Rotor i fits when (lower − t_i)/u_i ≤ c ≤ (upper − t_i)/u_i for the collective c (u_i > 0).
+            // Scale roll and pitch by the largest k ≤ 1 for which some c fits every rotor: for each pair,
+            // (lower − k t_i)/u_i ≤ (upper − k t_j)/u_j. Then take the c nearest the command.
+            let mut k = 1.0f64;
+            for i in 0..4 {
+                for j in 0..4 {
+                    let slope = tilt[j] / unit_thrust[j] - tilt[i] / unit_thrust[i];
+                    if slope > 0.0 {
+                        k = k.min(((upper / unit_thrust[j] - lower / unit_thrust[i]) / slope).max(0.0));
+                    }
+                }
             }
-            let ratios: [f64; 4] = std::array::from_fn(|i| tilt[i] / unit_thrust[i]);
-            let (lo, hi) = range(&ratios);
-            let min_s = unit_thrust.iter().cloned().fold(f64::INFINITY, f64::min);
-            let max_s = unit_thrust.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-            let collective = thrust.clamp(lower / min_s - lo, (upper / max_s - hi).max(lower / min_s - lo));
-            base = at(collective, &tilt);
+            tilt = tilt.map(|x| x * k);
+            let (mut low, mut high) = (f64::NEG_INFINITY, f64::INFINITY);
+            for i in 0..4 {
+                low = low.max((lower - tilt[i]) / unit_thrust[i]);
+                high = high.min((upper - tilt[i]) / unit_thrust[i]);
+            }
+            base = at(thrust.clamp(low, high.max(low)), &tilt);
         }
         // The largest fraction of the yaw torque that still fits.
         let alpha = (0..4).fold(1.0f64, |alpha, i| {
@@ -160,8 +162,4 @@ impl Mixer {
         });
         std::array::from_fn(|i| (base[i] + alpha * yaw[i]).clamp(lower, upper))
     }
-}
-
-fn range(values: &[f64; 4]) -> (f64, f64) {
-    values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)))
 }

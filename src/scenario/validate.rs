@@ -252,7 +252,7 @@ fn disturbance(c: &mut Checker, key: &str, d: &DisturbanceParams, unit: &str, ny
         c.depending_on("sim.dt", |c| c.vec3(&format!("{key}.sinusoids[{i}].frequency"), s.frequency, freq, "Hz"));
         c.vec3(&format!("{key}.sinusoids[{i}].phase"), s.phase, Range::closed(-1e3, 1e3), "rad");
     }
-    gusts(c, key, &d.gusts, unit);
+    gusts(c, key, &d.gusts, Range::closed(-1e4, 1e4), unit);
     let r = &d.random;
     c.vec3(&format!("{key}.random.std"), r.std, Range::closed(0.0, 1e4), unit);
     c.depending_on("sim.dt", |c| {
@@ -267,7 +267,7 @@ fn disturbance(c: &mut Checker, key: &str, d: &DisturbanceParams, unit: &str, ny
 }
 
 /// Checks the gusts under `key` (`disturbance.force`, `wind`), whose values are in `unit`.
-fn gusts(c: &mut Checker, key: &str, gusts: &[Gust], unit: &str) {
+fn gusts(c: &mut Checker, key: &str, gusts: &[Gust], values: Range, unit: &str) {
     for (i, g) in gusts.iter().enumerate() {
         let k = format!("{key}.gusts[{i}]");
         c.num(&format!("{k}.start"), g.start, Range::closed(0.0, 1e7), "s");
@@ -277,7 +277,7 @@ fn gusts(c: &mut Checker, key: &str, gusts: &[Gust], unit: &str) {
                 format!("{k}.duration = {} s is out of range: allowed (0, inf] s", g.duration),
             );
         }
-        c.vec3(&format!("{k}.value"), g.value, Range::closed(-1e4, 1e4), unit);
+        c.vec3(&format!("{k}.value"), g.value, values, unit);
         c.num(&format!("{k}.rise"), g.rise, Range::closed(0.0, 1e4), "s");
         if g.rise > 0.0 && 2.0 * g.rise > g.duration {
             c.fail(
@@ -298,22 +298,48 @@ fn ground(c: &mut Checker, s: &Scenario) {
     c.num("ground.crash_speed", g.crash_speed, Range::positive(1e3), "m/s");
     let Some(contact) = s.contact() else { return };
     let v = &s.vehicle;
-    // RK4 integrates the contact spring only if a step is a small part of its period: ω_n h ≤ 0.5.
-    let omega = (g.stiffness / v.params.mass).sqrt();
-    if omega * s.sim.dt > 0.5 && s.sim.dt > 0.0 {
-        c.depending_on("sim.dt", |c| {
-            c.fail(
-                "ground.stiffness",
-                format!(
-                    "ground.stiffness = {} N/m is too stiff for sim.dt = {} s: its natural frequency √(k/m) = \
-                     {omega:.0} rad/s needs ω h ≤ 0.5, i.e. k ≤ {:.0} N/m or sim.dt ≤ {:.2e} s",
-                    g.stiffness,
-                    s.sim.dt,
-                    v.params.mass * (0.5 / s.sim.dt).powi(2),
-                    0.5 / omega
-                ),
-            )
-        });
+    // RK4 integrates the contact only if a step is a small part of each of its time scales: the bounce
+    // √(k/m) and the rocking on the feet √(k r²/(2 I)) with ω h ≤ 0.5, the damping c/m and the friction's
+    // regularised slope μ g / v_ε with rate · h ≤ 2 (RK4's real stability limit is 2.79).
+    let h = s.sim.dt;
+    let reach = crate::model::rotor::hubs(&v.params)[0].length().hypot(v.leg_length);
+    let scales = [
+        ("ground.stiffness", g.stiffness, "N/m", "its bounce √(k/m)", (g.stiffness / v.params.mass).sqrt(), 0.5),
+        (
+            "ground.stiffness",
+            g.stiffness,
+            "N/m",
+            "the rocking on its feet √(k r²/(2 I))",
+            (g.stiffness * reach * reach / (2.0 * v.params.inertia.min_element())).sqrt(),
+            0.5,
+        ),
+        ("ground.damping", g.damping, "N·s/m", "its damping c/m", g.damping / v.params.mass, 2.0),
+        (
+            "ground.friction",
+            g.friction,
+            "",
+            "the slope of its friction μ g / v_ε",
+            g.friction * v.params.gravity / crate::model::ground::FRICTION_VELOCITY,
+            2.0,
+        ),
+    ];
+    // One message per key: the first time scale it breaks.
+    let mut named: Vec<&str> = Vec::new();
+    for (key, value, unit, what, rate, limit) in scales {
+        if rate * h > limit && h > 0.0 && !named.contains(&key) {
+            named.push(key);
+            let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
+            c.depending_on("sim.dt", |c| {
+                c.fail(
+                    key,
+                    format!(
+                        "{key} = {value}{unit} is too large for sim.dt = {h} s: {what} = {rate:.0} /s needs \
+                         rate · h ≤ {limit}, i.e. sim.dt ≤ {:.2e} s",
+                        limit / rate
+                    ),
+                )
+            });
+        }
     }
     let q = crate::model::quaternion::from_euler(v.initial_attitude);
     let lowest = contact.lowest(v.initial_position, q);
@@ -338,7 +364,7 @@ fn air(c: &mut Checker, s: &Scenario) {
     c.vec3("vehicle.drag.quadratic", drag.quadratic, Range::closed(0.0, 1e3), "N·s²/m²");
     let w = &s.wind;
     c.vec3("wind.mean", w.mean, Range::closed(-100.0, 100.0), "m/s");
-    gusts(c, "wind", &w.gusts, "m/s");
+    gusts(c, "wind", &w.gusts, Range::closed(-100.0, 100.0), "m/s");
     let t = &w.turbulence;
     c.num("wind.turbulence.wind_speed_6m", t.wind_speed_6m, Range::closed(0.0, 50.0), "m/s");
     c.num("wind.turbulence.height", t.height, Range::positive(304.8), "m");

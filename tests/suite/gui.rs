@@ -291,12 +291,12 @@ fn wind_and_faults_panel_and_fail_rotor_now() {
     // The panel: a mean wind through rotor drag reaches the preview.
     h.get_by_label("Wind & faults").click();
     h.run_ok();
-    h.get_by_role_and_label(Role::Slider, "Mean wind").set_value_accesskit(4.0);
+    h.get_by_role_and_label(Role::Slider, "Mean wind x").set_value_accesskit(4.0);
     h.run_ok();
     assert!(h.query_by_label_contains("No drag: the wind moves nothing.").is_some(), "says why nothing moves yet");
     h.get_by_role_and_label(Role::Slider, "Rotor drag (linear)").set_value_accesskit(0.5);
     h.run_ok();
-    assert_eq!(h.state().settings.wind.mean.to_array(), [4.0; 3]);
+    assert_eq!(h.state().settings.wind.mean.to_array(), [4.0, 0.0, 0.0]);
     assert!(h.state_mut().wait_for_preview(WAIT));
     h.get_by_label("Add a rotor fault").click();
     h.run_ok();

@@ -104,7 +104,7 @@ fn quaternion_and_euler_views_agree() {
         let q = quaternion::from_euler(eta);
         assert!(rotation_of(q).abs_diff_eq(rotation(eta), 1e-14), "R(q) vs R(η) at {eta}");
         let view = EulerView::of(q);
-        assert!((view.angles - eta).abs().max_element() < 1e-7 / eta.y.cos(), "{} vs {eta}", view.angles);
+        assert!((view.angles - eta).abs().max_element() < 1e-14 / eta.y.cos(), "{} vs {eta}", view.angles);
         let t = EulerTrig::new(view.angles);
         for (a, b) in
             [(view.trig.sin_roll, t.sin_roll), (view.trig.cos_pitch, t.cos_pitch), (view.trig.cos_yaw, t.cos_yaw)]
@@ -418,9 +418,11 @@ fn the_open_loop_controller_exercises_the_plant_from_a_scenario() {
 }
 
 #[test]
-fn the_carried_euler_view_matches_the_fresh_one() {
+fn the_carried_euler_view_matches_the_fresh_one_and_stays_continuous() {
     // A tumble's attitude step by step: the view carried by the addition theorems and the arctangent series
-    // stays within rounding of the fresh atan2 view over 64 steps (the anchor), through the ±π wrap of roll.
+    // equals the fresh atan2 view to rounding (modulo whole turns) over 64 steps, and its roll runs on
+    // through ±π instead of jumping by 2π; a step too large for the series falls back to atan2 and the
+    // re-anchored view keeps the carried turn count.
     let plant = plant();
     let mut x = State {
         attitude: quaternion::from_euler(DVec3::new(3.1, 0.4, -3.1)),
@@ -428,17 +430,24 @@ fn the_carried_euler_view_matches_the_fresh_one() {
         ..State::default()
     };
     let mut carried = x.euler();
+    let modulo_turns = |d: DVec3| DVec3::new(d.x.sin().abs(), d.y.abs(), d.z.sin().abs());
     let mut worst: f64 = 0.0;
     for _ in 0..64 {
         x = fly(&plant, x, PlantInput::Wrench([0.0; 4]), 1e-3, 1);
-        let fresh = x.euler();
-        let one = EulerView::of(x.attitude);
+        let before = carried.angles;
         carried = carried.following(x.attitude);
-        let wrapped = |d: DVec3| DVec3::new(d.x.sin().abs(), d.y.abs(), d.z.sin().abs());
-        worst = worst.max(wrapped(carried.angles - fresh.angles).max_element());
-        assert!(wrapped(one.angles - fresh.angles).max_element() == 0.0);
+        worst = worst.max(modulo_turns(carried.angles - x.euler().angles).max_element());
+        assert!((carried.angles - before).abs().max_element() < 0.01, "no jump: {before} → {}", carried.angles);
     }
     assert!(worst < 1e-14, "carried view off by {worst:e}");
-    let end = x.euler().angles;
-    assert!(end.x < 0.0, "the roll went through ±π: {end}");
+    assert!(carried.angles.x > std::f64::consts::PI, "the roll ran on through π: {}", carried.angles);
+    assert!(x.euler().angles.x < 0.0, "where the fresh view wraps: {}", x.euler().angles);
+    let anchored = carried.anchored(x.attitude);
+    assert!((anchored.angles - carried.angles).abs().max_element() < 1e-14, "re-anchoring keeps the turn");
+    // A large step (0.3 rad of roll) takes the atan2 branch and still lands on the nearest turn.
+    let turned = x.attitude * DQuat::from_rotation_x(0.3);
+    let jumped = carried.following(turned);
+    let fresh = EulerView::of(turned);
+    assert!(modulo_turns(jumped.angles - fresh.angles).max_element() < 1e-14);
+    assert!((jumped.angles.x - carried.angles.x).abs() < 0.5, "{} → {}", carried.angles.x, jumped.angles.x);
 }

@@ -124,7 +124,7 @@ impl Mutation {
     }
 }
 
-/// Applies `m` to `table`; returns the dotted key it touched.
+/// Applies `m` to `table`; returns the dotted key it touched (a rename: both, one per line).
 fn apply(table: &mut toml::Table, m: &Mutation) -> Option<String> {
     let mut paths = Vec::new();
     leaves("", table, &mut paths);
@@ -152,9 +152,10 @@ fn apply(table: &mut toml::Table, m: &Mutation) -> Option<String> {
             Some(dotted(&key))
         }
         Mutation::Rename(_, new) => {
+            // Both keys changed: the old one is gone (back to its default), the new one is there.
             let v = node.remove(&key)?;
             node.insert(new.clone(), v);
-            Some(dotted(new))
+            Some(format!("{}\n{}", dotted(&key), dotted(new)))
         }
         Mutation::Insert(_, new, v) => {
             node.insert(new.clone(), parse_value(v));
@@ -176,7 +177,8 @@ proptest! {
         files.sort();
         let path = &files[file % files.len()];
         let mut table: toml::Table = std::fs::read_to_string(path).unwrap().parse().unwrap();
-        let touched: Vec<String> = mutations.iter().filter_map(|m| apply(&mut table, m)).collect();
+        let touched: Vec<String> =
+            mutations.iter().filter_map(|m| apply(&mut table, m)).flat_map(|t| t.lines().map(str::to_string).collect::<Vec<_>>()).collect();
         let text = toml::to_string(&table).unwrap();
         match Scenario::from_toml_str(&text, "mutated.toml", &[]) {
             Ok(s) => run_briefly(s),

@@ -353,7 +353,67 @@ fn bad_ground_keys_name_the_key_and_range() {
     let m = msg(&["ground.enabled=true", "trajectory.kind=takeoff", "vehicle.initial_position=[0, 0, 0.05]"]);
     assert!(m.contains("vehicle.initial_position[2] = 0.05 m puts a foot or rotor 0.050 m below the ground"), "{m}");
     let m = msg(&["ground.enabled=true", "ground.stiffness=1e6", "vehicle.initial_position=[0, 0, 1]"]);
-    assert!(m.contains("ground.stiffness = 1000000 N/m is too stiff for sim.dt = 0.001 s"), "{m}");
+    assert!(m.contains("ground.stiffness = 1000000 N/m is too large for sim.dt = 0.001 s: its bounce"), "{m}");
+    let m = msg(&["ground.enabled=true", "ground.damping=5000", "vehicle.initial_position=[0, 0, 1]"]);
+    assert!(m.contains("ground.damping = 5000 N·s/m is too large for sim.dt = 0.001 s: its damping c/m"), "{m}");
     let m = msg(&["ground.friction=-1"]);
     assert!(m.contains("ground.friction = -1 is out of range: allowed [0, 5]"), "{m}");
+}
+
+#[test]
+fn desaturation_with_a_known_weak_rotor_keeps_the_most_thrust_that_fits() {
+    // Rotor 1 at η = 0.7 and known, rotors limited to 2500 rad/s, a command of 26 N with 0.4 N·m of pitch
+    // (too much thrust for the weak rotor): the result must keep every rotor in range, keep the pitch
+    // torque and yaw (zero), and give up thrust only until a rotor sits at its limit. By hand: pitch needs
+    // T3 − T1 = 0.4/l = 1.6 N, yaw (equal drag-to-lift ratios) T1 + T3 = T2 + T4 and roll T2 = T4, so the
+    // thrust is 2 (T1 + T3); rotor 1 tops out at η b ω_max² = 5.25 N, so T3 = 6.85 N (below 7.5 N) and the
+    // most thrust that fits is 24.2 N.
+    let p = VehicleParams::default();
+    let mixer = Mixer::with_rotors(&p, [0.7, 1.0, 1.0, 1.0], [0.7, 1.0, 1.0, 1.0]);
+    let upper = 2500.0f64 * 2500.0;
+    let s = mixer.desaturate([26.0, 0.0, 0.4, 0.0], 0.0, upper);
+    assert!(s.iter().all(|x| (0.0..=upper).contains(x)), "{s:?}");
+    let u = mixer.wrench(s);
+    assert_close(u[2], 0.4, 1e-9, "pitch torque kept");
+    assert!(u[1].abs() < 1e-9 && u[3].abs() < 1e-9, "roll and yaw kept at zero: {u:?}");
+    assert_close(u[0], 24.2, 1e-9, "the most thrust that fits");
+    assert!(s.iter().any(|x| (x - upper).abs() < 1e-6 * upper), "a rotor is at its limit: {s:?}");
+}
+
+#[test]
+fn the_shaping_filters_step_noise_is_exact_even_for_slow_turbulence() {
+    // Q = ∫₀ʰ e^{Aτ} B Bᵀ e^{Aᵀτ} dτ for A = [0 1; −a² −2a], B = (0, 1): for a h ≪ 1 its Taylor expansion is
+    // Q₁₁ = h³/3 − a h⁴/2, Q₂₁ = h²/2 − a h³, Q₂₂ = h − 2 a h² (+ O(a² h^{n+2})), which the closed form
+    // must meet to ~1e-9 relative at a h = 1e-6, where P − Φ P Φᵀ loses every digit of Q₁₁. At a h = 0.5
+    // the subtraction is harmless and must agree.
+    use quadsim::wind::shaping_noise_covariance;
+    let (a, h) = (1e-3, 1e-3);
+    let q = shaping_noise_covariance(a, h);
+    assert_close(q.x_axis.x, h.powi(3) / 3.0 - a * h.powi(4) / 2.0, 1e-9 * h.powi(3), "Q11");
+    assert_close(q.x_axis.y, h * h / 2.0 - a * h.powi(3), 1e-9 * h * h, "Q21");
+    assert_close(q.y_axis.y, h - 2.0 * a * h * h, 1e-9 * h, "Q22");
+    let (a, h) = (50.0, 0.01);
+    let x = a * h;
+    let phi = glam::DMat2::from_cols(glam::DVec2::new(1.0 + x, -a * a * h), glam::DVec2::new(h, 1.0 - x)) * (-x).exp();
+    let p = glam::DMat2::from_diagonal(glam::DVec2::new(1.0 / (4.0 * a * a * a), 1.0 / (4.0 * a)));
+    let direct = p - phi * p * phi.transpose();
+    let q = shaping_noise_covariance(a, h);
+    for (got, want) in [(q.x_axis.x, direct.x_axis.x), (q.x_axis.y, direct.x_axis.y), (q.y_axis.y, direct.y_axis.y)] {
+        assert_close(got, want, 1e-12 * want.abs(), "closed form against P − Φ P Φᵀ");
+    }
+}
+
+#[test]
+fn a_fault_between_control_steps_reaches_the_plant_at_once() {
+    // The controller runs every 5 ms; rotor 1 fails to η = 0.5 at t = 1.002 s, between two control steps.
+    // The thrust the plant produces must drop at 1.002 s by (1 − η) b ω1², not at the next control step.
+    let s = paper_with(&["sim.control_dt=0.005", "faults.rotors=[{ rotor = 1, start = 1.002, effectiveness = 0.5 }]"]);
+    let mut trace = Trace::new(1, 1100);
+    let mut sim = Simulation::new(&s);
+    sim.run_until(1.004, &mut trace);
+    let (before, after) = (&trace.records[1001], &trace.records[1002]);
+    assert_eq!(before.control.u, after.control.u, "the command is held");
+    assert_eq!(before.applied[0], before.control.u[0], "healthy until the fault");
+    let lost = 0.5 * 1.2e-6 * after.rotor_speed[0] * after.rotor_speed[0];
+    assert_close(after.applied[0], after.control.u[0] - lost, 1e-9, "thrust lost at the fault");
 }
