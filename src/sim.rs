@@ -220,7 +220,12 @@ impl Simulation {
     fn effectiveness_changed(&mut self) {
         let now = self.faults.effectiveness();
         self.plant.set_effectiveness(now.plant);
-        self.model_mixer = Mixer::with_rotors(&self.model_params, now.model, now.model);
+        let model = Mixer::with_rotors(&self.model_params, now.model, now.model);
+        if model != self.model_mixer {
+            // A known fault: the controller now believes its rotors make what the new model says they do.
+            self.model_mixer = model;
+            self.actuation.believed = self.model_mixer.wrench(self.actuation.realised);
+        }
         if let PlantInput::Wrench(_) = self.actuation.plant_input {
             self.actuation.plant_input = PlantInput::Wrench(self.plant.mixer.wrench(self.actuation.realised));
         }
@@ -412,7 +417,9 @@ impl Simulation {
 
     /// True when the ground pushes on the vehicle now.
     fn touches(&self) -> bool {
-        self.plant.contact(&self.state).0 != DVec3::ZERO
+        // A non-finite state touches nothing (it is reported as non-finite, not as a crash).
+        let force = self.plant.contact(&self.state).0;
+        force.is_finite() && force != DVec3::ZERO
     }
 
     /// A touch-down (`touching` now, not at the last step) faster than the crash speed, said as such. The

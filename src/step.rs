@@ -19,7 +19,8 @@ pub struct StepRecord {
     pub t: f64,
     /// True state at t_k.
     pub state: State,
-    /// Its ZYX Euler angles η = (φ, θ, ψ) (rad), the view of `state.attitude` the paper's plots use.
+    /// Its ZYX Euler angles η = (φ, θ, ψ) (rad), the view of `state.attitude` the paper's plots use; roll and
+    /// yaw are continuous (not wrapped to ±π), as the paper's Euler states are.
     pub attitude: DVec3,
     /// Euler-angle rates η̇ = W(η) ω at t_k (rad/s).
     pub euler_rate: DVec3,
@@ -66,11 +67,11 @@ impl StepRecord {
         self.state.position - self.reference.position
     }
 
-    /// η − η_d against the limited command, yaw the short way round (rad).
+    /// η − η_d against the limited command, roll and yaw the short way round (rad), as the controllers form it.
     #[inline]
     pub fn attitude_error(&self) -> DVec3 {
         let e = self.attitude - self.control.attitude_desired;
-        DVec3::new(e.x, e.y, wrap_angle(e.z))
+        DVec3::new(wrap_angle(e.x), e.y, wrap_angle(e.z))
     }
 }
 

@@ -168,7 +168,7 @@ pub fn shaping_noise_covariance(a: f64, h: f64) -> DMat2 {
     let e = (-y).exp();
     // The tail of e^y's series from y³/3! on: positive terms only, summed until they stop mattering.
     let (mut term, mut tail, mut k) = (y * y * y / 6.0, 0.0, 3.0);
-    while term > 1e-17 * tail || tail == 0.0 {
+    while y < 1.0 && (term > 1e-17 * tail || tail == 0.0) {
         tail += term;
         k += 1.0;
         term *= y / k;

@@ -216,7 +216,9 @@ impl<L: LoopLaw> Controller for Cascade<L> {
         let eta_accel_d = DVec3::new(tilt_accel.x, tilt_accel.y, r.yaw_acceleration);
 
         // Attitude loop.
+        // The measured roll and yaw are continuous (whole turns included); their errors go the short way.
         let mut e_a = x.attitude() - eta_d;
+        e_a.x = wrap_angle(e_a.x);
         e_a.z = wrap_angle(e_a.z);
         let de_a = x.euler_rates() - eta_rate_d;
         let attitude_estimate = self.attitude_observer.as_ref().map(|o| o.estimate(x.attitude()));

@@ -65,7 +65,8 @@ impl EulerTrig {
 /// The Euler angles of an attitude and their sines and cosines, consistent with each other to rounding.
 #[derive(Clone, Copy, Debug)]
 pub struct EulerView {
-    /// (φ, θ, ψ) (rad): φ, ψ in [−π, π], θ in [−π/2, π/2].
+    /// (φ, θ, ψ) (rad): θ in [−π/2, π/2]; φ, ψ in [−π, π] from [`EulerView::of`], continuous (any
+    /// number of turns) when carried by [`EulerView::following`].
     pub angles: DVec3,
     pub trig: EulerTrig,
 }

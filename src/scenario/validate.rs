@@ -77,6 +77,13 @@ impl Checker {
         self.problems.push(Problem { key: key.to_string(), also: self.depends.clone(), message });
     }
 
+    /// Runs `check` with its problems also depending on every one of `keys`.
+    fn depending_on_all(&mut self, keys: &[&'static str], check: impl FnOnce(&mut Self)) {
+        self.depends.extend_from_slice(keys);
+        check(self);
+        self.depends.truncate(self.depends.len() - keys.len());
+    }
+
     /// Runs `check` with its problems also depending on `key`.
     fn depending_on(&mut self, key: &'static str, check: impl FnOnce(&mut Self)) {
         self.depends.push(key);
@@ -299,27 +306,39 @@ fn ground(c: &mut Checker, s: &Scenario) {
     let Some(contact) = s.contact() else { return };
     let v = &s.vehicle;
     // RK4 integrates the contact only if a step is a small part of each of its time scales: the bounce
-    // √(k/m) and the rocking on the feet √(k r²/(2 I)) with ω h ≤ 0.5, the damping c/m and the friction's
-    // regularised slope μ g / v_ε with rate · h ≤ 2 (RK4's real stability limit is 2.79).
+    // √(k/m) and the rocking on the feet √(k l²/(2 I)) (l the feet's horizontal lever) with ω h ≤ 0.5; the
+    // damping c/m and its rocking c l²/(2 I), and the friction's regularised slope μ g / v_ε, which the
+    // legs (L below the centre of mass) couple into rotation as μ g / v_ε (1 + m L²/I), with rate · h ≤ 2
+    // (RK4's real stability limit is 2.79).
     let h = s.sim.dt;
-    let reach = crate::model::rotor::hubs(&v.params)[0].length().hypot(v.leg_length);
+    let lever = crate::model::rotor::hubs(&v.params)[0].length();
+    let (m, inertia, legs) = (v.params.mass, v.params.inertia.min_element(), v.leg_length);
+    let friction = g.friction * v.params.gravity / crate::model::ground::FRICTION_VELOCITY;
     let scales = [
-        ("ground.stiffness", g.stiffness, "N/m", "its bounce √(k/m)", (g.stiffness / v.params.mass).sqrt(), 0.5),
+        ("ground.stiffness", g.stiffness, "N/m", "its bounce √(k/m)", (g.stiffness / m).sqrt(), 0.5),
         (
             "ground.stiffness",
             g.stiffness,
             "N/m",
-            "the rocking on its feet √(k r²/(2 I))",
-            (g.stiffness * reach * reach / (2.0 * v.params.inertia.min_element())).sqrt(),
+            "the rocking on its feet √(k l²/(2 I))",
+            (g.stiffness * lever * lever / (2.0 * inertia)).sqrt(),
             0.5,
         ),
-        ("ground.damping", g.damping, "N·s/m", "its damping c/m", g.damping / v.params.mass, 2.0),
+        ("ground.damping", g.damping, "N·s/m", "its damping c/m", g.damping / m, 2.0),
+        (
+            "ground.damping",
+            g.damping,
+            "N·s/m",
+            "its rocking damping c l²/(2 I)",
+            g.damping * lever * lever / (2.0 * inertia),
+            2.0,
+        ),
         (
             "ground.friction",
             g.friction,
             "",
-            "the slope of its friction μ g / v_ε",
-            g.friction * v.params.gravity / crate::model::ground::FRICTION_VELOCITY,
+            "the slope of its friction on the legs μ g / v_ε (1 + m L²/I)",
+            friction * (1.0 + m * legs * legs / inertia),
             2.0,
         ),
     ];
@@ -329,7 +348,15 @@ fn ground(c: &mut Checker, s: &Scenario) {
         if rate * h > limit && h > 0.0 && !named.contains(&key) {
             named.push(key);
             let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
-            c.depending_on("sim.dt", |c| {
+            let also = [
+                "sim.dt",
+                "vehicle.mass",
+                "vehicle.inertia",
+                "vehicle.arm_length",
+                "vehicle.leg_length",
+                "vehicle.gravity",
+            ];
+            c.depending_on_all(&also, |c| {
                 c.fail(
                     key,
                     format!(

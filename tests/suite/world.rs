@@ -329,6 +329,22 @@ fn a_fall_onto_the_ground_is_a_crash_at_the_speed_of_free_fall() {
 }
 
 #[test]
+fn a_gliding_touch_down_is_not_a_crash() {
+    // Hover thrust, 3 m/s sideways and 0.5 m/s down, the feet 5 cm above the ground: the touch comes at
+    // |v| = 3.04 m/s, above the 2 m/s crash speed, but descending at 0.5 m/s: a landing, not a crash.
+    let records = open_loop(
+        &[
+            "ground.enabled=true",
+            "vehicle.initial_position=[0, 0, 0.15]",
+            "vehicle.initial_velocity=[3, 0, -0.5]",
+            "controller.open_loop_thrust=1",
+        ],
+        1.0,
+    );
+    assert!(records.iter().any(|r| r.contact_force != DVec3::ZERO), "it touched the ground");
+}
+
+#[test]
 fn a_takeoff_climbs_hovers_and_lands_back_on_the_pad() {
     let s = crate::common::root().join("scenarios/takeoff_landing.toml");
     let s = quadsim::Scenario::load(&s, &[]).expect("shipped scenario");
@@ -392,14 +408,19 @@ fn the_shaping_filters_step_noise_is_exact_even_for_slow_turbulence() {
     assert_close(q.x_axis.x, h.powi(3) / 3.0 - a * h.powi(4) / 2.0, 1e-9 * h.powi(3), "Q11");
     assert_close(q.x_axis.y, h * h / 2.0 - a * h.powi(3), 1e-9 * h * h, "Q21");
     assert_close(q.y_axis.y, h - 2.0 * a * h * h, 1e-9 * h, "Q22");
-    let (a, h) = (50.0, 0.01);
-    let x = a * h;
-    let phi = glam::DMat2::from_cols(glam::DVec2::new(1.0 + x, -a * a * h), glam::DVec2::new(h, 1.0 - x)) * (-x).exp();
-    let p = glam::DMat2::from_diagonal(glam::DVec2::new(1.0 / (4.0 * a * a * a), 1.0 / (4.0 * a)));
-    let direct = p - phi * p * phi.transpose();
-    let q = shaping_noise_covariance(a, h);
-    for (got, want) in [(q.x_axis.x, direct.x_axis.x), (q.x_axis.y, direct.x_axis.y), (q.y_axis.y, direct.y_axis.y)] {
-        assert_close(got, want, 1e-12 * want.abs(), "closed form against P − Φ P Φᵀ");
+    // At 2 a h = 0.2 (the series) and 1.0 and 6.0 (the direct form) the subtraction loses at most a few
+    // digits, and the two must agree.
+    for (a, h, tol) in [(10.0, 0.01, 1e-9), (50.0, 0.01, 1e-12), (300.0, 0.01, 1e-12)] {
+        let x = a * h;
+        let phi =
+            glam::DMat2::from_cols(glam::DVec2::new(1.0 + x, -a * a * h), glam::DVec2::new(h, 1.0 - x)) * (-x).exp();
+        let p = glam::DMat2::from_diagonal(glam::DVec2::new(1.0 / (4.0 * a * a * a), 1.0 / (4.0 * a)));
+        let direct = p - phi * p * phi.transpose();
+        let q = shaping_noise_covariance(a, h);
+        for (got, want) in [(q.x_axis.x, direct.x_axis.x), (q.x_axis.y, direct.x_axis.y), (q.y_axis.y, direct.y_axis.y)]
+        {
+            assert_close(got, want, tol * want.abs(), &format!("closed form against P − Φ P Φᵀ at 2ah = {}", 2.0 * x));
+        }
     }
 }
 
