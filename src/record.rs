@@ -109,6 +109,9 @@ pub struct Recorder {
     rate: Option<f64>,
     /// How far the mesh turns to put its rotors on the frame's arms (deg).
     mesh_turn: f64,
+    /// The scenario has a world beyond the paper's (wind, drag, faults, rotor errors, a ground): its runs
+    /// log the world's series from t = 0.
+    world: bool,
 }
 
 /// The encoder of a [`Recorder`]'s stream and the first error it met.
@@ -188,7 +191,7 @@ impl Recorder {
         rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP()).map_err(RecordError::rerun)?;
         log_reference(&rec, scenario)?;
         let mesh_turn = scenario.vehicle.params.frame.arm_angles_deg()[0];
-        Ok(Self { rec, sink, prefixed, rate: None, mesh_turn })
+        Ok(Self { rec, sink, prefixed, rate: None, mesh_turn, world: scenario.has_world() })
     }
 
     /// Logs every series at most `hz` times per simulated second (`--rrd-rate`), for long runs; by default
@@ -213,7 +216,10 @@ impl Recorder {
     /// arrive every `record_period` seconds (the integration step, times the trace's decimation).
     pub fn run_sink(&self, label: &str, record_period: f64) -> RunSink {
         let prefix = if self.prefixed { format!("{label}/") } else { String::new() };
-        RunSink::new(self.rec.clone(), prefix, label, record_period, self.rate).with_mesh_turn(self.mesh_turn)
+        let mut sink = RunSink::new(self.rec.clone(), prefix, label, record_period, self.rate);
+        sink.mesh_turn = self.mesh_turn;
+        sink.world = self.world;
+        sink
     }
 
     /// Writes the footer and puts the recording in place. Returns the path as it was given.
@@ -279,14 +285,16 @@ pub struct RunSink {
     offset: usize,
     /// The flown path at the smooth rate: position and tracking error.
     path: Vec<([f32; 3], f64)>,
-    /// The world's series (air, rotor effectiveness, ground contact) have begun: from the first chunk with
-    /// wind, drag, a fault or a touch of the ground on, so that a recording of the paper's ideal world has
-    /// none of them.
+    /// The world's series (air, rotor effectiveness, ground contact) have begun: from t = 0 when the scenario
+    /// has such a world, else from the first chunk with wind, drag, a fault or a touch of the ground (a fault
+    /// injected live), so that a recording of the paper's ideal world has none of them.
     world_started: bool,
     /// Rotor effectiveness of the last record seen, to log each fault as an event.
     effectiveness: [f64; 4],
     /// The mesh's turn onto the frame's arms (deg).
     mesh_turn: f64,
+    /// Log the world's series from the first chunk on (the scenario has a world).
+    world: bool,
     error: Option<RecordError>,
 }
 
@@ -306,13 +314,9 @@ impl RunSink {
             world_started: false,
             effectiveness: [1.0; 4],
             mesh_turn: 0.0,
+            world: false,
             error: None,
         }
-    }
-
-    fn with_mesh_turn(mut self, deg: f64) -> Self {
-        self.mesh_turn = deg;
-        self
     }
 
     /// Writes the buffered records' columns.
@@ -390,7 +394,7 @@ impl RunSink {
                 || r.contact_force != DVec3::ZERO
                 || r.rotor_effectiveness != [1.0; 4]
         };
-        if self.world_started || self.buffer.iter().any(eventful) {
+        if self.world || self.world_started || self.buffer.iter().any(eventful) {
             let w = SeriesWriter { first: !self.world_started, ..w };
             w.series(AIR_VELOCITY, ["w_x", "w_y", "w_z"], XYZ, true, |r| a(r.wind))?;
             w.series(DRAG_FORCE, ["drag_x", "drag_y", "drag_z"], XYZ, true, |r| a(r.drag_force))?;

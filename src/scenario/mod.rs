@@ -418,6 +418,17 @@ impl Scenario {
         warnings
     }
 
+    /// True when the world is more than the paper's: wind, drag, rotor faults or errors, or a ground.
+    pub fn has_world(&self) -> bool {
+        let r = &self.vehicle.rotors;
+        self.wind != WindParams::default()
+            || !self.vehicle.drag.is_none()
+            || !self.faults.rotors.is_empty()
+            || r.lift_error != [0.0; 4]
+            || r.drag_error != [0.0; 4]
+            || self.ground.enabled
+    }
+
     /// The vehicle's contact with the ground, when there is a ground.
     pub fn contact(&self) -> Option<crate::model::ground::Contact> {
         let v = &self.vehicle;

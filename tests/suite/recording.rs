@@ -208,4 +208,12 @@ fn a_recording_holds_the_air_the_rotors_and_each_fault() {
     assert!(event.contains("rotor 2 fault at t = 1.500 s: effectiveness 1 → 0.6"), "{event}");
     assert!(contents.scalars[paths::CONTACT_FORCE].iter().all(|row| row.1 == vec![0.0; 3]), "in the air");
     assert!(contents.entities.iter().any(|e| e == paths::WORLD_WIND));
+    // A fault late in a run longer than one chunk: its world's series still start at t = 0.
+    let late = dir.path().join("late.rrd");
+    record(
+        &paper_with(&["sim.duration=20", "faults.rotors=[{ rotor = 3, start = 18.0, effectiveness = 0.8 }]"]),
+        &late,
+    );
+    let eff = &read(&late).scalars[paths::ROTOR_EFFECTIVENESS];
+    assert_eq!((eff.len(), eff[0].0), (2000, 0.0), "from t = 0 at 100 Hz");
 }
