@@ -89,6 +89,9 @@ impl Plant {
     /// The ground's force (N, inertial) and torque (N·m, body) on the vehicle in state `x`.
     #[inline]
     pub fn contact(&self, x: &State) -> (DVec3, DVec3) {
+        if self.ground.is_none() {
+            return (DVec3::ZERO, DVec3::ZERO);
+        }
         self.contact_with(x, &quaternion::matrix(x.attitude))
     }
 
@@ -121,6 +124,9 @@ impl Plant {
     /// `wind`; exactly zero without drag coefficients.
     #[inline]
     pub fn drag_force(&self, q: DQuat, velocity: DVec3, wind: DVec3) -> DVec3 {
+        if self.drag.is_none() {
+            return DVec3::ZERO;
+        }
         self.drag_with(&quaternion::matrix(q), velocity, wind)
     }
 
