@@ -70,15 +70,15 @@ impl FaultSchedule {
         self.now
     }
 
-    /// Applies every fault due by time `t`; returns those applied (empty almost always).
-    pub fn due(&mut self, t: f64) -> &[RotorFault] {
+    /// Applies every fault due by time `t`; true when one was (almost never).
+    pub fn due(&mut self, t: f64) -> bool {
         let first = self.next;
         while self.next < self.pending.len() && self.pending[self.next].start <= t {
             let f = self.pending[self.next];
             self.apply(&f);
             self.next += 1;
         }
-        &self.pending[first..self.next]
+        self.next > first
     }
 
     /// Applies `fault` now (a fault injected live, whatever its `start`).

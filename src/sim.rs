@@ -11,7 +11,7 @@ use crate::disturbance::{Disturbance, DisturbanceSampler};
 use crate::fault::{FaultSchedule, RotorFault};
 use crate::measurement::Measurement;
 use crate::metrics::{Metrics, MetricsAccumulator};
-use crate::model::dynamics::{Environment, gyroscopic_torque, integrate_step};
+use crate::model::dynamics::{Environment, Loads, gyroscopic_torque, integrate_step};
 use crate::model::euler::{EulerView, euler_accelerations};
 use crate::model::{Mixer, Plant, PlantInput, State, quaternion};
 use crate::observer::ObserverReport;
@@ -50,9 +50,6 @@ pub struct Simulation {
     model_mixer: Mixer,
     model_params: crate::model::VehicleParams,
     faults: FaultSchedule,
-    model_inertia: DVec3,
-    model_mass: f64,
-    model_gravity: f64,
     reference: ReferenceSampler,
     force: DisturbanceSampler,
     torque: DisturbanceSampler,
@@ -64,6 +61,8 @@ pub struct Simulation {
     control_every: usize,
     total_steps: usize,
     limits: crate::scenario::DivergenceParams,
+    /// cos(sim.divergence.max_tilt_deg), when the tilt limit is on (below 180°).
+    tilt_limit_cos: Option<f64>,
     step: usize,
     state: State,
     output: ControlOutput,
@@ -108,9 +107,7 @@ impl Simulation {
     pub fn with_controller(scenario: &Scenario, kind: ControllerKind) -> Self {
         let vehicle = scenario.vehicle.params;
         let model = scenario.model_params();
-        let plant = Plant::new(vehicle, scenario.vehicle.rotors)
-            .with_drag(scenario.vehicle.drag)
-            .with_ground(scenario.contact());
+        let plant = Plant::new(vehicle, scenario.vehicle.rotors).with_world(scenario.vehicle.drag, scenario.contact());
         let sim = &scenario.sim;
         let control_every = sim.control_every();
         let control_dt = control_every as f64 * sim.dt;
@@ -132,9 +129,6 @@ impl Simulation {
             model_mixer: Mixer::new(&model),
             model_params: model,
             faults: FaultSchedule::new(&scenario.faults),
-            model_inertia: model.inertia,
-            model_mass: model.mass,
-            model_gravity: model.gravity,
             reference: ReferenceSampler::new(scenario.trajectory, sim.dt),
             force: DisturbanceSampler::new(Disturbance::new(&scenario.disturbance.force, sim.seed, 0), sim.dt),
             torque: DisturbanceSampler::new(Disturbance::new(&scenario.disturbance.torque, sim.seed, 1), sim.dt),
@@ -145,6 +139,8 @@ impl Simulation {
             control_every,
             total_steps: sim.steps(),
             limits: sim.divergence,
+            tilt_limit_cos: (sim.divergence.max_tilt_deg < 180.0)
+                .then(|| sim.divergence.max_tilt_deg.to_radians().cos()),
             step: 0,
             state,
             output: ControlOutput::default(),
@@ -165,7 +161,7 @@ impl Simulation {
             wall_time: 0.0,
         };
         // A vehicle that starts on the ground has not just landed there.
-        sim.touching = sim.plant.ground.is_some() && sim.touches();
+        sim.touching = sim.touches();
         sim
     }
 
@@ -275,8 +271,8 @@ impl Simulation {
             return false;
         }
         let [env, env_mid, env_end] = self.environment();
-        let k1 = self.plant.derivative(&self.state, &self.actuation.plant_input, &env);
-        let record = self.account(t, reference, &euler, &k1, &env);
+        let (k1, loads) = self.plant.derivative_and_loads(&self.state, &self.actuation.plant_input, &env);
+        let record = self.account(t, reference, &euler, &k1, (&env, &loads));
         (&mut self.metrics, &mut *sink).record(&record);
         self.integrate(t, &k1, [env_mid, env_end]);
         true
@@ -301,11 +297,11 @@ impl Simulation {
             return None;
         }
         let t = self.step as f64 * self.dt;
-        if !self.faults.due(t).is_empty() {
+        if self.faults.due(t) {
             self.effectiveness_changed();
         }
         let reference = self.reference.at_step(self.step);
-        let touching = self.plant.ground.is_some() && self.touches();
+        let touching = self.touches();
         let cause = self.crash(touching).or_else(|| self.divergence(&reference));
         self.touching = touching;
         self.descent = -self.state.velocity.z;
@@ -348,7 +344,14 @@ impl Simulation {
     }
 
     /// Everything known about the step at t_k, for the metrics and the sinks.
-    fn account(&self, t: f64, reference: Reference, euler: &EulerView, k1: &State, env: &Environment) -> StepRecord {
+    fn account(
+        &self,
+        t: f64,
+        reference: Reference,
+        euler: &EulerView,
+        k1: &State,
+        (env, loads): (&Environment, &Loads),
+    ) -> StepRecord {
         let x = &self.state;
         let input = &self.actuation.plant_input;
         let inertia = self.plant.params.inertia;
@@ -356,6 +359,7 @@ impl Simulation {
         let trig = &euler.trig;
         let eta_accel = euler_accelerations(trig, x.body_rate, k1.body_rate);
         let (force, torque) = (env.force, env.torque);
+        let model = &self.model_params;
         let believed = &self.actuation.believed;
         let believed_torque = DVec3::new(believed[1], believed[2], believed[3]);
         StepRecord {
@@ -371,15 +375,15 @@ impl Simulation {
             unrealisable: self.actuation.unrealisable,
             rotor_effectiveness: self.faults.effectiveness().plant,
             wind: env.wind,
-            drag_force: self.plant.drag_force(x.attitude, x.velocity, env.wind),
-            contact_force: self.plant.contact(x).0,
+            drag_force: loads.drag,
+            contact_force: loads.contact,
             force_disturbance: force,
-            force_disturbance_total: self.model_mass * (k1.velocity + DVec3::Z * self.model_gravity)
+            force_disturbance_total: model.mass * (k1.velocity + DVec3::Z * model.gravity)
                 - trig.thrust_direction() * believed[0],
             torque_disturbance: torque,
             gyroscopic_torque: gyro,
             attitude_disturbance: (gyro + torque) / inertia,
-            attitude_disturbance_kinematic: eta_accel - believed_torque / self.model_inertia,
+            attitude_disturbance_kinematic: eta_accel - believed_torque / model.inertia,
         }
     }
 
@@ -415,7 +419,7 @@ impl Simulation {
         Actuation { plant_input, believed, speed, realised, unrealisable }
     }
 
-    /// True when the ground pushes on the vehicle now.
+    /// True when the ground pushes on the vehicle now (never without a ground).
     fn touches(&self) -> bool {
         // A non-finite state touches nothing (it is reported as non-finite, not as a crash).
         let force = self.plant.contact(&self.state).0;
@@ -448,9 +452,7 @@ impl Simulation {
             return Some("the state became non-finite (NaN or infinity)".into());
         }
         // cos(tilt) is body z's vertical component: compared with the limit's cosine, no acos a step.
-        if self.limits.max_tilt_deg < 180.0
-            && quaternion::body_z(x.attitude).z < self.limits.max_tilt_deg.to_radians().cos()
-        {
+        if self.tilt_limit_cos.is_some_and(|limit| quaternion::body_z(x.attitude).z < limit) {
             let tilt = quaternion::tilt(x.attitude).to_degrees();
             return Some(format!(
                 "the tilt (body z axis from the vertical) reached {tilt:.1}°, past sim.divergence.max_tilt_deg = {}°",

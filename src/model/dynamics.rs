@@ -7,7 +7,7 @@
 //! wind w moves nothing, and its Euler-angle form η̇ = W(η) ω is the view of [`super::euler`]. With a
 //! ground ([`super::ground`]) its contact force and torque join the sums.
 
-use glam::{DMat3, DQuat, DVec3};
+use glam::{DMat3, DVec3};
 
 use super::ground::Contact;
 use super::params::{DragParams, RotorParams, VehicleParams};
@@ -79,8 +79,9 @@ impl Plant {
         self.mixer = self.rotors.mixer(&self.params, effectiveness);
     }
 
-    /// This plant standing on (or above) a ground of `contact`.
-    pub fn with_ground(mut self, contact: Option<Contact>) -> Self {
+    /// This plant with airframe drag and standing on (or above) a ground of `contact`, if any.
+    pub fn with_world(mut self, drag: DragParams, contact: Option<Contact>) -> Self {
+        self.drag = drag;
         self.ground = contact;
         self.bare = self.drag.is_none() && self.ground.is_none();
         self
@@ -89,10 +90,10 @@ impl Plant {
     /// The ground's force (N, inertial) and torque (N·m, body) on the vehicle in state `x`.
     #[inline]
     pub fn contact(&self, x: &State) -> (DVec3, DVec3) {
-        if self.ground.is_none() {
-            return (DVec3::ZERO, DVec3::ZERO);
+        match &self.ground {
+            Some(g) => g.wrench(x.position, &quaternion::matrix(x.attitude), x.velocity, x.body_rate),
+            None => (DVec3::ZERO, DVec3::ZERO),
         }
-        self.contact_with(x, &quaternion::matrix(x.attitude))
     }
 
     /// [`Plant::contact`] with the state's rotation matrix given.
@@ -104,13 +105,6 @@ impl Plant {
         }
     }
 
-    /// This plant with airframe drag.
-    pub fn with_drag(mut self, drag: DragParams) -> Self {
-        self.drag = drag;
-        self.bare = self.drag.is_none() && self.ground.is_none();
-        self
-    }
-
     /// The thrust and torques the plant produces from `input` in state `x`.
     #[inline]
     pub fn wrench(&self, x: &State, input: &PlantInput) -> [f64; 4] {
@@ -120,17 +114,8 @@ impl Plant {
         }
     }
 
-    /// The drag force (N, inertial) on a vehicle at attitude `q` moving at `velocity` through air moving at
-    /// `wind`; exactly zero without drag coefficients.
-    #[inline]
-    pub fn drag_force(&self, q: DQuat, velocity: DVec3, wind: DVec3) -> DVec3 {
-        if self.drag.is_none() {
-            return DVec3::ZERO;
-        }
-        self.drag_with(&quaternion::matrix(q), velocity, wind)
-    }
-
-    /// [`Plant::drag_force`] with the rotation matrix given.
+    /// The drag force (N, inertial) on a vehicle with rotation matrix `rotation` moving at `velocity`
+    /// through air moving at `wind`; exactly zero without drag coefficients.
     #[inline]
     fn drag_with(&self, rotation: &DMat3, velocity: DVec3, wind: DVec3) -> DVec3 {
         if self.drag.is_none() {
@@ -144,6 +129,13 @@ impl Plant {
     /// ẋ = f(x, u, env) of the module's equations.
     #[inline]
     pub fn derivative(&self, x: &State, input: &PlantInput, env: &Environment) -> State {
+        self.derivative_and_loads(x, input, env).0
+    }
+
+    /// [`Plant::derivative`] and the loads it used that a step's record shows: the drag force and the
+    /// ground's force (N, inertial).
+    #[inline]
+    pub fn derivative_and_loads(&self, x: &State, input: &PlantInput, env: &Environment) -> (State, Loads) {
         let p = &self.params;
         let u = self.wrench(x, input);
         let q = x.attitude;
@@ -165,14 +157,22 @@ impl Plant {
                 std::array::from_fn(|i| (cmd[i] - x.rotor_speed[i]) * rate)
             }
         };
-        State {
+        let rate = State {
             position: x.velocity,
             velocity: accel,
             attitude: quaternion::rate(q, x.body_rate),
             body_rate: torque_total * self.inverse_inertia,
             rotor_speed,
-        }
+        };
+        (rate, Loads { drag, contact: contact_force })
     }
+}
+
+/// The forces on the airframe besides thrust and the injected disturbances (N, inertial).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Loads {
+    pub drag: DVec3,
+    pub contact: DVec3,
 }
 
 /// One RK4 step of the plant from t_k over h with `input` held: `k1` is the derivative at the start,

@@ -92,8 +92,8 @@ impl EulerView {
     /// [`EulerView::anchored`] now and then so that rounding cannot accumulate.
     ///
     /// Roll and yaw stay continuous, as the paper's Euler states are: they are not wrapped to [−π, π], so
-    /// an observer fed them never sees a 2π jump (the yaw error of a controller is wrapped where it is
-    /// formed).
+    /// an observer fed them never sees a 2π jump (a controller's roll and yaw errors are wrapped where they
+    /// are formed).
     #[inline]
     pub fn following(&self, q: DQuat) -> Self {
         let trig = Self::trig_of(q);

@@ -10,8 +10,7 @@
 //! with v_i = v + R (ω × r_i) the point's velocity and v_{i,t} its horizontal part; k and c are the whole
 //! vehicle's on its four feet (k/4, c/4 per point). The force acts at the point: the body feels Σ F_i and
 //! the torque Σ r_i × Rᵀ F_i. v_ε = 0.02 m/s turns Coulomb's discontinuity into a steep but smooth law,
-//! so that RK4 can integrate it; a resting vehicle creeps at most at v_ε times the ratio of the pushing
-//! force to μ N.
+//! so that RK4 can integrate it; a vehicle pushed sideways by F < μ N creeps at v_ε F/√((μ N)² − F²).
 
 use glam::{DMat3, DQuat, DVec3};
 use serde::{Deserialize, Serialize};

@@ -30,9 +30,7 @@ pub fn rate(q: DQuat, body_rate: DVec3) -> DQuat {
 /// R(q/|q|) v: the body vector `v` in the inertial frame, for any non-zero q.
 #[inline]
 pub fn rotate(q: DQuat, v: DVec3) -> DVec3 {
-    let (w, u) = (q.w, DVec3::new(q.x, q.y, q.z));
-    let n = w * w + u.length_squared();
-    ((w * w - u.length_squared()) * v + 2.0 * u.dot(v) * u + 2.0 * w * u.cross(v)) / n
+    matrix(q) * v
 }
 
 /// R(q/|q|) as a matrix (columns: the body axes in the inertial frame), for a stage that rotates several
@@ -49,12 +47,6 @@ pub fn matrix(q: DQuat) -> DMat3 {
         DVec3::new(xy - wz, 1.0 - xx - zz, yz + wx),
         DVec3::new(xz + wy, yz - wx, 1.0 - xx - yy),
     )
-}
-
-/// R(q/|q|)ᵀ v: the inertial vector `v` in the body frame.
-#[inline]
-pub fn rotate_inverse(q: DQuat, v: DVec3) -> DVec3 {
-    rotate(q.conjugate(), v)
 }
 
 /// R(q/|q|) e3: the body z axis (the thrust direction) in the inertial frame.
