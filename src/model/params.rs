@@ -84,11 +84,12 @@ impl RotorParams {
 /// Airframe drag (`[vehicle.drag]`), in body axes, on the velocity relative to the air v_a:
 /// f = −linear ∘ v_a − quadratic ∘ |v_a| ∘ v_a. Zero (the paper's vehicle) by default.
 ///
-/// Typical values for a 1.2 kg quadrotor: `linear` ≈ (0.3, 0.3, 0.1) N·s/m, the rotor (induced) drag that
-/// blade flapping produces in proportion to the rotor thrust, identified at 0.2–0.5 N·s/m per kg of vehicle
-/// in the horizontal plane and less along the rotor axis (Faessler, Franchi & Scaramuzza, RA-L 2018; Kai
-/// et al. 2017); `quadratic` ≈ (0.02, 0.02, 0.05) N·s²/m², ½ ρ C_d A with ρ = 1.225 kg/m³, C_d ≈ 1 and a
-/// frontal area of 0.03–0.04 m² sideways and 0.08 m² from above (RotorPy's parasitic-drag model).
+/// `linear` is rotor (induced) drag, which blade flapping makes linear in the velocity and smaller along
+/// the rotor axis: the model of Faessler, Franchi & Scaramuzza (RA-L 2018), who identify its coefficients
+/// per vehicle. (0.3, 0.3, 0.1) N·s/m is our order-of-magnitude choice for a 1.2 kg quadrotor, not a value
+/// taken from a paper. `quadratic` is parasitic drag, ½ ρ C_d A per axis: with ρ = 1.225 kg/m³, an
+/// assumed C_d ≈ 1 and assumed areas of 0.03–0.04 m² sideways and 0.08 m² from above it is about
+/// (0.02, 0.02, 0.05) N·s²/m² (the form of RotorPy's parasitic-drag model).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DragParams {
