@@ -10,6 +10,7 @@ pub mod analysis;
 pub mod cli;
 pub mod control;
 pub mod disturbance;
+pub mod estimator;
 pub mod fault;
 pub mod format;
 #[cfg(feature = "gui")]
@@ -26,6 +27,8 @@ pub mod paper;
 pub mod record;
 pub mod rng;
 pub mod scenario;
+pub mod sensing;
+pub mod sensors;
 pub mod sim;
 pub mod step;
 pub mod trajectory;

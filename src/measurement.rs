@@ -3,9 +3,9 @@
 //!
 //! The plant keeps the truth ([`State`]); a controller sees only a [`Measurement`] — position p, velocity v,
 //! ZYX Euler angles η and body rate ω at the sample time — and derives what else it needs from it (the
-//! sines and cosines of η, the Euler rates η̇ = W(η) ω). Today's loop measures through the ideal sensor:
-//! the truth at t_k, its attitude seen as the Euler angles of the plant's quaternion.
-//! Sensors and estimators produce a measurement from samples instead.
+//! sines and cosines of η, the Euler rates η̇ = W(η) ω). With the ideal estimator it is the truth at t_k,
+//! its attitude seen as the Euler angles of the plant's quaternion; otherwise the estimator's belief
+//! (`sensing`).
 
 use glam::DVec3;
 
@@ -37,15 +37,16 @@ impl Measurement {
 
     /// The ideal sensor inside the loop: the truth at t_k, with `euler` the Euler view of its attitude that
     /// the loop has already derived.
+    #[inline]
     pub(crate) fn ideal(time: f64, state: &State, euler: &EulerView) -> Self {
-        Self {
-            time,
-            position: state.position,
-            velocity: state.velocity,
-            attitude: euler.angles,
-            body_rate: state.body_rate,
-            trig: euler.trig,
-        }
+        Self::from_view(time, state.position, state.velocity, euler, state.body_rate)
+    }
+
+    /// A measurement whose attitude is the Euler view `euler` (angles and their trigonometry, already
+    /// consistent).
+    #[inline]
+    pub(crate) fn from_view(time: f64, position: DVec3, velocity: DVec3, euler: &EulerView, body_rate: DVec3) -> Self {
+        Self { time, position, velocity, attitude: euler.angles, body_rate, trig: euler.trig }
     }
 
     /// Sample time (s).

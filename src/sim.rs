@@ -2,6 +2,7 @@
 //! with RK4 integration of the plant in between. The desktop app, the headless runs and the tests all
 //! drive this one loop.
 
+use std::collections::VecDeque;
 use std::time::Instant;
 
 use glam::DVec3;
@@ -16,6 +17,9 @@ use crate::model::euler::{EulerView, euler_accelerations};
 use crate::model::{Mixer, Plant, PlantInput, State, quaternion};
 use crate::observer::ObserverReport;
 use crate::scenario::Scenario;
+use crate::sensing::Sensing;
+use crate::sensors::Samples;
+use crate::step::BeliefRecord;
 use crate::trajectory::{Reference, ReferenceSampler};
 use crate::wind::WindSampler;
 
@@ -56,6 +60,14 @@ pub struct Simulation {
     /// The wind, or None when the air is still.
     wind: Option<WindSampler>,
     controller: Box<dyn Controller>,
+    /// Sensors and estimator; None when the controller reads the truth through ideal sensors.
+    sensing: Option<Sensing>,
+    /// What the sensors delivered at the current step.
+    samples: Samples,
+    /// Steps from sampling to applying a command (`sim.control_latency`), and the commands in flight with
+    /// the step at which each takes effect.
+    latency_steps: usize,
+    pending: VecDeque<(usize, [f64; 4])>,
     dt: f64,
     control_dt: f64,
     control_every: usize,
@@ -134,6 +146,10 @@ impl Simulation {
             torque: DisturbanceSampler::new(Disturbance::new(&scenario.disturbance.torque, sim.seed, 1), sim.dt),
             wind: Some(WindSampler::new(&scenario.wind, sim.dt, sim.seed)).filter(|w| !w.is_calm()),
             controller,
+            sensing: Sensing::new(scenario, &state),
+            samples: Samples::default(),
+            latency_steps: scenario.latency_steps(),
+            pending: VecDeque::new(),
             dt: sim.dt,
             control_dt,
             control_every,
@@ -227,6 +243,20 @@ impl Simulation {
         }
     }
 
+    /// Loses the position fixes for `duration` seconds from now (the app's "lose position now"); without
+    /// sensors (the ideal measurement) there is nothing to lose.
+    pub fn lose_position(&mut self, duration: f64) {
+        let t = self.time();
+        if let Some(sensing) = &mut self.sensing {
+            sensing.lose_position(t, duration);
+        }
+    }
+
+    /// True when the controller reads sensors rather than the truth's ideal measurement.
+    pub fn has_sensing(&self) -> bool {
+        self.sensing.is_some()
+    }
+
     /// The metrics of the steps taken so far.
     pub fn metrics(&self) -> Metrics {
         let divergence = match &self.status {
@@ -258,19 +288,26 @@ impl Simulation {
 
     /// Takes one integration step. Returns false when the run has stopped (finished or diverged).
     ///
-    /// The phases of decision 4: sense the state (its Euler view), control (at the controller's rate:
-    /// command, actuate, observe), account for the step (its record, to the metrics and the caller's sink),
+    /// The phases of decision 4: sense the state (its Euler view; the sensors and the estimator when
+    /// there are any), control (at the controller's rate: command, actuate, observe; a delayed command
+    /// takes effect when due), account for the step (its record, to the metrics and the caller's sink),
     /// integrate.
     pub fn step(&mut self, sink: &mut impl StepSink) -> bool {
         let Some((t, reference)) = self.begin_step() else { return false };
         let euler = self.euler;
+        let [env, env_mid, env_end] = self.environment();
+        if self.sensing.is_some() {
+            self.sense(t, &env);
+        }
+        if self.latency_steps > 0 {
+            self.apply_due();
+        }
         if self.step.is_multiple_of(self.control_every)
             && let Err(cause) = self.control(t, &euler, &reference)
         {
             self.status = Status::Diverged(Divergence { time: t, cause });
             return false;
         }
-        let [env, env_mid, env_end] = self.environment();
         let (k1, loads) = self.plant.derivative_and_loads(&self.state, &self.actuation.plant_input, &env);
         let record = self.account(t, reference, &euler, &k1, (&env, &loads));
         (&mut self.metrics, &mut *sink).record(&record);
@@ -312,21 +349,57 @@ impl Simulation {
         Some((t, reference))
     }
 
-    /// One control period's work: the measurement (the ideal sensor), the command, what the rotors realise
-    /// of it, and the observers' update. A command that is not a number stops the run, saying why.
+    /// The sensors sample the truth at t_k (the accelerometer the acceleration under the input held up to
+    /// now) and the estimator updates its belief.
+    fn sense(&mut self, t: f64, env: &Environment) {
+        let Some(sensing) = self.sensing.as_mut() else { return };
+        let acceleration = sensing
+            .accel_due(self.step)
+            .then(|| self.plant.derivative(&self.state, &self.actuation.plant_input, env).velocity);
+        self.samples = sensing.sense(self.step, t, &self.state, acceleration);
+    }
+
+    /// One control period's work: the measurement (the belief, or the ideal sensor), the command, what the
+    /// rotors realise of it (now, or `sim.control_latency` later), and the observers' update with the
+    /// command in effect. A command that is not a number stops the run, saying why.
     fn control(&mut self, t: f64, euler: &EulerView, reference: &Reference) -> Result<(), String> {
-        let measured = Measurement::ideal(t, &self.state, euler);
-        self.measured_pitch = euler.angles.y;
+        let measured = match self.sensing.as_ref().and_then(|s| s.measurement(t)) {
+            Some(belief) => belief,
+            None => Measurement::ideal(t, &self.state, euler),
+        };
+        self.measured_pitch = measured.attitude().y;
         self.output = self.controller.command(&measured, reference);
         if !self.output.u.iter().all(|u| u.is_finite()) {
             return Err(format!("the controller's command became non-finite{}", self.singularity_note()));
         }
-        self.actuation = self.actuate(self.output.u);
+        if self.latency_steps == 0 || self.step == 0 {
+            // The first command of a delayed loop stands for those issued before the run began.
+            self.apply(self.output.u);
+        }
+        if self.latency_steps > 0 {
+            self.pending.push_back((self.step + self.latency_steps, self.output.u));
+        }
         self.controller.observe(self.control_dt, &measured, self.actuation.believed);
+        Ok(())
+    }
+
+    /// Puts the command `u` into effect.
+    fn apply(&mut self, u: [f64; 4]) {
+        self.actuation = self.actuate(u);
         if let PlantInput::Wrench(_) = self.actuation.plant_input {
             self.state.rotor_speed = self.actuation.speed;
         }
-        Ok(())
+    }
+
+    /// Puts into effect the delayed commands that are due.
+    fn apply_due(&mut self) {
+        while let Some(&(due, u)) = self.pending.front() {
+            if due > self.step {
+                break;
+            }
+            self.pending.pop_front();
+            self.apply(u);
+        }
     }
 
     /// When the controller last measured a pitch within 5° of ±90°, a clause saying so: its ZYX Euler
@@ -368,6 +441,10 @@ impl Simulation {
             state: *x,
             attitude: euler.angles,
             euler_rate: trig.euler_rates(x.body_rate),
+            belief: self.sensing.as_ref().and_then(Sensing::belief).map(|(position, velocity, attitude, body_rate)| {
+                BeliefRecord { position, velocity, attitude, body_rate }
+            }),
+            samples: self.samples,
             reference,
             control: self.output,
             applied: self.plant.wrench(x, input),

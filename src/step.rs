@@ -8,6 +8,7 @@ use glam::DVec3;
 use crate::control::ControlOutput;
 use crate::model::State;
 use crate::model::euler::wrap_angle;
+use crate::sensors::Samples;
 use crate::trajectory::Reference;
 
 /// Everything known about one integration step at its start time t_k.
@@ -24,6 +25,10 @@ pub struct StepRecord {
     pub attitude: DVec3,
     /// Euler-angle rates η̇ = W(η) ω at t_k (rad/s).
     pub euler_rate: DVec3,
+    /// What the flight computer believed at t_k, when an estimator (not the ideal one) makes its belief.
+    pub belief: Option<BeliefRecord>,
+    /// What the sensors delivered at t_k.
+    pub samples: Samples,
     /// Reference at t_k.
     pub reference: Reference,
     /// The controller's output held over this step.
@@ -60,7 +65,48 @@ pub struct StepRecord {
     pub attitude_disturbance_kinematic: DVec3,
 }
 
+/// The estimator's belief at one step, in the record's terms.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BeliefRecord {
+    /// p̂ (m).
+    pub position: DVec3,
+    /// v̂ (m/s).
+    pub velocity: DVec3,
+    /// η̂, ZYX Euler angles of q̂, roll and yaw continuous (rad).
+    pub attitude: DVec3,
+    /// ω̂ (rad/s).
+    pub body_rate: DVec3,
+}
+
 impl StepRecord {
+    /// The belief: the estimator's, or the truth with the ideal estimator.
+    #[inline]
+    pub fn believed(&self) -> BeliefRecord {
+        self.belief.unwrap_or(BeliefRecord {
+            position: self.state.position,
+            velocity: self.state.velocity,
+            attitude: self.attitude,
+            body_rate: self.state.body_rate,
+        })
+    }
+
+    /// Belief minus truth: p̂ − p, v̂ − v (m, m/s) and η̂ − η (rad, roll and yaw the short way), zero with
+    /// the ideal estimator.
+    #[inline]
+    pub fn estimation_error(&self) -> (DVec3, DVec3, DVec3) {
+        match &self.belief {
+            None => (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO),
+            Some(b) => {
+                let e = b.attitude - self.attitude;
+                (
+                    b.position - self.state.position,
+                    b.velocity - self.state.velocity,
+                    DVec3::new(wrap_angle(e.x), e.y, wrap_angle(e.z)),
+                )
+            }
+        }
+    }
+
     /// p − p_d (m).
     #[inline]
     pub fn position_error(&self) -> DVec3 {

@@ -10,7 +10,9 @@ use glam::{DVec2, DVec3};
 
 use super::command_filter::CommandFilter;
 use super::law::{Loop, LoopLaw};
-use super::params::{ControllerKind, ControllerParams, LoopGains, ObserverFeed, Observers, XyObserverInput};
+use super::params::{
+    ControllerKind, ControllerParams, LoopGains, ObserverFeed, Observers, VelocitySource, XyObserverInput,
+};
 use super::{ControlOutput, Controller, Estimate};
 use crate::measurement::Measurement;
 use crate::model::VehicleParams;
@@ -194,8 +196,13 @@ impl<L: LoopLaw> Controller for Cascade<L> {
 
         // Position loop.
         let e = x.position() - r.position;
-        let de = x.velocity() - r.velocity;
         let position_estimate = self.position_observer.as_ref().map(|o| o.estimate(x.position()));
+        let from_observer = self.params.velocity_source == VelocitySource::Observer;
+        let velocity = match &position_estimate {
+            Some(est) if from_observer => est.rate,
+            _ => x.velocity(),
+        };
+        let de = velocity - r.velocity;
         let compensation = position_estimate.map_or(DVec3::ZERO, |est| est.compensated_disturbance);
         let (feedback, position_surface) = self.position_law.feedback(e, de);
         let u_v = r.acceleration - feedback - compensation / m;
@@ -220,8 +227,12 @@ impl<L: LoopLaw> Controller for Cascade<L> {
         let mut e_a = x.attitude() - eta_d;
         e_a.x = wrap_angle(e_a.x);
         e_a.z = wrap_angle(e_a.z);
-        let de_a = x.euler_rates() - eta_rate_d;
         let attitude_estimate = self.attitude_observer.as_ref().map(|o| o.estimate(x.attitude()));
+        let euler_rates = match &attitude_estimate {
+            Some(est) if from_observer => est.rate,
+            _ => x.euler_rates(),
+        };
+        let de_a = euler_rates - eta_rate_d;
         let compensation_a = attitude_estimate.map_or(DVec3::ZERO, |est| est.compensated_disturbance);
         let (feedback_a, attitude_surface) = self.attitude_law.feedback(e_a, de_a);
         let torque = self.model.inertia * (eta_accel_d - feedback_a - compensation_a);

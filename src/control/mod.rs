@@ -17,7 +17,8 @@ pub use command_filter::{CommandDerivatives, CommandFilter, CommandFilterParams}
 pub use law::{LoopLaw, Pid, SlidingMode};
 pub use open_loop::OpenLoop;
 pub use params::{
-    ControllerKind, ControllerParams, Law, LoopGains, ObserverFeed, Observers, PidLoopGains, PidParams, XyObserverInput,
+    ControllerKind, ControllerParams, Law, LoopGains, ObserverFeed, Observers, PidLoopGains, PidParams, VelocitySource,
+    XyObserverInput,
 };
 pub use switching::Switching;
 

@@ -106,6 +106,16 @@ impl ControllerKind {
 }
 
 crate::named_enum! {
+    /// Which velocity (and Euler-angle rate) the sliding surfaces and PID derivatives use.
+    pub enum VelocitySource {
+        /// The measurement's: the estimator's belief, the truth with the ideal estimator (the paper's case).
+        Estimate => "estimate",
+        /// The extended state observer's own x̂2, as ADRC designs do (needs a kind with observers).
+        Observer => "observer",
+    }
+}
+
+crate::named_enum! {
     /// What the observers are fed (EQUATIONS.md, decision 1).
     pub enum ObserverFeed {
         /// The control actually applied, compensation included: the standard ESO error dynamics
@@ -271,6 +281,8 @@ pub struct ControllerParams {
     /// Thrust of the open-loop controller `none`, as a multiple of the model's weight m̂ ĝ (1 holds it,
     /// 0 is free fall).
     pub open_loop_thrust: f64,
+    /// Which velocity the surfaces use: `estimate` (the measured one, the paper's) or `observer` (x̂2).
+    pub velocity_source: VelocitySource,
 }
 
 impl ControllerParams {
@@ -297,6 +309,7 @@ impl Default for ControllerParams {
             command_filter: CommandFilterParams::default(),
             pid: PidParams::default(),
             open_loop_thrust: 1.0,
+            velocity_source: VelocitySource::Estimate,
         }
     }
 }

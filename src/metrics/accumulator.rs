@@ -1,10 +1,11 @@
 //! The step-by-step accumulation of a run's metrics: per-axis RMSE and maximum over the whole run and
-//! over t ≥ `metrics.transient`, settling times, total variation of the control, counters. One `push` per
-//! step; `finish` turns the sums into [`Metrics`].
+//! over t ≥ `metrics.transient`, settling times, total variation of the control, counters; with an
+//! estimator, belief − truth statistics, lost fixes and what each scheduled position outage did. One
+//! `push` per step; `finish` turns the sums into [`Metrics`].
 
 use glam::DVec3;
 
-use super::Metrics;
+use super::{Metrics, OutageReport};
 use crate::control::ControllerKind;
 use crate::disturbance::DisturbanceParams;
 use crate::observer::ObserverReport;
@@ -86,6 +87,78 @@ impl Settling {
     }
 }
 
+/// One scheduled position outage's effect on the belief's position error e = |p̂ − p|, judged by its
+/// trailing RMS ē over the last [`OUTAGE_WINDOW`] seconds so that one noisy sample neither ends nor
+/// prolongs a recovery: the error before is ē at the outage's start; the largest e during the
+/// outage and after it (until the next outage or the end of the run); the recovery time is how long after
+/// the outage's end ē takes to come back within twice the error before (at least 1 mm).
+#[derive(Clone, Copy, Debug)]
+struct OutageWatch {
+    start: f64,
+    end: f64,
+    /// End of the "after" window: the next outage's start or the end of the run.
+    until: f64,
+    before: Option<f64>,
+    during_max: f64,
+    after_max: f64,
+    after_seen: bool,
+    recovered: Option<f64>,
+}
+
+/// The window of the trailing error that outages are judged by (s).
+const OUTAGE_WINDOW: f64 = 1.0;
+
+/// The RMS of the last `len` values pushed (of fewer at the start).
+#[derive(Clone, Debug, Default)]
+struct TrailingRms {
+    len: usize,
+    squares: std::collections::VecDeque<f64>,
+    sum: f64,
+}
+
+impl TrailingRms {
+    #[inline]
+    fn push(&mut self, e: f64) -> f64 {
+        self.squares.push_back(e * e);
+        self.sum += e * e;
+        if self.squares.len() > self.len {
+            self.sum -= self.squares.pop_front().unwrap_or(0.0);
+        }
+        (self.sum.max(0.0) / self.squares.len() as f64).sqrt()
+    }
+}
+
+impl OutageWatch {
+    #[inline]
+    fn push(&mut self, t: f64, e: f64, trailing: f64) {
+        let eps = 1e-12;
+        if t < self.start - eps {
+            return;
+        }
+        let before = *self.before.get_or_insert(trailing);
+        if t < self.end - eps {
+            self.during_max = self.during_max.max(e);
+        } else if t < self.until - eps {
+            self.after_max = self.after_max.max(e);
+            self.after_seen = true;
+            if self.recovered.is_none() && trailing <= (2.0 * before).max(1e-3) {
+                self.recovered = Some(t - self.end);
+            }
+        }
+    }
+
+    fn report(&self) -> OutageReport {
+        OutageReport {
+            start_s: self.start,
+            duration_s: self.end - self.start,
+            error_before_m: self.before.unwrap_or(f64::NAN),
+            max_error_during_m: self.during_max,
+            max_error_after_m: self.after_seen.then_some(self.after_max),
+            recovery_time_s: self.recovered,
+        }
+    }
+}
+
 /// Accumulates the metrics of a run, step by step.
 #[derive(Clone, Debug)]
 pub struct MetricsAccumulator {
@@ -113,12 +186,46 @@ pub struct MetricsAccumulator {
     peak_gyroscopic: DVec3,
     unrealisable: usize,
     tilt_limited: usize,
+    /// An estimator makes the belief (not the ideal one); the sensors exist (fixes can be lost).
+    has_belief: bool,
+    has_sensors: bool,
+    belief_position: AxisStats,
+    belief_velocity: AxisStats,
+    belief_attitude: AxisStats,
+    /// Rotor speeds after the transient: the first value (a shift against cancellation), Σ(ω − ω₀) and
+    /// Σ(ω − ω₀)².
+    rotor_shift: Option<[f64; 4]>,
+    rotor_sum: [f64; 4],
+    rotor_sum_sq: [f64; 4],
+    fixes_due: usize,
+    fixes_lost: usize,
+    outages: Vec<OutageWatch>,
+    /// The trailing RMS of |p̂ − p| (m).
+    trailing: TrailingRms,
 }
 
 impl MetricsAccumulator {
     /// An empty accumulator for a run of `scenario` flown by `controller`.
     pub fn new(scenario: &Scenario, controller: ControllerKind, observers: Vec<ObserverReport>) -> Self {
         let band = peak_bound(&scenario.disturbance.force) * scenario.metrics.settle_fraction;
+        let mut windows: Vec<[f64; 2]> = scenario.sensors.position.outages.clone();
+        windows.sort_by(|a, b| a[0].total_cmp(&b[0]));
+        let outages = (0..windows.len())
+            .map(|i| {
+                let [start, duration] = windows[i];
+                OutageWatch {
+                    start,
+                    end: start + duration,
+                    until: windows.get(i + 1).map_or(f64::INFINITY, |w| w[0]),
+                    before: None,
+                    during_max: 0.0,
+                    after_max: 0.0,
+                    after_seen: false,
+                    recovered: None,
+                }
+            })
+            .collect();
+        let has_belief = scenario.estimator.kind != crate::estimator::EstimatorKind::Ideal;
         Self {
             controller,
             transient: scenario.metrics.transient,
@@ -144,6 +251,21 @@ impl MetricsAccumulator {
             peak_gyroscopic: DVec3::ZERO,
             unrealisable: 0,
             tilt_limited: 0,
+            has_belief,
+            has_sensors: has_belief || !scenario.sensors.is_ideal(),
+            belief_position: AxisStats::default(),
+            belief_velocity: AxisStats::default(),
+            belief_attitude: AxisStats::default(),
+            rotor_shift: None,
+            rotor_sum: [0.0; 4],
+            rotor_sum_sq: [0.0; 4],
+            fixes_due: 0,
+            fixes_lost: 0,
+            outages: if has_belief { outages } else { Vec::new() },
+            trailing: TrailingRms {
+                len: ((OUTAGE_WINDOW / scenario.sim.dt).round() as usize).max(1),
+                ..TrailingRms::default()
+            },
         }
     }
 
@@ -183,6 +305,29 @@ impl MetricsAccumulator {
         }
         if after {
             self.steps_after += 1;
+            let shift = *self.rotor_shift.get_or_insert(r.rotor_speed);
+            for i in 0..4 {
+                let d = r.rotor_speed[i] - shift[i];
+                self.rotor_sum[i] += d;
+                self.rotor_sum_sq[i] += d * d;
+            }
+        }
+        if r.belief.is_some() {
+            let (p, v, a) = r.estimation_error();
+            self.belief_position.push(p);
+            self.belief_velocity.push(v);
+            self.belief_attitude.push(a * (180.0 / std::f64::consts::PI));
+            let e = p.length();
+            if !self.outages.is_empty() {
+                let trailing = self.trailing.push(e);
+                for o in &mut self.outages {
+                    o.push(r.t, e, trailing);
+                }
+            }
+        }
+        if r.samples.position.is_some() || r.samples.position_lost {
+            self.fixes_due += 1;
+            self.fixes_lost += usize::from(r.samples.position_lost);
         }
         self.previous_u = Some(u);
         self.peak_gyroscopic = self.peak_gyroscopic.max(r.gyroscopic_torque.abs());
@@ -200,6 +345,16 @@ impl MetricsAccumulator {
         let frac = |n: usize| {
             if steps > 0 { n as f64 / steps as f64 } else { 0.0 }
         };
+        let believed = |s: &AxisStats, f: fn(&AxisStats) -> [f64; 3]| self.has_belief.then(|| f(s));
+        let n_after = self.steps_after as f64;
+        let rotor_std = std::array::from_fn(|i| {
+            if self.steps_after < 2 {
+                return f64::NAN;
+            }
+            let mean = self.rotor_sum[i] / n_after;
+            ((self.rotor_sum_sq[i] / n_after - mean * mean).max(0.0) * n_after / (n_after - 1.0)).sqrt()
+        });
+        let outages: Vec<OutageReport> = self.outages.iter().map(OutageWatch::report).collect();
         Metrics {
             controller: self.controller.name().to_string(),
             steps,
@@ -290,6 +445,22 @@ impl MetricsAccumulator {
             peak_gyroscopic_torque_nm: self.peak_gyroscopic.to_array(),
             rotor_command_unrealisable_fraction: frac(self.unrealisable),
             tilt_limited_fraction: frac(self.tilt_limited),
+            belief_position_rmse_m: believed(&self.belief_position, AxisStats::rmse),
+            belief_position_max_error_m: believed(&self.belief_position, AxisStats::max),
+            belief_velocity_rmse_m_s: believed(&self.belief_velocity, AxisStats::rmse),
+            belief_velocity_max_error_m_s: believed(&self.belief_velocity, AxisStats::max),
+            belief_attitude_rmse_deg: believed(&self.belief_attitude, AxisStats::rmse),
+            belief_attitude_max_error_deg: believed(&self.belief_attitude, AxisStats::max),
+            rotor_speed_std_after_transient_rad_s: rotor_std,
+            position_fixes_lost_fraction: (self.has_sensors && self.fixes_due > 0)
+                .then(|| self.fixes_lost as f64 / self.fixes_due as f64),
+            outage_max_error_m: outages.iter().map(|o| o.max_error_during_m).reduce(f64::max),
+            outage_recovery_time_s: if outages.iter().any(|o| o.recovery_time_s.is_none()) {
+                None
+            } else {
+                outages.iter().filter_map(|o| o.recovery_time_s).reduce(f64::max)
+            },
+            outages,
             observer_stable: self.observers.iter().all(|o| o.stable),
             observers: self.observers.clone(),
             diverged: divergence.is_some(),

@@ -74,11 +74,47 @@ pub struct Metrics {
     pub rotor_command_unrealisable_fraction: f64,
     /// Fraction of steps whose roll or pitch command hit the tilt limit.
     pub tilt_limited_fraction: f64,
+    /// Belief − truth, p̂ − p (m), v̂ − v (m/s), η̂ − η (deg), over the whole run; None with the ideal
+    /// estimator.
+    pub belief_position_rmse_m: Option<[f64; 3]>,
+    pub belief_position_max_error_m: Option<[f64; 3]>,
+    pub belief_velocity_rmse_m_s: Option<[f64; 3]>,
+    pub belief_velocity_max_error_m_s: Option<[f64; 3]>,
+    pub belief_attitude_rmse_deg: Option<[f64; 3]>,
+    pub belief_attitude_max_error_deg: Option<[f64; 3]>,
+    /// Standard deviation of each rotor's speed after the transient (rad/s): with noisy sensors, the
+    /// actuator activity the noise drives (beside the control's total variation).
+    pub rotor_speed_std_after_transient_rad_s: [f64; 4],
+    /// Fraction of the position fixes due that were lost (outages and drops); None without sensors.
+    pub position_fixes_lost_fraction: Option<f64>,
+    /// The largest belief position error |p̂ − p| during any scheduled outage (m); None without one.
+    pub outage_max_error_m: Option<f64>,
+    /// The longest time after an outage until the RMS of |p̂ − p| over the last second came back within
+    /// twice its value before the outage (s); None without outages or when one never recovered.
+    pub outage_recovery_time_s: Option<f64>,
+    /// Each scheduled outage.
+    pub outages: Vec<OutageReport>,
     pub observer_stable: bool,
     pub observers: Vec<ObserverReport>,
     pub diverged: bool,
     pub divergence_time_s: Option<f64>,
     pub divergence_cause: Option<String>,
+}
+
+/// What one scheduled position outage did to the belief's position error |p̂ − p|.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct OutageReport {
+    pub start_s: f64,
+    pub duration_s: f64,
+    /// The RMS of |p̂ − p| over the second before the outage (m).
+    pub error_before_m: f64,
+    /// Largest |p̂ − p| during it (m).
+    pub max_error_during_m: f64,
+    /// Largest |p̂ − p| after it, up to the next outage or the end (m); None if the run ended first.
+    pub max_error_after_m: Option<f64>,
+    /// From the outage's end until the RMS of |p̂ − p| over the last second came back within
+    /// max(2 × error_before_m, 1 mm) (s); None if it did not before the next outage or the end.
+    pub recovery_time_s: Option<f64>,
 }
 
 /// One line of a metrics table: a metric of the run (its label, unit and axes are the registry's) and its

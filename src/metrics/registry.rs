@@ -21,6 +21,8 @@ pub enum Shape {
     Body,
     /// Control inputs u1..u4.
     Inputs,
+    /// Rotors 1..4.
+    Rotors,
 }
 
 impl Shape {
@@ -31,6 +33,7 @@ impl Shape {
             Shape::Position | Shape::Body => &["x", "y", "z"],
             Shape::Euler => &["φ", "θ", "ψ"],
             Shape::Inputs => &["u1", "u2", "u3", "u4"],
+            Shape::Rotors => &["ω1", "ω2", "ω3", "ω4"],
         }
     }
 
@@ -66,6 +69,7 @@ pub enum Get {
     /// Per axis, None without an observer; an axis None when it never settled.
     Times(fn(&Metrics) -> Option<[Option<f64>; 3]>),
     Reports(fn(&Metrics) -> &[ObserverReport]),
+    Outages(fn(&Metrics) -> &[super::OutageReport]),
 }
 
 /// One metric.
@@ -104,7 +108,7 @@ impl MetricDef {
 
     /// True for a number or numbers (what a selector can reduce); false for text and observer reports.
     pub fn is_numeric(&self) -> bool {
-        !matches!(self.get, Get::Text(_) | Get::Reports(_))
+        !matches!(self.get, Get::Text(_) | Get::Reports(_) | Get::Outages(_))
     }
 
     /// The components of `m` (None: not applicable or undefined; a flag counts 0 or 1), or None for a
@@ -112,7 +116,7 @@ impl MetricDef {
     pub fn values(&self, m: &Metrics) -> Option<Vec<Option<f64>>> {
         let finite = |x: f64| (!x.is_nan()).then_some(x);
         Some(match self.get {
-            Get::Text(_) | Get::Reports(_) => return None,
+            Get::Text(_) | Get::Reports(_) | Get::Outages(_) => return None,
             Get::Count(f) => vec![Some(f(m) as f64)],
             Get::Flag(f) => vec![Some(f64::from(u8::from(f(m))))],
             Get::Real(f) => vec![finite(f(m))],
@@ -155,6 +159,7 @@ impl Serialize for Metrics {
                 Get::Observed(f) => map.serialize_entry(d.key, &f(self))?,
                 Get::Times(f) => map.serialize_entry(d.key, &f(self))?,
                 Get::Reports(f) => map.serialize_entry(d.key, f(self))?,
+                Get::Outages(f) => map.serialize_entry(d.key, f(self))?,
             }
         }
         map.end()
@@ -522,6 +527,105 @@ pub const METRICS: &[MetricDef] = &[
         window: Window::Whole,
         table: true,
         get: Get::Real(|m| m.tilt_limited_fraction),
+    },
+    MetricDef {
+        key: "belief_position_rmse_m",
+        label: "belief position RMSE",
+        unit: "m",
+        shape: Shape::Position,
+        window: Window::Whole,
+        table: true,
+        get: Get::Observed(|m| m.belief_position_rmse_m),
+    },
+    MetricDef {
+        key: "belief_position_max_error_m",
+        label: "belief position max error",
+        unit: "m",
+        shape: Shape::Position,
+        window: Window::Whole,
+        table: true,
+        get: Get::Observed(|m| m.belief_position_max_error_m),
+    },
+    MetricDef {
+        key: "belief_velocity_rmse_m_s",
+        label: "belief velocity RMSE",
+        unit: "m/s",
+        shape: Shape::Position,
+        window: Window::Whole,
+        table: true,
+        get: Get::Observed(|m| m.belief_velocity_rmse_m_s),
+    },
+    MetricDef {
+        key: "belief_velocity_max_error_m_s",
+        label: "belief velocity max error",
+        unit: "m/s",
+        shape: Shape::Position,
+        window: Window::Whole,
+        table: false,
+        get: Get::Observed(|m| m.belief_velocity_max_error_m_s),
+    },
+    MetricDef {
+        key: "belief_attitude_rmse_deg",
+        label: "belief attitude RMSE",
+        unit: "deg",
+        shape: Shape::Euler,
+        window: Window::Whole,
+        table: true,
+        get: Get::Observed(|m| m.belief_attitude_rmse_deg),
+    },
+    MetricDef {
+        key: "belief_attitude_max_error_deg",
+        label: "belief attitude max error",
+        unit: "deg",
+        shape: Shape::Euler,
+        window: Window::Whole,
+        table: false,
+        get: Get::Observed(|m| m.belief_attitude_max_error_deg),
+    },
+    MetricDef {
+        key: "rotor_speed_std_after_transient_rad_s",
+        label: "rotor speed std after transient",
+        unit: "rad/s",
+        shape: Shape::Rotors,
+        window: Window::After,
+        table: true,
+        get: Get::Inputs(|m| m.rotor_speed_std_after_transient_rad_s),
+    },
+    MetricDef {
+        key: "position_fixes_lost_fraction",
+        label: "position fixes lost",
+        unit: "fraction",
+        shape: Shape::One,
+        window: Window::Whole,
+        table: true,
+        get: Get::OptReal(|m| m.position_fixes_lost_fraction),
+    },
+    MetricDef {
+        key: "outage_max_error_m",
+        label: "largest belief error in an outage",
+        unit: "m",
+        shape: Shape::One,
+        window: Window::Whole,
+        table: true,
+        get: Get::OptReal(|m| m.outage_max_error_m),
+    },
+    MetricDef {
+        key: "outage_recovery_time_s",
+        label: "longest recovery after an outage",
+        unit: "s",
+        shape: Shape::One,
+        window: Window::Whole,
+        table: true,
+        get: Get::OptReal(|m| m.outage_recovery_time_s),
+    },
+    MetricDef {
+        key: "outages",
+        label: "position outages",
+        unit: "",
+        shape: Shape::One,
+        window: Window::None,
+        table: false,
+        get: Get::Outages(|m| &m.outages),
     },
     MetricDef {
         key: "observer_stable",

@@ -40,6 +40,17 @@ fn template() -> &'static Table {
         turbulence.airspeed = Some(1.0);
         turbulence.intensity = Some(turbulence.intensities());
         turbulence.scale_length = Some(turbulence.scale_lengths());
+        for imu in [&mut s.sensors.gyro, &mut s.sensors.accel] {
+            imu.rate = Some(1000.0);
+            imu.range = Some(1.0);
+        }
+        for fix in [&mut s.sensors.position, &mut s.sensors.velocity] {
+            fix.rate = Some(100.0);
+            fix.outages.push([1.0, 1.0]);
+        }
+        s.sensors.heading.rate = Some(10.0);
+        s.estimator.position.fix_noise = Some(glam::DVec3::ONE);
+        s.estimator.position.velocity_noise = Some(glam::DVec3::ONE);
         for gains in [&mut s.controller.position, &mut s.controller.attitude] {
             gains.omega0 = Some(1.0);
             gains.switching = Some(s.controller.switching);

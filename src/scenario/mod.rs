@@ -13,9 +13,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::control::ControllerParams;
 use crate::disturbance::DisturbanceParams;
+use crate::estimator::EstimatorParams;
 use crate::fault::FaultsSection;
 use crate::model::ground::GroundParams;
 use crate::model::{DragParams, Frame, RotorParams, VehicleParams};
+use crate::sensors::SensorsSection;
 use crate::trajectory::TrajectoryParams;
 use crate::wind::WindParams;
 
@@ -34,15 +36,25 @@ pub struct SimParams {
     /// Controller period (s); an integer multiple of `dt`. Defaults to `dt`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub control_dt: Option<f64>,
-    /// Seed of every random element (the random disturbances).
+    /// Seed of every random element (random disturbances, turbulence, sensor noise).
     pub seed: u64,
+    /// Time from sampling the sensors to applying the command computed from them (s), a whole multiple of
+    /// `dt`: the flight computer's own delay. The observers are fed the command in effect.
+    pub control_latency: f64,
     /// When a run counts as diverged.
     pub divergence: DivergenceParams,
 }
 
 impl Default for SimParams {
     fn default() -> Self {
-        Self { duration: 60.0, dt: 0.001, control_dt: None, seed: 0, divergence: DivergenceParams::default() }
+        Self {
+            duration: 60.0,
+            dt: 0.001,
+            control_dt: None,
+            seed: 0,
+            control_latency: 0.0,
+            divergence: DivergenceParams::default(),
+        }
     }
 }
 
@@ -217,6 +229,8 @@ pub struct Scenario {
     pub wind: WindParams,
     pub ground: GroundParams,
     pub faults: FaultsSection,
+    pub sensors: SensorsSection,
+    pub estimator: EstimatorParams,
     pub controller: ControllerParams,
     pub metrics: MetricsParams,
 }
@@ -233,6 +247,8 @@ impl Default for Scenario {
             wind: WindParams::default(),
             ground: GroundParams::default(),
             faults: FaultsSection::default(),
+            sensors: SensorsSection::default(),
+            estimator: EstimatorParams::default(),
             controller: ControllerParams::default(),
             metrics: MetricsParams::default(),
         }
@@ -429,6 +445,17 @@ impl Scenario {
             || self.ground.enabled
     }
 
+    /// True when the flight computer does not read the truth: sensors beyond the ideal, an estimator, or
+    /// a control latency.
+    pub fn has_sensing(&self) -> bool {
+        !self.sensors.is_ideal() || self.estimator.kind != crate::estimator::EstimatorKind::Ideal || self.sim.control_latency > 0.0
+    }
+
+    /// Integration steps between sampling and applying a command.
+    pub fn latency_steps(&self) -> usize {
+        (self.sim.control_latency / self.sim.dt).round() as usize
+    }
+
     /// The vehicle's contact with the ground, when there is a ground.
     pub fn contact(&self) -> Option<crate::model::ground::Contact> {
         let v = &self.vehicle;
@@ -456,5 +483,6 @@ impl Scenario {
             && self.sim.duration == paper.sim.duration
             && self.sim.dt == paper.sim.dt
             && self.sim.control_every() == 1
+            && !self.has_sensing()
     }
 }

@@ -217,6 +217,7 @@ pub fn problems(s: &Scenario) -> Vec<Problem> {
 
     air(&mut c, s);
     ground(&mut c, s);
+    sensing(&mut c, s);
 
     let ctl = &s.controller;
     c.num("controller.boundary_layer", ctl.boundary_layer, Range::positive(1e3), "");
@@ -378,6 +379,145 @@ fn ground(c: &mut Checker, s: &Scenario) {
                     "vehicle.initial_position[2] = {} m puts a foot or rotor {:.3} m below the ground (vehicle.leg_length \
                      = {} m): with ground.enabled the vehicle must start at or above z = 0",
                     v.initial_position.z, -lowest, v.leg_length
+                ),
+            )
+        });
+    }
+}
+
+/// Checks that `rate` (Hz), when given, divides the step rate 1/sim.dt.
+fn sample_rate(c: &mut Checker, key: &str, rate: Option<f64>, dt: f64) {
+    let Some(rate) = rate else { return };
+    c.depending_on("sim.dt", |c| {
+        let top = 1.0 / dt;
+        c.num(key, rate, Range { lo: 0.0, hi: top * (1.0 + 1e-9), lo_open: true, hi_open: false }, "Hz");
+        let n = top / rate;
+        if rate > 0.0 && n.is_finite() && n >= 1.0 && (n - n.round()).abs() > 1e-9 * n {
+            let (below, above) = (top / n.ceil(), top / n.floor());
+            c.fail(
+                key,
+                format!(
+                    "{key} = {rate} Hz must divide the step rate 1/sim.dt = {top} Hz (one sample every whole number \
+                     of steps); the nearest allowed rates are {below:.6} Hz and {above:.6} Hz"
+                ),
+            );
+        }
+    });
+}
+
+/// Checks that a delay `value` (s) is a whole number of steps and shorter than the run.
+fn delay(c: &mut Checker, key: &str, value: f64, sim: &super::SimParams) {
+    c.num(key, value, Range::closed(0.0, 2.0), "s");
+    c.depending_on_all(&["sim.dt", "sim.duration"], |c| {
+        let n = value / sim.dt;
+        if value > 0.0 && n.is_finite() && (n - n.round()).abs() > 1e-9 * n.max(1.0) {
+            c.fail(key, format!("{key} = {value} s must be a whole multiple of sim.dt = {} s", sim.dt));
+        }
+        if value >= sim.duration {
+            c.fail(key, format!("{key} = {value} s is not shorter than the run (sim.duration = {} s)", sim.duration));
+        }
+    });
+}
+
+/// Checks the sensors, the estimator and the latencies.
+fn sensing(c: &mut Checker, s: &Scenario) {
+    let (sim, dt) = (&s.sim, s.sim.dt);
+    delay(c, "sim.control_latency", sim.control_latency, sim);
+    let big = 1e3;
+    for (name, imu, unit, density, walk) in [
+        ("gyro", &s.sensors.gyro, "rad/s", "rad/s/√Hz", "rad/s²/√Hz"),
+        ("accel", &s.sensors.accel, "m/s²", "m/s²/√Hz", "m/s³/√Hz"),
+    ] {
+        let key = |k: &str| format!("sensors.{name}.{k}");
+        sample_rate(c, &key("rate"), imu.rate, dt);
+        c.num(&key("noise_density"), imu.noise_density, Range::closed(0.0, big), density);
+        c.num(&key("bias_random_walk"), imu.bias_random_walk, Range::closed(0.0, big), walk);
+        c.num(&key("turn_on_bias"), imu.turn_on_bias, Range::closed(0.0, big), unit);
+        c.vec3(&key("scale_error"), imu.scale_error, Range::open(-1.0, 1.0), "");
+        if let Some(r) = imu.range {
+            c.num(&key("range"), r, Range::positive(1e5), unit);
+        }
+    }
+    for (name, fix, unit) in [("position", &s.sensors.position, "m"), ("velocity", &s.sensors.velocity, "m/s")] {
+        let key = |k: &str| format!("sensors.{name}.{k}");
+        sample_rate(c, &key("rate"), fix.rate, dt);
+        c.vec3(&key("noise"), fix.noise, Range::closed(0.0, big), unit);
+        delay(c, &key("latency"), fix.latency, sim);
+        c.num(&key("drop_probability"), fix.drop_probability, Range { lo: 0.0, hi: 1.0, lo_open: false, hi_open: true }, "");
+        for (i, &[start, duration]) in fix.outages.iter().enumerate() {
+            let k = format!("sensors.{name}.outages[{i}]");
+            c.depending_on("sim.duration", |c| {
+                c.num(&format!("{k}[0]"), start, Range { lo: 0.0, hi: sim.duration, lo_open: false, hi_open: true }, "s");
+                let room = (sim.duration - start).max(0.0);
+                if !(duration > 0.0 && duration <= room + 1e-9) {
+                    c.fail(
+                        &format!("{k}[1]"),
+                        format!(
+                            "{k} = [{start}, {duration}]: the duration {duration} s is out of range: allowed (0, {}] s \
+                             (the outage must end by the end of the run, sim.duration = {} s)",
+                            crate::format::format_number(room),
+                            sim.duration
+                        ),
+                    );
+                }
+            });
+        }
+    }
+    let h = &s.sensors.heading;
+    sample_rate(c, "sensors.heading.rate", h.rate, dt);
+    c.num("sensors.heading.noise", h.noise, Range::closed(0.0, std::f64::consts::PI), "rad");
+
+    let e = &s.estimator;
+    c.num("estimator.attitude.kp", e.attitude.kp, Range::closed(0.0, big), "1/s");
+    c.num("estimator.attitude.ki", e.attitude.ki, Range::closed(0.0, big), "1/s²");
+    c.num("estimator.attitude.heading_gain", e.attitude.heading_gain, Range::closed(0.0, big), "1/s");
+    let accel_period = crate::sensors::every(s.sensors.accel.rate, dt) as f64 * dt;
+    let tau = e.attitude.linear_acceleration_time_constant;
+    c.num("estimator.attitude.linear_acceleration_time_constant", tau, Range::closed(0.0, 100.0), "s");
+    if tau > 0.0 && tau < accel_period {
+        c.depending_on_all(&["sim.dt", "sensors.accel.rate"], |c| {
+            c.fail(
+                "estimator.attitude.linear_acceleration_time_constant",
+                format!(
+                    "estimator.attitude.linear_acceleration_time_constant = {tau} s is shorter than the \
+                     accelerometer's period {accel_period} s: allowed 0 (off) or at least the period"
+                ),
+            )
+        });
+    }
+    c.vec3("estimator.position.acceleration_noise", e.position.acceleration_noise, Range::positive(big), "m/s²/√Hz");
+    if let Some(sigma) = e.position.fix_noise {
+        c.vec3("estimator.position.fix_noise", sigma, Range::positive(big), "m");
+    }
+    if let Some(sigma) = e.position.velocity_noise {
+        c.vec3("estimator.position.velocity_noise", sigma, Range::positive(big), "m/s");
+    }
+    // The attitude filter's steps must be small against its own rates for its discretisation to hold.
+    let gyro_period = crate::sensors::every(s.sensors.gyro.rate, dt) as f64 * dt;
+    if e.kind == crate::estimator::EstimatorKind::Fusion {
+        for (key, gain) in [("estimator.attitude.kp", e.attitude.kp), ("estimator.attitude.heading_gain", e.attitude.heading_gain)] {
+            if gain * gyro_period > 0.5 {
+                c.depending_on_all(&["sim.dt", "sensors.gyro.rate"], |c| {
+                    c.fail(
+                        key,
+                        format!(
+                            "{key} = {gain} /s is too fast for the gyro's period {gyro_period} s: gain · period must \
+                             be at most 0.5"
+                        ),
+                    )
+                });
+            }
+        }
+    }
+    let ctl = &s.controller;
+    if ctl.velocity_source == crate::control::VelocitySource::Observer && !ctl.kind.has_observer() {
+        c.depending_on("controller.kind", |c| {
+            c.fail(
+                "controller.velocity_source",
+                format!(
+                    "controller.velocity_source = observer needs an observer, and controller.kind = {} has none: \
+                     use smc-ieso, smc-eso or pid-eso, or velocity_source = estimate",
+                    ctl.kind
                 ),
             )
         });

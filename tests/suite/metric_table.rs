@@ -42,6 +42,8 @@ fn a_metrics_window_is_what_its_key_says() {
 fn keys_carry_the_unit_of_their_registry_entry() {
     let suffix_units = [
         ("_rad_s2", "rad/s²"),
+        ("_rad_s", "rad/s"),
+        ("_m_s", "m/s"),
         ("_per_s", "N/s | N·m/s"),
         ("_nm", "N·m"),
         ("_deg", "deg"),

@@ -1,0 +1,173 @@
+//! The attitude filter: Mahony's explicit complementary filter on SO(3) (Mahony, Hamel and Pflimlin,
+//! IEEE TAC 53(5), 2008), with gyro-bias estimation and an optional heading correction.
+//!
+//! With q̂ the estimate (body to inertial), v̂ = R(q̂)ᵀ e3 the vertical it predicts in the body frame and
+//! v_a = f/|f| the accelerometer's direction (which is the vertical when the vehicle does not accelerate),
+//!   ω_c = k_P v_a × v̂ + k_h wrap(ψ_m − ψ̂) v̂      (the heading term only with a heading fix ψ_m),
+//!   ω̂ = ω_gyro − b̂ + ω_c,   q̂̇ = ½ q̂ ⊗ (0, ω̂),   b̂̇ = −(k_I/k_P) ω_c
+//! (without heading, Mahony's ω_mes = v_a × v̂ with ω_c = k_P ω_mes, b̂̇ = −k_I ω_mes; v̂ is the inertial
+//! vertical seen in the body, so the heading term turns the estimate about the vertical).
+//! For a small tilt error e with k_I = 0 the error obeys ė = −k_P e: it decays with time constant 1/k_P;
+//! with k_I > 0 its characteristic polynomial is s² + k_P s + k_I. In accelerated flight v_a is not the
+//! vertical (a quadrotor's accelerometer sees mostly thrust), so the estimate leans towards the specific
+//! force: the error is about atan(|a_horizontal|/g) · k_P/√(k_P² + ω_a²) for an acceleration turning at
+//! ω_a. Lower k_P trusts the gyro longer. With `linear_acceleration_time_constant` τ > 0 the estimator
+//! removes the linear acceleration it knows of first: v_a is the direction of f − R(q̂)ᵀ â, with â the
+//! derivative of the position filter's velocity estimate low-passed with τ (a velocity-aided attitude
+//! reference). Fixes then make the tilt observable in accelerated flight; without fixes â is the
+//! accelerometer's own rotated reading, so the correction vanishes and the filter integrates the gyro.
+//!
+//! Discretisation at the gyro's period Δt: q̂_k = q̂_{k−1} ⊗ exp(½ Δt ω̂), with ω̂ from the mean of the two
+//! gyro samples (trapezoidal) and the correction made at t_{k−1}; exact for a rate constant over the step.
+
+use glam::{DQuat, DVec3};
+
+use crate::model::euler::wrap_angle;
+
+/// The filter's gains (`[estimator.attitude]`).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AttitudeFilterParams {
+    /// k_P (1/s): the tilt error's decay rate; 1/k_P is the filter's time constant.
+    pub kp: f64,
+    /// k_I (1/s²): the gyro-bias estimator's gain (0: no bias estimate).
+    pub ki: f64,
+    /// k_h (1/s): the heading correction's decay rate (used with a heading source).
+    pub heading_gain: f64,
+    /// τ (s) of the linear-acceleration estimate removed from the accelerometer's reading before it serves
+    /// as the vertical; 0 uses the reading as it is (plain Mahony).
+    pub linear_acceleration_time_constant: f64,
+}
+
+impl Default for AttitudeFilterParams {
+    fn default() -> Self {
+        Self { kp: 1.0, ki: 0.05, heading_gain: 0.5, linear_acceleration_time_constant: 0.1 }
+    }
+}
+
+/// One attitude filter's state.
+#[derive(Clone, Debug)]
+pub struct AttitudeFilter {
+    gains: AttitudeFilterParams,
+    q: DQuat,
+    bias: DVec3,
+    /// The last gyro sample and the correction rate ω_c made with it.
+    last_gyro: Option<DVec3>,
+    correction: DVec3,
+}
+
+impl AttitudeFilter {
+    /// A filter with `gains`, started at `q0` with no bias estimate. Zero gains integrate the gyro alone.
+    pub fn new(gains: AttitudeFilterParams, q0: DQuat) -> Self {
+        Self { gains, q: q0, bias: DVec3::ZERO, last_gyro: None, correction: DVec3::ZERO }
+    }
+
+    /// The attitude estimate q̂.
+    #[inline]
+    pub fn attitude(&self) -> DQuat {
+        self.q
+    }
+
+    /// The gyro-bias estimate b̂ (rad/s).
+    pub fn bias(&self) -> DVec3 {
+        self.bias
+    }
+
+    /// The body rate estimate ω_gyro − b̂ (rad/s) at the last sample.
+    pub fn body_rate(&self) -> DVec3 {
+        self.last_gyro.map_or(DVec3::ZERO, |w| w - self.bias)
+    }
+
+    /// One gyro sample `gyro` taken Δt = `dt` after the previous one, with the latest accelerometer sample
+    /// `accel` and the latest heading fix `heading` (None where there is none).
+    pub fn update(&mut self, dt: f64, gyro: DVec3, accel: Option<DVec3>, heading: Option<f64>) {
+        if let Some(previous) = self.last_gyro {
+            let rate = 0.5 * (previous + gyro) - self.bias + self.correction;
+            self.q = (self.q * exp_rotation(rate * dt)).normalize();
+            if self.gains.kp > 0.0 {
+                self.bias -= self.gains.ki / self.gains.kp * self.correction * dt;
+            }
+        }
+        self.last_gyro = Some(gyro);
+        self.correction = self.innovation(accel, heading);
+    }
+
+    /// The correction rate ω_c for the current estimate.
+    fn innovation(&self, accel: Option<DVec3>, heading: Option<f64>) -> DVec3 {
+        let vertical = self.q.inverse() * DVec3::Z;
+        let mut w = DVec3::ZERO;
+        if let Some(f) = accel {
+            let n = f.length();
+            if n > 1e-9 {
+                w += self.gains.kp * (f / n).cross(vertical);
+            }
+        }
+        if let Some(psi) = heading {
+            let yaw = crate::model::euler::EulerView::of(self.q).angles.z;
+            w += self.gains.heading_gain * wrap_angle(psi - yaw) * vertical;
+        }
+        w
+    }
+}
+
+/// exp(½ θ) as a unit quaternion: the rotation by the vector `theta` (rad).
+fn exp_rotation(theta: DVec3) -> DQuat {
+    let angle = theta.length();
+    if angle < 1e-12 { DQuat::from_xyzw(0.5 * theta.x, 0.5 * theta.y, 0.5 * theta.z, 1.0).normalize() } else {
+        DQuat::from_axis_angle(theta / angle, angle)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::quaternion;
+
+    /// A stationary vehicle tilted by a small roll, the estimate starting level: the tilt error decays as
+    /// e^{−k_P t}, so after one time constant 1/k_P it is e^{−1} of the start.
+    #[test]
+    fn a_stationary_estimate_converges_to_the_tilt_with_the_time_constant_one_over_kp() {
+        let kp = 2.0;
+        let truth = quaternion::from_euler(DVec3::new(0.01, -0.005, 0.3));
+        let specific_force = truth.inverse() * DVec3::new(0.0, 0.0, 9.81);
+        let gains = AttitudeFilterParams { kp, ki: 0.0, heading_gain: 0.0, linear_acceleration_time_constant: 0.0 };
+        let mut filter = AttitudeFilter::new(gains, quaternion::from_euler(DVec3::new(0.0, 0.0, 0.3)));
+        let tilt_error = |f: &AttitudeFilter| (f.attitude().inverse() * DVec3::Z).angle_between(truth.inverse() * DVec3::Z);
+        let e0 = tilt_error(&filter);
+        let dt = 0.001;
+        let steps = (1.0 / kp / dt).round() as usize;
+        for _ in 0..=steps {
+            filter.update(dt, DVec3::ZERO, Some(specific_force), None);
+        }
+        let ratio = tilt_error(&filter) / e0;
+        assert!((ratio - (-1.0_f64).exp()).abs() < 2e-3, "e(τ)/e(0) = {ratio}");
+    }
+
+    /// A constant gyro bias is learnt: with k_I > 0 the estimate of a stationary, level vehicle ends with
+    /// b̂ = b and no tilt error.
+    #[test]
+    fn the_gyro_bias_is_estimated() {
+        let bias = DVec3::new(0.02, -0.01, 0.0);
+        let gains = AttitudeFilterParams { kp: 1.0, ki: 0.2, heading_gain: 0.0, linear_acceleration_time_constant: 0.0 };
+        let mut filter = AttitudeFilter::new(gains, DQuat::IDENTITY);
+        for _ in 0..60_000 {
+            filter.update(0.001, bias, Some(DVec3::new(0.0, 0.0, 9.81)), None);
+        }
+        assert!((filter.bias() - bias).truncate().length() < 1e-6, "{:?}", filter.bias());
+        assert!((filter.attitude().inverse() * DVec3::Z - DVec3::Z).length() < 1e-6);
+    }
+
+    /// The heading term pulls yaw to the heading fix with rate k_h.
+    #[test]
+    fn a_heading_fix_corrects_yaw_at_its_gain() {
+        let gains = AttitudeFilterParams { kp: 1.0, ki: 0.0, heading_gain: 0.5, linear_acceleration_time_constant: 0.0 };
+        let mut filter = AttitudeFilter::new(gains, DQuat::IDENTITY);
+        let dt = 0.001;
+        for _ in 0..=2000 {
+            filter.update(dt, DVec3::ZERO, Some(DVec3::new(0.0, 0.0, 9.81)), Some(0.01));
+        }
+        let yaw = crate::model::euler::EulerView::of(filter.attitude()).angles.z;
+        let expected = 0.01 * (1.0 - (-0.5_f64 * 2.0).exp());
+        assert!((yaw - expected).abs() < 2e-5, "{yaw} vs {expected}");
+    }
+}

@@ -1,0 +1,216 @@
+//! Estimators (`[estimator]`): what turns the sensors' samples into the flight computer's belief — the
+//! position, velocity, attitude and body rate the controller is given.
+//!
+//! - `ideal`: the truth (the paper's assumption; the sensors are then only recorded).
+//! - `direct`: each sample as it is, no fusion: the attitude integrated from the gyro alone (it drifts
+//!   with the gyro's bias), the body rate the gyro's sample, the position the last fix to arrive, the
+//!   velocity the last velocity fix or, without a velocity source, the difference of the last two position
+//!   fixes over their sample times.
+//! - `fusion`: the attitude filter of [`attitude`] (gyro + accelerometer + heading) and the Kalman filter
+//!   of [`position`] (accelerometer rotated by the attitude estimate, corrected by delayed fixes).
+//!
+//! Every estimator starts from the true initial state, as after an alignment on the ground.
+
+pub mod attitude;
+pub mod position;
+
+use glam::{DQuat, DVec3};
+use serde::{Deserialize, Serialize};
+
+pub use attitude::{AttitudeFilter, AttitudeFilterParams};
+pub use position::{FixKind, PositionFilter, PositionFilterParams};
+
+crate::named_enum! {
+    /// Which estimator (`estimator.kind`).
+    pub enum EstimatorKind {
+        /// The truth.
+        Ideal => "ideal",
+        /// Each sample as it is.
+        Direct => "direct",
+        /// Attitude filter and Kalman filter.
+        Fusion => "fusion",
+    }
+}
+
+/// The estimator (`[estimator]`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EstimatorParams {
+    /// `ideal`, `direct` or `fusion`.
+    pub kind: EstimatorKind,
+    /// The attitude filter's gains (`fusion`).
+    pub attitude: AttitudeFilterParams,
+    /// The position filter's tuning (`fusion`).
+    pub position: PositionFilterParams,
+}
+
+impl Default for EstimatorParams {
+    fn default() -> Self {
+        Self {
+            kind: EstimatorKind::Ideal,
+            attitude: AttitudeFilterParams::default(),
+            position: PositionFilterParams::default(),
+        }
+    }
+}
+
+/// The flight computer's belief about the vehicle at one instant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Belief {
+    pub position: DVec3,
+    pub velocity: DVec3,
+    pub attitude: DQuat,
+    pub body_rate: DVec3,
+}
+
+impl Default for Belief {
+    fn default() -> Self {
+        Self { position: DVec3::ZERO, velocity: DVec3::ZERO, attitude: DQuat::IDENTITY, body_rate: DVec3::ZERO }
+    }
+}
+
+/// Where the position and velocity belief comes from.
+#[derive(Clone, Debug)]
+enum Translation {
+    /// The last fixes as they are.
+    Direct { position: DVec3, velocity: DVec3, last_fix: Option<(f64, DVec3)>, velocity_source: bool },
+    /// The Kalman filter.
+    Kalman(PositionFilter),
+}
+
+/// A running estimator (`direct` or `fusion`).
+#[derive(Clone, Debug)]
+pub struct Estimator {
+    attitude: AttitudeFilter,
+    translation: Translation,
+    gravity: f64,
+    gyro_period: f64,
+    /// The latest accelerometer sample less the linear acceleration estimate, rotated into the body: the
+    /// attitude filter's vertical reference.
+    accel: Option<DVec3>,
+    heading: Option<f64>,
+    fuse: bool,
+    /// The linear-acceleration estimate â (m/s², inertial), its time constant τ (0: none) and the velocity
+    /// estimate at the last accelerometer sample.
+    linear_acceleration: DVec3,
+    acceleration_tau: f64,
+    last_velocity: DVec3,
+    accel_period: f64,
+}
+
+/// What the estimator needs to know about its sensors.
+pub struct SensorTimes {
+    pub gyro_period: f64,
+    pub accel_period: f64,
+    /// σ of the position and velocity fixes (m, m/s), the Kalman filter's default noise.
+    pub fix_sigma: (DVec3, DVec3),
+    /// The longest latency of a fix (s).
+    pub max_latency: f64,
+    pub velocity_source: bool,
+}
+
+impl Estimator {
+    /// The estimator `params.kind` (not `ideal`) for sensors `times`, with the model's gravity, started at
+    /// the true initial state `start`.
+    pub fn new(params: &EstimatorParams, times: &SensorTimes, gravity: f64, start: &Belief) -> Self {
+        let fuse = params.kind == EstimatorKind::Fusion;
+        let gains = if fuse {
+            params.attitude
+        } else {
+            AttitudeFilterParams { kp: 0.0, ki: 0.0, heading_gain: 0.0, linear_acceleration_time_constant: 0.0 }
+        };
+        let translation = if fuse {
+            let sigma_p0 = times.fix_sigma.0.max(DVec3::splat(1e-3));
+            Translation::Kalman(PositionFilter::new(
+                &params.position,
+                times.fix_sigma,
+                times.accel_period,
+                times.max_latency,
+                (start.position, start.velocity),
+                (sigma_p0, DVec3::splat(0.1)),
+            ))
+        } else {
+            Translation::Direct {
+                position: start.position,
+                velocity: start.velocity,
+                last_fix: None,
+                velocity_source: times.velocity_source,
+            }
+        };
+        Self {
+            attitude: AttitudeFilter::new(gains, start.attitude),
+            translation,
+            gravity,
+            gyro_period: times.gyro_period,
+            accel: None,
+            heading: None,
+            fuse,
+            linear_acceleration: DVec3::ZERO,
+            acceleration_tau: if fuse { params.attitude.linear_acceleration_time_constant } else { 0.0 },
+            last_velocity: start.velocity,
+            accel_period: times.accel_period,
+        }
+    }
+
+    /// An accelerometer sample at time `t`: the linear-acceleration estimate takes in the velocity
+    /// estimate's change since the last sample (fixes included), and the Kalman filter propagates with it.
+    pub fn on_accel(&mut self, t: f64, f: DVec3) {
+        let q = self.attitude.attitude();
+        let mut reference = f;
+        if let Translation::Kalman(filter) = &mut self.translation {
+            if self.acceleration_tau > 0.0 && t > 0.0 {
+                let v = filter.estimate().1;
+                let a = &mut self.linear_acceleration;
+                *a += (v - self.last_velocity - *a * self.accel_period) / self.acceleration_tau;
+                self.last_velocity = v;
+                reference = f - q.inverse() * *a;
+            }
+            filter.propagate(t, q * f - DVec3::Z * self.gravity);
+        }
+        self.accel = Some(reference);
+    }
+
+    /// A gyro sample: the attitude filter steps with it and the latest accelerometer and heading samples.
+    pub fn on_gyro(&mut self, gyro: DVec3) {
+        let (accel, heading) = if self.fuse { (self.accel, self.heading) } else { (None, None) };
+        self.attitude.update(self.gyro_period, gyro, accel, heading);
+    }
+
+    /// A heading fix (rad).
+    pub fn on_heading(&mut self, psi: f64) {
+        self.heading = Some(psi);
+    }
+
+    /// A position or velocity fix sampled at `time`.
+    pub fn on_fix(&mut self, kind: FixKind, time: f64, z: DVec3) {
+        match &mut self.translation {
+            Translation::Kalman(filter) => filter.correct(kind, time, z),
+            Translation::Direct { position, velocity, last_fix, velocity_source } => match kind {
+                FixKind::Position => {
+                    *position = z;
+                    if !*velocity_source && let Some((t0, p0)) = *last_fix
+                        && time > t0
+                    {
+                        *velocity = (z - p0) / (time - t0);
+                    }
+                    *last_fix = Some((time, z));
+                }
+                FixKind::Velocity => *velocity = z,
+            },
+        }
+    }
+
+    /// The belief now.
+    pub fn belief(&self) -> Belief {
+        let (position, velocity) = match &self.translation {
+            Translation::Kalman(filter) => filter.estimate(),
+            Translation::Direct { position, velocity, .. } => (*position, *velocity),
+        };
+        Belief { position, velocity, attitude: self.attitude.attitude(), body_rate: self.attitude.body_rate() }
+    }
+
+    /// The attitude filter's gyro-bias estimate (rad/s).
+    pub fn gyro_bias(&self) -> DVec3 {
+        self.attitude.bias()
+    }
+}

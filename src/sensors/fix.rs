@@ -1,0 +1,179 @@
+//! Fix sources: position or velocity fixes (motion capture, GNSS, UWB, optical flow) and heading.
+//!
+//! A fix due at step k (k a multiple of the source's period) measures z = x(t_k) + σ ⊙ ξ, unless t_k lies
+//! in a scheduled outage [start, start + duration) or a uniform draw falls below `drop_probability`; then
+//! it is lost. A fix sampled at t_k reaches the estimator at t_k + latency, carrying its sample time, so
+//! that an estimator may compensate the delay.
+
+use std::collections::VecDeque;
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+use crate::rng::SplitMix64;
+
+/// One scheduled outage: no fix from `start` for `duration` seconds, written `[start, duration]`.
+pub type Outage = [f64; 2];
+
+/// A position or velocity source (`[sensors.position]`, `[sensors.velocity]`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FixSourceParams {
+    /// Whether the source exists (the position source does by default, the velocity source does not).
+    pub enabled: bool,
+    /// Fix rate (Hz); 1/(rate · sim.dt) must be a whole number. Left out: every step.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rate: Option<f64>,
+    /// Noise standard deviation per axis (m or m/s), white from fix to fix.
+    pub noise: DVec3,
+    /// Time from sampling to arrival at the estimator (s), a whole multiple of sim.dt.
+    pub latency: f64,
+    /// Scheduled outages, each `[start, duration]` (s).
+    pub outages: Vec<Outage>,
+    /// Probability that any one fix is lost, independently of the others.
+    pub drop_probability: f64,
+}
+
+impl FixSourceParams {
+    /// True when the source reports the truth at every step without delay or loss.
+    pub fn is_ideal(&self) -> bool {
+        self.rate.is_none()
+            && self.noise == DVec3::ZERO
+            && self.latency == 0.0
+            && self.outages.is_empty()
+            && self.drop_probability == 0.0
+    }
+
+    /// True when `t` lies in a scheduled outage.
+    pub fn in_outage(&self, t: f64) -> bool {
+        self.outages.iter().any(|&[start, duration]| t >= start - 1e-12 && t < start + duration - 1e-12)
+    }
+}
+
+/// A heading source (`[sensors.heading]`): yaw ψ + noise, like a magnetometer's.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HeadingParams {
+    /// Whether the source exists.
+    pub enabled: bool,
+    /// Fix rate (Hz); left out: every step.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rate: Option<f64>,
+    /// Noise standard deviation (rad).
+    pub noise: f64,
+}
+
+impl HeadingParams {
+    pub fn is_ideal(&self) -> bool {
+        self.rate.is_none() && self.noise == 0.0
+    }
+}
+
+/// A fix as it reaches the estimator.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PositionFix {
+    /// When it was sampled (s).
+    pub time: f64,
+    pub value: DVec3,
+}
+
+/// A running fix source: what is due, what is lost, what is in flight.
+#[derive(Clone, Debug)]
+pub struct FixSource {
+    params: FixSourceParams,
+    pub every: usize,
+    latency_steps: usize,
+    in_flight: VecDeque<(usize, PositionFix)>,
+    rng: SplitMix64,
+}
+
+impl FixSource {
+    pub fn new(params: &FixSourceParams, dt: f64, rng: SplitMix64) -> Self {
+        Self {
+            params: params.clone(),
+            every: super::every(params.rate, dt),
+            latency_steps: (params.latency / dt).round() as usize,
+            in_flight: VecDeque::new(),
+            rng,
+        }
+    }
+
+    /// At step `step` (time `t`), with the true value `x`: the fix sampled now, `Err(())` if one was due and
+    /// lost, `Ok(None)` if none was due. A sampled fix is queued for arrival.
+    pub fn sample(&mut self, step: usize, t: f64, x: DVec3) -> Result<Option<DVec3>, ()> {
+        if !step.is_multiple_of(self.every) {
+            return Ok(None);
+        }
+        // Draw every random number whether or not the fix is lost, so that an outage changes no other fix.
+        let (a, b) = self.rng.normal_pair();
+        let c = self.rng.normal();
+        let dropped = self.params.drop_probability > 0.0 && self.rng.uniform() < self.params.drop_probability;
+        if dropped || self.params.in_outage(t) {
+            return Err(());
+        }
+        let value = x + self.params.noise * DVec3::new(a, b, c);
+        self.in_flight.push_back((step + self.latency_steps, PositionFix { time: t, value }));
+        Ok(Some(value))
+    }
+
+    /// The next fix that has arrived by step `step`, if any (in order of sampling).
+    pub fn arrived(&mut self, step: usize) -> Option<PositionFix> {
+        match self.in_flight.front() {
+            Some(&(due, fix)) if due <= step => {
+                self.in_flight.pop_front();
+                Some(fix)
+            }
+            _ => None,
+        }
+    }
+
+    /// Begins an outage of `duration` seconds at `t` (the app's "lose position now").
+    pub fn add_outage(&mut self, t: f64, duration: f64) {
+        self.params.outages.push([t, duration]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fixes_arrive_after_their_latency_and_outages_lose_them() {
+        let params = FixSourceParams {
+            enabled: true,
+            rate: Some(100.0),
+            latency: 0.02,
+            outages: vec![[0.5, 0.1]],
+            ..Default::default()
+        };
+        let dt = 0.001;
+        let mut source = FixSource::new(&params, dt, SplitMix64::new(2));
+        let (mut sampled, mut lost, mut arrivals) = (0, 0, Vec::new());
+        for step in 0..1000 {
+            let t = step as f64 * dt;
+            match source.sample(step, t, DVec3::splat(t)) {
+                Ok(Some(_)) => sampled += 1,
+                Err(()) => lost += 1,
+                Ok(None) => {}
+            }
+            while let Some(fix) = source.arrived(step) {
+                arrivals.push((step, fix));
+            }
+        }
+        assert_eq!((sampled, lost), (90, 10));
+        for (step, fix) in &arrivals {
+            assert_eq!(*step, (fix.time / dt).round() as usize + 20);
+            assert_eq!(fix.value, DVec3::splat(fix.time));
+        }
+    }
+
+    #[test]
+    fn drop_probability_is_the_fraction_lost() {
+        let params = FixSourceParams { enabled: true, drop_probability: 0.3, ..Default::default() };
+        let mut source = FixSource::new(&params, 0.001, SplitMix64::new(5));
+        let n = 20_000;
+        let lost = (0..n).filter(|&k| source.sample(k, k as f64 * 0.001, DVec3::ZERO).is_err()).count();
+        let p = lost as f64 / n as f64;
+        assert!((p - 0.3).abs() < 3.0 * (0.3 * 0.7 / n as f64).sqrt(), "{p}");
+    }
+}
