@@ -75,8 +75,8 @@ impl Sensing {
             body_rate: initial.body_rate,
         };
         let model_gravity = scenario.model_params().gravity;
-        let estimator = (kind != EstimatorKind::Ideal)
-            .then(|| Estimator::new(&scenario.estimator, &times, model_gravity, &start));
+        let estimator =
+            (kind != EstimatorKind::Ideal).then(|| Estimator::new(&scenario.estimator, &times, model_gravity, &start));
         let h = &sensors.heading;
         Some(Self {
             gyro: Imu::new(&sensors.gyro, dt, gyro_every, SplitMix64::stream(seed, STREAM)),

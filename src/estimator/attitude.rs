@@ -113,7 +113,9 @@ impl AttitudeFilter {
 /// exp(½ θ) as a unit quaternion: the rotation by the vector `theta` (rad).
 fn exp_rotation(theta: DVec3) -> DQuat {
     let angle = theta.length();
-    if angle < 1e-12 { DQuat::from_xyzw(0.5 * theta.x, 0.5 * theta.y, 0.5 * theta.z, 1.0).normalize() } else {
+    if angle < 1e-12 {
+        DQuat::from_xyzw(0.5 * theta.x, 0.5 * theta.y, 0.5 * theta.z, 1.0).normalize()
+    } else {
         DQuat::from_axis_angle(theta / angle, angle)
     }
 }
@@ -132,7 +134,8 @@ mod tests {
         let specific_force = truth.inverse() * DVec3::new(0.0, 0.0, 9.81);
         let gains = AttitudeFilterParams { kp, ki: 0.0, heading_gain: 0.0, linear_acceleration_time_constant: 0.0 };
         let mut filter = AttitudeFilter::new(gains, quaternion::from_euler(DVec3::new(0.0, 0.0, 0.3)));
-        let tilt_error = |f: &AttitudeFilter| (f.attitude().inverse() * DVec3::Z).angle_between(truth.inverse() * DVec3::Z);
+        let tilt_error =
+            |f: &AttitudeFilter| (f.attitude().inverse() * DVec3::Z).angle_between(truth.inverse() * DVec3::Z);
         let e0 = tilt_error(&filter);
         let dt = 0.001;
         let steps = (1.0 / kp / dt).round() as usize;
@@ -148,7 +151,8 @@ mod tests {
     #[test]
     fn the_gyro_bias_is_estimated() {
         let bias = DVec3::new(0.02, -0.01, 0.0);
-        let gains = AttitudeFilterParams { kp: 1.0, ki: 0.2, heading_gain: 0.0, linear_acceleration_time_constant: 0.0 };
+        let gains =
+            AttitudeFilterParams { kp: 1.0, ki: 0.2, heading_gain: 0.0, linear_acceleration_time_constant: 0.0 };
         let mut filter = AttitudeFilter::new(gains, DQuat::IDENTITY);
         for _ in 0..60_000 {
             filter.update(0.001, bias, Some(DVec3::new(0.0, 0.0, 9.81)), None);
@@ -160,7 +164,8 @@ mod tests {
     /// The heading term pulls yaw to the heading fix with rate k_h.
     #[test]
     fn a_heading_fix_corrects_yaw_at_its_gain() {
-        let gains = AttitudeFilterParams { kp: 1.0, ki: 0.0, heading_gain: 0.5, linear_acceleration_time_constant: 0.0 };
+        let gains =
+            AttitudeFilterParams { kp: 1.0, ki: 0.0, heading_gain: 0.5, linear_acceleration_time_constant: 0.0 };
         let mut filter = AttitudeFilter::new(gains, DQuat::IDENTITY);
         let dt = 0.001;
         for _ in 0..=2000 {

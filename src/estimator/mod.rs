@@ -188,7 +188,8 @@ impl Estimator {
             Translation::Direct { position, velocity, last_fix, velocity_source } => match kind {
                 FixKind::Position => {
                     *position = z;
-                    if !*velocity_source && let Some((t0, p0)) = *last_fix
+                    if !*velocity_source
+                        && let Some((t0, p0)) = *last_fix
                         && time > t0
                     {
                         *velocity = (z - p0) / (time - t0);

@@ -249,8 +249,14 @@ mod tests {
         let (qa, sigma, period, every) = (0.7, 0.05, 0.002, 10);
         let params = PositionFilterParams { acceleration_noise: DVec3::splat(qa), ..Default::default() };
         let start = (DVec3::ZERO, DVec3::ZERO);
-        let mut filter =
-            PositionFilter::new(&params, (DVec3::splat(sigma), DVec3::ONE), period, 0.0, start, (DVec3::ONE, DVec3::ONE));
+        let mut filter = PositionFilter::new(
+            &params,
+            (DVec3::splat(sigma), DVec3::ONE),
+            period,
+            0.0,
+            start,
+            (DVec3::ONE, DVec3::ONE),
+        );
         let mut t = 0.0;
         for k in 1..=20_000 {
             t += period;
@@ -272,7 +278,8 @@ mod tests {
         // And the Riccati solution is one: its residual vanishes.
         let fp = mul(f, p);
         let ppred = add(mul(fp, transpose(f)), q);
-        let correction = [[fp[0][0] * fp[0][0] / s, fp[0][0] * fp[1][0] / s], [fp[1][0] * fp[0][0] / s, fp[1][0] * fp[1][0] / s]];
+        let correction =
+            [[fp[0][0] * fp[0][0] / s, fp[0][0] * fp[1][0] / s], [fp[1][0] * fp[0][0] / s, fp[1][0] * fp[1][0] / s]];
         for i in 0..2 {
             for j in 0..2 {
                 let residual = ppred[i][j] - correction[i][j] - p[i][j];
@@ -298,8 +305,11 @@ mod tests {
             DVec3::new(-4.0 * (2.0 * t).sin() + 0.05, 0.98, 0.0)
         };
         let make = |compensate| {
-            let params =
-                PositionFilterParams { acceleration_noise: DVec3::splat(0.3), compensate_latency: compensate, ..Default::default() };
+            let params = PositionFilterParams {
+                acceleration_noise: DVec3::splat(0.3),
+                compensate_latency: compensate,
+                ..Default::default()
+            };
             PositionFilter::new(
                 &params,
                 (DVec3::splat(0.01), DVec3::ONE),

@@ -448,7 +448,9 @@ impl Scenario {
     /// True when the flight computer does not read the truth: sensors beyond the ideal, an estimator, or
     /// a control latency.
     pub fn has_sensing(&self) -> bool {
-        !self.sensors.is_ideal() || self.estimator.kind != crate::estimator::EstimatorKind::Ideal || self.sim.control_latency > 0.0
+        !self.sensors.is_ideal()
+            || self.estimator.kind != crate::estimator::EstimatorKind::Ideal
+            || self.sim.control_latency > 0.0
     }
 
     /// Integration steps between sampling and applying a command.

@@ -443,11 +443,21 @@ fn sensing(c: &mut Checker, s: &Scenario) {
         sample_rate(c, &key("rate"), fix.rate, dt);
         c.vec3(&key("noise"), fix.noise, Range::closed(0.0, big), unit);
         delay(c, &key("latency"), fix.latency, sim);
-        c.num(&key("drop_probability"), fix.drop_probability, Range { lo: 0.0, hi: 1.0, lo_open: false, hi_open: true }, "");
+        c.num(
+            &key("drop_probability"),
+            fix.drop_probability,
+            Range { lo: 0.0, hi: 1.0, lo_open: false, hi_open: true },
+            "",
+        );
         for (i, &[start, duration]) in fix.outages.iter().enumerate() {
             let k = format!("sensors.{name}.outages[{i}]");
             c.depending_on("sim.duration", |c| {
-                c.num(&format!("{k}[0]"), start, Range { lo: 0.0, hi: sim.duration, lo_open: false, hi_open: true }, "s");
+                c.num(
+                    &format!("{k}[0]"),
+                    start,
+                    Range { lo: 0.0, hi: sim.duration, lo_open: false, hi_open: true },
+                    "s",
+                );
                 let room = (sim.duration - start).max(0.0);
                 if !(duration > 0.0 && duration <= room + 1e-9) {
                     c.fail(
@@ -495,7 +505,9 @@ fn sensing(c: &mut Checker, s: &Scenario) {
     // The attitude filter's steps must be small against its own rates for its discretisation to hold.
     let gyro_period = crate::sensors::every(s.sensors.gyro.rate, dt) as f64 * dt;
     if e.kind == crate::estimator::EstimatorKind::Fusion {
-        for (key, gain) in [("estimator.attitude.kp", e.attitude.kp), ("estimator.attitude.heading_gain", e.attitude.heading_gain)] {
+        for (key, gain) in
+            [("estimator.attitude.kp", e.attitude.kp), ("estimator.attitude.heading_gain", e.attitude.heading_gain)]
+        {
             if gain * gyro_period > 0.5 {
                 c.depending_on_all(&["sim.dt", "sensors.gyro.rate"], |c| {
                     c.fail(

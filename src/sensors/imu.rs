@@ -183,11 +183,8 @@ mod tests {
 
     #[test]
     fn scale_error_turn_on_bias_and_range_act_as_written() {
-        let params = ImuSensorParams {
-            scale_error: DVec3::new(0.01, 0.0, -0.02),
-            range: Some(2.0),
-            ..Default::default()
-        };
+        let params =
+            ImuSensorParams { scale_error: DVec3::new(0.01, 0.0, -0.02), range: Some(2.0), ..Default::default() };
         let mut imu = Imu::new(&params, 0.001, 1, SplitMix64::new(1));
         let y = imu.sample(DVec3::new(1.0, -3.0, 1.0));
         assert_eq!(y, DVec3::new(1.01, -2.0, 0.98));

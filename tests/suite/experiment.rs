@@ -171,20 +171,26 @@ fn runs_are_deterministic() {
     assert_ne!(run(&other).position_rmse_m, a.position_rmse_m, "the seed matters");
 }
 
-/// The README's "what each controller survives" table: scenario name → the five cells, in the order
+/// The README's "what each controller survives" tables (the harsher world's and the sensors'): scenario
+/// name → the five cells, in the order
 /// smc-ieso, smc-eso, smc, pid, pid-eso.
 fn survival_table() -> std::collections::BTreeMap<String, Vec<String>> {
     let readme = std::fs::read_to_string(crate::common::root().join("README.md")).unwrap();
-    let section = readme.split("### A harsher world").nth(1).expect("the README's survival table");
-    section
-        .lines()
-        .skip_while(|l| !l.starts_with("| scenario"))
-        .skip(2)
-        .take_while(|l| l.starts_with('|'))
-        .map(|l| {
-            let cells: Vec<String> = l.split('|').map(|c| c.trim().to_string()).collect();
-            let name = cells[1].split('`').nth(1).expect("a scenario name in backquotes").to_string();
-            (name, cells[2..7].to_vec())
+    ["### A harsher world", "### Truth and belief"]
+        .iter()
+        .flat_map(|heading| {
+            let section = readme.split(heading).nth(1).expect("the README's survival table").to_string();
+            section
+                .lines()
+                .skip_while(|l| !l.starts_with("| scenario"))
+                .skip(2)
+                .take_while(|l| l.starts_with('|'))
+                .map(|l| {
+                    let cells: Vec<String> = l.split('|').map(|c| c.trim().to_string()).collect();
+                    let name = cells[1].split('`').nth(1).expect("a scenario name in backquotes").to_string();
+                    (name, cells[2..7].to_vec())
+                })
+                .collect::<Vec<_>>()
         })
         .collect()
 }
@@ -194,7 +200,7 @@ fn every_shipped_scenario_runs_and_fails_only_where_the_readme_says() {
     // Each scenario flies with every controller; a run may diverge or crash only where the README's
     // survival table says it does, and every run the table calls a crash or a divergence must be one.
     let table = survival_table();
-    assert_eq!(table.len(), 4, "{table:?}");
+    assert_eq!(table.len(), 8, "{table:?}");
     let dir = crate::common::root().join("scenarios");
     let mut count = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {
@@ -216,7 +222,7 @@ fn every_shipped_scenario_runs_and_fails_only_where_the_readme_says() {
             count += 1;
         }
     }
-    assert!(count >= 11, "only {count} scenarios");
+    assert!(count >= 15, "only {count} scenarios");
 }
 
 #[test]

@@ -16,4 +16,5 @@ mod physics;
 mod properties;
 mod recording;
 mod scenarios;
+mod sensing;
 mod world;

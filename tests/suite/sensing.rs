@@ -1,0 +1,202 @@
+//! Truth and belief through the whole loop: sensors sampled by the simulation, estimators flying the
+//! vehicle, latencies, the bandwidth–noise trade-off and bad input.
+
+use glam::DVec3;
+use quadsim::{Scenario, Simulation};
+
+use crate::common::{paper_with, root, run};
+
+fn mocap() -> Scenario {
+    Scenario::load(&root().join("scenarios/mocap_mems.toml"), &[]).unwrap()
+}
+
+fn with(s: &Scenario, overrides: &[&str]) -> Scenario {
+    let overrides: Vec<String> = overrides.iter().map(|o| o.to_string()).collect();
+    s.with_overrides(&overrides).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn trace(s: &Scenario) -> Vec<quadsim::sim::StepRecord> {
+    let mut trace = quadsim::sim::Trace::new(1, s.sim.steps());
+    Simulation::new(s).run(&mut trace);
+    trace.records
+}
+
+#[test]
+fn the_paper_run_has_no_sensing_stage_and_recorded_sensors_do_not_touch_it() {
+    // The default sensors are ideal and the estimator is the truth: no stage at all.
+    assert!(!Simulation::new(&Scenario::paper()).has_sensing());
+    // Noisy sensors with the ideal estimator are sampled and recorded, but the controller still reads the
+    // truth: every metric of the paper's run is the same, bit for bit.
+    let base = run(&paper_with(&["sim.duration=10"]));
+    let s = with(&mocap(), &["sim.duration=10", "estimator.kind=ideal"]);
+    assert!(Simulation::new(&s).has_sensing());
+    let sensed = run(&s);
+    for d in quadsim::metrics::METRICS.iter().filter(|d| d.is_numeric() && d.key != "wall_time_s") {
+        let (a, b) = (d.values(&base).unwrap(), d.values(&sensed).unwrap());
+        let same = a.iter().zip(&b).all(|(x, y)| x.map(f64::to_bits) == y.map(f64::to_bits));
+        let fixes = d.key == "position_fixes_lost_fraction";
+        assert!(same || fixes, "{}: {a:?} vs {b:?}", d.key);
+    }
+    assert_eq!(sensed.position_fixes_lost_fraction, Some(0.0));
+    assert!(sensed.belief_position_rmse_m.is_none(), "the ideal estimator has no belief of its own");
+}
+
+#[test]
+fn the_simulated_gyro_has_the_configured_noise_density() {
+    // Hover, gyro at 500 Hz with the MPU-6000's density: the recorded samples minus the true rate have
+    // variance N² f_s (within 3 standard errors of a sample variance).
+    let density = 8.7e-5;
+    let s = paper_with(&[
+        "trajectory.kind=hover",
+        "sim.duration=20",
+        "disturbance.force.amplitude=[0,0,0]",
+        "disturbance.torque.amplitude=[0,0,0]",
+        "sensors.gyro.rate=500",
+        &format!("sensors.gyro.noise_density={density}"),
+    ]);
+    let (mut sum, mut n) = (DVec3::ZERO, 0usize);
+    for r in trace(&s) {
+        if let Some(w) = r.samples.gyro {
+            let e = w - r.state.body_rate;
+            sum += e * e;
+            n += 1;
+        }
+    }
+    assert_eq!(n, 10_000);
+    let expected = density * density * 500.0;
+    for axis in 0..3 {
+        let var = sum[axis] / n as f64;
+        let bound = 3.0 * (2.0 / n as f64).sqrt();
+        assert!((var / expected - 1.0).abs() < bound, "axis {axis}: {var} vs {expected}");
+    }
+}
+
+#[test]
+fn the_accelerometer_measures_specific_force_not_gravity() {
+    // Free fall: the accelerometer reads zero; resting in hover it reads +g along body z.
+    let fall = paper_with(&["controller.kind=none", "controller.open_loop_thrust=0", "sim.duration=0.5"]);
+    let fall = with(
+        &fall,
+        &["trajectory.kind=hover", "disturbance.force.amplitude=[0,0,0]", "disturbance.torque.amplitude=[0,0,0]"],
+    );
+    let fall = with(&fall, &["sensors.accel.rate=1000", "sensors.accel.scale_error=[0,0,0.0]"]);
+    let records = trace(&fall);
+    for r in records.iter().skip(2) {
+        let f = r.samples.accel.expect("every step");
+        assert!(f.length() < 1e-9, "free fall at t = {}: {f:?}", r.t);
+    }
+    let hold = with(&fall, &["controller.open_loop_thrust=1"]);
+    let f = trace(&hold)[100].samples.accel.unwrap();
+    assert!((f - DVec3::new(0.0, 0.0, 9.81)).length() < 1e-9, "{f:?}");
+}
+
+#[test]
+fn a_fused_belief_tracks_the_truth_and_latency_compensation_matters() {
+    let s = with(&mocap(), &["sim.duration=20", "controller.kind=smc-eso", "sensors.position.latency=0.05"]);
+    let compensated = run(&s);
+    let naive = run(&with(&s, &["estimator.position.compensate_latency=false"]));
+    let c = compensated.belief_position_rmse_m.unwrap();
+    let n = naive.belief_position_rmse_m.unwrap();
+    // 0.5 mm fixes: the compensated belief is within a millimetre; the naive one lags the 1 m/s spiral by
+    // up to latency × speed.
+    for axis in 0..2 {
+        assert!(c[axis] < 1.5e-3, "compensated {c:?}");
+        assert!(n[axis] > 3.0 * c[axis], "naive {n:?} vs compensated {c:?}");
+    }
+    assert!(compensated.belief_attitude_rmse_deg.unwrap().iter().all(|e| *e < 1.0), "{compensated:?}");
+}
+
+#[test]
+fn a_control_latency_applies_each_command_that_many_steps_later() {
+    let s = paper_with(&["sim.duration=1", "sim.control_latency=0.02"]);
+    let records = trace(&s);
+    for k in [20, 37, 500, 999] {
+        let (now, then) = (&records[k], &records[k - 20]);
+        assert_eq!(now.applied, then.control.u, "step {k}: applied {:?}, commanded 20 steps before", now.applied);
+    }
+    // Before the first delayed command arrives, the first command stands.
+    assert_eq!(records[5].applied, records[0].control.u);
+}
+
+#[test]
+fn the_observer_velocity_source_puts_the_esos_rate_in_the_surface() {
+    let s = paper_with(&["sim.duration=2", "controller.kind=smc-eso", "controller.velocity_source=observer"]);
+    let c = s.controller.position.c;
+    for r in trace(&s).iter().skip(1).step_by(97) {
+        let est = r.control.position_estimate.unwrap();
+        let e = r.state.position - r.reference.position;
+        let expected = c * e + (est.rate - r.reference.velocity);
+        assert!((r.control.position_surface - expected).length() < 1e-12, "t = {}", r.t);
+    }
+}
+
+#[test]
+fn an_outage_loses_its_fixes_and_is_measured() {
+    let s = with(&mocap(), &["controller.kind=smc", "sim.duration=20", "sensors.position.outages=[[8.0, 2.0]]"]);
+    let m = run(&s);
+    // 2 s of 20 at 100 Hz (steps 0 to 19 999): 200 of 2000 fixes due.
+    assert_eq!(m.position_fixes_lost_fraction, Some(200.0 / 2000.0));
+    let o = &m.outages[0];
+    assert_eq!((o.start_s, o.duration_s), (8.0, 2.0));
+    assert!(o.max_error_during_m > 20.0 * o.error_before_m, "{o:?}");
+    let recovery = o.recovery_time_s.expect("the fixes come back");
+    assert!((1.0..1.5).contains(&recovery), "the one-second window plus the snap back: {recovery}");
+    assert_eq!(m.outage_max_error_m, Some(o.max_error_during_m));
+}
+
+/// The study of the README: with noise the position error after the transient has an interior minimum
+/// over the position observer's bandwidth, and raising the noise moves it to a lower bandwidth.
+#[test]
+fn the_best_observer_bandwidth_is_interior_and_falls_as_noise_rises() {
+    let base = Scenario::load(&root().join("scenarios/bandwidth_noise.toml"), &[]).unwrap();
+    let omegas = [5.0, 10.0, 20.0, 40.0, 80.0, 160.0];
+    let best = |sigma: f64| {
+        let errors: Vec<f64> = omegas
+            .iter()
+            .map(|w| {
+                let s = with(
+                    &base,
+                    &[
+                        &format!("controller.position.omega0={w}"),
+                        &format!("sensors.position.noise=[{sigma},{sigma},{sigma}]"),
+                    ],
+                );
+                let m = run(&s);
+                let e = m.position_rmse_after_transient_m;
+                if m.diverged { f64::INFINITY } else { (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt() }
+            })
+            .collect();
+        let i = (0..errors.len()).min_by(|&a, &b| errors[a].total_cmp(&errors[b])).unwrap();
+        assert!(i > 0 && i < omegas.len() - 1, "σ = {sigma}: minimum at the edge: {errors:?}");
+        omegas[i]
+    };
+    let (quiet, noisy) = (best(0.0005), best(0.005));
+    assert!(noisy < quiet, "best ω0 {noisy} at 5 mm, {quiet} at 0.5 mm");
+}
+
+#[test]
+fn bad_sensor_and_estimator_values_name_the_key_and_the_range() {
+    let bad = |overrides: &[&str]| {
+        let overrides: Vec<String> = overrides.iter().map(|o| o.to_string()).collect();
+        Scenario::paper().with_overrides(&overrides).unwrap_err().to_string()
+    };
+    let m = bad(&["sensors.gyro.rate=300"]);
+    assert!(m.contains("sensors.gyro.rate = 300 Hz must divide") && m.contains("1000 Hz"), "{m}");
+    assert!(m.contains("333.333333 Hz") && m.contains("250.000000 Hz"), "nearest rates: {m}");
+    let m = bad(&["sensors.accel.noise_density=-1"]);
+    assert!(m.contains("sensors.accel.noise_density = -1 m/s²/√Hz is out of range: allowed [0, 1000]"), "{m}");
+    let m = bad(&["sim.duration=1", "sensors.position.latency=1.5"]);
+    assert!(m.contains("sensors.position.latency = 1.5 s is not shorter than the run"), "{m}");
+    let m = bad(&["sensors.position.latency=0.0105"]);
+    assert!(m.contains("must be a whole multiple of sim.dt"), "{m}");
+    let m = bad(&["sensors.position.outages=[[58.0, 5.0]]"]);
+    assert!(m.contains("sensors.position.outages[0] = [58, 5]") && m.contains("allowed (0, 2] s"), "{m}");
+    let m = bad(&["sensors.position.outages=[[70.0, 1.0]]"]);
+    assert!(m.contains("sensors.position.outages[0][0] = 70 s is out of range: allowed [0, 60)"), "{m}");
+    let m = bad(&["estimator.kind=kalman"]);
+    assert!(m.contains("estimator.kind") && m.contains("ideal") && m.contains("fusion"), "{m}");
+    let m = bad(&["controller.kind=smc", "controller.velocity_source=observer"]);
+    assert!(m.contains("controller.velocity_source = observer needs an observer"), "{m}");
+    let m = bad(&["sim.control_latency=-0.01"]);
+    assert!(m.contains("sim.control_latency = -0.01 s is out of range"), "{m}");
+}
