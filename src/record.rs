@@ -59,6 +59,22 @@ pub mod paths {
     pub const CONTACT_FORCE: &str = "ground/contact";
     /// The wind as an arrow at the vehicle (1 m per m/s).
     pub const WORLD_WIND: &str = "world/wind";
+    /// Sensor samples at their own sample times: gyro (rad/s, body), accelerometer (specific force,
+    /// m/s², body), position and velocity fixes as sampled (m, m/s), heading (deg).
+    pub const SENSOR_GYRO: &str = "sensors/gyro";
+    pub const SENSOR_ACCEL: &str = "sensors/accel";
+    pub const SENSOR_POSITION: &str = "sensors/position";
+    pub const SENSOR_VELOCITY: &str = "sensors/velocity";
+    pub const SENSOR_HEADING: &str = "sensors/heading";
+    /// The estimator's belief (what the controller reads): p̂ (m), v̂ (m/s), η̂ (deg), and belief − truth.
+    pub const BELIEF_POSITION: &str = "estimate/position";
+    pub const BELIEF_VELOCITY: &str = "estimate/velocity";
+    pub const BELIEF_ATTITUDE: &str = "estimate/attitude";
+    pub const BELIEF_ERROR_POSITION: &str = "estimate/error/position";
+    pub const BELIEF_ERROR_VELOCITY: &str = "estimate/error/velocity";
+    pub const BELIEF_ERROR_ATTITUDE: &str = "estimate/error/attitude";
+    /// The believed pose in the 3D view, beside the true one.
+    pub const WORLD_BELIEF: &str = "world/belief";
     /// (s_x, s_y, s_z) in m/s, then (s_φ, s_θ, s_ψ) in rad/s.
     pub const SLIDING_SURFACES: &str = "sliding/surfaces";
     pub const EVENTS: &str = "events";
@@ -112,6 +128,8 @@ pub struct Recorder {
     /// The scenario has a world beyond the paper's (wind, drag, faults, rotor errors, a ground): its runs
     /// log the world's series from t = 0.
     world: bool,
+    /// The scenario has sensors or an estimator: its runs log samples, the belief and lost fixes.
+    sensing: bool,
 }
 
 /// The encoder of a [`Recorder`]'s stream and the first error it met.
@@ -191,7 +209,15 @@ impl Recorder {
         rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP()).map_err(RecordError::rerun)?;
         log_reference(&rec, scenario)?;
         let mesh_turn = scenario.vehicle.params.frame.arm_angles_deg()[0];
-        Ok(Self { rec, sink, prefixed, rate: None, mesh_turn, world: scenario.has_world() })
+        Ok(Self {
+            rec,
+            sink,
+            prefixed,
+            rate: None,
+            mesh_turn,
+            world: scenario.has_world(),
+            sensing: scenario.has_sensing(),
+        })
     }
 
     /// Logs every series at most `hz` times per simulated second (`--rrd-rate`), for long runs; by default
@@ -219,6 +245,7 @@ impl Recorder {
         let mut sink = RunSink::new(self.rec.clone(), prefix, label, record_period, self.rate);
         sink.mesh_turn = self.mesh_turn;
         sink.world = self.world;
+        sink.sensing = self.sensing;
         sink
     }
 
@@ -295,6 +322,10 @@ pub struct RunSink {
     mesh_turn: f64,
     /// Log the world's series from the first chunk on (the scenario has a world).
     world: bool,
+    /// Log the sensors' samples and the belief (the scenario has sensing).
+    sensing: bool,
+    /// The streak of lost position fixes under way: its first lost fix's time and how many were lost.
+    lost_streak: Option<(f64, usize)>,
     error: Option<RecordError>,
 }
 
@@ -315,6 +346,8 @@ impl RunSink {
             effectiveness: [1.0; 4],
             mesh_turn: 0.0,
             world: false,
+            sensing: false,
+            lost_streak: None,
             error: None,
         }
     }
@@ -388,6 +421,9 @@ impl RunSink {
         w.series(ATTITUDE_DISTURBANCE_KINEMATIC, names, XYZ_DARK, true, |r| a(r.attitude_disturbance_kinematic))?;
         self.path.extend(w.smooth.iter().map(|r| (f32x3(r.state.position), r.position_error().length())));
         log_pose(&self.rec, &self.prefix, &w.smooth, first.then_some(self.mesh_turn))?;
+        if self.sensing {
+            self.sensing_series(&w)?;
+        }
         let eventful = |r: &StepRecord| {
             r.wind != DVec3::ZERO
                 || r.drag_force != DVec3::ZERO
@@ -412,7 +448,81 @@ impl RunSink {
             )?;
             self.world_started = true;
         }
-        self.fault_events()
+        self.fault_events()?;
+        self.outage_events()
+    }
+
+    /// The sensors' samples at their sample times and the belief beside the truth.
+    fn sensing_series(&self, w: &SeriesWriter<'_>) -> rerun::RecordingStreamResult<()> {
+        use paths::*;
+        let deg = 180.0 / std::f64::consts::PI;
+        let a = |v: DVec3| v.to_array();
+        let s = |r: &StepRecord| r.samples;
+        w.samples(SENSOR_GYRO, ["gyro_x", "gyro_y", "gyro_z"], XYZ, |r| s(r).gyro.map(a))?;
+        w.samples(SENSOR_ACCEL, ["accel_x", "accel_y", "accel_z"], XYZ, |r| s(r).accel.map(a))?;
+        w.samples(SENSOR_POSITION, ["fix_x", "fix_y", "fix_z"], XYZ_LIGHT, |r| s(r).position.map(a))?;
+        w.samples(SENSOR_VELOCITY, ["fix_vx", "fix_vy", "fix_vz"], XYZ_LIGHT, |r| s(r).velocity.map(a))?;
+        w.samples(SENSOR_HEADING, ["heading"], [[40, 40, 200]], |r| s(r).heading.map(|h| [h * deg]))?;
+        if self.buffer[0].belief.is_some() {
+            let b = |r: &StepRecord| r.believed();
+            w.series(BELIEF_POSITION, ["p̂_x", "p̂_y", "p̂_z"], XYZ_DARK, true, |r| a(b(r).position))?;
+            w.series(BELIEF_VELOCITY, ["v̂_x", "v̂_y", "v̂_z"], XYZ_DARK, true, |r| a(b(r).velocity))?;
+            w.series(BELIEF_ATTITUDE, ["φ̂", "θ̂", "ψ̂"], XYZ_DARK, true, |r| a(b(r).attitude * deg))?;
+            let e = |r: &StepRecord| r.estimation_error();
+            w.series(BELIEF_ERROR_POSITION, ["p̂_x − x", "p̂_y − y", "p̂_z − z"], XYZ, false, |r| a(e(r).0))?;
+            w.series(BELIEF_ERROR_VELOCITY, ["v̂_x − v_x", "v̂_y − v_y", "v̂_z − v_z"], XYZ, false, |r| {
+                a(e(r).1)
+            })?;
+            w.series(BELIEF_ERROR_ATTITUDE, ["φ̂ − φ", "θ̂ − θ", "ψ̂ − ψ"], XYZ, false, |r| {
+                a(e(r).2 * deg)
+            })?;
+            let belief = format!("{}{WORLD_BELIEF}", self.prefix);
+            let rows = &w.smooth;
+            if !rows.is_empty() {
+                self.rec.send_columns(
+                    belief.as_str(),
+                    [TimeColumn::new_duration_secs("sim_time", rows.iter().map(|r| r.t))],
+                    rerun::Points3D::new(rows.iter().map(|r| f32x3(b(r).position)))
+                        .with_colors(rows.iter().map(|_| rerun::Color::from_rgb(200, 120, 255)))
+                        .with_radii(rows.iter().map(|_| 0.04f32))
+                        .columns_of_unit_batches()?,
+                )?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Logs each streak of two or more lost position fixes (an outage; single random drops are counted in
+    /// the metrics) as a warning event at its start, once it ends.
+    fn outage_events(&mut self) -> rerun::RecordingStreamResult<()> {
+        for i in 0..self.buffer.len() {
+            let r = &self.buffer[i];
+            if r.samples.position_lost {
+                let streak = self.lost_streak.get_or_insert((r.t, 0));
+                streak.1 += 1;
+            } else if r.samples.position.is_some()
+                && let Some((start, lost)) = self.lost_streak.take()
+            {
+                self.outage_event(start, r.t, lost)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn outage_event(&self, start: f64, end: f64, lost: usize) -> rerun::RecordingStreamResult<()> {
+        if lost < 2 {
+            return Ok(());
+        }
+        self.rec.send_columns(
+            format!("{}{}", self.prefix, paths::EVENTS).as_str(),
+            [TimeColumn::new_duration_secs("sim_time", [start])],
+            TextLog::new(format!(
+                "{}position fixes lost from t = {start:.3} s to {end:.3} s ({lost} fixes)",
+                self.label
+            ))
+            .with_level(rerun::components::TextLogLevel::WARN)
+            .columns_of_unit_batches()?,
+        )
     }
 
     /// Logs each change of a rotor's effectiveness in the buffer as a warning event.
@@ -445,6 +555,9 @@ impl RunSink {
         }
         let (rec, prefix) = (&self.rec, &self.prefix);
         (|| -> rerun::RecordingStreamResult<()> {
+            if let Some((start, lost)) = self.lost_streak {
+                self.outage_event(start, metrics.sim_time_s, lost)?;
+            }
             log_path(rec, prefix, &self.path)?;
             rec.log_static(
                 format!("{prefix}{}", paths::METRICS).as_str(),
@@ -522,6 +635,35 @@ impl SeriesWriter<'_> {
         self.rec.send_columns(
             entity.as_str(),
             [TimeColumn::new_duration_secs("sim_time", rows.iter().map(|r| r.t))],
+            Scalars::new(flat).columns(std::iter::repeat_n(N, rows.len()))?,
+        )
+    }
+}
+
+impl SeriesWriter<'_> {
+    /// Logs `f` of the kept records where it has a value (a sensor's samples at their own times).
+    fn samples<const N: usize>(
+        &self,
+        path: &str,
+        names: [&str; N],
+        colors: [[u8; 3]; N],
+        f: impl Fn(&StepRecord) -> Option<[f64; N]>,
+    ) -> rerun::RecordingStreamResult<()> {
+        let entity = format!("{}{path}", self.prefix);
+        let rows: Vec<(f64, [f64; N])> = self.every_step.iter().filter_map(|r| f(r).map(|v| (r.t, v))).collect();
+        if self.first {
+            self.rec.log_static(
+                entity.as_str(),
+                &SeriesLines::new().with_names(names.map(|n| format!("{}{n}", self.label))).with_colors(colors),
+            )?;
+        }
+        if rows.is_empty() {
+            return Ok(());
+        }
+        let flat: Vec<f64> = rows.iter().flat_map(|(_, v)| *v).collect();
+        self.rec.send_columns(
+            entity.as_str(),
+            [TimeColumn::new_duration_secs("sim_time", rows.iter().map(|(t, _)| *t))],
             Scalars::new(flat).columns(std::iter::repeat_n(N, rows.len()))?,
         )
     }
@@ -671,6 +813,19 @@ fn blueprint(labels: &[&str], prefixed: bool) -> Blueprint {
                 view("Air velocity w (m/s) and drag (N)", &[AIR_VELOCITY, DRAG_FORCE]),
                 view("Rotor effectiveness η", &[ROTOR_EFFECTIVENESS]),
                 view("Ground contact force (N)", &[CONTACT_FORCE]),
+            ],
+        ),
+        figure(
+            "Sensing",
+            vec![
+                view("Position: truth, fixes and belief (m)", &[POSITION_ACTUAL, SENSOR_POSITION, BELIEF_POSITION]),
+                view("Attitude: truth and belief (deg)", &[ATTITUDE_ACTUAL, BELIEF_ATTITUDE]),
+                view("Belief − truth: position (m)", &[BELIEF_ERROR_POSITION]),
+                view(
+                    "Belief − truth: velocity (m/s) and attitude (deg)",
+                    &[BELIEF_ERROR_VELOCITY, BELIEF_ERROR_ATTITUDE],
+                ),
+                view("Gyro (rad/s) and accelerometer (m/s²) samples", &[SENSOR_GYRO, SENSOR_ACCEL]),
             ],
         ),
         figure(

@@ -217,3 +217,73 @@ fn a_recording_holds_the_air_the_rotors_and_each_fault() {
     let eff = &read(&late).scalars[paths::ROTOR_EFFECTIVENESS];
     assert_eq!((eff.len(), eff[0].0), (2000, 0.0), "from t = 0 at 100 Hz");
 }
+
+#[test]
+fn a_recording_holds_the_samples_the_belief_and_each_outage() {
+    // The paper's recording has no sensing series; a vehicle on sensors records each sensor at its own
+    // sample times, the belief and its error at every step, and an outage as an event.
+    let dir = tempfile::tempdir().unwrap();
+    let ideal = dir.path().join("ideal.rrd");
+    record(&paper_with(&["sim.duration=1"]), &ideal);
+    let contents = read(&ideal);
+    assert!(!contents.entities.iter().any(|e| e.starts_with("sensors/") || e.starts_with("estimate/")));
+    let root = crate::common::root();
+    let scenario = Scenario::load(
+        &root.join("scenarios/mocap_mems.toml"),
+        &[
+            quadsim::scenario::Setting::parse("sim.duration=4").unwrap(),
+            quadsim::scenario::Setting::parse("controller.kind=smc").unwrap(),
+            quadsim::scenario::Setting::parse("sensors.accel.rate=500").unwrap(),
+            quadsim::scenario::Setting::parse("sensors.position.outages=[[1.5, 1.0]]").unwrap(),
+        ],
+    )
+    .unwrap();
+    let path = dir.path().join("sensing.rrd");
+    let (_, trace) = record(&scenario, &path);
+    let contents = read(&path);
+    let gyro = &contents.scalars[paths::SENSOR_GYRO];
+    let accel = &contents.scalars[paths::SENSOR_ACCEL];
+    let fixes = &contents.scalars[paths::SENSOR_POSITION];
+    assert_eq!((gyro.len(), accel.len(), fixes.len()), (4000, 2000, 300), "1 kHz, 500 Hz, 100 Hz less 1 s lost");
+    // Times come back from the timeline's nanoseconds.
+    for (row, r) in accel.iter().zip(trace.records.iter().step_by(2)) {
+        assert!((row.0 - r.t).abs() < 1e-9, "{} vs {}", row.0, r.t);
+        assert_eq!(row.1, r.samples.accel.unwrap().to_array().to_vec());
+    }
+    let sampled: Vec<&quadsim::StepRecord> = trace.records.iter().filter(|r| r.samples.position.is_some()).collect();
+    for (row, r) in fixes.iter().zip(&sampled) {
+        assert!((row.0 - r.t).abs() < 1e-9, "{} vs {}", row.0, r.t);
+        assert_eq!(row.1, r.samples.position.unwrap().to_array().to_vec());
+    }
+    assert!(fixes.iter().all(|row| !(1.5..2.5).contains(&row.0)), "no fix in the outage");
+    let error = &contents.scalars[paths::BELIEF_ERROR_POSITION];
+    assert_eq!(error.len(), 4000);
+    for (row, r) in error.iter().zip(&trace.records).step_by(37) {
+        assert_eq!(row.1, r.estimation_error().0.to_array().to_vec(), "at t = {}", r.t);
+    }
+    assert!(contents.entities.iter().any(|e| e == paths::BELIEF_ATTITUDE));
+    assert!(contents.entities.iter().any(|e| e == paths::WORLD_BELIEF));
+    let event = &contents.texts[paths::EVENTS];
+    assert!(event.contains("position fixes lost from t = 1.500 s to 2.500 s (100 fixes)"), "{event}");
+}
+
+#[test]
+fn a_run_diverging_under_noise_leaves_a_complete_recording_that_says_when_and_why() {
+    let root = crate::common::root();
+    let scenario = Scenario::load(
+        &root.join("scenarios/gnss_position.toml"),
+        &[quadsim::scenario::Setting::parse("sim.duration=3").unwrap()],
+    )
+    .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("gnss.rrd");
+    let (metrics, trace) = record(&scenario, &path);
+    assert!(metrics.diverged, "{}", metrics.status_line());
+    let contents = read(&path);
+    assert!(contents.has_footer);
+    let t = metrics.divergence_time_s.unwrap();
+    let event = &contents.texts[paths::EVENTS];
+    assert!(event.contains(&format!("diverged at t = {t:.3} s")), "{event}");
+    assert_eq!(contents.scalars[paths::BELIEF_ERROR_POSITION].len(), trace.records.len());
+    assert_eq!(contents.scalars[paths::SENSOR_GYRO].len(), trace.records.len());
+}
