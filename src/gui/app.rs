@@ -87,6 +87,8 @@ pub struct QuadsimApp {
     pin_a: bool,
     /// The rotor and effectiveness "Fail rotor now" applies to the live run.
     pub live_fault: RotorFault,
+    /// How long "Lose position now" cuts the position fixes of the live run (s).
+    pub live_outage: f64,
     observers: Vec<ObserverReport>,
     scene: Option<SceneRenderer>,
     texture: Option<egui::TextureId>,
@@ -151,6 +153,7 @@ impl QuadsimApp {
             previous: None,
             pin_a: false,
             live_fault: RotorFault { rotor: 1, start: 0.0, effectiveness: 0.5, known: false },
+            live_outage: 3.0,
             scene,
             texture: None,
             render_state,
@@ -233,6 +236,29 @@ impl QuadsimApp {
                 self.fail_rotor_now();
             }
         });
+    }
+
+    /// "Lose position now": for how long, and the button (with sensors only).
+    fn live_outage_row(&mut self, ui: &mut egui::Ui) {
+        if !self.live.sim.has_sensing() {
+            return;
+        }
+        ui.horizontal_wrapped(|ui| {
+            ui.add(egui::Slider::new(&mut self.live_outage, 0.1..=20.0).logarithmic(true).text("Outage").suffix(" s"));
+            let lose = ui
+                .button("Lose position now")
+                .on_hover_text("no position fix reaches the estimator for this long, from now, in the live run");
+            if lose.clicked() {
+                self.lose_position_now();
+            }
+        });
+    }
+
+    /// The live run's position fixes stop for `live_outage` seconds from now.
+    pub fn lose_position_now(&mut self) {
+        let duration = self.live_outage;
+        self.live.sim.lose_position(duration);
+        self.status = format!("position fixes lost from t = {:.2} s for {duration:.1} s", self.live.time());
     }
 
     /// The live fault's rotor loses its effectiveness now, in the live run only.
@@ -356,6 +382,11 @@ impl QuadsimApp {
             let pose = (r.state.position, r.state.attitude);
             let turn = self.live.scenario.vehicle.params.frame.arm_angles_deg()[0];
             g.quadrotor(&self.mesh, pose, (turn, self.live.rotor_angles), r.rotor_effectiveness, true);
+            if let Some(b) = r.belief {
+                // The believed pose, from the belief's Euler view (what the controller reads).
+                let q = crate::model::quaternion::from_euler(b.attitude);
+                g.ghost(&self.mesh, (b.position, q), turn);
+            }
             let arrow = (r.force_disturbance * crate::record::FORCE_ARROW_SCALE).as_vec3();
             g.arrow(r.state.position.as_vec3(), arrow, srgb([250, 200, 40], 1.0));
             if r.wind != glam::DVec3::ZERO {
@@ -464,6 +495,7 @@ impl QuadsimApp {
         let live = self.live.sim.metrics();
         ui.label(live.status_line());
         self.live_fault_row(ui);
+        self.live_outage_row(ui);
         if self.live.scenario != self.settings {
             ui.colored_label(
                 egui::Color32::from_rgb(230, 180, 60),
@@ -686,6 +718,15 @@ const GRID_METRICS: [&str; 7] = [
     "thrust_max_n",
 ];
 
+/// Added to the grid when a run has an estimator: how far its belief is from the truth, and what the
+/// noise does to the rotors.
+const SENSING_METRICS: [&str; 4] = [
+    "belief_position_rmse_m",
+    "belief_attitude_rmse_deg",
+    "rotor_speed_std_after_transient_rad_s",
+    "outage_max_error_m",
+];
+
 /// [`GRID_METRICS`] as a grid with one column per run.
 fn metrics_grid(ui: &mut egui::Ui, id: &str, columns: &[(&str, &Metrics)]) {
     egui::Grid::new(id).striped(true).num_columns(columns.len() + 1).show(ui, |ui| {
@@ -694,7 +735,9 @@ fn metrics_grid(ui: &mut egui::Ui, id: &str, columns: &[(&str, &Metrics)]) {
             ui.strong(*name);
         }
         ui.end_row();
-        for key in GRID_METRICS {
+        let sensing = columns.iter().any(|(_, m)| m.belief_position_rmse_m.is_some());
+        let extra = if sensing { &SENSING_METRICS[..] } else { &[] };
+        for key in GRID_METRICS.iter().chain(extra) {
             let metric = MetricDef::find(key).expect("a registered metric");
             ui.label(metric.heading());
             for (_, m) in columns {

@@ -7,6 +7,7 @@ mod panel;
 mod plots;
 mod preview;
 pub mod scene;
+mod sensing;
 mod widgets;
 
 use std::path::PathBuf;

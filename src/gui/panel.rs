@@ -137,6 +137,7 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
         }
     });
     changed |= world(ui, s);
+    changed |= super::sensing::section(ui, s);
     egui::CollapsingHeader::new("Vehicle and model").show(ui, |ui| {
         let v = &mut s.vehicle;
         changed |= slider(ui, "Mass", &mut v.params.mass, 0.2..=10.0, "kg", false);

@@ -1,5 +1,6 @@
-//! Live plots of the run: tracking errors, disturbances true against estimated, control inputs, rotor
-//! speeds and sliding surfaces, on a shared time axis.
+//! Live plots of the run: tracking errors, the belief against the truth (with an estimator),
+//! disturbances true against estimated, control inputs, rotor speeds and sliding surfaces, on a shared
+//! time axis.
 
 use eframe::egui;
 use egui_plot::{Corner, Legend, Line, Plot, PlotPoints, VLine};
@@ -86,6 +87,23 @@ pub fn show(ui: &mut egui::Ui, history: &Trace, cursor: Option<f64>) {
                 series("e_ψ", 2, move |r| r.attitude_error().z * deg),
             ],
         );
+        if r.iter().any(|r| r.belief.is_some()) {
+            plot(
+                &mut cols[0],
+                "belief_err",
+                "Belief − truth: position (mm), attitude (deg)",
+                r,
+                cursor,
+                vec![
+                    series("p̂_x − x", 0, |r| 1e3 * r.estimation_error().0.x),
+                    series("p̂_y − y", 1, |r| 1e3 * r.estimation_error().0.y),
+                    series("p̂_z − z", 2, |r| 1e3 * r.estimation_error().0.z),
+                    series("φ̂ − φ", 3, move |r| r.estimation_error().2.x * deg),
+                    series("θ̂ − θ", 4, move |r| r.estimation_error().2.y * deg),
+                    series("ψ̂ − ψ", 5, move |r| r.estimation_error().2.z * deg),
+                ],
+            );
+        }
         let est = |r: &StepRecord| r.control.position_estimate.unwrap_or_default();
         plot(
             &mut cols[1],

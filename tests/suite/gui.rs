@@ -317,3 +317,42 @@ fn wind_and_faults_panel_and_fail_rotor_now() {
     assert!(app.geometry().triangles.iter().any(|v| v.color == fault), "the stopped rotor is drawn magenta");
     assert!(app.settings.faults.rotors.iter().all(|f| f.rotor == 1), "the live fault is not a setting");
 }
+
+#[test]
+fn sensors_panel_moves_the_preview_and_the_live_run_loses_position_on_demand() {
+    let scenario = Scenario::load(&crate::common::root().join("scenarios/mocap_mems.toml"), &[])
+        .unwrap()
+        .with_overrides(&["sim.duration=8".into(), "metrics.transient=2".into(), "controller.kind=smc-eso".into()])
+        .unwrap();
+    let mut h = harness_sized(scenario, 3400.0);
+    let before = h.state().preview.as_ref().unwrap().metrics.clone();
+    h.get_by_label("Sensors & estimation").click();
+    h.run_ok();
+    // A gyro a hundred times noisier than the MPU-6000's: the belief's attitude and the rotors get noisier.
+    h.get_by_role_and_label(Role::Slider, "Gyro noise density").set_value_accesskit(1e-2);
+    h.run_ok();
+    assert_eq!(h.state().settings.sensors.gyro.noise_density, 1e-2);
+    assert!(h.state_mut().wait_for_preview(WAIT));
+    h.run_ok();
+    let after = h.state().preview.as_ref().unwrap().metrics.clone();
+    let tilt = |m: &quadsim::Metrics| m.belief_attitude_rmse_deg.unwrap()[0];
+    assert!(tilt(&after) > 2.0 * tilt(&before), "belief roll RMSE {} → {}", tilt(&before), tilt(&after));
+    let activity = |m: &quadsim::Metrics| m.rotor_speed_std_after_transient_rad_s[0];
+    assert!(activity(&after) > activity(&before), "rotor activity {} → {}", activity(&before), activity(&after));
+    assert!(
+        h.query_all_by_label_contains("belief position RMSE").next().is_some(),
+        "the grids show the belief's metrics"
+    );
+    // Live: the believed pose is drawn as a ghost; "Lose position now" cuts the fixes of the live run.
+    h.state_mut().live.advance_to(1.0, WAIT);
+    h.run_ok();
+    let ghost = quadsim::gui::scene::srgb(quadsim::gui::scene::geometry::BELIEF_COLOR, 0.35);
+    assert!(h.state().geometry().triangles.iter().any(|v| v.color == ghost), "the belief's ghost");
+    h.get_by_label("Lose position now").click();
+    h.run_ok();
+    h.state_mut().live.advance_to(2.0, WAIT);
+    let lost = h.state().live.sim.metrics().position_fixes_lost_fraction.unwrap();
+    // 3 s from t = 1 s: every fix from then to 2 s, 100 of 201.
+    assert!((lost - 100.0 / 201.0).abs() < 0.01, "{lost}");
+    assert!(h.state().settings.sensors.position.outages.is_empty(), "the live outage is not a setting");
+}

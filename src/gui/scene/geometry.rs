@@ -139,4 +139,29 @@ impl Geometry {
             self.line(origin, origin + attitude * axis * 0.35, srgb(c, 1.0));
         }
     }
+
+    /// The vehicle as the flight computer believes it is: the mesh at the believed pose in one translucent
+    /// colour, with its body axes, beside the true one.
+    pub fn ghost(&mut self, mesh: &Mesh, (position, q): (DVec3, DQuat), turn: f64) {
+        let attitude = Quat::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32);
+        let rotation = attitude * Quat::from_rotation_z(turn.to_radians() as f32);
+        let origin = position.as_vec3();
+        let color = srgb(BELIEF_COLOR, 0.35);
+        for part in &mesh.parts {
+            for (p, n) in part.positions.iter().zip(&part.normals) {
+                let world = origin + rotation * Vec3::from(*p);
+                self.triangles.push(Vertex {
+                    position: world.into(),
+                    normal: (rotation * Vec3::from(*n)).into(),
+                    color,
+                });
+            }
+        }
+        for axis in [Vec3::X, Vec3::Y, Vec3::Z] {
+            self.line(origin, origin + attitude * axis * 0.35, srgb(BELIEF_COLOR, 1.0));
+        }
+    }
 }
+
+/// The believed pose's colour (violet, as `world/belief` in the recordings).
+pub const BELIEF_COLOR: [u8; 3] = [200, 120, 255];
