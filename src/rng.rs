@@ -39,11 +39,53 @@ impl SplitMix64 {
         self.normal_pair().0
     }
 
+    /// Two independent standard normal draws by Marsaglia's polar method: a uniform point in the unit disc
+    /// (rejecting the 21 % outside), scaled by √(−2 ln s / s). No trigonometry, for the sensors' many
+    /// draws a step; the disturbances and the wind keep their Box–Muller streams.
+    pub fn polar_pair(&mut self) -> (f64, f64) {
+        loop {
+            let u = 2.0 * self.uniform() - 1.0;
+            let v = 2.0 * self.uniform() - 1.0;
+            let s = u * u + v * v;
+            if s > 0.0 && s < 1.0 {
+                let f = (-2.0 * s.ln() / s).sqrt();
+                return (u * f, v * f);
+            }
+        }
+    }
+
     /// Two independent standard normal draws from two uniforms (Box–Muller).
     pub fn normal_pair(&mut self) -> (f64, f64) {
         let u1 = 1.0 - self.uniform(); // in (0, 1], so the logarithm is finite
         let (s, c) = (std::f64::consts::TAU * self.uniform()).sin_cos();
         let r = (-2.0 * u1.ln()).sqrt();
         (r * c, r * s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::SplitMix64;
+
+    /// The polar method's draws have the standard normal's mean, variance and fourth moment (3), and the
+    /// two of a pair are uncorrelated, within 4 standard errors of 10⁵ pairs.
+    #[test]
+    fn polar_pairs_are_standard_normal() {
+        let mut g = SplitMix64::new(9);
+        let n = 100_000;
+        let (mut m1, mut m2, mut m4, mut cross) = (0.0, 0.0, 0.0, 0.0);
+        for _ in 0..n {
+            let (a, b) = g.polar_pair();
+            m1 += a + b;
+            m2 += a * a + b * b;
+            m4 += a.powi(4) + b.powi(4);
+            cross += a * b;
+        }
+        let k = 2.0 * n as f64;
+        let se = |var: f64, count: f64| 4.0 * (var / count).sqrt();
+        assert!((m1 / k).abs() < se(1.0, k), "mean {}", m1 / k);
+        assert!((m2 / k - 1.0).abs() < se(2.0, k), "variance {}", m2 / k);
+        assert!((m4 / k - 3.0).abs() < se(96.0, k), "fourth moment {}", m4 / k);
+        assert!((cross / n as f64).abs() < se(1.0, n as f64), "correlation {}", cross / n as f64);
     }
 }

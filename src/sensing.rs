@@ -24,6 +24,9 @@ use crate::sensors::{FixSource, Imu, Samples, every};
 /// The random streams of the sensors (the disturbances use 0–5, the wind 7).
 const STREAM: u64 = 16;
 
+/// Belief updates between fresh evaluations of its Euler view.
+const ANCHOR: usize = 64;
+
 /// A heading source's state.
 #[derive(Clone, Debug)]
 struct Heading {
@@ -42,10 +45,10 @@ pub struct Sensing {
     heading: Option<Heading>,
     /// None with the ideal estimator (the controller reads the truth).
     estimator: Option<Estimator>,
-    /// The belief's continuous Euler view.
+    /// The belief's continuous Euler view, carried by [`EulerView::following`] and re-anchored every
+    /// [`ANCHOR`] updates, as the truth's is.
     view: EulerView,
-    /// True gravity, for the accelerometer's specific force.
-    gravity: f64,
+    updates: usize,
 }
 
 impl Sensing {
@@ -90,7 +93,7 @@ impl Sensing {
             }),
             estimator,
             view: initial.euler(),
-            gravity: scenario.vehicle.params.gravity,
+            updates: 0,
         })
     }
 
@@ -101,12 +104,11 @@ impl Sensing {
         step.is_multiple_of(self.accel.every)
     }
 
-    /// Samples the truth `x` at step `step` (time `t`), `acceleration` being the truth's p̈ when the
-    /// accelerometer is due, and updates the belief. Returns what the sensors delivered.
-    pub fn sense(&mut self, step: usize, t: f64, x: &State, acceleration: Option<DVec3>) -> Samples {
+    /// Samples the truth `x` at step `step` (time `t`), `specific_force` being the truth's (body frame)
+    /// when the accelerometer is due, and updates the belief. Returns what the sensors delivered.
+    pub fn sense(&mut self, step: usize, t: f64, x: &State, specific_force: Option<DVec3>) -> Samples {
         let mut samples = Samples::default();
-        if let Some(a) = acceleration {
-            let specific_force = x.attitude.inverse() * (a + DVec3::Z * self.gravity);
+        if let Some(specific_force) = specific_force {
             let f = self.accel.sample(specific_force);
             samples.accel = Some(f);
             if let Some(e) = &mut self.estimator {
@@ -145,7 +147,10 @@ impl Sensing {
                     e.on_fix(FixKind::Velocity, fix.time, fix.value);
                 }
             }
-            self.view = self.view.anchored(e.belief().attitude);
+            let q = e.belief().attitude;
+            self.updates += 1;
+            self.view =
+                if self.updates.is_multiple_of(ANCHOR) { self.view.anchored(q) } else { self.view.following(q) };
         } else {
             // Fixes the ideal estimator ignores must not pile up.
             while self.position.arrived(step).is_some() {}

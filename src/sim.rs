@@ -349,14 +349,14 @@ impl Simulation {
         Some((t, reference))
     }
 
-    /// The sensors sample the truth at t_k (the accelerometer the acceleration under the input held up to
-    /// now) and the estimator updates its belief.
+    /// The sensors sample the truth at t_k (the accelerometer the specific force under the input held up
+    /// to now) and the estimator updates its belief.
     fn sense(&mut self, t: f64, env: &Environment) {
         let Some(sensing) = self.sensing.as_mut() else { return };
-        let acceleration = sensing
+        let specific_force = sensing
             .accel_due(self.step)
-            .then(|| self.plant.derivative(&self.state, &self.actuation.plant_input, env).velocity);
-        self.samples = sensing.sense(self.step, t, &self.state, acceleration);
+            .then(|| self.plant.specific_force(&self.state, &self.actuation.plant_input, env));
+        self.samples = sensing.sense(self.step, t, &self.state, specific_force);
     }
 
     /// One control period's work: the measurement (the belief, or the ideal sensor), the command, what the

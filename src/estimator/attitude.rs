@@ -102,20 +102,29 @@ impl AttitudeFilter {
                 w += self.gains.kp * (f / n).cross(vertical);
             }
         }
-        if let Some(psi) = heading {
-            let yaw = crate::model::euler::EulerView::of(self.q).angles.z;
+        if let Some(psi) = heading
+            && self.gains.heading_gain > 0.0
+        {
+            // ψ = atan2(R21, R11) of the ZYX angles.
+            let q = self.q;
+            let yaw = (2.0 * (q.x * q.y + q.w * q.z)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z));
             w += self.gains.heading_gain * wrap_angle(psi - yaw) * vertical;
         }
         w
     }
 }
 
-/// exp(½ θ) as a unit quaternion: the rotation by the vector `theta` (rad).
+/// exp(½ θ) as a unit quaternion: the rotation by the vector `theta` (rad). Below 0.05 rad (a step of
+/// 50 rad/s at 1 kHz) by the series cos(a/2) = 1 − a²/8 + a⁴/384, sin(a/2)/a = ½ − a²/48 + a⁴/3840, whose
+/// next terms are below 2·10⁻¹³.
 fn exp_rotation(theta: DVec3) -> DQuat {
-    let angle = theta.length();
-    if angle < 1e-12 {
-        DQuat::from_xyzw(0.5 * theta.x, 0.5 * theta.y, 0.5 * theta.z, 1.0).normalize()
+    let a2 = theta.length_squared();
+    if a2 < 0.05 * 0.05 {
+        let c = 1.0 - a2 / 8.0 + a2 * a2 / 384.0;
+        let s = 0.5 - a2 / 48.0 + a2 * a2 / 3840.0;
+        DQuat::from_xyzw(s * theta.x, s * theta.y, s * theta.z, c)
     } else {
+        let angle = a2.sqrt();
         DQuat::from_axis_angle(theta / angle, angle)
     }
 }

@@ -137,15 +137,8 @@ impl Plant {
     #[inline]
     pub fn derivative_and_loads(&self, x: &State, input: &PlantInput, env: &Environment) -> (State, Loads) {
         let p = &self.params;
-        let u = self.wrench(x, input);
         let q = x.attitude;
-        // The paper's plant needs only the thrust direction; drag and contact rotate more, with one matrix.
-        let (thrust_direction, drag, (contact_force, contact_torque)) = if self.bare {
-            (quaternion::body_z(q), DVec3::ZERO, (DVec3::ZERO, DVec3::ZERO))
-        } else {
-            let rotation = quaternion::matrix(q);
-            (rotation.z_axis, self.drag_with(&rotation, x.velocity, env.wind), self.contact_with(x, &rotation))
-        };
+        let Forces { u, thrust_direction, drag, contact_force, contact_torque } = self.forces(x, input, env);
         let force = thrust_direction * u[0] + env.force + drag + contact_force;
         let accel = force * self.inverse_mass - DVec3::Z * p.gravity;
         let torque_total =
@@ -165,6 +158,40 @@ impl Plant {
             rotor_speed,
         };
         (rate, Loads { drag, contact: contact_force })
+    }
+}
+
+/// What acts on the airframe in one state: the wrench, the thrust's direction, drag and contact.
+struct Forces {
+    u: [f64; 4],
+    thrust_direction: DVec3,
+    drag: DVec3,
+    contact_force: DVec3,
+    contact_torque: DVec3,
+}
+
+impl Plant {
+    #[inline]
+    fn forces(&self, x: &State, input: &PlantInput, env: &Environment) -> Forces {
+        let u = self.wrench(x, input);
+        let q = x.attitude;
+        // The paper's plant needs only the thrust direction; drag and contact rotate more, with one matrix.
+        let (thrust_direction, drag, (contact_force, contact_torque)) = if self.bare {
+            (quaternion::body_z(q), DVec3::ZERO, (DVec3::ZERO, DVec3::ZERO))
+        } else {
+            let rotation = quaternion::matrix(q);
+            (rotation.z_axis, self.drag_with(&rotation, x.velocity, env.wind), self.contact_with(x, &rotation))
+        };
+        Forces { u, thrust_direction, drag, contact_force, contact_torque }
+    }
+
+    /// The specific force f = Rᵀ (p̈ + g e3) in the body frame (m/s²): every force but gravity over the
+    /// mass, what an accelerometer measures. The thrust is along body z by construction.
+    #[inline]
+    pub fn specific_force(&self, x: &State, input: &PlantInput, env: &Environment) -> DVec3 {
+        let f = self.forces(x, input, env);
+        let other = (env.force + f.drag + f.contact_force) * self.inverse_mass;
+        DVec3::Z * (f.u[0] * self.inverse_mass) + x.attitude.inverse() * other
     }
 }
 

@@ -105,8 +105,8 @@ impl FixSource {
             return Ok(None);
         }
         // Draw every random number whether or not the fix is lost, so that an outage changes no other fix.
-        let (a, b) = self.rng.normal_pair();
-        let c = self.rng.normal();
+        let (a, b) = self.rng.polar_pair();
+        let c = self.rng.polar_pair().0;
         let dropped = self.params.drop_probability > 0.0 && self.rng.uniform() < self.params.drop_probability;
         if dropped || self.params.in_outage(t) {
             return Err(());

@@ -84,13 +84,13 @@ impl Imu {
         self.bias
     }
 
-    /// Three independent standard normal draws (both of each Box–Muller pair used).
+    /// Three independent standard normal draws (both of each polar pair used).
     fn normals(&mut self) -> DVec3 {
-        let (a, b) = self.rng.normal_pair();
+        let (a, b) = self.rng.polar_pair();
         let c = match self.spare.take() {
             Some(c) => c,
             None => {
-                let (c, d) = self.rng.normal_pair();
+                let (c, d) = self.rng.polar_pair();
                 self.spare = Some(d);
                 c
             }
