@@ -19,7 +19,7 @@ use crate::model::State;
 use crate::model::euler::{EulerView, wrap_angle};
 use crate::rng::SplitMix64;
 use crate::scenario::Scenario;
-use crate::sensors::{FixSource, Imu, Samples, every};
+use crate::sensors::{FixSample, FixSource, Imu, Samples, every};
 
 /// The random streams of the sensors (the disturbances use 0–5, the wind 7).
 const STREAM: u64 = 16;
@@ -132,11 +132,14 @@ impl Sensing {
             }
         }
         match self.position.sample(step, t, x.position) {
-            Ok(fix) => samples.position = fix,
-            Err(()) => samples.position_lost = true,
+            FixSample::Sampled(fix) => samples.position = Some(fix),
+            FixSample::Lost => samples.position_lost = true,
+            FixSample::NotDue => {}
         }
-        if let Some(v) = &mut self.velocity {
-            samples.velocity = v.sample(step, t, x.velocity).ok().flatten();
+        if let Some(v) = &mut self.velocity
+            && let FixSample::Sampled(fix) = v.sample(step, t, x.velocity)
+        {
+            samples.velocity = Some(fix);
         }
         if let Some(e) = &mut self.estimator {
             while let Some(fix) = self.position.arrived(step) {

@@ -69,6 +69,10 @@ impl Default for Belief {
     }
 }
 
+/// σ of the acceleration bias the Kalman filter starts with (m/s²): a calibrated MEMS accelerometer's
+/// residual, with room for a percent of scale error on g.
+const ACCELERATION_BIAS_START: f64 = 0.2;
+
 /// Where the position and velocity belief comes from.
 #[derive(Clone, Debug)]
 enum Translation {
@@ -127,7 +131,7 @@ impl Estimator {
                 times.accel_period,
                 times.max_latency,
                 (start.position, start.velocity),
-                (sigma_p0, DVec3::splat(0.1)),
+                (sigma_p0, DVec3::splat(0.1), DVec3::splat(ACCELERATION_BIAS_START)),
             ))
         } else {
             Translation::Direct {

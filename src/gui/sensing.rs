@@ -64,6 +64,8 @@ pub fn section(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
             ui.label(egui::RichText::new("Position filter (Kalman)").strong());
             let q = &mut e.position.acceleration_noise;
             changed |= vec3(ui, "Acceleration noise q_a", q, 1e-3..=10.0, "m/s²/√Hz", true, XYZ);
+            let b = &mut e.position.bias_noise;
+            changed |= vec3(ui, "Bias random walk q_b", b, 0.0..=1.0, "m/s³/√Hz", true, XYZ);
             changed |= ui.checkbox(&mut e.position.compensate_latency, "Compensate fix latency").changed();
         }
     });

@@ -306,8 +306,8 @@ impl MetricsAccumulator {
         if after {
             self.steps_after += 1;
             let shift = *self.rotor_shift.get_or_insert(r.rotor_speed);
-            for i in 0..4 {
-                let d = r.rotor_speed[i] - shift[i];
+            for (i, (w, w0)) in r.rotor_speed.iter().zip(shift).enumerate() {
+                let d = w - w0;
                 self.rotor_sum[i] += d;
                 self.rotor_sum_sq[i] += d * d;
             }

@@ -496,6 +496,7 @@ fn sensing(c: &mut Checker, s: &Scenario) {
         });
     }
     c.vec3("estimator.position.acceleration_noise", e.position.acceleration_noise, Range::positive(big), "m/s²/√Hz");
+    c.vec3("estimator.position.bias_noise", e.position.bias_noise, Range::closed(0.0, big), "m/s³/√Hz");
     if let Some(sigma) = e.position.fix_noise {
         c.vec3("estimator.position.fix_noise", sigma, Range::positive(big), "m");
     }

@@ -77,6 +77,17 @@ pub struct PositionFix {
     pub value: DVec3,
 }
 
+/// What a fix source did at one step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FixSample {
+    /// No fix was due.
+    NotDue,
+    /// A fix was sampled with this value (it arrives `latency` later).
+    Sampled(DVec3),
+    /// A fix was due and lost (an outage or a drop).
+    Lost,
+}
+
 /// A running fix source: what is due, what is lost, what is in flight.
 #[derive(Clone, Debug)]
 pub struct FixSource {
@@ -98,22 +109,22 @@ impl FixSource {
         }
     }
 
-    /// At step `step` (time `t`), with the true value `x`: the fix sampled now, `Err(())` if one was due and
-    /// lost, `Ok(None)` if none was due. A sampled fix is queued for arrival.
-    pub fn sample(&mut self, step: usize, t: f64, x: DVec3) -> Result<Option<DVec3>, ()> {
+    /// At step `step` (time `t`), with the true value `x`: what the source did. A sampled fix is queued
+    /// for arrival.
+    pub fn sample(&mut self, step: usize, t: f64, x: DVec3) -> FixSample {
         if !step.is_multiple_of(self.every) {
-            return Ok(None);
+            return FixSample::NotDue;
         }
         // Draw every random number whether or not the fix is lost, so that an outage changes no other fix.
         let (a, b) = self.rng.polar_pair();
         let c = self.rng.polar_pair().0;
         let dropped = self.params.drop_probability > 0.0 && self.rng.uniform() < self.params.drop_probability;
         if dropped || self.params.in_outage(t) {
-            return Err(());
+            return FixSample::Lost;
         }
         let value = x + self.params.noise * DVec3::new(a, b, c);
         self.in_flight.push_back((step + self.latency_steps, PositionFix { time: t, value }));
-        Ok(Some(value))
+        FixSample::Sampled(value)
     }
 
     /// The next fix that has arrived by step `step`, if any (in order of sampling).
@@ -152,9 +163,9 @@ mod tests {
         for step in 0..1000 {
             let t = step as f64 * dt;
             match source.sample(step, t, DVec3::splat(t)) {
-                Ok(Some(_)) => sampled += 1,
-                Err(()) => lost += 1,
-                Ok(None) => {}
+                FixSample::Sampled(_) => sampled += 1,
+                FixSample::Lost => lost += 1,
+                FixSample::NotDue => {}
             }
             while let Some(fix) = source.arrived(step) {
                 arrivals.push((step, fix));
@@ -172,7 +183,7 @@ mod tests {
         let params = FixSourceParams { enabled: true, drop_probability: 0.3, ..Default::default() };
         let mut source = FixSource::new(&params, 0.001, SplitMix64::new(5));
         let n = 20_000;
-        let lost = (0..n).filter(|&k| source.sample(k, k as f64 * 0.001, DVec3::ZERO).is_err()).count();
+        let lost = (0..n).filter(|&k| source.sample(k, k as f64 * 0.001, DVec3::ZERO) == FixSample::Lost).count();
         let p = lost as f64 / n as f64;
         assert!((p - 0.3).abs() < 3.0 * (0.3 * 0.7 / n as f64).sqrt(), "{p}");
     }

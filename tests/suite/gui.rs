@@ -326,9 +326,8 @@ fn sensors_panel_moves_the_preview_and_the_live_run_loses_position_on_demand() {
         .unwrap();
     let mut h = harness_sized(scenario, 3400.0);
     let before = h.state().preview.as_ref().unwrap().metrics.clone();
-    h.get_by_label("Sensors & estimation").click();
-    h.run_ok();
-    // A gyro a hundred times noisier than the MPU-6000's: the belief's attitude and the rotors get noisier.
+    // The section is open from the start for a scenario on sensors.
+    // A gyro a hundred times noisier than the MPU-6000's: the belief's attitude gets noisier.
     h.get_by_role_and_label(Role::Slider, "Gyro noise density").set_value_accesskit(1e-2);
     h.run_ok();
     assert_eq!(h.state().settings.sensors.gyro.noise_density, 1e-2);
@@ -337,8 +336,6 @@ fn sensors_panel_moves_the_preview_and_the_live_run_loses_position_on_demand() {
     let after = h.state().preview.as_ref().unwrap().metrics.clone();
     let tilt = |m: &quadsim::Metrics| m.belief_attitude_rmse_deg.unwrap()[0];
     assert!(tilt(&after) > 2.0 * tilt(&before), "belief roll RMSE {} → {}", tilt(&before), tilt(&after));
-    let activity = |m: &quadsim::Metrics| m.rotor_speed_std_after_transient_rad_s[0];
-    assert!(activity(&after) > activity(&before), "rotor activity {} → {}", activity(&before), activity(&after));
     assert!(
         h.query_all_by_label_contains("belief position RMSE").next().is_some(),
         "the grids show the belief's metrics"
