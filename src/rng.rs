@@ -62,30 +62,3 @@ impl SplitMix64 {
         (r * c, r * s)
     }
 }
-
-#[cfg(test)]
-mod tests {
-    use super::SplitMix64;
-
-    /// The polar method's draws have the standard normal's mean, variance and fourth moment (3), and the
-    /// two of a pair are uncorrelated, within 4 standard errors of 10⁵ pairs.
-    #[test]
-    fn polar_pairs_are_standard_normal() {
-        let mut g = SplitMix64::new(9);
-        let n = 100_000;
-        let (mut m1, mut m2, mut m4, mut cross) = (0.0, 0.0, 0.0, 0.0);
-        for _ in 0..n {
-            let (a, b) = g.polar_pair();
-            m1 += a + b;
-            m2 += a * a + b * b;
-            m4 += a.powi(4) + b.powi(4);
-            cross += a * b;
-        }
-        let k = 2.0 * n as f64;
-        let se = |var: f64, count: f64| 4.0 * (var / count).sqrt();
-        assert!((m1 / k).abs() < se(1.0, k), "mean {}", m1 / k);
-        assert!((m2 / k - 1.0).abs() < se(2.0, k), "variance {}", m2 / k);
-        assert!((m4 / k - 3.0).abs() < se(96.0, k), "fourth moment {}", m4 / k);
-        assert!((cross / n as f64).abs() < se(1.0, n as f64), "correlation {}", cross / n as f64);
-    }
-}

@@ -3,6 +3,7 @@
 //! in parallel (rayon), writes `results.csv` and `results.json` (one row per run: the varied keys, then the
 //! metrics), its pictures, and optionally one recording.
 
+pub mod bandwidth;
 pub mod freqresp;
 pub mod montecarlo;
 pub mod plot;

@@ -137,6 +137,18 @@ pub fn report(scenario: &Scenario, source: &str, args: &ReportArgs) -> Result<Re
         (ieso_yaw, ieso_tv, smc_needed),
         &figures,
     );
+    let study = super::bandwidth::study(
+        &super::bandwidth::scenario(&[])?,
+        &super::bandwidth::OMEGAS,
+        &super::bandwidth::NOISES,
+    )?;
+    for format in if args.no_svg { vec![Format::Png] } else { vec![Format::Png, Format::Svg] } {
+        let ext = if format == Format::Png { "png" } else { "svg" };
+        let p = args.out.join(format!("bandwidth_noise.{ext}"));
+        draw_bandwidth(&p, format, &study)?;
+        figures.push(p);
+    }
+    let markdown = markdown + &bandwidth_section(&study);
     let md_path = args.out.join("report.md");
     Output::create("--out", &md_path)?.commit_bytes(markdown.as_bytes())?;
     if let Some(rrd) = rrd {
@@ -145,6 +157,64 @@ pub fn report(scenario: &Scenario, source: &str, args: &ReportArgs) -> Result<Re
         figures.push(super::record(rrd, scenario, &runs)?);
     }
     Ok(ReportOutput { markdown: md_path, figures })
+}
+
+/// The study's figure: position RMSE after the transient over ω0, one curve per fix noise.
+fn draw_bandwidth(path: &std::path::Path, format: Format, study: &super::bandwidth::BandwidthStudy) -> Result<()> {
+    figure!(path, format, (1000, 620), |area| {
+        let curves: Vec<Curve> = study
+            .noises
+            .iter()
+            .enumerate()
+            .map(|(n, sigma)| {
+                let label = if *sigma == 0.0 {
+                    "no sensor noise".to_string()
+                } else {
+                    format!("fixes σ = {} mm", sigma * 1e3)
+                };
+                let points = study.omegas.iter().zip(&study.rmse[n]).map(|(w, e)| (*w, e * 1e3)).collect();
+                Curve::line(label, points, PALETTE[n])
+            })
+            .collect();
+        plot::lines(
+            &area,
+            "SMC-ESO on mocap_mems's sensors: position RMSE after the transient over the observer's bandwidth",
+            "position observer bandwidth ω0 (rad/s)",
+            "position RMSE (mm)",
+            &curves,
+            true,
+            true,
+        )
+    })?;
+    Ok(())
+}
+
+/// The report's section on the study: its table and whether the minimum is interior and moves down.
+fn bandwidth_section(study: &super::bandwidth::BandwidthStudy) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "\n## Observer bandwidth against sensor noise\n");
+    let _ = writeln!(
+        md,
+        "`scenarios/bandwidth_noise.toml` (SMC-ESO on `mocap_mems`'s sensors), the position observer's ω0 swept: \
+         the norm of the position RMSE after the transient (mm). See `bandwidth_noise.png`.\n"
+    );
+    let header: Vec<String> = study.omegas.iter().map(|w| format!("ω0 = {w}")).collect();
+    let _ =
+        writeln!(md, "| fix noise σ | {} | best ω0 |\n|---|{}---|", header.join(" | "), "---|".repeat(header.len()));
+    for (n, sigma) in study.noises.iter().enumerate() {
+        let cells: Vec<String> = study.rmse[n].iter().map(|e| format_value(Some(e * 1e3))).collect();
+        let best = study.best(n);
+        let interior = best > 0 && best + 1 < study.omegas.len();
+        let _ = writeln!(
+            md,
+            "| {} | {} | {}{} |",
+            if *sigma == 0.0 { "none".to_string() } else { format!("{} mm", sigma * 1e3) },
+            cells.join(" | "),
+            study.omegas[best],
+            if interior { " (interior)" } else { " (at the edge)" }
+        );
+    }
+    md
 }
 
 /// `ours` against `theirs` for an error (lower is better), in words: "31 % lower than PID's" or "3.1× PID's".

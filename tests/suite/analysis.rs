@@ -147,7 +147,10 @@ fn the_report_writes_every_figure_and_its_verdicts() {
     for text in ["## Table 4", "| position RMSE (m) | 0.6328", "reproduced", "paper-eq16", "diverges at t ="] {
         assert!(md.contains(text), "{text} missing from the report");
     }
-    assert_eq!(out.figures.len(), 16, "eight figures, PNG and SVG");
+    for text in ["## Observer bandwidth against sensor noise", "| 0.5 mm |", "(interior)"] {
+        assert!(md.contains(text), "{text} missing from the report's bandwidth study");
+    }
+    assert_eq!(out.figures.len(), 18, "eight figures and the bandwidth study, PNG and SVG");
     for f in out.figures.iter().filter(|f| f.extension().is_some_and(|e| e == "png")) {
         let image = image::open(f).unwrap().to_rgb8();
         assert!(image.width() >= 1000 && image.height() >= 500, "{}", f.display());

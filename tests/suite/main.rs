@@ -5,6 +5,7 @@
 mod analysis;
 mod cli;
 mod common;
+mod estimation;
 mod experiment;
 #[cfg(feature = "gui")]
 mod gui;

@@ -66,6 +66,7 @@ fn the_simulated_gyro_has_the_configured_noise_density() {
     let expected = density * density * 500.0;
     for axis in 0..3 {
         let var = sum[axis] / n as f64;
+        eprintln!("simulated gyro axis {axis}: variance {var:.4e} (N² f_s = {expected:.4e})");
         let bound = 3.0 * (2.0 / n as f64).sqrt();
         assert!((var / expected - 1.0).abs() < bound, "axis {axis}: {var} vs {expected}");
     }
@@ -144,34 +145,21 @@ fn an_outage_loses_its_fixes_and_is_measured() {
     assert_eq!(m.outage_max_error_m, Some(o.max_error_during_m));
 }
 
-/// The study of the README: with noise the position error after the transient has an interior minimum
-/// over the position observer's bandwidth, and raising the noise moves it to a lower bandwidth.
+/// The study of the README and the report: with noise the position error after the transient has an
+/// interior minimum over the position observer's bandwidth, and raising the noise moves it to a lower
+/// bandwidth; without noise more bandwidth always helps.
 #[test]
 fn the_best_observer_bandwidth_is_interior_and_falls_as_noise_rises() {
-    let base = Scenario::load(&root().join("scenarios/bandwidth_noise.toml"), &[]).unwrap();
-    let omegas = [5.0, 10.0, 20.0, 40.0, 80.0, 160.0];
-    let best = |sigma: f64| {
-        let errors: Vec<f64> = omegas
-            .iter()
-            .map(|w| {
-                let s = with(
-                    &base,
-                    &[
-                        &format!("controller.position.omega0={w}"),
-                        &format!("sensors.position.noise=[{sigma},{sigma},{sigma}]"),
-                    ],
-                );
-                let m = run(&s);
-                let e = m.position_rmse_after_transient_m;
-                if m.diverged { f64::INFINITY } else { (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt() }
-            })
-            .collect();
-        let i = (0..errors.len()).min_by(|&a, &b| errors[a].total_cmp(&errors[b])).unwrap();
-        assert!(i > 0 && i < omegas.len() - 1, "σ = {sigma}: minimum at the edge: {errors:?}");
-        omegas[i]
-    };
-    let (quiet, noisy) = (best(0.0005), best(0.005));
-    assert!(noisy < quiet, "best ω0 {noisy} at 5 mm, {quiet} at 0.5 mm");
+    use quadsim::analysis::bandwidth;
+    let study = bandwidth::study(&bandwidth::scenario(&[]).unwrap(), &bandwidth::OMEGAS, &bandwidth::NOISES).unwrap();
+    assert_eq!(study.noises, [0.0, 0.0005, 0.005]);
+    let last = study.omegas.len() - 1;
+    assert_eq!(study.best(0), last, "without noise the widest bandwidth wins: {:?}", study.rmse[0]);
+    let (quiet, noisy) = (study.best(1), study.best(2));
+    for (n, best) in [(1, quiet), (2, noisy)] {
+        assert!(best > 0 && best < last, "σ = {}: minimum at the edge: {:?}", study.noises[n], study.rmse[n]);
+    }
+    assert!(noisy < quiet, "best ω0 {} at 5 mm, {} at 0.5 mm", study.omegas[noisy], study.omegas[quiet]);
 }
 
 #[test]
