@@ -43,7 +43,7 @@ impl StepSink for CsvSink {
 }
 
 /// The columns.
-const HEADER: [&str; 54] = {
+const HEADER: [&str; 66] = {
     // Every column carries its unit as a suffix, as the JSON keys do: m, m_s (m/s), rad, rad_s (rad/s),
     // rad_s2 (rad/s²), n (N), nm (N·m). Angles are in radians here; the recording shows degrees.
     [
@@ -101,6 +101,19 @@ const HEADER: [&str; 54] = {
         "s_roll_rad_s",
         "s_pitch_rad_s",
         "s_yaw_rad_s",
+        // The belief the controller flew on (the truth with the ideal estimator).
+        "x_hat_m",
+        "y_hat_m",
+        "z_hat_m",
+        "vx_hat_m_s",
+        "vy_hat_m_s",
+        "vz_hat_m_s",
+        "roll_hat_rad",
+        "pitch_hat_rad",
+        "yaw_hat_rad",
+        "p_hat_rad_s",
+        "q_hat_rad_s",
+        "r_hat_rad_s",
     ]
 };
 
@@ -139,6 +152,10 @@ fn row(r: &StepRecord, line: &mut String) {
         c.position_surface,
         c.attitude_surface,
     ] {
+        put(&v.to_array());
+    }
+    let b = r.believed();
+    for v in [b.position, b.velocity, b.attitude, b.body_rate] {
         put(&v.to_array());
     }
     debug_assert_eq!(columns, HEADER.len());

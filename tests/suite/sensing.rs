@@ -188,3 +188,34 @@ fn bad_sensor_and_estimator_values_name_the_key_and_the_range() {
     let m = bad(&["sim.control_latency=-0.01"]);
     assert!(m.contains("sim.control_latency = -0.01 s is out of range"), "{m}");
 }
+
+#[test]
+fn the_direct_estimator_uses_each_sample_as_it_is() {
+    // Fixes every step without noise or delay: the believed position is the truth; the velocity is the
+    // backward difference of the last two fixes; the attitude is the gyro integrated alone, so a gyro bias
+    // b tilts it by b t (no accelerometer correction).
+    let bias = 0.002;
+    let s = paper_with(&[
+        "trajectory.kind=hover",
+        "sim.duration=5",
+        "controller.kind=smc",
+        "estimator.kind=direct",
+        "sensors.gyro.scale_error=[0,0,0]",
+    ]);
+    let records = trace(&s);
+    for w in records.windows(2).skip(1).step_by(101) {
+        let (before, now) = (&w[0], &w[1]);
+        let b = now.belief.unwrap();
+        assert_eq!(b.position, now.state.position, "t = {}", now.t);
+        let difference = (now.state.position - before.state.position) / s.sim.dt;
+        assert!((b.velocity - difference).length() < 1e-12, "t = {}", now.t);
+    }
+    // A turn-on gyro bias b: with no accelerometer correction the belief's attitude leaves the level truth
+    // at the rate b, so its error grows linearly: twice as large at 5 s as at 2.5 s.
+    let biased = with(&s, &[&format!("sensors.gyro.turn_on_bias={bias}")]);
+    let records = trace(&biased);
+    let error = |t: f64| records[(t / s.sim.dt).round() as usize].estimation_error().2.length();
+    let (half, end) = (error(2.5), error(4.999));
+    assert!(half > 0.5 * bias * 2.5, "drift {half} rad after 2.5 s for σ_b = {bias} rad/s");
+    assert!((end / half - 2.0).abs() < 0.05, "linear growth: {half} at 2.5 s, {end} at 5 s");
+}
