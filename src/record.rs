@@ -620,27 +620,13 @@ impl SeriesWriter<'_> {
         slow: bool,
         f: impl Fn(&StepRecord) -> [f64; N],
     ) -> rerun::RecordingStreamResult<()> {
-        let entity = format!("{}{path}", self.prefix);
         let rows = if slow { &self.smooth } else { &self.every_step };
         if rows.is_empty() {
             return Ok(());
         }
-        let flat: Vec<f64> = rows.iter().flat_map(|r| f(r)).collect();
-        if self.first {
-            self.rec.log_static(
-                entity.as_str(),
-                &SeriesLines::new().with_names(names.map(|n| format!("{}{n}", self.label))).with_colors(colors),
-            )?;
-        }
-        self.rec.send_columns(
-            entity.as_str(),
-            [TimeColumn::new_duration_secs("sim_time", rows.iter().map(|r| r.t))],
-            Scalars::new(flat).columns(std::iter::repeat_n(N, rows.len()))?,
-        )
+        self.columns(path, names, colors, rows.iter().map(|r| (r.t, f(r))).collect())
     }
-}
 
-impl SeriesWriter<'_> {
     /// Logs `f` of the kept records where it has a value (a sensor's samples at their own times).
     fn samples<const N: usize>(
         &self,
@@ -649,8 +635,18 @@ impl SeriesWriter<'_> {
         colors: [[u8; 3]; N],
         f: impl Fn(&StepRecord) -> Option<[f64; N]>,
     ) -> rerun::RecordingStreamResult<()> {
+        self.columns(path, names, colors, self.every_step.iter().filter_map(|r| f(r).map(|v| (r.t, v))).collect())
+    }
+
+    /// Writes `rows` (time, values) under `path`, with the series' names and colours in the first chunk.
+    fn columns<const N: usize>(
+        &self,
+        path: &str,
+        names: [&str; N],
+        colors: [[u8; 3]; N],
+        rows: Vec<(f64, [f64; N])>,
+    ) -> rerun::RecordingStreamResult<()> {
         let entity = format!("{}{path}", self.prefix);
-        let rows: Vec<(f64, [f64; N])> = self.every_step.iter().filter_map(|r| f(r).map(|v| (r.t, v))).collect();
         if self.first {
             self.rec.log_static(
                 entity.as_str(),

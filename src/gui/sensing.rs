@@ -111,7 +111,9 @@ fn fixes(ui: &mut egui::Ui, name: &str, p: &mut FixSourceParams, dt: f64, durati
                 remove = Some(i);
             }
         });
-        changed |= slider(ui, &format!("{name} outage {} at", i + 1), &mut window[0], 0.0..=duration, "s", false);
+        // An outage starts before the run ends (the file's check).
+        let last = (duration - dt).max(0.0);
+        changed |= slider(ui, &format!("{name} outage {} at", i + 1), &mut window[0], 0.0..=last, "s", false);
         let room = (duration - window[0]).max(dt);
         window[1] = window[1].min(room);
         changed |= slider(ui, &format!("{name} outage {} for", i + 1), &mut window[1], dt..=room, "s", false);
