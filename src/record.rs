@@ -326,6 +326,10 @@ pub struct RunSink {
     sensing: bool,
     /// The streak of lost position fixes under way: its first lost fix's time and how many were lost.
     lost_streak: Option<(f64, usize)>,
+    /// With `--rrd-rate`, the shortest time between two logged samples of a sensor (s), and each sensor's
+    /// last logged sample time: sensors are thinned by their own samples, not by the step index.
+    sample_interval: f64,
+    last_sample: [std::cell::Cell<f64>; 5],
     error: Option<RecordError>,
 }
 
@@ -348,6 +352,8 @@ impl RunSink {
             world: false,
             sensing: false,
             lost_streak: None,
+            sample_interval: rate.map_or(0.0, |hz| 1.0 / hz),
+            last_sample: std::array::from_fn(|_| std::cell::Cell::new(f64::NEG_INFINITY)),
             error: None,
         }
     }
@@ -375,6 +381,7 @@ impl RunSink {
             label: &self.label,
             every_step: sampled(&self.buffer, self.offset, self.fast),
             smooth: sampled(&self.buffer, self.offset, self.slow),
+            all: &self.buffer,
             first,
         };
         let deg = 180.0 / std::f64::consts::PI;
@@ -458,11 +465,14 @@ impl RunSink {
         let deg = 180.0 / std::f64::consts::PI;
         let a = |v: DVec3| v.to_array();
         let s = |r: &StepRecord| r.samples;
-        w.samples(SENSOR_GYRO, ["gyro_x", "gyro_y", "gyro_z"], XYZ, |r| s(r).gyro.map(a))?;
-        w.samples(SENSOR_ACCEL, ["accel_x", "accel_y", "accel_z"], XYZ, |r| s(r).accel.map(a))?;
-        w.samples(SENSOR_POSITION, ["fix_x", "fix_y", "fix_z"], XYZ_LIGHT, |r| s(r).position.map(a))?;
-        w.samples(SENSOR_VELOCITY, ["fix_vx", "fix_vy", "fix_vz"], XYZ_LIGHT, |r| s(r).velocity.map(a))?;
-        w.samples(SENSOR_HEADING, ["heading"], [[40, 40, 200]], |r| s(r).heading.map(|h| [h * deg]))?;
+        let (gap, last) = (self.sample_interval, &self.last_sample);
+        w.samples(SENSOR_GYRO, ["gyro_x", "gyro_y", "gyro_z"], XYZ, (gap, &last[0]), |r| s(r).gyro.map(a))?;
+        w.samples(SENSOR_ACCEL, ["accel_x", "accel_y", "accel_z"], XYZ, (gap, &last[1]), |r| s(r).accel.map(a))?;
+        let fixes = ["fix_x", "fix_y", "fix_z"];
+        w.samples(SENSOR_POSITION, fixes, XYZ_LIGHT, (gap, &last[2]), |r| s(r).position.map(a))?;
+        let fixes = ["fix_vx", "fix_vy", "fix_vz"];
+        w.samples(SENSOR_VELOCITY, fixes, XYZ_LIGHT, (gap, &last[3]), |r| s(r).velocity.map(a))?;
+        w.samples(SENSOR_HEADING, ["heading"], [[40, 40, 200]], (gap, &last[4]), |r| s(r).heading.map(|h| [h * deg]))?;
         if self.buffer[0].belief.is_some() {
             let b = |r: &StepRecord| r.believed();
             w.series(BELIEF_POSITION, ["p̂_x", "p̂_y", "p̂_z"], XYZ_DARK, true, |r| a(b(r).position))?;
@@ -599,6 +609,8 @@ struct SeriesWriter<'a> {
     every_step: Vec<&'a StepRecord>,
     /// Those the smooth series keep.
     smooth: Vec<&'a StepRecord>,
+    /// All of the chunk's records (sensor samples are thinned by their own times).
+    all: &'a [StepRecord],
     /// The run's first chunk, which also writes each series' static names and colours.
     first: bool,
 }
@@ -627,15 +639,26 @@ impl SeriesWriter<'_> {
         self.columns(path, names, colors, rows.iter().map(|r| (r.t, f(r))).collect())
     }
 
-    /// Logs `f` of the kept records where it has a value (a sensor's samples at their own times).
+    /// Logs `f` of the chunk's records where it has a value (a sensor's samples at their own times), at
+    /// least `gap` seconds apart after the one logged at `last`.
     fn samples<const N: usize>(
         &self,
         path: &str,
         names: [&str; N],
         colors: [[u8; 3]; N],
+        (gap, last): (f64, &std::cell::Cell<f64>),
         f: impl Fn(&StepRecord) -> Option<[f64; N]>,
     ) -> rerun::RecordingStreamResult<()> {
-        self.columns(path, names, colors, self.every_step.iter().filter_map(|r| f(r).map(|v| (r.t, v))).collect())
+        let mut rows = Vec::new();
+        for r in self.all {
+            if let Some(v) = f(r)
+                && r.t >= last.get() + gap - 1e-9
+            {
+                rows.push((r.t, v));
+                last.set(r.t);
+            }
+        }
+        self.columns(path, names, colors, rows)
     }
 
     /// Writes `rows` (time, values) under `path`, with the series' names and colours in the first chunk.

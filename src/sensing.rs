@@ -2,9 +2,11 @@
 //! (truth → sensors → estimator → controller, DESIGN.md).
 //!
 //! At each integration step the sensors due sample the truth at t_k (the accelerometer its left-limit
-//! specific force), fixes whose latency has passed reach the estimator, and the estimator updates its
-//! belief: accelerometer first (the Kalman filter propagates to t_k), then gyro (the attitude filter steps
-//! to t_k), then heading, then fixes in the order they were sampled. Between samples everything holds.
+//! specific force: the force held over the period that ends at t_k, so its first sample is at the end of
+//! its first period, not at t = 0 where nothing has been applied yet), fixes whose latency has passed reach
+//! the estimator, and the estimator updates its belief: accelerometer first (the Kalman filter propagates
+//! to t_k), then heading, then gyro (the attitude filter steps to t_k with both), then the fixes as they
+//! arrive (each applied at its own sample time). Between samples everything holds.
 //! At a control step the controller reads the belief as a [`Measurement`]; its roll and yaw are carried
 //! continuously from step to step, as the truth's are.
 //!
@@ -40,7 +42,8 @@ struct Heading {
 pub struct Sensing {
     gyro: Imu,
     accel: Imu,
-    position: FixSource,
+    /// The position source, unless `sensors.position.enabled = false`.
+    position: Option<FixSource>,
     velocity: Option<FixSource>,
     heading: Option<Heading>,
     /// None with the ideal estimator (the controller reads the truth).
@@ -84,7 +87,10 @@ impl Sensing {
         Some(Self {
             gyro: Imu::new(&sensors.gyro, dt, gyro_every, SplitMix64::stream(seed, STREAM)),
             accel: Imu::new(&sensors.accel, dt, accel_every, SplitMix64::stream(seed, STREAM + 1)),
-            position: FixSource::new(&sensors.position, dt, SplitMix64::stream(seed, STREAM + 2)),
+            position: sensors
+                .position
+                .enabled
+                .then(|| FixSource::new(&sensors.position, dt, SplitMix64::stream(seed, STREAM + 2))),
             velocity: velocity.map(|v| FixSource::new(&v, dt, SplitMix64::stream(seed, STREAM + 3))),
             heading: h.enabled.then(|| Heading {
                 every: every(h.rate, dt),
@@ -101,7 +107,7 @@ impl Sensing {
     /// derivative of the plant).
     #[inline]
     pub fn accel_due(&self, step: usize) -> bool {
-        step.is_multiple_of(self.accel.every)
+        step > 0 && step.is_multiple_of(self.accel.every)
     }
 
     /// Samples the truth `x` at step `step` (time `t`), `specific_force` being the truth's (body frame)
@@ -115,13 +121,6 @@ impl Sensing {
                 e.on_accel(t, f);
             }
         }
-        if step.is_multiple_of(self.gyro.every) {
-            let w = self.gyro.sample(x.body_rate);
-            samples.gyro = Some(w);
-            if let Some(e) = &mut self.estimator {
-                e.on_gyro(w);
-            }
-        }
         if let Some(h) = &mut self.heading
             && step.is_multiple_of(h.every)
         {
@@ -131,10 +130,19 @@ impl Sensing {
                 e.on_heading(yaw);
             }
         }
-        match self.position.sample(step, t, x.position) {
-            FixSample::Sampled(fix) => samples.position = Some(fix),
-            FixSample::Lost => samples.position_lost = true,
-            FixSample::NotDue => {}
+        if step.is_multiple_of(self.gyro.every) {
+            let w = self.gyro.sample(x.body_rate);
+            samples.gyro = Some(w);
+            if let Some(e) = &mut self.estimator {
+                e.on_gyro(w);
+            }
+        }
+        if let Some(position) = &mut self.position {
+            match position.sample(step, t, x.position) {
+                FixSample::Sampled(fix) => samples.position = Some(fix),
+                FixSample::Lost => samples.position_lost = true,
+                FixSample::NotDue => {}
+            }
         }
         if let Some(v) = &mut self.velocity
             && let FixSample::Sampled(fix) = v.sample(step, t, x.velocity)
@@ -142,8 +150,10 @@ impl Sensing {
             samples.velocity = Some(fix);
         }
         if let Some(e) = &mut self.estimator {
-            while let Some(fix) = self.position.arrived(step) {
-                e.on_fix(FixKind::Position, fix.time, fix.value);
+            if let Some(p) = &mut self.position {
+                while let Some(fix) = p.arrived(step) {
+                    e.on_fix(FixKind::Position, fix.time, fix.value);
+                }
             }
             if let Some(v) = &mut self.velocity {
                 while let Some(fix) = v.arrived(step) {
@@ -156,9 +166,8 @@ impl Sensing {
                 if self.updates.is_multiple_of(ANCHOR) { self.view.anchored(q) } else { self.view.following(q) };
         } else {
             // Fixes the ideal estimator ignores must not pile up.
-            while self.position.arrived(step).is_some() {}
-            if let Some(v) = &mut self.velocity {
-                while v.arrived(step).is_some() {}
+            for source in [&mut self.position, &mut self.velocity].into_iter().flatten() {
+                while source.arrived(step).is_some() {}
             }
         }
         samples
@@ -180,6 +189,8 @@ impl Sensing {
 
     /// Starts a position outage of `duration` seconds at `t` (the app's "lose position now").
     pub fn lose_position(&mut self, t: f64, duration: f64) {
-        self.position.add_outage(t, duration);
+        if let Some(p) = &mut self.position {
+            p.add_outage(t, duration);
+        }
     }
 }

@@ -31,7 +31,8 @@ pub struct StepRecord {
     pub samples: Samples,
     /// Reference at t_k.
     pub reference: Reference,
-    /// The controller's output held over this step.
+    /// The controller's output of the last control step (with `sim.control_latency` it takes effect that
+    /// much later; `applied` is what acts on the plant now).
     pub control: ControlOutput,
     /// Thrust and torques the plant produced (N, N·m).
     pub applied: [f64; 4],

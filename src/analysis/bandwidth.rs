@@ -3,7 +3,8 @@
 //! sensors the tracking error over ω0 has an interior minimum, which moves to a lower ω0 as the noise
 //! grows. The study flies `scenarios/bandwidth_noise.toml` (compiled in: the file is its one definition)
 //! over a grid of the position observer's ω0 for several position-fix noise levels, and reports the norm
-//! of the position RMSE after the transient.
+//! of the position RMSE after the transient. Noise level 0 turns off the white noise of the fixes and the
+//! IMU; biases, scale errors and the heading's noise stay.
 
 use anyhow::Result;
 use rayon::prelude::*;

@@ -168,7 +168,7 @@ fn draw_bandwidth(path: &std::path::Path, format: Format, study: &super::bandwid
             .enumerate()
             .map(|(n, sigma)| {
                 let label = if *sigma == 0.0 {
-                    "no sensor noise".to_string()
+                    "no white noise (fixes, IMU)".to_string()
                 } else {
                     format!("fixes σ = {} mm", sigma * 1e3)
                 };

@@ -116,7 +116,7 @@ impl AttitudeFilter {
 
 /// exp(½ θ) as a unit quaternion: the rotation by the vector `theta` (rad). Below 0.05 rad (a step of
 /// 50 rad/s at 1 kHz) by the series cos(a/2) = 1 − a²/8 + a⁴/384, sin(a/2)/a = ½ − a²/48 + a⁴/3840, whose
-/// next terms are below 2·10⁻¹³.
+/// next terms (a⁶/46080, a⁶/645120) are below 4·10⁻¹³; the step renormalises anyway.
 fn exp_rotation(theta: DVec3) -> DQuat {
     let a2 = theta.length_squared();
     if a2 < 0.05 * 0.05 {

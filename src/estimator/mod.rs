@@ -69,17 +69,13 @@ impl Default for Belief {
     }
 }
 
-/// σ of the acceleration bias the Kalman filter starts with (m/s²): a calibrated MEMS accelerometer's
-/// residual, with room for a percent of scale error on g.
-const ACCELERATION_BIAS_START: f64 = 0.2;
-
 /// Where the position and velocity belief comes from.
 #[derive(Clone, Debug)]
 enum Translation {
     /// The last fixes as they are.
     Direct { position: DVec3, velocity: DVec3, last_fix: Option<(f64, DVec3)>, velocity_source: bool },
-    /// The Kalman filter.
-    Kalman(PositionFilter),
+    /// The Kalman filter (boxed: its history makes it the large variant).
+    Kalman(Box<PositionFilter>),
 }
 
 /// A running estimator (`direct` or `fusion`).
@@ -124,15 +120,15 @@ impl Estimator {
             AttitudeFilterParams { kp: 0.0, ki: 0.0, heading_gain: 0.0, linear_acceleration_time_constant: 0.0 }
         };
         let translation = if fuse {
-            let sigma_p0 = times.fix_sigma.0.max(DVec3::splat(1e-3));
-            Translation::Kalman(PositionFilter::new(
+            let sigma_p0 = times.fix_sigma.0.max(DVec3::splat(1e-6));
+            Translation::Kalman(Box::new(PositionFilter::new(
                 &params.position,
                 times.fix_sigma,
                 times.accel_period,
                 times.max_latency,
                 (start.position, start.velocity),
-                (sigma_p0, DVec3::splat(0.1), DVec3::splat(ACCELERATION_BIAS_START)),
-            ))
+                (sigma_p0, DVec3::splat(0.1)),
+            )))
         } else {
             Translation::Direct {
                 position: start.position,

@@ -17,11 +17,14 @@
 //! the exact step), and K is its gain. Without fixes the bias is held and the filter dead-reckons.
 //!
 //! Latency: a fix sampled at t_s arrives later. The filter keeps its history (state, covariance and the
-//! input of each step) back over the longest latency; a fix is applied to the entry of its sample time
-//! and the steps since are propagated again with their recorded inputs. The estimate after the fix is
-//! then exactly what a filter without latency would hold (the model is linear and its inputs are known),
-//! so latency adds no lag, only the prediction from t_s to now. Without compensation the fix is applied
-//! as if sampled on arrival.
+//! input of each step) back over the longest latency, and the fixes applied to it; a fix is applied to the
+//! entry of its sample time (the last accelerometer sample at or before it: a fix between two samples is
+//! taken as the earlier one's, an error of at most v T) and the steps since are propagated again with their
+//! recorded inputs, re-applying the fixes that had been applied to them (a fast fix that arrived before a
+//! slower, older one keeps its correction). The estimate is then exactly what a filter holding every
+//! arrived fix at its sample time would hold (the model is linear and its inputs are known), so latency
+//! adds no lag, only the prediction from t_s to now. Without compensation the fix is applied as if
+//! sampled on arrival.
 
 use std::collections::VecDeque;
 
@@ -33,13 +36,16 @@ use glam::DVec3;
 pub struct PositionFilterParams {
     /// q_a per axis, the density of the white acceleration the model allows (m/s²/√Hz).
     pub acceleration_noise: DVec3,
-    /// q_b per axis, the density of the random walk of the acceleration bias (m/s³/√Hz); 0 holds the
-    /// bias at its start (zero).
+    /// q_b per axis, the density of the random walk of the acceleration bias (m/s³/√Hz); 0 makes the
+    /// bias a constant (still learnt, from its start σ `bias_start`).
     pub bias_noise: DVec3,
-    /// σ of a position fix the filter assumes per axis (m); left out, the sensor's `noise` (at least 1 mm).
+    /// σ of the acceleration bias at the start (m/s², per axis; the bias starts at 0); with
+    /// `bias_noise = 0` too the filter has no bias at all.
+    pub bias_start: DVec3,
+    /// σ of a position fix the filter assumes per axis (m); left out, the sensor's `noise` (at least 1 µm).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fix_noise: Option<DVec3>,
-    /// σ of a velocity fix the filter assumes per axis (m/s); left out, the sensor's `noise` (at least 1 mm/s).
+    /// σ of a velocity fix the filter assumes per axis (m/s); left out, the sensor's `noise` (at least 1 µm/s).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub velocity_noise: Option<DVec3>,
     /// Apply each fix at its sample time and propagate again (true), or on arrival (false).
@@ -51,6 +57,7 @@ impl Default for PositionFilterParams {
         Self {
             acceleration_noise: DVec3::new(0.5, 0.5, 0.1),
             bias_noise: DVec3::splat(0.02),
+            bias_start: DVec3::splat(0.2),
             fix_noise: None,
             velocity_noise: None,
             compensate_latency: true,
@@ -93,6 +100,15 @@ impl FixKind {
     }
 }
 
+/// A fix as the filter applied it, kept to be applied again when an older fix re-propagates the history.
+#[derive(Clone, Copy, Debug)]
+struct StoredFix {
+    /// The time of the entry it was applied to.
+    entry_time: f64,
+    kind: FixKind,
+    z: DVec3,
+}
+
 /// The running filter.
 #[derive(Clone, Debug)]
 pub struct PositionFilter {
@@ -106,23 +122,27 @@ pub struct PositionFilter {
     /// Entries from oldest to newest; the newest is the estimate now.
     history: VecDeque<Entry>,
     capacity: usize,
+    /// The fixes applied to the entries of the history, in the order of their entries.
+    fixes: VecDeque<StoredFix>,
     /// The Kalman gain of the last position fix, per axis (K_p, K_v, K_b), for tests and plots.
     pub last_gain: [[f64; 3]; 3],
 }
 
 impl PositionFilter {
     /// A filter propagated every `period` seconds, keeping `max_latency` seconds of history, started at
-    /// (`p0`, `v0`) and zero bias with covariance diag(σ_p0², σ_v0², σ_b0²).
+    /// (`p0`, `v0`) and zero bias with covariance diag(σ_p0², σ_v0², `bias_start`²).
     pub fn new(
         params: &PositionFilterParams,
         (fix_sigma, velocity_sigma): (DVec3, DVec3),
         period: f64,
         max_latency: f64,
         (p0, v0): (DVec3, DVec3),
-        (sigma_p0, sigma_v0, sigma_b0): (DVec3, DVec3, DVec3),
+        (sigma_p0, sigma_v0): (DVec3, DVec3),
     ) -> Self {
-        let position_r = params.fix_noise.unwrap_or(fix_sigma.max(DVec3::splat(1e-3)));
-        let velocity_r = params.velocity_noise.unwrap_or(velocity_sigma.max(DVec3::splat(1e-3)));
+        // A floor only against a zero variance (an ideal source).
+        let position_r = params.fix_noise.unwrap_or(fix_sigma.max(DVec3::splat(1e-6)));
+        let velocity_r = params.velocity_noise.unwrap_or(velocity_sigma.max(DVec3::splat(1e-6)));
+        let sigma_b0 = params.bias_start;
         let capacity = (max_latency / period).ceil() as usize + 2;
         let mut history = VecDeque::with_capacity(capacity + 1);
         let axes = std::array::from_fn(|i| AxisState {
@@ -148,6 +168,7 @@ impl PositionFilter {
             compensate: params.compensate_latency,
             history,
             capacity,
+            fixes: VecDeque::new(),
             last_gain: [[0.0; 3]; 3],
         }
     }
@@ -185,6 +206,10 @@ impl PositionFilter {
         self.history.push_back(next);
         if self.history.len() > self.capacity {
             self.history.pop_front();
+            let oldest = self.history[0].time;
+            while self.fixes.front().is_some_and(|f| f.entry_time < oldest - 1e-9) {
+                self.fixes.pop_front();
+            }
         }
     }
 
@@ -215,6 +240,33 @@ impl PositionFilter {
         } else {
             newest
         };
+        self.update(at, kind, z);
+        if !self.compensate {
+            return;
+        }
+        let entry_time = self.history[at].time;
+        let same = |a: f64, b: f64| (a - b).abs() < 1e-9;
+        let place = self.fixes.iter().rposition(|f| f.entry_time <= entry_time + 1e-9).map_or(0, |i| i + 1);
+        self.fixes.insert(place, StoredFix { entry_time, kind, z });
+        let mut next_fix = place + 1;
+        for i in at + 1..=newest {
+            let previous = self.history[i - 1];
+            let e = self.history[i];
+            self.history[i] = self.step(&previous, e.time, e.input);
+            while let Some(f) = self.fixes.get(next_fix).copied() {
+                if f.entry_time > e.time + 1e-9 {
+                    break;
+                }
+                if same(f.entry_time, e.time) {
+                    self.update(i, f.kind, f.z);
+                }
+                next_fix += 1;
+            }
+        }
+    }
+
+    /// The Kalman update of entry `at` with a fix of `kind` and value `z`.
+    fn update(&mut self, at: usize, kind: FixKind, z: DVec3) {
         let h = kind.index();
         let r = self.r[h];
         let e = &mut self.history[at];
@@ -223,20 +275,16 @@ impl PositionFilter {
             let s = p[h][h] + r[i];
             let k = [p[0][h] / s, p[1][h] / s, p[2][h] / s];
             let y = z[i] - axis.x[h];
-            for j in 0..3 {
-                axis.x[j] += k[j] * y;
-                for l in 0..3 {
-                    axis.cov[j][l] = p[j][l] - k[j] * p[h][l];
+            // x += K y, P = P − K (H P), H P being row h of P.
+            for (j, (x, row)) in axis.x.iter_mut().zip(axis.cov.iter_mut()).enumerate() {
+                *x += k[j] * y;
+                for (c, (pjl, phl)) in row.iter_mut().zip(p[j].iter().zip(&p[h])) {
+                    *c = pjl - k[j] * phl;
                 }
             }
             if kind == FixKind::Position {
                 self.last_gain[i] = k;
             }
-        }
-        for i in at + 1..=newest {
-            let previous = self.history[i - 1];
-            let e = self.history[i];
-            self.history[i] = self.step(&previous, e.time, e.input);
         }
     }
 }

@@ -1,6 +1,7 @@
 //! The "Sensors & estimation" section of the side panel: every sensor and estimator key, densities on log
 //! sliders, rates as the whole divisors of the step rate (so that no choice is invalid), latencies snapped
-//! to whole steps.
+//! to whole steps. Slider ranges are the keys' allowed ranges (the sliders clamp what they show: a
+//! narrower one would silently change a loaded scenario), the filter gains bounded by the gyro's period.
 
 use eframe::egui;
 
@@ -31,41 +32,50 @@ pub fn section(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
         changed |= delay(ui, "Control latency", &mut s.sim.control_latency, dt);
 
         ui.label(egui::RichText::new("Gyroscope").strong());
-        changed |= imu(ui, "Gyro", &mut s.sensors.gyro, dt, ("rad/s/√Hz", "rad/s²/√Hz", "rad/s"), 1e-2);
+        changed |= imu(ui, "Gyro", &mut s.sensors.gyro, dt, ("rad/s/√Hz", "rad/s²/√Hz", "rad/s"));
         ui.label(egui::RichText::new("Accelerometer").strong());
-        changed |= imu(ui, "Accel", &mut s.sensors.accel, dt, ("m/s²/√Hz", "m/s³/√Hz", "m/s²"), 1.0);
+        changed |= imu(ui, "Accel", &mut s.sensors.accel, dt, ("m/s²/√Hz", "m/s³/√Hz", "m/s²"));
 
         ui.label(egui::RichText::new("Position fixes").strong());
-        changed |= fixes(ui, "Position", &mut s.sensors.position, dt, duration, "m", 5.0);
+        changed |= ui.checkbox(&mut s.sensors.position.enabled, "Position source").changed();
+        if s.sensors.position.enabled {
+            changed |= fixes(ui, "Position", &mut s.sensors.position, dt, duration, "m");
+        }
         ui.label(egui::RichText::new("Velocity fixes").strong());
         changed |= ui.checkbox(&mut s.sensors.velocity.enabled, "Velocity source").changed();
         if s.sensors.velocity.enabled {
-            changed |= fixes(ui, "Velocity", &mut s.sensors.velocity, dt, duration, "m/s", 1.0);
+            changed |= fixes(ui, "Velocity", &mut s.sensors.velocity, dt, duration, "m/s");
         }
         ui.label(egui::RichText::new("Heading").strong());
         let h = &mut s.sensors.heading;
         changed |= ui.checkbox(&mut h.enabled, "Heading source").changed();
         if h.enabled {
             changed |= rate(ui, "Heading rate", &mut h.rate, dt);
-            changed |= slider(ui, "Heading noise σ", &mut h.noise, 0.0..=0.5, "rad", true);
+            changed |= slider(ui, "Heading noise σ", &mut h.noise, 0.0..=std::f64::consts::PI, "rad", true);
         }
 
         if s.estimator.kind == EstimatorKind::Fusion {
             let e = &mut s.estimator;
+            // kp · (gyro period) ≤ 0.5, the file's check.
+            let fastest = (0.5 / (crate::sensors::every(s.sensors.gyro.rate, dt) as f64 * dt)).min(1e3);
             ui.label(egui::RichText::new("Attitude filter (Mahony)").strong());
-            changed |= slider(ui, "k_P", &mut e.attitude.kp, 0.0..=20.0, "1/s", false);
-            changed |= slider(ui, "k_I", &mut e.attitude.ki, 0.0..=5.0, "1/s²", false);
-            changed |= slider(ui, "Heading gain", &mut e.attitude.heading_gain, 0.0..=20.0, "1/s", false);
+            changed |= slider(ui, "k_P", &mut e.attitude.kp, 0.0..=fastest, "1/s", true);
+            changed |= slider(ui, "k_I", &mut e.attitude.ki, 0.0..=1e3, "1/s²", true);
+            changed |= slider(ui, "Heading gain", &mut e.attitude.heading_gain, 0.0..=fastest, "1/s", true);
             let tau = &mut e.attitude.linear_acceleration_time_constant;
-            changed |= slider(ui, "Lin. accel. τ (0 off)", tau, 0.0..=2.0, "s", false);
-            if *tau > 0.0 {
-                *tau = tau.max(crate::sensors::every(s.sensors.accel.rate, dt) as f64 * dt);
+            changed |= slider(ui, "Lin. accel. τ (0 off)", tau, 0.0..=100.0, "s", true);
+            let shortest = crate::sensors::every(s.sensors.accel.rate, dt) as f64 * dt;
+            if *tau > 0.0 && *tau < shortest {
+                *tau = shortest;
+                changed = true;
             }
             ui.label(egui::RichText::new("Position filter (Kalman)").strong());
             let q = &mut e.position.acceleration_noise;
-            changed |= vec3(ui, "Acceleration noise q_a", q, 1e-3..=10.0, "m/s²/√Hz", true, XYZ);
+            changed |= vec3(ui, "Acceleration noise q_a", q, 1e-4..=1e3, "m/s²/√Hz", true, XYZ);
             let b = &mut e.position.bias_noise;
-            changed |= vec3(ui, "Bias random walk q_b", b, 0.0..=1.0, "m/s³/√Hz", true, XYZ);
+            changed |= vec3(ui, "Bias random walk q_b", b, 0.0..=1e3, "m/s³/√Hz", true, XYZ);
+            let b0 = &mut e.position.bias_start;
+            changed |= vec3(ui, "Bias at start σ", b0, 0.0..=1e3, "m/s²", true, XYZ);
             changed |= ui.checkbox(&mut e.position.compensate_latency, "Compensate fix latency").changed();
         }
     });
@@ -79,28 +89,27 @@ fn imu(
     p: &mut ImuSensorParams,
     dt: f64,
     (density, walk, unit): (&str, &str, &str),
-    top: f64,
 ) -> bool {
     let mut changed = rate(ui, &format!("{name} rate"), &mut p.rate, dt);
-    changed |= slider(ui, &format!("{name} noise density"), &mut p.noise_density, 0.0..=top, density, true);
-    changed |= slider(ui, &format!("{name} bias random walk"), &mut p.bias_random_walk, 0.0..=top, walk, true);
-    changed |= slider(ui, &format!("{name} turn-on bias σ"), &mut p.turn_on_bias, 0.0..=100.0 * top, unit, true);
-    changed |= vec3(ui, &format!("{name} scale error"), &mut p.scale_error, -0.1..=0.1, "", false, XYZ);
+    changed |= slider(ui, &format!("{name} noise density"), &mut p.noise_density, 0.0..=1e3, density, true);
+    changed |= slider(ui, &format!("{name} bias random walk"), &mut p.bias_random_walk, 0.0..=1e3, walk, true);
+    changed |= slider(ui, &format!("{name} turn-on bias σ"), &mut p.turn_on_bias, 0.0..=1e3, unit, true);
+    changed |= vec3(ui, &format!("{name} scale error"), &mut p.scale_error, -0.99..=0.99, "", false, XYZ);
     let mut limited = p.range.is_some();
     if ui.checkbox(&mut limited, format!("{name} range")).changed() {
         p.range = limited.then_some(if unit == "rad/s" { 34.9 } else { 156.9 });
         changed = true;
     }
     if let Some(r) = &mut p.range {
-        changed |= slider(ui, &format!("{name} full scale"), r, 0.1..=1e3, unit, true);
+        changed |= slider(ui, &format!("{name} full scale"), r, 1e-3..=1e5, unit, true);
     }
     changed
 }
 
 /// A fix source's keys, its outages among them.
-fn fixes(ui: &mut egui::Ui, name: &str, p: &mut FixSourceParams, dt: f64, duration: f64, unit: &str, top: f64) -> bool {
+fn fixes(ui: &mut egui::Ui, name: &str, p: &mut FixSourceParams, dt: f64, duration: f64, unit: &str) -> bool {
     let mut changed = rate(ui, &format!("{name} rate"), &mut p.rate, dt);
-    changed |= vec3(ui, &format!("{name} noise σ"), &mut p.noise, 0.0..=top, unit, true, XYZ);
+    changed |= vec3(ui, &format!("{name} noise σ"), &mut p.noise, 0.0..=1e3, unit, true, XYZ);
     changed |= delay(ui, &format!("{name} latency"), &mut p.latency, dt);
     changed |= slider(ui, &format!("{name} drop probability"), &mut p.drop_probability, 0.0..=0.99, "", false);
     let mut remove = None;
@@ -148,7 +157,7 @@ fn rate(ui: &mut egui::Ui, label: &str, rate: &mut Option<f64>, dt: f64) -> bool
 
 /// A delay (s) snapped to whole steps of `dt`.
 fn delay(ui: &mut egui::Ui, label: &str, value: &mut f64, dt: f64) -> bool {
-    if slider(ui, label, value, 0.0..=0.5, "s", false) {
+    if slider(ui, label, value, 0.0..=2.0, "s", true) {
         *value = (*value / dt).round() * dt;
         return true;
     }

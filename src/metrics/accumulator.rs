@@ -87,11 +87,12 @@ impl Settling {
     }
 }
 
-/// One scheduled position outage's effect on the belief's position error e = |p̂ − p|, judged by its
-/// trailing RMS ē over the last [`OUTAGE_WINDOW`] seconds so that one noisy sample neither ends nor
-/// prolongs a recovery: the error before is ē at the outage's start; the largest e during the
-/// outage and after it (until the next outage or the end of the run); the recovery time is how long after
-/// the outage's end ē takes to come back within twice the error before (at least 1 mm).
+/// One scheduled position outage's effect on the belief's position error e = |p̂ − p|: the error before is
+/// its RMS over the [`OUTAGE_WINDOW`] before the outage's start; the largest e during the outage and after
+/// it (until the next outage or the end of the run); the recovery time is when, after the outage's end,
+/// the first [`RECOVERY_WINDOW`] lying wholly after it has an RMS within twice the error before (at least
+/// 1 mm), measured from the end to that window's first sample (a window, so that one noisy sample neither
+/// ends nor prolongs a recovery).
 #[derive(Clone, Copy, Debug)]
 struct OutageWatch {
     start: f64,
@@ -105,8 +106,10 @@ struct OutageWatch {
     recovered: Option<f64>,
 }
 
-/// The window of the trailing error that outages are judged by (s).
+/// The window of the error before an outage (s).
 const OUTAGE_WINDOW: f64 = 1.0;
+/// The window of the error after it that judges recovery (s).
+const RECOVERY_WINDOW: f64 = 0.1;
 
 /// The RMS of the last `len` values pushed (of fewer at the start).
 #[derive(Clone, Debug, Default)]
@@ -129,20 +132,23 @@ impl TrailingRms {
 }
 
 impl OutageWatch {
+    /// Takes the error `e` at `t` (step `dt`), with its RMS over the last [`OUTAGE_WINDOW`] and the last
+    /// [`RECOVERY_WINDOW`].
     #[inline]
-    fn push(&mut self, t: f64, e: f64, trailing: f64) {
-        let eps = 1e-12;
+    fn push(&mut self, (t, dt): (f64, f64), e: f64, (before_window, recent): (f64, f64)) {
+        let eps = 1e-9;
         if t < self.start - eps {
             return;
         }
-        let before = *self.before.get_or_insert(trailing);
+        let before = *self.before.get_or_insert(before_window);
         if t < self.end - eps {
             self.during_max = self.during_max.max(e);
         } else if t < self.until - eps {
             self.after_max = self.after_max.max(e);
             self.after_seen = true;
-            if self.recovered.is_none() && trailing <= (2.0 * before).max(1e-3) {
-                self.recovered = Some(t - self.end);
+            let window_start = t - RECOVERY_WINDOW + dt;
+            if self.recovered.is_none() && window_start >= self.end - eps && recent <= (2.0 * before).max(1e-3) {
+                self.recovered = Some(window_start - self.end);
             }
         }
     }
@@ -200,8 +206,10 @@ pub struct MetricsAccumulator {
     fixes_due: usize,
     fixes_lost: usize,
     outages: Vec<OutageWatch>,
-    /// The trailing RMS of |p̂ − p| (m).
+    /// The RMS of |p̂ − p| (m) over the last second and the last tenth of a second.
     trailing: TrailingRms,
+    recent: TrailingRms,
+    dt: f64,
 }
 
 impl MetricsAccumulator {
@@ -266,6 +274,11 @@ impl MetricsAccumulator {
                 len: ((OUTAGE_WINDOW / scenario.sim.dt).round() as usize).max(1),
                 ..TrailingRms::default()
             },
+            recent: TrailingRms {
+                len: ((RECOVERY_WINDOW / scenario.sim.dt).round() as usize).max(1),
+                ..TrailingRms::default()
+            },
+            dt: scenario.sim.dt,
         }
     }
 
@@ -319,9 +332,9 @@ impl MetricsAccumulator {
             self.belief_attitude.push(a * (180.0 / std::f64::consts::PI));
             let e = p.length();
             if !self.outages.is_empty() {
-                let trailing = self.trailing.push(e);
+                let windows = (self.trailing.push(e), self.recent.push(e));
                 for o in &mut self.outages {
-                    o.push(r.t, e, trailing);
+                    o.push((r.t, self.dt), e, windows);
                 }
             }
         }
@@ -354,7 +367,9 @@ impl MetricsAccumulator {
             let mean = self.rotor_sum[i] / n_after;
             ((self.rotor_sum_sq[i] / n_after - mean * mean).max(0.0) * n_after / (n_after - 1.0)).sqrt()
         });
-        let outages: Vec<OutageReport> = self.outages.iter().map(OutageWatch::report).collect();
+        // The outages the run reached.
+        let outages: Vec<OutageReport> =
+            self.outages.iter().filter(|o| o.before.is_some()).map(OutageWatch::report).collect();
         Metrics {
             controller: self.controller.name().to_string(),
             steps,

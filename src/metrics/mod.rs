@@ -89,8 +89,8 @@ pub struct Metrics {
     pub position_fixes_lost_fraction: Option<f64>,
     /// The largest belief position error |p̂ − p| during any scheduled outage (m); None without one.
     pub outage_max_error_m: Option<f64>,
-    /// The longest time after an outage until the RMS of |p̂ − p| over the last second came back within
-    /// twice its value before the outage (s); None without outages or when one never recovered.
+    /// The longest recovery time of the outages (s); None without outages or when one never recovered.
+    /// Only the outages the run reached are counted (and listed in `outages`).
     pub outage_recovery_time_s: Option<f64>,
     /// Each scheduled outage.
     pub outages: Vec<OutageReport>,
@@ -112,8 +112,9 @@ pub struct OutageReport {
     pub max_error_during_m: f64,
     /// Largest |p̂ − p| after it, up to the next outage or the end (m); None if the run ended first.
     pub max_error_after_m: Option<f64>,
-    /// From the outage's end until the RMS of |p̂ − p| over the last second came back within
-    /// max(2 × error_before_m, 1 mm) (s); None if it did not before the next outage or the end.
+    /// From the outage's end to the first 0.1 s window after it whose RMS of |p̂ − p| is within
+    /// max(2 × error_before_m, 1 mm) (s, to the window's first sample); None if none was before the next
+    /// outage or the end.
     pub recovery_time_s: Option<f64>,
 }
 

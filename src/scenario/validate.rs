@@ -423,6 +423,21 @@ fn delay(c: &mut Checker, key: &str, value: f64, sim: &super::SimParams) {
 fn sensing(c: &mut Checker, s: &Scenario) {
     let (sim, dt) = (&s.sim, s.sim.dt);
     delay(c, "sim.control_latency", sim.control_latency, sim);
+    // A command takes effect at a control step, where the observers expect the command in effect.
+    let control_dt = sim.control_every() as f64 * dt;
+    let periods = sim.control_latency / control_dt;
+    if sim.control_every() > 1 && periods.is_finite() && (periods - periods.round()).abs() > 1e-9 * periods.max(1.0) {
+        c.depending_on("sim.control_dt", |c| {
+            c.fail(
+                "sim.control_latency",
+                format!(
+                    "sim.control_latency = {} s must be a whole multiple of the control period sim.control_dt = \
+                     {control_dt} s",
+                    sim.control_latency
+                ),
+            )
+        });
+    }
     let big = 1e3;
     for (name, imu, unit, density, walk) in [
         ("gyro", &s.sensors.gyro, "rad/s", "rad/s/√Hz", "rad/s²/√Hz"),
@@ -449,6 +464,20 @@ fn sensing(c: &mut Checker, s: &Scenario) {
             Range { lo: 0.0, hi: 1.0, lo_open: false, hi_open: true },
             "",
         );
+        let mut windows: Vec<(usize, [f64; 2])> = fix.outages.iter().copied().enumerate().collect();
+        windows.sort_by(|a, b| a.1[0].total_cmp(&b.1[0]));
+        for pair in windows.windows(2) {
+            let ((i, [s0, d0]), (j, [s1, _])) = (pair[0], pair[1]);
+            if s1 < s0 + d0 {
+                c.fail(
+                    &format!("sensors.{name}.outages[{j}]"),
+                    format!(
+                        "sensors.{name}.outages[{j}] starts at {s1} s, inside outages[{i}] = [{s0}, {d0}]: \
+                         outages may not overlap (join them into one)"
+                    ),
+                );
+            }
+        }
         for (i, &[start, duration]) in fix.outages.iter().enumerate() {
             let k = format!("sensors.{name}.outages[{i}]");
             c.depending_on("sim.duration", |c| {
@@ -483,8 +512,9 @@ fn sensing(c: &mut Checker, s: &Scenario) {
     c.num("estimator.attitude.heading_gain", e.attitude.heading_gain, Range::closed(0.0, big), "1/s");
     let accel_period = crate::sensors::every(s.sensors.accel.rate, dt) as f64 * dt;
     let tau = e.attitude.linear_acceleration_time_constant;
+    let fusion = e.kind == crate::estimator::EstimatorKind::Fusion;
     c.num("estimator.attitude.linear_acceleration_time_constant", tau, Range::closed(0.0, 100.0), "s");
-    if tau > 0.0 && tau < accel_period {
+    if fusion && tau > 0.0 && tau < accel_period {
         c.depending_on_all(&["sim.dt", "sensors.accel.rate"], |c| {
             c.fail(
                 "estimator.attitude.linear_acceleration_time_constant",
@@ -497,6 +527,32 @@ fn sensing(c: &mut Checker, s: &Scenario) {
     }
     c.vec3("estimator.position.acceleration_noise", e.position.acceleration_noise, Range::positive(big), "m/s²/√Hz");
     c.vec3("estimator.position.bias_noise", e.position.bias_noise, Range::closed(0.0, big), "m/s³/√Hz");
+    c.vec3("estimator.position.bias_start", e.position.bias_start, Range::closed(0.0, big), "m/s²");
+    if fusion && e.attitude.kp == 0.0 && e.attitude.ki > 0.0 {
+        c.fail(
+            "estimator.attitude.ki",
+            format!(
+                "estimator.attitude.ki = {} with kp = 0: the bias estimate learns from the correction kp makes, so \
+                 it would be ignored; give kp > 0 or ki = 0",
+                e.attitude.ki
+            ),
+        );
+    }
+    // The Kalman filter keeps its history over the longest fix latency, an entry per accelerometer sample.
+    let latency =
+        s.sensors.position.latency.max(if s.sensors.velocity.enabled { s.sensors.velocity.latency } else { 0.0 });
+    let entries = latency / accel_period;
+    if fusion && entries > 20_000.0 {
+        c.depending_on_all(&["sensors.accel.rate", "sim.dt"], |c| {
+            c.fail(
+                "sensors.position.latency",
+                format!(
+                    "a fix latency of {latency} s is {entries:.0} accelerometer samples: the Kalman filter's history \
+                     over it allows at most 20000 (lower the latency or the accelerometer's rate)"
+                ),
+            )
+        });
+    }
     if let Some(sigma) = e.position.fix_noise {
         c.vec3("estimator.position.fix_noise", sigma, Range::positive(big), "m");
     }

@@ -57,6 +57,7 @@ impl SensorsSection {
     pub fn is_ideal(&self) -> bool {
         self.gyro.is_ideal()
             && self.accel.is_ideal()
+            && self.position.enabled
             && self.position.is_ideal()
             && (!self.velocity.enabled || self.velocity.is_ideal())
             && (!self.heading.enabled || self.heading.is_ideal())

@@ -280,6 +280,7 @@ mod position {
         let params = PositionFilterParams {
             acceleration_noise: DVec3::splat(qa),
             bias_noise: DVec3::splat(qb),
+            bias_start: DVec3::ONE,
             ..Default::default()
         };
         let start = (DVec3::ZERO, DVec3::ZERO);
@@ -289,7 +290,7 @@ mod position {
             period,
             0.0,
             start,
-            (DVec3::ONE, DVec3::ONE, DVec3::ONE),
+            (DVec3::ONE, DVec3::ONE),
         );
         let mut t = 0.0;
         for k in 1..=100_000 {
@@ -338,6 +339,7 @@ mod position {
             let params = PositionFilterParams {
                 acceleration_noise: DVec3::splat(0.05),
                 bias_noise: DVec3::splat(qb),
+                bias_start: DVec3::splat(sigma_b0),
                 ..Default::default()
             };
             let mut f = PositionFilter::new(
@@ -346,7 +348,7 @@ mod position {
                 0.001,
                 0.0,
                 (DVec3::ZERO, DVec3::ZERO),
-                (DVec3::splat(1e-3), DVec3::splat(0.1), DVec3::splat(sigma_b0)),
+                (DVec3::splat(1e-3), DVec3::splat(0.1)),
             );
             // The vehicle hovers at the origin; the rotated accelerometer says +0.1 m/s² on z.
             for k in 1..=30_000 {
@@ -395,7 +397,7 @@ mod position {
                 period,
                 0.1,
                 (DVec3::new(0.1, 0.0, 0.0), DVec3::new(2.0, 0.0, 0.0)),
-                (DVec3::splat(0.1), DVec3::splat(0.1), DVec3::splat(0.1)),
+                (DVec3::splat(0.1), DVec3::splat(0.1)),
             )
         };
         // The filter that had every fix sampled up to `last_fix` at its sample time, at step `k`.
@@ -432,6 +434,72 @@ mod position {
                 let uncompensated = (naive.estimate().0 - expected).length();
                 assert!(compensated < 1e-12, "t = {t}: compensated {compensated}");
                 assert!(uncompensated > 1e-3, "t = {t}: uncompensated {uncompensated}");
+            }
+        }
+    }
+
+    /// Position fixes 10 ms late and velocity fixes 100 ms late, both at 50 Hz: a slow velocity fix arriving
+    /// after faster position fixes that were sampled later must not erase their corrections. Once applied, the
+    /// estimate equals (to rounding: sequential updates in another order) that of a filter given every fix
+    /// that has arrived, at its sample time.
+    #[test]
+    fn fixes_of_different_latencies_all_keep_their_corrections() {
+        let (period, every, position_delay, velocity_delay) = (0.001, 20, 10, 100);
+        let truth = |k: usize| {
+            let t = k as f64 * period;
+            (DVec3::new((2.0 * t).sin(), 0.5 * t * t, 0.0), DVec3::new(2.0 * (2.0 * t).cos(), t, 0.0))
+        };
+        let input = |k: usize| {
+            let t = k as f64 * period;
+            DVec3::new(-4.0 * (2.0 * t).sin() + 0.05, 0.98, 0.0)
+        };
+        let make = || {
+            let params = PositionFilterParams { acceleration_noise: DVec3::splat(0.3), ..Default::default() };
+            PositionFilter::new(
+                &params,
+                (DVec3::splat(0.01), DVec3::splat(0.05)),
+                period,
+                0.15,
+                (DVec3::new(0.1, 0.0, 0.0), DVec3::new(2.0, 0.0, 0.0)),
+                (DVec3::splat(0.1), DVec3::splat(0.1)),
+            )
+        };
+        // Every fix that has arrived by step k, at its sample time.
+        let reference = |k: usize| {
+            let mut f = make();
+            for j in 1..=k {
+                f.propagate(j as f64 * period, input(j));
+                if j % every == 0 {
+                    let t = j as f64 * period;
+                    if j + position_delay <= k {
+                        f.correct(FixKind::Position, t, truth(j).0);
+                    }
+                    if j + velocity_delay <= k {
+                        f.correct(FixKind::Velocity, t, truth(j).1);
+                    }
+                }
+            }
+            f.estimate()
+        };
+        let mut late = make();
+        let mut queue: Vec<(usize, FixKind, usize)> = Vec::new();
+        for k in 1..=1500 {
+            late.propagate(k as f64 * period, input(k));
+            if k % every == 0 {
+                queue.push((k + position_delay, FixKind::Position, k));
+                queue.push((k + velocity_delay, FixKind::Velocity, k));
+            }
+            let (due, waiting): (Vec<_>, Vec<_>) = queue.into_iter().partition(|(arrival, ..)| *arrival <= k);
+            queue = waiting;
+            for (_, kind, j) in due {
+                let z = if kind == FixKind::Position { truth(j).0 } else { truth(j).1 };
+                late.correct(kind, j as f64 * period, z);
+            }
+            if [730, 1111, 1500].contains(&k) {
+                let (p, v) = late.estimate();
+                let (p_ref, v_ref) = reference(k);
+                assert!((p - p_ref).length() < 1e-9, "t = {k} ms: position {p} vs {p_ref}");
+                assert!((v - v_ref).length() < 1e-9, "t = {k} ms: velocity {v} vs {v_ref}");
             }
         }
     }

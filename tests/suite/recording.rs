@@ -244,9 +244,10 @@ fn a_recording_holds_the_samples_the_belief_and_each_outage() {
     let gyro = &contents.scalars[paths::SENSOR_GYRO];
     let accel = &contents.scalars[paths::SENSOR_ACCEL];
     let fixes = &contents.scalars[paths::SENSOR_POSITION];
-    assert_eq!((gyro.len(), accel.len(), fixes.len()), (4000, 2000, 300), "1 kHz, 500 Hz, 100 Hz less 1 s lost");
+    // The accelerometer's first sample ends its first period (t = 2 ms).
+    assert_eq!((gyro.len(), accel.len(), fixes.len()), (4000, 1999, 300), "1 kHz, 500 Hz, 100 Hz less 1 s lost");
     // Times come back from the timeline's nanoseconds.
-    for (row, r) in accel.iter().zip(trace.records.iter().step_by(2)) {
+    for (row, r) in accel.iter().zip(trace.records.iter().skip(2).step_by(2)) {
         assert!((row.0 - r.t).abs() < 1e-9, "{} vs {}", row.0, r.t);
         assert_eq!(row.1, r.samples.accel.unwrap().to_array().to_vec());
     }

@@ -82,7 +82,9 @@ fn the_accelerometer_measures_specific_force_not_gravity() {
     );
     let fall = with(&fall, &["sensors.accel.rate=1000", "sensors.accel.scale_error=[0,0,0.0]"]);
     let records = trace(&fall);
-    for r in records.iter().skip(2) {
+    // Its first sample ends its first period: at t = 0 no force has been applied yet.
+    assert!(records[0].samples.accel.is_none() && records[1].samples.accel.is_some());
+    for r in records.iter().skip(1) {
         let f = r.samples.accel.expect("every step");
         assert!(f.length() < 1e-9, "free fall at t = {}: {f:?}", r.t);
     }
@@ -98,10 +100,11 @@ fn a_fused_belief_tracks_the_truth_and_latency_compensation_matters() {
     let naive = run(&with(&s, &["estimator.position.compensate_latency=false"]));
     let c = compensated.belief_position_rmse_m.unwrap();
     let n = naive.belief_position_rmse_m.unwrap();
-    // 0.5 mm fixes: the compensated belief is within a millimetre; the naive one lags the 1 m/s spiral by
-    // up to latency × speed.
+    // 0.5 mm fixes 50 ms late: the compensated belief is within millimetres (the prediction over the
+    // latency); the naive one lags the 1 m/s spiral by up to latency × speed = 50 mm.
+    eprintln!("belief position RMSE: compensated {c:?}, naive {n:?}");
     for axis in 0..2 {
-        assert!(c[axis] < 1.5e-3, "compensated {c:?}");
+        assert!(c[axis] < 3e-3, "compensated {c:?}");
         assert!(n[axis] > 3.0 * c[axis], "naive {n:?} vs compensated {c:?}");
     }
     assert!(compensated.belief_attitude_rmse_deg.unwrap().iter().all(|e| *e < 1.0), "{compensated:?}");
@@ -141,7 +144,8 @@ fn an_outage_loses_its_fixes_and_is_measured() {
     assert_eq!((o.start_s, o.duration_s), (8.0, 2.0));
     assert!(o.max_error_during_m > 20.0 * o.error_before_m, "{o:?}");
     let recovery = o.recovery_time_s.expect("the fixes come back");
-    assert!((1.0..1.5).contains(&recovery), "the one-second window plus the snap back: {recovery}");
+    // The first fix after the outage arrives one latency (10 ms) after its end and snaps the belief back.
+    assert!((0.0099..0.031).contains(&recovery), "recovery {recovery} s");
     assert_eq!(m.outage_max_error_m, Some(o.max_error_during_m));
 }
 
@@ -187,6 +191,14 @@ fn bad_sensor_and_estimator_values_name_the_key_and_the_range() {
     assert!(m.contains("controller.velocity_source = observer needs an observer"), "{m}");
     let m = bad(&["sim.control_latency=-0.01"]);
     assert!(m.contains("sim.control_latency = -0.01 s is out of range"), "{m}");
+    let m = bad(&["sim.control_dt=0.005", "sim.control_latency=0.002"]);
+    assert!(m.contains("must be a whole multiple of the control period sim.control_dt = 0.005 s"), "{m}");
+    let m = bad(&["sensors.position.outages=[[10.0, 3.0], [12.0, 1.0]]"]);
+    assert!(m.contains("sensors.position.outages[1] starts at 12 s, inside outages[0] = [10, 3]"), "{m}");
+    let m = bad(&["estimator.kind=fusion", "estimator.attitude.kp=0", "estimator.attitude.ki=0.1"]);
+    assert!(m.contains("estimator.attitude.ki = 0.1 with kp = 0"), "{m}");
+    // A key an estimator does not use is not held against it.
+    assert!(Scenario::paper().with_overrides(&["sensors.accel.rate=5".into()]).is_ok());
 }
 
 #[test]
@@ -218,4 +230,16 @@ fn the_direct_estimator_uses_each_sample_as_it_is() {
     let (half, end) = (error(2.5), error(4.999));
     assert!(half > 0.5 * bias * 2.5, "drift {half} rad after 2.5 s for σ_b = {bias} rad/s");
     assert!((end / half - 2.0).abs() < 0.05, "linear growth: {half} at 2.5 s, {end} at 5 s");
+}
+
+#[test]
+fn without_a_position_source_the_filter_never_gets_a_fix() {
+    let s = with(&mocap(), &["sim.duration=5", "controller.kind=smc", "sensors.position.enabled=false"]);
+    let records = trace(&s);
+    assert!(records.iter().all(|r| r.samples.position.is_none() && !r.samples.position_lost));
+    let m = run(&s);
+    assert_eq!(m.position_fixes_lost_fraction, None, "no fix was due");
+    // Dead-reckoning from t = 0: the belief drifts far beyond the fixes' half millimetre.
+    let drift = records.last().unwrap().estimation_error().0.length();
+    assert!(drift > 0.01, "{drift}");
 }
