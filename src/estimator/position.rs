@@ -198,11 +198,11 @@ impl PositionFilter {
     /// One propagation step to time `t` with the input `u` (m/s², inertial) held over the period; a sample
     /// at or before the newest entry's time (the one at t = 0) has no period to propagate over.
     pub fn propagate(&mut self, t: f64, u: DVec3) {
-        let last = *self.newest();
+        let last = self.newest();
         if t <= last.time + 1e-12 {
             return;
         }
-        let next = self.step(&last, t, u);
+        let next = self.step(last, t, u);
         self.history.push_back(next);
         if self.history.len() > self.capacity {
             self.history.pop_front();
@@ -250,14 +250,13 @@ impl PositionFilter {
         self.fixes.insert(place, StoredFix { entry_time, kind, z });
         let mut next_fix = place + 1;
         for i in at + 1..=newest {
-            let previous = self.history[i - 1];
-            let e = self.history[i];
-            self.history[i] = self.step(&previous, e.time, e.input);
+            let (time, input) = (self.history[i].time, self.history[i].input);
+            self.history[i] = self.step(&self.history[i - 1], time, input);
             while let Some(f) = self.fixes.get(next_fix).copied() {
-                if f.entry_time > e.time + 1e-9 {
+                if f.entry_time > time + 1e-9 {
                     break;
                 }
-                if same(f.entry_time, e.time) {
+                if same(f.entry_time, time) {
                     self.update(i, f.kind, f.z);
                 }
                 next_fix += 1;
