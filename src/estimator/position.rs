@@ -28,7 +28,7 @@
 
 use std::collections::VecDeque;
 
-use glam::DVec3;
+use glam::{DMat3, DVec3};
 
 /// The filter's tuning (`[estimator.position]`).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -65,14 +65,11 @@ impl Default for PositionFilterParams {
     }
 }
 
-/// A 3 × 3 matrix, row by row.
-pub type M3 = [[f64; 3]; 3];
-
-/// The state (p, v, b) of one axis and its covariance.
+/// The state x = (p, v, b) of one axis and its covariance.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct AxisState {
-    pub x: [f64; 3],
-    pub cov: M3,
+struct AxisState {
+    x: DVec3,
+    cov: DMat3,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -112,10 +109,10 @@ struct StoredFix {
 /// The running filter.
 #[derive(Clone, Debug)]
 pub struct PositionFilter {
-    /// F and Q of one accelerometer period, per axis.
-    f: M3,
-    q: [M3; 3],
-    g: [f64; 2],
+    /// F, G and Q of one accelerometer period (Q per axis).
+    f: DMat3,
+    q: [DMat3; 3],
+    g: DVec3,
     /// Fix variances r per axis: position, velocity.
     r: [DVec3; 2],
     compensate: bool,
@@ -125,7 +122,7 @@ pub struct PositionFilter {
     /// The fixes applied to the entries of the history, in the order of their entries.
     fixes: VecDeque<StoredFix>,
     /// The Kalman gain of the last position fix, per axis (K_p, K_v, K_b), for tests and plots.
-    pub last_gain: [[f64; 3]; 3],
+    pub last_gain: [DVec3; 3],
 }
 
 impl PositionFilter {
@@ -146,30 +143,32 @@ impl PositionFilter {
         let capacity = (max_latency / period).ceil() as usize + 2;
         let mut history = VecDeque::with_capacity(capacity + 1);
         let axes = std::array::from_fn(|i| AxisState {
-            x: [p0[i], v0[i], 0.0],
-            cov: diag([sigma_p0[i].powi(2), sigma_v0[i].powi(2), sigma_b0[i].powi(2)]),
+            x: DVec3::new(p0[i], v0[i], 0.0),
+            cov: DMat3::from_diagonal(DVec3::new(sigma_p0[i].powi(2), sigma_v0[i].powi(2), sigma_b0[i].powi(2))),
         });
         history.push_back(Entry { time: 0.0, axes, input: DVec3::ZERO });
         let t = period;
         let (t2, t3, t4, t5) = (t * t, t * t * t, t.powi(4), t.powi(5));
+        // Q is symmetric: its rows are its columns.
         let q = std::array::from_fn(|i| {
             let (qa, qb) = (params.acceleration_noise[i].powi(2), params.bias_noise[i].powi(2));
-            [
-                [qa * t3 / 3.0 + qb * t5 / 20.0, qa * t2 / 2.0 + qb * t4 / 8.0, -qb * t3 / 6.0],
-                [qa * t2 / 2.0 + qb * t4 / 8.0, qa * t + qb * t3 / 3.0, -qb * t2 / 2.0],
-                [-qb * t3 / 6.0, -qb * t2 / 2.0, qb * t],
-            ]
+            DMat3::from_cols(
+                DVec3::new(qa * t3 / 3.0 + qb * t5 / 20.0, qa * t2 / 2.0 + qb * t4 / 8.0, -qb * t3 / 6.0),
+                DVec3::new(qa * t2 / 2.0 + qb * t4 / 8.0, qa * t + qb * t3 / 3.0, -qb * t2 / 2.0),
+                DVec3::new(-qb * t3 / 6.0, -qb * t2 / 2.0, qb * t),
+            )
         });
         Self {
-            f: [[1.0, t, -t2 / 2.0], [0.0, 1.0, -t], [0.0, 0.0, 1.0]],
+            // F = [1 T −T²/2; 0 1 −T; 0 0 1], by columns.
+            f: DMat3::from_cols(DVec3::X, DVec3::new(t, 1.0, 0.0), DVec3::new(-t2 / 2.0, -t, 1.0)),
             q,
-            g: [t2 / 2.0, t],
+            g: DVec3::new(t2 / 2.0, t, 0.0),
             r: [position_r * position_r, velocity_r * velocity_r],
             compensate: params.compensate_latency,
             history,
             capacity,
             fixes: VecDeque::new(),
-            last_gain: [[0.0; 3]; 3],
+            last_gain: [DVec3::ZERO; 3],
         }
     }
 
@@ -181,18 +180,13 @@ impl PositionFilter {
     #[inline]
     pub fn estimate(&self) -> (DVec3, DVec3) {
         let a = &self.newest().axes;
-        (DVec3::new(a[0].x[0], a[1].x[0], a[2].x[0]), DVec3::new(a[0].x[1], a[1].x[1], a[2].x[1]))
+        (DVec3::new(a[0].x.x, a[1].x.x, a[2].x.x), DVec3::new(a[0].x.y, a[1].x.y, a[2].x.y))
     }
 
     /// The acceleration-bias estimate b̂ (m/s², inertial).
     pub fn bias(&self) -> DVec3 {
         let a = &self.newest().axes;
-        DVec3::new(a[0].x[2], a[1].x[2], a[2].x[2])
-    }
-
-    /// Each axis's state and covariance now.
-    pub fn axes(&self) -> [AxisState; 3] {
-        self.newest().axes
+        DVec3::new(a[0].x.z, a[1].x.z, a[2].x.z)
     }
 
     /// One propagation step to time `t` with the input `u` (m/s², inertial) held over the period; a sample
@@ -217,16 +211,7 @@ impl PositionFilter {
         let f = &self.f;
         let axes = std::array::from_fn(|i| {
             let AxisState { x, cov } = &e.axes[i];
-            let fx = mul_vec(f, x);
-            let x = [fx[0] + self.g[0] * input[i], fx[1] + self.g[1] * input[i], fx[2]];
-            let fp = mul(f, cov);
-            let mut cov = mul_transposed(&fp, f);
-            for (row, q) in cov.iter_mut().zip(&self.q[i]) {
-                for (c, q) in row.iter_mut().zip(q) {
-                    *c += q;
-                }
-            }
-            AxisState { x, cov }
+            AxisState { x: *f * *x + self.g * input[i], cov: *f * *cov * f.transpose() + self.q[i] }
         });
         Entry { time, axes, input }
     }
@@ -270,37 +255,16 @@ impl PositionFilter {
         let r = self.r[h];
         let e = &mut self.history[at];
         for (i, axis) in e.axes.iter_mut().enumerate() {
+            // K = P Hᵀ / (H P Hᵀ + r): column h of P; x += K y, P = P − K (H P), H P being row h of P.
             let p = axis.cov;
-            let s = p[h][h] + r[i];
-            let k = [p[0][h] / s, p[1][h] / s, p[2][h] / s];
-            let y = z[i] - axis.x[h];
-            // x += K y, P = P − K (H P), H P being row h of P.
-            for (j, (x, row)) in axis.x.iter_mut().zip(axis.cov.iter_mut()).enumerate() {
-                *x += k[j] * y;
-                for (c, (pjl, phl)) in row.iter_mut().zip(p[j].iter().zip(&p[h])) {
-                    *c = pjl - k[j] * phl;
-                }
-            }
+            let column = p.col(h);
+            let k = column / (column[h] + r[i]);
+            axis.x += k * (z[i] - axis.x[h]);
+            let row = p.row(h);
+            axis.cov = p - DMat3::from_cols(k * row.x, k * row.y, k * row.z);
             if kind == FixKind::Position {
                 self.last_gain[i] = k;
             }
         }
     }
-}
-
-fn diag(d: [f64; 3]) -> M3 {
-    [[d[0], 0.0, 0.0], [0.0, d[1], 0.0], [0.0, 0.0, d[2]]]
-}
-
-fn mul(a: &M3, b: &M3) -> M3 {
-    std::array::from_fn(|i| std::array::from_fn(|j| a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j]))
-}
-
-/// a bᵀ.
-fn mul_transposed(a: &M3, b: &M3) -> M3 {
-    std::array::from_fn(|i| std::array::from_fn(|j| a[i][0] * b[j][0] + a[i][1] * b[j][1] + a[i][2] * b[j][2]))
-}
-
-fn mul_vec(a: &M3, x: &[f64; 3]) -> [f64; 3] {
-    std::array::from_fn(|i| a[i][0] * x[0] + a[i][1] * x[1] + a[i][2] * x[2])
 }

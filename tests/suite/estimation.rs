@@ -222,51 +222,26 @@ mod attitude {
 mod position {
     use std::collections::VecDeque;
 
-    use glam::DVec3;
-    use quadsim::estimator::position::{FixKind, M3, PositionFilter, PositionFilterParams};
+    use glam::{DMat3, DVec3};
+    use quadsim::estimator::position::{FixKind, PositionFilter, PositionFilterParams};
 
-    fn mul(a: &M3, b: &M3) -> M3 {
-        std::array::from_fn(|i| std::array::from_fn(|j| a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j]))
+    /// A matrix written row by row.
+    fn rows(m: [[f64; 3]; 3]) -> DMat3 {
+        DMat3::from_cols_array_2d(&m).transpose()
     }
-
-    /// a bᵀ.
-    fn mul_transposed(a: &M3, b: &M3) -> M3 {
-        std::array::from_fn(|i| std::array::from_fn(|j| a[i][0] * b[j][0] + a[i][1] * b[j][1] + a[i][2] * b[j][2]))
-    }
-
-    fn add(a: M3, b: M3) -> M3 {
-        std::array::from_fn(|i| std::array::from_fn(|j| a[i][j] + b[i][j]))
-    }
-    fn transpose(a: M3) -> M3 {
-        std::array::from_fn(|i| std::array::from_fn(|j| a[j][i]))
-    }
-    /// The inverse by the adjugate.
-    fn inverse(a: M3) -> M3 {
-        let c = |i: usize, j: usize| {
-            let (r0, r1) = ((i + 1) % 3, (i + 2) % 3);
-            let (c0, c1) = ((j + 1) % 3, (j + 2) % 3);
-            a[r0][c0] * a[r1][c1] - a[r0][c1] * a[r1][c0]
-        };
-        let det = a[0][0] * c(0, 0) + a[0][1] * c(0, 1) + a[0][2] * c(0, 2);
-        std::array::from_fn(|i| std::array::from_fn(|j| c(j, i) / det))
-    }
-    const I: M3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
 
     /// The a-priori covariance of the discrete algebraic Riccati equation
     /// P = F P Fᵀ − F P Hᵀ (H P Hᵀ + r)⁻¹ H P Fᵀ + Q with H = (1, 0, 0), by the structure-preserving
     /// doubling algorithm (Chu, Fan, Lin and Wang 2004) applied to the dual (control) form A = Fᵀ,
     /// G = Hᵀ r⁻¹ H, H₀ = Q: A' = A (I + G H)⁻¹ A, G' = G + A (I + G H)⁻¹ G Aᵀ, H' = H + Aᵀ H (I + G H)⁻¹ A
     /// → P. Independent of the filter's sequential updates.
-    fn riccati(f: M3, q: M3, r: f64) -> M3 {
-        let mut g = [[0.0; 3]; 3];
-        g[0][0] = 1.0 / r;
-        let (mut a, mut h) = (transpose(f), q);
+    fn riccati(f: DMat3, q: DMat3, r: f64) -> DMat3 {
+        let mut g = DMat3::ZERO;
+        g.x_axis.x = 1.0 / r;
+        let (mut a, mut h) = (f.transpose(), q);
         for _ in 0..60 {
-            let w = inverse(add(I, mul(&g, &h)));
-            let a_next = mul(&mul(&a, &w), &a);
-            let g_next = add(g, mul(&mul(&mul(&a, &w), &g), &transpose(a)));
-            let h_next = add(h, mul(&mul(&mul(&transpose(a), &h), &w), &a));
-            (a, g, h) = (a_next, g_next, h_next);
+            let w = (DMat3::IDENTITY + g * h).inverse();
+            (a, g, h) = (a * w * a, g + a * w * g * a.transpose(), h + a.transpose() * h * w * a);
         }
         h
     }
@@ -301,9 +276,9 @@ mod position {
             }
         }
         let tf = period * every as f64;
-        let f = [[1.0, tf, -tf * tf / 2.0], [0.0, 1.0, -tf], [0.0, 0.0, 1.0]];
+        let f = rows([[1.0, tf, -tf * tf / 2.0], [0.0, 1.0, -tf], [0.0, 0.0, 1.0]]);
         let (a2, b2) = (qa * qa, qb * qb);
-        let q = [
+        let q = rows([
             [
                 a2 * tf.powi(3) / 3.0 + b2 * tf.powi(5) / 20.0,
                 a2 * tf * tf / 2.0 + b2 * tf.powi(4) / 8.0,
@@ -311,21 +286,22 @@ mod position {
             ],
             [a2 * tf * tf / 2.0 + b2 * tf.powi(4) / 8.0, a2 * tf + b2 * tf.powi(3) / 3.0, -b2 * tf * tf / 2.0],
             [-b2 * tf.powi(3) / 6.0, -b2 * tf * tf / 2.0, b2 * tf],
-        ];
+        ]);
         let p = riccati(f, q, sigma * sigma);
-        let s = p[0][0] + sigma * sigma;
-        let k = [p[0][0] / s, p[1][0] / s, p[2][0] / s];
+        let s = p.x_axis.x + sigma * sigma;
+        let k = p.x_axis / s;
         let got = filter.last_gain[0];
         for i in 0..3 {
             assert!((got[i] / k[i] - 1.0).abs() < 1e-8, "K[{i}] {} vs {}", got[i], k[i]);
         }
         // And the Riccati solution is one: its residual vanishes.
-        let fp = mul(&f, &p);
-        let predicted = add(mul_transposed(&fp, &f), q);
+        let fp = f * p;
+        let predicted = fp * f.transpose() + q;
         for i in 0..3 {
             for j in 0..3 {
-                let residual = predicted[i][j] - fp[i][0] * fp[j][0] / s - p[i][j];
-                assert!(residual.abs() < 1e-10 * p[i][j].abs().max(1e-12), "residual {residual} at ({i}, {j})");
+                let at = |m: DMat3| m.col(j)[i];
+                let residual = at(predicted) - fp.col(0)[i] * fp.col(0)[j] / s - at(p);
+                assert!(residual.abs() < 1e-10 * at(p).abs().max(1e-12), "residual {residual} at ({i}, {j})");
             }
         }
     }
