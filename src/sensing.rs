@@ -18,24 +18,17 @@ use glam::DVec3;
 use crate::estimator::{Belief, Estimator, EstimatorKind, FixKind, SensorTimes};
 use crate::measurement::Measurement;
 use crate::model::State;
-use crate::model::euler::{EulerView, wrap_angle};
+use crate::model::euler::EulerView;
 use crate::rng::SplitMix64;
 use crate::scenario::Scenario;
-use crate::sensors::{FixSample, FixSource, Imu, Samples, every};
+use crate::sensors::{FixSample, FixSource, HeadingSource, Imu, Samples, every};
+use crate::step::BeliefRecord;
 
 /// The random streams of the sensors (the disturbances use 0–5, the wind 7).
 const STREAM: u64 = 16;
 
 /// Belief updates between fresh evaluations of its Euler view.
 const ANCHOR: usize = 64;
-
-/// A heading source's state.
-#[derive(Clone, Debug)]
-struct Heading {
-    every: usize,
-    noise: f64,
-    rng: SplitMix64,
-}
 
 /// The sensors and the estimator of one run.
 #[derive(Clone, Debug)]
@@ -45,7 +38,7 @@ pub struct Sensing {
     /// The position source, unless `sensors.position.enabled = false`.
     position: Option<FixSource>,
     velocity: Option<FixSource>,
-    heading: Option<Heading>,
+    heading: Option<HeadingSource>,
     /// None with the ideal estimator (the controller reads the truth).
     estimator: Option<Estimator>,
     /// The belief's continuous Euler view, carried by [`EulerView::following`] and re-anchored every
@@ -92,19 +85,15 @@ impl Sensing {
                 .enabled
                 .then(|| FixSource::new(&sensors.position, dt, SplitMix64::stream(seed, STREAM + 2))),
             velocity: velocity.map(|v| FixSource::new(&v, dt, SplitMix64::stream(seed, STREAM + 3))),
-            heading: h.enabled.then(|| Heading {
-                every: every(h.rate, dt),
-                noise: h.noise,
-                rng: SplitMix64::stream(seed, STREAM + 4),
-            }),
+            heading: h.enabled.then(|| HeadingSource::new(h, dt, SplitMix64::stream(seed, STREAM + 4))),
             estimator,
             view: initial.euler(),
             updates: 0,
         })
     }
 
-    /// True when the accelerometer samples at `step` (its truth, the specific force, then costs a
-    /// derivative of the plant).
+    /// True when the accelerometer samples at `step` (the caller then computes its truth, the specific
+    /// force).
     #[inline]
     pub fn accel_due(&self, step: usize) -> bool {
         step > 0 && step.is_multiple_of(self.accel.every)
@@ -122,9 +111,8 @@ impl Sensing {
             }
         }
         if let Some(h) = &mut self.heading
-            && step.is_multiple_of(h.every)
+            && let Some(yaw) = h.sample(step, EulerView::of(x.attitude).angles.z)
         {
-            let yaw = wrap_angle(EulerView::of(x.attitude).angles.z + h.noise * h.rng.normal());
             samples.heading = Some(yaw);
             if let Some(e) = &mut self.estimator {
                 e.on_heading(yaw);
@@ -149,26 +137,20 @@ impl Sensing {
         {
             samples.velocity = Some(fix);
         }
-        if let Some(e) = &mut self.estimator {
-            if let Some(p) = &mut self.position {
-                while let Some(fix) = p.arrived(step) {
-                    e.on_fix(FixKind::Position, fix.time, fix.value);
+        // The fixes that have arrived (the ideal estimator ignores them; they must not pile up).
+        let sources = [(&mut self.position, FixKind::Position), (&mut self.velocity, FixKind::Velocity)];
+        for (source, kind) in sources {
+            while let Some(fix) = source.as_mut().and_then(|s| s.arrived(step)) {
+                if let Some(e) = &mut self.estimator {
+                    e.on_fix(kind, fix.time, fix.value);
                 }
             }
-            if let Some(v) = &mut self.velocity {
-                while let Some(fix) = v.arrived(step) {
-                    e.on_fix(FixKind::Velocity, fix.time, fix.value);
-                }
-            }
+        }
+        if let Some(e) = &self.estimator {
             let q = e.belief().attitude;
             self.updates += 1;
             self.view =
                 if self.updates.is_multiple_of(ANCHOR) { self.view.anchored(q) } else { self.view.following(q) };
-        } else {
-            // Fixes the ideal estimator ignores must not pile up.
-            for source in [&mut self.position, &mut self.velocity].into_iter().flatten() {
-                while source.arrived(step).is_some() {}
-            }
         }
         samples
     }
@@ -180,11 +162,16 @@ impl Sensing {
         Some(Measurement::from_view(t, b.position, b.velocity, &self.view, b.body_rate))
     }
 
-    /// The belief as the record keeps it (position, velocity, continuous Euler angles, body rate), or
-    /// None when the estimator is ideal.
-    pub fn belief(&self) -> Option<(DVec3, DVec3, DVec3, DVec3)> {
+    /// The belief as the record keeps it (its attitude the continuous Euler view), or None when the
+    /// estimator is ideal.
+    pub fn belief(&self) -> Option<BeliefRecord> {
         let b = self.estimator.as_ref()?.belief();
-        Some((b.position, b.velocity, self.view.angles, b.body_rate))
+        Some(BeliefRecord {
+            position: b.position,
+            velocity: b.velocity,
+            attitude: self.view.angles,
+            body_rate: b.body_rate,
+        })
     }
 
     /// Starts a position outage of `duration` seconds at `t` (the app's "lose position now").

@@ -19,7 +19,6 @@ use crate::observer::ObserverReport;
 use crate::scenario::Scenario;
 use crate::sensing::Sensing;
 use crate::sensors::Samples;
-use crate::step::BeliefRecord;
 use crate::trajectory::{Reference, ReferenceSampler};
 use crate::wind::WindSampler;
 
@@ -62,8 +61,6 @@ pub struct Simulation {
     controller: Box<dyn Controller>,
     /// Sensors and estimator; None when the controller reads the truth through ideal sensors.
     sensing: Option<Sensing>,
-    /// What the sensors delivered at the current step.
-    samples: Samples,
     /// Steps from sampling to applying a command (`sim.control_latency`), and the commands in flight with
     /// the step at which each takes effect.
     latency_steps: usize,
@@ -147,7 +144,6 @@ impl Simulation {
             wind: Some(WindSampler::new(&scenario.wind, sim.dt, sim.seed)).filter(|w| !w.is_calm()),
             controller,
             sensing: Sensing::new(scenario, &state),
-            samples: Samples::default(),
             latency_steps: scenario.latency_steps(),
             pending: VecDeque::new(),
             dt: sim.dt,
@@ -296,9 +292,7 @@ impl Simulation {
         let Some((t, reference)) = self.begin_step() else { return false };
         let euler = self.euler;
         let [env, env_mid, env_end] = self.environment();
-        if self.sensing.is_some() {
-            self.sense(t, &env);
-        }
+        let samples = self.sense(t, &env);
         if self.latency_steps > 0 {
             self.apply_due();
         }
@@ -309,7 +303,7 @@ impl Simulation {
             return false;
         }
         let (k1, loads) = self.plant.derivative_and_loads(&self.state, &self.actuation.plant_input, &env);
-        let record = self.account(t, reference, &euler, &k1, (&env, &loads));
+        let record = self.account(t, (reference, samples), &euler, &k1, (&env, &loads));
         (&mut self.metrics, &mut *sink).record(&record);
         self.integrate(t, &k1, [env_mid, env_end]);
         true
@@ -350,13 +344,14 @@ impl Simulation {
     }
 
     /// The sensors sample the truth at t_k (the accelerometer the specific force under the input held up
-    /// to now) and the estimator updates its belief.
-    fn sense(&mut self, t: f64, env: &Environment) {
-        let Some(sensing) = self.sensing.as_mut() else { return };
+    /// to now) and the estimator updates its belief; what they delivered (nothing without sensors).
+    #[inline]
+    fn sense(&mut self, t: f64, env: &Environment) -> Samples {
+        let Some(sensing) = self.sensing.as_mut() else { return Samples::default() };
         let specific_force = sensing
             .accel_due(self.step)
             .then(|| self.plant.specific_force(&self.state, &self.actuation.plant_input, env));
-        self.samples = sensing.sense(self.step, t, &self.state, specific_force);
+        sensing.sense(self.step, t, &self.state, specific_force)
     }
 
     /// One control period's work: the measurement (the belief, or the ideal sensor), the command, what the
@@ -420,7 +415,7 @@ impl Simulation {
     fn account(
         &self,
         t: f64,
-        reference: Reference,
+        (reference, samples): (Reference, Samples),
         euler: &EulerView,
         k1: &State,
         (env, loads): (&Environment, &Loads),
@@ -441,10 +436,8 @@ impl Simulation {
             state: *x,
             attitude: euler.angles,
             euler_rate: trig.euler_rates(x.body_rate),
-            belief: self.sensing.as_ref().and_then(Sensing::belief).map(|(position, velocity, attitude, body_rate)| {
-                BeliefRecord { position, velocity, attitude, body_rate }
-            }),
-            samples: self.samples,
+            belief: self.sensing.as_ref().and_then(Sensing::belief),
+            samples,
             reference,
             control: self.output,
             applied: self.plant.wrench(x, input),

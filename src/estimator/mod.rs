@@ -63,12 +63,6 @@ pub struct Belief {
     pub body_rate: DVec3,
 }
 
-impl Default for Belief {
-    fn default() -> Self {
-        Self { position: DVec3::ZERO, velocity: DVec3::ZERO, attitude: DQuat::IDENTITY, body_rate: DVec3::ZERO }
-    }
-}
-
 /// Where the position and velocity belief comes from.
 #[derive(Clone, Debug)]
 enum Translation {
@@ -89,7 +83,6 @@ pub struct Estimator {
     /// attitude filter's vertical reference.
     accel: Option<DVec3>,
     heading: Option<f64>,
-    fuse: bool,
     /// The linear-acceleration estimate â (m/s², inertial), its time constant τ (0: none) and the velocity
     /// estimate at the last accelerometer sample.
     linear_acceleration: DVec3,
@@ -144,9 +137,8 @@ impl Estimator {
             gyro_period: times.gyro_period,
             accel: None,
             heading: None,
-            fuse,
             linear_acceleration: DVec3::ZERO,
-            acceleration_tau: if fuse { params.attitude.linear_acceleration_time_constant } else { 0.0 },
+            acceleration_tau: params.attitude.linear_acceleration_time_constant,
             last_velocity: start.velocity,
             accel_period: times.accel_period,
         }
@@ -170,9 +162,11 @@ impl Estimator {
         self.accel = Some(reference);
     }
 
-    /// A gyro sample: the attitude filter steps with it and the latest accelerometer and heading samples.
+    /// A gyro sample: the attitude filter steps with it and, when it fuses (with the Kalman filter), the
+    /// latest accelerometer and heading samples.
     pub fn on_gyro(&mut self, gyro: DVec3) {
-        let (accel, heading) = if self.fuse { (self.accel, self.heading) } else { (None, None) };
+        let fuse = matches!(self.translation, Translation::Kalman(_));
+        let (accel, heading) = if fuse { (self.accel, self.heading) } else { (None, None) };
         self.attitude.update(self.gyro_period, gyro, accel, heading);
     }
 
@@ -208,10 +202,5 @@ impl Estimator {
             Translation::Direct { position, velocity, .. } => (*position, *velocity),
         };
         Belief { position, velocity, attitude: self.attitude.attitude(), body_rate: self.attitude.body_rate() }
-    }
-
-    /// The attitude filter's gyro-bias estimate (rad/s).
-    pub fn gyro_bias(&self) -> DVec3 {
-        self.attitude.bias()
     }
 }

@@ -192,9 +192,8 @@ pub struct MetricsAccumulator {
     peak_gyroscopic: DVec3,
     unrealisable: usize,
     tilt_limited: usize,
-    /// An estimator makes the belief (not the ideal one); the sensors exist (fixes can be lost).
+    /// An estimator makes the belief (not the ideal one).
     has_belief: bool,
-    has_sensors: bool,
     belief_position: AxisStats,
     belief_velocity: AxisStats,
     belief_attitude: AxisStats,
@@ -260,7 +259,6 @@ impl MetricsAccumulator {
             unrealisable: 0,
             tilt_limited: 0,
             has_belief,
-            has_sensors: has_belief || !scenario.sensors.is_ideal(),
             belief_position: AxisStats::default(),
             belief_velocity: AxisStats::default(),
             belief_attitude: AxisStats::default(),
@@ -467,8 +465,8 @@ impl MetricsAccumulator {
             belief_attitude_rmse_deg: believed(&self.belief_attitude, AxisStats::rmse),
             belief_attitude_max_error_deg: believed(&self.belief_attitude, AxisStats::max),
             rotor_speed_std_after_transient_rad_s: rotor_std,
-            position_fixes_lost_fraction: (self.has_sensors && self.fixes_due > 0)
-                .then(|| self.fixes_lost as f64 / self.fixes_due as f64),
+            // Fixes are due only where there are sensors.
+            position_fixes_lost_fraction: (self.fixes_due > 0).then(|| self.fixes_lost as f64 / self.fixes_due as f64),
             outage_max_error_m: outages.iter().map(|o| o.max_error_during_m).reduce(f64::max),
             outage_recovery_time_s: if outages.iter().any(|o| o.recovery_time_s.is_none()) {
                 None

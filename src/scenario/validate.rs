@@ -94,6 +94,12 @@ impl Checker {
 
 const BIG: f64 = 1e6;
 
+/// True when `ratio` is a whole number (to 1e-9 relative), or not a number to judge (an infinite or NaN
+/// ratio, whose operands' own checks fail).
+fn is_whole(ratio: f64) -> bool {
+    !ratio.is_finite() || (ratio - ratio.round()).abs() <= 1e-9 * ratio.abs().max(1.0)
+}
+
 /// The ranges of the physical parameters under `prefix` (`vehicle` or `model`), for each one given.
 fn physical(c: &mut Checker, prefix: &str, p: &ModelSection) {
     let key = |field: &str| format!("{prefix}.{field}");
@@ -126,8 +132,7 @@ pub fn problems(s: &Scenario) -> Vec<Problem> {
     if let Some(control_dt) = sim.control_dt {
         c.depending_on("sim.dt", |c| {
             c.num("sim.control_dt", control_dt, Range::closed(sim.dt, 1.0), "s");
-            let ratio = control_dt / sim.dt;
-            if ratio.is_finite() && (ratio - ratio.round()).abs() > 1e-9 * ratio {
+            if !is_whole(control_dt / sim.dt) {
                 c.fail(
                     "sim.control_dt",
                     format!("sim.control_dt = {control_dt} s must be a whole multiple of sim.dt = {} s", sim.dt),
@@ -392,7 +397,7 @@ fn sample_rate(c: &mut Checker, key: &str, rate: Option<f64>, dt: f64) {
         let top = 1.0 / dt;
         c.num(key, rate, Range { lo: 0.0, hi: top * (1.0 + 1e-9), lo_open: true, hi_open: false }, "Hz");
         let n = top / rate;
-        if rate > 0.0 && n.is_finite() && n >= 1.0 && (n - n.round()).abs() > 1e-9 * n {
+        if rate > 0.0 && n >= 1.0 && !is_whole(n) {
             let (below, above) = (top / n.ceil(), top / n.floor());
             c.fail(
                 key,
@@ -409,8 +414,7 @@ fn sample_rate(c: &mut Checker, key: &str, rate: Option<f64>, dt: f64) {
 fn delay(c: &mut Checker, key: &str, value: f64, sim: &super::SimParams) {
     c.num(key, value, Range::closed(0.0, 2.0), "s");
     c.depending_on_all(&["sim.dt", "sim.duration"], |c| {
-        let n = value / sim.dt;
-        if value > 0.0 && n.is_finite() && (n - n.round()).abs() > 1e-9 * n.max(1.0) {
+        if value > 0.0 && !is_whole(value / sim.dt) {
             c.fail(key, format!("{key} = {value} s must be a whole multiple of sim.dt = {} s", sim.dt));
         }
         if value >= sim.duration {
@@ -425,8 +429,7 @@ fn sensing(c: &mut Checker, s: &Scenario) {
     delay(c, "sim.control_latency", sim.control_latency, sim);
     // A command takes effect at a control step, where the observers expect the command in effect.
     let control_dt = sim.control_every() as f64 * dt;
-    let periods = sim.control_latency / control_dt;
-    if sim.control_every() > 1 && periods.is_finite() && (periods - periods.round()).abs() > 1e-9 * periods.max(1.0) {
+    if sim.control_every() > 1 && !is_whole(sim.control_latency / control_dt) {
         c.depending_on("sim.control_dt", |c| {
             c.fail(
                 "sim.control_latency",

@@ -69,9 +69,28 @@ impl HeadingParams {
     }
 }
 
+/// A running heading source: yaw fixes at its rate.
+#[derive(Clone, Debug)]
+pub struct HeadingSource {
+    every: usize,
+    noise: f64,
+    rng: SplitMix64,
+}
+
+impl HeadingSource {
+    pub fn new(params: &HeadingParams, dt: f64, rng: SplitMix64) -> Self {
+        Self { every: super::every(params.rate, dt), noise: params.noise, rng }
+    }
+
+    /// At step `step`, with the true yaw `yaw` (rad): the fix sampled now, wrapped to [−π, π], if one is due.
+    pub fn sample(&mut self, step: usize, yaw: f64) -> Option<f64> {
+        step.is_multiple_of(self.every).then(|| crate::model::euler::wrap_angle(yaw + self.noise * self.rng.normal()))
+    }
+}
+
 /// A fix as it reaches the estimator.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PositionFix {
+pub struct Fix {
     /// When it was sampled (s).
     pub time: f64,
     pub value: DVec3,
@@ -94,7 +113,7 @@ pub struct FixSource {
     params: FixSourceParams,
     pub every: usize,
     latency_steps: usize,
-    in_flight: VecDeque<(usize, PositionFix)>,
+    in_flight: VecDeque<(usize, Fix)>,
     rng: SplitMix64,
 }
 
@@ -123,12 +142,12 @@ impl FixSource {
             return FixSample::Lost;
         }
         let value = x + self.params.noise * DVec3::new(a, b, c);
-        self.in_flight.push_back((step + self.latency_steps, PositionFix { time: t, value }));
+        self.in_flight.push_back((step + self.latency_steps, Fix { time: t, value }));
         FixSample::Sampled(value)
     }
 
     /// The next fix that has arrived by step `step`, if any (in order of sampling).
-    pub fn arrived(&mut self, step: usize) -> Option<PositionFix> {
+    pub fn arrived(&mut self, step: usize) -> Option<Fix> {
         match self.in_flight.front() {
             Some(&(due, fix)) if due <= step => {
                 self.in_flight.pop_front();

@@ -74,11 +74,6 @@ impl Imu {
         imu
     }
 
-    /// The discrete white-noise standard deviation σ_d = N √f_s.
-    pub fn noise_sigma(&self) -> f64 {
-        self.sigma_noise
-    }
-
     /// The bias now.
     pub fn bias(&self) -> DVec3 {
         self.bias

@@ -21,7 +21,7 @@ pub mod imu;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-pub use fix::{FixSample, FixSource, FixSourceParams, HeadingParams, PositionFix};
+pub use fix::{Fix, FixSample, FixSource, FixSourceParams, HeadingParams, HeadingSource};
 pub use imu::{Imu, ImuSensorParams};
 
 /// Every sensor (`[sensors]`).

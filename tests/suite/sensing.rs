@@ -207,13 +207,7 @@ fn the_direct_estimator_uses_each_sample_as_it_is() {
     // backward difference of the last two fixes; the attitude is the gyro integrated alone, so a gyro bias
     // b tilts it by b t (no accelerometer correction).
     let bias = 0.002;
-    let s = paper_with(&[
-        "trajectory.kind=hover",
-        "sim.duration=5",
-        "controller.kind=smc",
-        "estimator.kind=direct",
-        "sensors.gyro.scale_error=[0,0,0]",
-    ]);
+    let s = paper_with(&["trajectory.kind=hover", "sim.duration=5", "controller.kind=smc", "estimator.kind=direct"]);
     let records = trace(&s);
     for w in records.windows(2).skip(1).step_by(101) {
         let (before, now) = (&w[0], &w[1]);
