@@ -377,7 +377,9 @@ fn ground(c: &mut Checker, s: &Scenario) {
     let q = crate::model::quaternion::from_euler(v.initial_attitude);
     let lowest = contact.lowest(v.initial_position, q);
     if lowest < -1e-9 {
-        c.depending_on("vehicle.initial_attitude", |c| {
+        // Where the lowest foot or rotor is depends on the attitude, the legs and the arms too.
+        let also = ["vehicle.initial_attitude", "vehicle.leg_length", "vehicle.arm_length"];
+        c.depending_on_all(&also, |c| {
             c.fail(
                 "vehicle.initial_position[2]",
                 format!(
