@@ -123,11 +123,12 @@ impl DisturbanceParams {
     }
 }
 
-/// One sinusoidal term on one axis, with its angular frequency precomputed. The amplitude is a vector
-/// along its axis, so terms add without indexing.
+/// One sinusoidal term on one axis, with its angular frequency precomputed. It adds to its own axis only
+/// (one multiply-add, not three with two zeros).
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Term {
-    amplitude: DVec3,
+    axis: usize,
+    amplitude: f64,
     omega: f64,
     phase: f64,
 }
@@ -148,7 +149,8 @@ impl Disturbance {
             for axis in 0..3 {
                 if s.amplitude[axis] != 0.0 {
                     terms.push(Term {
-                        amplitude: s.amplitude[axis] * DVec3::AXES[axis],
+                        axis,
+                        amplitude: s.amplitude[axis],
                         omega: TAU * s.frequency[axis],
                         phase: s.phase[axis],
                     });
@@ -170,7 +172,7 @@ impl Disturbance {
             for _ in 0..n {
                 let f = random.bandwidth * (1.0 - rng.uniform()); // in (0, bandwidth]
                 let phase = TAU * rng.uniform();
-                terms.push(Term { amplitude: amplitude * DVec3::AXES[axis], omega: TAU * f, phase });
+                terms.push(Term { axis, amplitude, omega: TAU * f, phase });
             }
         }
         Self { terms, constant: params.constant, gusts: params.gusts.clone() }
@@ -179,10 +181,11 @@ impl Disturbance {
     /// The disturbance at time `t`.
     #[inline]
     pub fn at(&self, t: f64) -> DVec3 {
-        let mut d = self.constant;
+        let mut sum = self.constant.to_array();
         for term in &self.terms {
-            d += term.amplitude * (term.omega * t + term.phase).sin();
+            sum[term.axis] += term.amplitude * (term.omega * t + term.phase).sin();
         }
+        let mut d = DVec3::from_array(sum);
         for gust in &self.gusts {
             d += gust.value_at(t);
         }
@@ -240,16 +243,17 @@ impl DisturbanceSampler {
             }
         }
         let d = &self.disturbance;
-        let mut out = [d.constant; 3];
+        let mut sum = [d.constant.to_array(); 3];
         for ((p, &(c, s)), term) in self.phasor.iter_mut().zip(&self.half_turn).zip(&d.terms) {
             let (s0, c0) = *p;
             let (s1, c1) = (s0 * c + c0 * s, c0 * c - s0 * s);
             let (s2, c2) = (s1 * c + c1 * s, c1 * c - s1 * s);
-            out[0] += term.amplitude * s0;
-            out[1] += term.amplitude * s1;
-            out[2] += term.amplitude * s2;
+            sum[0][term.axis] += term.amplitude * s0;
+            sum[1][term.axis] += term.amplitude * s1;
+            sum[2][term.axis] += term.amplitude * s2;
             *p = (s2, c2);
         }
+        let mut out = sum.map(DVec3::from_array);
         if !d.gusts.is_empty() {
             for (value, time) in out.iter_mut().zip([t, t + 0.5 * self.h, t_end]) {
                 for gust in &d.gusts {

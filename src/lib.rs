@@ -24,6 +24,7 @@ pub mod named;
 pub mod observer;
 pub mod output;
 pub mod paper;
+pub mod phase;
 pub mod record;
 pub mod rng;
 pub mod scenario;

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use glam::DVec3;
 
-use crate::control::{ControlOutput, Controller, ControllerKind};
+use crate::control::{Controller, ControllerKind};
 use crate::disturbance::{Disturbance, DisturbanceSampler};
 use crate::fault::{FaultSchedule, RotorFault};
 use crate::measurement::Measurement;
@@ -16,6 +16,7 @@ use crate::model::dynamics::{Environment, Loads, gyroscopic_torque, integrate_st
 use crate::model::euler::{EulerView, euler_accelerations};
 use crate::model::{Mixer, Plant, PlantInput, State, quaternion};
 use crate::observer::ObserverReport;
+use crate::phase::{Phase, PhaseClock};
 use crate::scenario::Scenario;
 use crate::sensing::Sensing;
 use crate::sensors::Samples;
@@ -51,6 +52,8 @@ struct Actuation {
 pub struct Simulation {
     plant: Plant,
     model_mixer: Mixer,
+    /// The plant's rotors are the model's (compared once per change of either, not every step).
+    mixers_agree: bool,
     model_params: crate::model::VehicleParams,
     faults: FaultSchedule,
     reference: ReferenceSampler,
@@ -74,7 +77,9 @@ pub struct Simulation {
     tilt_limit_cos: Option<f64>,
     step: usize,
     state: State,
-    output: ControlOutput,
+    /// The record of the step being taken, filled in place and lent to the sinks: its controller output
+    /// (that of the last control step) and samples are written where they are made, not copied in.
+    record: StepRecord,
     actuation: Actuation,
     status: Status,
     /// The pitch the controller last measured (rad), to name its Euler singularity when a run fails near it.
@@ -136,6 +141,7 @@ impl Simulation {
         let mut sim = Self {
             plant,
             model_mixer: Mixer::new(&model),
+            mixers_agree: false,
             model_params: model,
             faults: FaultSchedule::new(&scenario.faults),
             reference: ReferenceSampler::new(scenario.trajectory, sim.dt),
@@ -155,7 +161,7 @@ impl Simulation {
                 .then(|| sim.divergence.max_tilt_deg.to_radians().cos()),
             step: 0,
             state,
-            output: ControlOutput::default(),
+            record: StepRecord::default(),
             actuation: Actuation {
                 plant_input: PlantInput::Wrench([0.0; 4]),
                 believed: [0.0; 4],
@@ -172,6 +178,7 @@ impl Simulation {
             metrics,
             wall_time: 0.0,
         };
+        sim.mixers_agree = sim.plant.mixer == sim.model_mixer;
         // A vehicle that starts on the ground has not just landed there.
         sim.touching = sim.touches();
         sim
@@ -234,6 +241,7 @@ impl Simulation {
             self.model_mixer = model;
             self.actuation.believed = self.model_mixer.wrench(self.actuation.realised);
         }
+        self.mixers_agree = self.plant.mixer == self.model_mixer;
         if let PlantInput::Wrench(_) = self.actuation.plant_input {
             self.actuation.plant_input = PlantInput::Wrench(self.plant.mixer.wrench(self.actuation.realised));
         }
@@ -264,8 +272,13 @@ impl Simulation {
 
     /// Runs to the end (or to divergence), handing every step to `sink`, and returns the metrics.
     pub fn run(&mut self, sink: &mut impl StepSink) -> Metrics {
+        self.run_timed(sink, &mut ())
+    }
+
+    /// [`Simulation::run`] with each phase of each step charged to `clock` (`quadsim bench`'s breakdown).
+    pub fn run_timed(&mut self, sink: &mut impl StepSink, clock: &mut impl PhaseClock) -> Metrics {
         let start = Instant::now();
-        while self.step(sink) {}
+        while self.step_timed(sink, clock) {}
         self.wall_time += start.elapsed().as_secs_f64();
         self.metrics()
     }
@@ -289,23 +302,38 @@ impl Simulation {
     /// takes effect when due), account for the step (its record, to the metrics and the caller's sink),
     /// integrate.
     pub fn step(&mut self, sink: &mut impl StepSink) -> bool {
+        self.step_timed(sink, &mut ())
+    }
+
+    /// [`Simulation::step`] with its phases charged to `clock`; with `()` the marks compile away.
+    #[inline]
+    pub fn step_timed(&mut self, sink: &mut impl StepSink, clock: &mut impl PhaseClock) -> bool {
         let Some((t, reference)) = self.begin_step() else { return false };
+        clock.mark(Phase::Begin);
         let euler = self.euler;
         let [env, env_mid, env_end] = self.environment();
-        let samples = self.sense(t, &env);
+        if self.sensing.is_some() {
+            // Without sensors the record's samples stay empty.
+            self.record.samples = self.sense(t, &env);
+        }
+        clock.mark(Phase::Sense);
         if self.latency_steps > 0 {
             self.apply_due();
+            clock.mark(Phase::Actuate);
         }
         if self.step.is_multiple_of(self.control_every)
-            && let Err(cause) = self.control(t, &euler, &reference)
+            && let Err(cause) = self.control(t, &euler, &reference, clock)
         {
             self.status = Status::Diverged(Divergence { time: t, cause });
             return false;
         }
         let (k1, loads) = self.plant.derivative_and_loads(&self.state, &self.actuation.plant_input, &env);
-        let record = self.account(t, (reference, samples), &euler, &k1, (&env, &loads));
-        (&mut self.metrics, &mut *sink).record(&record);
+        clock.mark(Phase::Integrate);
+        self.account(t, reference, &euler, &k1, (&env, &loads));
+        (&mut self.metrics, &mut *sink).record(&self.record);
+        clock.mark(Phase::Account);
         self.integrate(t, &k1, [env_mid, env_end]);
+        clock.mark(Phase::Integrate);
         true
     }
 
@@ -357,24 +385,34 @@ impl Simulation {
     /// One control period's work: the measurement (the belief, or the ideal sensor), the command, what the
     /// rotors realise of it (now, or `sim.control_latency` later), and the observers' update with the
     /// command in effect. A command that is not a number stops the run, saying why.
-    fn control(&mut self, t: f64, euler: &EulerView, reference: &Reference) -> Result<(), String> {
+    fn control(
+        &mut self,
+        t: f64,
+        euler: &EulerView,
+        reference: &Reference,
+        clock: &mut impl PhaseClock,
+    ) -> Result<(), String> {
         let measured = match self.sensing.as_ref().and_then(|s| s.measurement(t)) {
             Some(belief) => belief,
             None => Measurement::ideal(t, &self.state, euler),
         };
         self.measured_pitch = measured.attitude().y;
-        self.output = self.controller.command(&measured, reference);
-        if !self.output.u.iter().all(|u| u.is_finite()) {
+        self.controller.command_into(&measured, reference, &mut self.record.control);
+        let u = self.record.control.u;
+        if !u.iter().all(|u| u.is_finite()) {
             return Err(format!("the controller's command became non-finite{}", self.singularity_note()));
         }
+        clock.mark(Phase::Control);
         if self.latency_steps == 0 || self.step == 0 {
             // The first command of a delayed loop stands for those issued before the run began.
-            self.apply(self.output.u);
+            self.apply(u);
         }
         if self.latency_steps > 0 {
-            self.pending.push_back((self.step + self.latency_steps, self.output.u));
+            self.pending.push_back((self.step + self.latency_steps, u));
         }
+        clock.mark(Phase::Actuate);
         self.controller.observe(self.control_dt, &measured, self.actuation.believed);
+        clock.mark(Phase::Control);
         Ok(())
     }
 
@@ -411,15 +449,16 @@ impl Simulation {
         }
     }
 
-    /// Everything known about the step at t_k, for the metrics and the sinks.
+    /// Completes the record of the step at t_k (its samples and controller output are already in it), for
+    /// the metrics and the sinks.
     fn account(
-        &self,
+        &mut self,
         t: f64,
-        (reference, samples): (Reference, Samples),
+        reference: Reference,
         euler: &EulerView,
         k1: &State,
         (env, loads): (&Environment, &Loads),
-    ) -> StepRecord {
+    ) {
         let x = &self.state;
         let input = &self.actuation.plant_input;
         let inertia = self.plant.params.inertia;
@@ -430,31 +469,32 @@ impl Simulation {
         let model = &self.model_params;
         let believed = &self.actuation.believed;
         let believed_torque = DVec3::new(believed[1], believed[2], believed[3]);
-        StepRecord {
-            step: self.step,
-            t,
-            state: *x,
-            attitude: euler.angles,
-            euler_rate: trig.euler_rates(x.body_rate),
-            belief: self.sensing.as_ref().and_then(Sensing::belief),
-            samples,
-            reference,
-            control: self.output,
-            applied: self.plant.wrench(x, input),
-            rotor_speed: if let PlantInput::RotorCommand(_) = input { x.rotor_speed } else { self.actuation.speed },
-            unrealisable: self.actuation.unrealisable,
-            rotor_effectiveness: self.faults.effectiveness().plant,
-            wind: env.wind,
-            drag_force: loads.drag,
-            contact_force: loads.contact,
-            force_disturbance: force,
-            force_disturbance_total: model.mass * (k1.velocity + DVec3::Z * model.gravity)
-                - trig.thrust_direction() * believed[0],
-            torque_disturbance: torque,
-            gyroscopic_torque: gyro,
-            attitude_disturbance: (gyro + torque) / inertia,
-            attitude_disturbance_kinematic: eta_accel - believed_torque / model.inertia,
-        }
+        let belief = self.sensing.as_ref().and_then(Sensing::belief);
+        let applied = self.plant.wrench(x, input);
+        let rotor_speed = if let PlantInput::RotorCommand(_) = input { x.rotor_speed } else { self.actuation.speed };
+        let effectiveness = self.faults.effectiveness().plant;
+        let r = &mut self.record;
+        r.step = self.step;
+        r.t = t;
+        r.state = *x;
+        r.attitude = euler.angles;
+        r.euler_rate = trig.euler_rates(x.body_rate);
+        r.belief = belief;
+        r.reference = reference;
+        r.applied = applied;
+        r.rotor_speed = rotor_speed;
+        r.unrealisable = self.actuation.unrealisable;
+        r.rotor_effectiveness = effectiveness;
+        r.wind = env.wind;
+        r.drag_force = loads.drag;
+        r.contact_force = loads.contact;
+        r.force_disturbance = force;
+        r.force_disturbance_total =
+            model.mass * (k1.velocity + DVec3::Z * model.gravity) - trig.thrust_direction() * believed[0];
+        r.torque_disturbance = torque;
+        r.gyroscopic_torque = gyro;
+        r.attitude_disturbance = (gyro + torque) / inertia;
+        r.attitude_disturbance_kinematic = eta_accel - believed_torque / model.inertia;
     }
 
     /// RK4 over one step with the input held and the world at the stage times.
@@ -481,7 +521,7 @@ impl Simulation {
         let speed = realised.map(|s| s.max(0.0).sqrt());
         let plant_input = if lag {
             PlantInput::RotorCommand(speed)
-        } else if self.plant.mixer == self.model_mixer {
+        } else if self.mixers_agree {
             PlantInput::Wrench(believed)
         } else {
             PlantInput::Wrench(self.plant.mixer.wrench(realised))

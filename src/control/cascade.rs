@@ -189,7 +189,7 @@ impl<L: LoopLaw> Controller for Cascade<L> {
         self.params.kind
     }
 
-    fn command(&mut self, x: &Measurement, r: &Reference) -> ControlOutput {
+    fn command_into(&mut self, x: &Measurement, r: &Reference, out: &mut ControlOutput) {
         let trig = x.trig();
         let m = self.model.mass;
         let g = self.model.gravity;
@@ -246,7 +246,7 @@ impl<L: LoopLaw> Controller for Cascade<L> {
         self.last_tilt_limited = tilt_limited;
         self.last_command = [thrust, torque.x, torque.y, torque.z];
 
-        ControlOutput {
+        *out = ControlOutput {
             u: [thrust, torque.x, torque.y, torque.z],
             virtual_control: u_v,
             attitude_desired: eta_d,
@@ -257,7 +257,7 @@ impl<L: LoopLaw> Controller for Cascade<L> {
             position_estimate,
             attitude_estimate,
             tilt_limited,
-        }
+        };
     }
 
     fn observe(&mut self, h: f64, x: &Measurement, applied: [f64; 4]) {

@@ -79,7 +79,15 @@ pub trait Controller: Send {
     fn kind(&self) -> ControllerKind;
 
     /// The command for `measured` (taken at its sample time) and the reference at that time.
-    fn command(&mut self, measured: &Measurement, reference: &Reference) -> ControlOutput;
+    fn command(&mut self, measured: &Measurement, reference: &Reference) -> ControlOutput {
+        let mut out = ControlOutput::default();
+        self.command_into(measured, reference, &mut out);
+        out
+    }
+
+    /// [`Controller::command`] written into `out`: the loop keeps its output in the step's record, and a
+    /// returned value of this size (≈ 450 B) would be copied there every step.
+    fn command_into(&mut self, measured: &Measurement, reference: &Reference, out: &mut ControlOutput);
 
     /// Advances observers, filters and integrators over one control period `h` (s), given the measurement
     /// at the start of the period and the thrust and torques `applied` over it.

@@ -26,8 +26,8 @@ impl Controller for OpenLoop {
         ControllerKind::None
     }
 
-    fn command(&mut self, _measured: &Measurement, _reference: &Reference) -> ControlOutput {
-        ControlOutput { u: [self.thrust, 0.0, 0.0, 0.0], ..ControlOutput::default() }
+    fn command_into(&mut self, _measured: &Measurement, _reference: &Reference, out: &mut ControlOutput) {
+        *out = ControlOutput { u: [self.thrust, 0.0, 0.0, 0.0], ..ControlOutput::default() };
     }
 
     fn observe(&mut self, _h: f64, _measured: &Measurement, _applied: [f64; 4]) {}

@@ -106,7 +106,7 @@ impl Plant {
     }
 
     /// The thrust and torques the plant produces from `input` in state `x`.
-    #[inline]
+    #[inline(always)]
     pub fn wrench(&self, x: &State, input: &PlantInput) -> [f64; 4] {
         match input {
             PlantInput::Wrench(u) => *u,
@@ -127,14 +127,14 @@ impl Plant {
     }
 
     /// ẋ = f(x, u, env) of the module's equations.
-    #[inline]
+    #[inline(always)]
     pub fn derivative(&self, x: &State, input: &PlantInput, env: &Environment) -> State {
         self.derivative_and_loads(x, input, env).0
     }
 
     /// [`Plant::derivative`] and the loads it used that a step's record shows: the drag force and the
     /// ground's force (N, inertial).
-    #[inline]
+    #[inline(always)]
     pub fn derivative_and_loads(&self, x: &State, input: &PlantInput, env: &Environment) -> (State, Loads) {
         let p = &self.params;
         let q = x.attitude;
@@ -171,7 +171,7 @@ struct Forces {
 }
 
 impl Plant {
-    #[inline]
+    #[inline(always)]
     fn forces(&self, x: &State, input: &PlantInput, env: &Environment) -> Forces {
         let u = self.wrench(x, input);
         let q = x.attitude;
