@@ -7,6 +7,7 @@
 //! `record` (the only module that speaks Rerun).
 
 pub mod analysis;
+pub mod band;
 pub mod cli;
 pub mod control;
 pub mod disturbance;

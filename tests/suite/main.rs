@@ -3,6 +3,7 @@
 //! recordings read back with Rerun's decoder, and the command line end to end.
 
 mod analysis;
+mod band;
 mod cli;
 mod common;
 mod estimation;
