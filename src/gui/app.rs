@@ -14,6 +14,7 @@ use super::live::LiveRun;
 use super::preview::{Preview, PreviewWorker};
 use super::scene::{Camera, Geometry, SceneRenderer, srgb};
 use super::{panel, plots};
+use crate::band::{Band, BandSpec, Prediction};
 use crate::fault::RotorFault;
 use crate::mesh::Mesh;
 use crate::metrics::{MetricDef, Metrics, format_value};
@@ -80,7 +81,10 @@ pub struct QuadsimApp {
     /// Scrubbed time, or None to follow the live end.
     pub view_time: Option<f64>,
     worker: PreviewWorker,
-    requested: Option<(u64, Scenario)>,
+    requested: Option<(u64, Scenario, BandSpec)>,
+    /// The robustness band the preview predicts beside the nominal run.
+    pub band_spec: BandSpec,
+    envelopes: plots::Envelopes,
     /// The preview of the current settings (B) and of the previous ones (A).
     pub preview: Option<Preview>,
     pub previous: Option<Preview>,
@@ -149,6 +153,8 @@ impl QuadsimApp {
             view_time: None,
             worker,
             requested: None,
+            band_spec: BandSpec::default(),
+            envelopes: plots::Envelopes::default(),
             preview: None,
             previous: None,
             pin_a: false,
@@ -176,49 +182,72 @@ impl QuadsimApp {
 
     /// Asks for a preview of the current settings if they changed and are valid.
     fn request_preview(&mut self) {
-        if self.requested.as_ref().is_some_and(|(_, s)| s == &self.settings) {
+        if self.requested.as_ref().is_some_and(|(_, s, b)| s == &self.settings && b == &self.band_spec) {
             return;
         }
         match self.settings.validate("settings") {
             Ok(()) => {
                 self.settings_error = None;
                 self.observers = crate::sim::observer_reports(&self.settings);
-                let generation = self.worker.request(self.settings.clone());
-                self.requested = Some((generation, self.settings.clone()));
+                let generation = self.worker.request(self.settings.clone(), self.band_spec);
+                self.requested = Some((generation, self.settings.clone(), self.band_spec));
             }
             Err(e) => self.settings_error = Some(e.to_string()),
         }
     }
 
-    /// True once the preview of the current settings has arrived.
+    /// True once the preview of the current settings has arrived (its nominal run; the band may follow).
     pub fn preview_settled(&self) -> bool {
         match (&self.requested, &self.preview) {
-            (Some((g, _)), Some(p)) => p.generation == *g,
+            (Some((g, ..)), Some(p)) => p.generation == *g,
             _ => false,
         }
     }
 
+    /// True once the preview of the current settings is complete, its band included.
+    pub fn band_settled(&self) -> bool {
+        self.preview_settled() && self.preview.as_ref().is_some_and(Preview::complete)
+    }
+
     /// Blocks until the preview of the current settings arrives (tests and screenshots).
     pub fn wait_for_preview(&mut self, timeout: Duration) -> bool {
+        self.wait_until(timeout, |_| true)
+    }
+
+    /// Blocks until the preview of the current settings and its band arrive (tests and screenshots).
+    pub fn wait_for_band(&mut self, timeout: Duration) -> bool {
+        self.wait_until(timeout, Preview::complete)
+    }
+
+    fn wait_until(&mut self, timeout: Duration, done: fn(&Preview) -> bool) -> bool {
         self.request_preview();
-        if self.preview_settled() {
+        if self.preview_settled() && self.preview.as_ref().is_some_and(done) {
             return true;
         }
-        let Some((generation, _)) = self.requested.clone() else { return false };
-        match self.worker.wait(generation, timeout) {
-            Some(p) => {
-                self.accept_preview(p);
-                true
-            }
-            None => false,
+        let Some((generation, ..)) = self.requested.clone() else { return false };
+        let mut arrived = Vec::new();
+        let finished = self.worker.wait(generation, timeout, done, |p| arrived.push(p));
+        for p in arrived {
+            self.accept_preview(p);
         }
+        finished
     }
 
     fn accept_preview(&mut self, p: Preview) {
+        if self.preview.as_ref().is_some_and(|old| old.generation == p.generation) {
+            // The same settings, now with their band.
+            self.preview = Some(p);
+            return;
+        }
         if !self.pin_a || self.previous.is_none() {
             self.previous = self.preview.take();
         }
         self.preview = Some(p);
+    }
+
+    /// The band of the preview of the current settings, when it has arrived.
+    pub fn band(&self) -> Option<&Band> {
+        self.preview.as_ref()?.band.as_ref()?.as_ref().ok()
     }
 
     /// "Fail rotor now": which rotor, to what effectiveness, and the button.
@@ -369,6 +398,14 @@ impl QuadsimApp {
                 g.polyline(&path, |_| c);
             }
         }
+        // The band's perturbed members, faintly (member 0 is the preview drawn above).
+        if let Some(band) = self.band() {
+            let faint = srgb(super::scene::geometry::BAND_COLOR, 0.18);
+            for member in &band.members[1..] {
+                let path: Vec<Vec3> = member.trace.records.iter().map(|r| r.state.position.as_vec3()).collect();
+                g.polyline(&path, |_| faint);
+            }
+        }
         // Flown path up to the shown time, coloured by tracking error.
         let until = shown.map_or(0.0, |r| r.t);
         let flown: Vec<&crate::sim::StepRecord> =
@@ -502,7 +539,7 @@ impl QuadsimApp {
                 "the settings changed: Restart with new gains to fly them",
             );
         }
-        metrics_grid(ui, "live", &[("live", &live)]);
+        metrics_grid(ui, "live", &[Column::Run("live", &live)]);
         ui.separator();
         ui.heading("Whole-run preview");
         if let Some(e) = &self.settings_error {
@@ -520,14 +557,40 @@ impl QuadsimApp {
                     b.elapsed.as_secs_f64() * 1e3,
                     if settled { "" } else { " — updating…" }
                 ));
-                let mut columns = vec![("B", &b.metrics)];
+                let mut columns = vec![Column::Run("B", &b.metrics)];
                 if let Some(a) = previous {
-                    columns.insert(0, ("A", &a.metrics));
+                    columns.insert(0, Column::Run("A", &a.metrics));
+                }
+                match &b.band {
+                    Some(Ok(band)) => {
+                        let (diverged, first) = band.diverged();
+                        ui.label(format!(
+                            "band: {} runs (nominal + {} perturbed) in {:.0} ms{}",
+                            band.members.len(),
+                            band.members.len() - 1,
+                            b.band_elapsed.unwrap_or_default().as_secs_f64() * 1e3,
+                            match first {
+                                Some(t) => format!(", {diverged} diverged (first at {t:.2} s)"),
+                                None => ", none diverged".into(),
+                            }
+                        ));
+                        columns.push(Column::Worst("band worst", &band.members));
+                    }
+                    Some(Err(e)) => {
+                        ui.colored_label(egui::Color32::from_rgb(240, 90, 80), format!("band: {e}"));
+                    }
+                    None if b.spec.members > 0 => {
+                        ui.label("band: simulating…");
+                    }
+                    None => {}
                 }
                 metrics_grid(ui, "preview", &columns);
             }
         }
         ui.checkbox(&mut self.pin_a, "Pin A (keep it while tuning)");
+        if super::band::panel(ui, &mut self.band_spec) {
+            self.request_preview();
+        }
         ui.separator();
         ui.heading("Observers");
         if self.observers.is_empty() {
@@ -670,7 +733,7 @@ impl eframe::App for QuadsimApp {
     fn logic(&mut self, ctx: &egui::Context, _frame: &mut eframe::Frame) {
         // Wall time since the last frame, as egui measured it (capped, so a stall does not leap ahead).
         let dt = f64::from(ctx.input(|i| i.unstable_dt)).min(0.1);
-        if let Some(p) = self.worker.poll() {
+        for p in self.worker.poll() {
             self.accept_preview(p);
         }
         if self.export.is_some() {
@@ -698,8 +761,11 @@ impl eframe::App for QuadsimApp {
             egui::ScrollArea::vertical().show(ui, |ui| self.metrics_panel(ui));
         });
         let plots_start = Instant::now();
+        let band = self.preview.as_ref().and_then(|p| Some((p.band.as_ref()?.as_ref().ok()?, p.generation)));
+        let envelopes = &mut self.envelopes;
+        let view = band.map(|(band, generation)| plots::BandView { band, generation, envelopes });
         egui::Panel::bottom("plots").resizable(true).default_size(330.0).show(ui, |ui| {
-            plots::show(ui, &self.live.history, self.view_time);
+            plots::show(ui, &self.live.history, view, self.view_time);
         });
         self.frame_times.ui_plots = plots_start.elapsed();
         egui::CentralPanel::default().show(ui, |ui| self.view3d(ui));
@@ -727,28 +793,78 @@ const SENSING_METRICS: [&str; 4] = [
     "outage_max_error_m",
 ];
 
-/// [`GRID_METRICS`] as a grid with one column per run.
-fn metrics_grid(ui: &mut egui::Ui, id: &str, columns: &[(&str, &Metrics)]) {
+/// One column of a metrics grid: a run, or the worst of a band's members per metric and axis.
+enum Column<'a> {
+    Run(&'a str, &'a Metrics),
+    Worst(&'a str, &'a [Prediction]),
+}
+
+impl Column<'_> {
+    fn name(&self) -> &str {
+        match self {
+            Column::Run(name, _) | Column::Worst(name, _) => name,
+        }
+    }
+
+    fn runs(&self) -> Vec<&Metrics> {
+        match self {
+            Column::Run(_, m) => vec![m],
+            Column::Worst(_, members) => members.iter().map(|p| &p.metrics).collect(),
+        }
+    }
+
+    /// The metric's values, per axis the worst over the column's runs: the lowest for a minimum (of
+    /// thrust), the highest for everything else the grid shows (errors, variations, maxima).
+    fn values(&self, metric: &MetricDef) -> Vec<Option<f64>> {
+        let lower_is_worse = metric.key.ends_with("_min_n");
+        let mut worst: Vec<Option<f64>> = Vec::new();
+        for m in self.runs() {
+            let values = metric.values(m).unwrap_or_default();
+            worst.resize(values.len().max(worst.len()), None);
+            for (w, v) in worst.iter_mut().zip(values) {
+                *w = match (*w, v) {
+                    (Some(a), Some(b)) if a.is_nan() || b.is_nan() => Some(f64::NAN),
+                    (Some(a), Some(b)) => Some(if lower_is_worse { a.min(b) } else { a.max(b) }),
+                    (a, b) => a.or(b),
+                };
+            }
+        }
+        worst
+    }
+
+    fn divergence(&self) -> String {
+        let runs = self.runs();
+        let times: Vec<f64> = runs.iter().filter_map(|m| m.divergence_time_s).collect();
+        match (times.iter().copied().reduce(f64::min), runs.len()) {
+            (None, _) => "no".into(),
+            (Some(t), 1) => format!("at {t:.2} s"),
+            (Some(t), n) => format!("{} of {n}, first at {t:.2} s", times.len()),
+        }
+    }
+}
+
+/// [`GRID_METRICS`] as a grid with one column per run (or band).
+fn metrics_grid(ui: &mut egui::Ui, id: &str, columns: &[Column]) {
     egui::Grid::new(id).striped(true).num_columns(columns.len() + 1).show(ui, |ui| {
         ui.label("");
-        for (name, _) in columns {
-            ui.strong(*name);
+        for c in columns {
+            ui.strong(c.name());
         }
         ui.end_row();
-        let sensing = columns.iter().any(|(_, m)| m.belief_position_rmse_m.is_some());
+        let sensing = columns.iter().flat_map(Column::runs).any(|m| m.belief_position_rmse_m.is_some());
         let extra = if sensing { &SENSING_METRICS[..] } else { &[] };
         for key in GRID_METRICS.iter().chain(extra) {
             let metric = MetricDef::find(key).expect("a registered metric");
             ui.label(metric.heading());
-            for (_, m) in columns {
-                let values: Vec<String> = metric.values(m).unwrap_or_default().into_iter().map(format_value).collect();
+            for c in columns {
+                let values: Vec<String> = c.values(metric).into_iter().map(format_value).collect();
                 ui.monospace(values.join("  "));
             }
             ui.end_row();
         }
         ui.label("diverged");
-        for (_, m) in columns {
-            ui.label(m.divergence_time_s.map_or("no".into(), |t| format!("at {t:.2} s")));
+        for c in columns {
+            ui.label(c.divergence());
         }
         ui.end_row();
     });

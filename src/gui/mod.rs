@@ -2,6 +2,7 @@
 //! the 3D view. It drives the same `Simulation` as the headless commands.
 
 mod app;
+mod band;
 mod live;
 mod panel;
 mod plots;

@@ -1,10 +1,12 @@
 //! Live plots of the run: tracking errors, the belief against the truth (with an estimator),
 //! disturbances true against estimated, control inputs, rotor speeds and sliding surfaces, on a shared
-//! time axis.
+//! time axis. Behind each line, when the preview has a robustness band, the band's envelope of the same
+//! series: at each sample time the lowest and highest value over its members (the nominal one included).
 
 use eframe::egui;
-use egui_plot::{Corner, Legend, Line, Plot, PlotPoints, VLine};
+use egui_plot::{Corner, FilledArea, Legend, Line, Plot, PlotPoints, VLine};
 
+use crate::band::Band;
 use crate::sim::{StepRecord, Trace};
 
 const COLORS: [egui::Color32; 6] = [
@@ -31,7 +33,73 @@ fn series<'a>(name: &'a str, color: usize, value: impl Fn(&StepRecord) -> f64 + 
 /// however long the run.
 const MAX_POINTS: usize = 1200;
 
-fn plot(ui: &mut egui::Ui, id: &str, title: &str, records: &[StepRecord], cursor: Option<f64>, lines: Vec<Series>) {
+/// At most this many points per envelope.
+const MAX_BAND_POINTS: usize = 600;
+
+/// A band's envelope of one series: times, lowest and highest values.
+pub type Envelope = (Vec<f64>, Vec<f64>, Vec<f64>);
+
+/// The band's envelope of one series, peak-detected: the trace is cut into at most [`MAX_BAND_POINTS`]
+/// buckets, and each bucket's low and high are over every sample in it of every member that reached it
+/// (so an oscillation faster than the buckets widens the band rather than aliasing; a diverged member
+/// drops out where its trace ends). Each bucket is placed at its first sample's time.
+pub fn envelope(band: &Band, value: &dyn Fn(&StepRecord) -> f64) -> Envelope {
+    let longest = band.members.iter().map(|m| m.trace.records.len()).max().unwrap_or(0);
+    let stride = longest.div_ceil(MAX_BAND_POINTS).max(1);
+    let (mut t, mut low, mut high) = (Vec::new(), Vec::new(), Vec::new());
+    for start in (0..longest).step_by(stride) {
+        let mut range: Option<(f64, f64, f64)> = None;
+        for m in &band.members {
+            let end = (start + stride).min(m.trace.records.len());
+            for r in m.trace.records.get(start..end).unwrap_or_default() {
+                let v = value(r);
+                if v.is_finite() {
+                    let (t0, lo, hi) = range.unwrap_or((r.t, v, v));
+                    range = Some((t0.min(r.t), lo.min(v), hi.max(v)));
+                }
+            }
+        }
+        if let Some((ti, lo, hi)) = range {
+            t.push(ti);
+            low.push(lo);
+            high.push(hi);
+        }
+    }
+    (t, low, high)
+}
+
+/// The envelopes of the band on show, computed once per band and series rather than every frame.
+#[derive(Default)]
+pub struct Envelopes {
+    generation: Option<u64>,
+    cache: std::collections::HashMap<(&'static str, usize), Envelope>,
+}
+
+impl Envelopes {
+    fn get(&mut self, generation: u64, key: (&'static str, usize), make: impl FnOnce() -> Envelope) -> &Envelope {
+        if self.generation != Some(generation) {
+            self.cache.clear();
+            self.generation = Some(generation);
+        }
+        self.cache.entry(key).or_insert_with(make)
+    }
+}
+
+/// What the plots draw besides the run's history: the band of the preview (its generation names it).
+pub struct BandView<'a> {
+    pub band: &'a Band,
+    pub generation: u64,
+    pub envelopes: &'a mut Envelopes,
+}
+
+fn plot(
+    ui: &mut egui::Ui,
+    id: &'static str,
+    title: &str,
+    (records, band): (&[StepRecord], &mut Option<BandView>),
+    cursor: Option<f64>,
+    lines: Vec<Series>,
+) {
     let stride = records.len().div_ceil(MAX_POINTS).max(1);
     ui.label(egui::RichText::new(title).small().strong());
     let link = egui::Id::unique("quadsim-time-axis");
@@ -48,6 +116,15 @@ fn plot(ui: &mut egui::Ui, id: &str, title: &str, records: &[StepRecord], cursor
         .link_axis(link, [true, false])
         .link_cursor(link, [true, false])
         .show(ui, |p| {
+            if let Some(view) = band {
+                for (i, s) in lines.iter().enumerate() {
+                    let (t, low, high) =
+                        view.envelopes.get(view.generation, (id, i), || envelope(view.band, &*s.value));
+                    let fill = s.color.gamma_multiply(0.22);
+                    // Unnamed: the legend lists the lines, not their envelopes.
+                    p.add(FilledArea::new("", t, low, high).fill_color(fill));
+                }
+            }
             for s in &lines {
                 let points: PlotPoints = records.iter().step_by(stride).map(|r| [r.t, (s.value)(r)]).collect();
                 p.line(Line::new(s.name, points).color(s.color).width(1.2));
@@ -59,15 +136,15 @@ fn plot(ui: &mut egui::Ui, id: &str, title: &str, records: &[StepRecord], cursor
 }
 
 /// Draws the plot grid for the history of a run; `cursor` marks the scrubbed time.
-pub fn show(ui: &mut egui::Ui, history: &Trace, cursor: Option<f64>) {
-    let r = &history.records;
+pub fn show(ui: &mut egui::Ui, history: &Trace, mut band: Option<BandView>, cursor: Option<f64>) {
+    let records = &history.records[..];
     let deg = 180.0 / std::f64::consts::PI;
     ui.columns(3, |cols| {
         plot(
             &mut cols[0],
             "pos_err",
             "Position error (m)",
-            r,
+            (records, &mut band),
             cursor,
             vec![
                 series("e_x", 0, |r| r.position_error().x),
@@ -79,7 +156,7 @@ pub fn show(ui: &mut egui::Ui, history: &Trace, cursor: Option<f64>) {
             &mut cols[0],
             "att_err",
             "Attitude error (deg)",
-            r,
+            (records, &mut band),
             cursor,
             vec![
                 series("e_φ", 0, move |r| r.attitude_error().x * deg),
@@ -87,12 +164,12 @@ pub fn show(ui: &mut egui::Ui, history: &Trace, cursor: Option<f64>) {
                 series("e_ψ", 2, move |r| r.attitude_error().z * deg),
             ],
         );
-        if r.iter().any(|r| r.belief.is_some()) {
+        if records.iter().any(|r| r.belief.is_some()) {
             plot(
                 &mut cols[0],
                 "belief_err",
                 "Belief − truth: position (mm), attitude (deg)",
-                r,
+                (records, &mut band),
                 cursor,
                 vec![
                     series("p̂_x − x", 0, |r| 1e3 * r.estimation_error().0.x),
@@ -109,7 +186,7 @@ pub fn show(ui: &mut egui::Ui, history: &Trace, cursor: Option<f64>) {
             &mut cols[1],
             "force",
             "Force disturbance: true (light) and estimated d_hat (N)",
-            r,
+            (records, &mut band),
             cursor,
             vec![
                 series("d_x", 3, |r| r.force_disturbance.x),
@@ -124,7 +201,7 @@ pub fn show(ui: &mut egui::Ui, history: &Trace, cursor: Option<f64>) {
             &mut cols[1],
             "torque",
             "Torques u2..u4 (N·m)",
-            r,
+            (records, &mut band),
             cursor,
             vec![
                 series("u2", 0, |r| r.control.u[1]),
@@ -136,7 +213,7 @@ pub fn show(ui: &mut egui::Ui, history: &Trace, cursor: Option<f64>) {
             &mut cols[2],
             "rotors",
             "Thrust u1 (N) and rotor speeds / 100 (rad/s)",
-            r,
+            (records, &mut band),
             cursor,
             vec![
                 series("u1", 3, |r| r.control.u[0]),
@@ -150,7 +227,7 @@ pub fn show(ui: &mut egui::Ui, history: &Trace, cursor: Option<f64>) {
             &mut cols[2],
             "surfaces",
             "Sliding surfaces s",
-            r,
+            (records, &mut band),
             cursor,
             vec![
                 series("s_x", 0, |r| r.control.position_surface.x),

@@ -1,5 +1,6 @@
 //! Whole-run preview: every change of the settings re-simulates the complete run on a background thread,
-//! so the predicted path and final metrics appear while the user is still dragging. A newer request
+//! so the predicted path and final metrics appear while the user is still dragging; then, for the same
+//! request, its robustness band ([`crate::band`]), whose members run in parallel. A newer request
 //! supersedes an older one, which stops at its next checkpoint; the UI thread never waits.
 
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -7,16 +8,12 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
+use crate::band::{Band, BandSpec, predict, predict_band};
 use crate::metrics::Metrics;
 use crate::scenario::Scenario;
-use crate::sim::{Simulation, Trace};
+use crate::sim::Trace;
 
-/// Steps between two checks for a newer request.
-const CHECKPOINT_STEPS: usize = 4000;
-/// Sampling period of the preview's trace (s): enough for a path and for plots.
-const PREVIEW_PERIOD: f64 = 0.02;
-
-/// A finished preview.
+/// A finished preview: the nominal run first, then the same generation again with its band.
 #[derive(Clone, Debug)]
 pub struct Preview {
     /// Which request it answers.
@@ -24,14 +21,28 @@ pub struct Preview {
     /// The settings it was run with.
     pub scenario: Scenario,
     pub metrics: Metrics,
-    /// Every step kept at [`PREVIEW_PERIOD`].
+    /// Every step kept at [`crate::band::PREDICTION_PERIOD`].
     pub trace: Trace,
-    /// How long the whole run took on the worker.
+    /// How long the nominal run took on the worker.
     pub elapsed: Duration,
+    /// The band asked for.
+    pub spec: BandSpec,
+    /// The robustness band (member 0 is the nominal run), once it is there; None while it runs or when
+    /// no band is asked for (`spec.members == 0`); an error when a member's settings are invalid.
+    pub band: Option<Result<Band, String>>,
+    /// From the request to the whole band.
+    pub band_elapsed: Option<Duration>,
+}
+
+impl Preview {
+    /// True when nothing more is coming for this generation.
+    pub fn complete(&self) -> bool {
+        self.spec.members == 0 || self.band.is_some()
+    }
 }
 
 struct Shared {
-    job: Mutex<Option<(u64, Scenario)>>,
+    job: Mutex<Option<(u64, Scenario, BandSpec)>>,
     wake: Condvar,
     latest: AtomicU64,
 }
@@ -56,30 +67,43 @@ impl PreviewWorker {
         Self { shared, results, next: 0 }
     }
 
-    /// Asks for a preview of `scenario`; returns its generation. Any older request is abandoned.
-    pub fn request(&mut self, scenario: Scenario) -> u64 {
+    /// Asks for a preview of `scenario` with the band `spec`; returns its generation. Any older request is
+    /// abandoned.
+    pub fn request(&mut self, scenario: Scenario, spec: BandSpec) -> u64 {
         self.next += 1;
         let generation = self.next;
         self.shared.latest.store(generation, Ordering::SeqCst);
-        *self.shared.job.lock().expect("preview lock") = Some((generation, scenario));
+        *self.shared.job.lock().expect("preview lock") = Some((generation, scenario, spec));
         self.shared.wake.notify_one();
         generation
     }
 
-    /// The newest finished preview, if one arrived since the last call.
-    pub fn poll(&self) -> Option<Preview> {
-        self.results.try_iter().last()
+    /// The finished previews that arrived since the last call, oldest first.
+    pub fn poll(&self) -> Vec<Preview> {
+        self.results.try_iter().collect()
     }
 
-    /// Waits up to `timeout` for the preview of `generation` (for tests and screenshots).
-    pub fn wait(&self, generation: u64, timeout: Duration) -> Option<Preview> {
+    /// Waits up to `timeout` for a preview of `generation` (or newer) that `done` accepts; every preview
+    /// received on the way is handed to `seen` (tests and screenshots).
+    pub fn wait(
+        &self,
+        generation: u64,
+        timeout: Duration,
+        done: impl Fn(&Preview) -> bool,
+        mut seen: impl FnMut(Preview),
+    ) -> bool {
         let deadline = Instant::now() + timeout;
         loop {
-            let left = deadline.checked_duration_since(Instant::now())?;
+            let Some(left) = deadline.checked_duration_since(Instant::now()) else { return false };
             match self.results.recv_timeout(left) {
-                Ok(p) if p.generation >= generation => return Some(p),
-                Ok(_) => {}
-                Err(_) => return None,
+                Ok(p) => {
+                    let finished = p.generation >= generation && done(&p);
+                    seen(p);
+                    if finished {
+                        return true;
+                    }
+                }
+                Err(_) => return false,
             }
         }
     }
@@ -87,7 +111,7 @@ impl PreviewWorker {
 
 fn work(shared: &Shared, results: &Sender<Preview>, repaint: &dyn Fn()) {
     loop {
-        let (generation, scenario) = {
+        let (generation, scenario, spec) = {
             let mut job = shared.job.lock().expect("preview lock");
             loop {
                 if let Some(j) = job.take() {
@@ -97,28 +121,30 @@ fn work(shared: &Shared, results: &Sender<Preview>, repaint: &dyn Fn()) {
             }
         };
         let start = Instant::now();
-        let mut sim = Simulation::new(&scenario);
-        let decimation = ((PREVIEW_PERIOD / scenario.sim.dt).round() as usize).max(1);
-        let mut trace = Trace::new(decimation, sim.total_steps());
-        let mut superseded = false;
-        loop {
-            let until = (sim.steps_done() + CHECKPOINT_STEPS) as f64 * sim.dt();
-            let running = sim.run_until(until, &mut trace);
-            if shared.latest.load(Ordering::SeqCst) != generation {
-                superseded = true;
-                break;
-            }
-            if !running {
-                break;
-            }
+        let superseded = || shared.latest.load(Ordering::SeqCst) != generation;
+        let Some(nominal) = predict(&scenario, &superseded) else { continue };
+        let mut preview = Preview {
+            generation,
+            scenario,
+            metrics: nominal.metrics.clone(),
+            trace: nominal.trace.clone(),
+            elapsed: start.elapsed(),
+            spec,
+            band: None,
+            band_elapsed: None,
+        };
+        if results.send(preview.clone()).is_err() {
+            return; // the app is gone
         }
-        if superseded {
+        repaint();
+        if spec.members == 0 {
             continue;
         }
-        let metrics = sim.metrics();
-        let preview = Preview { generation, scenario, metrics, trace, elapsed: start.elapsed() };
+        let Some(band) = predict_band(&preview.scenario, &spec, Some(nominal), &superseded) else { continue };
+        preview.band = Some(band);
+        preview.band_elapsed = Some(start.elapsed());
         if results.send(preview).is_err() {
-            return; // the app is gone
+            return;
         }
         repaint();
     }

@@ -353,3 +353,41 @@ fn sensors_panel_moves_the_preview_and_the_live_run_loses_position_on_demand() {
     assert!((lost - 100.0 / 201.0).abs() < 0.01, "{lost}");
     assert!(h.state().settings.sensors.position.outages.is_empty(), "the live outage is not a setting");
 }
+
+#[test]
+fn the_preview_brings_a_robustness_band_that_moves_with_its_spreads() {
+    let mut h = harness_sized(short_paper(), 2400.0);
+    // A gain moved: the new preview comes with its band of 1 + 8 runs.
+    h.get_by_role_and_label(Role::Slider, "Position k_s").set_value_accesskit(2.0);
+    h.run_ok();
+    assert!(h.state_mut().wait_for_band(WAIT), "the band arrives");
+    h.run_ok();
+    let members = |app: &QuadsimApp| -> Vec<quadsim::Metrics> {
+        app.band().expect("a band").members.iter().map(|m| m.metrics.clone()).collect()
+    };
+    let before = members(h.state());
+    assert_eq!(before.len(), 9, "the nominal run and the default 8 perturbed ones");
+    let nominal = &h.state().preview.as_ref().unwrap().metrics;
+    assert_eq!(before[0].position_rmse_m, nominal.position_rmse_m, "member 0 is the preview itself");
+    assert!(h.query_by_label_contains("band worst").is_some(), "the grid shows the band's worst");
+    assert!(h.query_by_label_contains("band: 9 runs").is_some());
+    let faint = quadsim::gui::scene::srgb(quadsim::gui::scene::geometry::BAND_COLOR, 0.18);
+    assert!(h.state().geometry().lines.iter().any(|v| v.color == faint), "the members' paths are drawn");
+
+    // A wider mass spread: the perturbed members move, the nominal run does not.
+    h.get_by_role_and_label(Role::Slider, "Mass spread").set_value_accesskit(40.0);
+    h.run_ok();
+    assert_eq!(h.state().band_spec.spreads.mass, 0.4);
+    assert!(h.state_mut().wait_for_band(WAIT));
+    h.run_ok();
+    let after = members(h.state());
+    assert_eq!(after.len(), 9);
+    assert_eq!(after[0].position_rmse_m, before[0].position_rmse_m, "the nominal run stays");
+    let moved = (1..9).filter(|&i| after[i].position_rmse_m != before[i].position_rmse_m).count();
+    assert_eq!(moved, 8, "every perturbed member moves with the spread");
+    // Fewer members: the band shrinks to match.
+    h.get_by_role_and_label(Role::Slider, "Band members").set_value_accesskit(3.0);
+    h.run_ok();
+    assert!(h.state_mut().wait_for_band(WAIT));
+    assert_eq!(members(h.state()).len(), 4);
+}

@@ -165,3 +165,5 @@ impl Geometry {
 
 /// The believed pose's colour (violet, as `world/belief` in the recordings).
 pub const BELIEF_COLOR: [u8; 3] = [200, 120, 255];
+/// The robustness band's perturbed paths (drawn faintly).
+pub const BAND_COLOR: [u8; 3] = [200, 170, 255];
