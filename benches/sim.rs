@@ -1,7 +1,7 @@
 //! Speed of the simulation core and of the desktop app's frame, measured here and never asserted in tests.
 //!
-//! `cargo bench --bench sim`: criterion timings of the paper run (no outputs), one controller update, and
-//! the whole-run preview; then, when a wgpu adapter is available (lavapipe is enough), the app's CPU-side
+//! `cargo bench --bench sim`: criterion timings of the paper run (no outputs), one controller update, the
+//! whole-run preview and its robustness band; then, when a wgpu adapter is available (lavapipe is enough), the app's CPU-side
 //! frame time at 1280×800 split into simulation, scene build, scene upload and UI, and the process's peak
 //! memory.
 
@@ -12,7 +12,7 @@ use criterion::{Criterion, criterion_group};
 use glam::DVec3;
 use quadsim::measurement::Measurement;
 use quadsim::model::State;
-use quadsim::{Scenario, Simulation, Trace};
+use quadsim::{Scenario, Simulation};
 
 fn core(c: &mut Criterion) {
     let paper = Scenario::paper();
@@ -21,12 +21,16 @@ fn core(c: &mut Criterion) {
     group.bench_function("paper run, 60 000 RK4 steps, no outputs", |b| {
         b.iter(|| black_box(Simulation::new(&paper).run(&mut ())))
     });
-    group.bench_function("paper run with the preview's trace (50 Hz)", |b| {
-        b.iter(|| {
-            let mut sim = Simulation::new(&paper);
-            let mut trace = Trace::new(20, sim.total_steps());
-            black_box(sim.run(&mut trace))
-        })
+    group.bench_function("the app's preview: paper run with its 50 Hz trace", |b| {
+        b.iter(|| black_box(quadsim::band::predict(&paper, &|| false)))
+    });
+    group.finish();
+
+    let mut group = c.benchmark_group("band");
+    group.sample_size(10).measurement_time(Duration::from_secs(10));
+    let spec = quadsim::band::BandSpec::default();
+    group.bench_function("robustness band: 1 + 8 paper runs on every core", |b| {
+        b.iter(|| black_box(quadsim::band::predict_band(&paper, &spec, &|| false, &|_| {})))
     });
     group.finish();
 

@@ -170,26 +170,32 @@ impl Band {
     }
 }
 
-/// The band of `spec` around `nominal`, its members run in parallel; None once superseded. The nominal
-/// member may be given when it is already predicted (the app shows it first).
+/// The band of `spec` around `nominal`: the nominal run and the perturbed members all at once on rayon's
+/// pool, `on_nominal` called with the nominal run as soon as it is done (the app shows it first); None
+/// once superseded. An invalid spec still flies the nominal run, then is the error.
 pub fn predict_band(
     nominal: &Scenario,
     spec: &BandSpec,
-    known_nominal: Option<Prediction>,
     cancelled: &(dyn Fn() -> bool + Sync),
+    on_nominal: &(dyn Fn(&Prediction) + Sync),
 ) -> Option<Result<Band, String>> {
-    if let Err(e) = spec.validate() {
-        return Some(Err(e));
-    }
-    let scenarios: Result<Vec<Scenario>, ScenarioError> = (1..=spec.members).map(|i| spec.member(nominal, i)).collect();
-    let scenarios = match scenarios {
-        Ok(s) => s,
-        Err(e) => return Some(Err(e.to_string())),
+    let first = || {
+        let p = predict(nominal, cancelled)?;
+        on_nominal(&p);
+        Some(p)
     };
-    let (first, rest) = rayon::join(
-        || known_nominal.or_else(|| predict(nominal, cancelled)),
-        || scenarios.par_iter().map(|s| predict(s, cancelled)).collect::<Option<Vec<_>>>(),
-    );
+    let scenarios = spec
+        .validate()
+        .and_then(|()| (1..=spec.members).map(|i| spec.member(nominal, i).map_err(|e| e.to_string())).collect());
+    let scenarios: Vec<Scenario> = match scenarios {
+        Ok(s) => s,
+        Err(e) => {
+            first()?;
+            return Some(Err(e));
+        }
+    };
+    let (first, rest) =
+        rayon::join(first, || scenarios.par_iter().map(|s| predict(s, cancelled)).collect::<Option<Vec<_>>>());
     let mut members = vec![first?];
     members.extend(rest?);
     Some(Ok(Band { spec: *spec, members }))

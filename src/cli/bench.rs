@@ -89,7 +89,7 @@ pub fn bench(path: Option<&Path>, repeat: usize) -> Result<ExitCode> {
         (0..repeat.div_ceil(4))
             .map(|_| {
                 let start = Instant::now();
-                let band = predict_band(&scenario, &spec, None, &never);
+                let band = predict_band(&scenario, &spec, &never, &|_| {});
                 std::hint::black_box(&band);
                 start.elapsed().as_secs_f64()
             })

@@ -3,12 +3,12 @@
 //! request, its robustness band ([`crate::band`]), whose members run in parallel. A newer request
 //! supersedes an older one, which stops at its next checkpoint; the UI thread never waits.
 
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
-use crate::band::{Band, BandSpec, predict, predict_band};
+use crate::band::{Band, BandSpec, Prediction, predict, predict_band};
 use crate::metrics::Metrics;
 use crate::scenario::Scenario;
 use crate::sim::Trace;
@@ -56,7 +56,7 @@ pub struct PreviewWorker {
 
 impl PreviewWorker {
     /// Starts the worker; `repaint` is called whenever a result is ready.
-    pub fn new(repaint: impl Fn() + Send + 'static) -> Self {
+    pub fn new(repaint: impl Fn() + Send + Sync + 'static) -> Self {
         let shared = Arc::new(Shared { job: Mutex::new(None), wake: Condvar::new(), latest: AtomicU64::new(0) });
         let (tx, results) = channel();
         let worker = Arc::clone(&shared);
@@ -109,7 +109,7 @@ impl PreviewWorker {
     }
 }
 
-fn work(shared: &Shared, results: &Sender<Preview>, repaint: &dyn Fn()) {
+fn work(shared: &Shared, results: &Sender<Preview>, repaint: &(dyn Fn() + Sync)) {
     loop {
         let (generation, scenario, spec) = {
             let mut job = shared.job.lock().expect("preview lock");
@@ -122,28 +122,42 @@ fn work(shared: &Shared, results: &Sender<Preview>, repaint: &dyn Fn()) {
         };
         let start = Instant::now();
         let superseded = || shared.latest.load(Ordering::SeqCst) != generation;
-        let Some(nominal) = predict(&scenario, &superseded) else { continue };
-        let mut preview = Preview {
+        let preview = |p: &Prediction| Preview {
             generation,
-            scenario,
-            metrics: nominal.metrics.clone(),
-            trace: nominal.trace.clone(),
+            scenario: scenario.clone(),
+            metrics: p.metrics.clone(),
+            trace: p.trace.clone(),
             elapsed: start.elapsed(),
             spec,
             band: None,
             band_elapsed: None,
         };
-        if results.send(preview.clone()).is_err() {
-            return; // the app is gone
+        // The nominal run first, as soon as it is done (the band's members run beside it).
+        let gone = AtomicBool::new(false);
+        let sent: Mutex<Option<Preview>> = Mutex::new(None);
+        let send_nominal = |p: &Prediction| {
+            let message = preview(p);
+            if results.send(message.clone()).is_err() {
+                gone.store(true, Ordering::SeqCst); // the app is gone
+            }
+            *sent.lock().expect("preview lock") = Some(message);
+            repaint();
+        };
+        let band = if spec.members == 0 {
+            if let Some(p) = predict(&scenario, &superseded) {
+                send_nominal(&p);
+            }
+            None
+        } else {
+            predict_band(&scenario, &spec, &superseded, &send_nominal)
+        };
+        if gone.load(Ordering::SeqCst) {
+            return;
         }
-        repaint();
-        if spec.members == 0 {
-            continue;
-        }
-        let Some(band) = predict_band(&preview.scenario, &spec, Some(nominal), &superseded) else { continue };
-        preview.band = Some(band);
-        preview.band_elapsed = Some(start.elapsed());
-        if results.send(preview).is_err() {
+        let (Some(band), Some(mut complete)) = (band, sent.into_inner().expect("preview lock")) else { continue };
+        complete.band = Some(band);
+        complete.band_elapsed = Some(start.elapsed());
+        if results.send(complete).is_err() {
             return;
         }
         repaint();

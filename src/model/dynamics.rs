@@ -215,9 +215,14 @@ pub fn integrate_step(
     env: [Environment; 2],
 ) -> State {
     let threshold = t + 0.75 * h;
-    let mut next = super::integrator::rk4_from(t, h, x, k1, |ts, xs| {
-        plant.derivative(xs, input, if ts < threshold { &env[0] } else { &env[1] })
-    });
+    let mut next = super::integrator::rk4_from(
+        t,
+        h,
+        x,
+        k1,
+        #[inline(always)]
+        |ts, xs| plant.derivative(xs, input, if ts < threshold { &env[0] } else { &env[1] }),
+    );
     next.attitude = next.attitude.normalize();
     next
 }

@@ -38,7 +38,7 @@ pub fn rk4<S: OdeState>(t: f64, h: f64, x: &S, mut f: impl FnMut(f64, &S) -> S) 
 
 /// [`rk4`] with the first stage `k1 = f(t, x)` already evaluated by the caller, who needed it anyway.
 #[must_use]
-#[inline]
+#[inline(always)]
 pub fn rk4_from<S: OdeState>(t: f64, h: f64, x: &S, k1: &S, mut f: impl FnMut(f64, &S) -> S) -> S {
     let half = 0.5 * h;
     let k1 = *k1;

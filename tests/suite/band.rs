@@ -79,10 +79,10 @@ fn a_band_outside_its_ranges_is_refused_naming_what_is_allowed() {
     let nominal = short_paper();
     let never = || false;
     let too_wide = BandSpec { spreads: Spreads { inertia: 0.95, ..Spreads::default() }, ..BandSpec::default() };
-    let e = predict_band(&nominal, &too_wide, None, &never).unwrap().unwrap_err();
+    let e = predict_band(&nominal, &too_wide, &never, &|_| {}).unwrap().unwrap_err();
     assert!(e.contains("inertia") && e.contains("0.95") && e.contains("0 to 0.9"), "{e}");
     let too_many = BandSpec { members: 33, ..BandSpec::default() };
-    let e = predict_band(&nominal, &too_many, None, &never).unwrap().unwrap_err();
+    let e = predict_band(&nominal, &too_many, &never, &|_| {}).unwrap().unwrap_err();
     assert!(e.contains("33") && e.contains("0 to 32"), "{e}");
 }
 
@@ -91,7 +91,11 @@ fn the_parallel_band_equals_its_members_flown_one_by_one_and_stops_when_supersed
     let nominal = short_paper();
     let spec = BandSpec { members: 4, ..BandSpec::default() };
     let never = || false;
-    let band = predict_band(&nominal, &spec, None, &never).unwrap().unwrap();
+    let first = std::sync::Mutex::new(None);
+    let band =
+        predict_band(&nominal, &spec, &never, &|p| *first.lock().unwrap() = Some(p.metrics.clone())).unwrap().unwrap();
+    let first = first.into_inner().unwrap().expect("the nominal run is handed over as soon as it is done");
+    assert_eq!(text(first), text(band.nominal().metrics.clone()));
     assert_eq!(band.members.len(), 5, "the nominal run and 4 perturbed ones");
     for (i, member) in band.members.iter().enumerate() {
         let scenario = spec.member(&nominal, i).unwrap();
@@ -107,5 +111,5 @@ fn the_parallel_band_equals_its_members_flown_one_by_one_and_stops_when_supersed
     // A superseded request stops at its next checkpoint and returns nothing.
     let superseded = || true;
     assert!(predict(&nominal, &superseded).is_none());
-    assert!(predict_band(&nominal, &spec, None, &superseded).is_none());
+    assert!(predict_band(&nominal, &spec, &superseded, &|_| {}).is_none());
 }
