@@ -58,8 +58,18 @@ fn peak_memory_mb() -> Option<f64> {
     Some(kb / 1024.0)
 }
 
+/// The app's frame with the robustness band of `members` (its envelopes behind the plots, its paths in
+/// the view) and without one.
 #[cfg(feature = "gui")]
 fn gui_frames() {
+    for members in [quadsim::band::BandSpec::default().members, 0] {
+        println!("-- the app with a robustness band of {members} perturbed runs");
+        gui_frames_with(members);
+    }
+}
+
+#[cfg(feature = "gui")]
+fn gui_frames_with(members: usize) {
     use eframe::egui;
     use quadsim::gui::{AppOptions, QuadsimApp};
     let options = AppOptions { scenario: Some(Scenario::paper()), autoplay: true, ..AppOptions::default() };
@@ -74,7 +84,8 @@ fn gui_frames() {
         println!("gui frame: no wgpu adapter here (install mesa-vulkan-drivers), skipped");
         return;
     };
-    harness.state_mut().wait_for_preview(Duration::from_secs(60));
+    harness.state_mut().band_spec.members = members;
+    harness.state_mut().wait_for_band(Duration::from_secs(60));
     // Play the whole 60 s run at 1× with 60 frames per simulated second, as a window would.
     let frames = 3600;
     let mut sums = [Duration::ZERO; 4];

@@ -402,7 +402,9 @@ impl QuadsimApp {
         if let Some(band) = self.band() {
             let faint = srgb(super::scene::geometry::BAND_COLOR, 0.18);
             for member in &band.members[1..] {
-                let path: Vec<Vec3> = member.trace.records.iter().map(|r| r.state.position.as_vec3()).collect();
+                // Every fifth sample (0.1 s): enough for a faint path, a fifth of the lines to draw.
+                let path: Vec<Vec3> =
+                    member.trace.records.iter().step_by(5).map(|r| r.state.position.as_vec3()).collect();
                 g.polyline(&path, |_| faint);
             }
         }

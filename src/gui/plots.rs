@@ -33,8 +33,9 @@ fn series<'a>(name: &'a str, color: usize, value: impl Fn(&StepRecord) -> f64 + 
 /// however long the run.
 const MAX_POINTS: usize = 1200;
 
-/// At most this many points per envelope.
-const MAX_BAND_POINTS: usize = 600;
+/// At most this many points per envelope: about a plot's width in pixels (each bucket is peak-detected,
+/// so fewer points lose no excursion).
+const MAX_BAND_POINTS: usize = 300;
 
 /// A band's envelope of one series: times, lowest and highest values.
 pub type Envelope = (Vec<f64>, Vec<f64>, Vec<f64>);
