@@ -531,6 +531,9 @@ impl Simulation {
 
     /// True when the ground pushes on the vehicle now (never without a ground).
     fn touches(&self) -> bool {
+        if self.plant.ground.is_none() {
+            return false;
+        }
         // A non-finite state touches nothing (it is reported as non-finite, not as a crash).
         let force = self.plant.contact(&self.state).0;
         force.is_finite() && force != DVec3::ZERO
