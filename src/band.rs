@@ -8,8 +8,8 @@
 //! a spread of zero leaves its quantity nominal without shifting the other draws. The perturbed
 //! quantities are the plant's mass and each principal inertia (the controller keeps the nominal model,
 //! as `montecarlo` pins it), the force and torque disturbance channels as a whole, and every white-noise
-//! level of the sensors; each perturbed member also has its own `sim.seed` (random disturbances, sensor
-//! noise). Members run in parallel on rayon's pool, each stopping at its next checkpoint once `cancelled`
+//! level of the sensors (the position filter keeps assuming the nominal fix noise); each perturbed member
+//! also has its own `sim.seed` (random disturbances, sensor noise). Members run in parallel on rayon's pool, each stopping at its next checkpoint once `cancelled`
 //! says the request was superseded.
 
 use glam::DVec3;
@@ -17,6 +17,7 @@ use rayon::prelude::*;
 
 use crate::analysis::montecarlo::pin_model;
 use crate::disturbance::DisturbanceParams;
+use crate::estimator::EstimatorKind;
 use crate::metrics::Metrics;
 use crate::rng::SplitMix64;
 use crate::scenario::{Scenario, ScenarioError};
@@ -138,6 +139,13 @@ impl BandSpec {
         m.disturbance.force = scaled(&nominal.disturbance.force, factor(s.force_disturbance));
         m.disturbance.torque = scaled(&nominal.disturbance.torque, factor(s.torque_disturbance));
         let noise = factor(s.sensor_noise);
+        if nominal.estimator.kind == EstimatorKind::Fusion {
+            // The filter keeps assuming the nominal sensors' noise, as the controller keeps the nominal
+            // model: a noisier member flies a filter tuned for the nominal sensors.
+            let (fix, velocity) = nominal.estimator.position.assumed_sigma(nominal.sensors.fix_sigma());
+            m.estimator.position.fix_noise = Some(fix);
+            m.estimator.position.velocity_noise = Some(velocity);
+        }
         let sensors = &mut m.sensors;
         sensors.gyro.noise_density *= noise;
         sensors.accel.noise_density *= noise;

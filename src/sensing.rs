@@ -63,7 +63,7 @@ impl Sensing {
         let times = SensorTimes {
             gyro_period: gyro_every as f64 * dt,
             accel_period: accel_every as f64 * dt,
-            fix_sigma: (sensors.position.noise, velocity.as_ref().map_or(DVec3::ONE, |v| v.noise)),
+            fix_sigma: sensors.fix_sigma(),
             max_latency,
             velocity_source: velocity.is_some(),
         };

@@ -90,6 +90,9 @@ pub fn bench(path: Option<&Path>, repeat: usize) -> Result<ExitCode> {
             .map(|_| {
                 let start = Instant::now();
                 let band = predict_band(&scenario, &spec, &never, &|_| {});
+                if let Some(Err(e)) = &band {
+                    say!("band: {e}");
+                }
                 std::hint::black_box(&band);
                 start.elapsed().as_secs_f64()
             })
@@ -138,7 +141,7 @@ pub fn bench(path: Option<&Path>, repeat: usize) -> Result<ExitCode> {
     std::fs::remove_dir_all(&dir)?;
     say!("run streamed into an .rrd at 1 kHz: {:.0} ms, file {:.1} MB", recorded * 1e3, size as f64 / 1e6);
 
-    say!("against the targets (of the paper run, on this machine's {} threads):", rayon::current_num_threads());
+    say!("against the targets (set for the paper run; this machine has {} threads):", rayon::current_num_threads());
     let verdict = |ok: bool| if ok { "met" } else { "MISSED" };
     say!("  whole run            {:>7.1} ms   target ≤ 10 ms    {}", run * 1e3, verdict(run <= 0.010));
     say!("  app preview          {:>7.1} ms   target ≤ 16 ms    {}", preview * 1e3, verdict(preview <= 0.016));

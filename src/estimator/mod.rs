@@ -113,7 +113,8 @@ impl Estimator {
             AttitudeFilterParams { kp: 0.0, ki: 0.0, heading_gain: 0.0, linear_acceleration_time_constant: 0.0 }
         };
         let translation = if fuse {
-            let sigma_p0 = times.fix_sigma.0.max(DVec3::splat(1e-6));
+            // The start covariance is the fix σ the filter assumes (the filter knows no other).
+            let sigma_p0 = params.position.assumed_sigma(times.fix_sigma).0;
             Translation::Kalman(Box::new(PositionFilter::new(
                 &params.position,
                 times.fix_sigma,

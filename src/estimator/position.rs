@@ -52,6 +52,15 @@ pub struct PositionFilterParams {
     pub compensate_latency: bool,
 }
 
+impl PositionFilterParams {
+    /// The σ of a position and of a velocity fix the filter assumes: its own keys, else the sources'
+    /// `fix_sigma` (with a floor only against a zero variance, an ideal source).
+    pub fn assumed_sigma(&self, (fix_sigma, velocity_sigma): (DVec3, DVec3)) -> (DVec3, DVec3) {
+        let floor = DVec3::splat(1e-6);
+        (self.fix_noise.unwrap_or(fix_sigma.max(floor)), self.velocity_noise.unwrap_or(velocity_sigma.max(floor)))
+    }
+}
+
 impl Default for PositionFilterParams {
     fn default() -> Self {
         Self {
@@ -130,15 +139,13 @@ impl PositionFilter {
     /// (`p0`, `v0`) and zero bias with covariance diag(σ_p0², σ_v0², `bias_start`²).
     pub fn new(
         params: &PositionFilterParams,
-        (fix_sigma, velocity_sigma): (DVec3, DVec3),
+        fix_sigma: (DVec3, DVec3),
         period: f64,
         max_latency: f64,
         (p0, v0): (DVec3, DVec3),
         (sigma_p0, sigma_v0): (DVec3, DVec3),
     ) -> Self {
-        // A floor only against a zero variance (an ideal source).
-        let position_r = params.fix_noise.unwrap_or(fix_sigma.max(DVec3::splat(1e-6)));
-        let velocity_r = params.velocity_noise.unwrap_or(velocity_sigma.max(DVec3::splat(1e-6)));
+        let (position_r, velocity_r) = params.assumed_sigma(fix_sigma);
         let sigma_b0 = params.bias_start;
         let capacity = (max_latency / period).ceil() as usize + 2;
         let mut history = VecDeque::with_capacity(capacity + 1);

@@ -234,13 +234,15 @@ impl QuadsimApp {
     }
 
     fn accept_preview(&mut self, p: Preview) {
-        if self.preview.as_ref().is_some_and(|old| old.generation == p.generation) {
-            // The same settings, now with their band.
-            self.preview = Some(p);
-            return;
-        }
-        if !self.pin_a || self.previous.is_none() {
-            self.previous = self.preview.take();
+        // The same request now with its band, or the same settings with another band (a band slider moved):
+        // B is replaced, A stays what it was.
+        let same =
+            self.preview.as_ref().is_some_and(|old| old.generation == p.generation || old.scenario == p.scenario);
+        if !same && (!self.pin_a || self.previous.is_none()) {
+            self.previous = self.preview.take().map(|mut a| {
+                a.band = None; // A shows no band: its members would only hold memory.
+                a
+            });
         }
         self.preview = Some(p);
     }
@@ -402,9 +404,16 @@ impl QuadsimApp {
         if let Some(band) = self.band() {
             let faint = srgb(super::scene::geometry::BAND_COLOR, 0.18);
             for member in &band.members[1..] {
-                // Every fifth sample (0.1 s): enough for a faint path, a fifth of the lines to draw.
-                let path: Vec<Vec3> =
-                    member.trace.records.iter().step_by(5).map(|r| r.state.position.as_vec3()).collect();
+                // Every fifth sample (0.1 s) and the last (where a diverged member ended): enough for a
+                // faint path, a fifth of the lines to draw.
+                let records = &member.trace.records;
+                let last = records.len().saturating_sub(1);
+                let path: Vec<Vec3> = records
+                    .iter()
+                    .enumerate()
+                    .filter(|(i, _)| i % 5 == 0 || *i == last)
+                    .map(|(_, r)| r.state.position.as_vec3())
+                    .collect();
                 g.polyline(&path, |_| faint);
             }
         }

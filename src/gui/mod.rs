@@ -19,6 +19,7 @@ use eframe::egui;
 
 pub use app::{AppOptions, FrameTimes, QuadsimApp, ScreenshotRequest};
 pub use live::LiveRun;
+pub use plots::envelope;
 pub use preview::{Preview, PreviewWorker};
 
 use crate::scenario::{Scenario, Setting};

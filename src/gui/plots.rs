@@ -43,27 +43,28 @@ pub type Envelope = (Vec<f64>, Vec<f64>, Vec<f64>);
 /// The band's envelope of one series, peak-detected: the trace is cut into at most [`MAX_BAND_POINTS`]
 /// buckets, and each bucket's low and high are over every sample in it of every member that reached it
 /// (so an oscillation faster than the buckets widens the band rather than aliasing; a diverged member
-/// drops out where its trace ends). Each bucket is placed at its first sample's time.
+/// drops out where its trace ends). Each bucket spans its first to its last sample time (a stepped
+/// envelope: no sample lies outside it, and it neither leads nor lags the data).
 pub fn envelope(band: &Band, value: &dyn Fn(&StepRecord) -> f64) -> Envelope {
     let longest = band.members.iter().map(|m| m.trace.records.len()).max().unwrap_or(0);
     let stride = longest.div_ceil(MAX_BAND_POINTS).max(1);
     let (mut t, mut low, mut high) = (Vec::new(), Vec::new(), Vec::new());
     for start in (0..longest).step_by(stride) {
-        let mut range: Option<(f64, f64, f64)> = None;
+        let mut range: Option<(f64, f64, f64, f64)> = None;
         for m in &band.members {
             let end = (start + stride).min(m.trace.records.len());
             for r in m.trace.records.get(start..end).unwrap_or_default() {
                 let v = value(r);
                 if v.is_finite() {
-                    let (t0, lo, hi) = range.unwrap_or((r.t, v, v));
-                    range = Some((t0.min(r.t), lo.min(v), hi.max(v)));
+                    let (t0, t1, lo, hi) = range.unwrap_or((r.t, r.t, v, v));
+                    range = Some((t0.min(r.t), t1.max(r.t), lo.min(v), hi.max(v)));
                 }
             }
         }
-        if let Some((ti, lo, hi)) = range {
-            t.push(ti);
-            low.push(lo);
-            high.push(hi);
+        if let Some((t0, t1, lo, hi)) = range {
+            t.extend([t0, t1]);
+            low.extend([lo, lo]);
+            high.extend([hi, hi]);
         }
     }
     (t, low, high)

@@ -121,7 +121,9 @@ fn work(shared: &Shared, results: &Sender<Preview>, repaint: &(dyn Fn() + Sync))
             }
         };
         let start = Instant::now();
-        let superseded = || shared.latest.load(Ordering::SeqCst) != generation;
+        let gone = AtomicBool::new(false);
+        // A newer request, or nobody left to show the result to.
+        let superseded = || shared.latest.load(Ordering::SeqCst) != generation || gone.load(Ordering::SeqCst);
         let preview = |p: &Prediction| Preview {
             generation,
             scenario: scenario.clone(),
@@ -133,7 +135,6 @@ fn work(shared: &Shared, results: &Sender<Preview>, repaint: &(dyn Fn() + Sync))
             band_elapsed: None,
         };
         // The nominal run first, as soon as it is done (the band's members run beside it).
-        let gone = AtomicBool::new(false);
         let sent: Mutex<Option<Preview>> = Mutex::new(None);
         let send_nominal = |p: &Prediction| {
             let message = preview(p);

@@ -53,6 +53,12 @@ impl Default for SensorsSection {
 }
 
 impl SensorsSection {
+    /// The σ of a position fix and of a velocity fix per axis, as the sources make them (1 m/s standing for
+    /// an absent velocity source), from which a filter's default assumptions are taken.
+    pub fn fix_sigma(&self) -> (DVec3, DVec3) {
+        (self.position.noise, if self.velocity.enabled { self.velocity.noise } else { DVec3::ONE })
+    }
+
     /// True when every sensor reports the truth at every step without delay.
     pub fn is_ideal(&self) -> bool {
         self.gyro.is_ideal()

@@ -367,8 +367,9 @@ fn the_preview_brings_a_robustness_band_that_moves_with_its_spreads() {
     };
     let before = members(h.state());
     assert_eq!(before.len(), 9, "the nominal run and the default 8 perturbed ones");
-    let nominal = &h.state().preview.as_ref().unwrap().metrics;
-    assert_eq!(before[0].position_rmse_m, nominal.position_rmse_m, "member 0 is the preview itself");
+    let alone = quadsim::Simulation::new(&h.state().settings).run(&mut ());
+    assert_eq!(before[0].position_rmse_m, alone.position_rmse_m, "member 0 is the settings' own run");
+    let a = h.state().previous.as_ref().unwrap().metrics.clone();
     assert!(h.query_by_label_contains("band worst").is_some(), "the grid shows the band's worst");
     assert!(h.query_by_label_contains("band: 9 runs").is_some());
     let faint = quadsim::gui::scene::srgb(quadsim::gui::scene::geometry::BAND_COLOR, 0.18);
@@ -383,6 +384,8 @@ fn the_preview_brings_a_robustness_band_that_moves_with_its_spreads() {
     let after = members(h.state());
     assert_eq!(after.len(), 9);
     assert_eq!(after[0].position_rmse_m, before[0].position_rmse_m, "the nominal run stays");
+    let still = &h.state().previous.as_ref().unwrap().metrics;
+    assert_eq!(still.position_rmse_m, a.position_rmse_m, "a band slider is not a new A/B comparison");
     let moved = (1..9).filter(|&i| after[i].position_rmse_m != before[i].position_rmse_m).count();
     assert_eq!(moved, 8, "every perturbed member moves with the spread");
     // Fewer members: the band shrinks to match.
@@ -390,4 +393,48 @@ fn the_preview_brings_a_robustness_band_that_moves_with_its_spreads() {
     h.run_ok();
     assert!(h.state_mut().wait_for_band(WAIT));
     assert_eq!(members(h.state()).len(), 4);
+}
+
+#[test]
+fn the_band_envelope_holds_every_member_sample_in_stepped_buckets() {
+    // Three members whose position error is known at each sample: e_x = (k + 1) sin(i), k the member.
+    let scenario = Scenario::paper().with_overrides(&["sim.duration=20".into()]).unwrap();
+    let band = quadsim::band::predict_band(
+        &scenario,
+        &quadsim::band::BandSpec { members: 2, ..Default::default() },
+        &|| false,
+        &|_| {},
+    )
+    .unwrap()
+    .unwrap();
+    let mut band = band;
+    for (k, m) in band.members.iter_mut().enumerate() {
+        for (i, r) in m.trace.records.iter_mut().enumerate() {
+            r.state.position.x = r.reference.position.x + (k as f64 + 1.0) * (i as f64).sin();
+        }
+    }
+    band.members[2].trace.records.truncate(500); // a member that diverged at 10 s
+    let (t, low, high) = quadsim::gui::envelope(&band, &|r| r.position_error().x);
+    let n = band.members[0].trace.records.len(); // 1000 samples at 50 Hz
+    assert_eq!(n, 1000);
+    let stride = n.div_ceil(300);
+    assert_eq!(t.len(), 2 * n.div_ceil(stride), "two points per bucket");
+    for (b, start) in (0..n).step_by(stride).enumerate() {
+        let end = (start + stride).min(n);
+        let values: Vec<f64> = (start..end)
+            .flat_map(|i| (0..3).filter(move |&k| k < 2 || i < 500).map(move |k| (k as f64 + 1.0) * (i as f64).sin()))
+            .collect();
+        let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let records = &band.members[0].trace.records;
+        assert_eq!((t[2 * b], t[2 * b + 1]), (records[start].t, records[end - 1].t), "bucket {b} spans its samples");
+        for j in [2 * b, 2 * b + 1] {
+            assert!(
+                (low[j] - lo).abs() < 1e-12 && (high[j] - hi).abs() < 1e-12,
+                "bucket {b}: {} {} against {lo} {hi}",
+                low[j],
+                high[j]
+            );
+        }
+    }
 }
