@@ -85,6 +85,7 @@ pub struct QuadsimApp {
     /// The robustness band the preview predicts beside the nominal run.
     pub band_spec: BandSpec,
     envelopes: plots::Envelopes,
+    history: super::history::History,
     /// The preview of the current settings (B) and of the previous ones (A).
     pub preview: Option<Preview>,
     pub previous: Option<Preview>,
@@ -155,6 +156,7 @@ impl QuadsimApp {
             requested: None,
             band_spec: BandSpec::default(),
             envelopes: plots::Envelopes::default(),
+            history: super::history::History::default(),
             preview: None,
             previous: None,
             pin_a: false,
@@ -304,10 +306,55 @@ impl QuadsimApp {
         self.view_time = None;
     }
 
+    /// True when there is a change to undo.
+    pub fn history_can_undo(&self) -> bool {
+        self.history.can_undo()
+    }
+
+    /// True when there is an undone change to make again.
+    pub fn history_can_redo(&self) -> bool {
+        self.history.can_redo()
+    }
+
+    /// Goes back to the settings before the last change (Ctrl+Z); false when there is none.
+    pub fn undo(&mut self) -> bool {
+        let Some(back) = self.history.undo(&self.settings) else { return false };
+        self.status = format!("undid {}", change_text(&self.settings, &back));
+        self.settings = back;
+        self.request_preview();
+        true
+    }
+
+    /// Makes the last undone change again (Ctrl+Shift+Z); false when there is none.
+    pub fn redo(&mut self) -> bool {
+        let Some(forward) = self.history.redo(&self.settings) else { return false };
+        self.status = format!("redid {}", change_text(&self.settings, &forward));
+        self.settings = forward;
+        self.request_preview();
+        true
+    }
+
+    /// Ctrl+Z and Ctrl+Shift+Z, unless a text field has the keyboard (it has its own undo).
+    fn undo_shortcuts(&mut self, ctx: &egui::Context) {
+        if ctx.egui_wants_keyboard_input() {
+            return;
+        }
+        use egui::{Key, KeyboardShortcut, Modifiers};
+        let redo = KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+        let undo = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
+        // Shift first: the plain shortcut would match Ctrl+Shift+Z too.
+        if ctx.input_mut(|i| i.consume_shortcut(&redo)) {
+            self.redo();
+        } else if ctx.input_mut(|i| i.consume_shortcut(&undo)) {
+            self.undo();
+        }
+    }
+
     /// Replaces the settings by a scenario file's.
     pub fn open(&mut self, path: &Path) {
         match Scenario::load(path, &[]) {
             Ok(s) => {
+                self.history.changed(self.settings.clone(), false);
                 self.settings = s;
                 self.scenario_path = Some(path.to_path_buf());
                 self.status = format!("opened {}", path.display());
@@ -521,6 +568,16 @@ impl QuadsimApp {
             }
             if ui.button("Restart with new gains").clicked() {
                 self.restart();
+            }
+            if ui.add_enabled(self.history.can_undo(), egui::Button::new("Undo")).on_hover_text("Ctrl+Z").clicked() {
+                self.undo();
+            }
+            if ui
+                .add_enabled(self.history.can_redo(), egui::Button::new("Redo"))
+                .on_hover_text("Ctrl+Shift+Z")
+                .clicked()
+            {
+                self.redo();
             }
 
             ui.add(
@@ -751,6 +808,7 @@ impl eframe::App for QuadsimApp {
             self.poll_export(false);
             ctx.request_repaint_after(Duration::from_millis(50));
         }
+        self.undo_shortcuts(ctx);
         self.advance(dt);
         self.screenshot_logic(ctx);
         if self.playing {
@@ -761,9 +819,15 @@ impl eframe::App for QuadsimApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let start = Instant::now();
         egui::Panel::top("top").show(ui, |ui| self.top_bar(ui));
+        let dragging = ui.input(|i| i.pointer.any_down());
+        if !dragging {
+            self.history.released();
+        }
         egui::Panel::left("parameters").resizable(true).default_size(330.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
+                let before = self.settings.clone();
                 if panel::parameters(ui, &mut self.settings) {
+                    self.history.changed(before, dragging);
                     self.request_preview();
                 }
             });
@@ -879,6 +943,16 @@ fn metrics_grid(ui: &mut egui::Ui, id: &str, columns: &[Column]) {
         }
         ui.end_row();
     });
+}
+
+/// A change from `from` to `to` in words: its first keys' labels (`k_s 2 -> 0.5`).
+fn change_text(from: &Scenario, to: &Scenario) -> String {
+    let all = crate::scenario::differences(from, to);
+    let mut text: Vec<String> = all.iter().take(3).map(crate::scenario::Difference::label).collect();
+    if all.len() > 3 {
+        text.push(format!("and {} more", all.len() - 3));
+    }
+    if text.is_empty() { "nothing".into() } else { text.join(", ") }
 }
 
 /// The `.toml` files of `scenarios/` in the working directory, sorted.

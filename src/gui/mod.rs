@@ -3,6 +3,7 @@
 
 mod app;
 mod band;
+mod history;
 mod live;
 mod panel;
 mod plots;
@@ -18,6 +19,7 @@ use anyhow::{Context, Result, bail};
 use eframe::egui;
 
 pub use app::{AppOptions, FrameTimes, QuadsimApp, ScreenshotRequest};
+pub use history::History;
 pub use live::LiveRun;
 pub use plots::envelope;
 pub use preview::{Preview, PreviewWorker};

@@ -2,6 +2,7 @@
 //! controller's model of it, the reference, the disturbances, the controller and the metric window.
 //! Every key has a default, and the defaults are the paper's Section 4 experiment.
 
+mod diff;
 mod merge;
 mod overrides;
 mod validate;
@@ -21,6 +22,7 @@ use crate::sensors::SensorsSection;
 use crate::trajectory::TrajectoryParams;
 use crate::wind::WindParams;
 
+pub use diff::{Difference, differences};
 pub use merge::{defaults, keys, suggest};
 pub use overrides::{Setting, current_value, lookup, parse_value, split_index};
 pub use validate::Problem;

@@ -438,3 +438,58 @@ fn the_band_envelope_holds_every_member_sample_in_stepped_buckets() {
         }
     }
 }
+
+#[test]
+fn undo_and_redo_walk_the_settings_back_and_forth() {
+    let mut h = harness(short_paper());
+    let original = h.state().settings.controller.position.k_s;
+    assert!(!h.state().history_can_undo());
+    for value in [2.0, 3.0] {
+        h.get_by_role_and_label(Role::Slider, "Position k_s").set_value_accesskit(value);
+        h.run_ok();
+    }
+    let k_s = |h: &Harness<'static, QuadsimApp>| h.state().settings.controller.position.k_s.x;
+    assert_eq!(k_s(&h), 3.0);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run_ok();
+    assert_eq!(k_s(&h), 2.0, "Ctrl+Z: one step back");
+    assert!(h.query_by_label_contains("undid k_s 3 -> 2").is_some(), "the status says what was undone");
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run_ok();
+    assert_eq!(h.state().settings.controller.position.k_s, original, "back to the scenario's gains");
+    assert!(!h.state().history_can_undo());
+    h.key_press_modifiers(egui::Modifiers::COMMAND | egui::Modifiers::SHIFT, egui::Key::Z);
+    h.run_ok();
+    assert_eq!(k_s(&h), 2.0, "Ctrl+Shift+Z: redone");
+    // The preview follows: it is the run of the redone settings.
+    assert!(h.state_mut().wait_for_preview(WAIT));
+    let alone = quadsim::Simulation::new(&h.state().settings).run(&mut ());
+    assert_eq!(h.state().preview.as_ref().unwrap().metrics.position_rmse_m, alone.position_rmse_m);
+    // A new change after an undo drops what could be redone; the Redo button is then disabled.
+    h.get_by_label("Undo").click();
+    h.run_ok();
+    h.get_by_role_and_label(Role::Slider, "Position k_s").set_value_accesskit(1.5);
+    h.run_ok();
+    assert!(!h.state().history_can_redo());
+    assert_eq!(k_s(&h), 1.5);
+}
+
+#[test]
+fn a_drag_is_one_step_back_however_many_values_it_passed() {
+    let mut history = quadsim::gui::History::default();
+    let at = |k: f64| Scenario::paper().with_overrides(&[format!("controller.position.k_s={k}")]).unwrap();
+    // A drag from 0.5 through 1, 1.5 to 2 (pointer held), released, then a typed 3.
+    history.changed(at(0.5), true);
+    history.changed(at(1.0), true);
+    history.changed(at(1.5), true);
+    history.released();
+    history.changed(at(2.0), false);
+    let now = at(3.0);
+    let back = history.undo(&now).unwrap();
+    assert_eq!(back.controller.position.k_s.x, 2.0, "the typed value is its own step");
+    let back = history.undo(&back).unwrap();
+    assert_eq!(back.controller.position.k_s.x, 0.5, "the whole drag is one step");
+    assert!(history.undo(&back).is_none());
+    let forward = history.redo(&back).unwrap();
+    assert_eq!(forward.controller.position.k_s.x, 2.0);
+}

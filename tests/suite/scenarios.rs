@@ -308,3 +308,30 @@ fn the_total_force_disturbance_is_the_injected_one_without_mismatch_and_what_the
         assert!(total[axis] < 3.0 * reference[axis] + 1e-3, "axis {axis}: {total:?} vs {reference:?} without mismatch");
     }
 }
+
+#[test]
+fn differences_name_exactly_the_changed_keys_with_both_values() {
+    let a = Scenario::paper();
+    assert!(quadsim::scenario::differences(&a, &a).is_empty());
+    let b = a
+        .with_overrides(&[
+            "controller.position.k_s=[2, 2, 2]".into(),
+            "vehicle.mass=1.5".into(),
+            "vehicle.inertia[2]=0.06".into(),
+        ])
+        .unwrap();
+    let d = quadsim::scenario::differences(&a, &b);
+    let keys: Vec<&str> = d.iter().map(|d| d.key.as_str()).collect();
+    assert_eq!(keys.len(), 3, "{keys:?}");
+    for key in ["controller.position.k_s", "vehicle.mass", "vehicle.inertia"] {
+        assert!(keys.contains(&key), "{key} in {keys:?}");
+    }
+    let label = |key: &str| d.iter().find(|d| d.key == key).unwrap().label();
+    assert_eq!(label("vehicle.mass"), "mass 1.2 -> 1.5");
+    assert_eq!(label("controller.position.k_s"), format!("k_s {} -> 2", a.controller.position.k_s.x));
+    assert_eq!(label("vehicle.inertia"), "inertia [0.035, 0.045, 0.055] -> [0.035, 0.045, 0.06]");
+    // Back the other way, the same keys with the values swapped.
+    let back = quadsim::scenario::differences(&b, &a);
+    assert_eq!(back.len(), 3);
+    assert!(back.iter().all(|x| d.iter().any(|y| y.key == x.key && y.from == x.to && y.to == x.from)));
+}
