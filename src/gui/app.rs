@@ -86,6 +86,9 @@ pub struct QuadsimApp {
     pub band_spec: BandSpec,
     envelopes: plots::Envelopes,
     history: super::history::History,
+    /// Runs pinned while tuning, P1, P2, … (see `pinned`).
+    pub pinned: Vec<super::pinned::Pinned>,
+    pinned_count: usize,
     /// The preview of the current settings (B) and of the previous ones (A).
     pub preview: Option<Preview>,
     pub previous: Option<Preview>,
@@ -157,6 +160,8 @@ impl QuadsimApp {
             band_spec: BandSpec::default(),
             envelopes: plots::Envelopes::default(),
             history: super::history::History::default(),
+            pinned: Vec::new(),
+            pinned_count: 0,
             preview: None,
             previous: None,
             pin_a: false,
@@ -306,6 +311,29 @@ impl QuadsimApp {
         self.view_time = None;
     }
 
+    /// Pins the preview of the current settings (B), once it has arrived; returns its name.
+    pub fn pin_current(&mut self) -> Option<String> {
+        let b = self.preview.as_ref().filter(|_| self.preview_settled())?;
+        let mut preview = b.clone();
+        preview.band = None; // a pinned run keeps its own run, not its band
+        self.pinned_count += 1;
+        let name = format!("P{}", self.pinned_count);
+        let color = super::pinned::PALETTE[(self.pinned_count - 1) % super::pinned::PALETTE.len()];
+        self.pinned.push(super::pinned::Pinned { name: name.clone(), preview, color });
+        Some(name)
+    }
+
+    /// Makes pinned run `i`'s settings the current ones (an undo step).
+    pub fn restore_pinned(&mut self, i: usize) {
+        let Some(p) = self.pinned.get(i) else { return };
+        let scenario = p.preview.scenario.clone();
+        self.status = format!("restored {}", p.name);
+        if scenario != self.settings {
+            self.history.changed(std::mem::replace(&mut self.settings, scenario), false);
+            self.request_preview();
+        }
+    }
+
     /// True when there is a change to undo.
     pub fn history_can_undo(&self) -> bool {
         self.history.can_undo()
@@ -446,6 +474,12 @@ impl QuadsimApp {
                 let c = srgb(color, 0.55);
                 g.polyline(&path, |_| c);
             }
+        }
+        // Pinned runs in their colours.
+        for p in &self.pinned {
+            let path: Vec<Vec3> = p.preview.trace.records.iter().map(|r| r.state.position.as_vec3()).collect();
+            let c = srgb(p.color, 0.8);
+            g.polyline(&path, |_| c);
         }
         // The band's perturbed members, faintly (member 0 is the preview drawn above).
         if let Some(band) = self.band() {
@@ -625,10 +659,12 @@ impl QuadsimApp {
                     b.elapsed.as_secs_f64() * 1e3,
                     if settled { "" } else { " — updating…" }
                 ));
-                let mut columns = vec![Column::Run("B", &b.metrics)];
+                let mut columns: Vec<Column> =
+                    self.pinned.iter().map(|p| Column::Run(p.name.as_str(), &p.preview.metrics)).collect();
                 if let Some(a) = previous {
-                    columns.insert(0, Column::Run("A", &a.metrics));
+                    columns.push(Column::Run("A", &a.metrics));
                 }
+                columns.push(Column::Run("B", &b.metrics));
                 match &b.band {
                     Some(Ok(band)) => {
                         let (diverged, first) = band.diverged();
@@ -655,7 +691,24 @@ impl QuadsimApp {
                 metrics_grid(ui, "preview", &columns);
             }
         }
-        ui.checkbox(&mut self.pin_a, "Pin A (keep it while tuning)");
+        ui.horizontal(|ui| {
+            ui.checkbox(&mut self.pin_a, "Pin A (keep it while tuning)");
+            let ready = self.preview_settled();
+            if ui
+                .add_enabled(ready, egui::Button::new("Pin B"))
+                .on_hover_text("keep this run beside the others")
+                .clicked()
+            {
+                self.pin_current();
+            }
+        });
+        match super::pinned::list(ui, &self.pinned, &self.settings) {
+            Some(super::pinned::Action::Restore(i)) => self.restore_pinned(i),
+            Some(super::pinned::Action::Remove(i)) => {
+                self.pinned.remove(i);
+            }
+            None => {}
+        }
         if super::band::panel(ui, &mut self.band_spec) {
             self.request_preview();
         }
@@ -833,14 +886,20 @@ impl eframe::App for QuadsimApp {
             });
         });
         egui::Panel::right("metrics").resizable(true).default_size(380.0).show(ui, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| self.metrics_panel(ui));
+            // Both ways: a grid of many pinned runs is wider than the panel and scrolls inside it.
+            egui::ScrollArea::both().show(ui, |ui| self.metrics_panel(ui));
         });
         let plots_start = Instant::now();
         let band = self.preview.as_ref().and_then(|p| Some((p.band.as_ref()?.as_ref().ok()?, p.generation)));
         let envelopes = &mut self.envelopes;
         let view = band.map(|(band, generation)| plots::BandView { band, generation, envelopes });
+        let overlays: Vec<plots::Overlay> = self
+            .pinned
+            .iter()
+            .map(|p| plots::Overlay { name: &p.name, color: p.color32(), records: &p.preview.trace.records })
+            .collect();
         egui::Panel::bottom("plots").resizable(true).default_size(330.0).show(ui, |ui| {
-            plots::show(ui, &self.live.history, view, self.view_time);
+            plots::show(ui, &self.live.history, (view, &overlays), self.view_time);
         });
         self.frame_times.ui_plots = plots_start.elapsed();
         egui::CentralPanel::default().show(ui, |ui| self.view3d(ui));

@@ -6,6 +6,7 @@ mod band;
 mod history;
 mod live;
 mod panel;
+mod pinned;
 mod plots;
 mod preview;
 pub mod scene;

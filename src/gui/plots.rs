@@ -87,6 +87,16 @@ impl Envelopes {
     }
 }
 
+/// A pinned run drawn over the plots: its series in its own colour.
+pub struct Overlay<'a> {
+    pub name: &'a str,
+    pub color: egui::Color32,
+    pub records: &'a [StepRecord],
+}
+
+/// At most this many points per pinned run's line.
+const MAX_OVERLAY_POINTS: usize = 400;
+
 /// What the plots draw besides the run's history: the band of the preview (its generation names it).
 pub struct BandView<'a> {
     pub band: &'a Band,
@@ -98,7 +108,7 @@ fn plot(
     ui: &mut egui::Ui,
     id: &'static str,
     title: &str,
-    (records, band): (&[StepRecord], &mut Option<BandView>),
+    (records, band, overlays): (&[StepRecord], &mut Option<BandView>, &[Overlay]),
     cursor: Option<f64>,
     lines: Vec<Series>,
 ) {
@@ -127,6 +137,14 @@ fn plot(
                     p.add(FilledArea::new("", t, low, high).fill_color(fill));
                 }
             }
+            for o in overlays {
+                let stride = o.records.len().div_ceil(MAX_OVERLAY_POINTS).max(1);
+                for s in &lines {
+                    let points: PlotPoints = o.records.iter().step_by(stride).map(|r| [r.t, (s.value)(r)]).collect();
+                    // Named like the pinned run: the legend shows one entry per run, in its colour.
+                    p.line(Line::new(o.name, points).color(o.color.gamma_multiply(0.7)).width(1.0));
+                }
+            }
             for s in &lines {
                 let points: PlotPoints = records.iter().step_by(stride).map(|r| [r.t, (s.value)(r)]).collect();
                 p.line(Line::new(s.name, points).color(s.color).width(1.2));
@@ -138,7 +156,12 @@ fn plot(
 }
 
 /// Draws the plot grid for the history of a run; `cursor` marks the scrubbed time.
-pub fn show(ui: &mut egui::Ui, history: &Trace, mut band: Option<BandView>, cursor: Option<f64>) {
+pub fn show(
+    ui: &mut egui::Ui,
+    history: &Trace,
+    (mut band, overlays): (Option<BandView>, &[Overlay]),
+    cursor: Option<f64>,
+) {
     let records = &history.records[..];
     let deg = 180.0 / std::f64::consts::PI;
     ui.columns(3, |cols| {
@@ -146,7 +169,7 @@ pub fn show(ui: &mut egui::Ui, history: &Trace, mut band: Option<BandView>, curs
             &mut cols[0],
             "pos_err",
             "Position error (m)",
-            (records, &mut band),
+            (records, &mut band, overlays),
             cursor,
             vec![
                 series("e_x", 0, |r| r.position_error().x),
@@ -158,7 +181,7 @@ pub fn show(ui: &mut egui::Ui, history: &Trace, mut band: Option<BandView>, curs
             &mut cols[0],
             "att_err",
             "Attitude error (deg)",
-            (records, &mut band),
+            (records, &mut band, overlays),
             cursor,
             vec![
                 series("e_φ", 0, move |r| r.attitude_error().x * deg),
@@ -171,7 +194,7 @@ pub fn show(ui: &mut egui::Ui, history: &Trace, mut band: Option<BandView>, curs
                 &mut cols[0],
                 "belief_err",
                 "Belief − truth: position (mm), attitude (deg)",
-                (records, &mut band),
+                (records, &mut band, overlays),
                 cursor,
                 vec![
                     series("p̂_x − x", 0, |r| 1e3 * r.estimation_error().0.x),
@@ -188,7 +211,7 @@ pub fn show(ui: &mut egui::Ui, history: &Trace, mut band: Option<BandView>, curs
             &mut cols[1],
             "force",
             "Force disturbance: true (light) and estimated d_hat (N)",
-            (records, &mut band),
+            (records, &mut band, overlays),
             cursor,
             vec![
                 series("d_x", 3, |r| r.force_disturbance.x),
@@ -203,7 +226,7 @@ pub fn show(ui: &mut egui::Ui, history: &Trace, mut band: Option<BandView>, curs
             &mut cols[1],
             "torque",
             "Torques u2..u4 (N·m)",
-            (records, &mut band),
+            (records, &mut band, overlays),
             cursor,
             vec![
                 series("u2", 0, |r| r.control.u[1]),
@@ -215,7 +238,7 @@ pub fn show(ui: &mut egui::Ui, history: &Trace, mut band: Option<BandView>, curs
             &mut cols[2],
             "rotors",
             "Thrust u1 (N) and rotor speeds / 100 (rad/s)",
-            (records, &mut band),
+            (records, &mut band, overlays),
             cursor,
             vec![
                 series("u1", 3, |r| r.control.u[0]),
@@ -229,7 +252,7 @@ pub fn show(ui: &mut egui::Ui, history: &Trace, mut band: Option<BandView>, curs
             &mut cols[2],
             "surfaces",
             "Sliding surfaces s",
-            (records, &mut band),
+            (records, &mut band, overlays),
             cursor,
             vec![
                 series("s_x", 0, |r| r.control.position_surface.x),

@@ -493,3 +493,53 @@ fn a_drag_is_one_step_back_however_many_values_it_passed() {
     let forward = history.redo(&back).unwrap();
     assert_eq!(forward.controller.position.k_s.x, 2.0);
 }
+
+#[test]
+fn three_pinned_runs_are_labelled_overlaid_and_restored() {
+    let mut h = harness_sized(short_paper(), 2400.0);
+    let mut pinned_at = Vec::new();
+    for value in [1.0, 2.0, 3.0] {
+        h.get_by_role_and_label(Role::Slider, "Position k_s").set_value_accesskit(value);
+        h.run_ok();
+        // The whole preview, its band included, before the click (the grid's columns move the button).
+        assert!(h.state_mut().wait_for_band(WAIT));
+        h.run_ok();
+        h.get_by_label("Pin B").click();
+        h.run_ok();
+        assert_eq!(h.state().pinned.len(), pinned_at.len() + 1, "pinned at k_s = {value}");
+        pinned_at.push(h.state().settings.clone());
+    }
+    let app = h.state();
+    assert_eq!(app.pinned.len(), 3);
+    assert_eq!(app.pinned.iter().map(|p| p.name.as_str()).collect::<Vec<_>>(), ["P1", "P2", "P3"]);
+    for (p, s) in app.pinned.iter().zip(&pinned_at) {
+        assert_eq!(&p.preview.scenario, s, "{} keeps its settings", p.name);
+        let alone = quadsim::Simulation::new(s).run(&mut ());
+        assert_eq!(p.preview.metrics.position_rmse_m, alone.position_rmse_m, "{} keeps its run", p.name);
+    }
+    // Labels name what differs from the current settings (k_s = 3), the pinned value first.
+    assert!(h.query_by_label("k_s 1 -> 3").is_some());
+    assert!(h.query_by_label("k_s 2 -> 3").is_some());
+    assert!(h.query_by_label("the current settings").is_some(), "P3 is the current settings");
+    // Each has a column in the grid and a path in its colour.
+    for name in ["P1", "P2", "P3"] {
+        assert!(h.query_all_by_label(name).count() >= 2, "{name}: its list entry and its grid column");
+    }
+    let geometry = h.state().geometry();
+    for p in &h.state().pinned {
+        let c = quadsim::gui::scene::srgb(p.color, 0.8);
+        assert!(geometry.lines.iter().any(|v| v.color == c), "{}'s path is drawn", p.name);
+    }
+    // Restore P1: its settings come back, as one undo step, and the labels follow.
+    h.get_by_label("Restore P1").click();
+    h.run_ok();
+    assert_eq!(h.state().settings, pinned_at[0]);
+    assert!(h.query_by_label("k_s 3 -> 1").is_some(), "P3 now differs from the current settings");
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run_ok();
+    assert_eq!(h.state().settings, pinned_at[2], "the restore is undone in one step");
+    // × forgets a run.
+    h.get_all_by_label("×").next().unwrap().click();
+    h.run_ok();
+    assert_eq!(h.state().pinned.iter().map(|p| p.name.as_str()).collect::<Vec<_>>(), ["P2", "P3"]);
+}
