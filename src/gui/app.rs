@@ -89,6 +89,8 @@ pub struct QuadsimApp {
     /// Runs pinned while tuning, P1, P2, … (see `pinned`).
     pub pinned: Vec<super::pinned::Pinned>,
     pinned_count: usize,
+    /// The pinned runs' labels and the settings they were made against.
+    pinned_labels: (Vec<String>, Option<Scenario>),
     /// The preview of the current settings (B) and of the previous ones (A).
     pub preview: Option<Preview>,
     pub previous: Option<Preview>,
@@ -162,6 +164,7 @@ impl QuadsimApp {
             history: super::history::History::default(),
             pinned: Vec::new(),
             pinned_count: 0,
+            pinned_labels: (Vec::new(), None),
             preview: None,
             previous: None,
             pin_a: false,
@@ -314,12 +317,13 @@ impl QuadsimApp {
     /// Pins the preview of the current settings (B), once it has arrived; returns its name.
     pub fn pin_current(&mut self) -> Option<String> {
         let b = self.preview.as_ref().filter(|_| self.preview_settled())?;
-        let mut preview = b.clone();
-        preview.band = None; // a pinned run keeps its own run, not its band
+        // A pinned run keeps its own run, not its band (not even for a moment: it can be tens of MB).
+        let preview = b.clone_without_band();
         self.pinned_count += 1;
         let name = format!("P{}", self.pinned_count);
         let color = super::pinned::PALETTE[(self.pinned_count - 1) % super::pinned::PALETTE.len()];
         self.pinned.push(super::pinned::Pinned { name: name.clone(), preview, color });
+        self.pinned_labels.1 = None;
         Some(name)
     }
 
@@ -364,7 +368,7 @@ impl QuadsimApp {
 
     /// Ctrl+Z and Ctrl+Shift+Z, unless a text field has the keyboard (it has its own undo).
     fn undo_shortcuts(&mut self, ctx: &egui::Context) {
-        if ctx.egui_wants_keyboard_input() {
+        if ctx.text_edit_focused() {
             return;
         }
         use egui::{Key, KeyboardShortcut, Modifiers};
@@ -702,10 +706,15 @@ impl QuadsimApp {
                 self.pin_current();
             }
         });
-        match super::pinned::list(ui, &self.pinned, &self.settings) {
+        if self.pinned_labels.1.as_ref() != Some(&self.settings) {
+            self.pinned_labels =
+                (self.pinned.iter().map(|p| p.label(&self.settings)).collect(), Some(self.settings.clone()));
+        }
+        match super::pinned::list(ui, &self.pinned, &self.pinned_labels.0) {
             Some(super::pinned::Action::Restore(i)) => self.restore_pinned(i),
             Some(super::pinned::Action::Remove(i)) => {
                 self.pinned.remove(i);
+                self.pinned_labels.1 = None;
             }
             None => {}
         }
@@ -872,15 +881,20 @@ impl eframe::App for QuadsimApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let start = Instant::now();
         egui::Panel::top("top").show(ui, |ui| self.top_bar(ui));
-        let dragging = ui.input(|i| i.pointer.any_down());
+        // A gesture: a drag, or a number being typed (its field updates the value at each keystroke).
+        let dragging = ui.input(|i| i.pointer.any_down()) || ui.ctx().text_edit_focused();
         if !dragging {
             self.history.released();
         }
+        // A change with no input at all is a slider clamping a loaded value as it is drawn: not a step.
+        let acted = ui.input(|i| !i.events.is_empty() || i.pointer.any_down());
         egui::Panel::left("parameters").resizable(true).default_size(330.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
                 let before = self.settings.clone();
                 if panel::parameters(ui, &mut self.settings) {
-                    self.history.changed(before, dragging);
+                    if acted {
+                        self.history.changed(before, dragging);
+                    }
                     self.request_preview();
                 }
             });

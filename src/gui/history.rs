@@ -1,6 +1,7 @@
 //! Undo and redo of the settings (Ctrl+Z, Ctrl+Shift+Z, and the top bar's buttons). Each change the
-//! panel makes is one step back, except that a drag (the pointer held down) is one step however many
-//! values it passed through; opening a scenario is a step too. A new change clears what could be redone.
+//! panel makes is one step back, except that a gesture is one step however many values it passed
+//! through: a drag (the pointer held down) or a number being typed (its field focused); opening a scenario
+//! and restoring a pinned run are steps too. A new change clears what could be redone.
 
 use crate::scenario::Scenario;
 
@@ -38,6 +39,7 @@ impl History {
     pub fn undo(&mut self, current: &Scenario) -> Option<Scenario> {
         let back = self.undo.pop()?;
         self.redo.push(current.clone());
+        self.in_gesture = false; // what follows is a step of its own, even mid-drag
         Some(back)
     }
 
@@ -45,6 +47,7 @@ impl History {
     pub fn redo(&mut self, current: &Scenario) -> Option<Scenario> {
         let forward = self.redo.pop()?;
         self.undo.push(current.clone());
+        self.in_gesture = false;
         Some(forward)
     }
 

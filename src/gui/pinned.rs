@@ -10,7 +10,7 @@ use crate::scenario::{Scenario, differences};
 
 /// Pinned runs' colours, in turn.
 pub const PALETTE: [[u8; 3]; 6] =
-    [[255, 200, 80], [90, 220, 200], [240, 120, 200], [150, 200, 90], [120, 160, 255], [250, 140, 90]];
+    [[255, 200, 80], [90, 220, 200], [240, 120, 200], [150, 200, 90], [255, 150, 150], [250, 140, 90]];
 
 /// One pinned run.
 #[derive(Clone, Debug)]
@@ -47,17 +47,18 @@ pub enum Action {
     Remove(usize),
 }
 
-/// The list: each run's name in its colour, its label, Restore and ×.
-pub fn list(ui: &mut egui::Ui, pinned: &[Pinned], current: &Scenario) -> Option<Action> {
+/// The list: each run's name in its colour, its label (`labels`, one per run, made by [`Pinned::label`]
+/// when the settings change rather than every frame), Restore and ×.
+pub fn list(ui: &mut egui::Ui, pinned: &[Pinned], labels: &[String]) -> Option<Action> {
     let mut action = None;
-    for (i, p) in pinned.iter().enumerate() {
+    for (i, (p, label)) in pinned.iter().zip(labels).enumerate() {
         ui.horizontal_wrapped(|ui| {
             ui.colored_label(p.color32(), egui::RichText::new(&p.name).strong());
-            ui.label(p.label(current)).on_hover_text("each key: the pinned value -> the current one");
+            ui.label(label).on_hover_text("each key: the pinned value -> the current one");
             if ui.small_button(format!("Restore {}", p.name)).clicked() {
                 action = Some(Action::Restore(i));
             }
-            if ui.small_button("×").on_hover_text(format!("forget {}", p.name)).clicked() {
+            if ui.small_button(format!("× {}", p.name)).on_hover_text(format!("forget {}", p.name)).clicked() {
                 action = Some(Action::Remove(i));
             }
         });

@@ -35,6 +35,20 @@ pub struct Preview {
 }
 
 impl Preview {
+    /// A copy without its band (whose members' traces can hold tens of MB).
+    pub fn clone_without_band(&self) -> Preview {
+        Preview {
+            generation: self.generation,
+            scenario: self.scenario.clone(),
+            metrics: self.metrics.clone(),
+            trace: self.trace.clone(),
+            elapsed: self.elapsed,
+            spec: self.spec,
+            band: None,
+            band_elapsed: self.band_elapsed,
+        }
+    }
+
     /// True when nothing more is coming for this generation.
     pub fn complete(&self) -> bool {
         self.spec.members == 0 || self.band.is_some()

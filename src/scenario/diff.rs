@@ -15,9 +15,12 @@ pub struct Difference {
 }
 
 impl Difference {
-    /// `k_s 0.5 -> 2`: the key's last segment and both values, vectors with equal components as one.
+    /// `position.k_s 0.5 -> 2`: the key's last two segments (one would not tell the position loop's `k_s`
+    /// from the attitude loop's, nor the vehicle's mass from the model's) and both values, vectors with
+    /// equal components as one.
     pub fn label(&self) -> String {
-        let name = self.key.rsplit('.').next().unwrap_or(&self.key);
+        let segments: Vec<&str> = self.key.split('.').collect();
+        let name = segments[segments.len().saturating_sub(2)..].join(".");
         let show = |v: &Option<toml::Value>| v.as_ref().map_or("—".to_string(), short);
         // ASCII arrow: the app's font has no →.
         format!("{name} {} -> {}", show(&self.from), show(&self.to))

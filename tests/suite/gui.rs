@@ -453,7 +453,7 @@ fn undo_and_redo_walk_the_settings_back_and_forth() {
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
     h.run_ok();
     assert_eq!(k_s(&h), 2.0, "Ctrl+Z: one step back");
-    assert!(h.query_by_label_contains("undid k_s 3 -> 2").is_some(), "the status says what was undone");
+    assert!(h.query_by_label_contains("undid position.k_s 3 -> 2").is_some(), "the status says what was undone");
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
     h.run_ok();
     assert_eq!(h.state().settings.controller.position.k_s, original, "back to the scenario's gains");
@@ -518,8 +518,8 @@ fn three_pinned_runs_are_labelled_overlaid_and_restored() {
         assert_eq!(p.preview.metrics.position_rmse_m, alone.position_rmse_m, "{} keeps its run", p.name);
     }
     // Labels name what differs from the current settings (k_s = 3), the pinned value first.
-    assert!(h.query_by_label("k_s 1 -> 3").is_some());
-    assert!(h.query_by_label("k_s 2 -> 3").is_some());
+    assert!(h.query_by_label("position.k_s 1 -> 3").is_some());
+    assert!(h.query_by_label("position.k_s 2 -> 3").is_some());
     assert!(h.query_by_label("the current settings").is_some(), "P3 is the current settings");
     // Each has a column in the grid and a path in its colour.
     for name in ["P1", "P2", "P3"] {
@@ -534,12 +534,23 @@ fn three_pinned_runs_are_labelled_overlaid_and_restored() {
     h.get_by_label("Restore P1").click();
     h.run_ok();
     assert_eq!(h.state().settings, pinned_at[0]);
-    assert!(h.query_by_label("k_s 3 -> 1").is_some(), "P3 now differs from the current settings");
+    assert!(h.query_by_label("position.k_s 3 -> 1").is_some(), "P3 now differs from the current settings");
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
     h.run_ok();
     assert_eq!(h.state().settings, pinned_at[2], "the restore is undone in one step");
     // × forgets a run.
-    h.get_all_by_label("×").next().unwrap().click();
+    h.get_by_label("× P1").click();
     h.run_ok();
     assert_eq!(h.state().pinned.iter().map(|p| p.name.as_str()).collect::<Vec<_>>(), ["P2", "P3"]);
+}
+
+#[test]
+fn undo_in_the_middle_of_a_drag_makes_the_rest_of_the_drag_a_step_of_its_own() {
+    let mut history = quadsim::gui::History::default();
+    let at = |k: f64| Scenario::paper().with_overrides(&[format!("controller.position.k_s={k}")]).unwrap();
+    history.changed(at(0.5), true);
+    let back = history.undo(&at(1.0)).unwrap(); // Ctrl+Z with the pointer still down
+    assert_eq!(back.controller.position.k_s.x, 0.5);
+    history.changed(at(0.5), true); // the drag goes on from the undone value
+    assert!(history.undo(&at(2.0)).is_some(), "the rest of the drag is a step of its own");
 }

@@ -327,9 +327,9 @@ fn differences_name_exactly_the_changed_keys_with_both_values() {
         assert!(keys.contains(&key), "{key} in {keys:?}");
     }
     let label = |key: &str| d.iter().find(|d| d.key == key).unwrap().label();
-    assert_eq!(label("vehicle.mass"), "mass 1.2 -> 1.5");
-    assert_eq!(label("controller.position.k_s"), format!("k_s {} -> 2", a.controller.position.k_s.x));
-    assert_eq!(label("vehicle.inertia"), "inertia [0.035, 0.045, 0.055] -> [0.035, 0.045, 0.06]");
+    assert_eq!(label("vehicle.mass"), "vehicle.mass 1.2 -> 1.5");
+    assert_eq!(label("controller.position.k_s"), format!("position.k_s {} -> 2", a.controller.position.k_s.x));
+    assert_eq!(label("vehicle.inertia"), "vehicle.inertia [0.035, 0.045, 0.055] -> [0.035, 0.045, 0.06]");
     // Back the other way, the same keys with the values swapped.
     let back = quadsim::scenario::differences(&b, &a);
     assert_eq!(back.len(), 3);
