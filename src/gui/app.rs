@@ -692,7 +692,11 @@ impl QuadsimApp {
                     }
                     None => {}
                 }
-                metrics_grid(ui, "preview", &columns);
+                // Sideways inside the panel: with pinned runs the grid is wider than any panel (left to
+                // grow, it pushed the panel's widgets off the window).
+                egui::ScrollArea::horizontal().id_salt("preview grid").show(ui, |ui| {
+                    metrics_grid(ui, "preview", &columns);
+                });
             }
         }
         ui.horizontal(|ui| {
@@ -900,8 +904,7 @@ impl eframe::App for QuadsimApp {
             });
         });
         egui::Panel::right("metrics").resizable(true).default_size(380.0).show(ui, |ui| {
-            // Both ways: a grid of many pinned runs is wider than the panel and scrolls inside it.
-            egui::ScrollArea::both().show(ui, |ui| self.metrics_panel(ui));
+            egui::ScrollArea::vertical().show(ui, |ui| self.metrics_panel(ui));
         });
         let plots_start = Instant::now();
         let band = self.preview.as_ref().and_then(|p| Some((p.band.as_ref()?.as_ref().ok()?, p.generation)));
