@@ -161,7 +161,6 @@ impl BandSpec {
 /// A predicted band: member 0 is the nominal run.
 #[derive(Clone, Debug)]
 pub struct Band {
-    pub spec: BandSpec,
     pub members: Vec<Prediction>,
 }
 
@@ -206,5 +205,5 @@ pub fn predict_band(
         rayon::join(first, || scenarios.par_iter().map(|s| predict(s, cancelled)).collect::<Option<Vec<_>>>());
     let mut members = vec![first?];
     members.extend(rest?);
-    Some(Ok(Band { spec: *spec, members }))
+    Some(Ok(Band { members }))
 }

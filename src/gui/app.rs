@@ -214,11 +214,6 @@ impl QuadsimApp {
         }
     }
 
-    /// True once the preview of the current settings is complete, its band included.
-    pub fn band_settled(&self) -> bool {
-        self.preview_settled() && self.preview.as_ref().is_some_and(Preview::complete)
-    }
-
     /// Blocks until the preview of the current settings arrives (tests and screenshots).
     pub fn wait_for_preview(&mut self, timeout: Duration) -> bool {
         self.wait_until(timeout, |_| true)

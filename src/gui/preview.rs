@@ -45,7 +45,7 @@ impl Preview {
             elapsed: self.elapsed,
             spec: self.spec,
             band: None,
-            band_elapsed: self.band_elapsed,
+            band_elapsed: None,
         }
     }
 
