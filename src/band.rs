@@ -9,8 +9,8 @@
 //! quantities are the plant's mass and each principal inertia (the controller keeps the nominal model,
 //! as `montecarlo` pins it), the force and torque disturbance channels as a whole, and every white-noise
 //! level of the sensors (the position filter keeps assuming the nominal fix noise); each perturbed member
-//! also has its own `sim.seed` (random disturbances, sensor noise). Members run in parallel on rayon's pool, each stopping at its next checkpoint once `cancelled`
-//! says the request was superseded.
+//! also has its own `sim.seed` (random disturbances, sensor noise). Members run in parallel on rayon's
+//! pool, each stopping at its next checkpoint once `cancelled` says the request was superseded.
 
 use glam::DVec3;
 use rayon::prelude::*;

@@ -3,9 +3,10 @@
 //!
 //! The loop is generic over [`PhaseClock`]; the unit clock `()` does nothing and compiles away, so an
 //! ordinary run pays nothing for the probe. [`PhaseTimes`] reads the CPU's time-stamp counter (x86-64; a
-//! monotonic clock elsewhere), about 20 cycles a mark, and converts ticks to nanoseconds against the wall
-//! clock over the whole measurement. Its own cost per mark is measured and reported beside the phases, so
-//! the reader can tell the probe from the work.
+//! monotonic clock elsewhere) and converts ticks to nanoseconds against the wall clock over the whole
+//! measurement. Its own cost per mark (17–24 ns measured in this project's virtual machine, where the
+//! counter may be trapped) is measured and taken off each phase, so the reader can tell the probe from
+//! the work.
 
 use std::time::Instant;
 

@@ -19,7 +19,6 @@ use crate::observer::ObserverReport;
 use crate::phase::{Phase, PhaseClock};
 use crate::scenario::Scenario;
 use crate::sensing::Sensing;
-use crate::sensors::Samples;
 use crate::trajectory::{Reference, ReferenceSampler};
 use crate::wind::WindSampler;
 
@@ -312,10 +311,7 @@ impl Simulation {
         clock.mark(Phase::Begin);
         let euler = self.euler;
         let [env, env_mid, env_end] = self.environment();
-        if self.sensing.is_some() {
-            // Without sensors the record's samples stay empty.
-            self.record.samples = self.sense(t, &env);
-        }
+        self.sense(t, &env);
         clock.mark(Phase::Sense);
         if self.latency_steps > 0 {
             self.apply_due();
@@ -372,14 +368,15 @@ impl Simulation {
     }
 
     /// The sensors sample the truth at t_k (the accelerometer the specific force under the input held up
-    /// to now) and the estimator updates its belief; what they delivered (nothing without sensors).
+    /// to now) and the estimator updates its belief; what they delivered goes into the step's record
+    /// (without sensors its samples stay empty, as they were made).
     #[inline]
-    fn sense(&mut self, t: f64, env: &Environment) -> Samples {
-        let Some(sensing) = self.sensing.as_mut() else { return Samples::default() };
+    fn sense(&mut self, t: f64, env: &Environment) {
+        let Some(sensing) = self.sensing.as_mut() else { return };
         let specific_force = sensing
             .accel_due(self.step)
             .then(|| self.plant.specific_force(&self.state, &self.actuation.plant_input, env));
-        sensing.sense(self.step, t, &self.state, specific_force)
+        self.record.samples = sensing.sense(self.step, t, &self.state, specific_force);
     }
 
     /// One control period's work: the measurement (the belief, or the ideal sensor), the command, what the

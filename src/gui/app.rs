@@ -345,18 +345,22 @@ impl QuadsimApp {
 
     /// Goes back to the settings before the last change (Ctrl+Z); false when there is none.
     pub fn undo(&mut self) -> bool {
-        let Some(back) = self.history.undo(&self.settings) else { return false };
-        self.status = format!("undid {}", change_text(&self.settings, &back));
-        self.settings = back;
-        self.request_preview();
-        true
+        let back = self.history.undo(&self.settings);
+        self.move_in_history(back, "undid")
     }
 
     /// Makes the last undone change again (Ctrl+Shift+Z); false when there is none.
     pub fn redo(&mut self) -> bool {
-        let Some(forward) = self.history.redo(&self.settings) else { return false };
-        self.status = format!("redid {}", change_text(&self.settings, &forward));
-        self.settings = forward;
+        let forward = self.history.redo(&self.settings);
+        self.move_in_history(forward, "redid")
+    }
+
+    /// Makes `to` (from the history) the settings, saying what changed.
+    fn move_in_history(&mut self, to: Option<Scenario>, verb: &str) -> bool {
+        let Some(to) = to else { return false };
+        let what = crate::scenario::describe(&self.settings, &to).unwrap_or_else(|| "nothing".into());
+        self.status = format!("{verb} {what}");
+        self.settings = to;
         self.request_preview();
         true
     }
@@ -1014,16 +1018,6 @@ fn metrics_grid(ui: &mut egui::Ui, id: &str, columns: &[Column]) {
         }
         ui.end_row();
     });
-}
-
-/// A change from `from` to `to` in words: its first keys' labels (`k_s 2 -> 0.5`).
-fn change_text(from: &Scenario, to: &Scenario) -> String {
-    let all = crate::scenario::differences(from, to);
-    let mut text: Vec<String> = all.iter().take(3).map(crate::scenario::Difference::label).collect();
-    if all.len() > 3 {
-        text.push(format!("and {} more", all.len() - 3));
-    }
-    if text.is_empty() { "nothing".into() } else { text.join(", ") }
 }
 
 /// The `.toml` files of `scenarios/` in the working directory, sorted.

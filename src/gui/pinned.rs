@@ -6,7 +6,7 @@
 use eframe::egui;
 
 use super::preview::Preview;
-use crate::scenario::{Scenario, differences};
+use crate::scenario::{Scenario, describe};
 
 /// Pinned runs' colours, in turn.
 pub const PALETTE: [[u8; 3]; 6] =
@@ -24,15 +24,7 @@ pub struct Pinned {
 impl Pinned {
     /// What differs from `current`, as `key pinned -> current` labels; "the current settings" when nothing.
     pub fn label(&self, current: &Scenario) -> String {
-        let all = differences(&self.preview.scenario, current);
-        if all.is_empty() {
-            return "the current settings".into();
-        }
-        let mut parts: Vec<String> = all.iter().take(3).map(|d| d.label()).collect();
-        if all.len() > 3 {
-            parts.push(format!("+{} more", all.len() - 3));
-        }
-        parts.join(", ")
+        describe(&self.preview.scenario, current).unwrap_or_else(|| "the current settings".into())
     }
 
     pub fn color32(&self) -> egui::Color32 {

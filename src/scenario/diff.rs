@@ -46,6 +46,17 @@ fn short(v: &toml::Value) -> String {
     }
 }
 
+/// The change from `a` to `b` in a few words: its first three keys' labels, then how many more; None
+/// when nothing differs.
+pub fn describe(a: &Scenario, b: &Scenario) -> Option<String> {
+    let all = differences(a, b);
+    let mut parts: Vec<String> = all.iter().take(3).map(Difference::label).collect();
+    if all.len() > 3 {
+        parts.push(format!("and {} more", all.len() - 3));
+    }
+    (!parts.is_empty()).then(|| parts.join(", "))
+}
+
 /// The keys whose values differ from `a` to `b`.
 pub fn differences(a: &Scenario, b: &Scenario) -> Vec<Difference> {
     let mut out = Vec::new();

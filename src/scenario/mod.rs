@@ -22,7 +22,7 @@ use crate::sensors::SensorsSection;
 use crate::trajectory::TrajectoryParams;
 use crate::wind::WindParams;
 
-pub use diff::{Difference, differences};
+pub use diff::{Difference, describe, differences};
 pub use merge::{defaults, keys, suggest};
 pub use overrides::{Setting, current_value, lookup, parse_value, split_index};
 pub use validate::Problem;
