@@ -104,7 +104,7 @@ pub fn freqresp(base: &Scenario, args: &FreqRespArgs) -> Result<(Vec<Point>, Vec
     if args.amplitude.is_nan() || args.amplitude <= 0.0 {
         bail!("--amplitude {}: must be above zero (N)", args.amplitude);
     }
-    let rrd = prepare_out(&args.output.out, args.output.rrd.as_deref())?;
+    let rrd = prepare_out(&args.output.out, args.output.rrd.as_deref(), &args.output.viewer)?;
     let scenario = hover(base, args);
     let axis_key = ["x", "y", "z"][args.axis];
     let jobs: Vec<Job> = args
@@ -255,7 +255,7 @@ pub fn freqresp(base: &Scenario, args: &FreqRespArgs) -> Result<(Vec<Point>, Vec
         let chosen = super::best_and_worst(&rows, args.output.rrd_runs, |r| {
             r.metrics.position_rmse_after_transient_m[args.axis]
         });
-        files.push(super::record(rrd, &scenario, &chosen)?);
+        files.extend(super::record(rrd, &scenario, &chosen)?);
     }
     Ok((points, files))
 }

@@ -22,7 +22,7 @@ use rayon::prelude::*;
 use crate::control::ControllerKind;
 use crate::metrics::Metrics;
 use crate::output::Output;
-use crate::record::Recorder;
+use crate::record::{Destination, Recorder, ViewerArgs};
 use crate::scenario::Scenario;
 use crate::sim::Simulation;
 use spec::Value;
@@ -39,6 +39,8 @@ pub struct OutputArgs {
     /// How many best and how many worst runs go into the recording.
     #[arg(long, default_value_t = 3, value_name = "N")]
     pub rrd_runs: usize,
+    #[command(flatten)]
+    pub viewer: ViewerArgs,
 }
 
 /// One run of a table: its controller, the keys it varied, and its metrics.
@@ -104,9 +106,10 @@ pub fn run_jobs(base: &Scenario, jobs: &[Job], what: &str) -> Result<Vec<Row>> {
     Ok(rows)
 }
 
-/// Creates the output folder and checks it is writable, and opens the `--rrd` output, before any
-/// simulation.
-pub fn prepare_out(dir: &Path, rrd: Option<&Path>) -> Result<Option<Output>> {
+/// Creates the output folder and checks it is writable, opens the `--rrd` output and connects the viewer
+/// (one that cannot be reached is a warning), before any simulation: where the recording goes, if
+/// anywhere.
+pub fn prepare_out(dir: &Path, rrd: Option<&Path>, viewer: &ViewerArgs) -> Result<Option<Destination>> {
     if dir.exists() && !dir.is_dir() {
         anyhow::bail!("--out {}: is not a folder; give a folder for the results", dir.display());
     }
@@ -115,7 +118,8 @@ pub fn prepare_out(dir: &Path, rrd: Option<&Path>) -> Result<Option<Output>> {
         Output::create("--out", &dir.join("results.json"))
             .with_context(|| format!("--out {}: the folder is not writable", dir.display()))?,
     );
-    rrd.map(|p| Output::create_binary("--rrd", p)).transpose()
+    let file = rrd.map(|p| Output::create_binary("--rrd", p)).transpose()?;
+    Ok(Destination::of(file, viewer.viewer_or_warn()))
 }
 
 /// Writes `results.csv` and `results.json` into `dir`.
@@ -193,11 +197,12 @@ fn csv_cell(v: &serde_json::Value) -> String {
 
 /// Writes one recording holding the chosen runs, each under its own label, re-simulated and streamed in.
 /// Each run's entity name carries its varied values (`smc-ieso-best1-run0003-k_s-1.25`), and its recording
-/// properties (`__properties/<name>`) hold every varied key with its value.
-pub fn record(output: Output, base: &Scenario, runs: &[(String, Job)]) -> Result<PathBuf> {
+/// properties (`__properties/<name>`) hold every varied key with its value. Returns the file written, if
+/// one was asked for; how the viewer's stream went is said on standard error.
+pub fn record(to: Destination, base: &Scenario, runs: &[(String, Job)]) -> Result<Option<PathBuf>> {
     let names: Vec<String> = runs.iter().map(|(label, job)| run_name(label, &job.keys)).collect();
     let labels: Vec<&str> = names.iter().map(String::as_str).collect();
-    let recorder = Recorder::create(output, base, &labels)?;
+    let recorder = Recorder::create(to, base, &labels)?;
     for (name, (_, job)) in names.iter().zip(runs) {
         let scenario = job.scenario(base)?;
         let mut varied: Vec<(String, String)> = job.keys.iter().map(|(k, v)| (k.clone(), v.text())).collect();
@@ -207,7 +212,12 @@ pub fn record(output: Output, base: &Scenario, runs: &[(String, Job)]) -> Result
         let metrics = Simulation::new(&scenario).run(&mut sink);
         sink.finish(&metrics)?;
     }
-    Ok(recorder.finish()?.into())
+    let finished = recorder.finish()?;
+    if let Some(note) = finished.viewer_note() {
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), "{note}");
+    }
+    Ok(finished.file.map(PathBuf::from))
 }
 
 /// A run's entity name: its label, then each varied key's last segment and value, in the characters an

@@ -165,7 +165,7 @@ pub fn montecarlo(base: &Scenario, args: &MonteCarloArgs) -> Result<MonteCarloOu
     if args.runs == 0 {
         bail!("--runs: give at least one run");
     }
-    let rrd = prepare_out(&args.output.out, args.output.rrd.as_deref())?;
+    let rrd = prepare_out(&args.output.out, args.output.rrd.as_deref(), &args.output.viewer)?;
     let base = &pin_model(base);
     let draws: Vec<Draws> =
         (0..args.runs).map(|i| draws(base, &args.variations, args.seed, i)).collect::<Result<_>>()?;
@@ -199,7 +199,7 @@ pub fn montecarlo(base: &Scenario, args: &MonteCarloArgs) -> Result<MonteCarloOu
     if let Some(rrd) = rrd {
         let metric = MetricSelector::parse(SUMMARY_METRICS[0])?;
         let chosen = best_and_worst(&rows, args.output.rrd_runs, |r| metric.eval(&r.metrics));
-        files.push(record(rrd, base, &chosen)?);
+        files.extend(record(rrd, base, &chosen)?);
     }
     Ok(MonteCarloOutput { rows, stats: all, files, redrawn })
 }

@@ -30,6 +30,8 @@ pub struct ReportArgs {
     /// Also record every controller's run in one recording.
     #[arg(long, value_name = "PATH")]
     pub rrd: Option<PathBuf>,
+    #[command(flatten)]
+    pub viewer: crate::record::ViewerArgs,
 }
 
 /// A run of the report, with its trace at 100 Hz.
@@ -81,7 +83,7 @@ pub struct ReportOutput {
 
 /// Builds the report for `scenario` (its own controller is the one the figures show first).
 pub fn report(scenario: &Scenario, source: &str, args: &ReportArgs) -> Result<ReportOutput> {
-    let rrd = prepare_out(&args.out, args.rrd.as_deref())?;
+    let rrd = prepare_out(&args.out, args.rrd.as_deref(), &args.viewer)?;
     let main_kind = scenario.controller.kind;
     let kinds: Vec<ControllerKind> = std::iter::once(main_kind)
         .chain(ControllerKind::ALL.into_iter().filter(|k| *k != main_kind && k.is_feedback()))
@@ -154,7 +156,7 @@ pub fn report(scenario: &Scenario, source: &str, args: &ReportArgs) -> Result<Re
     if let Some(rrd) = rrd {
         let runs: Vec<(String, super::Job)> =
             kinds.iter().map(|&k| (k.name().to_string(), super::Job { controller: k, keys: vec![] })).collect();
-        figures.push(super::record(rrd, scenario, &runs)?);
+        figures.extend(super::record(rrd, scenario, &runs)?);
     }
     Ok(ReportOutput { markdown: md_path, figures })
 }

@@ -69,7 +69,7 @@ pub fn sweep(base: &Scenario, args: &SweepArgs) -> Result<SweepOutput> {
             );
         }
     }
-    let rrd = prepare_out(&args.output.out, args.output.rrd.as_deref())?;
+    let rrd = prepare_out(&args.output.out, args.output.rrd.as_deref(), &args.output.viewer)?;
     let points = grid_points(&args.axes);
     let jobs: Vec<Job> = args
         .controllers
@@ -89,7 +89,7 @@ pub fn sweep(base: &Scenario, args: &SweepArgs) -> Result<SweepOutput> {
         let metric = args.metrics.first().cloned();
         let chosen =
             best_and_worst(&rows, args.output.rrd_runs, |r| metric.as_ref().map_or(0.0, |m| m.eval(&r.metrics)));
-        files.push(record(rrd, base, &chosen)?);
+        files.extend(record(rrd, base, &chosen)?);
     }
     Ok(SweepOutput { rows, files })
 }

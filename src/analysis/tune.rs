@@ -47,6 +47,8 @@ pub struct TuneArgs {
     /// Also record the runs before and after tuning.
     #[arg(long, value_name = "PATH")]
     pub rrd: Option<PathBuf>,
+    #[command(flatten)]
+    pub viewer: crate::record::ViewerArgs,
 }
 
 /// A key as written, without the spaces around it.
@@ -168,7 +170,7 @@ pub fn tune(base: &Scenario, args: &TuneArgs) -> Result<TuneOutput> {
         base.controller.kind = kind;
     }
     let controller = base.controller.kind;
-    let rrd = prepare_out(&args.out, args.rrd.as_deref())?;
+    let rrd = prepare_out(&args.out, args.rrd.as_deref(), &args.viewer)?;
     let start: Vec<f64> = args.params.iter().map(|k| value_of(&base, k).map(|v| v.scalar())).collect::<Result<_>>()?;
     let draws = (0..args.robust_runs)
         .map(|i| draws(&base, &args.variations, args.seed, i).map(|d| d.keys))
@@ -223,7 +225,7 @@ pub fn tune(base: &Scenario, args: &TuneArgs) -> Result<TuneOutput> {
             ("before".to_string(), problem_job(args, controller, &start)),
             ("after".to_string(), problem_job(args, controller, &best)),
         ];
-        files.push(super::record(rrd, &base, &runs)?);
+        files.extend(super::record(rrd, &base, &runs)?);
     }
     Ok(TuneOutput { start, best, start_cost, best_cost, evaluations, before, after, tuned, files })
 }

@@ -131,7 +131,8 @@ pub fn bench(path: Option<&Path>, repeat: usize) -> Result<ExitCode> {
     let rrd = dir.join("bench.rrd");
     let start = Instant::now();
     let output = crate::output::Output::create_binary("--rrd", &rrd)?;
-    let recorder = Recorder::create(output, &scenario, &[scenario.controller.kind.name()])?;
+    let recorder =
+        Recorder::create(crate::record::Destination::file(output), &scenario, &[scenario.controller.kind.name()])?;
     let mut sink = recorder.run_sink(scenario.controller.kind.name(), scenario.sim.dt);
     let metrics = Simulation::new(&scenario).run(&mut sink);
     sink.finish(&metrics)?;

@@ -13,6 +13,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 use crate::control::ControllerKind;
+use crate::record::ViewerArgs;
 use crate::scenario::Setting;
 use console::tell;
 
@@ -50,6 +51,8 @@ pub enum Command {
         /// Log every series of the recording at most this often (Hz), for long runs.
         #[arg(long, value_name = "HZ")]
         rrd_rate: Option<f64>,
+        #[command(flatten)]
+        viewer: ViewerArgs,
         /// Write the metrics as JSON (`-`: standard output).
         #[arg(long, value_name = "PATH")]
         metrics: Option<PathBuf>,
@@ -79,6 +82,8 @@ pub enum Command {
         /// Log every series of the recording at most this often (Hz), for long runs.
         #[arg(long, value_name = "HZ")]
         rrd_rate: Option<f64>,
+        #[command(flatten)]
+        viewer: ViewerArgs,
         /// Write the metrics as JSON, keyed by controller (`-`: standard output).
         #[arg(long, value_name = "PATH")]
         metrics: Option<PathBuf>,
@@ -100,6 +105,9 @@ pub enum Command {
         /// Window size, WxH pixels.
         #[arg(long, value_name = "WxH")]
         size: Option<String>,
+        /// Start with "Stream to Rerun" on: the live run streams to this viewer as it plays.
+        #[command(flatten)]
+        viewer: ViewerArgs,
     },
     /// Run a grid over scenario keys in parallel and picture a metric over it.
     Sweep {
@@ -170,13 +178,24 @@ pub fn main() -> ExitCode {
 
 fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
     match command {
-        Command::Run { scenario, controller, rrd, rrd_rate, metrics, csv } => {
-            let paths =
-                run::OutputPaths { rrd: rrd.as_deref(), rrd_rate, metrics: metrics.as_deref(), csv: csv.as_deref() };
+        Command::Run { scenario, controller, rrd, rrd_rate, viewer, metrics, csv } => {
+            let paths = run::OutputPaths {
+                rrd: rrd.as_deref(),
+                viewer: viewer.viewer_or_warn(),
+                rrd_rate,
+                metrics: metrics.as_deref(),
+                csv: csv.as_deref(),
+            };
             run::run(&scenario, controller, paths)
         }
-        Command::Compare { scenario, controllers, rrd, rrd_rate, metrics } => {
-            let paths = run::OutputPaths { rrd: rrd.as_deref(), rrd_rate, metrics: metrics.as_deref(), csv: None };
+        Command::Compare { scenario, controllers, rrd, rrd_rate, viewer, metrics } => {
+            let paths = run::OutputPaths {
+                rrd: rrd.as_deref(),
+                viewer: viewer.viewer_or_warn(),
+                rrd_rate,
+                metrics: metrics.as_deref(),
+                csv: None,
+            };
             run::compare(&scenario, &controllers, paths)
         }
         Command::Show { scenario, controller } => run::show(&scenario, controller),
@@ -187,12 +206,13 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         Command::Report { scenario, args } => analysis::run_report(&scenario, &args),
         Command::Freqresp { scenario, args } => analysis::run_freqresp(&scenario, &args),
         #[cfg(feature = "gui")]
-        Command::Gui { scenario, overrides, screenshot, at, size } => crate::gui::launch(crate::gui::GuiArgs {
+        Command::Gui { scenario, overrides, screenshot, at, size, viewer } => crate::gui::launch(crate::gui::GuiArgs {
             scenario,
             overrides,
             screenshot,
             at,
             size: size.as_deref().map(crate::gui::parse_size).transpose()?,
+            viewer: viewer.viewer_or_warn(),
         }),
     }
 }

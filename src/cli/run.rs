@@ -12,7 +12,7 @@ use super::{csv, table};
 use crate::control::ControllerKind;
 use crate::metrics::Metrics;
 use crate::output::Output;
-use crate::record::Recorder;
+use crate::record::{Destination, Recorder, Viewer};
 use crate::scenario::Scenario;
 use crate::sim::Simulation;
 
@@ -96,9 +96,11 @@ pub struct Outputs {
 }
 
 /// The output flags of `run` and `compare`.
-#[derive(Clone, Copy, Default)]
+#[derive(Clone, Default)]
 pub struct OutputPaths<'a> {
     pub rrd: Option<&'a Path>,
+    /// The viewer the recording streams to (`--connect`, `--spawn`), beside or instead of the file.
+    pub viewer: Option<Viewer>,
     pub rrd_rate: Option<f64>,
     pub metrics: Option<&'a Path>,
     pub csv: Option<&'a Path>,
@@ -115,8 +117,20 @@ impl OutputPaths<'_> {
         let rrd = self.rrd.map(|p| Output::create_binary("--rrd", p)).transpose()?;
         let metrics = self.metrics.map(|p| Output::create("--metrics", p)).transpose()?;
         let csv = self.csv.map(|p| Output::create("--csv", p)).transpose()?;
-        let rrd = rrd.map(|o| Recorder::create(o, scenario, labels).map(|r| r.with_rate(self.rrd_rate))).transpose()?;
+        let rrd = Destination::of(rrd, self.viewer.clone())
+            .map(|to| Recorder::create(to, scenario, labels).map(|r| r.with_rate(self.rrd_rate)))
+            .transpose()?;
         Ok(Outputs { rrd, metrics, csv })
+    }
+}
+
+/// Where a recording went: its file on standard output, its viewer on standard error.
+fn tell_finished(finished: &crate::record::Finished) {
+    if let Some(path) = &finished.file {
+        say!("recording: {path}");
+    }
+    if let Some(note) = finished.viewer_note() {
+        tell!("{note}");
     }
 }
 
@@ -145,7 +159,7 @@ pub fn run(args: &ScenarioArgs, controller: Option<ControllerKind>, paths: Outpu
 
     if let (Some(recorder), Some(recording)) = (outputs.rrd, recording) {
         recording.finish(&metrics)?;
-        say!("recording: {}", recorder.finish()?);
+        tell_finished(&recorder.finish()?);
     }
     if let Some(file) = outputs.metrics {
         say!("metrics: {}", file.commit_bytes(serde_json::to_string_pretty(&metrics)?.as_bytes())?);
@@ -199,7 +213,7 @@ pub fn compare(args: &ScenarioArgs, kinds: &[ControllerKind], paths: OutputPaths
     table::print_compare(&all);
 
     if let Some(recorder) = outputs.rrd {
-        say!("recording: {}", recorder.finish()?);
+        tell_finished(&recorder.finish()?);
     }
     if let Some(file) = outputs.metrics {
         let object: serde_json::Map<String, serde_json::Value> =

@@ -19,7 +19,7 @@ use crate::fault::RotorFault;
 use crate::mesh::Mesh;
 use crate::metrics::{MetricDef, Metrics, format_value};
 use crate::observer::ObserverReport;
-use crate::record::{Recorder, error_color};
+use crate::record::{Destination, Recorder, Viewer, error_color};
 use crate::scenario::Scenario;
 use crate::sim::Simulation;
 
@@ -37,6 +37,8 @@ pub struct AppOptions {
     /// Why the scenario asked for could not be loaded: shown in the app, which opens the paper's
     /// experiment instead.
     pub load_error: Option<String>,
+    /// Start with "Stream to Rerun" on, to this viewer (`quadsim gui --connect`).
+    pub viewer: Option<Viewer>,
 }
 
 /// `--screenshot PATH --at SECONDS`.
@@ -119,6 +121,11 @@ pub struct QuadsimApp {
     pub frame_times: FrameTimes,
     /// The recording being exported, if one is.
     export: Option<Export>,
+    /// "Stream to Rerun": the viewer the live run streams to, and the address the toggle connects to.
+    stream: Option<Viewer>,
+    pub stream_url: String,
+    /// Live runs streamed so far, to number their recordings.
+    streamed: usize,
 }
 
 /// A recording being written on its own thread.
@@ -185,9 +192,73 @@ impl QuadsimApp {
             screenshot_done: Arc::new(AtomicBool::new(false)),
             frame_times: FrameTimes::default(),
             export: None,
+            stream_url: options.viewer.as_ref().map_or_else(|| crate::record::viewer::DEFAULT_URL.into(), Viewer::url),
+            stream: options.viewer,
+            streamed: 0,
         };
+        let first = app.scenario_label();
+        app.stream_live(first);
         app.request_preview();
         app
+    }
+
+    /// The open scenario's file name, or "paper experiment".
+    fn scenario_label(&self) -> String {
+        self.scenario_path
+            .as_ref()
+            .and_then(|p| p.file_stem())
+            .map_or("paper experiment".into(), |s| s.to_string_lossy().into_owned())
+    }
+
+    /// True while "Stream to Rerun" is on.
+    pub fn streaming(&self) -> bool {
+        self.stream.is_some()
+    }
+
+    /// Turns "Stream to Rerun" on (connecting to `stream_url`; a viewer that is not there is the status
+    /// line's message and the toggle stays off) or off (the live run's recording ends where it is).
+    pub fn set_streaming(&mut self, on: bool) {
+        if !on {
+            self.stream = None;
+            if let Some(note) = self.live.end_stream() {
+                self.status = note;
+            }
+            return;
+        }
+        match Viewer::connect(self.stream_url.trim()) {
+            Ok(viewer) => {
+                self.stream = Some(viewer);
+                let what = format!("{} from t = {:.2} s", self.scenario_label(), self.live.time());
+                self.stream_live(what);
+            }
+            Err(e) => self.status = e.to_string(),
+        }
+    }
+
+    /// While streaming, makes the live run a new recording in the viewer, numbered and named `what`.
+    fn stream_live(&mut self, what: String) {
+        let Some(viewer) = self.stream.clone() else { return };
+        self.streamed += 1;
+        let name = format!("quadsim live {}: {what}", self.streamed);
+        match self.live.stream_to(&viewer, name.clone()) {
+            Ok(()) => self.status = format!("streaming \"{name}\" to {}", viewer.url()),
+            Err(e) => {
+                self.stream = None;
+                self.status = format!("cannot stream to {}: {e:#}", viewer.url());
+            }
+        }
+    }
+
+    /// Replaces the live run by a new one of `scenario` at t = 0; while streaming, it is a new recording
+    /// named after what changed from the run before (so that runs line up side by side in the viewer).
+    fn start_live(&mut self, scenario: Scenario) {
+        if let Some(note) = self.live.end_stream() {
+            self.status = note;
+        }
+        let what = crate::scenario::describe(&self.live.scenario, &scenario).unwrap_or_else(|| "same settings".into());
+        self.live = LiveRun::new(scenario);
+        self.view_time = None;
+        self.stream_live(what);
     }
 
     /// Asks for a preview of the current settings if they changed and are valid.
@@ -290,6 +361,23 @@ impl QuadsimApp {
         });
     }
 
+    fn stream_row(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            let mut on = self.streaming();
+            let hover = "the live run streams to a running Rerun viewer as it plays; each restart is a new \
+                         recording named after what changed";
+            if ui.checkbox(&mut on, "Stream to Rerun").on_hover_text(hover).changed() {
+                self.set_streaming(on);
+            }
+            ui.add_enabled(
+                !on,
+                egui::TextEdit::singleline(&mut self.stream_url)
+                    .desired_width(230.0)
+                    .hint_text("rerun+http://HOST:PORT/proxy"),
+            );
+        });
+    }
+
     /// The live run's position fixes stop for `live_outage` seconds from now.
     pub fn lose_position_now(&mut self) {
         let duration = self.live_outage;
@@ -305,8 +393,7 @@ impl QuadsimApp {
 
     /// Restarts the live run with the current settings.
     pub fn restart(&mut self) {
-        self.live = LiveRun::new(self.settings.clone());
-        self.view_time = None;
+        self.start_live(self.settings.clone());
     }
 
     /// Pins the preview of the current settings (B), once it has arrived; returns its name.
@@ -414,7 +501,7 @@ impl QuadsimApp {
         let settings = self.settings.clone();
         let kind = settings.controller.kind;
         let output = crate::output::Output::create_binary("export .rrd", path)?;
-        let recorder = Recorder::create(output, &settings, &[kind.name()])?;
+        let recorder = Recorder::create(Destination::file(output), &settings, &[kind.name()])?;
         let steps = Arc::new(AtomicUsize::new(0));
         let counter = steps.clone();
         let handle = std::thread::Builder::new().name("export".into()).spawn(move || {
@@ -422,7 +509,7 @@ impl QuadsimApp {
             let mut recording = recorder.run_sink(kind.name(), settings.sim.dt);
             let metrics = sim.run(&mut (&mut recording, Progress(&counter)));
             recording.finish(&metrics)?;
-            Ok(recorder.finish()?)
+            Ok(recorder.finish()?.file.unwrap_or_default())
         })?;
         let total = self.settings.sim.steps();
         self.export = Some(Export { path: path.to_path_buf(), steps, total, handle });
@@ -455,6 +542,9 @@ impl QuadsimApp {
         if self.playing && self.view_time.is_none() && self.live.running() {
             let target = if self.speed >= MAX_SPEED { f64::INFINITY } else { self.live.time() + dt * self.speed };
             self.live.advance_to(target.min(self.live.scenario.sim.duration), FRAME_BUDGET);
+        }
+        if let Some(note) = self.live.send() {
+            self.status = note;
         }
         if !self.live.running() {
             self.playing = false;
@@ -598,10 +688,12 @@ impl QuadsimApp {
                 for _ in 0..self.live.scenario.sim.control_every() {
                     self.live.step();
                 }
+                if let Some(note) = self.live.send() {
+                    self.status = note;
+                }
             }
             if ui.button("Reset").on_hover_text("back to t = 0 with the run's settings").clicked() {
-                self.live = LiveRun::new(self.live.scenario.clone());
-                self.view_time = None;
+                self.start_live(self.live.scenario.clone());
             }
             if ui.button("Restart with new gains").clicked() {
                 self.restart();
@@ -634,6 +726,7 @@ impl QuadsimApp {
 
     fn metrics_panel(&mut self, ui: &mut egui::Ui) {
         ui.heading("Live run");
+        self.stream_row(ui);
         let live = self.live.sim.metrics();
         ui.label(live.status_line());
         self.live_fault_row(ui);

@@ -1,25 +1,38 @@
 //! The run the 3D view plays back: the simulation core advanced a little each frame, with a history of
-//! recent states for the plots, the flown path and the time scrubber.
+//! recent states for the plots, the flown path and the time scrubber; and, with "Stream to Rerun", the
+//! same run streamed to a viewer as it plays, through the core's recorder (what `quadsim run --rrd`
+//! writes, sent at each frame instead of at the end).
 
 use std::time::{Duration, Instant};
 
+use crate::record::{Destination, Recorder, RunSink, Viewer};
 use crate::scenario::Scenario;
 use crate::sim::{Simulation, StepRecord, StepSink, Trace};
 
 /// Sampling period of the history (s).
 const HISTORY_PERIOD: f64 = 0.01;
 
-/// Keeps the history and the latest step.
+/// Keeps the history and the latest step, and streams the step.
 struct LiveSink<'a> {
     history: &'a mut Trace,
     last: &'a mut Option<StepRecord>,
+    stream: Option<&'a mut RunSink>,
 }
 
 impl StepSink for LiveSink<'_> {
     fn record(&mut self, record: &StepRecord) {
         self.history.record(record);
         *self.last = Some(*record);
+        if let Some(stream) = self.stream.as_deref_mut() {
+            stream.record(record);
+        }
     }
+}
+
+/// The live run's recording in a viewer: one recording per start of the run.
+struct Stream {
+    recorder: Recorder,
+    sink: RunSink,
 }
 
 /// A run in progress.
@@ -35,6 +48,7 @@ pub struct LiveRun {
     pub rotor_angles: [f32; 4],
     /// The reference path sampled at 20 Hz, computed once for the 3D view.
     pub reference_path: Vec<glam::Vec3>,
+    stream: Option<Stream>,
 }
 
 impl LiveRun {
@@ -46,7 +60,7 @@ impl LiveRun {
         let n = (scenario.sim.duration * 20.0).ceil() as usize;
         let reference_path =
             (0..=n).map(|i| scenario.trajectory.reference(i as f64 * 0.05).position.as_vec3()).collect();
-        let mut run = Self { scenario, sim, history, last: None, rotor_angles: [0.0; 4], reference_path };
+        let mut run = Self { scenario, sim, history, last: None, rotor_angles: [0.0; 4], reference_path, stream: None };
         run.step(); // the state at t = 0, with the first command
         run
     }
@@ -63,8 +77,49 @@ impl LiveRun {
 
     /// Takes one integration step.
     pub fn step(&mut self) -> bool {
-        let mut sink = LiveSink { history: &mut self.history, last: &mut self.last };
+        let stream = self.stream.as_mut().map(|s| &mut s.sink);
+        let mut sink = LiveSink { history: &mut self.history, last: &mut self.last, stream };
         self.sim.step(&mut sink)
+    }
+
+    /// Streams the run to `viewer` from its latest step on, as a recording called `name`: from t = 0 for a
+    /// new run, from the moment it is turned on mid-run.
+    pub fn stream_to(&mut self, viewer: &Viewer, name: String) -> anyhow::Result<()> {
+        self.end_stream();
+        let label = self.scenario.controller.kind.name();
+        let to = Destination { viewer: Some(viewer.clone()), name: Some(name), ..Destination::default() };
+        let recorder = Recorder::create(to, &self.scenario, &[label])?;
+        let mut sink = recorder.run_sink(label, self.scenario.sim.dt);
+        // The step already taken (a new run's t = 0) opens the stream.
+        if let Some(last) = &self.last {
+            sink.record(last);
+        }
+        self.stream = Some(Stream { recorder, sink });
+        Ok(())
+    }
+
+    /// True while the run streams to a viewer.
+    pub fn streaming(&self) -> bool {
+        self.stream.is_some()
+    }
+
+    /// Sends what was simulated since the last frame to the viewer; at the end of the run, the flown path
+    /// and the metrics too, and the stream ends.
+    pub fn send(&mut self) -> Option<String> {
+        let stream = self.stream.as_mut()?;
+        stream.sink.flush();
+        if self.running() { None } else { self.end_stream() }
+    }
+
+    /// Ends the stream with the run as far as it went (its metrics so far): how it went, for the status
+    /// line, when there was one.
+    pub fn end_stream(&mut self) -> Option<String> {
+        let Stream { recorder, sink } = self.stream.take()?;
+        let outcome = sink.finish(&self.sim.metrics()).map_err(anyhow::Error::from).and_then(|()| {
+            let finished = recorder.finish()?;
+            Ok(finished.viewer_note().unwrap_or_default())
+        });
+        Some(outcome.unwrap_or_else(|e| format!("streaming failed: {e:#}")))
     }
 
     /// Advances towards simulated time `t`, spending at most `budget` of wall time. Returns the simulated

@@ -35,6 +35,8 @@ pub struct GuiArgs {
     pub screenshot: Option<PathBuf>,
     pub at: f64,
     pub size: Option<[u32; 2]>,
+    /// "Stream to Rerun" from the start, to this viewer.
+    pub viewer: Option<crate::record::Viewer>,
 }
 
 /// Parses `WxH`.
@@ -96,6 +98,7 @@ pub fn launch(args: GuiArgs) -> Result<ExitCode> {
         screenshot: args.screenshot.clone().map(|path| ScreenshotRequest { path, at: args.at }),
         autoplay: args.screenshot.is_none(),
         load_error,
+        viewer: args.viewer.clone(),
     };
     eframe::run_native("quadsim", options, Box::new(move |cc| Ok(Box::new(QuadsimApp::new(cc, app_options)))))
         .map_err(|e| {

@@ -39,7 +39,12 @@ fn a_sweep_is_the_same_as_single_runs_and_pictures_its_metric() {
         ],
         controllers: vec![ControllerKind::SmcIeso, ControllerKind::Smc],
         metrics: vec![MetricSelector::parse("position_rmse_after_transient_m.norm").unwrap()],
-        output: OutputArgs { out: dir.path().to_path_buf(), rrd: Some(dir.path().join("sweep.rrd")), rrd_runs: 1 },
+        output: OutputArgs {
+            out: dir.path().to_path_buf(),
+            rrd: Some(dir.path().join("sweep.rrd")),
+            rrd_runs: 1,
+            viewer: Default::default(),
+        },
     };
     let out = sweep(&base, &args).unwrap();
     assert_eq!(out.rows.len(), 8);
@@ -76,7 +81,7 @@ fn monte_carlo_repeats_whatever_the_thread_count_and_matches_single_runs() {
             ],
             seed: 11,
             controllers: vec![ControllerKind::SmcIeso, ControllerKind::SmcEso],
-            output: OutputArgs { out: dir.to_path_buf(), rrd: None, rrd_runs: 0 },
+            output: OutputArgs { out: dir.to_path_buf(), rrd: None, rrd_runs: 0, viewer: Default::default() },
         };
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -122,6 +127,7 @@ fn tuning_improves_a_deliberately_bad_start() {
         controller: Some(ControllerKind::SmcIeso),
         out: dir.path().to_path_buf(),
         rrd: Some(dir.path().join("tune.rrd")),
+        viewer: Default::default(),
     };
     let out = tune(&base, &args).unwrap();
     assert!(out.evaluations <= 20, "{} evaluations", out.evaluations);
@@ -142,7 +148,12 @@ fn tuning_improves_a_deliberately_bad_start() {
 fn the_report_writes_every_figure_and_its_verdicts() {
     let dir = tempfile::tempdir().unwrap();
     let base = paper_with(&["sim.duration=12"]);
-    let out = report(&base, "test", &ReportArgs { out: dir.path().to_path_buf(), no_svg: false, rrd: None }).unwrap();
+    let out = report(
+        &base,
+        "test",
+        &ReportArgs { out: dir.path().to_path_buf(), no_svg: false, rrd: None, viewer: Default::default() },
+    )
+    .unwrap();
     let md = std::fs::read_to_string(&out.markdown).unwrap();
     for text in ["## Table 4", "| position RMSE (m) | 0.6328", "reproduced", "paper-eq16", "diverges at t ="] {
         assert!(md.contains(text), "{text} missing from the report");
@@ -190,7 +201,7 @@ fn the_frequency_response_on_z_matches_the_linear_prediction() {
         amplitude: 0.5,
         frequencies: GridAxis::parse("f=0.1..5:4:log").unwrap(),
         controllers: vec![ControllerKind::SmcEso, ControllerKind::SmcIeso],
-        output: OutputArgs { out: dir.path().to_path_buf(), rrd: None, rrd_runs: 0 },
+        output: OutputArgs { out: dir.path().to_path_buf(), rrd: None, rrd_runs: 0, viewer: Default::default() },
     };
     let (points, files) = freqresp(&Scenario::paper(), &args).unwrap();
     assert_eq!(points.len(), 8);
@@ -239,7 +250,7 @@ fn bad_specifications_are_refused_with_an_example() {
         axes: vec![GridAxis::parse("vehicle.mass=-1..1:3").unwrap()],
         controllers: vec![ControllerKind::SmcIeso],
         metrics: vec![],
-        output: OutputArgs { out: dir.path().to_path_buf(), rrd: None, rrd_runs: 0 },
+        output: OutputArgs { out: dir.path().to_path_buf(), rrd: None, rrd_runs: 0, viewer: Default::default() },
     };
     let message = format!("{:#}", sweep(&Scenario::paper(), &args).unwrap_err());
     assert!(message.contains("vehicle.mass=-1.0") && message.contains("out of range"), "{message}");

@@ -10,6 +10,7 @@ mod estimation;
 mod experiment;
 #[cfg(feature = "gui")]
 mod gui;
+mod live;
 mod math;
 mod metric_table;
 mod outputs;

@@ -66,7 +66,7 @@ pub fn read(path: &Path) -> Contents {
 fn record(scenario: &Scenario, path: &Path) -> (quadsim::Metrics, Trace) {
     let kind = scenario.controller.kind;
     let output = quadsim::output::Output::create_binary("--rrd", path).unwrap();
-    let recorder = Recorder::create(output, scenario, &[kind.name()]).unwrap();
+    let recorder = Recorder::create(quadsim::record::Destination::file(output), scenario, &[kind.name()]).unwrap();
     let mut sim = Simulation::new(scenario);
     let mut trace = Trace::new(1, sim.total_steps());
     let mut sink = recorder.run_sink(kind.name(), scenario.sim.dt);

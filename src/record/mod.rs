@@ -5,7 +5,10 @@
 //! `sim_time` (s), the effective scenario (TOML), the metrics and the quadsim version, and a blueprint that
 //! lays the views out like the paper's figures. Time series are written with the columnar API. The stream
 //! is encoded into an [`Output`], so a file appears under its name only once its footer is written and
-//! synced, and a device or pipe is written through.
+//! synced, and a device or pipe is written through; and/or it streams to a running viewer ([`viewer`]),
+//! the same messages to both (Rerun's multi-sink).
+
+pub mod viewer;
 
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
@@ -26,6 +29,7 @@ use crate::metrics::Metrics;
 use crate::output::Output;
 use crate::scenario::Scenario;
 use crate::sim::{StepRecord, StepSink};
+pub use viewer::{Viewer, ViewerArgs, ViewerError};
 
 /// Entity paths relative to a run's prefix (empty for a single run, `"<controller>/"` in a comparison).
 pub mod paths {
@@ -115,12 +119,55 @@ impl RecordError {
 
 type Result<T> = std::result::Result<T, RecordError>;
 
+/// Where a recording goes: a file (or a device, FIFO or standard output), a running viewer, or both.
+#[derive(Default)]
+pub struct Destination {
+    pub file: Option<Output>,
+    pub viewer: Option<Viewer>,
+    /// The recording's name in the viewer (default: `quadsim <labels>`); it also keys the recording's id,
+    /// so that runs named apart stand side by side in the viewer.
+    pub name: Option<String>,
+}
+
+impl Destination {
+    /// A file only.
+    pub fn file(output: Output) -> Self {
+        Self { file: Some(output), ..Self::default() }
+    }
+
+    /// A file and/or a viewer; None when neither is asked for.
+    pub fn of(file: Option<Output>, viewer: Option<Viewer>) -> Option<Self> {
+        (file.is_some() || viewer.is_some()).then_some(Self { file, viewer, name: None })
+    }
+}
+
+/// What became of a finished recording.
+#[derive(Debug)]
+pub struct Finished {
+    /// The file's path as it was given, when there was one.
+    pub file: Option<String>,
+    /// The viewer's address, or what went wrong with the stream (the file is written regardless).
+    pub viewer: Option<std::result::Result<String, String>>,
+}
+
+impl Finished {
+    /// What to tell the user of the viewer's stream: where it went, or a warning saying what went wrong.
+    pub fn viewer_note(&self) -> Option<String> {
+        self.viewer.as_ref().map(|v| match v {
+            Ok(url) => format!("streamed to the viewer at {url}"),
+            Err(why) => format!("warning: {why}; the files are written regardless"),
+        })
+    }
+}
+
 /// A recording being written. The encoded stream goes straight into an [`Output`] (a partial file renamed
 /// when complete, a device or FIFO, or standard output), and a failed write is an error of
-/// [`Recorder::finish`], not a log line.
+/// [`Recorder::finish`], not a log line; a viewer's stream that fails is reported there too, and loses
+/// nothing else.
 pub struct Recorder {
     rec: RecordingStream,
-    sink: Arc<Mutex<SinkState>>,
+    sink: Option<Arc<Mutex<SinkState>>>,
+    viewer: Option<viewer::ViewerLink>,
     prefixed: bool,
     rate: Option<f64>,
     /// How far the mesh turns to put its rotors on the frame's arms (deg).
@@ -175,22 +222,42 @@ impl LogSink for OutputSink {
 }
 
 impl Recorder {
-    /// Starts a recording into `output` for runs labelled `labels` (prefixed entity paths when there are
-    /// several). Open the output before simulating, so that an unwritable one is reported first.
-    pub fn create(output: Output, scenario: &Scenario, labels: &[&str]) -> Result<Self> {
-        let shown = output.shown().to_string();
+    /// Starts a recording to `to` for runs labelled `labels` (prefixed entity paths when there are
+    /// several). Open the output and connect the viewer before simulating, so that an unwritable file or a
+    /// missing viewer is reported first.
+    pub fn create(to: Destination, scenario: &Scenario, labels: &[&str]) -> Result<Self> {
+        let shown = to
+            .file
+            .as_ref()
+            .map_or_else(|| to.viewer.as_ref().map(Viewer::url).unwrap_or_default(), |o| o.shown().to_string());
         let fail =
             |e: &dyn std::fmt::Display| RecordError::Output { path: shown.clone().into(), message: e.to_string() };
-        let encoder = Encoder::new_eager(CrateVersion::LOCAL, EncodingOptions::PROTOBUF_COMPRESSED, output)
-            .map_err(|e| fail(&e))?;
-        let sink = Arc::new(Mutex::new(SinkState { encoder: Some(encoder), error: None }));
+        let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
+        let sink = match to.file {
+            Some(output) => {
+                let encoder = Encoder::new_eager(CrateVersion::LOCAL, EncodingOptions::PROTOBUF_COMPRESSED, output)
+                    .map_err(|e| fail(&e))?;
+                let state = Arc::new(Mutex::new(SinkState { encoder: Some(encoder), error: None }));
+                sinks.push(Box::new(OutputSink(state.clone())));
+                Some(state)
+            }
+            None => None,
+        };
+        let viewer = to.viewer.map(|v| {
+            let (sink, link) = v.sink();
+            sinks.push(Box::new(sink));
+            link
+        });
         let prefixed = labels.len() > 1;
         let toml = scenario.to_toml();
-        let sinks: Vec<Box<dyn LogSink>> = vec![Box::new(OutputSink(sink.clone()))];
+        // A named recording's id depends on its name too: the app's restarts with the same settings are
+        // recordings of their own.
+        let id = fnv1a(to.name.as_ref().map_or_else(|| toml.clone(), |n| format!("{n}\n{toml}")).as_bytes());
+        let name = to.name.unwrap_or_else(|| format!("quadsim {}", labels.join(" vs ")));
         let rec = RecordingStreamBuilder::new("quadsim")
-            .recording_id(format!("quadsim-{}-{:016x}", labels.join("-"), fnv1a(toml.as_bytes())))
+            .recording_id(format!("quadsim-{}-{id:016x}", labels.join("-")))
             .send_properties(true)
-            .recording_name(format!("quadsim {}", labels.join(" vs ")))
+            .recording_name(name)
             .recording_started(0i64)
             .enabled(true)
             .with_blueprint(blueprint(labels, prefixed))
@@ -212,6 +279,7 @@ impl Recorder {
         Ok(Self {
             rec,
             sink,
+            viewer,
             prefixed,
             rate: None,
             mesh_turn,
@@ -249,21 +317,32 @@ impl Recorder {
         sink
     }
 
-    /// Writes the footer and puts the recording in place. Returns the path as it was given.
-    pub fn finish(self) -> Result<String> {
+    /// Writes the footer and puts the file in place, and waits for the viewer to take the stream.
+    pub fn finish(self) -> Result<Finished> {
         self.rec.flush_blocking().map_err(RecordError::rerun)?;
-        let encoder = {
-            let mut state = self.sink.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-            if let Some(e) = state.error.take() {
-                return Err(RecordError::Rerun(e));
+        let viewer = self.viewer.as_ref().map(viewer::ViewerLink::finish);
+        let file = match &self.sink {
+            Some(sink) => {
+                let encoder = {
+                    let mut state = sink.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+                    if let Some(e) = state.error.take() {
+                        return Err(RecordError::Rerun(e));
+                    }
+                    state.encoder.take()
+                };
+                let mut encoder =
+                    encoder.ok_or_else(|| RecordError::Rerun("the recording was already finished".into()))?;
+                encoder.finish().map_err(RecordError::rerun)?;
+                let output = encoder.into_inner().map_err(RecordError::rerun)?;
+                self.rec.disconnect();
+                Some(output.commit().map_err(|e| RecordError::Rerun(format!("{e:#}")))?)
             }
-            state.encoder.take()
+            None => {
+                self.rec.disconnect();
+                None
+            }
         };
-        let mut encoder = encoder.ok_or_else(|| RecordError::Rerun("the recording was already finished".into()))?;
-        encoder.finish().map_err(RecordError::rerun)?;
-        let output = encoder.into_inner().map_err(RecordError::rerun)?;
-        self.rec.disconnect();
-        output.commit().map_err(|e| RecordError::Rerun(format!("{e:#}")))
+        Ok(Finished { file, viewer })
     }
 }
 
@@ -358,8 +437,9 @@ impl RunSink {
         }
     }
 
-    /// Writes the buffered records' columns.
-    fn flush(&mut self) {
+    /// Writes the buffered records' columns now (the app's live run does at each frame, so that a viewer
+    /// sees the run as it plays; a recording's contents do not depend on where its chunks end).
+    pub fn flush(&mut self) {
         if self.buffer.is_empty() || self.error.is_some() {
             self.buffer.clear();
             return;
