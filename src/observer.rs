@@ -14,7 +14,7 @@
 use crate::format::format_value;
 use glam::{DMat3, DVec3};
 use num_complex::Complex64;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 crate::named_enum! {
     /// How the continuous observer is turned into a per-control-step update.
@@ -45,7 +45,7 @@ impl EsoGains {
 }
 
 /// The monic cubic λ³ + a2 λ² + a1 λ + a0 of an observer's estimation error.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Cubic {
     pub a2: f64,
     pub a1: f64,
@@ -128,7 +128,7 @@ pub struct CubicNames {
 }
 
 /// One Routh–Hurwitz condition `lhs > rhs`, with its verdict.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RouthHurwitz {
     /// The condition in terms of the gains, e.g. "β1·(β2 − k) > β3/m".
     pub condition: String,
@@ -144,7 +144,7 @@ impl RouthHurwitz {
 }
 
 /// Stability of one observer loop as it is wired: its error polynomial, poles and verdicts.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ObserverReport {
     /// "position" or "attitude".
     pub name: String,

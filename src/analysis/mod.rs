@@ -8,6 +8,7 @@ pub mod freqresp;
 pub mod montecarlo;
 pub mod plot;
 pub mod report;
+pub mod shard;
 pub mod spec;
 pub mod sweep;
 pub mod tune;

@@ -29,6 +29,10 @@ pub struct MonteCarloArgs {
     /// Controllers, each flown on the same draws, comma-separated (default: the scenario's).
     #[arg(long, alias = "controller", value_delimiter = ',', value_name = "NAMES")]
     pub controllers: Vec<ControllerKind>,
+    /// Run only part K of N (1 ≤ K ≤ N) and write it to --out as shard-K-of-N.cbor, for
+    /// `quadsim merge` (array jobs).
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<super::shard::ShardSpec>,
     #[command(flatten)]
     pub output: OutputArgs,
 }
@@ -65,6 +69,8 @@ pub struct MonteCarloOutput {
     pub files: Vec<PathBuf>,
     /// Draws that fell outside their key's range and were drawn again.
     pub redrawn: usize,
+    /// For a shard, the job index (in the unsharded run) of each row; its tables are not written.
+    pub part: Option<Vec<usize>>,
 }
 
 /// `base` with the controller's model written out, so that drawing `vehicle.*` keys varies the plant
@@ -160,23 +166,51 @@ pub fn stats(rows: &[Row], controller: ControllerKind, metric: &MetricSelector) 
     }
 }
 
-/// Runs the study and writes its outputs.
+/// Runs the study and writes its outputs; with `--shard K/N`, runs only the shard's jobs and writes
+/// nothing but checks its folder (the caller saves the shard, with its study).
 pub fn montecarlo(base: &Scenario, args: &MonteCarloArgs) -> Result<MonteCarloOutput> {
     if args.runs == 0 {
         bail!("--runs: give at least one run");
     }
+    if args.shard.is_some()
+        && (args.output.rrd.is_some() || args.output.viewer.connect.is_some() || args.output.viewer.spawn)
+    {
+        bail!(
+            "--shard: a shard records nothing; give --rrd, --connect or --spawn to `quadsim merge`, which records the whole study's best and worst runs"
+        );
+    }
     let rrd = prepare_out(&args.output.out, args.output.rrd.as_deref(), &args.output.viewer)?;
     let base = &pin_model(base);
-    let draws: Vec<Draws> =
-        (0..args.runs).map(|i| draws(base, &args.variations, args.seed, i)).collect::<Result<_>>()?;
-    let redrawn = draws.iter().map(|d| d.redrawn).sum();
-    let draws: Vec<Vec<(String, Value)>> = draws.into_iter().map(|d| d.keys).collect();
-    let jobs: Vec<Job> = args
-        .controllers
-        .iter()
-        .flat_map(|&controller| draws.iter().map(move |keys| Job { controller, keys: keys.clone() }))
-        .collect();
+    // Job j is draw j mod runs flown by controller j / runs: the unsharded order.
+    let take = |j: usize| args.shard.is_none_or(|s| s.takes(j));
+    let total = args.runs * args.controllers.len();
+    let mut needed: Vec<usize> = (0..total).filter(|&j| take(j)).map(|j| j % args.runs).collect();
+    needed.sort_unstable();
+    needed.dedup();
+    let draws: std::collections::BTreeMap<usize, Draws> =
+        needed.into_iter().map(|i| Ok((i, draws(base, &args.variations, args.seed, i)?))).collect::<Result<_>>()?;
+    // A draw's redraws count once, in the shard that flies its first controller.
+    let redrawn = draws.iter().filter(|(i, _)| take(**i)).map(|(_, d)| d.redrawn).sum();
+    let (part, jobs): (Vec<usize>, Vec<Job>) = (0..total)
+        .filter(|&j| take(j))
+        .map(|j| (j, Job { controller: args.controllers[j / args.runs], keys: draws[&(j % args.runs)].keys.clone() }))
+        .unzip();
     let rows = run_jobs(base, &jobs, "montecarlo")?;
+    if args.shard.is_some() {
+        return Ok(MonteCarloOutput { rows, stats: Vec::new(), files: Vec::new(), redrawn, part: Some(part) });
+    }
+    finish(base, args, rows, redrawn, rrd)
+}
+
+/// The study's outputs from its rows (every job's, in order): the tables, the statistics and histograms,
+/// and the recording of the best and worst runs. `base` has its model pinned.
+pub fn finish(
+    base: &Scenario,
+    args: &MonteCarloArgs,
+    rows: Vec<Row>,
+    redrawn: usize,
+    rrd: Option<crate::record::Destination>,
+) -> Result<MonteCarloOutput> {
     let (csv, json) = write_tables(&args.output.out, &rows)?;
     let mut files = vec![csv, json];
     let mut all = Vec::new();
@@ -201,5 +235,5 @@ pub fn montecarlo(base: &Scenario, args: &MonteCarloArgs) -> Result<MonteCarloOu
         let chosen = best_and_worst(&rows, args.output.rrd_runs, |r| metric.eval(&r.metrics));
         files.extend(record(rrd, base, &chosen)?);
     }
-    Ok(MonteCarloOutput { rows, stats: all, files, redrawn })
+    Ok(MonteCarloOutput { rows, stats: all, files, redrawn, part: None })
 }

@@ -10,7 +10,7 @@ use crate::rng::SplitMix64;
 use crate::scenario::{Scenario, ScenarioError, Setting};
 
 /// One value of a scenario key: a number (also for a vector key: it sets every component), or a list.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Value {
     Scalar(f64),
     Vector(Vec<f64>),

@@ -28,6 +28,10 @@ pub struct SweepArgs {
         "control_total_variation_after_transient_per_s.sum",
     ])]
     pub metrics: Vec<MetricSelector>,
+    /// Run only part K of N (1 ≤ K ≤ N) and write it to --out as shard-K-of-N.cbor, for
+    /// `quadsim merge` (array jobs).
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<super::shard::ShardSpec>,
     #[command(flatten)]
     pub output: OutputArgs,
 }
@@ -37,6 +41,8 @@ pub struct SweepArgs {
 pub struct SweepOutput {
     pub rows: Vec<Row>,
     pub files: Vec<PathBuf>,
+    /// For a shard, the job index (in the unsharded run) of each row; its tables are not written.
+    pub part: Option<Vec<usize>>,
 }
 
 /// A file-name-safe form of a metric selector or key.
@@ -69,9 +75,16 @@ pub fn sweep(base: &Scenario, args: &SweepArgs) -> Result<SweepOutput> {
             );
         }
     }
+    if args.shard.is_some()
+        && (args.output.rrd.is_some() || args.output.viewer.connect.is_some() || args.output.viewer.spawn)
+    {
+        bail!(
+            "--shard: a shard records nothing; give --rrd, --connect or --spawn to `quadsim merge`, which records the whole study's best and worst runs"
+        );
+    }
     let rrd = prepare_out(&args.output.out, args.output.rrd.as_deref(), &args.output.viewer)?;
     let points = grid_points(&args.axes);
-    let jobs: Vec<Job> = args
+    let (part, jobs): (Vec<usize>, Vec<Job>) = args
         .controllers
         .iter()
         .flat_map(|&controller| {
@@ -80,8 +93,24 @@ pub fn sweep(base: &Scenario, args: &SweepArgs) -> Result<SweepOutput> {
                 keys: args.axes.iter().zip(p).map(|(a, v)| (a.key.clone(), Value::Scalar(*v))).collect(),
             })
         })
-        .collect();
+        .enumerate()
+        .filter(|(j, _)| args.shard.is_none_or(|s| s.takes(*j)))
+        .unzip();
     let rows = run_jobs(base, &jobs, "sweep")?;
+    if args.shard.is_some() {
+        return Ok(SweepOutput { rows, files: Vec::new(), part: Some(part) });
+    }
+    finish(base, args, rows, rrd)
+}
+
+/// The sweep's outputs from its rows (every job's, in order): the tables, the pictures and the
+/// recording of the best and worst runs.
+pub fn finish(
+    base: &Scenario,
+    args: &SweepArgs,
+    rows: Vec<Row>,
+    rrd: Option<crate::record::Destination>,
+) -> Result<SweepOutput> {
     let (csv, json) = write_tables(&args.output.out, &rows)?;
     let mut files = vec![csv, json];
     files.extend(pictures(&args.output.out, args, &rows)?);
@@ -91,7 +120,7 @@ pub fn sweep(base: &Scenario, args: &SweepArgs) -> Result<SweepOutput> {
             best_and_worst(&rows, args.output.rrd_runs, |r| metric.as_ref().map_or(0.0, |m| m.eval(&r.metrics)));
         files.extend(record(rrd, base, &chosen)?);
     }
-    Ok(SweepOutput { rows, files })
+    Ok(SweepOutput { rows, files, part: None })
 }
 
 fn pictures(out: &Path, args: &SweepArgs, rows: &[Row]) -> Result<Vec<PathBuf>> {

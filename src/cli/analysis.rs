@@ -5,16 +5,21 @@ use std::process::ExitCode;
 
 use super::console::say;
 use anyhow::{Result, bail};
+use clap::Parser as _;
 
 use super::ScenarioArgs;
 use super::run::load;
 use crate::analysis::freqresp::{FreqRespArgs, freqresp};
-use crate::analysis::montecarlo::{MonteCarloArgs, montecarlo};
+use crate::analysis::montecarlo::{self, MonteCarloArgs, MonteCarloOutput, montecarlo};
 use crate::analysis::report::{ReportArgs, report};
-use crate::analysis::sweep::{SweepArgs, sweep};
+use crate::analysis::shard::{self, ShardSpec, Study};
+use crate::analysis::spec::grid_points;
+use crate::analysis::sweep::{self, SweepArgs, SweepOutput, sweep};
 use crate::analysis::tune::{TuneArgs, tune};
+use crate::analysis::{OutputArgs, prepare_out};
 use crate::control::ControllerKind;
 use crate::metrics::format_value;
+use crate::scenario::Scenario;
 
 /// The controllers given, or the scenario's own.
 fn kinds(given: &[ControllerKind], scenario_kind: ControllerKind) -> Vec<ControllerKind> {
@@ -32,6 +37,16 @@ pub fn run_sweep(s: &ScenarioArgs, mut args: SweepArgs) -> Result<ExitCode> {
     let base = load(s, None)?;
     args.controllers = kinds(&args.controllers, base.controller.kind);
     let result = sweep(&base, &args)?;
+    if let (Some(spec), Some(part)) = (args.shard, &result.part) {
+        let jobs = args.controllers.len() * grid_points(&args.axes).len();
+        let options = SweepArgs { shard: None, output: no_outputs(), ..args.clone() };
+        return save_shard("sweep", &base, format!("{options:?}"), jobs, spec, 0, part, result.rows, &args.output);
+    }
+    print_sweep(&args, &result);
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print_sweep(args: &SweepArgs, result: &SweepOutput) {
     let diverged = result.rows.iter().filter(|r| r.metrics.diverged).count();
     say!("quadsim sweep: {} runs ({} diverged)", result.rows.len(), diverged);
     for m in &args.metrics {
@@ -55,6 +70,40 @@ pub fn run_sweep(s: &ScenarioArgs, mut args: SweepArgs) -> Result<ExitCode> {
         }
     }
     print_files(&result.files);
+}
+
+/// Output options that write nothing, for comparing the options of shards.
+fn no_outputs() -> OutputArgs {
+    OutputArgs { out: PathBuf::new(), rrd: None, rrd_runs: 0, viewer: Default::default() }
+}
+
+/// Saves a shard's rows with its study.
+#[allow(clippy::too_many_arguments)]
+fn save_shard(
+    command: &str,
+    base: &Scenario,
+    options: String,
+    jobs: usize,
+    spec: ShardSpec,
+    redrawn: usize,
+    part: &[usize],
+    rows: Vec<crate::analysis::Row>,
+    output: &OutputArgs,
+) -> Result<ExitCode> {
+    let study = Study {
+        command: command.into(),
+        argv: std::env::args().skip(1).collect(),
+        options,
+        scenario: base.to_toml(),
+        jobs,
+    };
+    let count = rows.len();
+    let path = shard::save(&output.out, study, spec, redrawn, part, rows)?;
+    say!(
+        "quadsim {command}: shard {spec}, {count} of {jobs} runs; merge the {} shards with quadsim merge OUT_DIR SHARD_DIR...",
+        spec.n
+    );
+    say!("wrote {}", path.display());
     Ok(ExitCode::SUCCESS)
 }
 
@@ -62,9 +111,29 @@ pub fn run_sweep(s: &ScenarioArgs, mut args: SweepArgs) -> Result<ExitCode> {
 pub fn run_montecarlo(s: &ScenarioArgs, mut args: MonteCarloArgs) -> Result<ExitCode> {
     let base = load(s, None)?;
     args.controllers = kinds(&args.controllers, base.controller.kind);
-    let (runs, seed) = (args.runs, args.seed);
     let result = montecarlo(&base, &args)?;
-    say!("quadsim montecarlo: {runs} draws × {} controllers, seed {seed}", args.controllers.len());
+    if let (Some(spec), Some(part)) = (args.shard, &result.part) {
+        let jobs = args.runs * args.controllers.len();
+        let options = MonteCarloArgs { shard: None, output: no_outputs(), ..args.clone() };
+        let redrawn = result.redrawn;
+        return save_shard(
+            "montecarlo",
+            &base,
+            format!("{options:?}"),
+            jobs,
+            spec,
+            redrawn,
+            part,
+            result.rows,
+            &args.output,
+        );
+    }
+    print_montecarlo(&args, &result);
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print_montecarlo(args: &MonteCarloArgs, result: &MonteCarloOutput) {
+    say!("quadsim montecarlo: {} draws × {} controllers, seed {}", args.runs, args.controllers.len(), args.seed);
     if result.redrawn > 0 {
         say!(
             "{} draws fell outside their key's allowed range and were drawn again (the distributions are \
@@ -98,6 +167,31 @@ pub fn run_montecarlo(s: &ScenarioArgs, mut args: MonteCarloArgs) -> Result<Exit
         );
     }
     print_files(&result.files);
+}
+
+/// `quadsim merge`: the shards of one study into the files its unsharded run writes.
+pub fn run_merge(shards: &[PathBuf], output: OutputArgs) -> Result<ExitCode> {
+    let merged = shard::merge(shards)?;
+    let argv = std::iter::once("quadsim".to_string()).chain(merged.study.argv.iter().cloned());
+    let parsed = super::Cli::try_parse_from(argv)
+        .map_err(|e| anyhow::anyhow!("the shards' command line does not parse with this build: {e}"))?;
+    let base = Scenario::from_toml_str(&merged.study.scenario, "the shards' scenario", &[])?;
+    let rrd = prepare_out(&output.out, output.rrd.as_deref(), &output.viewer)?;
+    match parsed.command {
+        Some(super::Command::Montecarlo { mut args, .. }) => {
+            args.controllers = kinds(&args.controllers, base.controller.kind);
+            (args.shard, args.output) = (None, output);
+            let result = montecarlo::finish(&montecarlo::pin_model(&base), &args, merged.rows, merged.redrawn, rrd)?;
+            print_montecarlo(&args, &result);
+        }
+        Some(super::Command::Sweep { mut args, .. }) => {
+            args.controllers = kinds(&args.controllers, base.controller.kind);
+            (args.shard, args.output) = (None, output);
+            let result = sweep::finish(&base, &args, merged.rows, rrd)?;
+            print_sweep(&args, &result);
+        }
+        _ => bail!("the shards' command is `{}`, neither montecarlo nor sweep", merged.study.command),
+    }
     Ok(ExitCode::SUCCESS)
 }
 

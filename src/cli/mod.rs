@@ -144,6 +144,23 @@ pub enum Command {
         #[command(flatten)]
         args: crate::analysis::freqresp::FreqRespArgs,
     },
+    /// Merge the shards of a `montecarlo` or `sweep` run with `--shard K/N` into the files the unsharded
+    /// run writes.
+    Merge {
+        /// Folder for the merged results.csv, results.json and pictures.
+        out: PathBuf,
+        /// The shards' folders (their --out) or shard files; all N of them.
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+        /// Also write one recording of the best and worst runs (re-flown from the merged table).
+        #[arg(long, value_name = "PATH")]
+        rrd: Option<PathBuf>,
+        /// How many best and how many worst runs go into the recording.
+        #[arg(long, default_value_t = 3, value_name = "N")]
+        rrd_runs: usize,
+        #[command(flatten)]
+        viewer: ViewerArgs,
+    },
     /// Measure the simulation's speed (ns per step, ns per controller update, recording cost).
     Bench {
         /// Scenario file (default: the paper's experiment).
@@ -205,6 +222,9 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         Command::Tune { scenario, args } => analysis::run_tune(&scenario, &args),
         Command::Report { scenario, args } => analysis::run_report(&scenario, &args),
         Command::Freqresp { scenario, args } => analysis::run_freqresp(&scenario, &args),
+        Command::Merge { out, shards, rrd, rrd_runs, viewer } => {
+            analysis::run_merge(&shards, crate::analysis::OutputArgs { out, rrd, rrd_runs, viewer })
+        }
         #[cfg(feature = "gui")]
         Command::Gui { scenario, overrides, screenshot, at, size, viewer } => crate::gui::launch(crate::gui::GuiArgs {
             scenario,

@@ -16,7 +16,9 @@ pub use registry::{METRICS, MetricDef, Shape};
 
 /// The metrics of one run. Field names are the JSON keys (see [`registry`]) and carry their units; `[x, y, z]` per axis,
 /// `[u1, u2, u3, u4]` per control input; null where a quantity does not apply (no observer) or is undefined.
-#[derive(Clone, Debug, PartialEq)]
+/// `Serialize` is the registry's (its keys are these field names); the derived `Deserialize` reads it
+/// back (shards travel this way).
+#[derive(Clone, Debug, PartialEq, serde::Deserialize)]
 pub struct Metrics {
     pub controller: String,
     pub steps: usize,
@@ -102,7 +104,7 @@ pub struct Metrics {
 }
 
 /// What one scheduled position outage did to the belief's position error |p̂ − p|.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct OutageReport {
     pub start_s: f64,
     pub duration_s: f64,

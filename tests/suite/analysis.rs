@@ -39,6 +39,7 @@ fn a_sweep_is_the_same_as_single_runs_and_pictures_its_metric() {
         ],
         controllers: vec![ControllerKind::SmcIeso, ControllerKind::Smc],
         metrics: vec![MetricSelector::parse("position_rmse_after_transient_m.norm").unwrap()],
+        shard: None,
         output: OutputArgs {
             out: dir.path().to_path_buf(),
             rrd: Some(dir.path().join("sweep.rrd")),
@@ -81,6 +82,7 @@ fn monte_carlo_repeats_whatever_the_thread_count_and_matches_single_runs() {
             ],
             seed: 11,
             controllers: vec![ControllerKind::SmcIeso, ControllerKind::SmcEso],
+            shard: None,
             output: OutputArgs { out: dir.to_path_buf(), rrd: None, rrd_runs: 0, viewer: Default::default() },
         };
         rayon::ThreadPoolBuilder::new()
@@ -250,6 +252,7 @@ fn bad_specifications_are_refused_with_an_example() {
         axes: vec![GridAxis::parse("vehicle.mass=-1..1:3").unwrap()],
         controllers: vec![ControllerKind::SmcIeso],
         metrics: vec![],
+        shard: None,
         output: OutputArgs { out: dir.path().to_path_buf(), rrd: None, rrd_runs: 0, viewer: Default::default() },
     };
     let message = format!("{:#}", sweep(&Scenario::paper(), &args).unwrap_err());

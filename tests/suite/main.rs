@@ -20,4 +20,5 @@ mod properties;
 mod recording;
 mod scenarios;
 mod sensing;
+mod shard;
 mod world;
