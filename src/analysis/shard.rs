@@ -195,6 +195,9 @@ pub fn merge(paths: &[PathBuf]) -> Result<Merged> {
                 env!("CARGO_PKG_VERSION")
             );
         }
+        if shard.of == 0 || shard.shard == 0 || shard.shard > shard.of {
+            bail!("{}: says it is shard {}/{}, which no --shard makes", path.display(), shard.shard, shard.of);
+        }
         shards.push((path, shard));
     }
     let Some((first_path, first)) = shards.first() else { bail!("merge: give the shards' folders or files") };
@@ -211,18 +214,23 @@ pub fn merge(paths: &[PathBuf]) -> Result<Merged> {
             bail!("{}: from another study than {} ({what})", path.display(), first_path.display());
         }
     }
-    let mut seen: Vec<Option<&Path>> = vec![None; of];
+    let mut seen: std::collections::BTreeMap<usize, &Path> = std::collections::BTreeMap::new();
     for (path, s) in &shards {
-        if let Some(other) = seen[s.shard - 1].replace(path) {
+        if let Some(other) = seen.insert(s.shard, path) {
             bail!("shard {}/{of} is given twice: {} and {}", s.shard, other.display(), path.display());
         }
         let spec = ShardSpec { k: s.shard, n: of };
-        let expected = (0..study.jobs).filter(|&j| spec.takes(j)).count();
-        if s.rows.len() != expected || s.rows.iter().any(|r| !spec.takes(r.job) || r.job >= study.jobs) {
-            bail!("{}: holds {} rows where shard {spec} has {expected}", path.display(), s.rows.len());
+        let expected: Vec<usize> = (0..study.jobs).filter(|&j| spec.takes(j)).collect();
+        let mut held: Vec<usize> = s.rows.iter().map(|r| r.job).collect();
+        held.sort_unstable();
+        if held.len() != expected.len() {
+            bail!("{}: holds {} rows where shard {spec} has {}", path.display(), held.len(), expected.len());
+        }
+        if held != expected {
+            bail!("{}: holds rows that are not shard {spec}'s (a job repeated, or another shard's)", path.display());
         }
     }
-    let missing: Vec<String> = (1..=of).filter(|k| seen[k - 1].is_none()).map(|k| format!("{k}/{of}")).collect();
+    let missing: Vec<String> = (1..=of).filter(|k| !seen.contains_key(k)).map(|k| format!("{k}/{of}")).collect();
     if !missing.is_empty() {
         bail!("merge: shard {} missing (every one of the {of} is needed)", missing.join(", "));
     }

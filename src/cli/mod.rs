@@ -226,13 +226,23 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
             analysis::run_merge(&shards, crate::analysis::OutputArgs { out, rrd, rrd_runs, viewer })
         }
         #[cfg(feature = "gui")]
-        Command::Gui { scenario, overrides, screenshot, at, size, viewer } => crate::gui::launch(crate::gui::GuiArgs {
-            scenario,
-            overrides,
-            screenshot,
-            at,
-            size: size.as_deref().map(crate::gui::parse_size).transpose()?,
-            viewer: viewer.viewer_or_warn(),
-        }),
+        Command::Gui { scenario, overrides, screenshot, at, size, viewer } => {
+            let (viewer, viewer_error) = match viewer.viewer() {
+                Ok(v) => (v, None),
+                Err(e) => {
+                    tell!("warning: {}; the app opens with Stream to Rerun off", ViewerArgs::explain(&e));
+                    (None, Some(e.to_string()))
+                }
+            };
+            crate::gui::launch(crate::gui::GuiArgs {
+                scenario,
+                overrides,
+                screenshot,
+                at,
+                size: size.as_deref().map(crate::gui::parse_size).transpose()?,
+                viewer,
+                viewer_error,
+            })
+        }
     }
 }

@@ -39,6 +39,8 @@ pub struct AppOptions {
     pub load_error: Option<String>,
     /// Start with "Stream to Rerun" on, to this viewer (`quadsim gui --connect`).
     pub viewer: Option<Viewer>,
+    /// Why the viewer asked for could not be reached: shown in the app, with the toggle off.
+    pub viewer_error: Option<String>,
 }
 
 /// `--screenshot PATH --at SECONDS`.
@@ -186,7 +188,11 @@ impl QuadsimApp {
             mesh: crate::mesh::quadrotor(),
             export_scenario: "tuned.toml".into(),
             export_rrd: "tuned.rrd".into(),
-            status: options.load_error.map(|e| format!("could not open the scenario: {e}")).unwrap_or_default(),
+            status: options
+                .load_error
+                .map(|e| format!("could not open the scenario: {e}"))
+                .or(options.viewer_error.map(|e| format!("Stream to Rerun is off: {e}")))
+                .unwrap_or_default(),
             screenshot: options.screenshot,
             screenshot_stage: 0,
             screenshot_done: Arc::new(AtomicBool::new(false)),
@@ -220,9 +226,8 @@ impl QuadsimApp {
     pub fn set_streaming(&mut self, on: bool) {
         if !on {
             self.stream = None;
-            if let Some(note) = self.live.end_stream() {
-                self.status = note;
-            }
+            let ended = self.live.end_stream();
+            self.stream_ended(ended);
             return;
         }
         match Viewer::connect(self.stream_url.trim()) {
@@ -232,6 +237,19 @@ impl QuadsimApp {
                 self.stream_live(what);
             }
             Err(e) => self.status = e.to_string(),
+        }
+    }
+
+    /// Says how the live run's stream ended; one that failed turns "Stream to Rerun" off (a viewer that
+    /// went away is not streamed to again until the toggle is turned on).
+    fn stream_ended(&mut self, outcome: Option<Result<String, String>>) {
+        match outcome {
+            Some(Ok(note)) => self.status = note,
+            Some(Err(why)) => {
+                self.stream = None;
+                self.status = format!("Stream to Rerun turned off: {why}");
+            }
+            None => {}
         }
     }
 
@@ -252,9 +270,8 @@ impl QuadsimApp {
     /// Replaces the live run by a new one of `scenario` at t = 0; while streaming, it is a new recording
     /// named after what changed from the run before (so that runs line up side by side in the viewer).
     fn start_live(&mut self, scenario: Scenario) {
-        if let Some(note) = self.live.end_stream() {
-            self.status = note;
-        }
+        let ended = self.live.end_stream();
+        self.stream_ended(ended);
         let what = crate::scenario::describe(&self.live.scenario, &scenario).unwrap_or_else(|| "same settings".into());
         self.live = LiveRun::new(scenario);
         self.view_time = None;
@@ -543,9 +560,8 @@ impl QuadsimApp {
             let target = if self.speed >= MAX_SPEED { f64::INFINITY } else { self.live.time() + dt * self.speed };
             self.live.advance_to(target.min(self.live.scenario.sim.duration), FRAME_BUDGET);
         }
-        if let Some(note) = self.live.send() {
-            self.status = note;
-        }
+        let ended = self.live.send();
+        self.stream_ended(ended);
         if !self.live.running() {
             self.playing = false;
         }
@@ -688,9 +704,8 @@ impl QuadsimApp {
                 for _ in 0..self.live.scenario.sim.control_every() {
                     self.live.step();
                 }
-                if let Some(note) = self.live.send() {
-                    self.status = note;
-                }
+                let ended = self.live.send();
+                self.stream_ended(ended);
             }
             if ui.button("Reset").on_hover_text("back to t = 0 with the run's settings").clicked() {
                 self.start_live(self.live.scenario.clone());

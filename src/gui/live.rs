@@ -104,22 +104,22 @@ impl LiveRun {
     }
 
     /// Sends what was simulated since the last frame to the viewer; at the end of the run, the flown path
-    /// and the metrics too, and the stream ends.
-    pub fn send(&mut self) -> Option<String> {
+    /// and the metrics too, and the stream ends (its outcome, as [`LiveRun::end_stream`]'s).
+    pub fn send(&mut self) -> Option<Result<String, String>> {
         let stream = self.stream.as_mut()?;
         stream.sink.flush();
         if self.running() { None } else { self.end_stream() }
     }
 
-    /// Ends the stream with the run as far as it went (its metrics so far): how it went, for the status
-    /// line, when there was one.
-    pub fn end_stream(&mut self) -> Option<String> {
+    /// Ends the stream with the run as far as it went (its metrics so far), when there was one: where it
+    /// went, or what went wrong.
+    pub fn end_stream(&mut self) -> Option<Result<String, String>> {
         let Stream { recorder, sink } = self.stream.take()?;
-        let outcome = sink.finish(&self.sim.metrics()).map_err(anyhow::Error::from).and_then(|()| {
-            let finished = recorder.finish()?;
-            Ok(finished.viewer_note().unwrap_or_default())
-        });
-        Some(outcome.unwrap_or_else(|e| format!("streaming failed: {e:#}")))
+        let finished = sink.finish(&self.sim.metrics()).and_then(|()| recorder.finish());
+        Some(match finished {
+            Ok(f) => f.viewer.unwrap_or_else(|| Err("no viewer".into())).map(|url| format!("streamed to {url}")),
+            Err(e) => Err(format!("streaming failed: {e}")),
+        })
     }
 
     /// Advances towards simulated time `t`, spending at most `budget` of wall time. Returns the simulated

@@ -35,8 +35,9 @@ pub struct GuiArgs {
     pub screenshot: Option<PathBuf>,
     pub at: f64,
     pub size: Option<[u32; 2]>,
-    /// "Stream to Rerun" from the start, to this viewer.
+    /// "Stream to Rerun" from the start, to this viewer; or why it could not be reached.
     pub viewer: Option<crate::record::Viewer>,
+    pub viewer_error: Option<String>,
 }
 
 /// Parses `WxH`.
@@ -99,6 +100,7 @@ pub fn launch(args: GuiArgs) -> Result<ExitCode> {
         autoplay: args.screenshot.is_none(),
         load_error,
         viewer: args.viewer.clone(),
+        viewer_error: args.viewer_error.clone(),
     };
     eframe::run_native("quadsim", options, Box::new(move |cc| Ok(Box::new(QuadsimApp::new(cc, app_options)))))
         .map_err(|e| {

@@ -155,7 +155,8 @@ impl Finished {
     pub fn viewer_note(&self) -> Option<String> {
         self.viewer.as_ref().map(|v| match v {
             Ok(url) => format!("streamed to the viewer at {url}"),
-            Err(why) => format!("warning: {why}; the files are written regardless"),
+            Err(why) if self.file.is_some() => format!("warning: {why}; the file is written regardless"),
+            Err(why) => format!("warning: {why}; the run is not affected"),
         })
     }
 }
@@ -250,9 +251,15 @@ impl Recorder {
         });
         let prefixed = labels.len() > 1;
         let toml = scenario.to_toml();
-        // A named recording's id depends on its name too: the app's restarts with the same settings are
-        // recordings of their own.
-        let id = fnv1a(to.name.as_ref().map_or_else(|| toml.clone(), |n| format!("{n}\n{toml}")).as_bytes());
+        // A file's id is its contents' (two builds' recordings compare equal); a stream's also carries the
+        // process and the time, so that two runs of one scenario (a rebuild, another app) are two
+        // recordings in the viewer, and its name, so that the app's restarts are too.
+        let mut key = to.name.as_ref().map_or_else(|| toml.clone(), |n| format!("{n}\n{toml}"));
+        if viewer.is_some() {
+            let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+            key += &format!("\n{} {}", std::process::id(), now.as_nanos());
+        }
+        let id = fnv1a(key.as_bytes());
         let name = to.name.unwrap_or_else(|| format!("quadsim {}", labels.join(" vs ")));
         let rec = RecordingStreamBuilder::new("quadsim")
             .recording_id(format!("quadsim-{}-{id:016x}", labels.join("-")))

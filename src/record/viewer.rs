@@ -5,14 +5,17 @@
 //! longer than [`FLUSH_TIMEOUT`] to take what is queued, loses the stream and not the run, whose file and
 //! metrics are written as without a viewer.
 //!
-//! Why the care: Rerun's gRPC client queues 100 messages and then blocks its sender while it retries a
-//! missing server forever, and its `Drop` waits for the queue to drain without a limit. So the sink below
-//! forwards nothing until the connection is up, gives up for good on the first sign of trouble, and leaks
-//! (rather than drops) a client it gave up on.
+//! Why the care: Rerun's gRPC client queues 100 messages and then blocks its sender, while it retries a
+//! missing server forever or while a connected viewer does not read; its flush queues behind them; and
+//! its `Drop` waits for the queue to drain without a limit. So the client lives on a thread of its own
+//! that nothing waits for, behind a short queue the run waits on for at most [`STALL_TIMEOUT`], and the
+//! stream is given up for good on the first sign of trouble.
 
 use std::net::{TcpStream, ToSocketAddrs};
 use std::str::FromStr;
-use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{SyncSender, TrySendError};
+use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
 use rerun::external::re_uri::ProxyUri;
@@ -31,13 +34,11 @@ pub const FLUSH_TIMEOUT: Duration = Duration::from_secs(30);
 /// Why a viewer cannot be streamed to.
 #[derive(Debug, thiserror::Error)]
 pub enum ViewerError {
-    #[error(
-        "--connect {url}: not a Rerun viewer address ({why}); give rerun+http://HOST:PORT/proxy, e.g. {DEFAULT_URL}"
-    )]
+    #[error("{url}: not a Rerun viewer address ({why}); give rerun+http://HOST:PORT/proxy, e.g. {DEFAULT_URL}")]
     Url { url: String, why: String },
     #[error(
         "no Rerun viewer answered at {url} within {} s ({why}); start one with `rerun` \
-         (`pip install rerun-sdk==0.36.3`), or pass --spawn",
+         (`pip install rerun-sdk==0.36.3`)",
         CONNECT_TIMEOUT.as_secs()
     )]
     Unreachable { url: String, why: String },
@@ -76,7 +77,7 @@ impl Viewer {
         Err(unreachable(why))
     }
 
-    /// Starts `rerun` from the PATH listening on `port` and connects to it once it listens (within
+    /// Starts `rerun` from the PATH listening on `port` of loopback and connects to it once it listens (within
     /// [`SPAWN_TIMEOUT`]); something already listening there is taken to be a viewer and used as it is,
     /// as Rerun's own `spawn` does. Not Rerun's `spawn` itself: its viewer inherits our standard output and
     /// error, and would hold a pipe (`quadsim run --spawn --metrics - | jq`) open until it is closed.
@@ -85,8 +86,11 @@ impl Viewer {
         if let Ok(viewer) = Self::connect(&url) {
             return Ok(viewer);
         }
+        // Its own process group (a Ctrl-C of ours is not the viewer's), on loopback only.
+        use std::os::unix::process::CommandExt as _;
         let mut child = std::process::Command::new("rerun")
-            .args(["--port", &port.to_string(), "--expect-data-soon"])
+            .args(["--bind", "127.0.0.1", "--port", &port.to_string(), "--expect-data-soon"])
+            .process_group(0)
             .stdin(std::process::Stdio::null())
             .stdout(std::process::Stdio::null())
             .stderr(std::process::Stdio::null())
@@ -104,6 +108,7 @@ impl Viewer {
                 return Err(ViewerError::Spawn(format!("`rerun --port {port}` exited ({status})")));
             }
             if start.elapsed() > SPAWN_TIMEOUT {
+                let _ = child.kill();
                 return Err(ViewerError::Spawn(format!(
                     "`rerun --port {port}` did not listen within {} s",
                     SPAWN_TIMEOUT.as_secs()
@@ -118,83 +123,173 @@ impl Viewer {
         self.uri.to_string()
     }
 
-    /// A sink streaming to this viewer, and the handle that tells what became of the stream.
+    /// A sink streaming to this viewer, and the handle that tells what became of the stream. The gRPC
+    /// client lives on a thread of its own (the pump), fed through a short queue: whatever the client
+    /// does (wait for a connection, block on a viewer that stopped reading, wait in its `Drop`), it
+    /// waits there, and the run only ever waits [`STALL_TIMEOUT`] for room in the queue before giving up.
     pub(super) fn sink(&self) -> (ViewerSink, ViewerLink) {
-        let state = Arc::new(Mutex::new(LinkState { client: Some(GrpcSink::new(self.uri.clone())), problem: None }));
-        (ViewerSink(state.clone()), ViewerLink { state, url: self.url() })
-    }
-}
-
-struct LinkState {
-    /// None once given up on.
-    client: Option<GrpcSink>,
-    problem: Option<String>,
-}
-
-impl LinkState {
-    /// Stops streaming for good, keeping the first reason. The client is leaked, not dropped: its `Drop`
-    /// waits without a limit for a queue that may never drain.
-    fn give_up(&mut self, why: String) {
-        if let Some(client) = self.client.take() {
-            std::mem::forget(client);
+        let (tx, rx) = std::sync::mpsc::sync_channel(QUEUE);
+        let shared = Arc::new(Shared::default());
+        let (uri, pump_shared) = (self.uri.clone(), shared.clone());
+        if let Err(e) =
+            std::thread::Builder::new().name("viewer-stream".into()).spawn(move || pump(uri, rx, &pump_shared))
+        {
+            shared.give_up(format!("cannot start the streaming thread: {e}"));
         }
-        self.problem.get_or_insert(why);
+        (ViewerSink { tx: tx.clone(), shared: shared.clone() }, ViewerLink { tx, shared, url: self.url() })
+    }
+}
+
+/// Messages the pump holds at most before the run waits for it.
+const QUEUE: usize = 64;
+/// How long the run waits for room in a full queue before it gives the stream up (a viewer that stopped
+/// reading: suspended, overloaded, or a remote one gone without closing the connection).
+pub const STALL_TIMEOUT: Duration = Duration::from_secs(5);
+
+enum Cmd {
+    Msg(LogMsg),
+    Flush(std::sync::mpsc::Sender<Result<(), String>>),
+}
+
+/// What the run and the pump share: whether the stream was given up, and why.
+#[derive(Default)]
+struct Shared {
+    given_up: AtomicBool,
+    problem: Mutex<Option<String>>,
+}
+
+impl Shared {
+    /// Stops streaming for good, keeping the first reason.
+    fn give_up(&self, why: String) {
+        self.problem.lock().unwrap_or_else(PoisonError::into_inner).get_or_insert(why);
+        self.given_up.store(true, Ordering::Release);
     }
 
-    /// The client, once connected; gives up when it cannot connect in time or was disconnected.
-    fn connected(&mut self) -> Option<&GrpcSink> {
-        loop {
-            match self.client.as_ref()?.status() {
-                GrpcSinkConnectionState::Connected => break,
-                GrpcSinkConnectionState::Connecting { started } if started.elapsed() < CONNECT_TIMEOUT => {
-                    std::thread::sleep(Duration::from_millis(5));
-                }
-                GrpcSinkConnectionState::Connecting { .. } => {
-                    self.give_up(format!(
-                        "the viewer did not accept the stream within {} s",
-                        CONNECT_TIMEOUT.as_secs()
-                    ));
-                }
-                GrpcSinkConnectionState::Disconnected(result) => {
-                    let why = result.err().map_or("the connection closed".to_string(), |e| e.to_string());
-                    self.give_up(format!("the viewer went away ({why})"));
-                }
+    fn given_up(&self) -> bool {
+        self.given_up.load(Ordering::Acquire)
+    }
+
+    fn problem(&self) -> Option<String> {
+        self.problem.lock().unwrap_or_else(PoisonError::into_inner).clone()
+    }
+}
+
+/// The pump: connects, then hands the queue's messages to the gRPC client until the run's side is gone.
+/// Nothing waits for this thread; a client it is done with is dropped here, where its unbounded `Drop`
+/// can only keep this thread.
+fn pump(uri: ProxyUri, rx: std::sync::mpsc::Receiver<Cmd>, shared: &Shared) {
+    let client = GrpcSink::new(uri);
+    loop {
+        match client.status() {
+            GrpcSinkConnectionState::Connected => break,
+            GrpcSinkConnectionState::Connecting { started } if started.elapsed() < CONNECT_TIMEOUT => {
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            GrpcSinkConnectionState::Connecting { .. } => {
+                return shared
+                    .give_up(format!("the viewer did not accept the stream within {} s", CONNECT_TIMEOUT.as_secs()));
+            }
+            GrpcSinkConnectionState::Disconnected(result) => return shared.give_up(went_away(result)),
+        }
+    }
+    for cmd in rx {
+        match cmd {
+            Cmd::Msg(_) if shared.given_up() => {}
+            Cmd::Msg(msg) => client.send(msg),
+            Cmd::Flush(reply) => {
+                let result = match shared.problem() {
+                    Some(why) => Err(why),
+                    None => client.flush_blocking(FLUSH_TIMEOUT).map_err(|e| {
+                        let why = format!("the viewer did not take the stream: {e}");
+                        shared.give_up(why.clone());
+                        why
+                    }),
+                };
+                let _ = reply.send(result);
             }
         }
-        self.client.as_ref()
+        if let GrpcSinkConnectionState::Disconnected(result) = client.status() {
+            shared.give_up(went_away(result));
+        }
     }
 }
 
-fn lock(state: &Mutex<LinkState>) -> MutexGuard<'_, LinkState> {
-    state.lock().unwrap_or_else(PoisonError::into_inner)
+fn went_away(result: Result<(), rerun::sink::GrpcSinkConnectionFailure>) -> String {
+    format!("the viewer went away ({})", result.err().map_or("the connection closed".to_string(), |e| e.to_string()))
+}
+
+/// Puts `cmd` on the pump's queue, waiting at most [`STALL_TIMEOUT`] for room; false (and the stream
+/// given up) when it could not.
+fn enqueue(tx: &SyncSender<Cmd>, shared: &Shared, mut cmd: Cmd) -> bool {
+    let deadline = Instant::now() + STALL_TIMEOUT;
+    loop {
+        match tx.try_send(cmd) {
+            Ok(()) => return true,
+            Err(TrySendError::Full(back)) if Instant::now() < deadline => {
+                cmd = back;
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            Err(TrySendError::Full(_)) => {
+                shared.give_up(format!("the viewer stopped taking the stream for {} s", STALL_TIMEOUT.as_secs()));
+                return false;
+            }
+            Err(TrySendError::Disconnected(_)) => {
+                shared.give_up("the streaming thread ended".into());
+                return false;
+            }
+        }
+    }
+}
+
+/// Waits (at most `timeout`, and [`FLUSH_TIMEOUT`]) for everything queued before to reach the viewer.
+fn flush(tx: &SyncSender<Cmd>, shared: &Shared, timeout: Duration) -> Result<(), String> {
+    if let Some(why) = shared.problem() {
+        return Err(why);
+    }
+    let (reply, answer) = std::sync::mpsc::channel();
+    if !enqueue(tx, shared, Cmd::Flush(reply)) {
+        return Err(shared.problem().unwrap_or_default());
+    }
+    // The pump's own flush is bounded by FLUSH_TIMEOUT; a pump stuck on a stalled viewer never answers.
+    match answer.recv_timeout(timeout.min(FLUSH_TIMEOUT) + Duration::from_secs(1)) {
+        Ok(result) => result,
+        Err(_) => {
+            shared.give_up(format!("the viewer did not take the stream within {} s", FLUSH_TIMEOUT.as_secs()));
+            Err(shared.problem().unwrap_or_default())
+        }
+    }
 }
 
 /// Rerun's side of the viewer destination.
-pub(super) struct ViewerSink(Arc<Mutex<LinkState>>);
+pub(super) struct ViewerSink {
+    tx: SyncSender<Cmd>,
+    shared: Arc<Shared>,
+}
 
 impl LogSink for ViewerSink {
     fn send(&self, msg: LogMsg) {
-        if let Some(client) = lock(&self.0).connected() {
-            client.send(msg);
+        if !self.shared.given_up() {
+            enqueue(&self.tx, &self.shared, Cmd::Msg(msg));
         }
     }
 
     /// Never an error: a stream that failed is reported by [`ViewerLink::finish`], and the file beside it
     /// is written regardless.
     fn flush_blocking(&self, timeout: Duration) -> Result<(), SinkFlushError> {
-        let mut state = lock(&self.0);
-        if let Some(client) = state.connected()
-            && let Err(e) = client.flush_blocking(timeout.min(FLUSH_TIMEOUT))
-        {
-            state.give_up(format!("the viewer did not take the stream: {e}"));
-        }
+        let _ = flush(&self.tx, &self.shared, timeout);
         Ok(())
+    }
+
+    /// A live stream is sent as it comes (8 ms batches rather than 200 ms).
+    fn default_batcher_config(&self) -> rerun::log::ChunkBatcherConfig {
+        rerun::log::ChunkBatcherConfig::LOW_LATENCY
     }
 }
 
 /// What the recorder keeps of its viewer destination.
 pub(super) struct ViewerLink {
-    state: Arc<Mutex<LinkState>>,
+    tx: SyncSender<Cmd>,
+    shared: Arc<Shared>,
     url: String,
 }
 
@@ -202,18 +297,9 @@ impl ViewerLink {
     /// Waits (at most [`FLUSH_TIMEOUT`]) for everything sent to reach the viewer: its address, or what
     /// went wrong.
     pub(super) fn finish(&self) -> Result<String, String> {
-        let start = Instant::now();
-        let mut state = lock(&self.state);
-        if let Some(client) = state.connected() {
-            let left = FLUSH_TIMEOUT.saturating_sub(start.elapsed());
-            if let Err(e) = client.flush_blocking(left) {
-                state.give_up(format!("the viewer did not take the stream: {e}"));
-            }
-        }
-        match &state.problem {
-            None => Ok(self.url.clone()),
-            Some(why) => Err(format!("streaming to {}: {why}", self.url)),
-        }
+        flush(&self.tx, &self.shared, FLUSH_TIMEOUT)
+            .map(|()| self.url.clone())
+            .map_err(|why| format!("streaming to {}: {why}", self.url))
     }
 }
 
@@ -247,9 +333,19 @@ impl ViewerArgs {
         self.viewer()
             .map_err(|e| {
                 use std::io::Write as _;
-                let _ = writeln!(std::io::stderr(), "warning: {e}; the run goes on without the viewer");
+                let _ =
+                    writeln!(std::io::stderr(), "warning: {}; the run goes on without the viewer", Self::explain(&e));
             })
             .ok()
             .flatten()
+    }
+
+    /// `e` as the command line says it: naming the flag, and the other flag that would help.
+    pub fn explain(e: &ViewerError) -> String {
+        match e {
+            ViewerError::Url { .. } => format!("--connect {e}"),
+            ViewerError::Unreachable { .. } => format!("{e}, or pass --spawn"),
+            _ => e.to_string(),
+        }
     }
 }

@@ -69,7 +69,6 @@ impl Receiver {
         let start = Instant::now();
         while self.child.try_wait().unwrap().is_none() {
             if start.elapsed() > Duration::from_secs(20) {
-                let _ = self.child.kill();
                 panic!("rerun did not stop on SIGINT");
             }
             std::thread::sleep(Duration::from_millis(50));
@@ -79,9 +78,30 @@ impl Receiver {
 }
 
 impl Drop for Receiver {
+    /// The launcher and the viewer both (a failed test leaves no viewer behind).
     fn drop(&mut self) {
-        let _ = self.child.kill();
+        let group = format!("-{}", self.child.id());
+        let _ = Command::new("kill").args(["-KILL", "--", &group]).stderr(Stdio::null()).status();
         let _ = self.child.wait();
+    }
+}
+
+/// Kills, on drop, every process whose command line names `pattern` (a viewer quadsim spawned, which
+/// outlives it by design).
+struct KillOnDrop(PathBuf);
+
+impl KillOnDrop {
+    fn pids(&self) -> Vec<String> {
+        let out = Command::new("pgrep").arg("-f").arg(&self.0).output().unwrap().stdout;
+        String::from_utf8_lossy(&out).split_whitespace().map(String::from).collect()
+    }
+}
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        for pid in self.pids() {
+            let _ = Command::new("kill").args(["-KILL", &pid]).status();
+        }
     }
 }
 
@@ -223,6 +243,31 @@ fn no_viewer_at_the_address_is_a_warning_and_the_run_writes_its_file() {
 }
 
 #[test]
+fn a_viewer_that_stops_reading_costs_the_stream_not_the_run() {
+    // Accepts connections and never reads from them: a suspended viewer, or one gone without a reset.
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = listener.local_addr().unwrap().port();
+    std::thread::spawn(move || {
+        let held: Vec<_> = listener.incoming().take(4).collect();
+        std::thread::sleep(Duration::from_secs(600));
+        drop(held);
+    });
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("file.rrd");
+    // The whole paper run: 25 MB, far more than the client's queues and the socket's buffers hold.
+    let out = quadsim(
+        &["run", "scenarios/paper_spiral.toml", "--connect", &url(port), "--rrd", file.to_str().unwrap()],
+        None,
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let err = stderr(&out);
+    assert!(err.contains(&format!("warning: streaming to {}: the viewer", url(port))), "{err}");
+    assert!(err.contains("the file is written regardless"), "{err}");
+    let written = read(&file);
+    assert!(written.has_footer && written.scalars["position/error"].len() == 60_000, "the file is whole");
+}
+
+#[test]
 fn spawn_starts_the_viewer_on_the_path_or_says_how_to_install_it() {
     let dir = tempfile::tempdir().unwrap();
     // No rerun on the PATH.
@@ -246,6 +291,7 @@ fn spawn_starts_the_viewer_on_the_path_or_says_how_to_install_it() {
         args = dir.path().join("args").display(),
         saved = saved.display()
     );
+    let spawned = KillOnDrop(saved.clone());
     let wrapper = bin.join("rerun");
     std::fs::write(&wrapper, script).unwrap();
     Command::new("chmod").arg("+x").arg(&wrapper).status().unwrap();
@@ -258,17 +304,14 @@ fn spawn_starts_the_viewer_on_the_path_or_says_how_to_install_it() {
     assert!(stderr(&out).contains("streamed to the viewer"), "{}", stderr(&out));
     let args = std::fs::read_to_string(dir.path().join("args")).unwrap();
     assert!(args.contains(&format!("--port {port}")), "spawned on --connect's port: {args}");
+    assert!(args.contains("--bind 127.0.0.1"), "on loopback only: {args}");
     assert!(stderr(&out).contains(&format!("streamed to the viewer at {}", url(port))), "{}", stderr(&out));
     // Stop the spawned viewer (it outlives quadsim, as a viewer should) and read what it saved.
-    let running = || {
-        let pids = Command::new("pgrep").arg("-f").arg(&saved).output().unwrap().stdout;
-        String::from_utf8_lossy(&pids).split_whitespace().map(String::from).collect::<Vec<_>>()
-    };
-    for pid in running() {
+    for pid in spawned.pids() {
         Command::new("kill").args(["-INT", &pid]).status().unwrap();
     }
     let start = Instant::now();
-    while !running().is_empty() {
+    while !spawned.pids().is_empty() {
         assert!(start.elapsed() < Duration::from_secs(20), "the spawned viewer did not stop");
         std::thread::sleep(Duration::from_millis(50));
     }

@@ -167,6 +167,10 @@ fn shards_that_are_not_one_whole_study_are_refused() {
     ok(&[&MONTE_CARLO[..], &["--vary", "vehicle.mass=±10%", "--shard", "2/3", "--out", &other]].concat());
     let err = refused(&["merge", &d("m"), &d("s1"), &d("other"), &d("s3")]);
     assert!(err.contains("from another study") && err.contains("its options differ"), "{err}");
+    let moved = d("moved");
+    ok(&[&MONTE_CARLO[..], &["--set", "sim.duration=1.5", "--shard", "2/3", "--out", &moved]].concat());
+    let err = refused(&["merge", &d("m"), &d("s1"), &d("moved"), &d("s3")]);
+    assert!(err.contains("from another study") && err.contains("its scenario differs"), "{err}");
     std::fs::write(dir.path().join("s3/shard-3-of-3.cbor"), b"not cbor").unwrap();
     let err = refused(&["merge", &d("m"), &d("s1"), &d("s2"), &d("s3")]);
     assert!(err.contains("shard-3-of-3.cbor: not a quadsim shard"), "{err}");
@@ -175,4 +179,19 @@ fn shards_that_are_not_one_whole_study_are_refused() {
     assert!(err.contains("K counts from 1"), "{err}");
     let err = refused(&[&MONTE_CARLO[..], &["--shard", "1/3", "--out", &d("x"), "--rrd", &d("x.rrd")]].concat());
     assert!(err.contains("a shard records nothing") && err.contains("quadsim merge"), "{err}");
+}
+
+#[test]
+fn more_shards_than_jobs_leave_some_empty_and_still_merge_to_the_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |name: &str| dir.path().join(name).to_string_lossy().into_owned();
+    let study = ["montecarlo", "scenarios/hover_gust.toml", "--set", "sim.duration=1", "--runs", "2", "--seed", "9"];
+    ok(&[&study[..], &["--out", &d("full")]].concat());
+    for k in 1..=3 {
+        let printed = ok(&[&study[..], &["--shard", &format!("{k}/3"), "--out", &d("shards")]].concat());
+        let expected = if k == 3 { "0 of 2 runs" } else { "1 of 2 runs" };
+        assert!(printed.contains(expected), "{printed}");
+    }
+    ok(&["merge", &d("merged"), &d("shards")]);
+    assert_same_folder(&dir.path().join("full"), &dir.path().join("merged"));
 }
