@@ -108,7 +108,9 @@ impl LiveRun {
     pub fn send(&mut self) -> Option<Result<String, String>> {
         let stream = self.stream.as_mut()?;
         stream.sink.flush();
-        if self.running() { None } else { self.end_stream() }
+        // A stream given up ends at once, so that the app says so while the run goes on.
+        let given_up = stream.recorder.viewer_problem().is_some();
+        if self.running() && !given_up { None } else { self.end_stream() }
     }
 
     /// Ends the stream with the run as far as it went (its metrics so far), when there was one: where it

@@ -261,7 +261,12 @@ impl Recorder {
         }
         let id = fnv1a(key.as_bytes());
         let name = to.name.unwrap_or_else(|| format!("quadsim {}", labels.join(" vs ")));
-        let rec = RecordingStreamBuilder::new("quadsim")
+        let mut builder = RecordingStreamBuilder::new("quadsim");
+        if sink.is_none() {
+            // A stream alone goes out as it comes (a file's batching would hold it for 200 ms).
+            builder = builder.batcher_config(rerun::log::ChunkBatcherConfig::LOW_LATENCY);
+        }
+        let rec = builder
             .recording_id(format!("quadsim-{}-{id:016x}", labels.join("-")))
             .send_properties(true)
             .recording_name(name)
@@ -324,10 +329,18 @@ impl Recorder {
         sink
     }
 
-    /// Writes the footer and puts the file in place, and waits for the viewer to take the stream.
-    pub fn finish(self) -> Result<Finished> {
+    /// The reason the viewer's stream was given up, while the recording goes on (None: no viewer, or
+    /// streaming well).
+    pub fn viewer_problem(&self) -> Option<String> {
+        self.viewer.as_ref().and_then(viewer::ViewerLink::problem)
+    }
+
+    /// Writes the footer and puts the file in place, and waits for the viewer to take the stream and
+    /// close it (at most [`viewer::FLUSH_TIMEOUT`] for the two).
+    pub fn finish(mut self) -> Result<Finished> {
         self.rec.flush_blocking().map_err(RecordError::rerun)?;
-        let viewer = self.viewer.as_ref().map(viewer::ViewerLink::finish);
+        let started = std::time::Instant::now();
+        let flushed = self.viewer.as_ref().map(viewer::ViewerLink::finish);
         let file = match &self.sink {
             Some(sink) => {
                 let encoder = {
@@ -348,6 +361,12 @@ impl Recorder {
                 self.rec.disconnect();
                 None
             }
+        };
+        let viewer = match (self.viewer.take(), flushed) {
+            (Some(link), Some(Ok(url))) => {
+                Some(link.close(viewer::FLUSH_TIMEOUT.saturating_sub(started.elapsed())).map(|()| url))
+            }
+            (_, flushed) => flushed,
         };
         Ok(Finished { file, viewer })
     }

@@ -108,7 +108,10 @@ impl Viewer {
                 return Err(ViewerError::Spawn(format!("`rerun --port {port}` exited ({status})")));
             }
             if start.elapsed() > SPAWN_TIMEOUT {
-                let _ = child.kill();
+                // The whole group: pip's `rerun` is a launcher that starts the viewer as its child.
+                let group = format!("-{}", child.id());
+                let _ = std::process::Command::new("kill").args(["-KILL", "--", &group]).status();
+                let _ = child.wait();
                 return Err(ViewerError::Spawn(format!(
                     "`rerun --port {port}` did not listen within {} s",
                     SPAWN_TIMEOUT.as_secs()
@@ -129,14 +132,19 @@ impl Viewer {
     /// waits there, and the run only ever waits [`STALL_TIMEOUT`] for room in the queue before giving up.
     pub(super) fn sink(&self) -> (ViewerSink, ViewerLink) {
         let (tx, rx) = std::sync::mpsc::sync_channel(QUEUE);
+        let (done_tx, done) = std::sync::mpsc::channel();
         let shared = Arc::new(Shared::default());
         let (uri, pump_shared) = (self.uri.clone(), shared.clone());
-        if let Err(e) =
-            std::thread::Builder::new().name("viewer-stream".into()).spawn(move || pump(uri, rx, &pump_shared))
-        {
+        let spawned = std::thread::Builder::new()
+            .name("viewer-stream".into())
+            .spawn(move || pump(uri, rx, &pump_shared, done_tx));
+        if let Err(e) = spawned {
             shared.give_up(format!("cannot start the streaming thread: {e}"));
         }
-        (ViewerSink { tx: tx.clone(), shared: shared.clone() }, ViewerLink { tx, shared, url: self.url() })
+        (
+            ViewerSink { tx: tx.clone(), shared: shared.clone() },
+            ViewerLink { tx, done: Mutex::new(done), shared, url: self.url() },
+        )
     }
 }
 
@@ -175,9 +183,11 @@ impl Shared {
 }
 
 /// The pump: connects, then hands the queue's messages to the gRPC client until the run's side is gone.
-/// Nothing waits for this thread; a client it is done with is dropped here, where its unbounded `Drop`
-/// can only keep this thread.
-fn pump(uri: ProxyUri, rx: std::sync::mpsc::Receiver<Cmd>, shared: &Shared) {
+/// A client it is done with is dropped here, where its unbounded `Drop` (which delivers what the
+/// transport still holds and closes the stream) can only keep this thread; `done` closes after it, which
+/// is what [`ViewerLink::close`] waits for, within a bound.
+fn pump(uri: ProxyUri, rx: std::sync::mpsc::Receiver<Cmd>, shared: &Shared, done: std::sync::mpsc::Sender<()>) {
+    let _done = done; // declared before `client`, so dropped after it
     let client = GrpcSink::new(uri);
     loop {
         match client.status() {
@@ -186,10 +196,14 @@ fn pump(uri: ProxyUri, rx: std::sync::mpsc::Receiver<Cmd>, shared: &Shared) {
                 std::thread::sleep(Duration::from_millis(5));
             }
             GrpcSinkConnectionState::Connecting { .. } => {
-                return shared
-                    .give_up(format!("the viewer did not accept the stream within {} s", CONNECT_TIMEOUT.as_secs()));
+                shared.give_up(format!("the viewer did not accept the stream within {} s", CONNECT_TIMEOUT.as_secs()));
+                // Free the senders now, not once the client's Drop has waited for its connection.
+                return drop(rx);
             }
-            GrpcSinkConnectionState::Disconnected(result) => return shared.give_up(went_away(result)),
+            GrpcSinkConnectionState::Disconnected(result) => {
+                shared.give_up(went_away(result));
+                return drop(rx);
+            }
         }
     }
     for cmd in rx {
@@ -225,6 +239,7 @@ fn enqueue(tx: &SyncSender<Cmd>, shared: &Shared, mut cmd: Cmd) -> bool {
     loop {
         match tx.try_send(cmd) {
             Ok(()) => return true,
+            Err(TrySendError::Full(_)) if shared.given_up() => return false,
             Err(TrySendError::Full(back)) if Instant::now() < deadline => {
                 cmd = back;
                 std::thread::sleep(Duration::from_millis(1));
@@ -279,21 +294,41 @@ impl LogSink for ViewerSink {
         let _ = flush(&self.tx, &self.shared, timeout);
         Ok(())
     }
-
-    /// A live stream is sent as it comes (8 ms batches rather than 200 ms).
-    fn default_batcher_config(&self) -> rerun::log::ChunkBatcherConfig {
-        rerun::log::ChunkBatcherConfig::LOW_LATENCY
-    }
 }
 
 /// What the recorder keeps of its viewer destination.
 pub(super) struct ViewerLink {
     tx: SyncSender<Cmd>,
+    /// Closes when the pump has dropped its client (in a mutex: a recorder is shared between runs'
+    /// threads, and a receiver alone cannot be).
+    done: Mutex<std::sync::mpsc::Receiver<()>>,
     shared: Arc<Shared>,
     url: String,
 }
 
 impl ViewerLink {
+    /// Why the stream was given up, if it was.
+    pub(super) fn problem(&self) -> Option<String> {
+        self.shared.problem()
+    }
+
+    /// Closes a stream that went well, once Rerun's sink is gone too: waits (at most `within`) for the
+    /// pump to drop its client, which delivers what the transport still holds; a process that exits
+    /// before that could lose the end of the stream (the flown path, the metrics).
+    pub(super) fn close(self, within: Duration) -> Result<(), String> {
+        let Self { tx, done, shared, url } = self;
+        drop(tx);
+        if let Some(why) = shared.problem() {
+            return Err(format!("streaming to {url}: {why}"));
+        }
+        match done.into_inner().unwrap_or_else(PoisonError::into_inner).recv_timeout(within) {
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                Err(format!("streaming to {url}: the viewer did not close the stream within {} s", within.as_secs()))
+            }
+            _ => Ok(()),
+        }
+    }
+
     /// Waits (at most [`FLUSH_TIMEOUT`]) for everything sent to reach the viewer: its address, or what
     /// went wrong.
     pub(super) fn finish(&self) -> Result<String, String> {
