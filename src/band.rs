@@ -165,16 +165,17 @@ pub struct Band {
 }
 
 impl Band {
-    /// The nominal run.
-    pub fn nominal(&self) -> &Prediction {
-        &self.members[0]
-    }
-
     /// How many members diverged, and the earliest divergence time.
     pub fn diverged(&self) -> (usize, Option<f64>) {
-        let times: Vec<f64> = self.members.iter().filter_map(|m| m.metrics.divergence_time_s).collect();
-        (times.len(), times.iter().copied().reduce(f64::min))
+        diverged(self.members.iter().map(|m| &m.metrics))
     }
+}
+
+/// How many of `runs` diverged, and the earliest divergence time.
+pub fn diverged<'a>(runs: impl IntoIterator<Item = &'a Metrics>) -> (usize, Option<f64>) {
+    runs.into_iter()
+        .filter_map(|m| m.divergence_time_s)
+        .fold((0, None), |(n, first), t| (n + 1, Some(first.map_or(t, |f: f64| f.min(t)))))
 }
 
 /// The band of `spec` around `nominal`: the nominal run and the perturbed members all at once on rayon's

@@ -70,7 +70,7 @@ pub struct MonteCarloOutput {
     /// Draws that fell outside their key's range and were drawn again.
     pub redrawn: usize,
     /// For a shard, the job index (in the unsharded run) of each row; its tables are not written.
-    pub part: Option<Vec<usize>>,
+    pub part: Option<super::shard::Part>,
 }
 
 /// `base` with the controller's model written out, so that drawing `vehicle.*` keys varies the plant
@@ -172,13 +172,7 @@ pub fn montecarlo(base: &Scenario, args: &MonteCarloArgs) -> Result<MonteCarloOu
     if args.runs == 0 {
         bail!("--runs: give at least one run");
     }
-    if args.shard.is_some()
-        && (args.output.rrd.is_some() || args.output.viewer.connect.is_some() || args.output.viewer.spawn)
-    {
-        bail!(
-            "--shard: a shard records nothing; give --rrd, --connect or --spawn to `quadsim merge`, which records the whole study's best and worst runs"
-        );
-    }
+    super::shard::refuse_recording(args.shard, &args.output)?;
     let rrd = prepare_out(&args.output.out, args.output.rrd.as_deref(), &args.output.viewer)?;
     let base = &pin_model(base);
     // Job j is draw j mod runs flown by controller j / runs: the unsharded order.
@@ -197,6 +191,7 @@ pub fn montecarlo(base: &Scenario, args: &MonteCarloArgs) -> Result<MonteCarloOu
         .unzip();
     let rows = run_jobs(base, &jobs, "montecarlo")?;
     if args.shard.is_some() {
+        let part = super::shard::Part { jobs: part, total };
         return Ok(MonteCarloOutput { rows, stats: Vec::new(), files: Vec::new(), redrawn, part: Some(part) });
     }
     finish(base, args, rows, redrawn, rrd)

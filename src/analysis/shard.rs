@@ -73,6 +73,24 @@ impl ShardSpec {
     }
 }
 
+/// The rows a shard ran: each one's job index in the unsharded run, and how many jobs that run has.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Part {
+    pub jobs: Vec<usize>,
+    pub total: usize,
+}
+
+/// A shard records nothing: the recording of a study's best and worst runs is `merge`'s.
+pub fn refuse_recording(shard: Option<ShardSpec>, output: &super::OutputArgs) -> Result<()> {
+    if shard.is_some() && (output.rrd.is_some() || output.viewer.connect.is_some() || output.viewer.spawn) {
+        bail!(
+            "--shard: a shard records nothing; give --rrd, --connect or --spawn to `quadsim merge`, which \
+             records the whole study's best and worst runs"
+        );
+    }
+    Ok(())
+}
+
 /// What a shard's rows belong to.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Study {

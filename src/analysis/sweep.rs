@@ -42,7 +42,7 @@ pub struct SweepOutput {
     pub rows: Vec<Row>,
     pub files: Vec<PathBuf>,
     /// For a shard, the job index (in the unsharded run) of each row; its tables are not written.
-    pub part: Option<Vec<usize>>,
+    pub part: Option<super::shard::Part>,
 }
 
 /// A file-name-safe form of a metric selector or key.
@@ -75,13 +75,7 @@ pub fn sweep(base: &Scenario, args: &SweepArgs) -> Result<SweepOutput> {
             );
         }
     }
-    if args.shard.is_some()
-        && (args.output.rrd.is_some() || args.output.viewer.connect.is_some() || args.output.viewer.spawn)
-    {
-        bail!(
-            "--shard: a shard records nothing; give --rrd, --connect or --spawn to `quadsim merge`, which records the whole study's best and worst runs"
-        );
-    }
+    super::shard::refuse_recording(args.shard, &args.output)?;
     let rrd = prepare_out(&args.output.out, args.output.rrd.as_deref(), &args.output.viewer)?;
     let points = grid_points(&args.axes);
     let (part, jobs): (Vec<usize>, Vec<Job>) = args
@@ -96,8 +90,10 @@ pub fn sweep(base: &Scenario, args: &SweepArgs) -> Result<SweepOutput> {
         .enumerate()
         .filter(|(j, _)| args.shard.is_none_or(|s| s.takes(*j)))
         .unzip();
+    let total = args.controllers.len() * points.len();
     let rows = run_jobs(base, &jobs, "sweep")?;
     if args.shard.is_some() {
+        let part = super::shard::Part { jobs: part, total };
         return Ok(SweepOutput { rows, files: Vec::new(), part: Some(part) });
     }
     finish(base, args, rows, rrd)

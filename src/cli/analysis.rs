@@ -1,6 +1,6 @@
 //! The analysis commands: `sweep`, `montecarlo`, `tune`, `report` and `freqresp`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use super::console::say;
@@ -13,7 +13,6 @@ use crate::analysis::freqresp::{FreqRespArgs, freqresp};
 use crate::analysis::montecarlo::{self, MonteCarloArgs, MonteCarloOutput, montecarlo};
 use crate::analysis::report::{ReportArgs, report};
 use crate::analysis::shard::{self, ShardSpec, Study};
-use crate::analysis::spec::grid_points;
 use crate::analysis::sweep::{self, SweepArgs, SweepOutput, sweep};
 use crate::analysis::tune::{TuneArgs, tune};
 use crate::analysis::{OutputArgs, prepare_out};
@@ -36,11 +35,11 @@ fn print_files(files: &[PathBuf]) {
 pub fn run_sweep(s: &ScenarioArgs, mut args: SweepArgs) -> Result<ExitCode> {
     let base = load(s, None)?;
     args.controllers = kinds(&args.controllers, base.controller.kind);
-    let result = sweep(&base, &args)?;
-    if let (Some(spec), Some(part)) = (args.shard, &result.part) {
-        let jobs = args.controllers.len() * grid_points(&args.axes).len();
+    let mut result = sweep(&base, &args)?;
+    if let (Some(spec), Some(part)) = (args.shard, result.part.take()) {
         let options = SweepArgs { shard: None, output: no_outputs(), ..args.clone() };
-        return save_shard("sweep", &base, format!("{options:?}"), jobs, spec, 0, part, result.rows, &args.output);
+        let study = study("sweep", &base, format!("{options:?}"), part.total);
+        return save_shard(study, spec, 0, &part, result.rows, &args.output.out);
     }
     print_sweep(&args, &result);
     Ok(ExitCode::SUCCESS)
@@ -77,30 +76,25 @@ fn no_outputs() -> OutputArgs {
     OutputArgs { out: PathBuf::new(), rrd: None, rrd_runs: 0, viewer: Default::default() }
 }
 
-/// Saves a shard's rows with its study.
-#[allow(clippy::too_many_arguments)]
+/// The study a shard of `command` on `base` belongs to: the command line as given, and its options.
+fn study(command: &str, base: &Scenario, options: String, jobs: usize) -> Study {
+    Study { command: command.into(), argv: std::env::args().skip(1).collect(), options, scenario: base.to_toml(), jobs }
+}
+
+/// Saves a shard's rows with its study into `out`.
 fn save_shard(
-    command: &str,
-    base: &Scenario,
-    options: String,
-    jobs: usize,
+    study: Study,
     spec: ShardSpec,
     redrawn: usize,
-    part: &[usize],
+    part: &shard::Part,
     rows: Vec<crate::analysis::Row>,
-    output: &OutputArgs,
+    out: &Path,
 ) -> Result<ExitCode> {
-    let study = Study {
-        command: command.into(),
-        argv: std::env::args().skip(1).collect(),
-        options,
-        scenario: base.to_toml(),
-        jobs,
-    };
-    let count = rows.len();
-    let path = shard::save(&output.out, study, spec, redrawn, part, rows)?;
+    let (command, count) = (study.command.clone(), rows.len());
+    let path = shard::save(out, study, spec, redrawn, &part.jobs, rows)?;
     say!(
-        "quadsim {command}: shard {spec}, {count} of {jobs} runs; merge the {} shards with quadsim merge OUT_DIR SHARD_DIR...",
+        "quadsim {command}: shard {spec}, {count} of {} runs; merge the {} shards with quadsim merge OUT_DIR SHARD_DIR...",
+        part.total,
         spec.n
     );
     say!("wrote {}", path.display());
@@ -111,22 +105,11 @@ fn save_shard(
 pub fn run_montecarlo(s: &ScenarioArgs, mut args: MonteCarloArgs) -> Result<ExitCode> {
     let base = load(s, None)?;
     args.controllers = kinds(&args.controllers, base.controller.kind);
-    let result = montecarlo(&base, &args)?;
-    if let (Some(spec), Some(part)) = (args.shard, &result.part) {
-        let jobs = args.runs * args.controllers.len();
+    let mut result = montecarlo(&base, &args)?;
+    if let (Some(spec), Some(part)) = (args.shard, result.part.take()) {
         let options = MonteCarloArgs { shard: None, output: no_outputs(), ..args.clone() };
-        let redrawn = result.redrawn;
-        return save_shard(
-            "montecarlo",
-            &base,
-            format!("{options:?}"),
-            jobs,
-            spec,
-            redrawn,
-            part,
-            result.rows,
-            &args.output,
-        );
+        let study = study("montecarlo", &base, format!("{options:?}"), part.total);
+        return save_shard(study, spec, result.redrawn, &part, result.rows, &args.output.out);
     }
     print_montecarlo(&args, &result);
     Ok(ExitCode::SUCCESS)

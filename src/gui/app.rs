@@ -1001,9 +1001,10 @@ impl eframe::App for QuadsimApp {
         let acted = ui.input(|i| !i.events.is_empty() || i.pointer.any_down());
         egui::Panel::left("parameters").resizable(true).default_size(330.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
-                let before = self.settings.clone();
+                // The settings as they were, kept only in a frame with input (no copy a frame while playing).
+                let before = acted.then(|| self.settings.clone());
                 if panel::parameters(ui, &mut self.settings) {
-                    if acted {
+                    if let Some(before) = before {
                         self.history.changed(before, dragging);
                     }
                     self.request_preview();
@@ -1092,11 +1093,10 @@ impl Column<'_> {
 
     fn divergence(&self) -> String {
         let runs = self.runs();
-        let times: Vec<f64> = runs.iter().filter_map(|m| m.divergence_time_s).collect();
-        match (times.iter().copied().reduce(f64::min), runs.len()) {
-            (None, _) => "no".into(),
-            (Some(t), 1) => format!("at {t:.2} s"),
-            (Some(t), n) => format!("{} of {n}, first at {t:.2} s", times.len()),
+        match (crate::band::diverged(runs.iter().copied()), runs.len()) {
+            ((_, None), _) => "no".into(),
+            ((_, Some(t)), 1) => format!("at {t:.2} s"),
+            ((count, Some(t)), n) => format!("{count} of {n}, first at {t:.2} s"),
         }
     }
 }

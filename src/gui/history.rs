@@ -11,7 +11,7 @@ const DEPTH: usize = 200;
 /// The settings before each change, and those undone.
 #[derive(Default)]
 pub struct History {
-    undo: Vec<Scenario>,
+    undo: std::collections::VecDeque<Scenario>,
     redo: Vec<Scenario>,
     /// A drag is under way and has already left its step.
     in_gesture: bool,
@@ -21,9 +21,9 @@ impl History {
     /// The settings were `before` until a change; `dragging` while the pointer is held down.
     pub fn changed(&mut self, before: Scenario, dragging: bool) {
         if !(dragging && self.in_gesture) {
-            self.undo.push(before);
+            self.undo.push_back(before);
             if self.undo.len() > DEPTH {
-                self.undo.remove(0);
+                self.undo.pop_front();
             }
             self.redo.clear();
         }
@@ -37,7 +37,7 @@ impl History {
 
     /// The settings to go back to from `current`, if any.
     pub fn undo(&mut self, current: &Scenario) -> Option<Scenario> {
-        let back = self.undo.pop()?;
+        let back = self.undo.pop_back()?;
         self.redo.push(current.clone());
         self.in_gesture = false; // what follows is a step of its own, even mid-drag
         Some(back)
@@ -46,7 +46,7 @@ impl History {
     /// The settings undone last, from `current`, if any.
     pub fn redo(&mut self, current: &Scenario) -> Option<Scenario> {
         let forward = self.redo.pop()?;
-        self.undo.push(current.clone());
+        self.undo.push_back(current.clone());
         self.in_gesture = false;
         Some(forward)
     }

@@ -341,7 +341,7 @@ impl Recorder {
         self.rec.flush_blocking().map_err(RecordError::rerun)?;
         let started = std::time::Instant::now();
         let flushed = self.viewer.as_ref().map(viewer::ViewerLink::finish);
-        let file = match &self.sink {
+        let output = match &self.sink {
             Some(sink) => {
                 let encoder = {
                     let mut state = sink.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
@@ -353,15 +353,12 @@ impl Recorder {
                 let mut encoder =
                     encoder.ok_or_else(|| RecordError::Rerun("the recording was already finished".into()))?;
                 encoder.finish().map_err(RecordError::rerun)?;
-                let output = encoder.into_inner().map_err(RecordError::rerun)?;
-                self.rec.disconnect();
-                Some(output.commit().map_err(|e| RecordError::Rerun(format!("{e:#}")))?)
+                Some(encoder.into_inner().map_err(RecordError::rerun)?)
             }
-            None => {
-                self.rec.disconnect();
-                None
-            }
+            None => None,
         };
+        self.rec.disconnect();
+        let file = output.map(|o| o.commit().map_err(|e| RecordError::Rerun(format!("{e:#}")))).transpose()?;
         let viewer = match (self.viewer.take(), flushed) {
             (Some(link), Some(Ok(url))) => {
                 Some(link.close(viewer::FLUSH_TIMEOUT.saturating_sub(started.elapsed())).map(|()| url))

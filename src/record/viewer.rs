@@ -51,6 +51,11 @@ pub enum ViewerError {
     Spawn(String),
 }
 
+/// A viewer's address, `rerun+http://HOST:PORT/proxy`.
+fn parse(url: &str) -> Result<ProxyUri, ViewerError> {
+    ProxyUri::from_str(url).map_err(|e| ViewerError::Url { url: url.into(), why: e.to_string() })
+}
+
 /// A viewer that accepted a connection when asked: where to stream.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Viewer {
@@ -61,7 +66,7 @@ impl Viewer {
     /// The viewer at `url` (a `rerun+http://HOST:PORT/proxy` address), once a TCP connection to it
     /// succeeds within [`CONNECT_TIMEOUT`].
     pub fn connect(url: &str) -> Result<Self, ViewerError> {
-        let uri = ProxyUri::from_str(url).map_err(|e| ViewerError::Url { url: url.into(), why: e.to_string() })?;
+        let uri = parse(url)?;
         let unreachable = |why: String| ViewerError::Unreachable { url: url.into(), why };
         let host = uri.origin.format_host();
         let host = host.trim_start_matches('[').trim_end_matches(']');
@@ -356,8 +361,7 @@ impl ViewerArgs {
     pub fn viewer(&self) -> Result<Option<Viewer>, ViewerError> {
         let url = self.connect.as_deref().unwrap_or(DEFAULT_URL);
         if self.spawn {
-            let uri = ProxyUri::from_str(url).map_err(|e| ViewerError::Url { url: url.into(), why: e.to_string() })?;
-            return Viewer::spawn(uri.origin.port).map(Some);
+            return Viewer::spawn(parse(url)?.origin.port).map(Some);
         }
         self.connect.as_deref().map(Viewer::connect).transpose()
     }
