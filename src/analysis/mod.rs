@@ -123,10 +123,10 @@ pub fn prepare_out(dir: &Path, rrd: Option<&Path>, viewer: &ViewerArgs) -> Resul
     Ok(Destination::of(file, viewer.viewer_or_warn()))
 }
 
-/// Writes `results.csv` and `results.json` into `dir`.
-pub fn write_tables(dir: &Path, rows: &[Row]) -> Result<(PathBuf, PathBuf)> {
-    let json_rows: Vec<serde_json::Value> = rows
-        .iter()
+/// The rows of `results.json`: the controller, the varied keys, then the metrics (their JSON, without the
+/// controller and the observers' reports).
+pub fn table_rows(rows: &[Row]) -> Vec<serde_json::Value> {
+    rows.iter()
         .map(|row| {
             let mut object = serde_json::Map::new();
             object.insert("controller".into(), row.controller.name().into());
@@ -147,7 +147,12 @@ pub fn write_tables(dir: &Path, rows: &[Row]) -> Result<(PathBuf, PathBuf)> {
             }
             serde_json::Value::Object(object)
         })
-        .collect();
+        .collect()
+}
+
+/// Writes `results.csv` and `results.json` into `dir`.
+pub fn write_tables(dir: &Path, rows: &[Row]) -> Result<(PathBuf, PathBuf)> {
+    let json_rows = table_rows(rows);
     let json_path = dir.join("results.json");
     Output::create("--out", &json_path)?.commit_bytes(serde_json::to_string_pretty(&json_rows)?.as_bytes())?;
 

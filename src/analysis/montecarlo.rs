@@ -175,26 +175,51 @@ pub fn montecarlo(base: &Scenario, args: &MonteCarloArgs) -> Result<MonteCarloOu
     super::shard::refuse_recording(args.shard, &args.output)?;
     let rrd = prepare_out(&args.output.out, args.output.rrd.as_deref(), &args.output.viewer)?;
     let base = &pin_model(base);
-    // Job j is draw j mod runs flown by controller j / runs: the unsharded order.
-    let take = |j: usize| args.shard.is_none_or(|s| s.takes(j));
+    let selected = select(base, args, |j| args.shard.is_none_or(|s| s.takes(j)))?;
+    let rows = run_jobs(base, &selected.jobs, "montecarlo")?;
+    if args.shard.is_some() {
+        let part = super::shard::Part { jobs: selected.indices, total: args.runs * args.controllers.len() };
+        let redrawn = selected.redrawn;
+        return Ok(MonteCarloOutput { rows, stats: Vec::new(), files: Vec::new(), redrawn, part: Some(part) });
+    }
+    finish(base, args, rows, selected.redrawn, rrd)
+}
+
+/// Some of a study's jobs: their indices in the study's order, the jobs, and their draws' redraws.
+#[derive(Clone, Debug)]
+pub struct Selected {
+    pub indices: Vec<usize>,
+    pub jobs: Vec<Job>,
+    pub redrawn: usize,
+}
+
+/// The jobs `take` picks out of the study `args` on `base` (its model pinned): job j is draw j mod runs
+/// flown by controller j / runs (controller-major, the unsharded order). Only the draws those jobs need
+/// are drawn; a draw's redraws count once, with the job flying its first controller, so that any
+/// partition of the jobs (shards, a Python executor's chunks) sums to the whole study's count.
+pub fn select(base: &Scenario, args: &MonteCarloArgs, take: impl Fn(usize) -> bool) -> Result<Selected> {
     let total = args.runs * args.controllers.len();
     let mut needed: Vec<usize> = (0..total).filter(|&j| take(j)).map(|j| j % args.runs).collect();
     needed.sort_unstable();
     needed.dedup();
     let draws: std::collections::BTreeMap<usize, Draws> =
         needed.into_iter().map(|i| Ok((i, draws(base, &args.variations, args.seed, i)?))).collect::<Result<_>>()?;
-    // A draw's redraws count once, in the shard that flies its first controller.
     let redrawn = draws.iter().filter(|(i, _)| take(**i)).map(|(_, d)| d.redrawn).sum();
-    let (part, jobs): (Vec<usize>, Vec<Job>) = (0..total)
+    let (indices, jobs) = (0..total)
         .filter(|&j| take(j))
         .map(|j| (j, Job { controller: args.controllers[j / args.runs], keys: draws[&(j % args.runs)].keys.clone() }))
         .unzip();
-    let rows = run_jobs(base, &jobs, "montecarlo")?;
-    if args.shard.is_some() {
-        let part = super::shard::Part { jobs: part, total };
-        return Ok(MonteCarloOutput { rows, stats: Vec::new(), files: Vec::new(), redrawn, part: Some(part) });
+    Ok(Selected { indices, jobs, redrawn })
+}
+
+/// The statistics of every summarised metric ([`SUMMARY_METRICS`]) for each controller: `summary.json`.
+pub fn summary(rows: &[Row], controllers: &[ControllerKind]) -> Result<Vec<Stats>> {
+    let mut all = Vec::new();
+    for name in SUMMARY_METRICS {
+        let metric = MetricSelector::parse(name)?;
+        all.extend(controllers.iter().map(|&c| stats(rows, c, &metric)));
     }
-    finish(base, args, rows, redrawn, rrd)
+    Ok(all)
 }
 
 /// The study's outputs from its rows (every job's, in order): the tables, the statistics and histograms,
@@ -208,10 +233,9 @@ pub fn finish(
 ) -> Result<MonteCarloOutput> {
     let (csv, json) = write_tables(&args.output.out, &rows)?;
     let mut files = vec![csv, json];
-    let mut all = Vec::new();
+    let all = summary(&rows, &args.controllers)?;
     for name in SUMMARY_METRICS {
         let metric = MetricSelector::parse(name)?;
-        let per: Vec<Stats> = args.controllers.iter().map(|&c| stats(&rows, c, &metric)).collect();
         let samples: Vec<(String, Vec<f64>)> =
             args.controllers.iter().map(|&c| (c.name().to_string(), finite_values(&rows, c, &metric))).collect();
         if samples.iter().any(|(_, v)| !v.is_empty()) {
@@ -220,7 +244,6 @@ pub fn finish(
             figure!(&path, Format::Png, (900, 520), |area| plot::histograms(&area, &title, name, &samples, 30))?;
             files.push(path);
         }
-        all.extend(per);
     }
     let summary = args.output.out.join("summary.json");
     crate::output::Output::create("--out", &summary)?.commit_bytes(serde_json::to_string_pretty(&all)?.as_bytes())?;

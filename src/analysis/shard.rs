@@ -253,8 +253,75 @@ pub fn merge(paths: &[PathBuf]) -> Result<Merged> {
         bail!("merge: shard {} missing (every one of the {of} is needed)", missing.join(", "));
     }
     let redrawn = shards.iter().map(|(_, s)| s.redrawn).sum();
-    let mut rows: Vec<ShardRow> = shards.into_iter().flat_map(|(_, s)| s.rows).collect();
-    rows.sort_by_key(|r| r.job);
-    let rows = rows.into_iter().map(|r| Row { controller: r.controller, keys: r.keys, metrics: r.metrics }).collect();
+    let rows = in_order(shards.into_iter().flat_map(|(_, s)| s.rows).collect());
     Ok(Merged { study, rows, redrawn })
+}
+
+/// Rows of distinct jobs, in the unsharded run's order.
+fn in_order(mut rows: Vec<ShardRow>) -> Vec<Row> {
+    rows.sort_by_key(|r| r.job);
+    rows.into_iter().map(|r| Row { controller: r.controller, keys: r.keys, metrics: r.metrics }).collect()
+}
+
+/// The rows of any set of a study's jobs — a chunk a Python executor ran — in a shard's encoding, so they
+/// cross processes and machines exactly.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct Chunk {
+    pub format: u32,
+    pub quadsim: String,
+    /// The redraws of the chunk's draws whose first controller's job it ran (see `montecarlo::select`).
+    pub redrawn: usize,
+    pub rows: Vec<ShardRow>,
+}
+
+impl Chunk {
+    /// The chunk of jobs `indices` (`rows[i]` is job `indices[i]`'s).
+    pub fn new(indices: &[usize], rows: Vec<Row>, redrawn: usize) -> Self {
+        let rows = indices
+            .iter()
+            .zip(rows)
+            .map(|(&job, r)| ShardRow { job, controller: r.controller, keys: r.keys, metrics: r.metrics })
+            .collect();
+        Self { format: FORMAT, quadsim: env!("CARGO_PKG_VERSION").into(), redrawn, rows }
+    }
+
+    pub fn encode(&self) -> Result<Vec<u8>> {
+        let mut bytes = Vec::new();
+        ciborium::into_writer(self, &mut bytes).context("encoding the chunk")?;
+        Ok(bytes)
+    }
+
+    /// A chunk from its bytes, made by this build.
+    pub fn decode(bytes: &[u8]) -> Result<Self> {
+        let chunk: Self =
+            ciborium::from_reader(bytes).map_err(|e| anyhow::anyhow!("not a quadsim chunk of rows ({e})"))?;
+        if (chunk.format, chunk.quadsim.as_str()) != (FORMAT, env!("CARGO_PKG_VERSION")) {
+            bail!(
+                "a chunk from quadsim {} (format {}), this is {} (format {FORMAT}): the workers must run the \
+                 same quadsim as the client",
+                chunk.quadsim,
+                chunk.format,
+                env!("CARGO_PKG_VERSION")
+            );
+        }
+        Ok(chunk)
+    }
+}
+
+/// The rows of a study of `total` jobs from chunks that hold each job exactly once, in the study's order,
+/// and their redraws.
+pub fn assemble(chunks: Vec<Chunk>, total: usize) -> Result<(Vec<Row>, usize)> {
+    let redrawn = chunks.iter().map(|c| c.redrawn).sum();
+    let rows: Vec<ShardRow> = chunks.into_iter().flat_map(|c| c.rows).collect();
+    let mut held = vec![0usize; total];
+    for r in &rows {
+        match held.get_mut(r.job) {
+            Some(count) => *count += 1,
+            None => bail!("a chunk holds job {} of a study of {total}", r.job),
+        }
+    }
+    if let Some(job) = held.iter().position(|&c| c != 1) {
+        bail!("the chunks hold job {job} {} times (each job once is needed)", held[job]);
+    }
+    Ok((in_order(rows), redrawn))
 }

@@ -8,6 +8,7 @@
 //! synced, and a device or pipe is written through; and/or it streams to a running viewer ([`viewer`]),
 //! the same messages to both (Rerun's multi-sink).
 
+pub mod table;
 pub mod viewer;
 
 use std::path::PathBuf;
@@ -29,6 +30,7 @@ use crate::metrics::Metrics;
 use crate::output::Output;
 use crate::scenario::Scenario;
 use crate::sim::{StepRecord, StepSink};
+pub use table::{Series, SeriesTable};
 pub use viewer::{Viewer, ViewerArgs, ViewerError};
 
 /// Entity paths relative to a run's prefix (empty for a single run, `"<controller>/"` in a comparison).
@@ -322,7 +324,7 @@ impl Recorder {
     /// arrive every `record_period` seconds (the integration step, times the trace's decimation).
     pub fn run_sink(&self, label: &str, record_period: f64) -> RunSink {
         let prefix = if self.prefixed { format!("{label}/") } else { String::new() };
-        let mut sink = RunSink::new(self.rec.clone(), prefix, label, record_period, self.rate);
+        let mut sink = RunSink::new(Target::Rerun(self.rec.clone()), prefix, label, record_period, self.rate);
         sink.mesh_turn = self.mesh_turn;
         sink.world = self.world;
         sink.sensing = self.sensing;
@@ -396,6 +398,13 @@ fn f32x3(v: DVec3) -> [f32; 3] {
     [v.x as f32, v.y as f32, v.z as f32]
 }
 
+/// Where a [`RunSink`] writes: a recording, or a [`SeriesTable`] in memory that receives the same time
+/// series through the same code (the 3D world, events and metrics are the recording's alone).
+enum Target {
+    Rerun(RecordingStream),
+    Table(std::cell::RefCell<SeriesTable>),
+}
+
 /// Records per chunk a [`RunSink`] buffers before it writes them: memory stays flat in the run's length.
 const CHUNK_RECORDS: usize = 16_384;
 
@@ -403,7 +412,7 @@ const CHUNK_RECORDS: usize = 16_384;
 /// writes their columns and forgets them. What needs the whole run (the flown path, at the smooth rate,
 /// and the metrics) is written by [`RunSink::finish`].
 pub struct RunSink {
-    rec: RecordingStream,
+    target: Target,
     prefix: String,
     label: String,
     /// Records between two samples of the series logged "every step", and of the smooth ones.
@@ -436,11 +445,11 @@ pub struct RunSink {
 }
 
 impl RunSink {
-    fn new(rec: RecordingStream, prefix: String, label: &str, record_period: f64, rate: Option<f64>) -> Self {
+    fn new(target: Target, prefix: String, label: &str, record_period: f64, rate: Option<f64>) -> Self {
         // At most `hz`: the whole number of records per sample rounded up (less a hair for 1/(100 · 0.001)).
         let fast = rate.map_or(1, |hz| ((1.0 / (hz * record_period) - 1e-9).ceil() as usize).max(1));
         Self {
-            rec,
+            target,
             label: if prefix.is_empty() { String::new() } else { format!("{label} ") },
             prefix,
             fast,
@@ -457,6 +466,27 @@ impl RunSink {
             sample_interval: rate.map_or(0.0, |hz| 1.0 / hz),
             last_sample: std::array::from_fn(|_| std::cell::Cell::new(f64::NEG_INFINITY)),
             error: None,
+        }
+    }
+
+    /// A sink that keeps the time series of one run of `scenario` in memory, as its recording would hold
+    /// them (`rate` as `--rrd-rate`), for [`RunSink::into_table`].
+    pub fn table(scenario: &Scenario, record_period: f64, rate: Option<f64>) -> Self {
+        let mut sink = Self::new(Target::Table(Default::default()), String::new(), "", record_period, rate);
+        sink.world = scenario.has_world();
+        sink.sensing = scenario.has_sensing();
+        sink
+    }
+
+    /// The series of a [`RunSink::table`] sink, once the run is over.
+    pub fn into_table(mut self) -> Result<SeriesTable> {
+        self.flush();
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
+        match self.target {
+            Target::Table(table) => Ok(table.into_inner()),
+            Target::Rerun(_) => Err(RecordError::Rerun("this sink writes a recording, not a table".into())),
         }
     }
 
@@ -479,7 +509,7 @@ impl RunSink {
     /// The time series of the buffered records, named for the paper's figures, and the 3D pose.
     fn write_chunk(&mut self, first: bool) -> rerun::RecordingStreamResult<()> {
         let w = SeriesWriter {
-            rec: &self.rec,
+            target: &self.target,
             prefix: &self.prefix,
             label: &self.label,
             every_step: sampled(&self.buffer, self.offset, self.fast),
@@ -530,7 +560,9 @@ impl RunSink {
         let names = ["η̈_φ − u/I", "η̈_θ − u/I", "η̈_ψ − u/I"];
         w.series(ATTITUDE_DISTURBANCE_KINEMATIC, names, XYZ_DARK, true, |r| a(r.attitude_disturbance_kinematic))?;
         self.path.extend(w.smooth.iter().map(|r| (f32x3(r.state.position), r.position_error().length())));
-        log_pose(&self.rec, &self.prefix, &w.smooth, first.then_some(self.mesh_turn))?;
+        if let Target::Rerun(rec) = &self.target {
+            log_pose(rec, &self.prefix, &w.smooth, first.then_some(self.mesh_turn))?;
+        }
         if self.sensing {
             self.sensing_series(&w)?;
         }
@@ -547,15 +579,17 @@ impl RunSink {
             w.series(ROTOR_EFFECTIVENESS, ["η1", "η2", "η3", "η4"], ROTORS, true, |r| r.rotor_effectiveness)?;
             let names = ["contact_x", "contact_y", "contact_z"];
             w.series(CONTACT_FORCE, names, XYZ, true, |r| a(r.contact_force))?;
-            let wind = format!("{}{WORLD_WIND}", self.prefix);
-            self.rec.send_columns(
-                wind.as_str(),
-                [TimeColumn::new_duration_secs("sim_time", w.smooth.iter().map(|r| r.t))],
-                Arrows3D::from_vectors(w.smooth.iter().map(|r| f32x3(r.wind)))
-                    .with_origins(w.smooth.iter().map(|r| f32x3(r.state.position)))
-                    .with_colors(w.smooth.iter().map(|_| rerun::Color::from_rgb(120, 200, 255)))
-                    .columns_of_unit_batches()?,
-            )?;
+            if let Target::Rerun(rec) = &self.target {
+                let wind = format!("{}{WORLD_WIND}", self.prefix);
+                rec.send_columns(
+                    wind.as_str(),
+                    [TimeColumn::new_duration_secs("sim_time", w.smooth.iter().map(|r| r.t))],
+                    Arrows3D::from_vectors(w.smooth.iter().map(|r| f32x3(r.wind)))
+                        .with_origins(w.smooth.iter().map(|r| f32x3(r.state.position)))
+                        .with_colors(w.smooth.iter().map(|_| rerun::Color::from_rgb(120, 200, 255)))
+                        .columns_of_unit_batches()?,
+                )?;
+            }
             self.world_started = true;
         }
         self.fault_events()?;
@@ -591,8 +625,8 @@ impl RunSink {
             })?;
             let belief = format!("{}{WORLD_BELIEF}", self.prefix);
             let rows = &w.smooth;
-            if !rows.is_empty() {
-                self.rec.send_columns(
+            if let (Target::Rerun(rec), false) = (&self.target, rows.is_empty()) {
+                rec.send_columns(
                     belief.as_str(),
                     [TimeColumn::new_duration_secs("sim_time", rows.iter().map(|r| r.t))],
                     rerun::Points3D::new(rows.iter().map(|r| f32x3(b(r).position)))
@@ -623,10 +657,11 @@ impl RunSink {
     }
 
     fn outage_event(&self, start: f64, end: f64, lost: usize) -> rerun::RecordingStreamResult<()> {
+        let Target::Rerun(rec) = &self.target else { return Ok(()) };
         if lost < 2 {
             return Ok(());
         }
-        self.rec.send_columns(
+        rec.send_columns(
             format!("{}{}", self.prefix, paths::EVENTS).as_str(),
             [TimeColumn::new_duration_secs("sim_time", [start])],
             TextLog::new(format!(
@@ -640,13 +675,14 @@ impl RunSink {
 
     /// Logs each change of a rotor's effectiveness in the buffer as a warning event.
     fn fault_events(&mut self) -> rerun::RecordingStreamResult<()> {
+        let Target::Rerun(rec) = &self.target else { return Ok(()) };
         let events = format!("{}{}", self.prefix, paths::EVENTS);
         for r in &self.buffer {
             for (i, (&now, before)) in r.rotor_effectiveness.iter().zip(&mut self.effectiveness).enumerate() {
                 if now != *before {
                     let what =
                         if now == 0.0 { "stopped".to_string() } else { format!("effectiveness {before} → {now}") };
-                    self.rec.send_columns(
+                    rec.send_columns(
                         events.as_str(),
                         [TimeColumn::new_duration_secs("sim_time", [r.t])],
                         TextLog::new(format!("{}rotor {} fault at t = {:.3} s: {what}", self.label, i + 1, r.t))
@@ -666,7 +702,8 @@ impl RunSink {
         if let Some(e) = self.error.take() {
             return Err(e);
         }
-        let (rec, prefix) = (&self.rec, &self.prefix);
+        let Target::Rerun(rec) = &self.target else { return Ok(()) };
+        let prefix = &self.prefix;
         (|| -> rerun::RecordingStreamResult<()> {
             if let Some((start, lost)) = self.lost_streak {
                 self.outage_event(start, metrics.sim_time_s, lost)?;
@@ -705,7 +742,7 @@ impl StepSink for RunSink {
 
 /// Writes the time series of one chunk of a run.
 struct SeriesWriter<'a> {
-    rec: &'a RecordingStream,
+    target: &'a Target,
     prefix: &'a str,
     label: &'a str,
     /// The chunk's records that the series logged "every step" keep (every one, or at `--rrd-rate`).
@@ -773,17 +810,22 @@ impl SeriesWriter<'_> {
         rows: Vec<(f64, [f64; N])>,
     ) -> rerun::RecordingStreamResult<()> {
         let entity = format!("{}{path}", self.prefix);
+        let names = names.map(|n| format!("{}{n}", self.label));
+        let rec = match self.target {
+            Target::Rerun(rec) => rec,
+            Target::Table(table) => {
+                table.borrow_mut().append(&entity, names, &rows);
+                return Ok(());
+            }
+        };
         if self.first {
-            self.rec.log_static(
-                entity.as_str(),
-                &SeriesLines::new().with_names(names.map(|n| format!("{}{n}", self.label))).with_colors(colors),
-            )?;
+            rec.log_static(entity.as_str(), &SeriesLines::new().with_names(names).with_colors(colors))?;
         }
         if rows.is_empty() {
             return Ok(());
         }
         let flat: Vec<f64> = rows.iter().flat_map(|(_, v)| *v).collect();
-        self.rec.send_columns(
+        rec.send_columns(
             entity.as_str(),
             [TimeColumn::new_duration_secs("sim_time", rows.iter().map(|(t, _)| *t))],
             Scalars::new(flat).columns(std::iter::repeat_n(N, rows.len()))?,

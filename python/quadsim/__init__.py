@@ -1,0 +1,223 @@
+"""quadsim from Python: the simulator's own core (the Rust crate, through PyO3), not a second model.
+
+    import quadsim
+    s = quadsim.Scenario.paper()
+    s.set("sim.duration", 10.0)
+    s.set("controller.position.k_s", [1.0, 1.0, 1.0])   # the checks and messages of --set
+    r = quadsim.run(s)                                    # the GIL is released while it flies
+    r.metrics["position_rmse_after_transient_m"]          # the keys of `quadsim run --metrics`
+    r.trace["position/error"]["x"]                        # numpy, named like the recording's entities
+    r.save_rrd("paper.rrd")                               # as `quadsim run --rrd`
+
+    mc = quadsim.montecarlo(s, runs=200, vary=["vehicle.mass=±20%"], seed=7,
+                            executor=client.get_executor())   # any Executor; same table as the CLI's
+
+A Monte Carlo draw depends on (seed, run index) only, so the table is the same bit for bit whatever the
+executor and the chunking: local threads, a `concurrent.futures` pool, Dask, Ray.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from . import _native
+from ._native import MonteCarloStudy, Scenario
+
+__all__ = [
+    "CONTROLLERS",
+    "MonteCarlo",
+    "MonteCarloStudy",
+    "Run",
+    "Scenario",
+    "Series",
+    "compare",
+    "montecarlo",
+    "run",
+]
+
+__version__: str = _native.version()
+
+#: Every controller quadsim flies, in the order `quadsim compare` lists them.
+CONTROLLERS: Tuple[str, ...] = ("smc-ieso", "smc-eso", "smc", "pid", "pid-eso")
+
+
+class Series:
+    """One entity's time series as the recording holds it.
+
+    ``t`` has shape (n,) (simulated seconds, the recording's ``sim_time``), ``values`` (n, k), one column per
+    name in ``names`` (``"x"``, ``"u1"``, ``"φ"``). ``series["x"]`` is a column by name, ``series[0]`` by
+    position.
+    """
+
+    __slots__ = ("path", "names", "t", "values")
+
+    def __init__(self, path: str, names: List[str], t: np.ndarray, values: np.ndarray) -> None:
+        self.path = path
+        self.names = names
+        self.t = t
+        self.values = values
+
+    def __getitem__(self, column: Union[str, int]) -> np.ndarray:
+        if isinstance(column, str):
+            if column not in self.names:
+                raise KeyError(f"{self.path} has no series {column!r}; it has {', '.join(self.names)}")
+            column = self.names.index(column)
+        return self.values[:, column]
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def __repr__(self) -> str:
+        span = f"t = {self.t[0]:g} to {self.t[-1]:g} s" if len(self.t) else "empty"
+        return f"Series({self.path!r}, names={self.names}, {len(self.t)} samples, {span})"
+
+    def to_pandas(self) -> Any:
+        """A pandas DataFrame indexed by ``t`` (needs pandas)."""
+        import pandas as pd
+
+        return pd.DataFrame(self.values, index=pd.Index(self.t, name="t"), columns=self.names)
+
+
+def _series(flown: List[Tuple[str, List[str], np.ndarray, np.ndarray]]) -> Dict[str, Series]:
+    return {path: Series(path, names, t, values) for path, names, t, values in flown}
+
+
+class Run:
+    """One flown run: its ``metrics`` (a dict with the keys of ``quadsim run --metrics``) and its ``trace``
+    (entity path -> :class:`Series`, empty when run with ``trace=False``)."""
+
+    def __init__(self, scenario: Scenario, metrics: Dict[str, Any], trace: Dict[str, Series],
+                 rate: Optional[float]) -> None:
+        self.scenario = scenario
+        self.metrics = metrics
+        self.trace = trace
+        self._rate = rate
+
+    @property
+    def controller(self) -> str:
+        return self.scenario.controller
+
+    @property
+    def diverged(self) -> bool:
+        return bool(self.metrics.get("diverged"))
+
+    def save_rrd(self, path: str, rate: Optional[float] = None) -> str:
+        """Writes the run's Rerun recording to ``path``, as ``quadsim run --rrd`` does (``rate`` as
+        ``--rrd-rate``; default the run's own); returns the path written.
+
+        The run is flown again into the file (runs are deterministic, and a Run keeps no recording in
+        memory); a run that came out different would raise ``RuntimeError``.
+        """
+        written, metrics = _native.save_rrd(self.scenario, str(path), rate=rate if rate is not None else self._rate)
+        again, before = json.loads(metrics), dict(self.metrics)
+        again.pop("wall_time_s", None)
+        before.pop("wall_time_s", None)
+        if json.dumps(again, sort_keys=True) != json.dumps(before, sort_keys=True):
+            raise RuntimeError(f"{path}: the run flown again for the recording differs from this one")
+        return written
+
+    def __repr__(self) -> str:
+        status = "diverged" if self.diverged else "ok"
+        return f"Run({self.controller}, {self.metrics.get('sim_time_s', 0):g} s, {status}, {len(self.trace)} series)"
+
+
+def _flown(scenario: Scenario, controller: Optional[str], result: Tuple[str, list], rate: Optional[float]) -> Run:
+    metrics, series = result
+    flown = scenario.copy()
+    if controller is not None:
+        flown.set("controller.kind", controller)
+    return Run(flown, json.loads(metrics), _series(series), rate)
+
+
+def run(scenario: Scenario, controller: Optional[str] = None, *, trace: bool = True,
+        rate: Optional[float] = None) -> Run:
+    """Flies ``scenario`` (with ``controller`` instead of its own, if given).
+
+    ``trace=True`` keeps every series the recording would hold (about 60 columns at every step: ~30 MB
+    for the 60 s paper run); ``rate`` thins them as ``--rrd-rate`` does. The GIL is released while it flies.
+    """
+    return _flown(scenario, controller, _native.run(scenario, controller, trace, rate), rate)
+
+
+def compare(scenario: Scenario, controllers: Sequence[str] = CONTROLLERS, *, trace: bool = True,
+            rate: Optional[float] = None) -> Dict[str, Run]:
+    """Flies ``scenario`` with each controller, in parallel on all cores: controller name -> :class:`Run`."""
+    controllers = list(controllers)
+    results = _native.compare(scenario, controllers, trace, rate)
+    return {c: _flown(scenario, c, r, rate) for c, r in zip(controllers, results)}
+
+
+class MonteCarlo:
+    """A Monte Carlo study's outcome: ``rows`` as ``results.json`` (one dict per run: controller, drawn keys,
+    metrics), ``stats`` as ``summary.json``, ``redrawn`` (draws outside their key's range, drawn again) and
+    ``files`` (written with ``out=``)."""
+
+    def __init__(self, rows: List[Dict[str, Any]], stats: List[Dict[str, Any]], redrawn: int,
+                 files: List[str]) -> None:
+        self.rows = rows
+        self.stats = stats
+        self.redrawn = redrawn
+        self.files = files
+
+    def stat(self, metric: str, controller: str) -> Dict[str, Any]:
+        """The statistics of ``metric`` (one of ``summary.json``'s) for ``controller``."""
+        for s in self.stats:
+            if s["metric"] == metric and s["controller"] == controller:
+                return s
+        raise KeyError(f"no statistics of {metric} for {controller}")
+
+    def to_pandas(self) -> Any:
+        """The rows as a pandas DataFrame (needs pandas)."""
+        import pandas as pd
+
+        return pd.DataFrame(self.rows)
+
+    def __repr__(self) -> str:
+        return f"MonteCarlo({len(self.rows)} runs, {self.redrawn} redrawn)"
+
+
+def _run_chunk(task: Tuple[MonteCarloStudy, List[int]]) -> bytes:
+    """One chunk of a study, on whatever worker the executor chose (module-level: it pickles)."""
+    study, jobs = task
+    return study.run(jobs)
+
+
+def _variations(vary: Union[Iterable[str], Mapping[str, str]]) -> List[str]:
+    if isinstance(vary, str):
+        return [vary]
+    if isinstance(vary, Mapping):
+        return [f"{key}={dist}" for key, dist in vary.items()]
+    return list(vary)
+
+
+def montecarlo(scenario: Scenario, runs: int = 100, vary: Union[Iterable[str], Mapping[str, str]] = (),
+               seed: int = 1, *, controllers: Optional[Sequence[str]] = None, executor: Any = None,
+               chunk_size: Optional[int] = None, out: Optional[str] = None) -> MonteCarlo:
+    """``quadsim montecarlo``: ``runs`` seeded draws of the ``vary`` keys (``"vehicle.mass=±20%"``,
+    ``"KEY=uniform(a,b)"``, ``"KEY=normal(mean,std)"``, or a dict ``{KEY: DIST}``), each flown by every
+    controller (default: the scenario's) on the same draws; the plant is drawn, the controller's model stays.
+
+    With ``executor=None`` the runs go to all local cores (the GIL released). Given any executor with
+    ``map(fn, iterable)`` — a ``concurrent.futures`` pool, ``distributed.Client(...).get_executor()``,
+    ``ray.util.multiprocessing.Pool`` — chunks of ``chunk_size`` run indices (default: about 32 chunks,
+    at most 256 runs each) are mapped over it; the workers need this same quadsim installed. Draws depend
+    on (seed, run index) only: the table is the same whatever the executor and the chunking, and the same
+    as the CLI's. ``out`` writes the folder ``quadsim montecarlo --out`` writes.
+    """
+    study = MonteCarloStudy(scenario, runs, _variations(vary), seed,
+                            list(controllers) if controllers is not None else None)
+    jobs = list(range(study.jobs))
+    if executor is None:
+        chunks = [study.run(jobs)]
+    else:
+        size = chunk_size if chunk_size is not None else min(256, max(1, math.ceil(len(jobs) / 32)))
+        if size < 1:
+            raise ValueError(f"chunk_size {size}: give at least 1")
+        tasks = [(study, jobs[i:i + size]) for i in range(0, len(jobs), size)]
+        chunks = list(executor.map(_run_chunk, tasks))
+    rows, stats, redrawn, files = study.finish(chunks, None if out is None else str(out))
+    return MonteCarlo(json.loads(rows), json.loads(stats), redrawn, files)

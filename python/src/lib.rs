@@ -1,0 +1,404 @@
+//! `quadsim._native`: the simulation core for Python, through PyO3. One physics: every function here drives
+//! the crate's own `Scenario`, `Simulation`, `RunSink` and Monte Carlo code, as the CLI does; nothing is
+//! simulated twice or by other means. The pure-Python package (`quadsim/__init__.py`) wraps it in its
+//! public API and maps Monte Carlo chunks over an executor.
+//!
+//! Contract: the GIL is released while simulating (threads run concurrently, and another Python thread
+//! keeps running); a scenario error is a `ValueError` with the CLI's message (`--set KEY=VALUE: …`), a
+//! file that cannot be read an `OSError`; every number crosses as the IEEE double the core computed
+//! (metrics as the CLI's JSON text, series as numpy arrays, Monte Carlo rows as CBOR chunks).
+
+use std::collections::BTreeSet;
+use std::path::PathBuf;
+
+use numpy::{PyArray1, PyArrayMethods};
+use pyo3::exceptions::{PyOSError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyBytes, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use quadsim::analysis::montecarlo::{self, MonteCarloArgs};
+use quadsim::analysis::shard::Chunk;
+use quadsim::analysis::spec::{Value, Variation, value_of};
+use quadsim::analysis::{OutputArgs, prepare_out, run_jobs, table_rows};
+use quadsim::record::{Destination, Recorder, RunSink, SeriesTable};
+use quadsim::scenario::{ScenarioError, Setting};
+use quadsim::{ControllerKind, Metrics, Scenario, Simulation};
+
+/// An error of the core as Python sees it: the CLI's message, with its causes.
+fn value_error(e: impl Into<anyhow::Error>) -> PyErr {
+    PyValueError::new_err(format!("{:#}", e.into()))
+}
+
+fn scenario_error(e: ScenarioError) -> PyErr {
+    match e {
+        ScenarioError::Read { .. } => PyOSError::new_err(e.to_string()),
+        other => PyValueError::new_err(other.to_string()),
+    }
+}
+
+fn controller(name: &str) -> PyResult<ControllerKind> {
+    ControllerKind::from_name(name).ok_or_else(|| {
+        let names: Vec<&str> = ControllerKind::ALL.iter().map(|k| k.name()).collect();
+        PyValueError::new_err(format!("controller `{name}`: not a controller; choose one of {}", names.join(", ")))
+    })
+}
+
+/// A Python value as the TOML value a scenario key takes: bool, int, float, str, a sequence (list, tuple,
+/// numpy array) or a dict.
+fn toml_value(value: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+    if value.is_instance_of::<PyBool>() {
+        return Ok(toml::Value::Boolean(value.extract()?));
+    }
+    if value.is_instance_of::<PyInt>() {
+        return Ok(toml::Value::Integer(value.extract()?));
+    }
+    if value.is_instance_of::<PyFloat>() {
+        return Ok(toml::Value::Float(value.extract()?));
+    }
+    if value.is_instance_of::<PyString>() {
+        return Ok(toml::Value::String(value.extract()?));
+    }
+    if let Ok(dict) = value.cast::<PyDict>() {
+        let mut table = toml::Table::new();
+        for (k, v) in dict.iter() {
+            table.insert(k.extract()?, toml_value(&v)?);
+        }
+        return Ok(toml::Value::Table(table));
+    }
+    if value.is_instance_of::<PyList>() || value.is_instance_of::<PyTuple>() {
+        return value.try_iter()?.map(|item| toml_value(&item?)).collect::<PyResult<_>>().map(toml::Value::Array);
+    }
+    // numpy arrays and scalars: through their Python equivalents.
+    if value.hasattr("tolist")? {
+        let plain = value.call_method0("tolist")?;
+        if !plain.is(value) {
+            return toml_value(&plain);
+        }
+    }
+    Err(PyTypeError::new_err(format!(
+        "{}: a scenario value is a bool, int, float, str, a sequence of them or a dict",
+        value.get_type().name()?
+    )))
+}
+
+/// A scenario: the paper's experiment, a file, or either edited key by key with the file's checks.
+#[pyclass(module = "quadsim._native", name = "Scenario", from_py_object)]
+#[derive(Clone)]
+struct PyScenario {
+    inner: Scenario,
+}
+
+#[pymethods]
+impl PyScenario {
+    /// Reads a scenario file (TOML) and applies `settings` ("KEY=VALUE" strings, as `--set`).
+    #[staticmethod]
+    #[pyo3(signature = (path, settings = Vec::new()))]
+    fn load(path: PathBuf, settings: Vec<String>) -> PyResult<Self> {
+        let settings: Vec<Setting> =
+            settings.iter().map(|s| Setting::parse(s)).collect::<Result<_, _>>().map_err(scenario_error)?;
+        Ok(Self { inner: Scenario::load(&path, &settings).map_err(scenario_error)? })
+    }
+
+    /// The paper's experiment (Section 4.1, Tables 2-3).
+    #[staticmethod]
+    fn paper() -> Self {
+        Self { inner: Scenario::paper() }
+    }
+
+    /// A scenario from TOML text (what `to_toml` and `quadsim show` write).
+    #[staticmethod]
+    #[pyo3(signature = (text, source = "(scenario)"))]
+    fn from_toml(text: &str, source: &str) -> PyResult<Self> {
+        Ok(Self { inner: Scenario::from_toml_str(text, source, &[]).map_err(scenario_error)? })
+    }
+
+    /// Sets one key (`controller.position.k_s`, `vehicle.inertia[2]`) with the checks of `--set`; on an
+    /// error (a `ValueError` with `--set`'s message) the scenario is left as it was.
+    fn set(&mut self, key: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.inner.set(key, toml_value(value)?).map_err(scenario_error)
+    }
+
+    /// The current value of a key: a float, an int or a list of floats.
+    fn get<'py>(&self, py: Python<'py>, key: &str) -> PyResult<Bound<'py, PyAny>> {
+        Ok(match value_of(&self.inner, key).map_err(value_error)? {
+            Value::Scalar(x) => x.into_pyobject(py)?.into_any(),
+            Value::Integer(i) => i.into_pyobject(py)?.into_any(),
+            Value::Vector(v) => v.into_pyobject(py)?.into_any(),
+        })
+    }
+
+    /// The effective scenario as TOML, every key explicit: `quadsim run` loads it as it is.
+    fn to_toml(&self) -> String {
+        self.inner.to_toml()
+    }
+
+    /// What is valid but probably not what was meant, each in a sentence.
+    fn warnings(&self) -> Vec<String> {
+        self.inner.warnings()
+    }
+
+    fn copy(&self) -> Self {
+        self.clone()
+    }
+
+    #[getter]
+    fn description(&self) -> String {
+        self.inner.description.clone()
+    }
+
+    /// The controller the scenario flies (`smc-ieso`, `pid`, ...).
+    #[getter]
+    fn controller(&self) -> &'static str {
+        self.inner.controller.kind.name()
+    }
+
+    fn __eq__(&self, other: PyRef<'_, Self>) -> bool {
+        self.inner.to_toml() == other.inner.to_toml()
+    }
+
+    /// Pickled as its TOML (Dask, multiprocessing).
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
+        Ok((slf.get_type().getattr("from_toml")?, (slf.borrow().inner.to_toml(),)))
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Scenario({:?}, controller={:?})", self.inner.description, self.inner.controller.kind.name())
+    }
+}
+
+impl PyScenario {
+    fn flown_by(&self, controller: Option<&str>) -> PyResult<Scenario> {
+        let mut scenario = self.inner.clone();
+        if let Some(name) = controller {
+            scenario.controller.kind = self::controller(name)?;
+        }
+        Ok(scenario)
+    }
+}
+
+/// What one run hands to Python: its metrics as the CLI's JSON and its series.
+type Flown = (String, Option<SeriesTable>);
+
+/// Flies `scenario` once, keeping its series as the recording would (`rate` as `--rrd-rate`) when asked.
+fn fly(scenario: &Scenario, trace: bool, rate: Option<f64>) -> anyhow::Result<Flown> {
+    let mut sim = Simulation::new(scenario);
+    let (metrics, table) = if trace {
+        let mut sink = RunSink::table(scenario, scenario.sim.dt, rate);
+        let metrics = sim.run(&mut sink);
+        (metrics, Some(sink.into_table()?))
+    } else {
+        (sim.run(&mut ()), None)
+    };
+    Ok((serde_json::to_string(&metrics)?, table))
+}
+
+fn check_rate(rate: Option<f64>) -> PyResult<()> {
+    match rate {
+        Some(hz) if !(hz.is_finite() && hz > 0.0) => {
+            Err(PyValueError::new_err(format!("rate {hz}: give a rate above zero, in Hz (e.g. 100)")))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// `(metrics_json, [(entity_path, names, t, values)])`: `t` of shape (n,), `values` (n, len(names)).
+fn to_python<'py>(py: Python<'py>, (metrics, table): Flown) -> PyResult<Bound<'py, PyTuple>> {
+    let series = PyList::empty(py);
+    for (path, s) in table.map(|t| t.series).unwrap_or_default() {
+        let (n, width) = (s.len(), s.names.len());
+        let t = PyArray1::from_vec(py, s.t);
+        let values = PyArray1::from_vec(py, s.values).reshape([n, width])?;
+        series.append((path, s.names, t, values))?;
+    }
+    (metrics, series).into_pyobject(py)
+}
+
+/// Flies `scenario` (with `controller` instead of its own, if given); returns the metrics' JSON and, with
+/// `trace`, every series the recording would hold.
+#[pyfunction]
+#[pyo3(signature = (scenario, controller = None, trace = true, rate = None))]
+fn run<'py>(
+    py: Python<'py>,
+    scenario: PyRef<'_, PyScenario>,
+    controller: Option<&str>,
+    trace: bool,
+    rate: Option<f64>,
+) -> PyResult<Bound<'py, PyTuple>> {
+    check_rate(rate)?;
+    let scenario = scenario.flown_by(controller)?;
+    let flown = py.detach(|| fly(&scenario, trace, rate)).map_err(value_error)?;
+    to_python(py, flown)
+}
+
+/// Flies `scenario` with each controller, in parallel; a list of `run`'s results in the controllers' order.
+#[pyfunction]
+#[pyo3(signature = (scenario, controllers, trace = true, rate = None))]
+fn compare<'py>(
+    py: Python<'py>,
+    scenario: PyRef<'_, PyScenario>,
+    controllers: Vec<String>,
+    trace: bool,
+    rate: Option<f64>,
+) -> PyResult<Vec<Bound<'py, PyTuple>>> {
+    check_rate(rate)?;
+    let scenarios: Vec<Scenario> = controllers.iter().map(|c| scenario.flown_by(Some(c))).collect::<PyResult<_>>()?;
+    let flown: anyhow::Result<Vec<Flown>> = py.detach(|| {
+        use rayon::prelude::*;
+        scenarios.par_iter().map(|s| fly(s, trace, rate)).collect()
+    });
+    flown.map_err(value_error)?.into_iter().map(|f| to_python(py, f)).collect()
+}
+
+/// Flies `scenario` again into the recording `path`, exactly as `quadsim run SCENARIO --rrd PATH` writes
+/// it (runs are deterministic: the same run as the one measured); the file appears whole or not at all.
+/// Returns the path written and the run's metrics JSON.
+#[pyfunction]
+#[pyo3(signature = (scenario, path, controller = None, rate = None))]
+fn save_rrd(
+    py: Python<'_>,
+    scenario: PyRef<'_, PyScenario>,
+    path: PathBuf,
+    controller: Option<&str>,
+    rate: Option<f64>,
+) -> PyResult<(String, String)> {
+    check_rate(rate)?;
+    let scenario = scenario.flown_by(controller)?;
+    py.detach(|| -> anyhow::Result<(String, String)> {
+        let kind = scenario.controller.kind;
+        let output = quadsim::output::Output::create_binary("save_rrd", &path)?;
+        let recorder = Recorder::create(Destination::file(output), &scenario, &[kind.name()])?.with_rate(rate);
+        let mut sink = recorder.run_sink(kind.name(), scenario.sim.dt);
+        let metrics: Metrics = Simulation::new(&scenario).run(&mut sink);
+        sink.finish(&metrics)?;
+        let finished = recorder.finish()?;
+        Ok((finished.file.unwrap_or_default(), serde_json::to_string(&metrics)?))
+    })
+    .map_err(value_error)
+}
+
+/// A Monte Carlo study (`quadsim montecarlo`'s): its draws depend on (seed, run index) only, so any
+/// partition of its jobs into chunks, run anywhere, assembles into the same table.
+#[pyclass(module = "quadsim._native", name = "MonteCarloStudy", frozen)]
+struct PyMonteCarlo {
+    /// The scenario as given; its model pinned for the draws (as the CLI does).
+    scenario: Scenario,
+    pinned: Scenario,
+    args: MonteCarloArgs,
+    /// The spellings given, for pickling.
+    vary: Vec<String>,
+}
+
+#[pymethods]
+impl PyMonteCarlo {
+    #[new]
+    #[pyo3(signature = (scenario, runs, vary, seed, controllers = None))]
+    fn new(
+        scenario: PyRef<'_, PyScenario>,
+        runs: usize,
+        vary: Vec<String>,
+        seed: u64,
+        controllers: Option<Vec<String>>,
+    ) -> PyResult<Self> {
+        if runs == 0 {
+            return Err(PyValueError::new_err("runs: give at least one run"));
+        }
+        let variations: Vec<Variation> = vary
+            .iter()
+            .map(|v| v.parse::<Variation>().map_err(|e| PyValueError::new_err(format!("vary {v}: {e:#}"))))
+            .collect::<PyResult<_>>()?;
+        let controllers = match controllers {
+            Some(names) if !names.is_empty() => names.iter().map(|c| controller(c)).collect::<PyResult<_>>()?,
+            _ => vec![scenario.inner.controller.kind],
+        };
+        let output = OutputArgs { out: PathBuf::new(), rrd: None, rrd_runs: 0, viewer: Default::default() };
+        let args = MonteCarloArgs { runs, variations, seed, controllers, shard: None, output };
+        let pinned = montecarlo::pin_model(&scenario.inner);
+        // A key that is not the scenario's, or a distribution outside its range, is an error now.
+        montecarlo::draws(&pinned, &args.variations, seed, 0).map_err(value_error)?;
+        Ok(Self { scenario: scenario.inner.clone(), pinned, args, vary })
+    }
+
+    /// The study's jobs: runs × controllers, controller-major (job j flies draw j mod runs).
+    #[getter]
+    fn jobs(&self) -> usize {
+        self.args.runs * self.args.controllers.len()
+    }
+
+    #[getter]
+    fn controllers(&self) -> Vec<&'static str> {
+        self.args.controllers.iter().map(|c| c.name()).collect()
+    }
+
+    /// Runs the jobs `jobs` (indices into the study) on all cores of this process, the GIL released;
+    /// returns their rows as bytes for `finish`.
+    fn run<'py>(&self, py: Python<'py>, jobs: Vec<usize>) -> PyResult<Bound<'py, PyBytes>> {
+        let total = self.jobs();
+        if let Some(j) = jobs.iter().find(|&&j| j >= total) {
+            return Err(PyValueError::new_err(format!("job {j}: the study has jobs 0 to {}", total - 1)));
+        }
+        let wanted: BTreeSet<usize> = jobs.into_iter().collect();
+        let bytes = py
+            .detach(|| -> anyhow::Result<Vec<u8>> {
+                let selected = montecarlo::select(&self.pinned, &self.args, |j| wanted.contains(&j))?;
+                let rows = run_jobs(&self.pinned, &selected.jobs, "montecarlo")?;
+                Chunk::new(&selected.indices, rows, selected.redrawn).encode()
+            })
+            .map_err(value_error)?;
+        Ok(PyBytes::new(py, &bytes))
+    }
+
+    /// Assembles chunks that hold every job once into the study's table: `(rows_json, stats_json,
+    /// redrawn, files)`, `rows` as `results.json`, `stats` as `summary.json`. With `out`, writes the
+    /// folder `quadsim montecarlo --out` writes, through the same code.
+    #[pyo3(signature = (chunks, out = None))]
+    fn finish(
+        &self,
+        py: Python<'_>,
+        chunks: Vec<Vec<u8>>,
+        out: Option<PathBuf>,
+    ) -> PyResult<(String, String, usize, Vec<String>)> {
+        py.detach(|| -> anyhow::Result<(String, String, usize, Vec<String>)> {
+            let chunks: Vec<Chunk> = chunks.iter().map(|c| Chunk::decode(c)).collect::<anyhow::Result<_>>()?;
+            let (rows, redrawn) = quadsim::analysis::shard::assemble(chunks, self.jobs())?;
+            let table = serde_json::to_string(&table_rows(&rows))?;
+            let (stats, files) = match out {
+                Some(out) => {
+                    prepare_out(&out, None, &Default::default())?;
+                    let args =
+                        MonteCarloArgs { output: OutputArgs { out, ..self.args.output.clone() }, ..self.args.clone() };
+                    let done = montecarlo::finish(&self.pinned, &args, rows, redrawn, None)?;
+                    (done.stats, done.files.iter().map(|f| f.display().to_string()).collect())
+                }
+                None => (montecarlo::summary(&rows, &self.args.controllers)?, Vec::new()),
+            };
+            Ok((table, serde_json::to_string(&stats)?, redrawn, files))
+        })
+        .map_err(value_error)
+    }
+
+    /// Pickled as what made it (Dask, multiprocessing): the scenario's TOML and the study's options.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        let py = slf.py();
+        let me = slf.get();
+        let scenario = Bound::new(py, PyScenario { inner: me.scenario.clone() })?;
+        let controllers: Vec<&str> = me.args.controllers.iter().map(|c| c.name()).collect();
+        let args = (scenario, me.args.runs, me.vary.clone(), me.args.seed, controllers).into_pyobject(py)?;
+        Ok((slf.get_type().into_any(), args))
+    }
+}
+
+/// The crate's version: a chunk is only assembled by the build that ran it.
+#[pyfunction]
+fn version() -> &'static str {
+    env!("CARGO_PKG_VERSION")
+}
+
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyScenario>()?;
+    m.add_class::<PyMonteCarlo>()?;
+    m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(compare, m)?)?;
+    m.add_function(wrap_pyfunction!(save_rrd, m)?)?;
+    m.add_function(wrap_pyfunction!(version, m)?)?;
+    Ok(())
+}

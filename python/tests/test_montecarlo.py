@@ -1,0 +1,133 @@
+"""Monte Carlo from Python against `quadsim montecarlo`: the same table for the same seed, whatever the
+executor and the chunking, a two-worker Dask cluster on loopback included."""
+
+import json
+import os
+import pickle
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+import quadsim
+from conftest import SCENARIOS, cli, without_wall_time
+
+# A short paper run whose metric window begins at 1 s, so that every summarised metric has values.
+SETTINGS = ["sim.duration=2.5", "metrics.transient=1"]
+VARY = ["vehicle.mass=±20%", "vehicle.inertia[2]=normal(0.06, 0.03)", "disturbance.force.amplitude=uniform(0.5, 2)"]
+CONTROLLERS = ["smc-ieso", "pid"]
+RUNS, SEED = 9, 11
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return quadsim.Scenario.load(str(SCENARIOS / "paper_spiral.toml"), SETTINGS)
+
+
+@pytest.fixture(scope="module")
+def cli_table(tmp_path_factory):
+    """The CLI's folder for the study."""
+    out = tmp_path_factory.mktemp("cli")
+    args = ["montecarlo", SCENARIOS / "paper_spiral.toml", "--runs", RUNS, "--seed", SEED,
+            "--controllers", ",".join(CONTROLLERS), "--out", out]
+    for s in SETTINGS:
+        args += ["--set", s]
+    for v in VARY:
+        args += ["--vary", v]
+    cli(*args)
+    return out
+
+
+def expected(cli_table: Path):
+    rows = json.loads((cli_table / "results.json").read_text())
+    stats = json.loads((cli_table / "summary.json").read_text())
+    return without_wall_time(rows), stats
+
+
+def study(scenario, **options):
+    return quadsim.montecarlo(scenario, runs=RUNS, vary=VARY, seed=SEED, controllers=CONTROLLERS, **options)
+
+
+def test_local_threads_give_the_clis_table(scenario, cli_table):
+    result = study(scenario)
+    rows, stats = expected(cli_table)
+    assert len(result.rows) == RUNS * len(CONTROLLERS)
+    assert without_wall_time(result.rows) == rows
+    assert result.stats == stats
+    # A normal(0.06, 0.03) inertia is sometimes drawn below the key's range: it was drawn again.
+    assert result.redrawn >= 0
+    assert result.stat("thrust_max_n", "pid")["runs"] == RUNS
+
+
+def test_out_writes_the_clis_folder(scenario, cli_table, tmp_path):
+    result = study(scenario, out=str(tmp_path / "py"))
+    mine = tmp_path / "py"
+    assert sorted(p.name for p in mine.iterdir()) == sorted(p.name for p in cli_table.iterdir())
+    for path in cli_table.iterdir():
+        if path.name == "results.json":
+            assert without_wall_time(json.loads((mine / path.name).read_text())) == expected(cli_table)[0]
+        elif path.name == "results.csv":
+            strip = lambda text: [line.split(",") for line in text.splitlines()]  # noqa: E731
+            theirs, ours = strip(path.read_text()), strip((mine / path.name).read_text())
+            wall = theirs[0].index("wall_time_s")
+            assert [r[:wall] + r[wall + 1:] for r in ours] == [r[:wall] + r[wall + 1:] for r in theirs]
+        else:
+            assert (mine / path.name).read_bytes() == path.read_bytes(), path.name
+    assert sorted(Path(f).name for f in result.files) == sorted(p.name for p in cli_table.iterdir())
+
+
+@pytest.mark.parametrize("chunk_size", [1, 4, 100])
+def test_any_chunking_gives_the_same_table(scenario, cli_table, chunk_size):
+    with ThreadPoolExecutor(max_workers=3) as pool:
+        result = study(scenario, executor=pool, chunk_size=chunk_size)
+    assert without_wall_time(result.rows) == expected(cli_table)[0]
+    assert result.stats == expected(cli_table)[1]
+
+
+def test_a_two_worker_dask_cluster_gives_the_clis_table(scenario, cli_table):
+    """Two worker processes on loopback, no dashboard: each chunk is pickled, flown in a worker and sent
+    back; the table equals the CLI's."""
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None, worker_dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        pids = client.run(os.getpid)
+        assert len(set(pids.values())) == 2 and os.getpid() not in pids.values()
+        assert all(address.startswith("tcp://127.0.0.1:") for address in pids)
+        result = study(scenario, executor=client.get_executor(), chunk_size=3)
+        ran_on = {w: len(log) for w, log in client.run(lambda dask_worker: dask_worker.state.log).items()}
+    assert without_wall_time(result.rows) == expected(cli_table)[0]
+    assert result.stats == expected(cli_table)[1]
+    assert len(ran_on) == 2
+
+
+def test_studies_pickle_and_check_their_chunks(scenario):
+    mc = quadsim.MonteCarloStudy(scenario, 4, VARY[:1], 3, CONTROLLERS)
+    again = pickle.loads(pickle.dumps(mc))
+    assert (again.jobs, again.controllers) == (8, CONTROLLERS)
+    rows = lambda m: without_wall_time(json.loads(m.finish([m.run(list(range(8)))])[0]))  # noqa: E731
+    assert rows(again) == rows(mc)
+    with pytest.raises(ValueError, match="the chunks hold job 1 0 times"):
+        mc.finish([mc.run([0]), mc.run(list(range(2, 8)))])
+    with pytest.raises(ValueError, match="the chunks hold job 3 2 times"):
+        mc.finish([mc.run(list(range(8))), mc.run([3])])
+    with pytest.raises(ValueError, match="job 8: the study has jobs 0 to 7"):
+        mc.run([8])
+    with pytest.raises(ValueError, match="not a quadsim chunk"):
+        mc.finish([b"not cbor"])
+
+
+def test_bad_studies_are_the_clis_errors(scenario, tmp_path):
+    done = cli("montecarlo", SCENARIOS / "paper_spiral.toml", "--runs", 2, "--vary", "vehicle.mas=±20%",
+               "--out", tmp_path, check=False)
+    with pytest.raises(ValueError) as raised:
+        quadsim.montecarlo(scenario, runs=2, vary=["vehicle.mas=±20%"])
+    assert done.returncode != 0
+    assert "vehicle.mas" in str(raised.value)
+    assert str(raised.value) in done.stderr, f"python: {raised.value}\ncli: {done.stderr}"
+    with pytest.raises(ValueError, match="runs: give at least one run"):
+        quadsim.montecarlo(scenario, runs=0)
+    with pytest.raises(ValueError, match="vary vehicle.mass=20"):
+        quadsim.montecarlo(scenario, runs=2, vary=["vehicle.mass=20"])
+    with pytest.raises(ValueError, match="not a controller"):
+        quadsim.montecarlo(scenario, runs=2, controllers=["lqr"])
