@@ -31,6 +31,7 @@ pub mod rng;
 pub mod scenario;
 pub mod sensing;
 pub mod sensors;
+pub mod signal;
 pub mod sim;
 pub mod step;
 pub mod trajectory;

@@ -6,11 +6,16 @@
 //! T = (z_c − z_pad)/h_r, a hover of `hover_time`, the same descent and rest on the pad. Climb and descent
 //! follow the minimum-jerk profile z = z_pad + Δz σ(τ), σ = 10τ³ − 15τ⁴ + 6τ⁵, τ = (t − t0)/T, whose
 //! velocity and acceleration are zero at both ends (peak speed 1.875 h_r).
+//!
+//! A test signal (`[trajectory.test]`: step, doublet, chirp; [`crate::signal`]) is added on one axis of any
+//! path.
 
 use std::f64::consts::TAU;
 
-use glam::DVec3;
+use glam::{DVec2, DVec3};
 use serde::{Deserialize, Serialize};
+
+use crate::signal::{SignalAxis, TestSignal};
 
 crate::named_enum! {
     /// Which path the reference follows.
@@ -56,6 +61,8 @@ pub struct TrajectoryParams {
     pub yaw_amplitude: f64,
     /// Yaw frequency fψ (Hz).
     pub yaw_frequency: f64,
+    /// A test signal added on one axis (`[trajectory.test]`, see [`crate::signal`]); none by default.
+    pub test: TestSignal,
 }
 
 impl Default for TrajectoryParams {
@@ -72,6 +79,7 @@ impl Default for TrajectoryParams {
             yaw_offset: 0.0,
             yaw_amplitude: 0.6,
             yaw_frequency: 0.3,
+            test: TestSignal::default(),
         }
     }
 }
@@ -91,6 +99,8 @@ pub struct Reference {
     pub yaw_rate: f64,
     /// ψ̈_d (rad/s²).
     pub yaw_acceleration: f64,
+    /// An attitude test's roll and pitch commands (rad): the attitude loop alone, the position loop off.
+    pub tilt: Option<DVec2>,
 }
 
 /// sin and cos of one angle.
@@ -136,14 +146,39 @@ impl TrajectoryParams {
         let w = TAU * self.yaw_frequency;
         let (s, c) = (p.yaw.sin, p.yaw.cos);
         let a = self.yaw_amplitude;
-        Reference {
+        let mut reference = Reference {
             position,
             velocity,
             acceleration,
             yaw: self.yaw_offset + a * s,
             yaw_rate: a * w * c,
             yaw_acceleration: -a * w * w * s,
+            tilt: None,
+        };
+        if self.test.is_on() {
+            self.add_test(t, &mut reference);
         }
+        reference
+    }
+
+    /// Adds the test signal to its axis of `reference` at `t`.
+    fn add_test(&self, t: f64, reference: &mut Reference) {
+        let v = self.test.at(t);
+        match self.test.axis {
+            SignalAxis::X | SignalAxis::Y | SignalAxis::Z => {
+                let i = self.test.axis.index();
+                reference.position[i] += v.value;
+                reference.velocity[i] += v.rate;
+                reference.acceleration[i] += v.acceleration;
+            }
+            SignalAxis::Yaw => {
+                reference.yaw += v.value;
+                reference.yaw_rate += v.rate;
+                reference.yaw_acceleration += v.acceleration;
+            }
+            SignalAxis::Roll | SignalAxis::Pitch => {}
+        }
+        reference.tilt = self.test.tilt(t);
     }
 
     fn path(&self, t: f64, p: &Phases) -> (DVec3, DVec3, DVec3) {

@@ -205,15 +205,20 @@ impl<L: LoopLaw> Controller for Cascade<L> {
         let de = velocity - r.velocity;
         let compensation = position_estimate.map_or(DVec3::ZERO, |est| est.compensated_disturbance);
         let (feedback, position_surface) = self.position_law.feedback(e, de);
-        let u_v = r.acceleration - feedback - compensation / m;
+        // An attitude test turns the position loop off: hover thrust, the test's tilt commands.
+        let u_v = if r.tilt.is_some() { DVec3::ZERO } else { r.acceleration - feedback - compensation / m };
         let thrust_direction = trig.thrust_direction();
         let thrust = m * (g + u_v.z) / thrust_direction.z;
 
         // Attitude commands (eq. 38) at the measured yaw, limited to ±max_tilt.
         let (sy, cy) = (trig.sin_yaw, trig.cos_yaw);
-        let roll_arg = if thrust != 0.0 { m * (u_v.x * sy - u_v.y * cy) / thrust } else { 0.0 };
-        let roll_raw = roll_arg.clamp(-1.0, 1.0).asin();
-        let pitch_raw = ((u_v.x * cy + u_v.y * sy) / (g + u_v.z)).atan();
+        let (roll_raw, pitch_raw) = match r.tilt {
+            Some(tilt) => (tilt.x, tilt.y),
+            None => {
+                let roll_arg = if thrust != 0.0 { m * (u_v.x * sy - u_v.y * cy) / thrust } else { 0.0 };
+                (roll_arg.clamp(-1.0, 1.0).asin(), ((u_v.x * cy + u_v.y * sy) / (g + u_v.z)).atan())
+            }
+        };
         let roll = roll_raw.clamp(-self.max_tilt, self.max_tilt);
         let pitch = pitch_raw.clamp(-self.max_tilt, self.max_tilt);
         let tilt_command = DVec2::new(roll, pitch);
@@ -243,7 +248,8 @@ impl<L: LoopLaw> Controller for Cascade<L> {
         self.last_position_error = e;
         self.last_attitude_error = e_a;
         let tilt_limited = roll != roll_raw || pitch != pitch_raw;
-        self.last_tilt_limited = tilt_limited;
+        // With the position loop off, its law's state (a PID integrator) holds.
+        self.last_tilt_limited = tilt_limited || r.tilt.is_some();
         self.last_command = [thrust, torque.x, torque.y, torque.z];
 
         *out = ControlOutput {

@@ -534,6 +534,41 @@ impl QuadsimApp {
         Ok(())
     }
 
+    /// Starts writing the current settings' run and every pinned run into one recording, each under its
+    /// name (`current`, `P1`, …) with its label (what differs from the current settings) and controller as
+    /// its recording properties, on the export thread. Each is flown again in full through the core.
+    pub fn export_pinned(&mut self, path: &Path) -> anyhow::Result<()> {
+        if self.export.is_some() {
+            anyhow::bail!("an export is already running");
+        }
+        if self.pinned.is_empty() {
+            anyhow::bail!("pin a run first: this export holds the current settings and every pinned run");
+        }
+        let mut runs = vec![("current".to_string(), "the current settings".to_string(), self.settings.clone())];
+        runs.extend(self.pinned.iter().map(|p| (p.name.clone(), p.label(&self.settings), p.preview.scenario.clone())));
+        let names: Vec<&str> = runs.iter().map(|(name, _, _)| name.as_str()).collect();
+        let output = crate::output::Output::create_binary("export .rrd", path)?;
+        let recorder = Recorder::create(Destination::file(output), &self.settings, &names)?;
+        for (name, label, scenario) in &runs {
+            let kind = scenario.controller.kind.name().to_string();
+            recorder.log_properties(name, &[("label".into(), label.clone()), ("controller.kind".into(), kind)])?;
+        }
+        let total = runs.iter().map(|(_, _, s)| s.sim.steps()).sum();
+        let steps = Arc::new(AtomicUsize::new(0));
+        let counter = steps.clone();
+        let handle = std::thread::Builder::new().name("export".into()).spawn(move || {
+            for (name, _, scenario) in &runs {
+                let mut recording = recorder.run_sink(name, scenario.sim.dt);
+                let metrics = Simulation::new(scenario).run(&mut (&mut recording, Progress(&counter)));
+                recording.finish(&metrics)?;
+            }
+            Ok(recorder.finish()?.file.unwrap_or_default())
+        })?;
+        self.export = Some(Export { path: path.to_path_buf(), steps, total, handle });
+        self.status = format!("exporting {}", path.display());
+        Ok(())
+    }
+
     /// The export's progress in [0, 1], while one runs.
     pub fn export_progress(&self) -> Option<f32> {
         self.export.as_ref().map(|e| e.steps.load(Ordering::Relaxed) as f32 / e.total.max(1) as f32)
@@ -874,6 +909,15 @@ impl QuadsimApp {
                     self.status = format!("{e:#}");
                 }
             }
+            let pinned = idle && !self.pinned.is_empty();
+            let button = egui::Button::new("Export with pinned");
+            let hover = "the current settings and every pinned run in one recording, each under its name";
+            if ui.add_enabled(pinned, button).on_hover_text(hover).clicked() {
+                let path = PathBuf::from(&self.export_rrd);
+                if let Err(e) = self.export_pinned(&path) {
+                    self.status = format!("{e:#}");
+                }
+            }
         });
         if let Some(fraction) = self.export_progress() {
             ui.add(
@@ -1024,7 +1068,8 @@ impl eframe::App for QuadsimApp {
             .map(|p| plots::Overlay { name: &p.name, color: p.color32(), records: &p.preview.trace.records })
             .collect();
         egui::Panel::bottom("plots").resizable(true).default_size(330.0).show(ui, |ui| {
-            plots::show(ui, &self.live.history, (view, &overlays), self.view_time);
+            let test = &self.live.scenario.trajectory.test;
+            plots::show(ui, &self.live.history, (view, &overlays), self.view_time, test.is_on().then_some(test.axis));
         });
         self.frame_times.ui_plots = plots_start.elapsed();
         egui::CentralPanel::default().show(ui, |ui| self.view3d(ui));
@@ -1041,6 +1086,16 @@ const GRID_METRICS: [&str; 7] = [
     "control_total_variation_after_transient_per_s",
     "thrust_min_n",
     "thrust_max_n",
+];
+
+/// Put first in the grid when a run has a step test.
+const STEP_METRICS: [&str; 6] = [
+    "step_rise_time_s",
+    "step_overshoot_pct",
+    "step_settling_time_s",
+    "step_steady_state_error_pct",
+    "step_peak_thrust_n",
+    "step_peak_torque_nm",
 ];
 
 /// Added to the grid when a run has an estimator: how far its belief is from the truth, and what the
@@ -1101,7 +1156,8 @@ impl Column<'_> {
     }
 }
 
-/// [`GRID_METRICS`] as a grid with one column per run (or band).
+/// [`GRID_METRICS`] (after [`STEP_METRICS`] for a step test, before [`SENSING_METRICS`] with an estimator)
+/// as a grid with one column per run (or band).
 fn metrics_grid(ui: &mut egui::Ui, id: &str, columns: &[Column]) {
     egui::Grid::new(id).striped(true).num_columns(columns.len() + 1).show(ui, |ui| {
         ui.label("");
@@ -1111,7 +1167,9 @@ fn metrics_grid(ui: &mut egui::Ui, id: &str, columns: &[Column]) {
         ui.end_row();
         let sensing = columns.iter().flat_map(Column::runs).any(|m| m.belief_position_rmse_m.is_some());
         let extra = if sensing { &SENSING_METRICS[..] } else { &[] };
-        for key in GRID_METRICS.iter().chain(extra) {
+        let step = columns.iter().flat_map(Column::runs).any(|m| m.step_axis.is_some());
+        let first = if step { &STEP_METRICS[..] } else { &[] };
+        for key in first.iter().chain(&GRID_METRICS).chain(extra) {
             let metric = MetricDef::find(key).expect("a registered metric");
             ui.label(metric.heading());
             for c in columns {

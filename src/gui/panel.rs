@@ -7,6 +7,7 @@ use crate::fault::RotorFault;
 use crate::model::Frame;
 use crate::observer::Discretization;
 use crate::scenario::Scenario;
+use crate::signal::{SignalAxis, SignalKind};
 use crate::trajectory::TrajectoryKind;
 use crate::wind::TurbulenceModel;
 use eframe::egui;
@@ -174,6 +175,30 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
         if vec3(ui, "Centre", &mut center, -20.0..=20.0, "m", false, XYZ) {
             t.center = center;
             changed = true;
+        }
+    });
+    egui::CollapsingHeader::new("Test signal").show(ui, |ui| {
+        let duration = s.sim.duration;
+        let t = &mut s.trajectory.test;
+        changed |= choice(ui, "Signal", &mut t.kind, &SignalKind::ALL, SignalKind::name);
+        if t.is_on() {
+            changed |= choice(ui, "Axis", &mut t.axis, &SignalAxis::ALL, SignalAxis::name);
+            let (range, unit) = if t.axis.is_attitude() { (-60.0..=60.0, "°") } else { (-5.0..=5.0, "m") };
+            changed |= slider(ui, "Test amplitude", &mut t.amplitude, range, unit, false);
+            changed |= slider(ui, "Test start", &mut t.start, 0.0..=duration, "s", false);
+            let what = match t.kind {
+                SignalKind::Step => "Step metrics window",
+                SignalKind::Chirp => "Sweep duration",
+                _ => "Doublet duration",
+            };
+            changed |= slider(ui, what, &mut t.duration, 0.05..=duration.max(0.05), "s", false);
+            if t.kind == SignalKind::Chirp {
+                changed |= slider(ui, "Start frequency", &mut t.start_frequency, 0.01..=50.0, "Hz", true);
+                changed |= slider(ui, "Stop frequency", &mut t.stop_frequency, 0.01..=50.0, "Hz", true);
+            }
+            if t.axis.is_attitude() {
+                ui.label("Attitude loop alone: the position loop is off, the vehicle drifts while tilted.");
+            }
         }
     });
     egui::CollapsingHeader::new("Simulation").show(ui, |ui| {

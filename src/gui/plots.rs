@@ -7,6 +7,8 @@ use eframe::egui;
 use egui_plot::{Corner, FilledArea, Legend, Line, Plot, PlotPoints, VLine};
 
 use crate::band::Band;
+use crate::metrics::step_response::on_axis;
+use crate::signal::SignalAxis;
 use crate::sim::{StepRecord, Trace};
 
 const COLORS: [egui::Color32; 6] = [
@@ -155,16 +157,32 @@ fn plot(
         });
 }
 
-/// Draws the plot grid for the history of a run; `cursor` marks the scrubbed time.
+/// Draws the plot grid for the history of a run; `cursor` marks the scrubbed time. With a test signal on
+/// `test`, its setpoint against the response leads the first column.
 pub fn show(
     ui: &mut egui::Ui,
     history: &Trace,
     (mut band, overlays): (Option<BandView>, &[Overlay]),
     cursor: Option<f64>,
+    test: Option<SignalAxis>,
 ) {
     let records = &history.records[..];
     let deg = 180.0 / std::f64::consts::PI;
     ui.columns(3, |cols| {
+        if let Some(axis) = test {
+            let scale = if axis.is_attitude() { deg } else { 1.0 };
+            plot(
+                &mut cols[0],
+                "test",
+                &format!("Test signal on {}: setpoint and response ({})", axis.name(), axis.unit()),
+                (records, &mut band, overlays),
+                cursor,
+                vec![
+                    series("setpoint", 3, move |r| on_axis(axis, r).0 * scale),
+                    series("response", 0, move |r| on_axis(axis, r).1 * scale),
+                ],
+            );
+        }
         plot(
             &mut cols[0],
             "pos_err",

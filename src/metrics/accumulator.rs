@@ -208,6 +208,8 @@ pub struct MetricsAccumulator {
     /// The RMS of |p̂ − p| (m) over the last second and the last tenth of a second.
     trailing: TrailingRms,
     recent: TrailingRms,
+    /// A step test's metrics, when the scenario has one.
+    step: Option<super::step_response::StepWatch>,
     dt: f64,
 }
 
@@ -276,6 +278,7 @@ impl MetricsAccumulator {
                 len: ((RECOVERY_WINDOW / scenario.sim.dt).round() as usize).max(1),
                 ..TrailingRms::default()
             },
+            step: super::step_response::StepWatch::new(&scenario.trajectory.test),
             dt: scenario.sim.dt,
         }
     }
@@ -344,6 +347,9 @@ impl MetricsAccumulator {
         self.peak_gyroscopic = self.peak_gyroscopic.max(r.gyroscopic_torque.abs());
         self.unrealisable += usize::from(r.unrealisable);
         self.tilt_limited += usize::from(r.control.tilt_limited);
+        if let Some(step) = &mut self.step {
+            step.push(r);
+        }
     }
 
     /// The metrics after `steps` steps of `dt`, with the run's wall time and divergence.
@@ -368,6 +374,7 @@ impl MetricsAccumulator {
         // The outages the run reached.
         let outages: Vec<OutageReport> =
             self.outages.iter().filter(|o| o.before.is_some()).map(OutageWatch::report).collect();
+        let step = self.step.as_ref().and_then(|s| s.finish(dt));
         Metrics {
             controller: self.controller.name().to_string(),
             steps,
@@ -467,6 +474,13 @@ impl MetricsAccumulator {
             rotor_speed_std_after_transient_rad_s: rotor_std,
             // Fixes are due only where there are sensors.
             position_fixes_lost_fraction: (self.fixes_due > 0).then(|| self.fixes_lost as f64 / self.fixes_due as f64),
+            step_axis: step.map(|s| s.axis.name().to_string()),
+            step_rise_time_s: step.and_then(|s| s.rise_time_s),
+            step_overshoot_pct: step.map(|s| s.overshoot_pct),
+            step_settling_time_s: step.and_then(|s| s.settling_time_s),
+            step_steady_state_error_pct: step.map(|s| s.steady_state_error_pct),
+            step_peak_thrust_n: step.map(|s| s.peak_thrust_n),
+            step_peak_torque_nm: step.map(|s| s.peak_torque_nm),
             outage_max_error_m: outages.iter().map(|o| o.max_error_during_m).reduce(f64::max),
             outage_recovery_time_s: if outages.iter().any(|o| o.recovery_time_s.is_none()) {
                 None

@@ -8,6 +8,7 @@
 
 mod accumulator;
 pub mod registry;
+pub mod step_response;
 
 pub use crate::format::format_value;
 use crate::observer::ObserverReport;
@@ -89,6 +90,16 @@ pub struct Metrics {
     pub rotor_speed_std_after_transient_rad_s: [f64; 4],
     /// Fraction of the position fixes due that were lost (outages and drops); None without sensors.
     pub position_fixes_lost_fraction: Option<f64>,
+    /// A step test's metrics on its axis (`[trajectory.test] kind = "step"`, see [`step_response`]); None
+    /// without one. The axis, then rise time (10–90 %), overshoot (%), settling time (2 %), steady-state
+    /// error (% of the step) and the peak commanded thrust and torques in the step's window.
+    pub step_axis: Option<String>,
+    pub step_rise_time_s: Option<f64>,
+    pub step_overshoot_pct: Option<f64>,
+    pub step_settling_time_s: Option<f64>,
+    pub step_steady_state_error_pct: Option<f64>,
+    pub step_peak_thrust_n: Option<f64>,
+    pub step_peak_torque_nm: Option<[f64; 3]>,
     /// The largest belief position error |p̂ − p| during any scheduled outage (m); None without one.
     pub outage_max_error_m: Option<f64>,
     /// The longest recovery time of the outages (s); None without outages or when one never recovered.
@@ -129,11 +140,12 @@ pub struct Row {
 }
 
 impl Metrics {
-    /// The run's metric table: the registry's metrics marked for it, per axis or per input.
+    /// The run's metric table: the registry's metrics marked for it, per axis or per input (a step test's
+    /// only when the run had one).
     pub fn rows(&self) -> Vec<Row> {
         METRICS
             .iter()
-            .filter(|d| d.table)
+            .filter(|d| d.table && (d.window != registry::Window::Step || self.step_axis.is_some()))
             .map(|d| Row { metric: d, values: d.values(self).expect("table metrics are numeric") })
             .collect()
     }

@@ -52,6 +52,8 @@ pub enum Window {
     Whole,
     /// t ≥ `metrics.transient`.
     After,
+    /// A step test's window, [t0, t0 + T] (`[trajectory.test]`).
+    Step,
 }
 
 /// How to read a metric from [`Metrics`], by its type.
@@ -599,6 +601,69 @@ pub const METRICS: &[MetricDef] = &[
         window: Window::Whole,
         table: true,
         get: Get::OptReal(|m| m.position_fixes_lost_fraction),
+    },
+    MetricDef {
+        key: "step_axis",
+        label: "step test axis",
+        unit: "",
+        shape: Shape::One,
+        window: Window::Step,
+        table: false,
+        get: Get::Text(|m| m.step_axis.as_deref()),
+    },
+    MetricDef {
+        key: "step_rise_time_s",
+        label: "step rise time (10-90 %)",
+        unit: "s",
+        shape: Shape::One,
+        window: Window::Step,
+        table: true,
+        get: Get::OptReal(|m| m.step_rise_time_s),
+    },
+    MetricDef {
+        key: "step_overshoot_pct",
+        label: "step overshoot",
+        unit: "%",
+        shape: Shape::One,
+        window: Window::Step,
+        table: true,
+        get: Get::OptReal(|m| m.step_overshoot_pct),
+    },
+    MetricDef {
+        key: "step_settling_time_s",
+        label: "step settling time (2 %)",
+        unit: "s",
+        shape: Shape::One,
+        window: Window::Step,
+        table: true,
+        get: Get::OptReal(|m| m.step_settling_time_s),
+    },
+    MetricDef {
+        key: "step_steady_state_error_pct",
+        label: "step steady-state error",
+        unit: "%",
+        shape: Shape::One,
+        window: Window::Step,
+        table: true,
+        get: Get::OptReal(|m| m.step_steady_state_error_pct),
+    },
+    MetricDef {
+        key: "step_peak_thrust_n",
+        label: "step peak thrust",
+        unit: "N",
+        shape: Shape::One,
+        window: Window::Step,
+        table: true,
+        get: Get::OptReal(|m| m.step_peak_thrust_n),
+    },
+    MetricDef {
+        key: "step_peak_torque_nm",
+        label: "step peak torque",
+        unit: "N·m",
+        shape: Shape::Body,
+        window: Window::Step,
+        table: true,
+        get: Get::Observed(|m| m.step_peak_torque_nm),
     },
     MetricDef {
         key: "outage_max_error_m",

@@ -217,6 +217,18 @@ pub fn problems(s: &Scenario) -> Vec<Problem> {
     c.num("trajectory.yaw_frequency", t.yaw_frequency, Range::closed(0.0, 100.0), "Hz");
 
     let nyquist = if sim.dt > 0.0 { 0.5 / sim.dt } else { f64::INFINITY };
+    let test = &t.test;
+    if test.is_on() {
+        // An attitude test's tilt stays clear of the Euler angles' singularity.
+        let limit = if test.axis.is_attitude() { 60.0 } else { 1e3 };
+        c.num("trajectory.test.amplitude", test.amplitude, Range::closed(-limit, limit), test.axis.unit());
+        c.num("trajectory.test.start", test.start, Range::closed(0.0, 1e6), "s");
+        c.num("trajectory.test.duration", test.duration, Range::positive(1e6), "s");
+        if test.kind == crate::signal::SignalKind::Chirp {
+            c.num("trajectory.test.start_frequency", test.start_frequency, Range::positive(nyquist), "Hz");
+            c.num("trajectory.test.stop_frequency", test.stop_frequency, Range::positive(nyquist), "Hz");
+        }
+    }
     disturbance(&mut c, "disturbance.force", &s.disturbance.force, "N", nyquist);
     disturbance(&mut c, "disturbance.torque", &s.disturbance.torque, "N·m", nyquist);
 

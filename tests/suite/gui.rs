@@ -554,3 +554,69 @@ fn undo_in_the_middle_of_a_drag_makes_the_rest_of_the_drag_a_step_of_its_own() {
     history.changed(at(0.5), true); // the drag goes on from the undone value
     assert!(history.undo(&at(2.0)).is_some(), "the rest of the drag is a step of its own");
 }
+
+#[test]
+fn a_pitch_step_test_shows_its_step_metrics_and_a_slider_moves_them() {
+    let scenario = Scenario::load(std::path::Path::new("scenarios/pitch_step.toml"), &[]).unwrap();
+    let mut h = harness_sized(scenario, 2400.0);
+    let before = h.state().preview.as_ref().unwrap().metrics.clone();
+    assert_eq!(before.step_axis.as_deref(), Some("pitch"));
+    assert!(h.query_by_label_contains("step overshoot (%)").is_some(), "the grid leads with the step metrics");
+    let shown = quadsim::metrics::format_value(before.step_overshoot_pct);
+    assert!(h.query_by_label_contains(&shown).is_some(), "the grid shows the overshoot {shown}");
+    h.get_by_label("Test signal").click();
+    h.run_ok();
+    h.get_by_role_and_label(Role::Slider, "Test amplitude").set_value_accesskit(2.0);
+    h.run_ok();
+    assert_eq!(h.state().settings.trajectory.test.amplitude, 2.0);
+    assert!(h.state_mut().wait_for_preview(WAIT));
+    h.run_ok();
+    let after = h.state().preview.as_ref().unwrap().metrics.clone();
+    let expected = quadsim::Simulation::new(&h.state().settings).run(&mut ());
+    assert_eq!(after.step_overshoot_pct, expected.step_overshoot_pct, "the app's metrics are the library's");
+    assert_eq!(after.step_rise_time_s, expected.step_rise_time_s);
+    assert_ne!(after.step_overshoot_pct, before.step_overshoot_pct, "a smaller step stays nearer the boundary layer");
+    assert!(h.query_by_label_contains("the position loop is off").is_some());
+}
+
+#[test]
+fn pinned_runs_export_together_each_under_its_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = Scenario::load(std::path::Path::new("scenarios/pitch_step.toml"), &[]).unwrap();
+    let mut h = harness_sized(scenario, 2400.0);
+    let rrd = dir.path().join("pinned.rrd");
+    assert!(h.state_mut().export_pinned(&rrd).is_err(), "nothing pinned yet");
+    assert!(!rrd.exists());
+    for value in [2.0, 8.0, 4.0] {
+        h.get_by_role_and_label(Role::Slider, "Attitude k_s").set_value_accesskit(value);
+        h.run_ok();
+        assert!(h.state_mut().wait_for_band(WAIT));
+        h.run_ok();
+        if value != 4.0 {
+            assert!(h.state_mut().pin_current().is_some());
+        }
+    }
+    assert!(h.query_by_label("Export with pinned").is_some());
+    let current = h.state().settings.clone();
+    let pinned: Vec<Scenario> = h.state().pinned.iter().map(|p| p.preview.scenario.clone()).collect();
+    h.state_mut().export_pinned(&rrd).unwrap();
+    h.run_ok();
+    assert!(h.state_mut().poll_export(true).expect("an export was running").is_ok());
+    let contents = crate::recording::read(&rrd);
+    assert!(contents.has_footer && contents.has_blueprint);
+    assert_eq!(current.controller.attitude.k_s, glam::DVec3::splat(4.0));
+    for (name, scenario) in [("current", &current), ("P1", &pinned[0]), ("P2", &pinned[1])] {
+        // Each run under its name is its settings' own run, step for step.
+        let rows = &contents.scalars[&format!("{name}/attitude/error")];
+        let mut sim = quadsim::Simulation::new(scenario);
+        let mut trace = quadsim::Trace::new(1, sim.total_steps());
+        let metrics = sim.run(&mut trace);
+        assert_eq!(rows.len(), trace.records.len(), "{name}");
+        let deg = 180.0 / std::f64::consts::PI;
+        assert_eq!(rows.last().unwrap().1, (trace.records.last().unwrap().attitude_error() * deg).to_array().to_vec());
+        assert!(
+            contents.texts[&format!("{name}/metrics")]
+                .contains(&quadsim::metrics::format_value(metrics.step_overshoot_pct))
+        );
+    }
+}

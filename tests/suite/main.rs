@@ -21,4 +21,5 @@ mod recording;
 mod scenarios;
 mod sensing;
 mod shard;
+mod signals;
 mod world;

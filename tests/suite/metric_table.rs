@@ -48,6 +48,7 @@ fn keys_carry_the_unit_of_their_registry_entry() {
         ("_nm", "N·m"),
         ("_deg", "deg"),
         ("_fraction", "fraction"),
+        ("_pct", "%"),
         ("_m", "m"),
         ("_n", "N"),
         ("_s", "s"),

@@ -1,0 +1,169 @@
+//! Test signals for tuning one loop at a time (`[trajectory.test]`), added to the reference path on one
+//! axis, with analytic first and second derivatives (the references' feed-forward):
+//!
+//! - `step`: v = A for t ≥ t0 (v̇ = v̈ = 0: a setpoint step, no impulse fed forward);
+//! - `doublet`: v = +A on [t0, t0 + T/2), −A on [t0 + T/2, t0 + T), 0 after;
+//! - `chirp`: v = A sin φ(τ), τ = t − t0 ∈ [0, T], φ(τ) = 2π (f0 τ + (f1 − f0) τ²/(2T)) — a linear sweep from
+//!   f0 to f1 — so v̇ = A cos φ · φ̇ and v̈ = A (cos φ · φ̈ − sin φ · φ̇²), φ̇ = 2π (f0 + (f1 − f0) τ/T),
+//!   φ̈ = 2π (f1 − f0)/T; zero outside the sweep.
+//!
+//! On x, y or z (metres) the signal moves the position reference and the whole cascade flies it. On roll,
+//! pitch or yaw (degrees) it tests the attitude loop alone: the position loop is off (thrust m g/(cos φ
+//! cos θ), no position feedback, so the vehicle drifts while tilted — keep attitude tests short), the roll
+//! and pitch commands are the signal (through the command filter, as the position loop's commands go) and
+//! the yaw reference is the path's plus the signal.
+
+use std::f64::consts::TAU;
+
+use glam::DVec2;
+use serde::{Deserialize, Serialize};
+
+crate::named_enum! {
+    /// The test signal's shape (`trajectory.test.kind`).
+    pub enum SignalKind {
+        /// No test signal: the path alone.
+        None => "none",
+        /// A setpoint step of `amplitude` at `start`; step metrics over [start, start + duration].
+        Step => "step",
+        /// +amplitude for duration/2, then −amplitude for duration/2.
+        Doublet => "doublet",
+        /// A linear frequency sweep from `start_frequency` to `stop_frequency` over `duration`.
+        Chirp => "chirp",
+    }
+}
+
+crate::named_enum! {
+    /// The axis a test signal drives (`trajectory.test.axis`).
+    pub enum SignalAxis {
+        /// Position x (m), the whole cascade.
+        X => "x",
+        /// Position y (m).
+        Y => "y",
+        /// Position z (m).
+        Z => "z",
+        /// Roll φ (deg), the attitude loop alone.
+        Roll => "roll",
+        /// Pitch θ (deg), the attitude loop alone.
+        Pitch => "pitch",
+        /// Yaw ψ (deg), the attitude loop alone.
+        Yaw => "yaw",
+    }
+}
+
+impl SignalAxis {
+    /// The axis's index among x, y, z or among φ, θ, ψ.
+    pub fn index(self) -> usize {
+        match self {
+            Self::X | Self::Roll => 0,
+            Self::Y | Self::Pitch => 1,
+            Self::Z | Self::Yaw => 2,
+        }
+    }
+
+    /// True for roll, pitch and yaw: the attitude loop alone.
+    pub fn is_attitude(self) -> bool {
+        matches!(self, Self::Roll | Self::Pitch | Self::Yaw)
+    }
+
+    /// The unit of the amplitude and of the response.
+    pub fn unit(self) -> &'static str {
+        if self.is_attitude() { "deg" } else { "m" }
+    }
+}
+
+/// The `[trajectory.test]` table.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TestSignal {
+    pub kind: SignalKind,
+    pub axis: SignalAxis,
+    /// A (m on x, y, z; deg on roll, pitch, yaw).
+    pub amplitude: f64,
+    /// t0 (s).
+    pub start: f64,
+    /// T (s): the doublet's length, the chirp's sweep, the window of a step's metrics.
+    pub duration: f64,
+    /// f0 (Hz), chirp.
+    pub start_frequency: f64,
+    /// f1 (Hz), chirp.
+    pub stop_frequency: f64,
+}
+
+impl Default for TestSignal {
+    fn default() -> Self {
+        Self {
+            kind: SignalKind::None,
+            axis: SignalAxis::X,
+            amplitude: 0.5,
+            start: 1.0,
+            duration: 4.0,
+            start_frequency: 0.1,
+            stop_frequency: 5.0,
+        }
+    }
+}
+
+/// A signal's value and its first two derivatives at one instant, in the axis's SI unit (m or rad).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SignalValue {
+    pub value: f64,
+    pub rate: f64,
+    pub acceleration: f64,
+}
+
+impl TestSignal {
+    /// True when a signal is on.
+    pub fn is_on(&self) -> bool {
+        self.kind != SignalKind::None
+    }
+
+    /// The amplitude in SI units (m, or rad for the attitude axes).
+    pub fn amplitude_si(&self) -> f64 {
+        if self.axis.is_attitude() { self.amplitude.to_radians() } else { self.amplitude }
+    }
+
+    /// The signal at time `t` (s).
+    pub fn at(&self, t: f64) -> SignalValue {
+        let (a, tau, len) = (self.amplitude_si(), t - self.start, self.duration);
+        let constant = |value| SignalValue { value, ..SignalValue::default() };
+        match self.kind {
+            SignalKind::None => SignalValue::default(),
+            _ if tau < 0.0 => SignalValue::default(),
+            SignalKind::Step => constant(a),
+            SignalKind::Doublet if tau < 0.5 * len => constant(a),
+            SignalKind::Doublet if tau < len => constant(-a),
+            SignalKind::Doublet => SignalValue::default(),
+            SignalKind::Chirp if tau > len => SignalValue::default(),
+            SignalKind::Chirp => {
+                let (f0, f1) = (self.start_frequency, self.stop_frequency);
+                let phase = TAU * (f0 * tau + 0.5 * (f1 - f0) * tau * tau / len);
+                let phase_rate = TAU * (f0 + (f1 - f0) * tau / len);
+                let phase_accel = TAU * (f1 - f0) / len;
+                let (s, c) = phase.sin_cos();
+                SignalValue {
+                    value: a * s,
+                    rate: a * c * phase_rate,
+                    acceleration: a * (c * phase_accel - s * phase_rate * phase_rate),
+                }
+            }
+        }
+    }
+
+    /// The roll and pitch commands of an attitude test at `t` (rad): the signal on its axis, zero on the
+    /// other; None for a position test or none (the position loop commands the tilt).
+    pub fn tilt(&self, t: f64) -> Option<DVec2> {
+        if !(self.is_on() && self.axis.is_attitude()) {
+            return None;
+        }
+        let mut tilt = DVec2::ZERO;
+        if self.axis != SignalAxis::Yaw {
+            tilt[self.axis.index()] = self.at(t).value;
+        }
+        Some(tilt)
+    }
+
+    /// The window step metrics cover, for a step: [start, start + duration].
+    pub fn step_window(&self) -> Option<(f64, f64)> {
+        (self.kind == SignalKind::Step).then_some((self.start, self.start + self.duration))
+    }
+}
