@@ -37,6 +37,9 @@ pub mod step;
 pub mod trajectory;
 pub mod wind;
 
+/// The crate's version: what a shard, a chunk or a recording says made it.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
 pub use control::ControllerKind;
 pub use metrics::Metrics;
 pub use scenario::Scenario;

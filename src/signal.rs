@@ -1,11 +1,14 @@
 //! Test signals for tuning one loop at a time (`[trajectory.test]`), added to the reference path on one
-//! axis, with analytic first and second derivatives (the references' feed-forward):
+//! axis, with analytic first and second derivatives (fed forward on x, y, z and yaw; on roll and pitch the
+//! command filter makes them, as for the position loop's commands):
 //!
 //! - `step`: v = A for t ≥ t0 (v̇ = v̈ = 0: a setpoint step, no impulse fed forward);
 //! - `doublet`: v = +A on [t0, t0 + T/2), −A on [t0 + T/2, t0 + T), 0 after;
-//! - `chirp`: v = A sin φ(τ), τ = t − t0 ∈ [0, T], φ(τ) = 2π (f0 τ + (f1 − f0) τ²/(2T)) — a linear sweep from
-//!   f0 to f1 — so v̇ = A cos φ · φ̇ and v̈ = A (cos φ · φ̈ − sin φ · φ̇²), φ̇ = 2π (f0 + (f1 − f0) τ/T),
-//!   φ̈ = 2π (f1 − f0)/T; zero outside the sweep.
+//! - `chirp`: v = A w(τ) sin φ(τ), τ = t − t0 ∈ [0, T], φ(τ) = 2π (f0 τ + (f1 − f0) τ²/(2T)) — a linear sweep
+//!   from f0 to f1 (φ̇ = 2π (f0 + (f1 − f0) τ/T), φ̈ = 2π (f1 − f0)/T) — under a taper w that rises as
+//!   (1 − cos(π τ/τr))/2 over the first τr = T/10 and falls likewise over the last, so that the reference
+//!   and its rate start and end at zero (no jump at either end); v̇ = A (ẇ sin φ + w φ̇ cos φ),
+//!   v̈ = A (ẅ sin φ + 2 ẇ φ̇ cos φ + w (φ̈ cos φ − φ̇² sin φ)); zero outside the sweep.
 //!
 //! On x, y or z (metres) the signal moves the position reference and the whole cascade flies it. On roll,
 //! pitch or yaw (degrees) it tests the attitude loop alone: the position loop is off (thrust m g/(cos φ
@@ -111,6 +114,21 @@ pub struct SignalValue {
     pub acceleration: f64,
 }
 
+/// The chirp's taper at τ of a sweep of `len`: (w, ẇ, ẅ), cosine ramps over the first and last tenth.
+fn taper(tau: f64, len: f64) -> (f64, f64, f64) {
+    let ramp = 0.1 * len;
+    let (x, sign) = if tau < ramp {
+        (tau, 1.0)
+    } else if tau > len - ramp {
+        (len - tau, -1.0)
+    } else {
+        return (1.0, 0.0, 0.0);
+    };
+    let k = std::f64::consts::PI / ramp;
+    let (s, c) = (k * x).sin_cos();
+    (0.5 * (1.0 - c), sign * 0.5 * k * s, 0.5 * k * k * c)
+}
+
 impl TestSignal {
     /// True when a signal is on.
     pub fn is_on(&self) -> bool {
@@ -140,10 +158,12 @@ impl TestSignal {
                 let phase_rate = TAU * (f0 + (f1 - f0) * tau / len);
                 let phase_accel = TAU * (f1 - f0) / len;
                 let (s, c) = phase.sin_cos();
+                let (w, dw, ddw) = taper(tau, len);
                 SignalValue {
-                    value: a * s,
-                    rate: a * c * phase_rate,
-                    acceleration: a * (c * phase_accel - s * phase_rate * phase_rate),
+                    value: a * w * s,
+                    rate: a * (dw * s + w * phase_rate * c),
+                    acceleration: a
+                        * (ddw * s + 2.0 * dw * phase_rate * c + w * (phase_accel * c - phase_rate * phase_rate * s)),
                 }
             }
         }

@@ -41,8 +41,8 @@ __all__ = [
 
 __version__: str = _native.version()
 
-#: Every controller quadsim flies, in the order `quadsim compare` lists them.
-CONTROLLERS: Tuple[str, ...] = ("smc-ieso", "smc-eso", "smc", "pid", "pid-eso")
+#: Every controller with feedback quadsim flies (the core's list, without the open-loop `none`).
+CONTROLLERS: Tuple[str, ...] = tuple(c for c in _native.controllers() if c != "none")
 
 
 class Series:
@@ -210,6 +210,8 @@ def montecarlo(scenario: Scenario, runs: int = 100, vary: Union[Iterable[str], M
     """
     study = MonteCarloStudy(scenario, runs, _variations(vary), seed,
                             list(controllers) if controllers is not None else None)
+    if out is not None:
+        study.check_out(str(out))  # before anything flies, as the CLI does
     jobs = list(range(study.jobs))
     if executor is None:
         chunks = [study.run(jobs)]

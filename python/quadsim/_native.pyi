@@ -50,6 +50,8 @@ class MonteCarloStudy:
     def controllers(self) -> List[str]: ...
     def run(self, jobs: Sequence[int]) -> bytes:
         """Runs these jobs on all local cores, the GIL released; their rows, for ``finish``."""
+    def check_out(self, out: str) -> None:
+        """Creates the folder ``out`` and checks it is writable."""
     def finish(self, chunks: Sequence[bytes], out: Optional[str] = ...) -> Tuple[str, str, int, List[str]]:
         """(rows JSON, stats JSON, redrawn, files) from chunks holding every job once; ``out`` writes the
         CLI's folder."""
@@ -62,3 +64,4 @@ def save_rrd(scenario: Scenario, path: str, controller: Optional[str] = ...,
              rate: Optional[float] = ...) -> Tuple[str, str]:
     """Flies the scenario into a recording, as ``quadsim run --rrd``: (path written, metrics JSON)."""
 def version() -> str: ...
+def controllers() -> List[str]: ...

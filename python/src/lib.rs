@@ -218,13 +218,14 @@ fn to_python<'py>(py: Python<'py>, (metrics, table): Flown) -> PyResult<Bound<'p
 #[pyo3(signature = (scenario, controller = None, trace = true, rate = None))]
 fn run<'py>(
     py: Python<'py>,
-    scenario: PyRef<'_, PyScenario>,
+    scenario: &Bound<'py, PyScenario>,
     controller: Option<&str>,
     trace: bool,
     rate: Option<f64>,
 ) -> PyResult<Bound<'py, PyTuple>> {
     check_rate(rate)?;
-    let scenario = scenario.flown_by(controller)?;
+    // Borrowed only to copy it: another thread may edit the scenario while this one flies.
+    let scenario = scenario.borrow().flown_by(controller)?;
     let flown = py.detach(|| fly(&scenario, trace, rate)).map_err(value_error)?;
     to_python(py, flown)
 }
@@ -234,13 +235,15 @@ fn run<'py>(
 #[pyo3(signature = (scenario, controllers, trace = true, rate = None))]
 fn compare<'py>(
     py: Python<'py>,
-    scenario: PyRef<'_, PyScenario>,
+    scenario: &Bound<'py, PyScenario>,
     controllers: Vec<String>,
     trace: bool,
     rate: Option<f64>,
 ) -> PyResult<Vec<Bound<'py, PyTuple>>> {
     check_rate(rate)?;
+    let scenario = scenario.borrow();
     let scenarios: Vec<Scenario> = controllers.iter().map(|c| scenario.flown_by(Some(c))).collect::<PyResult<_>>()?;
+    drop(scenario);
     let flown: anyhow::Result<Vec<Flown>> = py.detach(|| {
         use rayon::prelude::*;
         scenarios.par_iter().map(|s| fly(s, trace, rate)).collect()
@@ -255,13 +258,13 @@ fn compare<'py>(
 #[pyo3(signature = (scenario, path, controller = None, rate = None))]
 fn save_rrd(
     py: Python<'_>,
-    scenario: PyRef<'_, PyScenario>,
+    scenario: &Bound<'_, PyScenario>,
     path: PathBuf,
     controller: Option<&str>,
     rate: Option<f64>,
 ) -> PyResult<(String, String)> {
     check_rate(rate)?;
-    let scenario = scenario.flown_by(controller)?;
+    let scenario = scenario.borrow().flown_by(controller)?;
     py.detach(|| -> anyhow::Result<(String, String)> {
         let kind = scenario.controller.kind;
         let output = quadsim::output::Output::create_binary("save_rrd", &path)?;
@@ -285,6 +288,8 @@ struct PyMonteCarlo {
     args: MonteCarloArgs,
     /// The spellings given, for pickling.
     vary: Vec<String>,
+    /// The fingerprint its chunks carry: the scenario and the options.
+    fingerprint: u64,
 }
 
 #[pymethods]
@@ -314,7 +319,8 @@ impl PyMonteCarlo {
         let pinned = montecarlo::pin_model(&scenario.inner);
         // A key that is not the scenario's, or a distribution outside its range, is an error now.
         montecarlo::draws(&pinned, &args.variations, seed, 0).map_err(value_error)?;
-        Ok(Self { scenario: scenario.inner.clone(), pinned, args, vary })
+        let fingerprint = quadsim::record::fnv1a(format!("{}\n{args:?}", pinned.to_toml()).as_bytes());
+        Ok(Self { scenario: scenario.inner.clone(), pinned, args, vary, fingerprint })
     }
 
     /// The study's jobs: runs × controllers, controller-major (job j flies draw j mod runs).
@@ -340,7 +346,7 @@ impl PyMonteCarlo {
             .detach(|| -> anyhow::Result<Vec<u8>> {
                 let selected = montecarlo::select(&self.pinned, &self.args, |j| wanted.contains(&j))?;
                 let rows = run_jobs(&self.pinned, &selected.jobs, "montecarlo")?;
-                Chunk::new(&selected.indices, rows, selected.redrawn).encode()
+                Chunk::new(self.fingerprint, &selected.indices, rows, selected.redrawn).encode()
             })
             .map_err(value_error)?;
         Ok(PyBytes::new(py, &bytes))
@@ -358,7 +364,7 @@ impl PyMonteCarlo {
     ) -> PyResult<(String, String, usize, Vec<String>)> {
         py.detach(|| -> anyhow::Result<(String, String, usize, Vec<String>)> {
             let chunks: Vec<Chunk> = chunks.iter().map(|c| Chunk::decode(c)).collect::<anyhow::Result<_>>()?;
-            let (rows, redrawn) = quadsim::analysis::shard::assemble(chunks, self.jobs())?;
+            let (rows, redrawn) = quadsim::analysis::shard::assemble(chunks, self.fingerprint, self.jobs())?;
             let table = serde_json::to_string(&table_rows(&rows))?;
             let (stats, files) = match out {
                 Some(out) => {
@@ -375,6 +381,11 @@ impl PyMonteCarlo {
         .map_err(value_error)
     }
 
+    /// Creates the folder `out` and checks it can be written, before any job flies (as the CLI does).
+    fn check_out(&self, out: PathBuf) -> PyResult<()> {
+        prepare_out(&out, None, &Default::default()).map(drop).map_err(value_error)
+    }
+
     /// Pickled as what made it (Dask, multiprocessing): the scenario's TOML and the study's options.
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
         let py = slf.py();
@@ -386,10 +397,16 @@ impl PyMonteCarlo {
     }
 }
 
-/// The crate's version: a chunk is only assembled by the build that ran it.
+/// The core's version: a chunk is only assembled by the build that ran it.
 #[pyfunction]
 fn version() -> &'static str {
-    env!("CARGO_PKG_VERSION")
+    quadsim::VERSION
+}
+
+/// Every controller quadsim flies, in its menus' order.
+#[pyfunction]
+fn controllers() -> Vec<&'static str> {
+    ControllerKind::ALL.iter().map(|k| k.name()).collect()
 }
 
 #[pymodule]
@@ -400,5 +417,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(compare, m)?)?;
     m.add_function(wrap_pyfunction!(save_rrd, m)?)?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
+    m.add_function(wrap_pyfunction!(controllers, m)?)?;
     Ok(())
 }

@@ -14,7 +14,7 @@ from conftest import SCENARIOS, cli, without_wall_time
 
 # A short paper run whose metric window begins at 1 s, so that every summarised metric has values.
 SETTINGS = ["sim.duration=2.5", "metrics.transient=1"]
-VARY = ["vehicle.mass=±20%", "vehicle.inertia[2]=normal(0.06, 0.03)", "disturbance.force.amplitude=uniform(0.5, 2)"]
+VARY = ["vehicle.mass=±20%", "vehicle.inertia[2]=normal(0.01, 0.02)", "disturbance.force.amplitude=uniform(0.5, 2)"]
 CONTROLLERS = ["smc-ieso", "pid"]
 RUNS, SEED = 9, 11
 
@@ -34,7 +34,8 @@ def cli_table(tmp_path_factory):
         args += ["--set", s]
     for v in VARY:
         args += ["--vary", v]
-    cli(*args)
+    done = cli(*args)
+    (out.parent / "cli-output.txt").write_text(done.stdout + done.stderr)
     return out
 
 
@@ -54,8 +55,10 @@ def test_local_threads_give_the_clis_table(scenario, cli_table):
     assert len(result.rows) == RUNS * len(CONTROLLERS)
     assert without_wall_time(result.rows) == rows
     assert result.stats == stats
-    # A normal(0.06, 0.03) inertia is sometimes drawn below the key's range: it was drawn again.
-    assert result.redrawn >= 0
+    # A normal(0.01, 0.02) inertia is sometimes drawn below the key's range and drawn again: the CLI prints
+    # how many, and so many the Python study counts.
+    assert result.redrawn > 0
+    assert f"{result.redrawn} draws fell outside" in (cli_table.parent / "cli-output.txt").read_text()
     assert result.stat("thrust_max_n", "pid")["runs"] == RUNS
 
 
@@ -82,6 +85,7 @@ def test_any_chunking_gives_the_same_table(scenario, cli_table, chunk_size):
         result = study(scenario, executor=pool, chunk_size=chunk_size)
     assert without_wall_time(result.rows) == expected(cli_table)[0]
     assert result.stats == expected(cli_table)[1]
+    assert result.redrawn == study(scenario).redrawn, "each draw's redraws count once, whatever the chunks"
 
 
 def test_a_two_worker_dask_cluster_gives_the_clis_table(scenario, cli_table):
@@ -94,11 +98,13 @@ def test_a_two_worker_dask_cluster_gives_the_clis_table(scenario, cli_table):
         pids = client.run(os.getpid)
         assert len(set(pids.values())) == 2 and os.getpid() not in pids.values()
         assert all(address.startswith("tcp://127.0.0.1:") for address in pids)
-        result = study(scenario, executor=client.get_executor(), chunk_size=3)
-        ran_on = {w: len(log) for w, log in client.run(lambda dask_worker: dask_worker.state.log).items()}
+        with distributed.get_task_stream(client) as tasks:
+            result = study(scenario, executor=client.get_executor(), chunk_size=3)
+        ran_on = {t["worker"] for t in tasks.data}
     assert without_wall_time(result.rows) == expected(cli_table)[0]
     assert result.stats == expected(cli_table)[1]
-    assert len(ran_on) == 2
+    assert result.redrawn == study(scenario).redrawn
+    assert len(ran_on) == 2, f"both workers flew chunks: {ran_on}"
 
 
 def test_studies_pickle_and_check_their_chunks(scenario):

@@ -269,20 +269,22 @@ fn in_order(mut rows: Vec<ShardRow>) -> Vec<Row> {
 pub struct Chunk {
     pub format: u32,
     pub quadsim: String,
+    /// A fingerprint of the study the chunk belongs to (its scenario and options), checked on assembly.
+    pub study: u64,
     /// The redraws of the chunk's draws whose first controller's job it ran (see `montecarlo::select`).
     pub redrawn: usize,
     pub rows: Vec<ShardRow>,
 }
 
 impl Chunk {
-    /// The chunk of jobs `indices` (`rows[i]` is job `indices[i]`'s).
-    pub fn new(indices: &[usize], rows: Vec<Row>, redrawn: usize) -> Self {
+    /// The chunk of jobs `indices` (`rows[i]` is job `indices[i]`'s) of the study `study`.
+    pub fn new(study: u64, indices: &[usize], rows: Vec<Row>, redrawn: usize) -> Self {
         let rows = indices
             .iter()
             .zip(rows)
             .map(|(&job, r)| ShardRow { job, controller: r.controller, keys: r.keys, metrics: r.metrics })
             .collect();
-        Self { format: FORMAT, quadsim: env!("CARGO_PKG_VERSION").into(), redrawn, rows }
+        Self { format: FORMAT, quadsim: env!("CARGO_PKG_VERSION").into(), study, redrawn, rows }
     }
 
     pub fn encode(&self) -> Result<Vec<u8>> {
@@ -308,9 +310,12 @@ impl Chunk {
     }
 }
 
-/// The rows of a study of `total` jobs from chunks that hold each job exactly once, in the study's order,
-/// and their redraws.
-pub fn assemble(chunks: Vec<Chunk>, total: usize) -> Result<(Vec<Row>, usize)> {
+/// The rows of the study `study` of `total` jobs from chunks that hold each job exactly once, in the
+/// study's order, and their redraws.
+pub fn assemble(chunks: Vec<Chunk>, study: u64, total: usize) -> Result<(Vec<Row>, usize)> {
+    if chunks.iter().any(|c| c.study != study) {
+        bail!("a chunk of another study (another scenario, seed, variation or controller set) was given");
+    }
     let redrawn = chunks.iter().map(|c| c.redrawn).sum();
     let rows: Vec<ShardRow> = chunks.into_iter().flat_map(|c| c.rows).collect();
     let mut held = vec![0usize; total];

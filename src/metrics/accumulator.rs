@@ -478,7 +478,7 @@ impl MetricsAccumulator {
             step_rise_time_s: step.and_then(|s| s.rise_time_s),
             step_overshoot_pct: step.map(|s| s.overshoot_pct),
             step_settling_time_s: step.and_then(|s| s.settling_time_s),
-            step_steady_state_error_pct: step.map(|s| s.steady_state_error_pct),
+            step_steady_state_error_pct: step.and_then(|s| s.steady_state_error_pct),
             step_peak_thrust_n: step.map(|s| s.peak_thrust_n),
             step_peak_torque_nm: step.map(|s| s.peak_torque_nm),
             outage_max_error_m: outages.iter().map(|o| o.max_error_during_m).reduce(f64::max),

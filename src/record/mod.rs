@@ -331,6 +331,19 @@ impl Recorder {
         sink
     }
 
+    /// [`Recorder::run_sink`] for a run of its own `scenario` (the app's pinned runs): its world, sensors
+    /// and frame decide what the sink logs, and its effective scenario is stored under `<label>/scenario`.
+    pub fn run_sink_of(&self, label: &str, scenario: &Scenario) -> Result<RunSink> {
+        let mut sink = self.run_sink(label, scenario.sim.dt);
+        sink.mesh_turn = scenario.vehicle.params.frame.arm_angles_deg()[0];
+        sink.world = scenario.has_world();
+        sink.sensing = scenario.has_sensing();
+        let entity = format!("{}{}", sink.prefix, paths::SCENARIO);
+        let text = TextDocument::new(scenario.to_toml()).with_media_type(rerun::MediaType::plain_text());
+        self.rec.log_static(entity.as_str(), &text).map_err(RecordError::rerun)?;
+        Ok(sink)
+    }
+
     /// The reason the viewer's stream was given up, while the recording goes on (None: no viewer, or
     /// streaming well).
     pub fn viewer_problem(&self) -> Option<String> {
@@ -371,7 +384,8 @@ impl Recorder {
     }
 }
 
-fn fnv1a(bytes: &[u8]) -> u64 {
+/// FNV-1a of `bytes`: a stable fingerprint (recording ids, a study's chunks).
+pub fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3))
 }
 

@@ -418,6 +418,15 @@ impl Scenario {
     /// What is valid but probably not what was meant, each in a sentence.
     pub fn warnings(&self) -> Vec<String> {
         let mut warnings = Vec::new();
+        if let Some((_, end)) = self.trajectory.test.step_window()
+            && end > self.sim.duration
+        {
+            warnings.push(format!(
+                "the step's window ends at {end} s (trajectory.test.start + duration), after the run (sim.duration \
+                 = {} s): its steady-state error and settling time are n/a",
+                self.sim.duration
+            ));
+        }
         if self.metrics.transient >= self.sim.duration {
             warnings.push(format!(
                 "metrics.transient = {} s is not before the end of the run (sim.duration = {} s): the \

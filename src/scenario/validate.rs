@@ -222,6 +222,23 @@ pub fn problems(s: &Scenario) -> Vec<Problem> {
         // An attitude test's tilt stays clear of the Euler angles' singularity.
         let limit = if test.axis.is_attitude() { 60.0 } else { 1e3 };
         c.num("trajectory.test.amplitude", test.amplitude, Range::closed(-limit, limit), test.axis.unit());
+        if test.amplitude == 0.0 {
+            c.fail(
+                "trajectory.test.amplitude",
+                "trajectory.test.amplitude = 0: a test signal needs an amplitude".into(),
+            );
+        }
+        let tilt = matches!(test.axis, crate::signal::SignalAxis::Roll | crate::signal::SignalAxis::Pitch);
+        if tilt && test.amplitude.abs() > s.controller.max_tilt_deg {
+            c.fail(
+                "trajectory.test.amplitude",
+                format!(
+                    "trajectory.test.amplitude = {} deg is beyond controller.max_tilt_deg = {} deg: the command \
+                     would be clamped",
+                    test.amplitude, s.controller.max_tilt_deg
+                ),
+            );
+        }
         c.num("trajectory.test.start", test.start, Range::closed(0.0, 1e6), "s");
         c.num("trajectory.test.duration", test.duration, Range::positive(1e6), "s");
         if test.kind == crate::signal::SignalKind::Chirp {

@@ -26,12 +26,19 @@ fn a_chirps_derivatives_are_the_finite_differences_of_its_value() {
         assert!((v.acceleration - dd1).abs() < 1e-4 * (1.0 + v.acceleration.abs()), "t = {t}");
         assert!((v.acceleration - d2).abs() < 1e-2 * (1.0 + v.acceleration.abs()), "t = {t}");
     }
-    // The sweep's instantaneous frequency goes from f0 to f1: the rate's amplitude A·2πf at each end.
+    // Between the tapers the amplitude is A at the sweep's instantaneous frequency f0 + (f1 − f0) τ/T.
     let a = s.amplitude;
-    assert!((s.at(1.0).rate - a * std::f64::consts::TAU * 0.5).abs() < 1e-12);
-    let end = s.at(3.0);
-    let expected = a * std::f64::consts::TAU * 6.0;
-    assert!((end.rate.hypot(end.value * std::f64::consts::TAU * 6.0) - expected).abs() < 1e-9 * expected);
+    for t in [1.3, 2.0, 2.7] {
+        let v = s.at(t);
+        let w = std::f64::consts::TAU * (0.5 + 5.5 * (t - 1.0) / 2.0);
+        assert!((v.value.hypot(v.rate / w) - a).abs() < 1e-12, "t = {t}");
+    }
+    // The tapers take the value and the rate to zero at both ends: no jump into or out of the sweep.
+    for t in [1.0, 3.0] {
+        let (v, near) = (s.at(t), s.at(t + if t < 2.0 { 1e-4 } else { -1e-4 }));
+        assert!(v.value.abs() < 1e-12 && v.rate.abs() < 1e-9, "t = {t}: {v:?}");
+        assert!(near.value.abs() < 1e-6 && near.rate.abs() < 1e-2, "t = {t}: {near:?}");
+    }
     assert_eq!(s.at(0.99).value, 0.0);
     assert_eq!(s.at(3.01).value, 0.0);
 }
@@ -113,7 +120,8 @@ fn the_step_metrics_of_a_first_order_response_are_its_closed_forms() {
     // The mean of e^(−t/τ) over the last 10 % of the window, in closed form.
     let (a, b) = (0.9 * window, window);
     let mean = tau * ((-a / tau).exp() - (-b / tau).exp()) / (b - a);
-    assert!((m.steady_state_error_pct - 100.0 * mean).abs() < 1e-3 * 100.0 * mean, "{m:?} vs {}", 100.0 * mean);
+    let sse = m.steady_state_error_pct.unwrap();
+    assert!((sse - 100.0 * mean).abs() < 1e-3 * 100.0 * mean, "{m:?} vs {}", 100.0 * mean);
     assert_eq!((m.peak_thrust_n, m.peak_torque_nm), (10.0 + window, [0.0, window, 0.5]));
 }
 
@@ -138,14 +146,14 @@ fn the_step_metrics_of_an_underdamped_second_order_loop_are_its_closed_forms() {
     }
     let last = crossing(&|t| -outside(t), 0.0, t, t + 1e-3);
     assert!((m.settling_time_s.unwrap() - last).abs() <= 2.0 * dt, "{:?} vs {last}", m.settling_time_s);
-    assert!(m.steady_state_error_pct.abs() < 0.01);
+    assert!(m.steady_state_error_pct.unwrap().abs() < 0.01);
 }
 
 #[test]
 fn a_step_that_never_settles_or_rises_says_so() {
     let m = watched(|t| 0.5 * (1.0 - (-t).exp()), 1e-3, 2.0);
     assert_eq!((m.rise_time_s, m.settling_time_s), (None, None));
-    assert!((m.steady_state_error_pct - 100.0 * (1.0 - 0.5 * (1.0 - (-1.9f64).exp()))).abs() < 1.0);
+    assert!((m.steady_state_error_pct.unwrap() - 100.0 * (1.0 - 0.5 * (1.0 - (-1.9f64).exp()))).abs() < 1.0);
 }
 
 /// A pitch step small enough to stay inside the boundary layer (|s| = c A < Φ), with zero command
@@ -221,4 +229,43 @@ fn bad_test_signals_name_the_key_and_the_range() {
     assert!(message.contains("roll") && message.contains("pitch"), "{message}");
     let message = base.with_overrides(&["trajectory.test.duration=0".into()]).unwrap_err().to_string();
     assert!(message.contains("trajectory.test.duration"), "{message}");
+}
+
+/// The step's reference is the test's, not the controller's last command: with a control period of two steps
+/// and a step between two control instants, the metrics are those of the step a step later, not of a
+/// response that seemed to start at its target.
+#[test]
+fn a_step_between_control_instants_is_measured_from_its_own_reference() {
+    let base = Scenario::load(std::path::Path::new("scenarios/pitch_step.toml"), &[]).unwrap();
+    let fly = |start: &str| {
+        let s =
+            base.with_overrides(&["sim.control_dt=0.002".into(), format!("trajectory.test.start={start}")]).unwrap();
+        Simulation::new(&s).run(&mut ())
+    };
+    let (on, between) = (fly("1.0"), fly("1.001"));
+    assert!(between.step_rise_time_s.unwrap() > 0.02, "{between:?}");
+    assert!((between.step_overshoot_pct.unwrap() - on.step_overshoot_pct.unwrap()).abs() < 1.0);
+    assert!((between.step_rise_time_s.unwrap() - on.step_rise_time_s.unwrap()).abs() <= 0.002);
+}
+
+#[test]
+fn a_window_the_run_does_not_reach_has_no_steady_state_and_says_so() {
+    let s = Scenario::load(std::path::Path::new("scenarios/pitch_step.toml"), &[])
+        .unwrap()
+        .with_overrides(&["sim.duration=2".into()])
+        .unwrap();
+    assert!(s.warnings().iter().any(|w| w.contains("after the run")), "{:?}", s.warnings());
+    let m = Simulation::new(&s).run(&mut ());
+    assert_eq!((m.step_steady_state_error_pct, m.step_settling_time_s), (None, None));
+    assert!(m.step_rise_time_s.is_some(), "what the run saw is still measured");
+    let zero =
+        Scenario::paper().with_overrides(&["trajectory.test.kind=step".into(), "trajectory.test.amplitude=0".into()]);
+    assert!(zero.unwrap_err().to_string().contains("needs an amplitude"));
+    let clamped = Scenario::paper().with_overrides(&[
+        "trajectory.test.kind=step".into(),
+        "trajectory.test.axis=roll".into(),
+        "trajectory.test.amplitude=30".into(),
+        "controller.max_tilt_deg=20".into(),
+    ]);
+    assert!(clamped.unwrap_err().to_string().contains("controller.max_tilt_deg"));
 }
