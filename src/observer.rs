@@ -321,6 +321,14 @@ pub fn discrete_spectral_radius(gains: &EsoGains, g: f64, h: f64, method: Discre
     }
 }
 
+/// The discrete observer of one channel as [`EsoLoop`] runs it: ẑ⁺ = F ẑ + G a + L (y − ẑ1), the state
+/// (value, rate, disturbance in acceleration units).
+pub fn discrete_observer(gains: &EsoGains, g: f64, h: f64, method: Discretization) -> (DMat3, DVec3, DVec3) {
+    let l = discrete_gain(gains, g, h, method);
+    let g0 = if method == Discretization::Exact { 0.5 * h * h } else { 0.0 };
+    (model_matrix(h, method), DVec3::new(g0, h, 0.0), DVec3::new(l[0], l[1], l[2]))
+}
+
 /// The 3×3 error matrix F − L C of one discrete channel, for tests and analysis.
 pub fn discrete_error_matrix(gains: &EsoGains, g: f64, h: f64, method: Discretization) -> DMat3 {
     let l = discrete_gain(gains, g, h, method);

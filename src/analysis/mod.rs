@@ -5,6 +5,7 @@
 
 pub mod bandwidth;
 pub mod freqresp;
+pub mod margins;
 pub mod montecarlo;
 pub mod plot;
 pub mod report;

@@ -149,11 +149,17 @@ impl<L: LoopLaw> Cascade<L> {
 /// Per-axis observer gains as wired: the bandwidth rule when ω0 is given, and β2 − k for the paper-eq16
 /// loop.
 fn observer_gains(gains: &LoopGains, g: f64, k: DVec3, feed: ObserverFeed) -> [EsoGains; 3] {
+    std::array::from_fn(|axis| wired_observer_gains(gains, g, k[axis], feed, axis))
+}
+
+/// One axis's observer gains as wired (see `observer_gains`), with that axis's k; `_axis` for callers
+/// that name it (the gains themselves are shared by the axes).
+pub fn wired_observer_gains(gains: &LoopGains, g: f64, k: f64, feed: ObserverFeed, _axis: usize) -> EsoGains {
     let base = gains.observer_gains(g);
-    std::array::from_fn(|axis| match feed {
+    match feed {
         ObserverFeed::Applied => base,
-        ObserverFeed::PaperEq16 => EsoGains { beta2: base.beta2 - k[axis], ..base },
-    })
+        ObserverFeed::PaperEq16 => EsoGains { beta2: base.beta2 - k, ..base },
+    }
 }
 
 /// The stability report of one loop: the first unstable axis, or the first axis when all are stable.

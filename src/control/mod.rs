@@ -12,9 +12,9 @@ mod open_loop;
 mod params;
 pub mod switching;
 
-pub use cascade::Cascade;
+pub use cascade::{Cascade, wired_observer_gains};
 pub use command_filter::{CommandDerivatives, CommandFilter, CommandFilterParams};
-pub use law::{LoopLaw, Pid, SlidingMode};
+pub use law::{Loop, LoopLaw, Pid, SlidingMode};
 pub use open_loop::OpenLoop;
 pub use params::{
     ControllerKind, ControllerParams, Law, LoopGains, ObserverFeed, Observers, PidLoopGains, PidParams, VelocitySource,

@@ -104,6 +104,8 @@ pub struct QuadsimApp {
     /// How long "Lose position now" cuts the position fixes of the live run (s).
     pub live_outage: f64,
     observers: Vec<ObserverReport>,
+    /// The linear margins of each loop axis as tuned, with the settings (`analysis::margins`).
+    margins: Vec<(String, Result<crate::analysis::margins::Margins, String>)>,
     scene: Option<SceneRenderer>,
     texture: Option<egui::TextureId>,
     render_state: Option<eframe::egui_wgpu::RenderState>,
@@ -161,6 +163,7 @@ impl QuadsimApp {
             scenario_path: options.scenario_path.clone(),
             live: LiveRun::new(settings.clone()),
             observers: crate::sim::observer_reports(&settings),
+            margins: loop_margins(&settings),
             settings,
             settings_error: None,
             playing: options.autoplay,
@@ -287,6 +290,7 @@ impl QuadsimApp {
             Ok(()) => {
                 self.settings_error = None;
                 self.observers = crate::sim::observer_reports(&self.settings);
+                self.margins = loop_margins(&self.settings);
                 let generation = self.worker.request(self.settings.clone(), self.band_spec);
                 self.requested = Some((generation, self.settings.clone(), self.band_spec));
             }
@@ -536,7 +540,8 @@ impl QuadsimApp {
 
     /// Starts writing the current settings' run and every pinned run into one recording, each under its
     /// name (`current`, `P1`, …) with its label (what differs from the current settings) and controller as
-    /// its recording properties, on the export thread. Each is flown again in full through the core.
+    /// its recording properties and its own scenario under `<name>/scenario`, on the export thread. Each is
+    /// flown again in full through the core and logged as its own scenario asks (sensors, world).
     pub fn export_pinned(&mut self, path: &Path) -> anyhow::Result<()> {
         if self.export.is_some() {
             anyhow::bail!("an export is already running");
@@ -558,7 +563,7 @@ impl QuadsimApp {
         let counter = steps.clone();
         let handle = std::thread::Builder::new().name("export".into()).spawn(move || {
             for (name, _, scenario) in &runs {
-                let mut recording = recorder.run_sink(name, scenario.sim.dt);
+                let mut recording = recorder.run_sink_of(name, scenario)?;
                 let metrics = Simulation::new(scenario).run(&mut (&mut recording, Progress(&counter)));
                 recording.finish(&metrics)?;
             }
@@ -868,6 +873,36 @@ impl QuadsimApp {
             self.request_preview();
         }
         ui.separator();
+        ui.heading("Loop margins");
+        ui.label(
+            "Linear, inside the boundary layer, at the control rate; the position loops with an ideal attitude loop.",
+        )
+        .on_hover_text("analysis::margins: the loop broken at the plant input, observer, hold and latency included");
+        egui::Grid::new("margins").striped(true).show(ui, |ui| {
+            for heading in ["loop", "gain margin", "phase margin", "delay margin"] {
+                ui.strong(heading);
+            }
+            ui.end_row();
+            for (name, m) in &self.margins {
+                ui.label(name);
+                match m {
+                    Ok(m) => {
+                        let db = |v: Option<f64>| v.map_or("none".to_string(), |v| format!("{v:.1} dB"));
+                        ui.monospace(db(m.gain_margin_db));
+                        ui.monospace(match (m.phase_margin_deg, m.gain_crossover_hz) {
+                            (Some(pm), Some(f)) => format!("{pm:.1}° at {f:.2} Hz"),
+                            _ => "none".into(),
+                        });
+                        ui.monospace(m.delay_margin_s.map_or("none".into(), |d| format!("{:.1} ms", 1e3 * d)));
+                    }
+                    Err(why) => {
+                        ui.label(why);
+                    }
+                }
+                ui.end_row();
+            }
+        });
+        ui.separator();
         ui.heading("Observers");
         if self.observers.is_empty() {
             ui.label("this controller has no observer");
@@ -1088,15 +1123,14 @@ const GRID_METRICS: [&str; 7] = [
     "thrust_max_n",
 ];
 
-/// Put first in the grid when a run has a step test.
-const STEP_METRICS: [&str; 6] = [
-    "step_rise_time_s",
-    "step_overshoot_pct",
-    "step_settling_time_s",
-    "step_steady_state_error_pct",
-    "step_peak_thrust_n",
-    "step_peak_torque_nm",
-];
+/// The registry's step metrics (its `Window::Step` table entries): first in the grid when a run has a step
+/// test.
+fn step_metrics() -> impl Iterator<Item = &'static str> {
+    crate::metrics::METRICS
+        .iter()
+        .filter(|d| d.table && d.window == crate::metrics::registry::Window::Step)
+        .map(|d| d.key)
+}
 
 /// Added to the grid when a run has an estimator: how far its belief is from the truth, and what the
 /// noise does to the rotors.
@@ -1156,7 +1190,7 @@ impl Column<'_> {
     }
 }
 
-/// [`GRID_METRICS`] (after [`STEP_METRICS`] for a step test, before [`SENSING_METRICS`] with an estimator)
+/// [`GRID_METRICS`] (after the registry's step metrics for a step test, before [`SENSING_METRICS`] with an estimator)
 /// as a grid with one column per run (or band).
 fn metrics_grid(ui: &mut egui::Ui, id: &str, columns: &[Column]) {
     egui::Grid::new(id).striped(true).num_columns(columns.len() + 1).show(ui, |ui| {
@@ -1168,7 +1202,7 @@ fn metrics_grid(ui: &mut egui::Ui, id: &str, columns: &[Column]) {
         let sensing = columns.iter().flat_map(Column::runs).any(|m| m.belief_position_rmse_m.is_some());
         let extra = if sensing { &SENSING_METRICS[..] } else { &[] };
         let step = columns.iter().flat_map(Column::runs).any(|m| m.step_axis.is_some());
-        let first = if step { &STEP_METRICS[..] } else { &[] };
+        let first: Vec<&str> = if step { step_metrics().collect() } else { Vec::new() };
         for key in first.iter().chain(&GRID_METRICS).chain(extra) {
             let metric = MetricDef::find(key).expect("a registered metric");
             ui.label(metric.heading());
@@ -1184,6 +1218,21 @@ fn metrics_grid(ui: &mut egui::Ui, id: &str, columns: &[Column]) {
         }
         ui.end_row();
     });
+}
+
+/// The margins of the attitude loop (φ, θ, ψ) and the position loop (x, y, z) of `settings`.
+fn loop_margins(settings: &Scenario) -> Vec<(String, Result<crate::analysis::margins::Margins, String>)> {
+    use crate::control::Loop;
+    let loops = [(Loop::Attitude, ["φ", "θ", "ψ"], "attitude"), (Loop::Position, ["x", "y", "z"], "position")];
+    loops
+        .iter()
+        .flat_map(|(which, axes, name)| {
+            axes.iter().enumerate().map(move |(i, axis)| {
+                let model = crate::analysis::margins::LoopModel::new(settings, *which, i);
+                (format!("{name} {axis}"), model.map(|m| m.margins()).map_err(|e| e.to_string()))
+            })
+        })
+        .collect()
 }
 
 /// The `.toml` files of `scenarios/` in the working directory, sorted.

@@ -577,6 +577,12 @@ fn a_pitch_step_test_shows_its_step_metrics_and_a_slider_moves_them() {
     assert_eq!(after.step_rise_time_s, expected.step_rise_time_s);
     assert_ne!(after.step_overshoot_pct, before.step_overshoot_pct, "a smaller step stays nearer the boundary layer");
     assert!(h.query_by_label_contains("the position loop is off").is_some());
+    // The margins shown are the library's for the same settings.
+    let model = quadsim::analysis::margins::LoopModel::new(&h.state().settings, quadsim::control::Loop::Attitude, 1);
+    let m = model.unwrap().margins();
+    let (pm, f) = (m.phase_margin_deg.unwrap(), m.gain_crossover_hz.unwrap());
+    assert!(h.query_all_by_label_contains(&format!("{pm:.1}° at {f:.2} Hz")).count() >= 1, "phase margin {pm:.1}°");
+    assert!(h.query_all_by_label_contains(&format!("{:.1} dB", m.gain_margin_db.unwrap())).count() >= 1);
 }
 
 #[test]

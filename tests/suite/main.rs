@@ -11,6 +11,7 @@ mod experiment;
 #[cfg(feature = "gui")]
 mod gui;
 mod live;
+mod margins;
 mod math;
 mod metric_table;
 mod outputs;

@@ -1,0 +1,305 @@
+//! Linear analysis of one loop as tuned: its loop transfer function at the plant input, Bode data, gain,
+//! phase and delay margins, and the disturbance-to-error response — in discrete time, as the controller
+//! runs (control period h, zero-order hold, the observer's own discretisation, the control latency).
+//!
+//! One axis of a loop, in acceleration units (a = u/I for attitude, u/m for position): the plant is a
+//! double integrator held over h, y/w = P(z) = h² (z + 1)/(2 (z − 1)²), its velocity v/w = h/(z − 1). The
+//! controller at step k reads y_k and its observer's state ẑ_k, and commands
+//! a_c = −f(e, ė) − comp, with, inside the boundary layer (sw(s) = s/Φ) or for PID,
+//! f = (c + k_s/Φ) ė + (c k_s/Φ) e  or  f = kp e + kd ė + ki h/(z − 1) e,
+//! ė the observer's rate (or the measured velocity), comp = ẑ3 + k e_o (IESO; ẑ3 for ESO; none without an
+//! observer), e_o = y − ẑ1. The observer ẑ⁺ = F ẑ + G a + L (y − ẑ1) is fed the command in effect, so
+//! ẑ = Z_y(z) y + Z_a(z) a and a_c = A_y y + A_a a_obs. The plant gets the command a latency τ later,
+//! D = e^(−jωτ), and so does the observer (x/y fed the commanded acceleration get it at once). Broken at
+//! the plant input: L = −D A_y P / (1 − A_a D_obs); the closed loop's error per unit of disturbance
+//! acceleration is P/(1 + L).
+//!
+//! Which loops: the attitude loop as it flies in an attitude test (the position loop off), and the
+//! position loop with the attitude loop taken as ideal — exact for z, which the thrust drives directly; on
+//! x and y the inner loop's lag (and the command filter between the loops) is not in this model.
+
+use num_complex::Complex64;
+
+use crate::control::{ControllerKind, Loop, Observers, Switching};
+use crate::observer::{EsoGains, discrete_observer};
+use crate::scenario::Scenario;
+
+/// One axis of one loop, linearised as the controller runs it.
+#[derive(Clone, Debug)]
+pub struct LoopModel {
+    pub which: Loop,
+    pub axis: usize,
+    /// Control period (s).
+    pub h: f64,
+    /// From sampling to applying a command (s).
+    pub latency: f64,
+    /// The observer is fed the command in effect (after the latency), not the one just issued.
+    observer_delayed: bool,
+    law: Law,
+    observer: Option<Observer>,
+    /// From the observer's rate (else the measured velocity).
+    rate_from_observer: bool,
+    /// m for position (a disturbance force in N per m/s²), I for attitude.
+    pub inertia: f64,
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Law {
+    /// f = kd ė + kp e (+ ki Σ h e).
+    Linear { kp: f64, kd: f64, ki: f64 },
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Observer {
+    f: glam::DMat3,
+    g: glam::DVec3,
+    l: glam::DVec3,
+    /// comp = ẑ3 + k e_o.
+    k: f64,
+}
+
+/// Why a loop has no linear model.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum NotLinear {
+    #[error("{0} has no feedback loop")]
+    NoFeedback(&'static str),
+    #[error("sign switching has no linear region (use sat or tanh for a boundary layer)")]
+    Sign,
+}
+
+impl LoopModel {
+    /// The model of `which` loop's `axis` (0, 1, 2: x, y, z or φ, θ, ψ) of `scenario`'s controller.
+    pub fn new(scenario: &Scenario, which: Loop, axis: usize) -> Result<Self, NotLinear> {
+        let c = &scenario.controller;
+        let kind = c.kind;
+        if kind == ControllerKind::None {
+            return Err(NotLinear::NoFeedback(kind.name()));
+        }
+        let model = scenario.model_params();
+        let (inertia, g) = match which {
+            Loop::Position => (model.mass, 1.0 / model.mass),
+            Loop::Attitude => (model.inertia[axis], 1.0),
+        };
+        let h = scenario.sim.control_every() as f64 * scenario.sim.dt;
+        let law = if kind.is_sliding_mode() {
+            let gains = which.pick(&c.position, &c.attitude);
+            let (switching, phi) = c.switching_of(gains);
+            if switching == Switching::Sign {
+                return Err(NotLinear::Sign);
+            }
+            // sat and tanh have slope 1/Φ at s = 0.
+            let (cc, ks) = (gains.c[axis], gains.k_s[axis] / phi);
+            Law::Linear { kp: cc * ks, kd: cc + ks, ki: 0.0 }
+        } else {
+            let p = which.pick(&c.pid.position, &c.pid.attitude);
+            Law::Linear { kp: p.kp[axis], kd: p.kd[axis], ki: p.ki[axis] }
+        };
+        let observer = kind.has_observer().then(|| {
+            let gains = which.pick(&c.position, &c.attitude);
+            let k = if kind.design().1 == Observers::Ieso { gains.k[axis] } else { 0.0 };
+            let eso: EsoGains = crate::control::wired_observer_gains(gains, g, k, c.observer_feed, axis);
+            let (f, g_in, l) = discrete_observer(&eso, g, h, c.observer_discretization);
+            Observer { f, g: g_in, l, k }
+        });
+        let commanded_xy =
+            which == Loop::Position && axis < 2 && c.xy_observer_input == crate::control::XyObserverInput::Commanded;
+        Ok(Self {
+            which,
+            axis,
+            h,
+            latency: scenario.latency_steps() as f64 * scenario.sim.dt,
+            observer_delayed: !commanded_xy,
+            law,
+            rate_from_observer: observer.is_some() && c.velocity_source == crate::control::VelocitySource::Observer,
+            observer,
+            inertia,
+        })
+    }
+
+    /// z = e^(jωh) at `omega` (rad/s).
+    fn z(&self, omega: f64) -> Complex64 {
+        Complex64::from_polar(1.0, omega * self.h)
+    }
+
+    /// (A_y, A_v, A_a): the command per unit of measured y, of measured velocity v and of the observer's
+    /// acceleration input.
+    fn controller(&self, omega: f64) -> (Complex64, Complex64, Complex64) {
+        let z = self.z(omega);
+        let (zero, one) = (Complex64::new(0.0, 0.0), Complex64::new(1.0, 0.0));
+        let Law::Linear { kp, kd, ki } = self.law;
+        let integral = if ki != 0.0 { Complex64::new(ki * self.h, 0.0) / (z - one) } else { zero };
+        match &self.observer {
+            // a_c = −(kp + ki I) y − kd v.
+            None => (-(Complex64::new(kp, 0.0) + integral), Complex64::new(-kd, 0.0), zero),
+            Some(o) => {
+                // ẑ = (zI − F + L C)⁻¹ (G a + L y).
+                // M = zI − F + L C with C = [1 0 0]; glam's matrices are column-major.
+                let m: [[Complex64; 3]; 3] = std::array::from_fn(|r| {
+                    std::array::from_fn(|c| {
+                        let identity = if r == c { z } else { Complex64::new(0.0, 0.0) };
+                        let injected = if c == 0 { o.l[r] } else { 0.0 };
+                        identity - o.f.col(c)[r] + injected
+                    })
+                });
+                let inv = inverse3(m);
+                let apply = |v: glam::DVec3| -> [Complex64; 3] {
+                    std::array::from_fn(|r| inv[r][0] * v.x + inv[r][1] * v.y + inv[r][2] * v.z)
+                };
+                let (zy, za) = (apply(o.l), apply(o.g));
+                // ė: the observer's rate ẑ2, or the measured velocity.
+                let (rate_y, rate_v, rate_a) =
+                    if self.rate_from_observer { (zy[1], zero, za[1]) } else { (zero, one, zero) };
+                // comp = ẑ3 + k (y − ẑ1).
+                let comp_y = zy[2] + o.k * (one - zy[0]);
+                let comp_a = za[2] - o.k * za[0];
+                let a_y = -(Complex64::new(kp, 0.0) + integral) - kd * rate_y - comp_y;
+                (a_y, -kd * rate_v, -kd * rate_a - comp_a)
+            }
+        }
+    }
+
+    /// The plant held over h, per unit of input acceleration: position P(z) and velocity V(z).
+    fn plant(&self, omega: f64) -> (Complex64, Complex64) {
+        let z = self.z(omega);
+        let one = Complex64::new(1.0, 0.0);
+        (self.h * self.h * (z + one) / (2.0 * (z - one) * (z - one)), self.h / (z - one))
+    }
+
+    /// The loop transfer function at the plant input, L(e^(jωh)), at `omega` (rad/s).
+    pub fn loop_gain(&self, omega: f64) -> Complex64 {
+        let one = Complex64::new(1.0, 0.0);
+        let (p, v) = self.plant(omega);
+        let delay = Complex64::from_polar(1.0, -omega * self.latency);
+        let (a_y, a_v, a_a) = self.controller(omega);
+        let observed = if self.observer_delayed { delay } else { one };
+        -delay * (a_y * p + a_v * v) / (one - a_a * observed)
+    }
+
+    /// The closed loop's error per unit of disturbance at `omega`: m/N (position) or rad/(N·m) (attitude).
+    pub fn disturbance_response(&self, omega: f64) -> Complex64 {
+        let (p, _) = self.plant(omega);
+        p / (self.inertia * (Complex64::new(1.0, 0.0) + self.loop_gain(omega)))
+    }
+
+    /// The Nyquist frequency of the control period (rad/s).
+    pub fn nyquist(&self) -> f64 {
+        std::f64::consts::PI / self.h
+    }
+
+    /// Magnitude (dB) and phase (deg, unwrapped from the lowest frequency) of L at each of `omegas`
+    /// (rad/s, increasing).
+    pub fn bode(&self, omegas: &[f64]) -> Vec<(f64, f64, f64)> {
+        let mut out = Vec::with_capacity(omegas.len());
+        let mut last: Option<f64> = None;
+        for &w in omegas {
+            let l = self.loop_gain(w);
+            let mut phase = l.arg().to_degrees();
+            if let Some(previous) = last {
+                phase += 360.0 * ((previous - phase) / 360.0).round();
+            }
+            last = Some(phase);
+            out.push((w, 20.0 * l.norm().log10(), phase));
+        }
+        out
+    }
+
+    /// The margins over (0, Nyquist).
+    pub fn margins(&self) -> Margins {
+        // Up to the Nyquist frequency itself, where a loop fed the measured rate crosses −180°.
+        let omegas = log_space(1e-3 * 2.0 * std::f64::consts::PI, self.nyquist() * (1.0 - 1e-12), 4000);
+        let bode = self.bode(&omegas);
+        let mut m = Margins::default();
+        for pair in bode.windows(2) {
+            let ((w0, g0, p0), (w1, g1, p1)) = (pair[0], pair[1]);
+            if (g0 >= 0.0) != (g1 >= 0.0) {
+                let w = refine(w0, w1, |w| self.loop_gain(w).norm().ln());
+                let phase = p0 + (p1 - p0) * (w - w0) / (w1 - w0);
+                let pm = wrap180(phase + 180.0);
+                if m.phase_margin_deg.is_none_or(|old| pm < old) {
+                    m.phase_margin_deg = Some(pm);
+                    m.gain_crossover_hz = Some(w / std::f64::consts::TAU);
+                    m.delay_margin_s = Some((pm.to_radians() / w).max(0.0));
+                }
+            }
+            let turns0 = ((p0 + 180.0) / 360.0 + 1e-9).floor();
+            let turns1 = ((p1 + 180.0) / 360.0 + 1e-9).floor();
+            if turns0 != turns1 {
+                let target = 360.0 * turns0.max(turns1) - 180.0;
+                let w = refine(w0, w1, |w| {
+                    // The phase unwrapped next to p0 (it moves little between two grid points).
+                    let phase = self.loop_gain(w).arg().to_degrees();
+                    phase + 360.0 * ((p0 - phase) / 360.0).round() - target
+                });
+                let gm = -20.0 * self.loop_gain(w).norm().log10();
+                if gm >= 0.0 && m.gain_margin_db.is_none_or(|old| gm < old) {
+                    m.gain_margin_db = Some(gm);
+                    m.phase_crossover_hz = Some(w / std::f64::consts::TAU);
+                } else if gm < 0.0 && m.lower_gain_margin_db.is_none_or(|old| gm > old) {
+                    m.lower_gain_margin_db = Some(gm);
+                }
+            }
+        }
+        // At the Nyquist frequency L is real: a negative L there is a phase crossover of its own.
+        let l = self.loop_gain(self.nyquist());
+        if l.re < 0.0 && l.im.abs() <= 1e-9 * l.norm() {
+            let gm = -20.0 * l.norm().log10();
+            if gm >= 0.0 && m.gain_margin_db.is_none_or(|old| gm < old) {
+                m.gain_margin_db = Some(gm);
+                m.phase_crossover_hz = Some(self.nyquist() / std::f64::consts::TAU);
+            }
+        }
+        m
+    }
+}
+
+/// A loop's stability margins; None where the loop has no such crossing below the Nyquist frequency.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Margins {
+    /// −|L| in dB at the phase crossover (∠L = −180°) of least gain increase to instability.
+    pub gain_margin_db: Option<f64>,
+    /// A conditionally stable loop's (an integrator's −270° at low frequency): the gain decrease (dB,
+    /// negative) to instability.
+    pub lower_gain_margin_db: Option<f64>,
+    pub phase_crossover_hz: Option<f64>,
+    /// 180° + ∠L at the gain crossover (|L| = 1) of least margin.
+    pub phase_margin_deg: Option<f64>,
+    pub gain_crossover_hz: Option<f64>,
+    /// The extra latency that would use up the phase margin: PM/ω_c (s).
+    pub delay_margin_s: Option<f64>,
+}
+
+/// `n` frequencies from `lo` to `hi`, evenly on a log scale.
+pub fn log_space(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+    let (a, b) = (lo.ln(), hi.ln());
+    (0..n).map(|i| (a + (b - a) * i as f64 / (n - 1) as f64).exp()).collect()
+}
+
+/// The root of `f` between `lo` and `hi` (a sign change), by bisection.
+fn refine(mut lo: f64, mut hi: f64, f: impl Fn(f64) -> f64) -> f64 {
+    let f_lo = f(lo);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if (f(mid) >= 0.0) == (f_lo >= 0.0) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+fn wrap180(deg: f64) -> f64 {
+    let d = (deg + 180.0).rem_euclid(360.0) - 180.0;
+    if d == -180.0 { 180.0 } else { d }
+}
+
+/// The inverse of a complex 3 × 3 matrix (rows), by its adjugate.
+fn inverse3(m: [[Complex64; 3]; 3]) -> [[Complex64; 3]; 3] {
+    let c = |r: usize, k: usize| {
+        let (r1, r2) = ((r + 1) % 3, (r + 2) % 3);
+        let (k1, k2) = ((k + 1) % 3, (k + 2) % 3);
+        m[r1][k1] * m[r2][k2] - m[r1][k2] * m[r2][k1]
+    };
+    let det = m[0][0] * c(0, 0) + m[0][1] * c(0, 1) + m[0][2] * c(0, 2);
+    std::array::from_fn(|i| std::array::from_fn(|j| c(j, i) / det))
+}

@@ -1,0 +1,108 @@
+//! The linear analysis of a loop as tuned (`analysis::margins`) against closed forms and against the
+//! simulation: a PD loop on a double integrator, latency, the simulated frequency response on z, and a
+//! PID attitude loop whose gains are scaled across the gain margin.
+
+use quadsim::analysis::OutputArgs;
+use quadsim::analysis::freqresp::{FreqRespArgs, freqresp};
+use quadsim::analysis::margins::LoopModel;
+use quadsim::analysis::spec::GridAxis;
+use quadsim::control::Loop;
+use quadsim::{ControllerKind, Scenario, Simulation};
+
+fn paper(overrides: &[&str]) -> Scenario {
+    Scenario::paper().with_overrides(&overrides.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap()
+}
+
+/// SMC without an observer inside its boundary layer is a PD law, L(s) = (kd s + kp)/s² with kd = c + k_s/Φ,
+/// kp = c k_s/Φ: its gain crossover solves ω⁴ = kp² + kd² ω², its phase margin is atan(kd ω_c/kp); held
+/// over h, the discrete loop lags by ω h/2 more. A latency τ leaves |L| and takes ω_c τ of the margin.
+#[test]
+fn a_pd_loop_on_a_double_integrator_has_its_closed_form_margins() {
+    let s = paper(&["controller.kind=smc"]);
+    let model = LoopModel::new(&s, Loop::Attitude, 1).unwrap();
+    let (c, ks) = (s.controller.attitude.c[1], s.controller.attitude.k_s[1] / s.controller.boundary_layer);
+    let (kp, kd) = (c * ks, c + ks);
+    let wc = ((kd * kd + (kd.powi(4) + 4.0 * kp * kp).sqrt()) / 2.0).sqrt();
+    let pm = (kd * wc / kp).atan().to_degrees() - (wc * s.sim.dt / 2.0).to_degrees();
+    let m = model.margins();
+    let found = m.gain_crossover_hz.unwrap() * std::f64::consts::TAU;
+    assert!((found - wc).abs() < 0.01 * wc, "crossover {found} vs {wc} rad/s");
+    assert!((m.phase_margin_deg.unwrap() - pm).abs() < 0.3, "{:?} vs {pm}", m.phase_margin_deg);
+    assert!((m.delay_margin_s.unwrap() - m.phase_margin_deg.unwrap().to_radians() / found).abs() < 1e-12);
+    // 4 ms of latency: the same crossover, ω_c τ less margin.
+    let late =
+        LoopModel::new(&paper(&["controller.kind=smc", "sim.control_latency=0.004"]), Loop::Attitude, 1).unwrap();
+    let ml = late.margins();
+    assert!((ml.gain_crossover_hz.unwrap() - m.gain_crossover_hz.unwrap()).abs() < 1e-9);
+    let lost = (found * 0.004).to_degrees();
+    assert!((m.phase_margin_deg.unwrap() - ml.phase_margin_deg.unwrap() - lost).abs() < 1e-6, "{ml:?}");
+    assert!(ml.gain_margin_db.unwrap() < m.gain_margin_db.unwrap(), "latency costs gain margin too");
+}
+
+/// The closed loop's tracking error per newton on z, predicted by the model (observer, law, hold), against
+/// `quadsim freqresp`'s simulated sinusoids, for the plain ESO and the IESO.
+#[test]
+fn the_disturbance_response_on_z_is_the_simulated_frequency_response() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = FreqRespArgs {
+        axis: 2,
+        amplitude: 0.5,
+        frequencies: GridAxis::parse("f=0.2..8:4:log").unwrap(),
+        controllers: vec![ControllerKind::SmcEso, ControllerKind::SmcIeso, ControllerKind::Pid],
+        output: OutputArgs { out: dir.path().to_path_buf(), rrd: None, rrd_runs: 0, viewer: Default::default() },
+    };
+    let (points, _) = freqresp(&Scenario::paper(), &args).unwrap();
+    assert_eq!(points.len(), 12);
+    for p in &points {
+        let kind: ControllerKind = ControllerKind::from_name(&p.controller).unwrap();
+        let mut s = Scenario::paper();
+        s.controller.kind = kind;
+        let model = LoopModel::new(&s, Loop::Position, 2).unwrap();
+        let predicted = model.disturbance_response(std::f64::consts::TAU * p.frequency_hz).norm();
+        let measured = p.tracking_gain_m_per_n;
+        // freqresp measures after a 3 s transient: PID's slowest closed-loop pole on z (−1/s with the default
+        // gains: s³ + 8 s² + 17 s + 10 = (s + 1)(s + 2)(s + 5)) still leaves e^(−3) ≈ 5 % of its start.
+        let tolerance = if kind == ControllerKind::Pid { 0.05 } else { 0.002 };
+        assert!(
+            (measured - predicted).abs() < tolerance * predicted,
+            "{} at {} Hz: simulated {measured} vs {predicted}",
+            p.controller,
+            p.frequency_hz
+        );
+    }
+}
+
+/// Scaling every PID gain of the attitude loop by a factor scales its loop gain by it: just inside the gain
+/// margin the simulated loop settles, just outside it blows up — the margin the model computes is the
+/// simulated plant's (here the loop fed the measured rate: its phase crossover is at the Nyquist frequency).
+#[test]
+fn a_pid_attitude_loop_scaled_across_its_gain_margin_goes_unstable_there() {
+    let base = Scenario::load(std::path::Path::new("scenarios/pitch_step.toml"), &[])
+        .unwrap()
+        .with_overrides(&[
+            "controller.kind=pid".into(),
+            "trajectory.test.amplitude=0.2".into(),
+            "sim.duration=2".into(),
+        ])
+        .unwrap();
+    let margins = LoopModel::new(&base, Loop::Attitude, 1).unwrap().margins();
+    let gm = margins.gain_margin_db.unwrap();
+    assert!(gm > 0.0, "the default PID attitude loop is stable ({gm} dB)");
+    let factor = 10f64.powf(gm / 20.0);
+    // The largest pitch error over the last half second, and whether the run diverged.
+    let fly = |scale: f64| {
+        let p = base.controller.pid.attitude;
+        let mut s = base.clone();
+        s.controller.pid.attitude.kp = p.kp * scale;
+        s.controller.pid.attitude.ki = p.ki * scale;
+        s.controller.pid.attitude.kd = p.kd * scale;
+        let mut trace = quadsim::Trace::new(1, s.sim.steps() + 1);
+        let m = Simulation::new(&s).run(&mut trace);
+        let late = trace.records.iter().filter(|r| r.t >= 1.5).map(|r| r.attitude_error().y.abs()).fold(0.0, f64::max);
+        (m.diverged, late)
+    };
+    let (diverged, late) = fly(0.9 * factor);
+    assert!(!diverged && late < 1e-4, "at 0.9 × the margin ({factor:.1}×) the loop settles: {late} rad");
+    let (diverged, late) = fly(1.1 * factor);
+    assert!(diverged || late > 0.1, "at 1.1 × the margin the loop blows up: {late} rad");
+}
