@@ -42,7 +42,7 @@ fn core(c: &mut Criterion) {
     c.bench_function("controller update (command + observe)", |b| {
         b.iter(|| {
             let out = controller.command(black_box(&measured), &reference);
-            controller.observe(0.001, &measured, out.u);
+            controller.observe(0.001, &measured, out.u, false);
             black_box(out)
         })
     });

@@ -5,9 +5,9 @@
 //! - `step`: v = A for t ≥ t0 (v̇ = v̈ = 0: a setpoint step, no impulse fed forward);
 //! - `doublet`: v = +A on [t0, t0 + T/2), −A on [t0 + T/2, t0 + T), 0 after;
 //! - `chirp`: v = A w(τ) sin φ(τ), τ = t − t0 ∈ [0, T], φ(τ) = 2π (f0 τ + (f1 − f0) τ²/(2T)) — a linear sweep
-//!   from f0 to f1 (φ̇ = 2π (f0 + (f1 − f0) τ/T), φ̈ = 2π (f1 − f0)/T) — under a taper w that rises as
-//!   (1 − cos(π τ/τr))/2 over the first τr = T/10 and falls likewise over the last, so that the reference
-//!   and its rate start and end at zero (no jump at either end); v̇ = A (ẇ sin φ + w φ̇ cos φ),
+//!   from f0 to f1 (φ̇ = 2π (f0 + (f1 − f0) τ/T), φ̈ = 2π (f1 − f0)/T) — under a taper w that rises as the
+//!   smoothstep 10u³ − 15u⁴ + 6u⁵ (u = τ/τr) over the first τr = T/10 and falls likewise over the last, so
+//!   that the reference, its rate and its acceleration start and end at zero (no jump fed forward); v̇ = A (ẇ sin φ + w φ̇ cos φ),
 //!   v̈ = A (ẅ sin φ + 2 ẇ φ̇ cos φ + w (φ̈ cos φ − φ̇² sin φ)); zero outside the sweep.
 //!
 //! On x, y or z (metres) the signal moves the position reference and the whole cascade flies it. On roll,
@@ -114,7 +114,7 @@ pub struct SignalValue {
     pub acceleration: f64,
 }
 
-/// The chirp's taper at τ of a sweep of `len`: (w, ẇ, ẅ), cosine ramps over the first and last tenth.
+/// The chirp's taper at τ of a sweep of `len`: (w, ẇ, ẅ), smoothstep ramps over the first and last tenth.
 fn taper(tau: f64, len: f64) -> (f64, f64, f64) {
     let ramp = 0.1 * len;
     let (x, sign) = if tau < ramp {
@@ -124,9 +124,12 @@ fn taper(tau: f64, len: f64) -> (f64, f64, f64) {
     } else {
         return (1.0, 0.0, 0.0);
     };
-    let k = std::f64::consts::PI / ramp;
-    let (s, c) = (k * x).sin_cos();
-    (0.5 * (1.0 - c), sign * 0.5 * k * s, 0.5 * k * k * c)
+    // The quintic smoothstep 10u³ − 15u⁴ + 6u⁵: value, rate and acceleration all continuous at both ends.
+    let u = x / ramp;
+    let w = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+    let dw = 30.0 * u * u * (1.0 - u) * (1.0 - u) / ramp;
+    let ddw = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (ramp * ramp);
+    (w, sign * dw, ddw)
 }
 
 impl TestSignal {

@@ -45,6 +45,8 @@ struct Actuation {
     /// The squared rotor speeds realised (negative where an unlimited command asks for it).
     realised: [f64; 4],
     unrealisable: bool,
+    /// The rotors could not realise the command as asked.
+    clamped: bool,
 }
 
 /// One run of a scenario.
@@ -167,6 +169,7 @@ impl Simulation {
                 speed: [0.0; 4],
                 realised: [0.0; 4],
                 unrealisable: false,
+                clamped: false,
             },
             status: Status::Running,
             measured_pitch: v.initial_attitude.y,
@@ -408,7 +411,7 @@ impl Simulation {
             self.pending.push_back((self.step + self.latency_steps, u));
         }
         clock.mark(Phase::Actuate);
-        self.controller.observe(self.control_dt, &measured, self.actuation.believed);
+        self.controller.observe(self.control_dt, &measured, self.actuation.believed, self.actuation.clamped);
         clock.mark(Phase::Control);
         Ok(())
     }
@@ -523,7 +526,7 @@ impl Simulation {
         } else {
             PlantInput::Wrench(self.plant.mixer.wrench(realised))
         };
-        Actuation { plant_input, believed, speed, realised, unrealisable }
+        Actuation { plant_input, believed, speed, realised, unrealisable, clamped }
     }
 
     /// True when the ground pushes on the vehicle now (never without a ground).

@@ -15,8 +15,9 @@
 //! acceleration is P/(1 + L).
 //!
 //! Which loops: the attitude loop as it flies in an attitude test (the position loop off), and the
-//! position loop with the attitude loop taken as ideal — exact for z, which the thrust drives directly; on
-//! x and y the inner loop's lag (and the command filter between the loops) is not in this model.
+//! position loop on z, which the thrust drives directly. x and y act through the attitude loop (its lag, the
+//! command filter between the loops), which is not in this model: they are refused, as are motor lag and
+//! an estimator. A controller model that differs from the vehicle scales the plant's gain.
 
 use num_complex::Complex64;
 
@@ -39,8 +40,18 @@ pub struct LoopModel {
     observer: Option<Observer>,
     /// From the observer's rate (else the measured velocity).
     rate_from_observer: bool,
-    /// m for position (a disturbance force in N per m/s²), I for attitude.
+    /// The vehicle's m for position (a disturbance force in N per m/s²), I for attitude.
     pub inertia: f64,
+    /// Realised per commanded acceleration: the controller's model mass (inertia) over the vehicle's.
+    plant_gain: f64,
+}
+
+/// The vehicle's mass (position) or inertia about `axis` (attitude).
+fn vehicle_inertia(which: Loop, axis: usize, vehicle: &crate::model::VehicleParams) -> f64 {
+    match which {
+        Loop::Position => vehicle.mass,
+        Loop::Attitude => vehicle.inertia[axis],
+    }
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -65,6 +76,10 @@ pub enum NotLinear {
     NoFeedback(&'static str),
     #[error("sign switching has no linear region (use sat or tanh for a boundary layer)")]
     Sign,
+    #[error("x and y act through the attitude loop, which this model does not include")]
+    Coupled,
+    #[error("{0} is not in the linear model")]
+    NotModelled(&'static str),
 }
 
 impl LoopModel {
@@ -75,10 +90,20 @@ impl LoopModel {
         if kind == ControllerKind::None {
             return Err(NotLinear::NoFeedback(kind.name()));
         }
-        let model = scenario.model_params();
-        let (inertia, g) = match which {
-            Loop::Position => (model.mass, 1.0 / model.mass),
-            Loop::Attitude => (model.inertia[axis], 1.0),
+        if which == Loop::Position && axis < 2 {
+            return Err(NotLinear::Coupled);
+        }
+        if scenario.vehicle.rotors.time_constant > 0.0 {
+            return Err(NotLinear::NotModelled("motor lag (vehicle.rotors.time_constant)"));
+        }
+        if !scenario.sensors.is_ideal() || scenario.estimator.kind != crate::estimator::EstimatorKind::Ideal {
+            return Err(NotLinear::NotModelled("an estimator's dynamics (sensors and estimator)"));
+        }
+        // The controller's model sets the law's and the observer's units; the vehicle, the plant's gain.
+        let (model, vehicle) = (scenario.model_params(), scenario.vehicle.params);
+        let (g, plant_gain) = match which {
+            Loop::Position => (1.0 / model.mass, model.mass / vehicle.mass),
+            Loop::Attitude => (1.0, model.inertia[axis] / vehicle.inertia[axis]),
         };
         let h = scenario.sim.control_every() as f64 * scenario.sim.dt;
         let law = if kind.is_sliding_mode() {
@@ -112,7 +137,8 @@ impl LoopModel {
             law,
             rate_from_observer: observer.is_some() && c.velocity_source == crate::control::VelocitySource::Observer,
             observer,
-            inertia,
+            inertia: vehicle_inertia(which, axis, &vehicle),
+            plant_gain,
         })
     }
 
@@ -162,7 +188,8 @@ impl LoopModel {
     fn plant(&self, omega: f64) -> (Complex64, Complex64) {
         let z = self.z(omega);
         let one = Complex64::new(1.0, 0.0);
-        (self.h * self.h * (z + one) / (2.0 * (z - one) * (z - one)), self.h / (z - one))
+        let k = self.plant_gain;
+        (k * self.h * self.h * (z + one) / (2.0 * (z - one) * (z - one)), k * self.h / (z - one))
     }
 
     /// The loop transfer function at the plant input, L(e^(jωh)), at `omega` (rad/s).
@@ -177,8 +204,9 @@ impl LoopModel {
 
     /// The closed loop's error per unit of disturbance at `omega`: m/N (position) or rad/(N·m) (attitude).
     pub fn disturbance_response(&self, omega: f64) -> Complex64 {
+        // A force d accelerates the vehicle by d/m_vehicle; P holds the model's gain, which d does not see.
         let (p, _) = self.plant(omega);
-        p / (self.inertia * (Complex64::new(1.0, 0.0) + self.loop_gain(omega)))
+        p / (self.plant_gain * self.inertia * (Complex64::new(1.0, 0.0) + self.loop_gain(omega)))
     }
 
     /// The Nyquist frequency of the control period (rad/s).
@@ -203,23 +231,21 @@ impl LoopModel {
         out
     }
 
-    /// The margins over (0, Nyquist).
+    /// The classical margins over (0, Nyquist], for a loop whose only open-loop poles on or outside the
+    /// unit circle are its integrators (the plant's, a PID's): the phase margin at each gain crossover
+    /// (|L| = 1, the least reported), the gain margin at each phase crossover (∠L = −180°, the Nyquist
+    /// frequency included, where a loop fed the measured rate crosses) above the last gain crossover; the
+    /// crossings below it (a PID's −270° at low frequency) bound a gain decrease and are not reported.
     pub fn margins(&self) -> Margins {
-        // Up to the Nyquist frequency itself, where a loop fed the measured rate crosses −180°.
         let omegas = log_space(1e-3 * 2.0 * std::f64::consts::PI, self.nyquist() * (1.0 - 1e-12), 4000);
         let bode = self.bode(&omegas);
-        let mut m = Margins::default();
+        let (mut gain_crossings, mut phase_crossings) = (Vec::new(), Vec::new());
         for pair in bode.windows(2) {
             let ((w0, g0, p0), (w1, g1, p1)) = (pair[0], pair[1]);
             if (g0 >= 0.0) != (g1 >= 0.0) {
                 let w = refine(w0, w1, |w| self.loop_gain(w).norm().ln());
                 let phase = p0 + (p1 - p0) * (w - w0) / (w1 - w0);
-                let pm = wrap180(phase + 180.0);
-                if m.phase_margin_deg.is_none_or(|old| pm < old) {
-                    m.phase_margin_deg = Some(pm);
-                    m.gain_crossover_hz = Some(w / std::f64::consts::TAU);
-                    m.delay_margin_s = Some((pm.to_radians() / w).max(0.0));
-                }
+                gain_crossings.push((w, wrap180(phase + 180.0)));
             }
             let turns0 = ((p0 + 180.0) / 360.0 + 1e-9).floor();
             let turns1 = ((p1 + 180.0) / 360.0 + 1e-9).floor();
@@ -230,42 +256,46 @@ impl LoopModel {
                     let phase = self.loop_gain(w).arg().to_degrees();
                     phase + 360.0 * ((p0 - phase) / 360.0).round() - target
                 });
-                let gm = -20.0 * self.loop_gain(w).norm().log10();
-                if gm >= 0.0 && m.gain_margin_db.is_none_or(|old| gm < old) {
-                    m.gain_margin_db = Some(gm);
-                    m.phase_crossover_hz = Some(w / std::f64::consts::TAU);
-                } else if gm < 0.0 && m.lower_gain_margin_db.is_none_or(|old| gm > old) {
-                    m.lower_gain_margin_db = Some(gm);
-                }
+                phase_crossings.push((w, -20.0 * self.loop_gain(w).norm().log10()));
             }
         }
         // At the Nyquist frequency L is real: a negative L there is a phase crossover of its own.
         let l = self.loop_gain(self.nyquist());
         if l.re < 0.0 && l.im.abs() <= 1e-9 * l.norm() {
-            let gm = -20.0 * l.norm().log10();
-            if gm >= 0.0 && m.gain_margin_db.is_none_or(|old| gm < old) {
-                m.gain_margin_db = Some(gm);
-                m.phase_crossover_hz = Some(self.nyquist() / std::f64::consts::TAU);
-            }
+            phase_crossings.push((self.nyquist(), -20.0 * l.norm().log10()));
         }
-        m
+        let last_crossover = gain_crossings.iter().map(|c| c.0).fold(0.0, f64::max);
+        let least = |items: &mut dyn Iterator<Item = (f64, f64)>| items.min_by(|a, b| a.1.total_cmp(&b.1));
+        let phase = least(&mut gain_crossings.iter().copied());
+        let gain = least(&mut phase_crossings.iter().copied().filter(|c| c.0 > last_crossover));
+        let hz = |w: f64| w / std::f64::consts::TAU;
+        Margins {
+            gain_margin_db: gain.map(|g| g.1),
+            phase_crossover_hz: gain.map(|g| hz(g.0)),
+            phase_margin_deg: phase.map(|p| p.1),
+            gain_crossover_hz: phase.map(|p| hz(p.0)),
+            delay_margin_s: gain_crossings.iter().map(|&(w, pm)| pm.max(0.0).to_radians() / w).reduce(f64::min),
+            stable: phase.is_none_or(|p| p.1 > 0.0) && gain.is_none_or(|g| g.1 > 0.0),
+        }
     }
 }
 
 /// A loop's stability margins; None where the loop has no such crossing below the Nyquist frequency.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Margins {
-    /// −|L| in dB at the phase crossover (∠L = −180°) of least gain increase to instability.
+    /// −|L| in dB at the phase crossover (∠L = −180°) above the gain crossover of least gain increase to
+    /// instability (negative: unstable).
     pub gain_margin_db: Option<f64>,
-    /// A conditionally stable loop's (an integrator's −270° at low frequency): the gain decrease (dB,
-    /// negative) to instability.
-    pub lower_gain_margin_db: Option<f64>,
     pub phase_crossover_hz: Option<f64>,
     /// 180° + ∠L at the gain crossover (|L| = 1) of least margin.
     pub phase_margin_deg: Option<f64>,
     pub gain_crossover_hz: Option<f64>,
-    /// The extra latency that would use up the phase margin: PM/ω_c (s).
+    /// The least PM/ω over the gain crossovers (s): an extra delay at the plant input alone that uses up
+    /// the phase margin. Not the `sim.control_latency` the loop tolerates when it has an observer: that
+    /// latency also delays what the observer is fed.
     pub delay_margin_s: Option<f64>,
+    /// Both margins positive (where the loop has them).
+    pub stable: bool,
 }
 
 /// `n` frequencies from `lo` to `hi`, evenly on a log scale.

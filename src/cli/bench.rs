@@ -119,7 +119,7 @@ pub fn bench(path: Option<&Path>, repeat: usize) -> Result<ExitCode> {
         let t = i as f64 * scenario.sim.dt;
         let reference = scenario.trajectory.reference(t);
         let out = controller.command(&measured, &reference);
-        controller.observe(scenario.sim.dt, &measured, out.u);
+        controller.observe(scenario.sim.dt, &measured, out.u, false);
         std::hint::black_box(&out);
     }
     let per_update = start.elapsed().as_secs_f64() / n as f64;

@@ -90,7 +90,6 @@ pub struct Cascade<L: LoopLaw> {
     last_thrust_direction: DVec3,
     last_position_error: DVec3,
     last_attitude_error: DVec3,
-    last_command: [f64; 4],
     last_tilt_limited: bool,
 }
 
@@ -140,7 +139,6 @@ impl<L: LoopLaw> Cascade<L> {
             last_thrust_direction: DVec3::Z,
             last_position_error: DVec3::ZERO,
             last_attitude_error: DVec3::ZERO,
-            last_command: [0.0; 4],
             last_tilt_limited: false,
         }
     }
@@ -256,7 +254,6 @@ impl<L: LoopLaw> Controller for Cascade<L> {
         let tilt_limited = roll != roll_raw || pitch != pitch_raw;
         // With the position loop off, its law's state (a PID integrator) holds.
         self.last_tilt_limited = tilt_limited || r.tilt.is_some();
-        self.last_command = [thrust, torque.x, torque.y, torque.z];
 
         *out = ControlOutput {
             u: [thrust, torque.x, torque.y, torque.z],
@@ -272,7 +269,7 @@ impl<L: LoopLaw> Controller for Cascade<L> {
         };
     }
 
-    fn observe(&mut self, h: f64, x: &Measurement, applied: [f64; 4]) {
+    fn observe(&mut self, h: f64, x: &Measurement, applied: [f64; 4], clamped: bool) {
         if let Some(o) = &mut self.position_observer {
             let mut a = self.last_thrust_direction * (applied[0] / self.model.mass) - DVec3::Z * self.model.gravity;
             if self.params.xy_observer_input == XyObserverInput::Commanded {
@@ -287,8 +284,9 @@ impl<L: LoopLaw> Controller for Cascade<L> {
         }
         self.filter.advance(self.last_tilt_command);
         // The laws' own state (PID integrators) holds while the rotors cannot realise the command (both
-        // loops) or the tilt command is limited (position loop).
-        let saturated = applied != self.last_command;
+        // loops) or the tilt command is limited (position loop). Not `applied != last_command`: with a
+        // latency the command in effect is an older one, which would hold the integrators nearly always.
+        let saturated = clamped;
         self.position_law.advance(h, self.last_position_error, saturated || self.last_tilt_limited);
         self.attitude_law.advance(h, self.last_attitude_error, saturated);
     }

@@ -90,8 +90,9 @@ pub trait Controller: Send {
     fn command_into(&mut self, measured: &Measurement, reference: &Reference, out: &mut ControlOutput);
 
     /// Advances observers, filters and integrators over one control period `h` (s), given the measurement
-    /// at the start of the period and the thrust and torques `applied` over it.
-    fn observe(&mut self, h: f64, measured: &Measurement, applied: [f64; 4]);
+    /// at the start of the period, the thrust and torques `applied` over it, and whether the rotors
+    /// `clamped` the command in effect (it asked for more than they give).
+    fn observe(&mut self, h: f64, measured: &Measurement, applied: [f64; 4], clamped: bool);
 
     /// Stability of each observer as wired (empty without observers).
     fn observer_reports(&self) -> Vec<ObserverReport>;

@@ -30,7 +30,7 @@ impl Controller for OpenLoop {
         *out = ControlOutput { u: [self.thrust, 0.0, 0.0, 0.0], ..ControlOutput::default() };
     }
 
-    fn observe(&mut self, _h: f64, _measured: &Measurement, _applied: [f64; 4]) {}
+    fn observe(&mut self, _h: f64, _measured: &Measurement, _applied: [f64; 4], _clamped: bool) {}
 
     fn observer_reports(&self) -> Vec<ObserverReport> {
         Vec::new()

@@ -886,6 +886,14 @@ impl QuadsimApp {
             for (name, m) in &self.margins {
                 ui.label(name);
                 match m {
+                    Ok(m) if !m.stable => {
+                        let red = egui::Color32::from_rgb(240, 90, 80);
+                        let db = m.gain_margin_db.map_or(String::new(), |v| format!("{v:.1} dB"));
+                        let pm = m.phase_margin_deg.map_or(String::new(), |v| format!("{v:.1}°"));
+                        ui.colored_label(red, format!("UNSTABLE {db}"));
+                        ui.colored_label(red, pm);
+                        ui.label("");
+                    }
                     Ok(m) => {
                         let db = |v: Option<f64>| v.map_or("none".to_string(), |v| format!("{v:.1} dB"));
                         ui.monospace(db(m.gain_margin_db));
@@ -1220,17 +1228,18 @@ fn metrics_grid(ui: &mut egui::Ui, id: &str, columns: &[Column]) {
     });
 }
 
-/// The margins of the attitude loop (φ, θ, ψ) and the position loop (x, y, z) of `settings`.
+/// The margins of the attitude loop (φ, θ, ψ) and of the position loop on z of `settings` (x and y act
+/// through the attitude loop, which the linear model leaves out).
 fn loop_margins(settings: &Scenario) -> Vec<(String, Result<crate::analysis::margins::Margins, String>)> {
     use crate::control::Loop;
-    let loops = [(Loop::Attitude, ["φ", "θ", "ψ"], "attitude"), (Loop::Position, ["x", "y", "z"], "position")];
+    let loops =
+        [(Loop::Attitude, 0, "attitude φ"), (Loop::Attitude, 1, "attitude θ"), (Loop::Attitude, 2, "attitude ψ")];
     loops
-        .iter()
-        .flat_map(|(which, axes, name)| {
-            axes.iter().enumerate().map(move |(i, axis)| {
-                let model = crate::analysis::margins::LoopModel::new(settings, *which, i);
-                (format!("{name} {axis}"), model.map(|m| m.margins()).map_err(|e| e.to_string()))
-            })
+        .into_iter()
+        .chain([(Loop::Position, 2, "position z")])
+        .map(|(which, axis, name)| {
+            let model = crate::analysis::margins::LoopModel::new(settings, which, axis);
+            (name.to_string(), model.map(|m| m.margins()).map_err(|e| e.to_string()))
         })
         .collect()
 }

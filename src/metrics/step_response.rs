@@ -55,8 +55,6 @@ pub struct StepWatch {
     start: f64,
     end: f64,
     amplitude: f64,
-    /// r0, from the window's first sample.
-    before: Option<f64>,
     t10: Option<f64>,
     t90: Option<f64>,
     peak: f64,
@@ -78,7 +76,6 @@ impl StepWatch {
             start,
             end,
             amplitude: signal.amplitude_si(),
-            before: None,
             t10: None,
             t90: None,
             peak: f64::NEG_INFINITY,
@@ -104,7 +101,8 @@ impl StepWatch {
     /// Adds one sample at `t`: the axis's reference and response, and the commanded control. The reference
     /// before the step is the reference less the signal at that instant (exact at any sample).
     pub fn sample(&mut self, t: f64, reference: f64, y: f64, u: [f64; 4]) {
-        let r0 = *self.before.get_or_insert(reference - self.signal.at(t).value);
+        // Every sample: a path that moves under the step (a yaw reference's own sinusoid) moves r0 with it.
+        let r0 = reference - self.signal.at(t).value;
         let n = (y - r0) / self.amplitude;
         if self.t10.is_none() && n >= 0.1 {
             self.t10 = Some(t);

@@ -338,9 +338,12 @@ impl Recorder {
         sink.mesh_turn = scenario.vehicle.params.frame.arm_angles_deg()[0];
         sink.world = scenario.has_world();
         sink.sensing = scenario.has_sensing();
-        let entity = format!("{}{}", sink.prefix, paths::SCENARIO);
-        let text = TextDocument::new(scenario.to_toml()).with_media_type(rerun::MediaType::plain_text());
-        self.rec.log_static(entity.as_str(), &text).map_err(RecordError::rerun)?;
+        // A single run's scenario is the recording's own (`/scenario`, logged by `create`).
+        if !sink.prefix.is_empty() {
+            let entity = format!("{}{}", sink.prefix, paths::SCENARIO);
+            let text = TextDocument::new(scenario.to_toml()).with_media_type(rerun::MediaType::plain_text());
+            self.rec.log_static(entity.as_str(), &text).map_err(RecordError::rerun)?;
+        }
         Ok(sink)
     }
 

@@ -217,34 +217,41 @@ pub fn problems(s: &Scenario) -> Vec<Problem> {
     c.num("trajectory.yaw_frequency", t.yaw_frequency, Range::closed(0.0, 100.0), "Hz");
 
     let nyquist = if sim.dt > 0.0 { 0.5 / sim.dt } else { f64::INFINITY };
-    let test = &t.test;
+    let test = t.test;
     if test.is_on() {
-        // An attitude test's tilt stays clear of the Euler angles' singularity.
-        let limit = if test.axis.is_attitude() { 60.0 } else { 1e3 };
-        c.num("trajectory.test.amplitude", test.amplitude, Range::closed(-limit, limit), test.axis.unit());
-        if test.amplitude == 0.0 {
-            c.fail(
-                "trajectory.test.amplitude",
-                "trajectory.test.amplitude = 0: a test signal needs an amplitude".into(),
-            );
-        }
-        let tilt = matches!(test.axis, crate::signal::SignalAxis::Roll | crate::signal::SignalAxis::Pitch);
-        if tilt && test.amplitude.abs() > s.controller.max_tilt_deg {
-            c.fail(
-                "trajectory.test.amplitude",
-                format!(
-                    "trajectory.test.amplitude = {} deg is beyond controller.max_tilt_deg = {} deg: the command \
-                     would be clamped",
-                    test.amplitude, s.controller.max_tilt_deg
-                ),
-            );
-        }
-        c.num("trajectory.test.start", test.start, Range::closed(0.0, 1e6), "s");
-        c.num("trajectory.test.duration", test.duration, Range::positive(1e6), "s");
-        if test.kind == crate::signal::SignalKind::Chirp {
-            c.num("trajectory.test.start_frequency", test.start_frequency, Range::positive(nyquist), "Hz");
-            c.num("trajectory.test.stop_frequency", test.stop_frequency, Range::positive(nyquist), "Hz");
-        }
+        // Whether a key is checked, and against what, depends on the signal's kind and axis.
+        c.depending_on_all(&["trajectory.test.kind", "trajectory.test.axis"], |c| {
+            // An attitude test's tilt stays clear of the Euler angles' singularity.
+            let limit = if test.axis.is_attitude() { 60.0 } else { 1e3 };
+            c.num("trajectory.test.amplitude", test.amplitude, Range::closed(-limit, limit), test.axis.unit());
+            if test.amplitude == 0.0 {
+                c.fail(
+                    "trajectory.test.amplitude",
+                    "trajectory.test.amplitude = 0: a test signal needs an amplitude".into(),
+                );
+            }
+            let tilt = matches!(test.axis, crate::signal::SignalAxis::Roll | crate::signal::SignalAxis::Pitch);
+            if tilt && test.amplitude.abs() > s.controller.max_tilt_deg {
+                c.depending_on("controller.max_tilt_deg", |c| {
+                    c.fail(
+                        "trajectory.test.amplitude",
+                        format!(
+                            "trajectory.test.amplitude = {} deg is beyond controller.max_tilt_deg = {} deg: the \
+                             command would be clamped",
+                            test.amplitude, s.controller.max_tilt_deg
+                        ),
+                    )
+                });
+            }
+            c.num("trajectory.test.start", test.start, Range::closed(0.0, 1e6), "s");
+            c.num("trajectory.test.duration", test.duration, Range::positive(1e6), "s");
+            if test.kind == crate::signal::SignalKind::Chirp {
+                c.depending_on("sim.dt", |c| {
+                    c.num("trajectory.test.start_frequency", test.start_frequency, Range::positive(nyquist), "Hz");
+                    c.num("trajectory.test.stop_frequency", test.stop_frequency, Range::positive(nyquist), "Hz");
+                });
+            }
+        });
     }
     disturbance(&mut c, "disturbance.force", &s.disturbance.force, "N", nyquist);
     disturbance(&mut c, "disturbance.torque", &s.disturbance.torque, "N·m", nyquist);
@@ -573,13 +580,16 @@ fn sensing(c: &mut Checker, s: &Scenario) {
         );
     }
     // The Kalman filter keeps its history over the longest fix latency, an entry per accelerometer sample.
-    let latency =
-        s.sensors.position.latency.max(if s.sensors.velocity.enabled { s.sensors.velocity.latency } else { 0.0 });
+    let velocity = if s.sensors.velocity.enabled { s.sensors.velocity.latency } else { 0.0 };
+    let latency = s.sensors.position.latency.max(velocity);
+    // The problem is the longer latency's.
+    let longest =
+        if velocity > s.sensors.position.latency { "sensors.velocity.latency" } else { "sensors.position.latency" };
     let entries = latency / accel_period;
     if fusion && entries > 20_000.0 {
         c.depending_on_all(&["sensors.accel.rate", "sim.dt"], |c| {
             c.fail(
-                "sensors.position.latency",
+                longest,
                 format!(
                     "a fix latency of {latency} s is {entries:.0} accelerometer samples: the Kalman filter's history \
                      over it allows at most 20000 (lower the latency or the accelerometer's rate)"

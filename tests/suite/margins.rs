@@ -29,6 +29,14 @@ fn a_pd_loop_on_a_double_integrator_has_its_closed_form_margins() {
     assert!((found - wc).abs() < 0.01 * wc, "crossover {found} vs {wc} rad/s");
     assert!((m.phase_margin_deg.unwrap() - pm).abs() < 0.3, "{:?} vs {pm}", m.phase_margin_deg);
     assert!((m.delay_margin_s.unwrap() - m.phase_margin_deg.unwrap().to_radians() / found).abs() < 1e-12);
+    // Fed the measured rate, the held loop is L(−1) = −kd h/2 at the Nyquist frequency: its gain margin.
+    let nyquist = -20.0 * (kd * s.sim.dt / 2.0).log10();
+    assert!((m.gain_margin_db.unwrap() - nyquist).abs() < 1e-6, "{:?} vs {nyquist}", m.gain_margin_db);
+    assert!(m.stable);
+    // A boundary layer so thin that kd h > 2: unstable, and said so.
+    let thin = LoopModel::new(&paper(&["controller.kind=smc", "controller.boundary_layer=0.002"]), Loop::Attitude, 1);
+    let mt = thin.unwrap().margins();
+    assert!(!mt.stable && mt.gain_margin_db.unwrap() < 0.0, "{mt:?}");
     // 4 ms of latency: the same crossover, ω_c τ less margin.
     let late =
         LoopModel::new(&paper(&["controller.kind=smc", "sim.control_latency=0.004"]), Loop::Attitude, 1).unwrap();
@@ -105,4 +113,29 @@ fn a_pid_attitude_loop_scaled_across_its_gain_margin_goes_unstable_there() {
     assert!(!diverged && late < 1e-4, "at 0.9 × the margin ({factor:.1}×) the loop settles: {late} rad");
     let (diverged, late) = fly(1.1 * factor);
     assert!(diverged || late > 0.1, "at 1.1 × the margin the loop blows up: {late} rad");
+}
+
+/// A PID's integrator holds only while the rotors clamp the command. It used to hold whenever the command in
+/// effect differed from the one just issued — with a latency, nearly always while the loop converged, so
+/// that a constant force was worked off by kp alone. With 2 ms of latency the integrator now removes a
+/// constant force's offset about as fast as without.
+#[test]
+fn a_pid_integrates_through_a_latency() {
+    let fly = |latency: &str| {
+        let s = paper(&[
+            "controller.kind=pid",
+            "trajectory.kind=hover",
+            "trajectory.yaw_amplitude=0",
+            "vehicle.initial_position=[0, 0, 1]",
+            "disturbance.force.amplitude=[0, 0, 0]",
+            "disturbance.torque.amplitude=[0, 0, 0]",
+            "disturbance.force.constant=[0, 0, 1.5]",
+            "sim.duration=8",
+            "metrics.transient=6",
+            &format!("sim.control_latency={latency}"),
+        ]);
+        Simulation::new(&s).run(&mut ()).position_rmse_after_transient_m[2]
+    };
+    let (prompt, late) = (fly("0"), fly("0.002"));
+    assert!(late < 1.5 * prompt + 1e-6, "with latency the offset lingers: {late} m vs {prompt} m");
 }
