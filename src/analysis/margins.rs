@@ -28,8 +28,6 @@ use crate::scenario::Scenario;
 /// One axis of one loop, linearised as the controller runs it.
 #[derive(Clone, Debug)]
 pub struct LoopModel {
-    pub which: Loop,
-    pub axis: usize,
     /// Control period (s).
     pub h: f64,
     /// From sampling to applying a command (s).
@@ -54,10 +52,12 @@ fn vehicle_inertia(which: Loop, axis: usize, vehicle: &crate::model::VehiclePara
     }
 }
 
+/// The law's feedback f = kd ė + kp e (+ ki Σ h e): sliding mode inside its boundary layer, or PID.
 #[derive(Clone, Copy, Debug)]
-enum Law {
-    /// f = kd ė + kp e (+ ki Σ h e).
-    Linear { kp: f64, kd: f64, ki: f64 },
+struct Law {
+    kp: f64,
+    kd: f64,
+    ki: f64,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -114,23 +114,21 @@ impl LoopModel {
             }
             // sat and tanh have slope 1/Φ at s = 0.
             let (cc, ks) = (gains.c[axis], gains.k_s[axis] / phi);
-            Law::Linear { kp: cc * ks, kd: cc + ks, ki: 0.0 }
+            Law { kp: cc * ks, kd: cc + ks, ki: 0.0 }
         } else {
             let p = which.pick(&c.pid.position, &c.pid.attitude);
-            Law::Linear { kp: p.kp[axis], kd: p.kd[axis], ki: p.ki[axis] }
+            Law { kp: p.kp[axis], kd: p.kd[axis], ki: p.ki[axis] }
         };
         let observer = kind.has_observer().then(|| {
             let gains = which.pick(&c.position, &c.attitude);
             let k = if kind.design().1 == Observers::Ieso { gains.k[axis] } else { 0.0 };
-            let eso: EsoGains = crate::control::wired_observer_gains(gains, g, k, c.observer_feed, axis);
+            let eso: EsoGains = crate::control::wired_observer_gains(gains, g, k, c.observer_feed);
             let (f, g_in, l) = discrete_observer(&eso, g, h, c.observer_discretization);
             Observer { f, g: g_in, l, k }
         });
         let commanded_xy =
             which == Loop::Position && axis < 2 && c.xy_observer_input == crate::control::XyObserverInput::Commanded;
         Ok(Self {
-            which,
-            axis,
             h,
             latency: scenario.latency_steps() as f64 * scenario.sim.dt,
             observer_delayed: !commanded_xy,
@@ -152,7 +150,7 @@ impl LoopModel {
     fn controller(&self, omega: f64) -> (Complex64, Complex64, Complex64) {
         let z = self.z(omega);
         let (zero, one) = (Complex64::new(0.0, 0.0), Complex64::new(1.0, 0.0));
-        let Law::Linear { kp, kd, ki } = self.law;
+        let Law { kp, kd, ki } = self.law;
         let integral = if ki != 0.0 { Complex64::new(ki * self.h, 0.0) / (z - one) } else { zero };
         match &self.observer {
             // a_c = −(kp + ki I) y − kd v.

@@ -147,12 +147,12 @@ impl<L: LoopLaw> Cascade<L> {
 /// Per-axis observer gains as wired: the bandwidth rule when ω0 is given, and β2 − k for the paper-eq16
 /// loop.
 fn observer_gains(gains: &LoopGains, g: f64, k: DVec3, feed: ObserverFeed) -> [EsoGains; 3] {
-    std::array::from_fn(|axis| wired_observer_gains(gains, g, k[axis], feed, axis))
+    std::array::from_fn(|axis| wired_observer_gains(gains, g, k[axis], feed))
 }
 
-/// One axis's observer gains as wired (see `observer_gains`), with that axis's k; `_axis` for callers
-/// that name it (the gains themselves are shared by the axes).
-pub fn wired_observer_gains(gains: &LoopGains, g: f64, k: f64, feed: ObserverFeed, _axis: usize) -> EsoGains {
+/// One axis's observer gains as wired (see `observer_gains`), with that axis's k (the β are shared by the
+/// axes).
+pub fn wired_observer_gains(gains: &LoopGains, g: f64, k: f64, feed: ObserverFeed) -> EsoGains {
     let base = gains.observer_gains(g);
     match feed {
         ObserverFeed::Applied => base,

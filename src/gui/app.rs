@@ -875,7 +875,7 @@ impl QuadsimApp {
         ui.separator();
         ui.heading("Loop margins");
         ui.label(
-            "Linear, inside the boundary layer, at the control rate; the position loops with an ideal attitude loop.",
+            "Linear, inside the boundary layer, at the control rate; attitude as an attitude test flies it, position on z (x, y act through attitude).",
         )
         .on_hover_text("analysis::margins: the loop broken at the plant input, observer, hold and latency included");
         egui::Grid::new("margins").striped(true).show(ui, |ui| {
@@ -1232,11 +1232,14 @@ fn metrics_grid(ui: &mut egui::Ui, id: &str, columns: &[Column]) {
 /// through the attitude loop, which the linear model leaves out).
 fn loop_margins(settings: &Scenario) -> Vec<(String, Result<crate::analysis::margins::Margins, String>)> {
     use crate::control::Loop;
-    let loops =
-        [(Loop::Attitude, 0, "attitude φ"), (Loop::Attitude, 1, "attitude θ"), (Loop::Attitude, 2, "attitude ψ")];
+    let loops = [
+        (Loop::Attitude, 0, "attitude φ"),
+        (Loop::Attitude, 1, "attitude θ"),
+        (Loop::Attitude, 2, "attitude ψ"),
+        (Loop::Position, 2, "position z"),
+    ];
     loops
         .into_iter()
-        .chain([(Loop::Position, 2, "position z")])
         .map(|(which, axis, name)| {
             let model = crate::analysis::margins::LoopModel::new(settings, which, axis);
             (name.to_string(), model.map(|m| m.margins()).map_err(|e| e.to_string()))

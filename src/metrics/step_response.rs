@@ -51,10 +51,9 @@ pub struct StepMetrics {
 #[derive(Clone, Debug)]
 pub struct StepWatch {
     signal: TestSignal,
-    axis: SignalAxis,
+    /// The window [start, end].
     start: f64,
     end: f64,
-    amplitude: f64,
     t10: Option<f64>,
     t90: Option<f64>,
     peak: f64,
@@ -72,10 +71,8 @@ impl StepWatch {
         let (start, end) = signal.step_window()?;
         Some(Self {
             signal: *signal,
-            axis: signal.axis,
             start,
             end,
-            amplitude: signal.amplitude_si(),
             t10: None,
             t90: None,
             peak: f64::NEG_INFINITY,
@@ -94,7 +91,7 @@ impl StepWatch {
         if r.t < self.start - 1e-12 || r.t > self.end + 1e-12 {
             return;
         }
-        let (reference, y) = on_axis(self.axis, r);
+        let (reference, y) = on_axis(self.signal.axis, r);
         self.sample(r.t, reference, y, r.control.u);
     }
 
@@ -103,7 +100,7 @@ impl StepWatch {
     pub fn sample(&mut self, t: f64, reference: f64, y: f64, u: [f64; 4]) {
         // Every sample: a path that moves under the step (a yaw reference's own sinusoid) moves r0 with it.
         let r0 = reference - self.signal.at(t).value;
-        let n = (y - r0) / self.amplitude;
+        let n = (y - r0) / self.signal.amplitude_si();
         if self.t10.is_none() && n >= 0.1 {
             self.t10 = Some(t);
         }
@@ -139,7 +136,7 @@ impl StepWatch {
         };
         let steady = (whole && self.steady_n > 0).then(|| 100.0 * (1.0 - self.steady_sum / self.steady_n as f64));
         Some(StepMetrics {
-            axis: self.axis,
+            axis: self.signal.axis,
             rise_time_s: self.t10.zip(self.t90).map(|(a, b)| b - a),
             overshoot_pct: 100.0 * (self.peak - 1.0).max(0.0),
             settling_time_s: settled,
