@@ -271,6 +271,24 @@ pub fn error_polynomial(gains: &EsoGains, g: f64) -> Cubic {
     Cubic { a2: gains.beta1, a1: gains.beta2, a0: g * gains.beta3 }
 }
 
+/// The root locus of one gain: the error poles of `cubic` with coefficient `which` (0: a2 = β1, 1: a1 = β2,
+/// 2: a0 = g β3) multiplied by each of `factors`. For the bandwidth rule's gains, scaling a0 by
+/// k > a2 a1 / a0 = 9 puts a pair of poles in the right half-plane (Routh–Hurwitz, eq. 19).
+pub fn locus(cubic: &Cubic, which: usize, factors: &[f64]) -> Vec<[Complex64; 3]> {
+    factors
+        .iter()
+        .map(|&k| {
+            let mut c = *cubic;
+            match which {
+                0 => c.a2 *= k,
+                1 => c.a1 *= k,
+                _ => c.a0 *= k,
+            }
+            c.roots()
+        })
+        .collect()
+}
+
 /// The chain-of-integrators model matrix F of the discrete observer.
 fn model_matrix(h: f64, method: Discretization) -> DMat3 {
     let f02 = if method == Discretization::Exact { 0.5 * h * h } else { 0.0 };

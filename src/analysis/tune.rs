@@ -4,8 +4,9 @@
 
 use std::path::PathBuf;
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use anyhow::{Result, bail};
+use anyhow::{Context as _, Result, bail};
 use argmin::core::{CostFunction, Executor};
 use argmin::solver::neldermead::NelderMead;
 use rayon::prelude::*;
@@ -19,9 +20,10 @@ use crate::output::Output;
 use crate::scenario::Scenario;
 use crate::sim::Simulation;
 
-/// What to tune: the options of `quadsim tune`, as the command line gives them.
+/// What to tune and against what: the optimiser's inputs, the same for `quadsim tune` and the app's Tune
+/// panel.
 #[derive(Clone, Debug, clap::Args)]
-pub struct TuneArgs {
+pub struct TuneSpec {
     /// Weighted sum of metrics, e.g. "position_rmse_after_transient_m.norm + 0.01*control_total_variation_after_transient_per_s.sum".
     #[arg(long)]
     pub objective: Objective,
@@ -42,6 +44,13 @@ pub struct TuneArgs {
     /// Controller to tune (default: the scenario's).
     #[arg(long)]
     pub controller: Option<ControllerKind>,
+}
+
+/// What to tune: the options of `quadsim tune`, as the command line gives them.
+#[derive(Clone, Debug, clap::Args)]
+pub struct TuneArgs {
+    #[command(flatten)]
+    pub spec: TuneSpec,
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// Also record the runs before and after tuning.
@@ -56,49 +65,88 @@ fn trimmed(text: &str) -> Result<String, std::convert::Infallible> {
     Ok(text.trim().to_string())
 }
 
-/// The result of a tuning.
+/// A tuning as it goes, shared with whoever watches it (the app's Tune panel): each evaluation's objective
+/// in the order evaluated, and a flag that stops the solver at its next evaluation (the best point so far
+/// is then the result).
+#[derive(Debug, Default)]
+pub struct TuneProgress {
+    costs: Mutex<Vec<f64>>,
+    stop: AtomicBool,
+}
+
+impl TuneProgress {
+    /// The objective of every evaluation so far ([`DIVERGED_COST`] for a diverged run).
+    pub fn costs(&self) -> Vec<f64> {
+        self.costs.lock().expect("costs lock").clone()
+    }
+
+    /// Stops the tuning at its next evaluation.
+    pub fn stop(&self) {
+        self.stop.store(true, Ordering::SeqCst);
+    }
+
+    fn stopped(&self) -> bool {
+        self.stop.load(Ordering::SeqCst)
+    }
+}
+
+/// The optimiser's result.
 #[derive(Debug)]
-pub struct TuneOutput {
+pub struct Tuned {
     pub start: Vec<f64>,
     pub best: Vec<f64>,
     pub start_cost: f64,
     pub best_cost: f64,
+    /// Evaluations the solver made (the start's and the best's re-evaluation aside).
     pub evaluations: usize,
+    /// True when the tuning was stopped before its budget or convergence.
+    pub stopped: bool,
+    /// The first run's metrics at the start and at the best point.
     pub before: Metrics,
     pub after: Metrics,
+    /// The scenario as given with the best values set (and the controller tuned).
     pub tuned: Scenario,
+    /// Every evaluation: its point and its first run's metrics, with its objective.
+    pub history: Vec<(Row, f64)>,
+}
+
+/// The result of `quadsim tune`: the tuning and the files written.
+#[derive(Debug)]
+pub struct TuneOutput {
+    pub tuned: Tuned,
     pub files: Vec<PathBuf>,
 }
 
 struct Problem<'a> {
     base: &'a Scenario,
-    args: &'a TuneArgs,
+    spec: &'a TuneSpec,
     draws: Vec<Vec<(String, Value)>>,
-    history: Mutex<Vec<Row>>,
+    progress: &'a TuneProgress,
+    history: Mutex<Vec<(Row, f64)>>,
     /// The lowest cost seen and where.
     best: Mutex<Option<(f64, Vec<f64>)>>,
-    evaluations: std::sync::atomic::AtomicUsize,
+    evaluations: AtomicUsize,
 }
 
-/// What `cost` returns once the budget is spent, to stop the solver.
+/// What `cost` returns once the budget is spent or the tuning is stopped, to stop the solver.
 #[derive(Debug, thiserror::Error)]
-#[error("the evaluation budget is spent")]
-struct BudgetSpent;
+#[error("the evaluation budget is spent or the tuning was stopped")]
+struct Spent;
 
 /// The run of the parameter values `x`.
-fn problem_job(args: &TuneArgs, controller: ControllerKind, x: &[f64]) -> Job {
-    let keys = args.params.iter().cloned().zip(x.iter().map(|v| Value::Scalar(*v))).collect();
+fn problem_job(spec: &TuneSpec, controller: ControllerKind, x: &[f64]) -> Job {
+    let keys = spec.params.iter().cloned().zip(x.iter().map(|v| Value::Scalar(*v))).collect();
     Job { controller, keys }
 }
 
 impl Problem<'_> {
     fn job(&self, x: &[f64], extra: &[(String, Value)]) -> Job {
-        let mut job = problem_job(self.args, self.base.controller.kind, x);
+        let mut job = problem_job(self.spec, self.base.controller.kind, x);
         job.keys.extend(extra.iter().cloned());
         job
     }
 
-    /// The objective at `x` and the metrics of its first run.
+    /// The objective at `x` (the mean over the robust draws) and the metrics of its first run.
     fn evaluate(&self, x: &[f64]) -> (f64, Option<Metrics>) {
         let sets: Vec<Vec<(String, Value)>> = if self.draws.is_empty() { vec![vec![]] } else { self.draws.clone() };
         let results: Vec<Option<Metrics>> = sets
@@ -109,14 +157,12 @@ impl Problem<'_> {
             return (DIVERGED_COST, None); // out of the allowed ranges
         }
         let metrics: Vec<Metrics> = results.into_iter().flatten().collect();
-        let cost = metrics.iter().map(|m| self.args.objective.eval(m)).sum::<f64>() / metrics.len() as f64;
+        let cost = metrics.iter().map(|m| self.spec.objective.eval(m)).sum::<f64>() / metrics.len() as f64;
         let first = metrics.into_iter().next();
         if let Some(m) = &first {
-            self.history.lock().expect("history lock").push(Row {
-                controller: self.base.controller.kind,
-                keys: self.job(x, &[]).keys,
-                metrics: m.clone(),
-            });
+            let row = Row { controller: self.base.controller.kind, keys: self.job(x, &[]).keys, metrics: m.clone() };
+            self.history.lock().expect("history lock").push((row, cost));
+            self.progress.costs.lock().expect("costs lock").push(cost);
         }
         (cost, first)
     }
@@ -127,9 +173,12 @@ impl CostFunction for &Problem<'_> {
     type Output = f64;
 
     fn cost(&self, x: &Vec<f64>) -> Result<f64, argmin::core::Error> {
-        use std::sync::atomic::Ordering;
-        if self.evaluations.fetch_add(1, Ordering::SeqCst) >= self.args.budget {
-            return Err(BudgetSpent.into());
+        let done = self.evaluations.fetch_add(1, Ordering::SeqCst);
+        // The solver's first evaluations are its initial simplex, which it cannot be stopped in (argmin
+        // unwraps them); `check` leaves the budget room for them.
+        let initial = done <= self.spec.params.len();
+        if done >= self.spec.budget || (self.progress.stopped() && !initial) {
+            return Err(Spent.into());
         }
         let cost = self.evaluate(x).0;
         let mut best = self.best.lock().expect("best lock");
@@ -140,23 +189,29 @@ impl CostFunction for &Problem<'_> {
     }
 }
 
-/// Tunes and writes `tuned.toml` and the evaluation history.
-pub fn tune(base: &Scenario, args: &TuneArgs) -> Result<TuneOutput> {
-    let kind = args.controller.unwrap_or(base.controller.kind);
-    if args.params.is_empty() {
+/// Checks a tuning's inputs against the scenario, naming what is wrong and what would do.
+pub fn check(base: &Scenario, spec: &TuneSpec) -> Result<()> {
+    let kind = spec.controller.unwrap_or(base.controller.kind);
+    if spec.params.is_empty() {
         bail!(
             "--params: give at least one key to tune, e.g. --params controller.position.k_s,controller.boundary_layer"
         );
     }
-    if args.budget < args.params.len() + 2 {
+    if spec.budget < spec.params.len() + 2 {
         bail!(
             "--budget {}: Nelder–Mead needs at least {} evaluations for {} parameters",
-            args.budget,
-            args.params.len() + 2,
-            args.params.len()
+            spec.budget,
+            spec.params.len() + 2,
+            spec.params.len()
         );
     }
-    for key in &args.params {
+    if spec.robust_runs > 0 && spec.variations.is_empty() {
+        bail!(
+            "--robust {}: give the draws to average over with --vary, e.g. --vary vehicle.mass=±20%",
+            spec.robust_runs
+        );
+    }
+    for key in &spec.params {
         if let Some(why) = kind.ignores(key) {
             bail!(
                 "--params {key}: {} does not use this key ({why}), so tuning it would change nothing; \
@@ -164,24 +219,33 @@ pub fn tune(base: &Scenario, args: &TuneArgs) -> Result<TuneOutput> {
                 kind.name()
             );
         }
+        value_of(base, key).with_context(|| format!("--params {key}"))?;
     }
-    let mut base = if args.robust_runs > 0 { pin_model(base) } else { base.clone() };
-    if let Some(kind) = args.controller {
-        base.controller.kind = kind;
+    Ok(())
+}
+
+/// Nelder–Mead from the scenario's values of the tuned keys, within `spec.budget` evaluations, reporting
+/// each evaluation to `progress` (which can stop it).
+pub fn optimise(base: &Scenario, spec: &TuneSpec, progress: &TuneProgress) -> Result<Tuned> {
+    check(base, spec)?;
+    let mut given = base.clone();
+    if let Some(kind) = spec.controller {
+        given.controller.kind = kind;
     }
-    let controller = base.controller.kind;
-    let rrd = prepare_out(&args.out, args.rrd.as_deref(), &args.viewer)?;
-    let start: Vec<f64> = args.params.iter().map(|k| value_of(&base, k).map(|v| v.scalar())).collect::<Result<_>>()?;
-    let draws = (0..args.robust_runs)
-        .map(|i| draws(&base, &args.variations, args.seed, i).map(|d| d.keys))
+    // The robust draws perturb the vehicle, not the controller's model of it.
+    let base = if spec.robust_runs > 0 { pin_model(&given) } else { given.clone() };
+    let start: Vec<f64> = spec.params.iter().map(|k| value_of(&base, k).map(|v| v.scalar())).collect::<Result<_>>()?;
+    let draws = (0..spec.robust_runs)
+        .map(|i| draws(&base, &spec.variations, spec.seed, i).map(|d| d.keys))
         .collect::<Result<Vec<_>>>()?;
     let problem = Problem {
         base: &base,
-        args,
+        spec,
         draws,
+        progress,
         history: Mutex::new(Vec::new()),
         best: Mutex::new(None),
-        evaluations: std::sync::atomic::AtomicUsize::new(0),
+        evaluations: AtomicUsize::new(0),
     };
     let (start_cost, before) = problem.evaluate(&start);
     let before = before.ok_or_else(|| anyhow::anyhow!("the starting point is not a valid scenario"))?;
@@ -194,10 +258,14 @@ pub fn tune(base: &Scenario, args: &TuneArgs) -> Result<TuneOutput> {
         simplex.push(p);
     }
     let solver = NelderMead::new(simplex).with_sd_tolerance(1e-10)?;
-    // The solver stops when it converges or when `cost` reports the budget spent.
-    match Executor::new(&problem, solver).configure(|s| s.max_iters(args.budget as u64)).run() {
-        Ok(_) => {}
-        Err(e) if e.downcast_ref::<BudgetSpent>().is_some() => {}
+    // The solver stops when it converges or when `cost` reports the budget spent or a stop.
+    let solved = match progress.stopped() {
+        true => Ok(()),
+        false => Executor::new(&problem, solver).configure(|s| s.max_iters(spec.budget as u64)).run().map(drop),
+    };
+    match solved {
+        Ok(()) => {}
+        Err(e) if e.downcast_ref::<Spent>().is_some() => {}
         Err(e) => return Err(e),
     }
     let best = match problem.best.lock().expect("best lock").clone() {
@@ -206,28 +274,44 @@ pub fn tune(base: &Scenario, args: &TuneArgs) -> Result<TuneOutput> {
     };
     let (best_cost, after) = problem.evaluate(&best);
     let after = after.ok_or_else(|| anyhow::anyhow!("the tuned point is not a valid scenario"))?;
-    let tuned = problem.job(&best, &[]).scenario(&base)?;
-    let evaluations = problem.evaluations.load(std::sync::atomic::Ordering::SeqCst).min(args.budget);
+    let tuned = problem.job(&best, &[]).scenario(&given)?;
+    let evaluations = problem.evaluations.load(Ordering::SeqCst).min(spec.budget);
     let history = problem.history.into_inner().expect("history lock");
+    let stopped = progress.stopped();
+    Ok(Tuned { start, best, start_cost, best_cost, evaluations, stopped, before, after, tuned, history })
+}
 
-    let (csv, json) = write_tables(&args.out, &history)?;
-    let costs: Vec<f64> = history.iter().map(|r| args.objective.eval(&r.metrics)).collect();
-    let picture = convergence(&args.out, &costs, args.objective.text())?;
+/// Tunes and writes `tuned.toml`, the evaluation history and its convergence plot.
+pub fn tune(base: &Scenario, args: &TuneArgs) -> Result<TuneOutput> {
+    check(base, &args.spec)?;
+    let rrd = prepare_out(&args.out, args.rrd.as_deref(), &args.viewer)?;
+    let tuned = optimise(base, &args.spec, &TuneProgress::default())?;
+    let spec = &args.spec;
+    let rows: Vec<Row> = tuned.history.iter().map(|(row, _)| row.clone()).collect();
+    let (csv, json) = write_tables(&args.out, &rows)?;
+    let costs: Vec<f64> = tuned.history.iter().map(|(_, cost)| *cost).collect();
+    let picture = convergence(&args.out, &costs, spec.objective.text())?;
     let path = args.out.join("tuned.toml");
     let header = format!(
-        "# Tuned by quadsim tune: objective {} from {start_cost:.6} to {best_cost:.6} in {evaluations} evaluations.\n",
-        args.objective.text()
+        "# Tuned by quadsim tune: objective {} from {:.6} to {:.6} in {} evaluations.\n",
+        spec.objective.text(),
+        tuned.start_cost,
+        tuned.best_cost,
+        tuned.evaluations
     );
-    Output::create("--out", &path)?.commit_bytes((header + &tuned.to_toml()).as_bytes())?;
+    Output::create("--out", &path)?.commit_bytes((header + &tuned.tuned.to_toml()).as_bytes())?;
     let mut files = vec![csv, json, path, picture];
     if let Some(rrd) = rrd {
+        let controller = tuned.tuned.controller.kind;
         let runs = [
-            ("before".to_string(), problem_job(args, controller, &start)),
-            ("after".to_string(), problem_job(args, controller, &best)),
+            ("before".to_string(), problem_job(spec, controller, &tuned.start)),
+            ("after".to_string(), problem_job(spec, controller, &tuned.best)),
         ];
-        files.extend(super::record(rrd, &base, &runs)?);
+        let mut recorded = base.clone();
+        recorded.controller.kind = controller;
+        files.extend(super::record(rrd, &recorded, &runs)?);
     }
-    Ok(TuneOutput { start, best, start_cost, best_cost, evaluations, before, after, tuned, files })
+    Ok(TuneOutput { tuned, files })
 }
 
 /// The objective of every evaluation and the best so far, against the evaluation count.

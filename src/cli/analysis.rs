@@ -14,7 +14,7 @@ use crate::analysis::montecarlo::{self, MonteCarloArgs, MonteCarloOutput, montec
 use crate::analysis::report::{ReportArgs, report};
 use crate::analysis::shard::{self, ShardSpec, Study};
 use crate::analysis::sweep::{self, SweepArgs, SweepOutput, sweep};
-use crate::analysis::tune::{TuneArgs, tune};
+use crate::analysis::tune::{TuneArgs, TuneOutput, tune};
 use crate::analysis::{OutputArgs, prepare_out};
 use crate::control::ControllerKind;
 use crate::metrics::format_value;
@@ -180,22 +180,17 @@ pub fn run_merge(shards: &[PathBuf], output: OutputArgs) -> Result<ExitCode> {
 
 /// `quadsim tune`.
 pub fn run_tune(s: &ScenarioArgs, args: &TuneArgs) -> Result<ExitCode> {
-    if args.robust_runs > 0 && args.variations.is_empty() {
-        bail!(
-            "--robust {}: give the draws to average over with --vary, e.g. --vary vehicle.mass=±20%",
-            args.robust_runs
-        );
-    }
-    let base = load(s, args.controller)?;
-    let result = tune(&base, args)?;
+    let spec = &args.spec;
+    let base = load(s, spec.controller)?;
+    let TuneOutput { tuned: result, files } = tune(&base, args)?;
     say!(
         "quadsim tune: {} on {}, {} evaluations",
-        args.objective.text(),
+        spec.objective.text(),
         base.controller.kind.name(),
         result.evaluations
     );
     say!("{:<44} {:>14} {:>14}", "parameter", "before", "after");
-    for (i, p) in args.params.iter().enumerate() {
+    for (i, p) in spec.params.iter().enumerate() {
         say!("{p:<44} {:>14} {:>14}", format_value(Some(result.start[i])), format_value(Some(result.best[i])));
     }
     say!(
@@ -204,7 +199,7 @@ pub fn run_tune(s: &ScenarioArgs, args: &TuneArgs) -> Result<ExitCode> {
         format_value(Some(result.start_cost)),
         format_value(Some(result.best_cost))
     );
-    for term in &args.objective.terms {
+    for term in &spec.objective.terms {
         let sel = &term.1;
         say!(
             "{:<44} {:>14} {:>14}",
@@ -213,7 +208,7 @@ pub fn run_tune(s: &ScenarioArgs, args: &TuneArgs) -> Result<ExitCode> {
             format_value(Some(sel.eval(&result.after)))
         );
     }
-    print_files(&result.files);
+    print_files(&files);
     Ok(ExitCode::SUCCESS)
 }
 

@@ -339,6 +339,12 @@ impl Scenario {
         Self::build(table, source_name, settings)
     }
 
+    /// A scenario from an already parsed table (one held inside another file, such as an app session),
+    /// merged over the defaults and validated as a file is.
+    pub fn from_table(table: toml::Table, source_name: &str) -> Result<Self, ScenarioError> {
+        Self::build(merge::over_defaults(table), source_name, &[])
+    }
+
     /// Deserialises and validates `table`; a problem with a key that one of `settings` set is blamed on
     /// that `--set`, every other on `source_name`.
     fn build(table: toml::Table, source_name: &str, settings: &[Setting]) -> Result<Self, ScenarioError> {

@@ -8,7 +8,7 @@ use quadsim::analysis::plot::{self, Curve, Format, PALETTE};
 use quadsim::analysis::report::{ReportArgs, report};
 use quadsim::analysis::spec::{GridAxis, MetricSelector, Objective, Variation};
 use quadsim::analysis::sweep::{SweepArgs, sweep};
-use quadsim::analysis::tune::{TuneArgs, tune};
+use quadsim::analysis::tune::{TuneArgs, TuneProgress, TuneSpec, optimise, tune};
 use quadsim::analysis::{Job, OutputArgs, Row};
 use quadsim::{ControllerKind, Metrics, Scenario, Simulation};
 
@@ -120,30 +120,75 @@ fn tuning_improves_a_deliberately_bad_start() {
     )
     .unwrap();
     let args = TuneArgs {
-        objective: Objective::parse("position_rmse_after_transient_m.norm").unwrap(),
-        params: vec!["controller.position.k_s".into()],
-        budget: 20,
-        robust_runs: 0,
-        variations: vec![],
-        seed: 1,
-        controller: Some(ControllerKind::SmcIeso),
+        spec: TuneSpec {
+            objective: Objective::parse("position_rmse_after_transient_m.norm").unwrap(),
+            params: vec!["controller.position.k_s".into()],
+            budget: 20,
+            robust_runs: 0,
+            variations: vec![],
+            seed: 1,
+            controller: Some(ControllerKind::SmcIeso),
+        },
         out: dir.path().to_path_buf(),
         rrd: Some(dir.path().join("tune.rrd")),
         viewer: Default::default(),
     };
-    let out = tune(&base, &args).unwrap();
+    let out = tune(&base, &args).unwrap().tuned;
     assert!(out.evaluations <= 20, "{} evaluations", out.evaluations);
+    assert!(!out.stopped);
     assert!(out.best_cost < 0.5 * out.start_cost, "{} → {}", out.start_cost, out.best_cost);
     assert!(out.best[0] > 0.02);
     let tuned = Scenario::load(&dir.path().join("tuned.toml"), &[]).unwrap();
     assert_eq!(tuned.controller.position.k_s.x, out.best[0]);
+    assert_eq!(tuned, out.tuned, "the file is the tuned scenario");
     let rerun = Simulation::new(&tuned).run(&mut ());
-    assert_eq!(args.objective.eval(&rerun), out.best_cost, "the tuned file reproduces the tuned cost");
+    assert_eq!(args.spec.objective.eval(&rerun), out.best_cost, "the tuned file reproduces the tuned cost");
     let contents = crate::recording::read(&dir.path().join("tune.rrd"));
     let names: Vec<&String> = contents.scalars.keys().collect();
     assert!(contents.scalars.contains_key("before-k_s-0.02/position/error"), "{names:?}");
     let after = format!("after-k_s-{}/position/error", quadsim::analysis::spec::short(out.best[0]));
     assert!(contents.scalars.contains_key(&after), "{after} in {names:?}");
+}
+
+/// A robust tuning's objective at a point is the mean of the objective over its draws, each flown on its
+/// own, and that is what the evaluation history (and the convergence plot) holds; a stopped tuning keeps
+/// its start.
+#[test]
+fn a_robust_tuning_averages_its_draws_and_a_stop_keeps_the_best_so_far() {
+    let base = paper_with(&["sim.duration=4"]);
+    let spec = TuneSpec {
+        objective: Objective::parse("position_rmse_m.norm").unwrap(),
+        params: vec!["controller.position.k_s".into()],
+        budget: 4,
+        robust_runs: 3,
+        variations: vec!["vehicle.mass=±30%".parse().unwrap()],
+        seed: 7,
+        controller: None,
+    };
+    let progress = TuneProgress::default();
+    let out = optimise(&base, &spec, &progress).unwrap();
+    let pinned = quadsim::analysis::montecarlo::pin_model(&base);
+    let each: Vec<f64> = (0..3)
+        .map(|i| {
+            let draw = quadsim::analysis::montecarlo::draws(&pinned, &spec.variations, spec.seed, i).unwrap();
+            let settings: Vec<_> = draw.keys.iter().map(|(k, v)| v.setting(k).unwrap()).collect();
+            spec.objective.eval(&Simulation::new(&pinned.with_settings(&settings).unwrap()).run(&mut ()))
+        })
+        .collect();
+    let mean = each.iter().sum::<f64>() / 3.0;
+    assert!(each[0] != mean, "the draws differ, so the first draw alone is not the mean");
+    assert!((out.history[0].1 - mean).abs() <= 1e-12 * mean, "{} against {mean}", out.history[0].1);
+    assert_eq!(out.start_cost, out.history[0].1);
+    assert_eq!(progress.costs(), out.history.iter().map(|(_, c)| *c).collect::<Vec<_>>());
+    assert_eq!(out.tuned.model, base.model, "the tuned scenario is the one given, its model not pinned");
+
+    let stopped = TuneProgress::default();
+    stopped.stop();
+    let out = optimise(&base, &TuneSpec { budget: 40, ..spec.clone() }, &stopped).unwrap();
+    assert!(out.stopped && out.evaluations == 0, "{} evaluations", out.evaluations);
+    assert_eq!(out.best, out.start);
+    let refused = optimise(&base, &TuneSpec { variations: vec![], ..spec }, &TuneProgress::default());
+    assert!(refused.unwrap_err().to_string().contains("--vary"));
 }
 
 #[test]
