@@ -18,7 +18,6 @@ use crate::band::{Band, BandSpec, Prediction};
 use crate::fault::RotorFault;
 use crate::mesh::Mesh;
 use crate::metrics::{MetricDef, Metrics, format_value};
-use crate::observer::ObserverReport;
 use crate::record::{Destination, Recorder, Viewer, error_color};
 use crate::scenario::Scenario;
 use crate::sim::Simulation;
@@ -41,6 +40,8 @@ pub struct AppOptions {
     pub viewer: Option<Viewer>,
     /// Why the viewer asked for could not be reached: shown in the app, with the toggle off.
     pub viewer_error: Option<String>,
+    /// The last session's text (from eframe's storage), restored at start instead of `scenario`.
+    pub session: Option<String>,
 }
 
 /// `--screenshot PATH --at SECONDS`.
@@ -74,6 +75,8 @@ pub struct FrameTimes {
 pub struct QuadsimApp {
     scenario_files: Vec<PathBuf>,
     scenario_path: Option<PathBuf>,
+    /// The scenario as opened: what "Reset to scenario" returns to.
+    origin: Scenario,
     /// The settings the panel edits.
     pub settings: Scenario,
     settings_error: Option<String>,
@@ -95,6 +98,8 @@ pub struct QuadsimApp {
     pinned_count: usize,
     /// The pinned runs' labels and the settings they were made against.
     pinned_labels: (Vec<String>, Option<Scenario>),
+    /// The Tune panel and the tuning it runs.
+    pub tuner: super::tune::Tuner,
     /// The preview of the current settings (B) and of the previous ones (A).
     pub preview: Option<Preview>,
     pub previous: Option<Preview>,
@@ -103,9 +108,8 @@ pub struct QuadsimApp {
     pub live_fault: RotorFault,
     /// How long "Lose position now" cuts the position fixes of the live run (s).
     pub live_outage: f64,
-    observers: Vec<ObserverReport>,
-    /// The linear margins of each loop axis as tuned, with the settings (`analysis::margins`).
-    margins: Vec<(String, Result<crate::analysis::margins::Margins, String>)>,
+    /// The loops' margins, Bode plot and observer poles, with the settings (`loops`).
+    pub loops: super::loops::Loops,
     scene: Option<SceneRenderer>,
     texture: Option<egui::TextureId>,
     render_state: Option<eframe::egui_wgpu::RenderState>,
@@ -117,6 +121,7 @@ pub struct QuadsimApp {
     mesh: Mesh,
     export_scenario: String,
     export_rrd: String,
+    session_path: String,
     status: String,
     screenshot: Option<ScreenshotRequest>,
     screenshot_stage: u32,
@@ -162,8 +167,9 @@ impl QuadsimApp {
             scenario_files: scenario_files(),
             scenario_path: options.scenario_path.clone(),
             live: LiveRun::new(settings.clone()),
-            observers: crate::sim::observer_reports(&settings),
-            margins: loop_margins(&settings),
+            loops: super::loops::Loops::new(&settings),
+            tuner: super::tune::Tuner::new(&settings),
+            origin: settings.clone(),
             settings,
             settings_error: None,
             playing: options.autoplay,
@@ -190,6 +196,7 @@ impl QuadsimApp {
             view_size: [1, 1],
             mesh: crate::mesh::quadrotor(),
             export_scenario: "tuned.toml".into(),
+            session_path: "session.toml".into(),
             export_rrd: "tuned.rrd".into(),
             status: options
                 .load_error
@@ -205,6 +212,15 @@ impl QuadsimApp {
             stream: options.viewer,
             streamed: 0,
         };
+        if let Some(text) = &options.session {
+            match super::session::Session::parse(text, "the last session") {
+                Ok(session) => {
+                    app.restore_session(session);
+                    app.status = "restored the last session (Reset to scenario for the scenario's settings)".into();
+                }
+                Err(e) => app.status = format!("could not restore the last session: {e:#}"),
+            }
+        }
         let first = app.scenario_label();
         app.stream_live(first);
         app.request_preview();
@@ -289,8 +305,7 @@ impl QuadsimApp {
         match self.settings.validate("settings") {
             Ok(()) => {
                 self.settings_error = None;
-                self.observers = crate::sim::observer_reports(&self.settings);
-                self.margins = loop_margins(&self.settings);
+                self.loops.update(&self.settings);
                 let generation = self.worker.request(self.settings.clone(), self.band_spec);
                 self.requested = Some((generation, self.settings.clone(), self.band_spec));
             }
@@ -422,12 +437,71 @@ impl QuadsimApp {
         let b = self.preview.as_ref().filter(|_| self.preview_settled())?;
         // A pinned run keeps its own run, not its band (not even for a moment: it can be tens of MB).
         let preview = b.clone_without_band();
+        Some(self.pin(preview))
+    }
+
+    /// Pins `preview` under the next name and colour; returns its name.
+    fn pin(&mut self, preview: Preview) -> String {
         self.pinned_count += 1;
         let name = format!("P{}", self.pinned_count);
         let color = super::pinned::PALETTE[(self.pinned_count - 1) % super::pinned::PALETTE.len()];
         self.pinned.push(super::pinned::Pinned { name: name.clone(), preview, color });
         self.pinned_labels.1 = None;
+        name
+    }
+
+    /// Forgets pinned run `i` (and the tuning offered as it, if it was).
+    pub fn remove_pinned(&mut self, i: usize) {
+        if i >= self.pinned.len() {
+            return;
+        }
+        let removed = self.pinned.remove(i);
+        if self.tuner.offer.as_ref().is_some_and(|o| o.name == removed.name) {
+            self.tuner.offer = None;
+        }
+        self.pinned_labels.1 = None;
+    }
+
+    /// Starts the Tune panel's tuning of the current settings.
+    pub fn start_tuning(&mut self) {
+        self.tuner.start(&self.settings);
+        if self.tuner.running() {
+            self.status = "tuning…".into();
+        }
+    }
+
+    /// Takes a finished tuning in (with `wait`, blocks until it finishes): its result is pinned and
+    /// offered. Returns the pinned run's name.
+    pub fn poll_tuning(&mut self, wait: bool) -> Option<String> {
+        let (tuned, run) = self.tuner.poll(wait)?;
+        let spec_params: Vec<String> =
+            self.tuner.params.split(',').map(str::trim).filter(|k| !k.is_empty()).map(String::from).collect();
+        let changes = super::tune::changes(&spec_params, &tuned);
+        let preview = Preview::of(tuned.tuned.clone(), run, BandSpec { members: 0, ..self.band_spec });
+        let name = self.pin(preview);
+        self.status = format!("tuned: {name} pinned; Accept or Discard it in the Tune panel");
+        self.tuner.offer = Some(super::tune::Offer {
+            name: name.clone(),
+            start_cost: tuned.start_cost,
+            best_cost: tuned.best_cost,
+            evaluations: tuned.evaluations,
+            stopped: tuned.stopped,
+            changes,
+        });
         Some(name)
+    }
+
+    /// Accepts or discards the tuning offered as pinned run `name`.
+    fn settle_offer(&mut self, name: &str, accept: bool) {
+        let Some(i) = self.pinned.iter().position(|p| p.name == name) else { return };
+        if accept {
+            self.restore_pinned(i);
+            self.status = format!("accepted {name}");
+        } else {
+            self.remove_pinned(i);
+            self.status = format!("discarded {name}");
+        }
+        self.tuner.offer = None;
     }
 
     /// Makes pinned run `i`'s settings the current ones (an undo step).
@@ -489,13 +563,90 @@ impl QuadsimApp {
         }
     }
 
+    /// The session: the settings, the scenario they came from and every pinned run.
+    pub fn session(&self) -> super::session::Session {
+        super::session::Session {
+            settings: self.settings.clone(),
+            origin: self.origin.clone(),
+            scenario_path: self.scenario_path.clone(),
+            pinned: self
+                .pinned
+                .iter()
+                .map(|p| super::session::SessionRun {
+                    name: p.name.clone(),
+                    color: p.color,
+                    settings: p.preview.scenario.clone(),
+                })
+                .collect(),
+        }
+    }
+
+    /// Makes `session` the app's (the settings as one undo step): its pinned runs replace the pinned
+    /// runs, each flown again from its settings (in parallel), and the live run restarts with its settings.
+    pub fn restore_session(&mut self, session: super::session::Session) {
+        use rayon::prelude::*;
+        let runs: Vec<crate::band::Prediction> = session
+            .pinned
+            .par_iter()
+            .map(|p| crate::band::predict(&p.settings, &|| false).expect("never cancelled"))
+            .collect();
+        self.pinned = session
+            .pinned
+            .into_iter()
+            .zip(runs)
+            .map(|(p, run)| super::pinned::Pinned {
+                name: p.name,
+                color: p.color,
+                preview: Preview::of(p.settings, run, BandSpec { members: 0, ..self.band_spec }),
+            })
+            .collect();
+        self.pinned_count = self.pinned.iter().filter_map(|p| super::session::number(&p.name)).max().unwrap_or(0);
+        self.pinned_labels.1 = None;
+        self.tuner.offer = None;
+        self.origin = session.origin;
+        self.scenario_path = session.scenario_path;
+        if session.settings != self.settings {
+            self.history.changed(std::mem::replace(&mut self.settings, session.settings), false);
+        }
+        self.tuner.reset_inputs(&self.settings);
+        self.restart();
+        self.request_preview();
+    }
+
+    /// Makes the scenario as opened (the file, or the paper's experiment) the settings again, as one undo
+    /// step; the pinned runs stay.
+    pub fn reset_to_scenario(&mut self) {
+        if self.settings != self.origin {
+            self.history.changed(std::mem::replace(&mut self.settings, self.origin.clone()), false);
+            self.request_preview();
+        }
+        self.status = format!("settings reset to {}", self.scenario_label());
+    }
+
+    /// Writes the session to a file (whole or not at all, never replacing what is not ours).
+    pub fn save_session(&mut self, path: &Path) -> anyhow::Result<()> {
+        self.session().save(path)?;
+        self.status = format!("saved the session {} ({} pinned runs)", path.display(), self.pinned.len());
+        Ok(())
+    }
+
+    /// Opens a session file (see [`Self::restore_session`]); one that does not read changes nothing.
+    pub fn open_session(&mut self, path: &Path) -> anyhow::Result<()> {
+        let session = super::session::Session::load(path)?;
+        self.restore_session(session);
+        self.status = format!("opened the session {}", path.display());
+        Ok(())
+    }
+
     /// Replaces the settings by a scenario file's.
     pub fn open(&mut self, path: &Path) {
         match Scenario::load(path, &[]) {
             Ok(s) => {
                 self.history.changed(self.settings.clone(), false);
+                self.origin = s.clone();
                 self.settings = s;
                 self.scenario_path = Some(path.to_path_buf());
+                self.tuner.reset_inputs(&self.settings);
                 self.status = format!("opened {}", path.display());
                 self.restart();
                 self.request_preview();
@@ -753,6 +904,10 @@ impl QuadsimApp {
             if ui.button("Restart with new gains").clicked() {
                 self.restart();
             }
+            let hover = "the settings of the scenario as opened (one undo step); pinned runs stay";
+            if ui.button("Reset to scenario").on_hover_text(hover).clicked() {
+                self.reset_to_scenario();
+            }
             if ui.add_enabled(self.history.can_undo(), egui::Button::new("Undo")).on_hover_text("Ctrl+Z").clicked() {
                 self.undo();
             }
@@ -863,72 +1018,20 @@ impl QuadsimApp {
         }
         match super::pinned::list(ui, &self.pinned, &self.pinned_labels.0) {
             Some(super::pinned::Action::Restore(i)) => self.restore_pinned(i),
-            Some(super::pinned::Action::Remove(i)) => {
-                self.pinned.remove(i);
-                self.pinned_labels.1 = None;
-            }
+            Some(super::pinned::Action::Remove(i)) => self.remove_pinned(i),
             None => {}
         }
+        ui.separator();
+        self.loops.ui(ui);
+        ui.separator();
+        egui::CollapsingHeader::new("Tune").default_open(true).show(ui, |ui| match self.tuner.ui(ui, &self.settings) {
+            Some(super::tune::Action::Start) => self.start_tuning(),
+            Some(super::tune::Action::Accept(name)) => self.settle_offer(&name, true),
+            Some(super::tune::Action::Discard(name)) => self.settle_offer(&name, false),
+            None => {}
+        });
         if super::band::panel(ui, &mut self.band_spec) {
             self.request_preview();
-        }
-        ui.separator();
-        ui.heading("Loop margins");
-        ui.label(
-            "Linear, inside the boundary layer, at the control rate; attitude as an attitude test flies it, position on z (x, y act through attitude).",
-        )
-        .on_hover_text("analysis::margins: the loop broken at the plant input, observer, hold and latency included");
-        egui::Grid::new("margins").striped(true).show(ui, |ui| {
-            for heading in ["loop", "gain margin", "phase margin", "delay margin"] {
-                ui.strong(heading);
-            }
-            ui.end_row();
-            for (name, m) in &self.margins {
-                ui.label(name);
-                match m {
-                    Ok(m) if !m.stable => {
-                        let red = egui::Color32::from_rgb(240, 90, 80);
-                        let db = m.gain_margin_db.map_or(String::new(), |v| format!("{v:.1} dB"));
-                        let pm = m.phase_margin_deg.map_or(String::new(), |v| format!("{v:.1}°"));
-                        ui.colored_label(red, format!("UNSTABLE {db}"));
-                        ui.colored_label(red, pm);
-                        ui.label("");
-                    }
-                    Ok(m) => {
-                        let db = |v: Option<f64>| v.map_or("none".to_string(), |v| format!("{v:.1} dB"));
-                        ui.monospace(db(m.gain_margin_db));
-                        ui.monospace(match (m.phase_margin_deg, m.gain_crossover_hz) {
-                            (Some(pm), Some(f)) => format!("{pm:.1}° at {f:.2} Hz"),
-                            _ => "none".into(),
-                        });
-                        ui.monospace(m.delay_margin_s.map_or("none".into(), |d| format!("{:.1} ms", 1e3 * d)));
-                    }
-                    Err(why) => {
-                        ui.label(why);
-                    }
-                }
-                ui.end_row();
-            }
-        });
-        ui.separator();
-        ui.heading("Observers");
-        if self.observers.is_empty() {
-            ui.label("this controller has no observer");
-        }
-        for o in &self.observers {
-            let poles: Vec<String> = o
-                .poles
-                .iter()
-                .map(|p| if p[1].abs() < 1e-9 { format!("{:.1}", p[0]) } else { format!("{:.1}{:+.1}j", p[0], p[1]) })
-                .collect();
-            ui.label(format!("{} ({}): poles {}", o.name, o.axis, poles.join(", ")));
-            match o.violation() {
-                None => ui.colored_label(
-                    egui::Color32::from_rgb(110, 200, 110),
-                    "stable (Routh–Hurwitz, discrete radius < 1)",
-                ),
-                Some(v) => ui.colored_label(egui::Color32::from_rgb(240, 90, 80), format!("UNSTABLE: {v}")),
-            };
         }
         ui.separator();
         ui.heading("Export");
@@ -959,6 +1062,23 @@ impl QuadsimApp {
                 let path = PathBuf::from(&self.export_rrd);
                 if let Err(e) = self.export_pinned(&path) {
                     self.status = format!("{e:#}");
+                }
+            }
+        });
+        ui.horizontal(|ui| {
+            ui.add(egui::TextEdit::singleline(&mut self.session_path).desired_width(150.0).hint_text("session.toml"))
+                .labelled_by(ui.label("Session").id);
+            let hover = "the settings, the scenario they came from and every pinned run, as TOML";
+            if ui.button("Save session").on_hover_text(hover).clicked() {
+                let path = PathBuf::from(&self.session_path);
+                if let Err(e) = self.save_session(&path) {
+                    self.status = format!("cannot save the session: {e:#}");
+                }
+            }
+            if ui.button("Open session").clicked() {
+                let path = PathBuf::from(&self.session_path);
+                if let Err(e) = self.open_session(&path) {
+                    self.status = format!("could not open the session: {e:#}");
                 }
             }
         });
@@ -1058,6 +1178,19 @@ impl QuadsimApp {
 }
 
 impl eframe::App for QuadsimApp {
+    /// The session into eframe's storage, restored at the next start (not in screenshot mode, which
+    /// neither reads nor writes it).
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        if self.screenshot.is_none() {
+            storage.set_string(super::session::STORAGE_KEY, self.session().to_toml());
+        }
+    }
+
+    /// The layout (panel sizes, open sections) is kept with the session, except in screenshot mode.
+    fn persist_egui_memory(&self) -> bool {
+        self.screenshot.is_none()
+    }
+
     fn logic(&mut self, ctx: &egui::Context, _frame: &mut eframe::Frame) {
         // Wall time since the last frame, as egui measured it (capped, so a stall does not leap ahead).
         let dt = f64::from(ctx.input(|i| i.unstable_dt)).min(0.1);
@@ -1067,6 +1200,10 @@ impl eframe::App for QuadsimApp {
         if self.export.is_some() {
             self.poll_export(false);
             ctx.request_repaint_after(Duration::from_millis(50));
+        }
+        if self.tuner.running() {
+            self.poll_tuning(false);
+            ctx.request_repaint_after(Duration::from_millis(100));
         }
         self.undo_shortcuts(ctx);
         self.advance(dt);
@@ -1226,25 +1363,6 @@ fn metrics_grid(ui: &mut egui::Ui, id: &str, columns: &[Column]) {
         }
         ui.end_row();
     });
-}
-
-/// The margins of the attitude loop (φ, θ, ψ) and of the position loop on z of `settings` (x and y act
-/// through the attitude loop, which the linear model leaves out).
-fn loop_margins(settings: &Scenario) -> Vec<(String, Result<crate::analysis::margins::Margins, String>)> {
-    use crate::control::Loop;
-    let loops = [
-        (Loop::Attitude, 0, "attitude φ"),
-        (Loop::Attitude, 1, "attitude θ"),
-        (Loop::Attitude, 2, "attitude ψ"),
-        (Loop::Position, 2, "position z"),
-    ];
-    loops
-        .into_iter()
-        .map(|(which, axis, name)| {
-            let model = crate::analysis::margins::LoopModel::new(settings, which, axis);
-            (name.to_string(), model.map(|m| m.margins()).map_err(|e| e.to_string()))
-        })
-        .collect()
 }
 
 /// The `.toml` files of `scenarios/` in the working directory, sorted.

@@ -5,12 +5,15 @@ mod app;
 mod band;
 mod history;
 mod live;
+mod loops;
 mod panel;
 mod pinned;
 mod plots;
 mod preview;
 pub mod scene;
 mod sensing;
+pub mod session;
+mod tune;
 mod widgets;
 
 use std::path::PathBuf;
@@ -24,6 +27,7 @@ pub use history::History;
 pub use live::LiveRun;
 pub use plots::envelope;
 pub use preview::{Preview, PreviewWorker};
+pub use tune::{Offer, Tuner};
 
 use crate::scenario::{Scenario, Setting};
 
@@ -93,6 +97,17 @@ pub fn launch(args: GuiArgs) -> Result<ExitCode> {
         renderer: eframe::Renderer::Wgpu,
         ..Default::default()
     };
+    // Screenshot mode reads no stored layout or session and stores none: a storage file that never exists.
+    let options = match &args.screenshot {
+        Some(_) => eframe::NativeOptions {
+            persist_window: false,
+            persistence_path: Some(std::env::temp_dir().join(format!("quadsim-no-session-{}.ron", std::process::id()))),
+            ..options
+        },
+        None => options,
+    };
+    // The last session is restored when the app opens on nothing in particular (no scenario, no --set).
+    let restore = args.scenario.is_none() && args.overrides.is_empty() && args.screenshot.is_none();
     let app_options = AppOptions {
         scenario_path: args.scenario.clone().filter(|_| load_error.is_none()),
         scenario: Some(scenario),
@@ -101,13 +116,20 @@ pub fn launch(args: GuiArgs) -> Result<ExitCode> {
         load_error,
         viewer: args.viewer.clone(),
         viewer_error: args.viewer_error.clone(),
+        session: None,
     };
-    eframe::run_native("quadsim", options, Box::new(move |cc| Ok(Box::new(QuadsimApp::new(cc, app_options)))))
-        .map_err(|e| {
-            anyhow::anyhow!(
-                "the desktop app could not start: {e}. The headless commands need no display: quadsim run --help"
-            )
-        })?;
+    let create = move |cc: &eframe::CreationContext<'_>| {
+        let mut app_options = app_options;
+        if restore {
+            app_options.session = cc.storage.and_then(|s| s.get_string(session::STORAGE_KEY));
+        }
+        Ok(Box::new(QuadsimApp::new(cc, app_options)) as Box<dyn eframe::App>)
+    };
+    eframe::run_native("quadsim", options, Box::new(create)).map_err(|e| {
+        anyhow::anyhow!(
+            "the desktop app could not start: {e}. The headless commands need no display: quadsim run --help"
+        )
+    })?;
     if let Some(path) = &args.screenshot {
         if !path.exists() {
             bail!("the window closed before the screenshot {} was written", path.display());

@@ -35,6 +35,20 @@ pub struct Preview {
 }
 
 impl Preview {
+    /// A preview of `scenario` from its finished run (a tuned or restored pinned run: no request, no band).
+    pub fn of(scenario: Scenario, run: Prediction, spec: BandSpec) -> Preview {
+        Preview {
+            generation: 0,
+            scenario,
+            metrics: run.metrics,
+            trace: run.trace,
+            elapsed: Duration::ZERO,
+            spec,
+            band: None,
+            band_elapsed: None,
+        }
+    }
+
     /// A copy without its band (whose members' traces can hold tens of MB).
     pub fn clone_without_band(&self) -> Preview {
         Preview {

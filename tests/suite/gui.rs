@@ -626,3 +626,240 @@ fn pinned_runs_export_together_each_under_its_name() {
         );
     }
 }
+
+/// The Tune panel runs `quadsim tune`'s optimiser on the pitch step: the result, pinned, beats the start on
+/// the panel's objective and is the library's tuning of the same settings; Accept makes it the current
+/// settings in one undo step; a stopped tuning is offered too and Discard forgets it.
+#[test]
+fn tuning_from_the_app_improves_the_objective_and_can_be_accepted() {
+    let scenario = Scenario::load(std::path::Path::new("scenarios/pitch_step.toml"), &[]).unwrap();
+    let start = scenario.clone();
+    let mut h = harness_sized(scenario, 2400.0);
+    assert_eq!(h.state().tuner.params, "controller.attitude.c[1], controller.attitude.k_s[1]", "the tested axis");
+    h.get_by_role_and_label(Role::Slider, "Budget (evaluations)").set_value_accesskit(12.0);
+    h.run_ok();
+    assert_eq!(h.state().tuner.budget, 12);
+    h.get_by_label("Start tuning").click();
+    h.run_ok();
+    // The frames above may already have taken the finished tuning in.
+    h.state_mut().poll_tuning(true);
+    h.run_ok();
+    let name = h.state().tuner.offer.as_ref().expect("the tuning finished and is offered").name.clone();
+    let app = h.state();
+    let objective = quadsim::analysis::spec::Objective::parse(&app.tuner.objective).unwrap();
+    let pinned = app.pinned.iter().find(|p| p.name == name).expect("the result is pinned");
+    let before = objective.eval(&quadsim::Simulation::new(&start).run(&mut ()));
+    let after = objective.eval(&quadsim::Simulation::new(&pinned.preview.scenario).run(&mut ()));
+    assert!(after < before, "the tuned objective {after} is below the start's {before}");
+    assert_eq!(objective.eval(&pinned.preview.metrics), after, "the pinned run is its settings' run");
+    let spec = app.tuner.spec(&start).unwrap();
+    let library = quadsim::analysis::tune::optimise(&start, &spec, &Default::default()).unwrap();
+    assert_eq!(pinned.preview.scenario, library.tuned, "the app's tuning is the library's");
+    assert_eq!(library.best_cost, after);
+    let costs = h.state().tuner.offer.as_ref().map(|o| (o.start_cost, o.best_cost)).unwrap();
+    assert_eq!(costs, (before, after));
+    assert!(h.query_by_label_contains("best objective so far").is_some(), "the cost curve's heading");
+    // Accept: the tuned settings become the current ones, and Ctrl+Z goes back to the start.
+    h.get_by_label(&format!("Accept {name}")).click();
+    h.run_ok();
+    assert_eq!(h.state().settings, library.tuned);
+    assert!(h.state().tuner.offer.is_none());
+    assert!(h.query_by_label(&format!("Accept {name}")).is_none());
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run_ok();
+    assert_eq!(h.state().settings, start);
+
+    // A stopped tuning is offered with its best point so far; Discard forgets it.
+    h.state_mut().tuner.budget = 400;
+    h.state_mut().start_tuning();
+    h.state().tuner.stop();
+    let stopped = h.state_mut().poll_tuning(true);
+    let stopped = stopped.unwrap_or_else(|| panic!("a stopped tuning ends: {:?}", h.state().tuner.error));
+    h.run_ok();
+    assert!(h.state().tuner.offer.as_ref().is_some_and(|o| o.stopped));
+    h.get_by_label(&format!("Discard {stopped}")).click();
+    h.run_ok();
+    assert!(h.state().pinned.iter().all(|p| p.name != stopped));
+    assert_eq!(h.state().pinned.len(), 1);
+
+    // An objective that is no metric is the panel's error, naming it; nothing starts.
+    h.state_mut().tuner.objective = "overshoot".into();
+    h.get_by_label("Start tuning").click();
+    h.run_ok();
+    assert!(!h.state().tuner.running());
+    assert!(h.query_by_label_contains("`overshoot` is not a metric").is_some());
+}
+
+/// eframe's storage in memory, as the app sees it at exit and at the next start.
+#[derive(Default)]
+struct MemoryStorage(std::collections::HashMap<String, String>);
+
+impl eframe::Storage for MemoryStorage {
+    fn get_string(&self, key: &str) -> Option<String> {
+        self.0.get(key).cloned()
+    }
+    fn set_string(&mut self, key: &str, value: String) {
+        self.0.insert(key.into(), value);
+    }
+    fn remove_string(&mut self, key: &str) {
+        self.0.remove(key);
+    }
+    fn flush(&mut self) {}
+}
+
+/// The app at exit stores its session; the next app started with it has the same settings and pinned runs,
+/// each its settings' own run, and numbers new pins after them; Reset to scenario goes back to the
+/// scenario as opened (one undo step); a session file saved and opened gives the same session, and a bad
+/// one names its key and changes nothing.
+#[test]
+fn the_session_is_restored_at_start_and_saved_as_a_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = Scenario::load(std::path::Path::new("scenarios/pitch_step.toml"), &[]).unwrap();
+    let mut h = harness_sized(scenario.clone(), 2400.0);
+    for value in [2.0, 8.0] {
+        h.get_by_role_and_label(Role::Slider, "Attitude k_s").set_value_accesskit(value);
+        h.run_ok();
+        assert!(h.state_mut().wait_for_preview(WAIT));
+        h.run_ok();
+        assert!(h.state_mut().pin_current().is_some());
+    }
+    h.get_by_role_and_label(Role::Slider, "Attitude k_s").set_value_accesskit(4.0);
+    h.run_ok();
+    let (settings, session) = (h.state().settings.clone(), h.state().session());
+    let mut storage = MemoryStorage::default();
+    eframe::App::save(h.state_mut(), &mut storage);
+    let text =
+        eframe::Storage::get_string(&storage, quadsim::gui::session::STORAGE_KEY).expect("the app stored its session");
+
+    // The next start, on the paper's experiment, restores it.
+    let options = AppOptions { session: Some(text), ..AppOptions::default() };
+    let mut next = Harness::builder()
+        .with_size(egui::vec2(1280.0, 2400.0))
+        .with_max_steps(12)
+        .wgpu()
+        .build_eframe(move |cc| QuadsimApp::new(cc, options));
+    assert!(next.state_mut().wait_for_preview(WAIT));
+    next.run_ok();
+    let app = next.state();
+    assert_eq!(app.settings, settings);
+    assert_eq!(app.session(), session);
+    assert_eq!(app.pinned.iter().map(|p| p.name.as_str()).collect::<Vec<_>>(), ["P1", "P2"]);
+    for p in &app.pinned {
+        let alone = quadsim::Simulation::new(&p.preview.scenario).run(&mut ());
+        assert_eq!(p.preview.metrics.step_overshoot_pct, alone.step_overshoot_pct, "{} flies again", p.name);
+    }
+    assert!(next.query_by_label_contains("restored the last session").is_some());
+    assert_eq!(next.state_mut().pin_current().as_deref(), Some("P3"), "new pins come after the restored ones");
+
+    // Reset to scenario: the pitch step as opened, as one undo step.
+    next.get_by_label("Reset to scenario").click();
+    next.run_ok();
+    assert_eq!(next.state().settings, scenario);
+    assert_eq!(next.state().pinned.len(), 3, "pinned runs stay");
+    next.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    next.run_ok();
+    assert_eq!(next.state().settings, settings);
+
+    // As a file: what is saved opens as the same session.
+    let file = dir.path().join("session.toml");
+    next.state_mut().save_session(&file).unwrap();
+    let saved = next.state().session();
+    let reread = quadsim::gui::session::Session::load(&file).unwrap();
+    assert_eq!(reread, saved);
+    assert!(std::fs::read_to_string(&file).unwrap().contains("[[pinned]]"));
+    assert!(next.state_mut().save_session(dir.path()).is_err(), "a folder is not replaced");
+    let mut h2 = harness_sized(short_paper(), 2400.0);
+    h2.state_mut().open_session(&file).unwrap();
+    assert_eq!(h2.state().session(), saved);
+
+    // A bad value inside a pinned run's settings names the file, the table and the key; nothing changes.
+    let bad = std::fs::read_to_string(&file).unwrap().replacen("boundary_layer = 0.1", "boundary_layer = -1.0", 2);
+    let bad_file = dir.path().join("bad.toml");
+    std::fs::write(&bad_file, bad).unwrap();
+    let before = h2.state().session();
+    let error = format!("{:#}", h2.state_mut().open_session(&bad_file).unwrap_err());
+    assert!(error.contains("bad.toml") && error.contains("controller.boundary_layer"), "{error}");
+    assert_eq!(h2.state().session(), before);
+}
+
+/// The Bode plot's data are the library's loop gain for the loop chosen; the locus passes through the
+/// observer's poles as they are.
+#[test]
+fn the_bode_plot_and_the_locus_are_the_librarys() {
+    let mut h = harness_sized(short_paper(), 2400.0);
+    h.get_by_role_and_label(Role::ComboBox, "Bode plot of").click();
+    h.run_ok();
+    h.get_by_role_and_label(Role::Button, "position z").click();
+    h.run_ok();
+    let app = h.state();
+    let points = app.loops.bode_points().expect("z has a linear model");
+    let model = quadsim::analysis::margins::LoopModel::new(&app.settings, quadsim::control::Loop::Position, 2).unwrap();
+    let (f, db, deg) = (points[123][0], points[123][1], points[123][2]);
+    let omega = 2.0 * std::f64::consts::PI * 10f64.powf(f);
+    let l = model.loop_gain(omega);
+    assert!((20.0 * l.norm().log10() - db).abs() < 1e-9, "{db} dB");
+    // The same angle, whole turns apart: the remainder of their difference is 0 or 360.
+    let rest = (l.arg().to_degrees() - deg).rem_euclid(360.0);
+    assert!(rest.min(360.0 - rest) < 1e-9, "{deg}° against {}° (mod 360)", l.arg().to_degrees());
+    let poles = &app.loops.observers[app.loops.locus_observer].poles;
+    let locus = app.loops.locus_points();
+    for p in poles {
+        let nearest = locus.iter().map(|q| (q[0] - p[0]).hypot(q[1] - p[1])).fold(f64::INFINITY, f64::min);
+        assert!(nearest < 1e-3 * p[0].hypot(p[1]), "the pole {p:?} is on the locus ({nearest})");
+    }
+}
+
+/// The README's tuning workflow, flown through the app as a user would and photographed (not run by CI:
+/// `cargo test --release --test suite -- --ignored readme_workflow` writes `target/readme/*.png`).
+#[test]
+#[ignore]
+fn readme_workflow_screenshots() {
+    let out = std::path::Path::new("target/readme");
+    std::fs::create_dir_all(out).unwrap();
+    let scenario = Scenario::load(std::path::Path::new("scenarios/pitch_step.toml"), &[]).unwrap();
+    let scenario_path = Some(std::path::PathBuf::from("scenarios/pitch_step.toml"));
+    let options = AppOptions { scenario: Some(scenario), scenario_path, ..AppOptions::default() };
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1600.0, 1900.0))
+        .with_max_steps(12)
+        .wgpu()
+        .build_eframe(move |cc| QuadsimApp::new(cc, options));
+    assert!(h.state_mut().wait_for_band(WAIT));
+    h.run_ok();
+    // Three candidates: the scenario's k_s, a stiffer one and a softer one.
+    for value in [5.0, 12.0, 2.5] {
+        h.get_by_role_and_label(Role::Slider, "Attitude k_s").set_value_accesskit(value);
+        h.run_ok();
+        assert!(h.state_mut().wait_for_band(WAIT));
+        h.run_ok();
+        h.get_by_label("Pin B").click();
+        h.run_ok();
+    }
+    h.get_by_role_and_label(Role::Slider, "Attitude k_s").set_value_accesskit(5.0);
+    h.run_ok();
+    assert!(h.state_mut().wait_for_band(WAIT));
+    h.state_mut().live.advance_to(2.0, Duration::from_secs(60));
+    h.run_ok();
+    h.render().unwrap().save(out.join("workflow_pinned.png")).unwrap();
+    h.get_by_role_and_label(Role::Slider, "Budget (evaluations)").set_value_accesskit(30.0);
+    h.run_ok();
+    h.get_by_label("Start tuning").click();
+    h.run_ok();
+    h.state_mut().poll_tuning(true);
+    h.run_ok();
+    let name = h.state().tuner.offer.as_ref().unwrap().name.clone();
+    assert!(h.state_mut().wait_for_band(WAIT));
+    h.run_ok();
+    // The right panel alone, scrolled to the tuner: its cost curve and the result beside the candidates.
+    h.get_by_label(&format!("Accept {name}")).scroll_to_me();
+    h.run_ok();
+    let shot = h.render().unwrap();
+    let (w, height) = shot.dimensions();
+    let x = w * 1115 / 1600;
+    image::imageops::crop_imm(&shot, x, 0, w - x, height).to_image().save(out.join("workflow_tuned.png")).unwrap();
+    h.get_by_label(&format!("Accept {name}")).click();
+    h.run_ok();
+    assert!(h.state_mut().wait_for_band(WAIT));
+    h.run_ok();
+    h.render().unwrap().save(out.join("workflow_accepted.png")).unwrap();
+}
