@@ -164,3 +164,39 @@ fn the_observer_locus_crosses_the_imaginary_axis_where_routh_hurwitz_says() {
         }
     }
 }
+
+/// The delay margin flown: the PID attitude loop (no observer, so a control latency is a delay at the plant
+/// input and nothing else) settles with 0.8 × its delay margin of latency and blows up with 1.2 ×.
+#[test]
+fn a_pid_attitude_loop_flown_across_its_delay_margin_goes_unstable_there() {
+    let base = Scenario::load(std::path::Path::new("scenarios/pitch_step.toml"), &[])
+        .unwrap()
+        .with_overrides(&[
+            "controller.kind=pid".into(),
+            "trajectory.test.amplitude=0.2".into(),
+            "sim.duration=3".into(),
+        ])
+        .unwrap();
+    let dm = LoopModel::new(&base, Loop::Attitude, 1).unwrap().margins().delay_margin_s.unwrap();
+    let dt = base.sim.dt;
+    let (below, above) = ((0.8 * dm / dt).floor() * dt, (1.2 * dm / dt).ceil() * dt);
+    assert!(below > 0.6 * dm && above < 1.4 * dm, "the step ({dt} s) resolves the margin ({dm} s)");
+    let fly = |latency: f64| {
+        let s = base.with_overrides(&[format!("sim.control_latency={latency}")]).unwrap();
+        assert!(
+            (LoopModel::new(&s, Loop::Attitude, 1).unwrap().margins().delay_margin_s.unwrap_or(0.0) - (dm - latency))
+                .abs()
+                < 1e-3 * dm
+                || latency > dm,
+            "the latency is counted in the model: what is left is the margin less it"
+        );
+        let mut trace = quadsim::Trace::new(1, s.sim.steps() + 1);
+        let m = Simulation::new(&s).run(&mut trace);
+        let late = trace.records.iter().filter(|r| r.t >= 2.5).map(|r| r.attitude_error().y.abs()).fold(0.0, f64::max);
+        (m.diverged, late)
+    };
+    let (diverged, late) = fly(below);
+    assert!(!diverged && late < 1e-4, "{below} s of latency (margin {dm} s): the loop settles, {late} rad");
+    let (diverged, late) = fly(above);
+    assert!(diverged || late > 0.05, "{above} s of latency (margin {dm} s): the loop blows up, {late} rad");
+}
