@@ -25,10 +25,8 @@ fn core(c: &mut Criterion) {
         b.iter(|| black_box(quadsim::band::predict(&paper, &|| false)))
     });
     group.bench_function("the app's loop margins on a change: four loop axes", |b| {
-        use quadsim::control::Loop;
-        let loops = [(Loop::Attitude, 0), (Loop::Attitude, 1), (Loop::Attitude, 2), (Loop::Position, 2)];
         b.iter(|| {
-            for (which, axis) in loops {
+            for (which, axis, _) in quadsim::analysis::margins::LOOP_AXES {
                 black_box(quadsim::analysis::margins::LoopModel::new(&paper, which, axis).map(|m| m.margins()).ok());
             }
         })

@@ -271,18 +271,38 @@ pub fn error_polynomial(gains: &EsoGains, g: f64) -> Cubic {
     Cubic { a2: gains.beta1, a1: gains.beta2, a0: g * gains.beta3 }
 }
 
-/// The root locus of one gain: the error poles of `cubic` with coefficient `which` (0: a2 = β1, 1: a1 = β2,
-/// 2: a0 = g β3) multiplied by each of `factors`. For the bandwidth rule's gains, scaling a0 by
-/// k > a2 a1 / a0 = 9 puts a pair of poles in the right half-plane (Routh–Hurwitz, eq. 19).
-pub fn locus(cubic: &Cubic, which: usize, factors: &[f64]) -> Vec<[Complex64; 3]> {
+/// An observer gain as the error polynomial holds it: β1 is a2, β2 is a1, β3 (times g) is a0.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ErrorGain {
+    Beta1,
+    Beta2,
+    Beta3,
+}
+
+impl ErrorGain {
+    pub const ALL: [ErrorGain; 3] = [ErrorGain::Beta1, ErrorGain::Beta2, ErrorGain::Beta3];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            ErrorGain::Beta1 => "β1",
+            ErrorGain::Beta2 => "β2",
+            ErrorGain::Beta3 => "β3",
+        }
+    }
+}
+
+/// The root locus of one gain: the error poles of `cubic` with `gain`'s coefficient multiplied by each of
+/// `factors`. For the bandwidth rule's gains, scaling a0 by k > a2 a1 / a0 = 9 puts a pair of poles in the
+/// right half-plane (Routh–Hurwitz, eq. 19).
+pub fn locus(cubic: &Cubic, gain: ErrorGain, factors: &[f64]) -> Vec<[Complex64; 3]> {
     factors
         .iter()
         .map(|&k| {
             let mut c = *cubic;
-            match which {
-                0 => c.a2 *= k,
-                1 => c.a1 *= k,
-                _ => c.a0 *= k,
+            match gain {
+                ErrorGain::Beta1 => c.a2 *= k,
+                ErrorGain::Beta2 => c.a1 *= k,
+                ErrorGain::Beta3 => c.a0 *= k,
             }
             c.roots()
         })

@@ -25,6 +25,15 @@ use crate::control::{ControllerKind, Loop, Observers, Switching};
 use crate::observer::{EsoGains, discrete_observer};
 use crate::scenario::Scenario;
 
+/// The loop axes the model covers, named as the app shows them: the attitude loop (as an attitude test flies
+/// it) and the position loop on z; x and y act through the attitude loop, which the model leaves out.
+pub const LOOP_AXES: [(Loop, usize, &str); 4] = [
+    (Loop::Attitude, 0, "attitude φ"),
+    (Loop::Attitude, 1, "attitude θ"),
+    (Loop::Attitude, 2, "attitude ψ"),
+    (Loop::Position, 2, "position z"),
+];
+
 /// One axis of one loop, linearised as the controller runs it.
 #[derive(Clone, Debug)]
 pub struct LoopModel {

@@ -66,8 +66,9 @@ fn trimmed(text: &str) -> Result<String, std::convert::Infallible> {
 }
 
 /// A tuning as it goes, shared with whoever watches it (the app's Tune panel): each evaluation's objective
-/// in the order evaluated, and a flag that stops the solver at its next evaluation (the best point so far
-/// is then the result).
+/// in the order evaluated, and a flag that stops the solver at its next evaluation after its initial
+/// simplex (the n + 1 points argmin evaluates before it can be stopped); the best point so far is then the
+/// result, evaluated once more.
 #[derive(Debug, Default)]
 pub struct TuneProgress {
     costs: Mutex<Vec<f64>>,
@@ -80,7 +81,7 @@ impl TuneProgress {
         self.costs.lock().expect("costs lock").clone()
     }
 
-    /// Stops the tuning at its next evaluation.
+    /// Stops the tuning at its next evaluation after the initial simplex.
     pub fn stop(&self) {
         self.stop.store(true, Ordering::SeqCst);
     }
@@ -99,7 +100,7 @@ pub struct Tuned {
     pub best_cost: f64,
     /// Evaluations the solver made (the start's and the best's re-evaluation aside).
     pub evaluations: usize,
-    /// True when the tuning was stopped before its budget or convergence.
+    /// True when the stop flag ended the tuning (before its budget or convergence).
     pub stopped: bool,
     /// The first run's metrics at the start and at the best point.
     pub before: Metrics,
@@ -126,6 +127,8 @@ struct Problem<'a> {
     /// The lowest cost seen and where.
     best: Mutex<Option<(f64, Vec<f64>)>>,
     evaluations: AtomicUsize,
+    /// Set when `cost` refused an evaluation because of the stop flag.
+    stopped: AtomicBool,
 }
 
 /// What `cost` returns once the budget is spent or the tuning is stopped, to stop the solver.
@@ -173,13 +176,18 @@ impl CostFunction for &Problem<'_> {
     type Output = f64;
 
     fn cost(&self, x: &Vec<f64>) -> Result<f64, argmin::core::Error> {
-        let done = self.evaluations.fetch_add(1, Ordering::SeqCst);
+        let done = self.evaluations.load(Ordering::SeqCst);
         // The solver's first evaluations are its initial simplex, which it cannot be stopped in (argmin
         // unwraps them); `check` leaves the budget room for them.
         let initial = done <= self.spec.params.len();
-        if done >= self.spec.budget || (self.progress.stopped() && !initial) {
+        if done >= self.spec.budget {
             return Err(Spent.into());
         }
+        if self.progress.stopped() && !initial {
+            self.stopped.store(true, Ordering::SeqCst);
+            return Err(Spent.into());
+        }
+        self.evaluations.fetch_add(1, Ordering::SeqCst);
         let cost = self.evaluate(x).0;
         let mut best = self.best.lock().expect("best lock");
         if best.as_ref().is_none_or(|(c, _)| cost < *c) {
@@ -246,6 +254,7 @@ pub fn optimise(base: &Scenario, spec: &TuneSpec, progress: &TuneProgress) -> Re
         history: Mutex::new(Vec::new()),
         best: Mutex::new(None),
         evaluations: AtomicUsize::new(0),
+        stopped: AtomicBool::new(false),
     };
     let (start_cost, before) = problem.evaluate(&start);
     let before = before.ok_or_else(|| anyhow::anyhow!("the starting point is not a valid scenario"))?;
@@ -259,9 +268,11 @@ pub fn optimise(base: &Scenario, spec: &TuneSpec, progress: &TuneProgress) -> Re
     }
     let solver = NelderMead::new(simplex).with_sd_tolerance(1e-10)?;
     // The solver stops when it converges or when `cost` reports the budget spent or a stop.
-    let solved = match progress.stopped() {
-        true => Ok(()),
-        false => Executor::new(&problem, solver).configure(|s| s.max_iters(spec.budget as u64)).run().map(drop),
+    let solved = if progress.stopped() {
+        problem.stopped.store(true, Ordering::SeqCst);
+        Ok(())
+    } else {
+        Executor::new(&problem, solver).configure(|s| s.max_iters(spec.budget as u64)).run().map(drop)
     };
     match solved {
         Ok(()) => {}
@@ -275,9 +286,9 @@ pub fn optimise(base: &Scenario, spec: &TuneSpec, progress: &TuneProgress) -> Re
     let (best_cost, after) = problem.evaluate(&best);
     let after = after.ok_or_else(|| anyhow::anyhow!("the tuned point is not a valid scenario"))?;
     let tuned = problem.job(&best, &[]).scenario(&given)?;
-    let evaluations = problem.evaluations.load(Ordering::SeqCst).min(spec.budget);
+    let evaluations = problem.evaluations.load(Ordering::SeqCst);
+    let stopped = problem.stopped.load(Ordering::SeqCst);
     let history = problem.history.into_inner().expect("history lock");
-    let stopped = progress.stopped();
     Ok(Tuned { start, best, start_cost, best_cost, evaluations, stopped, before, after, tuned, history })
 }
 

@@ -473,10 +473,7 @@ impl QuadsimApp {
     /// Takes a finished tuning in (with `wait`, blocks until it finishes): its result is pinned and
     /// offered. Returns the pinned run's name.
     pub fn poll_tuning(&mut self, wait: bool) -> Option<String> {
-        let (tuned, run) = self.tuner.poll(wait)?;
-        let spec_params: Vec<String> =
-            self.tuner.params.split(',').map(str::trim).filter(|k| !k.is_empty()).map(String::from).collect();
-        let changes = super::tune::changes(&spec_params, &tuned);
+        let super::tune::Finished { tuned, run, changes } = self.tuner.poll(wait)?;
         let preview = Preview::of(tuned.tuned.clone(), run, BandSpec { members: 0, ..self.band_spec });
         let name = self.pin(preview);
         self.status = format!("tuned: {name} pinned; Accept or Discard it in the Tune panel");
@@ -603,6 +600,7 @@ impl QuadsimApp {
         self.pinned_count = self.pinned.iter().filter_map(|p| super::session::number(&p.name)).max().unwrap_or(0);
         self.pinned_labels.1 = None;
         self.tuner.offer = None;
+        self.tuner.abandon();
         self.origin = session.origin;
         self.scenario_path = session.scenario_path;
         if session.settings != self.settings {
@@ -646,6 +644,7 @@ impl QuadsimApp {
                 self.origin = s.clone();
                 self.settings = s;
                 self.scenario_path = Some(path.to_path_buf());
+                self.tuner.abandon();
                 self.tuner.reset_inputs(&self.settings);
                 self.status = format!("opened {}", path.display());
                 self.restart();

@@ -6,26 +6,14 @@
 use eframe::egui;
 use egui_plot::{HLine, Legend, Line, MarkerShape, Plot, PlotPoints, Points, VLine};
 
-use crate::analysis::margins::{LoopModel, Margins};
-use crate::control::Loop;
-use crate::observer::ObserverReport;
+use crate::analysis::margins::{LOOP_AXES as LOOPS, LoopModel, Margins};
+use crate::observer::{ErrorGain, ObserverReport};
 use crate::scenario::Scenario;
-
-/// The loop axes with margins: the attitude loop as an attitude test flies it, the position loop on z
-/// (x and y act through the attitude loop, which the linear model leaves out).
-const LOOPS: [(Loop, usize, &str); 4] = [
-    (Loop::Attitude, 0, "attitude φ"),
-    (Loop::Attitude, 1, "attitude θ"),
-    (Loop::Attitude, 2, "attitude ψ"),
-    (Loop::Position, 2, "position z"),
-];
 
 /// Points of the Bode plot, log-spaced from 0.01 Hz to the Nyquist frequency.
 const BODE_POINTS: usize = 400;
 /// Points of a root locus, log-spaced over factors 0.1 to 10 of the gain.
 const LOCUS_POINTS: usize = 241;
-/// The observer gains a locus can move, as the error polynomial's coefficients hold them.
-const GAINS: [&str; 3] = ["β1", "β2", "β3"];
 
 /// The loops section's state.
 pub struct Loops {
@@ -38,7 +26,7 @@ pub struct Loops {
     pub observers: Vec<ObserverReport>,
     /// The observer and the gain the locus moves.
     pub locus_observer: usize,
-    pub locus_gain: usize,
+    pub locus_gain: ErrorGain,
     /// The locus's poles (re, im), each as the factor moves, for the chosen observer and gain.
     locus: Vec<[f64; 2]>,
     settings: Option<Scenario>,
@@ -52,7 +40,7 @@ impl Loops {
             bode: Ok(Vec::new()),
             observers: Vec::new(),
             locus_observer: 0,
-            locus_gain: 2,
+            locus_gain: ErrorGain::Beta3,
             locus: Vec::new(),
             settings: None,
         };
@@ -81,14 +69,22 @@ impl Loops {
     fn update_bode(&mut self) {
         let Some(settings) = &self.settings else { return };
         let (which, axis, _) = LOOPS[self.bode_loop.min(LOOPS.len() - 1)];
+        let crossover = self.margins.get(self.bode_loop).and_then(|(_, m)| m.as_ref().ok()?.gain_crossover_hz);
         self.bode = LoopModel::new(settings, which, axis).map_err(|e| e.to_string()).map(|model| {
             let two_pi = 2.0 * std::f64::consts::PI;
             let top = model.nyquist() * (1.0 - 1e-9);
             let omegas = crate::analysis::margins::log_space(0.01 * two_pi, top, BODE_POINTS);
             let bode = model.bode(&omegas);
-            // Whole turns off the phase so that it reads −180° + PM at the gain crossover (the last point
-            // without one): unwrapped from the lowest frequency it can sit a turn or two away.
-            let at = bode.iter().position(|(_, db, _)| *db < 0.0).unwrap_or(bode.len() - 1);
+            // Whole turns off the phase so that it reads −180° + PM at the gain crossover the margins report
+            // (at the last point without one): unwrapped from the lowest frequency it can sit turns away.
+            let at = match crossover {
+                Some(f) => bode
+                    .iter()
+                    .enumerate()
+                    .min_by(|a, b| (a.1.0 - two_pi * f).abs().total_cmp(&(b.1.0 - two_pi * f).abs()))
+                    .map_or(bode.len() - 1, |(i, _)| i),
+                None => bode.len() - 1,
+            };
             let turns = (bode[at].2 / 360.0).ceil();
             bode.into_iter().map(|(w, db, deg)| [(w / two_pi).log10(), db, deg - 360.0 * turns]).collect()
         });
@@ -206,9 +202,9 @@ impl Loops {
                     ui.selectable_value(&mut observer, i, name(o));
                 }
             });
-            egui::ComboBox::from_label("as it moves").selected_text(GAINS[gain]).show_ui(ui, |ui| {
-                for (i, g) in GAINS.iter().enumerate() {
-                    ui.selectable_value(&mut gain, i, *g);
+            egui::ComboBox::from_label("as it moves").selected_text(gain.name()).show_ui(ui, |ui| {
+                for g in ErrorGain::ALL {
+                    ui.selectable_value(&mut gain, g, g.name());
                 }
             });
         });
@@ -226,7 +222,7 @@ impl Loops {
             .show(ui, |p| {
                 p.vline(VLine::new("", 0.0).color(egui::Color32::GRAY));
                 p.points(
-                    Points::new(format!("{} × 0.1 … 10", GAINS[gain]), PlotPoints::from(self.locus.clone()))
+                    Points::new(format!("{} × 0.1 … 10", gain.name()), PlotPoints::from(self.locus.clone()))
                         .radius(1.2)
                         .color(egui::Color32::from_rgb(120, 160, 240)),
                 );

@@ -25,7 +25,7 @@ use anyhow::{Context as _, Result, bail};
 
 use crate::scenario::Scenario;
 
-/// What the first line of a session says.
+/// A session's `format` key.
 pub const FORMAT: &str = "quadsim session 1";
 /// The key of the last session in eframe's storage.
 pub const STORAGE_KEY: &str = "quadsim.session";
@@ -79,6 +79,7 @@ impl Session {
             Some(other) => bail!("{source}: format = \"{other}\": this quadsim reads \"{FORMAT}\""),
             None => bail!("{source}: no `format = \"{FORMAT}\"`: not a quadsim session"),
         }
+        unknown_keys(&table, &["format", "quadsim", "scenario_path", "settings", "origin", "pinned"], source, "")?;
         let scenario = |table: &mut toml::Table, key: &str, at: &str| -> Result<Scenario> {
             match table.remove(key) {
                 Some(toml::Value::Table(t)) => Ok(Scenario::from_table(t, &format!("{source} [{at}]"))?),
@@ -102,9 +103,10 @@ impl Session {
         for (i, run) in runs.into_iter().enumerate() {
             let at = format!("pinned[{i}]");
             let toml::Value::Table(mut run) = run else { bail!("{source}: `{at}` must be a table") };
+            unknown_keys(&run, &["name", "color", "settings"], source, &format!("{at}."))?;
             let name = match run.get("name").and_then(toml::Value::as_str) {
                 Some(n) if is_name(n) => n.to_string(),
-                Some(n) => bail!("{source}: {at}.name = \"{n}\": a name is P followed by a number (P1, P2, …)"),
+                Some(n) => bail!("{source}: {at}.name = \"{n}\": a name is P and a number from 1 to {MAX_NUMBER}"),
                 None => bail!("{source}: {at}.name is missing"),
             };
             if pinned.iter().any(|p| p.name == name) {
@@ -118,7 +120,10 @@ impl Session {
                         c.iter().map(|v| v.as_integer().and_then(|v| u8::try_from(v).ok())).collect();
                     <[u8; 3]>::try_from(c?).ok()
                 })
-                .with_context(|| format!("{source}: {at}.color must be three whole numbers in [0, 255]"))?;
+                .with_context(|| {
+                    let value = run.get("color").map_or("missing".to_string(), ToString::to_string);
+                    format!("{source}: {at}.color = {value}: three whole numbers in [0, 255] are needed")
+                })?;
             let settings = scenario(&mut run, "settings", &format!("{at}.settings"))?;
             pinned.push(SessionRun { name, color, settings });
         }
@@ -139,12 +144,24 @@ impl Session {
     }
 }
 
-/// A pinned run's name: `P` and a whole number.
+/// The largest number a pinned run's name may carry.
+const MAX_NUMBER: usize = 1_000_000;
+
+/// A pinned run's name: `P` and a whole number from 1 to [`MAX_NUMBER`].
 pub fn is_name(name: &str) -> bool {
     number(name).is_some()
 }
 
 /// The number of pinned run `name` (`P12` → 12).
 pub fn number(name: &str) -> Option<usize> {
-    name.strip_prefix('P').filter(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))?.parse().ok()
+    let digits = name.strip_prefix('P').filter(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))?;
+    digits.parse().ok().filter(|n| (1..=MAX_NUMBER).contains(n))
+}
+
+/// A key of `table` not in `known`, as an error naming it (`prefix` is the table's path).
+fn unknown_keys(table: &toml::Table, known: &[&str], source: &str, prefix: &str) -> Result<()> {
+    match table.keys().find(|k| !known.contains(&k.as_str())) {
+        Some(key) => bail!("{source}: `{prefix}{key}` is not a session key; known: {}", known.join(", ")),
+        None => Ok(()),
+    }
 }

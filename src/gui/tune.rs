@@ -40,8 +40,20 @@ pub struct Tuner {
 /// A tuning on its thread.
 struct Job {
     progress: Arc<TuneProgress>,
+    /// The keys it tunes, as it was started with them.
+    params: Vec<String>,
     budget: usize,
     handle: JoinHandle<anyhow::Result<(Tuned, Prediction)>>,
+    /// Its settings are no longer the app's (another scenario or session was opened): stopped, and its
+    /// result dropped when it ends.
+    abandoned: bool,
+}
+
+/// A finished tuning: its result, the tuned scenario's run and what it changed (`key start -> best`).
+pub struct Finished {
+    pub tuned: Tuned,
+    pub run: Prediction,
+    pub changes: String,
 }
 
 /// A finished tuning, pinned under `name`.
@@ -173,14 +185,14 @@ impl Tuner {
         let progress = Arc::new(TuneProgress::default());
         let watched = progress.clone();
         let base = settings.clone();
-        let budget = spec.budget;
+        let (budget, params) = (spec.budget, spec.params.clone());
         let spawned = std::thread::Builder::new().name("tune".into()).spawn(move || {
             let tuned = optimise(&base, &spec, &watched)?;
             let run = predict(&tuned.tuned, &|| false).expect("never cancelled");
             Ok((tuned, run))
         });
         match spawned {
-            Ok(handle) => self.job = Some(Job { progress, budget, handle }),
+            Ok(handle) => self.job = Some(Job { progress, params, budget, handle, abandoned: false }),
             Err(e) => self.error = Some(format!("cannot start the tuning: {e}")),
         }
     }
@@ -190,15 +202,25 @@ impl Tuner {
         self.job.is_some()
     }
 
-    /// Stops the running tuning at its next evaluation (its best point so far is the result).
+    /// Stops the running tuning at its next evaluation after its initial simplex (its best point so far is
+    /// the result).
     pub fn stop(&self) {
         if let Some(job) = &self.job {
             job.progress.stop();
         }
     }
 
-    /// The finished tuning, if it has finished (with `wait`, once it has); its error is the panel's.
-    pub fn poll(&mut self, wait: bool) -> Option<(Tuned, Prediction)> {
+    /// Stops the running tuning and drops its result when it ends: the settings it tunes are gone.
+    pub fn abandon(&mut self) {
+        if let Some(job) = &mut self.job {
+            job.progress.stop();
+            job.abandoned = true;
+        }
+    }
+
+    /// The finished tuning, if it has finished (with `wait`, once it has); its error is the panel's, an
+    /// abandoned one is dropped.
+    pub fn poll(&mut self, wait: bool) -> Option<Finished> {
         let job = self.job.as_ref()?;
         self.costs = job.progress.costs();
         if !wait && !job.handle.is_finished() {
@@ -208,7 +230,14 @@ impl Tuner {
         let outcome = job.handle.join().unwrap_or_else(|_| Err(anyhow::anyhow!("the tuning thread panicked")));
         self.costs = job.progress.costs();
         match outcome {
-            Ok(done) => Some(done),
+            _ if job.abandoned => {
+                self.costs.clear();
+                None
+            }
+            Ok((tuned, run)) => {
+                let changes = changes(&job.params, &tuned);
+                Some(Finished { tuned, run, changes })
+            }
             Err(e) => {
                 self.error = Some(format!("{e:#}"));
                 None
@@ -272,7 +301,8 @@ impl Tuner {
             }
         });
         if let Some(job) = &self.job {
-            let done = self.costs.len().min(job.budget);
+            // The start's evaluation is the first cost; the solver's follow it.
+            let done = self.costs.len().saturating_sub(1).min(job.budget);
             let fraction = done as f32 / job.budget.max(1) as f32;
             ui.add(egui::ProgressBar::new(fraction).text(format!("tuning: {done} of {} evaluations", job.budget)));
         }
@@ -313,7 +343,7 @@ impl Tuner {
 }
 
 /// What a tuning changed, `key start -> best` for each key, from its result.
-pub fn changes(spec_params: &[String], tuned: &Tuned) -> String {
+fn changes(spec_params: &[String], tuned: &Tuned) -> String {
     use crate::analysis::spec::short;
     let parts: Vec<String> = spec_params
         .iter()

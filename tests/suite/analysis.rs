@@ -179,7 +179,6 @@ fn a_robust_tuning_averages_its_draws_and_a_stop_keeps_the_best_so_far() {
     assert!(each[0] != mean, "the draws differ, so the first draw alone is not the mean");
     assert!((out.history[0].1 - mean).abs() <= 1e-12 * mean, "{} against {mean}", out.history[0].1);
     assert_eq!(out.start_cost, out.history[0].1);
-    assert_eq!(progress.costs(), out.history.iter().map(|(_, c)| *c).collect::<Vec<_>>());
     assert_eq!(out.tuned.model, base.model, "the tuned scenario is the one given, its model not pinned");
 
     let stopped = TuneProgress::default();
@@ -187,6 +186,23 @@ fn a_robust_tuning_averages_its_draws_and_a_stop_keeps_the_best_so_far() {
     let out = optimise(&base, &TuneSpec { budget: 40, ..spec.clone() }, &stopped).unwrap();
     assert!(out.stopped && out.evaluations == 0, "{} evaluations", out.evaluations);
     assert_eq!(out.best, out.start);
+    // Stopped while the solver runs (from another thread, as the app's Stop): it ends early, having made
+    // at least its initial simplex, and keeps the best point it saw.
+    let alone = TuneSpec { budget: 200, robust_runs: 0, variations: vec![], ..spec.clone() };
+    let progress = TuneProgress::default();
+    let out = std::thread::scope(|scope| {
+        scope.spawn(|| {
+            while progress.costs().len() < 6 {
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
+            progress.stop();
+        });
+        optimise(&base, &alone, &progress).unwrap()
+    });
+    assert!(out.stopped, "the stop ended it");
+    assert!((2..200).contains(&out.evaluations), "{} evaluations", out.evaluations);
+    let seen = out.history.iter().map(|(_, c)| *c).fold(f64::INFINITY, f64::min);
+    assert_eq!(out.best_cost, seen, "the best point seen is the result");
     let refused = optimise(&base, &TuneSpec { variations: vec![], ..spec }, &TuneProgress::default());
     assert!(refused.unwrap_err().to_string().contains("--vary"));
 }

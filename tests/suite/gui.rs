@@ -682,6 +682,16 @@ fn tuning_from_the_app_improves_the_objective_and_can_be_accepted() {
     assert!(h.state().pinned.iter().all(|p| p.name != stopped));
     assert_eq!(h.state().pinned.len(), 1);
 
+    // Opening another scenario while a tuning runs stops it and drops its result: it tuned settings that
+    // are gone.
+    h.state_mut().start_tuning();
+    assert!(h.state().tuner.running());
+    h.state_mut().open(std::path::Path::new("scenarios/altitude_step.toml"));
+    assert!(h.state_mut().poll_tuning(true).is_none());
+    assert!(h.state().tuner.offer.is_none() && !h.state().tuner.running());
+    assert_eq!(h.state().pinned.len(), 1, "nothing pinned");
+    assert_eq!(h.state().tuner.params, "controller.position.c[2], controller.position.k_s[2]", "z's gains now");
+
     // An objective that is no metric is the panel's error, naming it; nothing starts.
     h.state_mut().tuner.objective = "overshoot".into();
     h.get_by_label("Start tuning").click();
@@ -772,14 +782,32 @@ fn the_session_is_restored_at_start_and_saved_as_a_file() {
     h2.state_mut().open_session(&file).unwrap();
     assert_eq!(h2.state().session(), saved);
 
-    // A bad value inside a pinned run's settings names the file, the table and the key; nothing changes.
-    let bad = std::fs::read_to_string(&file).unwrap().replacen("boundary_layer = 0.1", "boundary_layer = -1.0", 2);
+    // A bad value inside a pinned run's settings names the file, the table and the key; so does an unknown
+    // key and a name out of range; nothing changes.
+    let text = std::fs::read_to_string(&file).unwrap();
+    let (head, runs) = text.split_at(text.find("[[pinned]]").expect("pinned runs"));
     let bad_file = dir.path().join("bad.toml");
-    std::fs::write(&bad_file, bad).unwrap();
     let before = h2.state().session();
-    let error = format!("{:#}", h2.state_mut().open_session(&bad_file).unwrap_err());
-    assert!(error.contains("bad.toml") && error.contains("controller.boundary_layer"), "{error}");
-    assert_eq!(h2.state().session(), before);
+    for (bad, expected) in [
+        (runs.replacen("boundary_layer = 0.1", "boundary_layer = -1.0", 1), "[pinned[0].settings]"),
+        (runs.replacen("color =", "colour =", 1), "`pinned[0].colour` is not a session key"),
+        (runs.replacen("name = \"P1\"", "name = \"P18446744073709551615\"", 1), "pinned[0].name"),
+    ] {
+        assert_ne!(bad, runs, "the edit for {expected} applies");
+        std::fs::write(&bad_file, format!("{head}{bad}")).unwrap();
+        let error = format!("{:#}", h2.state_mut().open_session(&bad_file).unwrap_err());
+        assert!(error.contains("bad.toml") && error.contains(expected), "{error}");
+        assert_eq!(h2.state().session(), before);
+    }
+    let error = format!(
+        "{:#}",
+        quadsim::gui::session::Session::parse(
+            &format!("{head}{}", runs.replacen("boundary_layer = 0.1", "boundary_layer = -1.0", 1)),
+            "s"
+        )
+        .unwrap_err()
+    );
+    assert!(error.contains("controller.boundary_layer"), "the key is named: {error}");
 }
 
 /// The Bode plot's data are the library's loop gain for the loop chosen; the locus passes through the
@@ -801,6 +829,13 @@ fn the_bode_plot_and_the_locus_are_the_librarys() {
     // The same angle, whole turns apart: the remainder of their difference is 0 or 360.
     let rest = (l.arg().to_degrees() - deg).rem_euclid(360.0);
     assert!(rest.min(360.0 - rest) < 1e-9, "{deg}° against {}° (mod 360)", l.arg().to_degrees());
+    // The phase is shown so that it reads −180° + PM at the gain crossover.
+    let m = model.margins();
+    let fc = m.gain_crossover_hz.unwrap().log10();
+    let near = points.iter().min_by(|a, b| (a[0] - fc).abs().total_cmp(&(b[0] - fc).abs())).unwrap();
+    let pm = m.phase_margin_deg.unwrap();
+    assert!((near[2] - (-180.0 + pm)).abs() < 2.0, "{}° at the crossover, PM {pm}°", near[2]);
+    // The locus is drawn for the observer's own error polynomial: it passes through its poles.
     let poles = &app.loops.observers[app.loops.locus_observer].poles;
     let locus = app.loops.locus_points();
     for p in poles {
@@ -810,7 +845,8 @@ fn the_bode_plot_and_the_locus_are_the_librarys() {
 }
 
 /// The README's tuning workflow, flown through the app as a user would and photographed (not run by CI:
-/// `cargo test --release --test suite -- --ignored readme_workflow` writes `target/readme/*.png`).
+/// `cargo test --release --test suite -- --ignored readme_workflow` writes `target/readme/*.png`, which
+/// go into `assets/readme/` as 256-colour PNGs, the first scaled to 1200 px wide).
 #[test]
 #[ignore]
 fn readme_workflow_screenshots() {
@@ -859,7 +895,5 @@ fn readme_workflow_screenshots() {
     image::imageops::crop_imm(&shot, x, 0, w - x, height).to_image().save(out.join("workflow_tuned.png")).unwrap();
     h.get_by_label(&format!("Accept {name}")).click();
     h.run_ok();
-    assert!(h.state_mut().wait_for_band(WAIT));
-    h.run_ok();
-    h.render().unwrap().save(out.join("workflow_accepted.png")).unwrap();
+    assert_eq!(h.state().settings, h.state().pinned.iter().find(|p| p.name == name).unwrap().preview.scenario);
 }

@@ -145,11 +145,11 @@ fn a_pid_integrates_through_a_latency() {
 /// (a0) crosses at 9 × its value, and scaling β1 or β2 (a2 or a1) at 1/9 of theirs.
 #[test]
 fn the_observer_locus_crosses_the_imaginary_axis_where_routh_hurwitz_says() {
-    use quadsim::observer::{EsoGains, error_polynomial, locus};
+    use quadsim::observer::{ErrorGain, EsoGains, error_polynomial, locus};
     let omega0 = 40.0;
     let cubic = error_polynomial(&EsoGains::from_bandwidth(omega0, 1.0), 1.0);
     let max_re = |poles: &[num_complex::Complex64; 3]| poles.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max);
-    let at = locus(&cubic, 2, &[1.0, 9.0 * (1.0 - 1e-6), 9.0, 9.0 * (1.0 + 1e-6)]);
+    let at = locus(&cubic, ErrorGain::Beta3, &[1.0, 9.0 * (1.0 - 1e-6), 9.0, 9.0 * (1.0 + 1e-6)]);
     for p in &at[0] {
         assert!((p.re + omega0).abs() < 1e-3 * omega0 && p.im.abs() < 1e-3 * omega0, "{p} is not −ω0");
     }
@@ -157,10 +157,10 @@ fn the_observer_locus_crosses_the_imaginary_axis_where_routh_hurwitz_says() {
     let pair = at[2].iter().map(|p| p.im.abs()).fold(0.0, f64::max);
     assert!((pair - 3f64.sqrt() * omega0).abs() < 1e-6 * omega0, "the pair crosses at {pair}, not √a1");
     let decade: Vec<f64> = (0..=100).map(|i| 10f64.powf(-1.0 + i as f64 / 50.0)).collect();
-    for which in [0, 1] {
+    for which in [ErrorGain::Beta1, ErrorGain::Beta2] {
         // a2 a1 becomes 9 k a0: stable exactly when k > 1/9.
         for (k, poles) in decade.iter().zip(locus(&cubic, which, &decade)) {
-            assert_eq!(max_re(&poles) < 0.0, 9.0 * k > 1.0, "β{} × {k}: {poles:?}", which + 1);
+            assert_eq!(max_re(&poles) < 0.0, 9.0 * k > 1.0, "{} × {k}: {poles:?}", which.name());
         }
     }
 }
