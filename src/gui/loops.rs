@@ -238,38 +238,27 @@ impl Loops {
 
 /// |L| (dB) and ∠L (deg) against log10 of the frequency, the 0 dB and −180° lines and the crossovers.
 fn bode_plot(ui: &mut egui::Ui, points: &[[f64; 3]], margins: Option<&Margins>) {
-    let hz = |mark: egui_plot::GridMark, _: &std::ops::RangeInclusive<f64>| {
-        let f = 10f64.powf(mark.value);
-        if f >= 1.0 { format!("{f:.0} Hz") } else { format!("{f:.2} Hz") }
-    };
-    let group = ui.make_persistent_id("bode x");
     let crossover = margins.and_then(|m| m.gain_crossover_hz).map(f64::log10);
-    let magnitude: Vec<[f64; 2]> = points.iter().map(|p| [p[0], p[1]]).collect();
-    let phase: Vec<[f64; 2]> = points.iter().map(|p| [p[0], p[2]]).collect();
-    Plot::new("bode magnitude")
-        .height(110.0)
-        .link_axis(group, [true, false])
-        .x_axis_formatter(hz)
-        .y_axis_label("|L| (dB)")
-        .allow_scroll(false)
-        .show(ui, |p| {
-            p.hline(HLine::new("", 0.0).color(egui::Color32::GRAY));
-            if let Some(x) = crossover {
-                p.vline(VLine::new("", x).color(egui::Color32::DARK_GRAY));
-            }
-            p.line(Line::new("|L|", PlotPoints::from(magnitude)).color(egui::Color32::from_rgb(120, 160, 240)));
-        });
-    Plot::new("bode phase")
-        .height(110.0)
-        .link_axis(group, [true, false])
-        .x_axis_formatter(hz)
-        .y_axis_label("phase (°)")
-        .allow_scroll(false)
-        .show(ui, |p| {
-            p.hline(HLine::new("", -180.0).color(egui::Color32::GRAY));
-            if let Some(x) = crossover {
-                p.vline(VLine::new("", x).color(egui::Color32::DARK_GRAY));
-            }
-            p.line(Line::new("phase", PlotPoints::from(phase)).color(egui::Color32::from_rgb(240, 170, 60)));
-        });
+    let group = ui.make_persistent_id("bode x");
+    let magnitude = ("|L| (dB)", 0.0, egui::Color32::from_rgb(120, 160, 240));
+    let phase = ("phase (°)", -180.0, egui::Color32::from_rgb(240, 170, 60));
+    for (column, (label, reference, color)) in [(1, magnitude), (2, phase)] {
+        let series: Vec<[f64; 2]> = points.iter().map(|p| [p[0], p[column]]).collect();
+        Plot::new(("bode", column))
+            .height(110.0)
+            .link_axis(group, [true, false])
+            .x_axis_formatter(|mark, _| {
+                let f = 10f64.powf(mark.value);
+                if f >= 1.0 { format!("{f:.0} Hz") } else { format!("{f:.2} Hz") }
+            })
+            .y_axis_label(label)
+            .allow_scroll(false)
+            .show(ui, |p| {
+                p.hline(HLine::new("", reference).color(egui::Color32::GRAY));
+                if let Some(x) = crossover {
+                    p.vline(VLine::new("", x).color(egui::Color32::DARK_GRAY));
+                }
+                p.line(Line::new(label, PlotPoints::from(series)).color(color));
+            });
+    }
 }

@@ -20,9 +20,13 @@ fn harness(scenario: Scenario) -> Harness<'static, QuadsimApp> {
 
 /// [`harness`] in a window `height` pixels tall (widgets scrolled out of the panel are not in the tree).
 fn harness_sized(scenario: Scenario, height: f32) -> Harness<'static, QuadsimApp> {
-    let options = AppOptions { scenario: Some(scenario), ..AppOptions::default() };
+    harness_with(AppOptions { scenario: Some(scenario), ..AppOptions::default() }, egui::vec2(1280.0, height))
+}
+
+/// The app started with `options` in a window of `size`, once its first preview has arrived.
+fn harness_with(options: AppOptions, size: egui::Vec2) -> Harness<'static, QuadsimApp> {
     let mut h = Harness::builder()
-        .with_size(egui::vec2(1280.0, height))
+        .with_size(size)
         .with_max_steps(12)
         .wgpu()
         .build_eframe(move |cc| QuadsimApp::new(cc, options));
@@ -742,14 +746,8 @@ fn the_session_is_restored_at_start_and_saved_as_a_file() {
         eframe::Storage::get_string(&storage, quadsim::gui::session::STORAGE_KEY).expect("the app stored its session");
 
     // The next start, on the paper's experiment, restores it.
-    let options = AppOptions { session: Some(text), ..AppOptions::default() };
-    let mut next = Harness::builder()
-        .with_size(egui::vec2(1280.0, 2400.0))
-        .with_max_steps(12)
-        .wgpu()
-        .build_eframe(move |cc| QuadsimApp::new(cc, options));
-    assert!(next.state_mut().wait_for_preview(WAIT));
-    next.run_ok();
+    let mut next =
+        harness_with(AppOptions { session: Some(text), ..AppOptions::default() }, egui::vec2(1280.0, 2400.0));
     let app = next.state();
     assert_eq!(app.settings, settings);
     assert_eq!(app.session(), session);
@@ -855,11 +853,7 @@ fn readme_workflow_screenshots() {
     let scenario = Scenario::load(std::path::Path::new("scenarios/pitch_step.toml"), &[]).unwrap();
     let scenario_path = Some(std::path::PathBuf::from("scenarios/pitch_step.toml"));
     let options = AppOptions { scenario: Some(scenario), scenario_path, ..AppOptions::default() };
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(1600.0, 1900.0))
-        .with_max_steps(12)
-        .wgpu()
-        .build_eframe(move |cc| QuadsimApp::new(cc, options));
+    let mut h = harness_with(options, egui::vec2(1600.0, 1900.0));
     assert!(h.state_mut().wait_for_band(WAIT));
     h.run_ok();
     // Three candidates: the scenario's k_s, a stiffer one and a softer one.
