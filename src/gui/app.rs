@@ -212,17 +212,23 @@ impl QuadsimApp {
             stream: options.viewer,
             streamed: 0,
         };
-        if let Some(text) = &options.session {
-            match super::session::Session::parse(text, "the last session") {
-                Ok(session) => {
-                    app.restore_session(session);
-                    app.status = "restored the last session (Reset to scenario for the scenario's settings)".into();
-                }
-                Err(e) => app.status = format!("could not restore the last session: {e:#}"),
+        let restored = match options.session.as_deref().map(|t| super::session::Session::parse(t, "the last session")) {
+            Some(Ok(session)) => {
+                // Restarts the live run, which streams it when streaming is on.
+                app.restore_session(session);
+                app.status = "restored the last session (Reset to scenario for the scenario's settings)".into();
+                true
             }
+            Some(Err(e)) => {
+                app.status = format!("could not restore the last session: {e:#}");
+                false
+            }
+            None => false,
+        };
+        if !restored {
+            let first = app.scenario_label();
+            app.stream_live(first);
         }
-        let first = app.scenario_label();
-        app.stream_live(first);
         app.request_preview();
         app
     }
