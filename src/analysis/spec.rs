@@ -363,6 +363,10 @@ fn split_terms(text: &str) -> Vec<(f64, String)> {
 /// The cost of a diverged run (the "infinite" cost of a divergence, finite so that optimisers can rank).
 pub const DIVERGED_COST: f64 = 1e12;
 
+/// The objective the tools' messages give as an example, and the app's default away from a step test.
+pub const EXAMPLE_OBJECTIVE: &str =
+    "position_rmse_after_transient_m.norm + 0.01*control_total_variation_after_transient_per_s.sum";
+
 /// A weighted sum of metric selectors.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Objective {
@@ -373,7 +377,7 @@ pub struct Objective {
 impl Objective {
     /// Parses `[w*]SELECTOR + [w*]SELECTOR - …`.
     pub fn parse(text: &str) -> Result<Self> {
-        let example = "position_rmse_after_transient_m.norm + 0.01*control_total_variation_after_transient_per_s.sum";
+        let example = EXAMPLE_OBJECTIVE;
         let mut terms = Vec::new();
         for (sign, raw) in split_terms(text) {
             let (weight, selector) = match raw.split_once('*') {

@@ -294,6 +294,7 @@ pub fn optimise(base: &Scenario, spec: &TuneSpec, progress: &TuneProgress) -> Re
 
 /// Tunes and writes `tuned.toml`, the evaluation history and its convergence plot.
 pub fn tune(base: &Scenario, args: &TuneArgs) -> Result<TuneOutput> {
+    // Bad input fails before the output folder is made (optimise checks again, for its other callers).
     check(base, &args.spec)?;
     let rrd = prepare_out(&args.out, args.rrd.as_deref(), &args.viewer)?;
     let tuned = optimise(base, &args.spec, &TuneProgress::default())?;

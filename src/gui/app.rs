@@ -512,8 +512,13 @@ impl QuadsimApp {
         let Some(p) = self.pinned.get(i) else { return };
         let scenario = p.preview.scenario.clone();
         self.status = format!("restored {}", p.name);
-        if scenario != self.settings {
-            self.history.changed(std::mem::replace(&mut self.settings, scenario), false);
+        self.replace_settings(scenario);
+    }
+
+    /// Makes `to` the settings as one undo step, and asks for its preview (nothing when they are equal).
+    fn replace_settings(&mut self, to: Scenario) {
+        if to != self.settings {
+            self.history.changed(std::mem::replace(&mut self.settings, to), false);
             self.request_preview();
         }
     }
@@ -609,9 +614,7 @@ impl QuadsimApp {
         self.tuner.abandon();
         self.origin = session.origin;
         self.scenario_path = session.scenario_path;
-        if session.settings != self.settings {
-            self.history.changed(std::mem::replace(&mut self.settings, session.settings), false);
-        }
+        self.replace_settings(session.settings);
         self.tuner.reset_inputs(&self.settings);
         self.restart();
         self.request_preview();
@@ -620,10 +623,7 @@ impl QuadsimApp {
     /// Makes the scenario as opened (the file, or the paper's experiment) the settings again, as one undo
     /// step; the pinned runs stay.
     pub fn reset_to_scenario(&mut self) {
-        if self.settings != self.origin {
-            self.history.changed(std::mem::replace(&mut self.settings, self.origin.clone()), false);
-            self.request_preview();
-        }
+        self.replace_settings(self.origin.clone());
         self.status = format!("settings reset to {}", self.scenario_label());
     }
 

@@ -104,18 +104,26 @@ fn default_objective(settings: &Scenario) -> String {
     if test.is_on() && test.kind == crate::signal::SignalKind::Step {
         "step_settling_time_s + 0.01*step_overshoot_pct + 0.01*step_peak_torque_nm.max".into()
     } else {
-        "position_rmse_after_transient_m.norm + 0.01*control_total_variation_after_transient_per_s.sum".into()
+        crate::analysis::spec::EXAMPLE_OBJECTIVE.into()
     }
 }
 
-/// The numeric controller keys `settings`' controller reads: what the "add key" list offers.
+/// The numeric controller keys `settings`' controller reads: what the "add key" list offers (drawn every
+/// frame while the list is open, so the settings are made a table once).
 fn tunable_keys(settings: &Scenario) -> Vec<&'static str> {
     let kind = settings.controller.kind;
+    let table = settings.to_table();
+    let number = |v: &toml::Value| v.is_float() || v.is_integer();
+    let numeric = |key: &str| {
+        let segments: Vec<&str> = key.split('.').collect();
+        crate::scenario::current_value(&table, &segments)
+            .is_some_and(|v| number(&v) || v.as_array().is_some_and(|items| items.iter().all(number)))
+    };
     crate::scenario::keys()
         .iter()
         .map(String::as_str)
         .filter(|k| k.starts_with("controller.") && !k.contains("[i]") && kind.ignores(k).is_none())
-        .filter(|k| crate::analysis::spec::value_of(settings, k).is_ok())
+        .filter(|k| numeric(k))
         .collect()
 }
 
