@@ -5,9 +5,12 @@
 //! ZYX Euler angles η and body rate ω at the sample time — and derives what else it needs from it (the
 //! sines and cosines of η, the Euler rates η̇ = W(η) ω). With the ideal estimator it is the truth at t_k,
 //! its attitude seen as the Euler angles of the plant's quaternion; otherwise the estimator's belief
-//! (`sensing`).
+//! (`sensing`), with the estimator's resets so far: a controller that keeps states in the belief's
+//! coordinates shifts them by a reset's delta, so that a jump of the belief does not look like motion.
 
 use glam::DVec3;
+
+use crate::estimator::EstimatorReset;
 
 use crate::model::State;
 use crate::model::euler::{EulerTrig, EulerView};
@@ -22,12 +25,14 @@ pub struct Measurement {
     attitude: DVec3,
     body_rate: DVec3,
     trig: EulerTrig,
+    resets: EstimatorReset,
 }
 
 impl Measurement {
     /// A measurement of these values; the trigonometry of `attitude` is evaluated here.
     pub fn new(time: f64, position: DVec3, velocity: DVec3, attitude: DVec3, body_rate: DVec3) -> Self {
-        Self { time, position, velocity, attitude, body_rate, trig: EulerTrig::new(attitude) }
+        let trig = EulerTrig::new(attitude);
+        Self { time, position, velocity, attitude, body_rate, trig, resets: EstimatorReset::default() }
     }
 
     /// The truth as an ideal sensor reports it.
@@ -46,7 +51,28 @@ impl Measurement {
     /// consistent).
     #[inline]
     pub(crate) fn from_view(time: f64, position: DVec3, velocity: DVec3, euler: &EulerView, body_rate: DVec3) -> Self {
-        Self { time, position, velocity, attitude: euler.angles, body_rate, trig: euler.trig }
+        Self {
+            time,
+            position,
+            velocity,
+            attitude: euler.angles,
+            body_rate,
+            trig: euler.trig,
+            resets: EstimatorReset::default(),
+        }
+    }
+
+    /// This measurement with the estimator's resets so far.
+    #[inline]
+    pub(crate) fn with_resets(mut self, resets: EstimatorReset) -> Self {
+        self.resets = resets;
+        self
+    }
+
+    /// The estimator's resets so far (none for the ideal sensor): their count and summed deltas.
+    #[inline]
+    pub fn resets(&self) -> EstimatorReset {
+        self.resets
     }
 
     /// Sample time (s).

@@ -7,8 +7,9 @@
 //! the estimator, and the estimator updates its belief: accelerometer first (the Kalman filter propagates
 //! to t_k), then heading, then gyro (the attitude filter steps to t_k with both), then the fixes as they
 //! arrive (each applied at its own sample time). Between samples everything holds.
-//! At a control step the controller reads the belief as a [`Measurement`]; its roll and yaw are carried
-//! continuously from step to step, as the truth's are.
+//! At a control step the controller reads the belief at that instant as a [`Measurement`] (carried forward
+//! from the last accelerometer sample, see `estimator`), with the estimator's resets so far; its roll and
+//! yaw are carried continuously from step to step, as the truth's are.
 //!
 //! With `estimator.kind = "ideal"` the controller reads the truth and the sensors are only recorded; with
 //! ideal sensors too there is no stage at all (the loop's ideal measurement).
@@ -155,17 +156,18 @@ impl Sensing {
         samples
     }
 
-    /// What the controller is given at time `t`: the belief, or None when the estimator is ideal.
+    /// What the controller is given at time `t`: the belief then, or None when the estimator is ideal.
     #[inline]
     pub fn measurement(&self, t: f64) -> Option<Measurement> {
-        let b = self.estimator.as_ref()?.belief();
-        Some(Measurement::from_view(t, b.position, b.velocity, &self.view, b.body_rate))
+        let e = self.estimator.as_ref()?;
+        let b = e.belief_at(t);
+        Some(Measurement::from_view(t, b.position, b.velocity, &self.view, b.body_rate).with_resets(e.resets()))
     }
 
-    /// The belief as the record keeps it (its attitude the continuous Euler view), or None when the
-    /// estimator is ideal.
-    pub fn belief(&self) -> Option<BeliefRecord> {
-        let b = self.estimator.as_ref()?.belief();
+    /// The belief at time `t` as the record keeps it (its attitude the continuous Euler view), or None when
+    /// the estimator is ideal.
+    pub fn belief(&self, t: f64) -> Option<BeliefRecord> {
+        let b = self.estimator.as_ref()?.belief_at(t);
         Some(BeliefRecord {
             position: b.position,
             velocity: b.velocity,

@@ -469,7 +469,7 @@ impl Simulation {
         let model = &self.model_params;
         let believed = &self.actuation.believed;
         let believed_torque = DVec3::new(believed[1], believed[2], believed[3]);
-        let belief = self.sensing.as_ref().and_then(Sensing::belief);
+        let belief = self.sensing.as_ref().and_then(|s| s.belief(t));
         let applied = self.plant.wrench(x, input);
         let rotor_speed = if let PlantInput::RotorCommand(_) = input { x.rotor_speed } else { self.actuation.speed };
         let effectiveness = self.faults.effectiveness().plant;

@@ -5,6 +5,12 @@
 //! φ_d = asin(m (u_vx sψ − u_vy cψ)/u1), θ_d = atan((u_vx cψ + u_vy sψ)/(g + u_vz)), both limited (Remark 3);
 //! attitude loop (eq. 51): u_{j+1} = I_j (η̈_d − c ė − k_s sw(s) − D̂ − k e_o).
 //! The loop laws (sliding mode, PID) are the `law` module's types; kinds without observer drop the estimates.
+//!
+//! An estimator reset (a fix after an outage moves the belief by δp, δv) shifts the position observer's
+//! ŷ and v̂ by the same δp, δv before the command is made, so that its innovation e_o = y − ŷ does not step:
+//! k m e_o would turn a 0.3 m jump into tens of newtons. The laws' own states need no shift: a PID's
+//! integral and the command filter hold integrals of errors and commands, not positions, and a step of the
+//! position error is answered as a step of the reference would be.
 
 use glam::{DVec2, DVec3};
 
@@ -14,6 +20,7 @@ use super::params::{
     ControllerKind, ControllerParams, LoopGains, ObserverFeed, Observers, VelocitySource, XyObserverInput,
 };
 use super::{ControlOutput, Controller, Estimate};
+use crate::estimator::EstimatorReset;
 use crate::measurement::Measurement;
 use crate::model::VehicleParams;
 use crate::model::euler::wrap_angle;
@@ -91,6 +98,8 @@ pub struct Cascade<L: LoopLaw> {
     last_position_error: DVec3,
     last_attitude_error: DVec3,
     last_tilt_limited: bool,
+    /// The estimator's resets as last seen.
+    resets: EstimatorReset,
 }
 
 impl<L: LoopLaw> Cascade<L> {
@@ -140,6 +149,7 @@ impl<L: LoopLaw> Cascade<L> {
             last_position_error: DVec3::ZERO,
             last_attitude_error: DVec3::ZERO,
             last_tilt_limited: false,
+            resets: initial.resets(),
         }
     }
 }
@@ -194,6 +204,14 @@ impl<L: LoopLaw> Controller for Cascade<L> {
     }
 
     fn command_into(&mut self, x: &Measurement, r: &Reference, out: &mut ControlOutput) {
+        let resets = x.resets();
+        if resets.count != self.resets.count {
+            if let Some(o) = &mut self.position_observer {
+                o.eso.value += resets.position - self.resets.position;
+                o.eso.rate += resets.velocity - self.resets.velocity;
+            }
+            self.resets = resets;
+        }
         let trig = x.trig();
         let m = self.model.mass;
         let g = self.model.gravity;

@@ -19,6 +19,13 @@
 //!
 //! Discretisation at the gyro's period Δt: q̂_k = q̂_{k−1} ⊗ exp(½ Δt ω̂), with ω̂ from the mean of the two
 //! gyro samples (trapezoidal) and the correction made at t_{k−1}; exact for a rate constant over the step.
+//!
+//! Each sample enters once. The accelerometer's part of ω_c, k_P v_a × v̂, and the heading error
+//! wrap(ψ_m − ψ̂) are computed at the gyro step at which their sample arrives, against the estimate at that
+//! instant, and held until the next sample of the same source (the heading term turning about the current
+//! vertical). Comparing an old sample with the estimate of a later instant would pull the estimate back to
+//! where the vehicle was: with a 10 Hz heading on a vehicle yawing at ψ̇ the yaw lagged by about ψ̇ T_h / 2.
+//! Fed exact data, the correction is then zero at any sample rate.
 
 use glam::{DQuat, DVec3};
 
@@ -54,18 +61,40 @@ pub struct AttitudeFilter {
     /// The last gyro sample and the correction rate ω_c made with it.
     last_gyro: Option<DVec3>,
     correction: DVec3,
+    /// The accelerometer's part of ω_c made with its latest sample, and the heading error at the latest
+    /// fix (rad): each held until its source's next sample.
+    accel_correction: DVec3,
+    heading_error: f64,
 }
 
 impl AttitudeFilter {
     /// A filter with `gains`, started at `q0` with no bias estimate. Zero gains integrate the gyro alone.
     pub fn new(gains: AttitudeFilterParams, q0: DQuat) -> Self {
-        Self { gains, q: q0, bias: DVec3::ZERO, last_gyro: None, correction: DVec3::ZERO }
+        Self {
+            gains,
+            q: q0,
+            bias: DVec3::ZERO,
+            last_gyro: None,
+            correction: DVec3::ZERO,
+            accel_correction: DVec3::ZERO,
+            heading_error: 0.0,
+        }
     }
 
     /// The attitude estimate q̂.
     #[inline]
     pub fn attitude(&self) -> DQuat {
         self.q
+    }
+
+    /// The estimate carried `tau` seconds past the last gyro sample at the rate it turns with now (that
+    /// sample less the bias, plus the correction): the attitude at an instant between gyro samples, exact
+    /// for a constant rate.
+    pub fn predict(&self, tau: f64) -> DQuat {
+        match self.last_gyro {
+            Some(w) if tau > 0.0 => (self.q * exp_rotation((w - self.bias + self.correction) * tau)).normalize(),
+            _ => self.q,
+        }
     }
 
     /// The gyro-bias estimate b̂ (rad/s).
@@ -78,8 +107,9 @@ impl AttitudeFilter {
         self.last_gyro.map_or(DVec3::ZERO, |w| w - self.bias)
     }
 
-    /// One gyro sample `gyro` taken Δt = `dt` after the previous one, with the latest accelerometer sample
-    /// `accel` and the latest heading fix `heading` (None where there is none).
+    /// One gyro sample `gyro` taken Δt = `dt` after the previous one, with the accelerometer sample `accel`
+    /// and the heading fix `heading` that arrived since the last gyro sample (None where none did: the
+    /// correction made with the source's last sample holds).
     pub fn update(&mut self, dt: f64, gyro: DVec3, accel: Option<DVec3>, heading: Option<f64>) {
         if let Some(previous) = self.last_gyro {
             let rate = 0.5 * (previous + gyro) - self.bias + self.correction;
@@ -89,28 +119,18 @@ impl AttitudeFilter {
             }
         }
         self.last_gyro = Some(gyro);
-        self.correction = self.innovation(accel, heading);
-    }
-
-    /// The correction rate ω_c for the current estimate.
-    fn innovation(&self, accel: Option<DVec3>, heading: Option<f64>) -> DVec3 {
         let vertical = self.q.inverse() * DVec3::Z;
-        let mut w = DVec3::ZERO;
         if let Some(f) = accel {
             let n = f.length();
-            if n > 1e-9 {
-                w += self.gains.kp * (f / n).cross(vertical);
-            }
+            self.accel_correction = if n > 1e-9 { self.gains.kp * (f / n).cross(vertical) } else { DVec3::ZERO };
         }
-        if let Some(psi) = heading
-            && self.gains.heading_gain > 0.0
-        {
+        if let Some(psi) = heading {
             // ψ = atan2(R21, R11) of the ZYX angles.
             let q = self.q;
             let yaw = (2.0 * (q.x * q.y + q.w * q.z)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z));
-            w += self.gains.heading_gain * wrap_angle(psi - yaw) * vertical;
+            self.heading_error = wrap_angle(psi - yaw);
         }
-        w
+        self.correction = self.accel_correction + self.gains.heading_gain * self.heading_error * vertical;
     }
 }
 

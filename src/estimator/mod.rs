@@ -10,6 +10,17 @@
 //!   of [`position`] (accelerometer rotated by the attitude estimate, corrected by delayed fixes).
 //!
 //! Every estimator starts from the true initial state, as after an alignment on the ground.
+//!
+//! Between two accelerometer samples the fusion belief is carried forward to the instant it is read
+//! ([`Estimator::belief_at`]): the Kalman filter's model stepped from the last sample with that sample's
+//! specific force, rotated by the attitude estimate now (held, the belief would be a staircase that the
+//! controller's observers differentiate).
+//!
+//! A fix that arrives after its source has been silent for longer than `estimator.reset_after` (an
+//! outage) makes the belief jump back to the fixes. Such a jump is a reset, published as flight stacks do
+//! (PX4's `xy_reset_counter` and `delta_xy`): [`Estimator::resets`] counts them and sums their deltas, the
+//! change of the position and velocity estimate that the fix made, and the controller shifts its own states
+//! that live in the belief's coordinates by the change since it last looked.
 
 pub mod attitude;
 pub mod position;
@@ -42,6 +53,9 @@ pub struct EstimatorParams {
     pub attitude: AttitudeFilterParams,
     /// The position filter's tuning (`fusion`).
     pub position: PositionFilterParams,
+    /// A fix whose source was silent for longer than this (s) is a reset: the belief's jump is published
+    /// for the controller (`direct` and `fusion`).
+    pub reset_after: f64,
 }
 
 impl Default for EstimatorParams {
@@ -50,8 +64,19 @@ impl Default for EstimatorParams {
             kind: EstimatorKind::Ideal,
             attitude: AttitudeFilterParams::default(),
             position: PositionFilterParams::default(),
+            reset_after: 0.5,
         }
     }
+}
+
+/// The estimator's resets so far, cumulative from the start of the run: how many fixes after an outage
+/// moved the belief, and the sum of what they moved it by (m, m/s, inertial). A reader keeps the last
+/// value it saw and takes the difference.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EstimatorReset {
+    pub count: u32,
+    pub position: DVec3,
+    pub velocity: DVec3,
 }
 
 /// The flight computer's belief about the vehicle at one instant.
@@ -89,6 +114,14 @@ pub struct Estimator {
     acceleration_tau: f64,
     last_velocity: DVec3,
     accel_period: f64,
+    /// The latest accelerometer sample f (m/s², body), which carries the belief forward between samples.
+    specific_force: Option<DVec3>,
+    /// Gyro samples so far (the first at t = 0): the last one's time.
+    gyro_samples: u64,
+    /// The sample time of the latest position and velocity fix (the start counts as one: the alignment).
+    last_fix: [f64; 2],
+    reset_after: f64,
+    resets: EstimatorReset,
 }
 
 /// What the estimator needs to know about its sensors.
@@ -142,13 +175,21 @@ impl Estimator {
             acceleration_tau: params.attitude.linear_acceleration_time_constant,
             last_velocity: start.velocity,
             accel_period: times.accel_period,
+            specific_force: None,
+            gyro_samples: 0,
+            last_fix: [0.0; 2],
+            reset_after: params.reset_after,
+            resets: EstimatorReset::default(),
         }
     }
 
     /// An accelerometer sample at time `t`: the linear-acceleration estimate takes in the velocity
-    /// estimate's change since the last sample (fixes included), and the Kalman filter propagates with it.
+    /// estimate's change since the last sample (fixes included), and the Kalman filter propagates with it,
+    /// rotated by the attitude at `t` (the estimate carried from the last gyro sample: the gyro's sample at
+    /// `t`, if any, comes after this one).
     pub fn on_accel(&mut self, t: f64, f: DVec3) {
-        let q = self.attitude.attitude();
+        let since_gyro = t - self.gyro_samples.saturating_sub(1) as f64 * self.gyro_period;
+        let q = if self.gyro_samples == 0 { self.attitude.attitude() } else { self.attitude.predict(since_gyro) };
         let mut reference = f;
         if let Translation::Kalman(filter) = &mut self.translation {
             if self.acceleration_tau > 0.0 && t > 0.0 {
@@ -161,13 +202,16 @@ impl Estimator {
             filter.propagate(t, q * f - DVec3::Z * self.gravity);
         }
         self.accel = Some(reference);
+        self.specific_force = Some(f);
     }
 
-    /// A gyro sample: the attitude filter steps with it and, when it fuses (with the Kalman filter), the
-    /// latest accelerometer and heading samples.
+    /// A gyro sample: the attitude filter steps with it and, when it fuses (with the Kalman filter), with
+    /// the accelerometer and heading samples that arrived since the last gyro sample, each used once.
     pub fn on_gyro(&mut self, gyro: DVec3) {
+        self.gyro_samples += 1;
         let fuse = matches!(self.translation, Translation::Kalman(_));
-        let (accel, heading) = if fuse { (self.accel, self.heading) } else { (None, None) };
+        let (accel, heading) = (self.accel.take(), self.heading.take());
+        let (accel, heading) = if fuse { (accel, heading) } else { (None, None) };
         self.attitude.update(self.gyro_period, gyro, accel, heading);
     }
 
@@ -176,8 +220,28 @@ impl Estimator {
         self.heading = Some(psi);
     }
 
-    /// A position or velocity fix sampled at `time`.
+    /// A position or velocity fix sampled at `time`; after an outage of its source, a reset.
     pub fn on_fix(&mut self, kind: FixKind, time: f64, z: DVec3) {
+        let last = &mut self.last_fix[usize::from(kind == FixKind::Velocity)];
+        let reset = time - *last > self.reset_after;
+        *last = last.max(time);
+        let before = self.estimate();
+        self.apply_fix(kind, time, z);
+        if reset {
+            let after = self.estimate();
+            self.resets.count += 1;
+            self.resets.position += after.0 - before.0;
+            self.resets.velocity += after.1 - before.1;
+        }
+    }
+
+    /// The resets so far.
+    #[inline]
+    pub fn resets(&self) -> EstimatorReset {
+        self.resets
+    }
+
+    fn apply_fix(&mut self, kind: FixKind, time: f64, z: DVec3) {
         match &mut self.translation {
             Translation::Kalman(filter) => filter.correct(kind, time, z),
             Translation::Direct { position, velocity, last_fix, velocity_source } => match kind {
@@ -196,12 +260,30 @@ impl Estimator {
         }
     }
 
-    /// The belief now.
-    pub fn belief(&self) -> Belief {
-        let (position, velocity) = match &self.translation {
+    /// The position and velocity estimate at the latest sample.
+    fn estimate(&self) -> (DVec3, DVec3) {
+        match &self.translation {
             Translation::Kalman(filter) => filter.estimate(),
             Translation::Direct { position, velocity, .. } => (*position, *velocity),
-        };
+        }
+    }
+
+    /// The belief at the latest samples (the attitude at the last gyro sample, position and velocity at the
+    /// last accelerometer sample).
+    pub fn belief(&self) -> Belief {
+        let (position, velocity) = self.estimate();
         Belief { position, velocity, attitude: self.attitude.attitude(), body_rate: self.attitude.body_rate() }
+    }
+
+    /// The belief at time `t`, at or after the latest samples: [`Estimator::belief`] with the fusion's
+    /// position and velocity carried forward from the last accelerometer sample with its specific force
+    /// (the module's documentation); `direct` holds its samples as they are.
+    #[inline]
+    pub fn belief_at(&self, t: f64) -> Belief {
+        let mut belief = self.belief();
+        if let (Translation::Kalman(filter), Some(f)) = (&self.translation, self.specific_force) {
+            (belief.position, belief.velocity) = filter.predict(t, belief.attitude * f - DVec3::Z * self.gravity);
+        }
+        belief
     }
 }

@@ -190,6 +190,21 @@ impl PositionFilter {
         (DVec3::new(a[0].x.x, a[1].x.x, a[2].x.x), DVec3::new(a[0].x.y, a[1].x.y, a[2].x.y))
     }
 
+    /// The estimate carried forward from its last accelerometer sample t_a to `t` ≥ t_a with the input `u`
+    /// (m/s², inertial): the model's exact step over τ = t − t_a without its noise, p + v τ + (u − b) τ²/2
+    /// and v + (u − b) τ; the estimate itself at t_a. What the flight computer believes between two samples.
+    #[inline]
+    pub fn predict(&self, t: f64, u: DVec3) -> (DVec3, DVec3) {
+        let newest = self.newest();
+        let tau = t - newest.time;
+        let (p, v) = self.estimate();
+        if tau <= 1e-12 {
+            return (p, v);
+        }
+        let a = u - self.bias();
+        (p + v * tau + a * (0.5 * tau * tau), v + a * tau)
+    }
+
     /// The acceleration-bias estimate b̂ (m/s², inertial).
     pub fn bias(&self) -> DVec3 {
         let a = &self.newest().axes;

@@ -597,6 +597,25 @@ fn sensing(c: &mut Checker, s: &Scenario) {
             )
         });
     }
+    c.num("estimator.reset_after", e.reset_after, Range::positive(1e6), "s");
+    // A fix source's own period is no outage: the reset window must be longer than the slowest one's.
+    let sources = [("position", &s.sensors.position), ("velocity", &s.sensors.velocity)];
+    for (name, source) in sources.into_iter().filter(|(_, f)| f.enabled) {
+        let period = crate::sensors::every(source.rate, dt) as f64 * dt;
+        if e.kind != crate::estimator::EstimatorKind::Ideal && e.reset_after <= period {
+            let rate: &'static str = if name == "position" { "sensors.position.rate" } else { "sensors.velocity.rate" };
+            c.depending_on(rate, |c| {
+                c.fail(
+                    "estimator.reset_after",
+                    format!(
+                        "estimator.reset_after = {} s is not longer than the {name} fixes' period {period} s: every \
+                         fix would count as a reset; give more than {period} s",
+                        e.reset_after
+                    ),
+                )
+            });
+        }
+    }
     if let Some(sigma) = e.position.fix_noise {
         c.vec3("estimator.position.fix_noise", sigma, Range::positive(big), "m");
     }
