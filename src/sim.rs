@@ -35,6 +35,17 @@ pub enum Status {
     Diverged(Divergence),
 }
 
+/// How a step begins.
+enum Begin {
+    /// The step at time t with its reference.
+    Step(f64, Reference),
+    /// The state at time t, with its reference, has just been found diverged: it is recorded, then the run
+    /// stops.
+    Diverged(f64, Reference),
+    /// The run had already stopped.
+    Stopped,
+}
+
 /// The applied input over one control period.
 #[derive(Clone, Copy, Debug)]
 struct Actuation {
@@ -310,7 +321,14 @@ impl Simulation {
     /// [`Simulation::step`] with its phases charged to `clock`; with `()` the marks compile away.
     #[inline]
     pub fn step_timed(&mut self, sink: &mut impl StepSink, clock: &mut impl PhaseClock) -> bool {
-        let Some((t, reference)) = self.begin_step() else { return false };
+        let (t, reference) = match self.begin_step() {
+            Begin::Step(t, reference) => (t, reference),
+            Begin::Diverged(t, reference) => {
+                self.account_divergence(t, reference, sink);
+                return false;
+            }
+            Begin::Stopped => return false,
+        };
         clock.mark(Phase::Begin);
         let euler = self.euler;
         let [env, env_mid, env_end] = self.environment();
@@ -344,15 +362,15 @@ impl Simulation {
         std::array::from_fn(|i| Environment { force: force[i], torque: torque[i], wind: wind[i] })
     }
 
-    /// The time and reference of the step about to be taken, or None (and the status says why) when the
-    /// run has finished or the state at t_k counts as diverged.
-    fn begin_step(&mut self) -> Option<(f64, Reference)> {
+    /// The time and reference of the step about to be taken; or, when the state at t_k counts as diverged,
+    /// that time and reference (the status says why); or that the run has stopped.
+    fn begin_step(&mut self) -> Begin {
         if self.status != Status::Running {
-            return None;
+            return Begin::Stopped;
         }
         if self.step >= self.total_steps {
             self.status = Status::Finished;
-            return None;
+            return Begin::Stopped;
         }
         let t = self.step as f64 * self.dt;
         if self.faults.due(t) {
@@ -365,9 +383,24 @@ impl Simulation {
         self.descent = -self.state.velocity.z;
         if let Some(cause) = cause {
             self.status = Status::Diverged(Divergence { time: t, cause });
-            return None;
+            return Begin::Diverged(t, reference);
         }
-        Some((t, reference))
+        Begin::Step(t, reference)
+    }
+
+    /// Records the state at t_k that was found diverged, as the run's last step: the error its cause names
+    /// is then the one the metrics, the recording and the CSV end on. Nothing is sensed or commanded at it
+    /// (the controller's last output stands); a state that is not finite is not recorded.
+    fn account_divergence(&mut self, t: f64, reference: Reference, sink: &mut impl StepSink) {
+        if !self.state.is_finite() {
+            return;
+        }
+        let euler = self.euler;
+        let [env, ..] = self.environment();
+        self.record.samples = Default::default();
+        let (k1, loads) = self.plant.derivative_and_loads(&self.state, &self.actuation.plant_input, &env);
+        self.account(t, reference, &euler, &k1, (&env, &loads));
+        (&mut self.metrics, &mut *sink).record(&self.record);
     }
 
     /// The sensors sample the truth at t_k (the accelerometer the specific force under the input held up

@@ -125,8 +125,9 @@ fn a_diverged_run_leaves_a_complete_recording() {
     assert!(contents.has_footer);
     let rows = &contents.scalars[paths::POSITION_ERROR];
     assert_eq!(rows.len(), trace.records.len());
+    // The rows end on the state found diverged, the last record.
     let last = rows.last().unwrap().0;
-    assert!(last < metrics.divergence_time_s.unwrap(), "rows stop at the divergence");
+    assert!((last - metrics.divergence_time_s.unwrap()).abs() < 1e-9, "rows stop at the divergence: {last}");
     let event = &contents.texts[paths::EVENTS];
     assert!(event.contains("diverged at t ="), "{event}");
     let left: Vec<_> = std::fs::read_dir(dir.path())
@@ -286,5 +287,8 @@ fn a_run_diverging_under_noise_leaves_a_complete_recording_that_says_when_and_wh
     let event = &contents.texts[paths::EVENTS];
     assert!(event.contains(&format!("diverged at t = {t:.3} s")), "{event}");
     assert_eq!(contents.scalars[paths::BELIEF_ERROR_POSITION].len(), trace.records.len());
-    assert_eq!(contents.scalars[paths::SENSOR_GYRO].len(), trace.records.len());
+    // The state found diverged is recorded, but nothing was sensed at it.
+    let sensed = trace.records.iter().filter(|r| r.samples.gyro.is_some()).count();
+    assert_eq!(sensed, trace.records.len() - 1);
+    assert_eq!(contents.scalars[paths::SENSOR_GYRO].len(), sensed);
 }
