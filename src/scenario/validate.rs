@@ -119,7 +119,20 @@ fn physical(c: &mut Checker, prefix: &str, p: &ModelSection) {
         c.num(&key("drag_coefficient"), x, Range::positive(1.0), "N·m·s²/rad²");
     }
     if let Some(x) = p.gravity {
-        c.num(&key("gravity"), x, Range::closed(0.0, 100.0), "m/s²");
+        let range = Range::positive(100.0);
+        if !range.contains(x) {
+            // Without gravity there is no hover: the position loop's thrust and tilt commands (eqs. 14, 38)
+            // divide by g + u_vz, which a zero g makes 0/0 at the start of a hover.
+            let k = key("gravity");
+            c.fail(
+                &k,
+                format!(
+                    "{k} = {x} m/s² is out of range: allowed {} m/s² (a multirotor's controller holds a hover \
+                     against gravity: its thrust and tilt commands divide by g + u_z)",
+                    range.text()
+                ),
+            );
+        }
     }
 }
 
