@@ -80,6 +80,14 @@ pub fn value_of(scenario: &Scenario, key: &str) -> Result<Value> {
             Some(near) => format!("`{key}` is not a scenario key; did you mean `{near}`?"),
             None => format!("`{key}` is not a scenario key (see the README's key table, or `quadsim show`)"),
         })?;
+    // An entry of a list of tables must exist: the template would otherwise answer for it.
+    for at in (0..segments.len()).filter(|&at| segments[at].ends_with(']')) {
+        if !entry_exists(&table, &segments[..=at]) {
+            let (list, i) = crate::scenario::split_index(segments[at]).map_err(|e| anyhow::anyhow!("`{key}`: {e}"))?;
+            let path = [&segments[..at], &[list]].concat().join(".");
+            bail!("`{key}`: the scenario's `{path}` has no entry [{}]", i.unwrap_or(0));
+        }
+    }
     let number = |v: &toml::Value| v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
     if let Some(i) = index {
         let items = node.as_array().with_context(|| format!("`{name}` is not a list, so `[{i}]` selects nothing"))?;
@@ -95,6 +103,14 @@ pub fn value_of(scenario: &Scenario, key: &str) -> Result<Value> {
         }
         other => number(other).map(Value::Scalar).with_context(|| format!("`{key}` is not numeric")),
     }
+}
+
+/// True when the list entry that `segments` ends on (`…rotors[0]`) exists in `table`.
+fn entry_exists(table: &toml::Table, segments: &[&str]) -> bool {
+    let Some((last, parents)) = segments.split_last() else { return false };
+    let Ok((name, Some(i))) = crate::scenario::split_index(last) else { return true };
+    let list = [parents, &[name]].concat();
+    crate::scenario::lookup(table, &list).and_then(toml::Value::as_array).is_some_and(|items| i < items.len())
 }
 
 fn split_assignment<'a>(text: &'a str, flag: &str, example: &str) -> Result<(&'a str, &'a str)> {
@@ -175,16 +191,17 @@ pub fn grid_points(axes: &[GridAxis]) -> Vec<Vec<f64>> {
     })
 }
 
-/// How a Monte Carlo run draws one key.
+/// How a Monte Carlo run draws one key. A vector key's components are drawn independently, each from the
+/// same distribution (`wind.mean=uniform(0,8)` gives three different numbers); `KEY[i]` draws one component.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Draw {
-    /// ±fraction of the scenario's value, uniform; a vector's components all scale by the same factor.
+    /// ±fraction of the scenario's value, uniform.
     Relative(f64),
-    /// ±amount around the scenario's value, uniform; every component shifts by the same amount.
+    /// ±amount around the scenario's value, uniform.
     Absolute(f64),
-    /// Uniform in [low, high], every component set to it.
+    /// Uniform in [low, high].
     Uniform(f64, f64),
-    /// Normal with mean and standard deviation, every component set to it.
+    /// Normal with mean and standard deviation.
     Normal(f64, f64),
 }
 
@@ -233,23 +250,24 @@ impl Variation {
         Ok(Self { key: key.into(), draw })
     }
 
-    /// Draws a value of the key around `base`.
+    /// Draws a value of the key around `base`, each component of a vector on its own (in order, from
+    /// `rng`).
     pub fn sample(&self, base: &Value, rng: &mut SplitMix64) -> Value {
-        let u = 2.0 * rng.uniform() - 1.0;
-        let map = |f: &dyn Fn(f64) -> f64| match base {
-            Value::Scalar(v) => Value::Scalar(f(*v)),
-            Value::Integer(v) => Value::Scalar(f(*v as f64)),
-            Value::Vector(v) => Value::Vector(v.iter().map(|x| f(*x)).collect()),
+        // Every component takes u first, used or not, so that a scalar key's draws (and a study's seeds)
+        // are what they were before vectors were drawn per component.
+        let mut one = |x: f64| {
+            let u = 2.0 * rng.uniform() - 1.0;
+            match self.draw {
+                Draw::Relative(p) => x * (1.0 + p * u),
+                Draw::Absolute(a) => x + a * u,
+                Draw::Uniform(a, b) => a + (b - a) * rng.uniform(),
+                Draw::Normal(m, s) => m + s * rng.normal(),
+            }
         };
-        let set = |x: f64| match base {
-            Value::Vector(v) => Value::Vector(vec![x; v.len()]),
-            _ => Value::Scalar(x),
-        };
-        match self.draw {
-            Draw::Relative(p) => map(&|x| x * (1.0 + p * u)),
-            Draw::Absolute(a) => map(&|x| x + a * u),
-            Draw::Uniform(a, b) => set(a + (b - a) * rng.uniform()),
-            Draw::Normal(m, s) => set(m + s * rng.normal()),
+        match base {
+            Value::Scalar(v) => Value::Scalar(one(*v)),
+            Value::Integer(v) => Value::Scalar(one(*v as f64)),
+            Value::Vector(v) => Value::Vector(v.iter().map(|x| one(*x)).collect()),
         }
     }
 }

@@ -60,13 +60,16 @@ fn template() -> &'static Table {
     })
 }
 
-/// The template's value at `segments` (list entries are looked up in the list's first entry).
+/// The template's value at `segments` (list entries, `name[i]` or `name`, are looked up in the list's
+/// first entry).
 pub fn template_value(segments: &[&str]) -> Option<&'static Value> {
-    let mut node = template().get(*segments.first()?)?;
+    let name = |segment: &str| super::split_index(segment).map_or_else(|_| segment.to_string(), |(n, _)| n.to_string());
+    let mut node = template().get(&name(segments.first()?))?;
     for segment in &segments[1..] {
+        let key = name(segment);
         node = match node {
-            Value::Table(t) => t.get(*segment)?,
-            Value::Array(items) => items.first()?.as_table()?.get(*segment)?,
+            Value::Table(t) => t.get(&key)?,
+            Value::Array(items) => items.first()?.as_table()?.get(&key)?,
             _ => return None,
         };
     }
@@ -229,8 +232,33 @@ pub fn keys() -> &'static [String] {
     })
 }
 
-/// The scenario key nearest to `key` by edit distance, when one is near enough to be a typo of it.
-pub fn suggest(key: &str) -> Option<&'static str> {
+/// The scenario key nearest to `key` by edit distance, when one is near enough to be a typo of it. The
+/// indices of list entries in `key` (`faults.rotors[0].…`) are kept in the suggestion.
+pub fn suggest(key: &str) -> Option<String> {
+    // Entry indices are compared as the key list writes them, `[i]`, and put back afterwards.
+    let mut generic = String::new();
+    let mut indices = Vec::new();
+    let mut rest = key;
+    while let Some(open) = rest.find('[') {
+        let Some(close) = rest[open..].find(']').map(|c| open + c) else { break };
+        let inside = &rest[open + 1..close];
+        // A component index at the very end stays as it is.
+        if close + 1 < rest.len() && inside.chars().all(|c| c.is_ascii_digit()) && !inside.is_empty() {
+            generic += &rest[..open];
+            generic += "[i]";
+            indices.push(inside.to_string());
+        } else {
+            generic += &rest[..=close];
+        }
+        rest = &rest[close + 1..];
+    }
+    generic += rest;
+    let near = nearest(&generic)?;
+    Some(indices.iter().fold(near.to_string(), |s, i| s.replacen("[i]", &format!("[{i}]"), 1)))
+}
+
+/// The key of [`keys`] nearest to `key`, when near enough and not `key` itself.
+fn nearest(key: &str) -> Option<&'static str> {
     // Among equally near keys, one that holds every letter of the typo in order (`ks` → `k_s`, not `k`).
     let subsequence = |k: &str| {
         let mut letters = k.chars();

@@ -3,7 +3,9 @@
 //!
 //! VALUE is read as a TOML value (`1.4`, `[1, 1, 1]`, `true`, `"sat"`); a bare word that is no TOML value is
 //! taken as a string (`controller.kind=smc`). A number given for a three-component key sets all three
-//! components, as in a file (see `merge`), and `KEY[i]=VALUE` sets one component.
+//! components, as in a file (see `merge`), and `KEY[i]=VALUE` sets one component. An entry of a list of
+//! tables is addressed by its index inside the key (`faults.rotors[0].effectiveness`,
+//! `disturbance.force.gusts[1].value[2]`); the entry must exist (the file or an earlier edit makes it).
 
 use super::{ScenarioError, merge};
 
@@ -40,8 +42,10 @@ impl Setting {
         let text = format!("{key}={value}");
         let fail = |message: String| ScenarioError::Override { assignment: text.clone(), message };
         let (path, index) = split_index(key).map_err(fail)?;
-        if path.split('.').any(str::is_empty) {
-            return Err(fail(format!("`{key}` is not a dotted key such as controller.position.k_s")));
+        for segment in path.split('.') {
+            if split_index(segment).map_err(fail)?.0.is_empty() {
+                return Err(fail(format!("`{key}` is not a dotted key such as controller.position.k_s")));
+            }
         }
         Ok(Self { key: path.to_string(), index, value, text })
     }
@@ -73,11 +77,32 @@ impl Setting {
         let mut node = table;
         let mut walked = Vec::new();
         for segment in parents {
+            let (name, entry) = split_index(segment).map_err(fail)?;
+            let here = if walked.is_empty() { name.to_string() } else { format!("{}.{name}", walked.join(".")) };
             walked.push(*segment);
-            let entry = node.entry(segment.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
-            node = match entry {
-                toml::Value::Table(t) => t,
-                _ => return Err(fail(format!("`{}` is a value, not a table", walked.join(".")))),
+            let value = node.entry(name.to_string()).or_insert_with(|| match entry {
+                Some(_) => toml::Value::Array(Vec::new()),
+                None => toml::Value::Table(toml::Table::new()),
+            });
+            node = match (value, entry) {
+                (toml::Value::Table(t), None) => t,
+                (toml::Value::Array(items), Some(i)) if items.iter().all(toml::Value::is_table) => {
+                    let n = items.len();
+                    let plural = if n == 1 { "entry" } else { "entries" };
+                    match items.get_mut(i) {
+                        Some(toml::Value::Table(t)) => t,
+                        _ => {
+                            return Err(fail(format!(
+                                "`{here}` has {n} {plural}, so [{i}] is out of range (add entries in the file, or \
+                                 set the whole list)"
+                            )));
+                        }
+                    }
+                }
+                (_, Some(i)) => {
+                    return Err(fail(format!("`{here}` is not a list of tables, so [{i}] selects nothing")));
+                }
+                _ => return Err(fail(format!("`{here}` is a value, not a table"))),
             };
         }
         node.insert(last.to_string(), value);
@@ -108,9 +133,9 @@ impl std::fmt::Display for Setting {
     }
 }
 
-/// Splits `name[3]` into (`name`, Some(3)).
+/// Splits `name[3]` into (`name`, Some(3)); only the last index (`gusts[0].value[1]` → `gusts[0].value`, 1).
 pub fn split_index(key: &str) -> Result<(&str, Option<usize>), String> {
-    match key.strip_suffix(']').and_then(|k| k.split_once('[')) {
+    match key.strip_suffix(']').and_then(|k| k.rsplit_once('[')) {
         None => Ok((key, None)),
         Some((name, index)) => index
             .parse()
@@ -145,12 +170,16 @@ pub fn current_value(table: &toml::Table, segments: &[&str]) -> Option<toml::Val
         .cloned()
 }
 
-/// The value at the dotted path `segments` of a scenario table, if there is one.
+/// The value at the dotted path `segments` of a scenario table (a segment `name[i]` is entry i of a list of
+/// tables), if there is one.
 pub fn lookup<'a>(table: &'a toml::Table, segments: &[&str]) -> Option<&'a toml::Value> {
     let (last, parents) = segments.split_last()?;
     let mut node = table;
     for segment in parents {
-        node = node.get(*segment)?.as_table()?;
+        node = match split_index(segment).ok()? {
+            (name, None) => node.get(name)?.as_table()?,
+            (name, Some(i)) => node.get(name)?.as_array()?.get(i)?.as_table()?,
+        };
     }
     node.get(*last)
 }

@@ -260,7 +260,7 @@ fn typos_suggest_the_nearest_key() {
     assert!(m.starts_with("--set vehicle.mas=1.3"), "{m}");
     let m = message(load_str("[controller.position]\nks = [1, 1, 1]\n"));
     assert!(m.contains("did you mean `controller.position.k_s`?"), "{m}");
-    assert_eq!(quadsim::scenario::suggest("trajectory.raduis"), Some("trajectory.radius"));
+    assert_eq!(quadsim::scenario::suggest("trajectory.raduis").as_deref(), Some("trajectory.radius"));
     assert_eq!(quadsim::scenario::suggest("something.else.entirely"), None);
 }
 
