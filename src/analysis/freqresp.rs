@@ -7,6 +7,12 @@
 //! E(s)/D(s) = s (s² + β1 s + β2 − k)/(s³ + β1 s² + β2 s + g β3) (k = 0 for d̂, k for d̂ + k m e_o); inside the
 //! boundary layer the sliding loop turns the residual into a tracking error
 //! e/d = E/D · 1/(m (s + k_s/Φ)(s + c)).
+//!
+//! The estimate is compared with everything the observer's model does not explain (`d_total`: the swept
+//! force, and the drag of a mean wind, the ground, the model's errors where the scenario has them), not
+//! with the swept force alone. The steady part of that, the operating point's load, is what an observer
+//! removes at zero frequency (E(0) = 0); counted against the swept force alone, a 5 m/s wind's drag made a
+//! relative error of 0.50 where 0.014 was predicted. Without drag or model errors the two are the same.
 
 use std::path::PathBuf;
 
@@ -71,10 +77,10 @@ pub struct Point {
     /// Steady-state tracking error amplitude per disturbance amplitude (m/N).
     pub tracking_gain_m_per_n: f64,
     pub tracking_gain_predicted_m_per_n: Option<f64>,
-    /// |d − d̂| / |d|.
+    /// |d_total − d̂| / |d|: the estimate's error against all the observer must explain, per swept force.
     pub estimation_gain: Option<f64>,
     pub estimation_gain_predicted: Option<f64>,
-    /// |d − d̂ − k m e_o| / |d|.
+    /// |d_total − d̂ − k m e_o| / |d|.
     pub compensated_estimation_gain: Option<f64>,
     pub compensated_estimation_gain_predicted: Option<f64>,
 }
@@ -163,12 +169,12 @@ pub fn freqresp(base: &Scenario, args: &FreqRespArgs) -> Result<(Vec<Point>, Vec
                 frequency_hz: f,
                 tracking_gain_m_per_n: m_.position_rmse_after_transient_m[args.axis] * sqrt2 / args.amplitude,
                 tracking_gain_predicted_m_per_n: tracking,
-                estimation_gain: measured(m_.force_disturbance_estimation_rmse_after_transient_n),
+                estimation_gain: measured(m_.force_disturbance_estimation_total_rmse_after_transient_n),
                 estimation_gain_predicted: kind
                     .has_observer()
                     .then(|| estimation_error_response(&gains, g, 0.0, w).norm()),
                 compensated_estimation_gain: measured(
-                    m_.compensated_force_disturbance_estimation_rmse_after_transient_n,
+                    m_.compensated_force_disturbance_estimation_total_rmse_after_transient_n,
                 )
                 .filter(|_| kind == ControllerKind::SmcIeso),
                 compensated_estimation_gain_predicted: (kind == ControllerKind::SmcIeso)
