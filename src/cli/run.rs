@@ -107,13 +107,28 @@ pub struct OutputPaths<'a> {
 }
 
 impl OutputPaths<'_> {
-    /// Opens every output, so that an unwritable one is reported before anything is simulated.
-    pub fn open(&self, scenario: &Scenario, labels: &[&str]) -> Result<Outputs> {
+    /// Opens every output, so that an unwritable one is reported before anything is simulated; a long
+    /// run's recording is estimated first, refused when it cannot fit and announced when it is large.
+    pub fn open(&self, scenario: &Scenario, kinds: &[ControllerKind]) -> Result<Outputs> {
         if let Some(hz) = self.rrd_rate
             && !(hz.is_finite() && hz > 0.0)
         {
             bail!("--rrd-rate {hz}: give a rate above zero, in Hz (e.g. 100)");
         }
+        // A file's size is estimated; standard output, a device or a FIFO hold what they are given.
+        if let Some(path) =
+            self.rrd.filter(|p| p.as_os_str() != "-" && std::fs::metadata(p).map_or(true, |m| m.is_file()))
+            && let Some(bytes) = crate::record::estimate::recording_size(scenario, kinds, self.rrd_rate)?
+        {
+            let shown = path.display().to_string();
+            if let Some(warning) =
+                crate::record::estimate::judge(&shown, bytes, crate::record::estimate::free_space(path))?
+            {
+                tell!("warning: {warning}");
+            }
+        }
+        let labels: Vec<&str> = kinds.iter().map(|k| k.name()).collect();
+        let labels = labels.as_slice();
         let rrd = self.rrd.map(|p| Output::create_binary("--rrd", p)).transpose()?;
         let metrics = self.metrics.map(|p| Output::create("--metrics", p)).transpose()?;
         let csv = self.csv.map(|p| Output::create("--csv", p)).transpose()?;
@@ -138,7 +153,7 @@ fn tell_finished(finished: &crate::record::Finished) {
 pub fn run(args: &ScenarioArgs, controller: Option<ControllerKind>, paths: OutputPaths) -> Result<ExitCode> {
     let scenario = load(args, controller)?;
     let kind = scenario.controller.kind;
-    let outputs = paths.open(&scenario, &[kind.name()])?;
+    let outputs = paths.open(&scenario, &[kind])?;
 
     // The run streams into its outputs as it goes: memory does not grow with its length.
     let mut sim = Simulation::new(&scenario);
@@ -180,8 +195,7 @@ pub fn compare(args: &ScenarioArgs, kinds: &[ControllerKind], paths: OutputPaths
         bail!("--controllers: give at least one controller");
     }
     let scenario = load(args, None)?;
-    let labels: Vec<&str> = kinds.iter().map(|k| k.name()).collect();
-    let outputs = paths.open(&scenario, &labels)?;
+    let outputs = paths.open(&scenario, kinds)?;
     let sims: Vec<Simulation> = kinds.iter().map(|&kind| Simulation::with_controller(&scenario, kind)).collect();
     for sim in &sims {
         warn_unstable(sim);

@@ -8,6 +8,7 @@
 //! synced, and a device or pipe is written through; and/or it streams to a running viewer ([`viewer`]),
 //! the same messages to both (Rerun's multi-sink).
 
+pub mod estimate;
 pub mod table;
 pub mod viewer;
 
