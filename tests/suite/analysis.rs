@@ -210,7 +210,9 @@ fn a_robust_tuning_averages_its_draws_and_a_stop_keeps_the_best_so_far() {
 #[test]
 fn the_report_writes_every_figure_and_its_verdicts() {
     let dir = tempfile::tempdir().unwrap();
-    let base = paper_with(&["sim.duration=12"]);
+    // The paper's experiment itself: a shortened one is another scenario, which the report does not hold
+    // against Table 4.
+    let base = Scenario::paper();
     let out = report(
         &base,
         "test",

@@ -3,11 +3,13 @@
 //! recordings read back with Rerun's decoder, and the command line end to end.
 
 mod analysis;
+mod audit;
 mod band;
 mod cli;
 mod common;
 mod estimation;
 mod experiment;
+mod frames;
 #[cfg(feature = "gui")]
 mod gui;
 mod live;
