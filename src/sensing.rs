@@ -6,7 +6,8 @@
 //! its first period, not at t = 0 where nothing has been applied yet), fixes whose latency has passed reach
 //! the estimator, and the estimator updates its belief: accelerometer first (the Kalman filter propagates
 //! to t_k), then heading, then gyro (the attitude filter steps to t_k with both), then the fixes as they
-//! arrive (each applied at its own sample time). Between samples everything holds.
+//! arrive (each applied at its own sample time). Between samples the sensors' values hold; the fusion
+//! belief is carried forward to the instant it is read.
 //! At a control step the controller reads the belief at that instant as a [`Measurement`] (carried forward
 //! from the last accelerometer sample, see `estimator`), with the estimator's resets so far; its roll and
 //! yaw are carried continuously from step to step, as the truth's are.
@@ -64,6 +65,7 @@ impl Sensing {
         let times = SensorTimes {
             gyro_period: gyro_every as f64 * dt,
             accel_period: accel_every as f64 * dt,
+            heading_period: every(sensors.heading.rate, dt) as f64 * dt,
             fix_sigma: sensors.fix_sigma(),
             max_latency,
             velocity_source: velocity.is_some(),

@@ -400,7 +400,8 @@ impl Simulation {
         self.record.samples = Default::default();
         let (k1, loads) = self.plant.derivative_and_loads(&self.state, &self.actuation.plant_input, &env);
         self.account(t, reference, &euler, &k1, (&env, &loads));
-        (&mut self.metrics, &mut *sink).record(&self.record);
+        self.metrics.push_diverged(&self.record);
+        sink.record(&self.record);
     }
 
     /// The sensors sample the truth at t_k (the accelerometer the specific force under the input held up

@@ -242,9 +242,10 @@ fn times(a: f64, b: f64) -> String {
     if r.is_finite() { format!("{r:.1}×") } else { "n/a".into() }
 }
 
-/// Text for a Markdown table cell: a `|` inside it (a unit such as "N/s | N·m/s") would end the cell.
+/// Text for a Markdown table cell: a `|` inside it (a unit such as "N/s | N·m/s") would end the cell, and
+/// a line break the row.
 fn cell(text: &str) -> String {
-    text.replace('|', "\\|")
+    text.replace('|', "\\|").replace('\n', " ")
 }
 
 /// What a scenario that is not the paper's experiment is: its kind of flight and world in a few lines, then

@@ -74,6 +74,9 @@ pub fn short(x: f64) -> String {
 pub fn value_of(scenario: &Scenario, key: &str) -> Result<Value> {
     let table = scenario.to_table();
     let (name, index) = crate::scenario::split_index(key).map_err(|e| anyhow::anyhow!("`{key}`: {e}"))?;
+    if index.is_some() && name.ends_with(']') {
+        bail!("`{key}` has two indices at its end: a key takes one component index");
+    }
     let segments: Vec<&str> = name.split('.').collect();
     let node =
         crate::scenario::current_value(&table, &segments).with_context(|| match crate::scenario::suggest(name) {

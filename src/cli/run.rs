@@ -107,35 +107,52 @@ pub struct OutputPaths<'a> {
 }
 
 impl OutputPaths<'_> {
-    /// Opens every output, so that an unwritable one is reported before anything is simulated; a long
-    /// run's recording is estimated first, refused when it cannot fit and announced when it is large.
+    /// Opens every output, so that an unwritable one is reported before anything is simulated; then a
+    /// long run's recording is estimated, refused when it cannot fit and announced when it is large.
     pub fn open(&self, scenario: &Scenario, kinds: &[ControllerKind]) -> Result<Outputs> {
         if let Some(hz) = self.rrd_rate
             && !(hz.is_finite() && hz > 0.0)
         {
             bail!("--rrd-rate {hz}: give a rate above zero, in Hz (e.g. 100)");
         }
-        // A file's size is estimated; standard output, a device or a FIFO hold what they are given.
-        if let Some(path) =
-            self.rrd.filter(|p| p.as_os_str() != "-" && std::fs::metadata(p).map_or(true, |m| m.is_file()))
-            && let Some(bytes) = crate::record::estimate::recording_size(scenario, kinds, self.rrd_rate)?
-        {
-            let shown = path.display().to_string();
-            if let Some(warning) =
-                crate::record::estimate::judge(&shown, bytes, crate::record::estimate::free_space(path))?
-            {
-                tell!("warning: {warning}");
-            }
-        }
-        let labels: Vec<&str> = kinds.iter().map(|k| k.name()).collect();
-        let labels = labels.as_slice();
         let rrd = self.rrd.map(|p| Output::create_binary("--rrd", p)).transpose()?;
         let metrics = self.metrics.map(|p| Output::create("--metrics", p)).transpose()?;
         let csv = self.csv.map(|p| Output::create("--csv", p)).transpose()?;
+        if let Some(path) = self.rrd {
+            self.judge_size(path, scenario, kinds)?;
+        }
+        let labels: Vec<&str> = kinds.iter().map(|k| k.name()).collect();
+        let labels = labels.as_slice();
         let rrd = Destination::of(rrd, self.viewer.clone())
             .map(|to| Recorder::create(to, scenario, labels).map(|r| r.with_rate(self.rrd_rate)))
             .transpose()?;
         Ok(Outputs { rrd, metrics, csv })
+    }
+}
+
+impl OutputPaths<'_> {
+    /// A long run's recording to a file at `path`, estimated: an error when it cannot fit, a warning when
+    /// it is large. Standard output, a device and a FIFO hold what they are given; an estimate that cannot
+    /// be made (a temporary folder that cannot be written) is said and the run goes on.
+    fn judge_size(&self, path: &Path, scenario: &Scenario, kinds: &[ControllerKind]) -> Result<()> {
+        let regular =
+            std::fs::canonicalize(path).ok().and_then(|p| std::fs::metadata(p).ok()).is_none_or(|m| m.is_file());
+        if path.as_os_str() == "-" || !regular {
+            return Ok(());
+        }
+        let bytes = match crate::record::estimate::recording_size(scenario, kinds, self.rrd_rate) {
+            Ok(Some(bytes)) => bytes,
+            Ok(None) => return Ok(()),
+            Err(e) => {
+                tell!("warning: --rrd {}: the recording's size could not be estimated ({e:#})", path.display());
+                return Ok(());
+            }
+        };
+        let free = crate::record::estimate::free_space(path);
+        if let Some(warning) = crate::record::estimate::judge(&path.display().to_string(), bytes, free)? {
+            tell!("warning: {warning}");
+        }
+        Ok(())
     }
 }
 

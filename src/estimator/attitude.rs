@@ -20,12 +20,16 @@
 //! Discretisation at the gyro's period Δt: q̂_k = q̂_{k−1} ⊗ exp(½ Δt ω̂), with ω̂ from the mean of the two
 //! gyro samples (trapezoidal) and the correction made at t_{k−1}; exact for a rate constant over the step.
 //!
-//! Each sample enters once. The accelerometer's part of ω_c, k_P v_a × v̂, and the heading error
-//! wrap(ψ_m − ψ̂) are computed at the gyro step at which their sample arrives, against the estimate at that
-//! instant, and held until the next sample of the same source (the heading term turning about the current
-//! vertical). Comparing an old sample with the estimate of a later instant would pull the estimate back to
-//! where the vehicle was: with a 10 Hz heading on a vehicle yawing at ψ̇ the yaw lagged by about ψ̇ T_h / 2.
-//! Fed exact data, the correction is then zero at any sample rate.
+//! Each sample enters once. The accelerometer's part of ω_c and the heading error wrap(ψ_m − ψ̂) are
+//! computed at the gyro step at which their sample arrives, against the estimate at that instant, and held
+//! until the next sample of the same source (the heading term turning about the current vertical).
+//! Comparing an old sample with the estimate of a later instant would pull the estimate back to where the
+//! vehicle was: with a 10 Hz heading on a vehicle yawing at ψ̇ the yaw lagged by about ψ̇ T_h / 2. A
+//! correction held over a source's period T_s is applied with the gain (1 − e^{−k T_s}) / T_s in place of
+//! k (k = k_P or k_h), so that an error decays by exactly e^{−k T_s} per sample, as the continuous filter's
+//! does: held with k itself it would shrink by 1 − k T_s, and grow for k T_s > 2. At the gyro's rate and
+//! below the gain differs from k by k² T_s / 2. Fed exact data whose samples fall on gyro steps, the
+//! correction is zero at any sample rate.
 
 use glam::{DQuat, DVec3};
 
@@ -65,6 +69,15 @@ pub struct AttitudeFilter {
     /// fix (rad): each held until its source's next sample.
     accel_correction: DVec3,
     heading_error: f64,
+    /// The gains applied to a held correction (1/s): (1 − e^{−k T_s}) / T_s for k_P and k_h over their
+    /// sources' periods, k itself until the periods are given.
+    held_kp: f64,
+    held_heading_gain: f64,
+}
+
+/// The gain that makes a correction held for `period` seconds decay an error by e^{−k·period}.
+fn held_gain(k: f64, period: f64) -> f64 {
+    if k * period > 1e-12 { (1.0 - (-k * period).exp()) / period } else { k }
 }
 
 impl AttitudeFilter {
@@ -78,7 +91,17 @@ impl AttitudeFilter {
             correction: DVec3::ZERO,
             accel_correction: DVec3::ZERO,
             heading_error: 0.0,
+            held_kp: gains.kp,
+            held_heading_gain: gains.heading_gain,
         }
+    }
+
+    /// This filter for an accelerometer sampled every `accel` seconds and a heading every `heading` (the
+    /// held corrections' gains, see the module's documentation).
+    pub fn with_sample_periods(mut self, accel: f64, heading: f64) -> Self {
+        self.held_kp = held_gain(self.gains.kp, accel);
+        self.held_heading_gain = held_gain(self.gains.heading_gain, heading);
+        self
     }
 
     /// The attitude estimate q̂.
@@ -122,7 +145,7 @@ impl AttitudeFilter {
         let vertical = self.q.inverse() * DVec3::Z;
         if let Some(f) = accel {
             let n = f.length();
-            self.accel_correction = if n > 1e-9 { self.gains.kp * (f / n).cross(vertical) } else { DVec3::ZERO };
+            self.accel_correction = if n > 1e-9 { self.held_kp * (f / n).cross(vertical) } else { DVec3::ZERO };
         }
         if let Some(psi) = heading {
             // ψ = atan2(R21, R11) of the ZYX angles.
@@ -130,7 +153,7 @@ impl AttitudeFilter {
             let yaw = (2.0 * (q.x * q.y + q.w * q.z)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z));
             self.heading_error = wrap_angle(psi - yaw);
         }
-        self.correction = self.accel_correction + self.gains.heading_gain * self.heading_error * vertical;
+        self.correction = self.accel_correction + self.held_heading_gain * self.heading_error * vertical;
     }
 }
 

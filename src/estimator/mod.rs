@@ -128,6 +128,8 @@ pub struct Estimator {
 pub struct SensorTimes {
     pub gyro_period: f64,
     pub accel_period: f64,
+    /// The heading source's period (s; any value without one).
+    pub heading_period: f64,
     /// σ of the position and velocity fixes (m, m/s), the Kalman filter's default noise.
     pub fix_sigma: (DVec3, DVec3),
     /// The longest latency of a fix (s).
@@ -165,7 +167,8 @@ impl Estimator {
             }
         };
         Self {
-            attitude: AttitudeFilter::new(gains, start.attitude),
+            attitude: AttitudeFilter::new(gains, start.attitude)
+                .with_sample_periods(times.accel_period, times.heading_period),
             translation,
             gravity,
             gyro_period: times.gyro_period,
@@ -232,6 +235,9 @@ impl Estimator {
             self.resets.count += 1;
             self.resets.position += after.0 - before.0;
             self.resets.velocity += after.1 - before.1;
+            // The linear-acceleration estimate differences the velocity estimate: a reset is no
+            // acceleration.
+            self.last_velocity += after.1 - before.1;
         }
     }
 

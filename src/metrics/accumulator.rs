@@ -283,12 +283,19 @@ impl MetricsAccumulator {
         }
     }
 
+    /// The position and attitude errors of a record.
+    #[inline]
+    fn push_tracking(&mut self, r: &StepRecord) {
+        let after = r.t >= self.transient - 1e-12;
+        self.position.push(r.position_error(), after);
+        self.attitude.push(r.attitude_error() * (180.0 / std::f64::consts::PI), after);
+    }
+
     /// Adds one step.
     #[inline]
     pub fn push(&mut self, r: &StepRecord) {
         let after = r.t >= self.transient - 1e-12;
-        self.position.push(r.position_error(), after);
-        self.attitude.push(r.attitude_error() * (180.0 / std::f64::consts::PI), after);
+        self.push_tracking(r);
         if let Some(est) = &r.control.position_estimate {
             let raw = r.force_disturbance - est.disturbance;
             let compensated = r.force_disturbance - est.compensated_disturbance;
@@ -349,6 +356,19 @@ impl MetricsAccumulator {
         self.tilt_limited += usize::from(r.control.tilt_limited);
         if let Some(step) = &mut self.step {
             step.push(r);
+        }
+    }
+
+    /// Adds the state found diverged at the start of a step (the run's last record): its tracking and
+    /// belief errors count, as the state the run reached; nothing was commanded at it, so the counters of
+    /// steps (unrealisable, tilt-limited, after the transient) and the control's variation do not.
+    pub fn push_diverged(&mut self, r: &StepRecord) {
+        self.push_tracking(r);
+        if r.belief.is_some() {
+            let (p, v, a) = r.estimation_error();
+            self.belief_position.push(p);
+            self.belief_velocity.push(v);
+            self.belief_attitude.push(a * (180.0 / std::f64::consts::PI));
         }
     }
 

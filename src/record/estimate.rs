@@ -5,11 +5,13 @@
 //! beyond its fixed header grows with the run's length (the series, the reference line and the flown path),
 //! so a run of D seconds is estimated at S(short) + (S(long) − S(short)) / (LONG − SHORT) · (D − SHORT).
 //! Runs shorter than [`FROM`] are not estimated: they are small (a minute of the paper run is 25 MB).
-//! The estimate is checked against the free space of the file system the recording goes to (statvfs: the
-//! blocks an unprivileged writer may use), and a recording larger than [`WARN_BYTES`] is said before the
-//! run starts.
+//! A probe that diverges has recorded the whole run (the run is deterministic): its size is the estimate.
+//! The estimate is checked against the free space of the file system the recording goes to (statvfs on
+//! the folder of the path with its links resolved: the blocks an unprivileged writer may use), and a
+//! recording larger than [`WARN_BYTES`] is said before the run starts.
 
 use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use anyhow::{Context, Result, bail};
 
@@ -34,36 +36,52 @@ pub fn recording_size(scenario: &Scenario, kinds: &[ControllerKind], rate: Optio
     if duration < FROM {
         return Ok(None);
     }
-    let short = probe(scenario, kinds, rate, SHORT)? as f64;
-    let long = probe(scenario, kinds, rate, LONG)? as f64;
+    let (short, stopped) = probe(scenario, kinds, rate, SHORT)?;
+    if stopped {
+        return Ok(Some(short));
+    }
+    let (long, stopped) = probe(scenario, kinds, rate, LONG)?;
+    if stopped {
+        return Ok(Some(long));
+    }
+    let (short, long) = (short as f64, long as f64);
     let per_second = ((long - short) / (LONG - SHORT)).max(0.0);
     Ok(Some((short + per_second * (duration - SHORT)).round() as u64))
 }
 
-/// The size of a recording of the first `seconds` of the run, written to a temporary file and removed.
-fn probe(scenario: &Scenario, kinds: &[ControllerKind], rate: Option<f64>, seconds: f64) -> Result<u64> {
+/// Probes made by this process so far: each probe file has its own name.
+static PROBES: AtomicU64 = AtomicU64::new(0);
+
+/// The size of a recording of the first `seconds` of the run, written to a temporary file and removed,
+/// and whether every run stopped (diverged) within them.
+fn probe(scenario: &Scenario, kinds: &[ControllerKind], rate: Option<f64>, seconds: f64) -> Result<(u64, bool)> {
     let mut probe = scenario.clone();
     probe.sim.duration = seconds;
-    let path = std::env::temp_dir().join(format!(".quadsim-size-probe-{}-{seconds}.rrd", std::process::id()));
+    let n = PROBES.fetch_add(1, Ordering::Relaxed);
+    let path = std::env::temp_dir().join(format!(".quadsim-size-probe-{}-{n}.rrd", std::process::id()));
     let labels: Vec<&str> = kinds.iter().map(|k| k.name()).collect();
     let output = Output::create_binary("(the size probe)", &path)?;
     let recorder = Recorder::create(Destination::file(output), &probe, &labels)?.with_rate(rate);
+    let mut stopped = true;
     for &kind in kinds {
         let mut sink = recorder.run_sink(kind.name(), probe.sim.dt);
         let metrics = Simulation::with_controller(&probe, kind).run(&mut sink);
+        stopped &= metrics.diverged;
         sink.finish(&metrics)?;
     }
     recorder.finish()?;
     let bytes = std::fs::metadata(&path).with_context(|| format!("the size probe {}", path.display()))?.len();
     let _ = std::fs::remove_file(&path);
-    Ok(bytes)
+    Ok((bytes, stopped))
 }
 
 /// The bytes free to an unprivileged writer on the file system that holds `path`'s folder, or None where
 /// it cannot be read.
 pub fn free_space(path: &Path) -> Option<u64> {
     use std::os::unix::ffi::OsStrExt;
-    let folder = match path.parent() {
+    // A link is written through to its target (see `output`): its target's file system is the one.
+    let resolved = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+    let folder = match resolved.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };

@@ -42,6 +42,9 @@ impl Setting {
         let text = format!("{key}={value}");
         let fail = |message: String| ScenarioError::Override { assignment: text.clone(), message };
         let (path, index) = split_index(key).map_err(fail)?;
+        if index.is_some() && path.ends_with(']') {
+            return Err(fail(format!("`{key}` has two indices at its end: a key takes one component index")));
+        }
         for segment in path.split('.') {
             if split_index(segment).map_err(fail)?.0.is_empty() {
                 return Err(fail(format!("`{key}` is not a dotted key such as controller.position.k_s")));
@@ -137,10 +140,9 @@ impl std::fmt::Display for Setting {
 pub fn split_index(key: &str) -> Result<(&str, Option<usize>), String> {
     match key.strip_suffix(']').and_then(|k| k.rsplit_once('[')) {
         None => Ok((key, None)),
-        Some((name, index)) => index
-            .parse()
-            .map(|i| (name, Some(i)))
-            .map_err(|_| format!("`[{index}]` is not a component index such as [0]")),
+        Some((name, index)) => index.parse().map(|i| (name, Some(i))).map_err(|_| {
+            format!("`[{index}]` is not an index such as [0] (entries and components are numbered from 0)")
+        }),
     }
 }
 

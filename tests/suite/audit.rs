@@ -20,6 +20,7 @@ fn fusion(accel_period: f64, start: Belief) -> Estimator {
     let times = SensorTimes {
         gyro_period: 0.001,
         accel_period,
+        heading_period: 0.001,
         fix_sigma: (DVec3::splat(0.01), DVec3::splat(0.1)),
         max_latency: 0.0,
         velocity_source: false,
@@ -56,6 +57,46 @@ fn exact_heading_fixes_leave_no_yaw_lag() {
         }
         let mean = (sum / n as f64).to_degrees();
         assert!(mean.abs() < 1e-6, "{rate} Hz heading: mean yaw error {mean:.4}° (exact data: 0)");
+    }
+}
+
+/// A correction held until its source's next sample must still decay an error as the continuous filter
+/// does: a yaw error of 0.1 rad on a still vehicle with an exact 1 Hz heading and k_h = 5 /s shrinks by
+/// e^{−k_h T_h} = e^{−5} per fix. Held with k_h itself it would be multiplied by 1 − k_h T_h = −4 per fix
+/// and grow without bound.
+#[test]
+fn a_held_heading_correction_decays_at_its_gain_at_any_rate() {
+    let params = EstimatorParams {
+        kind: EstimatorKind::Fusion,
+        attitude: quadsim::estimator::AttitudeFilterParams { ki: 0.0, heading_gain: 5.0, ..Default::default() },
+        ..Default::default()
+    };
+    let times = SensorTimes {
+        gyro_period: 0.001,
+        accel_period: 0.001,
+        heading_period: 1.0,
+        fix_sigma: (DVec3::splat(0.01), DVec3::splat(0.1)),
+        max_latency: 0.0,
+        velocity_source: false,
+    };
+    let mut e = Estimator::new(&params, &times, 9.81, &still(DQuat::from_rotation_z(0.1), DVec3::ZERO));
+    let mut previous = 0.1;
+    for k in 0..=4000 {
+        let t = k as f64 * 0.001;
+        if k > 0 {
+            e.on_accel(t, DVec3::new(0.0, 0.0, 9.81));
+        }
+        if k % 1000 == 0 {
+            e.on_heading(0.0);
+        }
+        e.on_gyro(DVec3::ZERO);
+        // A fix's period is over once the gyro step of the next fix has integrated its last millisecond.
+        if k > 0 && k % 1000 == 0 {
+            let error = yaw_of(e.belief().attitude);
+            let ratio = error / previous;
+            assert!((ratio - (-5.0f64).exp()).abs() < 1e-9, "over the second before t = {} s: ratio {ratio}", k / 1000);
+            previous = error;
+        }
     }
 }
 
@@ -124,6 +165,7 @@ fn the_belief_is_carried_forward_between_accelerometer_samples() {
     let times = SensorTimes {
         gyro_period: 0.001,
         accel_period: 0.01,
+        heading_period: 0.001,
         fix_sigma: (DVec3::splat(0.01), DVec3::splat(0.1)),
         max_latency: 0.0,
         velocity_source: false,
@@ -158,7 +200,7 @@ fn every_controller_flies_through_the_position_outage() {
 }
 
 /// An estimator reset carries the belief's jump: a fix after an outage longer than
-/// `estimator.position.reset_after` moves the belief, and the reset's delta is exactly that move, counted
+/// `estimator.reset_after` moves the belief, and the reset's delta is exactly that move, counted
 /// once.
 #[test]
 fn a_fix_after_an_outage_is_a_reset_with_its_delta() {
@@ -299,6 +341,11 @@ mod keys {
         assert_eq!(paper.disturbance.force.gusts[0].value.y, 2.5);
         let err = s.with_overrides(&["faults.rotors[3].effectiveness=0.5".into()]).unwrap_err().to_string();
         assert!(err.contains("faults.rotors") && err.contains("1 entr") && err.contains("[3]"), "{err}");
+        // Two indices at the end select nothing (they gave the template's value).
+        let err = value_of(&s, "controller.position.k_s[0][1]").unwrap_err().to_string();
+        assert!(err.contains("two indices"), "{err}");
+        let err = s.with_overrides(&["controller.position.k_s[0][1]=1".into()]).unwrap_err().to_string();
+        assert!(err.contains("two indices"), "{err}");
         let err = s.with_overrides(&["faults.rotors[0].efectiveness=0.5".into()]).unwrap_err().to_string();
         assert!(err.contains("did you mean `faults.rotors[0].effectiveness`"), "{err}");
     }
@@ -417,6 +464,15 @@ mod recording_size {
         let long = crate::common::paper_with(&["sim.duration=120"]);
         let twice = recording_size(&long, &[ControllerKind::SmcIeso], None).unwrap().unwrap() as f64;
         assert!((twice / (2.0 * estimate) - 1.0).abs() < 0.05, "{twice} vs 2 × {estimate}");
+        // A run that diverges within a probe is that probe's size, not a line through it: altitude_step at
+        // sim.dt = 0.05 diverges at 1.25 s, so a day of it records 1.25 s.
+        let diverging = Scenario::load(
+            &crate::common::root().join("scenarios/altitude_step.toml"),
+            &["sim.dt=0.05".parse().unwrap(), "sim.duration=86400".parse().unwrap()],
+        )
+        .unwrap();
+        let day = recording_size(&diverging, &[ControllerKind::SmcIeso], None).unwrap().unwrap();
+        assert!(day < 5_000_000, "{day} B for a run that stops at 1.25 s");
         // A short run is not estimated.
         assert_eq!(
             recording_size(&crate::common::paper_with(&["sim.duration=10"]), &[ControllerKind::Pid], None).unwrap(),
