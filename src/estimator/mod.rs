@@ -167,8 +167,11 @@ impl Estimator {
             }
         };
         Self {
-            attitude: AttitudeFilter::new(gains, start.attitude)
-                .with_sample_periods(times.accel_period, times.heading_period),
+            // A correction is held from one gyro step to the next at least, whatever its source's rate.
+            attitude: AttitudeFilter::new(gains, start.attitude).with_sample_periods(
+                times.accel_period.max(times.gyro_period),
+                times.heading_period.max(times.gyro_period),
+            ),
             translation,
             gravity,
             gyro_period: times.gyro_period,
