@@ -440,6 +440,41 @@ impl Scenario {
                 self.metrics.transient, self.sim.duration
             ));
         }
+        // Settings that cannot act on this run: said, with what would make them matter.
+        if self.vehicle.drag.is_none()
+            && !crate::wind::WindSampler::new(&self.wind, self.sim.dt, self.sim.seed).is_calm()
+        {
+            warnings.push(
+                "the wind moves nothing: the vehicle has no drag (vehicle.drag.linear and .quadratic are 0), and \
+                 the air acts through drag alone; give drag coefficients (e.g. vehicle.drag.linear = [0.3, 0.3, 0.1])"
+                    .into(),
+            );
+        }
+        if self.estimator.kind == crate::estimator::EstimatorKind::Ideal && !self.sensors.is_ideal() {
+            warnings.push(
+                "the sensors do not reach the controller: estimator.kind = \"ideal\" reads the truth, so their \
+                 noise, biases, rates and outages are only recorded; set estimator.kind = \"fusion\" (or \"direct\")"
+                    .into(),
+            );
+        }
+        for (i, fault) in self.faults.rotors.iter().enumerate() {
+            if fault.start >= self.sim.duration {
+                warnings.push(format!(
+                    "faults.rotors[{i}] starts at {} s, not before the end of the run (sim.duration = {} s): it never \
+                     acts",
+                    fault.start, self.sim.duration
+                ));
+            }
+        }
+        let rotors = &self.vehicle.rotors;
+        if !rotors.limits && rotors.max_speed != crate::model::RotorParams::default().max_speed {
+            warnings.push(format!(
+                "vehicle.rotors.max_speed = {} rad/s does not limit the rotors: vehicle.rotors.limits = false (the \
+                 paper's idealisation) applies any command, and the speed only counts unrealisable commands; set \
+                 vehicle.rotors.limits = true",
+                rotors.max_speed
+            ));
+        }
         if self.controller.max_tilt_deg < 2.0 {
             warnings.push(format!(
                 "controller.max_tilt_deg = {}° is a very small tilt limit; the key is in degrees (radians \

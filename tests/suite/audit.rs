@@ -504,3 +504,52 @@ mod recording_size {
         assert!((ours - theirs).abs() < (0.01 * theirs).max(16e6), "statvfs {ours} vs df {theirs}");
     }
 }
+
+mod no_ops {
+    use quadsim::Scenario;
+
+    use crate::common::{paper_with, root};
+
+    const NO_OP: [&str; 4] = [
+        "the wind moves nothing",
+        "the sensors do not reach the controller",
+        "never acts",
+        "does not limit the rotors",
+    ];
+
+    fn no_ops(s: &Scenario) -> Vec<String> {
+        s.warnings().into_iter().filter(|w| NO_OP.iter().any(|n| w.contains(n))).collect()
+    }
+
+    /// Settings that cannot act passed in silence: a 5 m/s wind without drag (position RMSE 0), sensor
+    /// noise with the ideal estimator, a fault after the end of the run, a rotor speed limit without
+    /// `limits`. Each is a warning naming what would make it matter, and goes away when it does.
+    #[test]
+    fn settings_that_cannot_act_are_said() {
+        let cases = [
+            (vec!["wind.mean=[5, 0, 0]"], vec!["vehicle.drag.linear=[0.3, 0.3, 0.1]"], "vehicle.drag"),
+            (vec!["sensors.gyro.noise_density=1e-4"], vec!["estimator.kind=fusion"], "estimator.kind = \"fusion\""),
+            (
+                vec!["faults.rotors=[{rotor = 1, start = 70.0, effectiveness = 0.5}]"],
+                vec!["sim.duration=80"],
+                "faults.rotors[0] starts at 70 s",
+            ),
+            (vec!["vehicle.rotors.max_speed=1000"], vec!["vehicle.rotors.limits=true"], "vehicle.rotors.limits = true"),
+        ];
+        for (setting, remedy, named) in cases {
+            let s = paper_with(&setting);
+            let said = no_ops(&s);
+            assert_eq!(said.len(), 1, "{setting:?}: {said:?}");
+            assert!(said[0].contains(named), "{setting:?}: {said:?}");
+            let fixed = paper_with(&[setting.clone(), remedy].concat());
+            assert!(no_ops(&fixed).is_empty(), "{setting:?} with its remedy: {:?}", no_ops(&fixed));
+        }
+        assert!(no_ops(&Scenario::paper()).is_empty());
+        // No shipped scenario sets what it cannot use.
+        for entry in std::fs::read_dir(root().join("scenarios")).unwrap() {
+            let path = entry.unwrap().path();
+            let s = Scenario::load(&path, &[]).unwrap();
+            assert!(no_ops(&s).is_empty(), "{}: {:?}", path.display(), no_ops(&s));
+        }
+    }
+}
