@@ -15,6 +15,9 @@ use crate::observer::ObserverReport;
 pub use accumulator::{MetricsAccumulator, peak_bound};
 pub use registry::{METRICS, MetricDef, Shape};
 
+/// The share of steps at which the rotors could not realise the command before a run says so.
+pub const SATURATED_FRACTION: f64 = 0.01;
+
 /// The metrics of one run. Field names are the JSON keys (see [`registry`]) and carry their units; `[x, y, z]` per axis,
 /// `[u1, u2, u3, u4]` per control input; null where a quantity does not apply (no observer) or is undefined.
 /// `Serialize` is the registry's (its keys are these field names); the derived `Deserialize` reads it
@@ -153,6 +156,15 @@ impl Metrics {
     /// What in the run is probably not what was meant, each in a sentence.
     pub fn warnings(&self) -> Vec<String> {
         let mut warnings = Vec::new();
+        if self.rotor_command_unrealisable_fraction > SATURATED_FRACTION {
+            warnings.push(format!(
+                "{} asked the rotors for what they cannot give (a speed outside [0, vehicle.rotors.max_speed]) at {:.1} % \
+                 of the steps: with vehicle.rotors.limits = true they gave what they could; with limits off (the \
+                 paper's idealisation) the command was applied anyway, which no vehicle can do",
+                self.controller,
+                100.0 * self.rotor_command_unrealisable_fraction
+            ));
+        }
         if self.tilt_limited_fraction > 0.5 {
             warnings.push(format!(
                 "{} spent {:.0} % of the run with its roll or pitch command at controller.max_tilt_deg: the tilt \

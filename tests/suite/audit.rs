@@ -553,3 +553,21 @@ mod no_ops {
         }
     }
 }
+
+/// A run whose rotors could not realise the command at more than 1 % of its steps says so: `mocap_mems`
+/// reported attitude RMSE 54°/44° on unrealisable commands without a word. The share is counted here
+/// from the trace's own flags, and the warning appears exactly when it passes 1 %.
+#[test]
+fn a_run_that_saturates_says_so() {
+    use quadsim::metrics::SATURATED_FRACTION;
+    for (file, controller) in [("mocap_mems", "smc-ieso"), ("paper_spiral", "smc-ieso"), ("paper_spiral", "pid")] {
+        let settings = [format!("controller.kind={controller}").parse().unwrap(), "sim.duration=20".parse().unwrap()];
+        let scenario = Scenario::load(&root().join(format!("scenarios/{file}.toml")), &settings).unwrap();
+        let mut sim = Simulation::new(&scenario);
+        let mut trace = quadsim::Trace::new(1, sim.total_steps());
+        let m = sim.run(&mut trace);
+        let share = trace.records.iter().filter(|r| r.unrealisable).count() as f64 / trace.records.len() as f64;
+        let said = m.warnings().iter().any(|w| w.contains("asked the rotors for what they cannot give"));
+        assert_eq!(said, share > SATURATED_FRACTION, "{file} with {controller}: {:.4} of the steps", share);
+    }
+}
