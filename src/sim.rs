@@ -159,7 +159,7 @@ impl Simulation {
             reference: ReferenceSampler::new(scenario.trajectory, sim.dt),
             force: DisturbanceSampler::new(Disturbance::new(&scenario.disturbance.force, sim.seed, 0), sim.dt),
             torque: DisturbanceSampler::new(Disturbance::new(&scenario.disturbance.torque, sim.seed, 1), sim.dt),
-            wind: Some(WindSampler::new(&scenario.wind, sim.dt, sim.seed)).filter(|w| !w.is_calm()),
+            wind: (!scenario.wind.is_calm()).then(|| WindSampler::new(&scenario.wind, sim.dt, sim.seed)),
             controller,
             sensing: Sensing::new(scenario, &state),
             latency_steps: scenario.latency_steps(),

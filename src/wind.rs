@@ -85,6 +85,15 @@ pub struct WindParams {
     pub turbulence: TurbulenceParams,
 }
 
+impl WindParams {
+    /// True when the air never moves: no mean wind, no gust with a value, no turbulence.
+    pub fn is_calm(&self) -> bool {
+        self.mean == DVec3::ZERO
+            && self.gusts.iter().all(|g| g.value == DVec3::ZERO)
+            && self.turbulence.model == TurbulenceModel::None
+    }
+}
+
 const FEET: f64 = 0.3048;
 
 impl TurbulenceParams {
@@ -272,11 +281,6 @@ impl WindSampler {
         };
         let now = turbulence.as_ref().map_or(DVec3::ZERO, Dryden::value);
         Self { mean: params.mean, gusts: params.gusts.clone(), turbulence, h, now }
-    }
-
-    /// True when the air never moves.
-    pub fn is_calm(&self) -> bool {
-        self.mean == DVec3::ZERO && self.gusts.iter().all(|g| g.value == DVec3::ZERO) && self.turbulence.is_none()
     }
 
     /// The wind at t_k = k h, t_k + h/2 and t_k + h for the next step k (steps must come in order).

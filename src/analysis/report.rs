@@ -252,11 +252,7 @@ fn cell(text: &str) -> String {
 /// every key in which it differs from the paper's experiment.
 fn scenario_section(scenario: &Scenario) -> String {
     let mut md = String::new();
-    let _ = writeln!(
-        md,
-        "## The scenario
-"
-    );
+    let _ = writeln!(md, "## The scenario\n");
     let t = &scenario.trajectory;
     let sim = &scenario.sim;
     let control_dt = sim.control_every() as f64 * sim.dt;

@@ -85,7 +85,7 @@ pub fn value_of(scenario: &Scenario, key: &str) -> Result<Value> {
         })?;
     // An entry of a list of tables must exist: the template would otherwise answer for it.
     for at in (0..segments.len()).filter(|&at| segments[at].ends_with(']')) {
-        if !entry_exists(&table, &segments[..=at]) {
+        if crate::scenario::lookup(&table, &segments[..=at]).is_none() {
             let (list, i) = crate::scenario::split_index(segments[at]).map_err(|e| anyhow::anyhow!("`{key}`: {e}"))?;
             let path = [&segments[..at], &[list]].concat().join(".");
             bail!("`{key}`: the scenario's `{path}` has no entry [{}]", i.unwrap_or(0));
@@ -106,14 +106,6 @@ pub fn value_of(scenario: &Scenario, key: &str) -> Result<Value> {
         }
         other => number(other).map(Value::Scalar).with_context(|| format!("`{key}` is not numeric")),
     }
-}
-
-/// True when the list entry that `segments` ends on (`…rotors[0]`) exists in `table`.
-fn entry_exists(table: &toml::Table, segments: &[&str]) -> bool {
-    let Some((last, parents)) = segments.split_last() else { return false };
-    let Ok((name, Some(i))) = crate::scenario::split_index(last) else { return true };
-    let list = [parents, &[name]].concat();
-    crate::scenario::lookup(table, &list).and_then(toml::Value::as_array).is_some_and(|items| i < items.len())
 }
 
 fn split_assignment<'a>(text: &'a str, flag: &str, example: &str) -> Result<(&'a str, &'a str)> {

@@ -128,9 +128,7 @@ impl OutputPaths<'_> {
             .transpose()?;
         Ok(Outputs { rrd, metrics, csv })
     }
-}
 
-impl OutputPaths<'_> {
     /// A long run's recording to a file at `path`, estimated: an error when it cannot fit, a warning when
     /// it is large. Standard output, a device and a FIFO hold what they are given; an estimate that cannot
     /// be made (a temporary folder that cannot be written) is said and the run goes on.

@@ -194,8 +194,8 @@ impl Estimator {
     /// rotated by the attitude at `t` (the estimate carried from the last gyro sample: the gyro's sample at
     /// `t`, if any, comes after this one).
     pub fn on_accel(&mut self, t: f64, f: DVec3) {
-        let since_gyro = t - self.gyro_samples.saturating_sub(1) as f64 * self.gyro_period;
-        let q = if self.gyro_samples == 0 { self.attitude.attitude() } else { self.attitude.predict(since_gyro) };
+        // Before the first gyro sample the filter has no rate to carry its estimate with.
+        let q = self.attitude.predict(t - self.gyro_samples.saturating_sub(1) as f64 * self.gyro_period);
         let mut reference = f;
         if let Translation::Kalman(filter) = &mut self.translation {
             if self.acceleration_tau > 0.0 && t > 0.0 {
@@ -216,8 +216,8 @@ impl Estimator {
     pub fn on_gyro(&mut self, gyro: DVec3) {
         self.gyro_samples += 1;
         let fuse = matches!(self.translation, Translation::Kalman(_));
-        let (accel, heading) = (self.accel.take(), self.heading.take());
-        let (accel, heading) = if fuse { (accel, heading) } else { (None, None) };
+        let taken = (self.accel.take(), self.heading.take());
+        let (accel, heading) = if fuse { taken } else { (None, None) };
         self.attitude.update(self.gyro_period, gyro, accel, heading);
     }
 
@@ -291,7 +291,8 @@ impl Estimator {
     pub fn belief_at(&self, t: f64) -> Belief {
         let mut belief = self.belief();
         if let (Translation::Kalman(filter), Some(f)) = (&self.translation, self.specific_force) {
-            (belief.position, belief.velocity) = filter.predict(t, belief.attitude * f - DVec3::Z * self.gravity);
+            let q = belief.attitude;
+            (belief.position, belief.velocity) = filter.predict(t, || q * f - DVec3::Z * self.gravity);
         }
         belief
     }

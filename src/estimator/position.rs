@@ -191,17 +191,17 @@ impl PositionFilter {
     }
 
     /// The estimate carried forward from its last accelerometer sample t_a to `t` ≥ t_a with the input `u`
-    /// (m/s², inertial): the model's exact step over τ = t − t_a without its noise, p + v τ + (u − b) τ²/2
-    /// and v + (u − b) τ; the estimate itself at t_a. What the flight computer believes between two samples.
+    /// (m/s², inertial; evaluated only when t > t_a, so a read at a sample instant costs nothing): the
+    /// model's exact step over τ = t − t_a without its noise, p + v τ + (u − b) τ²/2 and v + (u − b) τ; the
+    /// estimate itself at t_a. What the flight computer believes between two samples.
     #[inline]
-    pub fn predict(&self, t: f64, u: DVec3) -> (DVec3, DVec3) {
-        let newest = self.newest();
-        let tau = t - newest.time;
+    pub fn predict(&self, t: f64, u: impl FnOnce() -> DVec3) -> (DVec3, DVec3) {
+        let tau = t - self.newest().time;
         let (p, v) = self.estimate();
         if tau <= 1e-12 {
             return (p, v);
         }
-        let a = u - self.bias();
+        let a = u() - self.bias();
         (p + v * tau + a * (0.5 * tau * tau), v + a * tau)
     }
 

@@ -333,11 +333,7 @@ impl MetricsAccumulator {
                 self.rotor_sum_sq[i] += d * d;
             }
         }
-        if r.belief.is_some() {
-            let (p, v, a) = r.estimation_error();
-            self.belief_position.push(p);
-            self.belief_velocity.push(v);
-            self.belief_attitude.push(a * (180.0 / std::f64::consts::PI));
+        if let Some(p) = self.push_belief(r) {
             let e = p.length();
             if !self.outages.is_empty() {
                 let windows = (self.trailing.push(e), self.recent.push(e));
@@ -364,12 +360,18 @@ impl MetricsAccumulator {
     /// steps (unrealisable, tilt-limited, after the transient) and the control's variation do not.
     pub fn push_diverged(&mut self, r: &StepRecord) {
         self.push_tracking(r);
-        if r.belief.is_some() {
-            let (p, v, a) = r.estimation_error();
-            self.belief_position.push(p);
-            self.belief_velocity.push(v);
-            self.belief_attitude.push(a * (180.0 / std::f64::consts::PI));
-        }
+        self.push_belief(r);
+    }
+
+    /// The belief's errors of a record, if it has a belief; its position error.
+    #[inline]
+    fn push_belief(&mut self, r: &StepRecord) -> Option<DVec3> {
+        r.belief?;
+        let (p, v, a) = r.estimation_error();
+        self.belief_position.push(p);
+        self.belief_velocity.push(v);
+        self.belief_attitude.push(a * (180.0 / std::f64::consts::PI));
+        Some(p)
     }
 
     /// The metrics after `steps` steps of `dt`, with the run's wall time and divergence.

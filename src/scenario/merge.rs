@@ -63,17 +63,21 @@ fn template() -> &'static Table {
 /// The template's value at `segments` (list entries, `name[i]` or `name`, are looked up in the list's
 /// first entry).
 pub fn template_value(segments: &[&str]) -> Option<&'static Value> {
-    let name = |segment: &str| super::split_index(segment).map_or_else(|_| segment.to_string(), |(n, _)| n.to_string());
-    let mut node = template().get(&name(segments.first()?))?;
+    let mut node = template().get(entry_name(segments.first()?))?;
     for segment in &segments[1..] {
-        let key = name(segment);
+        let key = entry_name(segment);
         node = match node {
-            Value::Table(t) => t.get(&key)?,
-            Value::Array(items) => items.first()?.as_table()?.get(&key)?,
+            Value::Table(t) => t.get(key)?,
+            Value::Array(items) => items.first()?.as_table()?.get(key)?,
             _ => return None,
         };
     }
     Some(node)
+}
+
+/// A segment's name without its entry index (`rotors[0]` → `rotors`).
+fn entry_name(segment: &str) -> &str {
+    super::split_index(segment).map_or(segment, |(name, _)| name)
 }
 
 /// The default scenario with `file` merged over it.
@@ -235,25 +239,23 @@ pub fn keys() -> &'static [String] {
 /// The scenario key nearest to `key` by edit distance, when one is near enough to be a typo of it. The
 /// indices of list entries in `key` (`faults.rotors[0].…`) are kept in the suggestion.
 pub fn suggest(key: &str) -> Option<String> {
-    // Entry indices are compared as the key list writes them, `[i]`, and put back afterwards.
-    let mut generic = String::new();
+    // Entry indices are compared as the key list writes them, `[i]`, and put back afterwards; a component
+    // index on the last segment stays as it is.
+    let segments: Vec<&str> = key.split('.').collect();
+    let (last, parents) = segments.split_last()?;
     let mut indices = Vec::new();
-    let mut rest = key;
-    while let Some(open) = rest.find('[') {
-        let Some(close) = rest[open..].find(']').map(|c| open + c) else { break };
-        let inside = &rest[open + 1..close];
-        // A component index at the very end stays as it is.
-        if close + 1 < rest.len() && inside.chars().all(|c| c.is_ascii_digit()) && !inside.is_empty() {
-            generic += &rest[..open];
-            generic += "[i]";
-            indices.push(inside.to_string());
-        } else {
-            generic += &rest[..=close];
-        }
-        rest = &rest[close + 1..];
-    }
-    generic += rest;
-    let near = nearest(&generic)?;
+    let mut generic: Vec<String> = parents
+        .iter()
+        .map(|s| match super::split_index(s) {
+            Ok((name, Some(i))) => {
+                indices.push(i);
+                format!("{name}[i]")
+            }
+            _ => s.to_string(),
+        })
+        .collect();
+    generic.push(last.to_string());
+    let near = nearest(&generic.join("."))?;
     Some(indices.iter().fold(near.to_string(), |s, i| s.replacen("[i]", &format!("[{i}]"), 1)))
 }
 

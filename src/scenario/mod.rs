@@ -441,9 +441,7 @@ impl Scenario {
             ));
         }
         // Settings that cannot act on this run: said, with what would make them matter.
-        if self.vehicle.drag.is_none()
-            && !crate::wind::WindSampler::new(&self.wind, self.sim.dt, self.sim.seed).is_calm()
-        {
+        if self.vehicle.drag.is_none() && !self.wind.is_calm() {
             warnings.push(
                 "the wind moves nothing: the vehicle has no drag (vehicle.drag.linear and .quadratic are 0), and \
                  the air acts through drag alone; give drag coefficients (e.g. vehicle.drag.linear = [0.3, 0.3, 0.1])"

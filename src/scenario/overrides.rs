@@ -172,16 +172,21 @@ pub fn current_value(table: &toml::Table, segments: &[&str]) -> Option<toml::Val
         .cloned()
 }
 
-/// The value at the dotted path `segments` of a scenario table (a segment `name[i]` is entry i of a list of
-/// tables), if there is one.
+/// The value at the dotted path `segments` of a scenario table (a segment `name[i]` is entry i of the list
+/// `name`), if there is one.
 pub fn lookup<'a>(table: &'a toml::Table, segments: &[&str]) -> Option<&'a toml::Value> {
     let (last, parents) = segments.split_last()?;
     let mut node = table;
     for segment in parents {
-        node = match split_index(segment).ok()? {
-            (name, None) => node.get(name)?.as_table()?,
-            (name, Some(i)) => node.get(name)?.as_array()?.get(i)?.as_table()?,
-        };
+        node = member(node, segment)?.as_table()?;
     }
-    node.get(*last)
+    member(node, last)
+}
+
+/// The value a segment (`name` or `name[i]`) names in `table`.
+fn member<'a>(table: &'a toml::Table, segment: &str) -> Option<&'a toml::Value> {
+    match split_index(segment).ok()? {
+        (name, None) => table.get(name),
+        (name, Some(i)) => table.get(name)?.as_array()?.get(i),
+    }
 }

@@ -62,10 +62,15 @@ struct Checker {
 
 impl Checker {
     fn num(&mut self, key: &str, x: f64, range: Range, unit: &str) {
+        self.num_because(key, x, range, unit, "");
+    }
+    /// [`Checker::num`] whose message ends with why the range is what it is (`why` in parentheses).
+    fn num_because(&mut self, key: &str, x: f64, range: Range, unit: &str, why: &str) {
         if !range.contains(x) {
             let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
             let what = if x.is_nan() { "is not a number".to_string() } else { format!("= {x}{unit} is out of range") };
-            self.fail(key, format!("{key} {what}: allowed {}{unit}", range.text()));
+            let why = if why.is_empty() { String::new() } else { format!(" ({why})") };
+            self.fail(key, format!("{key} {what}: allowed {}{unit}{why}", range.text()));
         }
     }
     fn vec3(&mut self, key: &str, v: DVec3, range: Range, unit: &str) {
@@ -119,20 +124,11 @@ fn physical(c: &mut Checker, prefix: &str, p: &ModelSection) {
         c.num(&key("drag_coefficient"), x, Range::positive(1.0), "N·m·s²/rad²");
     }
     if let Some(x) = p.gravity {
-        let range = Range::positive(100.0);
-        if !range.contains(x) {
-            // Without gravity there is no hover: the position loop's thrust and tilt commands (eqs. 14, 38)
-            // divide by g + u_vz, which a zero g makes 0/0 at the start of a hover.
-            let k = key("gravity");
-            c.fail(
-                &k,
-                format!(
-                    "{k} = {x} m/s² is out of range: allowed {} m/s² (a multirotor's controller holds a hover \
-                     against gravity: its thrust and tilt commands divide by g + u_z)",
-                    range.text()
-                ),
-            );
-        }
+        // Without gravity there is no hover: the position loop's thrust and tilt commands (eqs. 14, 38)
+        // divide by g + u_vz, which a zero g makes 0/0 at the start of a hover.
+        let why =
+            "a multirotor's controller holds a hover against gravity: its thrust and tilt commands divide by g + u_z";
+        c.num_because(&key("gravity"), x, Range::positive(100.0), "m/s²", why);
     }
 }
 
@@ -612,11 +608,13 @@ fn sensing(c: &mut Checker, s: &Scenario) {
     }
     c.num("estimator.reset_after", e.reset_after, Range::positive(1e6), "s");
     // A fix source's own period is no outage: the reset window must be longer than the slowest one's.
-    let sources = [("position", &s.sensors.position), ("velocity", &s.sensors.velocity)];
-    for (name, source) in sources.into_iter().filter(|(_, f)| f.enabled) {
+    let sources = [
+        ("position", "sensors.position.rate", &s.sensors.position),
+        ("velocity", "sensors.velocity.rate", &s.sensors.velocity),
+    ];
+    for (name, rate, source) in sources.into_iter().filter(|(.., f)| f.enabled) {
         let period = crate::sensors::every(source.rate, dt) as f64 * dt;
         if e.kind != crate::estimator::EstimatorKind::Ideal && e.reset_after <= period {
-            let rate: &'static str = if name == "position" { "sensors.position.rate" } else { "sensors.velocity.rate" };
             c.depending_on(rate, |c| {
                 c.fail(
                     "estimator.reset_after",

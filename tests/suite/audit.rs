@@ -3,7 +3,9 @@
 //! make it. Each test opens with what was wrong and what it measured then.
 
 use glam::{DQuat, DVec3};
-use quadsim::estimator::{Belief, Estimator, EstimatorKind, EstimatorParams, FixKind, SensorTimes};
+use quadsim::estimator::{
+    AttitudeFilterParams, Belief, Estimator, EstimatorKind, EstimatorParams, FixKind, SensorTimes,
+};
 use quadsim::model::euler::wrap_angle;
 use quadsim::{ControllerKind, Scenario, Simulation};
 
@@ -14,18 +16,24 @@ fn yaw_of(q: DQuat) -> f64 {
     (2.0 * (q.x * q.y + q.w * q.z)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 }
 
-/// The fusion estimator with its default gains for a 1 kHz gyro and accelerometer at `accel_period`.
-fn fusion(accel_period: f64, start: Belief) -> Estimator {
-    let params = EstimatorParams { kind: EstimatorKind::Fusion, ..Default::default() };
+/// The fusion estimator with attitude `gains` for a 1 kHz gyro, an accelerometer every `accel_period` and a
+/// heading every `heading_period` seconds, started at `start`.
+fn fusion_with(gains: AttitudeFilterParams, (accel_period, heading_period): (f64, f64), start: Belief) -> Estimator {
+    let params = EstimatorParams { kind: EstimatorKind::Fusion, attitude: gains, ..Default::default() };
     let times = SensorTimes {
         gyro_period: 0.001,
         accel_period,
-        heading_period: 0.001,
+        heading_period,
         fix_sigma: (DVec3::splat(0.01), DVec3::splat(0.1)),
         max_latency: 0.0,
         velocity_source: false,
     };
     Estimator::new(&params, &times, 9.81, &start)
+}
+
+/// [`fusion_with`] the default gains and a heading at the gyro's rate.
+fn fusion(accel_period: f64, start: Belief) -> Estimator {
+    fusion_with(AttitudeFilterParams::default(), (accel_period, 0.001), start)
 }
 
 fn still(attitude: DQuat, body_rate: DVec3) -> Belief {
@@ -39,7 +47,7 @@ fn still(attitude: DQuat, body_rate: DVec3) -> Belief {
 #[test]
 fn exact_heading_fixes_leave_no_yaw_lag() {
     for (rate, every) in [(10.0, 100), (100.0, 10)] {
-        let mut e = fusion(0.001, still(DQuat::IDENTITY, DVec3::Z));
+        let mut e = fusion_with(AttitudeFilterParams::default(), (0.001, 1.0 / rate), still(DQuat::IDENTITY, DVec3::Z));
         let (mut sum, mut n) = (0.0, 0);
         for k in 0..=20_000 {
             let t = k as f64 * 0.001;
@@ -66,20 +74,8 @@ fn exact_heading_fixes_leave_no_yaw_lag() {
 /// and grow without bound.
 #[test]
 fn a_held_heading_correction_decays_at_its_gain_at_any_rate() {
-    let params = EstimatorParams {
-        kind: EstimatorKind::Fusion,
-        attitude: quadsim::estimator::AttitudeFilterParams { ki: 0.0, heading_gain: 5.0, ..Default::default() },
-        ..Default::default()
-    };
-    let times = SensorTimes {
-        gyro_period: 0.001,
-        accel_period: 0.001,
-        heading_period: 1.0,
-        fix_sigma: (DVec3::splat(0.01), DVec3::splat(0.1)),
-        max_latency: 0.0,
-        velocity_source: false,
-    };
-    let mut e = Estimator::new(&params, &times, 9.81, &still(DQuat::from_rotation_z(0.1), DVec3::ZERO));
+    let gains = AttitudeFilterParams { ki: 0.0, heading_gain: 5.0, ..Default::default() };
+    let mut e = fusion_with(gains, (0.001, 1.0), still(DQuat::from_rotation_z(0.1), DVec3::ZERO));
     let mut previous = 0.1;
     for k in 0..=4000 {
         let t = k as f64 * 0.001;
@@ -157,20 +153,8 @@ fn a_slower_accelerometer_does_not_make_a_staircase_belief() {
 #[test]
 fn the_belief_is_carried_forward_between_accelerometer_samples() {
     let a = 2.0;
-    let params = EstimatorParams {
-        kind: EstimatorKind::Fusion,
-        attitude: quadsim::estimator::AttitudeFilterParams { kp: 0.0, ki: 0.0, ..Default::default() },
-        ..Default::default()
-    };
-    let times = SensorTimes {
-        gyro_period: 0.001,
-        accel_period: 0.01,
-        heading_period: 0.001,
-        fix_sigma: (DVec3::splat(0.01), DVec3::splat(0.1)),
-        max_latency: 0.0,
-        velocity_source: false,
-    };
-    let mut e = Estimator::new(&params, &times, 9.81, &still(DQuat::IDENTITY, DVec3::ZERO));
+    let gains = AttitudeFilterParams { kp: 0.0, ki: 0.0, ..Default::default() };
+    let mut e = fusion_with(gains, (0.01, 0.001), still(DQuat::IDENTITY, DVec3::ZERO));
     let mut worst: f64 = 0.0;
     for k in 0..=10_000 {
         let t = k as f64 * 0.001;
