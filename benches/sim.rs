@@ -10,8 +10,8 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group};
 use glam::DVec3;
-use quadsim::measurement::Measurement;
 use quadsim::model::State;
+use quadsim::sim::measurement::Measurement;
 use quadsim::{Scenario, Simulation};
 
 fn core(c: &mut Criterion) {
@@ -22,7 +22,7 @@ fn core(c: &mut Criterion) {
         b.iter(|| black_box(Simulation::new(&paper).run(&mut ())))
     });
     group.bench_function("the app's preview: paper run with its 50 Hz trace", |b| {
-        b.iter(|| black_box(quadsim::band::predict(&paper, &|| false)))
+        b.iter(|| black_box(quadsim::analysis::band::predict(&paper, &|| false)))
     });
     group.bench_function("the app's loop margins on a change: four loop axes", |b| {
         b.iter(|| {
@@ -35,9 +35,9 @@ fn core(c: &mut Criterion) {
 
     let mut group = c.benchmark_group("band");
     group.sample_size(10).measurement_time(Duration::from_secs(10));
-    let spec = quadsim::band::BandSpec::default();
+    let spec = quadsim::analysis::band::BandSpec::default();
     group.bench_function("robustness band: 1 + 8 paper runs on every core", |b| {
-        b.iter(|| black_box(quadsim::band::predict_band(&paper, &spec, &|| false, &|_| {})))
+        b.iter(|| black_box(quadsim::analysis::band::predict_band(&paper, &spec, &|| false, &|_| {})))
     });
     group.finish();
 
@@ -69,7 +69,7 @@ fn peak_memory_mb() -> Option<f64> {
 /// the view) and without one.
 #[cfg(feature = "gui")]
 fn gui_frames() {
-    for members in [quadsim::band::BandSpec::default().members, 0] {
+    for members in [quadsim::analysis::band::BandSpec::default().members, 0] {
         println!("-- the app with a robustness band of {members} perturbed runs");
         gui_frames_with(members);
     }

@@ -2,40 +2,30 @@
 //! Wu et al., "Attitude Control of a Quadcopter UAV Using Sliding Mode Control with an Improved Extended
 //! State Observer", Electronics 2025, 14, 4416, and the baselines it is compared with.
 //!
-//! The core (everything but `gui`) has no GUI dependency: `model` (the plant), `observer` (ESOs),
-//! `measurement` (what the controller sees of the truth), `control` (controllers), `trajectory`, `disturbance`, `sim` (the loop), `metrics`, `scenario` and
-//! `record` (the only module that speaks Rerun).
+//! Layers, each using only those above it:
+//! `support` (no physics) · `model` (the plant) · `world` (references, disturbances, wind, faults) ·
+//! `sensors`, `estimator` · the loop's two doors, [`sim::measurement`] (what a controller sees) and
+//! [`sim::step`] (what a step hands on) · `control` · `scenario` · `metrics` · the loop itself ([`sim`]) ·
+//! `record` (the only module that speaks Rerun) · `analysis` · `cli` and `gui` (the only module with a GUI
+//! dependency, behind the `gui` feature).
+//!
+//! One step: the world at t_k → sensors → estimator → [`sim::measurement::Measurement`] → controller →
+//! rotors → plant (RK4) → [`StepRecord`] → the sinks (metrics, recording, CSV, the app).
 
 pub mod analysis;
-pub mod band;
 pub mod cli;
 pub mod control;
-pub mod disturbance;
 pub mod estimator;
-pub mod fault;
-pub mod format;
 #[cfg(feature = "gui")]
 pub mod gui;
-pub mod linalg;
-pub mod measurement;
-pub mod mesh;
 pub mod metrics;
 pub mod model;
-pub mod named;
-pub mod observer;
-pub mod output;
-pub mod paper;
-pub mod phase;
 pub mod record;
-pub mod rng;
 pub mod scenario;
-pub mod sensing;
 pub mod sensors;
-pub mod signal;
 pub mod sim;
-pub mod step;
-pub mod trajectory;
-pub mod wind;
+pub mod support;
+pub mod world;
 
 /// The crate's version: what a shard, a chunk or a recording says made it.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -15,10 +15,10 @@ use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::{PyOSError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyBytes, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
-use quadsim::analysis::montecarlo::{self, MonteCarloArgs};
+use quadsim::analysis::montecarlo::{self, MonteCarloStudy};
 use quadsim::analysis::shard::Chunk;
 use quadsim::analysis::spec::{Value, Variation, value_of};
-use quadsim::analysis::{OutputArgs, prepare_out, run_jobs, table_rows};
+use quadsim::analysis::{Outputs, fingerprint_of, run_jobs, table_rows};
 use quadsim::record::{Destination, Recorder, RunSink, SeriesTable};
 use quadsim::scenario::{ScenarioError, Setting};
 use quadsim::{ControllerKind, Metrics, Scenario, Simulation};
@@ -267,7 +267,7 @@ fn save_rrd(
     let scenario = scenario.borrow().flown_by(controller)?;
     py.detach(|| -> anyhow::Result<(String, String)> {
         let kind = scenario.controller.kind;
-        let output = quadsim::output::Output::create_binary("save_rrd", &path)?;
+        let output = quadsim::support::output::Output::create_binary("save_rrd", &path)?;
         let recorder = Recorder::create(Destination::file(output), &scenario, &[kind.name()])?.with_rate(rate);
         let mut sink = recorder.run_sink(kind.name(), scenario.sim.dt);
         let metrics: Metrics = Simulation::new(&scenario).run(&mut sink);
@@ -285,7 +285,7 @@ struct PyMonteCarlo {
     /// The scenario as given; its model pinned for the draws (as the CLI does).
     scenario: Scenario,
     pinned: Scenario,
-    args: MonteCarloArgs,
+    study: MonteCarloStudy,
     /// The spellings given, for pickling.
     vary: Vec<String>,
     /// The fingerprint its chunks carry: the scenario and the options.
@@ -314,24 +314,24 @@ impl PyMonteCarlo {
             Some(names) if !names.is_empty() => names.iter().map(|c| controller(c)).collect::<PyResult<_>>()?,
             _ => vec![scenario.inner.controller.kind],
         };
-        let output = OutputArgs { out: PathBuf::new(), rrd: None, rrd_runs: 0, viewer: Default::default() };
-        let args = MonteCarloArgs { runs, variations, seed, controllers, shard: None, output };
+        let study = MonteCarloStudy { runs, variations, seed, controllers };
         let pinned = montecarlo::pin_model(&scenario.inner);
         // A key that is not the scenario's, or a distribution outside its range, is an error now.
-        montecarlo::draws(&pinned, &args.variations, seed, 0).map_err(value_error)?;
-        let fingerprint = quadsim::record::fnv1a(format!("{}\n{args:?}", pinned.to_toml()).as_bytes());
-        Ok(Self { scenario: scenario.inner.clone(), pinned, args, vary, fingerprint })
+        montecarlo::draws(&pinned, &study.variations, seed, 0).map_err(value_error)?;
+        let fingerprint =
+            quadsim::record::fnv1a(format!("{}\n{}", pinned.to_toml(), fingerprint_of(&study)).as_bytes());
+        Ok(Self { scenario: scenario.inner.clone(), pinned, study, vary, fingerprint })
     }
 
     /// The study's jobs: runs × controllers, controller-major (job j flies draw j mod runs).
     #[getter]
     fn jobs(&self) -> usize {
-        self.args.runs * self.args.controllers.len()
+        self.study.jobs()
     }
 
     #[getter]
     fn controllers(&self) -> Vec<&'static str> {
-        self.args.controllers.iter().map(|c| c.name()).collect()
+        self.study.controllers.iter().map(|c| c.name()).collect()
     }
 
     /// Runs the jobs `jobs` (indices into the study) on all cores of this process, the GIL released;
@@ -344,7 +344,7 @@ impl PyMonteCarlo {
         let wanted: BTreeSet<usize> = jobs.into_iter().collect();
         let bytes = py
             .detach(|| -> anyhow::Result<Vec<u8>> {
-                let selected = montecarlo::select(&self.pinned, &self.args, |j| wanted.contains(&j))?;
+                let selected = montecarlo::select(&self.pinned, &self.study, |j| wanted.contains(&j))?;
                 let rows = run_jobs(&self.pinned, &selected.jobs, "montecarlo")?;
                 Chunk::new(self.fingerprint, &selected.indices, rows, selected.redrawn).encode()
             })
@@ -368,13 +368,12 @@ impl PyMonteCarlo {
             let table = serde_json::to_string(&table_rows(&rows))?;
             let (stats, files) = match out {
                 Some(out) => {
-                    prepare_out(&out, None, &Default::default())?;
-                    let args =
-                        MonteCarloArgs { output: OutputArgs { out, ..self.args.output.clone() }, ..self.args.clone() };
-                    let done = montecarlo::finish(&self.pinned, &args, rows, redrawn, None)?;
+                    let out = Outputs::folder(out);
+                    out.prepare()?;
+                    let done = montecarlo::finish(&self.pinned, &self.study, &out, rows, redrawn, None)?;
                     (done.stats, done.files.iter().map(|f| f.display().to_string()).collect())
                 }
-                None => (montecarlo::summary(&rows, &self.args.controllers)?, Vec::new()),
+                None => (montecarlo::summary(&rows, &self.study.controllers)?, Vec::new()),
             };
             Ok((table, serde_json::to_string(&stats)?, redrawn, files))
         })
@@ -383,7 +382,7 @@ impl PyMonteCarlo {
 
     /// Creates the folder `out` and checks it can be written, before any job flies (as the CLI does).
     fn check_out(&self, out: PathBuf) -> PyResult<()> {
-        prepare_out(&out, None, &Default::default()).map(drop).map_err(value_error)
+        Outputs::folder(out).prepare().map(drop).map_err(value_error)
     }
 
     /// Pickled as what made it (Dask, multiprocessing): the scenario's TOML and the study's options.
@@ -391,8 +390,8 @@ impl PyMonteCarlo {
         let py = slf.py();
         let me = slf.get();
         let scenario = Bound::new(py, PyScenario { inner: me.scenario.clone() })?;
-        let controllers: Vec<&str> = me.args.controllers.iter().map(|c| c.name()).collect();
-        let args = (scenario, me.args.runs, me.vary.clone(), me.args.seed, controllers).into_pyobject(py)?;
+        let controllers: Vec<&str> = me.study.controllers.iter().map(|c| c.name()).collect();
+        let args = (scenario, me.study.runs, me.vary.clone(), me.study.seed, controllers).into_pyobject(py)?;
         Ok((slf.get_type().into_any(), args))
     }
 }

@@ -23,50 +23,32 @@ use serde::Serialize;
 
 use super::plot::{self, Curve, Format, PALETTE};
 use super::spec::{GridAxis, Value};
-use super::{Job, OutputArgs, prepare_out, run_jobs, write_tables};
+use super::{Job, Outputs, run_jobs, write_tables};
+use crate::control::observer::estimation_error_response;
 use crate::control::{ControllerKind, Switching};
 use crate::figure;
-use crate::observer::estimation_error_response;
 use crate::scenario::Scenario;
-use crate::trajectory::TrajectoryKind;
+use crate::world::trajectory::TrajectoryKind;
 
-/// What to sweep.
-#[derive(Clone, Debug, clap::Args)]
-pub struct FreqRespArgs {
-    /// Axis of the force disturbance: x, y or z (0, 1, 2 inside).
-    #[arg(long, default_value = "x", value_parser = axis_index)]
+/// What to sweep: a sinusoidal force disturbance on one axis at each frequency, for each controller.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct FreqRespStudy {
+    /// The force's axis: 0, 1, 2 for x, y, z.
     pub axis: usize,
-    /// Disturbance amplitude (N).
-    #[arg(long, default_value_t = 0.5)]
+    /// The force's amplitude (N).
     pub amplitude: f64,
-    /// Frequencies (Hz) as START..END:N[:log] or [a,b,c].
-    #[arg(long, default_value = "0.05..20:14:log", value_parser = frequencies)]
+    /// The frequencies (Hz), all above zero.
     pub frequencies: GridAxis,
-    /// Controllers, comma-separated.
-    #[arg(long, alias = "controller", value_delimiter = ',', value_name = "NAMES", default_values_t = [ControllerKind::SmcEso, ControllerKind::SmcIeso])]
     pub controllers: Vec<ControllerKind>,
-    /// Also record the runs of lowest and highest tracking gain (`--rrd-runs` of each).
-    #[command(flatten)]
-    pub output: OutputArgs,
 }
 
-/// `--axis x|y|z` as 0, 1, 2.
-fn axis_index(text: &str) -> anyhow::Result<usize> {
-    match text {
-        "x" => Ok(0),
-        "y" => Ok(1),
-        "z" => Ok(2),
-        other => anyhow::bail!("--axis {other}: expected x, y or z"),
-    }
-}
-
-/// `--frequencies` as a grid axis of positive frequencies (Hz).
-fn frequencies(text: &str) -> anyhow::Result<GridAxis> {
-    let axis = GridAxis::parse(&format!("frequency={text}"))?;
-    if axis.values.iter().any(|f| *f <= 0.0) {
-        anyhow::bail!("--frequencies: every frequency must be above zero (Hz)");
-    }
-    Ok(axis)
+impl FreqRespStudy {
+    /// The force's amplitude unless told (N).
+    pub const AMPLITUDE: f64 = 0.5;
+    /// The frequencies unless told.
+    pub const FREQUENCIES: &str = "0.05..20:14:log";
+    /// The controllers unless told.
+    pub const CONTROLLERS: [ControllerKind; 2] = [ControllerKind::SmcEso, ControllerKind::SmcIeso];
 }
 
 /// One frequency of one controller: measured and predicted gains.
@@ -86,7 +68,7 @@ pub struct Point {
 }
 
 /// The hover scenario the sweep perturbs, with no disturbance but the swept one.
-pub fn hover(base: &Scenario, args: &FreqRespArgs) -> Scenario {
+pub fn hover(base: &Scenario, study: &FreqRespStudy) -> Scenario {
     let mut s = base.clone();
     let start = s.vehicle.initial_position;
     s.trajectory.kind = TrajectoryKind::Hover;
@@ -96,30 +78,33 @@ pub fn hover(base: &Scenario, args: &FreqRespArgs) -> Scenario {
     s.disturbance.force = Default::default();
     s.disturbance.torque = Default::default();
     let mut a = DVec3::ZERO;
-    a[args.axis] = args.amplitude;
+    a[study.axis] = study.amplitude;
     s.disturbance.force.amplitude = a;
     s.metrics.transient = 3.0;
     s
 }
 
 /// Runs the sweep, writes `results.csv`/`.json`, `freqresp.json` and `freqresp.png`.
-pub fn freqresp(base: &Scenario, args: &FreqRespArgs) -> Result<(Vec<Point>, Vec<PathBuf>)> {
-    if args.axis > 2 {
+pub fn freqresp(base: &Scenario, study: &FreqRespStudy, out: &Outputs) -> Result<(Vec<Point>, Vec<PathBuf>)> {
+    if study.axis > 2 {
         bail!("--axis: x, y or z");
     }
-    if args.amplitude.is_nan() || args.amplitude <= 0.0 {
-        bail!("--amplitude {}: must be above zero (N)", args.amplitude);
+    if study.amplitude.is_nan() || study.amplitude <= 0.0 {
+        bail!("--amplitude {}: must be above zero (N)", study.amplitude);
     }
-    let rrd = prepare_out(&args.output.out, args.output.rrd.as_deref(), &args.output.viewer)?;
-    let scenario = hover(base, args);
-    let axis_key = ["x", "y", "z"][args.axis];
-    let jobs: Vec<Job> = args
+    if study.frequencies.values.iter().any(|f| !(*f > 0.0)) {
+        bail!("--frequencies: every frequency must be above zero (Hz)");
+    }
+    let rrd = out.prepare()?;
+    let scenario = hover(base, study);
+    let axis_key = ["x", "y", "z"][study.axis];
+    let jobs: Vec<Job> = study
         .controllers
         .iter()
         .flat_map(|&controller| {
-            args.frequencies.values.iter().map(move |&f| {
+            study.frequencies.values.iter().map(move |&f| {
                 let mut frequency = [0.0; 3];
-                frequency[args.axis] = f;
+                frequency[study.axis] = f;
                 // Ten periods of steady state after the transient, and at least five seconds.
                 let duration = 3.0 + (10.0 / f).max(5.0);
                 Job {
@@ -133,21 +118,21 @@ pub fn freqresp(base: &Scenario, args: &FreqRespArgs) -> Result<(Vec<Point>, Vec
         })
         .collect();
     let rows = run_jobs(&scenario, &jobs, "freqresp")?;
-    let (csv, json) = write_tables(&args.output.out, &rows)?;
+    let (csv, json) = write_tables(&out.dir, &rows)?;
 
     let c = &scenario.controller;
     let m = scenario.model_params().mass;
     let g = 1.0 / m;
     let gains = c.position.observer_gains(g);
-    let (cc, ks) = (c.position.c[args.axis], c.position.k_s[args.axis]);
-    let k = c.position.k[args.axis];
+    let (cc, ks) = (c.position.c[study.axis], c.position.k_s[study.axis]);
+    let k = c.position.k[study.axis];
     let sqrt2 = 2f64.sqrt();
     let points: Vec<Point> = rows
         .iter()
         .zip(&jobs)
         .map(|(row, job)| {
             let f = match &job.keys[0].1 {
-                Value::Vector(v) => v[args.axis],
+                Value::Vector(v) => v[study.axis],
                 _ => 0.0,
             };
             let w = std::f64::consts::TAU * f;
@@ -163,11 +148,11 @@ pub fn freqresp(base: &Scenario, args: &FreqRespArgs) -> Result<(Vec<Point>, Vec
             let s = Complex64::new(0.0, w);
             let tracking =
                 residual.filter(|_| linear_loop).map(|r| (r / ((s + ks / c.boundary_layer) * (s + cc) * m)).norm());
-            let measured = |v: Option<[f64; 3]>| v.map(|v| v[args.axis] * sqrt2 / args.amplitude);
+            let measured = |v: Option<[f64; 3]>| v.map(|v| v[study.axis] * sqrt2 / study.amplitude);
             Point {
                 controller: kind.name().into(),
                 frequency_hz: f,
-                tracking_gain_m_per_n: m_.position_rmse_after_transient_m[args.axis] * sqrt2 / args.amplitude,
+                tracking_gain_m_per_n: m_.position_rmse_after_transient_m[study.axis] * sqrt2 / study.amplitude,
                 tracking_gain_predicted_m_per_n: tracking,
                 estimation_gain: measured(m_.force_disturbance_estimation_total_rmse_after_transient_n),
                 estimation_gain_predicted: kind
@@ -182,12 +167,13 @@ pub fn freqresp(base: &Scenario, args: &FreqRespArgs) -> Result<(Vec<Point>, Vec
             }
         })
         .collect();
-    let data = args.output.out.join("freqresp.json");
-    crate::output::Output::create("--out", &data)?.commit_bytes(serde_json::to_string_pretty(&points)?.as_bytes())?;
+    let data = out.dir.join("freqresp.json");
+    crate::support::output::Output::create("--out", &data)?
+        .commit_bytes(serde_json::to_string_pretty(&points)?.as_bytes())?;
 
     let mut tracking = Vec::new();
     let mut estimation = Vec::new();
-    for (i, &kind) in args.controllers.iter().enumerate() {
+    for (i, &kind) in study.controllers.iter().enumerate() {
         let color = PALETTE[i % PALETTE.len()];
         let mine: Vec<&Point> = points.iter().filter(|p| p.controller == kind.name()).collect();
         let pts = |f: fn(&Point) -> Option<f64>| -> Vec<(f64, f64)> {
@@ -234,7 +220,7 @@ pub fn freqresp(base: &Scenario, args: &FreqRespArgs) -> Result<(Vec<Point>, Vec
             }
         }
     }
-    let picture = args.output.out.join("freqresp.png");
+    let picture = out.dir.join("freqresp.png");
     figure!(&picture, Format::Png, (1100, 900), |area| {
         let (top, bottom) = area.split_vertically(450);
         plot::lines(
@@ -258,9 +244,8 @@ pub fn freqresp(base: &Scenario, args: &FreqRespArgs) -> Result<(Vec<Point>, Vec
     })?;
     let mut files = vec![csv, json, data, picture];
     if let Some(rrd) = rrd {
-        let chosen = super::best_and_worst(&rows, args.output.rrd_runs, |r| {
-            r.metrics.position_rmse_after_transient_m[args.axis]
-        });
+        let chosen =
+            super::best_and_worst(&rows, out.rrd_runs, |r| r.metrics.position_rmse_after_transient_m[study.axis]);
         files.extend(super::record(rrd, &scenario, &chosen)?);
     }
     Ok((points, files))

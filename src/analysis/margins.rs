@@ -21,8 +21,8 @@
 
 use num_complex::Complex64;
 
+use crate::control::observer::{EsoGains, discrete_observer};
 use crate::control::{ControllerKind, Loop, Observers, Switching};
-use crate::observer::{EsoGains, discrete_observer};
 use crate::scenario::Scenario;
 
 /// The loop axes the model covers, named as the app shows them: the attitude loop (as an attitude test flies

@@ -3,10 +3,12 @@
 //! in parallel (rayon), writes `results.csv` and `results.json` (one row per run: the varied keys, then the
 //! metrics), its pictures, and optionally one recording.
 
+pub mod band;
 pub mod bandwidth;
 pub mod freqresp;
 pub mod margins;
 pub mod montecarlo;
+pub mod paper;
 pub mod plot;
 pub mod report;
 pub mod shard;
@@ -23,26 +25,48 @@ use rayon::prelude::*;
 
 use crate::control::ControllerKind;
 use crate::metrics::Metrics;
-use crate::output::Output;
-use crate::record::{Destination, Recorder, ViewerArgs};
+use crate::record::{Destination, Recorder, ViewerRequest};
 use crate::scenario::Scenario;
 use crate::sim::Simulation;
+use crate::support::output::Output;
 use spec::Value;
 
-/// Options shared by the analysis commands.
-#[derive(Debug, clap::Args, Clone)]
-pub struct OutputArgs {
-    /// Folder for results.csv, results.json and the pictures.
-    #[arg(long, value_name = "DIR")]
-    pub out: PathBuf,
-    /// Also write one recording of the best and worst runs.
-    #[arg(long, value_name = "PATH")]
+/// Where a study's outputs go: the folder for `results.csv`, `results.json` and the pictures, and
+/// optionally one recording of its best and worst runs (a file and/or a viewer).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Outputs {
+    pub dir: PathBuf,
+    /// A recording file of the chosen runs.
     pub rrd: Option<PathBuf>,
-    /// How many best and how many worst runs go into the recording.
-    #[arg(long, default_value_t = 3, value_name = "N")]
+    /// How many best and how many worst runs the recording holds (sweep, montecarlo, freqresp).
     pub rrd_runs: usize,
-    #[command(flatten)]
-    pub viewer: ViewerArgs,
+    pub viewer: ViewerRequest,
+}
+
+impl Outputs {
+    /// How many best and worst runs a recording holds unless told.
+    pub const RRD_RUNS: usize = 3;
+
+    /// The tables and pictures in `dir`, and no recording.
+    pub fn folder(dir: impl Into<PathBuf>) -> Self {
+        Self { dir: dir.into(), rrd: None, rrd_runs: Self::RRD_RUNS, viewer: ViewerRequest::default() }
+    }
+
+    /// True when a recording is asked for, to a file or a viewer.
+    pub fn records(&self) -> bool {
+        self.rrd.is_some() || self.viewer.connect.is_some() || self.viewer.spawn
+    }
+
+    /// Creates the folder, opens the recording and connects the viewer: [`prepare_out`].
+    pub fn prepare(&self) -> Result<Option<Destination>> {
+        prepare_out(&self.dir, self.rrd.as_deref(), &self.viewer)
+    }
+}
+
+/// A study's identity, for checking that shards and chunks belong together: its options serialised
+/// (JSON, fields in declaration order), independent of how they were spelled on a command line.
+pub fn fingerprint_of(study: &impl serde::Serialize) -> String {
+    serde_json::to_string(study).expect("a study serialises")
 }
 
 /// One run of a table: its controller, the keys it varied, and its metrics.
@@ -111,7 +135,7 @@ pub fn run_jobs(base: &Scenario, jobs: &[Job], what: &str) -> Result<Vec<Row>> {
 /// Creates the output folder and checks it is writable, opens the `--rrd` output and connects the viewer
 /// (one that cannot be reached is a warning), before any simulation: where the recording goes, if
 /// anywhere.
-pub fn prepare_out(dir: &Path, rrd: Option<&Path>, viewer: &ViewerArgs) -> Result<Option<Destination>> {
+pub fn prepare_out(dir: &Path, rrd: Option<&Path>, viewer: &ViewerRequest) -> Result<Option<Destination>> {
     if dir.exists() && !dir.is_dir() {
         anyhow::bail!("--out {}: is not a folder; give a folder for the results", dir.display());
     }

@@ -7,34 +7,35 @@ use anyhow::{Result, bail};
 use serde::Serialize;
 
 use super::plot::{self, Format};
+use super::shard::ShardSpec;
 use super::spec::{MetricSelector, Value, Variation, value_of};
 use super::sweep::slug;
-use super::{Job, OutputArgs, Row, best_and_worst, prepare_out, record, run_jobs, write_tables};
+use super::{Job, Outputs, Row, best_and_worst, record, run_jobs, write_tables};
 use crate::control::ControllerKind;
 use crate::figure;
-use crate::rng::SplitMix64;
 use crate::scenario::{Scenario, Setting};
+use crate::support::rng::SplitMix64;
 
-/// What to vary.
-#[derive(Clone, Debug, clap::Args)]
-pub struct MonteCarloArgs {
-    /// Number of draws.
-    #[arg(long, default_value_t = 100)]
+/// What to vary: `runs` draws of the varied keys (each draw depends on (seed, run index) only), each flown
+/// by every controller.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct MonteCarloStudy {
     pub runs: usize,
-    /// A varied key: KEY=±20% (or +-20%), KEY=±0.1, KEY=uniform(a,b) or KEY=normal(mean,std) (repeatable).
-    #[arg(long = "vary", value_name = "KEY=DIST")]
     pub variations: Vec<Variation>,
-    #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Controllers, each flown on the same draws, comma-separated (default: the scenario's).
-    #[arg(long, alias = "controller", value_delimiter = ',', value_name = "NAMES")]
     pub controllers: Vec<ControllerKind>,
-    /// Run only part K of N (1 ≤ K ≤ N) and write it to --out as shard-K-of-N.cbor, for
-    /// `quadsim merge` (array jobs).
-    #[arg(long, value_name = "K/N")]
-    pub shard: Option<super::shard::ShardSpec>,
-    #[command(flatten)]
-    pub output: OutputArgs,
+}
+
+impl MonteCarloStudy {
+    /// Draws unless told.
+    pub const RUNS: usize = 100;
+    /// The seed unless told.
+    pub const SEED: u64 = 1;
+
+    /// The study's jobs: runs × controllers, controller-major (job j flies draw j mod runs).
+    pub fn jobs(&self) -> usize {
+        self.runs * self.controllers.len()
+    }
 }
 
 /// Distribution of one metric for one controller, over the runs that did not diverge.
@@ -168,21 +169,26 @@ pub fn stats(rows: &[Row], controller: ControllerKind, metric: &MetricSelector) 
 
 /// Runs the study and writes its outputs; with `--shard K/N`, runs only the shard's jobs and writes
 /// nothing but checks its folder (the caller saves the shard, with its study).
-pub fn montecarlo(base: &Scenario, args: &MonteCarloArgs) -> Result<MonteCarloOutput> {
-    if args.runs == 0 {
+pub fn montecarlo(
+    base: &Scenario,
+    study: &MonteCarloStudy,
+    shard: Option<ShardSpec>,
+    out: &Outputs,
+) -> Result<MonteCarloOutput> {
+    if study.runs == 0 {
         bail!("--runs: give at least one run");
     }
-    super::shard::refuse_recording(args.shard, &args.output)?;
-    let rrd = prepare_out(&args.output.out, args.output.rrd.as_deref(), &args.output.viewer)?;
+    super::shard::refuse_recording(shard, out)?;
+    let rrd = out.prepare()?;
     let base = &pin_model(base);
-    let selected = select(base, args, |j| args.shard.is_none_or(|s| s.takes(j)))?;
+    let selected = select(base, study, |j| shard.is_none_or(|s| s.takes(j)))?;
     let rows = run_jobs(base, &selected.jobs, "montecarlo")?;
-    if args.shard.is_some() {
-        let part = super::shard::Part { jobs: selected.indices, total: args.runs * args.controllers.len() };
+    if shard.is_some() {
+        let part = super::shard::Part { jobs: selected.indices, total: study.jobs() };
         let redrawn = selected.redrawn;
         return Ok(MonteCarloOutput { rows, stats: Vec::new(), files: Vec::new(), redrawn, part: Some(part) });
     }
-    finish(base, args, rows, selected.redrawn, rrd)
+    finish(base, study, out, rows, selected.redrawn, rrd)
 }
 
 /// Some of a study's jobs: their indices in the study's order, the jobs, and their draws' redraws.
@@ -193,21 +199,23 @@ pub struct Selected {
     pub redrawn: usize,
 }
 
-/// The jobs `take` picks out of the study `args` on `base` (its model pinned): job j is draw j mod runs
+/// The jobs `take` picks out of the study on `base` (its model pinned): job j is draw j mod runs
 /// flown by controller j / runs (controller-major, the unsharded order). Only the draws those jobs need
 /// are drawn; a draw's redraws count once, with the job flying its first controller, so that any
 /// partition of the jobs (shards, a Python executor's chunks) sums to the whole study's count.
-pub fn select(base: &Scenario, args: &MonteCarloArgs, take: impl Fn(usize) -> bool) -> Result<Selected> {
-    let total = args.runs * args.controllers.len();
-    let mut needed: Vec<usize> = (0..total).filter(|&j| take(j)).map(|j| j % args.runs).collect();
+pub fn select(base: &Scenario, study: &MonteCarloStudy, take: impl Fn(usize) -> bool) -> Result<Selected> {
+    let total = study.jobs();
+    let mut needed: Vec<usize> = (0..total).filter(|&j| take(j)).map(|j| j % study.runs).collect();
     needed.sort_unstable();
     needed.dedup();
     let draws: std::collections::BTreeMap<usize, Draws> =
-        needed.into_iter().map(|i| Ok((i, draws(base, &args.variations, args.seed, i)?))).collect::<Result<_>>()?;
+        needed.into_iter().map(|i| Ok((i, draws(base, &study.variations, study.seed, i)?))).collect::<Result<_>>()?;
     let redrawn = draws.iter().filter(|(i, _)| take(**i)).map(|(_, d)| d.redrawn).sum();
     let (indices, jobs) = (0..total)
         .filter(|&j| take(j))
-        .map(|j| (j, Job { controller: args.controllers[j / args.runs], keys: draws[&(j % args.runs)].keys.clone() }))
+        .map(|j| {
+            (j, Job { controller: study.controllers[j / study.runs], keys: draws[&(j % study.runs)].keys.clone() })
+        })
         .unzip();
     Ok(Selected { indices, jobs, redrawn })
 }
@@ -226,31 +234,33 @@ pub fn summary(rows: &[Row], controllers: &[ControllerKind]) -> Result<Vec<Stats
 /// and the recording of the best and worst runs. `base` has its model pinned.
 pub fn finish(
     base: &Scenario,
-    args: &MonteCarloArgs,
+    study: &MonteCarloStudy,
+    out: &Outputs,
     rows: Vec<Row>,
     redrawn: usize,
     rrd: Option<crate::record::Destination>,
 ) -> Result<MonteCarloOutput> {
-    let (csv, json) = write_tables(&args.output.out, &rows)?;
+    let (csv, json) = write_tables(&out.dir, &rows)?;
     let mut files = vec![csv, json];
-    let all = summary(&rows, &args.controllers)?;
+    let all = summary(&rows, &study.controllers)?;
     for name in SUMMARY_METRICS {
         let metric = MetricSelector::parse(name)?;
         let samples: Vec<(String, Vec<f64>)> =
-            args.controllers.iter().map(|&c| (c.name().to_string(), finite_values(&rows, c, &metric))).collect();
+            study.controllers.iter().map(|&c| (c.name().to_string(), finite_values(&rows, c, &metric))).collect();
         if samples.iter().any(|(_, v)| !v.is_empty()) {
-            let path = args.output.out.join(format!("histogram_{}.png", slug(name)));
-            let title = format!("{name} over {} runs", args.runs);
+            let path = out.dir.join(format!("histogram_{}.png", slug(name)));
+            let title = format!("{name} over {} runs", study.runs);
             figure!(&path, Format::Png, (900, 520), |area| plot::histograms(&area, &title, name, &samples, 30))?;
             files.push(path);
         }
     }
-    let summary = args.output.out.join("summary.json");
-    crate::output::Output::create("--out", &summary)?.commit_bytes(serde_json::to_string_pretty(&all)?.as_bytes())?;
+    let summary = out.dir.join("summary.json");
+    crate::support::output::Output::create("--out", &summary)?
+        .commit_bytes(serde_json::to_string_pretty(&all)?.as_bytes())?;
     files.push(summary);
     if let Some(rrd) = rrd {
         let metric = MetricSelector::parse(SUMMARY_METRICS[0])?;
-        let chosen = best_and_worst(&rows, args.output.rrd_runs, |r| metric.eval(&r.metrics));
+        let chosen = best_and_worst(&rows, out.rrd_runs, |r| metric.eval(&r.metrics));
         files.extend(record(rrd, base, &chosen)?);
     }
     Ok(MonteCarloOutput { rows, stats: all, files, redrawn, part: None })

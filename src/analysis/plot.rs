@@ -139,7 +139,7 @@ macro_rules! figure {
         use plotters::prelude::*;
         let path: &std::path::Path = $path;
         $crate::analysis::plot::register_font();
-        let temp = $crate::output::Partial::register($crate::analysis::plot::partial_image_path(path));
+        let temp = $crate::support::output::Partial::register($crate::analysis::plot::partial_image_path(path));
         let result = (|| -> anyhow::Result<_> {
             match $format {
                 $crate::analysis::plot::Format::Png => {
@@ -173,7 +173,7 @@ macro_rules! figure {
 /// extension.
 pub fn partial_image_path(path: &std::path::Path) -> std::path::PathBuf {
     let ext = path.extension().map_or_else(|| "png".into(), |s| s.to_string_lossy().into_owned());
-    let partial = crate::output::partial_path(path);
+    let partial = crate::support::output::partial_path(path);
     partial
         .with_file_name(format!("{}.{ext}", partial.file_name().map_or_else(Default::default, |n| n.to_string_lossy())))
 }
@@ -329,7 +329,7 @@ pub fn heat_map<DB: DrawingBackend>(
         .map_err(plot_error)?;
     let tick = |values: &[f64], v: &SegmentValue<usize>| match v {
         SegmentValue::CenterOf(i) if *i < values.len() => {
-            format!("{}", crate::format::round_sig(values[*i], 3))
+            format!("{}", crate::support::format::round_sig(values[*i], 3))
         }
         _ => String::new(),
     };

@@ -10,30 +10,28 @@ use std::path::PathBuf;
 use anyhow::Result;
 use rayon::prelude::*;
 
+use super::Outputs;
 use super::plot::{self, Curve, Format, PALETTE};
-use super::prepare_out;
+use crate::analysis::paper;
 use crate::control::{ControllerKind, ControllerParams, ObserverFeed, Switching, XyObserverInput};
 use crate::figure;
 use crate::metrics::{MetricDef, Metrics, format_value};
-use crate::output::Output;
-use crate::paper;
 use crate::scenario::Scenario;
 use crate::sim::{Simulation, StepRecord, Trace};
+use crate::support::output::Output;
 use glam::DVec3;
 
-/// Report options.
-#[derive(Clone, Debug, clap::Args)]
-pub struct ReportArgs {
-    #[arg(long, value_name = "DIR")]
-    pub out: PathBuf,
-    /// PNG only (no SVG beside each figure).
-    #[arg(long)]
-    pub no_svg: bool,
-    /// Also record every controller's run in one recording.
-    #[arg(long, value_name = "PATH")]
-    pub rrd: Option<PathBuf>,
-    #[command(flatten)]
-    pub viewer: crate::record::ViewerArgs,
+/// What a report draws beyond its PNG figures.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ReportStudy {
+    /// An SVG beside each PNG figure.
+    pub svg: bool,
+}
+
+impl Default for ReportStudy {
+    fn default() -> Self {
+        Self { svg: true }
+    }
 }
 
 /// A run of the report, with its trace at 100 Hz.
@@ -84,8 +82,8 @@ pub struct ReportOutput {
 }
 
 /// Builds the report for `scenario` (its own controller is the one the figures show first).
-pub fn report(scenario: &Scenario, source: &str, args: &ReportArgs) -> Result<ReportOutput> {
-    let rrd = prepare_out(&args.out, args.rrd.as_deref(), &args.viewer)?;
+pub fn report(scenario: &Scenario, source: &str, study: &ReportStudy, out: &Outputs) -> Result<ReportOutput> {
+    let rrd = out.prepare()?;
     let main_kind = scenario.controller.kind;
     let kinds: Vec<ControllerKind> = std::iter::once(main_kind)
         .chain(ControllerKind::ALL.into_iter().filter(|k| *k != main_kind && k.is_feedback()))
@@ -95,10 +93,10 @@ pub fn report(scenario: &Scenario, source: &str, args: &ReportArgs) -> Result<Re
     let find = |k: ControllerKind| runs.iter().find(|r| r.kind == k).expect("every controller ran");
 
     let mut figures = Vec::new();
-    let formats: Vec<Format> = if args.no_svg { vec![Format::Png] } else { vec![Format::Png, Format::Svg] };
+    let formats: Vec<Format> = if !study.svg { vec![Format::Png] } else { vec![Format::Png, Format::Svg] };
     for format in formats {
         let ext = if format == Format::Png { "png" } else { "svg" };
-        let path = |name: &str| args.out.join(format!("{name}.{ext}"));
+        let path = |name: &str| out.dir.join(format!("{name}.{ext}"));
         figures.extend(draw_figures(&path, format, main, &runs)?);
     }
 
@@ -144,20 +142,20 @@ pub fn report(scenario: &Scenario, source: &str, args: &ReportArgs) -> Result<Re
     let mut markdown = markdown;
     // The bandwidth study is the paper experiment's companion (on mocap_mems's sensors), not this scenario's.
     if scenario.is_paper_experiment() {
-        let study = super::bandwidth::study(
+        let bandwidth = super::bandwidth::study(
             &super::bandwidth::scenario(&[])?,
             &super::bandwidth::OMEGAS,
             &super::bandwidth::NOISES,
         )?;
-        for format in if args.no_svg { vec![Format::Png] } else { vec![Format::Png, Format::Svg] } {
+        for format in if !study.svg { vec![Format::Png] } else { vec![Format::Png, Format::Svg] } {
             let ext = if format == Format::Png { "png" } else { "svg" };
-            let p = args.out.join(format!("bandwidth_noise.{ext}"));
-            draw_bandwidth(&p, format, &study)?;
+            let p = out.dir.join(format!("bandwidth_noise.{ext}"));
+            draw_bandwidth(&p, format, &bandwidth)?;
             figures.push(p);
         }
-        markdown += &bandwidth_section(&study);
+        markdown += &bandwidth_section(&bandwidth);
     }
-    let md_path = args.out.join("report.md");
+    let md_path = out.dir.join("report.md");
     Output::create("--out", &md_path)?.commit_bytes(markdown.as_bytes())?;
     if let Some(rrd) = rrd {
         let runs: Vec<(String, super::Job)> =

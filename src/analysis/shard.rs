@@ -20,10 +20,11 @@ use super::Row;
 use super::spec::Value;
 use crate::control::ControllerKind;
 use crate::metrics::Metrics;
-use crate::output::Output;
+use crate::support::output::Output;
 
-/// The layout of a shard file; a merge refuses another.
-const FORMAT: u32 = 1;
+/// The layout of a shard file; a merge refuses another. 2: the study's options as JSON (1: as Rust's
+/// debug text).
+const FORMAT: u32 = 2;
 
 /// `--shard K/N`: part K (1 ≤ K ≤ N) of N.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -81,8 +82,8 @@ pub struct Part {
 }
 
 /// A shard records nothing: the recording of a study's best and worst runs is `merge`'s.
-pub fn refuse_recording(shard: Option<ShardSpec>, output: &super::OutputArgs) -> Result<()> {
-    if shard.is_some() && (output.rrd.is_some() || output.viewer.connect.is_some() || output.viewer.spawn) {
+pub fn refuse_recording(shard: Option<ShardSpec>, out: &super::Outputs) -> Result<()> {
+    if shard.is_some() && out.records() {
         bail!(
             "--shard: a shard records nothing; give --rrd, --connect or --spawn to `quadsim merge`, which \
              records the whole study's best and worst runs"
@@ -98,7 +99,8 @@ pub struct Study {
     pub command: String,
     /// The command line after `quadsim`, as given (its `--shard` and `--out` differ between shards).
     pub argv: Vec<String>,
-    /// The parsed options without `--shard` and the outputs: equal for every shard of one study.
+    /// The study's options serialised ([`super::fingerprint_of`]), without `--shard` and the outputs:
+    /// equal for every shard of one study.
     pub options: String,
     /// The effective scenario the command loaded (every `--set` applied), as TOML.
     pub scenario: String,

@@ -6,8 +6,8 @@
 use anyhow::{Context, Result, bail};
 
 use crate::metrics::{METRICS, MetricDef, Metrics};
-use crate::rng::SplitMix64;
 use crate::scenario::{Scenario, ScenarioError, Setting};
+use crate::support::rng::SplitMix64;
 
 /// One value of a scenario key: a number (also for a vector key: it sets every component), or a list.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -66,7 +66,7 @@ impl Value {
 
 /// `x` to at most 6 significant digits, without trailing zeros (`0.5`, `1.2346e-5`).
 pub fn short(x: f64) -> String {
-    format!("{}", crate::format::round_sig(x, 6))
+    format!("{}", crate::support::format::round_sig(x, 6))
 }
 
 /// The numeric value of `key` in `scenario` (a number or a list of numbers).
@@ -127,7 +127,7 @@ fn number(text: &str, what: &str) -> Result<f64> {
 }
 
 /// One axis of a grid: a key and its values.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct GridAxis {
     pub key: String,
     pub values: Vec<f64>,
@@ -173,7 +173,7 @@ impl GridAxis {
         let at = |i: usize| {
             let f = if n == 1 { 0.0 } else { i as f64 / (n - 1) as f64 };
             let x = if log { (start.ln() + f * (end.ln() - start.ln())).exp() } else { start + f * (end - start) };
-            crate::format::round_sig(x, 12)
+            crate::support::format::round_sig(x, 12)
         };
         Ok(Self { key: key.into(), values: (0..n).map(at).collect(), log })
     }
@@ -188,7 +188,7 @@ pub fn grid_points(axes: &[GridAxis]) -> Vec<Vec<f64>> {
 
 /// How a Monte Carlo run draws one key. A vector key's components are drawn independently, each from the
 /// same distribution (`wind.mean=uniform(0,8)` gives three different numbers); `KEY[i]` draws one component.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub enum Draw {
     /// ±fraction of the scenario's value, uniform.
     Relative(f64),
@@ -201,7 +201,7 @@ pub enum Draw {
 }
 
 /// One `--vary KEY=DIST`.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Variation {
     pub key: String,
     pub draw: Draw,
@@ -439,3 +439,16 @@ macro_rules! from_str_by_parse {
 }
 
 from_str_by_parse!(GridAxis, Variation, Objective, MetricSelector);
+
+/// A selector and an objective serialise as written: that text is what they parse from.
+macro_rules! serialize_as_text {
+    ($($spec:ty),*) => {$(
+        impl serde::Serialize for $spec {
+            fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+                serializer.serialize_str(self.text())
+            }
+        }
+    )*};
+}
+
+serialize_as_text!(Objective, MetricSelector);

@@ -7,33 +7,28 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 
 use super::plot::{self, Curve, Format, PALETTE};
+use super::shard::ShardSpec;
 use super::spec::{GridAxis, MetricSelector, Value, grid_points, value_of};
-use super::{Job, OutputArgs, Row, best_and_worst, prepare_out, record, run_jobs, write_tables};
+use super::{Job, Outputs, Row, best_and_worst, record, run_jobs, write_tables};
 use crate::control::ControllerKind;
 use crate::figure;
 use crate::scenario::Scenario;
 
-/// What to sweep.
-#[derive(Clone, Debug, clap::Args)]
-pub struct SweepArgs {
-    /// A grid axis: KEY=START..END:N, KEY=START..END:N:log or KEY=[a,b,c]; repeat for more axes.
-    #[arg(long = "grid", value_name = "KEY=SPEC", required = true)]
+/// What to sweep: a grid over scenario keys, for each controller, and the metrics to picture.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct SweepStudy {
+    /// The grid's axes; the points are their cartesian product, the last axis fastest.
     pub axes: Vec<GridAxis>,
-    /// Controllers to sweep, comma-separated (default: the scenario's).
-    #[arg(long, alias = "controller", value_delimiter = ',', value_name = "NAMES")]
+    /// The controllers, each flown on every point.
     pub controllers: Vec<ControllerKind>,
-    /// Metrics to picture: NAME, NAME[i], NAME.max|mean|sum|norm (repeatable; the tables hold all).
-    #[arg(long = "metric", value_name = "METRIC", default_values = [
-        "position_rmse_after_transient_m.norm",
-        "control_total_variation_after_transient_per_s.sum",
-    ])]
+    /// The metrics pictured (the tables hold all).
     pub metrics: Vec<MetricSelector>,
-    /// Run only part K of N (1 ≤ K ≤ N) and write it to --out as shard-K-of-N.cbor, for
-    /// `quadsim merge` (array jobs).
-    #[arg(long, value_name = "K/N")]
-    pub shard: Option<super::shard::ShardSpec>,
-    #[command(flatten)]
-    pub output: OutputArgs,
+}
+
+impl SweepStudy {
+    /// The metrics pictured unless told.
+    pub const METRICS: [&str; 2] =
+        ["position_rmse_after_transient_m.norm", "control_total_variation_after_transient_per_s.sum"];
 }
 
 /// What a sweep produced.
@@ -51,16 +46,16 @@ pub fn slug(text: &str) -> String {
 }
 
 /// Runs the sweep and writes its outputs.
-pub fn sweep(base: &Scenario, args: &SweepArgs) -> Result<SweepOutput> {
-    if args.axes.is_empty() {
+pub fn sweep(base: &Scenario, study: &SweepStudy, shard: Option<ShardSpec>, out: &Outputs) -> Result<SweepOutput> {
+    if study.axes.is_empty() {
         bail!("--grid: give at least one axis, e.g. --grid controller.position.k_s=0.1..2:8");
     }
-    for axis in &args.axes {
+    for axis in &study.axes {
         value_of(base, &axis.key).with_context(|| format!("--grid {}", axis.key))?;
         let ignoring: Vec<&str> =
-            args.controllers.iter().filter(|c| c.ignores(&axis.key).is_some()).map(|c| c.name()).collect();
-        if ignoring.len() == args.controllers.len() {
-            let why = args.controllers[0].ignores(&axis.key).unwrap_or_default();
+            study.controllers.iter().filter(|c| c.ignores(&axis.key).is_some()).map(|c| c.name()).collect();
+        if ignoring.len() == study.controllers.len() {
+            let why = study.controllers[0].ignores(&axis.key).unwrap_or_default();
             bail!(
                 "--grid {}: {} does not use this key ({why}), so the sweep would change nothing",
                 axis.key,
@@ -75,57 +70,57 @@ pub fn sweep(base: &Scenario, args: &SweepArgs) -> Result<SweepOutput> {
             );
         }
     }
-    super::shard::refuse_recording(args.shard, &args.output)?;
-    let rrd = prepare_out(&args.output.out, args.output.rrd.as_deref(), &args.output.viewer)?;
-    let points = grid_points(&args.axes);
-    let (part, jobs): (Vec<usize>, Vec<Job>) = args
+    super::shard::refuse_recording(shard, out)?;
+    let rrd = out.prepare()?;
+    let points = grid_points(&study.axes);
+    let (part, jobs): (Vec<usize>, Vec<Job>) = study
         .controllers
         .iter()
         .flat_map(|&controller| {
             points.iter().map(move |p| Job {
                 controller,
-                keys: args.axes.iter().zip(p).map(|(a, v)| (a.key.clone(), Value::Scalar(*v))).collect(),
+                keys: study.axes.iter().zip(p).map(|(a, v)| (a.key.clone(), Value::Scalar(*v))).collect(),
             })
         })
         .enumerate()
-        .filter(|(j, _)| args.shard.is_none_or(|s| s.takes(*j)))
+        .filter(|(j, _)| shard.is_none_or(|s| s.takes(*j)))
         .unzip();
-    let total = args.controllers.len() * points.len();
+    let total = study.controllers.len() * points.len();
     let rows = run_jobs(base, &jobs, "sweep")?;
-    if args.shard.is_some() {
+    if shard.is_some() {
         let part = super::shard::Part { jobs: part, total };
         return Ok(SweepOutput { rows, files: Vec::new(), part: Some(part) });
     }
-    finish(base, args, rows, rrd)
+    finish(base, study, out, rows, rrd)
 }
 
 /// The sweep's outputs from its rows (every job's, in order): the tables, the pictures and the
 /// recording of the best and worst runs.
 pub fn finish(
     base: &Scenario,
-    args: &SweepArgs,
+    study: &SweepStudy,
+    out: &Outputs,
     rows: Vec<Row>,
     rrd: Option<crate::record::Destination>,
 ) -> Result<SweepOutput> {
-    let (csv, json) = write_tables(&args.output.out, &rows)?;
+    let (csv, json) = write_tables(&out.dir, &rows)?;
     let mut files = vec![csv, json];
-    files.extend(pictures(&args.output.out, args, &rows)?);
+    files.extend(pictures(&out.dir, study, &rows)?);
     if let Some(rrd) = rrd {
-        let metric = args.metrics.first().cloned();
-        let chosen =
-            best_and_worst(&rows, args.output.rrd_runs, |r| metric.as_ref().map_or(0.0, |m| m.eval(&r.metrics)));
+        let metric = study.metrics.first().cloned();
+        let chosen = best_and_worst(&rows, out.rrd_runs, |r| metric.as_ref().map_or(0.0, |m| m.eval(&r.metrics)));
         files.extend(record(rrd, base, &chosen)?);
     }
     Ok(SweepOutput { rows, files, part: None })
 }
 
-fn pictures(out: &Path, args: &SweepArgs, rows: &[Row]) -> Result<Vec<PathBuf>> {
+fn pictures(out: &Path, study: &SweepStudy, rows: &[Row]) -> Result<Vec<PathBuf>> {
     let mut files = Vec::new();
     let per_controller = |c: ControllerKind| rows.iter().filter(move |r| r.controller == c);
-    match args.axes.as_slice() {
+    match study.axes.as_slice() {
         [axis] => {
-            for metric in &args.metrics {
-                let curves: Vec<Curve> = args
+            for metric in &study.metrics {
+                let curves: Vec<Curve> = study
                     .controllers
                     .iter()
                     .enumerate()
@@ -153,8 +148,8 @@ fn pictures(out: &Path, args: &SweepArgs, rows: &[Row]) -> Result<Vec<PathBuf>> 
             }
         }
         [x, y] => {
-            for metric in &args.metrics {
-                for &c in &args.controllers {
+            for metric in &study.metrics {
+                for &c in &study.controllers {
                     let values: Vec<Vec<f64>> = x
                         .values
                         .iter()

@@ -13,56 +13,35 @@ use rayon::prelude::*;
 
 use super::montecarlo::{draws, pin_model};
 use super::spec::{DIVERGED_COST, Objective, Value, Variation, value_of};
-use super::{Job, Row, prepare_out, write_tables};
+use super::{Job, Outputs, Row, write_tables};
 use crate::control::ControllerKind;
 use crate::metrics::Metrics;
-use crate::output::Output;
 use crate::scenario::Scenario;
 use crate::sim::Simulation;
+use crate::support::output::Output;
 
-/// What to tune and against what: the optimiser's inputs, the same for `quadsim tune` and the app's Tune
-/// panel.
-#[derive(Clone, Debug, clap::Args)]
-pub struct TuneSpec {
-    /// Weighted sum of metrics, e.g. "position_rmse_after_transient_m.norm + 0.01*control_total_variation_after_transient_per_s.sum".
-    #[arg(long)]
+/// What to tune and against what: the optimiser's inputs, the same for `quadsim tune`, the app's Tune
+/// panel and a library caller.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct TuneStudy {
+    /// The weighted sum of metrics minimised.
     pub objective: Objective,
-    /// Keys to tune, comma-separated (a vector key is tuned as one number setting all components).
-    #[arg(long, value_delimiter = ',', required = true, value_parser = trimmed)]
+    /// The keys tuned (a vector key is tuned as one number setting all components).
     pub params: Vec<String>,
     /// Objective evaluations.
-    #[arg(long, default_value_t = 60)]
     pub budget: usize,
-    /// Average the objective over this many Monte Carlo draws of --vary (0: the scenario alone).
-    #[arg(long = "robust", default_value_t = 0)]
+    /// Average the objective over this many Monte Carlo draws of `variations` (0: the scenario alone).
     pub robust_runs: usize,
-    /// A varied key of the robust draws, as for montecarlo (repeatable).
-    #[arg(long = "vary", value_name = "KEY=DIST")]
+    /// The varied keys of the robust draws, as for a Monte Carlo study.
     pub variations: Vec<Variation>,
-    #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Controller to tune (default: the scenario's).
-    #[arg(long)]
+    /// The controller tuned (None: the scenario's).
     pub controller: Option<ControllerKind>,
 }
 
-/// What to tune: the options of `quadsim tune`, as the command line gives them.
-#[derive(Clone, Debug, clap::Args)]
-pub struct TuneArgs {
-    #[command(flatten)]
-    pub spec: TuneSpec,
-    #[arg(long, value_name = "DIR")]
-    pub out: PathBuf,
-    /// Also record the runs before and after tuning.
-    #[arg(long, value_name = "PATH")]
-    pub rrd: Option<PathBuf>,
-    #[command(flatten)]
-    pub viewer: crate::record::ViewerArgs,
-}
-
-/// A key as written, without the spaces around it.
-fn trimmed(text: &str) -> Result<String, std::convert::Infallible> {
-    Ok(text.trim().to_string())
+impl TuneStudy {
+    /// Objective evaluations unless told.
+    pub const BUDGET: usize = 60;
 }
 
 /// A tuning as it goes, shared with whoever watches it (the app's Tune panel): each evaluation's objective
@@ -120,7 +99,7 @@ pub struct TuneOutput {
 
 struct Problem<'a> {
     base: &'a Scenario,
-    spec: &'a TuneSpec,
+    spec: &'a TuneStudy,
     draws: Vec<Vec<(String, Value)>>,
     progress: &'a TuneProgress,
     history: Mutex<Vec<(Row, f64)>>,
@@ -137,7 +116,7 @@ struct Problem<'a> {
 struct Spent;
 
 /// The run of the parameter values `x`.
-fn problem_job(spec: &TuneSpec, controller: ControllerKind, x: &[f64]) -> Job {
+fn problem_job(spec: &TuneStudy, controller: ControllerKind, x: &[f64]) -> Job {
     let keys = spec.params.iter().cloned().zip(x.iter().map(|v| Value::Scalar(*v))).collect();
     Job { controller, keys }
 }
@@ -198,7 +177,7 @@ impl CostFunction for &Problem<'_> {
 }
 
 /// Checks a tuning's inputs against the scenario, naming what is wrong and what would do.
-pub fn check(base: &Scenario, spec: &TuneSpec) -> Result<()> {
+pub fn check(base: &Scenario, spec: &TuneStudy) -> Result<()> {
     let kind = spec.controller.unwrap_or(base.controller.kind);
     if spec.params.is_empty() {
         bail!(
@@ -234,7 +213,7 @@ pub fn check(base: &Scenario, spec: &TuneSpec) -> Result<()> {
 
 /// Nelder–Mead from the scenario's values of the tuned keys, within `spec.budget` evaluations, reporting
 /// each evaluation to `progress` (which can stop it).
-pub fn optimise(base: &Scenario, spec: &TuneSpec, progress: &TuneProgress) -> Result<Tuned> {
+pub fn optimise(base: &Scenario, spec: &TuneStudy, progress: &TuneProgress) -> Result<Tuned> {
     check(base, spec)?;
     let mut given = base.clone();
     if let Some(kind) = spec.controller {
@@ -293,17 +272,16 @@ pub fn optimise(base: &Scenario, spec: &TuneSpec, progress: &TuneProgress) -> Re
 }
 
 /// Tunes and writes `tuned.toml`, the evaluation history and its convergence plot.
-pub fn tune(base: &Scenario, args: &TuneArgs) -> Result<TuneOutput> {
+pub fn tune(base: &Scenario, spec: &TuneStudy, out: &Outputs) -> Result<TuneOutput> {
     // Bad input fails before the output folder is made (optimise checks again, for its other callers).
-    check(base, &args.spec)?;
-    let rrd = prepare_out(&args.out, args.rrd.as_deref(), &args.viewer)?;
-    let tuned = optimise(base, &args.spec, &TuneProgress::default())?;
-    let spec = &args.spec;
+    check(base, spec)?;
+    let rrd = out.prepare()?;
+    let tuned = optimise(base, spec, &TuneProgress::default())?;
     let rows: Vec<Row> = tuned.history.iter().map(|(row, _)| row.clone()).collect();
-    let (csv, json) = write_tables(&args.out, &rows)?;
+    let (csv, json) = write_tables(&out.dir, &rows)?;
     let costs: Vec<f64> = tuned.history.iter().map(|(_, cost)| *cost).collect();
-    let picture = convergence(&args.out, &costs, spec.objective.text())?;
-    let path = args.out.join("tuned.toml");
+    let picture = convergence(&out.dir, &costs, spec.objective.text())?;
+    let path = out.dir.join("tuned.toml");
     let header = format!(
         "# Tuned by quadsim tune: objective {} from {:.6} to {:.6} in {} evaluations.\n",
         spec.objective.text(),

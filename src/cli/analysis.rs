@@ -8,22 +8,17 @@ use anyhow::{Result, bail};
 use clap::Parser as _;
 
 use super::ScenarioArgs;
+use super::args::{FreqRespArgs, MonteCarloArgs, ReportArgs, SweepArgs, TuneArgs};
 use super::run::load;
-use crate::analysis::freqresp::{FreqRespArgs, freqresp};
-use crate::analysis::montecarlo::{self, MonteCarloArgs, MonteCarloOutput, montecarlo};
-use crate::analysis::report::{ReportArgs, report};
+use crate::analysis::freqresp::freqresp;
+use crate::analysis::montecarlo::{self, MonteCarloOutput, MonteCarloStudy, montecarlo};
+use crate::analysis::report::report;
 use crate::analysis::shard::{self, ShardSpec, Study};
-use crate::analysis::sweep::{self, SweepArgs, SweepOutput, sweep};
-use crate::analysis::tune::{TuneArgs, TuneOutput, tune};
-use crate::analysis::{OutputArgs, prepare_out};
-use crate::control::ControllerKind;
+use crate::analysis::sweep::{self, SweepOutput, SweepStudy, sweep};
+use crate::analysis::tune::{TuneOutput, tune};
+use crate::analysis::{Outputs, fingerprint_of};
 use crate::metrics::format_value;
 use crate::scenario::Scenario;
-
-/// The controllers given, or the scenario's own.
-fn kinds(given: &[ControllerKind], scenario_kind: ControllerKind) -> Vec<ControllerKind> {
-    if given.is_empty() { vec![scenario_kind] } else { given.to_vec() }
-}
 
 fn print_files(files: &[PathBuf]) {
     for f in files {
@@ -32,20 +27,19 @@ fn print_files(files: &[PathBuf]) {
 }
 
 /// `quadsim sweep`.
-pub fn run_sweep(s: &ScenarioArgs, mut args: SweepArgs) -> Result<ExitCode> {
+pub fn run_sweep(s: &ScenarioArgs, args: &SweepArgs) -> Result<ExitCode> {
     let base = load(s, None)?;
-    args.controllers = kinds(&args.controllers, base.controller.kind);
-    let mut result = sweep(&base, &args)?;
+    let options = args.study(base.controller.kind);
+    let mut result = sweep(&base, &options, args.shard, &args.output.outputs())?;
     if let (Some(spec), Some(part)) = (args.shard, result.part.take()) {
-        let options = SweepArgs { shard: None, output: no_outputs(), ..args.clone() };
-        let study = study("sweep", &base, format!("{options:?}"), part.total);
+        let study = study("sweep", &base, fingerprint_of(&options), part.total);
         return save_shard(study, spec, 0, &part, result.rows, &args.output.out);
     }
-    print_sweep(&args, &result);
+    print_sweep(&options, &result);
     Ok(ExitCode::SUCCESS)
 }
 
-fn print_sweep(args: &SweepArgs, result: &SweepOutput) {
+fn print_sweep(args: &SweepStudy, result: &SweepOutput) {
     let diverged = result.rows.iter().filter(|r| r.metrics.diverged).count();
     say!("quadsim sweep: {} runs ({} diverged)", result.rows.len(), diverged);
     for m in &args.metrics {
@@ -69,11 +63,6 @@ fn print_sweep(args: &SweepArgs, result: &SweepOutput) {
         }
     }
     print_files(&result.files);
-}
-
-/// Output options that write nothing, for comparing the options of shards.
-fn no_outputs() -> OutputArgs {
-    OutputArgs { out: PathBuf::new(), rrd: None, rrd_runs: 0, viewer: Default::default() }
 }
 
 /// The study a shard of `command` on `base` belongs to: the command line as given, and its options.
@@ -102,20 +91,19 @@ fn save_shard(
 }
 
 /// `quadsim montecarlo`.
-pub fn run_montecarlo(s: &ScenarioArgs, mut args: MonteCarloArgs) -> Result<ExitCode> {
+pub fn run_montecarlo(s: &ScenarioArgs, args: &MonteCarloArgs) -> Result<ExitCode> {
     let base = load(s, None)?;
-    args.controllers = kinds(&args.controllers, base.controller.kind);
-    let mut result = montecarlo(&base, &args)?;
+    let options = args.study(base.controller.kind);
+    let mut result = montecarlo(&base, &options, args.shard, &args.output.outputs())?;
     if let (Some(spec), Some(part)) = (args.shard, result.part.take()) {
-        let options = MonteCarloArgs { shard: None, output: no_outputs(), ..args.clone() };
-        let study = study("montecarlo", &base, format!("{options:?}"), part.total);
+        let study = study("montecarlo", &base, fingerprint_of(&options), part.total);
         return save_shard(study, spec, result.redrawn, &part, result.rows, &args.output.out);
     }
-    print_montecarlo(&args, &result);
+    print_montecarlo(&options, &result);
     Ok(ExitCode::SUCCESS)
 }
 
-fn print_montecarlo(args: &MonteCarloArgs, result: &MonteCarloOutput) {
+fn print_montecarlo(args: &MonteCarloStudy, result: &MonteCarloOutput) {
     say!("quadsim montecarlo: {} draws × {} controllers, seed {}", args.runs, args.controllers.len(), args.seed);
     if result.redrawn > 0 {
         say!(
@@ -153,25 +141,24 @@ fn print_montecarlo(args: &MonteCarloArgs, result: &MonteCarloOutput) {
 }
 
 /// `quadsim merge`: the shards of one study into the files its unsharded run writes.
-pub fn run_merge(shards: &[PathBuf], output: OutputArgs) -> Result<ExitCode> {
+pub fn run_merge(shards: &[PathBuf], output: Outputs) -> Result<ExitCode> {
     let merged = shard::merge(shards)?;
     let argv = std::iter::once("quadsim".to_string()).chain(merged.study.argv.iter().cloned());
     let parsed = super::Cli::try_parse_from(argv)
         .map_err(|e| anyhow::anyhow!("the shards' command line does not parse with this build: {e}"))?;
     let base = Scenario::from_toml_str(&merged.study.scenario, "the shards' scenario", &[])?;
-    let rrd = prepare_out(&output.out, output.rrd.as_deref(), &output.viewer)?;
+    let rrd = output.prepare()?;
     match parsed.command {
-        Some(super::Command::Montecarlo { mut args, .. }) => {
-            args.controllers = kinds(&args.controllers, base.controller.kind);
-            (args.shard, args.output) = (None, output);
-            let result = montecarlo::finish(&montecarlo::pin_model(&base), &args, merged.rows, merged.redrawn, rrd)?;
-            print_montecarlo(&args, &result);
+        Some(super::Command::Montecarlo { args, .. }) => {
+            let study = args.study(base.controller.kind);
+            let pinned = montecarlo::pin_model(&base);
+            let result = montecarlo::finish(&pinned, &study, &output, merged.rows, merged.redrawn, rrd)?;
+            print_montecarlo(&study, &result);
         }
-        Some(super::Command::Sweep { mut args, .. }) => {
-            args.controllers = kinds(&args.controllers, base.controller.kind);
-            (args.shard, args.output) = (None, output);
-            let result = sweep::finish(&base, &args, merged.rows, rrd)?;
-            print_sweep(&args, &result);
+        Some(super::Command::Sweep { args, .. }) => {
+            let study = args.study(base.controller.kind);
+            let result = sweep::finish(&base, &study, &output, merged.rows, rrd)?;
+            print_sweep(&study, &result);
         }
         _ => bail!("the shards' command is `{}`, neither montecarlo nor sweep", merged.study.command),
     }
@@ -180,9 +167,9 @@ pub fn run_merge(shards: &[PathBuf], output: OutputArgs) -> Result<ExitCode> {
 
 /// `quadsim tune`.
 pub fn run_tune(s: &ScenarioArgs, args: &TuneArgs) -> Result<ExitCode> {
-    let spec = &args.spec;
+    let spec = &args.study();
     let base = load(s, spec.controller)?;
-    let TuneOutput { tuned: result, files } = tune(&base, args)?;
+    let TuneOutput { tuned: result, files } = tune(&base, spec, &args.outputs())?;
     say!(
         "quadsim tune: {} on {}, {} evaluations",
         spec.objective.text(),
@@ -216,7 +203,7 @@ pub fn run_tune(s: &ScenarioArgs, args: &TuneArgs) -> Result<ExitCode> {
 pub fn run_report(s: &ScenarioArgs, args: &ReportArgs) -> Result<ExitCode> {
     let base = load(s, None)?;
     let start = std::time::Instant::now();
-    let result = report(&base, &s.scenario.display().to_string(), args)?;
+    let result = report(&base, &s.scenario.display().to_string(), &args.study(), &args.outputs())?;
     let count = |ext: &str| result.figures.iter().filter(|p| p.extension().is_some_and(|e| e == ext)).count();
     let formats = if args.no_svg { "PNG" } else { "PNG and SVG" };
     say!("quadsim report: {} figures ({formats}) in {:.1} s", count("png"), start.elapsed().as_secs_f64());
@@ -228,7 +215,7 @@ pub fn run_report(s: &ScenarioArgs, args: &ReportArgs) -> Result<ExitCode> {
 /// `quadsim freqresp`.
 pub fn run_freqresp(s: &ScenarioArgs, args: &FreqRespArgs) -> Result<ExitCode> {
     let base = load(s, None)?;
-    let (points, files) = freqresp(&base, args)?;
+    let (points, files) = freqresp(&base, &args.study(), &args.output.outputs())?;
     say!("quadsim freqresp: {} points", points.len());
     say!(
         "{:<10} {:>10} {:>14} {:>14} {:>12} {:>12} {:>14} {:>14}",

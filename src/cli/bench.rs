@@ -10,14 +10,14 @@ use super::console::say;
 use anyhow::Result;
 use glam::DVec3;
 
+use crate::analysis::band::{BandSpec, predict, predict_band};
 use crate::analysis::{Job, run_jobs};
-use crate::band::{BandSpec, predict, predict_band};
-use crate::measurement::Measurement;
 use crate::model::State;
-use crate::phase::{Phase, PhaseTimes};
 use crate::record::Recorder;
 use crate::scenario::Scenario;
 use crate::sim::Simulation;
+use crate::sim::measurement::Measurement;
+use crate::sim::phase::{Phase, PhaseTimes};
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -130,7 +130,7 @@ pub fn bench(path: Option<&Path>, repeat: usize) -> Result<ExitCode> {
     std::fs::create_dir_all(&dir)?;
     let rrd = dir.join("bench.rrd");
     let start = Instant::now();
-    let output = crate::output::Output::create_binary("--rrd", &rrd)?;
+    let output = crate::support::output::Output::create_binary("--rrd", &rrd)?;
     let recorder =
         Recorder::create(crate::record::Destination::file(output), &scenario, &[scenario.controller.kind.name()])?;
     let mut sink = recorder.run_sink(scenario.controller.kind.name(), scenario.sim.dt);

@@ -30,7 +30,7 @@ pub fn error_line(args: fmt::Arguments) {
 
 /// Writes `args` and a newline to the console.
 pub fn line(args: fmt::Arguments) {
-    if crate::output::stdout_is_taken() {
+    if crate::support::output::stdout_is_taken() {
         error_line(args);
         return;
     }

@@ -3,8 +3,8 @@
 use std::fmt::Write as _;
 use std::io::Write as _;
 
-use crate::output::Output;
 use crate::sim::{StepRecord, StepSink};
+use crate::support::output::Output;
 
 /// Streams every step into an output as a CSV row, so memory stays flat in the run's length.
 pub struct CsvSink {

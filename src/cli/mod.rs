@@ -1,6 +1,7 @@
 //! The `quadsim` command line: parsing, and one function per subcommand. `main` only calls [`main`].
 
 mod analysis;
+pub mod args;
 mod bench;
 mod console;
 mod csv;
@@ -13,8 +14,9 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 use crate::control::ControllerKind;
-use crate::record::ViewerArgs;
+use crate::record::ViewerRequest;
 use crate::scenario::Setting;
+use args::ViewerArgs;
 use console::tell;
 
 /// Quadrotor flight-control simulator: the SMC-IESO controller of Electronics 2025, 14, 4416, and its
@@ -114,35 +116,35 @@ pub enum Command {
         #[command(flatten)]
         scenario: ScenarioArgs,
         #[command(flatten)]
-        args: crate::analysis::sweep::SweepArgs,
+        args: args::SweepArgs,
     },
     /// Seeded random mismatch and disturbance draws, run in parallel, with statistics and histograms.
     Montecarlo {
         #[command(flatten)]
         scenario: ScenarioArgs,
         #[command(flatten)]
-        args: crate::analysis::montecarlo::MonteCarloArgs,
+        args: args::MonteCarloArgs,
     },
     /// Tune gains with Nelder–Mead against a weighted sum of metrics.
     Tune {
         #[command(flatten)]
         scenario: ScenarioArgs,
         #[command(flatten)]
-        args: crate::analysis::tune::TuneArgs,
+        args: args::TuneArgs,
     },
     /// Regenerate the paper's Figures 3–10 and a reproduction report.
     Report {
         #[command(flatten)]
         scenario: ScenarioArgs,
         #[command(flatten)]
-        args: crate::analysis::report::ReportArgs,
+        args: args::ReportArgs,
     },
     /// Frequency response of disturbance rejection, ESO against IESO, with the linear predictions.
     Freqresp {
         #[command(flatten)]
         scenario: ScenarioArgs,
         #[command(flatten)]
-        args: crate::analysis::freqresp::FreqRespArgs,
+        args: args::FreqRespArgs,
     },
     /// Merge the shards of a `montecarlo` or `sweep` run with `--shard K/N` into the files the unsharded
     /// run writes.
@@ -156,7 +158,7 @@ pub enum Command {
         #[arg(long, value_name = "PATH")]
         rrd: Option<PathBuf>,
         /// How many best and how many worst runs go into the recording.
-        #[arg(long, default_value_t = 3, value_name = "N")]
+        #[arg(long, default_value_t = crate::analysis::Outputs::RRD_RUNS, value_name = "N")]
         rrd_runs: usize,
         #[command(flatten)]
         viewer: ViewerArgs,
@@ -176,8 +178,8 @@ pub enum Command {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let activity: Vec<String> = std::env::args().skip(1).collect();
-    crate::output::set_activity(if activity.is_empty() { "gui".to_string() } else { activity.join(" ") });
-    if let Err(err) = crate::output::install_signal_handlers() {
+    crate::support::output::set_activity(if activity.is_empty() { "gui".to_string() } else { activity.join(" ") });
+    if let Err(err) = crate::support::output::install_signal_handlers() {
         tell!("warning: {err:#}; Ctrl-C may leave partial files behind");
     }
     let result = match cli.command {
@@ -198,7 +200,7 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         Command::Run { scenario, controller, rrd, rrd_rate, viewer, metrics, csv } => {
             let paths = run::OutputPaths {
                 rrd: rrd.as_deref(),
-                viewer: viewer.viewer_or_warn(),
+                viewer: viewer.request().viewer_or_warn(),
                 rrd_rate,
                 metrics: metrics.as_deref(),
                 csv: csv.as_deref(),
@@ -208,7 +210,7 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         Command::Compare { scenario, controllers, rrd, rrd_rate, viewer, metrics } => {
             let paths = run::OutputPaths {
                 rrd: rrd.as_deref(),
-                viewer: viewer.viewer_or_warn(),
+                viewer: viewer.request().viewer_or_warn(),
                 rrd_rate,
                 metrics: metrics.as_deref(),
                 csv: None,
@@ -217,20 +219,20 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         }
         Command::Show { scenario, controller } => run::show(&scenario, controller),
         Command::Bench { scenario, repeat } => bench::bench(scenario.as_deref(), repeat),
-        Command::Sweep { scenario, args } => analysis::run_sweep(&scenario, args),
-        Command::Montecarlo { scenario, args } => analysis::run_montecarlo(&scenario, args),
+        Command::Sweep { scenario, args } => analysis::run_sweep(&scenario, &args),
+        Command::Montecarlo { scenario, args } => analysis::run_montecarlo(&scenario, &args),
         Command::Tune { scenario, args } => analysis::run_tune(&scenario, &args),
         Command::Report { scenario, args } => analysis::run_report(&scenario, &args),
         Command::Freqresp { scenario, args } => analysis::run_freqresp(&scenario, &args),
         Command::Merge { out, shards, rrd, rrd_runs, viewer } => {
-            analysis::run_merge(&shards, crate::analysis::OutputArgs { out, rrd, rrd_runs, viewer })
+            analysis::run_merge(&shards, crate::analysis::Outputs { dir: out, rrd, rrd_runs, viewer: viewer.request() })
         }
         #[cfg(feature = "gui")]
         Command::Gui { scenario, overrides, screenshot, at, size, viewer } => {
-            let (viewer, viewer_error) = match viewer.viewer() {
+            let (viewer, viewer_error) = match viewer.request().viewer() {
                 Ok(v) => (v, None),
                 Err(e) => {
-                    tell!("warning: {}; the app opens with Stream to Rerun off", ViewerArgs::explain(&e));
+                    tell!("warning: {}; the app opens with Stream to Rerun off", ViewerRequest::explain(&e));
                     (None, Some(e.to_string()))
                 }
             };

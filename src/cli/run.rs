@@ -11,10 +11,10 @@ use super::ScenarioArgs;
 use super::{csv, table};
 use crate::control::ControllerKind;
 use crate::metrics::Metrics;
-use crate::output::Output;
 use crate::record::{Destination, Recorder, Viewer};
 use crate::scenario::Scenario;
 use crate::sim::Simulation;
+use crate::support::output::Output;
 
 /// With no subcommand: the desktop app when built in, else a pointer to the headless commands.
 pub fn default_command() -> Result<ExitCode> {

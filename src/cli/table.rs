@@ -14,7 +14,7 @@ pub fn print_run(m: &Metrics) {
 
 /// The paper's Table 4 beside ours.
 pub fn print_table4(m: &Metrics) {
-    let rows = crate::paper::table4_rows(m);
+    let rows = crate::analysis::paper::table4_rows(m);
     say!();
     say!("The paper's Table 4 (SMC-IESO, whole run) beside this run ({}):", m.controller);
     say!("{:<52} {:>26}   {:>26}", "indicator", "paper  x / y / z", "quadsim  x / y / z");

@@ -20,14 +20,14 @@ use super::params::{
     ControllerKind, ControllerParams, LoopGains, ObserverFeed, Observers, VelocitySource, XyObserverInput,
 };
 use super::{ControlOutput, Controller, Estimate};
-use crate::estimator::EstimatorReset;
-use crate::measurement::Measurement;
-use crate::model::VehicleParams;
-use crate::model::euler::wrap_angle;
-use crate::observer::{
+use crate::control::observer::{
     Cubic, CubicNames, EsoGains, EsoLoop, ObserverReport, discrete_spectral_radius, error_polynomial,
 };
-use crate::trajectory::Reference;
+use crate::estimator::EstimatorReset;
+use crate::model::VehicleParams;
+use crate::model::euler::wrap_angle;
+use crate::sim::measurement::Measurement;
+use crate::world::trajectory::Reference;
 
 /// One loop's observer with the gain its law applies to the innovation.
 #[derive(Clone, Debug)]

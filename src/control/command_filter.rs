@@ -11,7 +11,7 @@
 use glam::{DMat3, DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
-use crate::linalg::expm3;
+use crate::support::linalg::expm3;
 
 crate::named_enum! {
     /// How the command derivatives are obtained (`controller.command_derivatives`).

@@ -8,6 +8,7 @@
 mod cascade;
 pub mod command_filter;
 pub mod law;
+pub mod observer;
 mod open_loop;
 mod params;
 pub mod switching;
@@ -24,10 +25,10 @@ pub use switching::Switching;
 
 use glam::DVec3;
 
-use crate::measurement::Measurement;
+use crate::control::observer::ObserverReport;
 use crate::model::VehicleParams;
-use crate::observer::ObserverReport;
-use crate::trajectory::Reference;
+use crate::sim::measurement::Measurement;
+use crate::world::trajectory::Reference;
 
 /// What an extended state observer loop contributes at one control step (three axes).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

@@ -4,10 +4,10 @@
 //! u1 = r · m̂ ĝ with r = `controller.open_loop_thrust` (1 holds the model's weight), u2 = u3 = u4 = 0.
 
 use super::{ControlOutput, Controller, ControllerKind, ControllerParams};
-use crate::measurement::Measurement;
+use crate::control::observer::ObserverReport;
 use crate::model::VehicleParams;
-use crate::observer::ObserverReport;
-use crate::trajectory::Reference;
+use crate::sim::measurement::Measurement;
+use crate::world::trajectory::Reference;
 
 /// A constant command.
 pub struct OpenLoop {

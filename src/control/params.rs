@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::command_filter::{CommandDerivatives, CommandFilterParams};
 use super::switching::Switching;
-use crate::observer::{Discretization, EsoGains};
+use crate::control::observer::{Discretization, EsoGains};
 
 crate::named_enum! {
     /// The controllers quadsim offers (`--controller`, `controller.kind`).

@@ -14,13 +14,13 @@ use super::live::LiveRun;
 use super::preview::{Preview, PreviewWorker};
 use super::scene::{Camera, Geometry, SceneRenderer, srgb};
 use super::{panel, plots};
-use crate::band::{Band, BandSpec, Prediction};
-use crate::fault::RotorFault;
-use crate::mesh::Mesh;
+use crate::analysis::band::{Band, BandSpec, Prediction};
 use crate::metrics::{MetricDef, Metrics, format_value};
 use crate::record::{Destination, Recorder, Viewer, error_color};
 use crate::scenario::Scenario;
 use crate::sim::Simulation;
+use crate::support::mesh::Mesh;
+use crate::world::fault::RotorFault;
 
 /// How the app was started.
 #[derive(Clone, Debug, Default)]
@@ -194,7 +194,7 @@ impl QuadsimApp {
             camera: Camera::default(),
             follow: false,
             view_size: [1, 1],
-            mesh: crate::mesh::quadrotor(),
+            mesh: crate::support::mesh::quadrotor(),
             export_scenario: "tuned.toml".into(),
             session_path: "session.toml".into(),
             export_rrd: "tuned.rrd".into(),
@@ -593,10 +593,10 @@ impl QuadsimApp {
     /// runs, each flown again from its settings (in parallel), and the live run restarts with its settings.
     pub fn restore_session(&mut self, session: super::session::Session) {
         use rayon::prelude::*;
-        let runs: Vec<crate::band::Prediction> = session
+        let runs: Vec<crate::analysis::band::Prediction> = session
             .pinned
             .par_iter()
-            .map(|p| crate::band::predict(&p.settings, &|| false).expect("never cancelled"))
+            .map(|p| crate::analysis::band::predict(&p.settings, &|| false).expect("never cancelled"))
             .collect();
         self.pinned = session
             .pinned
@@ -662,7 +662,7 @@ impl QuadsimApp {
 
     /// Saves the current settings as a scenario file, loadable by `quadsim run`.
     pub fn save_scenario(&mut self, path: &Path) -> anyhow::Result<()> {
-        let file = crate::output::Output::create("save scenario", path)?;
+        let file = crate::support::output::Output::create("save scenario", path)?;
         file.commit_bytes(self.settings.to_toml().as_bytes())?;
         self.status = format!("saved {}", path.display());
         Ok(())
@@ -677,7 +677,7 @@ impl QuadsimApp {
         }
         let settings = self.settings.clone();
         let kind = settings.controller.kind;
-        let output = crate::output::Output::create_binary("export .rrd", path)?;
+        let output = crate::support::output::Output::create_binary("export .rrd", path)?;
         let recorder = Recorder::create(Destination::file(output), &settings, &[kind.name()])?;
         let steps = Arc::new(AtomicUsize::new(0));
         let counter = steps.clone();
@@ -708,7 +708,7 @@ impl QuadsimApp {
         let mut runs = vec![("current".to_string(), "the current settings".to_string(), self.settings.clone())];
         runs.extend(self.pinned.iter().map(|p| (p.name.clone(), p.label(&self.settings), p.preview.scenario.clone())));
         let names: Vec<&str> = runs.iter().map(|(name, _, _)| name.as_str()).collect();
-        let output = crate::output::Output::create_binary("export .rrd", path)?;
+        let output = crate::support::output::Output::create_binary("export .rrd", path)?;
         let recorder = Recorder::create(Destination::file(output), &self.settings, &names)?;
         for (name, label, scenario) in &runs {
             let kind = scenario.controller.kind.name().to_string();
@@ -1332,7 +1332,7 @@ impl Column<'_> {
 
     fn divergence(&self) -> String {
         let runs = self.runs();
-        match (crate::band::diverged(runs.iter().copied()), runs.len()) {
+        match (crate::analysis::band::diverged(runs.iter().copied()), runs.len()) {
             ((_, None), _) => "no".into(),
             ((_, Some(t)), 1) => format!("at {t:.2} s"),
             ((count, Some(t)), n) => format!("{count} of {n}, first at {t:.2} s"),
@@ -1392,6 +1392,6 @@ pub fn save_png(path: &Path, image: &egui::ColorImage) -> anyhow::Result<()> {
         h as u32,
         image::ExtendedColorType::Rgba8,
     )?;
-    crate::output::Output::create_binary("--screenshot", path)?.commit_bytes(&bytes)?;
+    crate::support::output::Output::create_binary("--screenshot", path)?.commit_bytes(&bytes)?;
     Ok(())
 }

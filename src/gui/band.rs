@@ -1,11 +1,11 @@
 //! The "Robustness band" section of the metrics panel: how many perturbed runs the preview flies beside
 //! the nominal one, their seed, and the spread of each perturbed quantity (in percent on the sliders,
-//! fractions in [`BandSpec`]). The contract of the draws is `crate::band`'s.
+//! fractions in [`BandSpec`]). The contract of the draws is `crate::analysis::band`'s.
 
 use eframe::egui;
 
 use super::widgets::slider;
-use crate::band::{BandSpec, MAX_MEMBERS, MAX_SPREAD};
+use crate::analysis::band::{BandSpec, MAX_MEMBERS, MAX_SPREAD};
 
 /// Draws the section; returns true when the spec changed.
 pub fn panel(ui: &mut egui::Ui, spec: &mut BandSpec) -> bool {

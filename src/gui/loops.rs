@@ -1,13 +1,13 @@
 //! The loops as tuned, beside the preview: each loop axis's linear margins ([`crate::analysis::margins`]),
 //! the Bode plot of L(e^{jωh}) of the loop chosen, and the observers' error poles in the complex plane with
 //! their root locus as one gain of the chosen observer moves over a decade each way
-//! ([`crate::observer::locus`]). All of it is recomputed when the settings change, never per frame.
+//! ([`crate::control::observer::locus`]). All of it is recomputed when the settings change, never per frame.
 
 use eframe::egui;
 use egui_plot::{HLine, Legend, Line, MarkerShape, Plot, PlotPoints, Points, VLine};
 
 use crate::analysis::margins::{LOOP_AXES as LOOPS, LoopModel, Margins};
-use crate::observer::{ErrorGain, ObserverReport};
+use crate::control::observer::{ErrorGain, ObserverReport};
 use crate::scenario::Scenario;
 
 /// Points of the Bode plot, log-spaced from 0.01 Hz to the Nyquist frequency.
@@ -95,7 +95,7 @@ impl Loops {
         let Some(report) = self.observers.get(self.locus_observer) else { return };
         let factors: Vec<f64> =
             (0..LOCUS_POINTS).map(|i| 10f64.powf(-1.0 + 2.0 * i as f64 / (LOCUS_POINTS - 1) as f64)).collect();
-        for poles in crate::observer::locus(&report.polynomial, self.locus_gain, &factors) {
+        for poles in crate::control::observer::locus(&report.polynomial, self.locus_gain, &factors) {
             self.locus.extend(poles.iter().map(|p| [p.re, p.im]));
         }
     }

@@ -86,7 +86,7 @@ pub fn launch(args: GuiArgs) -> Result<ExitCode> {
     }
     if let Some(path) = &args.screenshot {
         // Fail before opening a window if the picture could not be written.
-        drop(crate::output::Output::create_binary("--screenshot", path)?);
+        drop(crate::support::output::Output::create_binary("--screenshot", path)?);
     }
     let size = args.size.unwrap_or([1440, 900]);
     let options = eframe::NativeOptions {

@@ -2,14 +2,14 @@
 //! looks for them. It edits a copy of the scenario; the app notices the change and re-simulates.
 
 use super::widgets::{choice, slider, vec3};
+use crate::control::observer::Discretization;
 use crate::control::{CommandDerivatives, ControllerKind, ObserverFeed, Switching, XyObserverInput};
-use crate::fault::RotorFault;
 use crate::model::Frame;
-use crate::observer::Discretization;
 use crate::scenario::Scenario;
-use crate::signal::{SignalAxis, SignalKind};
-use crate::trajectory::TrajectoryKind;
-use crate::wind::TurbulenceModel;
+use crate::world::fault::RotorFault;
+use crate::world::signal::{SignalAxis, SignalKind};
+use crate::world::trajectory::TrajectoryKind;
+use crate::world::wind::TurbulenceModel;
 use eframe::egui;
 
 const XYZ: [&str; 3] = ["x", "y", "z"];

@@ -6,10 +6,10 @@
 use eframe::egui;
 use egui_plot::{Corner, FilledArea, Legend, Line, Plot, PlotPoints, VLine};
 
-use crate::band::Band;
+use crate::analysis::band::Band;
 use crate::metrics::step_response::on_axis;
-use crate::signal::SignalAxis;
 use crate::sim::{StepRecord, Trace};
+use crate::world::signal::SignalAxis;
 
 const COLORS: [egui::Color32; 6] = [
     egui::Color32::from_rgb(230, 80, 70),

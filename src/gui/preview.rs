@@ -1,6 +1,6 @@
 //! Whole-run preview: every change of the settings re-simulates the complete run on a background thread,
 //! so the predicted path and final metrics appear while the user is still dragging; then, for the same
-//! request, its robustness band ([`crate::band`]), whose members run in parallel. A newer request
+//! request, its robustness band ([`crate::analysis::band`]), whose members run in parallel. A newer request
 //! supersedes an older one, which stops at its next checkpoint; the UI thread never waits.
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -8,7 +8,7 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
-use crate::band::{Band, BandSpec, Prediction, predict, predict_band};
+use crate::analysis::band::{Band, BandSpec, Prediction, predict, predict_band};
 use crate::metrics::Metrics;
 use crate::scenario::Scenario;
 use crate::sim::Trace;
@@ -21,7 +21,7 @@ pub struct Preview {
     /// The settings it was run with.
     pub scenario: Scenario,
     pub metrics: Metrics,
-    /// Every step kept at [`crate::band::PREDICTION_PERIOD`].
+    /// Every step kept at [`crate::analysis::band::PREDICTION_PERIOD`].
     pub trace: Trace,
     /// How long the nominal run took on the worker.
     pub elapsed: Duration,

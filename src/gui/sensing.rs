@@ -141,8 +141,9 @@ fn fixes(ui: &mut egui::Ui, name: &str, p: &mut FixSourceParams, dt: f64, durati
 /// A sample rate chosen among the whole divisors of 1/dt (or every step).
 fn rate(ui: &mut egui::Ui, label: &str, rate: &mut Option<f64>, dt: f64) -> bool {
     let before = *rate;
-    let text =
-        |r: Option<f64>| r.map_or("every step".to_string(), |r| format!("{} Hz", crate::format::format_number(r)));
+    let text = |r: Option<f64>| {
+        r.map_or("every step".to_string(), |r| format!("{} Hz", crate::support::format::format_number(r)))
+    };
     egui::ComboBox::from_label(label).selected_text(text(*rate)).show_ui(ui, |ui| {
         ui.selectable_value(rate, None, text(None));
         for n in [1, 2, 4, 5, 10, 20, 25, 50, 100, 200] {

@@ -139,7 +139,7 @@ impl Session {
 
     /// Writes the session to `path`, whole or not at all, never replacing what is not ours.
     pub fn save(&self, path: &Path) -> Result<()> {
-        crate::output::Output::create("save session", path)?.commit_bytes(self.to_toml().as_bytes())?;
+        crate::support::output::Output::create("save session", path)?.commit_bytes(self.to_toml().as_bytes())?;
         Ok(())
     }
 }

@@ -11,9 +11,9 @@ use std::thread::JoinHandle;
 use eframe::egui;
 use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
 
+use crate::analysis::band::{Prediction, predict};
 use crate::analysis::spec::{DIVERGED_COST, Objective, Variation};
-use crate::analysis::tune::{TuneProgress, TuneSpec, Tuned, optimise};
-use crate::band::{Prediction, predict};
+use crate::analysis::tune::{TuneProgress, TuneStudy, Tuned, optimise};
 use crate::scenario::Scenario;
 
 /// The Tune panel's inputs and the tuning it runs.
@@ -101,7 +101,7 @@ fn default_params(settings: &Scenario) -> String {
 /// test, else the tracking error after the transient with a little of the control's variation.
 fn default_objective(settings: &Scenario) -> String {
     let test = &settings.trajectory.test;
-    if test.is_on() && test.kind == crate::signal::SignalKind::Step {
+    if test.is_on() && test.kind == crate::world::signal::SignalKind::Step {
         "step_settling_time_s + 0.01*step_overshoot_pct + 0.01*step_peak_torque_nm.max".into()
     } else {
         crate::analysis::spec::EXAMPLE_OBJECTIVE.into()
@@ -151,7 +151,7 @@ impl Tuner {
     }
 
     /// The panel's inputs as the optimiser takes them, checked against `settings`.
-    pub fn spec(&self, settings: &Scenario) -> anyhow::Result<TuneSpec> {
+    pub fn spec(&self, settings: &Scenario) -> anyhow::Result<TuneStudy> {
         let params: Vec<String> =
             self.params.split(',').map(str::trim).filter(|k| !k.is_empty()).map(String::from).collect();
         let variations = if self.robust_runs > 0 {
@@ -164,7 +164,7 @@ impl Tuner {
         } else {
             Vec::new()
         };
-        let spec = TuneSpec {
+        let spec = TuneStudy {
             objective: Objective::parse(&self.objective)?,
             params,
             budget: self.budget,

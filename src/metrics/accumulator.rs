@@ -7,10 +7,10 @@ use glam::DVec3;
 
 use super::{Metrics, OutageReport};
 use crate::control::ControllerKind;
-use crate::disturbance::DisturbanceParams;
-use crate::observer::ObserverReport;
+use crate::control::observer::ObserverReport;
 use crate::scenario::Scenario;
-use crate::step::{Divergence, StepRecord, StepSink};
+use crate::sim::step::{Divergence, StepRecord, StepSink};
+use crate::world::disturbance::DisturbanceParams;
 
 /// Root-mean-square and largest absolute value per axis.
 #[derive(Clone, Copy, Debug, Default)]

@@ -10,8 +10,8 @@ mod accumulator;
 pub mod registry;
 pub mod step_response;
 
-pub use crate::format::format_value;
-use crate::observer::ObserverReport;
+use crate::control::observer::ObserverReport;
+pub use crate::support::format::format_value;
 pub use accumulator::{MetricsAccumulator, peak_bound};
 pub use registry::{METRICS, MetricDef, Shape};
 

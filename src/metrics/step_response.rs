@@ -12,8 +12,8 @@
 //!
 //! A step on a moving path measures the path too: step tests are meant for `hover`.
 
-use crate::signal::{SignalAxis, TestSignal};
-use crate::step::StepRecord;
+use crate::sim::step::StepRecord;
+use crate::world::signal::{SignalAxis, TestSignal};
 
 /// The band of the settling time, as a fraction of the step.
 pub const SETTLING_BAND: f64 = 0.02;

@@ -3,6 +3,7 @@
 
 pub mod dynamics;
 pub mod euler;
+pub mod frame;
 pub mod ground;
 pub mod integrator;
 pub mod params;
@@ -11,7 +12,8 @@ pub mod rotor;
 pub mod state;
 
 pub use dynamics::{Environment, Plant, PlantInput};
+pub use frame::Frame;
 pub use integrator::{OdeState, rk4, rk4_from};
 pub use params::{DragParams, RotorParams, VehicleParams};
-pub use rotor::{Frame, Mixer};
+pub use rotor::Mixer;
 pub use state::State;

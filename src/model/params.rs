@@ -3,7 +3,7 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use super::rotor::Frame;
+use super::frame::Frame;
 
 /// Rigid-body and rotor coefficients of a quadrotor (Table 2 and its "+" frame by default).
 /// Its keys are `[vehicle]`'s own (flattened there, so serde cannot deny unknown ones; the scenario's

@@ -14,50 +14,12 @@
 
 use glam::{DMat4, DVec4};
 
+use super::frame::Frame;
 use super::params::VehicleParams;
-
-crate::named_enum! {
-    /// Where the rotors sit (`vehicle.frame`).
-    pub enum Frame {
-        /// The paper's: rotors on the body axes.
-        Plus => "plus",
-        /// Rotors between the body axes (45° from them).
-        X => "x",
-    }
-}
-
-impl Frame {
-    /// Arm angles α_i (deg), from body x towards body y.
-    pub fn arm_angles_deg(self) -> [f64; 4] {
-        let plus = [0.0, -90.0, 180.0, 90.0];
-        match self {
-            Self::Plus => plus,
-            Self::X => plus.map(|a| a + 45.0),
-        }
-    }
-
-    /// Reaction-torque signs c_i: +1 for the rotors turning clockwise seen from above (1 and 3).
-    pub const SPINS: [f64; 4] = [1.0, -1.0, 1.0, -1.0];
-}
-
-/// (cos α, sin α) of an angle in degrees, exact at multiples of 90° (so the "+" frame's zeros are zeros).
-fn arm_direction(deg: f64) -> (f64, f64) {
-    let quarter = (deg / 90.0).round();
-    let (s, c) = (deg - 90.0 * quarter).to_radians().sin_cos();
-    match (quarter as i64).rem_euclid(4) {
-        0 => (c, s),
-        1 => (-s, c),
-        2 => (-c, -s),
-        _ => (s, -c),
-    }
-}
 
 /// The rotor hubs' positions r_i = l (cos α_i, sin α_i, 0) in the body frame (m).
 pub fn hubs(params: &VehicleParams) -> [glam::DVec3; 4] {
-    params.frame.arm_angles_deg().map(|a| {
-        let (cos, sin) = arm_direction(a);
-        glam::DVec3::new(cos, sin, 0.0) * params.arm_length
-    })
+    params.frame.arm_directions().map(|(cos, sin)| glam::DVec3::new(cos, sin, 0.0) * params.arm_length)
 }
 
 /// Maps squared rotor speeds (rad²/s²) to the thrust u1 (N) and body torques u2..u4 (N·m), and back.
@@ -80,9 +42,9 @@ impl Mixer {
     /// plant's mixer, which never inverts, may have one.
     pub fn with_rotors(params: &VehicleParams, lift_scale: [f64; 4], drag_scale: [f64; 4]) -> Self {
         let (l, b, d) = (params.arm_length, params.lift_coefficient, params.drag_coefficient);
-        let angles = params.frame.arm_angles_deg();
+        let arms = params.frame.arm_directions();
         let column = |i: usize| {
-            let (cos, sin) = arm_direction(angles[i]);
+            let (cos, sin) = arms[i];
             let lift = b * lift_scale[i];
             DVec4::new(lift, l * sin * lift, -l * cos * lift, Frame::SPINS[i] * d * drag_scale[i])
         };

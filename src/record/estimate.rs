@@ -17,9 +17,9 @@ use anyhow::{Context, Result, bail};
 
 use super::{Destination, Recorder};
 use crate::control::ControllerKind;
-use crate::output::Output;
 use crate::scenario::Scenario;
 use crate::sim::Simulation;
+use crate::support::output::Output;
 
 /// The probes' lengths (simulated s).
 const SHORT: f64 = 1.0;

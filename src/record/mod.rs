@@ -28,11 +28,11 @@ use rerun::{
 };
 
 use crate::metrics::Metrics;
-use crate::output::Output;
 use crate::scenario::Scenario;
 use crate::sim::{StepRecord, StepSink};
+use crate::support::output::Output;
 pub use table::{Series, SeriesTable};
-pub use viewer::{Viewer, ViewerArgs, ViewerError};
+pub use viewer::{DEFAULT_URL, Viewer, ViewerError, ViewerRequest};
 
 /// Entity paths relative to a run's prefix (empty for a single run, `"<controller>/"` in a comparison).
 pub mod paths {
@@ -861,7 +861,7 @@ fn log_pose(
 ) -> rerun::RecordingStreamResult<()> {
     let force = format!("{prefix}{}", paths::WORLD_FORCE);
     if let Some(turn) = mesh_turn {
-        let mesh = crate::mesh::quadrotor().turned(turn);
+        let mesh = crate::support::mesh::quadrotor().turned(turn);
         let (mut positions, mut normals, mut colors) = (Vec::new(), Vec::new(), Vec::new());
         for (p, n, c) in mesh.triangles() {
             positions.push(p);

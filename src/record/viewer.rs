@@ -343,20 +343,17 @@ impl ViewerLink {
     }
 }
 
-/// `--connect [URL]` and `--spawn`, as every command that records takes them.
-#[derive(Debug, Clone, Default, clap::Args)]
-pub struct ViewerArgs {
-    /// Also stream the recording to a running Rerun viewer, live (default: the viewer's own address,
-    /// rerun+http://127.0.0.1:9876/proxy); with --rrd, to both.
-    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = DEFAULT_URL)]
+/// The viewer a run asks for (the command line's `--connect [URL]` and `--spawn`): none, a running one at
+/// `connect` (its address; the viewer's own when empty), or one started for it.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct ViewerRequest {
+    /// Stream to a running viewer at this address.
     pub connect: Option<String>,
-    /// Start a Rerun viewer (`rerun` on the PATH) and stream to it; on the port of --connect's address
-    /// when both are given.
-    #[arg(long)]
+    /// Start a viewer (`rerun` on the PATH) and stream to it; on the port of `connect` when both are given.
     pub spawn: bool,
 }
 
-impl ViewerArgs {
+impl ViewerRequest {
     /// The viewer asked for: Ok(None) when none was, an error saying why when it cannot be reached.
     pub fn viewer(&self) -> Result<Option<Viewer>, ViewerError> {
         let url = self.connect.as_deref().unwrap_or(DEFAULT_URL);
@@ -366,7 +363,7 @@ impl ViewerArgs {
         self.connect.as_deref().map(Viewer::connect).transpose()
     }
 
-    /// [`ViewerArgs::viewer`], with a viewer that cannot be reached a warning on standard error: the run
+    /// [`ViewerRequest::viewer`], with a viewer that cannot be reached a warning on standard error: the run
     /// goes on and writes its files.
     pub fn viewer_or_warn(&self) -> Option<Viewer> {
         self.viewer()

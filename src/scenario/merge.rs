@@ -15,7 +15,7 @@ use toml::{Table, Value};
 use serde::Deserialize;
 
 use super::Scenario;
-use crate::disturbance::{Gust, Sinusoid};
+use crate::world::disturbance::{Gust, Sinusoid};
 
 /// The default scenario as a table, every non-optional key explicit.
 pub fn defaults() -> &'static Table {
@@ -34,7 +34,7 @@ fn template() -> &'static Table {
             d.sinusoids.push(Sinusoid::default());
             d.gusts.push(Gust { duration: 1.0, ..Gust::default() });
         }
-        s.faults.rotors.push(crate::fault::RotorFault::default());
+        s.faults.rotors.push(crate::world::fault::RotorFault::default());
         s.wind.gusts.push(Gust { duration: 1.0, ..Gust::default() });
         let turbulence = &mut s.wind.turbulence;
         turbulence.airspeed = Some(1.0);

@@ -13,14 +13,14 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use crate::control::ControllerParams;
-use crate::disturbance::DisturbanceParams;
 use crate::estimator::EstimatorParams;
-use crate::fault::FaultsSection;
 use crate::model::ground::GroundParams;
 use crate::model::{DragParams, Frame, RotorParams, VehicleParams};
 use crate::sensors::SensorsSection;
-use crate::trajectory::TrajectoryParams;
-use crate::wind::WindParams;
+use crate::world::disturbance::DisturbanceParams;
+use crate::world::fault::FaultsSection;
+use crate::world::trajectory::TrajectoryParams;
+use crate::world::wind::WindParams;
 
 pub use diff::{Difference, describe, differences};
 pub use merge::{defaults, keys, suggest};

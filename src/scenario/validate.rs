@@ -4,8 +4,8 @@ use glam::DVec3;
 
 use super::{ModelSection, Scenario};
 use crate::control::LoopGains;
-use crate::disturbance::{DisturbanceParams, Gust};
-use crate::wind::TurbulenceModel;
+use crate::world::disturbance::{DisturbanceParams, Gust};
+use crate::world::wind::TurbulenceModel;
 
 /// An interval of allowed values.
 #[derive(Clone, Copy, Debug)]
@@ -36,8 +36,8 @@ impl Range {
         format!(
             "{}{}, {}{}",
             if self.lo_open { '(' } else { '[' },
-            crate::format::format_number(self.lo),
-            crate::format::format_number(self.hi),
+            crate::support::format::format_number(self.lo),
+            crate::support::format::format_number(self.hi),
             if self.hi_open { ')' } else { ']' }
         )
     }
@@ -205,7 +205,7 @@ pub fn problems(s: &Scenario) -> Vec<Problem> {
     c.num("trajectory.pad_height", t.pad_height, Range::closed(0.0, 10.0), "m");
     c.num("trajectory.hold", t.hold, Range::closed(0.0, 1e6), "s");
     c.num("trajectory.hover_time", t.hover_time, Range::closed(0.0, 1e6), "s");
-    if t.kind == crate::trajectory::TrajectoryKind::Takeoff {
+    if t.kind == crate::world::trajectory::TrajectoryKind::Takeoff {
         if t.climb_rate == 0.0 {
             c.fail("trajectory.climb_rate", "trajectory.climb_rate = 0 m/s: a takeoff needs a climb rate".into());
         }
@@ -239,7 +239,8 @@ pub fn problems(s: &Scenario) -> Vec<Problem> {
                     "trajectory.test.amplitude = 0: a test signal needs an amplitude".into(),
                 );
             }
-            let tilt = matches!(test.axis, crate::signal::SignalAxis::Roll | crate::signal::SignalAxis::Pitch);
+            let tilt =
+                matches!(test.axis, crate::world::signal::SignalAxis::Roll | crate::world::signal::SignalAxis::Pitch);
             if tilt && test.amplitude.abs() > s.controller.max_tilt_deg {
                 c.depending_on("controller.max_tilt_deg", |c| {
                     c.fail(
@@ -254,7 +255,7 @@ pub fn problems(s: &Scenario) -> Vec<Problem> {
             }
             c.num("trajectory.test.start", test.start, Range::closed(0.0, 1e6), "s");
             c.num("trajectory.test.duration", test.duration, Range::positive(1e6), "s");
-            if test.kind == crate::signal::SignalKind::Chirp {
+            if test.kind == crate::world::signal::SignalKind::Chirp {
                 c.depending_on("sim.dt", |c| {
                     c.num("trajectory.test.start_frequency", test.start_frequency, Range::positive(nyquist), "Hz");
                     c.num("trajectory.test.stop_frequency", test.stop_frequency, Range::positive(nyquist), "Hz");
@@ -544,7 +545,7 @@ fn sensing(c: &mut Checker, s: &Scenario) {
                         format!(
                             "{k} = [{start}, {duration}]: the duration {duration} s is out of range: allowed (0, {}] s \
                              (the outage must end by the end of the run, sim.duration = {} s)",
-                            crate::format::format_number(room),
+                            crate::support::format::format_number(room),
                             sim.duration
                         ),
                     );

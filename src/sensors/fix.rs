@@ -10,7 +10,7 @@ use std::collections::VecDeque;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use crate::rng::SplitMix64;
+use crate::support::rng::SplitMix64;
 
 /// One scheduled outage: no fix from `start` for `duration` seconds, written `[start, duration]`.
 pub type Outage = [f64; 2];

@@ -12,7 +12,7 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use crate::rng::SplitMix64;
+use crate::support::rng::SplitMix64;
 
 /// The settings of one IMU sensor (`[sensors.gyro]`, `[sensors.accel]`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]

@@ -2,14 +2,14 @@
 //! optimiser improves a bad start, the report and pictures come out and plot the right data, the frequency
 //! response matches its linear prediction, and bad specifications are refused with a clear message.
 
-use quadsim::analysis::freqresp::{FreqRespArgs, freqresp};
-use quadsim::analysis::montecarlo::{MonteCarloArgs, montecarlo};
+use quadsim::analysis::freqresp::{FreqRespStudy, freqresp};
+use quadsim::analysis::montecarlo::{MonteCarloStudy, montecarlo};
 use quadsim::analysis::plot::{self, Curve, Format, PALETTE};
-use quadsim::analysis::report::{ReportArgs, report};
+use quadsim::analysis::report::{ReportStudy, report};
 use quadsim::analysis::spec::{GridAxis, MetricSelector, Objective, Variation};
-use quadsim::analysis::sweep::{SweepArgs, sweep};
-use quadsim::analysis::tune::{TuneArgs, TuneProgress, TuneSpec, optimise, tune};
-use quadsim::analysis::{Job, OutputArgs, Row};
+use quadsim::analysis::sweep::{SweepStudy, sweep};
+use quadsim::analysis::tune::{TuneProgress, TuneStudy, optimise, tune};
+use quadsim::analysis::{Job, Outputs, Row};
 use quadsim::{ControllerKind, Metrics, Scenario, Simulation};
 
 use crate::common::paper_with;
@@ -32,22 +32,16 @@ fn assert_rows_are_single_runs(base: &Scenario, rows: &[Row]) {
 fn a_sweep_is_the_same_as_single_runs_and_pictures_its_metric() {
     let dir = tempfile::tempdir().unwrap();
     let base = paper_with(&["sim.duration=4", "metrics.transient=2"]);
-    let args = SweepArgs {
+    let study = SweepStudy {
         axes: vec![
             GridAxis::parse("controller.position.k_s=0.5..1.5:2").unwrap(),
             GridAxis::parse("controller.boundary_layer=[0.05, 0.2]").unwrap(),
         ],
         controllers: vec![ControllerKind::SmcIeso, ControllerKind::Smc],
         metrics: vec![MetricSelector::parse("position_rmse_after_transient_m.norm").unwrap()],
-        shard: None,
-        output: OutputArgs {
-            out: dir.path().to_path_buf(),
-            rrd: Some(dir.path().join("sweep.rrd")),
-            rrd_runs: 1,
-            viewer: Default::default(),
-        },
     };
-    let out = sweep(&base, &args).unwrap();
+    let outputs = Outputs { rrd: Some(dir.path().join("sweep.rrd")), rrd_runs: 1, ..Outputs::folder(dir.path()) };
+    let out = sweep(&base, &study, None, &outputs).unwrap();
     assert_eq!(out.rows.len(), 8);
     assert_rows_are_single_runs(&base, &out.rows);
     for name in
@@ -74,7 +68,7 @@ fn a_sweep_is_the_same_as_single_runs_and_pictures_its_metric() {
 fn monte_carlo_repeats_whatever_the_thread_count_and_matches_single_runs() {
     let base = paper_with(&["sim.duration=3", "metrics.transient=1"]);
     let run = |threads: usize, dir: &std::path::Path| {
-        let args = MonteCarloArgs {
+        let study = MonteCarloStudy {
             runs: 6,
             variations: vec![
                 Variation::parse("vehicle.mass=±20%").unwrap(),
@@ -82,14 +76,12 @@ fn monte_carlo_repeats_whatever_the_thread_count_and_matches_single_runs() {
             ],
             seed: 11,
             controllers: vec![ControllerKind::SmcIeso, ControllerKind::SmcEso],
-            shard: None,
-            output: OutputArgs { out: dir.to_path_buf(), rrd: None, rrd_runs: 0, viewer: Default::default() },
         };
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .unwrap()
-            .install(|| montecarlo(&base, &args).unwrap())
+            .install(|| montecarlo(&base, &study, None, &Outputs::folder(dir)).unwrap())
     };
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let one = run(1, a.path());
@@ -119,21 +111,17 @@ fn tuning_improves_a_deliberately_bad_start() {
         &["controller.position.k_s=0.02".parse().unwrap()],
     )
     .unwrap();
-    let args = TuneArgs {
-        spec: TuneSpec {
-            objective: Objective::parse("position_rmse_after_transient_m.norm").unwrap(),
-            params: vec!["controller.position.k_s".into()],
-            budget: 20,
-            robust_runs: 0,
-            variations: vec![],
-            seed: 1,
-            controller: Some(ControllerKind::SmcIeso),
-        },
-        out: dir.path().to_path_buf(),
-        rrd: Some(dir.path().join("tune.rrd")),
-        viewer: Default::default(),
+    let spec = TuneStudy {
+        objective: Objective::parse("position_rmse_after_transient_m.norm").unwrap(),
+        params: vec!["controller.position.k_s".into()],
+        budget: 20,
+        robust_runs: 0,
+        variations: vec![],
+        seed: 1,
+        controller: Some(ControllerKind::SmcIeso),
     };
-    let out = tune(&base, &args).unwrap().tuned;
+    let outputs = Outputs { rrd: Some(dir.path().join("tune.rrd")), ..Outputs::folder(dir.path()) };
+    let out = tune(&base, &spec, &outputs).unwrap().tuned;
     assert!(out.evaluations <= 20, "{} evaluations", out.evaluations);
     assert!(!out.stopped);
     assert!(out.best_cost < 0.5 * out.start_cost, "{} → {}", out.start_cost, out.best_cost);
@@ -142,7 +130,7 @@ fn tuning_improves_a_deliberately_bad_start() {
     assert_eq!(tuned.controller.position.k_s.x, out.best[0]);
     assert_eq!(tuned, out.tuned, "the file is the tuned scenario");
     let rerun = Simulation::new(&tuned).run(&mut ());
-    assert_eq!(args.spec.objective.eval(&rerun), out.best_cost, "the tuned file reproduces the tuned cost");
+    assert_eq!(spec.objective.eval(&rerun), out.best_cost, "the tuned file reproduces the tuned cost");
     let contents = crate::recording::read(&dir.path().join("tune.rrd"));
     let names: Vec<&String> = contents.scalars.keys().collect();
     assert!(contents.scalars.contains_key("before-k_s-0.02/position/error"), "{names:?}");
@@ -156,7 +144,7 @@ fn tuning_improves_a_deliberately_bad_start() {
 #[test]
 fn a_robust_tuning_averages_its_draws_and_a_stop_keeps_the_best_so_far() {
     let base = paper_with(&["sim.duration=4"]);
-    let spec = TuneSpec {
+    let spec = TuneStudy {
         objective: Objective::parse("position_rmse_m.norm").unwrap(),
         params: vec!["controller.position.k_s".into()],
         budget: 4,
@@ -183,12 +171,12 @@ fn a_robust_tuning_averages_its_draws_and_a_stop_keeps_the_best_so_far() {
 
     let stopped = TuneProgress::default();
     stopped.stop();
-    let out = optimise(&base, &TuneSpec { budget: 40, ..spec.clone() }, &stopped).unwrap();
+    let out = optimise(&base, &TuneStudy { budget: 40, ..spec.clone() }, &stopped).unwrap();
     assert!(out.stopped && out.evaluations == 0, "{} evaluations", out.evaluations);
     assert_eq!(out.best, out.start);
     // Stopped while the solver runs (from another thread, as the app's Stop): it ends early, having made
     // at least its initial simplex, and keeps the best point it saw.
-    let alone = TuneSpec { budget: 200, robust_runs: 0, variations: vec![], ..spec.clone() };
+    let alone = TuneStudy { budget: 200, robust_runs: 0, variations: vec![], ..spec.clone() };
     let progress = TuneProgress::default();
     let out = std::thread::scope(|scope| {
         scope.spawn(|| {
@@ -203,7 +191,7 @@ fn a_robust_tuning_averages_its_draws_and_a_stop_keeps_the_best_so_far() {
     assert!((2..200).contains(&out.evaluations), "{} evaluations", out.evaluations);
     let seen = out.history.iter().map(|(_, c)| *c).fold(f64::INFINITY, f64::min);
     assert_eq!(out.best_cost, seen, "the best point seen is the result");
-    let refused = optimise(&base, &TuneSpec { variations: vec![], ..spec }, &TuneProgress::default());
+    let refused = optimise(&base, &TuneStudy { variations: vec![], ..spec }, &TuneProgress::default());
     assert!(refused.unwrap_err().to_string().contains("--vary"));
 }
 
@@ -213,12 +201,7 @@ fn the_report_writes_every_figure_and_its_verdicts() {
     // The paper's experiment itself: a shortened one is another scenario, which the report does not hold
     // against Table 4.
     let base = Scenario::paper();
-    let out = report(
-        &base,
-        "test",
-        &ReportArgs { out: dir.path().to_path_buf(), no_svg: false, rrd: None, viewer: Default::default() },
-    )
-    .unwrap();
+    let out = report(&base, "test", &ReportStudy { svg: true }, &Outputs::folder(dir.path())).unwrap();
     let md = std::fs::read_to_string(&out.markdown).unwrap();
     for text in ["## Table 4", "| position RMSE (m) | 0.6328", "reproduced", "paper-eq16", "diverges at t ="] {
         assert!(md.contains(text), "{text} missing from the report");
@@ -261,14 +244,13 @@ fn a_plot_axis_covers_its_data_and_no_more() {
 #[test]
 fn the_frequency_response_on_z_matches_the_linear_prediction() {
     let dir = tempfile::tempdir().unwrap();
-    let args = FreqRespArgs {
+    let study = FreqRespStudy {
         axis: 2,
         amplitude: 0.5,
         frequencies: GridAxis::parse("f=0.1..5:4:log").unwrap(),
         controllers: vec![ControllerKind::SmcEso, ControllerKind::SmcIeso],
-        output: OutputArgs { out: dir.path().to_path_buf(), rrd: None, rrd_runs: 0, viewer: Default::default() },
     };
-    let (points, files) = freqresp(&Scenario::paper(), &args).unwrap();
+    let (points, files) = freqresp(&Scenario::paper(), &study, &Outputs::folder(dir.path())).unwrap();
     assert_eq!(points.len(), 8);
     let close = |a: f64, b: f64, floor: f64, what: &str| {
         assert!((a - b).abs() < 0.05 * b + floor, "{what}: simulated {a} vs predicted {b}")
@@ -311,14 +293,12 @@ fn bad_specifications_are_refused_with_an_example() {
     assert_eq!(o.terms[1].0, -1e-3);
     // A point outside the allowed ranges is named before anything runs.
     let dir = tempfile::tempdir().unwrap();
-    let args = SweepArgs {
+    let study = SweepStudy {
         axes: vec![GridAxis::parse("vehicle.mass=-1..1:3").unwrap()],
         controllers: vec![ControllerKind::SmcIeso],
         metrics: vec![],
-        shard: None,
-        output: OutputArgs { out: dir.path().to_path_buf(), rrd: None, rrd_runs: 0, viewer: Default::default() },
     };
-    let message = format!("{:#}", sweep(&Scenario::paper(), &args).unwrap_err());
+    let message = format!("{:#}", sweep(&Scenario::paper(), &study, None, &Outputs::folder(dir.path())).unwrap_err());
     assert!(message.contains("vehicle.mass=-1.0") && message.contains("out of range"), "{message}");
 }
 

@@ -252,8 +252,8 @@ fn the_step_that_diverged_is_in_the_metrics() {
 /// the predicted one again (within 10 %, or the half-step floor of the sampled comparison).
 #[test]
 fn the_frequency_response_in_a_mean_wind_leaves_out_the_steady_drag() {
-    use quadsim::analysis::OutputArgs;
-    use quadsim::analysis::freqresp::{FreqRespArgs, freqresp};
+    use quadsim::analysis::Outputs;
+    use quadsim::analysis::freqresp::{FreqRespStudy, freqresp};
     use quadsim::analysis::spec::GridAxis;
     let dir = tempfile::tempdir().unwrap();
     let base = paper_with(&[
@@ -261,14 +261,13 @@ fn the_frequency_response_in_a_mean_wind_leaves_out_the_steady_drag() {
         "vehicle.drag.linear=[0.3, 0.3, 0.1]",
         "vehicle.drag.quadratic=[0.02, 0.02, 0.05]",
     ]);
-    let args = FreqRespArgs {
+    let study = FreqRespStudy {
         axis: 0,
         amplitude: 0.5,
         frequencies: GridAxis::parse("f=[0.2, 1.0]").unwrap(),
         controllers: vec![ControllerKind::SmcEso, ControllerKind::SmcIeso],
-        output: OutputArgs { out: dir.path().join("f"), rrd: None, rrd_runs: 0, viewer: Default::default() },
     };
-    let (points, _) = freqresp(&base, &args).unwrap();
+    let (points, _) = freqresp(&base, &study, &Outputs::folder(dir.path().join("f"))).unwrap();
     for p in &points {
         let floor = std::f64::consts::TAU * p.frequency_hz * base.sim.dt / 2.0;
         let (a, b) = (p.estimation_gain.unwrap(), p.estimation_gain_predicted.unwrap());
@@ -376,7 +375,8 @@ mod keys {
 
 mod report {
     use quadsim::Scenario;
-    use quadsim::analysis::report::{ReportArgs, report};
+    use quadsim::analysis::Outputs;
+    use quadsim::analysis::report::{ReportStudy, report};
 
     use crate::common::root;
 
@@ -400,8 +400,8 @@ mod report {
     fn a_report_on_a_hover_reads_and_says_what_the_scenario_is() {
         let dir = tempfile::tempdir().unwrap();
         let scenario = Scenario::load(&root().join("scenarios/hover_gust.toml"), &[]).unwrap();
-        let args = ReportArgs { out: dir.path().join("r"), no_svg: true, rrd: None, viewer: Default::default() };
-        let out = report(&scenario, "scenarios/hover_gust.toml", &args).unwrap();
+        let outputs = Outputs::folder(dir.path().join("r"));
+        let out = report(&scenario, "scenarios/hover_gust.toml", &ReportStudy { svg: false }, &outputs).unwrap();
         let md = std::fs::read_to_string(&out.markdown).unwrap();
         for bad in ["NaN", "never, never", "inf×"] {
             assert!(!md.contains(bad), "`{bad}` in the report:\n{md}");

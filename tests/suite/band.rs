@@ -2,7 +2,7 @@
 //! the spreads), the nominal model kept by the controller, bad specs refused, and the parallel prediction
 //! equal to the runs it stands for, one by one.
 
-use quadsim::band::{BandSpec, Spreads, predict, predict_band};
+use quadsim::analysis::band::{BandSpec, Spreads, predict, predict_band};
 use quadsim::{Scenario, Simulation};
 
 fn short_paper() -> Scenario {
@@ -77,7 +77,7 @@ fn members_scale_each_quantity_by_their_own_draw_whatever_the_settings_and_the_s
 #[test]
 fn a_disturbance_channel_and_the_sensor_noise_scale_as_wholes_and_the_filter_keeps_its_assumptions() {
     use glam::DVec3;
-    use quadsim::disturbance::{Gust, Sinusoid};
+    use quadsim::world::disturbance::{Gust, Sinusoid};
     let root = crate::common::root();
     let mut nominal = Scenario::load(&root.join("scenarios/mocap_mems.toml"), &[]).unwrap();
     nominal.sim.duration = 2.0;

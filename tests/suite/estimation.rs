@@ -4,7 +4,7 @@
 //! Riccati solution, latency compensation, and the Gaussian draws.
 
 mod rng {
-    use quadsim::rng::SplitMix64;
+    use quadsim::support::rng::SplitMix64;
 
     /// The polar method's draws have the standard normal's mean, variance and fourth moment (3), and the
     /// two of a pair are uncorrelated, within 4 standard errors of 10⁵ pairs.
@@ -31,8 +31,8 @@ mod rng {
 
 mod imu {
     use glam::DVec3;
-    use quadsim::rng::SplitMix64;
     use quadsim::sensors::imu::{Imu, ImuSensorParams};
+    use quadsim::support::rng::SplitMix64;
 
     /// Non-overlapping Allan deviation of `y` (sample period `dt`) at cluster time `tau`.
     fn allan_deviation(y: &[f64], dt: f64, tau: f64) -> f64 {
@@ -118,8 +118,8 @@ mod imu {
 
 mod fix {
     use glam::DVec3;
-    use quadsim::rng::SplitMix64;
     use quadsim::sensors::fix::{FixSample, FixSource, FixSourceParams};
+    use quadsim::support::rng::SplitMix64;
 
     #[test]
     fn fixes_arrive_after_their_latency_and_outages_lose_them() {

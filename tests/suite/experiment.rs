@@ -3,7 +3,7 @@
 //! paper" lists the claims that do not hold).
 
 use quadsim::control::ControllerKind;
-use quadsim::observer::{EsoGains, estimation_error_response};
+use quadsim::control::observer::{EsoGains, estimation_error_response};
 use quadsim::sim::Trace;
 use quadsim::{Metrics, Scenario, Simulation};
 

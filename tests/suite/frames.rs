@@ -8,11 +8,11 @@
 //! different number; each test also checks that the swapped computation would indeed differ.
 
 use glam::{DMat3, DQuat, DVec3};
-use quadsim::disturbance::Gust;
 use quadsim::model::dynamics::{Environment, integrate_step};
 use quadsim::model::ground::{Contact, GroundParams};
 use quadsim::model::{DragParams, OdeState, Plant, PlantInput, RotorParams, State, VehicleParams};
-use quadsim::wind::{Dryden, TurbulenceModel, TurbulenceParams, WindParams, WindSampler};
+use quadsim::world::disturbance::Gust;
+use quadsim::world::wind::{Dryden, TurbulenceModel, TurbulenceParams, WindParams, WindSampler};
 
 use crate::common::assert_close;
 

@@ -247,7 +247,7 @@ fn random_slider_moves_never_panic_nor_draw_nan() {
     // A seeded walk over every slider of the panel: each step sets one slider to a random point of its
     // range (ends included), plays a little, and checks the 3D view's geometry and the plotted history.
     let mut h = harness(Scenario::paper().with_overrides(&["sim.duration=2".into()]).unwrap());
-    let mut rng = quadsim::rng::SplitMix64::new(20261214);
+    let mut rng = quadsim::support::rng::SplitMix64::new(20261214);
     let mut moved = 0;
     for step in 0..240 {
         let sliders: Vec<(String, f64, f64)> = h
@@ -403,9 +403,9 @@ fn the_preview_brings_a_robustness_band_that_moves_with_its_spreads() {
 fn the_band_envelope_holds_every_member_sample_in_stepped_buckets() {
     // Three members whose position error is known at each sample: e_x = (k + 1) sin(i), k the member.
     let scenario = Scenario::paper().with_overrides(&["sim.duration=20".into()]).unwrap();
-    let band = quadsim::band::predict_band(
+    let band = quadsim::analysis::band::predict_band(
         &scenario,
-        &quadsim::band::BandSpec { members: 2, ..Default::default() },
+        &quadsim::analysis::band::BandSpec { members: 2, ..Default::default() },
         &|| false,
         &|_| {},
     )

@@ -2,8 +2,8 @@
 //! simulation: a PD loop on a double integrator, latency, the simulated frequency response on z, and a
 //! PID attitude loop whose gains are scaled across the gain margin.
 
-use quadsim::analysis::OutputArgs;
-use quadsim::analysis::freqresp::{FreqRespArgs, freqresp};
+use quadsim::analysis::Outputs;
+use quadsim::analysis::freqresp::{FreqRespStudy, freqresp};
 use quadsim::analysis::margins::LoopModel;
 use quadsim::analysis::spec::GridAxis;
 use quadsim::control::Loop;
@@ -52,14 +52,13 @@ fn a_pd_loop_on_a_double_integrator_has_its_closed_form_margins() {
 #[test]
 fn the_disturbance_response_on_z_is_the_simulated_frequency_response() {
     let dir = tempfile::tempdir().unwrap();
-    let args = FreqRespArgs {
+    let study = FreqRespStudy {
         axis: 2,
         amplitude: 0.5,
         frequencies: GridAxis::parse("f=0.2..8:4:log").unwrap(),
         controllers: vec![ControllerKind::SmcEso, ControllerKind::SmcIeso, ControllerKind::Pid],
-        output: OutputArgs { out: dir.path().to_path_buf(), rrd: None, rrd_runs: 0, viewer: Default::default() },
     };
-    let (points, _) = freqresp(&Scenario::paper(), &args).unwrap();
+    let (points, _) = freqresp(&Scenario::paper(), &study, &Outputs::folder(dir.path())).unwrap();
     assert_eq!(points.len(), 12);
     for p in &points {
         let kind: ControllerKind = ControllerKind::from_name(&p.controller).unwrap();
@@ -145,7 +144,7 @@ fn a_pid_integrates_through_a_latency() {
 /// (a0) crosses at 9 × its value, and scaling β1 or β2 (a2 or a1) at 1/9 of theirs.
 #[test]
 fn the_observer_locus_crosses_the_imaginary_axis_where_routh_hurwitz_says() {
-    use quadsim::observer::{ErrorGain, EsoGains, error_polynomial, locus};
+    use quadsim::control::observer::{ErrorGain, EsoGains, error_polynomial, locus};
     let omega0 = 40.0;
     let cubic = error_polynomial(&EsoGains::from_bandwidth(omega0, 1.0), 1.0);
     let max_re = |poles: &[num_complex::Complex64; 3]| poles.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max);

@@ -3,15 +3,15 @@
 
 use glam::{DMat3, DVec3};
 use num_complex::Complex64;
-use quadsim::control::{CommandFilter, CommandFilterParams};
-use quadsim::disturbance::{Disturbance, DisturbanceParams, DisturbanceSampler, Gust};
-use quadsim::linalg::expm3;
-use quadsim::model::{Mixer, VehicleParams, rk4};
-use quadsim::observer::{
+use quadsim::control::observer::{
     Cubic, Discretization, EsoGains, EsoLoop, discrete_error_matrix, discrete_polynomial, error_polynomial,
     estimation_error_response,
 };
-use quadsim::trajectory::{TrajectoryKind, TrajectoryParams};
+use quadsim::control::{CommandFilter, CommandFilterParams};
+use quadsim::model::{Mixer, VehicleParams, rk4};
+use quadsim::support::linalg::expm3;
+use quadsim::world::disturbance::{Disturbance, DisturbanceParams, DisturbanceSampler, Gust};
+use quadsim::world::trajectory::{TrajectoryKind, TrajectoryParams};
 
 use crate::common::assert_close;
 
@@ -72,7 +72,7 @@ fn the_reference_sampler_agrees_with_the_reference() {
     for kind in TrajectoryKind::ALL {
         let traj = TrajectoryParams { kind, ..TrajectoryParams::default() };
         let h = 0.001;
-        let mut sampler = quadsim::trajectory::ReferenceSampler::new(traj, h);
+        let mut sampler = quadsim::world::trajectory::ReferenceSampler::new(traj, h);
         let mut worst: f64 = 0.0;
         for k in (0..60_000).chain(7..50) {
             let (a, b) = (sampler.at_step(k), traj.reference(k as f64 * h));
@@ -176,7 +176,8 @@ fn table3_position_gains_are_not_a_triple_pole() {
 #[test]
 fn routh_hurwitz_flags_the_eq16_loop() {
     // Eq. 18 with k = β2: λ³ + 300 λ² + 0 λ + β3/m.
-    let names = quadsim::observer::CubicNames { a2: "β1".into(), a1: "(β2 − k)".into(), a0: "β3/m".into() };
+    let names =
+        quadsim::control::observer::CubicNames { a2: "β1".into(), a1: "(β2 − k)".into(), a0: "β3/m".into() };
     let p = Cubic { a2: 300.0, a1: 0.0, a0: 1.0e6 / 1.2 };
     let conditions = p.routh_hurwitz(&names);
     let failed: Vec<&str> = conditions.iter().filter(|c| !c.holds).map(|c| c.condition.as_str()).collect();

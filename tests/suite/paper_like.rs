@@ -4,9 +4,9 @@
 
 use glam::DVec3;
 use quadsim::control::ControlOutput;
-use quadsim::measurement::Measurement;
 use quadsim::model::State;
 use quadsim::sim::StepSink;
+use quadsim::sim::measurement::Measurement;
 use quadsim::{Scenario, Simulation, StepRecord};
 
 use crate::common::{paper_with, root};

@@ -332,8 +332,8 @@ fn the_quaternion_plant_flies_the_paper_run_as_the_euler_plant_of_eq_4() {
     // the h-to-h/2 difference is the Euler plant's own integration error ε (RK4: O(h⁴)), and the quaternion
     // plant must lie within 10 ε + 1e-12 of the h/2 solution, where a modelling difference (a sign, a
     // transposed rotation) would be of the order of the motion itself.
-    use quadsim::disturbance::Disturbance;
     use quadsim::sim::{Simulation, StepRecord, Trace};
+    use quadsim::world::disturbance::Disturbance;
     let s = crate::common::paper_with(&["sim.duration=12"]);
     let mut trace = Trace::new(1, 12_000);
     Simulation::new(&s).run(&mut trace);

@@ -65,7 +65,7 @@ pub fn read(path: &Path) -> Contents {
 
 fn record(scenario: &Scenario, path: &Path) -> (quadsim::Metrics, Trace) {
     let kind = scenario.controller.kind;
-    let output = quadsim::output::Output::create_binary("--rrd", path).unwrap();
+    let output = quadsim::support::output::Output::create_binary("--rrd", path).unwrap();
     let recorder = Recorder::create(quadsim::record::Destination::file(output), scenario, &[kind.name()]).unwrap();
     let mut sim = Simulation::new(scenario);
     let mut trace = Trace::new(1, sim.total_steps());

@@ -3,7 +3,7 @@
 //! pitch step flown on the attitude loop inside its boundary layer against that loop's closed form.
 
 use quadsim::metrics::step_response::StepWatch;
-use quadsim::signal::{SignalAxis, SignalKind, TestSignal};
+use quadsim::world::signal::{SignalAxis, SignalKind, TestSignal};
 use quadsim::{Scenario, Simulation};
 
 fn signal(kind: SignalKind, axis: SignalAxis) -> TestSignal {

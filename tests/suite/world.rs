@@ -201,7 +201,7 @@ fn dryden_turbulence_has_the_dryden_spectra() {
     // (nearly independent), is Φ̄ χ²_ν/ν with ν = 2 K B = 2048: its relative standard deviation is
     // √(2/ν) = 3.1 %, and each estimate must lie within ±4 of them (a 1-in-15 000 band) of the
     // analytic spectrum averaged over the same bins. The sample variances must be σ² within 10 %.
-    use quadsim::wind::{Dryden, TurbulenceModel, TurbulenceParams};
+    use quadsim::world::wind::{Dryden, TurbulenceModel, TurbulenceParams};
     let params = TurbulenceParams {
         model: TurbulenceModel::Dryden,
         airspeed: Some(10.0),
@@ -266,7 +266,7 @@ fn dryden_turbulence_has_the_dryden_spectra() {
 fn low_altitude_dryden_parameters_are_mil_f_8785c() {
     // By hand at h = 10 m = 32.81 ft: 0.177 + 0.000823 · 32.81 = 0.20400; L_u = L_v = 32.81 / 0.20400^1.2
     // = 221.0 ft = 67.37 m, L_w = 10 m; σ_w = 0.1 W₂₀ and σ_u = σ_v = σ_w / 0.20400^0.4 = 1.889 σ_w.
-    let t = quadsim::wind::TurbulenceParams { wind_speed_6m: 15.4, height: 10.0, ..Default::default() };
+    let t = quadsim::world::wind::TurbulenceParams { wind_speed_6m: 15.4, height: 10.0, ..Default::default() };
     let (l, s) = (t.scale_lengths(), t.intensities());
     assert_close(l.x, 67.37, 0.01, "L_u");
     assert_close(l.z, 10.0, 1e-9, "L_w");
@@ -402,7 +402,7 @@ fn the_shaping_filters_step_noise_is_exact_even_for_slow_turbulence() {
     // Q₁₁ = h³/3 − a h⁴/2, Q₂₁ = h²/2 − a h³, Q₂₂ = h − 2 a h² (+ O(a² h^{n+2})), which the closed form
     // must meet to ~1e-9 relative at a h = 1e-6, where P − Φ P Φᵀ loses every digit of Q₁₁. At a h = 0.5
     // the subtraction is harmless and must agree.
-    use quadsim::wind::shaping_noise_covariance;
+    use quadsim::world::wind::shaping_noise_covariance;
     let (a, h) = (1e-3, 1e-3);
     let q = shaping_noise_covariance(a, h);
     assert_close(q.x_axis.x, h.powi(3) / 3.0 - a * h.powi(4) / 2.0, 1e-9 * h.powi(3), "Q11");

@@ -3,7 +3,7 @@
 use bytemuck::{Pod, Zeroable};
 use glam::{DQuat, DVec3, Quat, Vec3};
 
-use crate::mesh::Mesh;
+use crate::support::mesh::Mesh;
 
 /// One vertex: world position, normal (zero for unlit lines) and linear RGBA colour.
 #[repr(C)]

@@ -10,7 +10,7 @@ use std::f64::consts::TAU;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use crate::rng::SplitMix64;
+use crate::support::rng::SplitMix64;
 
 /// One sinusoid per axis: A sin(2π f t + φ).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]

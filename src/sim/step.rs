@@ -9,7 +9,7 @@ use crate::control::ControlOutput;
 use crate::model::State;
 use crate::model::euler::wrap_angle;
 use crate::sensors::Samples;
-use crate::trajectory::Reference;
+use crate::world::trajectory::Reference;
 
 /// Everything known about one integration step at its start time t_k.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

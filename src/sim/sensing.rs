@@ -18,13 +18,13 @@
 use glam::DVec3;
 
 use crate::estimator::{Belief, Estimator, EstimatorKind, FixKind, SensorTimes};
-use crate::measurement::Measurement;
 use crate::model::State;
 use crate::model::euler::EulerView;
-use crate::rng::SplitMix64;
 use crate::scenario::Scenario;
 use crate::sensors::{FixSample, FixSource, HeadingSource, Imu, Samples, every};
-use crate::step::BeliefRecord;
+use crate::sim::measurement::Measurement;
+use crate::sim::step::BeliefRecord;
+use crate::support::rng::SplitMix64;
 
 /// The random streams of the sensors (the disturbances use 0–5, the wind 7).
 const STREAM: u64 = 16;

@@ -25,8 +25,8 @@
 use glam::{DMat2, DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
-use crate::disturbance::Gust;
-use crate::rng::SplitMix64;
+use crate::support::rng::SplitMix64;
+use crate::world::disturbance::Gust;
 
 crate::named_enum! {
     /// Which turbulence model (`wind.turbulence.model`).

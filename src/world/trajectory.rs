@@ -7,7 +7,7 @@
 //! follow the minimum-jerk profile z = z_pad + Δz σ(τ), σ = 10τ³ − 15τ⁴ + 6τ⁵, τ = (t − t0)/T, whose
 //! velocity and acceleration are zero at both ends (peak speed 1.875 h_r).
 //!
-//! A test signal (`[trajectory.test]`: step, doublet, chirp; [`crate::signal`]) is added on one axis of any
+//! A test signal (`[trajectory.test]`: step, doublet, chirp; [`crate::world::signal`]) is added on one axis of any
 //! path.
 
 use std::f64::consts::TAU;
@@ -15,7 +15,7 @@ use std::f64::consts::TAU;
 use glam::{DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
-use crate::signal::{SignalAxis, TestSignal};
+use crate::world::signal::{SignalAxis, TestSignal};
 
 crate::named_enum! {
     /// Which path the reference follows.
@@ -61,7 +61,7 @@ pub struct TrajectoryParams {
     pub yaw_amplitude: f64,
     /// Yaw frequency fψ (Hz).
     pub yaw_frequency: f64,
-    /// A test signal added on one axis (`[trajectory.test]`, see [`crate::signal`]); none by default.
+    /// A test signal added on one axis (`[trajectory.test]`, see [`crate::world::signal`]); none by default.
     pub test: TestSignal,
 }
 

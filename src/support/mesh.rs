@@ -69,7 +69,7 @@ impl Mesh {
 
 /// The quadrotor mesh shipped in `assets/`, built into the binary.
 pub fn quadrotor() -> Mesh {
-    parse_obj(include_str!("../assets/quadrotor.obj")).expect("the shipped quadrotor mesh parses")
+    parse_obj(include_str!("../../assets/quadrotor.obj")).expect("the shipped quadrotor mesh parses")
 }
 
 /// Parses the OBJ subset described in the module docs.

@@ -2,27 +2,32 @@
 //! with RK4 integration of the plant in between. The desktop app, the headless runs and the tests all
 //! drive this one loop.
 
+pub mod measurement;
+pub mod phase;
+pub mod sensing;
+pub mod step;
+
 use std::collections::VecDeque;
 use std::time::Instant;
 
 use glam::DVec3;
 
+use crate::control::observer::ObserverReport;
 use crate::control::{Controller, ControllerKind};
-use crate::disturbance::{Disturbance, DisturbanceSampler};
-use crate::fault::{FaultSchedule, RotorFault};
-use crate::measurement::Measurement;
 use crate::metrics::{Metrics, MetricsAccumulator};
 use crate::model::dynamics::{Environment, Loads, gyroscopic_torque, integrate_step};
 use crate::model::euler::{EulerView, euler_accelerations};
 use crate::model::{Mixer, Plant, PlantInput, State, quaternion};
-use crate::observer::ObserverReport;
-use crate::phase::{Phase, PhaseClock};
 use crate::scenario::Scenario;
-use crate::sensing::Sensing;
-use crate::trajectory::{Reference, ReferenceSampler};
-use crate::wind::WindSampler;
+use crate::sim::measurement::Measurement;
+use crate::sim::phase::{Phase, PhaseClock};
+use crate::sim::sensing::Sensing;
+use crate::world::disturbance::{Disturbance, DisturbanceSampler};
+use crate::world::fault::{FaultSchedule, RotorFault};
+use crate::world::trajectory::{Reference, ReferenceSampler};
+use crate::world::wind::WindSampler;
 
-pub use crate::step::{Divergence, StepRecord, StepSink, Trace};
+pub use crate::sim::step::{Divergence, StepRecord, StepSink, Trace};
 
 /// Steps between fresh evaluations of the attitude's Euler view.
 const EULER_ANCHOR: usize = 64;

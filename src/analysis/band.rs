@@ -16,12 +16,12 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::analysis::montecarlo::pin_model;
-use crate::disturbance::DisturbanceParams;
 use crate::estimator::EstimatorKind;
 use crate::metrics::Metrics;
-use crate::rng::SplitMix64;
 use crate::scenario::{Scenario, ScenarioError};
 use crate::sim::{Simulation, Trace};
+use crate::support::rng::SplitMix64;
+use crate::world::disturbance::DisturbanceParams;
 
 /// Steps between two checks for a newer request.
 const CHECKPOINT_STEPS: usize = 4000;

@@ -11,7 +11,7 @@
 //! place a triple pole at −ω0 even though they follow the bandwidth rule; [`EsoGains::from_bandwidth`]
 //! scales β3 by 1/g so that they do.
 
-use crate::format::format_value;
+use crate::support::format::format_value;
 use glam::{DMat3, DVec3};
 use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
