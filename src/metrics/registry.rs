@@ -6,7 +6,7 @@
 use serde::ser::{Serialize, SerializeMap, Serializer};
 
 use super::Metrics;
-use crate::observer::ObserverReport;
+use crate::control::observer::ObserverReport;
 
 /// What a metric's components are of.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -72,6 +72,42 @@ pub enum Get {
     Times(fn(&Metrics) -> Option<[Option<f64>; 3]>),
     Reports(fn(&Metrics) -> &[ObserverReport]),
     Outages(fn(&Metrics) -> &[super::OutageReport]),
+}
+
+/// The table's entries, one line each (see [`METRICS`]): the key is `stringify!(field)` and the getter
+/// reads that field of [`Metrics`] by the kind named — `Name` a `String`, `Text` an `Option<String>`,
+/// `Reports` and `Outages` by reference, every other kind by value.
+macro_rules! metrics {
+    ($($field:ident: $get:ident, $label:literal, $unit:literal, $shape:ident, $window:ident, $table:literal;)*) => {
+        &[$(MetricDef {
+            key: stringify!($field),
+            label: $label,
+            unit: $unit,
+            shape: Shape::$shape,
+            window: Window::$window,
+            table: $table,
+            get: getter!($get, $field),
+        }),*]
+    };
+}
+
+/// A [`Get`] reading `field` of [`Metrics`], by the kind of the field.
+macro_rules! getter {
+    (Name, $field:ident) => {
+        Get::Text(|m| Some(m.$field.as_str()))
+    };
+    (Text, $field:ident) => {
+        Get::Text(|m| m.$field.as_deref())
+    };
+    (Reports, $field:ident) => {
+        Get::Reports(|m| &m.$field)
+    };
+    (Outages, $field:ident) => {
+        Get::Outages(|m| &m.$field)
+    };
+    ($kind:ident, $field:ident) => {
+        Get::$kind(|m| m.$field)
+    };
 }
 
 /// One metric.
@@ -168,573 +204,70 @@ impl Serialize for Metrics {
     }
 }
 
-/// Every metric, in the JSON's order.
-pub const METRICS: &[MetricDef] = &[
-    MetricDef {
-        key: "controller",
-        label: "controller",
-        unit: "",
-        shape: Shape::One,
-        window: Window::None,
-        table: false,
-        get: Get::Text(|m| Some(&m.controller)),
-    },
-    MetricDef {
-        key: "steps",
-        label: "steps",
-        unit: "",
-        shape: Shape::One,
-        window: Window::None,
-        table: false,
-        get: Get::Count(|m| m.steps),
-    },
-    MetricDef {
-        key: "sim_time_s",
-        label: "simulated time",
-        unit: "s",
-        shape: Shape::One,
-        window: Window::None,
-        table: false,
-        get: Get::Real(|m| m.sim_time_s),
-    },
-    MetricDef {
-        key: "wall_time_s",
-        label: "wall time of the loop",
-        unit: "s",
-        shape: Shape::One,
-        window: Window::None,
-        table: false,
-        get: Get::Real(|m| m.wall_time_s),
-    },
-    MetricDef {
-        key: "transient_s",
-        label: "transient",
-        unit: "s",
-        shape: Shape::One,
-        window: Window::None,
-        table: false,
-        get: Get::Real(|m| m.transient_s),
-    },
-    MetricDef {
-        key: "position_rmse_m",
-        label: "position RMSE",
-        unit: "m",
-        shape: Shape::Position,
-        window: Window::Whole,
-        table: true,
-        get: Get::Axes(|m| m.position_rmse_m),
-    },
-    MetricDef {
-        key: "position_rmse_after_transient_m",
-        label: "position RMSE after transient",
-        unit: "m",
-        shape: Shape::Position,
-        window: Window::After,
-        table: true,
-        get: Get::Axes(|m| m.position_rmse_after_transient_m),
-    },
-    MetricDef {
-        key: "position_max_error_m",
-        label: "position max error",
-        unit: "m",
-        shape: Shape::Position,
-        window: Window::Whole,
-        table: true,
-        get: Get::Axes(|m| m.position_max_error_m),
-    },
-    MetricDef {
-        key: "position_max_error_after_transient_m",
-        label: "position max error after transient",
-        unit: "m",
-        shape: Shape::Position,
-        window: Window::After,
-        table: true,
-        get: Get::Axes(|m| m.position_max_error_after_transient_m),
-    },
-    MetricDef {
-        key: "attitude_rmse_deg",
-        label: "attitude RMSE",
-        unit: "deg",
-        shape: Shape::Euler,
-        window: Window::Whole,
-        table: true,
-        get: Get::Axes(|m| m.attitude_rmse_deg),
-    },
-    MetricDef {
-        key: "attitude_rmse_after_transient_deg",
-        label: "attitude RMSE after transient",
-        unit: "deg",
-        shape: Shape::Euler,
-        window: Window::After,
-        table: true,
-        get: Get::Axes(|m| m.attitude_rmse_after_transient_deg),
-    },
-    MetricDef {
-        key: "attitude_max_error_deg",
-        label: "attitude max error",
-        unit: "deg",
-        shape: Shape::Euler,
-        window: Window::Whole,
-        table: true,
-        get: Get::Axes(|m| m.attitude_max_error_deg),
-    },
-    MetricDef {
-        key: "attitude_max_error_after_transient_deg",
-        label: "attitude max error after transient",
-        unit: "deg",
-        shape: Shape::Euler,
-        window: Window::After,
-        table: false,
-        get: Get::Axes(|m| m.attitude_max_error_after_transient_deg),
-    },
-    MetricDef {
-        key: "force_disturbance_estimation_rmse_n",
-        label: "force dist. est. RMSE (d̂)",
-        unit: "N",
-        shape: Shape::Position,
-        window: Window::Whole,
-        table: true,
-        get: Get::Observed(|m| m.force_disturbance_estimation_rmse_n),
-    },
-    MetricDef {
-        key: "force_disturbance_estimation_rmse_after_transient_n",
-        label: "force dist. est. RMSE after transient (d̂)",
-        unit: "N",
-        shape: Shape::Position,
-        window: Window::After,
-        table: false,
-        get: Get::Observed(|m| m.force_disturbance_estimation_rmse_after_transient_n),
-    },
-    MetricDef {
-        key: "force_disturbance_estimation_max_error_n",
-        label: "force dist. est. max error (d̂)",
-        unit: "N",
-        shape: Shape::Position,
-        window: Window::Whole,
-        table: true,
-        get: Get::Observed(|m| m.force_disturbance_estimation_max_error_n),
-    },
-    MetricDef {
-        key: "force_disturbance_estimation_max_error_after_transient_n",
-        label: "force dist. est. max error after transient (d̂)",
-        unit: "N",
-        shape: Shape::Position,
-        window: Window::After,
-        table: false,
-        get: Get::Observed(|m| m.force_disturbance_estimation_max_error_after_transient_n),
-    },
-    MetricDef {
-        key: "compensated_force_disturbance_estimation_rmse_n",
-        label: "force dist. est. RMSE (d̂ + k m e_o)",
-        unit: "N",
-        shape: Shape::Position,
-        window: Window::Whole,
-        table: true,
-        get: Get::Observed(|m| m.compensated_force_disturbance_estimation_rmse_n),
-    },
-    MetricDef {
-        key: "compensated_force_disturbance_estimation_rmse_after_transient_n",
-        label: "force dist. est. RMSE after transient (d̂ + k m e_o)",
-        unit: "N",
-        shape: Shape::Position,
-        window: Window::After,
-        table: false,
-        get: Get::Observed(|m| m.compensated_force_disturbance_estimation_rmse_after_transient_n),
-    },
-    MetricDef {
-        key: "compensated_force_disturbance_estimation_max_error_n",
-        label: "force dist. est. max error (d̂ + k m e_o)",
-        unit: "N",
-        shape: Shape::Position,
-        window: Window::Whole,
-        table: false,
-        get: Get::Observed(|m| m.compensated_force_disturbance_estimation_max_error_n),
-    },
-    MetricDef {
-        key: "force_disturbance_estimation_total_rmse_n",
-        label: "force dist. est. RMSE vs total (d̂)",
-        unit: "N",
-        shape: Shape::Position,
-        window: Window::Whole,
-        table: false,
-        get: Get::Observed(|m| m.force_disturbance_estimation_total_rmse_n),
-    },
-    MetricDef {
-        key: "force_disturbance_estimation_total_rmse_after_transient_n",
-        label: "force dist. est. RMSE vs total after transient (d̂)",
-        unit: "N",
-        shape: Shape::Position,
-        window: Window::After,
-        table: false,
-        get: Get::Observed(|m| m.force_disturbance_estimation_total_rmse_after_transient_n),
-    },
-    MetricDef {
-        key: "compensated_force_disturbance_estimation_total_rmse_n",
-        label: "force dist. est. RMSE vs total (d̂ + k m e_o)",
-        unit: "N",
-        shape: Shape::Position,
-        window: Window::Whole,
-        table: true,
-        get: Get::Observed(|m| m.compensated_force_disturbance_estimation_total_rmse_n),
-    },
-    MetricDef {
-        key: "compensated_force_disturbance_estimation_total_rmse_after_transient_n",
-        label: "force dist. est. RMSE vs total after transient (d̂ + k m e_o)",
-        unit: "N",
-        shape: Shape::Position,
-        window: Window::After,
-        table: false,
-        get: Get::Observed(|m| m.compensated_force_disturbance_estimation_total_rmse_after_transient_n),
-    },
-    MetricDef {
-        key: "attitude_disturbance_estimation_rmse_rad_s2",
-        label: "att. dist. est. RMSE (eq. 46 truth)",
-        unit: "rad/s²",
-        shape: Shape::Euler,
-        window: Window::Whole,
-        table: true,
-        get: Get::Observed(|m| m.attitude_disturbance_estimation_rmse_rad_s2),
-    },
-    MetricDef {
-        key: "attitude_disturbance_estimation_max_error_rad_s2",
-        label: "att. dist. est. max error (eq. 46 truth)",
-        unit: "rad/s²",
-        shape: Shape::Euler,
-        window: Window::Whole,
-        table: true,
-        get: Get::Observed(|m| m.attitude_disturbance_estimation_max_error_rad_s2),
-    },
-    MetricDef {
-        key: "attitude_disturbance_estimation_rmse_after_transient_rad_s2",
-        label: "att. dist. est. RMSE after transient (eq. 46)",
-        unit: "rad/s²",
-        shape: Shape::Euler,
-        window: Window::After,
-        table: false,
-        get: Get::Observed(|m| m.attitude_disturbance_estimation_rmse_after_transient_rad_s2),
-    },
-    MetricDef {
-        key: "attitude_disturbance_estimation_max_error_after_transient_rad_s2",
-        label: "att. dist. est. max error after transient (eq. 46)",
-        unit: "rad/s²",
-        shape: Shape::Euler,
-        window: Window::After,
-        table: true,
-        get: Get::Observed(|m| m.attitude_disturbance_estimation_max_error_after_transient_rad_s2),
-    },
-    MetricDef {
-        key: "attitude_disturbance_estimation_kinematic_rmse_rad_s2",
-        label: "att. dist. est. RMSE (kinematic truth)",
-        unit: "rad/s²",
-        shape: Shape::Euler,
-        window: Window::Whole,
-        table: true,
-        get: Get::Observed(|m| m.attitude_disturbance_estimation_kinematic_rmse_rad_s2),
-    },
-    MetricDef {
-        key: "attitude_disturbance_estimation_kinematic_max_error_rad_s2",
-        label: "att. dist. est. max error (kinematic truth)",
-        unit: "rad/s²",
-        shape: Shape::Euler,
-        window: Window::Whole,
-        table: false,
-        get: Get::Observed(|m| m.attitude_disturbance_estimation_kinematic_max_error_rad_s2),
-    },
-    MetricDef {
-        key: "compensated_attitude_disturbance_estimation_kinematic_rmse_rad_s2",
-        label: "att. dist. est. RMSE (kinematic, D̂ + k e_o)",
-        unit: "rad/s²",
-        shape: Shape::Euler,
-        window: Window::Whole,
-        table: false,
-        get: Get::Observed(|m| m.compensated_attitude_disturbance_estimation_kinematic_rmse_rad_s2),
-    },
-    MetricDef {
-        key: "force_disturbance_settling_time_s",
-        label: "force dist. est. settling (d̂)",
-        unit: "s",
-        shape: Shape::Position,
-        window: Window::Whole,
-        table: true,
-        get: Get::Times(|m| m.force_disturbance_settling_time_s),
-    },
-    MetricDef {
-        key: "compensated_force_disturbance_settling_time_s",
-        label: "force dist. est. settling (d̂ + k m e_o)",
-        unit: "s",
-        shape: Shape::Position,
-        window: Window::Whole,
-        table: false,
-        get: Get::Times(|m| m.compensated_force_disturbance_settling_time_s),
-    },
-    MetricDef {
-        key: "thrust_min_n",
-        label: "thrust min",
-        unit: "N",
-        shape: Shape::One,
-        window: Window::Whole,
-        table: true,
-        get: Get::Real(|m| m.thrust_min_n),
-    },
-    MetricDef {
-        key: "thrust_max_n",
-        label: "thrust max",
-        unit: "N",
-        shape: Shape::One,
-        window: Window::Whole,
-        table: true,
-        get: Get::Real(|m| m.thrust_max_n),
-    },
-    MetricDef {
-        key: "control_total_variation_per_s",
-        label: "control total variation",
-        unit: "N/s | N·m/s",
-        shape: Shape::Inputs,
-        window: Window::Whole,
-        table: true,
-        get: Get::Inputs(|m| m.control_total_variation_per_s),
-    },
-    MetricDef {
-        key: "control_total_variation_after_transient_per_s",
-        label: "control total variation after transient",
-        unit: "N/s | N·m/s",
-        shape: Shape::Inputs,
-        window: Window::After,
-        table: true,
-        get: Get::Inputs(|m| m.control_total_variation_after_transient_per_s),
-    },
-    MetricDef {
-        key: "peak_gyroscopic_torque_nm",
-        label: "peak gyroscopic torque",
-        unit: "N·m",
-        shape: Shape::Body,
-        window: Window::Whole,
-        table: true,
-        get: Get::Axes(|m| m.peak_gyroscopic_torque_nm),
-    },
-    MetricDef {
-        key: "rotor_command_unrealisable_fraction",
-        label: "unrealisable rotor commands",
-        unit: "fraction",
-        shape: Shape::One,
-        window: Window::Whole,
-        table: true,
-        get: Get::Real(|m| m.rotor_command_unrealisable_fraction),
-    },
-    MetricDef {
-        key: "tilt_limited_fraction",
-        label: "tilt-limited steps",
-        unit: "fraction",
-        shape: Shape::One,
-        window: Window::Whole,
-        table: true,
-        get: Get::Real(|m| m.tilt_limited_fraction),
-    },
-    MetricDef {
-        key: "belief_position_rmse_m",
-        label: "belief position RMSE",
-        unit: "m",
-        shape: Shape::Position,
-        window: Window::Whole,
-        table: true,
-        get: Get::Observed(|m| m.belief_position_rmse_m),
-    },
-    MetricDef {
-        key: "belief_position_max_error_m",
-        label: "belief position max error",
-        unit: "m",
-        shape: Shape::Position,
-        window: Window::Whole,
-        table: true,
-        get: Get::Observed(|m| m.belief_position_max_error_m),
-    },
-    MetricDef {
-        key: "belief_velocity_rmse_m_s",
-        label: "belief velocity RMSE",
-        unit: "m/s",
-        shape: Shape::Position,
-        window: Window::Whole,
-        table: true,
-        get: Get::Observed(|m| m.belief_velocity_rmse_m_s),
-    },
-    MetricDef {
-        key: "belief_velocity_max_error_m_s",
-        label: "belief velocity max error",
-        unit: "m/s",
-        shape: Shape::Position,
-        window: Window::Whole,
-        table: false,
-        get: Get::Observed(|m| m.belief_velocity_max_error_m_s),
-    },
-    MetricDef {
-        key: "belief_attitude_rmse_deg",
-        label: "belief attitude RMSE",
-        unit: "deg",
-        shape: Shape::Euler,
-        window: Window::Whole,
-        table: true,
-        get: Get::Observed(|m| m.belief_attitude_rmse_deg),
-    },
-    MetricDef {
-        key: "belief_attitude_max_error_deg",
-        label: "belief attitude max error",
-        unit: "deg",
-        shape: Shape::Euler,
-        window: Window::Whole,
-        table: false,
-        get: Get::Observed(|m| m.belief_attitude_max_error_deg),
-    },
-    MetricDef {
-        key: "rotor_speed_std_after_transient_rad_s",
-        label: "rotor speed std after transient",
-        unit: "rad/s",
-        shape: Shape::Rotors,
-        window: Window::After,
-        table: true,
-        get: Get::Inputs(|m| m.rotor_speed_std_after_transient_rad_s),
-    },
-    MetricDef {
-        key: "position_fixes_lost_fraction",
-        label: "position fixes lost",
-        unit: "fraction",
-        shape: Shape::One,
-        window: Window::Whole,
-        table: true,
-        get: Get::OptReal(|m| m.position_fixes_lost_fraction),
-    },
-    MetricDef {
-        key: "step_axis",
-        label: "step test axis",
-        unit: "",
-        shape: Shape::One,
-        window: Window::Step,
-        table: false,
-        get: Get::Text(|m| m.step_axis.as_deref()),
-    },
-    MetricDef {
-        key: "step_rise_time_s",
-        label: "step rise time (10-90 %)",
-        unit: "s",
-        shape: Shape::One,
-        window: Window::Step,
-        table: true,
-        get: Get::OptReal(|m| m.step_rise_time_s),
-    },
-    MetricDef {
-        key: "step_overshoot_pct",
-        label: "step overshoot",
-        unit: "%",
-        shape: Shape::One,
-        window: Window::Step,
-        table: true,
-        get: Get::OptReal(|m| m.step_overshoot_pct),
-    },
-    MetricDef {
-        key: "step_settling_time_s",
-        label: "step settling time (2 %)",
-        unit: "s",
-        shape: Shape::One,
-        window: Window::Step,
-        table: true,
-        get: Get::OptReal(|m| m.step_settling_time_s),
-    },
-    MetricDef {
-        key: "step_steady_state_error_pct",
-        label: "step steady-state error",
-        unit: "%",
-        shape: Shape::One,
-        window: Window::Step,
-        table: true,
-        get: Get::OptReal(|m| m.step_steady_state_error_pct),
-    },
-    MetricDef {
-        key: "step_peak_thrust_n",
-        label: "step peak thrust",
-        unit: "N",
-        shape: Shape::One,
-        window: Window::Step,
-        table: true,
-        get: Get::OptReal(|m| m.step_peak_thrust_n),
-    },
-    MetricDef {
-        key: "step_peak_torque_nm",
-        label: "step peak torque",
-        unit: "N·m",
-        shape: Shape::Body,
-        window: Window::Step,
-        table: true,
-        get: Get::Observed(|m| m.step_peak_torque_nm),
-    },
-    MetricDef {
-        key: "outage_max_error_m",
-        label: "largest belief error in an outage",
-        unit: "m",
-        shape: Shape::One,
-        window: Window::Whole,
-        table: true,
-        get: Get::OptReal(|m| m.outage_max_error_m),
-    },
-    MetricDef {
-        key: "outage_recovery_time_s",
-        label: "longest recovery after an outage",
-        unit: "s",
-        shape: Shape::One,
-        window: Window::Whole,
-        table: true,
-        get: Get::OptReal(|m| m.outage_recovery_time_s),
-    },
-    MetricDef {
-        key: "outages",
-        label: "position outages",
-        unit: "",
-        shape: Shape::One,
-        window: Window::None,
-        table: false,
-        get: Get::Outages(|m| &m.outages),
-    },
-    MetricDef {
-        key: "observer_stable",
-        label: "observers stable",
-        unit: "",
-        shape: Shape::One,
-        window: Window::None,
-        table: false,
-        get: Get::Flag(|m| m.observer_stable),
-    },
-    MetricDef {
-        key: "observers",
-        label: "observer reports",
-        unit: "",
-        shape: Shape::One,
-        window: Window::None,
-        table: false,
-        get: Get::Reports(|m| &m.observers),
-    },
-    MetricDef {
-        key: "diverged",
-        label: "diverged",
-        unit: "",
-        shape: Shape::One,
-        window: Window::None,
-        table: false,
-        get: Get::Flag(|m| m.diverged),
-    },
-    MetricDef {
-        key: "divergence_time_s",
-        label: "divergence time",
-        unit: "s",
-        shape: Shape::One,
-        window: Window::None,
-        table: false,
-        get: Get::OptReal(|m| m.divergence_time_s),
-    },
-    MetricDef {
-        key: "divergence_cause",
-        label: "divergence cause",
-        unit: "",
-        shape: Shape::One,
-        window: Window::None,
-        table: false,
-        get: Get::Text(|m| m.divergence_cause.as_deref()),
-    },
-];
+/// Every metric, in the JSON's order, one per line:
+/// `field: getter, label, unit, shape, window, in the run's table;` the JSON key is the field's name.
+pub const METRICS: &[MetricDef] = metrics! {
+    controller: Name, "controller", "", One, None, false;
+    steps: Count, "steps", "", One, None, false;
+    sim_time_s: Real, "simulated time", "s", One, None, false;
+    wall_time_s: Real, "wall time of the loop", "s", One, None, false;
+    transient_s: Real, "transient", "s", One, None, false;
+    position_rmse_m: Axes, "position RMSE", "m", Position, Whole, true;
+    position_rmse_after_transient_m: Axes, "position RMSE after transient", "m", Position, After, true;
+    position_max_error_m: Axes, "position max error", "m", Position, Whole, true;
+    position_max_error_after_transient_m: Axes, "position max error after transient", "m", Position, After, true;
+    attitude_rmse_deg: Axes, "attitude RMSE", "deg", Euler, Whole, true;
+    attitude_rmse_after_transient_deg: Axes, "attitude RMSE after transient", "deg", Euler, After, true;
+    attitude_max_error_deg: Axes, "attitude max error", "deg", Euler, Whole, true;
+    attitude_max_error_after_transient_deg: Axes, "attitude max error after transient", "deg", Euler, After, false;
+    force_disturbance_estimation_rmse_n: Observed, "force dist. est. RMSE (d̂)", "N", Position, Whole, true;
+    force_disturbance_estimation_rmse_after_transient_n: Observed, "force dist. est. RMSE after transient (d̂)", "N", Position, After, false;
+    force_disturbance_estimation_max_error_n: Observed, "force dist. est. max error (d̂)", "N", Position, Whole, true;
+    force_disturbance_estimation_max_error_after_transient_n: Observed, "force dist. est. max error after transient (d̂)", "N", Position, After, false;
+    compensated_force_disturbance_estimation_rmse_n: Observed, "force dist. est. RMSE (d̂ + k m e_o)", "N", Position, Whole, true;
+    compensated_force_disturbance_estimation_rmse_after_transient_n: Observed, "force dist. est. RMSE after transient (d̂ + k m e_o)", "N", Position, After, false;
+    compensated_force_disturbance_estimation_max_error_n: Observed, "force dist. est. max error (d̂ + k m e_o)", "N", Position, Whole, false;
+    force_disturbance_estimation_total_rmse_n: Observed, "force dist. est. RMSE vs total (d̂)", "N", Position, Whole, false;
+    force_disturbance_estimation_total_rmse_after_transient_n: Observed, "force dist. est. RMSE vs total after transient (d̂)", "N", Position, After, false;
+    compensated_force_disturbance_estimation_total_rmse_n: Observed, "force dist. est. RMSE vs total (d̂ + k m e_o)", "N", Position, Whole, true;
+    compensated_force_disturbance_estimation_total_rmse_after_transient_n: Observed, "force dist. est. RMSE vs total after transient (d̂ + k m e_o)", "N", Position, After, false;
+    attitude_disturbance_estimation_rmse_rad_s2: Observed, "att. dist. est. RMSE (eq. 46 truth)", "rad/s²", Euler, Whole, true;
+    attitude_disturbance_estimation_max_error_rad_s2: Observed, "att. dist. est. max error (eq. 46 truth)", "rad/s²", Euler, Whole, true;
+    attitude_disturbance_estimation_rmse_after_transient_rad_s2: Observed, "att. dist. est. RMSE after transient (eq. 46)", "rad/s²", Euler, After, false;
+    attitude_disturbance_estimation_max_error_after_transient_rad_s2: Observed, "att. dist. est. max error after transient (eq. 46)", "rad/s²", Euler, After, true;
+    attitude_disturbance_estimation_kinematic_rmse_rad_s2: Observed, "att. dist. est. RMSE (kinematic truth)", "rad/s²", Euler, Whole, true;
+    attitude_disturbance_estimation_kinematic_max_error_rad_s2: Observed, "att. dist. est. max error (kinematic truth)", "rad/s²", Euler, Whole, false;
+    compensated_attitude_disturbance_estimation_kinematic_rmse_rad_s2: Observed, "att. dist. est. RMSE (kinematic, D̂ + k e_o)", "rad/s²", Euler, Whole, false;
+    force_disturbance_settling_time_s: Times, "force dist. est. settling (d̂)", "s", Position, Whole, true;
+    compensated_force_disturbance_settling_time_s: Times, "force dist. est. settling (d̂ + k m e_o)", "s", Position, Whole, false;
+    thrust_min_n: Real, "thrust min", "N", One, Whole, true;
+    thrust_max_n: Real, "thrust max", "N", One, Whole, true;
+    control_total_variation_per_s: Inputs, "control total variation", "N/s | N·m/s", Inputs, Whole, true;
+    control_total_variation_after_transient_per_s: Inputs, "control total variation after transient", "N/s | N·m/s", Inputs, After, true;
+    peak_gyroscopic_torque_nm: Axes, "peak gyroscopic torque", "N·m", Body, Whole, true;
+    rotor_command_unrealisable_fraction: Real, "unrealisable rotor commands", "fraction", One, Whole, true;
+    tilt_limited_fraction: Real, "tilt-limited steps", "fraction", One, Whole, true;
+    belief_position_rmse_m: Observed, "belief position RMSE", "m", Position, Whole, true;
+    belief_position_max_error_m: Observed, "belief position max error", "m", Position, Whole, true;
+    belief_velocity_rmse_m_s: Observed, "belief velocity RMSE", "m/s", Position, Whole, true;
+    belief_velocity_max_error_m_s: Observed, "belief velocity max error", "m/s", Position, Whole, false;
+    belief_attitude_rmse_deg: Observed, "belief attitude RMSE", "deg", Euler, Whole, true;
+    belief_attitude_max_error_deg: Observed, "belief attitude max error", "deg", Euler, Whole, false;
+    rotor_speed_std_after_transient_rad_s: Inputs, "rotor speed std after transient", "rad/s", Rotors, After, true;
+    position_fixes_lost_fraction: OptReal, "position fixes lost", "fraction", One, Whole, true;
+    step_axis: Text, "step test axis", "", One, Step, false;
+    step_rise_time_s: OptReal, "step rise time (10-90 %)", "s", One, Step, true;
+    step_overshoot_pct: OptReal, "step overshoot", "%", One, Step, true;
+    step_settling_time_s: OptReal, "step settling time (2 %)", "s", One, Step, true;
+    step_steady_state_error_pct: OptReal, "step steady-state error", "%", One, Step, true;
+    step_peak_thrust_n: OptReal, "step peak thrust", "N", One, Step, true;
+    step_peak_torque_nm: Observed, "step peak torque", "N·m", Body, Step, true;
+    outage_max_error_m: OptReal, "largest belief error in an outage", "m", One, Whole, true;
+    outage_recovery_time_s: OptReal, "longest recovery after an outage", "s", One, Whole, true;
+    outages: Outages, "position outages", "", One, None, false;
+    observer_stable: Flag, "observers stable", "", One, None, false;
+    observers: Reports, "observer reports", "", One, None, false;
+    diverged: Flag, "diverged", "", One, None, false;
+    divergence_time_s: OptReal, "divergence time", "s", One, None, false;
+    divergence_cause: Text, "divergence cause", "", One, None, false;
+};
