@@ -17,6 +17,7 @@ use crate::control::{ControllerKind, ControllerParams, ObserverFeed, Switching, 
 use crate::figure;
 use crate::metrics::{MetricDef, Metrics, format_value};
 use crate::scenario::Scenario;
+use crate::sim::signals::*;
 use crate::sim::{Simulation, StepRecord, Trace};
 use crate::support::output::Output;
 use glam::DVec3;
@@ -72,7 +73,6 @@ const REPORT_METRICS: [&str; 4] = [
 
 const AXES: [&str; 3] = ["x", "y", "z"];
 const EULER: [&str; 3] = ["φ", "θ", "ψ"];
-const DEG: f64 = 180.0 / std::f64::consts::PI;
 
 /// What the report produced.
 #[derive(Debug)]
@@ -541,24 +541,14 @@ fn draw_figures(path: &dyn Fn(&str) -> PathBuf, format: Format, main: &Run, runs
     files.push(p);
 
     // Figures 4 and 5: actual against desired, and the errors of SMC-IESO against the baselines.
-    for (fig, title, labels, unit, value, desired) in [
-        (
-            "fig04_position",
-            "Fig. 4: position tracking",
-            AXES,
-            "m",
-            (|x: &StepRecord, i: usize| x.state.position[i]) as fn(&StepRecord, usize) -> f64,
-            (|x: &StepRecord, i: usize| x.reference.position[i]) as fn(&StepRecord, usize) -> f64,
-        ),
-        (
-            "fig05_attitude",
-            "Fig. 5: attitude tracking",
-            EULER,
-            "deg",
-            |x: &StepRecord, i: usize| x.attitude[i] * DEG,
-            |x: &StepRecord, i: usize| x.control.attitude_desired[i] * DEG,
-        ),
+    for (fig, title, actual, desired) in [
+        ("fig04_position", "Fig. 4: position tracking", &POSITION, &POSITION_DESIRED),
+        ("fig05_attitude", "Fig. 5: attitude tracking", &ATTITUDE, &ATTITUDE_DESIRED),
     ] {
+        let (labels, unit) = (actual.names, actual.shown_unit());
+        let unit = unit.as_str();
+        let value = |x: &StepRecord, i: usize| actual.shown_component(x, i);
+        let desired = |x: &StepRecord, i: usize| desired.shown_component(x, i);
         let p = path(fig);
         figure!(&p, format, (1300, 1000), |area| {
             let area = area.titled(title, ("sans-serif", 22)).map_err(plot::plot_error)?;
@@ -600,8 +590,8 @@ fn draw_figures(path: &dyn Fn(&str) -> PathBuf, format: Format, main: &Run, runs
         files.push(p);
     }
 
-    let est = |x: &StepRecord| x.control.position_estimate.unwrap_or_default();
-    let att = |x: &StepRecord| x.control.attitude_estimate.unwrap_or_default();
+    // Figures 6 to 8: each signal named as the recording, the app and the CSV's table name it.
+    let of = |signal: &'static Signal, i: usize| move |x: &StepRecord| signal.shown_component(x, i);
     let p = path("fig06_force_disturbance");
     figure!(&p, format, (1200, 1000), |area| {
         let area = area
@@ -610,19 +600,18 @@ fn draw_figures(path: &dyn Fn(&str) -> PathBuf, format: Format, main: &Run, runs
         // Each axis: the signals, and beside them their errors, which the overlaid lines hide.
         let panels = area.split_evenly((3, 2));
         for i in 0..3 {
+            let (truth, estimated, compensated) =
+                (FORCE_TRUE.label(i), FORCE_ESTIMATED.label(i), FORCE_COMPENSATED.label(i));
             let curves = [
-                Curve::line("true d_f", series(r, |x| x.force_disturbance[i]), PALETTE[2]),
-                Curve::line("estimated d", series(r, |x| est(x).disturbance[i]), PALETTE[0]),
-                Curve::line("estimated d + k m e_o", series(r, |x| est(x).compensated_disturbance[i]), PALETTE[1]),
+                Curve::line(truth.as_str(), series(r, of(&FORCE_TRUE, i)), PALETTE[2]),
+                Curve::line(estimated.as_str(), series(r, of(&FORCE_ESTIMATED, i)), PALETTE[0]),
+                Curve::line(compensated.as_str(), series(r, of(&FORCE_COMPENSATED, i)), PALETTE[1]),
             ];
             plot::lines(&panels[2 * i], &format!("{} (N)", AXES[i]), "t (s)", "N", &curves, false, false)?;
+            let error = |estimate: &'static Signal| move |x: &StepRecord| of(&FORCE_TRUE, i)(x) - of(estimate, i)(x);
             let errors = [
-                Curve::line("d_f − d", series(r, |x| x.force_disturbance[i] - est(x).disturbance[i]), PALETTE[0]),
-                Curve::line(
-                    "d_f − (d + k m e_o)",
-                    series(r, |x| x.force_disturbance[i] - est(x).compensated_disturbance[i]),
-                    PALETTE[1],
-                ),
+                Curve::line(format!("{truth} − {estimated}"), series(r, error(&FORCE_ESTIMATED)), PALETTE[0]),
+                Curve::line(format!("{truth} − ({compensated})"), series(r, error(&FORCE_COMPENSATED)), PALETTE[1]),
             ];
             plot::lines(
                 &panels[2 * i + 1],
@@ -645,10 +634,11 @@ fn draw_figures(path: &dyn Fn(&str) -> PathBuf, format: Format, main: &Run, runs
             .map_err(plot::plot_error)?;
         for (i, panel) in area.split_evenly((3, 1)).iter().enumerate() {
             let curves = [
-                Curve::line("true, eq. 46", series(r, |x| x.attitude_disturbance[i]), PALETTE[2]),
-                Curve::line("true, η'' − u/I", series(r, |x| x.attitude_disturbance_kinematic[i]), PALETTE[6]),
-                Curve::line("estimated D", series(r, |x| att(x).disturbance[i]), PALETTE[0]),
-            ];
+                (&ATTITUDE_DISTURBANCE_TRUE, PALETTE[2]),
+                (&ATTITUDE_DISTURBANCE_KINEMATIC, PALETTE[6]),
+                (&ATTITUDE_DISTURBANCE_ESTIMATED, PALETTE[0]),
+            ]
+            .map(|(signal, color)| Curve::line(signal.label(i), series(r, of(signal, i)), color));
             plot::lines(panel, &format!("{} (rad/s²)", EULER[i]), "t (s)", "rad/s²", &curves, false, false)?;
         }
         Ok::<_, anyhow::Error>(())
@@ -660,22 +650,17 @@ fn draw_figures(path: &dyn Fn(&str) -> PathBuf, format: Format, main: &Run, runs
         let area = area.titled("Fig. 8: state estimation", ("sans-serif", 22)).map_err(plot::plot_error)?;
         let panels = area.split_evenly((3, 2));
         for i in 0..3 {
-            let position = [
-                Curve::line(AXES[i], series(r, |x| x.state.position[i]), PALETTE[2]),
-                Curve {
-                    dashed: true,
-                    ..Curve::line(format!("{} estimated", AXES[i]), series(r, |x| est(x).value[i]), PALETTE[0])
-                },
-            ];
-            plot::lines(&panels[2 * i], &format!("{} (m)", AXES[i]), "t (s)", "m", &position, false, false)?;
-            let attitude = [
-                Curve::line(EULER[i], series(r, |x| x.attitude[i] * DEG), PALETTE[2]),
-                Curve {
-                    dashed: true,
-                    ..Curve::line(format!("{} estimated", EULER[i]), series(r, |x| att(x).value[i] * DEG), PALETTE[0])
-                },
-            ];
-            plot::lines(&panels[2 * i + 1], &format!("{} (deg)", EULER[i]), "t (s)", "deg", &attitude, false, false)?;
+            for (panel, truth, estimate) in
+                [(2 * i, &POSITION, &ESTIMATED_POSITION), (2 * i + 1, &ATTITUDE, &ESTIMATED_ATTITUDE)]
+            {
+                let curves = [
+                    Curve::line(truth.label(i), series(r, of(truth, i)), PALETTE[2]),
+                    Curve { dashed: true, ..Curve::line(estimate.label(i), series(r, of(estimate, i)), PALETTE[0]) },
+                ];
+                let unit = truth.shown_unit();
+                let title = format!("{} ({unit})", truth.names[i]);
+                plot::lines(&panels[panel], &title, "t (s)", &unit, &curves, false, false)?;
+            }
         }
         Ok::<_, anyhow::Error>(())
     })?;
@@ -684,10 +669,11 @@ fn draw_figures(path: &dyn Fn(&str) -> PathBuf, format: Format, main: &Run, runs
     let p = path("fig09_control");
     figure!(&p, format, (1200, 1000), |area| {
         let area = area.titled("Fig. 9: control signals", ("sans-serif", 22)).map_err(plot::plot_error)?;
-        let names = ["u1 (N)", "u2 (N·m)", "u3 (N·m)", "u4 (N·m)"];
-        for (i, panel) in area.split_evenly((4, 1)).iter().enumerate() {
-            let curves = [Curve::line(name, series(r, |x| x.control.u[i]), PALETTE[i])];
-            plot::lines(panel, names[i], "t (s)", names[i], &curves, false, false)?;
+        let inputs = [(&THRUST, 0), (&TORQUE, 0), (&TORQUE, 1), (&TORQUE, 2)];
+        for (k, (panel, (signal, i))) in area.split_evenly((4, 1)).iter().zip(inputs).enumerate() {
+            let curves = [Curve::line(name, series(r, of(signal, i)), PALETTE[k])];
+            let title = format!("{} ({})", signal.names[i], signal.units[i].shown().0);
+            plot::lines(panel, &title, "t (s)", signal.units[i].shown().0, &curves, false, false)?;
         }
         Ok::<_, anyhow::Error>(())
     })?;
@@ -696,7 +682,7 @@ fn draw_figures(path: &dyn Fn(&str) -> PathBuf, format: Format, main: &Run, runs
     let p = path("fig10_gyroscopic");
     figure!(&p, format, (1200, 560), |area| {
         let curves: Vec<Curve> =
-            (0..3).map(|i| Curve::line(AXES[i], series(r, |x| x.gyroscopic_torque[i]), PALETTE[i])).collect();
+            (0..3).map(|i| Curve::line(AXES[i], series(r, of(&GYROSCOPIC_TORQUE, i)), PALETTE[i])).collect();
         plot::lines(&area, "Fig. 10: gyroscopic torques −ω × (I ω)", "t (s)", "N·m", &curves, false, false)
     })?;
     files.push(p);

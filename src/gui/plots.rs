@@ -8,27 +8,46 @@ use egui_plot::{Corner, FilledArea, Legend, Line, Plot, PlotPoints, VLine};
 
 use crate::analysis::band::Band;
 use crate::metrics::step_response::on_axis;
+use crate::sim::signals::*;
 use crate::sim::{StepRecord, Trace};
 use crate::world::signal::SignalAxis;
 
-const COLORS: [egui::Color32; 6] = [
-    egui::Color32::from_rgb(230, 80, 70),
-    egui::Color32::from_rgb(80, 190, 80),
-    egui::Color32::from_rgb(80, 130, 240),
-    egui::Color32::from_rgb(240, 170, 160),
-    egui::Color32::from_rgb(170, 225, 170),
-    egui::Color32::from_rgb(170, 190, 245),
-];
-
-/// One series: a name, a colour and a value per record.
+/// One line: a name, a colour and a value per record.
 struct Series<'a> {
-    name: &'a str,
+    name: String,
     color: egui::Color32,
     value: Box<dyn Fn(&StepRecord) -> f64 + 'a>,
 }
 
-fn series<'a>(name: &'a str, color: usize, value: impl Fn(&StepRecord) -> f64 + 'a) -> Series<'a> {
-    Series { name, color: COLORS[color], value: Box::new(value) }
+fn rgb([r, g, b]: [u8; 3]) -> egui::Color32 {
+    egui::Color32::from_rgb(r, g, b)
+}
+
+/// Every component of `signal`, named and coloured as the table has it, in the unit a person reads
+/// (angles in degrees).
+fn signal(signal: &'static Signal) -> Vec<Series<'static>> {
+    scaled(signal, 1.0, "")
+}
+
+/// Every component of `signal` times `scale`, its name followed by `suffix` (ω1/100).
+fn scaled(signal: &'static Signal, scale: f64, suffix: &str) -> Vec<Series<'static>> {
+    (0..signal.len())
+        .map(|i| Series {
+            name: format!("{}{suffix}", signal.label(i)),
+            color: rgb(signal.colors[i]),
+            value: Box::new(move |r| scale * signal.shown_component(r, i)),
+        })
+        .collect()
+}
+
+/// The lines of several signals, in order.
+fn join<'a, const N: usize>(groups: [Vec<Series<'a>>; N]) -> Vec<Series<'a>> {
+    groups.into_iter().flatten().collect()
+}
+
+/// A line that is no signal of the table (a test signal's setpoint and response).
+fn series<'a>(name: &str, color: [u8; 3], value: impl Fn(&StepRecord) -> f64 + 'a) -> Series<'a> {
+    Series { name: name.to_string(), color: rgb(color), value: Box::new(value) }
 }
 
 /// At most this many points per line: more than a plot's width in pixels, and it keeps the UI's cost flat
@@ -149,7 +168,7 @@ fn plot(
             }
             for s in &lines {
                 let points: PlotPoints = records.iter().step_by(stride).map(|r| [r.t, (s.value)(r)]).collect();
-                p.line(Line::new(s.name, points).color(s.color).width(1.2));
+                p.line(Line::new(s.name.as_str(), points).color(s.color).width(1.2));
             }
             if let Some(t) = cursor {
                 p.vline(VLine::new("", t).color(egui::Color32::GRAY));
@@ -168,6 +187,7 @@ pub fn show(
 ) {
     let records = &history.records[..];
     let deg = 180.0 / std::f64::consts::PI;
+    let title = |what: &str, s: &Signal| format!("{what} ({})", s.shown_unit());
     ui.columns(3, |cols| {
         if let Some(axis) = test {
             let scale = if axis.is_attitude() { deg } else { 1.0 };
@@ -178,108 +198,60 @@ pub fn show(
                 (records, &mut band, overlays),
                 cursor,
                 vec![
-                    series("setpoint", 3, move |r| on_axis(axis, r).0 * scale),
-                    series("response", 0, move |r| on_axis(axis, r).1 * scale),
+                    series("setpoint", [150, 180, 245], move |r| on_axis(axis, r).0 * scale),
+                    series("response", [230, 70, 60], move |r| on_axis(axis, r).1 * scale),
                 ],
             );
         }
         plot(
             &mut cols[0],
             "pos_err",
-            "Position error (m)",
+            &title("Position error", &POSITION_ERROR),
             (records, &mut band, overlays),
             cursor,
-            vec![
-                series("e_x", 0, |r| r.position_error().x),
-                series("e_y", 1, |r| r.position_error().y),
-                series("e_z", 2, |r| r.position_error().z),
-            ],
+            signal(&POSITION_ERROR),
         );
         plot(
             &mut cols[0],
             "att_err",
-            "Attitude error (deg)",
+            &title("Attitude error", &ATTITUDE_ERROR),
             (records, &mut band, overlays),
             cursor,
-            vec![
-                series("e_φ", 0, move |r| r.attitude_error().x * deg),
-                series("e_θ", 1, move |r| r.attitude_error().y * deg),
-                series("e_ψ", 2, move |r| r.attitude_error().z * deg),
-            ],
+            signal(&ATTITUDE_ERROR),
         );
         if records.iter().any(|r| r.belief.is_some()) {
-            plot(
-                &mut cols[0],
-                "belief_err",
-                "Belief − truth: position (mm), attitude (deg)",
-                (records, &mut band, overlays),
-                cursor,
-                vec![
-                    series("p̂_x − x", 0, |r| 1e3 * r.estimation_error().0.x),
-                    series("p̂_y − y", 1, |r| 1e3 * r.estimation_error().0.y),
-                    series("p̂_z − z", 2, |r| 1e3 * r.estimation_error().0.z),
-                    series("φ̂ − φ", 3, move |r| r.estimation_error().2.x * deg),
-                    series("θ̂ − θ", 4, move |r| r.estimation_error().2.y * deg),
-                    series("ψ̂ − ψ", 5, move |r| r.estimation_error().2.z * deg),
-                ],
-            );
+            let lines = join([scaled(&BELIEF_ERROR_POSITION, 1e3, ""), signal(&BELIEF_ERROR_ATTITUDE)]);
+            let belief = "Belief − truth: position (mm), attitude (deg)";
+            plot(&mut cols[0], "belief_err", belief, (records, &mut band, overlays), cursor, lines);
         }
-        let est = |r: &StepRecord| r.control.position_estimate.unwrap_or_default();
+        let lines = join([signal(&FORCE_TRUE), signal(&FORCE_ESTIMATED)]);
         plot(
             &mut cols[1],
             "force",
-            "Force disturbance: true (light) and estimated d_hat (N)",
+            "Force disturbance: true and estimated (N)",
             (records, &mut band, overlays),
             cursor,
-            vec![
-                series("d_x", 3, |r| r.force_disturbance.x),
-                series("d_y", 4, |r| r.force_disturbance.y),
-                series("d_z", 5, |r| r.force_disturbance.z),
-                series("d_hat_x", 0, move |r| est(r).disturbance.x),
-                series("d_hat_y", 1, move |r| est(r).disturbance.y),
-                series("d_hat_z", 2, move |r| est(r).disturbance.z),
-            ],
+            lines,
         );
         plot(
             &mut cols[1],
             "torque",
-            "Torques u2..u4 (N·m)",
+            &title("Torques", &TORQUE),
             (records, &mut band, overlays),
             cursor,
-            vec![
-                series("u2", 0, |r| r.control.u[1]),
-                series("u3", 1, |r| r.control.u[2]),
-                series("u4", 2, |r| r.control.u[3]),
-            ],
+            signal(&TORQUE),
         );
-        plot(
-            &mut cols[2],
-            "rotors",
-            "Thrust u1 (N) and rotor speeds / 100 (rad/s)",
-            (records, &mut band, overlays),
-            cursor,
-            vec![
-                series("u1", 3, |r| r.control.u[0]),
-                series("ω1/100", 0, |r| r.rotor_speed[0] / 100.0),
-                series("ω2/100", 1, |r| r.rotor_speed[1] / 100.0),
-                series("ω3/100", 2, |r| r.rotor_speed[2] / 100.0),
-                series("ω4/100", 4, |r| r.rotor_speed[3] / 100.0),
-            ],
-        );
+        let lines = join([signal(&THRUST), scaled(&ROTOR_SPEED, 0.01, "/100")]);
+        let rotors = "Thrust u1 (N) and rotor speeds / 100 (rad/s)";
+        plot(&mut cols[2], "rotors", rotors, (records, &mut band, overlays), cursor, lines);
+        let surfaces = &SLIDING_SURFACES;
         plot(
             &mut cols[2],
             "surfaces",
-            "Sliding surfaces s",
+            &title("Sliding surfaces", surfaces),
             (records, &mut band, overlays),
             cursor,
-            vec![
-                series("s_x", 0, |r| r.control.position_surface.x),
-                series("s_y", 1, |r| r.control.position_surface.y),
-                series("s_z", 2, |r| r.control.position_surface.z),
-                series("s_φ", 3, |r| r.control.attitude_surface.x),
-                series("s_θ", 4, |r| r.control.attitude_surface.y),
-                series("s_ψ", 5, |r| r.control.attitude_surface.z),
-            ],
+            signal(surfaces),
         );
     });
 }

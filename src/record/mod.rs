@@ -29,61 +29,57 @@ use rerun::{
 
 use crate::metrics::Metrics;
 use crate::scenario::Scenario;
+use crate::sim::signals::{Presence, Rate, SIGNALS, Signal, Values};
 use crate::sim::{StepRecord, StepSink};
 use crate::support::output::Output;
 pub use table::{Series, SeriesTable};
 pub use viewer::{DEFAULT_URL, Viewer, ViewerError, ViewerRequest};
 
 /// Entity paths relative to a run's prefix (empty for a single run, `"<controller>/"` in a comparison).
+/// A time series' path is its signal's ([`crate::sim::signals`], the one table of them); the rest are the
+/// 3D world's, the events' and the documents'.
 pub mod paths {
-    pub const POSITION_ACTUAL: &str = "position/actual";
-    pub const POSITION_DESIRED: &str = "position/desired";
-    pub const POSITION_ERROR: &str = "position/error";
-    pub const ATTITUDE_ACTUAL: &str = "attitude/actual";
-    pub const ATTITUDE_DESIRED: &str = "attitude/desired";
-    pub const ATTITUDE_ERROR: &str = "attitude/error";
-    pub const FORCE_TRUE: &str = "disturbance/force/true";
-    /// The total disturbance of the position observer's model (injected + unmodelled), N.
-    pub const FORCE_TOTAL: &str = "disturbance/force/total";
-    pub const FORCE_ESTIMATED: &str = "disturbance/force/estimated";
-    pub const FORCE_COMPENSATED: &str = "disturbance/force/compensated";
-    pub const ATTITUDE_DISTURBANCE_TRUE: &str = "disturbance/attitude/true";
-    pub const ATTITUDE_DISTURBANCE_KINEMATIC: &str = "disturbance/attitude/kinematic";
-    pub const ATTITUDE_DISTURBANCE_ESTIMATED: &str = "disturbance/attitude/estimated";
-    pub const ESTIMATED_POSITION: &str = "estimation/position";
-    pub const ESTIMATED_ATTITUDE: &str = "estimation/attitude";
-    pub const THRUST: &str = "control/thrust";
-    pub const TORQUE: &str = "control/torque";
-    pub const ROTOR_SPEED: &str = "rotors/speed";
-    pub const GYROSCOPIC_TORQUE: &str = "gyroscopic/torque";
-    /// The air's velocity (m/s, inertial); logged once the run has wind, drag or a fault.
-    pub const AIR_VELOCITY: &str = "air/velocity";
-    /// The airframe drag (N, inertial).
-    pub const DRAG_FORCE: &str = "air/drag";
-    /// Each rotor's effectiveness η (1 healthy, 0 stopped).
-    pub const ROTOR_EFFECTIVENESS: &str = "rotors/effectiveness";
-    /// The ground's force on the vehicle (N, inertial); logged once the run has touched the ground.
-    pub const CONTACT_FORCE: &str = "ground/contact";
+    use crate::sim::signals as s;
+
+    pub const POSITION_ACTUAL: &str = s::POSITION.path;
+    pub const POSITION_DESIRED: &str = s::POSITION_DESIRED.path;
+    pub const POSITION_ERROR: &str = s::POSITION_ERROR.path;
+    pub const ATTITUDE_ACTUAL: &str = s::ATTITUDE.path;
+    pub const ATTITUDE_DESIRED: &str = s::ATTITUDE_DESIRED.path;
+    pub const ATTITUDE_ERROR: &str = s::ATTITUDE_ERROR.path;
+    pub const FORCE_TRUE: &str = s::FORCE_TRUE.path;
+    pub const FORCE_TOTAL: &str = s::FORCE_TOTAL.path;
+    pub const FORCE_ESTIMATED: &str = s::FORCE_ESTIMATED.path;
+    pub const FORCE_COMPENSATED: &str = s::FORCE_COMPENSATED.path;
+    pub const ATTITUDE_DISTURBANCE_TRUE: &str = s::ATTITUDE_DISTURBANCE_TRUE.path;
+    pub const ATTITUDE_DISTURBANCE_KINEMATIC: &str = s::ATTITUDE_DISTURBANCE_KINEMATIC.path;
+    pub const ATTITUDE_DISTURBANCE_ESTIMATED: &str = s::ATTITUDE_DISTURBANCE_ESTIMATED.path;
+    pub const ESTIMATED_POSITION: &str = s::ESTIMATED_POSITION.path;
+    pub const ESTIMATED_ATTITUDE: &str = s::ESTIMATED_ATTITUDE.path;
+    pub const THRUST: &str = s::THRUST.path;
+    pub const TORQUE: &str = s::TORQUE.path;
+    pub const ROTOR_SPEED: &str = s::ROTOR_SPEED.path;
+    pub const GYROSCOPIC_TORQUE: &str = s::GYROSCOPIC_TORQUE.path;
+    pub const AIR_VELOCITY: &str = s::AIR_VELOCITY.path;
+    pub const DRAG_FORCE: &str = s::DRAG_FORCE.path;
+    pub const ROTOR_EFFECTIVENESS: &str = s::ROTOR_EFFECTIVENESS.path;
+    pub const CONTACT_FORCE: &str = s::CONTACT_FORCE.path;
+    pub const SENSOR_GYRO: &str = s::SENSOR_GYRO.path;
+    pub const SENSOR_ACCEL: &str = s::SENSOR_ACCEL.path;
+    pub const SENSOR_POSITION: &str = s::SENSOR_POSITION.path;
+    pub const SENSOR_VELOCITY: &str = s::SENSOR_VELOCITY.path;
+    pub const SENSOR_HEADING: &str = s::SENSOR_HEADING.path;
+    pub const BELIEF_POSITION: &str = s::BELIEF_POSITION.path;
+    pub const BELIEF_VELOCITY: &str = s::BELIEF_VELOCITY.path;
+    pub const BELIEF_ATTITUDE: &str = s::BELIEF_ATTITUDE.path;
+    pub const BELIEF_ERROR_POSITION: &str = s::BELIEF_ERROR_POSITION.path;
+    pub const BELIEF_ERROR_VELOCITY: &str = s::BELIEF_ERROR_VELOCITY.path;
+    pub const BELIEF_ERROR_ATTITUDE: &str = s::BELIEF_ERROR_ATTITUDE.path;
+    pub const SLIDING_SURFACES: &str = s::SLIDING_SURFACES.path;
     /// The wind as an arrow at the vehicle (1 m per m/s).
     pub const WORLD_WIND: &str = "world/wind";
-    /// Sensor samples at their own sample times: gyro (rad/s, body), accelerometer (specific force,
-    /// m/s², body), position and velocity fixes as sampled (m, m/s), heading (deg).
-    pub const SENSOR_GYRO: &str = "sensors/gyro";
-    pub const SENSOR_ACCEL: &str = "sensors/accel";
-    pub const SENSOR_POSITION: &str = "sensors/position";
-    pub const SENSOR_VELOCITY: &str = "sensors/velocity";
-    pub const SENSOR_HEADING: &str = "sensors/heading";
-    /// The estimator's belief (what the controller reads): p̂ (m), v̂ (m/s), η̂ (deg), and belief − truth.
-    pub const BELIEF_POSITION: &str = "estimate/position";
-    pub const BELIEF_VELOCITY: &str = "estimate/velocity";
-    pub const BELIEF_ATTITUDE: &str = "estimate/attitude";
-    pub const BELIEF_ERROR_POSITION: &str = "estimate/error/position";
-    pub const BELIEF_ERROR_VELOCITY: &str = "estimate/error/velocity";
-    pub const BELIEF_ERROR_ATTITUDE: &str = "estimate/error/attitude";
     /// The believed pose in the 3D view, beside the true one.
     pub const WORLD_BELIEF: &str = "world/belief";
-    /// (s_x, s_y, s_z) in m/s, then (s_φ, s_θ, s_ψ) in rad/s.
-    pub const SLIDING_SURFACES: &str = "sliding/surfaces";
     pub const EVENTS: &str = "events";
     pub const METRICS: &str = "metrics";
     pub const WORLD_REFERENCE: &str = "world/reference";
@@ -393,13 +389,6 @@ pub fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3))
 }
 
-const XYZ: [[u8; 3]; 3] = [[230, 70, 60], [70, 180, 70], [60, 110, 230]];
-const XYZ_LIGHT: [[u8; 3]; 3] = [[245, 160, 150], [160, 220, 160], [150, 180, 245]];
-const XYZ_DARK: [[u8; 3]; 3] = [[140, 30, 25], [30, 100, 30], [25, 50, 140]];
-const SURFACES: [[u8; 3]; 6] =
-    [[230, 70, 60], [70, 180, 70], [60, 110, 230], [140, 30, 25], [30, 100, 30], [25, 50, 140]];
-const ROTORS: [[u8; 3]; 4] = [[230, 70, 60], [70, 180, 70], [60, 110, 230], [200, 160, 40]];
-
 /// Logs the reference path, sampled at 100 Hz over the run.
 fn log_reference(rec: &RecordingStream, scenario: &Scenario) -> Result<()> {
     let n = (scenario.sim.duration * 100.0).ceil() as usize;
@@ -524,7 +513,8 @@ impl RunSink {
         self.buffer.clear();
     }
 
-    /// The time series of the buffered records, named for the paper's figures, and the 3D pose.
+    /// The time series of the buffered records (every signal of [`SIGNALS`] the run has), the 3D pose,
+    /// the wind arrow and the believed position.
     fn write_chunk(&mut self, first: bool) -> rerun::RecordingStreamResult<()> {
         let w = SeriesWriter {
             target: &self.target,
@@ -533,128 +523,49 @@ impl RunSink {
             every_step: sampled(&self.buffer, self.offset, self.fast),
             smooth: sampled(&self.buffer, self.offset, self.slow),
             all: &self.buffer,
-            first,
         };
-        let deg = 180.0 / std::f64::consts::PI;
-        let a = |v: DVec3| v.to_array();
-        let (xyz, euler) = (["x", "y", "z"], ["φ", "θ", "ψ"]);
-        use paths::*;
-        // Every step: what chatters or is measured against a truth.
-        w.series(POSITION_ERROR, xyz, XYZ, false, |r| a(r.position_error()))?;
-        w.series(ATTITUDE_ERROR, euler, XYZ, false, |r| a(r.attitude_error() * deg))?;
-        w.series(THRUST, ["u1"], [[200, 120, 40]], false, |r| [r.control.u[0]])?;
-        w.series(TORQUE, ["u2", "u3", "u4"], XYZ, false, |r| [r.control.u[1], r.control.u[2], r.control.u[3]])?;
-        w.series(ROTOR_SPEED, ["ω1", "ω2", "ω3", "ω4"], ROTORS, false, |r| r.rotor_speed)?;
-        let names = ["s_x", "s_y", "s_z", "s_φ", "s_θ", "s_ψ"];
-        w.series(SLIDING_SURFACES, names, SURFACES, false, |r| {
-            let (p, q) = (r.control.position_surface, r.control.attitude_surface);
-            [p.x, p.y, p.z, q.x, q.y, q.z]
-        })?;
-        if self.buffer[0].control.position_estimate.is_some() {
-            let est = |r: &StepRecord| r.control.position_estimate.unwrap_or_default();
-            w.series(FORCE_ESTIMATED, ["d̂x", "d̂y", "d̂z"], XYZ, false, |r| a(est(r).disturbance))?;
-            let names = ["d̂x + k m e_o", "d̂y + k m e_o", "d̂z + k m e_o"];
-            w.series(FORCE_COMPENSATED, names, XYZ_DARK, false, |r| a(est(r).compensated_disturbance))?;
-            w.series(ESTIMATED_POSITION, ["x̂", "ŷ", "ẑ"], XYZ_DARK, true, |r| a(est(r).value))?;
-        }
-        if self.buffer[0].control.attitude_estimate.is_some() {
-            let est = |r: &StepRecord| r.control.attitude_estimate.unwrap_or_default();
-            w.series(ATTITUDE_DISTURBANCE_ESTIMATED, ["D̂_φ", "D̂_θ", "D̂_ψ"], XYZ, false, |r| {
-                a(est(r).disturbance)
-            })?;
-            w.series(ESTIMATED_ATTITUDE, ["φ̂", "θ̂", "ψ̂"], XYZ_DARK, true, |r| a(est(r).value * deg))?;
-        }
-        // Every SLOW_PERIOD: smooth states and references.
-        w.series(POSITION_ACTUAL, xyz, XYZ, true, |r| a(r.state.position))?;
-        w.series(POSITION_DESIRED, ["x_d", "y_d", "z_d"], XYZ_LIGHT, true, |r| a(r.reference.position))?;
-        w.series(ATTITUDE_ACTUAL, euler, XYZ, true, |r| a(r.attitude * deg))?;
-        w.series(ATTITUDE_DESIRED, ["φ_d", "θ_d", "ψ_d"], XYZ_LIGHT, true, |r| a(r.control.attitude_desired * deg))?;
-        w.series(GYROSCOPIC_TORQUE, xyz, XYZ, true, |r| a(r.gyroscopic_torque))?;
-        w.series(FORCE_TRUE, ["d_fx", "d_fy", "d_fz"], XYZ_LIGHT, true, |r| a(r.force_disturbance))?;
-        let names = ["d_x total", "d_y total", "d_z total"];
-        w.series(FORCE_TOTAL, names, XYZ_DARK, true, |r| a(r.force_disturbance_total))?;
-        let names = ["D_φ (eq. 46)", "D_θ (eq. 46)", "D_ψ (eq. 46)"];
-        w.series(ATTITUDE_DISTURBANCE_TRUE, names, XYZ_LIGHT, true, |r| a(r.attitude_disturbance))?;
-        let names = ["η̈_φ − u/I", "η̈_θ − u/I", "η̈_ψ − u/I"];
-        w.series(ATTITUDE_DISTURBANCE_KINEMATIC, names, XYZ_DARK, true, |r| a(r.attitude_disturbance_kinematic))?;
-        self.path.extend(w.smooth.iter().map(|r| (f32x3(r.state.position), r.position_error().length())));
-        if let Target::Rerun(rec) = &self.target {
-            log_pose(rec, &self.prefix, &w.smooth, first.then_some(self.mesh_turn))?;
-        }
-        if self.sensing {
-            self.sensing_series(&w)?;
-        }
+        let head = &self.buffer[0];
         let eventful = |r: &StepRecord| {
             r.wind != DVec3::ZERO
                 || r.drag_force != DVec3::ZERO
                 || r.contact_force != DVec3::ZERO
                 || r.rotor_effectiveness != [1.0; 4]
         };
-        if self.world || self.world_started || self.buffer.iter().any(eventful) {
-            let w = SeriesWriter { first: !self.world_started, ..w };
-            w.series(AIR_VELOCITY, ["w_x", "w_y", "w_z"], XYZ, true, |r| a(r.wind))?;
-            w.series(DRAG_FORCE, ["drag_x", "drag_y", "drag_z"], XYZ, true, |r| a(r.drag_force))?;
-            w.series(ROTOR_EFFECTIVENESS, ["η1", "η2", "η3", "η4"], ROTORS, true, |r| r.rotor_effectiveness)?;
-            let names = ["contact_x", "contact_y", "contact_z"];
-            w.series(CONTACT_FORCE, names, XYZ, true, |r| a(r.contact_force))?;
-            if let Target::Rerun(rec) = &self.target {
-                let wind = format!("{}{WORLD_WIND}", self.prefix);
-                rec.send_columns(
-                    wind.as_str(),
-                    [TimeColumn::new_duration_secs("sim_time", w.smooth.iter().map(|r| r.t))],
-                    Arrows3D::from_vectors(w.smooth.iter().map(|r| f32x3(r.wind)))
-                        .with_origins(w.smooth.iter().map(|r| f32x3(r.state.position)))
-                        .with_colors(w.smooth.iter().map(|_| rerun::Color::from_rgb(120, 200, 255)))
-                        .columns_of_unit_batches()?,
-                )?;
+        let world = self.world || self.world_started || self.buffer.iter().any(eventful);
+        let mut sample = 0;
+        for signal in SIGNALS {
+            let (holds, first) = match signal.presence {
+                Presence::Always => (true, first),
+                Presence::PositionObserver => (head.control.position_estimate.is_some(), first),
+                Presence::AttitudeObserver => (head.control.attitude_estimate.is_some(), first),
+                Presence::Sensing => (self.sensing, first),
+                Presence::Belief => (self.sensing && head.belief.is_some(), first),
+                Presence::World => (world, !self.world_started),
+                Presence::Never => (false, first),
+            };
+            if signal.rate == Rate::Samples {
+                let last = &self.last_sample[sample];
+                sample += 1;
+                if holds {
+                    w.samples(signal, first, (self.sample_interval, last))?;
+                }
+            } else if holds {
+                w.series(signal, first)?;
             }
-            self.world_started = true;
         }
+        self.path.extend(w.smooth.iter().map(|r| (f32x3(r.state.position), r.position_error().length())));
+        if let Target::Rerun(rec) = &self.target {
+            log_pose(rec, &self.prefix, &w.smooth, first.then_some(self.mesh_turn))?;
+            if self.sensing && head.belief.is_some() {
+                log_belief(rec, &self.prefix, &w.smooth)?;
+            }
+            if world {
+                log_wind(rec, &self.prefix, &w.smooth)?;
+            }
+        }
+        self.world_started |= world;
         self.fault_events()?;
         self.outage_events()
-    }
-
-    /// The sensors' samples at their sample times and the belief beside the truth.
-    fn sensing_series(&self, w: &SeriesWriter<'_>) -> rerun::RecordingStreamResult<()> {
-        use paths::*;
-        let deg = 180.0 / std::f64::consts::PI;
-        let a = |v: DVec3| v.to_array();
-        let s = |r: &StepRecord| r.samples;
-        let (gap, last) = (self.sample_interval, &self.last_sample);
-        w.samples(SENSOR_GYRO, ["gyro_x", "gyro_y", "gyro_z"], XYZ, (gap, &last[0]), |r| s(r).gyro.map(a))?;
-        w.samples(SENSOR_ACCEL, ["accel_x", "accel_y", "accel_z"], XYZ, (gap, &last[1]), |r| s(r).accel.map(a))?;
-        let fixes = ["fix_x", "fix_y", "fix_z"];
-        w.samples(SENSOR_POSITION, fixes, XYZ_LIGHT, (gap, &last[2]), |r| s(r).position.map(a))?;
-        let fixes = ["fix_vx", "fix_vy", "fix_vz"];
-        w.samples(SENSOR_VELOCITY, fixes, XYZ_LIGHT, (gap, &last[3]), |r| s(r).velocity.map(a))?;
-        w.samples(SENSOR_HEADING, ["heading"], [[40, 40, 200]], (gap, &last[4]), |r| s(r).heading.map(|h| [h * deg]))?;
-        if self.buffer[0].belief.is_some() {
-            let b = |r: &StepRecord| r.believed();
-            w.series(BELIEF_POSITION, ["p̂_x", "p̂_y", "p̂_z"], XYZ_DARK, true, |r| a(b(r).position))?;
-            w.series(BELIEF_VELOCITY, ["v̂_x", "v̂_y", "v̂_z"], XYZ_DARK, true, |r| a(b(r).velocity))?;
-            w.series(BELIEF_ATTITUDE, ["φ̂", "θ̂", "ψ̂"], XYZ_DARK, true, |r| a(b(r).attitude * deg))?;
-            let e = |r: &StepRecord| r.estimation_error();
-            w.series(BELIEF_ERROR_POSITION, ["p̂_x − x", "p̂_y − y", "p̂_z − z"], XYZ, false, |r| a(e(r).0))?;
-            w.series(BELIEF_ERROR_VELOCITY, ["v̂_x − v_x", "v̂_y − v_y", "v̂_z − v_z"], XYZ, false, |r| {
-                a(e(r).1)
-            })?;
-            w.series(BELIEF_ERROR_ATTITUDE, ["φ̂ − φ", "θ̂ − θ", "ψ̂ − ψ"], XYZ, false, |r| {
-                a(e(r).2 * deg)
-            })?;
-            let belief = format!("{}{WORLD_BELIEF}", self.prefix);
-            let rows = &w.smooth;
-            if let (Target::Rerun(rec), false) = (&self.target, rows.is_empty()) {
-                rec.send_columns(
-                    belief.as_str(),
-                    [TimeColumn::new_duration_secs("sim_time", rows.iter().map(|r| r.t))],
-                    rerun::Points3D::new(rows.iter().map(|r| f32x3(b(r).position)))
-                        .with_colors(rows.iter().map(|_| rerun::Color::from_rgb(200, 120, 255)))
-                        .with_radii(rows.iter().map(|_| 0.04f32))
-                        .columns_of_unit_batches()?,
-                )?;
-            }
-        }
-        Ok(())
     }
 
     /// Logs each streak of two or more lost position fixes (an outage; single random drops are counted in
@@ -769,8 +680,6 @@ struct SeriesWriter<'a> {
     smooth: Vec<&'a StepRecord>,
     /// All of the chunk's records (sensor samples are thinned by their own times).
     all: &'a [StepRecord],
-    /// The run's first chunk, which also writes each series' static names and colours.
-    first: bool,
 }
 
 /// The records of a chunk whose first record is the run's `offset`-th that a series sampled every `every`
@@ -781,74 +690,90 @@ fn sampled(records: &[StepRecord], offset: usize, every: usize) -> Vec<&StepReco
 }
 
 impl SeriesWriter<'_> {
-    /// Logs `f` of every kept record as N series with their names and colours.
-    fn series<const N: usize>(
-        &self,
-        path: &str,
-        names: [&str; N],
-        colors: [[u8; 3]; N],
-        slow: bool,
-        f: impl Fn(&StepRecord) -> [f64; N],
-    ) -> rerun::RecordingStreamResult<()> {
-        let rows = if slow { &self.smooth } else { &self.every_step };
+    /// Logs `signal` at every kept record (its rate's), with its names and colours in the first chunk.
+    fn series(&self, signal: &Signal, first: bool) -> rerun::RecordingStreamResult<()> {
+        let rows = if signal.rate == Rate::Smooth { &self.smooth } else { &self.every_step };
         if rows.is_empty() {
             return Ok(());
         }
-        self.columns(path, names, colors, rows.iter().map(|r| (r.t, f(r))).collect())
+        let rows = rows.iter().filter_map(|r| Some((r.t, signal.shown(r)?))).collect();
+        self.columns(signal, first, rows)
     }
 
-    /// Logs `f` of the chunk's records where it has a value (a sensor's samples at their own times), at
-    /// least `gap` seconds apart after the one logged at `last`.
-    fn samples<const N: usize>(
+    /// Logs `signal` at the chunk's records where it has a value (a sensor's samples at their own
+    /// times), at least `gap` seconds apart after the one logged at `last`.
+    fn samples(
         &self,
-        path: &str,
-        names: [&str; N],
-        colors: [[u8; 3]; N],
+        signal: &Signal,
+        first: bool,
         (gap, last): (f64, &std::cell::Cell<f64>),
-        f: impl Fn(&StepRecord) -> Option<[f64; N]>,
     ) -> rerun::RecordingStreamResult<()> {
         let mut rows = Vec::new();
         for r in self.all {
-            if let Some(v) = f(r)
+            if let Some(v) = signal.shown(r)
                 && r.t >= last.get() + gap - 1e-9
             {
                 rows.push((r.t, v));
                 last.set(r.t);
             }
         }
-        self.columns(path, names, colors, rows)
+        self.columns(signal, first, rows)
     }
 
-    /// Writes `rows` (time, values) under `path`, with the series' names and colours in the first chunk.
-    fn columns<const N: usize>(
-        &self,
-        path: &str,
-        names: [&str; N],
-        colors: [[u8; 3]; N],
-        rows: Vec<(f64, [f64; N])>,
-    ) -> rerun::RecordingStreamResult<()> {
-        let entity = format!("{}{path}", self.prefix);
-        let names = names.map(|n| format!("{}{n}", self.label));
+    /// Writes `rows` (time, values) of `signal`, with the series' names and colours when `first`.
+    fn columns(&self, signal: &Signal, first: bool, rows: Vec<(f64, Values)>) -> rerun::RecordingStreamResult<()> {
+        let entity = format!("{}{}", self.prefix, signal.path);
+        let names: Vec<String> = signal.names.iter().map(|n| format!("{}{n}", self.label)).collect();
+        let n = signal.len();
         let rec = match self.target {
             Target::Rerun(rec) => rec,
             Target::Table(table) => {
-                table.borrow_mut().append(&entity, names, &rows);
+                table.borrow_mut().append(&entity, names, n, &rows);
                 return Ok(());
             }
         };
-        if self.first {
-            rec.log_static(entity.as_str(), &SeriesLines::new().with_names(names).with_colors(colors))?;
+        if first {
+            rec.log_static(entity.as_str(), &SeriesLines::new().with_names(names).with_colors(signal.colors.to_vec()))?;
         }
         if rows.is_empty() {
             return Ok(());
         }
-        let flat: Vec<f64> = rows.iter().flat_map(|(_, v)| *v).collect();
+        let flat: Vec<f64> = rows.iter().flat_map(|(_, v)| v[..n].iter().copied()).collect();
         rec.send_columns(
             entity.as_str(),
             [TimeColumn::new_duration_secs("sim_time", rows.iter().map(|(t, _)| *t))],
-            Scalars::new(flat).columns(std::iter::repeat_n(N, rows.len()))?,
+            Scalars::new(flat).columns(std::iter::repeat_n(n, rows.len()))?,
         )
     }
+}
+
+/// The wind as an arrow at the vehicle, at the smooth rate.
+fn log_wind(rec: &RecordingStream, prefix: &str, rows: &[&StepRecord]) -> rerun::RecordingStreamResult<()> {
+    let wind = format!("{prefix}{}", paths::WORLD_WIND);
+    rec.send_columns(
+        wind.as_str(),
+        [TimeColumn::new_duration_secs("sim_time", rows.iter().map(|r| r.t))],
+        Arrows3D::from_vectors(rows.iter().map(|r| f32x3(r.wind)))
+            .with_origins(rows.iter().map(|r| f32x3(r.state.position)))
+            .with_colors(rows.iter().map(|_| rerun::Color::from_rgb(120, 200, 255)))
+            .columns_of_unit_batches()?,
+    )
+}
+
+/// The believed position as a point in the 3D view, beside the true pose, at the smooth rate.
+fn log_belief(rec: &RecordingStream, prefix: &str, rows: &[&StepRecord]) -> rerun::RecordingStreamResult<()> {
+    if rows.is_empty() {
+        return Ok(());
+    }
+    let belief = format!("{prefix}{}", paths::WORLD_BELIEF);
+    rec.send_columns(
+        belief.as_str(),
+        [TimeColumn::new_duration_secs("sim_time", rows.iter().map(|r| r.t))],
+        rerun::Points3D::new(rows.iter().map(|r| f32x3(r.believed().position)))
+            .with_colors(rows.iter().map(|_| rerun::Color::from_rgb(200, 120, 255)))
+            .with_radii(rows.iter().map(|_| 0.04f32))
+            .columns_of_unit_batches()?,
+    )
 }
 
 /// The quadrotor's mesh (once, turned by `mesh_turn` onto the frame's arms, in the first chunk) and its pose

@@ -7,6 +7,8 @@
 
 use std::collections::BTreeMap;
 
+use crate::sim::signals::Values;
+
 /// One entity's series: `names.len()` values per sample, row by row.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Series {
@@ -44,15 +46,12 @@ pub struct SeriesTable {
 impl SeriesTable {
     /// Appends `rows` (time, values) to the series at `path`, created with `names` on its first sample (a
     /// series that never has one, such as a sensor the scenario lacks, is not in the table).
-    pub(super) fn append<const N: usize>(&mut self, path: &str, names: [String; N], rows: &[(f64, [f64; N])]) {
+    pub(super) fn append(&mut self, path: &str, names: Vec<String>, n: usize, rows: &[(f64, Values)]) {
         if rows.is_empty() {
             return;
         }
-        let series = self
-            .series
-            .entry(path.to_string())
-            .or_insert_with(|| Series { names: names.to_vec(), ..Series::default() });
+        let series = self.series.entry(path.to_string()).or_insert_with(|| Series { names, ..Series::default() });
         series.t.extend(rows.iter().map(|(t, _)| *t));
-        series.values.extend(rows.iter().flat_map(|(_, v)| *v));
+        series.values.extend(rows.iter().flat_map(|(_, v)| v[..n].iter().copied()));
     }
 }

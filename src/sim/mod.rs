@@ -5,6 +5,7 @@
 pub mod measurement;
 pub mod phase;
 pub mod sensing;
+pub mod signals;
 pub mod step;
 
 use std::collections::VecDeque;

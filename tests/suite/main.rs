@@ -24,5 +24,6 @@ mod recording;
 mod scenarios;
 mod sensing;
 mod shard;
+mod signal_table;
 mod signals;
 mod world;
