@@ -11,6 +11,7 @@
 use glam::{DMat3, DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
+use crate::support::check::{Checker, Range};
 use crate::support::linalg::expm3;
 
 crate::named_enum! {
@@ -40,6 +41,16 @@ pub struct CommandFilterParams {
 impl Default for CommandFilterParams {
     fn default() -> Self {
         Self { natural_frequency: 50.0, damping: 1.0, difference_time_constant: 0.0 }
+    }
+}
+
+impl CommandFilterParams {
+    /// The ranges of `controller.command_filter.*`.
+    pub fn check(&self, c: &mut Checker, key: &str) {
+        c.num(&format!("{key}.natural_frequency"), self.natural_frequency, Range::positive(1e4), "rad/s");
+        c.num(&format!("{key}.damping"), self.damping, Range::positive(10.0), "");
+        let tau = self.difference_time_constant;
+        c.num(&format!("{key}.difference_time_constant"), tau, Range::closed(0.0, 10.0), "s");
     }
 }
 

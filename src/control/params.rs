@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use super::command_filter::{CommandDerivatives, CommandFilterParams};
 use super::switching::Switching;
 use crate::control::observer::{Discretization, EsoGains};
+use crate::support::check::{Checker, Range};
 
 crate::named_enum! {
     /// The controllers quadsim offers (`--controller`, `controller.kind`).
@@ -207,6 +208,25 @@ impl Default for LoopGains {
     }
 }
 
+impl LoopGains {
+    /// The ranges of a loop's gains under `key` (`controller.position`, whose k_s is in m/s², or
+    /// `controller.attitude`, in rad/s²: `ks_unit`).
+    pub fn check(&self, c: &mut Checker, key: &str, ks_unit: &str) {
+        if let Some(phi) = self.boundary_layer {
+            c.num(&format!("{key}.boundary_layer"), phi, Range::positive(1e3), "");
+        }
+        c.vec3(&format!("{key}.c"), self.c, Range::closed(0.0, 1e4), "1/s");
+        c.vec3(&format!("{key}.k_s"), self.k_s, Range::closed(0.0, 1e5), ks_unit);
+        for (i, b) in self.beta.iter().enumerate() {
+            c.num(&format!("{key}.beta[{i}]"), *b, Range::closed(0.0, 1e13), "");
+        }
+        if let Some(w) = self.omega0 {
+            c.num(&format!("{key}.omega0"), w, Range::positive(1e5), "rad/s");
+        }
+        c.vec3(&format!("{key}.k"), self.k, Range::closed(0.0, 1e13), "1/s²");
+    }
+}
+
 /// PID gains of one loop (`[controller.pid.position]`, `[controller.pid.attitude]`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -222,6 +242,15 @@ pub struct PidLoopGains {
 impl Default for PidLoopGains {
     fn default() -> Self {
         PidParams::default().position
+    }
+}
+
+impl PidLoopGains {
+    /// The ranges of a PID loop's gains under `key`.
+    pub fn check(&self, c: &mut Checker, key: &str) {
+        c.vec3(&format!("{key}.kp"), self.kp, Range::closed(0.0, 1e8), "1/s²");
+        c.vec3(&format!("{key}.ki"), self.ki, Range::closed(0.0, 1e8), "1/s³");
+        c.vec3(&format!("{key}.kd"), self.kd, Range::closed(0.0, 1e8), "1/s");
     }
 }
 
@@ -310,6 +339,32 @@ impl Default for ControllerParams {
             pid: PidParams::default(),
             open_loop_thrust: 1.0,
             velocity_source: VelocitySource::Estimate,
+        }
+    }
+}
+
+impl ControllerParams {
+    /// The ranges of `controller.*`, and a velocity source the controller's kind cannot give.
+    pub fn check(&self, c: &mut Checker) {
+        c.num("controller.boundary_layer", self.boundary_layer, Range::positive(1e3), "");
+        c.num("controller.max_tilt_deg", self.max_tilt_deg, Range::open(0.0, 90.0), "deg");
+        c.num("controller.open_loop_thrust", self.open_loop_thrust, Range::closed(0.0, 4.0), "× weight");
+        self.position.check(c, "controller.position", "m/s²");
+        self.attitude.check(c, "controller.attitude", "rad/s²");
+        self.command_filter.check(c, "controller.command_filter");
+        self.pid.position.check(c, "controller.pid.position");
+        self.pid.attitude.check(c, "controller.pid.attitude");
+        if self.velocity_source == VelocitySource::Observer && !self.kind.has_observer() {
+            c.depending_on("controller.kind", |c| {
+                c.fail(
+                    "controller.velocity_source",
+                    format!(
+                        "controller.velocity_source = observer needs an observer, and controller.kind = {} has \
+                         none: use smc-ieso, smc-eso or pid-eso, or velocity_source = estimate",
+                        self.kind
+                    ),
+                )
+            });
         }
     }
 }

@@ -34,6 +34,7 @@
 use glam::{DQuat, DVec3};
 
 use crate::model::euler::wrap_angle;
+use crate::support::check::{Checker, Range};
 
 /// The filter's gains (`[estimator.attitude]`).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -53,6 +54,19 @@ pub struct AttitudeFilterParams {
 impl Default for AttitudeFilterParams {
     fn default() -> Self {
         Self { kp: 1.0, ki: 0.05, heading_gain: 0.5, linear_acceleration_time_constant: 0.1 }
+    }
+}
+
+impl AttitudeFilterParams {
+    /// The ranges of `estimator.attitude.*` (how fast a gain may be for the gyro's period, and τ against
+    /// the accelerometer's, are the scenario's rules).
+    pub fn check(&self, c: &mut Checker, key: &str) {
+        let k = |field: &str| format!("{key}.{field}");
+        c.num(&k("kp"), self.kp, Range::closed(0.0, 1e3), "1/s");
+        c.num(&k("ki"), self.ki, Range::closed(0.0, 1e3), "1/s²");
+        c.num(&k("heading_gain"), self.heading_gain, Range::closed(0.0, 1e3), "1/s");
+        let tau = self.linear_acceleration_time_constant;
+        c.num(&k("linear_acceleration_time_constant"), tau, Range::closed(0.0, 100.0), "s");
     }
 }
 

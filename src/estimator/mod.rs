@@ -25,6 +25,7 @@
 pub mod attitude;
 pub mod position;
 
+use crate::support::check::{Checker, Range};
 use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
@@ -65,6 +66,26 @@ impl Default for EstimatorParams {
             attitude: AttitudeFilterParams::default(),
             position: PositionFilterParams::default(),
             reset_after: 0.5,
+        }
+    }
+}
+
+impl EstimatorParams {
+    /// The ranges of `estimator.*`, and a bias gain the fusion filter would ignore (the rules that tie
+    /// the estimator to the sensors' rates and latencies are the scenario's).
+    pub fn check(&self, c: &mut Checker) {
+        self.attitude.check(c, "estimator.attitude");
+        self.position.check(c, "estimator.position");
+        c.num("estimator.reset_after", self.reset_after, Range::positive(1e6), "s");
+        if self.kind == EstimatorKind::Fusion && self.attitude.kp == 0.0 && self.attitude.ki > 0.0 {
+            c.fail(
+                "estimator.attitude.ki",
+                format!(
+                    "estimator.attitude.ki = {} with kp = 0: the bias estimate learns from the correction kp makes, \
+                     so it would be ignored; give kp > 0 or ki = 0",
+                    self.attitude.ki
+                ),
+            );
         }
     }
 }

@@ -28,6 +28,7 @@
 
 use std::collections::VecDeque;
 
+use crate::support::check::{Checker, Range};
 use glam::{DMat3, DVec3};
 
 /// The filter's tuning (`[estimator.position]`).
@@ -50,6 +51,23 @@ pub struct PositionFilterParams {
     pub velocity_noise: Option<DVec3>,
     /// Apply each fix at its sample time and propagate again (true), or on arrival (false).
     pub compensate_latency: bool,
+}
+
+impl PositionFilterParams {
+    /// The ranges of `estimator.position.*`.
+    pub fn check(&self, c: &mut Checker, key: &str) {
+        let k = |field: &str| format!("{key}.{field}");
+        let big = 1e3;
+        c.vec3(&k("acceleration_noise"), self.acceleration_noise, Range::positive(big), "m/s²/√Hz");
+        c.vec3(&k("bias_noise"), self.bias_noise, Range::closed(0.0, big), "m/s³/√Hz");
+        c.vec3(&k("bias_start"), self.bias_start, Range::closed(0.0, big), "m/s²");
+        if let Some(sigma) = self.fix_noise {
+            c.vec3(&k("fix_noise"), sigma, Range::positive(big), "m");
+        }
+        if let Some(sigma) = self.velocity_noise {
+            c.vec3(&k("velocity_noise"), sigma, Range::positive(big), "m/s");
+        }
+    }
 }
 
 impl PositionFilterParams {

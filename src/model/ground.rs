@@ -16,6 +16,7 @@ use glam::{DMat3, DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
 use super::quaternion;
+use crate::support::check::{Checker, Range};
 
 /// Velocity scale of the regularised friction (m/s).
 pub const FRICTION_VELOCITY: f64 = 0.02;
@@ -39,6 +40,17 @@ pub struct GroundParams {
 impl Default for GroundParams {
     fn default() -> Self {
         Self { enabled: false, stiffness: 2e4, damping: 200.0, friction: 0.6, crash_speed: 2.0 }
+    }
+}
+
+impl GroundParams {
+    /// The ranges of `ground.*` (how a step must resolve the contact is the scenario's rule: it depends on
+    /// the vehicle and `sim.dt`).
+    pub fn check(&self, c: &mut Checker, key: &str) {
+        c.num(&format!("{key}.stiffness"), self.stiffness, Range::positive(1e7), "N/m");
+        c.num(&format!("{key}.damping"), self.damping, Range::closed(0.0, 1e5), "N·s/m");
+        c.num(&format!("{key}.friction"), self.friction, Range::closed(0.0, 5.0), "");
+        c.num(&format!("{key}.crash_speed"), self.crash_speed, Range::positive(1e3), "m/s");
     }
 }
 

@@ -4,6 +4,7 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use super::frame::Frame;
+use crate::support::check::{Checker, Range};
 
 /// Rigid-body and rotor coefficients of a quadrotor (Table 2 and its "+" frame by default).
 /// Its keys are `[vehicle]`'s own (flattened there, so serde cannot deny unknown ones; the scenario's
@@ -73,6 +74,19 @@ impl Default for RotorParams {
 }
 
 impl RotorParams {
+    /// The ranges of `vehicle.rotors.*`.
+    pub fn check(&self, c: &mut Checker, key: &str) {
+        c.num(&format!("{key}.max_speed"), self.max_speed, Range::positive(1e5), "rad/s");
+        c.num(&format!("{key}.time_constant"), self.time_constant, Range::closed(0.0, 10.0), "s");
+        let spread = Range { lo: -1.0, hi: 1.0, lo_open: true, hi_open: false };
+        for i in 0..4 {
+            c.num(&format!("{key}.lift_error[{i}]"), self.lift_error[i], spread, "");
+            c.num(&format!("{key}.drag_error[{i}]"), self.drag_error[i], spread, "");
+        }
+    }
+}
+
+impl RotorParams {
     /// The plant's mixer: `params`' rotors with these coefficient errors and the effectiveness η_i of each.
     pub fn mixer(&self, params: &VehicleParams, effectiveness: [f64; 4]) -> super::Mixer {
         let lift = std::array::from_fn(|i| (1.0 + self.lift_error[i]) * effectiveness[i]);
@@ -97,6 +111,14 @@ pub struct DragParams {
     pub linear: DVec3,
     /// Quadratic (parasitic) drag coefficients per body axis (N·s²/m²).
     pub quadratic: DVec3,
+}
+
+impl DragParams {
+    /// The ranges of `vehicle.drag.*`.
+    pub fn check(&self, c: &mut Checker, key: &str) {
+        c.vec3(&format!("{key}.linear"), self.linear, Range::closed(0.0, 1e3), "N·s/m");
+        c.vec3(&format!("{key}.quadratic"), self.quadratic, Range::closed(0.0, 1e3), "N·s²/m²");
+    }
 }
 
 impl DragParams {

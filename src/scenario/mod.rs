@@ -17,6 +17,7 @@ use crate::estimator::EstimatorParams;
 use crate::model::ground::GroundParams;
 use crate::model::{DragParams, Frame, RotorParams, VehicleParams};
 use crate::sensors::SensorsSection;
+use crate::support::check::{BIG, Checker, Range, is_whole};
 use crate::world::disturbance::DisturbanceParams;
 use crate::world::fault::FaultsSection;
 use crate::world::trajectory::TrajectoryParams;
@@ -69,6 +70,51 @@ impl SimParams {
     /// Integration steps per control update.
     pub fn control_every(&self) -> usize {
         self.control_dt.map_or(1, |c| (c / self.dt).round().max(1.0) as usize)
+    }
+
+    /// The ranges of `sim.*`: the step, the control period a whole number of steps, the latency a whole
+    /// number of control periods.
+    pub fn check(&self, c: &mut Checker) {
+        c.num("sim.duration", self.duration, Range::positive(86_400.0), "s");
+        c.num("sim.dt", self.dt, Range::closed(1e-6, 0.1), "s");
+        if let Some(control_dt) = self.control_dt {
+            c.depending_on("sim.dt", |c| {
+                c.num("sim.control_dt", control_dt, Range::closed(self.dt, 1.0), "s");
+                if !is_whole(control_dt / self.dt) {
+                    c.fail(
+                        "sim.control_dt",
+                        format!("sim.control_dt = {control_dt} s must be a whole multiple of sim.dt = {} s", self.dt),
+                    );
+                }
+            });
+        }
+        if self.duration.is_finite() && self.dt > 0.0 && self.duration / self.dt > 5e8 {
+            c.depending_on("sim.dt", |c| {
+                c.fail(
+                    "sim.duration",
+                    format!("sim.duration / sim.dt = {:.3e} steps: at most 5e8 allowed", self.duration / self.dt),
+                )
+            });
+        }
+        let div = &self.divergence;
+        c.num("sim.divergence.max_position_error", div.max_position_error, Range::positive(BIG), "m");
+        c.num("sim.divergence.max_tilt_deg", div.max_tilt_deg, Range::positive(180.0), "deg");
+        c.num("sim.divergence.max_body_rate", div.max_body_rate, Range::positive(BIG), "rad/s");
+        c.delay("sim.control_latency", self.control_latency, self.dt, self.duration);
+        // A command takes effect at a control step, where the observers expect the command in effect.
+        let control_dt = self.control_every() as f64 * self.dt;
+        if self.control_every() > 1 && !is_whole(self.control_latency / control_dt) {
+            c.depending_on("sim.control_dt", |c| {
+                c.fail(
+                    "sim.control_latency",
+                    format!(
+                        "sim.control_latency = {} s must be a whole multiple of the control period sim.control_dt = \
+                         {control_dt} s",
+                        self.control_latency
+                    ),
+                )
+            });
+        }
     }
 }
 
@@ -131,6 +177,24 @@ impl Default for VehicleSection {
     }
 }
 
+impl VehicleSection {
+    /// The ranges of `vehicle.*` (where it may start on a ground is the scenario's rule).
+    pub fn check(&self, c: &mut Checker) {
+        ModelSection::from(self.params).check(c, "vehicle");
+        c.vec3("vehicle.initial_position", self.initial_position, Range::closed(-BIG, BIG), "m");
+        c.vec3("vehicle.initial_velocity", self.initial_velocity, Range::closed(-1000.0, 1000.0), "m/s");
+        use std::f64::consts::{FRAC_PI_2, PI};
+        let eta = self.initial_attitude;
+        c.num("vehicle.initial_attitude[0]", eta.x, Range::closed(-PI, PI), "rad");
+        c.num("vehicle.initial_attitude[1]", eta.y, Range::closed(-FRAC_PI_2, FRAC_PI_2), "rad");
+        c.num("vehicle.initial_attitude[2]", eta.z, Range::closed(-100.0, 100.0), "rad");
+        c.vec3("vehicle.initial_body_rate", self.initial_body_rate, Range::closed(-1000.0, 1000.0), "rad/s");
+        self.rotors.check(c, "vehicle.rotors");
+        self.drag.check(c, "vehicle.drag");
+        c.num("vehicle.leg_length", self.leg_length, Range::closed(0.0, 10.0), "m");
+    }
+}
+
 /// The controller's model of the vehicle (`[model]`): a partial override of [`VehicleParams`], every key
 /// left out equal to the vehicle's.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -163,6 +227,35 @@ impl From<VehicleParams> for ModelSection {
             drag_coefficient: Some(p.drag_coefficient),
             gravity: Some(p.gravity),
             frame: Some(p.frame),
+        }
+    }
+}
+
+impl ModelSection {
+    /// The ranges of the physical parameters under `prefix` (`vehicle` or `model`), for each one given.
+    pub fn check(&self, c: &mut Checker, prefix: &str) {
+        let key = |field: &str| format!("{prefix}.{field}");
+        if let Some(x) = self.mass {
+            c.num(&key("mass"), x, Range::positive(1000.0), "kg");
+        }
+        if let Some(x) = self.inertia {
+            c.vec3(&key("inertia"), x, Range::positive(1000.0), "kg·m²");
+        }
+        if let Some(x) = self.arm_length {
+            c.num(&key("arm_length"), x, Range::positive(10.0), "m");
+        }
+        if let Some(x) = self.lift_coefficient {
+            c.num(&key("lift_coefficient"), x, Range::positive(1.0), "N·s²/rad²");
+        }
+        if let Some(x) = self.drag_coefficient {
+            c.num(&key("drag_coefficient"), x, Range::positive(1.0), "N·m·s²/rad²");
+        }
+        if let Some(x) = self.gravity {
+            // Without gravity there is no hover: the position loop's thrust and tilt commands (eqs. 14, 38)
+            // divide by g + u_vz, which a zero g makes 0/0 at the start of a hover.
+            let why = "a multirotor's controller holds a hover against gravity: its thrust and tilt commands \
+                       divide by g + u_z";
+            c.num_because(&key("gravity"), x, Range::positive(100.0), "m/s²", why);
         }
     }
 }
@@ -214,6 +307,14 @@ pub struct MetricsParams {
 impl Default for MetricsParams {
     fn default() -> Self {
         Self { transient: 15.0, settle_fraction: 0.2 }
+    }
+}
+
+impl MetricsParams {
+    /// The ranges of `metrics.*`.
+    pub fn check(&self, c: &mut Checker) {
+        c.num("metrics.transient", self.transient, Range::closed(0.0, 86_400.0), "s");
+        c.num("metrics.settle_fraction", self.settle_fraction, Range::open(0.0, 1.0), "");
     }
 }
 

@@ -10,6 +10,7 @@ use std::collections::VecDeque;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
+use crate::support::check::{Checker, Range};
 use crate::support::rng::SplitMix64;
 
 /// One scheduled outage: no fix from `start` for `duration` seconds, written `[start, duration]`.
@@ -50,6 +51,51 @@ impl FixSourceParams {
     }
 }
 
+impl FixSourceParams {
+    /// The ranges of a fix source under `key` (`sensors.position` in m, `sensors.velocity` in m/s); its
+    /// rate must divide 1/`dt`, its latency be whole steps, its outages lie apart inside the run.
+    pub fn check(&self, c: &mut Checker, key: &str, unit: &str, (dt, duration): (f64, f64)) {
+        let k = |field: &str| format!("{key}.{field}");
+        c.sample_rate(&k("rate"), self.rate, dt);
+        c.vec3(&k("noise"), self.noise, Range::closed(0.0, 1e3), unit);
+        c.delay(&k("latency"), self.latency, dt, duration);
+        let below_one = Range { lo: 0.0, hi: 1.0, lo_open: false, hi_open: true };
+        c.num(&k("drop_probability"), self.drop_probability, below_one, "");
+        let mut windows: Vec<(usize, [f64; 2])> = self.outages.iter().copied().enumerate().collect();
+        windows.sort_by(|a, b| a.1[0].total_cmp(&b.1[0]));
+        for pair in windows.windows(2) {
+            let ((i, [s0, d0]), (j, [s1, _])) = (pair[0], pair[1]);
+            if s1 < s0 + d0 {
+                c.fail(
+                    &format!("{key}.outages[{j}]"),
+                    format!(
+                        "{key}.outages[{j}] starts at {s1} s, inside outages[{i}] = [{s0}, {d0}]: outages may not \
+                         overlap (join them into one)"
+                    ),
+                );
+            }
+        }
+        for (i, &[start, length]) in self.outages.iter().enumerate() {
+            let k = format!("{key}.outages[{i}]");
+            c.depending_on("sim.duration", |c| {
+                let during = Range { lo: 0.0, hi: duration, lo_open: false, hi_open: true };
+                c.num(&format!("{k}[0]"), start, during, "s");
+                let room = (duration - start).max(0.0);
+                if !(length > 0.0 && length <= room + 1e-9) {
+                    c.fail(
+                        &format!("{k}[1]"),
+                        format!(
+                            "{k} = [{start}, {length}]: the duration {length} s is out of range: allowed (0, {}] s \
+                             (the outage must end by the end of the run, sim.duration = {duration} s)",
+                            crate::support::format::format_number(room),
+                        ),
+                    );
+                }
+            });
+        }
+    }
+}
+
 /// A heading source (`[sensors.heading]`): yaw ψ + noise, like a magnetometer's.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -66,6 +112,14 @@ pub struct HeadingParams {
 impl HeadingParams {
     pub fn is_ideal(&self) -> bool {
         self.rate.is_none() && self.noise == 0.0
+    }
+}
+
+impl HeadingParams {
+    /// The ranges of `sensors.heading.*`; its rate must divide 1/`dt`.
+    pub fn check(&self, c: &mut Checker, key: &str, dt: f64) {
+        c.sample_rate(&format!("{key}.rate"), self.rate, dt);
+        c.num(&format!("{key}.noise"), self.noise, Range::closed(0.0, std::f64::consts::PI), "rad");
     }
 }
 

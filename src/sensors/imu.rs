@@ -12,6 +12,7 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
+use crate::support::check::{Checker, Range};
 use crate::support::rng::SplitMix64;
 
 /// The settings of one IMU sensor (`[sensors.gyro]`, `[sensors.accel]`).
@@ -38,6 +39,23 @@ impl ImuSensorParams {
     /// True when the sensor reports the truth at every step.
     pub fn is_ideal(&self) -> bool {
         *self == Self::default()
+    }
+}
+
+impl ImuSensorParams {
+    /// The ranges of an IMU sensor under `key` (`sensors.gyro` in rad/s, `sensors.accel` in m/s²: `unit`,
+    /// its noise density in `density`, its bias walk in `walk`); its rate must divide 1/`dt`.
+    pub fn check(&self, c: &mut Checker, key: &str, (unit, density, walk): (&str, &str, &str), dt: f64) {
+        let k = |field: &str| format!("{key}.{field}");
+        let big = 1e3;
+        c.sample_rate(&k("rate"), self.rate, dt);
+        c.num(&k("noise_density"), self.noise_density, Range::closed(0.0, big), density);
+        c.num(&k("bias_random_walk"), self.bias_random_walk, Range::closed(0.0, big), walk);
+        c.num(&k("turn_on_bias"), self.turn_on_bias, Range::closed(0.0, big), unit);
+        c.vec3(&k("scale_error"), self.scale_error, Range::open(-1.0, 1.0), "");
+        if let Some(r) = self.range {
+            c.num(&k("range"), r, Range::positive(1e5), unit);
+        }
     }
 }
 

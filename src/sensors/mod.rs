@@ -18,6 +18,7 @@
 pub mod fix;
 pub mod imu;
 
+use crate::support::check::Checker;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -49,6 +50,17 @@ impl Default for SensorsSection {
             velocity: FixSourceParams::default(),
             heading: HeadingParams::default(),
         }
+    }
+}
+
+impl SensorsSection {
+    /// The ranges of `sensors.*`, for a run of steps `dt` and length `duration` (s).
+    pub fn check(&self, c: &mut Checker, (dt, duration): (f64, f64)) {
+        self.gyro.check(c, "sensors.gyro", ("rad/s", "rad/s/√Hz", "rad/s²/√Hz"), dt);
+        self.accel.check(c, "sensors.accel", ("m/s²", "m/s²/√Hz", "m/s³/√Hz"), dt);
+        self.position.check(c, "sensors.position", "m", (dt, duration));
+        self.velocity.check(c, "sensors.velocity", "m/s", (dt, duration));
+        self.heading.check(c, "sensors.heading", dt);
     }
 }
 

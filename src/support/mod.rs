@@ -2,6 +2,7 @@
 //! (`linalg`), a seeded generator stable across platforms (`rng`), one spelling per enum variant (`named`),
 //! numbers for people (`format`), outputs that never clobber (`output`) and the body mesh (`mesh`).
 
+pub mod check;
 pub mod format;
 pub mod linalg;
 pub mod mesh;

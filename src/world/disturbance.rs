@@ -10,6 +10,7 @@ use std::f64::consts::TAU;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
+use crate::support::check::{Checker, Range};
 use crate::support::rng::SplitMix64;
 
 /// One sinusoid per axis: A sin(2π f t + φ).
@@ -36,6 +37,30 @@ pub struct Gust {
     pub value: DVec3,
     /// Ramp time at each end (s); zero for an ideal step.
     pub rise: f64,
+}
+
+impl Gust {
+    /// Checks the gusts under `key` (`disturbance.force`, `wind`), whose values are in `values` (`unit`).
+    pub fn check_all(c: &mut Checker, key: &str, gusts: &[Gust], values: Range, unit: &str) {
+        for (i, g) in gusts.iter().enumerate() {
+            let k = format!("{key}.gusts[{i}]");
+            c.num(&format!("{k}.start"), g.start, Range::closed(0.0, 1e7), "s");
+            if g.duration.is_nan() || g.duration <= 0.0 {
+                c.fail(
+                    &format!("{k}.duration"),
+                    format!("{k}.duration = {} s is out of range: allowed (0, inf] s", g.duration),
+                );
+            }
+            c.vec3(&format!("{k}.value"), g.value, values, unit);
+            c.num(&format!("{k}.rise"), g.rise, Range::closed(0.0, 1e4), "s");
+            if g.rise > 0.0 && 2.0 * g.rise > g.duration {
+                c.fail(
+                    &format!("{k}.rise"),
+                    format!("{k}.rise = {} s: two ramps must fit in duration = {} s", g.rise, g.duration),
+                );
+            }
+        }
+    }
 }
 
 impl Default for Gust {
@@ -97,6 +122,35 @@ pub struct DisturbanceParams {
     pub gusts: Vec<Gust>,
     /// Band-limited random part.
     pub random: RandomDisturbance,
+}
+
+impl DisturbanceParams {
+    /// The ranges of a channel under `key` (`disturbance.force` in N, `disturbance.torque` in N·m); its
+    /// frequencies below the step rate's Nyquist frequency `nyquist` (Hz).
+    pub fn check(&self, c: &mut Checker, key: &str, unit: &str, nyquist: f64) {
+        let freq = Range::closed(0.0, nyquist);
+        c.vec3(&format!("{key}.amplitude"), self.amplitude, Range::closed(-1e4, 1e4), unit);
+        c.depending_on("sim.dt", |c| c.vec3(&format!("{key}.frequency"), self.frequency, freq, "Hz"));
+        c.vec3(&format!("{key}.phase"), self.phase, Range::closed(-1e3, 1e3), "rad");
+        c.vec3(&format!("{key}.constant"), self.constant, Range::closed(-1e4, 1e4), unit);
+        for (i, s) in self.sinusoids.iter().enumerate() {
+            c.vec3(&format!("{key}.sinusoids[{i}].amplitude"), s.amplitude, Range::closed(-1e4, 1e4), unit);
+            c.depending_on("sim.dt", |c| c.vec3(&format!("{key}.sinusoids[{i}].frequency"), s.frequency, freq, "Hz"));
+            c.vec3(&format!("{key}.sinusoids[{i}].phase"), s.phase, Range::closed(-1e3, 1e3), "rad");
+        }
+        Gust::check_all(c, key, &self.gusts, Range::closed(-1e4, 1e4), unit);
+        let r = &self.random;
+        c.vec3(&format!("{key}.random.std"), r.std, Range::closed(0.0, 1e4), unit);
+        c.depending_on("sim.dt", |c| {
+            c.num(
+                &format!("{key}.random.bandwidth"),
+                r.bandwidth,
+                Range { lo: 0.0, hi: nyquist, lo_open: true, hi_open: false },
+                "Hz",
+            )
+        });
+        c.num(&format!("{key}.random.components"), f64::from(r.components), Range::closed(1.0, 4096.0), "");
+    }
 }
 
 impl DisturbanceParams {

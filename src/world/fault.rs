@@ -6,6 +6,7 @@
 //! in which case its mixer allocates with the same η (which needs η > 0: a mixer cannot invert with a
 //! stopped rotor).
 
+use crate::support::check::{Checker, Range};
 use serde::{Deserialize, Serialize};
 
 /// One scheduled loss of rotor effectiveness (`[[faults.rotors]]`).
@@ -34,6 +35,27 @@ impl Default for RotorFault {
 pub struct FaultsSection {
     /// Rotor faults, in any order.
     pub rotors: Vec<RotorFault>,
+}
+
+impl FaultsSection {
+    /// The ranges of `faults.rotors[i].*`, and a known fault the controller's mixer could not allocate.
+    pub fn check(&self, c: &mut Checker, key: &str) {
+        for (i, f) in self.rotors.iter().enumerate() {
+            let k = format!("{key}.rotors[{i}]");
+            c.num(&format!("{k}.rotor"), f64::from(f.rotor), Range::closed(1.0, 4.0), "");
+            c.num(&format!("{k}.start"), f.start, Range::closed(0.0, 1e7), "s");
+            c.num(&format!("{k}.effectiveness"), f.effectiveness, Range::closed(0.0, 1.0), "");
+            if f.known && f.effectiveness == 0.0 {
+                c.fail(
+                    &format!("{k}.known"),
+                    format!(
+                        "{k}.known = true with effectiveness = 0: the controller's mixer cannot allocate with a \
+                         stopped rotor it knows of; leave the fault unknown or give an effectiveness in (0, 1]"
+                    ),
+                );
+            }
+        }
+    }
 }
 
 /// Rotor effectiveness as the plant has it and as the controller's model believes it.

@@ -18,6 +18,7 @@
 
 use std::f64::consts::TAU;
 
+use crate::support::check::{Checker, Range};
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
@@ -103,6 +104,36 @@ impl Default for TestSignal {
             start_frequency: 0.1,
             stop_frequency: 5.0,
         }
+    }
+}
+
+impl TestSignal {
+    /// The ranges of `trajectory.test.*` (the table's own keys) when a signal is on; a chirp's frequencies below the step rate's
+    /// Nyquist frequency `nyquist` (Hz). (Its tilt against `controller.max_tilt_deg` is the scenario's
+    /// rule.)
+    pub fn check(&self, c: &mut Checker, nyquist: f64) {
+        if !self.is_on() {
+            return;
+        }
+        let key = "trajectory.test";
+        // Whether a key is checked, and against what, depends on the signal's kind and axis.
+        c.depending_on_all(&["trajectory.test.kind", "trajectory.test.axis"], |c| {
+            // An attitude test's tilt stays clear of the Euler angles' singularity.
+            let limit = if self.axis.is_attitude() { 60.0 } else { 1e3 };
+            let amplitude = format!("{key}.amplitude");
+            c.num(&amplitude, self.amplitude, Range::closed(-limit, limit), self.axis.unit());
+            if self.amplitude == 0.0 {
+                c.fail(&amplitude, format!("{amplitude} = 0: a test signal needs an amplitude"));
+            }
+            c.num(&format!("{key}.start"), self.start, Range::closed(0.0, 1e6), "s");
+            c.num(&format!("{key}.duration"), self.duration, Range::positive(1e6), "s");
+            if self.kind == SignalKind::Chirp {
+                c.depending_on("sim.dt", |c| {
+                    c.num(&format!("{key}.start_frequency"), self.start_frequency, Range::positive(nyquist), "Hz");
+                    c.num(&format!("{key}.stop_frequency"), self.stop_frequency, Range::positive(nyquist), "Hz");
+                });
+            }
+        });
     }
 }
 

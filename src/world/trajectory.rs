@@ -15,6 +15,7 @@ use std::f64::consts::TAU;
 use glam::{DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
+use crate::support::check::{BIG, Checker, Range};
 use crate::world::signal::{SignalAxis, TestSignal};
 
 crate::named_enum! {
@@ -81,6 +82,24 @@ impl Default for TrajectoryParams {
             yaw_frequency: 0.3,
             test: TestSignal::default(),
         }
+    }
+}
+
+impl TrajectoryParams {
+    /// The ranges of `trajectory.*` but its test signal's (a take-off's climb above its pad is the
+    /// scenario's rule).
+    pub fn check(&self, c: &mut Checker, key: &str) {
+        let k = |field: &str| format!("{key}.{field}");
+        c.vec3(&k("center"), self.center, Range::closed(-BIG, BIG), "m");
+        c.num(&k("radius"), self.radius, Range::closed(0.0, 1e4), "m");
+        c.num(&k("angular_rate"), self.angular_rate, Range::closed(-100.0, 100.0), "rad/s");
+        c.num(&k("climb_rate"), self.climb_rate, Range::closed(-100.0, 100.0), "m/s");
+        c.num(&k("pad_height"), self.pad_height, Range::closed(0.0, 10.0), "m");
+        c.num(&k("hold"), self.hold, Range::closed(0.0, 1e6), "s");
+        c.num(&k("hover_time"), self.hover_time, Range::closed(0.0, 1e6), "s");
+        c.num(&k("yaw_offset"), self.yaw_offset, Range::closed(-100.0, 100.0), "rad");
+        c.num(&k("yaw_amplitude"), self.yaw_amplitude, Range::closed(0.0, 10.0), "rad");
+        c.num(&k("yaw_frequency"), self.yaw_frequency, Range::closed(0.0, 100.0), "Hz");
     }
 }
 

@@ -25,6 +25,7 @@
 use glam::{DMat2, DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
+use crate::support::check::{Checker, Range};
 use crate::support::rng::SplitMix64;
 use crate::world::disturbance::Gust;
 
@@ -83,6 +84,38 @@ pub struct WindParams {
     pub gusts: Vec<Gust>,
     /// Turbulence added to both.
     pub turbulence: TurbulenceParams,
+}
+
+impl WindParams {
+    /// The ranges of `wind.*`, and the airspeed Dryden turbulence needs.
+    pub fn check(&self, c: &mut Checker, key: &str) {
+        c.vec3(&format!("{key}.mean"), self.mean, Range::closed(-100.0, 100.0), "m/s");
+        Gust::check_all(c, key, &self.gusts, Range::closed(-100.0, 100.0), "m/s");
+        let t = &self.turbulence;
+        let k = |field: &str| format!("{key}.turbulence.{field}");
+        c.num(&k("wind_speed_6m"), t.wind_speed_6m, Range::closed(0.0, 50.0), "m/s");
+        c.num(&k("height"), t.height, Range::positive(304.8), "m");
+        if let Some(v) = t.airspeed {
+            c.num(&k("airspeed"), v, Range::positive(100.0), "m/s");
+        }
+        if let Some(sigma) = t.intensity {
+            c.vec3(&k("intensity"), sigma, Range::closed(0.0, 20.0), "m/s");
+        }
+        if let Some(l) = t.scale_length {
+            c.vec3(&k("scale_length"), l, Range::positive(1e4), "m");
+        }
+        if t.model == TurbulenceModel::Dryden && t.airspeed.is_none() && t.airspeed_for(self.mean) <= 0.0 {
+            c.depending_on("wind.mean", |c| {
+                c.fail(
+                    &k("airspeed"),
+                    format!(
+                        "{key}.turbulence.model = dryden needs an airspeed V to turn the spatial spectra into time: \
+                         give {key}.mean a horizontal component or {key}.turbulence.airspeed in (0, 100] m/s"
+                    ),
+                )
+            });
+        }
+    }
 }
 
 impl WindParams {
