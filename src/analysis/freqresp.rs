@@ -92,7 +92,7 @@ pub fn freqresp(base: &Scenario, study: &FreqRespStudy, out: &Outputs) -> Result
     if study.amplitude.is_nan() || study.amplitude <= 0.0 {
         bail!("--amplitude {}: must be above zero (N)", study.amplitude);
     }
-    if study.frequencies.values.iter().any(|f| !(*f > 0.0)) {
+    if study.frequencies.values.iter().any(|f| f.is_nan() || *f <= 0.0) {
         bail!("--frequencies: every frequency must be above zero (Hz)");
     }
     let rrd = out.prepare()?;

@@ -14,7 +14,6 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 use crate::control::ControllerKind;
-use crate::record::ViewerRequest;
 use crate::scenario::Setting;
 use args::ViewerArgs;
 use console::tell;
@@ -232,7 +231,10 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
             let (viewer, viewer_error) = match viewer.request().viewer() {
                 Ok(v) => (v, None),
                 Err(e) => {
-                    tell!("warning: {}; the app opens with Stream to Rerun off", ViewerRequest::explain(&e));
+                    tell!(
+                        "warning: {}; the app opens with Stream to Rerun off",
+                        crate::record::ViewerRequest::explain(&e)
+                    );
                     (None, Some(e.to_string()))
                 }
             };

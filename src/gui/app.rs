@@ -3,22 +3,20 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use eframe::egui;
-use glam::Vec3;
 use image::ImageEncoder as _;
 
 use super::live::LiveRun;
 use super::preview::{Preview, PreviewWorker};
-use super::scene::{Camera, Geometry, SceneRenderer, srgb};
+use super::scene::{Camera, Geometry, SceneRenderer};
+use super::workbench::Workbench;
 use super::{panel, plots};
-use crate::analysis::band::{Band, BandSpec, Prediction};
-use crate::metrics::{MetricDef, Metrics, format_value};
-use crate::record::{Destination, Recorder, Viewer, error_color};
+use crate::analysis::band::{Band, BandSpec};
+use crate::record::Viewer;
 use crate::scenario::Scenario;
-use crate::sim::Simulation;
 use crate::support::mesh::Mesh;
 use crate::world::fault::RotorFault;
 
@@ -73,13 +71,10 @@ pub struct FrameTimes {
 
 /// The application state.
 pub struct QuadsimApp {
-    scenario_files: Vec<PathBuf>,
-    scenario_path: Option<PathBuf>,
-    /// The scenario as opened: what "Reset to scenario" returns to.
-    origin: Scenario,
-    /// The settings the panel edits.
-    pub settings: Scenario,
-    settings_error: Option<String>,
+    pub(super) scenario_files: Vec<PathBuf>,
+    /// The settings, their origin and history, the pinned runs (see `workbench`).
+    pub bench: Workbench,
+    pub(super) settings_error: Option<String>,
     /// The run being played.
     pub live: LiveRun,
     pub playing: bool,
@@ -87,71 +82,50 @@ pub struct QuadsimApp {
     pub speed: f64,
     /// Scrubbed time, or None to follow the live end.
     pub view_time: Option<f64>,
-    worker: PreviewWorker,
-    requested: Option<(u64, Scenario, BandSpec)>,
+    pub(super) worker: PreviewWorker,
+    pub(super) requested: Option<(u64, Scenario, BandSpec)>,
     /// The robustness band the preview predicts beside the nominal run.
     pub band_spec: BandSpec,
-    envelopes: plots::Envelopes,
-    history: super::history::History,
-    /// Runs pinned while tuning, P1, P2, … (see `pinned`).
-    pub pinned: Vec<super::pinned::Pinned>,
-    pinned_count: usize,
+    pub(super) envelopes: plots::Envelopes,
     /// The pinned runs' labels and the settings they were made against.
-    pinned_labels: (Vec<String>, Option<Scenario>),
+    pub(super) pinned_labels: (Vec<String>, Option<Scenario>),
     /// The Tune panel and the tuning it runs.
     pub tuner: super::tune::Tuner,
     /// The preview of the current settings (B) and of the previous ones (A).
     pub preview: Option<Preview>,
     pub previous: Option<Preview>,
-    pin_a: bool,
+    pub(super) pin_a: bool,
     /// The rotor and effectiveness "Fail rotor now" applies to the live run.
     pub live_fault: RotorFault,
     /// How long "Lose position now" cuts the position fixes of the live run (s).
     pub live_outage: f64,
     /// The loops' margins, Bode plot and observer poles, with the settings (`loops`).
     pub loops: super::loops::Loops,
-    scene: Option<SceneRenderer>,
-    texture: Option<egui::TextureId>,
-    render_state: Option<eframe::egui_wgpu::RenderState>,
+    pub(super) scene: Option<SceneRenderer>,
+    pub(super) texture: Option<egui::TextureId>,
+    pub(super) render_state: Option<eframe::egui_wgpu::RenderState>,
     /// The 3D camera.
     pub camera: Camera,
     pub follow: bool,
     /// The last viewport size of the 3D view (pixels).
     pub view_size: [u32; 2],
-    mesh: Mesh,
-    export_scenario: String,
-    export_rrd: String,
-    session_path: String,
-    status: String,
-    screenshot: Option<ScreenshotRequest>,
-    screenshot_stage: u32,
-    screenshot_done: Arc<AtomicBool>,
+    pub(super) mesh: Mesh,
+    pub(super) export_scenario: String,
+    pub(super) export_rrd: String,
+    pub(super) session_path: String,
+    pub(super) status: String,
+    pub(super) screenshot: Option<ScreenshotRequest>,
+    pub(super) screenshot_stage: u32,
+    pub(super) screenshot_done: Arc<AtomicBool>,
     /// Timings of the last frame.
     pub frame_times: FrameTimes,
     /// The recording being exported, if one is.
-    export: Option<Export>,
+    pub(super) export: Option<super::exports::Export>,
     /// "Stream to Rerun": the viewer the live run streams to, and the address the toggle connects to.
-    stream: Option<Viewer>,
+    pub(super) stream: Option<Viewer>,
     pub stream_url: String,
     /// Live runs streamed so far, to number their recordings.
-    streamed: usize,
-}
-
-/// A recording being written on its own thread.
-struct Export {
-    path: PathBuf,
-    steps: Arc<AtomicUsize>,
-    total: usize,
-    handle: std::thread::JoinHandle<anyhow::Result<String>>,
-}
-
-/// Counts the steps an export has simulated, for its progress bar.
-struct Progress<'a>(&'a AtomicUsize);
-
-impl crate::sim::StepSink for Progress<'_> {
-    fn record(&mut self, _record: &crate::sim::StepRecord) {
-        self.0.fetch_add(1, Ordering::Relaxed);
-    }
+    pub(super) streamed: usize,
 }
 
 impl QuadsimApp {
@@ -165,12 +139,10 @@ impl QuadsimApp {
         let scene = render_state.as_ref().map(|rs| SceneRenderer::new(&rs.device));
         let mut app = Self {
             scenario_files: scenario_files(),
-            scenario_path: options.scenario_path.clone(),
             live: LiveRun::new(settings.clone()),
             loops: super::loops::Loops::new(&settings),
             tuner: super::tune::Tuner::new(&settings),
-            origin: settings.clone(),
-            settings,
+            bench: Workbench::new(settings, options.scenario_path.clone()),
             settings_error: None,
             playing: options.autoplay,
             speed: 1.0,
@@ -179,9 +151,6 @@ impl QuadsimApp {
             requested: None,
             band_spec: BandSpec::default(),
             envelopes: plots::Envelopes::default(),
-            history: super::history::History::default(),
-            pinned: Vec::new(),
-            pinned_count: 0,
             pinned_labels: (Vec::new(), None),
             preview: None,
             previous: None,
@@ -234,67 +203,17 @@ impl QuadsimApp {
     }
 
     /// The open scenario's file name, or "paper experiment".
-    fn scenario_label(&self) -> String {
-        self.scenario_path
+    pub(super) fn scenario_label(&self) -> String {
+        self.bench
+            .scenario_path
             .as_ref()
             .and_then(|p| p.file_stem())
             .map_or("paper experiment".into(), |s| s.to_string_lossy().into_owned())
     }
 
-    /// True while "Stream to Rerun" is on.
-    pub fn streaming(&self) -> bool {
-        self.stream.is_some()
-    }
-
-    /// Turns "Stream to Rerun" on (connecting to `stream_url`; a viewer that is not there is the status
-    /// line's message and the toggle stays off) or off (the live run's recording ends where it is).
-    pub fn set_streaming(&mut self, on: bool) {
-        if !on {
-            self.stream = None;
-            let ended = self.live.end_stream();
-            self.stream_ended(ended);
-            return;
-        }
-        match Viewer::connect(self.stream_url.trim()) {
-            Ok(viewer) => {
-                self.stream = Some(viewer);
-                let what = format!("{} from t = {:.2} s", self.scenario_label(), self.live.time());
-                self.stream_live(what);
-            }
-            Err(e) => self.status = e.to_string(),
-        }
-    }
-
-    /// Says how the live run's stream ended; one that failed turns "Stream to Rerun" off (a viewer that
-    /// went away is not streamed to again until the toggle is turned on).
-    fn stream_ended(&mut self, outcome: Option<Result<String, String>>) {
-        match outcome {
-            Some(Ok(note)) => self.status = note,
-            Some(Err(why)) => {
-                self.stream = None;
-                self.status = format!("Stream to Rerun turned off: {why}");
-            }
-            None => {}
-        }
-    }
-
-    /// While streaming, makes the live run a new recording in the viewer, numbered and named `what`.
-    fn stream_live(&mut self, what: String) {
-        let Some(viewer) = self.stream.clone() else { return };
-        self.streamed += 1;
-        let name = format!("quadsim live {}: {what}", self.streamed);
-        match self.live.stream_to(&viewer, name.clone()) {
-            Ok(()) => self.status = format!("streaming \"{name}\" to {}", viewer.url()),
-            Err(e) => {
-                self.stream = None;
-                self.status = format!("cannot stream to {}: {e:#}", viewer.url());
-            }
-        }
-    }
-
     /// Replaces the live run by a new one of `scenario` at t = 0; while streaming, it is a new recording
     /// named after what changed from the run before (so that runs line up side by side in the viewer).
-    fn start_live(&mut self, scenario: Scenario) {
+    pub(super) fn start_live(&mut self, scenario: Scenario) {
         let ended = self.live.end_stream();
         self.stream_ended(ended);
         let what = crate::scenario::describe(&self.live.scenario, &scenario).unwrap_or_else(|| "same settings".into());
@@ -304,16 +223,16 @@ impl QuadsimApp {
     }
 
     /// Asks for a preview of the current settings if they changed and are valid.
-    fn request_preview(&mut self) {
-        if self.requested.as_ref().is_some_and(|(_, s, b)| s == &self.settings && b == &self.band_spec) {
+    pub(super) fn request_preview(&mut self) {
+        if self.requested.as_ref().is_some_and(|(_, s, b)| s == &self.bench.settings && b == &self.band_spec) {
             return;
         }
-        match self.settings.validate("settings") {
+        match self.bench.settings.validate("settings") {
             Ok(()) => {
                 self.settings_error = None;
-                self.loops.update(&self.settings);
-                let generation = self.worker.request(self.settings.clone(), self.band_spec);
-                self.requested = Some((generation, self.settings.clone(), self.band_spec));
+                self.loops.update(&self.bench.settings);
+                let generation = self.worker.request(self.bench.settings.clone(), self.band_spec);
+                self.requested = Some((generation, self.bench.settings.clone(), self.band_spec));
             }
             Err(e) => self.settings_error = Some(e.to_string()),
         }
@@ -337,7 +256,7 @@ impl QuadsimApp {
         self.wait_until(timeout, Preview::complete)
     }
 
-    fn wait_until(&mut self, timeout: Duration, done: fn(&Preview) -> bool) -> bool {
+    pub(super) fn wait_until(&mut self, timeout: Duration, done: fn(&Preview) -> bool) -> bool {
         self.request_preview();
         if self.preview_settled() && self.preview.as_ref().is_some_and(done) {
             return true;
@@ -351,7 +270,7 @@ impl QuadsimApp {
         finished
     }
 
-    fn accept_preview(&mut self, p: Preview) {
+    pub(super) fn accept_preview(&mut self, p: Preview) {
         // The same request now with its band, or the same settings with another band (a band slider moved):
         // B is replaced, A stays what it was.
         let same =
@@ -371,7 +290,7 @@ impl QuadsimApp {
     }
 
     /// "Fail rotor now": which rotor, to what effectiveness, and the button.
-    fn live_fault_row(&mut self, ui: &mut egui::Ui) {
+    pub(super) fn live_fault_row(&mut self, ui: &mut egui::Ui) {
         ui.horizontal_wrapped(|ui| {
             let mut rotor = f64::from(self.live_fault.rotor);
             if ui.add(egui::Slider::new(&mut rotor, 1.0..=4.0).step_by(1.0).text("Live fault rotor")).changed() {
@@ -388,7 +307,7 @@ impl QuadsimApp {
     }
 
     /// "Lose position now": for how long, and the button (with sensors only).
-    fn live_outage_row(&mut self, ui: &mut egui::Ui) {
+    pub(super) fn live_outage_row(&mut self, ui: &mut egui::Ui) {
         if !self.live.sim.has_sensing() {
             return;
         }
@@ -400,23 +319,6 @@ impl QuadsimApp {
             if lose.clicked() {
                 self.lose_position_now();
             }
-        });
-    }
-
-    fn stream_row(&mut self, ui: &mut egui::Ui) {
-        ui.horizontal(|ui| {
-            let mut on = self.streaming();
-            let hover = "the live run streams to a running Rerun viewer as it plays; each restart is a new \
-                         recording named after what changed";
-            if ui.checkbox(&mut on, "Stream to Rerun").on_hover_text(hover).changed() {
-                self.set_streaming(on);
-            }
-            ui.add_enabled(
-                !on,
-                egui::TextEdit::singleline(&mut self.stream_url)
-                    .desired_width(230.0)
-                    .hint_text("rerun+http://HOST:PORT/proxy"),
-            );
         });
     }
 
@@ -435,7 +337,7 @@ impl QuadsimApp {
 
     /// Restarts the live run with the current settings.
     pub fn restart(&mut self) {
-        self.start_live(self.settings.clone());
+        self.start_live(self.bench.settings.clone());
     }
 
     /// Pins the preview of the current settings (B), once it has arrived; returns its name.
@@ -447,21 +349,14 @@ impl QuadsimApp {
     }
 
     /// Pins `preview` under the next name and colour; returns its name.
-    fn pin(&mut self, preview: Preview) -> String {
-        self.pinned_count += 1;
-        let name = format!("P{}", self.pinned_count);
-        let color = super::pinned::PALETTE[(self.pinned_count - 1) % super::pinned::PALETTE.len()];
-        self.pinned.push(super::pinned::Pinned { name: name.clone(), preview, color });
+    pub(super) fn pin(&mut self, preview: Preview) -> String {
         self.pinned_labels.1 = None;
-        name
+        self.bench.pin(preview)
     }
 
     /// Forgets pinned run `i` (and the tuning offered as it, if it was).
     pub fn remove_pinned(&mut self, i: usize) {
-        if i >= self.pinned.len() {
-            return;
-        }
-        let removed = self.pinned.remove(i);
+        let Some(removed) = self.bench.unpin(i) else { return };
         if self.tuner.offer.as_ref().is_some_and(|o| o.name == removed.name) {
             self.tuner.offer = None;
         }
@@ -470,7 +365,7 @@ impl QuadsimApp {
 
     /// Starts the Tune panel's tuning of the current settings.
     pub fn start_tuning(&mut self) {
-        self.tuner.start(&self.settings);
+        self.tuner.start(&self.bench.settings);
         if self.tuner.running() {
             self.status = "tuning…".into();
         }
@@ -495,8 +390,8 @@ impl QuadsimApp {
     }
 
     /// Accepts or discards the tuning offered as pinned run `name`.
-    fn settle_offer(&mut self, name: &str, accept: bool) {
-        let Some(i) = self.pinned.iter().position(|p| p.name == name) else { return };
+    pub(super) fn settle_offer(&mut self, name: &str, accept: bool) {
+        let Some(i) = self.bench.pinned.iter().position(|p| p.name == name) else { return };
         if accept {
             self.restore_pinned(i);
             self.status = format!("accepted {name}");
@@ -509,54 +404,29 @@ impl QuadsimApp {
 
     /// Makes pinned run `i`'s settings the current ones (an undo step).
     pub fn restore_pinned(&mut self, i: usize) {
-        let Some(p) = self.pinned.get(i) else { return };
-        let scenario = p.preview.scenario.clone();
-        self.status = format!("restored {}", p.name);
-        self.replace_settings(scenario);
-    }
-
-    /// Makes `to` the settings as one undo step, and asks for its preview (nothing when they are equal).
-    fn replace_settings(&mut self, to: Scenario) {
-        if to != self.settings {
-            self.history.changed(std::mem::replace(&mut self.settings, to), false);
-            self.request_preview();
-        }
-    }
-
-    /// True when there is a change to undo.
-    pub fn history_can_undo(&self) -> bool {
-        self.history.can_undo()
-    }
-
-    /// True when there is an undone change to make again.
-    pub fn history_can_redo(&self) -> bool {
-        self.history.can_redo()
+        let Some(name) = self.bench.restore_pinned(i) else { return };
+        self.status = format!("restored {name}");
+        self.request_preview();
     }
 
     /// Goes back to the settings before the last change (Ctrl+Z); false when there is none.
     pub fn undo(&mut self) -> bool {
-        let back = self.history.undo(&self.settings);
-        self.move_in_history(back, "undid")
+        let Some(what) = self.bench.undo() else { return false };
+        self.status = format!("undid {what}");
+        self.request_preview();
+        true
     }
 
     /// Makes the last undone change again (Ctrl+Shift+Z); false when there is none.
     pub fn redo(&mut self) -> bool {
-        let forward = self.history.redo(&self.settings);
-        self.move_in_history(forward, "redid")
-    }
-
-    /// Makes `to` (from the history) the settings, saying what changed.
-    fn move_in_history(&mut self, to: Option<Scenario>, verb: &str) -> bool {
-        let Some(to) = to else { return false };
-        let what = crate::scenario::describe(&self.settings, &to).unwrap_or_else(|| "nothing".into());
-        self.status = format!("{verb} {what}");
-        self.settings = to;
+        let Some(what) = self.bench.redo() else { return false };
+        self.status = format!("redid {what}");
         self.request_preview();
         true
     }
 
     /// Ctrl+Z and Ctrl+Shift+Z, unless a text field has the keyboard (it has its own undo).
-    fn undo_shortcuts(&mut self, ctx: &egui::Context) {
+    pub(super) fn undo_shortcuts(&mut self, ctx: &egui::Context) {
         if ctx.text_edit_focused() {
             return;
         }
@@ -571,24 +441,6 @@ impl QuadsimApp {
         }
     }
 
-    /// The session: the settings, the scenario they came from and every pinned run.
-    pub fn session(&self) -> super::session::Session {
-        super::session::Session {
-            settings: self.settings.clone(),
-            origin: self.origin.clone(),
-            scenario_path: self.scenario_path.clone(),
-            pinned: self
-                .pinned
-                .iter()
-                .map(|p| super::session::SessionRun {
-                    name: p.name.clone(),
-                    color: p.color,
-                    settings: p.preview.scenario.clone(),
-                })
-                .collect(),
-        }
-    }
-
     /// Makes `session` the app's (the settings as one undo step): its pinned runs replace the pinned
     /// runs, each flown again from its settings (in parallel), and the live run restarts with its settings.
     pub fn restore_session(&mut self, session: super::session::Session) {
@@ -598,24 +450,21 @@ impl QuadsimApp {
             .par_iter()
             .map(|p| crate::analysis::band::predict(&p.settings, &|| false).expect("never cancelled"))
             .collect();
-        self.pinned = session
+        let pinned = session
             .pinned
-            .into_iter()
+            .iter()
             .zip(runs)
             .map(|(p, run)| super::pinned::Pinned {
-                name: p.name,
+                name: p.name.clone(),
                 color: p.color,
-                preview: Preview::of(p.settings, run, BandSpec { members: 0, ..self.band_spec }),
+                preview: Preview::of(p.settings.clone(), run, BandSpec { members: 0, ..self.band_spec }),
             })
             .collect();
-        self.pinned_count = self.pinned.iter().filter_map(|p| super::session::number(&p.name)).max().unwrap_or(0);
+        self.bench.restore(session, pinned);
         self.pinned_labels.1 = None;
         self.tuner.offer = None;
         self.tuner.abandon();
-        self.origin = session.origin;
-        self.scenario_path = session.scenario_path;
-        self.replace_settings(session.settings);
-        self.tuner.reset_inputs(&self.settings);
+        self.tuner.reset_inputs(&self.bench.settings);
         self.restart();
         self.request_preview();
     }
@@ -623,14 +472,16 @@ impl QuadsimApp {
     /// Makes the scenario as opened (the file, or the paper's experiment) the settings again, as one undo
     /// step; the pinned runs stay.
     pub fn reset_to_scenario(&mut self) {
-        self.replace_settings(self.origin.clone());
+        if self.bench.reset_to_origin() {
+            self.request_preview();
+        }
         self.status = format!("settings reset to {}", self.scenario_label());
     }
 
     /// Writes the session to a file (whole or not at all, never replacing what is not ours).
     pub fn save_session(&mut self, path: &Path) -> anyhow::Result<()> {
-        self.session().save(path)?;
-        self.status = format!("saved the session {} ({} pinned runs)", path.display(), self.pinned.len());
+        self.bench.session().save(path)?;
+        self.status = format!("saved the session {} ({} pinned runs)", path.display(), self.bench.pinned.len());
         Ok(())
     }
 
@@ -646,107 +497,15 @@ impl QuadsimApp {
     pub fn open(&mut self, path: &Path) {
         match Scenario::load(path, &[]) {
             Ok(s) => {
-                self.history.changed(self.settings.clone(), false);
-                self.origin = s.clone();
-                self.settings = s;
-                self.scenario_path = Some(path.to_path_buf());
+                self.bench.open(s, Some(path.to_path_buf()));
                 self.tuner.abandon();
-                self.tuner.reset_inputs(&self.settings);
+                self.tuner.reset_inputs(&self.bench.settings);
                 self.status = format!("opened {}", path.display());
                 self.restart();
                 self.request_preview();
             }
             Err(e) => self.status = e.to_string(),
         }
-    }
-
-    /// Saves the current settings as a scenario file, loadable by `quadsim run`.
-    pub fn save_scenario(&mut self, path: &Path) -> anyhow::Result<()> {
-        let file = crate::support::output::Output::create("save scenario", path)?;
-        file.commit_bytes(self.settings.to_toml().as_bytes())?;
-        self.status = format!("saved {}", path.display());
-        Ok(())
-    }
-
-    /// Starts writing the full run of the current settings through the core's recorder, on its own thread
-    /// (the UI goes on and shows its progress): the file `quadsim run --rrd` writes for the saved scenario.
-    /// An output that cannot be written is the error at once.
-    pub fn export_recording(&mut self, path: &Path) -> anyhow::Result<()> {
-        if self.export.is_some() {
-            anyhow::bail!("an export is already running");
-        }
-        let settings = self.settings.clone();
-        let kind = settings.controller.kind;
-        let output = crate::support::output::Output::create_binary("export .rrd", path)?;
-        let recorder = Recorder::create(Destination::file(output), &settings, &[kind.name()])?;
-        let steps = Arc::new(AtomicUsize::new(0));
-        let counter = steps.clone();
-        let handle = std::thread::Builder::new().name("export".into()).spawn(move || {
-            let mut sim = Simulation::new(&settings);
-            let mut recording = recorder.run_sink(kind.name(), settings.sim.dt);
-            let metrics = sim.run(&mut (&mut recording, Progress(&counter)));
-            recording.finish(&metrics)?;
-            Ok(recorder.finish()?.file.unwrap_or_default())
-        })?;
-        let total = self.settings.sim.steps();
-        self.export = Some(Export { path: path.to_path_buf(), steps, total, handle });
-        self.status = format!("exporting {}", path.display());
-        Ok(())
-    }
-
-    /// Starts writing the current settings' run and every pinned run into one recording, each under its
-    /// name (`current`, `P1`, …) with its label (what differs from the current settings) and controller as
-    /// its recording properties and its own scenario under `<name>/scenario`, on the export thread. Each is
-    /// flown again in full through the core and logged as its own scenario asks (sensors, world).
-    pub fn export_pinned(&mut self, path: &Path) -> anyhow::Result<()> {
-        if self.export.is_some() {
-            anyhow::bail!("an export is already running");
-        }
-        if self.pinned.is_empty() {
-            anyhow::bail!("pin a run first: this export holds the current settings and every pinned run");
-        }
-        let mut runs = vec![("current".to_string(), "the current settings".to_string(), self.settings.clone())];
-        runs.extend(self.pinned.iter().map(|p| (p.name.clone(), p.label(&self.settings), p.preview.scenario.clone())));
-        let names: Vec<&str> = runs.iter().map(|(name, _, _)| name.as_str()).collect();
-        let output = crate::support::output::Output::create_binary("export .rrd", path)?;
-        let recorder = Recorder::create(Destination::file(output), &self.settings, &names)?;
-        for (name, label, scenario) in &runs {
-            let kind = scenario.controller.kind.name().to_string();
-            recorder.log_properties(name, &[("label".into(), label.clone()), ("controller.kind".into(), kind)])?;
-        }
-        let total = runs.iter().map(|(_, _, s)| s.sim.steps()).sum();
-        let steps = Arc::new(AtomicUsize::new(0));
-        let counter = steps.clone();
-        let handle = std::thread::Builder::new().name("export".into()).spawn(move || {
-            for (name, _, scenario) in &runs {
-                let mut recording = recorder.run_sink_of(name, scenario)?;
-                let metrics = Simulation::new(scenario).run(&mut (&mut recording, Progress(&counter)));
-                recording.finish(&metrics)?;
-            }
-            Ok(recorder.finish()?.file.unwrap_or_default())
-        })?;
-        self.export = Some(Export { path: path.to_path_buf(), steps, total, handle });
-        self.status = format!("exporting {}", path.display());
-        Ok(())
-    }
-
-    /// The export's progress in [0, 1], while one runs.
-    pub fn export_progress(&self) -> Option<f32> {
-        self.export.as_ref().map(|e| e.steps.load(Ordering::Relaxed) as f32 / e.total.max(1) as f32)
-    }
-
-    /// Takes the finished export's outcome into the status line; with `wait`, blocks until it finishes.
-    pub fn poll_export(&mut self, wait: bool) -> Option<anyhow::Result<String>> {
-        if !wait && !self.export.as_ref()?.handle.is_finished() {
-            return None;
-        }
-        let export = self.export.take()?;
-        let result = export.handle.join().unwrap_or_else(|_| Err(anyhow::anyhow!("the export thread panicked")));
-        self.status = match &result {
-            Ok(_) => format!("recorded {}", export.path.display()),
-            Err(e) => format!("cannot export {}: {e:#}", export.path.display()),
-        };
-        Some(result)
     }
 
     /// Advances the live run by one frame of wall time `dt` at the playback speed.
@@ -766,75 +525,14 @@ impl QuadsimApp {
 
     /// Builds what the 3D view draws at the shown time.
     pub fn geometry(&self) -> Geometry {
-        let mut g = Geometry::default();
-        let shown = self.live.record_at(self.view_time).copied();
-        let center = shown.map_or(Vec3::ZERO, |r| r.state.position.as_vec3());
-        g.grid(Vec3::new(center.x, center.y, 0.0), 8.0, 0.5);
-        let blue = srgb([110, 160, 255], 1.0);
-        g.polyline(&self.live.reference_path, |_| blue);
-        // Predicted path of the current settings (B) and its ghost of the previous settings (A).
-        for (preview, color) in [(&self.previous, [230, 150, 60]), (&self.preview, [235, 235, 240])] {
-            if let Some(p) = preview {
-                let path: Vec<Vec3> = p.trace.records.iter().map(|r| r.state.position.as_vec3()).collect();
-                let c = srgb(color, 0.55);
-                g.polyline(&path, |_| c);
-            }
-        }
-        // Pinned runs in their colours.
-        for p in &self.pinned {
-            let path: Vec<Vec3> = p.preview.trace.records.iter().map(|r| r.state.position.as_vec3()).collect();
-            let c = srgb(p.color, 0.8);
-            g.polyline(&path, |_| c);
-        }
-        // The band's perturbed members, faintly (member 0 is the preview drawn above).
-        if let Some(band) = self.band() {
-            let faint = srgb(super::scene::geometry::BAND_COLOR, 0.18);
-            for member in &band.members[1..] {
-                // Every fifth sample (0.1 s) and the last (where a diverged member ended): enough for a
-                // faint path, a fifth of the lines to draw.
-                let records = &member.trace.records;
-                let last = records.len().saturating_sub(1);
-                let path: Vec<Vec3> = records
-                    .iter()
-                    .enumerate()
-                    .filter(|(i, _)| i % 5 == 0 || *i == last)
-                    .map(|(_, r)| r.state.position.as_vec3())
-                    .collect();
-                g.polyline(&path, |_| faint);
-            }
-        }
-        // Flown path up to the shown time, coloured by tracking error.
-        let until = shown.map_or(0.0, |r| r.t);
-        let flown: Vec<&crate::sim::StepRecord> =
-            self.live.history.records.iter().take_while(|r| r.t <= until).collect();
-        let points: Vec<Vec3> = flown.iter().map(|r| r.state.position.as_vec3()).collect();
-        g.polyline(&points, |i| {
-            let r = flown[i];
-            srgb(error_color(r.position_error().length() / crate::record::PATH_ERROR_SCALE), 1.0)
-        });
-        if let Some(r) = shown {
-            let pose = (r.state.position, r.state.attitude);
-            let turn = self.live.scenario.vehicle.params.frame.arm_angles_deg()[0];
-            g.quadrotor(&self.mesh, pose, (turn, self.live.rotor_angles), r.rotor_effectiveness, true);
-            if let Some(b) = r.belief {
-                // The believed pose, from the belief's Euler view (what the controller reads).
-                let q = crate::model::quaternion::from_euler(b.attitude);
-                g.ghost(&self.mesh, (b.position, q), turn);
-            }
-            let arrow = (r.force_disturbance * crate::record::FORCE_ARROW_SCALE).as_vec3();
-            g.arrow(r.state.position.as_vec3(), arrow, srgb([250, 200, 40], 1.0));
-            if r.wind != glam::DVec3::ZERO {
-                // The air's velocity, 0.2 m per m/s, drawn upwind of the vehicle so it points at it.
-                let wind = (r.wind * 0.2).as_vec3();
-                g.arrow(r.state.position.as_vec3() - wind, wind, srgb([120, 200, 255], 1.0));
-            }
-            if r.contact_force != glam::DVec3::ZERO {
-                // The ground's push, 0.05 m per N, from the ground under the vehicle.
-                let foot = Vec3::new(r.state.position.x as f32, r.state.position.y as f32, 0.0);
-                g.arrow(foot, (r.contact_force * 0.05).as_vec3(), srgb([90, 220, 120], 1.0));
-            }
-        }
-        g
+        super::scene::world::build(&super::scene::world::World {
+            live: &self.live,
+            view_time: self.view_time,
+            previews: [self.previous.as_ref(), self.preview.as_ref()],
+            pinned: &self.bench.pinned,
+            band: self.band(),
+            mesh: &self.mesh,
+        })
     }
 
     /// Renders the 3D view at `size` pixels into the app's texture; returns its egui id.
@@ -873,14 +571,18 @@ impl QuadsimApp {
         self.scene.as_ref()?.read_pixels(&rs.device, &rs.queue)
     }
 
-    fn top_bar(&mut self, ui: &mut egui::Ui) {
+    pub(super) fn top_bar(&mut self, ui: &mut egui::Ui) {
         ui.horizontal_wrapped(|ui| {
             ui.heading("quadsim");
-            let label = self.scenario_path.as_ref().map_or("paper experiment".to_string(), |p| p.display().to_string());
+            let label =
+                self.bench.scenario_path.as_ref().map_or("paper experiment".to_string(), |p| p.display().to_string());
             let mut chosen = None;
             egui::ComboBox::from_label("Scenario").selected_text(label).show_ui(ui, |ui| {
                 for f in &self.scenario_files {
-                    if ui.selectable_label(self.scenario_path.as_ref() == Some(f), f.display().to_string()).clicked() {
+                    if ui
+                        .selectable_label(self.bench.scenario_path.as_ref() == Some(f), f.display().to_string())
+                        .clicked()
+                    {
                         chosen = Some(f.clone());
                     }
                 }
@@ -913,13 +615,10 @@ impl QuadsimApp {
             if ui.button("Reset to scenario").on_hover_text(hover).clicked() {
                 self.reset_to_scenario();
             }
-            if ui.add_enabled(self.history.can_undo(), egui::Button::new("Undo")).on_hover_text("Ctrl+Z").clicked() {
+            if ui.add_enabled(self.bench.can_undo(), egui::Button::new("Undo")).on_hover_text("Ctrl+Z").clicked() {
                 self.undo();
             }
-            if ui
-                .add_enabled(self.history.can_redo(), egui::Button::new("Redo"))
-                .on_hover_text("Ctrl+Shift+Z")
-                .clicked()
+            if ui.add_enabled(self.bench.can_redo(), egui::Button::new("Redo")).on_hover_text("Ctrl+Shift+Z").clicked()
             {
                 self.redo();
             }
@@ -939,159 +638,26 @@ impl QuadsimApp {
         });
     }
 
-    fn metrics_panel(&mut self, ui: &mut egui::Ui) {
-        ui.heading("Live run");
-        self.stream_row(ui);
-        let live = self.live.sim.metrics();
-        ui.label(live.status_line());
-        self.live_fault_row(ui);
-        self.live_outage_row(ui);
-        if self.live.scenario != self.settings {
-            ui.colored_label(
-                egui::Color32::from_rgb(230, 180, 60),
-                "the settings changed: Restart with new gains to fly them",
-            );
-        }
-        metrics_grid(ui, "live", &[Column::Run("live", &live)]);
-        ui.separator();
-        ui.heading("Whole-run preview");
-        if let Some(e) = &self.settings_error {
-            ui.colored_label(egui::Color32::from_rgb(240, 90, 80), e);
-        }
-        match (&self.previous, &self.preview) {
-            (_, None) => {
-                ui.label("simulating…");
-            }
-            (previous, Some(b)) => {
-                let settled = self.preview_settled();
-                ui.label(format!(
-                    "B: current settings, {} ({:.1} ms){}",
-                    b.metrics.controller,
-                    b.elapsed.as_secs_f64() * 1e3,
-                    if settled { "" } else { " — updating…" }
-                ));
-                let mut columns: Vec<Column> =
-                    self.pinned.iter().map(|p| Column::Run(p.name.as_str(), &p.preview.metrics)).collect();
-                if let Some(a) = previous {
-                    columns.push(Column::Run("A", &a.metrics));
-                }
-                columns.push(Column::Run("B", &b.metrics));
-                match &b.band {
-                    Some(Ok(band)) => {
-                        let (diverged, first) = band.diverged();
-                        ui.label(format!(
-                            "band: {} runs (nominal + {} perturbed) in {:.0} ms{}",
-                            band.members.len(),
-                            band.members.len() - 1,
-                            b.band_elapsed.unwrap_or_default().as_secs_f64() * 1e3,
-                            match first {
-                                Some(t) => format!(", {diverged} diverged (first at {t:.2} s)"),
-                                None => ", none diverged".into(),
-                            }
-                        ));
-                        columns.push(Column::Worst("band worst", &band.members));
-                    }
-                    Some(Err(e)) => {
-                        ui.colored_label(egui::Color32::from_rgb(240, 90, 80), format!("band: {e}"));
-                    }
-                    None if b.spec.members > 0 => {
-                        ui.label("band: simulating…");
-                    }
-                    None => {}
-                }
-                // Sideways inside the panel: with pinned runs the grid is wider than any panel (left to
-                // grow, it pushed the panel's widgets off the window).
-                egui::ScrollArea::horizontal().id_salt("preview grid").show(ui, |ui| {
-                    metrics_grid(ui, "preview", &columns);
-                });
-            }
-        }
-        ui.horizontal(|ui| {
-            ui.checkbox(&mut self.pin_a, "Pin A (keep it while tuning)");
-            let ready = self.preview_settled();
-            if ui
-                .add_enabled(ready, egui::Button::new("Pin B"))
-                .on_hover_text("keep this run beside the others")
-                .clicked()
-            {
-                self.pin_current();
-            }
-        });
-        if self.pinned_labels.1.as_ref() != Some(&self.settings) {
-            self.pinned_labels =
-                (self.pinned.iter().map(|p| p.label(&self.settings)).collect(), Some(self.settings.clone()));
-        }
-        match super::pinned::list(ui, &self.pinned, &self.pinned_labels.0) {
-            Some(super::pinned::Action::Restore(i)) => self.restore_pinned(i),
-            Some(super::pinned::Action::Remove(i)) => self.remove_pinned(i),
-            None => {}
-        }
+    /// The right-hand panel, top to bottom: the numbers, the loops, tuning, the band, the exports, the
+    /// status line.
+    pub(super) fn side_panel(&mut self, ui: &mut egui::Ui) {
+        self.numbers_panel(ui);
         ui.separator();
         self.loops.ui(ui);
         ui.separator();
-        egui::CollapsingHeader::new("Tune").default_open(true).show(ui, |ui| match self.tuner.ui(ui, &self.settings) {
-            Some(super::tune::Action::Start) => self.start_tuning(),
-            Some(super::tune::Action::Accept(name)) => self.settle_offer(&name, true),
-            Some(super::tune::Action::Discard(name)) => self.settle_offer(&name, false),
-            None => {}
+        egui::CollapsingHeader::new("Tune").default_open(true).show(ui, |ui| {
+            match self.tuner.ui(ui, &self.bench.settings) {
+                Some(super::tune::Action::Start) => self.start_tuning(),
+                Some(super::tune::Action::Accept(name)) => self.settle_offer(&name, true),
+                Some(super::tune::Action::Discard(name)) => self.settle_offer(&name, false),
+                None => {}
+            }
         });
         if super::band::panel(ui, &mut self.band_spec) {
             self.request_preview();
         }
         ui.separator();
-        ui.heading("Export");
-        ui.horizontal(|ui| {
-            ui.add(egui::TextEdit::singleline(&mut self.export_scenario).desired_width(150.0).hint_text("file.toml"))
-                .labelled_by(ui.label("Scenario").id);
-            if ui.button("Save scenario").clicked() {
-                let path = PathBuf::from(&self.export_scenario);
-                if let Err(e) = self.save_scenario(&path) {
-                    self.status = format!("{e:#}");
-                }
-            }
-        });
-        ui.horizontal(|ui| {
-            ui.add(egui::TextEdit::singleline(&mut self.export_rrd).desired_width(150.0).hint_text("file.rrd"))
-                .labelled_by(ui.label("Recording").id);
-            let idle = self.export.is_none();
-            if ui.add_enabled(idle, egui::Button::new("Export .rrd")).clicked() {
-                let path = PathBuf::from(&self.export_rrd);
-                if let Err(e) = self.export_recording(&path) {
-                    self.status = format!("{e:#}");
-                }
-            }
-            let pinned = idle && !self.pinned.is_empty();
-            let button = egui::Button::new("Export with pinned");
-            let hover = "the current settings and every pinned run in one recording, each under its name";
-            if ui.add_enabled(pinned, button).on_hover_text(hover).clicked() {
-                let path = PathBuf::from(&self.export_rrd);
-                if let Err(e) = self.export_pinned(&path) {
-                    self.status = format!("{e:#}");
-                }
-            }
-        });
-        ui.horizontal(|ui| {
-            ui.add(egui::TextEdit::singleline(&mut self.session_path).desired_width(150.0).hint_text("session.toml"))
-                .labelled_by(ui.label("Session").id);
-            let hover = "the settings, the scenario they came from and every pinned run, as TOML";
-            if ui.button("Save session").on_hover_text(hover).clicked() {
-                let path = PathBuf::from(&self.session_path);
-                if let Err(e) = self.save_session(&path) {
-                    self.status = format!("cannot save the session: {e:#}");
-                }
-            }
-            if ui.button("Open session").clicked() {
-                let path = PathBuf::from(&self.session_path);
-                if let Err(e) = self.open_session(&path) {
-                    self.status = format!("could not open the session: {e:#}");
-                }
-            }
-        });
-        if let Some(fraction) = self.export_progress() {
-            ui.add(
-                egui::ProgressBar::new(fraction).show_percentage().text(format!("exporting {:.0} %", 100.0 * fraction)),
-            );
-        }
+        self.exports_panel(ui);
         if !self.status.is_empty() {
             let failed = self.status.starts_with("could not") || self.status.contains("cannot");
             let color = if failed { egui::Color32::from_rgb(240, 90, 80) } else { ui.visuals().text_color() };
@@ -1148,7 +714,7 @@ impl QuadsimApp {
         }
     }
 
-    fn screenshot_logic(&mut self, ctx: &egui::Context) {
+    pub(super) fn screenshot_logic(&mut self, ctx: &egui::Context) {
         let Some(request) = self.screenshot.clone() else { return };
         if self.screenshot_done.load(Ordering::SeqCst) {
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
@@ -1187,7 +753,7 @@ impl eframe::App for QuadsimApp {
     /// neither reads nor writes it).
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
         if self.screenshot.is_none() {
-            storage.set_string(super::session::STORAGE_KEY, self.session().to_toml());
+            storage.set_string(super::session::STORAGE_KEY, self.bench.session().to_toml());
         }
     }
 
@@ -1224,30 +790,31 @@ impl eframe::App for QuadsimApp {
         // A gesture: a drag, or a number being typed (its field updates the value at each keystroke).
         let dragging = ui.input(|i| i.pointer.any_down()) || ui.ctx().text_edit_focused();
         if !dragging {
-            self.history.released();
+            self.bench.history.released();
         }
         // A change with no input at all is a slider clamping a loaded value as it is drawn: not a step.
         let acted = ui.input(|i| !i.events.is_empty() || i.pointer.any_down());
         egui::Panel::left("parameters").resizable(true).default_size(330.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
                 // The settings as they were, kept only in a frame with input (no copy a frame while playing).
-                let before = acted.then(|| self.settings.clone());
-                if panel::parameters(ui, &mut self.settings) {
+                let before = acted.then(|| self.bench.settings.clone());
+                if panel::parameters(ui, &mut self.bench.settings) {
                     if let Some(before) = before {
-                        self.history.changed(before, dragging);
+                        self.bench.history.changed(before, dragging);
                     }
                     self.request_preview();
                 }
             });
         });
         egui::Panel::right("metrics").resizable(true).default_size(380.0).show(ui, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| self.metrics_panel(ui));
+            egui::ScrollArea::vertical().show(ui, |ui| self.side_panel(ui));
         });
         let plots_start = Instant::now();
         let band = self.preview.as_ref().and_then(|p| Some((p.band.as_ref()?.as_ref().ok()?, p.generation)));
         let envelopes = &mut self.envelopes;
         let view = band.map(|(band, generation)| plots::BandView { band, generation, envelopes });
         let overlays: Vec<plots::Overlay> = self
+            .bench
             .pinned
             .iter()
             .map(|p| plots::Overlay { name: &p.name, color: p.color32(), records: &p.preview.trace.records })
@@ -1260,114 +827,6 @@ impl eframe::App for QuadsimApp {
         egui::CentralPanel::default().show(ui, |ui| self.view3d(ui));
         self.frame_times.ui = start.elapsed();
     }
-}
-
-/// The metrics a control engineer watches while tuning, from the registry.
-const GRID_METRICS: [&str; 7] = [
-    "position_rmse_after_transient_m",
-    "position_rmse_m",
-    "attitude_rmse_after_transient_deg",
-    "compensated_force_disturbance_estimation_rmse_n",
-    "control_total_variation_after_transient_per_s",
-    "thrust_min_n",
-    "thrust_max_n",
-];
-
-/// The registry's step metrics (its `Window::Step` table entries): first in the grid when a run has a step
-/// test.
-fn step_metrics() -> impl Iterator<Item = &'static str> {
-    crate::metrics::METRICS
-        .iter()
-        .filter(|d| d.table && d.window == crate::metrics::registry::Window::Step)
-        .map(|d| d.key)
-}
-
-/// Added to the grid when a run has an estimator: how far its belief is from the truth, and what the
-/// noise does to the rotors.
-const SENSING_METRICS: [&str; 4] = [
-    "belief_position_rmse_m",
-    "belief_attitude_rmse_deg",
-    "rotor_speed_std_after_transient_rad_s",
-    "outage_max_error_m",
-];
-
-/// One column of a metrics grid: a run, or the worst of a band's members per metric and axis.
-enum Column<'a> {
-    Run(&'a str, &'a Metrics),
-    Worst(&'a str, &'a [Prediction]),
-}
-
-impl Column<'_> {
-    fn name(&self) -> &str {
-        match self {
-            Column::Run(name, _) | Column::Worst(name, _) => name,
-        }
-    }
-
-    fn runs(&self) -> Vec<&Metrics> {
-        match self {
-            Column::Run(_, m) => vec![m],
-            Column::Worst(_, members) => members.iter().map(|p| &p.metrics).collect(),
-        }
-    }
-
-    /// The metric's values, per axis the worst over the column's runs: the lowest for a minimum (of
-    /// thrust), the highest for everything else the grid shows (errors, variations, maxima).
-    fn values(&self, metric: &MetricDef) -> Vec<Option<f64>> {
-        let lower_is_worse = metric.key.ends_with("_min_n");
-        let mut worst: Vec<Option<f64>> = Vec::new();
-        for m in self.runs() {
-            let values = metric.values(m).unwrap_or_default();
-            worst.resize(values.len().max(worst.len()), None);
-            for (w, v) in worst.iter_mut().zip(values) {
-                *w = match (*w, v) {
-                    (Some(a), Some(b)) if a.is_nan() || b.is_nan() => Some(f64::NAN),
-                    (Some(a), Some(b)) => Some(if lower_is_worse { a.min(b) } else { a.max(b) }),
-                    (a, b) => a.or(b),
-                };
-            }
-        }
-        worst
-    }
-
-    fn divergence(&self) -> String {
-        let runs = self.runs();
-        match (crate::analysis::band::diverged(runs.iter().copied()), runs.len()) {
-            ((_, None), _) => "no".into(),
-            ((_, Some(t)), 1) => format!("at {t:.2} s"),
-            ((count, Some(t)), n) => format!("{count} of {n}, first at {t:.2} s"),
-        }
-    }
-}
-
-/// [`GRID_METRICS`] (after the registry's step metrics for a step test, before [`SENSING_METRICS`] with an estimator)
-/// as a grid with one column per run (or band).
-fn metrics_grid(ui: &mut egui::Ui, id: &str, columns: &[Column]) {
-    egui::Grid::new(id).striped(true).num_columns(columns.len() + 1).show(ui, |ui| {
-        ui.label("");
-        for c in columns {
-            ui.strong(c.name());
-        }
-        ui.end_row();
-        let sensing = columns.iter().flat_map(Column::runs).any(|m| m.belief_position_rmse_m.is_some());
-        let extra = if sensing { &SENSING_METRICS[..] } else { &[] };
-        let step = columns.iter().flat_map(Column::runs).any(|m| m.step_axis.is_some());
-        let first: Vec<&str> = if step { step_metrics().collect() } else { Vec::new() };
-        for key in first.iter().chain(&GRID_METRICS).chain(extra) {
-            let metric = MetricDef::find(key).expect("a registered metric");
-            ui.label(metric.heading());
-            for c in columns {
-                let values: Vec<String> = c.values(metric).into_iter().map(format_value).collect();
-                ui.monospace(values.join("  "));
-            }
-            ui.end_row();
-        }
-        ui.label("diverged");
-        for c in columns {
-            ui.label(c.divergence());
-        }
-        ui.end_row();
-    });
 }
 
 /// The `.toml` files of `scenarios/` in the working directory, sorted.

@@ -3,9 +3,11 @@
 
 mod app;
 mod band;
+mod exports;
 mod history;
 mod live;
 mod loops;
+mod numbers;
 mod panel;
 mod pinned;
 mod plots;
@@ -13,8 +15,10 @@ mod preview;
 pub mod scene;
 mod sensing;
 pub mod session;
+mod stream;
 mod tune;
 mod widgets;
+pub mod workbench;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -25,6 +29,7 @@ use eframe::egui;
 pub use app::{AppOptions, FrameTimes, QuadsimApp, ScreenshotRequest};
 pub use history::History;
 pub use live::LiveRun;
+pub use pinned::Pinned;
 pub use plots::envelope;
 pub use preview::{Preview, PreviewWorker};
 pub use tune::{Offer, Tuner};

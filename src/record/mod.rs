@@ -32,6 +32,7 @@ use crate::scenario::Scenario;
 use crate::sim::signals::{Presence, Rate, SIGNALS, Signal, Values};
 use crate::sim::{StepRecord, StepSink};
 use crate::support::output::Output;
+use crate::support::style::{FORCE_ARROW_SCALE, PATH_ERROR_SCALE, error_color};
 pub use table::{Series, SeriesTable};
 pub use viewer::{DEFAULT_URL, Viewer, ViewerError, ViewerRequest};
 
@@ -94,10 +95,6 @@ pub mod paths {
 /// Sampling period (s) of the smooth series (states, references, true disturbances) and of the 3D pose and
 /// force arrow; everything that chatters or is compared with a truth is logged at every step.
 pub const SLOW_PERIOD: f64 = 0.01;
-/// Scale of the disturbance-force arrow (m per N).
-pub const FORCE_ARROW_SCALE: f64 = 1.0;
-/// Tracking error (m) at which the flown path is drawn fully red.
-pub const PATH_ERROR_SCALE: f64 = 0.25;
 
 /// Why a recording could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -846,12 +843,6 @@ fn log_path(rec: &RecordingStream, prefix: &str, path: &[([f32; 3], f64)]) -> re
         format!("{prefix}{}", paths::WORLD_PATH).as_str(),
         &LineStrips3D::new(strips).with_colors(strip_colors).with_radii([0.012f32]),
     )
-}
-
-/// Green → yellow → red for an error ratio in [0, 1].
-pub fn error_color(ratio: f64) -> [u8; 3] {
-    let r = ratio.clamp(0.0, 1.0);
-    if r < 0.5 { [(60.0 + 390.0 * r) as u8, 200, 60] } else { [250, (200.0 - 300.0 * (r - 0.5)) as u8, 50] }
 }
 
 fn blueprint(labels: &[&str], prefixed: bool) -> Blueprint {

@@ -45,7 +45,7 @@ fn moving_a_gain_slider_updates_the_preview_and_keeps_the_old_metrics_as_a() {
     let before = h.state().preview.as_ref().unwrap().metrics.clone();
     h.get_by_role_and_label(Role::Slider, "Position k_s").set_value_accesskit(2.0);
     h.run_ok();
-    assert_eq!(h.state().settings.controller.position.k_s.to_array(), [2.0; 3], "the slider sets all axes");
+    assert_eq!(h.state().bench.settings.controller.position.k_s.to_array(), [2.0; 3], "the slider sets all axes");
     assert!(h.state_mut().wait_for_preview(WAIT));
     h.run_ok();
     let app = h.state();
@@ -63,7 +63,7 @@ fn switching_controllers_shows_their_gains() {
     h.run_ok();
     h.get_by_role_and_label(Role::Button, "pid").click();
     h.run_ok();
-    assert_eq!(h.state().settings.controller.kind, ControllerKind::Pid);
+    assert_eq!(h.state().bench.settings.controller.kind, ControllerKind::Pid);
     assert!(h.query_by_role_and_label(Role::Slider, "Position kp").is_some(), "the PID gains are shown");
     assert!(h.query_by_role_and_label(Role::Slider, "Position k_s").is_none(), "the sliding gains are not");
     assert!(h.state_mut().wait_for_preview(WAIT));
@@ -92,7 +92,7 @@ fn play_pause_step_and_restart() {
     let paused = h.state().live.time();
     h.state_mut().advance(0.5);
     assert_eq!(h.state().live.time(), paused, "a paused run stays put");
-    h.state_mut().settings.controller.attitude.c = glam::DVec3::splat(12.0);
+    h.state_mut().bench.settings.controller.attitude.c = glam::DVec3::splat(12.0);
     h.run_ok();
     h.get_by_label("Restart with new gains").click();
     h.run_ok();
@@ -117,11 +117,11 @@ fn an_unstable_observer_gain_is_reported_at_once() {
 fn exported_scenarios_reload_and_recordings_match_the_headless_ones() {
     let dir = tempfile::tempdir().unwrap();
     let mut h = harness(short_paper());
-    h.state_mut().settings.vehicle.params.mass = 1.3;
+    h.state_mut().bench.settings.vehicle.params.mass = 1.3;
     let toml = dir.path().join("tuned.toml");
     h.state_mut().save_scenario(&toml).unwrap();
     let loaded = Scenario::load(&toml, &[]).unwrap();
-    assert_eq!(loaded, h.state().settings);
+    assert_eq!(loaded, h.state().bench.settings);
     let rrd = dir.path().join("tuned.rrd");
     h.state_mut().export_recording(&rrd).unwrap();
     // The export runs on its own thread; the UI shows its progress meanwhile.
@@ -213,7 +213,7 @@ fn a_scenario_that_fails_to_load_is_shown_in_the_app() {
         .build_eframe(move |cc| QuadsimApp::new(cc, options));
     h.run_ok();
     assert!(h.query_by_label_contains("could not open the scenario: bad.toml: vehicle.mass").is_some());
-    assert_eq!(h.state().settings, Scenario::paper(), "the app opens the paper's experiment instead");
+    assert_eq!(h.state().bench.settings, Scenario::paper(), "the app opens the paper's experiment instead");
 }
 
 #[test]
@@ -300,11 +300,11 @@ fn wind_and_faults_panel_and_fail_rotor_now() {
     assert!(h.query_by_label_contains("No drag: the wind moves nothing.").is_some(), "says why nothing moves yet");
     h.get_by_role_and_label(Role::Slider, "Rotor drag (linear)").set_value_accesskit(0.5);
     h.run_ok();
-    assert_eq!(h.state().settings.wind.mean.to_array(), [4.0, 0.0, 0.0]);
+    assert_eq!(h.state().bench.settings.wind.mean.to_array(), [4.0, 0.0, 0.0]);
     assert!(h.state_mut().wait_for_preview(WAIT));
     h.get_by_label("Add a rotor fault").click();
     h.run_ok();
-    assert_eq!(h.state().settings.faults.rotors.len(), 1, "a scheduled fault is added");
+    assert_eq!(h.state().bench.settings.faults.rotors.len(), 1, "a scheduled fault is added");
     // Live: rotor 3 fails to η = 0 now; the run's rotor stops and the view paints it red.
     h.state_mut().live.advance_to(1.0, WAIT);
     h.get_by_role_and_label(Role::Slider, "Live fault rotor").set_value_accesskit(3.0);
@@ -317,9 +317,9 @@ fn wind_and_faults_panel_and_fail_rotor_now() {
     let app = h.state();
     let last = app.live.last.expect("a step");
     assert_eq!(last.rotor_effectiveness, [1.0, 1.0, 0.0, 1.0]);
-    let fault = quadsim::gui::scene::srgb(quadsim::gui::scene::geometry::FAULT_COLOR, 1.0);
+    let fault = quadsim::gui::scene::srgb(quadsim::gui::scene::style::FAULT_COLOR, 1.0);
     assert!(app.geometry().triangles.iter().any(|v| v.color == fault), "the stopped rotor is drawn magenta");
-    assert!(app.settings.faults.rotors.iter().all(|f| f.rotor == 1), "the live fault is not a setting");
+    assert!(app.bench.settings.faults.rotors.iter().all(|f| f.rotor == 1), "the live fault is not a setting");
 }
 
 #[test]
@@ -334,7 +334,7 @@ fn sensors_panel_moves_the_preview_and_the_live_run_loses_position_on_demand() {
     // A gyro a hundred times noisier than the MPU-6000's: the belief's attitude gets noisier.
     h.get_by_role_and_label(Role::Slider, "Gyro noise density").set_value_accesskit(1e-2);
     h.run_ok();
-    assert_eq!(h.state().settings.sensors.gyro.noise_density, 1e-2);
+    assert_eq!(h.state().bench.settings.sensors.gyro.noise_density, 1e-2);
     assert!(h.state_mut().wait_for_preview(WAIT));
     h.run_ok();
     let after = h.state().preview.as_ref().unwrap().metrics.clone();
@@ -347,7 +347,7 @@ fn sensors_panel_moves_the_preview_and_the_live_run_loses_position_on_demand() {
     // Live: the believed pose is drawn as a ghost; "Lose position now" cuts the fixes of the live run.
     h.state_mut().live.advance_to(1.0, WAIT);
     h.run_ok();
-    let ghost = quadsim::gui::scene::srgb(quadsim::gui::scene::geometry::BELIEF_COLOR, 0.35);
+    let ghost = quadsim::gui::scene::srgb(quadsim::gui::scene::style::BELIEF_COLOR, 0.35);
     assert!(h.state().geometry().triangles.iter().any(|v| v.color == ghost), "the belief's ghost");
     h.get_by_label("Lose position now").click();
     h.run_ok();
@@ -355,7 +355,7 @@ fn sensors_panel_moves_the_preview_and_the_live_run_loses_position_on_demand() {
     let lost = h.state().live.sim.metrics().position_fixes_lost_fraction.unwrap();
     // 3 s from t = 1 s: every fix from then to 2 s, 100 of 201.
     assert!((lost - 100.0 / 201.0).abs() < 0.01, "{lost}");
-    assert!(h.state().settings.sensors.position.outages.is_empty(), "the live outage is not a setting");
+    assert!(h.state().bench.settings.sensors.position.outages.is_empty(), "the live outage is not a setting");
 }
 
 #[test]
@@ -371,12 +371,12 @@ fn the_preview_brings_a_robustness_band_that_moves_with_its_spreads() {
     };
     let before = members(h.state());
     assert_eq!(before.len(), 9, "the nominal run and the default 8 perturbed ones");
-    let alone = quadsim::Simulation::new(&h.state().settings).run(&mut ());
+    let alone = quadsim::Simulation::new(&h.state().bench.settings).run(&mut ());
     assert_eq!(before[0].position_rmse_m, alone.position_rmse_m, "member 0 is the settings' own run");
     let a = h.state().previous.as_ref().unwrap().metrics.clone();
     assert!(h.query_by_label_contains("band worst").is_some(), "the grid shows the band's worst");
     assert!(h.query_by_label_contains("band: 9 runs").is_some());
-    let faint = quadsim::gui::scene::srgb(quadsim::gui::scene::geometry::BAND_COLOR, 0.18);
+    let faint = quadsim::gui::scene::srgb(quadsim::gui::scene::style::BAND_COLOR, 0.18);
     assert!(h.state().geometry().lines.iter().any(|v| v.color == faint), "the members' paths are drawn");
 
     // A wider mass spread: the perturbed members move, the nominal run does not.
@@ -446,13 +446,13 @@ fn the_band_envelope_holds_every_member_sample_in_stepped_buckets() {
 #[test]
 fn undo_and_redo_walk_the_settings_back_and_forth() {
     let mut h = harness(short_paper());
-    let original = h.state().settings.controller.position.k_s;
-    assert!(!h.state().history_can_undo());
+    let original = h.state().bench.settings.controller.position.k_s;
+    assert!(!h.state().bench.can_undo());
     for value in [2.0, 3.0] {
         h.get_by_role_and_label(Role::Slider, "Position k_s").set_value_accesskit(value);
         h.run_ok();
     }
-    let k_s = |h: &Harness<'static, QuadsimApp>| h.state().settings.controller.position.k_s.x;
+    let k_s = |h: &Harness<'static, QuadsimApp>| h.state().bench.settings.controller.position.k_s.x;
     assert_eq!(k_s(&h), 3.0);
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
     h.run_ok();
@@ -460,21 +460,21 @@ fn undo_and_redo_walk_the_settings_back_and_forth() {
     assert!(h.query_by_label_contains("undid position.k_s 3 -> 2").is_some(), "the status says what was undone");
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
     h.run_ok();
-    assert_eq!(h.state().settings.controller.position.k_s, original, "back to the scenario's gains");
-    assert!(!h.state().history_can_undo());
+    assert_eq!(h.state().bench.settings.controller.position.k_s, original, "back to the scenario's gains");
+    assert!(!h.state().bench.can_undo());
     h.key_press_modifiers(egui::Modifiers::COMMAND | egui::Modifiers::SHIFT, egui::Key::Z);
     h.run_ok();
     assert_eq!(k_s(&h), 2.0, "Ctrl+Shift+Z: redone");
     // The preview follows: it is the run of the redone settings.
     assert!(h.state_mut().wait_for_preview(WAIT));
-    let alone = quadsim::Simulation::new(&h.state().settings).run(&mut ());
+    let alone = quadsim::Simulation::new(&h.state().bench.settings).run(&mut ());
     assert_eq!(h.state().preview.as_ref().unwrap().metrics.position_rmse_m, alone.position_rmse_m);
     // A new change after an undo drops what could be redone; the Redo button is then disabled.
     h.get_by_label("Undo").click();
     h.run_ok();
     h.get_by_role_and_label(Role::Slider, "Position k_s").set_value_accesskit(1.5);
     h.run_ok();
-    assert!(!h.state().history_can_redo());
+    assert!(!h.state().bench.can_redo());
     assert_eq!(k_s(&h), 1.5);
 }
 
@@ -510,13 +510,13 @@ fn three_pinned_runs_are_labelled_overlaid_and_restored() {
         h.run_ok();
         h.get_by_label("Pin B").click();
         h.run_ok();
-        assert_eq!(h.state().pinned.len(), pinned_at.len() + 1, "pinned at k_s = {value}");
-        pinned_at.push(h.state().settings.clone());
+        assert_eq!(h.state().bench.pinned.len(), pinned_at.len() + 1, "pinned at k_s = {value}");
+        pinned_at.push(h.state().bench.settings.clone());
     }
     let app = h.state();
-    assert_eq!(app.pinned.len(), 3);
-    assert_eq!(app.pinned.iter().map(|p| p.name.as_str()).collect::<Vec<_>>(), ["P1", "P2", "P3"]);
-    for (p, s) in app.pinned.iter().zip(&pinned_at) {
+    assert_eq!(app.bench.pinned.len(), 3);
+    assert_eq!(app.bench.pinned.iter().map(|p| p.name.as_str()).collect::<Vec<_>>(), ["P1", "P2", "P3"]);
+    for (p, s) in app.bench.pinned.iter().zip(&pinned_at) {
         assert_eq!(&p.preview.scenario, s, "{} keeps its settings", p.name);
         let alone = quadsim::Simulation::new(s).run(&mut ());
         assert_eq!(p.preview.metrics.position_rmse_m, alone.position_rmse_m, "{} keeps its run", p.name);
@@ -530,22 +530,22 @@ fn three_pinned_runs_are_labelled_overlaid_and_restored() {
         assert!(h.query_all_by_label(name).count() >= 2, "{name}: its list entry and its grid column");
     }
     let geometry = h.state().geometry();
-    for p in &h.state().pinned {
+    for p in &h.state().bench.pinned {
         let c = quadsim::gui::scene::srgb(p.color, 0.8);
         assert!(geometry.lines.iter().any(|v| v.color == c), "{}'s path is drawn", p.name);
     }
     // Restore P1: its settings come back, as one undo step, and the labels follow.
     h.get_by_label("Restore P1").click();
     h.run_ok();
-    assert_eq!(h.state().settings, pinned_at[0]);
+    assert_eq!(h.state().bench.settings, pinned_at[0]);
     assert!(h.query_by_label("position.k_s 3 -> 1").is_some(), "P3 now differs from the current settings");
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
     h.run_ok();
-    assert_eq!(h.state().settings, pinned_at[2], "the restore is undone in one step");
+    assert_eq!(h.state().bench.settings, pinned_at[2], "the restore is undone in one step");
     // × forgets a run.
     h.get_by_label("× P1").click();
     h.run_ok();
-    assert_eq!(h.state().pinned.iter().map(|p| p.name.as_str()).collect::<Vec<_>>(), ["P2", "P3"]);
+    assert_eq!(h.state().bench.pinned.iter().map(|p| p.name.as_str()).collect::<Vec<_>>(), ["P2", "P3"]);
 }
 
 #[test]
@@ -572,17 +572,18 @@ fn a_pitch_step_test_shows_its_step_metrics_and_a_slider_moves_them() {
     h.run_ok();
     h.get_by_role_and_label(Role::Slider, "Test amplitude").set_value_accesskit(2.0);
     h.run_ok();
-    assert_eq!(h.state().settings.trajectory.test.amplitude, 2.0);
+    assert_eq!(h.state().bench.settings.trajectory.test.amplitude, 2.0);
     assert!(h.state_mut().wait_for_preview(WAIT));
     h.run_ok();
     let after = h.state().preview.as_ref().unwrap().metrics.clone();
-    let expected = quadsim::Simulation::new(&h.state().settings).run(&mut ());
+    let expected = quadsim::Simulation::new(&h.state().bench.settings).run(&mut ());
     assert_eq!(after.step_overshoot_pct, expected.step_overshoot_pct, "the app's metrics are the library's");
     assert_eq!(after.step_rise_time_s, expected.step_rise_time_s);
     assert_ne!(after.step_overshoot_pct, before.step_overshoot_pct, "a smaller step stays nearer the boundary layer");
     assert!(h.query_by_label_contains("the position loop is off").is_some());
     // The margins shown are the library's for the same settings.
-    let model = quadsim::analysis::margins::LoopModel::new(&h.state().settings, quadsim::control::Loop::Attitude, 1);
+    let model =
+        quadsim::analysis::margins::LoopModel::new(&h.state().bench.settings, quadsim::control::Loop::Attitude, 1);
     let m = model.unwrap().margins();
     let (pm, f) = (m.phase_margin_deg.unwrap(), m.gain_crossover_hz.unwrap());
     assert!(h.query_all_by_label_contains(&format!("{pm:.1}° at {f:.2} Hz")).count() >= 1, "phase margin {pm:.1}°");
@@ -607,8 +608,8 @@ fn pinned_runs_export_together_each_under_its_name() {
         }
     }
     assert!(h.query_by_label("Export with pinned").is_some());
-    let current = h.state().settings.clone();
-    let pinned: Vec<Scenario> = h.state().pinned.iter().map(|p| p.preview.scenario.clone()).collect();
+    let current = h.state().bench.settings.clone();
+    let pinned: Vec<Scenario> = h.state().bench.pinned.iter().map(|p| p.preview.scenario.clone()).collect();
     h.state_mut().export_pinned(&rrd).unwrap();
     h.run_ok();
     assert!(h.state_mut().poll_export(true).expect("an export was running").is_ok());
@@ -651,7 +652,7 @@ fn tuning_from_the_app_improves_the_objective_and_can_be_accepted() {
     let name = h.state().tuner.offer.as_ref().expect("the tuning finished and is offered").name.clone();
     let app = h.state();
     let objective = quadsim::analysis::spec::Objective::parse(&app.tuner.objective).unwrap();
-    let pinned = app.pinned.iter().find(|p| p.name == name).expect("the result is pinned");
+    let pinned = app.bench.pinned.iter().find(|p| p.name == name).expect("the result is pinned");
     let before = objective.eval(&quadsim::Simulation::new(&start).run(&mut ()));
     let after = objective.eval(&quadsim::Simulation::new(&pinned.preview.scenario).run(&mut ()));
     assert!(after < before, "the tuned objective {after} is below the start's {before}");
@@ -666,12 +667,12 @@ fn tuning_from_the_app_improves_the_objective_and_can_be_accepted() {
     // Accept: the tuned settings become the current ones, and Ctrl+Z goes back to the start.
     h.get_by_label(&format!("Accept {name}")).click();
     h.run_ok();
-    assert_eq!(h.state().settings, library.tuned);
+    assert_eq!(h.state().bench.settings, library.tuned);
     assert!(h.state().tuner.offer.is_none());
     assert!(h.query_by_label(&format!("Accept {name}")).is_none());
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
     h.run_ok();
-    assert_eq!(h.state().settings, start);
+    assert_eq!(h.state().bench.settings, start);
 
     // A stopped tuning is offered with its best point so far; Discard forgets it.
     h.state_mut().tuner.budget = 400;
@@ -683,8 +684,8 @@ fn tuning_from_the_app_improves_the_objective_and_can_be_accepted() {
     assert!(h.state().tuner.offer.as_ref().is_some_and(|o| o.stopped));
     h.get_by_label(&format!("Discard {stopped}")).click();
     h.run_ok();
-    assert!(h.state().pinned.iter().all(|p| p.name != stopped));
-    assert_eq!(h.state().pinned.len(), 1);
+    assert!(h.state().bench.pinned.iter().all(|p| p.name != stopped));
+    assert_eq!(h.state().bench.pinned.len(), 1);
 
     // Opening another scenario while a tuning runs stops it and drops its result: it tuned settings that
     // are gone.
@@ -693,7 +694,7 @@ fn tuning_from_the_app_improves_the_objective_and_can_be_accepted() {
     h.state_mut().open(std::path::Path::new("scenarios/altitude_step.toml"));
     assert!(h.state_mut().poll_tuning(true).is_none());
     assert!(h.state().tuner.offer.is_none() && !h.state().tuner.running());
-    assert_eq!(h.state().pinned.len(), 1, "nothing pinned");
+    assert_eq!(h.state().bench.pinned.len(), 1, "nothing pinned");
     assert_eq!(h.state().tuner.params, "controller.position.c[2], controller.position.k_s[2]", "z's gains now");
 
     // An objective that is no metric is the panel's error, naming it; nothing starts.
@@ -739,7 +740,7 @@ fn the_session_is_restored_at_start_and_saved_as_a_file() {
     }
     h.get_by_role_and_label(Role::Slider, "Attitude k_s").set_value_accesskit(4.0);
     h.run_ok();
-    let (settings, session) = (h.state().settings.clone(), h.state().session());
+    let (settings, session) = (h.state().bench.settings.clone(), h.state().bench.session());
     let mut storage = MemoryStorage::default();
     eframe::App::save(h.state_mut(), &mut storage);
     let text =
@@ -749,10 +750,10 @@ fn the_session_is_restored_at_start_and_saved_as_a_file() {
     let mut next =
         harness_with(AppOptions { session: Some(text), ..AppOptions::default() }, egui::vec2(1280.0, 2400.0));
     let app = next.state();
-    assert_eq!(app.settings, settings);
-    assert_eq!(app.session(), session);
-    assert_eq!(app.pinned.iter().map(|p| p.name.as_str()).collect::<Vec<_>>(), ["P1", "P2"]);
-    for p in &app.pinned {
+    assert_eq!(app.bench.settings, settings);
+    assert_eq!(app.bench.session(), session);
+    assert_eq!(app.bench.pinned.iter().map(|p| p.name.as_str()).collect::<Vec<_>>(), ["P1", "P2"]);
+    for p in &app.bench.pinned {
         let alone = quadsim::Simulation::new(&p.preview.scenario).run(&mut ());
         assert_eq!(p.preview.metrics.step_overshoot_pct, alone.step_overshoot_pct, "{} flies again", p.name);
     }
@@ -762,30 +763,30 @@ fn the_session_is_restored_at_start_and_saved_as_a_file() {
     // Reset to scenario: the pitch step as opened, as one undo step.
     next.get_by_label("Reset to scenario").click();
     next.run_ok();
-    assert_eq!(next.state().settings, scenario);
-    assert_eq!(next.state().pinned.len(), 3, "pinned runs stay");
+    assert_eq!(next.state().bench.settings, scenario);
+    assert_eq!(next.state().bench.pinned.len(), 3, "pinned runs stay");
     next.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
     next.run_ok();
-    assert_eq!(next.state().settings, settings);
+    assert_eq!(next.state().bench.settings, settings);
 
     // As a file: what is saved opens as the same session.
     let file = dir.path().join("session.toml");
     next.state_mut().save_session(&file).unwrap();
-    let saved = next.state().session();
+    let saved = next.state().bench.session();
     let reread = quadsim::gui::session::Session::load(&file).unwrap();
     assert_eq!(reread, saved);
     assert!(std::fs::read_to_string(&file).unwrap().contains("[[pinned]]"));
     assert!(next.state_mut().save_session(dir.path()).is_err(), "a folder is not replaced");
     let mut h2 = harness_sized(short_paper(), 2400.0);
     h2.state_mut().open_session(&file).unwrap();
-    assert_eq!(h2.state().session(), saved);
+    assert_eq!(h2.state().bench.session(), saved);
 
     // A bad value inside a pinned run's settings names the file, the table and the key; so does an unknown
     // key and a name out of range; nothing changes.
     let text = std::fs::read_to_string(&file).unwrap();
     let (head, runs) = text.split_at(text.find("[[pinned]]").expect("pinned runs"));
     let bad_file = dir.path().join("bad.toml");
-    let before = h2.state().session();
+    let before = h2.state().bench.session();
     for (bad, expected) in [
         (runs.replacen("boundary_layer = 0.1", "boundary_layer = -1.0", 1), "[pinned[0].settings]"),
         (runs.replacen("color =", "colour =", 1), "`pinned[0].colour` is not a session key"),
@@ -795,7 +796,7 @@ fn the_session_is_restored_at_start_and_saved_as_a_file() {
         std::fs::write(&bad_file, format!("{head}{bad}")).unwrap();
         let error = format!("{:#}", h2.state_mut().open_session(&bad_file).unwrap_err());
         assert!(error.contains("bad.toml") && error.contains(expected), "{error}");
-        assert_eq!(h2.state().session(), before);
+        assert_eq!(h2.state().bench.session(), before);
     }
     let error = format!(
         "{:#}",
@@ -819,7 +820,8 @@ fn the_bode_plot_and_the_locus_are_the_librarys() {
     h.run_ok();
     let app = h.state();
     let points = app.loops.bode_points().expect("z has a linear model");
-    let model = quadsim::analysis::margins::LoopModel::new(&app.settings, quadsim::control::Loop::Position, 2).unwrap();
+    let model =
+        quadsim::analysis::margins::LoopModel::new(&app.bench.settings, quadsim::control::Loop::Position, 2).unwrap();
     let (f, db, deg) = (points[123][0], points[123][1], points[123][2]);
     let omega = 2.0 * std::f64::consts::PI * 10f64.powf(f);
     let l = model.loop_gain(omega);
@@ -889,5 +891,8 @@ fn readme_workflow_screenshots() {
     image::imageops::crop_imm(&shot, x, 0, w - x, height).to_image().save(out.join("workflow_tuned.png")).unwrap();
     h.get_by_label(&format!("Accept {name}")).click();
     h.run_ok();
-    assert_eq!(h.state().settings, h.state().pinned.iter().find(|p| p.name == name).unwrap().preview.scenario);
+    assert_eq!(
+        h.state().bench.settings,
+        h.state().bench.pinned.iter().find(|p| p.name == name).unwrap().preview.scenario
+    );
 }

@@ -347,7 +347,7 @@ fn the_app_streams_its_live_run_and_each_restart_is_a_recording_named_for_what_c
         for _ in 0..25 {
             app.advance(0.02);
         }
-        app.settings.controller.position.k_s = glam::DVec3::splat(2.0);
+        app.bench.settings.controller.position.k_s = glam::DVec3::splat(2.0);
         app.restart();
         assert!(app.live.streaming(), "the restarted run streams");
         app.speed = 1000.0;

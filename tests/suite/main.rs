@@ -26,4 +26,6 @@ mod sensing;
 mod shard;
 mod signal_table;
 mod signals;
+#[cfg(feature = "gui")]
+mod workbench;
 mod world;

@@ -3,6 +3,7 @@
 use bytemuck::{Pod, Zeroable};
 use glam::{DQuat, DVec3, Quat, Vec3};
 
+use super::style::{BELIEF_COLOR, BODY_AXES, FAULT_COLOR, GRID, GRID_AXIS, GRID_MAJOR, SHADOW, SHADOW_LEG};
 use crate::support::mesh::Mesh;
 
 /// One vertex: world position, normal (zero for unlit lines) and linear RGBA colour.
@@ -13,9 +14,6 @@ pub struct Vertex {
     pub normal: [f32; 3],
     pub color: [f32; 4],
 }
-
-/// The colour of a rotor that has lost all its effectiveness.
-pub const FAULT_COLOR: [u8; 3] = [235, 50, 235];
 
 /// Linear RGBA from 8-bit sRGB.
 pub fn srgb(c: [u8; 3], alpha: f32) -> [f32; 4] {
@@ -55,11 +53,11 @@ impl Geometry {
         for i in -n..=n {
             let major = i % 2 == 0;
             let c = if i == 0 {
-                srgb([110, 110, 125], 1.0)
+                srgb(GRID_AXIS, 1.0)
             } else if major {
-                srgb([70, 72, 80], 1.0)
+                srgb(GRID_MAJOR, 1.0)
             } else {
-                srgb([52, 54, 60], 1.0)
+                srgb(GRID, 1.0)
             };
             let o = i as f32 * spacing;
             self.line(Vec3::new(cx + o, cy - extent, 0.0), Vec3::new(cx + o, cy + extent, 0.0), c);
@@ -122,7 +120,7 @@ impl Geometry {
             }
         }
         if shadow {
-            let shade = srgb([22, 22, 26], 1.0);
+            let shade = srgb(SHADOW, 1.0);
             let flat: Vec<Vertex> = self.triangles[start..]
                 .iter()
                 .map(|v| Vertex {
@@ -132,9 +130,9 @@ impl Geometry {
                 })
                 .collect();
             self.triangles.extend(flat);
-            self.line(origin, Vec3::new(origin.x, origin.y, 0.0), srgb([140, 140, 150], 1.0));
+            self.line(origin, Vec3::new(origin.x, origin.y, 0.0), srgb(SHADOW_LEG, 1.0));
         }
-        let axes = [(Vec3::X, [230, 70, 60]), (Vec3::Y, [70, 190, 70]), (Vec3::Z, [70, 120, 240])];
+        let axes = [(Vec3::X, BODY_AXES[0]), (Vec3::Y, BODY_AXES[1]), (Vec3::Z, BODY_AXES[2])];
         for (axis, c) in axes {
             self.line(origin, origin + attitude * axis * 0.35, srgb(c, 1.0));
         }
@@ -162,8 +160,3 @@ impl Geometry {
         }
     }
 }
-
-/// The believed pose's colour (violet, as `world/belief` in the recordings).
-pub const BELIEF_COLOR: [u8; 3] = [200, 120, 255];
-/// The robustness band's perturbed paths (drawn faintly).
-pub const BAND_COLOR: [u8; 3] = [200, 170, 255];

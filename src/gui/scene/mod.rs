@@ -4,6 +4,8 @@
 
 pub mod camera;
 pub mod geometry;
+pub mod style;
+pub mod world;
 
 use eframe::wgpu;
 use eframe::wgpu::util::DeviceExt;
