@@ -11,7 +11,7 @@
 use glam::{DMat3, DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
-use crate::support::check::{Checker, Range};
+use crate::support::check::{Checker, Limit, Range};
 use crate::support::linalg::expm3;
 
 crate::named_enum! {
@@ -45,12 +45,16 @@ impl Default for CommandFilterParams {
 }
 
 impl CommandFilterParams {
+    pub const NATURAL_FREQUENCY: Limit = Limit::new(Range::positive(1e4), "rad/s");
+    pub const DAMPING: Limit = Limit::new(Range::positive(10.0), "");
+    pub const DIFFERENCE_TIME_CONSTANT: Limit = Limit::new(Range::closed(0.0, 10.0), "s");
+
     /// The ranges of `controller.command_filter.*`.
     pub fn check(&self, c: &mut Checker, key: &str) {
-        c.num(&format!("{key}.natural_frequency"), self.natural_frequency, Range::positive(1e4), "rad/s");
-        c.num(&format!("{key}.damping"), self.damping, Range::positive(10.0), "");
+        c.limit(&format!("{key}.natural_frequency"), self.natural_frequency, Self::NATURAL_FREQUENCY);
+        c.limit(&format!("{key}.damping"), self.damping, Self::DAMPING);
         let tau = self.difference_time_constant;
-        c.num(&format!("{key}.difference_time_constant"), tau, Range::closed(0.0, 10.0), "s");
+        c.limit(&format!("{key}.difference_time_constant"), tau, Self::DIFFERENCE_TIME_CONSTANT);
     }
 }
 

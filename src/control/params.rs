@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use super::command_filter::{CommandDerivatives, CommandFilterParams};
 use super::switching::Switching;
 use crate::control::observer::{Discretization, EsoGains};
-use crate::support::check::{Checker, Range};
+use crate::support::check::{Checker, Limit, Range};
 
 crate::named_enum! {
     /// The controllers quadsim offers (`--controller`, `controller.kind`).
@@ -209,21 +209,30 @@ impl Default for LoopGains {
 }
 
 impl LoopGains {
-    /// The ranges of a loop's gains under `key` (`controller.position`, whose k_s is in m/s², or
-    /// `controller.attitude`, in rad/s²: `ks_unit`).
-    pub fn check(&self, c: &mut Checker, key: &str, ks_unit: &str) {
+    pub const BOUNDARY_LAYER: Limit = ControllerParams::BOUNDARY_LAYER;
+    pub const C: Limit = Limit::new(Range::closed(0.0, 1e4), "1/s");
+    /// k_s of the position loop (m/s²) and of the attitude loop (rad/s²).
+    pub const POSITION_K_S: Limit = Limit::new(Range::closed(0.0, 1e5), "m/s²");
+    pub const ATTITUDE_K_S: Limit = Limit::new(Range::closed(0.0, 1e5), "rad/s²");
+    pub const BETA: Limit = Limit::new(Range::closed(0.0, 1e13), "");
+    pub const OMEGA0: Limit = Limit::new(Range::positive(1e5), "rad/s");
+    pub const K: Limit = Limit::new(Range::closed(0.0, 1e13), "1/s²");
+
+    /// The ranges of a loop's gains under `key` (`controller.position` or `controller.attitude`): its k_s
+    /// against `k_s`, its own boundary layer in its surface's unit `surface` (m/s, rad/s).
+    pub fn check(&self, c: &mut Checker, key: &str, k_s: Limit, surface: &'static str) {
         if let Some(phi) = self.boundary_layer {
-            c.num(&format!("{key}.boundary_layer"), phi, Range::positive(1e3), "");
+            c.limit(&format!("{key}.boundary_layer"), phi, Self::BOUNDARY_LAYER.in_unit(surface));
         }
-        c.vec3(&format!("{key}.c"), self.c, Range::closed(0.0, 1e4), "1/s");
-        c.vec3(&format!("{key}.k_s"), self.k_s, Range::closed(0.0, 1e5), ks_unit);
+        c.limit3(&format!("{key}.c"), self.c, Self::C);
+        c.limit3(&format!("{key}.k_s"), self.k_s, k_s);
         for (i, b) in self.beta.iter().enumerate() {
-            c.num(&format!("{key}.beta[{i}]"), *b, Range::closed(0.0, 1e13), "");
+            c.limit(&format!("{key}.beta[{i}]"), *b, Self::BETA);
         }
         if let Some(w) = self.omega0 {
-            c.num(&format!("{key}.omega0"), w, Range::positive(1e5), "rad/s");
+            c.limit(&format!("{key}.omega0"), w, Self::OMEGA0);
         }
-        c.vec3(&format!("{key}.k"), self.k, Range::closed(0.0, 1e13), "1/s²");
+        c.limit3(&format!("{key}.k"), self.k, Self::K);
     }
 }
 
@@ -246,11 +255,15 @@ impl Default for PidLoopGains {
 }
 
 impl PidLoopGains {
+    pub const KP: Limit = Limit::new(Range::closed(0.0, 1e8), "1/s²");
+    pub const KI: Limit = Limit::new(Range::closed(0.0, 1e8), "1/s³");
+    pub const KD: Limit = Limit::new(Range::closed(0.0, 1e8), "1/s");
+
     /// The ranges of a PID loop's gains under `key`.
     pub fn check(&self, c: &mut Checker, key: &str) {
-        c.vec3(&format!("{key}.kp"), self.kp, Range::closed(0.0, 1e8), "1/s²");
-        c.vec3(&format!("{key}.ki"), self.ki, Range::closed(0.0, 1e8), "1/s³");
-        c.vec3(&format!("{key}.kd"), self.kd, Range::closed(0.0, 1e8), "1/s");
+        c.limit3(&format!("{key}.kp"), self.kp, Self::KP);
+        c.limit3(&format!("{key}.ki"), self.ki, Self::KI);
+        c.limit3(&format!("{key}.kd"), self.kd, Self::KD);
     }
 }
 
@@ -344,13 +357,17 @@ impl Default for ControllerParams {
 }
 
 impl ControllerParams {
+    pub const BOUNDARY_LAYER: Limit = Limit::new(Range::positive(1e3), "");
+    pub const MAX_TILT_DEG: Limit = Limit::new(Range::open(0.0, 90.0), "deg");
+    pub const OPEN_LOOP_THRUST: Limit = Limit::new(Range::closed(0.0, 4.0), "× weight");
+
     /// The ranges of `controller.*`, and a velocity source the controller's kind cannot give.
     pub fn check(&self, c: &mut Checker) {
-        c.num("controller.boundary_layer", self.boundary_layer, Range::positive(1e3), "");
-        c.num("controller.max_tilt_deg", self.max_tilt_deg, Range::open(0.0, 90.0), "deg");
-        c.num("controller.open_loop_thrust", self.open_loop_thrust, Range::closed(0.0, 4.0), "× weight");
-        self.position.check(c, "controller.position", "m/s²");
-        self.attitude.check(c, "controller.attitude", "rad/s²");
+        c.limit("controller.boundary_layer", self.boundary_layer, Self::BOUNDARY_LAYER);
+        c.limit("controller.max_tilt_deg", self.max_tilt_deg, Self::MAX_TILT_DEG);
+        c.limit("controller.open_loop_thrust", self.open_loop_thrust, Self::OPEN_LOOP_THRUST);
+        self.position.check(c, "controller.position", LoopGains::POSITION_K_S, "m/s");
+        self.attitude.check(c, "controller.attitude", LoopGains::ATTITUDE_K_S, "rad/s");
         self.command_filter.check(c, "controller.command_filter");
         self.pid.position.check(c, "controller.pid.position");
         self.pid.attitude.check(c, "controller.pid.attitude");

@@ -34,7 +34,7 @@
 use glam::{DQuat, DVec3};
 
 use crate::model::euler::wrap_angle;
-use crate::support::check::{Checker, Range};
+use crate::support::check::{Checker, Limit, Range};
 
 /// The filter's gains (`[estimator.attitude]`).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -58,15 +58,20 @@ impl Default for AttitudeFilterParams {
 }
 
 impl AttitudeFilterParams {
+    pub const KP: Limit = Limit::new(Range::closed(0.0, 1e3), "1/s");
+    pub const KI: Limit = Limit::new(Range::closed(0.0, 1e3), "1/s²");
+    pub const HEADING_GAIN: Limit = Limit::new(Range::closed(0.0, 1e3), "1/s");
+    pub const LINEAR_ACCELERATION_TIME_CONSTANT: Limit = Limit::new(Range::closed(0.0, 100.0), "s");
+
     /// The ranges of `estimator.attitude.*` (how fast a gain may be for the gyro's period, and τ against
     /// the accelerometer's, are the scenario's rules).
     pub fn check(&self, c: &mut Checker, key: &str) {
         let k = |field: &str| format!("{key}.{field}");
-        c.num(&k("kp"), self.kp, Range::closed(0.0, 1e3), "1/s");
-        c.num(&k("ki"), self.ki, Range::closed(0.0, 1e3), "1/s²");
-        c.num(&k("heading_gain"), self.heading_gain, Range::closed(0.0, 1e3), "1/s");
+        c.limit(&k("kp"), self.kp, Self::KP);
+        c.limit(&k("ki"), self.ki, Self::KI);
+        c.limit(&k("heading_gain"), self.heading_gain, Self::HEADING_GAIN);
         let tau = self.linear_acceleration_time_constant;
-        c.num(&k("linear_acceleration_time_constant"), tau, Range::closed(0.0, 100.0), "s");
+        c.limit(&k("linear_acceleration_time_constant"), tau, Self::LINEAR_ACCELERATION_TIME_CONSTANT);
     }
 }
 

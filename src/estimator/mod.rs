@@ -25,7 +25,7 @@
 pub mod attitude;
 pub mod position;
 
-use crate::support::check::{Checker, Range};
+use crate::support::check::{Checker, Limit, Range};
 use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
@@ -71,12 +71,14 @@ impl Default for EstimatorParams {
 }
 
 impl EstimatorParams {
+    pub const RESET_AFTER: Limit = Limit::new(Range::positive(1e6), "s");
+
     /// The ranges of `estimator.*`, and a bias gain the fusion filter would ignore (the rules that tie
     /// the estimator to the sensors' rates and latencies are the scenario's).
     pub fn check(&self, c: &mut Checker) {
         self.attitude.check(c, "estimator.attitude");
         self.position.check(c, "estimator.position");
-        c.num("estimator.reset_after", self.reset_after, Range::positive(1e6), "s");
+        c.limit("estimator.reset_after", self.reset_after, Self::RESET_AFTER);
         if self.kind == EstimatorKind::Fusion && self.attitude.kp == 0.0 && self.attitude.ki > 0.0 {
             c.fail(
                 "estimator.attitude.ki",

@@ -28,7 +28,7 @@
 
 use std::collections::VecDeque;
 
-use crate::support::check::{Checker, Range};
+use crate::support::check::{Checker, Limit, Range};
 use glam::{DMat3, DVec3};
 
 /// The filter's tuning (`[estimator.position]`).
@@ -54,18 +54,23 @@ pub struct PositionFilterParams {
 }
 
 impl PositionFilterParams {
+    pub const ACCELERATION_NOISE: Limit = Limit::new(Range::positive(1e3), "m/s²/√Hz");
+    pub const BIAS_NOISE: Limit = Limit::new(Range::closed(0.0, 1e3), "m/s³/√Hz");
+    pub const BIAS_START: Limit = Limit::new(Range::closed(0.0, 1e3), "m/s²");
+    pub const FIX_NOISE: Limit = Limit::new(Range::positive(1e3), "m");
+    pub const VELOCITY_NOISE: Limit = Limit::new(Range::positive(1e3), "m/s");
+
     /// The ranges of `estimator.position.*`.
     pub fn check(&self, c: &mut Checker, key: &str) {
         let k = |field: &str| format!("{key}.{field}");
-        let big = 1e3;
-        c.vec3(&k("acceleration_noise"), self.acceleration_noise, Range::positive(big), "m/s²/√Hz");
-        c.vec3(&k("bias_noise"), self.bias_noise, Range::closed(0.0, big), "m/s³/√Hz");
-        c.vec3(&k("bias_start"), self.bias_start, Range::closed(0.0, big), "m/s²");
+        c.limit3(&k("acceleration_noise"), self.acceleration_noise, Self::ACCELERATION_NOISE);
+        c.limit3(&k("bias_noise"), self.bias_noise, Self::BIAS_NOISE);
+        c.limit3(&k("bias_start"), self.bias_start, Self::BIAS_START);
         if let Some(sigma) = self.fix_noise {
-            c.vec3(&k("fix_noise"), sigma, Range::positive(big), "m");
+            c.limit3(&k("fix_noise"), sigma, Self::FIX_NOISE);
         }
         if let Some(sigma) = self.velocity_noise {
-            c.vec3(&k("velocity_noise"), sigma, Range::positive(big), "m/s");
+            c.limit3(&k("velocity_noise"), sigma, Self::VELOCITY_NOISE);
         }
     }
 }

@@ -4,7 +4,7 @@
 
 use eframe::egui;
 
-use super::widgets::slider;
+use super::widgets::free_slider;
 use crate::analysis::band::{BandSpec, MAX_MEMBERS, MAX_SPREAD};
 
 /// Draws the section; returns true when the spec changed.
@@ -26,7 +26,7 @@ pub fn panel(ui: &mut egui::Ui, spec: &mut BandSpec) -> bool {
             ("Sensor noise spread", &mut s.sensor_noise),
         ] {
             let mut percent = 100.0 * *value;
-            if slider(ui, label, &mut percent, 0.0..=max, "±%", false) {
+            if free_slider(ui, label, &mut percent, 0.0..=max, "±%", false) {
                 *value = percent / 100.0;
                 changed = true;
             }

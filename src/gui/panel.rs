@@ -2,14 +2,20 @@
 //! looks for them. It edits a copy of the scenario; the app notices the change and re-simulates.
 
 use super::widgets::{choice, slider, vec3};
+use crate::control::command_filter::CommandFilterParams;
 use crate::control::observer::Discretization;
-use crate::control::{CommandDerivatives, ControllerKind, ObserverFeed, Switching, XyObserverInput};
-use crate::model::Frame;
-use crate::scenario::Scenario;
-use crate::world::fault::RotorFault;
-use crate::world::signal::{SignalAxis, SignalKind};
-use crate::world::trajectory::TrajectoryKind;
-use crate::world::wind::TurbulenceModel;
+use crate::control::{
+    CommandDerivatives, ControllerKind, ControllerParams, LoopGains, ObserverFeed, PidLoopGains, Switching,
+    XyObserverInput,
+};
+use crate::model::ground::GroundParams;
+use crate::model::{DragParams, Frame, RotorParams};
+use crate::scenario::{MetricsParams, ModelSection, Scenario, SimParams, VehicleSection};
+use crate::world::disturbance::DisturbanceParams;
+use crate::world::fault::{FaultsSection, RotorFault};
+use crate::world::signal::{SignalAxis, SignalKind, TestSignal};
+use crate::world::trajectory::{TrajectoryKind, TrajectoryParams};
+use crate::world::wind::{TurbulenceModel, WindParams};
 use eframe::egui;
 
 const XYZ: [&str; 3] = ["x", "y", "z"];
@@ -18,13 +24,21 @@ const EULER: [&str; 3] = ["φ", "θ", "ψ"];
 /// Draws the parameter sections; returns true when any value changed.
 pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
     let mut changed = false;
+    let nyquist = 0.5 / s.sim.dt;
     let c = &mut s.controller;
     egui::CollapsingHeader::new("Controller").default_open(true).show(ui, |ui| {
         changed |= choice(ui, "Controller", &mut c.kind, &ControllerKind::ALL, ControllerKind::name);
         if c.kind.is_sliding_mode() {
             changed |= choice(ui, "Switching function", &mut c.switching, &Switching::ALL, Switching::name);
             if c.switching != Switching::Sign {
-                changed |= slider(ui, "Boundary layer Φ", &mut c.boundary_layer, 1e-3..=10.0, "", true);
+                changed |= slider(
+                    ui,
+                    "Boundary layer Φ",
+                    &mut c.boundary_layer,
+                    1e-3..=10.0,
+                    ControllerParams::BOUNDARY_LAYER,
+                    true,
+                );
             }
             // Each loop may have its own; unticked, both follow the shorthand above.
             let loops = [&c.position, &c.attitude];
@@ -47,7 +61,14 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
                     }
                     if own != Switching::Sign {
                         let mut layer = g.boundary_layer.unwrap_or(phi);
-                        if slider(ui, &format!("{name} Φ"), &mut layer, 1e-3..=10.0, unit, true) {
+                        if slider(
+                            ui,
+                            &format!("{name} Φ"),
+                            &mut layer,
+                            1e-3..=10.0,
+                            LoopGains::BOUNDARY_LAYER.in_unit(unit),
+                            true,
+                        ) {
                             g.boundary_layer = Some(layer);
                             changed = true;
                         }
@@ -56,26 +77,34 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
             }
         }
         if c.kind.is_feedback() {
-            changed |= slider(ui, "Tilt limit", &mut c.max_tilt_deg, 5.0..=89.0, "°", false);
+            changed |= slider(ui, "Tilt limit", &mut c.max_tilt_deg, 5.0..=89.0, ControllerParams::MAX_TILT_DEG, false);
         } else {
-            changed |= slider(ui, "Open-loop thrust", &mut c.open_loop_thrust, 0.0..=4.0, "× weight", false);
+            changed |= slider(
+                ui,
+                "Open-loop thrust",
+                &mut c.open_loop_thrust,
+                0.0..=4.0,
+                ControllerParams::OPEN_LOOP_THRUST,
+                false,
+            );
         }
     });
     if !c.kind.is_feedback() {
         // The open loop has no gains.
     } else if c.kind.is_sliding_mode() {
         egui::CollapsingHeader::new("Sliding-mode gains").default_open(true).show(ui, |ui| {
-            changed |= vec3(ui, "Position c", &mut c.position.c, 0.0..=20.0, "1/s", false, XYZ);
-            changed |= vec3(ui, "Position k_s", &mut c.position.k_s, 0.0..=20.0, "m/s²", false, XYZ);
-            changed |= vec3(ui, "Attitude c", &mut c.attitude.c, 0.0..=100.0, "1/s", false, EULER);
-            changed |= vec3(ui, "Attitude k_s", &mut c.attitude.k_s, 0.0..=100.0, "rad/s²", false, EULER);
+            changed |= vec3(ui, "Position c", &mut c.position.c, 0.0..=20.0, LoopGains::C, false, XYZ);
+            changed |= vec3(ui, "Position k_s", &mut c.position.k_s, 0.0..=20.0, LoopGains::POSITION_K_S, false, XYZ);
+            changed |= vec3(ui, "Attitude c", &mut c.attitude.c, 0.0..=100.0, LoopGains::C, false, EULER);
+            changed |=
+                vec3(ui, "Attitude k_s", &mut c.attitude.k_s, 0.0..=100.0, LoopGains::ATTITUDE_K_S, false, EULER);
         });
     } else {
         egui::CollapsingHeader::new("PID gains").default_open(true).show(ui, |ui| {
             for (name, g, axes) in [("Position", &mut c.pid.position, XYZ), ("Attitude", &mut c.pid.attitude, EULER)] {
-                changed |= vec3(ui, &format!("{name} kp"), &mut g.kp, 0.0..=5000.0, "1/s²", false, axes);
-                changed |= vec3(ui, &format!("{name} ki"), &mut g.ki, 0.0..=20000.0, "1/s³", false, axes);
-                changed |= vec3(ui, &format!("{name} kd"), &mut g.kd, 0.0..=500.0, "1/s", false, axes);
+                changed |= vec3(ui, &format!("{name} kp"), &mut g.kp, 0.0..=5000.0, PidLoopGains::KP, false, axes);
+                changed |= vec3(ui, &format!("{name} ki"), &mut g.ki, 0.0..=20000.0, PidLoopGains::KI, false, axes);
+                changed |= vec3(ui, &format!("{name} kd"), &mut g.kd, 0.0..=500.0, PidLoopGains::KD, false, axes);
             }
         });
     }
@@ -89,14 +118,14 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
                     changed = true;
                 }
                 if let Some(w) = &mut gains.omega0 {
-                    changed |= slider(ui, &format!("{name} ω0"), w, 1.0..=2000.0, "rad/s", true);
+                    changed |= slider(ui, &format!("{name} ω0"), w, 1.0..=2000.0, LoopGains::OMEGA0, true);
                 } else {
-                    changed |= slider(ui, &format!("{name} β1"), &mut gains.beta[0], 1.0..=1e4, "", true);
-                    changed |= slider(ui, &format!("{name} β2"), &mut gains.beta[1], 1.0..=1e7, "", true);
-                    changed |= slider(ui, &format!("{name} β3"), &mut gains.beta[2], 1.0..=1e10, "", true);
+                    changed |= slider(ui, &format!("{name} β1"), &mut gains.beta[0], 1.0..=1e4, LoopGains::BETA, true);
+                    changed |= slider(ui, &format!("{name} β2"), &mut gains.beta[1], 1.0..=1e7, LoopGains::BETA, true);
+                    changed |= slider(ui, &format!("{name} β3"), &mut gains.beta[2], 1.0..=1e10, LoopGains::BETA, true);
                 }
                 if c.kind == ControllerKind::SmcIeso {
-                    changed |= vec3(ui, &format!("{name} k"), &mut gains.k, 0.0..=1e6, "1/s²", false, axes);
+                    changed |= vec3(ui, &format!("{name} k"), &mut gains.k, 0.0..=1e6, LoopGains::K, false, axes);
                 }
             }
             changed |= choice(ui, "Observer feed", &mut c.observer_feed, &ObserverFeed::ALL, ObserverFeed::name);
@@ -116,12 +145,33 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
         );
         match c.command_derivatives {
             CommandDerivatives::Filter => {
-                changed |= slider(ui, "Filter ωn", &mut c.command_filter.natural_frequency, 1.0..=500.0, "rad/s", true);
-                changed |= slider(ui, "Filter ζ", &mut c.command_filter.damping, 0.1..=3.0, "", false);
+                changed |= slider(
+                    ui,
+                    "Filter ωn",
+                    &mut c.command_filter.natural_frequency,
+                    1.0..=500.0,
+                    CommandFilterParams::NATURAL_FREQUENCY,
+                    true,
+                );
+                changed |= slider(
+                    ui,
+                    "Filter ζ",
+                    &mut c.command_filter.damping,
+                    0.1..=3.0,
+                    CommandFilterParams::DAMPING,
+                    false,
+                );
             }
             CommandDerivatives::Difference => {
                 let tau = &mut c.command_filter.difference_time_constant;
-                changed |= slider(ui, "Difference low-pass τ", tau, 0.0..=0.5, "s", false);
+                changed |= slider(
+                    ui,
+                    "Difference low-pass τ",
+                    tau,
+                    0.0..=0.5,
+                    CommandFilterParams::DIFFERENCE_TIME_CONSTANT,
+                    false,
+                );
             }
             CommandDerivatives::None => {}
         }
@@ -131,18 +181,43 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
             [("Force", &mut s.disturbance.force, "N", XYZ), ("Torque", &mut s.disturbance.torque, "N·m", EULER)]
         {
             let big = if unit == "N" { 5.0 } else { 0.5 };
-            changed |= vec3(ui, &format!("{name} amplitude"), &mut d.amplitude, -big..=big, unit, false, axes);
-            changed |= vec3(ui, &format!("{name} frequency"), &mut d.frequency, 0.0..=20.0, "Hz", false, axes);
-            changed |= vec3(ui, &format!("{name} phase"), &mut d.phase, -7.0..=7.0, "rad", false, axes);
-            changed |= vec3(ui, &format!("{name} constant"), &mut d.constant, -big..=big, unit, false, axes);
+            changed |= vec3(
+                ui,
+                &format!("{name} amplitude"),
+                &mut d.amplitude,
+                -big..=big,
+                DisturbanceParams::AMPLITUDE.in_unit(unit),
+                false,
+                axes,
+            );
+            changed |= vec3(
+                ui,
+                &format!("{name} frequency"),
+                &mut d.frequency,
+                0.0..=20.0,
+                DisturbanceParams::frequency(nyquist),
+                false,
+                axes,
+            );
+            changed |=
+                vec3(ui, &format!("{name} phase"), &mut d.phase, -7.0..=7.0, DisturbanceParams::PHASE, false, axes);
+            changed |= vec3(
+                ui,
+                &format!("{name} constant"),
+                &mut d.constant,
+                -big..=big,
+                DisturbanceParams::CONSTANT.in_unit(unit),
+                false,
+                axes,
+            );
         }
     });
     changed |= world(ui, s);
     changed |= super::sensing::section(ui, s);
     egui::CollapsingHeader::new("Vehicle and model").show(ui, |ui| {
         let v = &mut s.vehicle;
-        changed |= slider(ui, "Mass", &mut v.params.mass, 0.2..=10.0, "kg", false);
-        changed |= vec3(ui, "Inertia", &mut v.params.inertia, 0.005..=0.5, "kg·m²", true, XYZ);
+        changed |= slider(ui, "Mass", &mut v.params.mass, 0.2..=10.0, ModelSection::MASS, false);
+        changed |= vec3(ui, "Inertia", &mut v.params.inertia, 0.005..=0.5, ModelSection::INERTIA, true, XYZ);
         let mut same = s.model.mass.is_none() && s.model.inertia.is_none();
         if ui.checkbox(&mut same, "Controller's model = vehicle").changed() {
             s.model.mass = (!same).then_some(v.params.mass);
@@ -150,29 +225,44 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
             changed = true;
         }
         if let Some(m) = &mut s.model.mass {
-            changed |= slider(ui, "Model mass", m, 0.2..=10.0, "kg", false);
+            changed |= slider(ui, "Model mass", m, 0.2..=10.0, ModelSection::MASS, false);
         }
         if let Some(i) = &mut s.model.inertia {
-            changed |= vec3(ui, "Model inertia", i, 0.005..=0.5, "kg·m²", true, XYZ);
+            changed |= vec3(ui, "Model inertia", i, 0.005..=0.5, ModelSection::INERTIA, true, XYZ);
         }
         changed |= ui.checkbox(&mut v.rotors.limits, "Rotor speed limits").changed();
-        changed |= slider(ui, "Max rotor speed", &mut v.rotors.max_speed, 500.0..=5000.0, "rad/s", false);
-        changed |= slider(ui, "Motor time constant", &mut v.rotors.time_constant, 0.0..=0.1, "s", false);
+        changed |=
+            slider(ui, "Max rotor speed", &mut v.rotors.max_speed, 500.0..=5000.0, RotorParams::MAX_SPEED, false);
+        changed |= slider(
+            ui,
+            "Motor time constant",
+            &mut v.rotors.time_constant,
+            0.0..=0.1,
+            RotorParams::TIME_CONSTANT,
+            false,
+        );
         changed |= choice(ui, "Frame", &mut v.params.frame, &Frame::ALL, Frame::name);
         for (i, e) in v.rotors.lift_error.iter_mut().enumerate() {
-            changed |= slider(ui, &format!("Rotor {} lift error", i + 1), e, -0.5..=0.5, "", false);
+            changed |= slider(
+                ui,
+                &format!("Rotor {} lift error", i + 1),
+                e,
+                -0.5..=0.5,
+                RotorParams::COEFFICIENT_ERROR,
+                false,
+            );
         }
     });
     egui::CollapsingHeader::new("Trajectory").show(ui, |ui| {
         let t = &mut s.trajectory;
         changed |= choice(ui, "Path", &mut t.kind, &TrajectoryKind::ALL, TrajectoryKind::name);
-        changed |= slider(ui, "Radius", &mut t.radius, 0.0..=20.0, "m", false);
-        changed |= slider(ui, "Angular rate", &mut t.angular_rate, -3.0..=3.0, "rad/s", false);
-        changed |= slider(ui, "Climb rate", &mut t.climb_rate, -2.0..=2.0, "m/s", false);
-        changed |= slider(ui, "Yaw amplitude", &mut t.yaw_amplitude, 0.0..=3.0, "rad", false);
-        changed |= slider(ui, "Yaw frequency", &mut t.yaw_frequency, 0.0..=2.0, "Hz", false);
+        changed |= slider(ui, "Radius", &mut t.radius, 0.0..=20.0, TrajectoryParams::RADIUS, false);
+        changed |= slider(ui, "Angular rate", &mut t.angular_rate, -3.0..=3.0, TrajectoryParams::ANGULAR_RATE, false);
+        changed |= slider(ui, "Climb rate", &mut t.climb_rate, -2.0..=2.0, TrajectoryParams::CLIMB_RATE, false);
+        changed |= slider(ui, "Yaw amplitude", &mut t.yaw_amplitude, 0.0..=3.0, TrajectoryParams::YAW_AMPLITUDE, false);
+        changed |= slider(ui, "Yaw frequency", &mut t.yaw_frequency, 0.0..=2.0, TrajectoryParams::YAW_FREQUENCY, false);
         let mut center = t.center;
-        if vec3(ui, "Centre", &mut center, -20.0..=20.0, "m", false, XYZ) {
+        if vec3(ui, "Centre", &mut center, -20.0..=20.0, TrajectoryParams::CENTER, false, XYZ) {
             t.center = center;
             changed = true;
         }
@@ -183,18 +273,33 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
         changed |= choice(ui, "Signal", &mut t.kind, &SignalKind::ALL, SignalKind::name);
         if t.is_on() {
             changed |= choice(ui, "Axis", &mut t.axis, &SignalAxis::ALL, SignalAxis::name);
-            let (range, unit) = if t.axis.is_attitude() { (-60.0..=60.0, "°") } else { (-5.0..=5.0, "m") };
-            changed |= slider(ui, "Test amplitude", &mut t.amplitude, range, unit, false);
-            changed |= slider(ui, "Test start", &mut t.start, 0.0..=duration, "s", false);
+            let span = if t.axis.is_attitude() { -60.0..=60.0 } else { -5.0..=5.0 };
+            let limit = t.amplitude_limit();
+            changed |= slider(ui, "Test amplitude", &mut t.amplitude, span, limit, false);
+            changed |= slider(ui, "Test start", &mut t.start, 0.0..=duration, TestSignal::START, false);
             let what = match t.kind {
                 SignalKind::Step => "Step metrics window",
                 SignalKind::Chirp => "Sweep duration",
                 _ => "Doublet duration",
             };
-            changed |= slider(ui, what, &mut t.duration, 0.05..=duration.max(0.05), "s", false);
+            changed |= slider(ui, what, &mut t.duration, 0.05..=duration.max(0.05), TestSignal::DURATION, false);
             if t.kind == SignalKind::Chirp {
-                changed |= slider(ui, "Start frequency", &mut t.start_frequency, 0.01..=50.0, "Hz", true);
-                changed |= slider(ui, "Stop frequency", &mut t.stop_frequency, 0.01..=50.0, "Hz", true);
+                changed |= slider(
+                    ui,
+                    "Start frequency",
+                    &mut t.start_frequency,
+                    0.01..=50.0,
+                    TestSignal::frequency(nyquist),
+                    true,
+                );
+                changed |= slider(
+                    ui,
+                    "Stop frequency",
+                    &mut t.stop_frequency,
+                    0.01..=50.0,
+                    TestSignal::frequency(nyquist),
+                    true,
+                );
             }
             if t.axis.is_attitude() {
                 ui.label("Attitude loop alone: the position loop is off, the vehicle drifts while tilted.");
@@ -202,13 +307,14 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
         }
     });
     egui::CollapsingHeader::new("Simulation").show(ui, |ui| {
-        changed |= slider(ui, "Duration", &mut s.sim.duration, 1.0..=300.0, "s", false);
+        changed |= slider(ui, "Duration", &mut s.sim.duration, 1.0..=300.0, SimParams::DURATION, false);
         let mut start = s.vehicle.initial_position;
-        if vec3(ui, "Start position", &mut start, -20.0..=20.0, "m", false, XYZ) {
+        if vec3(ui, "Start position", &mut start, -20.0..=20.0, VehicleSection::INITIAL_POSITION, false, XYZ) {
             s.vehicle.initial_position = start;
             changed = true;
         }
-        changed |= slider(ui, "Transient window", &mut s.metrics.transient, 0.0..=60.0, "s", false);
+        changed |=
+            slider(ui, "Transient window", &mut s.metrics.transient, 0.0..=60.0, MetricsParams::TRANSIENT, false);
     });
     changed
 }
@@ -221,25 +327,27 @@ fn world(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
         let w = &mut s.wind;
         // Each component alone: one slider for all three would blow as hard upwards as sideways.
         for (i, axis) in ["x", "y", "z (updraft)"].iter().enumerate() {
-            changed |= slider(ui, &format!("Mean wind {axis}"), &mut w.mean[i], -15.0..=15.0, "m/s", false);
+            changed |= slider(ui, &format!("Mean wind {axis}"), &mut w.mean[i], -15.0..=15.0, WindParams::MEAN, false);
         }
         let t = &mut w.turbulence;
         changed |= choice(ui, "Turbulence", &mut t.model, &TurbulenceModel::ALL, TurbulenceModel::name);
         if t.model == TurbulenceModel::Dryden {
-            changed |= slider(ui, "Wind at 6 m (W20)", &mut t.wind_speed_6m, 0.0..=30.0, "m/s", false);
-            changed |= slider(ui, "Height", &mut t.height, 1.0..=300.0, "m", true);
+            changed |=
+                slider(ui, "Wind at 6 m (W20)", &mut t.wind_speed_6m, 0.0..=30.0, WindParams::WIND_SPEED_6M, false);
+            changed |= slider(ui, "Height", &mut t.height, 1.0..=300.0, WindParams::HEIGHT, true);
             let mut own = t.airspeed.is_some();
             if ui.checkbox(&mut own, "Airspeed of the frozen field (else the mean wind's)").changed() {
                 t.airspeed = own.then_some(5.0);
                 changed = true;
             }
             if let Some(v) = &mut t.airspeed {
-                changed |= slider(ui, "Airspeed V", v, 0.1..=30.0, "m/s", false);
+                changed |= slider(ui, "Airspeed V", v, 0.1..=30.0, WindParams::AIRSPEED, false);
             }
         }
         let d = &mut s.vehicle.drag;
-        changed |= vec3(ui, "Rotor drag (linear)", &mut d.linear, 0.0..=2.0, "N·s/m", false, XYZ);
-        changed |= vec3(ui, "Parasitic drag (quadratic)", &mut d.quadratic, 0.0..=0.2, "N·s²/m²", false, XYZ);
+        changed |= vec3(ui, "Rotor drag (linear)", &mut d.linear, 0.0..=2.0, DragParams::LINEAR, false, XYZ);
+        changed |=
+            vec3(ui, "Parasitic drag (quadratic)", &mut d.quadratic, 0.0..=0.2, DragParams::QUADRATIC, false, XYZ);
         if d.is_none() && (w.mean != glam::DVec3::ZERO || w.turbulence.model != TurbulenceModel::None) {
             ui.colored_label(egui::Color32::from_rgb(230, 170, 60), "No drag: the wind moves nothing.");
         }
@@ -258,9 +366,16 @@ fn world(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
                     remove = Some(i);
                 }
             });
-            changed |= slider(ui, &format!("Fault {} at", i + 1), &mut f.start, 0.0..=duration, "s", false);
             changed |=
-                slider(ui, &format!("Fault {} effectiveness η", i + 1), &mut f.effectiveness, 0.0..=1.0, "", false);
+                slider(ui, &format!("Fault {} at", i + 1), &mut f.start, 0.0..=duration, FaultsSection::START, false);
+            changed |= slider(
+                ui,
+                &format!("Fault {} effectiveness η", i + 1),
+                &mut f.effectiveness,
+                0.0..=1.0,
+                FaultsSection::EFFECTIVENESS,
+                false,
+            );
             changed |= ui.checkbox(&mut f.known, format!("Fault {} known to the controller", i + 1)).changed();
         }
         if let Some(i) = remove {
@@ -276,11 +391,12 @@ fn world(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
         let g = &mut s.ground;
         changed |= ui.checkbox(&mut g.enabled, "Ground at z = 0").changed();
         if g.enabled {
-            changed |= slider(ui, "Friction μ", &mut g.friction, 0.0..=2.0, "", false);
-            changed |= slider(ui, "Crash speed", &mut g.crash_speed, 0.1..=20.0, "m/s", true);
-            changed |= slider(ui, "Contact stiffness", &mut g.stiffness, 1e3..=1e5, "N/m", true);
-            changed |= slider(ui, "Contact damping", &mut g.damping, 0.0..=1000.0, "N·s/m", false);
-            changed |= slider(ui, "Leg length", &mut s.vehicle.leg_length, 0.0..=0.5, "m", false);
+            changed |= slider(ui, "Friction μ", &mut g.friction, 0.0..=2.0, GroundParams::FRICTION, false);
+            changed |= slider(ui, "Crash speed", &mut g.crash_speed, 0.1..=20.0, GroundParams::CRASH_SPEED, true);
+            changed |= slider(ui, "Contact stiffness", &mut g.stiffness, 1e3..=1e5, GroundParams::STIFFNESS, true);
+            changed |= slider(ui, "Contact damping", &mut g.damping, 0.0..=1000.0, GroundParams::DAMPING, false);
+            changed |=
+                slider(ui, "Leg length", &mut s.vehicle.leg_length, 0.0..=0.5, VehicleSection::LEG_LENGTH, false);
         }
     });
     changed

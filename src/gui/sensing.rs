@@ -1,15 +1,16 @@
 //! The "Sensors & estimation" section of the side panel: every sensor and estimator key, densities on log
 //! sliders, rates as the whole divisors of the step rate (so that no choice is invalid), latencies snapped
-//! to whole steps. Slider ranges are the keys' allowed ranges (the sliders clamp what they show: a
-//! narrower one would silently change a loaded scenario), the filter gains bounded by the gyro's period.
+//! to whole steps. Each slider reads its key's allowed range and unit (`Limit`); the filter gains' spans are
+//! bounded by the gyro's period.
 
 use eframe::egui;
 
-use super::widgets::{choice, slider, vec3};
+use super::widgets::{choice, free_slider, slider, vec3};
 use crate::control::VelocitySource;
 use crate::estimator::EstimatorKind;
+use crate::estimator::{AttitudeFilterParams, PositionFilterParams};
 use crate::scenario::Scenario;
-use crate::sensors::{FixSourceParams, ImuSensorParams};
+use crate::sensors::{FixSourceParams, HeadingParams, ImuSensorParams};
 
 const XYZ: [&str; 3] = ["x", "y", "z"];
 
@@ -51,7 +52,8 @@ pub fn section(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
         changed |= ui.checkbox(&mut h.enabled, "Heading source").changed();
         if h.enabled {
             changed |= rate(ui, "Heading rate", &mut h.rate, dt);
-            changed |= slider(ui, "Heading noise σ", &mut h.noise, 0.0..=std::f64::consts::PI, "rad", true);
+            changed |=
+                slider(ui, "Heading noise σ", &mut h.noise, 0.0..=std::f64::consts::PI, HeadingParams::NOISE, true);
         }
 
         if s.estimator.kind == EstimatorKind::Fusion {
@@ -59,11 +61,25 @@ pub fn section(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
             // kp · (gyro period) ≤ 0.5, the file's check.
             let fastest = (0.5 / (crate::sensors::every(s.sensors.gyro.rate, dt) as f64 * dt)).min(1e3);
             ui.label(egui::RichText::new("Attitude filter (Mahony)").strong());
-            changed |= slider(ui, "k_P", &mut e.attitude.kp, 0.0..=fastest, "1/s", true);
-            changed |= slider(ui, "k_I", &mut e.attitude.ki, 0.0..=1e3, "1/s²", true);
-            changed |= slider(ui, "Heading gain", &mut e.attitude.heading_gain, 0.0..=fastest, "1/s", true);
+            changed |= slider(ui, "k_P", &mut e.attitude.kp, 0.0..=fastest, AttitudeFilterParams::KP, true);
+            changed |= slider(ui, "k_I", &mut e.attitude.ki, 0.0..=1e3, AttitudeFilterParams::KI, true);
+            changed |= slider(
+                ui,
+                "Heading gain",
+                &mut e.attitude.heading_gain,
+                0.0..=fastest,
+                AttitudeFilterParams::HEADING_GAIN,
+                true,
+            );
             let tau = &mut e.attitude.linear_acceleration_time_constant;
-            changed |= slider(ui, "Lin. accel. τ (0 off)", tau, 0.0..=100.0, "s", true);
+            changed |= slider(
+                ui,
+                "Lin. accel. τ (0 off)",
+                tau,
+                0.0..=100.0,
+                AttitudeFilterParams::LINEAR_ACCELERATION_TIME_CONSTANT,
+                true,
+            );
             let shortest = crate::sensors::every(s.sensors.accel.rate, dt) as f64 * dt;
             if *tau > 0.0 && *tau < shortest {
                 *tau = shortest;
@@ -71,11 +87,12 @@ pub fn section(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
             }
             ui.label(egui::RichText::new("Position filter (Kalman)").strong());
             let q = &mut e.position.acceleration_noise;
-            changed |= vec3(ui, "Acceleration noise q_a", q, 1e-4..=1e3, "m/s²/√Hz", true, XYZ);
+            changed |=
+                vec3(ui, "Acceleration noise q_a", q, 1e-4..=1e3, PositionFilterParams::ACCELERATION_NOISE, true, XYZ);
             let b = &mut e.position.bias_noise;
-            changed |= vec3(ui, "Bias random walk q_b", b, 0.0..=1e3, "m/s³/√Hz", true, XYZ);
+            changed |= vec3(ui, "Bias random walk q_b", b, 0.0..=1e3, PositionFilterParams::BIAS_NOISE, true, XYZ);
             let b0 = &mut e.position.bias_start;
-            changed |= vec3(ui, "Bias at start σ", b0, 0.0..=1e3, "m/s²", true, XYZ);
+            changed |= vec3(ui, "Bias at start σ", b0, 0.0..=1e3, PositionFilterParams::BIAS_START, true, XYZ);
             changed |= ui.checkbox(&mut e.position.compensate_latency, "Compensate fix latency").changed();
         }
     });
@@ -88,30 +105,67 @@ fn imu(
     name: &str,
     p: &mut ImuSensorParams,
     dt: f64,
-    (density, walk, unit): (&str, &str, &str),
+    (density, walk, unit): (&'static str, &'static str, &'static str),
 ) -> bool {
     let mut changed = rate(ui, &format!("{name} rate"), &mut p.rate, dt);
-    changed |= slider(ui, &format!("{name} noise density"), &mut p.noise_density, 0.0..=1e3, density, true);
-    changed |= slider(ui, &format!("{name} bias random walk"), &mut p.bias_random_walk, 0.0..=1e3, walk, true);
-    changed |= slider(ui, &format!("{name} turn-on bias σ"), &mut p.turn_on_bias, 0.0..=1e3, unit, true);
-    changed |= vec3(ui, &format!("{name} scale error"), &mut p.scale_error, -0.99..=0.99, "", false, XYZ);
+    changed |= slider(
+        ui,
+        &format!("{name} noise density"),
+        &mut p.noise_density,
+        0.0..=1e3,
+        ImuSensorParams::NOISE_DENSITY.in_unit(density),
+        true,
+    );
+    changed |= slider(
+        ui,
+        &format!("{name} bias random walk"),
+        &mut p.bias_random_walk,
+        0.0..=1e3,
+        ImuSensorParams::BIAS_RANDOM_WALK.in_unit(walk),
+        true,
+    );
+    changed |= slider(
+        ui,
+        &format!("{name} turn-on bias σ"),
+        &mut p.turn_on_bias,
+        0.0..=1e3,
+        ImuSensorParams::TURN_ON_BIAS.in_unit(unit),
+        true,
+    );
+    changed |= vec3(
+        ui,
+        &format!("{name} scale error"),
+        &mut p.scale_error,
+        -0.99..=0.99,
+        ImuSensorParams::SCALE_ERROR,
+        false,
+        XYZ,
+    );
     let mut limited = p.range.is_some();
     if ui.checkbox(&mut limited, format!("{name} range")).changed() {
         p.range = limited.then_some(if unit == "rad/s" { 34.9 } else { 156.9 });
         changed = true;
     }
     if let Some(r) = &mut p.range {
-        changed |= slider(ui, &format!("{name} full scale"), r, 1e-3..=1e5, unit, true);
+        changed |= slider(ui, &format!("{name} full scale"), r, 1e-3..=1e5, ImuSensorParams::RANGE.in_unit(unit), true);
     }
     changed
 }
 
 /// A fix source's keys, its outages among them.
-fn fixes(ui: &mut egui::Ui, name: &str, p: &mut FixSourceParams, dt: f64, duration: f64, unit: &str) -> bool {
+fn fixes(ui: &mut egui::Ui, name: &str, p: &mut FixSourceParams, dt: f64, duration: f64, unit: &'static str) -> bool {
     let mut changed = rate(ui, &format!("{name} rate"), &mut p.rate, dt);
-    changed |= vec3(ui, &format!("{name} noise σ"), &mut p.noise, 0.0..=1e3, unit, true, XYZ);
+    changed |=
+        vec3(ui, &format!("{name} noise σ"), &mut p.noise, 0.0..=1e3, FixSourceParams::NOISE.in_unit(unit), true, XYZ);
     changed |= delay(ui, &format!("{name} latency"), &mut p.latency, dt);
-    changed |= slider(ui, &format!("{name} drop probability"), &mut p.drop_probability, 0.0..=0.99, "", false);
+    changed |= slider(
+        ui,
+        &format!("{name} drop probability"),
+        &mut p.drop_probability,
+        0.0..=0.99,
+        FixSourceParams::DROP_PROBABILITY,
+        false,
+    );
     let mut remove = None;
     for (i, window) in p.outages.iter_mut().enumerate() {
         ui.horizontal(|ui| {
@@ -122,10 +176,10 @@ fn fixes(ui: &mut egui::Ui, name: &str, p: &mut FixSourceParams, dt: f64, durati
         });
         // An outage starts before the run ends (the file's check).
         let last = (duration - dt).max(0.0);
-        changed |= slider(ui, &format!("{name} outage {} at", i + 1), &mut window[0], 0.0..=last, "s", false);
+        changed |= free_slider(ui, &format!("{name} outage {} at", i + 1), &mut window[0], 0.0..=last, "s", false);
         let room = (duration - window[0]).max(dt);
         window[1] = window[1].min(room);
-        changed |= slider(ui, &format!("{name} outage {} for", i + 1), &mut window[1], dt..=room, "s", false);
+        changed |= free_slider(ui, &format!("{name} outage {} for", i + 1), &mut window[1], dt..=room, "s", false);
     }
     if let Some(i) = remove {
         p.outages.remove(i);
@@ -158,7 +212,7 @@ fn rate(ui: &mut egui::Ui, label: &str, rate: &mut Option<f64>, dt: f64) -> bool
 
 /// A delay (s) snapped to whole steps of `dt`.
 fn delay(ui: &mut egui::Ui, label: &str, value: &mut f64, dt: f64) -> bool {
-    if slider(ui, label, value, 0.0..=2.0, "s", true) {
+    if slider(ui, label, value, 0.0..=2.0, crate::support::check::DELAY, true) {
         *value = (*value / dt).round() * dt;
         return true;
     }

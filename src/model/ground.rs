@@ -16,7 +16,7 @@ use glam::{DMat3, DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
 use super::quaternion;
-use crate::support::check::{Checker, Range};
+use crate::support::check::{Checker, Limit, Range};
 
 /// Velocity scale of the regularised friction (m/s).
 pub const FRICTION_VELOCITY: f64 = 0.02;
@@ -44,13 +44,18 @@ impl Default for GroundParams {
 }
 
 impl GroundParams {
+    pub const STIFFNESS: Limit = Limit::new(Range::positive(1e7), "N/m");
+    pub const DAMPING: Limit = Limit::new(Range::closed(0.0, 1e5), "N·s/m");
+    pub const FRICTION: Limit = Limit::new(Range::closed(0.0, 5.0), "");
+    pub const CRASH_SPEED: Limit = Limit::new(Range::positive(1e3), "m/s");
+
     /// The ranges of `ground.*` (how a step must resolve the contact is the scenario's rule: it depends on
     /// the vehicle and `sim.dt`).
     pub fn check(&self, c: &mut Checker, key: &str) {
-        c.num(&format!("{key}.stiffness"), self.stiffness, Range::positive(1e7), "N/m");
-        c.num(&format!("{key}.damping"), self.damping, Range::closed(0.0, 1e5), "N·s/m");
-        c.num(&format!("{key}.friction"), self.friction, Range::closed(0.0, 5.0), "");
-        c.num(&format!("{key}.crash_speed"), self.crash_speed, Range::positive(1e3), "m/s");
+        c.limit(&format!("{key}.stiffness"), self.stiffness, Self::STIFFNESS);
+        c.limit(&format!("{key}.damping"), self.damping, Self::DAMPING);
+        c.limit(&format!("{key}.friction"), self.friction, Self::FRICTION);
+        c.limit(&format!("{key}.crash_speed"), self.crash_speed, Self::CRASH_SPEED);
     }
 }
 

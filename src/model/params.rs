@@ -4,7 +4,7 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use super::frame::Frame;
-use crate::support::check::{Checker, Range};
+use crate::support::check::{Checker, Limit, Range};
 
 /// Rigid-body and rotor coefficients of a quadrotor (Table 2 and its "+" frame by default).
 /// Its keys are `[vehicle]`'s own (flattened there, so serde cannot deny unknown ones; the scenario's
@@ -74,14 +74,18 @@ impl Default for RotorParams {
 }
 
 impl RotorParams {
+    pub const MAX_SPEED: Limit = Limit::new(Range::positive(1e5), "rad/s");
+    pub const TIME_CONSTANT: Limit = Limit::new(Range::closed(0.0, 10.0), "s");
+    /// A rotor's lift or drag coefficient error ε_i, δ_i (fraction): −1 would be no rotor at all.
+    pub const COEFFICIENT_ERROR: Limit = Limit::new(Range { lo: -1.0, hi: 1.0, lo_open: true, hi_open: false }, "");
+
     /// The ranges of `vehicle.rotors.*`.
     pub fn check(&self, c: &mut Checker, key: &str) {
-        c.num(&format!("{key}.max_speed"), self.max_speed, Range::positive(1e5), "rad/s");
-        c.num(&format!("{key}.time_constant"), self.time_constant, Range::closed(0.0, 10.0), "s");
-        let spread = Range { lo: -1.0, hi: 1.0, lo_open: true, hi_open: false };
+        c.limit(&format!("{key}.max_speed"), self.max_speed, Self::MAX_SPEED);
+        c.limit(&format!("{key}.time_constant"), self.time_constant, Self::TIME_CONSTANT);
         for i in 0..4 {
-            c.num(&format!("{key}.lift_error[{i}]"), self.lift_error[i], spread, "");
-            c.num(&format!("{key}.drag_error[{i}]"), self.drag_error[i], spread, "");
+            c.limit(&format!("{key}.lift_error[{i}]"), self.lift_error[i], Self::COEFFICIENT_ERROR);
+            c.limit(&format!("{key}.drag_error[{i}]"), self.drag_error[i], Self::COEFFICIENT_ERROR);
         }
     }
 }
@@ -114,10 +118,13 @@ pub struct DragParams {
 }
 
 impl DragParams {
+    pub const LINEAR: Limit = Limit::new(Range::closed(0.0, 1e3), "N·s/m");
+    pub const QUADRATIC: Limit = Limit::new(Range::closed(0.0, 1e3), "N·s²/m²");
+
     /// The ranges of `vehicle.drag.*`.
     pub fn check(&self, c: &mut Checker, key: &str) {
-        c.vec3(&format!("{key}.linear"), self.linear, Range::closed(0.0, 1e3), "N·s/m");
-        c.vec3(&format!("{key}.quadratic"), self.quadratic, Range::closed(0.0, 1e3), "N·s²/m²");
+        c.limit3(&format!("{key}.linear"), self.linear, Self::LINEAR);
+        c.limit3(&format!("{key}.quadratic"), self.quadratic, Self::QUADRATIC);
     }
 }
 

@@ -17,7 +17,7 @@ use crate::estimator::EstimatorParams;
 use crate::model::ground::GroundParams;
 use crate::model::{DragParams, Frame, RotorParams, VehicleParams};
 use crate::sensors::SensorsSection;
-use crate::support::check::{BIG, Checker, Range, is_whole};
+use crate::support::check::{BIG, Checker, Limit, Range, is_whole};
 use crate::world::disturbance::DisturbanceParams;
 use crate::world::fault::FaultsSection;
 use crate::world::trajectory::TrajectoryParams;
@@ -62,6 +62,12 @@ impl Default for SimParams {
 }
 
 impl SimParams {
+    pub const DURATION: Limit = Limit::new(Range::positive(86_400.0), "s");
+    pub const DT: Limit = Limit::new(Range::closed(1e-6, 0.1), "s");
+    pub const MAX_POSITION_ERROR: Limit = Limit::new(Range::positive(BIG), "m");
+    pub const MAX_TILT_DEG: Limit = Limit::new(Range::positive(180.0), "deg");
+    pub const MAX_BODY_RATE: Limit = Limit::new(Range::positive(BIG), "rad/s");
+
     /// Number of integration steps.
     pub fn steps(&self) -> usize {
         (self.duration / self.dt).round() as usize
@@ -75,8 +81,8 @@ impl SimParams {
     /// The ranges of `sim.*`: the step, the control period a whole number of steps, the latency a whole
     /// number of control periods.
     pub fn check(&self, c: &mut Checker) {
-        c.num("sim.duration", self.duration, Range::positive(86_400.0), "s");
-        c.num("sim.dt", self.dt, Range::closed(1e-6, 0.1), "s");
+        c.limit("sim.duration", self.duration, Self::DURATION);
+        c.limit("sim.dt", self.dt, Self::DT);
         if let Some(control_dt) = self.control_dt {
             c.depending_on("sim.dt", |c| {
                 c.num("sim.control_dt", control_dt, Range::closed(self.dt, 1.0), "s");
@@ -97,9 +103,9 @@ impl SimParams {
             });
         }
         let div = &self.divergence;
-        c.num("sim.divergence.max_position_error", div.max_position_error, Range::positive(BIG), "m");
-        c.num("sim.divergence.max_tilt_deg", div.max_tilt_deg, Range::positive(180.0), "deg");
-        c.num("sim.divergence.max_body_rate", div.max_body_rate, Range::positive(BIG), "rad/s");
+        c.limit("sim.divergence.max_position_error", div.max_position_error, Self::MAX_POSITION_ERROR);
+        c.limit("sim.divergence.max_tilt_deg", div.max_tilt_deg, Self::MAX_TILT_DEG);
+        c.limit("sim.divergence.max_body_rate", div.max_body_rate, Self::MAX_BODY_RATE);
         c.delay("sim.control_latency", self.control_latency, self.dt, self.duration);
         // A command takes effect at a control step, where the observers expect the command in effect.
         let control_dt = self.control_every() as f64 * self.dt;
@@ -178,20 +184,29 @@ impl Default for VehicleSection {
 }
 
 impl VehicleSection {
+    pub const INITIAL_POSITION: Limit = Limit::new(Range::closed(-BIG, BIG), "m");
+    pub const INITIAL_VELOCITY: Limit = Limit::new(Range::closed(-1000.0, 1000.0), "m/s");
+    /// The initial roll (the short way round), pitch (clear of the Euler angles' singularity) and yaw.
+    pub const INITIAL_ROLL: Limit = Limit::new(Range::closed(-std::f64::consts::PI, std::f64::consts::PI), "rad");
+    pub const INITIAL_PITCH: Limit =
+        Limit::new(Range::closed(-std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2), "rad");
+    pub const INITIAL_YAW: Limit = Limit::new(Range::closed(-100.0, 100.0), "rad");
+    pub const INITIAL_BODY_RATE: Limit = Limit::new(Range::closed(-1000.0, 1000.0), "rad/s");
+    pub const LEG_LENGTH: Limit = Limit::new(Range::closed(0.0, 10.0), "m");
+
     /// The ranges of `vehicle.*` (where it may start on a ground is the scenario's rule).
     pub fn check(&self, c: &mut Checker) {
         ModelSection::from(self.params).check(c, "vehicle");
-        c.vec3("vehicle.initial_position", self.initial_position, Range::closed(-BIG, BIG), "m");
-        c.vec3("vehicle.initial_velocity", self.initial_velocity, Range::closed(-1000.0, 1000.0), "m/s");
-        use std::f64::consts::{FRAC_PI_2, PI};
+        c.limit3("vehicle.initial_position", self.initial_position, Self::INITIAL_POSITION);
+        c.limit3("vehicle.initial_velocity", self.initial_velocity, Self::INITIAL_VELOCITY);
         let eta = self.initial_attitude;
-        c.num("vehicle.initial_attitude[0]", eta.x, Range::closed(-PI, PI), "rad");
-        c.num("vehicle.initial_attitude[1]", eta.y, Range::closed(-FRAC_PI_2, FRAC_PI_2), "rad");
-        c.num("vehicle.initial_attitude[2]", eta.z, Range::closed(-100.0, 100.0), "rad");
-        c.vec3("vehicle.initial_body_rate", self.initial_body_rate, Range::closed(-1000.0, 1000.0), "rad/s");
+        c.limit("vehicle.initial_attitude[0]", eta.x, Self::INITIAL_ROLL);
+        c.limit("vehicle.initial_attitude[1]", eta.y, Self::INITIAL_PITCH);
+        c.limit("vehicle.initial_attitude[2]", eta.z, Self::INITIAL_YAW);
+        c.limit3("vehicle.initial_body_rate", self.initial_body_rate, Self::INITIAL_BODY_RATE);
         self.rotors.check(c, "vehicle.rotors");
         self.drag.check(c, "vehicle.drag");
-        c.num("vehicle.leg_length", self.leg_length, Range::closed(0.0, 10.0), "m");
+        c.limit("vehicle.leg_length", self.leg_length, Self::LEG_LENGTH);
     }
 }
 
@@ -232,23 +247,29 @@ impl From<VehicleParams> for ModelSection {
 }
 
 impl ModelSection {
+    pub const MASS: Limit = Limit::new(Range::positive(1000.0), "kg");
+    pub const INERTIA: Limit = Limit::new(Range::positive(1000.0), "kg·m²");
+    pub const ARM_LENGTH: Limit = Limit::new(Range::positive(10.0), "m");
+    pub const LIFT_COEFFICIENT: Limit = Limit::new(Range::positive(1.0), "N·s²/rad²");
+    pub const DRAG_COEFFICIENT: Limit = Limit::new(Range::positive(1.0), "N·m·s²/rad²");
+
     /// The ranges of the physical parameters under `prefix` (`vehicle` or `model`), for each one given.
     pub fn check(&self, c: &mut Checker, prefix: &str) {
         let key = |field: &str| format!("{prefix}.{field}");
         if let Some(x) = self.mass {
-            c.num(&key("mass"), x, Range::positive(1000.0), "kg");
+            c.limit(&key("mass"), x, Self::MASS);
         }
         if let Some(x) = self.inertia {
-            c.vec3(&key("inertia"), x, Range::positive(1000.0), "kg·m²");
+            c.limit3(&key("inertia"), x, Self::INERTIA);
         }
         if let Some(x) = self.arm_length {
-            c.num(&key("arm_length"), x, Range::positive(10.0), "m");
+            c.limit(&key("arm_length"), x, Self::ARM_LENGTH);
         }
         if let Some(x) = self.lift_coefficient {
-            c.num(&key("lift_coefficient"), x, Range::positive(1.0), "N·s²/rad²");
+            c.limit(&key("lift_coefficient"), x, Self::LIFT_COEFFICIENT);
         }
         if let Some(x) = self.drag_coefficient {
-            c.num(&key("drag_coefficient"), x, Range::positive(1.0), "N·m·s²/rad²");
+            c.limit(&key("drag_coefficient"), x, Self::DRAG_COEFFICIENT);
         }
         if let Some(x) = self.gravity {
             // Without gravity there is no hover: the position loop's thrust and tilt commands (eqs. 14, 38)
@@ -311,10 +332,13 @@ impl Default for MetricsParams {
 }
 
 impl MetricsParams {
+    pub const TRANSIENT: Limit = Limit::new(Range::closed(0.0, 86_400.0), "s");
+    pub const SETTLE_FRACTION: Limit = Limit::new(Range::open(0.0, 1.0), "");
+
     /// The ranges of `metrics.*`.
     pub fn check(&self, c: &mut Checker) {
-        c.num("metrics.transient", self.transient, Range::closed(0.0, 86_400.0), "s");
-        c.num("metrics.settle_fraction", self.settle_fraction, Range::open(0.0, 1.0), "");
+        c.limit("metrics.transient", self.transient, Self::TRANSIENT);
+        c.limit("metrics.settle_fraction", self.settle_fraction, Self::SETTLE_FRACTION);
     }
 }
 

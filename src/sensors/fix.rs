@@ -10,7 +10,7 @@ use std::collections::VecDeque;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use crate::support::check::{Checker, Range};
+use crate::support::check::{Checker, Limit, Range};
 use crate::support::rng::SplitMix64;
 
 /// One scheduled outage: no fix from `start` for `duration` seconds, written `[start, duration]`.
@@ -52,15 +52,18 @@ impl FixSourceParams {
 }
 
 impl FixSourceParams {
+    pub const NOISE: Limit = Limit::new(Range::closed(0.0, 1e3), "");
+    /// The chance that any one fix is lost: certain loss is no source.
+    pub const DROP_PROBABILITY: Limit = Limit::new(Range { lo: 0.0, hi: 1.0, lo_open: false, hi_open: true }, "");
+
     /// The ranges of a fix source under `key` (`sensors.position` in m, `sensors.velocity` in m/s); its
     /// rate must divide 1/`dt`, its latency be whole steps, its outages lie apart inside the run.
-    pub fn check(&self, c: &mut Checker, key: &str, unit: &str, (dt, duration): (f64, f64)) {
+    pub fn check(&self, c: &mut Checker, key: &str, unit: &'static str, (dt, duration): (f64, f64)) {
         let k = |field: &str| format!("{key}.{field}");
         c.sample_rate(&k("rate"), self.rate, dt);
-        c.vec3(&k("noise"), self.noise, Range::closed(0.0, 1e3), unit);
+        c.limit3(&k("noise"), self.noise, Self::NOISE.in_unit(unit));
         c.delay(&k("latency"), self.latency, dt, duration);
-        let below_one = Range { lo: 0.0, hi: 1.0, lo_open: false, hi_open: true };
-        c.num(&k("drop_probability"), self.drop_probability, below_one, "");
+        c.limit(&k("drop_probability"), self.drop_probability, Self::DROP_PROBABILITY);
         let mut windows: Vec<(usize, [f64; 2])> = self.outages.iter().copied().enumerate().collect();
         windows.sort_by(|a, b| a.1[0].total_cmp(&b.1[0]));
         for pair in windows.windows(2) {
@@ -116,10 +119,12 @@ impl HeadingParams {
 }
 
 impl HeadingParams {
+    pub const NOISE: Limit = Limit::new(Range::closed(0.0, std::f64::consts::PI), "rad");
+
     /// The ranges of `sensors.heading.*`; its rate must divide 1/`dt`.
     pub fn check(&self, c: &mut Checker, key: &str, dt: f64) {
         c.sample_rate(&format!("{key}.rate"), self.rate, dt);
-        c.num(&format!("{key}.noise"), self.noise, Range::closed(0.0, std::f64::consts::PI), "rad");
+        c.limit(&format!("{key}.noise"), self.noise, Self::NOISE);
     }
 }
 

@@ -12,7 +12,7 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use crate::support::check::{Checker, Range};
+use crate::support::check::{Checker, Limit, Range};
 use crate::support::rng::SplitMix64;
 
 /// The settings of one IMU sensor (`[sensors.gyro]`, `[sensors.accel]`).
@@ -43,18 +43,29 @@ impl ImuSensorParams {
 }
 
 impl ImuSensorParams {
+    pub const NOISE_DENSITY: Limit = Limit::new(Range::closed(0.0, 1e3), "");
+    pub const BIAS_RANDOM_WALK: Limit = Limit::new(Range::closed(0.0, 1e3), "");
+    pub const TURN_ON_BIAS: Limit = Limit::new(Range::closed(0.0, 1e3), "");
+    pub const SCALE_ERROR: Limit = Limit::new(Range::open(-1.0, 1.0), "");
+    pub const RANGE: Limit = Limit::new(Range::positive(1e5), "");
+
     /// The ranges of an IMU sensor under `key` (`sensors.gyro` in rad/s, `sensors.accel` in m/s²: `unit`,
     /// its noise density in `density`, its bias walk in `walk`); its rate must divide 1/`dt`.
-    pub fn check(&self, c: &mut Checker, key: &str, (unit, density, walk): (&str, &str, &str), dt: f64) {
+    pub fn check(
+        &self,
+        c: &mut Checker,
+        key: &str,
+        (unit, density, walk): (&'static str, &'static str, &'static str),
+        dt: f64,
+    ) {
         let k = |field: &str| format!("{key}.{field}");
-        let big = 1e3;
         c.sample_rate(&k("rate"), self.rate, dt);
-        c.num(&k("noise_density"), self.noise_density, Range::closed(0.0, big), density);
-        c.num(&k("bias_random_walk"), self.bias_random_walk, Range::closed(0.0, big), walk);
-        c.num(&k("turn_on_bias"), self.turn_on_bias, Range::closed(0.0, big), unit);
-        c.vec3(&k("scale_error"), self.scale_error, Range::open(-1.0, 1.0), "");
+        c.limit(&k("noise_density"), self.noise_density, Self::NOISE_DENSITY.in_unit(density));
+        c.limit(&k("bias_random_walk"), self.bias_random_walk, Self::BIAS_RANDOM_WALK.in_unit(walk));
+        c.limit(&k("turn_on_bias"), self.turn_on_bias, Self::TURN_ON_BIAS.in_unit(unit));
+        c.limit3(&k("scale_error"), self.scale_error, Self::SCALE_ERROR);
         if let Some(r) = self.range {
-            c.num(&k("range"), r, Range::positive(1e5), unit);
+            c.limit(&k("range"), r, Self::RANGE.in_unit(unit));
         }
     }
 }

@@ -5,7 +5,7 @@
 use glam::DVec3;
 
 /// An interval of allowed values.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Range {
     pub lo: f64,
     pub hi: f64,
@@ -40,6 +40,44 @@ impl Range {
     }
 }
 
+/// A key's allowed values and unit: its check and its slider in the app both read them, so a slider can
+/// neither show another unit nor make a value the check refuses.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limit {
+    pub range: Range,
+    pub unit: &'static str,
+}
+
+impl Limit {
+    pub const fn new(range: Range, unit: &'static str) -> Self {
+        Self { range, unit }
+    }
+
+    /// The same range in another unit's name (a channel in N or N·m, a sensor in rad/s or m/s²).
+    pub const fn in_unit(self, unit: &'static str) -> Self {
+        Self { unit, ..self }
+    }
+
+    /// The smallest and largest allowed numbers (an open bound's nearest neighbour inside).
+    fn bounds(&self) -> (f64, f64) {
+        let r = self.range;
+        (if r.lo_open { r.lo.next_up() } else { r.lo }, if r.hi_open { r.hi.next_down() } else { r.hi })
+    }
+
+    /// `span` (a slider's) cut to the allowed range.
+    pub fn inside(&self, span: std::ops::RangeInclusive<f64>) -> std::ops::RangeInclusive<f64> {
+        let (lo, hi) = self.bounds();
+        let (a, b) = (span.start().clamp(lo, hi), span.end().clamp(lo, hi));
+        a..=b.max(a)
+    }
+
+    /// `x` held inside the allowed range.
+    pub fn clamp(&self, x: f64) -> f64 {
+        let (lo, hi) = self.bounds();
+        x.clamp(lo, hi)
+    }
+}
+
 /// One value out of range: the key it belongs to, and the whole message (which names the key again).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Problem {
@@ -69,6 +107,14 @@ impl Checker {
             let why = if why.is_empty() { String::new() } else { format!(" ({why})") };
             self.fail(key, format!("{key} {what}: allowed {}{unit}{why}", range.text()));
         }
+    }
+    /// [`Checker::num`] against a key's [`Limit`].
+    pub fn limit(&mut self, key: &str, x: f64, limit: Limit) {
+        self.num(key, x, limit.range, limit.unit);
+    }
+    /// [`Checker::vec3`] against a key's [`Limit`].
+    pub fn limit3(&mut self, key: &str, v: DVec3, limit: Limit) {
+        self.vec3(key, v, limit.range, limit.unit);
     }
     pub fn vec3(&mut self, key: &str, v: DVec3, range: Range, unit: &str) {
         for i in 0..3 {
@@ -115,7 +161,7 @@ impl Checker {
 
     /// Checks that a delay `value` (s) is a whole number of steps and shorter than the run.
     pub fn delay(&mut self, key: &str, value: f64, dt: f64, duration: f64) {
-        self.num(key, value, Range::closed(0.0, 2.0), "s");
+        self.limit(key, value, DELAY);
         self.depending_on_all(&["sim.dt", "sim.duration"], |c| {
             if value > 0.0 && !is_whole(value / dt) {
                 c.fail(key, format!("{key} = {value} s must be a whole multiple of sim.dt = {} s", dt));
@@ -126,6 +172,9 @@ impl Checker {
         });
     }
 }
+
+/// A latency (`sim.control_latency`, a fix source's `latency`).
+pub const DELAY: Limit = Limit::new(Range::closed(0.0, 2.0), "s");
 
 /// The bound of values with no physical limit but a sane one.
 pub const BIG: f64 = 1e6;

@@ -10,7 +10,7 @@ use std::f64::consts::TAU;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use crate::support::check::{Checker, Range};
+use crate::support::check::{Checker, Limit, Range};
 use crate::support::rng::SplitMix64;
 
 /// One sinusoid per axis: A sin(2π f t + φ).
@@ -40,11 +40,14 @@ pub struct Gust {
 }
 
 impl Gust {
+    pub const START: Limit = Limit::new(Range::closed(0.0, 1e7), "s");
+    pub const RISE: Limit = Limit::new(Range::closed(0.0, 1e4), "s");
+
     /// Checks the gusts under `key` (`disturbance.force`, `wind`), whose values are in `values` (`unit`).
-    pub fn check_all(c: &mut Checker, key: &str, gusts: &[Gust], values: Range, unit: &str) {
+    pub fn check_all(c: &mut Checker, key: &str, gusts: &[Gust], values: Range, unit: &'static str) {
         for (i, g) in gusts.iter().enumerate() {
             let k = format!("{key}.gusts[{i}]");
-            c.num(&format!("{k}.start"), g.start, Range::closed(0.0, 1e7), "s");
+            c.limit(&format!("{k}.start"), g.start, Self::START);
             if g.duration.is_nan() || g.duration <= 0.0 {
                 c.fail(
                     &format!("{k}.duration"),
@@ -52,7 +55,7 @@ impl Gust {
                 );
             }
             c.vec3(&format!("{k}.value"), g.value, values, unit);
-            c.num(&format!("{k}.rise"), g.rise, Range::closed(0.0, 1e4), "s");
+            c.limit(&format!("{k}.rise"), g.rise, Self::RISE);
             if g.rise > 0.0 && 2.0 * g.rise > g.duration {
                 c.fail(
                     &format!("{k}.rise"),
@@ -125,22 +128,33 @@ pub struct DisturbanceParams {
 }
 
 impl DisturbanceParams {
+    pub const AMPLITUDE: Limit = Limit::new(Range::closed(-1e4, 1e4), "");
+    pub const PHASE: Limit = Limit::new(Range::closed(-1e3, 1e3), "rad");
+    pub const CONSTANT: Limit = Limit::new(Range::closed(-1e4, 1e4), "");
+    pub const STD: Limit = Limit::new(Range::closed(0.0, 1e4), "");
+    pub const COMPONENTS: Limit = Limit::new(Range::closed(1.0, 4096.0), "");
+
+    /// A sinusoid's frequency: up to the step rate's Nyquist frequency `nyquist` (Hz).
+    pub fn frequency(nyquist: f64) -> Limit {
+        Limit { range: Range::closed(0.0, nyquist), unit: "Hz" }
+    }
+
     /// The ranges of a channel under `key` (`disturbance.force` in N, `disturbance.torque` in N·m); its
     /// frequencies below the step rate's Nyquist frequency `nyquist` (Hz).
-    pub fn check(&self, c: &mut Checker, key: &str, unit: &str, nyquist: f64) {
-        let freq = Range::closed(0.0, nyquist);
-        c.vec3(&format!("{key}.amplitude"), self.amplitude, Range::closed(-1e4, 1e4), unit);
-        c.depending_on("sim.dt", |c| c.vec3(&format!("{key}.frequency"), self.frequency, freq, "Hz"));
-        c.vec3(&format!("{key}.phase"), self.phase, Range::closed(-1e3, 1e3), "rad");
-        c.vec3(&format!("{key}.constant"), self.constant, Range::closed(-1e4, 1e4), unit);
+    pub fn check(&self, c: &mut Checker, key: &str, unit: &'static str, nyquist: f64) {
+        let freq = Self::frequency(nyquist);
+        c.limit3(&format!("{key}.amplitude"), self.amplitude, Self::AMPLITUDE.in_unit(unit));
+        c.depending_on("sim.dt", |c| c.limit3(&format!("{key}.frequency"), self.frequency, freq));
+        c.limit3(&format!("{key}.phase"), self.phase, Self::PHASE);
+        c.limit3(&format!("{key}.constant"), self.constant, Self::CONSTANT.in_unit(unit));
         for (i, s) in self.sinusoids.iter().enumerate() {
-            c.vec3(&format!("{key}.sinusoids[{i}].amplitude"), s.amplitude, Range::closed(-1e4, 1e4), unit);
-            c.depending_on("sim.dt", |c| c.vec3(&format!("{key}.sinusoids[{i}].frequency"), s.frequency, freq, "Hz"));
-            c.vec3(&format!("{key}.sinusoids[{i}].phase"), s.phase, Range::closed(-1e3, 1e3), "rad");
+            c.limit3(&format!("{key}.sinusoids[{i}].amplitude"), s.amplitude, Self::AMPLITUDE.in_unit(unit));
+            c.depending_on("sim.dt", |c| c.limit3(&format!("{key}.sinusoids[{i}].frequency"), s.frequency, freq));
+            c.limit3(&format!("{key}.sinusoids[{i}].phase"), s.phase, Self::PHASE);
         }
-        Gust::check_all(c, key, &self.gusts, Range::closed(-1e4, 1e4), unit);
+        Gust::check_all(c, key, &self.gusts, Self::AMPLITUDE.range, unit);
         let r = &self.random;
-        c.vec3(&format!("{key}.random.std"), r.std, Range::closed(0.0, 1e4), unit);
+        c.limit3(&format!("{key}.random.std"), r.std, Self::STD.in_unit(unit));
         c.depending_on("sim.dt", |c| {
             c.num(
                 &format!("{key}.random.bandwidth"),
@@ -149,7 +163,7 @@ impl DisturbanceParams {
                 "Hz",
             )
         });
-        c.num(&format!("{key}.random.components"), f64::from(r.components), Range::closed(1.0, 4096.0), "");
+        c.limit(&format!("{key}.random.components"), f64::from(r.components), Self::COMPONENTS);
     }
 }
 

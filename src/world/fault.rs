@@ -6,7 +6,7 @@
 //! in which case its mixer allocates with the same η (which needs η > 0: a mixer cannot invert with a
 //! stopped rotor).
 
-use crate::support::check::{Checker, Range};
+use crate::support::check::{Checker, Limit, Range};
 use serde::{Deserialize, Serialize};
 
 /// One scheduled loss of rotor effectiveness (`[[faults.rotors]]`).
@@ -38,13 +38,17 @@ pub struct FaultsSection {
 }
 
 impl FaultsSection {
+    pub const ROTOR: Limit = Limit::new(Range::closed(1.0, 4.0), "");
+    pub const START: Limit = Limit::new(Range::closed(0.0, 1e7), "s");
+    pub const EFFECTIVENESS: Limit = Limit::new(Range::closed(0.0, 1.0), "");
+
     /// The ranges of `faults.rotors[i].*`, and a known fault the controller's mixer could not allocate.
     pub fn check(&self, c: &mut Checker, key: &str) {
         for (i, f) in self.rotors.iter().enumerate() {
             let k = format!("{key}.rotors[{i}]");
-            c.num(&format!("{k}.rotor"), f64::from(f.rotor), Range::closed(1.0, 4.0), "");
-            c.num(&format!("{k}.start"), f.start, Range::closed(0.0, 1e7), "s");
-            c.num(&format!("{k}.effectiveness"), f.effectiveness, Range::closed(0.0, 1.0), "");
+            c.limit(&format!("{k}.rotor"), f64::from(f.rotor), Self::ROTOR);
+            c.limit(&format!("{k}.start"), f.start, Self::START);
+            c.limit(&format!("{k}.effectiveness"), f.effectiveness, Self::EFFECTIVENESS);
             if f.known && f.effectiveness == 0.0 {
                 c.fail(
                     &format!("{k}.known"),

@@ -18,7 +18,7 @@
 
 use std::f64::consts::TAU;
 
-use crate::support::check::{Checker, Range};
+use crate::support::check::{Checker, Limit, Range};
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
@@ -108,7 +108,22 @@ impl Default for TestSignal {
 }
 
 impl TestSignal {
-    /// The ranges of `trajectory.test.*` (the table's own keys) when a signal is on; a chirp's frequencies below the step rate's
+    pub const START: Limit = Limit::new(Range::closed(0.0, 1e6), "s");
+    pub const DURATION: Limit = Limit::new(Range::positive(1e6), "s");
+
+    /// The amplitude on this signal's axis: an attitude test's tilt stays clear of the Euler angles'
+    /// singularity (deg), a position test within a kilometre (m).
+    pub fn amplitude_limit(&self) -> Limit {
+        let limit = if self.axis.is_attitude() { 60.0 } else { 1e3 };
+        Limit { range: Range::closed(-limit, limit), unit: self.axis.unit() }
+    }
+
+    /// A chirp's frequencies: below the step rate's Nyquist frequency `nyquist` (Hz).
+    pub fn frequency(nyquist: f64) -> Limit {
+        Limit { range: Range::positive(nyquist), unit: "Hz" }
+    }
+
+    /// The ranges of `trajectory.test.*` when a signal is on; a chirp's frequencies below the step rate's
     /// Nyquist frequency `nyquist` (Hz). (Its tilt against `controller.max_tilt_deg` is the scenario's
     /// rule.)
     pub fn check(&self, c: &mut Checker, nyquist: f64) {
@@ -118,19 +133,17 @@ impl TestSignal {
         let key = "trajectory.test";
         // Whether a key is checked, and against what, depends on the signal's kind and axis.
         c.depending_on_all(&["trajectory.test.kind", "trajectory.test.axis"], |c| {
-            // An attitude test's tilt stays clear of the Euler angles' singularity.
-            let limit = if self.axis.is_attitude() { 60.0 } else { 1e3 };
             let amplitude = format!("{key}.amplitude");
-            c.num(&amplitude, self.amplitude, Range::closed(-limit, limit), self.axis.unit());
+            c.limit(&amplitude, self.amplitude, self.amplitude_limit());
             if self.amplitude == 0.0 {
                 c.fail(&amplitude, format!("{amplitude} = 0: a test signal needs an amplitude"));
             }
-            c.num(&format!("{key}.start"), self.start, Range::closed(0.0, 1e6), "s");
-            c.num(&format!("{key}.duration"), self.duration, Range::positive(1e6), "s");
+            c.limit(&format!("{key}.start"), self.start, Self::START);
+            c.limit(&format!("{key}.duration"), self.duration, Self::DURATION);
             if self.kind == SignalKind::Chirp {
                 c.depending_on("sim.dt", |c| {
-                    c.num(&format!("{key}.start_frequency"), self.start_frequency, Range::positive(nyquist), "Hz");
-                    c.num(&format!("{key}.stop_frequency"), self.stop_frequency, Range::positive(nyquist), "Hz");
+                    c.limit(&format!("{key}.start_frequency"), self.start_frequency, Self::frequency(nyquist));
+                    c.limit(&format!("{key}.stop_frequency"), self.stop_frequency, Self::frequency(nyquist));
                 });
             }
         });

@@ -15,7 +15,7 @@ use std::f64::consts::TAU;
 use glam::{DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
-use crate::support::check::{BIG, Checker, Range};
+use crate::support::check::{BIG, Checker, Limit, Range};
 use crate::world::signal::{SignalAxis, TestSignal};
 
 crate::named_enum! {
@@ -86,20 +86,31 @@ impl Default for TrajectoryParams {
 }
 
 impl TrajectoryParams {
+    pub const CENTER: Limit = Limit::new(Range::closed(-BIG, BIG), "m");
+    pub const RADIUS: Limit = Limit::new(Range::closed(0.0, 1e4), "m");
+    pub const ANGULAR_RATE: Limit = Limit::new(Range::closed(-100.0, 100.0), "rad/s");
+    pub const CLIMB_RATE: Limit = Limit::new(Range::closed(-100.0, 100.0), "m/s");
+    pub const PAD_HEIGHT: Limit = Limit::new(Range::closed(0.0, 10.0), "m");
+    pub const HOLD: Limit = Limit::new(Range::closed(0.0, 1e6), "s");
+    pub const HOVER_TIME: Limit = Limit::new(Range::closed(0.0, 1e6), "s");
+    pub const YAW_OFFSET: Limit = Limit::new(Range::closed(-100.0, 100.0), "rad");
+    pub const YAW_AMPLITUDE: Limit = Limit::new(Range::closed(0.0, 10.0), "rad");
+    pub const YAW_FREQUENCY: Limit = Limit::new(Range::closed(0.0, 100.0), "Hz");
+
     /// The ranges of `trajectory.*` but its test signal's (a take-off's climb above its pad is the
     /// scenario's rule).
     pub fn check(&self, c: &mut Checker, key: &str) {
         let k = |field: &str| format!("{key}.{field}");
-        c.vec3(&k("center"), self.center, Range::closed(-BIG, BIG), "m");
-        c.num(&k("radius"), self.radius, Range::closed(0.0, 1e4), "m");
-        c.num(&k("angular_rate"), self.angular_rate, Range::closed(-100.0, 100.0), "rad/s");
-        c.num(&k("climb_rate"), self.climb_rate, Range::closed(-100.0, 100.0), "m/s");
-        c.num(&k("pad_height"), self.pad_height, Range::closed(0.0, 10.0), "m");
-        c.num(&k("hold"), self.hold, Range::closed(0.0, 1e6), "s");
-        c.num(&k("hover_time"), self.hover_time, Range::closed(0.0, 1e6), "s");
-        c.num(&k("yaw_offset"), self.yaw_offset, Range::closed(-100.0, 100.0), "rad");
-        c.num(&k("yaw_amplitude"), self.yaw_amplitude, Range::closed(0.0, 10.0), "rad");
-        c.num(&k("yaw_frequency"), self.yaw_frequency, Range::closed(0.0, 100.0), "Hz");
+        c.limit3(&k("center"), self.center, Self::CENTER);
+        c.limit(&k("radius"), self.radius, Self::RADIUS);
+        c.limit(&k("angular_rate"), self.angular_rate, Self::ANGULAR_RATE);
+        c.limit(&k("climb_rate"), self.climb_rate, Self::CLIMB_RATE);
+        c.limit(&k("pad_height"), self.pad_height, Self::PAD_HEIGHT);
+        c.limit(&k("hold"), self.hold, Self::HOLD);
+        c.limit(&k("hover_time"), self.hover_time, Self::HOVER_TIME);
+        c.limit(&k("yaw_offset"), self.yaw_offset, Self::YAW_OFFSET);
+        c.limit(&k("yaw_amplitude"), self.yaw_amplitude, Self::YAW_AMPLITUDE);
+        c.limit(&k("yaw_frequency"), self.yaw_frequency, Self::YAW_FREQUENCY);
     }
 }
 

@@ -25,7 +25,7 @@
 use glam::{DMat2, DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
-use crate::support::check::{Checker, Range};
+use crate::support::check::{Checker, Limit, Range};
 use crate::support::rng::SplitMix64;
 use crate::world::disturbance::Gust;
 
@@ -87,22 +87,29 @@ pub struct WindParams {
 }
 
 impl WindParams {
+    pub const MEAN: Limit = Limit::new(Range::closed(-100.0, 100.0), "m/s");
+    pub const WIND_SPEED_6M: Limit = Limit::new(Range::closed(0.0, 50.0), "m/s");
+    pub const HEIGHT: Limit = Limit::new(Range::positive(304.8), "m");
+    pub const AIRSPEED: Limit = Limit::new(Range::positive(100.0), "m/s");
+    pub const INTENSITY: Limit = Limit::new(Range::closed(0.0, 20.0), "m/s");
+    pub const SCALE_LENGTH: Limit = Limit::new(Range::positive(1e4), "m");
+
     /// The ranges of `wind.*`, and the airspeed Dryden turbulence needs.
     pub fn check(&self, c: &mut Checker, key: &str) {
-        c.vec3(&format!("{key}.mean"), self.mean, Range::closed(-100.0, 100.0), "m/s");
+        c.limit3(&format!("{key}.mean"), self.mean, Self::MEAN);
         Gust::check_all(c, key, &self.gusts, Range::closed(-100.0, 100.0), "m/s");
         let t = &self.turbulence;
         let k = |field: &str| format!("{key}.turbulence.{field}");
-        c.num(&k("wind_speed_6m"), t.wind_speed_6m, Range::closed(0.0, 50.0), "m/s");
-        c.num(&k("height"), t.height, Range::positive(304.8), "m");
+        c.limit(&k("wind_speed_6m"), t.wind_speed_6m, Self::WIND_SPEED_6M);
+        c.limit(&k("height"), t.height, Self::HEIGHT);
         if let Some(v) = t.airspeed {
-            c.num(&k("airspeed"), v, Range::positive(100.0), "m/s");
+            c.limit(&k("airspeed"), v, Self::AIRSPEED);
         }
         if let Some(sigma) = t.intensity {
-            c.vec3(&k("intensity"), sigma, Range::closed(0.0, 20.0), "m/s");
+            c.limit3(&k("intensity"), sigma, Self::INTENSITY);
         }
         if let Some(l) = t.scale_length {
-            c.vec3(&k("scale_length"), l, Range::positive(1e4), "m");
+            c.limit3(&k("scale_length"), l, Self::SCALE_LENGTH);
         }
         if t.model == TurbulenceModel::Dryden && t.airspeed.is_none() && t.airspeed_for(self.mean) <= 0.0 {
             c.depending_on("wind.mean", |c| {

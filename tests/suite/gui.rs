@@ -896,3 +896,34 @@ fn readme_workflow_screenshots() {
         h.state().bench.pinned.iter().find(|p| p.name == name).unwrap().preview.scenario
     );
 }
+
+/// A loaded value outside a slider's span (a 20 kg vehicle; the Mass slider drags over 0.2–10 kg) is left
+/// as loaded when its section is drawn, and a value typed past the span is kept within the key's allowed
+/// range, not the span's.
+#[test]
+fn opening_a_section_leaves_loaded_values_beyond_its_sliders_as_they_are() {
+    let heavy = short_paper()
+        .with_overrides(&[
+            "vehicle.mass=20".into(),
+            "vehicle.rotors.max_speed=8000".into(),
+            "trajectory.radius=30".into(),
+        ])
+        .unwrap();
+    let mut h = harness_sized(heavy.clone(), 4000.0);
+    for section in ["Vehicle and model", "Trajectory"] {
+        h.get_by_label(section).click();
+        h.run_ok();
+    }
+    assert!(h.query_by_role_and_label(Role::Slider, "Max rotor speed").is_some(), "the section is open");
+    let s = &h.state().bench.settings;
+    assert_eq!((s.vehicle.params.mass, s.vehicle.rotors.max_speed, s.trajectory.radius), (20.0, 8000.0, 30.0));
+    assert_eq!(*s, heavy, "drawing the sliders changed nothing");
+    // Typed beyond the span, within the allowed range: kept.
+    h.get_by_role_and_label(Role::Slider, "Mass").set_value_accesskit(50.0);
+    h.run_ok();
+    assert_eq!(h.state().bench.settings.vehicle.params.mass, 50.0);
+    // Beyond the allowed range ((0, 1000] kg): held at its edge, so the settings stay valid.
+    h.get_by_role_and_label(Role::Slider, "Mass").set_value_accesskit(5000.0);
+    h.run_ok();
+    assert_eq!(h.state().bench.settings.vehicle.params.mass, 1000.0);
+}
