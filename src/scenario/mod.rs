@@ -5,6 +5,7 @@
 mod diff;
 mod merge;
 mod overrides;
+pub mod shipped;
 mod validate;
 
 use std::path::Path;
@@ -442,11 +443,21 @@ impl Scenario {
         Self::default()
     }
 
-    /// Reads a scenario file and applies `settings` (`--set`), then validates it.
+    /// Reads a scenario file (or, where no such file exists, the shipped scenario it names: `paper_spiral`,
+    /// `scenarios/paper_spiral.toml` from any folder) and applies `settings` (`--set`), then validates it.
     pub fn load(path: &Path, settings: &[Setting]) -> Result<Self, ScenarioError> {
         let source_name = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ScenarioError::Read { source_name: source_name.clone(), message: e.to_string() })?;
+        let text = match std::fs::read_to_string(path) {
+            Ok(text) => text,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => match shipped::find(path) {
+                Some((name, text)) => return Self::from_toml_str(text, &format!("{name} (shipped)"), settings),
+                None => {
+                    let message = format!("{e}; no such file, nor a shipped scenario (they are: {})", shipped::names());
+                    return Err(ScenarioError::Read { source_name, message });
+                }
+            },
+            Err(e) => return Err(ScenarioError::Read { source_name, message: e.to_string() }),
+        };
         Self::from_toml_str(&text, &source_name, settings)
     }
 

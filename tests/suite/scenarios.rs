@@ -3,6 +3,8 @@
 use quadsim::Scenario;
 use quadsim::scenario::ScenarioError;
 
+use crate::common::root;
+
 fn load_str(text: &str) -> Result<Scenario, ScenarioError> {
     Scenario::from_toml_str(text, "test.toml", &[])
 }
@@ -334,4 +336,58 @@ fn differences_name_exactly_the_changed_keys_with_both_values() {
     let back = quadsim::scenario::differences(&b, &a);
     assert_eq!(back.len(), 3);
     assert!(back.iter().all(|x| d.iter().any(|y| y.key == x.key && y.from == x.to && y.to == x.from)));
+}
+
+/// The shipped scenarios built into the binary are the folder's, each under its file stem, and a name
+/// (or `scenarios/NAME.toml`) finds one from any folder, with the same run as the file's.
+#[test]
+fn shipped_scenarios_are_the_folders_and_load_by_name_from_anywhere() {
+    use quadsim::scenario::shipped::SHIPPED;
+    let mut on_disk: Vec<String> = std::fs::read_dir(root().join("scenarios"))
+        .unwrap()
+        .filter_map(|e| e.ok()?.path().file_stem()?.to_str().map(String::from))
+        .filter(|n| root().join("scenarios").join(format!("{n}.toml")).exists())
+        .collect();
+    on_disk.sort();
+    let built_in: Vec<String> = SHIPPED.iter().map(|(n, _)| n.to_string()).collect();
+    assert_eq!(built_in, on_disk, "SHIPPED lists every file of scenarios/, in order");
+    for (name, text) in SHIPPED {
+        let file = std::fs::read_to_string(root().join(format!("scenarios/{name}.toml"))).unwrap();
+        assert_eq!(*text, file, "{name}");
+    }
+
+    let elsewhere = tempfile::tempdir().unwrap();
+    let run = |scenario: &str, dir: &std::path::Path, json: &std::path::Path| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_quadsim"))
+            .current_dir(dir)
+            .args(["run", scenario, "--set", "sim.duration=0.5", "--metrics", json.to_str().unwrap()])
+            .output()
+            .unwrap()
+    };
+    let read = |p: &std::path::Path| {
+        let mut m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+        m.as_object_mut().unwrap().remove("wall_time_s");
+        m
+    };
+    let file_json = elsewhere.path().join("file.json");
+    assert!(run("scenarios/hover_gust.toml", &root(), &file_json).status.success());
+    for name in ["hover_gust", "hover_gust.toml", "scenarios/hover_gust.toml"] {
+        let json = elsewhere.path().join("named.json");
+        let out = run(name, elsewhere.path(), &json);
+        assert!(out.status.success(), "{name}: {}", String::from_utf8_lossy(&out.stderr));
+        assert_eq!(read(&json), read(&file_json), "{name} flies the file's run");
+    }
+    // A file of that name in the folder wins over the shipped one.
+    std::fs::write(elsewhere.path().join("hover_gust.toml"), "description = \"mine\"\n[sim]\nduration = 3\n").unwrap();
+    let json = elsewhere.path().join("mine.json");
+    assert!(run("hover_gust.toml", elsewhere.path(), &json).status.success());
+    assert_ne!(read(&json), read(&file_json));
+    // A name that is neither says so, with the names there are.
+    let out = run("paper_spiraal", elsewhere.path(), &json);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        err.contains("paper_spiraal") && err.contains("nor a shipped scenario") && err.contains("paper_spiral,"),
+        "{err}"
+    );
 }
