@@ -15,6 +15,7 @@ impl QuadsimApp {
         self.stream_row(ui);
         let live = self.live.sim.metrics();
         ui.label(live.status_line());
+        warn(ui, &live.warnings());
         self.live_fault_row(ui);
         self.live_outage_row(ui);
         if self.live.scenario != self.bench.settings {
@@ -29,6 +30,8 @@ impl QuadsimApp {
         if let Some(e) = &self.settings_error {
             ui.colored_label(egui::Color32::from_rgb(240, 90, 80), e);
         }
+        // Settings that cannot act on the run (wind without drag, sensor noise with the ideal estimator, …).
+        warn(ui, &self.bench.settings.warnings());
         match (&self.previous, &self.preview) {
             (_, None) => {
                 ui.label("simulating…");
@@ -41,6 +44,7 @@ impl QuadsimApp {
                     b.elapsed.as_secs_f64() * 1e3,
                     if settled { "" } else { " — updating…" }
                 ));
+                warn(ui, &b.metrics.warnings());
                 let mut columns: Vec<Column> =
                     self.bench.pinned.iter().map(|p| Column::Run(p.name.as_str(), &p.preview.metrics)).collect();
                 if let Some(a) = previous {
@@ -99,6 +103,13 @@ impl QuadsimApp {
             Some(super::pinned::Action::Remove(i)) => self.remove_pinned(i),
             None => {}
         }
+    }
+}
+
+/// Warnings, one amber line each, as the command line prints them after a run.
+fn warn(ui: &mut egui::Ui, warnings: &[String]) {
+    for w in warnings {
+        ui.colored_label(egui::Color32::from_rgb(230, 170, 60), format!("warning: {w}"));
     }
 }
 

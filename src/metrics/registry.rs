@@ -72,11 +72,14 @@ pub enum Get {
     Times(fn(&Metrics) -> Option<[Option<f64>; 3]>),
     Reports(fn(&Metrics) -> &[ObserverReport]),
     Outages(fn(&Metrics) -> &[super::OutageReport]),
+    /// Derived from the others, not stored: what the run's summary warns of.
+    Warnings(fn(&Metrics) -> Vec<String>),
 }
 
 /// The table's entries, one line each (see [`METRICS`]): the key is `stringify!(field)` and the getter
 /// reads that field of [`Metrics`] by the kind named — `Name` a `String`, `Text` an `Option<String>`,
-/// `Reports` and `Outages` by reference, every other kind by value.
+/// `Reports` and `Outages` by reference, `Warnings` by calling the method of that name, every other kind
+/// by value.
 macro_rules! metrics {
     ($($field:ident: $get:ident, $label:literal, $unit:literal, $shape:ident, $window:ident, $table:literal;)*) => {
         &[$(MetricDef {
@@ -104,6 +107,9 @@ macro_rules! getter {
     };
     (Outages, $field:ident) => {
         Get::Outages(|m| &m.$field)
+    };
+    (Warnings, $method:ident) => {
+        Get::Warnings(|m| m.$method())
     };
     ($kind:ident, $field:ident) => {
         Get::$kind(|m| m.$field)
@@ -146,7 +152,7 @@ impl MetricDef {
 
     /// True for a number or numbers (what a selector can reduce); false for text and observer reports.
     pub fn is_numeric(&self) -> bool {
-        !matches!(self.get, Get::Text(_) | Get::Reports(_) | Get::Outages(_))
+        !matches!(self.get, Get::Text(_) | Get::Reports(_) | Get::Outages(_) | Get::Warnings(_))
     }
 
     /// The components of `m` (None: not applicable or undefined; a flag counts 0 or 1), or None for a
@@ -154,7 +160,7 @@ impl MetricDef {
     pub fn values(&self, m: &Metrics) -> Option<Vec<Option<f64>>> {
         let finite = |x: f64| (!x.is_nan()).then_some(x);
         Some(match self.get {
-            Get::Text(_) | Get::Reports(_) | Get::Outages(_) => return None,
+            Get::Text(_) | Get::Reports(_) | Get::Outages(_) | Get::Warnings(_) => return None,
             Get::Count(f) => vec![Some(f(m) as f64)],
             Get::Flag(f) => vec![Some(f64::from(u8::from(f(m))))],
             Get::Real(f) => vec![finite(f(m))],
@@ -198,6 +204,7 @@ impl Serialize for Metrics {
                 Get::Times(f) => map.serialize_entry(d.key, &f(self))?,
                 Get::Reports(f) => map.serialize_entry(d.key, f(self))?,
                 Get::Outages(f) => map.serialize_entry(d.key, f(self))?,
+                Get::Warnings(f) => map.serialize_entry(d.key, &f(self))?,
             }
         }
         map.end()
@@ -270,4 +277,5 @@ pub const METRICS: &[MetricDef] = metrics! {
     diverged: Flag, "diverged", "", One, None, false;
     divergence_time_s: OptReal, "divergence time", "s", One, None, false;
     divergence_cause: Text, "divergence cause", "", One, None, false;
+    warnings: Warnings, "warnings", "", One, None, false;
 };

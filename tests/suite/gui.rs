@@ -927,3 +927,32 @@ fn opening_a_section_leaves_loaded_values_beyond_its_sliders_as_they_are() {
     h.run_ok();
     assert_eq!(h.state().bench.settings.vehicle.params.mass, 1000.0);
 }
+
+/// What the command line warns of, the app says too: a setting that cannot act (wind without drag) under
+/// the preview, and a run whose rotors were asked for what they cannot give, beside the live run and B.
+#[test]
+fn the_app_shows_the_warnings_the_command_line_prints() {
+    let windy = short_paper().with_overrides(&["wind.mean=[4, 0, 0]".into()]).unwrap();
+    let mut h = harness(windy.clone());
+    assert!(!windy.warnings().is_empty());
+    assert!(h.query_by_label_contains("warning: the wind moves nothing").is_some(), "the settings' warning");
+    // (8 s of the paper's experiment, with its transient window inside the run.)
+    let calm = harness(short_paper().with_overrides(&["metrics.transient=2".into()]).unwrap());
+    let said: Vec<String> = calm
+        .query_all_by_label_contains("warning:")
+        .filter_map(|n| Some(n.accesskit_node().label()?.to_string()))
+        .collect();
+    assert!(said.is_empty(), "the paper's experiment warns of nothing: {said:?}");
+
+    let saturating =
+        Scenario::load(&crate::common::root().join("scenarios/mocap_mems.toml"), &["sim.duration=2".parse().unwrap()])
+            .unwrap();
+    let mut h2 = harness(saturating);
+    h2.state_mut().live.advance_to(1.0, std::time::Duration::from_secs(30));
+    h2.run_ok();
+    let preview = h2.state().preview.as_ref().unwrap().metrics.clone();
+    assert!(preview.rotor_command_unrealisable_fraction > 0.01, "{}", preview.rotor_command_unrealisable_fraction);
+    let said = h2.query_all_by_label_contains("asked the rotors for what they cannot give").count();
+    assert!(said >= 2, "the live run and the preview (B) both say so: {said}");
+    h.run_ok();
+}

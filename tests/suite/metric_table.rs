@@ -114,3 +114,21 @@ fn the_run_table_has_one_row_per_label_and_a_value_per_axis_even_without_observe
     let observed = rows.iter().find(|r| r.metric.key == "force_disturbance_estimation_rmse_n").unwrap();
     assert_eq!(observed.values, vec![None; 3], "no observer: n/a per axis, not a missing cell");
 }
+
+#[test]
+fn the_metrics_json_carries_the_runs_warnings() {
+    // mocap_mems asks its ideal rotors for speeds outside [0, max_speed] nearly all the time; the paper's
+    // spiral only in its first 0.12 s (123 of 60,000 steps, under the 1 % that warns).
+    let load = |file: &str, duration: &str| {
+        Scenario::load(&root().join(file), &[format!("sim.duration={duration}").parse().unwrap()]).unwrap()
+    };
+    let saturating = Simulation::new(&load("scenarios/mocap_mems.toml", "2")).run(&mut ());
+    assert!(saturating.rotor_command_unrealisable_fraction > 0.5);
+    let json = serde_json::to_value(&saturating).unwrap();
+    let listed: Vec<&str> = json["warnings"].as_array().unwrap().iter().map(|w| w.as_str().unwrap()).collect();
+    assert_eq!(listed, saturating.warnings());
+    assert!(listed.iter().any(|w| w.contains("asked the rotors for what they cannot give")), "{listed:?}");
+    let paper = Simulation::new(&load("scenarios/paper_spiral.toml", "60")).run(&mut ());
+    assert!(paper.rotor_command_unrealisable_fraction > 0.0 && paper.rotor_command_unrealisable_fraction < 0.01);
+    assert_eq!(serde_json::to_value(&paper).unwrap()["warnings"], serde_json::json!([]));
+}
