@@ -175,19 +175,21 @@ impl Signal {
     }
 }
 
-/// A name as a plot can draw it: the app's fonts have no combining circumflex, and the figures' places it
-/// on the wrong letter, so d̂x, p̂_x and φ̂ read d_hat_x, p_hat_x and φ_hat there.
+/// A name as a plot can draw it: the app's fonts have no combining marks, and the figures' places them on
+/// the wrong letter, so d̂x, p̂_x and φ̂ read d_hat_x, p_hat_x and φ_hat there, and η̈_φ reads η''_φ.
 pub fn legible(name: &str) -> String {
     let mut out = String::with_capacity(name.len() + 8);
     let mut chars = name.chars().peekable();
     while let Some(c) = chars.next() {
-        if c != '\u{302}' {
-            out.push(c);
-            continue;
-        }
-        out.push_str("_hat");
-        if chars.peek().is_some_and(|n| n.is_alphanumeric()) {
-            out.push('_');
+        match c {
+            '\u{302}' => {
+                out.push_str("_hat");
+                if chars.peek().is_some_and(|n| n.is_alphanumeric()) {
+                    out.push('_');
+                }
+            }
+            '\u{308}' => out.push_str("''"),
+            c => out.push(c),
         }
     }
     out

@@ -133,9 +133,11 @@ fn a_hatted_name_reads_without_the_combining_circumflex_on_a_plot() {
     assert_eq!(legible("p̂_x − x"), "p_hat_x − x");
     assert_eq!(legible("φ̂ − φ"), "φ_hat − φ");
     assert_eq!(legible("d_fx"), "d_fx");
+    assert_eq!(legible("η̈_φ − u/I"), "η''_φ − u/I");
     for s in SIGNALS {
         for i in 0..s.len() {
-            assert!(!s.label(i).contains('\u{302}'), "{}: {}", s.path, s.label(i));
+            let label = s.label(i);
+            assert!(!label.chars().any(|c| ('\u{300}'..='\u{36f}').contains(&c)), "{}: {label}", s.path);
         }
     }
 }
