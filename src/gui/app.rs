@@ -792,9 +792,12 @@ impl eframe::App for QuadsimApp {
         if !dragging {
             self.bench.history.released();
         }
-        // A change with no input at all is a slider clamping a loaded value as it is drawn: not a step.
+        // A change with no input at all is no step (the sliders no longer clamp a loaded value as they draw).
         let acted = ui.input(|i| !i.events.is_empty() || i.pointer.any_down());
-        egui::Panel::left("parameters").resizable(true).default_size(330.0).show(ui, |ui| {
+        // The side panels may not squeeze the 3D view and the plots: together they take at most 67 % of the
+        // width (a wide grid scrolls sideways inside its panel, and a long label wraps).
+        let width = ui.available_width();
+        egui::Panel::left("parameters").resizable(true).default_size(330.0).max_size(0.25 * width).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
                 // The settings as they were, kept only in a frame with input (no copy a frame while playing).
                 let before = acted.then(|| self.bench.settings.clone());
@@ -806,9 +809,14 @@ impl eframe::App for QuadsimApp {
                 }
             });
         });
-        egui::Panel::right("metrics").resizable(true).default_size(380.0).show(ui, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| self.side_panel(ui));
-        });
+        egui::Panel::right("metrics")
+            .resizable(true)
+            .default_size((0.38 * width).max(380.0))
+            .max_size(0.42 * width)
+            .show(ui, |ui| {
+                // Both ways: the metrics grid is wider than the panel may be.
+                egui::ScrollArea::both().show(ui, |ui| self.side_panel(ui));
+            });
         let plots_start = Instant::now();
         let band = self.preview.as_ref().and_then(|p| Some((p.band.as_ref()?.as_ref().ok()?, p.generation)));
         let envelopes = &mut self.envelopes;
@@ -829,15 +837,20 @@ impl eframe::App for QuadsimApp {
     }
 }
 
-/// The `.toml` files of `scenarios/` in the working directory, sorted.
+/// The `.toml` files of `scenarios/` in the working directory and the shipped scenarios (which open from
+/// any folder), sorted, each once.
 fn scenario_files() -> Vec<PathBuf> {
     let mut files: Vec<PathBuf> = std::fs::read_dir("scenarios")
         .into_iter()
         .flatten()
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .chain(
+            crate::scenario::shipped::SHIPPED.iter().map(|(name, _)| PathBuf::from(format!("scenarios/{name}.toml"))),
+        )
         .collect();
     files.sort();
+    files.dedup();
     files
 }
 
