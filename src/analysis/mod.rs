@@ -33,7 +33,7 @@ use spec::Value;
 
 /// Where a study's outputs go: the folder for `results.csv`, `results.json` and the pictures, and
 /// optionally one recording of its best and worst runs (a file and/or a viewer).
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Outputs {
     pub dir: PathBuf,
     /// A recording file of the chosen runs.
@@ -57,9 +57,21 @@ impl Outputs {
         self.rrd.is_some() || self.viewer.connect.is_some() || self.viewer.spawn
     }
 
-    /// Creates the folder, opens the recording and connects the viewer: [`prepare_out`].
+    /// Creates the output folder and checks it is writable, opens the recording file and connects the
+    /// viewer (one that cannot be reached is a warning), before any simulation: where the recording goes,
+    /// if anywhere.
     pub fn prepare(&self) -> Result<Option<Destination>> {
-        prepare_out(&self.dir, self.rrd.as_deref(), &self.viewer)
+        let dir = &self.dir;
+        if dir.exists() && !dir.is_dir() {
+            anyhow::bail!("--out {}: is not a folder; give a folder for the results", dir.display());
+        }
+        std::fs::create_dir_all(dir).with_context(|| format!("--out {}: cannot create the folder", dir.display()))?;
+        drop(
+            Output::create("--out", &dir.join("results.json"))
+                .with_context(|| format!("--out {}: the folder is not writable", dir.display()))?,
+        );
+        let file = self.rrd.as_deref().map(|p| Output::create_binary("--rrd", p)).transpose()?;
+        Ok(Destination::of(file, self.viewer.viewer_or_warn()))
     }
 }
 
@@ -130,22 +142,6 @@ pub fn run_jobs(base: &Scenario, jobs: &[Job], what: &str) -> Result<Vec<Row>> {
         .collect();
     bar.finish_and_clear();
     Ok(rows)
-}
-
-/// Creates the output folder and checks it is writable, opens the `--rrd` output and connects the viewer
-/// (one that cannot be reached is a warning), before any simulation: where the recording goes, if
-/// anywhere.
-pub fn prepare_out(dir: &Path, rrd: Option<&Path>, viewer: &ViewerRequest) -> Result<Option<Destination>> {
-    if dir.exists() && !dir.is_dir() {
-        anyhow::bail!("--out {}: is not a folder; give a folder for the results", dir.display());
-    }
-    std::fs::create_dir_all(dir).with_context(|| format!("--out {}: cannot create the folder", dir.display()))?;
-    drop(
-        Output::create("--out", &dir.join("results.json"))
-            .with_context(|| format!("--out {}: the folder is not writable", dir.display()))?,
-    );
-    let file = rrd.map(|p| Output::create_binary("--rrd", p)).transpose()?;
-    Ok(Destination::of(file, viewer.viewer_or_warn()))
 }
 
 /// The rows of `results.json`: the controller, the varied keys, then the metrics (their JSON, without the

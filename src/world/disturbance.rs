@@ -130,7 +130,7 @@ pub struct DisturbanceParams {
 impl DisturbanceParams {
     pub const AMPLITUDE: Limit = Limit::new(Range::closed(-1e4, 1e4), "");
     pub const PHASE: Limit = Limit::new(Range::closed(-1e3, 1e3), "rad");
-    pub const CONSTANT: Limit = Limit::new(Range::closed(-1e4, 1e4), "");
+    pub const CONSTANT: Limit = Self::AMPLITUDE;
     pub const STD: Limit = Limit::new(Range::closed(0.0, 1e4), "");
     pub const COMPONENTS: Limit = Limit::new(Range::closed(1.0, 4096.0), "");
 

@@ -933,7 +933,7 @@ fn opening_a_section_leaves_loaded_values_beyond_its_sliders_as_they_are() {
 #[test]
 fn the_app_shows_the_warnings_the_command_line_prints() {
     let windy = short_paper().with_overrides(&["wind.mean=[4, 0, 0]".into()]).unwrap();
-    let mut h = harness(windy.clone());
+    let h = harness(windy.clone());
     assert!(!windy.warnings().is_empty());
     assert!(h.query_by_label_contains("warning: the wind moves nothing").is_some(), "the settings' warning");
     // (8 s of the paper's experiment, with its transient window inside the run.)
@@ -954,5 +954,4 @@ fn the_app_shows_the_warnings_the_command_line_prints() {
     assert!(preview.rotor_command_unrealisable_fraction > 0.01, "{}", preview.rotor_command_unrealisable_fraction);
     let said = h2.query_all_by_label_contains("asked the rotors for what they cannot give").count();
     assert!(said >= 2, "the live run and the preview (B) both say so: {said}");
-    h.run_ok();
 }
