@@ -263,13 +263,14 @@ fn scenario_section(scenario: &Scenario) -> String {
         control_dt
     );
     let rotors = &scenario.vehicle.rotors;
-    let _ = writeln!(
-        md,
-        "- vehicle: {} kg, rotor limits {}, motor time constant {} s",
-        scenario.vehicle.params.mass,
-        if rotors.limits { "on" } else { "off (the wrench is applied as commanded)" },
-        rotors.time_constant
-    );
+    let actuation = match scenario.vehicle.actuation {
+        crate::model::Actuation::Rotors => format!(
+            "rotors in [{}, {}] rad/s, motor time constant {} s",
+            rotors.min_speed, rotors.max_speed, rotors.time_constant
+        ),
+        crate::model::Actuation::Wrench => "the ideal wrench (thrust and torques act as commanded)".to_string(),
+    };
+    let _ = writeln!(md, "- vehicle: {} kg, actuation: {actuation}", scenario.vehicle.params.mass);
     let _ = writeln!(
         md,
         "- sensing: estimator `{}`{}",

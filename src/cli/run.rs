@@ -54,8 +54,27 @@ pub fn show(args: &ScenarioArgs, controller: Option<ControllerKind>) -> Result<E
         args.scenario.display(),
         args.overrides.iter().map(|o| format!(" --set {o}")).collect::<String>()
     );
+    say!("{}", vehicle_header(&scenario));
     say!("{}", scenario.to_toml().trim_end());
     Ok(ExitCode::SUCCESS)
+}
+
+/// The vehicle's preset, actuation and derived figures, as TOML comments.
+fn vehicle_header(scenario: &Scenario) -> String {
+    let v = &scenario.vehicle;
+    let name = match v.preset {
+        Some(preset) => format!("preset `{preset}`: {}", preset.description()),
+        None => "quadsim's default vehicle (the paper's)".to_string(),
+    };
+    let mut lines = vec![format!("# The vehicle: {name}; actuation \"{}\".", v.actuation)];
+    if v.actuation == crate::model::Actuation::Wrench {
+        lines.push(
+            "#   the ideal wrench: thrust and torques act as commanded; the rotor figures below do not bind".into(),
+        );
+    }
+    let figures = crate::model::figures::Figures::of(&v.params, &v.rotors);
+    lines.extend(figures.lines(&v.rotors).into_iter().map(|l| format!("#   {l}")));
+    lines.join("\n")
 }
 
 /// Prints a warning for each unstable observer; the run goes on.

@@ -144,7 +144,7 @@ impl LiveRun {
             // Rotors 1 and 3 turn clockwise seen from above (their drag torque is +d ω² about z), 2 and 4
             // anticlockwise.
             // A stopped rotor (effectiveness 0) stands still.
-            for (i, (angle, w)) in self.rotor_angles.iter_mut().zip(r.rotor_speed).enumerate() {
+            for (i, (angle, w)) in self.rotor_angles.iter_mut().zip(r.rotor_speed.unwrap_or_default()).enumerate() {
                 // Frame::SPINS is +1 for a clockwise rotor, which turns negatively about +z.
                 let direction =
                     if r.rotor_effectiveness[i] == 0.0 { 0.0 } else { -crate::model::Frame::SPINS[i] as f32 };

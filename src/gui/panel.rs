@@ -9,7 +9,7 @@ use crate::control::{
     XyObserverInput,
 };
 use crate::model::ground::GroundParams;
-use crate::model::{DragParams, Frame, RotorParams};
+use crate::model::{Actuation, DragParams, Frame, RotorParams};
 use crate::scenario::{MetricsParams, ModelSection, Scenario, SimParams, VehicleSection};
 use crate::world::disturbance::DisturbanceParams;
 use crate::world::fault::{FaultsSection, RotorFault};
@@ -230,7 +230,11 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
         if let Some(i) = &mut s.model.inertia {
             changed |= vec3(ui, "Model inertia", i, 0.005..=0.5, ModelSection::INERTIA, true, XYZ);
         }
-        changed |= ui.checkbox(&mut v.rotors.limits, "Rotor speed limits").changed();
+        changed |= choice(ui, "Actuation", &mut v.actuation, &Actuation::ALL, Actuation::name);
+        if v.actuation == Actuation::Wrench {
+            ui.label("the paper's idealisation: the thrust and torques act as commanded, with no rotors");
+        }
+        changed |= slider(ui, "Min rotor speed", &mut v.rotors.min_speed, 0.0..=2000.0, RotorParams::MIN_SPEED, false);
         changed |=
             slider(ui, "Max rotor speed", &mut v.rotors.max_speed, 500.0..=5000.0, RotorParams::MAX_SPEED, false);
         changed |= slider(

@@ -169,6 +169,7 @@ impl OutageWatch {
 #[derive(Clone, Debug)]
 pub struct MetricsAccumulator {
     controller: ControllerKind,
+    actuation: crate::model::Actuation,
     transient: f64,
     observers: Vec<ObserverReport>,
     has_observer: bool,
@@ -237,6 +238,7 @@ impl MetricsAccumulator {
         let has_belief = scenario.estimator.kind != crate::estimator::EstimatorKind::Ideal;
         Self {
             controller,
+            actuation: scenario.vehicle.actuation,
             transient: scenario.metrics.transient,
             observers,
             has_observer: controller.has_observer(),
@@ -326,11 +328,13 @@ impl MetricsAccumulator {
         }
         if after {
             self.steps_after += 1;
-            let shift = *self.rotor_shift.get_or_insert(r.rotor_speed);
-            for (i, (w, w0)) in r.rotor_speed.iter().zip(shift).enumerate() {
-                let d = w - w0;
-                self.rotor_sum[i] += d;
-                self.rotor_sum_sq[i] += d * d;
+            if let Some(speed) = r.rotor_speed {
+                let shift = *self.rotor_shift.get_or_insert(speed);
+                for (i, (w, w0)) in speed.iter().zip(shift).enumerate() {
+                    let d = w - w0;
+                    self.rotor_sum[i] += d;
+                    self.rotor_sum_sq[i] += d * d;
+                }
             }
         }
         if let Some(p) = self.push_belief(r) {
@@ -386,12 +390,15 @@ impl MetricsAccumulator {
         };
         let believed = |s: &AxisStats, f: fn(&AxisStats) -> [f64; 3]| self.has_belief.then(|| f(s));
         let n_after = self.steps_after as f64;
-        let rotor_std = std::array::from_fn(|i| {
-            if self.steps_after < 2 {
-                return f64::NAN;
-            }
-            let mean = self.rotor_sum[i] / n_after;
-            ((self.rotor_sum_sq[i] / n_after - mean * mean).max(0.0) * n_after / (n_after - 1.0)).sqrt()
+        // None with the ideal wrench, which has no rotor speeds.
+        let rotor_std = (self.actuation == crate::model::Actuation::Rotors).then(|| {
+            std::array::from_fn(|i| {
+                if self.steps_after < 2 {
+                    return f64::NAN;
+                }
+                let mean = self.rotor_sum[i] / n_after;
+                ((self.rotor_sum_sq[i] / n_after - mean * mean).max(0.0) * n_after / (n_after - 1.0)).sqrt()
+            })
         });
         // The outages the run reached.
         let outages: Vec<OutageReport> =
@@ -399,6 +406,7 @@ impl MetricsAccumulator {
         let step = self.step.as_ref().and_then(|s| s.finish(dt));
         Metrics {
             controller: self.controller.name().to_string(),
+            actuation: self.actuation,
             steps,
             sim_time_s: duration,
             wall_time_s,

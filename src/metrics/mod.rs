@@ -25,6 +25,8 @@ pub const SATURATED_FRACTION: f64 = 0.01;
 #[derive(Clone, Debug, PartialEq, serde::Deserialize)]
 pub struct Metrics {
     pub controller: String,
+    /// What the thrust and torques acted through: real rotors, or the paper's ideal wrench.
+    pub actuation: crate::model::Actuation,
     pub steps: usize,
     /// Simulated time actually run (s).
     pub sim_time_s: f64,
@@ -90,7 +92,8 @@ pub struct Metrics {
     pub belief_attitude_max_error_deg: Option<[f64; 3]>,
     /// Standard deviation of each rotor's speed after the transient (rad/s): with noisy sensors, the
     /// actuator activity the noise drives (beside the control's total variation).
-    pub rotor_speed_std_after_transient_rad_s: [f64; 4],
+    /// None with the ideal wrench, which has no rotors.
+    pub rotor_speed_std_after_transient_rad_s: Option<[f64; 4]>,
     /// Fraction of the position fixes due that were lost (outages and drops); None without sensors.
     pub position_fixes_lost_fraction: Option<f64>,
     /// A step test's metrics on its axis (`[trajectory.test] kind = "step"`, see [`step_response`]); None
@@ -157,13 +160,21 @@ impl Metrics {
     pub fn warnings(&self) -> Vec<String> {
         let mut warnings = Vec::new();
         if self.rotor_command_unrealisable_fraction > SATURATED_FRACTION {
-            warnings.push(format!(
-                "{} asked the rotors for what they cannot give (a speed outside [0, vehicle.rotors.max_speed]) at {:.1} % \
-                 of the steps: with vehicle.rotors.limits = true they gave what they could; with limits off (the \
-                 paper's idealisation) the command was applied anyway, which no vehicle can do",
-                self.controller,
-                100.0 * self.rotor_command_unrealisable_fraction
-            ));
+            let share = 100.0 * self.rotor_command_unrealisable_fraction;
+            warnings.push(match self.actuation {
+                crate::model::Actuation::Rotors => format!(
+                    "{} asked the rotors for more than they can give at {share:.1} % of the steps (a speed outside \
+                     [vehicle.rotors.min_speed, vehicle.rotors.max_speed]): they saturated and gave what they could, \
+                     yaw first given up, then thrust, then roll and pitch",
+                    self.controller
+                ),
+                crate::model::Actuation::Wrench => format!(
+                    "{}'s command needed rotor speeds no rotor has (spinning backwards, or past \
+                     vehicle.rotors.max_speed) at {share:.1} % of the steps; vehicle.actuation = \"wrench\" applied it \
+                     anyway, which no vehicle can do",
+                    self.controller
+                ),
+            });
         }
         if self.tilt_limited_fraction > 0.5 {
             warnings.push(format!(

@@ -66,6 +66,8 @@ pub enum Get {
     OptReal(fn(&Metrics) -> Option<f64>),
     Axes(fn(&Metrics) -> [f64; 3]),
     Inputs(fn(&Metrics) -> [f64; 4]),
+    /// Per input or rotor, None where it does not apply (no rotor speeds with the ideal wrench).
+    OptInputs(fn(&Metrics) -> Option<[f64; 4]>),
     /// Per axis, None without an observer.
     Observed(fn(&Metrics) -> Option<[f64; 3]>),
     /// Per axis, None without an observer; an axis None when it never settled.
@@ -77,7 +79,7 @@ pub enum Get {
 }
 
 /// The table's entries, one line each (see [`METRICS`]): the key is `stringify!(field)` and the getter
-/// reads that field of [`Metrics`] by the kind named — `Name` a `String`, `Text` an `Option<String>`,
+/// reads that field of [`Metrics`] by the kind named — `Name` a `String`, `Named` a named enum, `Text` an `Option<String>`,
 /// `Reports` and `Outages` by reference, `Warnings` by calling the method of that name, every other kind
 /// by value.
 macro_rules! metrics {
@@ -98,6 +100,9 @@ macro_rules! metrics {
 macro_rules! getter {
     (Name, $field:ident) => {
         Get::Text(|m| Some(m.$field.as_str()))
+    };
+    (Named, $field:ident) => {
+        Get::Text(|m| Some(m.$field.name()))
     };
     (Text, $field:ident) => {
         Get::Text(|m| m.$field.as_deref())
@@ -167,6 +172,7 @@ impl MetricDef {
             Get::OptReal(f) => vec![f(m)],
             Get::Axes(f) => f(m).map(finite).to_vec(),
             Get::Inputs(f) => f(m).map(finite).to_vec(),
+            Get::OptInputs(f) => f(m).map_or(vec![None; 4], |v| v.map(finite).to_vec()),
             Get::Observed(f) => f(m).map_or(vec![None; 3], |v| v.map(finite).to_vec()),
             Get::Times(f) => f(m).map_or(vec![None; 3], |v| v.to_vec()),
         })
@@ -200,6 +206,7 @@ impl Serialize for Metrics {
                 Get::OptReal(f) => map.serialize_entry(d.key, &f(self))?,
                 Get::Axes(f) => map.serialize_entry(d.key, &f(self))?,
                 Get::Inputs(f) => map.serialize_entry(d.key, &f(self))?,
+                Get::OptInputs(f) => map.serialize_entry(d.key, &f(self))?,
                 Get::Observed(f) => map.serialize_entry(d.key, &f(self))?,
                 Get::Times(f) => map.serialize_entry(d.key, &f(self))?,
                 Get::Reports(f) => map.serialize_entry(d.key, f(self))?,
@@ -215,6 +222,7 @@ impl Serialize for Metrics {
 /// `field: getter, label, unit, shape, window, in the run's table;` the JSON key is the field's name.
 pub const METRICS: &[MetricDef] = metrics! {
     controller: Name, "controller", "", One, None, false;
+    actuation: Named, "actuation", "", One, None, false;
     steps: Count, "steps", "", One, None, false;
     sim_time_s: Real, "simulated time", "s", One, None, false;
     wall_time_s: Real, "wall time of the loop", "s", One, None, false;
@@ -260,7 +268,7 @@ pub const METRICS: &[MetricDef] = metrics! {
     belief_velocity_max_error_m_s: Observed, "belief velocity max error", "m/s", Position, Whole, false;
     belief_attitude_rmse_deg: Observed, "belief attitude RMSE", "deg", Euler, Whole, true;
     belief_attitude_max_error_deg: Observed, "belief attitude max error", "deg", Euler, Whole, false;
-    rotor_speed_std_after_transient_rad_s: Inputs, "rotor speed std after transient", "rad/s", Rotors, After, true;
+    rotor_speed_std_after_transient_rad_s: OptInputs, "rotor speed std after transient", "rad/s", Rotors, After, true;
     position_fixes_lost_fraction: OptReal, "position fixes lost", "fraction", One, Whole, true;
     step_axis: Text, "step test axis", "", One, Step, false;
     step_rise_time_s: OptReal, "step rise time (10-90 %)", "s", One, Step, true;

@@ -6,6 +6,10 @@
 //! f_drag = −D_lin v_a − D_quad |v_a| ∘ v_a (component-wise). The paper's plant is the case D = 0, where the
 //! wind w moves nothing, and its Euler-angle form η̇ = W(η) ω is the view of [`super::euler`]. With a
 //! ground ([`super::ground`]) its contact force and torque join the sums.
+//!
+//! With lagged motors the rotor speeds are states too: τ ω̇_i = ω_i,cmd − ω_i, with τ = τ_up while the
+//! rotor spins up and τ_down while it spins down, and (u1..u4) = M ω² of the speeds as they are
+//! ([`super::rotor`]). Without lag the input is the wrench the rotors make at once.
 
 use glam::{DMat3, DVec3};
 
@@ -20,7 +24,8 @@ use super::state::State;
 pub enum PlantInput {
     /// Ideal actuators: thrust u1 (N) and torques u2..u4 (N·m) applied as they are.
     Wrench([f64; 4]),
-    /// Lagged motors: commanded rotor speeds (rad/s) that the rotor states follow with time constant τ.
+    /// Lagged motors: commanded rotor speeds (rad/s) that the rotor states follow, with the time constant
+    /// τ_up while they spin up and τ_down while they spin down.
     RotorCommand([f64; 4]),
 }
 
@@ -57,6 +62,8 @@ pub struct Plant {
     /// 1/m and 1/I, so that a derivative multiplies instead of divides.
     inverse_mass: f64,
     inverse_inertia: DVec3,
+    /// The motors' 1/τ spinning up and down (1/s), with lag.
+    lag_rates: (f64, f64),
 }
 
 impl Plant {
@@ -71,6 +78,7 @@ impl Plant {
             bare: true,
             inverse_mass: 1.0 / params.mass,
             inverse_inertia: DVec3::ONE / params.inertia,
+            lag_rates: rotors.lag_rates(),
         }
     }
 
@@ -146,8 +154,11 @@ impl Plant {
         let rotor_speed = match input {
             PlantInput::Wrench(_) => [0.0; 4],
             PlantInput::RotorCommand(cmd) => {
-                let rate = 1.0 / self.rotors.time_constant;
-                std::array::from_fn(|i| (cmd[i] - x.rotor_speed[i]) * rate)
+                let (up, down) = self.lag_rates;
+                std::array::from_fn(|i| {
+                    let gap = cmd[i] - x.rotor_speed[i];
+                    gap * if gap > 0.0 { up } else { down }
+                })
             }
         };
         let rate = State {

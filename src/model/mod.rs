@@ -3,6 +3,7 @@
 
 pub mod dynamics;
 pub mod euler;
+pub mod figures;
 pub mod frame;
 pub mod ground;
 pub mod integrator;
@@ -14,6 +15,6 @@ pub mod state;
 pub use dynamics::{Environment, Plant, PlantInput};
 pub use frame::Frame;
 pub use integrator::{OdeState, rk4, rk4_from};
-pub use params::{DragParams, RotorParams, VehicleParams};
+pub use params::{Actuation, DragParams, RotorParams, VehicleParams};
 pub use rotor::Mixer;
 pub use state::State;

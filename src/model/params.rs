@@ -49,17 +49,41 @@ impl VehicleParams {
     }
 }
 
-/// Actuator options the paper leaves off (its rotors are ideal).
+crate::named_enum! {
+    /// What the controller's thrust and torques act through (`vehicle.actuation`).
+    pub enum Actuation {
+        /// Real rotors, the default: the allocation turns (u1..u4) into rotor speeds within
+        /// [`RotorParams::min_speed`, `RotorParams::max_speed`] (desaturating what does not fit), the
+        /// motors follow with their lag, and the thrust and torques are what those speeds make. What is
+        /// recorded is what acted.
+        Rotors => "rotors",
+        /// The paper's idealisation: (u1..u4) act as commanded, even where they would need a rotor to spin
+        /// backwards or faster than it can. No rotor speed is recorded, as no rotor made the wrench; the rotor
+        /// options but the coefficient errors cannot act and are warned of.
+        Wrench => "wrench",
+    }
+}
+
+impl Default for Actuation {
+    fn default() -> Self {
+        Self::Rotors
+    }
+}
+
+/// The rotors and their motors (`[vehicle.rotors]`): speed range, lag and manufacturing spread.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RotorParams {
-    /// Enforce 0 ≤ ωi ≤ `max_speed`; when false, any command is applied, even one needing ωi² < 0.
-    pub limits: bool,
-    /// Maximum rotor speed (rad/s). Also the bound above which a command counts as not realisable.
+    /// Lowest rotor speed ω_min (rad/s): an ESC's idle, or 0 for motors that may stop in flight.
+    pub min_speed: f64,
+    /// Highest rotor speed ω_max (rad/s).
     pub max_speed: f64,
-    /// First-order motor time constant τ (s): τ ω̇i = ωi,cmd − ωi. Zero means ideal motors.
-    /// A lagged motor cannot spin backwards, so a non-zero τ implies ωi² ≥ 0.
+    /// First-order motor time constant τ (s) spinning up, and down unless `time_constant_down` is given:
+    /// τ ω̇i = ωi,cmd − ωi. Zero means the rotors take the commanded speed at once.
     pub time_constant: f64,
+    /// The time constant spinning down (s), where it differs (PX4's and Gazebo's motor models have both).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_constant_down: Option<f64>,
     /// Each rotor's lift coefficient error ε_i (a fraction): b_i = b (1 + ε_i), manufacturing spread the
     /// controller's model does not know.
     pub lift_error: [f64; 4],
@@ -69,24 +93,79 @@ pub struct RotorParams {
 
 impl Default for RotorParams {
     fn default() -> Self {
-        Self { limits: false, max_speed: 2500.0, time_constant: 0.0, lift_error: [0.0; 4], drag_error: [0.0; 4] }
+        Self {
+            min_speed: 0.0,
+            max_speed: 2500.0,
+            time_constant: 0.0,
+            time_constant_down: None,
+            lift_error: [0.0; 4],
+            drag_error: [0.0; 4],
+        }
     }
 }
 
 impl RotorParams {
     pub const MAX_SPEED: Limit = Limit::new(Range::positive(1e5), "rad/s");
+    pub const MIN_SPEED: Limit = Limit::new(Range::closed(0.0, 1e5), "rad/s");
     pub const TIME_CONSTANT: Limit = Limit::new(Range::closed(0.0, 10.0), "s");
     /// A rotor's lift or drag coefficient error ε_i, δ_i (fraction): −1 would be no rotor at all.
     pub const COEFFICIENT_ERROR: Limit = Limit::new(Range { lo: -1.0, hi: 1.0, lo_open: true, hi_open: false }, "");
 
-    /// The ranges of `vehicle.rotors.*`.
+    /// The ranges of `vehicle.rotors.*`, and ω_min below ω_max.
     pub fn check(&self, c: &mut Checker, key: &str) {
+        c.limit(&format!("{key}.min_speed"), self.min_speed, Self::MIN_SPEED);
         c.limit(&format!("{key}.max_speed"), self.max_speed, Self::MAX_SPEED);
+        // Compared only when both are in range (an out-of-range one is its own problem).
+        let in_range = Self::MIN_SPEED.range.contains(self.min_speed) && Self::MAX_SPEED.range.contains(self.max_speed);
+        if in_range && self.min_speed >= self.max_speed {
+            c.fail(
+                &format!("{key}.min_speed"),
+                format!(
+                    "{key}.min_speed = {} rad/s is not below {key}.max_speed = {} rad/s: the rotors would have no \
+                     speed to give",
+                    self.min_speed, self.max_speed
+                ),
+            );
+        }
         c.limit(&format!("{key}.time_constant"), self.time_constant, Self::TIME_CONSTANT);
+        if let Some(down) = self.time_constant_down {
+            c.limit(&format!("{key}.time_constant_down"), down, Self::TIME_CONSTANT);
+            let in_range =
+                Self::TIME_CONSTANT.range.contains(down) && Self::TIME_CONSTANT.range.contains(self.time_constant);
+            if in_range && (down == 0.0) != (self.time_constant == 0.0) {
+                c.fail(
+                    &format!("{key}.time_constant_down"),
+                    format!(
+                        "{key}.time_constant_down = {down} s and {key}.time_constant = {} s: a motor with lag lags \
+                         both ways; give both non-zero, or leave time_constant_down out",
+                        self.time_constant
+                    ),
+                );
+            }
+        }
         for i in 0..4 {
             c.limit(&format!("{key}.lift_error[{i}]"), self.lift_error[i], Self::COEFFICIENT_ERROR);
             c.limit(&format!("{key}.drag_error[{i}]"), self.drag_error[i], Self::COEFFICIENT_ERROR);
         }
+    }
+
+    /// True when the motors lag (τ > 0): the rotor speeds are then states of the plant.
+    #[inline]
+    pub fn lag(&self) -> bool {
+        self.time_constant > 0.0
+    }
+
+    /// The motors' rates 1/τ spinning up and down (1/s); only meaningful with [`RotorParams::lag`].
+    #[inline]
+    pub fn lag_rates(&self) -> (f64, f64) {
+        let down = self.time_constant_down.unwrap_or(self.time_constant);
+        (1.0 / self.time_constant, 1.0 / down)
+    }
+
+    /// The squared speeds a rotor can hold, [ω_min², ω_max²] (rad²/s²).
+    #[inline]
+    pub fn speed_squared_range(&self) -> (f64, f64) {
+        (self.min_speed * self.min_speed, self.max_speed * self.max_speed)
     }
 }
 

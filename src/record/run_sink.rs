@@ -149,6 +149,7 @@ impl RunSink {
                 Presence::Sensing => (self.sensing, first),
                 Presence::Belief => (self.sensing && head.belief.is_some(), first),
                 Presence::World => (world, !self.world_started),
+                Presence::Rotors => (head.rotor_speed.is_some(), first),
                 Presence::Never => (false, first),
             };
             if signal.rate == Rate::Samples {

@@ -30,6 +30,8 @@ fn template() -> &'static Table {
         let mut s = Scenario::default();
         s.model = s.vehicle.params.into();
         s.sim.control_dt = Some(s.sim.dt);
+        s.vehicle.rotors.time_constant_down = Some(0.0);
+        s.vehicle.preset = Some(super::preset::Preset::Paper);
         for d in [&mut s.disturbance.force, &mut s.disturbance.torque] {
             d.sinusoids.push(Sinusoid::default());
             d.gusts.push(Gust { duration: 1.0, ..Gust::default() });
@@ -80,11 +82,19 @@ fn entry_name(segment: &str) -> &str {
     super::split_index(segment).map_or(segment, |(name, _)| name)
 }
 
-/// The default scenario with `file` merged over it.
-pub fn over_defaults(file: Table) -> Table {
+/// The default scenario with `file` merged over it, and beneath the file the vehicle preset it names.
+pub fn over_defaults(file: Table, preset: Option<super::preset::Preset>) -> Table {
     let mut table = defaults().clone();
+    if let Some(preset) = preset {
+        super::preset::apply(&mut table, preset);
+    }
     merge(&mut table, file, Some(template()));
     table
+}
+
+/// Merges `over` into the `[vehicle]` table `vehicle` key by key, shaped as the template's.
+pub fn merge_vehicle(vehicle: &mut Table, over: Table) {
+    merge(vehicle, over, template().get("vehicle").and_then(Value::as_table));
 }
 
 /// Merges `over` into `base` key by key; `shape` is the template of this level.
@@ -129,6 +139,14 @@ fn is_number(v: &Value) -> bool {
     matches!(v, Value::Float(_) | Value::Integer(_))
 }
 
+/// Keys that scenarios once had, and what took their place.
+const RETIRED: &[(&str, &str)] = &[(
+    "vehicle.rotors.limits",
+    "the rotors are always held to [vehicle.rotors.min_speed, vehicle.rotors.max_speed] now; delete the key \
+     (`true`), or write vehicle.actuation = \"wrench\" for the paper's idealisation of thrust and torques applied \
+     as commanded (`false`)",
+)];
+
 /// A key of a scenario table that no scenario has: the dotted path of the table holding it (empty at the
 /// top level; a list entry with its index, `disturbance.force.gusts[0]`), its name, and the names that
 /// table allows.
@@ -145,8 +163,12 @@ impl UnknownKey {
         if self.table.is_empty() { self.field.clone() } else { format!("{}.{}", self.table, self.field) }
     }
 
-    /// What is wrong, what the table allows and the nearest real key.
+    /// What is wrong, what the table allows and the nearest real key; for a key that was retired, what
+    /// replaced it.
     pub fn message(&self) -> String {
+        if let Some((_, replaced)) = RETIRED.iter().find(|(key, _)| *key == self.key()) {
+            return format!("`{}` is no longer a key: {replaced}", self.key());
+        }
         let expected: Vec<String> = self.expected.iter().map(|k| format!("`{k}`")).collect();
         let mut message = format!("unknown field `{}`, expected one of {}", self.field, expected.join(", "));
         if !self.table.is_empty() {

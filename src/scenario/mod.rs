@@ -5,6 +5,7 @@
 mod diff;
 mod merge;
 mod overrides;
+pub mod preset;
 pub mod shipped;
 mod validate;
 
@@ -16,7 +17,7 @@ use serde::{Deserialize, Serialize};
 use crate::control::ControllerParams;
 use crate::estimator::EstimatorParams;
 use crate::model::ground::GroundParams;
-use crate::model::{DragParams, Frame, RotorParams, VehicleParams};
+use crate::model::{Actuation, DragParams, Frame, RotorParams, VehicleParams};
 use crate::sensors::SensorsSection;
 use crate::support::check::{BIG, Checker, Limit, Range, is_whole};
 use crate::world::disturbance::DisturbanceParams;
@@ -161,7 +162,12 @@ pub struct VehicleSection {
     pub initial_attitude: DVec3,
     /// Initial body rates (p, q, r) (rad/s).
     pub initial_body_rate: DVec3,
-    /// Rotor limits, motor lag and coefficient errors.
+    /// The preset of `vehicles/` these values started from (None: quadsim's defaults, the paper's vehicle).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub preset: Option<preset::Preset>,
+    /// What the thrust and torques act through: real rotors (the default) or the paper's ideal wrench.
+    pub actuation: Actuation,
+    /// Rotor speed range, motor lag and coefficient errors.
     pub rotors: RotorParams,
     /// Airframe drag on the velocity relative to the air (none by default: then wind moves nothing).
     pub drag: DragParams,
@@ -177,6 +183,8 @@ impl Default for VehicleSection {
             initial_velocity: DVec3::ZERO,
             initial_attitude: DVec3::ZERO,
             initial_body_rate: DVec3::ZERO,
+            preset: None,
+            actuation: Actuation::Rotors,
             rotors: RotorParams::default(),
             drag: DragParams::default(),
             leg_length: 0.1,
@@ -423,6 +431,21 @@ fn problem_list(problems: &[(String, Problem)]) -> String {
     text
 }
 
+/// Applies `settings` to `table` in order; one that sets `vehicle.preset` loads that preset's keys there
+/// (over what came before it, beneath the settings after it).
+fn apply_settings(table: &mut toml::Table, settings: &[Setting]) -> Result<(), ScenarioError> {
+    for setting in settings {
+        setting.apply(table)?;
+        if setting.covers("vehicle.preset")
+            && let Some(preset) = preset::named(table)
+                .map_err(|message| ScenarioError::Override { assignment: setting.to_string(), message })?
+        {
+            preset::apply(table, preset);
+        }
+    }
+    Ok(())
+}
+
 /// The edit among `settings` that gave the value of `key`, or of a table holding it, or of a key inside
 /// it (the last one that did), if any.
 fn blame<'a>(key: &str, settings: &'a [Setting]) -> Option<&'a Setting> {
@@ -440,7 +463,9 @@ fn origin(key: &str, also: &[&str], source_name: &str, settings: &[Setting]) -> 
 impl Scenario {
     /// The paper's experiment (Section 4.1, Tables 2–3).
     pub fn paper() -> Self {
-        Self::default()
+        let mut paper = Self::default();
+        paper.vehicle.actuation = Actuation::Wrench;
+        paper
     }
 
     /// Reads a scenario file (or, where no such file exists, the shipped scenario it names: `paper_spiral`,
@@ -468,17 +493,26 @@ impl Scenario {
             source_name: source_name.to_string(),
             message: e.to_string().trim_end().to_string(),
         })?;
-        let mut table = merge::over_defaults(file);
-        for setting in settings {
-            setting.apply(&mut table)?;
-        }
+        let preset = Self::preset_of(&file, source_name)?;
+        let mut table = merge::over_defaults(file, preset);
+        apply_settings(&mut table, settings)?;
         Self::build(table, source_name, settings)
     }
 
     /// A scenario from an already parsed table (one held inside another file, such as an app session),
     /// merged over the defaults and validated as a file is.
     pub fn from_table(table: toml::Table, source_name: &str) -> Result<Self, ScenarioError> {
-        Self::build(merge::over_defaults(table), source_name, &[])
+        let preset = Self::preset_of(&table, source_name)?;
+        Self::build(merge::over_defaults(table, preset), source_name, &[])
+    }
+
+    /// The vehicle preset a file's table names, or the error of one that does not exist.
+    fn preset_of(table: &toml::Table, source_name: &str) -> Result<Option<preset::Preset>, ScenarioError> {
+        preset::named(table).map_err(|message| ScenarioError::Schema {
+            source_name: source_name.to_string(),
+            key: "vehicle.preset".into(),
+            message,
+        })
     }
 
     /// Deserialises and validates `table`; a problem with a key that one of `settings` set is blamed on
@@ -528,9 +562,7 @@ impl Scenario {
     /// The scenario with `settings` applied in order, validated as a file is; `self` is left as it is.
     pub fn with_settings(&self, settings: &[Setting]) -> Result<Self, ScenarioError> {
         let mut table = self.to_table();
-        for setting in settings {
-            setting.apply(&mut table)?;
-        }
+        apply_settings(&mut table, settings)?;
         Self::build(table, "(scenario)", settings)
     }
 
@@ -600,14 +632,35 @@ impl Scenario {
                 ));
             }
         }
-        let rotors = &self.vehicle.rotors;
-        if !rotors.limits && rotors.max_speed != crate::model::RotorParams::default().max_speed {
+        let figures = crate::model::figures::Figures::of(&self.vehicle.params, &self.vehicle.rotors);
+        if self.vehicle.actuation == Actuation::Rotors && figures.thrust_to_weight < 1.0 {
             warnings.push(format!(
-                "vehicle.rotors.max_speed = {} rad/s does not limit the rotors: vehicle.rotors.limits = false (the \
-                 paper's idealisation) applies any command, and the speed only counts unrealisable commands; set \
-                 vehicle.rotors.limits = true",
-                rotors.max_speed
+                "the vehicle cannot hover: four rotors at vehicle.rotors.max_speed = {} rad/s lift {:.2} N, less than \
+                 its weight m g = {:.2} N (thrust-to-weight {:.2}; hovering needs {:.0} rad/s)",
+                self.vehicle.rotors.max_speed,
+                figures.thrust_to_weight * self.vehicle.params.mass * self.vehicle.params.gravity,
+                self.vehicle.params.mass * self.vehicle.params.gravity,
+                figures.thrust_to_weight,
+                figures.hover_speed
             ));
+        }
+        if self.vehicle.actuation == Actuation::Wrench {
+            let r = &self.vehicle.rotors;
+            let d = RotorParams::default();
+            let idle = [
+                (r.max_speed != d.max_speed).then(|| format!("vehicle.rotors.max_speed = {} rad/s", r.max_speed)),
+                (r.min_speed != d.min_speed).then(|| format!("vehicle.rotors.min_speed = {} rad/s", r.min_speed)),
+                r.lag().then(|| format!("vehicle.rotors.time_constant = {} s", r.time_constant)),
+                r.time_constant_down.map(|t| format!("vehicle.rotors.time_constant_down = {t} s")),
+            ];
+            let idle: Vec<String> = idle.into_iter().flatten().collect();
+            if !idle.is_empty() {
+                warnings.push(format!(
+                    "{} cannot act: vehicle.actuation = \"wrench\" (the paper's idealisation) applies the thrust \
+                     and torques as commanded, with no rotor speeds and no motors; set vehicle.actuation = \"rotors\"",
+                    idle.join(", ")
+                ));
+            }
         }
         if self.controller.max_tilt_deg < 2.0 {
             warnings.push(format!(

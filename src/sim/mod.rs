@@ -18,7 +18,7 @@ use crate::control::{Controller, ControllerKind};
 use crate::metrics::{Metrics, MetricsAccumulator};
 use crate::model::dynamics::{Environment, Loads, gyroscopic_torque, integrate_step};
 use crate::model::euler::{EulerView, euler_accelerations};
-use crate::model::{Mixer, Plant, PlantInput, State, quaternion};
+use crate::model::{Actuation, Mixer, Plant, PlantInput, State, quaternion};
 use crate::scenario::Scenario;
 use crate::sim::measurement::Measurement;
 use crate::sim::phase::{Phase, PhaseClock};
@@ -52,14 +52,19 @@ enum Begin {
     Stopped,
 }
 
-/// The applied input over one control period.
+/// The input in effect over one control period.
 #[derive(Clone, Copy, Debug)]
-struct Actuation {
+struct InEffect {
     plant_input: PlantInput,
     /// What the flight controller believes it applied (fed to the observers).
     believed: [f64; 4],
+    /// The rotor speeds commanded (rad/s); NaN with the ideal wrench, which no rotor makes (never recorded).
     speed: [f64; 4],
-    /// The squared rotor speeds realised (negative where an unlimited command asks for it).
+    /// The squared rotor speeds the command asked for, M⁻¹ u (rad²/s², negative where it needs a rotor
+    /// to spin backwards).
+    wanted: [f64; 4],
+    /// The squared rotor speeds realised: within the rotors' range, or the wanted ones with the ideal
+    /// wrench.
     realised: [f64; 4],
     unrealisable: bool,
     /// The rotors could not realise the command as asked.
@@ -98,7 +103,9 @@ pub struct Simulation {
     /// The record of the step being taken, filled in place and lent to the sinks: its controller output
     /// (that of the last control step) and samples are written where they are made, not copied in.
     record: StepRecord,
+    /// Real rotors, or the ideal wrench (`vehicle.actuation`).
     actuation: Actuation,
+    in_effect: InEffect,
     status: Status,
     /// The pitch the controller last measured (rad), to name its Euler singularity when a run fails near it.
     measured_pitch: f64,
@@ -151,8 +158,10 @@ impl Simulation {
             body_rate: v.initial_body_rate,
             rotor_speed: [0.0; 4],
         };
-        if plant.rotors.time_constant > 0.0 {
-            state.rotor_speed = [vehicle.hover_speed_squared().sqrt(); 4];
+        if scenario.vehicle.actuation == Actuation::Rotors && plant.rotors.lag() {
+            // Lagged motors start at the hover speed, held within the rotors' range.
+            let (lower, upper) = plant.rotors.speed_squared_range();
+            state.rotor_speed = [vehicle.hover_speed_squared().clamp(lower, upper).sqrt(); 4];
         }
         let controller = controller(scenario, kind, &state);
         let metrics = MetricsAccumulator::new(scenario, kind, controller.observer_reports());
@@ -180,10 +189,12 @@ impl Simulation {
             step: 0,
             state,
             record: StepRecord::default(),
-            actuation: Actuation {
+            actuation: scenario.vehicle.actuation,
+            in_effect: InEffect {
                 plant_input: PlantInput::Wrench([0.0; 4]),
                 believed: [0.0; 4],
                 speed: [0.0; 4],
+                wanted: [0.0; 4],
                 realised: [0.0; 4],
                 unrealisable: false,
                 clamped: false,
@@ -258,11 +269,11 @@ impl Simulation {
         if model != self.model_mixer {
             // A known fault: the controller now believes its rotors make what the new model says they do.
             self.model_mixer = model;
-            self.actuation.believed = self.model_mixer.wrench(self.actuation.realised);
+            self.in_effect.believed = self.model_mixer.wrench(self.in_effect.realised);
         }
         self.mixers_agree = self.plant.mixer == self.model_mixer;
-        if let PlantInput::Wrench(_) = self.actuation.plant_input {
-            self.actuation.plant_input = PlantInput::Wrench(self.plant.mixer.wrench(self.actuation.realised));
+        if let PlantInput::Wrench(_) = self.in_effect.plant_input {
+            self.in_effect.plant_input = PlantInput::Wrench(self.plant.mixer.wrench(self.in_effect.realised));
         }
     }
 
@@ -350,7 +361,7 @@ impl Simulation {
             self.status = Status::Diverged(Divergence { time: t, cause });
             return false;
         }
-        let (k1, loads) = self.plant.derivative_and_loads(&self.state, &self.actuation.plant_input, &env);
+        let (k1, loads) = self.plant.derivative_and_loads(&self.state, &self.in_effect.plant_input, &env);
         clock.mark(Phase::Integrate);
         self.account(t, reference, &euler, &k1, (&env, &loads));
         (&mut self.metrics, &mut *sink).record(&self.record);
@@ -404,7 +415,7 @@ impl Simulation {
         let euler = self.euler;
         let [env, ..] = self.environment();
         self.record.samples = Default::default();
-        let (k1, loads) = self.plant.derivative_and_loads(&self.state, &self.actuation.plant_input, &env);
+        let (k1, loads) = self.plant.derivative_and_loads(&self.state, &self.in_effect.plant_input, &env);
         self.account(t, reference, &euler, &k1, (&env, &loads));
         self.metrics.push_diverged(&self.record);
         sink.record(&self.record);
@@ -418,7 +429,7 @@ impl Simulation {
         let Some(sensing) = self.sensing.as_mut() else { return };
         let specific_force = sensing
             .accel_due(self.step)
-            .then(|| self.plant.specific_force(&self.state, &self.actuation.plant_input, env));
+            .then(|| self.plant.specific_force(&self.state, &self.in_effect.plant_input, env));
         self.record.samples = sensing.sense(self.step, t, &self.state, specific_force);
     }
 
@@ -451,16 +462,17 @@ impl Simulation {
             self.pending.push_back((self.step + self.latency_steps, u));
         }
         clock.mark(Phase::Actuate);
-        self.controller.observe(self.control_dt, &measured, self.actuation.believed, self.actuation.clamped);
+        self.controller.observe(self.control_dt, &measured, self.in_effect.believed, self.in_effect.clamped);
         clock.mark(Phase::Control);
         Ok(())
     }
 
     /// Puts the command `u` into effect.
     fn apply(&mut self, u: [f64; 4]) {
-        self.actuation = self.actuate(u);
-        if let PlantInput::Wrench(_) = self.actuation.plant_input {
-            self.state.rotor_speed = self.actuation.speed;
+        self.in_effect = self.actuate(u);
+        if self.actuation == Actuation::Rotors && !self.plant.rotors.lag() {
+            // Rotors without lag are at the commanded speed at once (a state only with lag).
+            self.state.rotor_speed = self.in_effect.speed;
         }
     }
 
@@ -500,18 +512,23 @@ impl Simulation {
         (env, loads): (&Environment, &Loads),
     ) {
         let x = &self.state;
-        let input = &self.actuation.plant_input;
+        let input = &self.in_effect.plant_input;
         let inertia = self.plant.params.inertia;
         let gyro = gyroscopic_torque(inertia, x.body_rate);
         let trig = &euler.trig;
         let eta_accel = euler_accelerations(trig, x.body_rate, k1.body_rate);
         let (force, torque) = (env.force, env.torque);
         let model = &self.model_params;
-        let believed = &self.actuation.believed;
+        let believed = &self.in_effect.believed;
         let believed_torque = DVec3::new(believed[1], believed[2], believed[3]);
         let belief = self.sensing.as_ref().and_then(|s| s.belief(t));
         let applied = self.plant.wrench(x, input);
-        let rotor_speed = if let PlantInput::RotorCommand(_) = input { x.rotor_speed } else { self.actuation.speed };
+        let rotor_speed = match (self.actuation, input) {
+            (Actuation::Wrench, _) => None,
+            (Actuation::Rotors, PlantInput::RotorCommand(_)) => Some(x.rotor_speed),
+            (Actuation::Rotors, PlantInput::Wrench(_)) => Some(self.in_effect.speed),
+        };
+        let rotor_demand = self.in_effect.wanted;
         let effectiveness = self.faults.effectiveness().plant;
         let r = &mut self.record;
         r.step = self.step;
@@ -523,7 +540,8 @@ impl Simulation {
         r.reference = reference;
         r.applied = applied;
         r.rotor_speed = rotor_speed;
-        r.unrealisable = self.actuation.unrealisable;
+        r.rotor_demand = rotor_demand;
+        r.unrealisable = self.in_effect.unrealisable;
         r.rotor_effectiveness = effectiveness;
         r.wind = env.wind;
         r.drag_force = loads.drag;
@@ -539,7 +557,7 @@ impl Simulation {
 
     /// RK4 over one step with the input held and the world at the stage times.
     fn integrate(&mut self, t: f64, k1: &State, stages: [Environment; 2]) {
-        let input = &self.actuation.plant_input;
+        let input = &self.in_effect.plant_input;
         self.state = integrate_step(&self.plant, &self.state, k1, input, (t, self.dt), stages);
         self.step += 1;
         let q = self.state.attitude;
@@ -547,26 +565,32 @@ impl Simulation {
             if self.step.is_multiple_of(EULER_ANCHOR) { self.euler.anchored(q) } else { self.euler.following(q) };
     }
 
-    /// Rotor speeds for the command `u` and what reaches the plant, with the rotor options applied.
-    fn actuate(&self, u: [f64; 4]) -> Actuation {
+    /// What the command `u` puts into effect. Real rotors: the allocation's squared speeds M⁻¹ u, held to
+    /// [ω_min², ω_max²] by desaturation (yaw given up first, then the collective, then roll and pitch), and
+    /// the wrench those speeds make on the plant's rotors — at once, or through the motors' lag. The ideal
+    /// wrench: `u` itself (on the plant's rotors when their coefficients differ from the model's).
+    fn actuate(&self, u: [f64; 4]) -> InEffect {
         let rotors = &self.plant.rotors;
-        let max_sq = rotors.max_speed * rotors.max_speed;
+        let (lower, upper) = rotors.speed_squared_range();
         let wanted = self.model_mixer.speed_squared(u);
-        let unrealisable = wanted.iter().any(|s| !(0.0..=max_sq).contains(s));
-        let lag = rotors.time_constant > 0.0;
-        let upper = if rotors.limits { max_sq } else { f64::INFINITY };
-        let realised = if rotors.limits || lag { self.model_mixer.desaturate(u, 0.0, upper) } else { wanted };
+        let unrealisable = wanted.iter().any(|s| !(lower..=upper).contains(s));
+        let (realised, speed) = match self.actuation {
+            Actuation::Rotors => {
+                let realised = self.model_mixer.desaturate(u, lower, upper);
+                (realised, realised.map(f64::sqrt))
+            }
+            Actuation::Wrench => (wanted, [f64::NAN; 4]),
+        };
         let clamped = realised != wanted;
         let believed = if clamped { self.model_mixer.wrench(realised) } else { u };
-        let speed = realised.map(|s| s.max(0.0).sqrt());
-        let plant_input = if lag {
+        let plant_input = if self.actuation == Actuation::Rotors && rotors.lag() {
             PlantInput::RotorCommand(speed)
         } else if self.mixers_agree {
             PlantInput::Wrench(believed)
         } else {
             PlantInput::Wrench(self.plant.mixer.wrench(realised))
         };
-        Actuation { plant_input, believed, speed, realised, unrealisable, clamped }
+        InEffect { plant_input, believed, speed, wanted, realised, unrealisable, clamped }
     }
 
     /// True when the ground pushes on the vehicle now (never without a ground).

@@ -27,6 +27,8 @@ pub enum Unit {
     Rad,
     RadPerS,
     RadPerS2,
+    /// A squared rotor speed (rad²/s²).
+    RadSqPerS2,
     N,
     Nm,
     /// A ratio (rotor effectiveness η).
@@ -43,6 +45,7 @@ impl Unit {
             Unit::Rad => "_rad",
             Unit::RadPerS => "_rad_s",
             Unit::RadPerS2 => "_rad_s2",
+            Unit::RadSqPerS2 => "_rad2_s2",
             Unit::N => "_n",
             Unit::Nm => "_nm",
             Unit::One => "",
@@ -58,6 +61,7 @@ impl Unit {
             Unit::Rad => ("deg", 180.0 / std::f64::consts::PI),
             Unit::RadPerS => ("rad/s", 1.0),
             Unit::RadPerS2 => ("rad/s²", 1.0),
+            Unit::RadSqPerS2 => ("rad²/s²", 1.0),
             Unit::N => ("N", 1.0),
             Unit::Nm => ("N·m", 1.0),
             Unit::One => ("", 1.0),
@@ -90,6 +94,9 @@ pub enum Presence {
     Belief,
     /// The run has a world (wind, drag, a fault, the ground), from the first step it shows.
     World,
+    /// The vehicle flies real rotors (`vehicle.actuation = "rotors"`): with the ideal wrench no rotor
+    /// speed made the thrust, and the command is what acted.
+    Rotors,
     /// Never: the CSV's only (the velocity and body rate, which the recording's 3D pose and the errors
     /// show, and which would take the paper run's recording past its 25 MB budget).
     Never,
@@ -289,20 +296,38 @@ pub const ATTITUDE_DESIRED: Signal = signal! {
     Smooth, Always, XYZ_LIGHT,
     |r| Some(v3(r.control.attitude_desired))
 };
+/// The thrust and torques that acted on the vehicle: what the rotors made (eq. 3 of their speeds), or the
+/// command itself with the ideal wrench.
 pub const THRUST: Signal = signal! {
     "control/thrust", ["u1"], [Unit::N], ["u1"],
     EveryStep, Always, [[200, 120, 40]],
-    |r| Some(one(r.control.u[0]))
+    |r| Some(one(r.applied[0]))
 };
 pub const TORQUE: Signal = signal! {
     "control/torque", ["u2", "u3", "u4"], NM3, ["u2", "u3", "u4"],
     EveryStep, Always, XYZ,
-    |r| Some([ r.control.u[1], r.control.u[2], r.control.u[3], 0.0, 0.0, 0.0 ])
+    |r| Some([ r.applied[1], r.applied[2], r.applied[3], 0.0, 0.0, 0.0 ])
 };
+/// The rotor speeds that made the thrust and torques; none with the ideal wrench.
 pub const ROTOR_SPEED: Signal = signal! {
     "rotors/speed", ["ω1", "ω2", "ω3", "ω4"], [Unit::RadPerS; 4], ["w1", "w2", "w3", "w4"],
-    EveryStep, Always, ROTORS,
-    |r| Some(v4(r.rotor_speed))
+    EveryStep, Rotors, ROTORS,
+    |r| r.rotor_speed.map(v4)
+};
+/// What the controller asked for, u1..u4 of its last control step (what acted differs where the rotors
+/// saturated, lag, or a latency delays it).
+pub const COMMAND: Signal = signal! {
+    "control/command", ["u1_cmd", "u2_cmd", "u3_cmd", "u4_cmd"], [Unit::N, Unit::Nm, Unit::Nm, Unit::Nm],
+    ["u1_cmd", "u2_cmd", "u3_cmd", "u4_cmd"],
+    EveryStep, Rotors, ROTORS,
+    |r| Some(v4(r.control.u))
+};
+/// The squared rotor speeds the command in effect needs, M⁻¹ u: negative where a rotor would have to spin
+/// backwards, above ω_max² where it cannot spin that fast.
+pub const ROTOR_DEMAND: Signal = signal! {
+    "rotors/demand", ["ω1²", "ω2²", "ω3²", "ω4²"], [Unit::RadSqPerS2; 4], ["w1_sq", "w2_sq", "w3_sq", "w4_sq"],
+    EveryStep, Never, ROTORS,
+    |r| Some(v4(r.rotor_demand))
 };
 pub const FORCE_TRUE: Signal = signal! {
     "disturbance/force/true", ["d_fx", "d_fy", "d_fz"], N3, ["dfx", "dfy", "dfz"],
@@ -505,6 +530,8 @@ pub const SIGNALS: &[Signal] = &[
     DRAG_FORCE,
     ROTOR_EFFECTIVENESS,
     CONTACT_FORCE,
+    COMMAND,
+    ROTOR_DEMAND,
     SENSOR_GYRO,
     SENSOR_ACCEL,
     SENSOR_POSITION,
@@ -540,6 +567,7 @@ pub fn markdown() -> String {
             Presence::World => {
                 "from t = 0 with wind, drag, faults, rotor errors or a ground, else from the first chunk where one acts"
             }
+            Presence::Rotors => "with real rotors (`vehicle.actuation = \"rotors\"`, the default)",
             Presence::Never => "no: the CSV's only",
         };
         out += &format!("| `{}` | {components} | {csv} | {rate} | {presence} |\n", s.path);

@@ -36,9 +36,13 @@ pub struct StepRecord {
     pub control: ControlOutput,
     /// Thrust and torques the plant produced (N, N·m).
     pub applied: [f64; 4],
-    /// Rotor speeds (rad/s): the motor states with lag, else the realised command.
-    pub rotor_speed: [f64; 4],
-    /// The rotor command needed some ωi² < 0 or above the maximum speed.
+    /// Rotor speeds (rad/s), the ones that made `applied`: the motor states with lag, else the realised
+    /// command; None with the ideal wrench (`vehicle.actuation = "wrench"`), which no rotor makes.
+    pub rotor_speed: Option<[f64; 4]>,
+    /// The squared rotor speeds the command in effect asked the allocation for, M⁻¹ u (rad²/s²): negative
+    /// where it would need a rotor to spin backwards.
+    pub rotor_demand: [f64; 4],
+    /// The rotor command needed some ωi outside [ω_min, ω_max] (ωi² < 0 included).
     pub unrealisable: bool,
     /// Each rotor's effectiveness η_i (1 healthy, 0 stopped; faults change it).
     pub rotor_effectiveness: [f64; 4],

@@ -132,6 +132,8 @@ fn a_slower_accelerometer_does_not_make_a_staircase_belief() {
             format!("sensors.accel.rate={rate}").parse().unwrap(),
             format!("controller.kind={controller}").parse().unwrap(),
             "sim.duration=20".parse().unwrap(),
+            // The estimator's regression, on the ideal wrench: on real rotors these gains saturate and diverge.
+            "vehicle.actuation=wrench".parse().unwrap(),
         ];
         run(&Scenario::load(&root().join("scenarios/mocap_mems.toml"), &settings).unwrap())
     };
@@ -176,7 +178,10 @@ fn the_belief_is_carried_forward_between_accelerometer_samples() {
 /// observers shift by it, so every controller flies the whole run.
 #[test]
 fn every_controller_flies_through_the_position_outage() {
-    let scenario = Scenario::load(&root().join("scenarios/position_outage.toml"), &[]).unwrap();
+    // The estimator's regression, on the ideal wrench: on real rotors the paper's gains saturate on these
+    // sensors and diverge before the outage (issue of gains, not of the reset).
+    let wrench = ["vehicle.actuation=wrench".parse().unwrap()];
+    let scenario = Scenario::load(&root().join("scenarios/position_outage.toml"), &wrench).unwrap();
     for kind in ControllerKind::ALL.into_iter().filter(|k| k.is_feedback()) {
         let m = Simulation::with_controller(&scenario, kind).run(&mut ());
         assert!(!m.diverged, "{}", m.status_line());
@@ -230,8 +235,9 @@ fn zero_gravity_is_refused_with_the_reason() {
 /// run's last record: the largest error in the metrics is the one the cause names.
 #[test]
 fn the_step_that_diverged_is_in_the_metrics() {
-    let m =
-        run(&Scenario::load(&root().join("scenarios/altitude_step.toml"), &["sim.dt=0.05".parse().unwrap()]).unwrap());
+    // On the ideal wrench, where nothing bounds the thrust (on real rotors this step does not diverge).
+    let settings = ["sim.dt=0.05".parse().unwrap(), "vehicle.actuation=wrench".parse().unwrap()];
+    let m = run(&Scenario::load(&root().join("scenarios/altitude_step.toml"), &settings).unwrap());
     let cause = m.divergence_cause.clone().expect("it diverges");
     let reached: f64 = cause
         .split("position error reached ")
@@ -452,7 +458,11 @@ mod recording_size {
         // sim.dt = 0.05 diverges at 1.25 s, so a day of it records 1.25 s.
         let diverging = Scenario::load(
             &crate::common::root().join("scenarios/altitude_step.toml"),
-            &["sim.dt=0.05".parse().unwrap(), "sim.duration=86400".parse().unwrap()],
+            &[
+                "sim.dt=0.05".parse().unwrap(),
+                "sim.duration=86400".parse().unwrap(),
+                "vehicle.actuation=wrench".parse().unwrap(),
+            ],
         )
         .unwrap();
         let day = recording_size(&diverging, &[ControllerKind::SmcIeso], None).unwrap().unwrap();
@@ -498,7 +508,7 @@ mod no_ops {
         "the wind moves nothing",
         "the sensors do not reach the controller",
         "never acts",
-        "does not limit the rotors",
+        "cannot act: vehicle.actuation",
     ];
 
     fn no_ops(s: &Scenario) -> Vec<String> {
@@ -506,8 +516,8 @@ mod no_ops {
     }
 
     /// Settings that cannot act passed in silence: a 5 m/s wind without drag (position RMSE 0), sensor
-    /// noise with the ideal estimator, a fault after the end of the run, a rotor speed limit without
-    /// `limits`. Each is a warning naming what would make it matter, and goes away when it does.
+    /// noise with the ideal estimator, a fault after the end of the run, a rotor speed limit on the ideal
+    /// wrench. Each is a warning naming what would make it matter, and goes away when it does.
     #[test]
     fn settings_that_cannot_act_are_said() {
         let cases = [
@@ -518,7 +528,7 @@ mod no_ops {
                 vec!["sim.duration=80"],
                 "faults.rotors[0] starts at 70 s",
             ),
-            (vec!["vehicle.rotors.max_speed=1000"], vec!["vehicle.rotors.limits=true"], "vehicle.rotors.limits = true"),
+            (vec!["vehicle.rotors.max_speed=2000"], vec!["vehicle.actuation=rotors"], "vehicle.actuation = \"rotors\""),
         ];
         for (setting, remedy, named) in cases {
             let s = paper_with(&setting);
@@ -551,7 +561,9 @@ fn a_run_that_saturates_says_so() {
         let mut trace = quadsim::Trace::new(1, sim.total_steps());
         let m = sim.run(&mut trace);
         let share = trace.records.iter().filter(|r| r.unrealisable).count() as f64 / trace.records.len() as f64;
-        let said = m.warnings().iter().any(|w| w.contains("asked the rotors for what they cannot give"));
+        let said = m.warnings().iter().any(|w| {
+            w.contains("asked the rotors for more than they can give") || w.contains("needed rotor speeds no rotor has")
+        });
         assert_eq!(said, share > SATURATED_FRACTION, "{file} with {controller}: {:.4} of the steps", share);
     }
 }

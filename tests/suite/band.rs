@@ -79,7 +79,8 @@ fn a_disturbance_channel_and_the_sensor_noise_scale_as_wholes_and_the_filter_kee
     use glam::DVec3;
     use quadsim::world::disturbance::{Gust, Sinusoid};
     let root = crate::common::root();
-    let mut nominal = Scenario::load(&root.join("scenarios/mocap_mems.toml"), &[]).unwrap();
+    let wrench = ["vehicle.actuation=wrench".parse().unwrap()];
+    let mut nominal = Scenario::load(&root.join("scenarios/mocap_mems.toml"), &wrench).unwrap();
     nominal.sim.duration = 2.0;
     nominal.metrics.transient = 1.0;
     let t = &mut nominal.disturbance.torque;

@@ -200,7 +200,7 @@ fn every_shipped_scenario_runs_and_fails_only_where_the_readme_says() {
     // Each scenario flies with every controller; a run may diverge or crash only where the README's
     // survival table says it does, and every run the table calls a crash or a divergence must be one.
     let table = survival_table();
-    assert_eq!(table.len(), 8, "{table:?}");
+    assert_eq!(table.len(), 9, "{table:?}");
     let dir = crate::common::root().join("scenarios");
     let mut count = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {

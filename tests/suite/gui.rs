@@ -326,7 +326,13 @@ fn wind_and_faults_panel_and_fail_rotor_now() {
 fn sensors_panel_moves_the_preview_and_the_live_run_loses_position_on_demand() {
     let scenario = Scenario::load(&crate::common::root().join("scenarios/mocap_mems.toml"), &[])
         .unwrap()
-        .with_overrides(&["sim.duration=8".into(), "metrics.transient=2".into(), "controller.kind=smc-eso".into()])
+        .with_overrides(&[
+            "sim.duration=8".into(),
+            "metrics.transient=2".into(),
+            "controller.kind=smc-eso".into(),
+            // The sensors' panel on the ideal wrench: on real rotors these gains saturate and diverge.
+            "vehicle.actuation=wrench".into(),
+        ])
         .unwrap();
     let mut h = harness_sized(scenario, 3400.0);
     let before = h.state().preview.as_ref().unwrap().metrics.clone();
@@ -567,7 +573,7 @@ fn a_pitch_step_test_shows_its_step_metrics_and_a_slider_moves_them() {
     assert_eq!(before.step_axis.as_deref(), Some("pitch"));
     assert!(h.query_by_label_contains("step overshoot (%)").is_some(), "the grid leads with the step metrics");
     let shown = quadsim::metrics::format_value(before.step_overshoot_pct);
-    assert!(h.query_by_label_contains(&shown).is_some(), "the grid shows the overshoot {shown}");
+    assert!(h.query_all_by_label_contains(&shown).next().is_some(), "the grid shows the overshoot {shown}");
     h.get_by_label("Test signal").click();
     h.run_ok();
     h.get_by_role_and_label(Role::Slider, "Test amplitude").set_value_accesskit(2.0);
@@ -952,6 +958,6 @@ fn the_app_shows_the_warnings_the_command_line_prints() {
     h2.run_ok();
     let preview = h2.state().preview.as_ref().unwrap().metrics.clone();
     assert!(preview.rotor_command_unrealisable_fraction > 0.01, "{}", preview.rotor_command_unrealisable_fraction);
-    let said = h2.query_all_by_label_contains("asked the rotors for what they cannot give").count();
+    let said = h2.query_all_by_label_contains("asked the rotors for more than they can give").count();
     assert!(said >= 2, "the live run and the preview (B) both say so: {said}");
 }

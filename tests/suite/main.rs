@@ -2,6 +2,7 @@
 //! against closed forms and finite differences), the paper's experiment, scenarios and bad input,
 //! recordings read back with Rerun's decoder, and the command line end to end.
 
+mod actuation;
 mod analysis;
 mod audit;
 mod band;
@@ -26,6 +27,7 @@ mod sensing;
 mod shard;
 mod signal_table;
 mod signals;
+mod vehicles;
 #[cfg(feature = "gui")]
 mod workbench;
 mod world;

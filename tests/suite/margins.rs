@@ -90,6 +90,8 @@ fn a_pid_attitude_loop_scaled_across_its_gain_margin_goes_unstable_there() {
             "controller.kind=pid".into(),
             "trajectory.test.amplitude=0.2".into(),
             "sim.duration=2".into(),
+            // The linear loop has no rotor limits: flown on the ideal wrench, as the model assumes.
+            "vehicle.actuation=wrench".into(),
         ])
         .unwrap();
     let margins = LoopModel::new(&base, Loop::Attitude, 1).unwrap().margins();
@@ -174,6 +176,8 @@ fn a_pid_attitude_loop_flown_across_its_delay_margin_goes_unstable_there() {
             "controller.kind=pid".into(),
             "trajectory.test.amplitude=0.2".into(),
             "sim.duration=3".into(),
+            // The linear loop has no rotor limits: flown on the ideal wrench, as the model assumes.
+            "vehicle.actuation=wrench".into(),
         ])
         .unwrap();
     let dm = LoopModel::new(&base, Loop::Attitude, 1).unwrap().margins().delay_margin_s.unwrap();

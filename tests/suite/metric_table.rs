@@ -117,8 +117,8 @@ fn the_run_table_has_one_row_per_label_and_a_value_per_axis_even_without_observe
 
 #[test]
 fn the_metrics_json_carries_the_runs_warnings() {
-    // mocap_mems asks its ideal rotors for speeds outside [0, max_speed] nearly all the time; the paper's
-    // spiral only in its first 0.12 s (123 of 60,000 steps, under the 1 % that warns).
+    // mocap_mems asks its rotors for speeds outside [0, max_speed] nearly all the time; the paper's spiral
+    // only in its first 0.12 s (123 of 60,000 steps, under the 1 % that warns).
     let load = |file: &str, duration: &str| {
         Scenario::load(&root().join(file), &[format!("sim.duration={duration}").parse().unwrap()]).unwrap()
     };
@@ -127,7 +127,7 @@ fn the_metrics_json_carries_the_runs_warnings() {
     let json = serde_json::to_value(&saturating).unwrap();
     let listed: Vec<&str> = json["warnings"].as_array().unwrap().iter().map(|w| w.as_str().unwrap()).collect();
     assert_eq!(listed, saturating.warnings());
-    assert!(listed.iter().any(|w| w.contains("asked the rotors for what they cannot give")), "{listed:?}");
+    assert!(listed.iter().any(|w| w.contains("asked the rotors for more than they can give")), "{listed:?}");
     let paper = Simulation::new(&load("scenarios/paper_spiral.toml", "60")).run(&mut ());
     assert!(paper.rotor_command_unrealisable_fraction > 0.0 && paper.rotor_command_unrealisable_fraction < 0.01);
     assert_eq!(serde_json::to_value(&paper).unwrap()["warnings"], serde_json::json!([]));

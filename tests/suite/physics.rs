@@ -311,7 +311,7 @@ fn simulation_integrator_is_fourth_order_with_disturbances_at_stage_times() {
 
 #[test]
 fn lagged_motors_approach_their_command() {
-    let rotors = RotorParams { limits: true, max_speed: 2500.0, time_constant: 0.05, ..RotorParams::default() };
+    let rotors = RotorParams { max_speed: 2500.0, time_constant: 0.05, ..RotorParams::default() };
     let plant = Plant::new(VehicleParams::default(), rotors);
     let mut x = State { rotor_speed: [1000.0; 4], ..State::default() };
     let input = PlantInput::RotorCommand([1500.0, 1400.0, 1600.0, 1500.0]);

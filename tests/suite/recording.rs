@@ -274,7 +274,7 @@ fn a_run_diverging_under_noise_leaves_a_complete_recording_that_says_when_and_wh
     let root = crate::common::root();
     let scenario = Scenario::load(
         &root.join("scenarios/gnss_position.toml"),
-        &[quadsim::scenario::Setting::parse("sim.duration=3").unwrap()],
+        &[quadsim::scenario::Setting::parse("sim.duration=10").unwrap()],
     )
     .unwrap();
     let dir = tempfile::tempdir().unwrap();

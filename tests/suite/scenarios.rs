@@ -14,8 +14,14 @@ fn message(result: Result<Scenario, ScenarioError>) -> String {
 }
 
 #[test]
-fn an_empty_file_is_the_paper_experiment() {
-    assert_eq!(load_str("").unwrap(), Scenario::paper());
+fn an_empty_file_is_the_paper_experiment_on_real_rotors() {
+    // The defaults are the paper's experiment but for its one idealisation, which a scenario must name.
+    let empty = load_str("").unwrap();
+    assert_eq!(empty, Scenario::default());
+    let mut paper = Scenario::paper();
+    assert_eq!(paper.vehicle.actuation, quadsim::model::Actuation::Wrench);
+    paper.vehicle.actuation = quadsim::model::Actuation::Rotors;
+    assert_eq!(empty, paper);
 }
 
 #[test]
@@ -81,7 +87,7 @@ fn nan_is_rejected() {
 #[test]
 fn typed_set_is_the_file_and_leaves_the_scenario_whole_on_error() {
     // The typed path and the file give the same scenario, component edits and broadcasts included.
-    let mut typed = Scenario::paper();
+    let mut typed = Scenario::default();
     typed.set("vehicle.mass", 1.4).unwrap();
     typed.set("controller.position.k_s", toml::Value::Array(vec![1.0.into(), 2.0.into(), 3.0.into()])).unwrap();
     typed.set("controller.attitude.c", 7.0).unwrap();
@@ -192,7 +198,7 @@ fn every_table_merges_key_by_key_over_the_defaults() {
             one.insert(key.clone(), value);
             let text = format!("[{table}]\n{}", toml::to_string(&one).unwrap());
             let s = load_str(&text).unwrap_or_else(|e| panic!("{text}: {e}"));
-            assert_eq!(s, Scenario::paper(), "a file giving only {table}.{key} lost the other defaults:\n{text}");
+            assert_eq!(s, Scenario::default(), "a file giving only {table}.{key} lost the other defaults:\n{text}");
         }
     }
 }
@@ -211,7 +217,7 @@ fn a_gust_alone_keeps_the_papers_sinusoids_and_files_agree_with_set() {
     assert!(y > 0.01, "the paper's y sinusoid is still estimated (RMSE {y} N), not zero");
 
     let file = load_str("[disturbance.force]\nconstant = [0.1, 0.0, 0.0]\n").unwrap();
-    let set = Scenario::paper().with_overrides(&["disturbance.force.constant=[0.1, 0, 0]".into()]).unwrap();
+    let set = Scenario::default().with_overrides(&["disturbance.force.constant=[0.1, 0, 0]".into()]).unwrap();
     assert_eq!(file, set, "a file and --set give the same scenario");
     assert_eq!(file.disturbance.force.amplitude, paper.disturbance.force.amplitude);
 }

@@ -6,8 +6,10 @@ use quadsim::{Scenario, Simulation};
 
 use crate::common::{paper_with, root, run};
 
+/// `mocap_mems` on the paper's ideal wrench: these tests are of the sensors and the estimator, and on real
+/// rotors the paper's gains saturate them on these sensors until the run diverges (5.7 s for smc-ieso).
 fn mocap() -> Scenario {
-    Scenario::load(&root().join("scenarios/mocap_mems.toml"), &[]).unwrap()
+    Scenario::load(&root().join("scenarios/mocap_mems.toml"), &["vehicle.actuation=wrench".parse().unwrap()]).unwrap()
 }
 
 fn with(s: &Scenario, overrides: &[&str]) -> Scenario {

@@ -53,6 +53,7 @@ fn hover(extra: &[&str]) -> quadsim::StepRecord {
         "disturbance.torque.amplitude=0",
         "vehicle.initial_position=[0, 0, 1]",
         "sim.duration=25",
+        "vehicle.actuation=rotors",
     ];
     let s = paper_with(&[&base[..], extra].concat());
     let mut trace = Trace::new(1, 25_001);
@@ -73,13 +74,13 @@ fn hover_trim_with_a_weakened_rotor_matches_the_hand_computation() {
     assert_eq!(r.rotor_effectiveness, [0.7, 1.0, 1.0, 1.0]);
     let healthy = (2_452_500.0f64).sqrt();
     let expected = [healthy / 0.7f64.sqrt(), healthy, healthy, healthy];
-    for (i, (speed, want)) in r.rotor_speed.iter().zip(expected).enumerate() {
+    for (i, (speed, want)) in r.rotor_speed.unwrap().iter().zip(expected).enumerate() {
         assert_close(*speed, want, 1e-3 * want, &format!("rotor {} trim speed", i + 1));
     }
     assert!(r.position_error().length() < 1e-3, "and the vehicle holds its place: {}", r.position_error());
     // Known to the controller, the allocation is right from the start and the result the same.
     let known = hover(&["faults.rotors=[{ rotor = 1, start = 2.0, effectiveness = 0.7, known = true }]"]);
-    for (speed, want) in known.rotor_speed.iter().zip(expected) {
+    for (speed, want) in known.rotor_speed.unwrap().iter().zip(expected) {
         assert_close(*speed, want, 1e-3 * want, "known fault trim");
     }
 }
@@ -89,7 +90,7 @@ fn a_rotor_error_is_a_fault_from_the_start() {
     // A rotor built 30 % weak (lift_error = −0.3, drag_error = −0.3) trims exactly as η = 0.7.
     let r = hover(&["vehicle.rotors.lift_error=[-0.3, 0, 0, 0]", "vehicle.rotors.drag_error=[-0.3, 0, 0, 0]"]);
     let healthy = (2_452_500.0f64).sqrt();
-    assert_close(r.rotor_speed[0], healthy / 0.7f64.sqrt(), 2.0, "weak rotor's trim");
+    assert_close(r.rotor_speed.unwrap()[0], healthy / 0.7f64.sqrt(), 2.0, "weak rotor's trim");
 }
 
 #[test]
@@ -428,13 +429,20 @@ fn the_shaping_filters_step_noise_is_exact_even_for_slow_turbulence() {
 fn a_fault_between_control_steps_reaches_the_plant_at_once() {
     // The controller runs every 5 ms; rotor 1 fails to η = 0.5 at t = 1.002 s, between two control steps.
     // The thrust the plant produces must drop at 1.002 s by (1 − η) b ω1², not at the next control step.
-    let s = paper_with(&["sim.control_dt=0.005", "faults.rotors=[{ rotor = 1, start = 1.002, effectiveness = 0.5 }]"]);
+    let s = paper_with(&[
+        "sim.control_dt=0.005",
+        "faults.rotors=[{ rotor = 1, start = 1.002, effectiveness = 0.5 }]",
+        "vehicle.actuation=rotors",
+    ]);
     let mut trace = Trace::new(1, 1100);
     let mut sim = Simulation::new(&s);
     sim.run_until(1.004, &mut trace);
     let (before, after) = (&trace.records[1001], &trace.records[1002]);
     assert_eq!(before.control.u, after.control.u, "the command is held");
-    assert_eq!(before.applied[0], before.control.u[0], "healthy until the fault");
-    let lost = 0.5 * 1.2e-6 * after.rotor_speed[0] * after.rotor_speed[0];
-    assert_close(after.applied[0], after.control.u[0] - lost, 1e-9, "thrust lost at the fault");
+    assert_eq!(before.rotor_speed, after.rotor_speed, "and with it the rotor speeds");
+    let w = before.rotor_speed.expect("real rotors");
+    let made: f64 = w.iter().map(|w| 1.2e-6 * w * w).sum();
+    assert_close(before.applied[0], made, 1e-9, "healthy until the fault");
+    let lost = 0.5 * 1.2e-6 * w[0] * w[0];
+    assert_close(after.applied[0], before.applied[0] - lost, 1e-9, "thrust lost at the fault");
 }

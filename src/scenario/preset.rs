@@ -1,0 +1,73 @@
+//! Vehicle presets (`vehicle.preset`): the TOML files of `vehicles/`, built into the binary, each a
+//! `[vehicle]` table from a published identification with every value's source in a comment. A scenario
+//! that names one flies that vehicle; its own `[vehicle]` keys and every `--set` still win, so a preset is a
+//! starting point and any key may be overridden:
+//!
+//! defaults < preset < the scenario file < `--set` (a `--set vehicle.preset` loads the preset there).
+
+use toml::{Table, Value};
+
+crate::named_enum! {
+    /// A vehicle of `vehicles/` (`vehicle.preset`).
+    pub enum Preset {
+        /// The paper's quadrotor (its Table 2), quadsim's default vehicle.
+        Paper => "paper",
+        /// Crazyflie 2.x nano quadrotor (RotorPy's parameters).
+        Crazyflie => "crazyflie",
+        /// AscTec Hummingbird (RotorPy's parameters).
+        Hummingbird => "hummingbird",
+        /// PX4's x500 as its Gazebo model has it.
+        X500 => "x500",
+        /// A 5-inch racing quadrotor (UZH's Agilicious, as Flightmare flies it).
+        Racer5 => "racer5",
+    }
+}
+
+impl Preset {
+    /// The preset file's text.
+    pub fn text(self) -> &'static str {
+        match self {
+            Self::Paper => include_str!("../../vehicles/paper.toml"),
+            Self::Crazyflie => include_str!("../../vehicles/crazyflie.toml"),
+            Self::Hummingbird => include_str!("../../vehicles/hummingbird.toml"),
+            Self::X500 => include_str!("../../vehicles/x500.toml"),
+            Self::Racer5 => include_str!("../../vehicles/racer5.toml"),
+        }
+    }
+
+    /// The file's `[vehicle]` keys (its `description` is the preset's own, not a key of the vehicle).
+    pub fn table(self) -> Table {
+        let mut table: Table = self.text().parse().expect("a shipped vehicle preset is valid TOML");
+        table.remove("description");
+        table
+    }
+
+    /// The file's one-line description.
+    pub fn description(self) -> String {
+        let table: Table = self.text().parse().expect("a shipped vehicle preset is valid TOML");
+        table.get("description").and_then(Value::as_str).unwrap_or_default().to_string()
+    }
+}
+
+/// Merges `preset`'s keys into the `[vehicle]` table of the scenario table `table` (key by key: the
+/// preset's `[vehicle.rotors]` keeps the other rotor keys as they were).
+pub fn apply(table: &mut Table, preset: Preset) {
+    let vehicle = table.entry("vehicle").or_insert_with(|| Value::Table(Table::new()));
+    if let Value::Table(vehicle) = vehicle {
+        super::merge::merge_vehicle(vehicle, preset.table());
+        vehicle.insert("preset".into(), Value::String(preset.name().into()));
+    }
+}
+
+/// The preset `table` (a scenario file's table) names, if it names one; an error message when it names
+/// one that does not exist, with the list.
+pub fn named(table: &Table) -> Result<Option<Preset>, String> {
+    let Some(value) = table.get("vehicle").and_then(Value::as_table).and_then(|v| v.get("preset")) else {
+        return Ok(None);
+    };
+    let names: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
+    match value.as_str().map(Preset::from_name) {
+        Some(Some(preset)) => Ok(Some(preset)),
+        _ => Err(format!("vehicle.preset = {value} is not a vehicle preset: they are {}", names.join(", "))),
+    }
+}
