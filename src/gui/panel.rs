@@ -10,6 +10,7 @@ use crate::control::{
 };
 use crate::model::ground::GroundParams;
 use crate::model::{Actuation, DragParams, Frame, RotorParams};
+use crate::scenario::preset::Preset;
 use crate::scenario::{MetricsParams, ModelSection, Scenario, SimParams, VehicleSection};
 use crate::world::disturbance::DisturbanceParams;
 use crate::world::fault::{FaultsSection, RotorFault};
@@ -215,6 +216,7 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
     changed |= world(ui, s);
     changed |= super::sensing::section(ui, s);
     egui::CollapsingHeader::new("Vehicle and model").show(ui, |ui| {
+        changed |= vehicle_picker(ui, s);
         let v = &mut s.vehicle;
         changed |= slider(ui, "Mass", &mut v.params.mass, 0.2..=10.0, ModelSection::MASS, false);
         changed |= vec3(ui, "Inertia", &mut v.params.inertia, 0.005..=0.5, ModelSection::INERTIA, true, XYZ);
@@ -403,5 +405,35 @@ fn world(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
                 slider(ui, "Leg length", &mut s.vehicle.leg_length, 0.0..=0.5, VehicleSection::LEG_LENGTH, false);
         }
     });
+    changed
+}
+
+/// The vehicle: a preset of `vehicles/` to start from (its keys loaded over the scenario's, as
+/// `--set vehicle.preset` does), and the figures derived from the vehicle as it now is.
+fn vehicle_picker(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
+    let before = s.vehicle.preset;
+    let mut picked = before;
+    let shown = |p: Option<Preset>| p.map_or("(the scenario's own)", Preset::name);
+    egui::ComboBox::from_label("Vehicle preset").selected_text(shown(picked)).show_ui(ui, |ui| {
+        ui.selectable_value(&mut picked, None, shown(None));
+        for preset in Preset::ALL {
+            ui.selectable_value(&mut picked, Some(preset), preset.name()).on_hover_text(preset.description());
+        }
+    });
+    let changed = picked != before;
+    match picked {
+        Some(preset) if changed => {
+            if let Err(e) = s.set("vehicle.preset", preset.name()) {
+                ui.colored_label(egui::Color32::from_rgb(230, 170, 60), e.to_string());
+            }
+        }
+        None if changed => s.vehicle.preset = None,
+        _ => {}
+    }
+    let v = &s.vehicle;
+    let figures = crate::model::figures::Figures::of(&v.params, &v.rotors);
+    for line in figures.lines(&v.rotors) {
+        ui.small(line);
+    }
     changed
 }

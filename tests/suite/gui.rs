@@ -961,3 +961,47 @@ fn the_app_shows_the_warnings_the_command_line_prints() {
     let said = h2.query_all_by_label_contains("asked the rotors for more than they can give").count();
     assert!(said >= 2, "the live run and the preview (B) both say so: {said}");
 }
+
+/// The vehicle picker loads a preset into the settings (as `--set vehicle.preset` does), the preview
+/// flies it, and the derived figures follow the vehicle.
+#[test]
+fn the_vehicle_picker_loads_a_preset_and_shows_its_figures() {
+    let mut h = harness_sized(short_paper(), 2400.0);
+    h.get_by_label("Vehicle and model").click();
+    h.run_ok();
+    assert!(h.query_by_label_contains("thrust-to-weight 2.55").is_some(), "the paper's vehicle's figures");
+    h.get_by_role_and_label(Role::ComboBox, "Vehicle preset").click();
+    h.run_ok();
+    h.get_by_role_and_label(Role::Button, "x500").click();
+    h.run_ok();
+    let v = &h.state().bench.settings.vehicle;
+    assert_eq!((v.params.mass, v.rotors.max_speed, v.rotors.time_constant_down), (2.0, 1000.0, Some(0.025)));
+    assert!(h.query_by_label_contains("thrust-to-weight 1.74").is_some(), "the x500's figures");
+    assert!(h.query_by_label_contains("motor bandwidth 12.7 Hz spinning up").is_some());
+    assert!(h.state_mut().wait_for_preview(WAIT));
+    let preview = &h.state().preview.as_ref().unwrap();
+    assert_eq!(preview.scenario.vehicle.params.mass, 2.0, "the preview flies the preset");
+}
+
+/// The vehicle section with a preset picked, photographed for review (not run by CI:
+/// `cargo test --release --test suite -- --ignored vehicle_panel_screenshot` writes
+/// `target/readme/vehicle_panel.png`).
+#[test]
+#[ignore]
+fn vehicle_panel_screenshot() {
+    let out = std::path::Path::new("target/readme");
+    std::fs::create_dir_all(out).unwrap();
+    let scenario = Scenario::load(std::path::Path::new("scenarios/hover_gust.toml"), &[]).unwrap();
+    let mut h =
+        harness_with(AppOptions { scenario: Some(scenario), ..AppOptions::default() }, egui::vec2(1440.0, 900.0));
+    h.get_by_label("Vehicle and model").click();
+    h.run_ok();
+    h.get_by_role_and_label(Role::ComboBox, "Vehicle preset").click();
+    h.run_ok();
+    h.get_by_role_and_label(Role::Button, "x500").click();
+    h.run_ok();
+    assert!(h.state_mut().wait_for_preview(WAIT));
+    h.get_by_label("Vehicle preset").scroll_to_me();
+    h.run_ok();
+    h.render().unwrap().save(out.join("vehicle_panel.png")).unwrap();
+}
