@@ -8,6 +8,7 @@ use crate::control::{
     CommandDerivatives, ControllerKind, ControllerParams, LoopGains, ObserverFeed, PidLoopGains, Switching,
     XyObserverInput,
 };
+use crate::model::battery::BatteryParams;
 use crate::model::ground::GroundParams;
 use crate::model::{Actuation, DragParams, Frame, RotorParams};
 use crate::scenario::preset::Preset;
@@ -255,6 +256,21 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
                 e,
                 -0.5..=0.5,
                 RotorParams::COEFFICIENT_ERROR,
+                false,
+            );
+        }
+        let b = &mut v.battery;
+        changed |= ui.checkbox(&mut b.enabled, "Battery (voltage sags, top speed follows)").changed();
+        if b.enabled {
+            changed |= slider(ui, "Cells", &mut b.cells, 1.0..=12.0, BatteryParams::CELLS, false);
+            b.cells = b.cells.round();
+            changed |= slider(ui, "Capacity", &mut b.capacity_mah, 100.0..=20000.0, BatteryParams::CAPACITY, true);
+            changed |= slider(
+                ui,
+                "Internal resistance",
+                &mut b.internal_resistance,
+                0.0..=0.5,
+                BatteryParams::INTERNAL_RESISTANCE,
                 false,
             );
         }

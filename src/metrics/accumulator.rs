@@ -192,6 +192,10 @@ pub struct MetricsAccumulator {
     steps_after: usize,
     peak_gyroscopic: DVec3,
     unrealisable: usize,
+    /// Σ V I dt (J), the lowest V and the last charge, with a battery.
+    battery_energy: f64,
+    battery_lowest: f64,
+    battery_charge: Option<f64>,
     tilt_limited: usize,
     /// An estimator makes the belief (not the ideal one).
     has_belief: bool,
@@ -261,6 +265,9 @@ impl MetricsAccumulator {
             steps_after: 0,
             peak_gyroscopic: DVec3::ZERO,
             unrealisable: 0,
+            battery_energy: 0.0,
+            battery_lowest: f64::INFINITY,
+            battery_charge: None,
             tilt_limited: 0,
             has_belief,
             belief_position: AxisStats::default(),
@@ -353,6 +360,11 @@ impl MetricsAccumulator {
         self.previous_u = Some(u);
         self.peak_gyroscopic = self.peak_gyroscopic.max(r.gyroscopic_torque.abs());
         self.unrealisable += usize::from(r.unrealisable);
+        if let Some(b) = &r.battery {
+            self.battery_energy += b.voltage * b.current * self.dt;
+            self.battery_lowest = self.battery_lowest.min(b.voltage);
+            self.battery_charge = Some(b.charge);
+        }
         self.tilt_limited += usize::from(r.control.tilt_limited);
         if let Some(step) = &mut self.step {
             step.push(r);
@@ -494,6 +506,10 @@ impl MetricsAccumulator {
             ),
             peak_gyroscopic_torque_nm: self.peak_gyroscopic.to_array(),
             rotor_command_unrealisable_fraction: frac(self.unrealisable),
+            rotor_saturated_time_s: self.unrealisable as f64 * dt,
+            battery_energy_wh: self.battery_charge.map(|_| self.battery_energy / 3600.0),
+            battery_lowest_voltage_v: self.battery_charge.map(|_| self.battery_lowest),
+            battery_charge_left_fraction: self.battery_charge,
             tilt_limited_fraction: frac(self.tilt_limited),
             belief_position_rmse_m: believed(&self.belief_position, AxisStats::rmse),
             belief_position_max_error_m: believed(&self.belief_position, AxisStats::max),

@@ -80,6 +80,13 @@ pub struct Metrics {
     pub peak_gyroscopic_torque_nm: [f64; 3],
     /// Fraction of steps whose rotor command needed ωi² < 0 or above the maximum speed.
     pub rotor_command_unrealisable_fraction: f64,
+    /// The time the rotors spent saturated, the command out of their reach (s).
+    pub rotor_saturated_time_s: f64,
+    /// With a battery: the energy drawn (Wh), the lowest terminal voltage (V) and the state of charge at
+    /// the end; None without one.
+    pub battery_energy_wh: Option<f64>,
+    pub battery_lowest_voltage_v: Option<f64>,
+    pub battery_charge_left_fraction: Option<f64>,
     /// Fraction of steps whose roll or pitch command hit the tilt limit.
     pub tilt_limited_fraction: f64,
     /// Belief − truth, p̂ − p (m), v̂ − v (m/s), η̂ − η (deg), over the whole run; None with the ideal

@@ -261,6 +261,10 @@ pub const METRICS: &[MetricDef] = metrics! {
     control_total_variation_after_transient_per_s: Inputs, "control total variation after transient", "N/s | N·m/s", Inputs, After, true;
     peak_gyroscopic_torque_nm: Axes, "peak gyroscopic torque", "N·m", Body, Whole, true;
     rotor_command_unrealisable_fraction: Real, "unrealisable rotor commands", "fraction", One, Whole, true;
+    rotor_saturated_time_s: Real, "time at rotor saturation", "s", One, Whole, false;
+    battery_energy_wh: OptReal, "battery energy drawn", "Wh", One, Whole, true;
+    battery_lowest_voltage_v: OptReal, "battery lowest voltage", "V", One, Whole, true;
+    battery_charge_left_fraction: OptReal, "battery charge at the end", "fraction", One, Whole, true;
     tilt_limited_fraction: Real, "tilt-limited steps", "fraction", One, Whole, true;
     belief_position_rmse_m: Observed, "belief position RMSE", "m", Position, Whole, true;
     belief_position_max_error_m: Observed, "belief position max error", "m", Position, Whole, true;

@@ -1,6 +1,7 @@
 //! The quadrotor plant of the paper (eqs. 1–4): parameters, state (attitude as a quaternion), rigid-body
 //! dynamics, the Euler-angle view of the attitude, the rotor mixer (eq. 3) and the fixed-step integrator.
 
+pub mod battery;
 pub mod dynamics;
 pub mod euler;
 pub mod figures;

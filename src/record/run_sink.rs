@@ -150,6 +150,7 @@ impl RunSink {
                 Presence::Belief => (self.sensing && head.belief.is_some(), first),
                 Presence::World => (world, !self.world_started),
                 Presence::Rotors => (head.rotor_speed.is_some(), first),
+                Presence::Battery => (head.battery.is_some(), first),
                 Presence::Never => (false, first),
             };
             if signal.rate == Rate::Samples {

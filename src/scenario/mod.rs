@@ -169,6 +169,8 @@ pub struct VehicleSection {
     pub actuation: Actuation,
     /// Rotor speed range, motor lag and coefficient errors.
     pub rotors: RotorParams,
+    /// The battery, whose voltage sags with the current drawn and lowers the motors' top speed (off by default).
+    pub battery: crate::model::battery::BatteryParams,
     /// Airframe drag on the velocity relative to the air (none by default: then wind moves nothing).
     pub drag: DragParams,
     /// How far the feet of the landing gear reach below the centre of mass (m), for the ground.
@@ -186,6 +188,7 @@ impl Default for VehicleSection {
             preset: None,
             actuation: Actuation::Rotors,
             rotors: RotorParams::default(),
+            battery: Default::default(),
             drag: DragParams::default(),
             leg_length: 0.1,
         }
@@ -214,6 +217,7 @@ impl VehicleSection {
         c.limit("vehicle.initial_attitude[2]", eta.z, Self::INITIAL_YAW);
         c.limit3("vehicle.initial_body_rate", self.initial_body_rate, Self::INITIAL_BODY_RATE);
         self.rotors.check(c, "vehicle.rotors");
+        self.battery.check(c, "vehicle.battery");
         self.drag.check(c, "vehicle.drag");
         c.limit("vehicle.leg_length", self.leg_length, Self::LEG_LENGTH);
     }
@@ -654,10 +658,15 @@ impl Scenario {
                 r.time_constant_down.map(|t| format!("vehicle.rotors.time_constant_down = {t} s")),
             ];
             let idle: Vec<String> = idle.into_iter().flatten().collect();
+            let idle: Vec<String> = idle
+                .into_iter()
+                .chain(self.vehicle.battery.enabled.then(|| "vehicle.battery.enabled = true".to_string()))
+                .collect();
             if !idle.is_empty() {
                 warnings.push(format!(
                     "{} cannot act: vehicle.actuation = \"wrench\" (the paper's idealisation) applies the thrust \
-                     and torques as commanded, with no rotor speeds and no motors; set vehicle.actuation = \"rotors\"",
+                     and torques as commanded, with no rotor speeds, motors or battery; set vehicle.actuation = \
+                     \"rotors\"",
                     idle.join(", ")
                 ));
             }

@@ -23,6 +23,7 @@ pub fn problems(s: &Scenario) -> Vec<Problem> {
     let t = &s.trajectory;
     t.check(&mut c, "trajectory");
     takeoff(&mut c, s);
+    battery(&mut c, s);
     t.test.check(&mut c, nyquist);
     tilt_test(&mut c, s);
     s.disturbance.force.check(&mut c, "disturbance.force", "N", nyquist);
@@ -36,6 +37,41 @@ pub fn problems(s: &Scenario) -> Vec<Problem> {
     s.controller.check(&mut c);
     s.metrics.check(&mut c);
     c.problems
+}
+
+/// A battery must hold a hover from its initial charge: the power four rotors draw at the hover speed,
+/// delivered at the voltage it sags to, must leave the motors that speed (`model::battery`).
+fn battery(c: &mut Checker, s: &Scenario) {
+    let v = &s.vehicle;
+    let b = &v.battery;
+    if !b.enabled || v.actuation == crate::model::Actuation::Wrench || !c.problems.is_empty() {
+        return;
+    }
+    let p = &v.params;
+    let hover = p.hover_speed_squared().sqrt();
+    let power = b.power(&[p.drag_coefficient; 4], &[hover; 4]);
+    let e = b.open_circuit(b.initial_charge);
+    let (voltage, current) = b.terminal(b.initial_charge, power);
+    let top = v.rotors.max_speed * b.speed_fraction(voltage);
+    let short = if e * e < 4.0 * b.internal_resistance * power {
+        Some(format!(
+            "the pack cannot deliver the {power:.0} W a hover draws (at most E²/4R = {:.0} W from E = {e:.2} V, \
+             R = {} Ω)",
+            e * e / (4.0 * b.internal_resistance),
+            b.internal_resistance
+        ))
+    } else if top < hover {
+        Some(format!(
+            "hovering draws {power:.0} W, {current:.1} A, and sags the pack to {voltage:.2} V, where the motors reach \
+             {top:.0} rad/s (vehicle.rotors.max_speed × V / (cells × cell_full)), below the {hover:.0} rad/s a hover \
+             needs"
+        ))
+    } else {
+        None
+    };
+    if let Some(why) = short {
+        c.fail("vehicle.battery", format!("vehicle.battery is too weak to hover: {why}"));
+    }
 }
 
 /// A take-off needs a climb, to above its pad.

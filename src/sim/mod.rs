@@ -105,6 +105,8 @@ pub struct Simulation {
     record: StepRecord,
     /// Real rotors, or the ideal wrench (`vehicle.actuation`).
     actuation: Actuation,
+    /// The battery, when the vehicle flies real rotors on one.
+    battery: Option<crate::model::battery::Battery>,
     in_effect: InEffect,
     status: Status,
     /// The pitch the controller last measured (rad), to name its Euler singularity when a run fails near it.
@@ -190,6 +192,8 @@ impl Simulation {
             state,
             record: StepRecord::default(),
             actuation: scenario.vehicle.actuation,
+            battery: (scenario.vehicle.battery.enabled && scenario.vehicle.actuation == Actuation::Rotors)
+                .then(|| crate::model::battery::Battery::new(scenario.vehicle.battery)),
             in_effect: InEffect {
                 plant_input: PlantInput::Wrench([0.0; 4]),
                 believed: [0.0; 4],
@@ -511,6 +515,12 @@ impl Simulation {
         k1: &State,
         (env, loads): (&Environment, &Loads),
     ) {
+        let rotor_speed = match (self.actuation, &self.in_effect.plant_input) {
+            (Actuation::Wrench, _) => None,
+            (Actuation::Rotors, PlantInput::RotorCommand(_)) => Some(self.state.rotor_speed),
+            (Actuation::Rotors, PlantInput::Wrench(_)) => Some(self.in_effect.speed),
+        };
+        let battery = self.draw_battery(rotor_speed);
         let x = &self.state;
         let input = &self.in_effect.plant_input;
         let inertia = self.plant.params.inertia;
@@ -523,11 +533,6 @@ impl Simulation {
         let believed_torque = DVec3::new(believed[1], believed[2], believed[3]);
         let belief = self.sensing.as_ref().and_then(|s| s.belief(t));
         let applied = self.plant.wrench(x, input);
-        let rotor_speed = match (self.actuation, input) {
-            (Actuation::Wrench, _) => None,
-            (Actuation::Rotors, PlantInput::RotorCommand(_)) => Some(x.rotor_speed),
-            (Actuation::Rotors, PlantInput::Wrench(_)) => Some(self.in_effect.speed),
-        };
         let rotor_demand = self.in_effect.wanted;
         let effectiveness = self.faults.effectiveness().plant;
         let r = &mut self.record;
@@ -541,6 +546,7 @@ impl Simulation {
         r.applied = applied;
         r.rotor_speed = rotor_speed;
         r.rotor_demand = rotor_demand;
+        r.battery = battery;
         r.unrealisable = self.in_effect.unrealisable;
         r.rotor_effectiveness = effectiveness;
         r.wind = env.wind;
@@ -565,13 +571,34 @@ impl Simulation {
             if self.step.is_multiple_of(EULER_ANCHOR) { self.euler.anchored(q) } else { self.euler.following(q) };
     }
 
+    /// The battery's voltage, current and charge over this step with the rotors at `speed`, when there is
+    /// one: each rotor draws its shaft power, the plant's own reaction torque times its speed.
+    fn draw_battery(&mut self, speed: Option<[f64; 4]>) -> Option<crate::sim::step::BatteryRecord> {
+        let (battery, speed) = (self.battery.as_mut()?, speed?);
+        let rotors = &self.plant.rotors;
+        let effectiveness = self.faults.effectiveness().plant;
+        let d = self.plant.params.drag_coefficient;
+        let drag = std::array::from_fn(|i| d * (1.0 + rotors.drag_error[i]) * effectiveness[i]);
+        battery.draw(battery.params.power(&drag, &speed), self.dt);
+        Some(crate::sim::step::BatteryRecord {
+            voltage: battery.voltage,
+            current: battery.current,
+            charge: battery.charge,
+        })
+    }
+
     /// What the command `u` puts into effect. Real rotors: the allocation's squared speeds M⁻¹ u, held to
     /// [ω_min², ω_max²] by desaturation (yaw given up first, then the collective, then roll and pitch), and
     /// the wrench those speeds make on the plant's rotors — at once, or through the motors' lag. The ideal
-    /// wrench: `u` itself (on the plant's rotors when their coefficients differ from the model's).
+    /// wrench: `u` itself (on the plant's rotors when their coefficients differ from the model's). With a
+    /// battery, ω_max is the speed its voltage of the last step lets the motors reach.
     fn actuate(&self, u: [f64; 4]) -> InEffect {
         let rotors = &self.plant.rotors;
-        let (lower, upper) = rotors.speed_squared_range();
+        let (lower, mut upper) = rotors.speed_squared_range();
+        if let Some(battery) = &self.battery {
+            // The motors' top speed as the battery's voltage now lets them reach it.
+            upper = (upper * battery.speed_fraction().powi(2)).max(lower);
+        }
         let wanted = self.model_mixer.speed_squared(u);
         let unrealisable = wanted.iter().any(|s| !(lower..=upper).contains(s));
         let (realised, speed) = match self.actuation {

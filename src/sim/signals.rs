@@ -31,6 +31,9 @@ pub enum Unit {
     RadSqPerS2,
     N,
     Nm,
+    /// Volts and amperes (the battery).
+    V,
+    A,
     /// A ratio (rotor effectiveness η).
     One,
 }
@@ -48,6 +51,8 @@ impl Unit {
             Unit::RadSqPerS2 => "_rad2_s2",
             Unit::N => "_n",
             Unit::Nm => "_nm",
+            Unit::V => "_v",
+            Unit::A => "_a",
             Unit::One => "",
         }
     }
@@ -64,6 +69,8 @@ impl Unit {
             Unit::RadSqPerS2 => ("rad²/s²", 1.0),
             Unit::N => ("N", 1.0),
             Unit::Nm => ("N·m", 1.0),
+            Unit::V => ("V", 1.0),
+            Unit::A => ("A", 1.0),
             Unit::One => ("", 1.0),
         }
     }
@@ -97,6 +104,8 @@ pub enum Presence {
     /// The vehicle flies real rotors (`vehicle.actuation = "rotors"`): with the ideal wrench no rotor
     /// speed made the thrust, and the command is what acted.
     Rotors,
+    /// The vehicle flies on a battery (`vehicle.battery.enabled`).
+    Battery,
     /// Never: the CSV's only (the velocity and body rate, which the recording's 3D pose and the errors
     /// show, and which would take the paper run's recording past its 25 MB budget).
     Never,
@@ -466,6 +475,13 @@ pub const CONTACT_FORCE: Signal = signal! {
     Smooth, World, XYZ,
     |r| Some(v3(r.contact_force))
 };
+/// The battery: terminal voltage, current and state of charge.
+pub const BATTERY: Signal = signal! {
+    "battery", ["voltage", "current", "charge"], [Unit::V, Unit::A, Unit::One],
+    ["battery_voltage", "battery_current", "battery_charge"],
+    Smooth, Battery, [[200, 160, 40], [230, 70, 60], [70, 180, 70]],
+    |r| r.battery.map(|b| [b.voltage, b.current, b.charge, 0.0, 0.0, 0.0])
+};
 /// Sensor samples at their own sample times: gyro (body), accelerometer (specific force, body), position
 /// and velocity fixes as sampled, heading.
 pub const SENSOR_GYRO: Signal = signal! {
@@ -532,6 +548,7 @@ pub const SIGNALS: &[Signal] = &[
     CONTACT_FORCE,
     COMMAND,
     ROTOR_DEMAND,
+    BATTERY,
     SENSOR_GYRO,
     SENSOR_ACCEL,
     SENSOR_POSITION,
@@ -568,6 +585,7 @@ pub fn markdown() -> String {
                 "from t = 0 with wind, drag, faults, rotor errors or a ground, else from the first chunk where one acts"
             }
             Presence::Rotors => "with real rotors (`vehicle.actuation = \"rotors\"`, the default)",
+            Presence::Battery => "with a battery (`vehicle.battery.enabled`)",
             Presence::Never => "no: the CSV's only",
         };
         out += &format!("| `{}` | {components} | {csv} | {rate} | {presence} |\n", s.path);

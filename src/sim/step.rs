@@ -42,8 +42,11 @@ pub struct StepRecord {
     /// The squared rotor speeds the command in effect asked the allocation for, M⁻¹ u (rad²/s²): negative
     /// where it would need a rotor to spin backwards.
     pub rotor_demand: [f64; 4],
-    /// The rotor command needed some ωi outside [ω_min, ω_max] (ωi² < 0 included).
+    /// The rotor command needed some ωi outside [ω_min, ω_max] (ωi² < 0 included; ω_max as the battery
+    /// lets the motors reach it).
     pub unrealisable: bool,
+    /// The battery over this step, when the vehicle has one.
+    pub battery: Option<BatteryRecord>,
     /// Each rotor's effectiveness η_i (1 healthy, 0 stopped; faults change it).
     pub rotor_effectiveness: [f64; 4],
     /// Wind: the air's velocity at t_k (m/s, inertial).
@@ -68,6 +71,17 @@ pub struct StepRecord {
     /// The truth of the observer's own model η̈ = u/I + D: η̈ − u/I (rad/s²), which also holds the W(η)
     /// kinematics.
     pub attitude_disturbance_kinematic: DVec3,
+}
+
+/// The battery over one step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BatteryRecord {
+    /// Terminal voltage (V).
+    pub voltage: f64,
+    /// Current drawn (A).
+    pub current: f64,
+    /// State of charge at the step's end (fraction of the capacity).
+    pub charge: f64,
 }
 
 /// The estimator's belief at one step, in the record's terms.

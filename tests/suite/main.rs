@@ -6,6 +6,7 @@ mod actuation;
 mod analysis;
 mod audit;
 mod band;
+mod battery;
 mod cli;
 mod common;
 mod estimation;

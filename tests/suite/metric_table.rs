@@ -46,6 +46,8 @@ fn keys_carry_the_unit_of_their_registry_entry() {
         ("_m_s", "m/s"),
         ("_per_s", "N/s | N·m/s"),
         ("_nm", "N·m"),
+        ("_wh", "Wh"),
+        ("_v", "V"),
         ("_deg", "deg"),
         ("_fraction", "fraction"),
         ("_pct", "%"),
