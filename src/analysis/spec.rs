@@ -373,7 +373,10 @@ fn split_terms(text: &str) -> Vec<(f64, String)> {
     terms
 }
 
-/// The cost of a diverged run (the "infinite" cost of a divergence, finite so that optimisers can rank).
+/// The least cost of a diverged run or an undefined objective (the "infinite" cost, finite so that
+/// optimisers can rank): every cost at or above it is no result. A diverged run costs more the sooner it
+/// diverged, DIVERGED_COST (1 + 1/(1 + t_div/1 s)), so that a search started from divergence has
+/// somewhere to go: towards runs that last longer, and then to runs that finish.
 pub const DIVERGED_COST: f64 = 1e12;
 
 /// The objective the tools' messages give as an example, and the app's default away from a step test.
@@ -412,10 +415,21 @@ impl Objective {
     /// term.
     pub fn eval(&self, m: &Metrics) -> f64 {
         if m.diverged {
-            return DIVERGED_COST;
+            let lasted = m.divergence_time_s.unwrap_or(0.0).max(0.0);
+            return DIVERGED_COST * (1.0 + 1.0 / (1.0 + lasted));
         }
         let v: f64 = self.terms.iter().map(|(w, s)| w * s.eval(m)).sum();
         if v.is_finite() { v } else { DIVERGED_COST }
+    }
+
+    /// The terms that have no value on a run that did not diverge (a step that never settles has no
+    /// settling time), each with its value as the run gave it.
+    pub fn undefined_terms(&self, m: &Metrics) -> Vec<String> {
+        self.terms
+            .iter()
+            .filter(|(_, s)| !s.eval(m).is_finite())
+            .map(|(_, s)| format!("{} = {}", s.text(), s.eval(m)))
+            .collect()
     }
 
     /// The objective as written.

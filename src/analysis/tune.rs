@@ -271,10 +271,31 @@ pub fn optimise(base: &Scenario, spec: &TuneStudy, progress: &TuneProgress) -> R
     Ok(Tuned { start, best, start_cost, best_cost, evaluations, stopped, before, after, tuned, history })
 }
 
+/// Refuses a start where the objective has no value (and no divergence to rank by): there the search has
+/// nowhere to go, and would report the start's "infinite" cost as its result.
+pub fn check_start(base: &Scenario, spec: &TuneStudy) -> Result<()> {
+    let mut start = base.clone();
+    if let Some(kind) = spec.controller {
+        start.controller.kind = kind;
+    }
+    let m = Simulation::new(&start).run(&mut ());
+    if !m.diverged && spec.objective.eval(&m) >= DIVERGED_COST {
+        bail!(
+            "--objective {}: undefined at the start ({}), so no search can improve on it; choose terms the \
+             starting run has (a step's settling time needs a step that settles within its window: lengthen \
+             trajectory.test.duration, or tune against step_overshoot_pct and the RMSE instead)",
+            spec.objective.text(),
+            spec.objective.undefined_terms(&m).join(", ")
+        );
+    }
+    Ok(())
+}
+
 /// Tunes and writes `tuned.toml`, the evaluation history and its convergence plot.
 pub fn tune(base: &Scenario, spec: &TuneStudy, out: &Outputs) -> Result<TuneOutput> {
     // Bad input fails before the output folder is made (optimise checks again, for its other callers).
     check(base, spec)?;
+    check_start(base, spec)?;
     let rrd = out.prepare()?;
     let tuned = optimise(base, spec, &TuneProgress::default())?;
     let rows: Vec<Row> = tuned.history.iter().map(|(row, _)| row.clone()).collect();
@@ -282,13 +303,24 @@ pub fn tune(base: &Scenario, spec: &TuneStudy, out: &Outputs) -> Result<TuneOutp
     let costs: Vec<f64> = tuned.history.iter().map(|(_, cost)| *cost).collect();
     let picture = convergence(&out.dir, &costs, spec.objective.text())?;
     let path = out.dir.join("tuned.toml");
-    let header = format!(
-        "# Tuned by quadsim tune: objective {} from {:.6} to {:.6} in {} evaluations.\n",
-        spec.objective.text(),
-        tuned.start_cost,
-        tuned.best_cost,
-        tuned.evaluations
-    );
+    let header = if tuned.best_cost >= DIVERGED_COST {
+        let why = match tuned.after.divergence_time_s {
+            Some(t) => format!("every one diverged, the best at t = {t:.3} s"),
+            None => "none had the objective defined".to_string(),
+        };
+        format!(
+            "# quadsim tune found no result in {} evaluations: {why}.\n# These are the starting gains, unchanged.\n",
+            tuned.evaluations
+        )
+    } else {
+        format!(
+            "# Tuned by quadsim tune: objective {} from {:.6} to {:.6} in {} evaluations.\n",
+            spec.objective.text(),
+            tuned.start_cost,
+            tuned.best_cost,
+            tuned.evaluations
+        )
+    };
     Output::create("--out", &path)?.commit_bytes((header + &tuned.tuned.to_toml()).as_bytes())?;
     let mut files = vec![csv, json, path, picture];
     if let Some(rrd) = rrd {

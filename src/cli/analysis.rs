@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use super::console::say;
+use super::console::{say, tell};
 use anyhow::{Result, bail};
 use clap::Parser as _;
 
@@ -14,10 +14,11 @@ use crate::analysis::freqresp::freqresp;
 use crate::analysis::montecarlo::{self, MonteCarloOutput, MonteCarloStudy, montecarlo};
 use crate::analysis::report::report;
 use crate::analysis::shard::{self, ShardSpec, Study};
+use crate::analysis::spec::DIVERGED_COST;
 use crate::analysis::sweep::{self, SweepOutput, SweepStudy, sweep};
 use crate::analysis::tune::{TuneOutput, tune};
 use crate::analysis::{Outputs, fingerprint_of};
-use crate::metrics::format_value;
+use crate::metrics::{Metrics, format_value};
 use crate::scenario::Scenario;
 
 fn print_files(files: &[PathBuf]) {
@@ -170,6 +171,12 @@ pub fn run_tune(s: &ScenarioArgs, args: &TuneArgs) -> Result<ExitCode> {
     let spec = &args.study();
     let base = load(s, spec.controller)?;
     let TuneOutput { tuned: result, files } = tune(&base, spec, &args.outputs())?;
+    // A cost at or above DIVERGED_COST is no result: say when the run diverged instead.
+    let cost = |cost: f64, m: &Metrics| match (cost < DIVERGED_COST, m.divergence_time_s) {
+        (true, _) => format_value(Some(cost)),
+        (false, Some(t)) => format!("diverged {t:.2} s"),
+        (false, None) => "undefined".to_string(),
+    };
     say!(
         "quadsim tune: {} on {}, {} evaluations",
         spec.objective.text(),
@@ -183,8 +190,8 @@ pub fn run_tune(s: &ScenarioArgs, args: &TuneArgs) -> Result<ExitCode> {
     say!(
         "{:<44} {:>14} {:>14}",
         "objective",
-        format_value(Some(result.start_cost)),
-        format_value(Some(result.best_cost))
+        cost(result.start_cost, &result.before),
+        cost(result.best_cost, &result.after)
     );
     for term in &spec.objective.terms {
         let sel = &term.1;
@@ -196,6 +203,27 @@ pub fn run_tune(s: &ScenarioArgs, args: &TuneArgs) -> Result<ExitCode> {
         );
     }
     print_files(&files);
+    if result.best_cost >= DIVERGED_COST {
+        let best = match result.after.divergence_time_s {
+            Some(t) => format!("the best diverged at t = {t:.3} s"),
+            None => {
+                format!("none had the objective defined ({})", spec.objective.undefined_terms(&result.after).join(", "))
+            }
+        };
+        tell!(
+            "error: no point of the {} evaluations gave a result: {best}; tuned.toml keeps the starting gains. \
+             Start from gains that fly, or tune fewer keys at a time",
+            result.evaluations
+        );
+        return Ok(ExitCode::FAILURE);
+    }
+    if result.before.diverged {
+        tell!(
+            "note: the starting point diverged at t = {:.3} s; the search ranked diverged runs by how long they \
+             lasted until one flew",
+            result.before.divergence_time_s.unwrap_or(0.0)
+        );
+    }
     Ok(ExitCode::SUCCESS)
 }
 

@@ -239,3 +239,54 @@ fn keys_a_controller_ignores_are_refused_and_out_of_range_draws_are_redrawn() {
     assert_eq!(masses.len(), 40);
     assert!(masses.iter().all(|m| *m > 0.0 && *m <= 1000.0), "{masses:?}");
 }
+
+/// `quadsim tune` from a start where the objective had no value reported "3 evaluations", 1e12 before and
+/// after, exit status 0 and an unchanged `tuned.toml`. An objective undefined at the start is now refused
+/// before anything is optimised or written; a search in which nothing flies exits non-zero and says so, and
+/// its `tuned.toml` says that its gains are the start's.
+#[test]
+fn tuning_that_has_nowhere_to_go_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    // The pitch step's window cut to 50 ms, before the step settles: no settling time at the start.
+    let undefined = dir.path().join("undefined");
+    let out = quadsim(&[
+        "tune",
+        "scenarios/pitch_step.toml",
+        "--set",
+        "trajectory.test.duration=0.05",
+        "--params",
+        "controller.attitude.k_s",
+        "--objective",
+        "step_settling_time_s",
+        "--out",
+        undefined.to_str().unwrap(),
+    ]);
+    let stderr = text(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(stderr.contains("undefined at the start (step_settling_time_s = NaN)"), "{stderr}");
+    assert!(!undefined.exists(), "nothing is written");
+    // A divergence limit of 1 cm against the spiral's 2.5 m initial offset: every run stops at t = 0.
+    let diverging = dir.path().join("diverging");
+    let out = quadsim(&[
+        "tune",
+        &paper(),
+        "--set",
+        "sim.duration=1",
+        "--set",
+        "sim.divergence.max_position_error=0.01",
+        "--params",
+        "controller.position.k_s",
+        "--budget",
+        "4",
+        "--objective",
+        "position_rmse_m.norm",
+        "--out",
+        diverging.to_str().unwrap(),
+    ]);
+    let (stdout, stderr) = (text(&out.stdout), text(&out.stderr));
+    assert_eq!(out.status.code(), Some(1), "{stdout}{stderr}");
+    assert!(stderr.contains("no point of the") && stderr.contains("diverged at t = 0.000 s"), "{stderr}");
+    assert!(stdout.contains("diverged 0.00 s"), "the objective is not shown as a number: {stdout}");
+    let tuned = std::fs::read_to_string(diverging.join("tuned.toml")).unwrap();
+    assert!(tuned.starts_with("# quadsim tune found no result in"), "{tuned}");
+}
