@@ -51,22 +51,18 @@ impl VehicleParams {
 
 crate::named_enum! {
     /// What the controller's thrust and torques act through (`vehicle.actuation`).
+    #[derive(Default)]
     pub enum Actuation {
         /// Real rotors, the default: the allocation turns (u1..u4) into rotor speeds within
         /// [`RotorParams::min_speed`, `RotorParams::max_speed`] (desaturating what does not fit), the
         /// motors follow with their lag, and the thrust and torques are what those speeds make. What is
         /// recorded is what acted.
+        #[default]
         Rotors => "rotors",
         /// The paper's idealisation: (u1..u4) act as commanded, even where they would need a rotor to spin
         /// backwards or faster than it can. No rotor speed is recorded, as no rotor made the wrench; the rotor
         /// options but the coefficient errors cannot act and are warned of.
         Wrench => "wrench",
-    }
-}
-
-impl Default for Actuation {
-    fn default() -> Self {
-        Self::Rotors
     }
 }
 

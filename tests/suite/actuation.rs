@@ -47,9 +47,9 @@ fn the_default_rotors_make_what_is_recorded() {
         let speed = r.rotor_speed.expect("real rotors have speeds");
         assert!(speed.iter().all(|w| (0.0..=max).contains(w)), "t = {}: {speed:?}", r.t);
         let made = plus_wrench(&scenario.vehicle.params, speed);
-        for i in 0..4 {
+        for (i, (applied, made)) in r.applied.iter().zip(made).enumerate() {
             let scale = if i == 0 { 30.0 } else { 2.0 };
-            assert_close(r.applied[i], made[i], 1e-12 * scale, &format!("t = {} s, u{}", r.t, i + 1));
+            assert_close(*applied, made, 1e-12 * scale, &format!("t = {} s, u{}", r.t, i + 1));
         }
         assert!(r.applied[0] >= 0.0);
         saturated += usize::from(r.unrealisable);
@@ -100,8 +100,8 @@ fn the_ideal_wrench_is_named_and_records_no_rotor_speeds() {
         assert_eq!(r.applied, r.control.u, "t = {} s", r.t);
         assert_eq!(r.rotor_speed, None, "t = {} s", r.t);
         let needed = plus_demand(&paper.vehicle.params, r.control.u);
-        for i in 0..4 {
-            assert_close(r.rotor_demand[i], needed[i], 1e-6 * needed[i].abs().max(1.0), "demand");
+        for (demand, needed) in r.rotor_demand.iter().zip(needed) {
+            assert_close(*demand, needed, 1e-6 * needed.abs().max(1.0), "demand");
         }
         if needed.iter().any(|s| *s < 0.0) {
             reversed_until = r.t;
