@@ -35,6 +35,7 @@ __all__ = [
     "Scenario",
     "Series",
     "compare",
+    "margins",
     "montecarlo",
     "run",
 ]
@@ -141,6 +142,12 @@ def run(scenario: Scenario, controller: Optional[str] = None, *, trace: bool = T
     for the 60 s paper run); ``rate`` thins them as ``--rrd-rate`` does. The GIL is released while it flies.
     """
     return _flown(scenario, controller, _native.run(scenario, controller, trace, rate), rate)
+
+
+def margins(scenario: Scenario, controller: Optional[str] = None) -> Dict[str, Any]:
+    """Every loop's gain, phase and delay margins and the observers' poles, as ``quadsim margins --json``
+    writes them: ``{"controller", "loops": [{"name", "gain_margin_db", ...}], "observers": [...]}``."""
+    return json.loads(_native.margins(scenario, controller))
 
 
 def compare(scenario: Scenario, controllers: Sequence[str] = CONTROLLERS, *, trace: bool = True,

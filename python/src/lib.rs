@@ -396,6 +396,21 @@ impl PyMonteCarlo {
     }
 }
 
+/// Every loop's margins and the observers' reports of `scenario`'s controller (`controller` instead, if
+/// given), as JSON: `quadsim margins --json`'s content, from the same code.
+#[pyfunction]
+#[pyo3(signature = (scenario, controller=None))]
+fn margins(scenario: &PyScenario, controller: Option<&str>) -> PyResult<String> {
+    let mut s = scenario.inner.clone();
+    if let Some(name) = controller {
+        s.controller.kind = self::controller(name)?;
+    }
+    let loops = quadsim::analysis::margins::report(&s);
+    let observers = quadsim::sim::observer_reports(&s);
+    let json = serde_json::json!({ "controller": s.controller.kind.name(), "loops": loops, "observers": observers });
+    Ok(json.to_string())
+}
+
 /// The core's version: a chunk is only assembled by the build that ran it.
 #[pyfunction]
 fn version() -> &'static str {
@@ -417,5 +432,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(save_rrd, m)?)?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
     m.add_function(wrap_pyfunction!(controllers, m)?)?;
+    m.add_function(wrap_pyfunction!(margins, m)?)?;
     Ok(())
 }

@@ -162,3 +162,14 @@ def test_the_gil_is_released_while_simulating():
     inside = [start] + [t for t in ticks if start < t < end] + [end]
     longest = max(b - a for a, b in zip(inside, inside[1:]))
     assert longest < 0.25 * (end - start), f"the main thread waited {longest:.3f} s of a {end - start:.3f} s call"
+
+
+@pytest.mark.parametrize("name,controller", [("pitch_step", "pid"), ("rotor_limits", None), ("mocap_mems", None)])
+def test_margins_equal_the_clis(tmp_path, name, controller):
+    """``quadsim.margins`` is ``quadsim margins --json``, number for number, from the same code."""
+    path = SCENARIOS / f"{name}.toml"
+    ours = quadsim.margins(quadsim.Scenario.load(str(path)), controller)
+    out = tmp_path / "margins.json"
+    cli("margins", str(path), *(["--controller", controller] if controller else []), "--json", str(out))
+    assert ours == json.loads(out.read_text())
+    assert [loop["name"] for loop in ours["loops"]] == ["attitude φ", "attitude θ", "attitude ψ", "position z"]

@@ -14,10 +14,20 @@
 //! the plant input: L = −D A_y P / (1 − A_a D_obs); the closed loop's error per unit of disturbance
 //! acceleration is P/(1 + L).
 //!
+//! Motor lag (real rotors with `vehicle.rotors.time_constant` τ > 0): linearised about an operating
+//! speed ω₀, a rotor's thrust δT = 2 b ω₀ δω follows its command through the motor's first-order lag,
+//! so each loop's acceleration lags the command by 1/(τ s + 1); with a different τ spinning up and down
+//! the slower is taken (the conservative choice). Held over h, the lagged double integrator is
+//! P(z) = h² (z + 1)/(2 (z − 1)²) − τ h/(z − 1) + τ² − τ² (z − 1)/(z − p) and its velocity
+//! V(z) = h/(z − 1) − τ + τ (z − 1)/(z − p), p = e^(−h/τ) (the zero-order-hold equivalents of
+//! 1/(s² (τ s + 1)) and 1/(s (τ s + 1)) by partial fractions; τ = 0 gives the unlagged ones). The
+//! observer is fed the command, not the lagged acceleration, as the controller runs.
+//!
 //! Which loops: the attitude loop as it flies in an attitude test (the position loop off), and the
 //! position loop on z, which the thrust drives directly. x and y act through the attitude loop (its lag, the
-//! command filter between the loops), which is not in this model: they are refused, as are motor lag and
-//! an estimator. A controller model that differs from the vehicle scales the plant's gain.
+//! command filter between the loops), which is not in this model: they are refused, as is an estimator.
+//! A controller model that differs from the vehicle scales the plant's gain. The model is of the loop
+//! inside the rotors' limits: a saturated loop is not linear.
 
 use num_complex::Complex64;
 
@@ -51,6 +61,8 @@ pub struct LoopModel {
     pub inertia: f64,
     /// Realised per commanded acceleration: the controller's model mass (inertia) over the vehicle's.
     plant_gain: f64,
+    /// The motors' time constant τ (s), 0 without lag (or on the ideal wrench).
+    pub motor_lag: f64,
 }
 
 /// The vehicle's mass (position) or inertia about `axis` (attitude).
@@ -102,9 +114,12 @@ impl LoopModel {
         if which == Loop::Position && axis < 2 {
             return Err(NotLinear::Coupled);
         }
-        if scenario.vehicle.rotors.time_constant > 0.0 {
-            return Err(NotLinear::NotModelled("motor lag (vehicle.rotors.time_constant)"));
-        }
+        let rotors = &scenario.vehicle.rotors;
+        let motor_lag = if scenario.vehicle.actuation == crate::model::Actuation::Rotors && rotors.lag() {
+            rotors.time_constant.max(rotors.time_constant_down.unwrap_or(0.0))
+        } else {
+            0.0
+        };
         if !scenario.sensors.is_ideal() || scenario.estimator.kind != crate::estimator::EstimatorKind::Ideal {
             return Err(NotLinear::NotModelled("an estimator's dynamics (sensors and estimator)"));
         }
@@ -146,6 +161,7 @@ impl LoopModel {
             observer,
             inertia: vehicle_inertia(which, axis, &vehicle),
             plant_gain,
+            motor_lag,
         })
     }
 
@@ -195,8 +211,16 @@ impl LoopModel {
     fn plant(&self, omega: f64) -> (Complex64, Complex64) {
         let z = self.z(omega);
         let one = Complex64::new(1.0, 0.0);
-        let k = self.plant_gain;
-        (k * self.h * self.h * (z + one) / (2.0 * (z - one) * (z - one)), k * self.h / (z - one))
+        let (k, h, tau) = (self.plant_gain, self.h, self.motor_lag);
+        let mut p = h * h * (z + one) / (2.0 * (z - one) * (z - one));
+        let mut v = h / (z - one);
+        if tau > 0.0 {
+            let pole = (-h / tau).exp();
+            let lagged = (z - one) / (z - pole);
+            p += -tau * h / (z - one) + tau * tau - tau * tau * lagged;
+            v += -tau + tau * lagged;
+        }
+        (k * p, k * v)
     }
 
     /// The loop transfer function at the plant input, L(e^(jωh)), at `omega` (rad/s).
@@ -288,7 +312,7 @@ impl LoopModel {
 }
 
 /// A loop's stability margins; None where the loop has no such crossing below the Nyquist frequency.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Margins {
     /// −|L| in dB at the phase crossover (∠L = −180°) above the gain crossover of least gain increase to
     /// instability (negative: unstable).
@@ -339,4 +363,37 @@ fn inverse3(m: [[Complex64; 3]; 3]) -> [[Complex64; 3]; 3] {
     };
     let det = m[0][0] * c(0, 0) + m[0][1] * c(0, 1) + m[0][2] * c(0, 2);
     std::array::from_fn(|i| std::array::from_fn(|j| c(j, i) / det))
+}
+
+/// One loop axis of a scenario's controller: its margins, or why the linear model does not cover it.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct LoopReport {
+    /// "attitude φ", …, "position z".
+    pub name: String,
+    /// The margins, when the loop is linear enough to have them.
+    #[serde(flatten)]
+    pub margins: Option<Margins>,
+    /// The motor time constant the model included (s).
+    pub motor_lag_s: Option<f64>,
+    /// Why there are no margins, in a phrase.
+    pub not_linear: Option<String>,
+}
+
+/// Every loop axis of `scenario`'s controller ([`LOOP_AXES`]), as `quadsim margins`, the app's table and
+/// the Python package report them.
+pub fn report(scenario: &Scenario) -> Vec<LoopReport> {
+    LOOP_AXES
+        .iter()
+        .map(|&(which, axis, name)| match LoopModel::new(scenario, which, axis) {
+            Ok(model) => LoopReport {
+                name: name.to_string(),
+                margins: Some(model.margins()),
+                motor_lag_s: Some(model.motor_lag),
+                not_linear: None,
+            },
+            Err(e) => {
+                LoopReport { name: name.to_string(), margins: None, motor_lag_s: None, not_linear: Some(e.to_string()) }
+            }
+        })
+        .collect()
 }

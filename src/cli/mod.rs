@@ -5,6 +5,7 @@ pub mod args;
 mod bench;
 mod console;
 mod csv;
+mod margins;
 mod run;
 mod table;
 
@@ -69,6 +70,18 @@ pub enum Command {
         /// Controller: smc-ieso, smc-eso, smc, pid or pid-eso (default: the scenario's).
         #[arg(long, value_name = "NAME")]
         controller: Option<ControllerKind>,
+    },
+    /// Print every loop's gain, phase and delay margins with their crossovers, and the observers' poles,
+    /// from the linear model of the controller as it runs (control period, hold, latency, motor lag).
+    Margins {
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        /// Controller: smc-ieso, smc-eso, smc, pid or pid-eso (default: the scenario's).
+        #[arg(long, value_name = "NAME")]
+        controller: Option<ControllerKind>,
+        /// Write the margins and the observers' reports as JSON (`-`: standard output).
+        #[arg(long, value_name = "PATH")]
+        json: Option<PathBuf>,
     },
     /// Run several controllers on one scenario and print one table.
     Compare {
@@ -217,6 +230,7 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
             run::compare(&scenario, &controllers, paths)
         }
         Command::Show { scenario, controller } => run::show(&scenario, controller),
+        Command::Margins { scenario, controller, json } => margins::margins(&scenario, controller, json.as_deref()),
         Command::Bench { scenario, repeat } => bench::bench(scenario.as_deref(), repeat),
         Command::Sweep { scenario, args } => analysis::run_sweep(&scenario, &args),
         Command::Montecarlo { scenario, args } => analysis::run_montecarlo(&scenario, &args),

@@ -163,6 +163,15 @@ pub struct ObserverReport {
 }
 
 impl ObserverReport {
+    /// The poles as a person reads them, to 0.1 1/s: one whose imaginary part rounds to zero there is
+    /// written as real (a triple pole −100 is not "−100.0+0.0j, −100.0−0.0j"), the others as a ± bj.
+    pub fn poles_text(&self) -> String {
+        let pole = |p: &[f64; 2]| {
+            if p[1].abs() < 0.05 { format!("{:.1}", p[0]) } else { format!("{:.1}{:+.1}j", p[0], p[1]) }
+        };
+        self.poles.iter().map(pole).collect::<Vec<_>>().join(", ")
+    }
+
     /// One line naming what is violated, or None when the observer is stable.
     pub fn violation(&self) -> Option<String> {
         if self.stable {

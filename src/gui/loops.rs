@@ -180,12 +180,7 @@ impl Loops {
             return;
         }
         for o in &self.observers {
-            let poles: Vec<String> = o
-                .poles
-                .iter()
-                .map(|p| if p[1].abs() < 1e-9 { format!("{:.1}", p[0]) } else { format!("{:.1}{:+.1}j", p[0], p[1]) })
-                .collect();
-            ui.label(format!("{} ({}): poles {}", o.name, o.axis, poles.join(", ")));
+            ui.label(format!("{} ({}): poles {}", o.name, o.axis, o.poles_text()));
             match o.violation() {
                 None => ui.colored_label(
                     egui::Color32::from_rgb(110, 200, 110),

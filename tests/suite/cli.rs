@@ -290,3 +290,46 @@ fn tuning_that_has_nowhere_to_go_says_so() {
     let tuned = std::fs::read_to_string(diverging.join("tuned.toml")).unwrap();
     assert!(tuned.starts_with("# quadsim tune found no result in"), "{tuned}");
 }
+
+/// `quadsim margins` prints and writes (`--json`) the numbers of the loop model the app's table shows, from
+/// the same code: on the pitch step flown by PID with motor lag, the JSON's margins are `LoopModel`'s; a
+/// scenario with an estimator says which loops the model does not cover and why.
+#[test]
+fn margins_are_scriptable_and_the_models_own() {
+    use quadsim::analysis::margins::LoopModel;
+    use quadsim::control::Loop;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("margins.json");
+    let set = ["--set", "vehicle.rotors.time_constant=0.008"];
+    let out = quadsim(
+        &[
+            &["margins", "scenarios/pitch_step.toml", "--controller", "pid"][..],
+            &set,
+            &["--json", path.to_str().unwrap()],
+        ]
+        .concat(),
+    );
+    let stdout = text(&out.stdout);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(stdout.contains("attitude θ") && stdout.contains("8.0 ms") && stdout.contains("no observer"), "{stdout}");
+    let scenario = quadsim::Scenario::load(
+        &root().join("scenarios/pitch_step.toml"),
+        &["controller.kind=pid".parse().unwrap(), "vehicle.rotors.time_constant=0.008".parse().unwrap()],
+    )
+    .unwrap();
+    let model = LoopModel::new(&scenario, Loop::Attitude, 1).unwrap().margins();
+    let json = json(&path);
+    let theta = &json["loops"][1];
+    assert_eq!(theta["name"], "attitude θ");
+    assert_eq!(theta["delay_margin_s"].as_f64(), model.delay_margin_s);
+    assert_eq!(theta["phase_margin_deg"].as_f64(), model.phase_margin_deg);
+    assert_eq!(theta["motor_lag_s"].as_f64(), Some(0.008));
+    // With an estimator the loops are not linear in this model, and the output says so.
+    let out = quadsim(&["margins", "scenarios/mocap_mems.toml", "--json", "-"]);
+    let listed: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(listed["loops"][0]["not_linear"].as_str().unwrap().contains("estimator"), "{listed}");
+    assert_eq!(listed["observers"].as_array().unwrap().len(), 2, "the observers' reports are there all the same");
+    // The attitude ESO's triple pole at −100 reads as three reals, not "−100.0+0.0j, −100.0−0.0j".
+    let printed = text(&quadsim(&["margins", "scenarios/pitch_step.toml"]).stdout);
+    assert!(printed.contains("poles -100.0, -100.0, -100.0;"), "{printed}");
+}

@@ -203,3 +203,47 @@ fn a_pid_attitude_loop_flown_across_its_delay_margin_goes_unstable_there() {
     let (diverged, late) = fly(above);
     assert!(diverged || late > 0.05, "{above} s of latency (margin {dm} s): the loop blows up, {late} rad");
 }
+
+/// The delay margin with motor lag, flown on real rotors: the motors' first-order lag (τ = 8 ms) takes
+/// phase from the PID attitude loop, so its delay margin is smaller than without lag, and the lagged
+/// model's margin is the one the flight finds: 0.8 × it of latency settles, 1.2 × it blows up (15.0 ms with
+/// the lag, 20.6 ms without: 1.2 × 15.0 ms is inside the unlagged margin, so a model that left the lag out
+/// would have called that flight stable). The step is
+/// small (0.01 rad) so that the rotors stay inside their limits after the first steps, where the model
+/// holds.
+#[test]
+fn the_delay_margin_with_motor_lag_is_the_one_flown_on_real_rotors() {
+    let lagged = |tau: f64| {
+        Scenario::load(std::path::Path::new("scenarios/pitch_step.toml"), &[])
+            .unwrap()
+            .with_overrides(&[
+                "controller.kind=pid".into(),
+                "trajectory.test.amplitude=0.01".into(),
+                "sim.duration=3".into(),
+                "vehicle.actuation=rotors".into(),
+                format!("vehicle.rotors.time_constant={tau}"),
+            ])
+            .unwrap()
+    };
+    let margin = |s: &Scenario| LoopModel::new(s, Loop::Attitude, 1).unwrap().margins().delay_margin_s.unwrap();
+    let base = lagged(0.008);
+    let dm = margin(&base);
+    let without = margin(&lagged(0.0));
+    assert!(dm < 0.8 * without, "the lag takes phase: {dm} s against {without} s without it");
+    let dt = base.sim.dt;
+    let (below, above) = ((0.8 * dm / dt).floor() * dt, (1.2 * dm / dt).ceil() * dt);
+    assert!(below > 0.6 * dm && above < 1.4 * dm, "the step ({dt} s) resolves the margin ({dm} s)");
+    let fly = |latency: f64| {
+        let s = base.with_overrides(&[format!("sim.control_latency={latency}")]).unwrap();
+        let mut trace = quadsim::Trace::new(1, s.sim.steps() + 1);
+        let m = Simulation::new(&s).run(&mut trace);
+        let late = trace.records.iter().filter(|r| r.t >= 2.5).map(|r| r.attitude_error().y.abs()).fold(0.0, f64::max);
+        let saturated_late = trace.records.iter().filter(|r| r.t >= 1.5 && r.unrealisable).count();
+        (m.diverged, late, saturated_late)
+    };
+    let (diverged, late, saturated) = fly(below);
+    assert!(!diverged && late < 1e-5, "{below} s of latency (margin {dm} s): the loop settles, {late} rad");
+    assert_eq!(saturated, 0, "and the rotors were inside their limits once the step was taken");
+    let (diverged, late, _) = fly(above);
+    assert!(diverged || late > 0.005, "{above} s of latency (margin {dm} s): the loop blows up, {late} rad");
+}
