@@ -5,7 +5,8 @@
 //! with the airframe drag in body axes on the velocity relative to the air, v_a = R(q)ᵀ (v − w):
 //! f_drag = −D_lin v_a − D_quad |v_a| ∘ v_a (component-wise). The paper's plant is the case D = 0, where the
 //! wind w moves nothing, and its Euler-angle form η̇ = W(η) ω is the view of [`super::euler`]. With a
-//! ground ([`super::ground`]) its contact force and torque join the sums.
+//! ground ([`super::ground`]) its contact force and torque join the sums, and with a propeller radius the
+//! thrust gains the ground effect ([`super::params::RotorParams::ground_effect`]).
 //!
 //! With lagged motors the rotor speeds are states too: τ ω̇_i = ω_i,cmd − ω_i, with τ = τ_up while the
 //! rotor spins up and τ_down while it spins down, and (u1..u4) = M ω² of the speeds as they are
@@ -59,6 +60,8 @@ pub struct Plant {
     pub ground: Option<Contact>,
     /// Neither drag nor ground: the paper's plant, whose derivative needs only the thrust direction.
     bare: bool,
+    /// The rotors feel the ground's effect (a ground and a propeller radius).
+    ground_effect: bool,
     /// 1/m and 1/I, so that a derivative multiplies instead of divides.
     inverse_mass: f64,
     inverse_inertia: DVec3,
@@ -76,6 +79,7 @@ impl Plant {
             mixer: rotors.mixer(&params, [1.0; 4]),
             ground: None,
             bare: true,
+            ground_effect: false,
             inverse_mass: 1.0 / params.mass,
             inverse_inertia: DVec3::ONE / params.inertia,
             lag_rates: rotors.lag_rates(),
@@ -92,6 +96,7 @@ impl Plant {
         self.drag = drag;
         self.ground = contact;
         self.bare = self.drag.is_none() && self.ground.is_none();
+        self.ground_effect = self.ground.is_some() && self.rotors.radius > 0.0;
         self
     }
 
@@ -113,13 +118,19 @@ impl Plant {
         }
     }
 
-    /// The thrust and torques the plant produces from `input` in state `x`.
+    /// The thrust and torques the plant produces from `input` in state `x`: with a ground and a propeller
+    /// radius, the thrust is raised by the ground effect at the rotors' height (that of the centre of
+    /// mass: the tilt's differences between the rotors are left out).
     #[inline(always)]
     pub fn wrench(&self, x: &State, input: &PlantInput) -> [f64; 4] {
-        match input {
+        let mut u = match input {
             PlantInput::Wrench(u) => *u,
             PlantInput::RotorCommand(_) => self.mixer.wrench(x.rotor_speed.map(|w| w * w)),
+        };
+        if self.ground_effect {
+            u[0] *= self.rotors.ground_effect(x.position.z);
         }
+        u
     }
 
     /// The drag force (N, inertial) on a vehicle with rotation matrix `rotation` moving at `velocity`

@@ -85,6 +85,8 @@ pub struct RotorParams {
     pub lift_error: [f64; 4],
     /// Each rotor's drag (reaction-torque) coefficient error δ_i: d_i = d (1 + δ_i).
     pub drag_error: [f64; 4],
+    /// The propellers' radius R (m), for the ground effect; 0 (the default) leaves it out.
+    pub radius: f64,
 }
 
 impl Default for RotorParams {
@@ -96,6 +98,7 @@ impl Default for RotorParams {
             time_constant_down: None,
             lift_error: [0.0; 4],
             drag_error: [0.0; 4],
+            radius: 0.0,
         }
     }
 }
@@ -104,6 +107,7 @@ impl RotorParams {
     pub const MAX_SPEED: Limit = Limit::new(Range::positive(1e5), "rad/s");
     pub const MIN_SPEED: Limit = Limit::new(Range::closed(0.0, 1e5), "rad/s");
     pub const TIME_CONSTANT: Limit = Limit::new(Range::closed(0.0, 10.0), "s");
+    pub const RADIUS: Limit = Limit::new(Range::closed(0.0, 5.0), "m");
     /// A rotor's lift or drag coefficient error ε_i, δ_i (fraction): −1 would be no rotor at all.
     pub const COEFFICIENT_ERROR: Limit = Limit::new(Range { lo: -1.0, hi: 1.0, lo_open: true, hi_open: false }, "");
 
@@ -139,6 +143,7 @@ impl RotorParams {
                 );
             }
         }
+        c.limit(&format!("{key}.radius"), self.radius, Self::RADIUS);
         for i in 0..4 {
             c.limit(&format!("{key}.lift_error[{i}]"), self.lift_error[i], Self::COEFFICIENT_ERROR);
             c.limit(&format!("{key}.drag_error[{i}]"), self.drag_error[i], Self::COEFFICIENT_ERROR);
@@ -156,6 +161,18 @@ impl RotorParams {
     pub fn lag_rates(&self) -> (f64, f64) {
         let down = self.time_constant_down.unwrap_or(self.time_constant);
         (1.0 / self.time_constant, 1.0 / down)
+    }
+
+    /// The ground effect on the thrust of rotors whose plane is `height` above the ground (Cheeseman and
+    /// Bennett 1955, from the method of images): T / T_∞ = 1 / (1 − (R / 4z)²). The formula is singular
+    /// at z = R/4 and is not meant below about z = R/2, where it gives 4/3: the height is taken at least
+    /// R/2. 1 without a radius.
+    pub fn ground_effect(&self, height: f64) -> f64 {
+        if self.radius <= 0.0 {
+            return 1.0;
+        }
+        let ratio = self.radius / (4.0 * height.max(0.5 * self.radius));
+        1.0 / (1.0 - ratio * ratio)
     }
 
     /// The squared speeds a rotor can hold, [ω_min², ω_max²] (rad²/s²).

@@ -648,6 +648,13 @@ impl Scenario {
                 figures.hover_speed
             ));
         }
+        if self.vehicle.rotors.radius > 0.0 && !self.ground.enabled {
+            warnings.push(format!(
+                "vehicle.rotors.radius = {} m cannot act: it sets the ground effect, and there is no ground; set \
+                 ground.enabled = true",
+                self.vehicle.rotors.radius
+            ));
+        }
         if self.vehicle.actuation == Actuation::Wrench {
             let r = &self.vehicle.rotors;
             let d = RotorParams::default();

@@ -446,3 +446,34 @@ fn a_fault_between_control_steps_reaches_the_plant_at_once() {
     let lost = 0.5 * 1.2e-6 * w[0] * w[0];
     assert_close(after.applied[0], before.applied[0] - lost, 1e-9, "thrust lost at the fault");
 }
+
+/// The ground effect (Cheeseman and Bennett 1955): thrust T / T_∞ = 1 / (1 − (R / 4z)²), with the height
+/// held at R/2 at least (4/3 there); none without a ground. On a level vehicle hovering its weight at 0.2 m
+/// with 0.127 m propellers the plant's vertical acceleration is g (k − 1), k = 1 / (1 − (0.127 / 0.8)²).
+#[test]
+fn the_ground_effect_is_cheeseman_and_bennett() {
+    use quadsim::model::dynamics::Environment;
+    use quadsim::model::{DragParams, Plant, PlantInput, RotorParams, State};
+    let rotors = RotorParams { radius: 0.127, ..RotorParams::default() };
+    let r = 0.127;
+    assert_close(rotors.ground_effect(r), 16.0 / 15.0, 1e-12, "at z = R");
+    assert_close(rotors.ground_effect(2.0 * r), 64.0 / 63.0, 1e-12, "at z = 2R");
+    assert_close(rotors.ground_effect(0.1 * r), 4.0 / 3.0, 1e-12, "held at z = R/2");
+    assert_close(rotors.ground_effect(100.0 * r), 1.0, 1e-5, "far above");
+    assert_eq!(RotorParams::default().ground_effect(0.01), 1.0, "no radius, no effect");
+
+    let s = paper_with(&["ground.enabled=true", "vehicle.rotors.radius=0.127", "vehicle.initial_position=[0, 0, 0.2]"]);
+    let weight = s.vehicle.params.mass * s.vehicle.params.gravity;
+    let x = State { position: glam::DVec3::new(0.0, 0.0, 0.2), ..State::default() };
+    let input = PlantInput::Wrench([weight, 0.0, 0.0, 0.0]);
+    let with = Plant::new(s.vehicle.params, s.vehicle.rotors).with_world(DragParams::default(), s.contact());
+    let k = 1.0 / (1.0 - (0.127f64 / 0.8).powi(2));
+    let a = with.derivative(&x, &input, &Environment::default()).velocity.z;
+    assert_close(a, 9.81 * (k - 1.0), 1e-12, "vertical acceleration in ground effect");
+    assert_close(with.wrench(&x, &input)[0], k * weight, 1e-12, "the thrust recorded is the one that acts");
+    let without = Plant::new(s.vehicle.params, s.vehicle.rotors).with_world(DragParams::default(), None);
+    assert_close(without.derivative(&x, &input, &Environment::default()).velocity.z, 0.0, 1e-12, "no ground");
+    // A radius without a ground is a setting that cannot act.
+    let idle = paper_with(&["vehicle.rotors.radius=0.127"]);
+    assert!(idle.warnings().iter().any(|w| w.contains("vehicle.rotors.radius = 0.127 m cannot act")));
+}
