@@ -6,7 +6,9 @@
 //! f_drag = −D_lin v_a − D_quad |v_a| ∘ v_a (component-wise). The paper's plant is the case D = 0, where the
 //! wind w moves nothing, and its Euler-angle form η̇ = W(η) ω is the view of [`super::euler`]. With a
 //! ground ([`super::ground`]) its contact force and torque join the sums, and with a propeller radius the
-//! thrust gains the ground effect ([`super::params::RotorParams::ground_effect`]).
+//! thrust gains the ground effect ([`super::params::RotorParams::ground_effect`]). Rotor drag (RotorPy's
+//! H force, `vehicle.rotors.drag`): rotor i at hub r_i feels H_i = −ωi K (v_a + ω × r_i) (body), which
+//! joins f_drag and adds Σ r_i × H_i to the torque.
 //!
 //! With lagged motors the rotor speeds are states too: τ ω̇_i = ω_i,cmd − ω_i, with τ = τ_up while the
 //! rotor spins up and τ_down while it spins down, and (u1..u4) = M ω² of the speeds as they are
@@ -62,6 +64,8 @@ pub struct Plant {
     bare: bool,
     /// The rotors feel the ground's effect (a ground and a propeller radius).
     ground_effect: bool,
+    /// The rotor hubs r_i (m, body), where rotor drag acts.
+    hubs: [DVec3; 4],
     /// 1/m and 1/I, so that a derivative multiplies instead of divides.
     inverse_mass: f64,
     inverse_inertia: DVec3,
@@ -78,8 +82,9 @@ impl Plant {
             drag: DragParams::default(),
             mixer: rotors.mixer(&params, [1.0; 4]),
             ground: None,
-            bare: true,
+            bare: rotors.drag == DVec3::ZERO,
             ground_effect: false,
+            hubs: super::rotor::hubs(&params),
             inverse_mass: 1.0 / params.mass,
             inverse_inertia: DVec3::ONE / params.inertia,
             lag_rates: rotors.lag_rates(),
@@ -95,7 +100,7 @@ impl Plant {
     pub fn with_world(mut self, drag: DragParams, contact: Option<Contact>) -> Self {
         self.drag = drag;
         self.ground = contact;
-        self.bare = self.drag.is_none() && self.ground.is_none();
+        self.bare = self.drag.is_none() && self.ground.is_none() && self.rotors.drag == DVec3::ZERO;
         self.ground_effect = self.ground.is_some() && self.rotors.radius > 0.0;
         self
     }
@@ -145,6 +150,25 @@ impl Plant {
         *rotation * body
     }
 
+    /// Rotor drag (RotorPy's H force): each rotor's −ωi K (v_air + ω × r_i) at its hub; the force
+    /// (N, inertial) and its torque about the centre of mass (N·m, body). The speeds are the state's (the
+    /// motors' with lag, the commanded ones without); none with the ideal wrench, whose state has none.
+    #[inline]
+    fn rotor_drag(&self, rotation: &DMat3, x: &State, wind: DVec3) -> (DVec3, DVec3) {
+        let k = self.rotors.drag;
+        if k == DVec3::ZERO {
+            return (DVec3::ZERO, DVec3::ZERO);
+        }
+        let air = rotation.transpose() * (x.velocity - wind);
+        let (mut force, mut torque) = (DVec3::ZERO, DVec3::ZERO);
+        for (hub, w) in self.hubs.iter().zip(x.rotor_speed) {
+            let h = -w * (k * (air + x.body_rate.cross(*hub)));
+            force += h;
+            torque += hub.cross(h);
+        }
+        (*rotation * force, torque)
+    }
+
     /// ẋ = f(x, u, env) of the module's equations.
     #[inline(always)]
     pub fn derivative(&self, x: &State, input: &PlantInput, env: &Environment) -> State {
@@ -157,11 +181,11 @@ impl Plant {
     pub fn derivative_and_loads(&self, x: &State, input: &PlantInput, env: &Environment) -> (State, Loads) {
         let p = &self.params;
         let q = x.attitude;
-        let Forces { u, thrust_direction, drag, contact_force, contact_torque } = self.forces(x, input, env);
+        let Forces { u, thrust_direction, drag, contact_force, other_torque } = self.forces(x, input, env);
         let force = thrust_direction * u[0] + env.force + drag + contact_force;
         let accel = force * self.inverse_mass - DVec3::Z * p.gravity;
         let torque_total =
-            DVec3::new(u[1], u[2], u[3]) + gyroscopic_torque(p.inertia, x.body_rate) + env.torque + contact_torque;
+            DVec3::new(u[1], u[2], u[3]) + gyroscopic_torque(p.inertia, x.body_rate) + env.torque + other_torque;
         let rotor_speed = match input {
             PlantInput::Wrench(_) => [0.0; 4],
             PlantInput::RotorCommand(cmd) => {
@@ -183,13 +207,15 @@ impl Plant {
     }
 }
 
-/// What acts on the airframe in one state: the wrench, the thrust's direction, drag and contact.
+/// What acts on the airframe in one state: the wrench, the thrust's direction, drag (the airframe's and
+/// the rotors'), contact.
 struct Forces {
     u: [f64; 4],
     thrust_direction: DVec3,
     drag: DVec3,
     contact_force: DVec3,
-    contact_torque: DVec3,
+    /// The ground's torque and the rotor drag's (N·m, body).
+    other_torque: DVec3,
 }
 
 impl Plant {
@@ -198,13 +224,16 @@ impl Plant {
         let u = self.wrench(x, input);
         let q = x.attitude;
         // The paper's plant needs only the thrust direction; drag and contact rotate more, with one matrix.
-        let (thrust_direction, drag, (contact_force, contact_torque)) = if self.bare {
+        let (thrust_direction, drag, (contact_force, other_torque)) = if self.bare {
             (quaternion::body_z(q), DVec3::ZERO, (DVec3::ZERO, DVec3::ZERO))
         } else {
             let rotation = quaternion::matrix(q);
-            (rotation.z_axis, self.drag_with(&rotation, x.velocity, env.wind), self.contact_with(x, &rotation))
+            let (rotor_force, rotor_torque) = self.rotor_drag(&rotation, x, env.wind);
+            let (contact, contact_torque) = self.contact_with(x, &rotation);
+            let drag = self.drag_with(&rotation, x.velocity, env.wind) + rotor_force;
+            (rotation.z_axis, drag, (contact, contact_torque + rotor_torque))
         };
-        Forces { u, thrust_direction, drag, contact_force, contact_torque }
+        Forces { u, thrust_direction, drag, contact_force, other_torque }
     }
 
     /// The specific force f = Rᵀ (p̈ + g e3) in the body frame (m/s²): every force but gravity over the

@@ -87,6 +87,11 @@ pub struct RotorParams {
     pub drag_error: [f64; 4],
     /// The propellers' radius R (m), for the ground effect; 0 (the default) leaves it out.
     pub radius: f64,
+    /// Rotor drag (the H force of blade flapping and induced drag, RotorPy's model), per rotor and per
+    /// rad/s of its speed, in body axes (k_d, k_d, k_z) (N·s/m per rad/s): rotor i at hub r_i, turning
+    /// at ωi in air moving at v_i = v_air + ω × r_i past it, feels H_i = −ωi K v_i at its hub. 0 (the
+    /// default) leaves it out.
+    pub drag: glam::DVec3,
 }
 
 impl Default for RotorParams {
@@ -99,6 +104,7 @@ impl Default for RotorParams {
             lift_error: [0.0; 4],
             drag_error: [0.0; 4],
             radius: 0.0,
+            drag: glam::DVec3::ZERO,
         }
     }
 }
@@ -108,6 +114,7 @@ impl RotorParams {
     pub const MIN_SPEED: Limit = Limit::new(Range::closed(0.0, 1e5), "rad/s");
     pub const TIME_CONSTANT: Limit = Limit::new(Range::closed(0.0, 10.0), "s");
     pub const RADIUS: Limit = Limit::new(Range::closed(0.0, 5.0), "m");
+    pub const ROTOR_DRAG: Limit = Limit::new(Range::closed(0.0, 1.0), "N·s/m per rad/s");
     /// A rotor's lift or drag coefficient error ε_i, δ_i (fraction): −1 would be no rotor at all.
     pub const COEFFICIENT_ERROR: Limit = Limit::new(Range { lo: -1.0, hi: 1.0, lo_open: true, hi_open: false }, "");
 
@@ -144,6 +151,7 @@ impl RotorParams {
             }
         }
         c.limit(&format!("{key}.radius"), self.radius, Self::RADIUS);
+        c.limit3(&format!("{key}.drag"), self.drag, Self::ROTOR_DRAG);
         for i in 0..4 {
             c.limit(&format!("{key}.lift_error[{i}]"), self.lift_error[i], Self::COEFFICIENT_ERROR);
             c.limit(&format!("{key}.drag_error[{i}]"), self.drag_error[i], Self::COEFFICIENT_ERROR);

@@ -613,7 +613,7 @@ impl Scenario {
             ));
         }
         // Settings that cannot act on this run: said, with what would make them matter.
-        if self.vehicle.drag.is_none() && !self.wind.is_calm() {
+        if self.vehicle.drag.is_none() && self.vehicle.rotors.drag == DVec3::ZERO && !self.wind.is_calm() {
             warnings.push(
                 "the wind moves nothing: the vehicle has no drag (vehicle.drag.linear and .quadratic are 0), and \
                  the air acts through drag alone; give drag coefficients (e.g. vehicle.drag.linear = [0.3, 0.3, 0.1])"
@@ -663,6 +663,7 @@ impl Scenario {
                 (r.min_speed != d.min_speed).then(|| format!("vehicle.rotors.min_speed = {} rad/s", r.min_speed)),
                 r.lag().then(|| format!("vehicle.rotors.time_constant = {} s", r.time_constant)),
                 r.time_constant_down.map(|t| format!("vehicle.rotors.time_constant_down = {t} s")),
+                (r.drag != DVec3::ZERO).then(|| format!("vehicle.rotors.drag = {:?}", r.drag.to_array())),
             ];
             let idle: Vec<String> = idle.into_iter().flatten().collect();
             let idle: Vec<String> = idle
@@ -697,6 +698,7 @@ impl Scenario {
             || !self.faults.rotors.is_empty()
             || r.lift_error != [0.0; 4]
             || r.drag_error != [0.0; 4]
+            || r.drag != DVec3::ZERO
             || self.ground.enabled
     }
 

@@ -477,3 +477,47 @@ fn the_ground_effect_is_cheeseman_and_bennett() {
     let idle = paper_with(&["vehicle.rotors.radius=0.127"]);
     assert!(idle.warnings().iter().any(|w| w.contains("vehicle.rotors.radius = 0.127 m cannot act")));
 }
+
+/// Rotor drag against RotorPy's equation (`Multirotor.compute_body_wrench`: H_i = −ωi K (v_air + ω × r_i)
+/// at hub r_i), written out component by component for a level "x" vehicle: the plant's acceleration is
+/// Σ H_i / m and its angular acceleration (Σ r_i × H_i − ω × I ω) / I.
+#[test]
+fn rotor_drag_is_rotorpys_h_force() {
+    use quadsim::model::dynamics::Environment;
+    use quadsim::model::{DragParams, Plant, PlantInput, RotorParams, State};
+    let params = VehicleParams { frame: Frame::X, ..VehicleParams::default() };
+    let (kd, kz) = (1e-4, 2e-5);
+    let rotors = RotorParams { drag: DVec3::new(kd, kd, kz), ..RotorParams::default() };
+    let plant = Plant::new(params, rotors).with_world(DragParams::default(), None);
+    let speeds = [1000.0, 1100.0, 900.0, 1050.0];
+    let (v, w) = (DVec3::new(2.0, -1.0, 0.5), DVec3::new(0.3, -0.2, 0.1));
+    let x = State { velocity: v, body_rate: w, rotor_speed: speeds, ..State::default() };
+    let wind = DVec3::new(0.5, 0.0, 0.0);
+    let env = Environment { wind, ..Environment::default() };
+    let rate = plant.derivative(&x, &PlantInput::Wrench([0.0; 4]), &env);
+    // The "x" frame's hubs: l (cos α, sin α, 0) at α = 45°, −45°, 225°, 135°.
+    let a = 0.25 * std::f64::consts::FRAC_1_SQRT_2;
+    let hubs = [(a, a), (a, -a), (-a, -a), (-a, a)];
+    let air = v - wind;
+    let (mut f, mut m) = ([0.0; 3], [0.0; 3]);
+    for ((rx, ry), s) in hubs.into_iter().zip(speeds) {
+        // ω × r with r = (rx, ry, 0): (−ω_z r_y, ω_z r_x, ω_x r_y − ω_y r_x).
+        let local = [air.x - w.z * ry, air.y + w.z * rx, air.z + w.x * ry - w.y * rx];
+        let h = [-s * kd * local[0], -s * kd * local[1], -s * kz * local[2]];
+        // r × h with r_z = 0: (r_y h_z, −r_x h_z, r_x h_y − r_y h_x).
+        let t = [ry * h[2], -rx * h[2], rx * h[1] - ry * h[0]];
+        for i in 0..3 {
+            f[i] += h[i];
+            m[i] += t[i];
+        }
+    }
+    let gravity = DVec3::new(0.0, 0.0, -9.81);
+    let accel = DVec3::from_array(f) / 1.2 + gravity;
+    assert_close((rate.velocity - accel).length(), 0.0, 1e-12, "acceleration");
+    let inertia = params.inertia;
+    let gyro = -w.cross(inertia * w);
+    let spin = (DVec3::from_array(m) + gyro) / inertia;
+    assert_close((rate.body_rate - spin).length(), 0.0, 1e-12, "angular acceleration");
+    // It is there at all: 2 m/s through 4000 rad/s of rotors at 1e-4 is 0.8 N, 0.63 m/s² on x.
+    assert!(f[0] < -0.5, "{f:?}");
+}
