@@ -8,7 +8,9 @@
 //! ground ([`super::ground`]) its contact force and torque join the sums, and with a propeller radius the
 //! thrust gains the ground effect ([`super::params::RotorParams::ground_effect`]). Rotor drag (RotorPy's
 //! H force, `vehicle.rotors.drag`): rotor i at hub r_i feels H_i = −ωi K (v_a + ω × r_i) (body), which
-//! joins f_drag and adds Σ r_i × H_i to the torque.
+//! joins f_drag and adds Σ r_i × H_i to the torque. Spinning rotors of inertia J_r
+//! (`vehicle.rotors.inertia`) carry h = −J_r Σ c_i ωi along body z (c_i = +1 turns clockwise seen from
+//! above, about −z) and add −ω × h e3 − ḣ e3, with ω̇i the motors' own rate (zero without lag).
 //!
 //! With lagged motors the rotor speeds are states too: τ ω̇_i = ω_i,cmd − ω_i, with τ = τ_up while the
 //! rotor spins up and τ_down while it spins down, and (u1..u4) = M ω² of the speeds as they are
@@ -184,7 +186,7 @@ impl Plant {
         let Forces { u, thrust_direction, drag, contact_force, other_torque } = self.forces(x, input, env);
         let force = thrust_direction * u[0] + env.force + drag + contact_force;
         let accel = force * self.inverse_mass - DVec3::Z * p.gravity;
-        let torque_total =
+        let mut torque_total =
             DVec3::new(u[1], u[2], u[3]) + gyroscopic_torque(p.inertia, x.body_rate) + env.torque + other_torque;
         let rotor_speed = match input {
             PlantInput::Wrench(_) => [0.0; 4],
@@ -196,6 +198,16 @@ impl Plant {
                 })
             }
         };
+        let j = self.rotors.inertia;
+        if j > 0.0 {
+            // The rotors' angular momentum along body z, h = −J_r Σ c_i ωi (a rotor turning clockwise seen
+            // from above, c_i = +1, spins about −z), turns with the body and its change reacts on it:
+            // I ω̇ = … − ω × h e3 − ḣ e3.
+            let spins = super::frame::Frame::SPINS;
+            let h = -j * (0..4).map(|i| spins[i] * x.rotor_speed[i]).sum::<f64>();
+            let h_rate = -j * (0..4).map(|i| spins[i] * rotor_speed[i]).sum::<f64>();
+            torque_total += -x.body_rate.cross(DVec3::Z * h) - DVec3::Z * h_rate;
+        }
         let rate = State {
             position: x.velocity,
             velocity: accel,

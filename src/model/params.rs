@@ -92,6 +92,11 @@ pub struct RotorParams {
     /// at ωi in air moving at v_i = v_air + ω × r_i past it, feels H_i = −ωi K v_i at its hub. 0 (the
     /// default) leaves it out.
     pub drag: glam::DVec3,
+    /// Each rotor's (propeller and motor bell's) moment of inertia about its axis J_r (kg·m²): spinning
+    /// rotors carry the angular momentum h = −J_r Σ c_i ωi along body z (c_i = +1 for a rotor turning
+    /// clockwise seen from above, so about −z), which turns with the body, −ω × h e3, and whose change
+    /// reacts on it, −ḣ e3. 0 (the default) leaves it out.
+    pub inertia: f64,
 }
 
 impl Default for RotorParams {
@@ -105,6 +110,7 @@ impl Default for RotorParams {
             drag_error: [0.0; 4],
             radius: 0.0,
             drag: glam::DVec3::ZERO,
+            inertia: 0.0,
         }
     }
 }
@@ -114,6 +120,7 @@ impl RotorParams {
     pub const MIN_SPEED: Limit = Limit::new(Range::closed(0.0, 1e5), "rad/s");
     pub const TIME_CONSTANT: Limit = Limit::new(Range::closed(0.0, 10.0), "s");
     pub const RADIUS: Limit = Limit::new(Range::closed(0.0, 5.0), "m");
+    pub const INERTIA: Limit = Limit::new(Range::closed(0.0, 1.0), "kg·m²");
     pub const ROTOR_DRAG: Limit = Limit::new(Range::closed(0.0, 1.0), "N·s/m per rad/s");
     /// A rotor's lift or drag coefficient error ε_i, δ_i (fraction): −1 would be no rotor at all.
     pub const COEFFICIENT_ERROR: Limit = Limit::new(Range { lo: -1.0, hi: 1.0, lo_open: true, hi_open: false }, "");
@@ -152,6 +159,7 @@ impl RotorParams {
         }
         c.limit(&format!("{key}.radius"), self.radius, Self::RADIUS);
         c.limit3(&format!("{key}.drag"), self.drag, Self::ROTOR_DRAG);
+        c.limit(&format!("{key}.inertia"), self.inertia, Self::INERTIA);
         for i in 0..4 {
             c.limit(&format!("{key}.lift_error[{i}]"), self.lift_error[i], Self::COEFFICIENT_ERROR);
             c.limit(&format!("{key}.drag_error[{i}]"), self.drag_error[i], Self::COEFFICIENT_ERROR);

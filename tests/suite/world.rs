@@ -521,3 +521,31 @@ fn rotor_drag_is_rotorpys_h_force() {
     // It is there at all: 2 m/s through 4000 rad/s of rotors at 1e-4 is 0.8 N, 0.63 m/s² on x.
     assert!(f[0] < -0.5, "{f:?}");
 }
+
+/// Rotor inertia: rotors 1 and 3 turning clockwise seen from above (about −z) at 1200 rad/s, 2 and 4
+/// counter-clockwise at 1000 rad/s, carry h = −J_r (2 · 1200 − 2 · 1000) = −400 J_r along body z. Rolling at
+/// p = 2 rad/s the body feels −ω × h e3 = (0, p h, 0): a pitch torque of −800 J_r, by hand; and motors
+/// spinning rotors 1 and 3 up at 1000 rad/s² each make −ḣ e3 = (0, 0, 2000 J_r) of yaw reaction.
+#[test]
+fn spinning_rotors_are_a_gyroscope_and_react_on_the_body() {
+    use quadsim::model::dynamics::Environment;
+    use quadsim::model::{Plant, PlantInput, RotorParams, State};
+    let j = 3e-5;
+    let params = VehicleParams::default();
+    let rotors = RotorParams { inertia: j, time_constant: 0.05, ..RotorParams::default() };
+    let plant = Plant::new(params, rotors);
+    let speeds = [1200.0, 1000.0, 1200.0, 1000.0];
+    let x = State { body_rate: DVec3::new(2.0, 0.0, 0.0), rotor_speed: speeds, ..State::default() };
+    // The motors held at their speeds: no change of momentum, only the gyroscope.
+    let held = plant.derivative(&x, &PlantInput::RotorCommand(speeds), &Environment::default());
+    let made = Mixer::with_rotors(&params, [1.0; 4], [1.0; 4]).wrench(speeds.map(|w| w * w));
+    let rigid = -x.body_rate.cross(params.inertia * x.body_rate);
+    let expected = (DVec3::new(made[1], made[2], made[3]) + rigid + DVec3::new(0.0, -800.0 * j, 0.0)) / params.inertia;
+    assert_close((held.body_rate - expected).length(), 0.0, 1e-12, "the rotors' gyroscopic torque");
+    // Rotors 1 and 3 commanded 50 rad/s faster with τ = 0.05 s: ω̇ = 1000 rad/s² each.
+    let command = [1250.0, 1000.0, 1250.0, 1000.0];
+    let spun = plant.derivative(&x, &PlantInput::RotorCommand(command), &Environment::default());
+    assert_close(spun.rotor_speed[0], 1000.0, 1e-9, "the motor's rate");
+    let reaction = (spun.body_rate - held.body_rate) * params.inertia;
+    assert_close((reaction - DVec3::new(0.0, 0.0, 2000.0 * j)).length(), 0.0, 1e-12, "the motors' reaction");
+}
