@@ -240,7 +240,7 @@ pub fn compare(args: &ScenarioArgs, kinds: &[ControllerKind], paths: OutputPaths
     let runs: Vec<Result<Metrics>> = sims
         .into_par_iter()
         .map(|mut sim| {
-            let mut recording = outputs.rrd.as_ref().map(|r| r.run_sink(sim.controller_kind().name(), dt));
+            let mut recording = outputs.rrd.as_ref().map(|r| r.run_sink(&sim.controller_name(), dt));
             let metrics = sim.run(&mut recording);
             if let Some(recording) = recording {
                 recording.finish(&metrics)?;

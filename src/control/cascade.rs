@@ -199,8 +199,8 @@ fn report(spec: &LoopSpec, gains: &[EsoGains; 3], k: DVec3, params: &ControllerP
 }
 
 impl<L: LoopLaw> Controller for Cascade<L> {
-    fn kind(&self) -> ControllerKind {
-        self.params.kind
+    fn kind(&self) -> Option<ControllerKind> {
+        Some(self.params.kind)
     }
 
     fn command_into(&mut self, x: &Measurement, r: &Reference, out: &mut ControlOutput) {

@@ -70,14 +70,30 @@ pub struct ControlOutput {
     pub tilt_limited: bool,
 }
 
-/// A flight controller: measurement and reference in, thrust and torques out. It never sees the plant's
-/// state: whatever it knows comes through the [`Measurement`].
+/// A flight controller: measurement and reference in, thrust and torques out — the door through which
+/// quadsim's own laws and a user's fly the same loop ([`crate::Simulation::with_plugin`]).
 ///
-/// The simulation calls [`Controller::command`] at t_k and then [`Controller::observe`] with what was
-/// actually applied, so observers and filters advance from (y_k, u_k) (EQUATIONS.md, decision 4).
+/// What it sees: the [`Measurement`] at the control step's time (position, velocity, ZYX Euler angles and
+/// body rates as the estimator believes them, or the truth through ideal sensors; SI units, radians), and the
+/// [`Reference`] at that time (position, velocity, acceleration and the yaw with its rates). Never the
+/// plant's state. What it returns: [`ControlOutput::u`], the thrust u1 (N, along body z) and the body
+/// torques u2..u4 (N·m); the other fields are diagnostics the recording shows (zero when left default).
+/// What happens to the command is the scenario's: the control latency, the rotors' allocation and limits,
+/// the motors' lag.
+///
+/// The simulation calls [`Controller::command_into`] every control period (`sim.control_dt`) at t_k, then
+/// [`Controller::observe`] with the thrust and torques in effect over the period and whether the rotors
+/// could not give what was asked, so that observers, filters and integrators advance from (y_k, u_k).
 pub trait Controller: Send {
-    /// Which controller this is.
-    fn kind(&self) -> ControllerKind;
+    /// Which built-in controller this is, for the menus and the loop models; None for a plug-in.
+    fn kind(&self) -> Option<ControllerKind> {
+        None
+    }
+
+    /// The controller's name, as the metrics, tables and recordings show it.
+    fn name(&self) -> String {
+        self.kind().map_or_else(|| "plug-in".to_string(), |k| k.name().to_string())
+    }
 
     /// The command for `measured` (taken at its sample time) and the reference at that time.
     fn command(&mut self, measured: &Measurement, reference: &Reference) -> ControlOutput {
@@ -92,11 +108,22 @@ pub trait Controller: Send {
 
     /// Advances observers, filters and integrators over one control period `h` (s), given the measurement
     /// at the start of the period, the thrust and torques `applied` over it, and whether the rotors
-    /// `clamped` the command in effect (it asked for more than they give).
-    fn observe(&mut self, h: f64, measured: &Measurement, applied: [f64; 4], clamped: bool);
+    /// `clamped` the command in effect (it asked for more than they give). Nothing, for a controller
+    /// without state.
+    fn observe(&mut self, h: f64, measured: &Measurement, applied: [f64; 4], clamped: bool) {
+        let _ = (h, measured, applied, clamped);
+    }
 
-    /// Stability of each observer as wired (empty without observers).
-    fn observer_reports(&self) -> Vec<ObserverReport>;
+    /// Stability of each observer as wired (empty without observers: the metrics of observers are then
+    /// n/a).
+    fn observer_reports(&self) -> Vec<ObserverReport> {
+        Vec::new()
+    }
+
+    /// Its tunable parameters by name, as a person reads them (empty unless the controller lists them).
+    fn parameters(&self) -> Vec<(String, f64)> {
+        Vec::new()
+    }
 }
 
 /// The controller `params.kind` names, believing the vehicle is `model`, run every `control_dt` seconds and

@@ -22,8 +22,8 @@ impl OpenLoop {
 }
 
 impl Controller for OpenLoop {
-    fn kind(&self) -> ControllerKind {
-        ControllerKind::None
+    fn kind(&self) -> Option<ControllerKind> {
+        Some(ControllerKind::None)
     }
 
     fn command_into(&mut self, _measured: &Measurement, _reference: &Reference, out: &mut ControlOutput) {

@@ -6,7 +6,6 @@
 use glam::DVec3;
 
 use super::{Metrics, OutageReport};
-use crate::control::ControllerKind;
 use crate::control::observer::ObserverReport;
 use crate::scenario::Scenario;
 use crate::sim::step::{Divergence, StepRecord, StepSink};
@@ -168,7 +167,8 @@ impl OutageWatch {
 /// Accumulates the metrics of a run, step by step.
 #[derive(Clone, Debug)]
 pub struct MetricsAccumulator {
-    controller: ControllerKind,
+    /// The controller's name.
+    controller: String,
     actuation: crate::model::Actuation,
     transient: f64,
     observers: Vec<ObserverReport>,
@@ -220,7 +220,7 @@ pub struct MetricsAccumulator {
 
 impl MetricsAccumulator {
     /// An empty accumulator for a run of `scenario` flown by `controller`.
-    pub fn new(scenario: &Scenario, controller: ControllerKind, observers: Vec<ObserverReport>) -> Self {
+    pub fn new(scenario: &Scenario, controller: String, observers: Vec<ObserverReport>) -> Self {
         let band = peak_bound(&scenario.disturbance.force) * scenario.metrics.settle_fraction;
         let mut windows: Vec<[f64; 2]> = scenario.sensors.position.outages.clone();
         windows.sort_by(|a, b| a[0].total_cmp(&b[0]));
@@ -240,12 +240,14 @@ impl MetricsAccumulator {
             })
             .collect();
         let has_belief = scenario.estimator.kind != crate::estimator::EstimatorKind::Ideal;
+        // A controller has observers exactly when it reports on them (a plug-in's too).
+        let has_observer = !observers.is_empty();
         Self {
             controller,
             actuation: scenario.vehicle.actuation,
             transient: scenario.metrics.transient,
             observers,
-            has_observer: controller.has_observer(),
+            has_observer,
             position: Windowed::default(),
             attitude: Windowed::default(),
             force_raw: Windowed::default(),
@@ -417,7 +419,7 @@ impl MetricsAccumulator {
             self.outages.iter().filter(|o| o.before.is_some()).map(OutageWatch::report).collect();
         let step = self.step.as_ref().and_then(|s| s.finish(dt));
         Metrics {
-            controller: self.controller.name().to_string(),
+            controller: self.controller.clone(),
             actuation: self.actuation,
             steps,
             sim_time_s: duration,

@@ -146,6 +146,18 @@ impl Simulation {
 
     /// A run of `scenario` flown by `kind` instead of the scenario's controller.
     pub fn with_controller(scenario: &Scenario, kind: ControllerKind) -> Self {
+        Self::flown_by(scenario, |initial| controller(scenario, kind, initial))
+    }
+
+    /// A run of `scenario` flown by a controller of the caller's (a plug-in: any [`Controller`]), made by
+    /// `make` from the measurement at t = 0. Everything else is the scenario's, as for a built-in one: the
+    /// sensors and estimator, the latency, the actuation, the world, the metrics and the recording.
+    pub fn with_plugin(scenario: &Scenario, make: impl FnOnce(&Measurement) -> Box<dyn Controller>) -> Self {
+        Self::flown_by(scenario, |initial| make(&Measurement::of_state(0.0, initial)))
+    }
+
+    /// A run of `scenario` with the controller `make` builds on the initial state.
+    fn flown_by(scenario: &Scenario, make: impl FnOnce(&State) -> Box<dyn Controller>) -> Self {
         let vehicle = scenario.vehicle.params;
         let model = scenario.model_params();
         let plant = Plant::new(vehicle, scenario.vehicle.rotors).with_world(scenario.vehicle.drag, scenario.contact());
@@ -165,8 +177,8 @@ impl Simulation {
             let (lower, upper) = plant.rotors.speed_squared_range();
             state.rotor_speed = [vehicle.hover_speed_squared().clamp(lower, upper).sqrt(); 4];
         }
-        let controller = controller(scenario, kind, &state);
-        let metrics = MetricsAccumulator::new(scenario, kind, controller.observer_reports());
+        let controller = make(&state);
+        let metrics = MetricsAccumulator::new(scenario, controller.name(), controller.observer_reports());
         let mut sim = Self {
             plant,
             model_mixer: Mixer::new(&model),
@@ -248,9 +260,14 @@ impl Simulation {
         &self.status
     }
 
-    /// Which controller flies.
-    pub fn controller_kind(&self) -> ControllerKind {
+    /// Which built-in controller flies; None for a plug-in.
+    pub fn controller_kind(&self) -> Option<ControllerKind> {
         self.controller.kind()
+    }
+
+    /// The name of the controller that flies, as the metrics give it.
+    pub fn controller_name(&self) -> String {
+        self.controller.name()
     }
 
     /// The observers' stability reports.

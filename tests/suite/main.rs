@@ -21,6 +21,7 @@ mod metric_table;
 mod outputs;
 mod paper_like;
 mod physics;
+mod plugin;
 mod properties;
 mod recording;
 mod scenarios;
