@@ -25,10 +25,13 @@ from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 import numpy as np
 
 from . import _native
-from ._native import MonteCarloStudy, Scenario
+from ._native import Measurement, MonteCarloStudy, Reference, Scenario
 
 __all__ = [
     "CONTROLLERS",
+    "ControllerError",
+    "Measurement",
+    "Reference",
     "MonteCarlo",
     "MonteCarloStudy",
     "Run",
@@ -100,7 +103,8 @@ class Run:
 
     @property
     def controller(self) -> str:
-        return self.scenario.controller
+        """The name of the controller that flew: a built-in one's, or a Python controller's."""
+        return self.metrics.get("controller", self.scenario.controller)
 
     @property
     def diverged(self) -> bool:
@@ -113,6 +117,9 @@ class Run:
         The run is flown again into the file (runs are deterministic, and a Run keeps no recording in
         memory); a run that came out different would raise ``RuntimeError``.
         """
+        if self.controller != self.scenario.controller:
+            raise ValueError(f"{path}: a run flown by the Python controller {self.controller!r} is not flown again "
+                             "into a recording; use a built-in controller's run")
         written, metrics = _native.save_rrd(self.scenario, str(path), rate=rate if rate is not None else self._rate)
         again, before = json.loads(metrics), dict(self.metrics)
         again.pop("wall_time_s", None)
@@ -134,14 +141,39 @@ def _flown(scenario: Scenario, controller: Optional[str], result: Tuple[str, lis
     return Run(flown, json.loads(metrics), _series(series), rate)
 
 
-def run(scenario: Scenario, controller: Optional[str] = None, *, trace: bool = True,
+class ControllerError(RuntimeError):
+    """A Python controller stopped its run: it raised, or returned what is not a command. The message says
+    when and why (with the traceback); ``run`` is the run up to then, its outputs whole."""
+
+    def __init__(self, message: str, run: "Run") -> None:
+        super().__init__(message)
+        self.run = run
+
+
+def run(scenario: Scenario, controller: Any = None, *, trace: bool = True,
         rate: Optional[float] = None) -> Run:
-    """Flies ``scenario`` (with ``controller`` instead of its own, if given).
+    """Flies ``scenario`` with its own controller, with a built-in one named by ``controller``, or with
+    ``controller`` itself: any object with ``command(measurement, reference) -> (thrust, torque)`` (numpy
+    arrays or plain floats: a thrust in N and three torques in N·m, or four numbers), called at the
+    control rate inside the same loop as the built-in ones (sensors, estimator, latency, rotors). Its
+    ``reset()``, if it has one, is called first; its ``name``, if it has one, names the run. A
+    :class:`Measurement` has ``t``, ``position``, ``velocity``, ``attitude`` (ZYX Euler angles),
+    ``body_rate`` and ``euler_rates``; a :class:`Reference` ``position``, ``velocity``, ``acceleration``,
+    ``yaw``, ``yaw_rate`` and ``yaw_acceleration`` (SI units, radians).
 
     ``trace=True`` keeps every series the recording would hold (about 60 columns at every step: ~30 MB
-    for the 60 s paper run); ``rate`` thins them as ``--rrd-rate`` does. The GIL is released while it flies.
+    for the 60 s paper run); ``rate`` thins them as ``--rrd-rate`` does. The GIL is released while it
+    flies (between a Python controller's calls). A Python controller that raises or returns something
+    that is not a finite command raises :class:`ControllerError`.
     """
-    return _flown(scenario, controller, _native.run(scenario, controller, trace, rate), rate)
+    if controller is None or isinstance(controller, str):
+        return _flown(scenario, controller, _native.run(scenario, controller, trace, rate), rate)
+    metrics, series = _native.run_python(scenario, controller, trace, rate)
+    flown = Run(scenario.copy(), json.loads(metrics), _series(series), rate)
+    cause = flown.metrics.get("divergence_cause") or ""
+    if cause.startswith("the Python controller"):
+        raise ControllerError(cause, flown)
+    return flown
 
 
 def margins(scenario: Scenario, controller: Optional[str] = None) -> Dict[str, Any]:

@@ -66,3 +66,21 @@ def save_rrd(scenario: Scenario, path: str, controller: Optional[str] = ...,
 def version() -> str: ...
 def controllers() -> List[str]: ...
 def margins(scenario: Scenario, controller: Optional[str] = ...) -> str: ...
+
+class Measurement:
+    t: float
+    position: Any
+    velocity: Any
+    attitude: Any
+    body_rate: Any
+    euler_rates: Any
+
+class Reference:
+    position: Any
+    velocity: Any
+    acceleration: Any
+    yaw: float
+    yaw_rate: float
+    yaw_acceleration: float
+
+def run_python(scenario: Scenario, controller: Any, trace: bool = ..., rate: Optional[float] = ...) -> Tuple[str, list]: ...

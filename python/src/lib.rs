@@ -175,12 +175,180 @@ impl PyScenario {
     }
 }
 
+/// What a Python controller sees at a control step: the measurement (`t`, `position`, `velocity`,
+/// `attitude` as ZYX Euler angles, `body_rate`, `euler_rates`; SI units, radians, numpy arrays of 3).
+#[pyclass(name = "Measurement", frozen, module = "quadsim")]
+struct PyMeasurement {
+    #[pyo3(get)]
+    t: f64,
+    values: [[f64; 3]; 5],
+}
+
+#[pymethods]
+impl PyMeasurement {
+    #[getter]
+    fn position<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.values[0])
+    }
+    #[getter]
+    fn velocity<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.values[1])
+    }
+    #[getter]
+    fn attitude<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.values[2])
+    }
+    #[getter]
+    fn body_rate<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.values[3])
+    }
+    #[getter]
+    fn euler_rates<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.values[4])
+    }
+}
+
+/// The reference at a control step: `position`, `velocity`, `acceleration` (numpy arrays of 3), `yaw`,
+/// `yaw_rate`, `yaw_acceleration`.
+#[pyclass(name = "Reference", frozen, module = "quadsim")]
+struct PyReference {
+    values: [[f64; 3]; 3],
+    #[pyo3(get)]
+    yaw: f64,
+    #[pyo3(get)]
+    yaw_rate: f64,
+    #[pyo3(get)]
+    yaw_acceleration: f64,
+}
+
+#[pymethods]
+impl PyReference {
+    #[getter]
+    fn position<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.values[0])
+    }
+    #[getter]
+    fn velocity<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.values[1])
+    }
+    #[getter]
+    fn acceleration<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.values[2])
+    }
+}
+
+/// A Python object with `command(measurement, reference) -> (thrust, torque)` flown as a plug-in, called
+/// at the control rate with the GIL taken for the call. An exception, a non-finite command or a wrong shape
+/// ends the run there, its cause the time and what went wrong (with the traceback).
+struct PythonController {
+    object: Py<PyAny>,
+    failure: Option<String>,
+}
+
+impl PythonController {
+    fn call(
+        &self,
+        py: Python<'_>,
+        m: &quadsim::sim::measurement::Measurement,
+        r: &quadsim::world::trajectory::Reference,
+    ) -> Result<[f64; 4], String> {
+        let measured = PyMeasurement {
+            t: m.time(),
+            values: [m.position(), m.velocity(), m.attitude(), m.body_rate(), m.euler_rates()].map(|x| x.to_array()),
+        };
+        let reference = PyReference {
+            values: [r.position, r.velocity, r.acceleration].map(|x| x.to_array()),
+            yaw: r.yaw,
+            yaw_rate: r.yaw_rate,
+            yaw_acceleration: r.yaw_acceleration,
+        };
+        let traceback = |e: PyErr| {
+            let text = e.traceback(py).and_then(|t| t.format().ok()).unwrap_or_default();
+            format!("{text}{e}")
+        };
+        let out = self
+            .object
+            .call_method1(py, "command", (measured, reference))
+            .map_err(|e| format!("the Python controller raised at t = {:.3} s:\n{}", m.time(), traceback(e)))?;
+        let shape = |why: &str| {
+            format!(
+                "the Python controller's command at t = {:.3} s is {why}; return (thrust, torque) with a float and \
+                 three floats (N, N·m), or four floats",
+                m.time()
+            )
+        };
+        let flat: Vec<f64> = numbers(out.bind(py)).ok_or_else(|| shape("not numbers"))?;
+        let u: [f64; 4] = flat.try_into().map_err(|f: Vec<f64>| shape(&format!("{} numbers, not 4", f.len())))?;
+        if !u.iter().all(|x| x.is_finite()) {
+            return Err(shape(&format!("not finite ({u:?})")));
+        }
+        Ok(u)
+    }
+}
+
+/// The numbers of a Python value, flattened: a float (or anything `float()` takes, numpy's scalars
+/// included), or a sequence of such (lists, tuples, numpy arrays), nested; None for anything else.
+fn numbers(value: &Bound<'_, PyAny>) -> Option<Vec<f64>> {
+    if value.is_instance_of::<PyString>() {
+        return None;
+    }
+    if let Ok(x) = value.extract::<f64>() {
+        return Some(vec![x]);
+    }
+    let mut out = Vec::new();
+    for item in value.try_iter().ok()? {
+        out.extend(numbers(&item.ok()?)?);
+        if out.len() > 16 {
+            return None;
+        }
+    }
+    Some(out)
+}
+
+impl quadsim::control::Controller for PythonController {
+    fn name(&self) -> String {
+        Python::attach(|py| {
+            let object = self.object.bind(py);
+            object.getattr("name").ok().and_then(|n| n.extract::<String>().ok()).unwrap_or_else(|| {
+                format!("python {}", object.get_type().name().map(|n| n.to_string()).unwrap_or_default())
+            })
+        })
+    }
+
+    fn command_into(
+        &mut self,
+        m: &quadsim::sim::measurement::Measurement,
+        r: &quadsim::world::trajectory::Reference,
+        out: &mut quadsim::control::ControlOutput,
+    ) {
+        let u = if self.failure.is_some() { Err(String::new()) } else { Python::attach(|py| self.call(py, m, r)) };
+        *out = quadsim::control::ControlOutput::default();
+        match u {
+            Ok(u) => out.u = u,
+            Err(why) => {
+                if self.failure.is_none() {
+                    self.failure = Some(why);
+                }
+                out.u = [f64::NAN; 4];
+            }
+        }
+    }
+
+    fn failure(&self) -> Option<String> {
+        self.failure.clone()
+    }
+}
+
 /// What one run hands to Python: its metrics as the CLI's JSON and its series.
 type Flown = (String, Option<SeriesTable>);
 
 /// Flies `scenario` once, keeping its series as the recording would (`rate` as `--rrd-rate`) when asked.
 fn fly(scenario: &Scenario, trace: bool, rate: Option<f64>) -> anyhow::Result<Flown> {
-    let mut sim = Simulation::new(scenario);
+    fly_sim(Simulation::new(scenario), scenario, trace, rate)
+}
+
+/// [`fly`] of a prepared run (a plug-in's).
+fn fly_sim(mut sim: Simulation, scenario: &Scenario, trace: bool, rate: Option<f64>) -> anyhow::Result<Flown> {
     let (metrics, table) = if trace {
         let mut sink = RunSink::table(scenario, scenario.sim.dt, rate);
         let metrics = sim.run(&mut sink);
@@ -227,6 +395,43 @@ fn run<'py>(
     // Borrowed only to copy it: another thread may edit the scenario while this one flies.
     let scenario = scenario.borrow().flown_by(controller)?;
     let flown = py.detach(|| fly(&scenario, trace, rate)).map_err(value_error)?;
+    to_python(py, flown)
+}
+
+/// Flies `scenario` with the Python object `controller` (`command(measurement, reference) -> (thrust,
+/// torque)`, an optional `reset()` called first, an optional `name`), as `run` flies a built-in one. The
+/// GIL is released between its calls.
+#[pyfunction]
+#[pyo3(signature = (scenario, controller, trace = true, rate = None))]
+fn run_python<'py>(
+    py: Python<'py>,
+    scenario: &Bound<'py, PyScenario>,
+    controller: Bound<'py, PyAny>,
+    trace: bool,
+    rate: Option<f64>,
+) -> PyResult<Bound<'py, PyTuple>> {
+    check_rate(rate)?;
+    let callable = controller.getattr("command").ok().filter(|c| c.is_callable());
+    if callable.is_none() {
+        let kind = controller.get_type().name().map(|n| n.to_string()).unwrap_or_default();
+        return Err(PyTypeError::new_err(format!(
+            "controller: a {kind} is neither a controller's name nor an object with a method \
+             command(measurement, reference) -> (thrust, torque)"
+        )));
+    }
+    if let Ok(reset) = controller.getattr("reset")
+        && reset.is_callable()
+    {
+        reset.call0()?;
+    }
+    let scenario = scenario.borrow().inner.clone();
+    let object = controller.unbind();
+    let flown = py
+        .detach(|| {
+            let sim = Simulation::with_plugin(&scenario, |_| Box::new(PythonController { object, failure: None }));
+            fly_sim(sim, &scenario, trace, rate)
+        })
+        .map_err(value_error)?;
     to_python(py, flown)
 }
 
@@ -433,5 +638,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(version, m)?)?;
     m.add_function(wrap_pyfunction!(controllers, m)?)?;
     m.add_function(wrap_pyfunction!(margins, m)?)?;
+    m.add_function(wrap_pyfunction!(run_python, m)?)?;
+    m.add_class::<PyMeasurement>()?;
+    m.add_class::<PyReference>()?;
     Ok(())
 }

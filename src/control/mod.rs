@@ -120,6 +120,13 @@ pub trait Controller: Send {
         Vec::new()
     }
 
+    /// Why the controller could not command, when it could not (a plug-in's own error, say a Python
+    /// exception with its traceback); the loop ends the run with this as its cause when the command is
+    /// not a number.
+    fn failure(&self) -> Option<String> {
+        None
+    }
+
     /// Its tunable parameters by name, as a person reads them (empty unless the controller lists them).
     fn parameters(&self) -> Vec<(String, f64)> {
         Vec::new()

@@ -472,7 +472,10 @@ impl Simulation {
         self.controller.command_into(&measured, reference, &mut self.record.control);
         let u = self.record.control.u;
         if !u.iter().all(|u| u.is_finite()) {
-            return Err(format!("the controller's command became non-finite{}", self.singularity_note()));
+            return Err(match self.controller.failure() {
+                Some(why) => why,
+                None => format!("the controller's command became non-finite{}", self.singularity_note()),
+            });
         }
         clock.mark(Phase::Control);
         if self.latency_steps == 0 || self.step == 0 {
