@@ -154,9 +154,12 @@ def run(scenario: Scenario, controller: Any = None, *, trace: bool = True,
         rate: Optional[float] = None) -> Run:
     """Flies ``scenario`` with its own controller, with a built-in one named by ``controller``, or with
     ``controller`` itself: any object with ``command(measurement, reference) -> (thrust, torque)`` (numpy
-    arrays or plain floats: a thrust in N and three torques in N·m, or four numbers), called at the
-    control rate inside the same loop as the built-in ones (sensors, estimator, latency, rotors). Its
-    ``reset()``, if it has one, is called first; its ``name``, if it has one, names the run. A
+    arrays or plain floats: a thrust in N and three torques in N·m, or four numbers; a third element, the
+    attitude command (φ_d, θ_d, ψ_d) in rad, is what the attitude metrics and plots measure against),
+    called at the control rate inside the same loop as the built-in ones (sensors, estimator, latency,
+    rotors). Its ``reset()``, if it has one, is called first; its ``observe(h, measurement, applied,
+    clamped)``, if it has one, after each command (the thrust and torques in effect over the period, and
+    whether the rotors could not give what was asked); its ``name``, if it has one, names the run. A
     :class:`Measurement` has ``t``, ``position``, ``velocity``, ``attitude`` (ZYX Euler angles),
     ``body_rate`` and ``euler_rates``; a :class:`Reference` ``position``, ``velocity``, ``acceleration``,
     ``yaw``, ``yaw_rate`` and ``yaw_acceleration`` (SI units, radians).

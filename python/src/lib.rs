@@ -184,6 +184,13 @@ struct PyMeasurement {
     values: [[f64; 3]; 5],
 }
 
+impl PyMeasurement {
+    fn of(m: &quadsim::sim::measurement::Measurement) -> Self {
+        let values = [m.position(), m.velocity(), m.attitude(), m.body_rate(), m.euler_rates()];
+        Self { t: m.time(), values: values.map(|x| x.to_array()) }
+    }
+}
+
 #[pymethods]
 impl PyMeasurement {
     #[getter]
@@ -238,10 +245,14 @@ impl PyReference {
 }
 
 /// A Python object with `command(measurement, reference) -> (thrust, torque)` flown as a plug-in, called
-/// at the control rate with the GIL taken for the call. An exception, a non-finite command or a wrong shape
+/// at the control rate with the GIL taken for the call, and its `observe(h, measurement, applied,
+/// clamped)` after each command when it has one (what was applied over the period, and whether the rotors
+/// could not give what was asked: what filters and integrators advance on). An exception, a non-finite command or a wrong shape
 /// ends the run there, its cause the time and what went wrong (with the traceback).
 struct PythonController {
     object: Py<PyAny>,
+    /// It has `observe(h, measurement, applied, clamped)`, called after each command.
+    observes: bool,
     failure: Option<String>,
 }
 
@@ -251,11 +262,8 @@ impl PythonController {
         py: Python<'_>,
         m: &quadsim::sim::measurement::Measurement,
         r: &quadsim::world::trajectory::Reference,
-    ) -> Result<[f64; 4], String> {
-        let measured = PyMeasurement {
-            t: m.time(),
-            values: [m.position(), m.velocity(), m.attitude(), m.body_rate(), m.euler_rates()].map(|x| x.to_array()),
-        };
+    ) -> Result<([f64; 4], Option<[f64; 3]>), String> {
+        let measured = PyMeasurement::of(m);
         let reference = PyReference {
             values: [r.position, r.velocity, r.acceleration].map(|x| x.to_array()),
             yaw: r.yaw,
@@ -273,16 +281,20 @@ impl PythonController {
         let shape = |why: &str| {
             format!(
                 "the Python controller's command at t = {:.3} s is {why}; return (thrust, torque) with a float and \
-                 three floats (N, N·m), or four floats",
+                 three floats (N, N·m), or four floats, optionally followed by the attitude command (three angles, \
+                 rad)",
                 m.time()
             )
         };
         let flat: Vec<f64> = numbers(out.bind(py)).ok_or_else(|| shape("not numbers"))?;
-        let u: [f64; 4] = flat.try_into().map_err(|f: Vec<f64>| shape(&format!("{} numbers, not 4", f.len())))?;
-        if !u.iter().all(|x| x.is_finite()) {
-            return Err(shape(&format!("not finite ({u:?})")));
+        if !flat.iter().all(|x| x.is_finite()) {
+            return Err(shape(&format!("not finite ({flat:?})")));
         }
-        Ok(u)
+        match flat[..] {
+            [u1, u2, u3, u4] => Ok(([u1, u2, u3, u4], None)),
+            [u1, u2, u3, u4, roll, pitch, yaw] => Ok(([u1, u2, u3, u4], Some([roll, pitch, yaw]))),
+            _ => Err(shape(&format!("{} numbers, not 4 (or 7 with the attitude command)", flat.len()))),
+        }
     }
 }
 
@@ -324,13 +336,35 @@ impl quadsim::control::Controller for PythonController {
         let u = if self.failure.is_some() { Err(String::new()) } else { Python::attach(|py| self.call(py, m, r)) };
         *out = quadsim::control::ControlOutput::default();
         match u {
-            Ok(u) => out.u = u,
+            Ok((u, attitude)) => {
+                out.u = u;
+                // The attitude command, when given, is what the attitude errors are measured against.
+                if let Some(eta) = attitude {
+                    out.attitude_desired = glam::DVec3::from_array(eta);
+                }
+            }
             Err(why) => {
                 if self.failure.is_none() {
                     self.failure = Some(why);
                 }
                 out.u = [f64::NAN; 4];
             }
+        }
+    }
+
+    fn observe(&mut self, h: f64, m: &quadsim::sim::measurement::Measurement, applied: [f64; 4], clamped: bool) {
+        if self.failure.is_some() || !self.observes {
+            return;
+        }
+        let result = Python::attach(|py| {
+            let measured = PyMeasurement::of(m);
+            self.object.call_method1(py, "observe", (h, measured, applied.to_vec(), clamped)).map(drop).map_err(|e| {
+                let text = e.traceback(py).and_then(|t| t.format().ok()).unwrap_or_default();
+                format!("the Python controller's observe raised at t = {:.3} s:\n{text}{e}", m.time())
+            })
+        });
+        if let Err(why) = result {
+            self.failure = Some(why);
         }
     }
 
@@ -424,11 +458,13 @@ fn run_python<'py>(
     {
         reset.call0()?;
     }
+    let observes = controller.getattr("observe").is_ok_and(|o| o.is_callable());
     let scenario = scenario.borrow().inner.clone();
     let object = controller.unbind();
     let flown = py
         .detach(|| {
-            let sim = Simulation::with_plugin(&scenario, |_| Box::new(PythonController { object, failure: None }));
+            let sim =
+                Simulation::with_plugin(&scenario, |_| Box::new(PythonController { object, observes, failure: None }));
             fly_sim(sim, &scenario, trace, rate)
         })
         .map_err(value_error)?;

@@ -1,6 +1,7 @@
 """Python controllers flown through the core's loop (``quadsim.run(scenario, controller=obj)``): the same loop
 as the built-in ones, and errors that stop the run with the time and the traceback."""
 
+import json
 import math
 import time
 
@@ -112,3 +113,96 @@ def test_what_is_not_a_controller_is_refused_before_flying():
         quadsim.run(s, 42)
     with pytest.raises(TypeError, match="neither a controller's name"):
         quadsim.run(s, type("NoCommand", (), {"command": 3})())
+
+
+def wrap(a):
+    """The core's wrap_angle: a in [−π, π] as it is, else shifted by whole turns into it."""
+    return a if -math.pi <= a <= math.pi else a - 2 * math.pi * math.floor((a + math.pi) / (2 * math.pi))
+
+
+class PortedPid:
+    """The built-in `pid` re-written in Python from its source (src/control/cascade.rs, law.rs,
+    command_filter.rs) at the scenario's gains: position PID to u_v, eq. 38's thrust and tilt commands
+    limited to ±max_tilt, the critically damped command filter for their derivatives (discretised exactly
+    for a held input), the attitude PID with the commands' feed-forward, integrators held while the rotors
+    clamp or the tilt is limited."""
+
+    name = "pid (python port)"
+
+    def __init__(self, s):
+        self.m, self.g = s.get("vehicle.mass"), s.get("vehicle.gravity")
+        self.inertia = np.array(s.get("vehicle.inertia"))
+        self.kp, self.ki, self.kd = (np.array(s.get(f"controller.pid.position.{k}")) for k in ("kp", "ki", "kd"))
+        self.akp, self.aki, self.akd = (np.array(s.get(f"controller.pid.attitude.{k}")) for k in ("kp", "ki", "kd"))
+        self.max_tilt = math.radians(s.get("controller.max_tilt_deg"))
+        w, h = s.get("controller.command_filter.natural_frequency"), s.get("sim.dt")
+        assert s.get("controller.command_filter.damping") == 1.0
+        self.w, x = w, math.exp(-w * h)
+        # exp([[0, 1], [−ω², −2ω]] h) and its input column, ζ = 1.
+        self.phi = [[x * (1 + w * h), x * h], [-w * w * h * x, x * (1 - w * h)]]
+        self.gamma = [1 - x * (1 + w * h), w * w * h * x]
+        self.integral, self.integral_a = np.zeros(3), np.zeros(3)
+        self.value = self.rate = None
+
+    def command(self, x, r):
+        e, de = x.position - r.position, x.velocity - r.velocity
+        u_v = r.acceleration - (self.kp * e + self.ki * self.integral + self.kd * de)
+        phi, theta, psi = x.attitude
+        thrust = self.m * (self.g + u_v[2]) / (math.cos(phi) * math.cos(theta))
+        sy, cy = math.sin(psi), math.cos(psi)
+        roll_arg = self.m * (u_v[0] * sy - u_v[1] * cy) / thrust if thrust != 0 else 0.0
+        roll_raw = math.asin(min(max(roll_arg, -1.0), 1.0))
+        pitch_raw = math.atan((u_v[0] * cy + u_v[1] * sy) / (self.g + u_v[2]))
+        roll = min(max(roll_raw, -self.max_tilt), self.max_tilt)
+        pitch = min(max(pitch_raw, -self.max_tilt), self.max_tilt)
+        tilt = np.array([roll, pitch])
+        if self.value is None:
+            self.value, self.rate = tilt.copy(), np.zeros(2)
+        accel = self.w * self.w * (tilt - self.value) - 2 * self.w * self.rate
+        e_a = x.attitude - [roll, pitch, r.yaw]
+        e_a[0], e_a[2] = wrap(e_a[0]), wrap(e_a[2])
+        de_a = x.euler_rates - [self.rate[0], self.rate[1], r.yaw_rate]
+        feedback = self.akp * e_a + self.aki * self.integral_a + self.akd * de_a
+        torque = self.inertia * (np.array([accel[0], accel[1], r.yaw_acceleration]) - feedback)
+        self.last = (tilt, e, e_a, roll != roll_raw or pitch != pitch_raw)
+        # The attitude command too: the attitude metrics are measured against it, as the built-in's are.
+        return thrust, torque, (roll, pitch, r.yaw)
+
+    def observe(self, h, x, applied, clamped):
+        tilt, e, e_a, limited = self.last
+        x1, x2 = self.value, self.rate
+        self.value = self.phi[0][0] * x1 + self.phi[0][1] * x2 + self.gamma[0] * tilt
+        self.rate = self.phi[1][0] * x1 + self.phi[1][1] * x2 + self.gamma[1] * tilt
+        if not (clamped or limited):
+            self.integral = self.integral + h * e
+        if not clamped:
+            self.integral_a = self.integral_a + h * e_a
+
+
+@pytest.mark.parametrize("name", ["paper_spiral", "rotor_limits"])
+def test_a_python_port_of_the_built_in_pid_gives_its_metrics(name):
+    # Every metric to 1e-9 (relative, 1e-12 absolute): the loop hands a Python controller what it hands its
+    # own, and `observe` gives it what the built-in's integrators and filter advance on — on the paper's
+    # ideal wrench and on rotors that saturate (rotor_limits: 2200 rad/s, 5 ms lag). There the control's
+    # total variation, a sum of |Δu| over steps where the saturated command chatters, gathers the last bits
+    # of the two filters' matrices (a closed form here, a matrix exponential in the core) to 4e-9.
+    s = quadsim.Scenario.load(str(SCENARIOS / f"{name}.toml"), ["sim.duration=10", "metrics.transient=5", "controller.kind=pid"])
+    builtin = quadsim.run(s, trace=False).metrics
+    ported = quadsim.run(s, PortedPid(s), trace=False).metrics
+    assert ported.pop("controller") == "pid (python port)"
+    compared = 0
+    for key, want in builtin.items():
+        if key in ("controller", "wall_time_s"):
+            continue
+        got = json.loads(json.dumps(ported[key]).replace("pid (python port)", "pid"))
+        flat = lambda v: [v] if not isinstance(v, list) else [y for x in v for y in flat(x)]
+        assert len(flat(got)) == len(flat(want)), key
+        for a, b in zip(flat(got), flat(want)):
+            if isinstance(b, (int, float)) and not isinstance(b, bool) and a is not None:
+                rel = 1e-8 if "total_variation" in key and name == "rotor_limits" else 1e-9
+                assert a == pytest.approx(b, rel=rel, abs=1e-12), key
+                compared += 1
+            else:
+                assert a == b, key
+    assert compared > 40
+    assert builtin["rotor_command_unrealisable_fraction"] > 0 or name == "paper_spiral"
