@@ -666,7 +666,22 @@ impl Simulation {
 
     /// Why the state at t_k counts as diverged, if it does.
     fn divergence(&self, reference: &Reference) -> Option<String> {
-        self.limit_passed(reference).map(|cause| cause + &self.singularity_note())
+        self.limit_passed(reference).map(|cause| cause + &self.singularity_note() + &self.lost_rotor_note())
+    }
+
+    /// When a rotor has stopped (a fault of effectiveness 0), a clause saying so: a quadrotor with three
+    /// rotors cannot make roll, pitch and yaw torques and the thrust at once, which is then the likely cause.
+    fn lost_rotor_note(&self) -> String {
+        let stopped: Vec<String> =
+            (0..4).filter(|&i| self.faults.effectiveness().plant[i] == 0.0).map(|i| (i + 1).to_string()).collect();
+        match stopped.as_slice() {
+            [] => String::new(),
+            [one] => format!(
+                " (rotor {one} has stopped: three rotors cannot make the thrust and all three torques at once, so a \
+                 quadrotor that loses one cannot hold a hover; at best it spins about its yaw axis)"
+            ),
+            many => format!(" (rotors {} have stopped)", many.join(", ")),
+        }
     }
 
     /// The divergence limit the state at t_k has passed, if any.

@@ -549,3 +549,27 @@ fn spinning_rotors_are_a_gyroscope_and_react_on_the_body() {
     let reaction = (spun.body_rate - held.body_rate) * params.inertia;
     assert_close((reaction - DVec3::new(0.0, 0.0, 2000.0 * j)).length(), 0.0, 1e-12, "the motors' reaction");
 }
+
+/// A quadrotor that loses a rotor does not hover, and its run says why: rotor 1 stopped at 2 s, no
+/// controller holds the hover, and a run that diverges names the stopped rotor in its cause; one only
+/// weakened (η = 0.7) flies on.
+#[test]
+fn a_quadrotor_that_loses_a_rotor_says_so_when_it_falls() {
+    for kind in quadsim::ControllerKind::ALL.into_iter().filter(|k| k.is_feedback()) {
+        let s = crate::common::paper_with(&[
+            "vehicle.actuation=rotors",
+            "trajectory.kind=hover",
+            "vehicle.initial_position=[0, 0, 1]",
+            "faults.rotors=[{ rotor = 1, start = 2.0, effectiveness = 0.0 }]",
+            "sim.duration=30",
+        ]);
+        let m = Simulation::with_controller(&s, kind).run(&mut ());
+        // It diverges, the cause naming the stopped rotor, or it falls (SMC falls 73 m in 30 s).
+        let cause = m.divergence_cause.clone().unwrap_or_default();
+        let said = m.diverged && cause.contains("rotor 1 has stopped");
+        assert!(said || m.position_max_error_m[2] > 10.0, "{kind}: {}", m.status_line());
+    }
+    let weak = crate::common::paper_with(&["faults.rotors=[{ rotor = 1, start = 2.0, effectiveness = 0.7 }]"]);
+    let m = Simulation::new(&weak.with_overrides(&["sim.duration=10".into()]).unwrap()).run(&mut ());
+    assert!(!m.diverged, "{}", m.status_line());
+}
