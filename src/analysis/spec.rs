@@ -411,8 +411,8 @@ impl Objective {
         Ok(Self { terms, text: text.into() })
     }
 
-    /// The objective of a run: the weighted sum, or [`DIVERGED_COST`] for a diverged run or an undefined
-    /// term.
+    /// The objective of a run: the weighted sum; [`DIVERGED_COST`] for an undefined term; for a diverged
+    /// run DIVERGED_COST (1 + 1/(1 + t_div)), more the sooner it diverged.
     pub fn eval(&self, m: &Metrics) -> f64 {
         if m.diverged {
             let lasted = m.divergence_time_s.unwrap_or(0.0).max(0.0);

@@ -1,6 +1,7 @@
 //! `quadsim tune`: derivative-free tuning of chosen gains (argmin's Nelder–Mead) against a weighted sum of
 //! metrics, optionally averaged over a small Monte Carlo set with fixed draws (common random numbers, so
-//! the objective is deterministic). Diverged runs cost [`DIVERGED_COST`].
+//! the objective is deterministic). A diverged run costs at least [`DIVERGED_COST`], more the sooner it
+//! diverged; a point out of the keys' ranges costs more than any diverged run.
 
 use std::path::PathBuf;
 use std::sync::Mutex;
@@ -55,7 +56,7 @@ pub struct TuneProgress {
 }
 
 impl TuneProgress {
-    /// The objective of every evaluation so far ([`DIVERGED_COST`] for a diverged run).
+    /// The objective of every evaluation so far (at least [`DIVERGED_COST`] for a diverged run).
     pub fn costs(&self) -> Vec<f64> {
         self.costs.lock().expect("costs lock").clone()
     }
@@ -136,10 +137,19 @@ impl Problem<'_> {
             .map(|extra| self.job(x, extra).scenario(self.base).ok().map(|s| Simulation::new(&s).run(&mut ())))
             .collect();
         if results.iter().any(Option::is_none) {
-            return (DIVERGED_COST, None); // out of the allowed ranges
+            // Out of the allowed ranges: worse than any diverged run, so that a search ranking divergences
+            // is not pushed out of range.
+            return (3.0 * DIVERGED_COST, None);
         }
         let metrics: Vec<Metrics> = results.into_iter().flatten().collect();
-        let cost = metrics.iter().map(|m| self.spec.objective.eval(m)).sum::<f64>() / metrics.len() as f64;
+        // The mean over the draws, or, when any draw has no result (diverged), the worst draw's cost: a mean
+        // would dilute a divergence to below DIVERGED_COST and count it as a result.
+        let costs: Vec<f64> = metrics.iter().map(|m| self.spec.objective.eval(m)).collect();
+        let cost = if costs.iter().any(|c| *c >= DIVERGED_COST) {
+            costs.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+        } else {
+            costs.iter().sum::<f64>() / costs.len() as f64
+        };
         let first = metrics.into_iter().next();
         if let Some(m) = &first {
             let row = Row { controller: self.base.controller.kind, keys: self.job(x, &[]).keys, metrics: m.clone() };
@@ -258,8 +268,9 @@ pub fn optimise(base: &Scenario, spec: &TuneStudy, progress: &TuneProgress) -> R
         Err(e) if e.downcast_ref::<Spent>().is_some() => {}
         Err(e) => return Err(e),
     }
+    // A point with no result (every one diverged) is no improvement: the start stays, as tuned.toml says.
     let best = match problem.best.lock().expect("best lock").clone() {
-        Some((cost, x)) if cost < start_cost => x,
+        Some((cost, x)) if cost < start_cost && cost < DIVERGED_COST => x,
         _ => start.clone(),
     };
     let (best_cost, after) = problem.evaluate(&best);
@@ -269,6 +280,11 @@ pub fn optimise(base: &Scenario, spec: &TuneStudy, progress: &TuneProgress) -> R
     let stopped = problem.stopped.load(Ordering::SeqCst);
     let history = problem.history.into_inner().expect("history lock");
     Ok(Tuned { start, best, start_cost, best_cost, evaluations, stopped, before, after, tuned, history })
+}
+
+/// The latest divergence among a tuning's evaluations (s): how long its longest-lasting run flew.
+pub fn longest_lasting(tuned: &Tuned) -> Option<f64> {
+    tuned.history.iter().filter_map(|(row, _)| row.metrics.divergence_time_s).reduce(f64::max)
 }
 
 /// Refuses a start where the objective has no value (and no divergence to rank by): there the search has
@@ -304,8 +320,8 @@ pub fn tune(base: &Scenario, spec: &TuneStudy, out: &Outputs) -> Result<TuneOutp
     let picture = convergence(&out.dir, &costs, spec.objective.text())?;
     let path = out.dir.join("tuned.toml");
     let header = if tuned.best_cost >= DIVERGED_COST {
-        let why = match tuned.after.divergence_time_s {
-            Some(t) => format!("every one diverged, the best at t = {t:.3} s"),
+        let why = match longest_lasting(&tuned) {
+            Some(t) => format!("every one diverged, the longest-lasting at t = {t:.3} s"),
             None => "none had the objective defined".to_string(),
         };
         format!(

@@ -204,8 +204,8 @@ pub fn run_tune(s: &ScenarioArgs, args: &TuneArgs) -> Result<ExitCode> {
     }
     print_files(&files);
     if result.best_cost >= DIVERGED_COST {
-        let best = match result.after.divergence_time_s {
-            Some(t) => format!("the best diverged at t = {t:.3} s"),
+        let best = match crate::analysis::tune::longest_lasting(&result) {
+            Some(t) => format!("every run diverged, the longest-lasting at t = {t:.3} s"),
             None => {
                 format!("none had the objective defined ({})", spec.objective.undefined_terms(&result.after).join(", "))
             }

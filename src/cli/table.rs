@@ -3,12 +3,29 @@
 use super::console::say;
 use crate::metrics::{Metrics, format_value};
 
-/// The metrics of one run, a row per metric and a column per axis.
+/// `text` padded with spaces to `width` columns as a terminal shows it: combining marks (d̂) take none.
+fn pad(text: &str, width: usize) -> String {
+    let shown = text.chars().filter(|c| !('\u{300}'..='\u{36f}').contains(c)).count();
+    format!("{text}{}", " ".repeat(width.saturating_sub(shown)))
+}
+
+/// The metrics of one run, a row per metric and a column per axis; the label column as wide as its
+/// longest label, so that no row pushes its values out of line.
 pub fn print_run(m: &Metrics) {
-    say!("{:<44} {:>12} {:>11} {:>11} {:>11} {:>11}", "metric", "unit", "x / φ / u1", "y / θ / u2", "z / ψ / u3", "u4");
-    for row in m.rows() {
+    let rows = m.rows();
+    let width = rows.iter().map(|r| r.metric.label.chars().count()).max().unwrap_or(0).max(6);
+    say!(
+        "{} {:>12} {:>11} {:>11} {:>11} {:>11}",
+        pad("metric", width),
+        "unit",
+        "x / φ / u1",
+        "y / θ / u2",
+        "z / ψ / u3",
+        "u4"
+    );
+    for row in rows {
         let cells: Vec<String> = row.values.iter().map(|v| format!("{:>11}", format_value(*v))).collect();
-        say!("{:<44} {:>12} {}", row.metric.label, row.metric.unit, cells.join(" "));
+        say!("{} {:>12} {}", pad(row.metric.label, width), row.metric.unit, cells.join(" "));
     }
 }
 

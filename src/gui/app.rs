@@ -293,7 +293,10 @@ impl QuadsimApp {
     pub(super) fn live_fault_row(&mut self, ui: &mut egui::Ui) {
         ui.horizontal_wrapped(|ui| {
             let mut rotor = f64::from(self.live_fault.rotor);
-            if ui.add(egui::Slider::new(&mut rotor, 1.0..=4.0).step_by(1.0).text("Live fault rotor")).changed() {
+            if ui
+                .add(egui::Slider::new(&mut rotor, 1.0..=4.0).step_by(1.0).fixed_decimals(0).text("Live fault rotor"))
+                .changed()
+            {
                 self.live_fault.rotor = rotor as u32;
             }
             ui.add(egui::Slider::new(&mut self.live_fault.effectiveness, 0.0..=1.0).text("Live fault η"));

@@ -429,7 +429,7 @@ fn world(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
 fn vehicle_picker(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
     let before = s.vehicle.preset;
     let mut picked = before;
-    let shown = |p: Option<Preset>| p.map_or("(the scenario's own)", Preset::name);
+    let shown = |p: Option<Preset>| p.map_or("(none: the values below)", Preset::name);
     egui::ComboBox::from_label("Vehicle preset").selected_text(shown(picked)).show_ui(ui, |ui| {
         ui.selectable_value(&mut picked, None, shown(None));
         for preset in Preset::ALL {

@@ -508,7 +508,8 @@ impl MetricsAccumulator {
             ),
             peak_gyroscopic_torque_nm: self.peak_gyroscopic.to_array(),
             rotor_command_unrealisable_fraction: frac(self.unrealisable),
-            rotor_saturated_time_s: self.unrealisable as f64 * dt,
+            rotor_saturated_time_s: (self.actuation == crate::model::Actuation::Rotors)
+                .then_some(self.unrealisable as f64 * dt),
             battery_energy_wh: self.battery_charge.map(|_| self.battery_energy / 3600.0),
             battery_lowest_voltage_v: self.battery_charge.map(|_| self.battery_lowest),
             battery_charge_left_fraction: self.battery_charge,

@@ -80,8 +80,9 @@ pub struct Metrics {
     pub peak_gyroscopic_torque_nm: [f64; 3],
     /// Fraction of steps whose rotor command needed ωi² < 0 or above the maximum speed.
     pub rotor_command_unrealisable_fraction: f64,
-    /// The time the rotors spent saturated, the command out of their reach (s).
-    pub rotor_saturated_time_s: f64,
+    /// The time the rotors spent saturated, the command out of their reach (s); None with the ideal
+    /// wrench, which never saturates.
+    pub rotor_saturated_time_s: Option<f64>,
     /// With a battery: the energy drawn (Wh), the lowest terminal voltage (V) and the state of charge at
     /// the end; None without one.
     pub battery_energy_wh: Option<f64>,
@@ -182,6 +183,13 @@ impl Metrics {
                     self.controller
                 ),
             });
+        }
+        if self.battery_charge_left_fraction == Some(0.0) {
+            warnings.push(format!(
+                "{}'s battery ran empty (vehicle.battery.capacity_mah): the rest of the run flew on an empty pack's \
+                 voltage, which no pack holds",
+                self.controller
+            ));
         }
         if self.tilt_limited_fraction > 0.5 {
             warnings.push(format!(

@@ -261,7 +261,7 @@ pub const METRICS: &[MetricDef] = metrics! {
     control_total_variation_after_transient_per_s: Inputs, "control total variation after transient", "N/s | N·m/s", Inputs, After, true;
     peak_gyroscopic_torque_nm: Axes, "peak gyroscopic torque", "N·m", Body, Whole, true;
     rotor_command_unrealisable_fraction: Real, "unrealisable rotor commands", "fraction", One, Whole, true;
-    rotor_saturated_time_s: Real, "time at rotor saturation", "s", One, Whole, false;
+    rotor_saturated_time_s: OptReal, "time at rotor saturation", "s", One, Whole, false;
     battery_energy_wh: OptReal, "battery energy drawn", "Wh", One, Whole, true;
     battery_lowest_voltage_v: OptReal, "battery lowest voltage", "V", One, Whole, true;
     battery_charge_left_fraction: OptReal, "battery charge at the end", "fraction", One, Whole, true;

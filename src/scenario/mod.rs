@@ -435,12 +435,12 @@ fn problem_list(problems: &[(String, Problem)]) -> String {
     text
 }
 
-/// Applies `settings` to `table` in order; one that sets `vehicle.preset` loads that preset's keys there
-/// (over what came before it, beneath the settings after it).
+/// Applies `settings` to `table` in order; one that sets `vehicle.preset` loads that preset there (its
+/// airframe, rotor and drag keys in place of those before it, beneath the settings after it).
 fn apply_settings(table: &mut toml::Table, settings: &[Setting]) -> Result<(), ScenarioError> {
     for setting in settings {
         setting.apply(table)?;
-        if setting.covers("vehicle.preset")
+        if setting.key() == "vehicle.preset"
             && let Some(preset) = preset::named(table)
                 .map_err(|message| ScenarioError::Override { assignment: setting.to_string(), message })?
         {
@@ -637,6 +637,15 @@ impl Scenario {
             }
         }
         let figures = crate::model::figures::Figures::of(&self.vehicle.params, &self.vehicle.rotors);
+        let idle_thrust = 4.0 * self.vehicle.params.lift_coefficient * self.vehicle.rotors.min_speed.powi(2);
+        let weight = self.vehicle.params.mass * self.vehicle.params.gravity;
+        if self.vehicle.actuation == Actuation::Rotors && idle_thrust > weight {
+            warnings.push(format!(
+                "the vehicle cannot descend: four rotors at vehicle.rotors.min_speed = {} rad/s lift {idle_thrust:.2} N, \
+                 more than its weight {weight:.2} N (hovering needs {:.0} rad/s)",
+                self.vehicle.rotors.min_speed, figures.hover_speed
+            ));
+        }
         if self.vehicle.actuation == Actuation::Rotors && figures.thrust_to_weight < 1.0 {
             warnings.push(format!(
                 "the vehicle cannot hover: four rotors at vehicle.rotors.max_speed = {} rad/s lift {:.2} N, less than \
@@ -664,6 +673,8 @@ impl Scenario {
                 r.lag().then(|| format!("vehicle.rotors.time_constant = {} s", r.time_constant)),
                 r.time_constant_down.map(|t| format!("vehicle.rotors.time_constant_down = {t} s")),
                 (r.drag != DVec3::ZERO).then(|| format!("vehicle.rotors.drag = {:?}", r.drag.to_array())),
+                (r.inertia != 0.0).then(|| format!("vehicle.rotors.inertia = {} kg·m²", r.inertia)),
+                (r.radius != 0.0 && self.ground.enabled).then(|| format!("vehicle.rotors.radius = {} m", r.radius)),
             ];
             let idle: Vec<String> = idle.into_iter().flatten().collect();
             let idle: Vec<String> = idle

@@ -59,6 +59,11 @@ impl Setting {
     }
 
     /// Writes the value into a scenario table.
+    /// The dotted key it sets (without a component index).
+    pub(super) fn key(&self) -> &str {
+        &self.key
+    }
+
     pub(super) fn apply(&self, table: &mut toml::Table) -> Result<(), ScenarioError> {
         let fail = |message: String| ScenarioError::Override { assignment: self.text.clone(), message };
         let segments: Vec<&str> = self.key.split('.').collect();

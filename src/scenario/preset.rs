@@ -3,7 +3,9 @@
 //! that names one flies that vehicle; its own `[vehicle]` keys and every `--set` still win, so a preset is a
 //! starting point and any key may be overridden:
 //!
-//! defaults < preset < the scenario file < `--set` (a `--set vehicle.preset` loads the preset there).
+//! defaults < preset < the scenario file < `--set`. A `--set vehicle.preset` (or the app's picker) loads
+//! the preset at that point: the airframe, rotor and drag keys before it give way to the preset's (the
+//! scenario's start, legs, actuation and battery stay), and the `--set`s after it override it.
 
 use toml::{Table, Value};
 
@@ -49,11 +51,24 @@ impl Preset {
     }
 }
 
-/// Merges `preset`'s keys into the `[vehicle]` table of the scenario table `table` (key by key: the
-/// preset's `[vehicle.rotors]` keeps the other rotor keys as they were).
+/// The `[vehicle]` keys a preset describes: the airframe, its rotors and its drag. The rest (where it
+/// starts, its legs, its actuation, its battery, gravity) is the scenario's.
+const VEHICLE_KEYS: [&str; 8] =
+    ["mass", "inertia", "arm_length", "lift_coefficient", "drag_coefficient", "frame", "rotors", "drag"];
+
+/// Loads `preset` into the `[vehicle]` table of the scenario table `table`: the keys a preset describes
+/// return to their defaults, then the preset's are merged over them (so that one preset's rotor drag or
+/// spin-down lag does not stay behind when another is picked), and `vehicle.preset` names it.
 pub fn apply(table: &mut Table, preset: Preset) {
+    let defaults = super::merge::defaults().get("vehicle").and_then(Value::as_table).cloned().unwrap_or_default();
     let vehicle = table.entry("vehicle").or_insert_with(|| Value::Table(Table::new()));
     if let Value::Table(vehicle) = vehicle {
+        for key in VEHICLE_KEYS {
+            match defaults.get(key) {
+                Some(value) => vehicle.insert(key.to_string(), value.clone()),
+                None => vehicle.remove(key),
+            };
+        }
         super::merge::merge_vehicle(vehicle, preset.table());
         vehicle.insert("preset".into(), Value::String(preset.name().into()));
     }

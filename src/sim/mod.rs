@@ -160,7 +160,14 @@ impl Simulation {
     fn flown_by(scenario: &Scenario, make: impl FnOnce(&State) -> Box<dyn Controller>) -> Self {
         let vehicle = scenario.vehicle.params;
         let model = scenario.model_params();
-        let plant = Plant::new(vehicle, scenario.vehicle.rotors).with_world(scenario.vehicle.drag, scenario.contact());
+        // The ideal wrench has no rotors: nothing of theirs acts (their speeds, drag, inertia, ground effect).
+        let rotors = match scenario.vehicle.actuation {
+            Actuation::Rotors => scenario.vehicle.rotors,
+            Actuation::Wrench => {
+                crate::model::RotorParams { radius: 0.0, drag: DVec3::ZERO, inertia: 0.0, ..scenario.vehicle.rotors }
+            }
+        };
+        let plant = Plant::new(vehicle, rotors).with_world(scenario.vehicle.drag, scenario.contact());
         let sim = &scenario.sim;
         let control_every = sim.control_every();
         let control_dt = control_every as f64 * sim.dt;
@@ -437,7 +444,10 @@ impl Simulation {
         let [env, ..] = self.environment();
         self.record.samples = Default::default();
         let (k1, loads) = self.plant.derivative_and_loads(&self.state, &self.in_effect.plant_input, &env);
+        // The step is recorded, not flown: the battery gives no charge for it.
+        let battery = self.battery;
         self.account(t, reference, &euler, &k1, (&env, &loads));
+        self.battery = battery;
         self.metrics.push_diverged(&self.record);
         sink.record(&self.record);
     }

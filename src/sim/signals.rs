@@ -305,8 +305,9 @@ pub const ATTITUDE_DESIRED: Signal = signal! {
     Smooth, Always, XYZ_LIGHT,
     |r| Some(v3(r.control.attitude_desired))
 };
-/// The thrust and torques that acted on the vehicle: what the rotors made (eq. 3 of their speeds), or the
-/// command itself with the ideal wrench.
+/// The thrust and torques that acted on the vehicle: what the rotors made (eq. 3 of their speeds, each
+/// rotor's own coefficients, the ground effect), or with the ideal wrench the command in effect (after a
+/// latency; through the plant's rotor coefficients when errors or faults make them differ).
 pub const THRUST: Signal = signal! {
     "control/thrust", ["u1"], [Unit::N], ["u1"],
     EveryStep, Always, [[200, 120, 40]],

@@ -66,7 +66,8 @@ pub struct StepRecord {
     pub torque_disturbance: DVec3,
     /// Gyroscopic torque −ω × (I ω) (N·m, body).
     pub gyroscopic_torque: DVec3,
-    /// The paper's attitude-disturbance truth, eq. 46: (−ω × (I ω) + d_τ)/I (rad/s²).
+    /// The paper's attitude-disturbance truth, eq. 46: (−ω × (I ω) + d_τ)/I (rad/s²). The torques eq. 46
+    /// does not know (the ground's, rotor drag's, the rotors' gyroscope) are in the kinematic truth below.
     pub attitude_disturbance: DVec3,
     /// The truth of the observer's own model η̈ = u/I + D: η̈ − u/I (rad/s²), which also holds the W(η)
     /// kinematics.

@@ -285,7 +285,7 @@ fn tuning_that_has_nowhere_to_go_says_so() {
     ]);
     let (stdout, stderr) = (text(&out.stdout), text(&out.stderr));
     assert_eq!(out.status.code(), Some(1), "{stdout}{stderr}");
-    assert!(stderr.contains("no point of the") && stderr.contains("diverged at t = 0.000 s"), "{stderr}");
+    assert!(stderr.contains("no point of the") && stderr.contains("longest-lasting at t = 0.000 s"), "{stderr}");
     assert!(stdout.contains("diverged 0.00 s"), "the objective is not shown as a number: {stdout}");
     let tuned = std::fs::read_to_string(diverging.join("tuned.toml")).unwrap();
     assert!(tuned.starts_with("# quadsim tune found no result in"), "{tuned}");

@@ -107,3 +107,24 @@ fn a_vehicle_that_cannot_hover_is_said_with_the_numbers() {
     let strong = Scenario::default().with_overrides(&["vehicle.rotors.max_speed=1600".into()]).unwrap();
     assert!(strong.warnings().iter().all(|w| !w.contains("cannot hover")));
 }
+
+/// Picking another preset leaves nothing of the last one behind (the x500's spin-down lag and rotor drag
+/// used to stay on a Crazyflie, and x500 → paper was refused, its time_constant_down left over), and a
+/// `--set vehicle.preset` replaces the file's airframe while keeping where it starts and its actuation.
+#[test]
+fn a_preset_picked_over_another_replaces_it_whole() {
+    let x500 = Scenario::default().with_overrides(&["vehicle.preset=x500".into()]).unwrap();
+    let paper = x500.with_overrides(&["vehicle.preset=paper".into()]).unwrap();
+    assert_eq!(paper.vehicle.params, Scenario::default().vehicle.params);
+    assert_eq!(paper.vehicle.rotors, Scenario::default().vehicle.rotors);
+    assert_eq!(paper.vehicle.drag, Scenario::default().vehicle.drag);
+    let crazyflie = x500.with_overrides(&["vehicle.preset=crazyflie".into()]).unwrap();
+    assert_eq!(crazyflie.vehicle.rotors.time_constant_down, None, "no spin-down lag of the x500's");
+    assert_eq!(crazyflie.vehicle.rotors.drag.z, 7.553e-7, "the Crazyflie's own rotor drag");
+    let file =
+        "[vehicle]\ninitial_position = [1.0, 2.0, 3.0]\nactuation = \"wrench\"\n[vehicle.rotors]\nmax_speed = 2200.0\n";
+    let s = Scenario::from_toml_str(file, "t.toml", &["vehicle.preset=x500".parse().unwrap()]).unwrap();
+    assert_eq!(s.vehicle.rotors.max_speed, 1000.0, "the preset's rotors in place of the file's");
+    assert_eq!(s.vehicle.initial_position.to_array(), [1.0, 2.0, 3.0], "the file's start stays");
+    assert_eq!(s.vehicle.actuation, quadsim::model::Actuation::Wrench, "and its actuation");
+}

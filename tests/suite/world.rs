@@ -520,6 +520,21 @@ fn rotor_drag_is_rotorpys_h_force() {
     assert_close((rate.body_rate - spin).length(), 0.0, 1e-12, "angular acceleration");
     // It is there at all: 2 m/s through 4000 rad/s of rotors at 1e-4 is 0.8 N, 0.63 m/s² on x.
     assert!(f[0] < -0.5, "{f:?}");
+    // Tilted, the air reaches the rotors in body axes, q⁻¹ (v − w), and their force acts in the world
+    // turned back, q (Σ H_i); the torque stays in body axes.
+    let q = glam::DQuat::from_euler(glam::EulerRot::ZYX, 0.5, -0.2, 0.3);
+    let tilted = State { attitude: q, ..x };
+    let rate = plant.derivative(&tilted, &PlantInput::Wrench([0.0; 4]), &env);
+    let body_air = q.inverse() * (v - wind);
+    let (mut fb, mut mb) = (DVec3::ZERO, DVec3::ZERO);
+    for ((rx, ry), s) in hubs.into_iter().zip(speeds) {
+        let hub = DVec3::new(rx, ry, 0.0);
+        let h = -s * DVec3::new(kd, kd, kz) * (body_air + w.cross(hub));
+        fb += h;
+        mb += hub.cross(h);
+    }
+    assert_close((rate.velocity - (q * fb / 1.2 + gravity)).length(), 0.0, 1e-12, "tilted acceleration");
+    assert_close((rate.body_rate - (mb + gyro) / inertia).length(), 0.0, 1e-12, "tilted angular acceleration");
 }
 
 /// Rotor inertia: rotors 1 and 3 turning clockwise seen from above (about −z) at 1200 rad/s, 2 and 4
