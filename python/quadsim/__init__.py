@@ -171,11 +171,10 @@ def run(scenario: Scenario, controller: Any = None, *, trace: bool = True,
     """
     if controller is None or isinstance(controller, str):
         return _flown(scenario, controller, _native.run(scenario, controller, trace, rate), rate)
-    metrics, series = _native.run_python(scenario, controller, trace, rate)
+    metrics, series, failure = _native.run_python(scenario, controller, trace, rate)
     flown = Run(scenario.copy(), json.loads(metrics), _series(series), rate)
-    cause = flown.metrics.get("divergence_cause") or ""
-    if cause.startswith("the Python controller"):
-        raise ControllerError(cause, flown)
+    if failure is not None:
+        raise ControllerError(failure, flown)
     return flown
 
 

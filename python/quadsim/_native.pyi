@@ -83,4 +83,5 @@ class Reference:
     yaw_rate: float
     yaw_acceleration: float
 
-def run_python(scenario: Scenario, controller: Any, trace: bool = ..., rate: Optional[float] = ...) -> Tuple[str, list]: ...
+def run_python(scenario: Scenario, controller: Any, trace: bool = ...,
+               rate: Optional[float] = ...) -> Tuple[str, list, Optional[str]]: ...

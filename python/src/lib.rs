@@ -247,8 +247,9 @@ impl PyReference {
 /// A Python object with `command(measurement, reference) -> (thrust, torque)` flown as a plug-in, called
 /// at the control rate with the GIL taken for the call, and its `observe(h, measurement, applied,
 /// clamped)` after each command when it has one (what was applied over the period, and whether the rotors
-/// could not give what was asked: what filters and integrators advance on). An exception, a non-finite command or a wrong shape
-/// ends the run there, its cause the time and what went wrong (with the traceback).
+/// could not give what was asked: what filters and integrators advance on). An exception, a non-finite
+/// command or a wrong shape ends the run there, its cause the time and what went wrong (with the
+/// traceback).
 struct PythonController {
     object: Py<PyAny>,
     /// It has `observe(h, measurement, applied, clamped)`, called after each command.
@@ -270,14 +271,10 @@ impl PythonController {
             yaw_rate: r.yaw_rate,
             yaw_acceleration: r.yaw_acceleration,
         };
-        let traceback = |e: PyErr| {
-            let text = e.traceback(py).and_then(|t| t.format().ok()).unwrap_or_default();
-            format!("{text}{e}")
-        };
         let out = self
             .object
             .call_method1(py, "command", (measured, reference))
-            .map_err(|e| format!("the Python controller raised at t = {:.3} s:\n{}", m.time(), traceback(e)))?;
+            .map_err(|e| format!("the Python controller raised at t = {:.3} s:\n{}", m.time(), traceback(py, &e)))?;
         let shape = |why: &str| {
             format!(
                 "the Python controller's command at t = {:.3} s is {why}; return (thrust, torque) with a float and \
@@ -296,6 +293,12 @@ impl PythonController {
             _ => Err(shape(&format!("{} numbers, not 4 (or 7 with the attitude command)", flat.len()))),
         }
     }
+}
+
+/// A Python exception as Python prints it: its traceback, then the exception.
+fn traceback(py: Python<'_>, e: &PyErr) -> String {
+    let text = e.traceback(py).and_then(|t| t.format().ok()).unwrap_or_default();
+    format!("{text}{e}")
 }
 
 /// The numbers of a Python value, flattened: a float (or anything `float()` takes, numpy's scalars
@@ -333,9 +336,11 @@ impl quadsim::control::Controller for PythonController {
         r: &quadsim::world::trajectory::Reference,
         out: &mut quadsim::control::ControlOutput,
     ) {
-        let u = if self.failure.is_some() { Err(String::new()) } else { Python::attach(|py| self.call(py, m, r)) };
-        *out = quadsim::control::ControlOutput::default();
-        match u {
+        *out = quadsim::control::ControlOutput { u: [f64::NAN; 4], ..Default::default() };
+        if self.failure.is_some() {
+            return; // the run ends on this non-finite command, its cause the failure
+        }
+        match Python::attach(|py| self.call(py, m, r)) {
             Ok((u, attitude)) => {
                 out.u = u;
                 // The attitude command, when given, is what the attitude errors are measured against.
@@ -343,12 +348,7 @@ impl quadsim::control::Controller for PythonController {
                     out.attitude_desired = glam::DVec3::from_array(eta);
                 }
             }
-            Err(why) => {
-                if self.failure.is_none() {
-                    self.failure = Some(why);
-                }
-                out.u = [f64::NAN; 4];
-            }
+            Err(why) => self.failure = Some(why),
         }
     }
 
@@ -359,8 +359,7 @@ impl quadsim::control::Controller for PythonController {
         let result = Python::attach(|py| {
             let measured = PyMeasurement::of(m);
             self.object.call_method1(py, "observe", (h, measured, applied.to_vec(), clamped)).map(drop).map_err(|e| {
-                let text = e.traceback(py).and_then(|t| t.format().ok()).unwrap_or_default();
-                format!("the Python controller's observe raised at t = {:.3} s:\n{text}{e}", m.time())
+                format!("the Python controller's observe raised at t = {:.3} s:\n{}", m.time(), traceback(py, &e))
             })
         });
         if let Err(why) = result {
@@ -378,11 +377,11 @@ type Flown = (String, Option<SeriesTable>);
 
 /// Flies `scenario` once, keeping its series as the recording would (`rate` as `--rrd-rate`) when asked.
 fn fly(scenario: &Scenario, trace: bool, rate: Option<f64>) -> anyhow::Result<Flown> {
-    fly_sim(Simulation::new(scenario), scenario, trace, rate)
+    fly_sim(&mut Simulation::new(scenario), scenario, trace, rate)
 }
 
-/// [`fly`] of a prepared run (a plug-in's).
-fn fly_sim(mut sim: Simulation, scenario: &Scenario, trace: bool, rate: Option<f64>) -> anyhow::Result<Flown> {
+/// [`fly`] of a prepared run (a plug-in's, which the caller asks afterwards how it ended).
+fn fly_sim(sim: &mut Simulation, scenario: &Scenario, trace: bool, rate: Option<f64>) -> anyhow::Result<Flown> {
     let (metrics, table) = if trace {
         let mut sink = RunSink::table(scenario, scenario.sim.dt, rate);
         let metrics = sim.run(&mut sink);
@@ -434,7 +433,8 @@ fn run<'py>(
 
 /// Flies `scenario` with the Python object `controller` (`command(measurement, reference) -> (thrust,
 /// torque)`, an optional `reset()` called first, an optional `name`), as `run` flies a built-in one. The
-/// GIL is released between its calls.
+/// GIL is released between its calls. Returns `run`'s result and, when the controller failed (raised, or
+/// returned what is not a command), why: the run's cause, with the time and the traceback.
 #[pyfunction]
 #[pyo3(signature = (scenario, controller, trace = true, rate = None))]
 fn run_python<'py>(
@@ -461,14 +461,15 @@ fn run_python<'py>(
     let observes = controller.getattr("observe").is_ok_and(|o| o.is_callable());
     let scenario = scenario.borrow().inner.clone();
     let object = controller.unbind();
-    let flown = py
+    let (flown, failure) = py
         .detach(|| {
-            let sim =
+            let mut sim =
                 Simulation::with_plugin(&scenario, |_| Box::new(PythonController { object, observes, failure: None }));
-            fly_sim(sim, &scenario, trace, rate)
+            fly_sim(&mut sim, &scenario, trace, rate).map(|flown| (flown, sim.controller_failure()))
         })
         .map_err(value_error)?;
-    to_python(py, flown)
+    let (metrics, series): (Bound<'py, PyAny>, Bound<'py, PyAny>) = to_python(py, flown)?.extract()?;
+    (metrics, series, failure).into_pyobject(py)
 }
 
 /// Flies `scenario` with each controller, in parallel; a list of `run`'s results in the controllers' order.

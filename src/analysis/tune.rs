@@ -247,6 +247,7 @@ pub fn optimise(base: &Scenario, spec: &TuneStudy, progress: &TuneProgress) -> R
     };
     let (start_cost, before) = problem.evaluate(&start);
     let before = before.ok_or_else(|| anyhow::anyhow!("the starting point is not a valid scenario"))?;
+    refuse_undefined(spec, &before)?;
 
     // The initial simplex: the start and a 25 % step along each parameter.
     let mut simplex = vec![start.clone()];
@@ -294,14 +295,18 @@ pub fn check_start(base: &Scenario, spec: &TuneStudy) -> Result<()> {
     if let Some(kind) = spec.controller {
         start.controller.kind = kind;
     }
-    let m = Simulation::new(&start).run(&mut ());
-    if !m.diverged && spec.objective.eval(&m) >= DIVERGED_COST {
+    refuse_undefined(spec, &Simulation::new(&start).run(&mut ()))
+}
+
+/// The error of a starting run `m` on which the objective is undefined (and which did not diverge).
+fn refuse_undefined(spec: &TuneStudy, m: &Metrics) -> Result<()> {
+    if !m.diverged && spec.objective.eval(m) >= DIVERGED_COST {
         bail!(
             "--objective {}: undefined at the start ({}), so no search can improve on it; choose terms the \
              starting run has (a step's settling time needs a step that settles within its window: lengthen \
              trajectory.test.duration, or tune against step_overshoot_pct and the RMSE instead)",
             spec.objective.text(),
-            spec.objective.undefined_terms(&m).join(", ")
+            spec.objective.undefined_terms(m).join(", ")
         );
     }
     Ok(())
@@ -309,7 +314,8 @@ pub fn check_start(base: &Scenario, spec: &TuneStudy) -> Result<()> {
 
 /// Tunes and writes `tuned.toml`, the evaluation history and its convergence plot.
 pub fn tune(base: &Scenario, spec: &TuneStudy, out: &Outputs) -> Result<TuneOutput> {
-    // Bad input fails before the output folder is made (optimise checks again, for its other callers).
+    // Bad input fails before the output folder is made (optimise checks both again, on the start it
+    // flies anyway, for its other callers: the app's Tune panel).
     check(base, spec)?;
     check_start(base, spec)?;
     let rrd = out.prepare()?;

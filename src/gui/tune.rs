@@ -195,7 +195,6 @@ impl Tuner {
         let base = settings.clone();
         let (budget, params) = (spec.budget, spec.params.clone());
         let spawned = std::thread::Builder::new().name("tune".into()).spawn(move || {
-            crate::analysis::tune::check_start(&base, &spec)?;
             let tuned = optimise(&base, &spec, &watched)?;
             let run = predict(&tuned.tuned, &|| false).expect("never cancelled");
             Ok((tuned, run))

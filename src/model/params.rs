@@ -202,8 +202,12 @@ impl RotorParams {
     /// The plant's mixer: `params`' rotors with these coefficient errors and the effectiveness η_i of each.
     pub fn mixer(&self, params: &VehicleParams, effectiveness: [f64; 4]) -> super::Mixer {
         let lift = std::array::from_fn(|i| (1.0 + self.lift_error[i]) * effectiveness[i]);
-        let drag = std::array::from_fn(|i| (1.0 + self.drag_error[i]) * effectiveness[i]);
-        super::Mixer::with_rotors(params, lift, drag)
+        super::Mixer::with_rotors(params, lift, self.drag_scales(effectiveness))
+    }
+
+    /// Each rotor's reaction-torque coefficient as a multiple of d: (1 + δ_i) η_i.
+    pub fn drag_scales(&self, effectiveness: [f64; 4]) -> [f64; 4] {
+        std::array::from_fn(|i| (1.0 + self.drag_error[i]) * effectiveness[i])
     }
 }
 

@@ -37,17 +37,21 @@ impl Preset {
         }
     }
 
-    /// The file's `[vehicle]` keys (its `description` is the preset's own, not a key of the vehicle).
-    pub fn table(self) -> Table {
+    /// The file's `[vehicle]` keys, and its one-line description (the preset's own, not a key).
+    fn parsed(self) -> (Table, String) {
         let mut table: Table = self.text().parse().expect("a shipped vehicle preset is valid TOML");
-        table.remove("description");
-        table
+        let description = table.remove("description").and_then(|d| d.as_str().map(str::to_string));
+        (table, description.unwrap_or_default())
+    }
+
+    /// The file's `[vehicle]` keys.
+    pub fn table(self) -> Table {
+        self.parsed().0
     }
 
     /// The file's one-line description.
     pub fn description(self) -> String {
-        let table: Table = self.text().parse().expect("a shipped vehicle preset is valid TOML");
-        table.get("description").and_then(Value::as_str).unwrap_or_default().to_string()
+        self.parsed().1
     }
 }
 

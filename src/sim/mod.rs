@@ -272,6 +272,12 @@ impl Simulation {
         self.controller.kind()
     }
 
+    /// Why the controller could not command, when it could not ([`Controller::failure`]): a plug-in's own
+    /// error, which then ended the run.
+    pub fn controller_failure(&self) -> Option<String> {
+        self.controller.failure()
+    }
+
     /// The name of the controller that flies, as the metrics give it.
     pub fn controller_name(&self) -> String {
         self.controller.name()
@@ -605,10 +611,8 @@ impl Simulation {
     /// one: each rotor draws its shaft power, the plant's own reaction torque times its speed.
     fn draw_battery(&mut self, speed: Option<[f64; 4]>) -> Option<crate::sim::step::BatteryRecord> {
         let (battery, speed) = (self.battery.as_mut()?, speed?);
-        let rotors = &self.plant.rotors;
-        let effectiveness = self.faults.effectiveness().plant;
         let d = self.plant.params.drag_coefficient;
-        let drag = std::array::from_fn(|i| d * (1.0 + rotors.drag_error[i]) * effectiveness[i]);
+        let drag = self.plant.rotors.drag_scales(self.faults.effectiveness().plant).map(|scale| d * scale);
         battery.draw(battery.params.power(&drag, &speed), self.dt);
         Some(crate::sim::step::BatteryRecord {
             voltage: battery.voltage,

@@ -4,26 +4,16 @@
 
 use quadsim::{Scenario, Simulation, Trace};
 
-use crate::common::{assert_close, paper_with};
+use crate::common::{assert_close, paper_with, quiet_hover};
 
 /// The paper's vehicle hovering without disturbances on a 4S pack of 5000 mAh, 20 mΩ, 70 % drive.
-fn hover(extra: &[&str]) -> Scenario {
-    let base = [
-        "trajectory.kind=hover",
-        "trajectory.yaw_amplitude=0",
-        "disturbance.force.amplitude=0",
-        "disturbance.torque.amplitude=0",
-        "vehicle.initial_position=[0, 0, 1]",
-        "vehicle.actuation=rotors",
-        "vehicle.battery.enabled=true",
-        "sim.duration=10",
-    ];
-    paper_with(&[&base[..], extra].concat())
+fn hover() -> Scenario {
+    quiet_hover(&["vehicle.battery.enabled=true", "sim.duration=10"])
 }
 
 #[test]
 fn a_hover_draws_the_hand_computed_current_and_voltage() {
-    let s = hover(&[]);
+    let s = hover();
     let mut trace = Trace::new(1, s.sim.steps() + 1);
     let m = Simulation::new(&s).run(&mut trace);
     // By hand: ω_h = √(m g / 4 b) = √(1.2 · 9.81 / 4.8e-6) = 1566.05 rad/s; four rotors' shaft power

@@ -8,6 +8,20 @@ pub fn paper_with(overrides: &[&str]) -> Scenario {
     Scenario::paper().with_overrides(&overrides).expect("valid overrides")
 }
 
+/// The paper's vehicle on real rotors hovering at 1 m without disturbances, with `extra`: the hover the
+/// hand computations of trim, faults and the battery start from.
+pub fn quiet_hover(extra: &[&str]) -> Scenario {
+    let base = [
+        "trajectory.kind=hover",
+        "trajectory.yaw_amplitude=0",
+        "disturbance.force.amplitude=0",
+        "disturbance.torque.amplitude=0",
+        "vehicle.initial_position=[0, 0, 1]",
+        "vehicle.actuation=rotors",
+    ];
+    paper_with(&[&base[..], extra].concat())
+}
+
 /// Runs a scenario without outputs.
 pub fn run(scenario: &Scenario) -> Metrics {
     Simulation::new(scenario).run(&mut ())

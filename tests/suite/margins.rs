@@ -207,8 +207,8 @@ fn a_pid_attitude_loop_flown_across_its_delay_margin_goes_unstable_there() {
 /// The delay margin with motor lag, flown on real rotors: the motors' first-order lag (τ = 8 ms) takes
 /// phase from the PID attitude loop, so its delay margin is smaller than without lag, and the lagged
 /// model's margin is the one the flight finds: 0.8 × it of latency settles, 1.2 × it blows up (15.0 ms with
-/// the lag, 20.6 ms without: 1.2 × 15.0 ms is inside the unlagged margin, so a model that left the lag out
-/// would have called that flight stable). The step is
+/// the lag, 20.6 ms without: the 19 ms flown above it is inside the unlagged margin, so a model that left
+/// the lag out would have called that flight stable). The step is
 /// small (0.01 rad) so that the rotors stay inside their limits after the first steps, where the model
 /// holds.
 #[test]

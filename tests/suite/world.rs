@@ -46,16 +46,7 @@ fn every_frame_mixes_as_forces_at_the_arm_tips_and_inverts() {
 
 /// Hover at rest with the paper's controller and no disturbances, `extra` applied; the record at the end.
 fn hover(extra: &[&str]) -> quadsim::StepRecord {
-    let base = [
-        "trajectory.kind=hover",
-        "trajectory.yaw_amplitude=0",
-        "disturbance.force.amplitude=0",
-        "disturbance.torque.amplitude=0",
-        "vehicle.initial_position=[0, 0, 1]",
-        "sim.duration=25",
-        "vehicle.actuation=rotors",
-    ];
-    let s = paper_with(&[&base[..], extra].concat());
+    let s = crate::common::quiet_hover(&[&["sim.duration=25"], extra].concat());
     let mut trace = Trace::new(1, 25_001);
     let m = Simulation::new(&s).run(&mut trace);
     assert!(m.divergence_cause.is_none(), "{:?}", m.divergence_cause);
