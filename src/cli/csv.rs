@@ -16,9 +16,9 @@ pub struct CsvSink {
 }
 
 impl CsvSink {
-    /// Writes the header row.
-    pub fn new(mut out: Output) -> Self {
-        let error = writeln!(out, "{}", csv_header().join(",")).err();
+    /// Writes the header row of a run of a vehicle with `rotors` rotors.
+    pub fn new(mut out: Output, rotors: usize) -> Self {
+        let error = writeln!(out, "{}", csv_header(rotors).join(",")).err();
         Self { out, line: String::with_capacity(1024), error }
     }
 
@@ -50,7 +50,7 @@ fn row(r: &StepRecord, line: &mut String) {
     let _ = write!(line, "{}", r.t);
     for signal in SIGNALS.iter().filter(|s| !s.csv.is_empty()) {
         let values = (signal.get)(r).unwrap_or([f64::NAN; MAX_COMPONENTS]);
-        for v in &values[..signal.csv.len()] {
+        for v in &values[..signal.len(r.rotor_count)] {
             let _ = write!(line, ",{v}");
         }
     }

@@ -193,7 +193,8 @@ pub fn run(args: &ScenarioArgs, controller: Option<ControllerKind>, paths: Outpu
     let mut sim = Simulation::new(&scenario);
     warn_unstable(&sim);
     let mut recording = outputs.rrd.as_ref().map(|r| r.run_sink(kind.name(), scenario.sim.dt));
-    let mut csv = outputs.csv.map(csv::CsvSink::new);
+    let rotors = scenario.vehicle.params.rotor_count();
+    let mut csv = outputs.csv.map(|out| csv::CsvSink::new(out, rotors));
     let metrics = sim.run(&mut (&mut recording, &mut csv));
 
     say!("quadsim run: {} — {}", args.scenario.display(), scenario.description);

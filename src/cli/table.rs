@@ -57,7 +57,9 @@ pub fn print_compare(runs: &[&Metrics]) {
     let rows: Vec<Vec<crate::metrics::Row>> = runs.iter().map(|m| m.rows()).collect();
     for (i, row) in rows[0].iter().enumerate() {
         let metric = row.metric;
-        for (axis, label) in metric.shape.axes().iter().enumerate() {
+        // A per-rotor metric has as many components as the vehicle has rotors.
+        let count = rows.iter().map(|r| r[i].values.len()).max().unwrap_or(0).max(1);
+        for (axis, label) in metric.shape.axes().iter().enumerate().take(count) {
             let name = if label.is_empty() {
                 format!("{} ({})", metric.label, metric.unit)
             } else {

@@ -293,8 +293,11 @@ impl QuadsimApp {
     pub(super) fn live_fault_row(&mut self, ui: &mut egui::Ui) {
         ui.horizontal_wrapped(|ui| {
             let mut rotor = f64::from(self.live_fault.rotor);
+            let rotors = self.live.scenario.vehicle.params.rotor_count() as f64;
             if ui
-                .add(egui::Slider::new(&mut rotor, 1.0..=4.0).step_by(1.0).fixed_decimals(0).text("Live fault rotor"))
+                .add(
+                    egui::Slider::new(&mut rotor, 1.0..=rotors).step_by(1.0).fixed_decimals(0).text("Live fault rotor"),
+                )
                 .changed()
             {
                 self.live_fault.rotor = rotor as u32;

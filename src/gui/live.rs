@@ -45,7 +45,7 @@ pub struct LiveRun {
     /// The latest step taken.
     pub last: Option<StepRecord>,
     /// Visual rotor angles (rad), advanced in proportion to the rotor speeds.
-    pub rotor_angles: [f32; 4],
+    pub rotor_angles: [f32; crate::model::MAX_ROTORS],
     /// The reference path sampled at 20 Hz, computed once for the 3D view.
     pub reference_path: Vec<glam::Vec3>,
     stream: Option<Stream>,
@@ -60,7 +60,15 @@ impl LiveRun {
         let n = (scenario.sim.duration * 20.0).ceil() as usize;
         let reference_path =
             (0..=n).map(|i| scenario.trajectory.reference(i as f64 * 0.05).position.as_vec3()).collect();
-        let mut run = Self { scenario, sim, history, last: None, rotor_angles: [0.0; 4], reference_path, stream: None };
+        let mut run = Self {
+            scenario,
+            sim,
+            history,
+            last: None,
+            rotor_angles: [0.0; crate::model::MAX_ROTORS],
+            reference_path,
+            stream: None,
+        };
         run.step(); // the state at t = 0, with the first command
         run
     }
@@ -140,14 +148,12 @@ impl LiveRun {
         }
         let advanced = self.time() - before;
         if let Some(r) = &self.last {
-            // A rotor turning at ω appears to turn at ω/400: hover (1566 rad/s) is about 0.6 turns a second.
-            // Rotors 1 and 3 turn clockwise seen from above (their drag torque is +d ω² about z), 2 and 4
-            // anticlockwise.
-            // A stopped rotor (effectiveness 0) stands still.
+            // A rotor turning at ω appears to turn at ω/400: hover (1566 rad/s) is about 0.6 turns a second,
+            // each the way it spins (c_i = +1 is clockwise seen from above, negative about +z). A stopped
+            // rotor (effectiveness 0) stands still.
+            let spins = self.scenario.vehicle.params.layout().spins;
             for (i, (angle, w)) in self.rotor_angles.iter_mut().zip(r.rotor_speed.unwrap_or_default()).enumerate() {
-                // Frame::SPINS is +1 for a clockwise rotor, which turns negatively about +z.
-                let direction =
-                    if r.rotor_effectiveness[i] == 0.0 { 0.0 } else { -crate::model::Frame::SPINS[i] as f32 };
+                let direction = if r.rotor_effectiveness[i] == 0.0 { 0.0 } else { -spins[i] as f32 };
                 *angle = (*angle + direction * (w * advanced / 400.0) as f32) % std::f32::consts::TAU;
             }
         }

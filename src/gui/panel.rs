@@ -248,8 +248,19 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
             RotorParams::TIME_CONSTANT,
             false,
         );
-        changed |= choice(ui, "Frame", &mut v.params.frame, &Frame::ALL, Frame::name);
-        for (i, e) in v.rotors.lift_error.iter_mut().enumerate() {
+        // A custom frame is offered only where the scenario gives its rotors (`vehicle.rotor_layout`).
+        let frames: Vec<Frame> =
+            Frame::ALL.into_iter().filter(|f| *f != Frame::Custom || !v.params.rotor_layout.is_empty()).collect();
+        if choice(ui, "Frame", &mut v.params.frame, &frames, Frame::name) {
+            changed = true;
+            // One coefficient error per rotor of the new frame (the first ones kept).
+            let n = v.params.rotor_count();
+            for list in [&mut v.rotors.lift_error, &mut v.rotors.drag_error] {
+                let kept: Vec<f64> = (0..n).map(|i| list.get(i)).collect();
+                *list = crate::model::frame::RotorList::new(&kept);
+            }
+        }
+        for (i, e) in v.rotors.lift_error.as_mut_slice().iter_mut().enumerate() {
             changed |= slider(
                 ui,
                 &format!("Rotor {} lift error", i + 1),
@@ -376,11 +387,13 @@ fn world(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
 
         ui.label(egui::RichText::new("Rotor faults (scheduled)").strong());
         let duration = s.sim.duration;
+        let rotors = s.vehicle.params.rotor_count() as f64;
         let mut remove = None;
         for (i, f) in s.faults.rotors.iter_mut().enumerate() {
             ui.horizontal(|ui| {
                 let mut rotor = f.rotor as f64;
-                if ui.add(egui::Slider::new(&mut rotor, 1.0..=4.0).step_by(1.0).text("rotor")).changed() {
+                let slider = egui::Slider::new(&mut rotor, 1.0..=rotors).step_by(1.0).fixed_decimals(0).text("rotor");
+                if ui.add(slider).changed() {
                     f.rotor = rotor as u32;
                     changed = true;
                 }

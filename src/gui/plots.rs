@@ -26,12 +26,13 @@ fn rgb([r, g, b]: [u8; 3]) -> egui::Color32 {
 /// Every component of `signal`, named and coloured as the table has it, in the unit a person reads
 /// (angles in degrees).
 fn signal(signal: &'static Signal) -> Vec<Series<'static>> {
-    scaled(signal, 1.0, "")
+    scaled(signal, 1.0, "", 0)
 }
 
-/// Every component of `signal` times `scale`, its name followed by `suffix` (ω1/100).
-fn scaled(signal: &'static Signal, scale: f64, suffix: &str) -> Vec<Series<'static>> {
-    (0..signal.len())
+/// Every component of `signal` times `scale`, its name followed by `suffix` (ω1/100), for a vehicle with
+/// `rotors` rotors (a per-rotor signal has that many).
+fn scaled(signal: &'static Signal, scale: f64, suffix: &str, rotors: usize) -> Vec<Series<'static>> {
+    (0..signal.len(rotors))
         .map(|i| Series {
             name: format!("{}{suffix}", signal.label(i)),
             color: rgb(signal.colors[i]),
@@ -220,7 +221,7 @@ pub fn show(
             signal(&ATTITUDE_ERROR),
         );
         if records.iter().any(|r| r.belief.is_some()) {
-            let lines = join([scaled(&BELIEF_ERROR_POSITION, 1e3, ""), signal(&BELIEF_ERROR_ATTITUDE)]);
+            let lines = join([scaled(&BELIEF_ERROR_POSITION, 1e3, "", 0), signal(&BELIEF_ERROR_ATTITUDE)]);
             let belief = "Belief − truth: position (mm), attitude (deg)";
             plot(&mut cols[0], "belief_err", belief, (records, &mut band, overlays), cursor, lines);
         }
@@ -241,7 +242,8 @@ pub fn show(
             cursor,
             signal(&TORQUE),
         );
-        let lines = join([signal(&THRUST), scaled(&ROTOR_SPEED, 0.01, "/100")]);
+        let count = records.first().map_or(4, |r| r.rotor_count);
+        let lines = join([signal(&THRUST), scaled(&ROTOR_SPEED, 0.01, "/100", count)]);
         let rotors = "Thrust u1 (N) and rotor speeds / 100 (rad/s)";
         plot(&mut cols[2], "rotors", rotors, (records, &mut band, overlays), cursor, lines);
         let surfaces = &SLIDING_SURFACES;

@@ -204,9 +204,11 @@ pub struct MetricsAccumulator {
     belief_attitude: AxisStats,
     /// Rotor speeds after the transient: the first value (a shift against cancellation), Σ(ω − ω₀) and
     /// Σ(ω − ω₀)².
-    rotor_shift: Option<[f64; 4]>,
-    rotor_sum: [f64; 4],
-    rotor_sum_sq: [f64; 4],
+    rotor_shift: Option<crate::model::PerRotor>,
+    rotor_sum: crate::model::PerRotor,
+    rotor_sum_sq: crate::model::PerRotor,
+    /// How many rotors the vehicle has.
+    rotor_count: usize,
     fixes_due: usize,
     fixes_lost: usize,
     outages: Vec<OutageWatch>,
@@ -276,8 +278,9 @@ impl MetricsAccumulator {
             belief_velocity: AxisStats::default(),
             belief_attitude: AxisStats::default(),
             rotor_shift: None,
-            rotor_sum: [0.0; 4],
-            rotor_sum_sq: [0.0; 4],
+            rotor_sum: [0.0; crate::model::MAX_ROTORS],
+            rotor_sum_sq: [0.0; crate::model::MAX_ROTORS],
+            rotor_count: scenario.vehicle.params.rotor_count(),
             fixes_due: 0,
             fixes_lost: 0,
             outages: if has_belief { outages } else { Vec::new() },
@@ -339,7 +342,7 @@ impl MetricsAccumulator {
             self.steps_after += 1;
             if let Some(speed) = r.rotor_speed {
                 let shift = *self.rotor_shift.get_or_insert(speed);
-                for (i, (w, w0)) in speed.iter().zip(shift).enumerate() {
+                for (i, (w, w0)) in speed.iter().zip(shift).enumerate().take(self.rotor_count) {
                     let d = w - w0;
                     self.rotor_sum[i] += d;
                     self.rotor_sum_sq[i] += d * d;
@@ -406,13 +409,15 @@ impl MetricsAccumulator {
         let n_after = self.steps_after as f64;
         // None with the ideal wrench, which has no rotor speeds.
         let rotor_std = (self.actuation == crate::model::Actuation::Rotors).then(|| {
-            std::array::from_fn(|i| {
-                if self.steps_after < 2 {
-                    return f64::NAN;
-                }
-                let mean = self.rotor_sum[i] / n_after;
-                ((self.rotor_sum_sq[i] / n_after - mean * mean).max(0.0) * n_after / (n_after - 1.0)).sqrt()
-            })
+            (0..self.rotor_count)
+                .map(|i| {
+                    if self.steps_after < 2 {
+                        return f64::NAN;
+                    }
+                    let mean = self.rotor_sum[i] / n_after;
+                    ((self.rotor_sum_sq[i] / n_after - mean * mean).max(0.0) * n_after / (n_after - 1.0)).sqrt()
+                })
+                .collect()
         });
         // The outages the run reached.
         let outages: Vec<OutageReport> =

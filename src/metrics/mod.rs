@@ -101,7 +101,7 @@ pub struct Metrics {
     /// Standard deviation of each rotor's speed after the transient (rad/s): with noisy sensors, the
     /// actuator activity the noise drives (beside the control's total variation).
     /// None with the ideal wrench, which has no rotors.
-    pub rotor_speed_std_after_transient_rad_s: Option<[f64; 4]>,
+    pub rotor_speed_std_after_transient_rad_s: Option<Vec<f64>>,
     /// Fraction of the position fixes due that were lost (outages and drops); None without sensors.
     pub position_fixes_lost_fraction: Option<f64>,
     /// A step test's metrics on its axis (`[trajectory.test] kind = "step"`, see [`step_response`]); None

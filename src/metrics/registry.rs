@@ -21,7 +21,7 @@ pub enum Shape {
     Body,
     /// Control inputs u1..u4.
     Inputs,
-    /// Rotors 1..4.
+    /// Rotors 1..n (up to eight).
     Rotors,
 }
 
@@ -33,11 +33,11 @@ impl Shape {
             Shape::Position | Shape::Body => &["x", "y", "z"],
             Shape::Euler => &["φ", "θ", "ψ"],
             Shape::Inputs => &["u1", "u2", "u3", "u4"],
-            Shape::Rotors => &["ω1", "ω2", "ω3", "ω4"],
+            Shape::Rotors => &["ω1", "ω2", "ω3", "ω4", "ω5", "ω6", "ω7", "ω8"],
         }
     }
 
-    /// How many components.
+    /// How many components (at most: a per-rotor metric has the vehicle's rotor count).
     pub fn components(self) -> usize {
         self.axes().len()
     }
@@ -66,8 +66,8 @@ pub enum Get {
     OptReal(fn(&Metrics) -> Option<f64>),
     Axes(fn(&Metrics) -> [f64; 3]),
     Inputs(fn(&Metrics) -> [f64; 4]),
-    /// Per input or rotor, None where it does not apply (no rotor speeds with the ideal wrench).
-    OptInputs(fn(&Metrics) -> Option<[f64; 4]>),
+    /// Per rotor, None where it does not apply (no rotor speeds with the ideal wrench).
+    PerRotor(fn(&Metrics) -> Option<&[f64]>),
     /// Per axis, None without an observer.
     Observed(fn(&Metrics) -> Option<[f64; 3]>),
     /// Per axis, None without an observer; an axis None when it never settled.
@@ -112,6 +112,9 @@ macro_rules! getter {
     };
     (Outages, $field:ident) => {
         Get::Outages(|m| &m.$field)
+    };
+    (PerRotor, $field:ident) => {
+        Get::PerRotor(|m| m.$field.as_deref())
     };
     (Warnings, $method:ident) => {
         Get::Warnings(|m| m.$method())
@@ -172,7 +175,7 @@ impl MetricDef {
             Get::OptReal(f) => vec![f(m)],
             Get::Axes(f) => f(m).map(finite).to_vec(),
             Get::Inputs(f) => f(m).map(finite).to_vec(),
-            Get::OptInputs(f) => f(m).map_or(vec![None; 4], |v| v.map(finite).to_vec()),
+            Get::PerRotor(f) => f(m).map_or(vec![None; 4], |v| v.iter().copied().map(finite).collect()),
             Get::Observed(f) => f(m).map_or(vec![None; 3], |v| v.map(finite).to_vec()),
             Get::Times(f) => f(m).map_or(vec![None; 3], |v| v.to_vec()),
         })
@@ -206,7 +209,7 @@ impl Serialize for Metrics {
                 Get::OptReal(f) => map.serialize_entry(d.key, &f(self))?,
                 Get::Axes(f) => map.serialize_entry(d.key, &f(self))?,
                 Get::Inputs(f) => map.serialize_entry(d.key, &f(self))?,
-                Get::OptInputs(f) => map.serialize_entry(d.key, &f(self))?,
+                Get::PerRotor(f) => map.serialize_entry(d.key, &f(self))?,
                 Get::Observed(f) => map.serialize_entry(d.key, &f(self))?,
                 Get::Times(f) => map.serialize_entry(d.key, &f(self))?,
                 Get::Reports(f) => map.serialize_entry(d.key, f(self))?,
@@ -272,7 +275,7 @@ pub const METRICS: &[MetricDef] = metrics! {
     belief_velocity_max_error_m_s: Observed, "belief velocity max error", "m/s", Position, Whole, false;
     belief_attitude_rmse_deg: Observed, "belief attitude RMSE", "deg", Euler, Whole, true;
     belief_attitude_max_error_deg: Observed, "belief attitude max error", "deg", Euler, Whole, false;
-    rotor_speed_std_after_transient_rad_s: OptInputs, "rotor speed std after transient", "rad/s", Rotors, After, true;
+    rotor_speed_std_after_transient_rad_s: PerRotor, "rotor speed std after transient", "rad/s", Rotors, After, true;
     position_fixes_lost_fraction: OptReal, "position fixes lost", "fraction", One, Whole, true;
     step_axis: Text, "step test axis", "", One, Step, false;
     step_rise_time_s: OptReal, "step rise time (10-90 %)", "s", One, Step, true;

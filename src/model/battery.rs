@@ -100,7 +100,7 @@ impl BatteryParams {
     }
 
     /// The electrical power (W) rotors with reaction-torque coefficients `drag` at `speed` (rad/s) draw.
-    pub fn power(&self, drag: &[f64; 4], speed: &[f64; 4]) -> f64 {
+    pub fn power(&self, drag: &[f64], speed: &[f64]) -> f64 {
         drag.iter().zip(speed).map(|(d, w)| d * w * w * w.abs()).sum::<f64>() / self.efficiency
     }
 

@@ -18,6 +18,7 @@
 
 use glam::{DMat3, DVec3};
 
+use super::frame::{MAX_ROTORS, PerRotor};
 use super::ground::Contact;
 use super::params::{DragParams, RotorParams, VehicleParams};
 use super::quaternion;
@@ -31,7 +32,7 @@ pub enum PlantInput {
     Wrench([f64; 4]),
     /// Lagged motors: commanded rotor speeds (rad/s) that the rotor states follow, with the time constant
     /// τ_up while they spin up and τ_down while they spin down.
-    RotorCommand([f64; 4]),
+    RotorCommand(PerRotor),
 }
 
 /// What the world applies at one instant: the injected disturbances and the air's velocity.
@@ -66,8 +67,10 @@ pub struct Plant {
     bare: bool,
     /// The rotors feel the ground's effect (a ground and a propeller radius).
     ground_effect: bool,
-    /// The rotor hubs r_i (m, body), where rotor drag acts.
-    hubs: [DVec3; 4],
+    /// How many rotors, their hubs r_i (m, body), where rotor drag acts, and their spins c_i.
+    count: usize,
+    hubs: [DVec3; MAX_ROTORS],
+    spins: PerRotor,
     /// 1/m and 1/I, so that a derivative multiplies instead of divides.
     inverse_mass: f64,
     inverse_inertia: DVec3,
@@ -78,15 +81,18 @@ pub struct Plant {
 impl Plant {
     /// A plant with the given vehicle and rotor parameters, nominal rotors and no drag.
     pub fn new(params: VehicleParams, rotors: RotorParams) -> Self {
+        let layout = params.layout();
         Self {
             params,
             rotors,
             drag: DragParams::default(),
-            mixer: rotors.mixer(&params, [1.0; 4]),
+            mixer: rotors.mixer(&params, [1.0; MAX_ROTORS]),
             ground: None,
             bare: rotors.drag == DVec3::ZERO,
             ground_effect: false,
-            hubs: super::rotor::hubs(&params),
+            count: layout.count,
+            hubs: layout.hubs3(),
+            spins: layout.spins,
             inverse_mass: 1.0 / params.mass,
             inverse_inertia: DVec3::ONE / params.inertia,
             lag_rates: rotors.lag_rates(),
@@ -94,7 +100,7 @@ impl Plant {
     }
 
     /// Sets the effectiveness η_i of each rotor (1 healthy, 0 stopped): faults change the plant's mixer.
-    pub fn set_effectiveness(&mut self, effectiveness: [f64; 4]) {
+    pub fn set_effectiveness(&mut self, effectiveness: PerRotor) {
         self.mixer = self.rotors.mixer(&self.params, effectiveness);
     }
 
@@ -163,7 +169,7 @@ impl Plant {
         }
         let air = rotation.transpose() * (x.velocity - wind);
         let (mut force, mut torque) = (DVec3::ZERO, DVec3::ZERO);
-        for (hub, w) in self.hubs.iter().zip(x.rotor_speed) {
+        for (hub, w) in self.hubs.iter().zip(x.rotor_speed).take(self.count) {
             let h = -w * (k * (air + x.body_rate.cross(*hub)));
             force += h;
             torque += hub.cross(h);
@@ -189,9 +195,10 @@ impl Plant {
         let mut torque_total =
             DVec3::new(u[1], u[2], u[3]) + gyroscopic_torque(p.inertia, x.body_rate) + env.torque + other_torque;
         let rotor_speed = match input {
-            PlantInput::Wrench(_) => [0.0; 4],
+            PlantInput::Wrench(_) => [0.0; MAX_ROTORS],
             PlantInput::RotorCommand(cmd) => {
                 let (up, down) = self.lag_rates;
+                // Past the rotor count both the command and the speed are zero: so is their rate.
                 std::array::from_fn(|i| {
                     let gap = cmd[i] - x.rotor_speed[i];
                     gap * if gap > 0.0 { up } else { down }
@@ -203,9 +210,9 @@ impl Plant {
             // The rotors' angular momentum along body z, h = −J_r Σ c_i ωi (a rotor turning clockwise seen
             // from above, c_i = +1, spins about −z), turns with the body and its change reacts on it:
             // I ω̇ = … − ω × h e3 − ḣ e3.
-            let spins = super::frame::Frame::SPINS;
-            let h = -j * (0..4).map(|i| spins[i] * x.rotor_speed[i]).sum::<f64>();
-            let h_rate = -j * (0..4).map(|i| spins[i] * rotor_speed[i]).sum::<f64>();
+            let spins = &self.spins[..self.count];
+            let h = -j * spins.iter().zip(x.rotor_speed).map(|(c, w)| c * w).sum::<f64>();
+            let h_rate = -j * spins.iter().zip(rotor_speed).map(|(c, w)| c * w).sum::<f64>();
             torque_total += -x.body_rate.cross(DVec3::Z * h) - DVec3::Z * h_rate;
         }
         let rate = State {

@@ -1,8 +1,8 @@
 //! What a vehicle can do, derived from its parameters and rotors (`quadsim show`, the app): the figures a
 //! control engineer checks before tuning.
 //!
-//! - hover rotor speed ω_h = √(m g / Σ b_i) with every rotor alike: √(m g / (4 b));
-//! - thrust-to-weight T/W = 4 b ω_max² / (m g);
+//! - hover rotor speed ω_h = √(m g / Σ b_i) with the n rotors alike: √(m g / (n b));
+//! - thrust-to-weight T/W = n b ω_max² / (m g);
 //! - the largest tilt that still holds altitude, θ_max = acos(1 / (T/W)) (all the thrust's vertical part
 //!   carries the weight);
 //! - the largest angular acceleration about each body axis, u_max / I: each torque's row r of the mixer
@@ -18,7 +18,7 @@ use super::rotor::Mixer;
 /// A vehicle's derived figures.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Figures {
-    /// ω_h (rad/s), the speed at which four equal rotors carry the weight.
+    /// ω_h (rad/s), the speed at which the n equal rotors carry the weight.
     pub hover_speed: f64,
     /// T/W at ω_max on every rotor.
     pub thrust_to_weight: f64,
@@ -34,10 +34,11 @@ impl Figures {
     /// The figures of `params` on `rotors`.
     pub fn of(params: &VehicleParams, rotors: &RotorParams) -> Self {
         let weight = params.mass * params.gravity;
-        let thrust_to_weight = 4.0 * params.lift_coefficient * rotors.max_speed * rotors.max_speed / weight;
+        let n = params.rotor_count() as f64;
+        let thrust_to_weight = n * params.lift_coefficient * rotors.max_speed * rotors.max_speed / weight;
         let (lower, upper) = rotors.speed_squared_range();
         let rows = Mixer::new(params).matrix();
-        let torque = |row: &[f64; 4]| row.iter().map(|r| if *r > 0.0 { r * upper } else { r * lower }).sum::<f64>();
+        let torque = |row: &[f64]| row.iter().map(|r| if *r > 0.0 { r * upper } else { r * lower }).sum::<f64>();
         let max_torque = DVec3::new(torque(&rows[1]), torque(&rows[2]), torque(&rows[3]));
         Self {
             hover_speed: params.hover_speed_squared().sqrt(),

@@ -1,6 +1,6 @@
-//! The ground (`[ground]`): a plane at z = 0 that the vehicle touches with eight points, the four feet of
-//! its landing gear (under the rotor hubs, `vehicle.leg_length` below the centre of mass) and the four
-//! rotor hubs themselves (so a tipped-over vehicle rests on its rotors).
+//! The ground (`[ground]`): a plane at z = 0 that the vehicle touches with 2n points for its n rotors,
+//! the n feet of its landing gear (under the rotor hubs, `vehicle.leg_length` below the centre of mass)
+//! and the n rotor hubs themselves (so a tipped-over vehicle rests on its rotors).
 //!
 //! Each point i at body offset r_i touches when its height z_i = p_z + (R r_i)_z is below zero, and the
 //! ground pushes on it with a spring-damper normal force and regularised Coulomb friction:
@@ -8,13 +8,14 @@
 //!   N_i = max(0, k δ_i − c v_{i,z}),  δ_i = −z_i,  F_i = N_i e3 − μ N_i v_{i,t} / √(|v_{i,t}|² + v_ε²),
 //!
 //! with v_i = v + R (ω × r_i) the point's velocity and v_{i,t} its horizontal part; k and c are the whole
-//! vehicle's on its four feet (k/4, c/4 per point). The force acts at the point: the body feels Σ F_i and
+//! vehicle's on its n feet (k/n, c/n per point). The force acts at the point: the body feels Σ F_i and
 //! the torque Σ r_i × Rᵀ F_i. v_ε = 0.02 m/s turns Coulomb's discontinuity into a steep but smooth law,
 //! so that RK4 can integrate it; a vehicle pushed sideways by F < μ N creeps at v_ε F/√((μ N)² − F²).
 
 use glam::{DMat3, DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
+use super::frame::MAX_ROTORS;
 use super::quaternion;
 use crate::support::check::{Checker, Limit, Range};
 
@@ -62,8 +63,9 @@ impl GroundParams {
 /// The contact points and laws of a vehicle on the ground.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Contact {
-    /// Body offsets r_i of the feet (first four) and hubs.
-    points: [DVec3; 8],
+    /// Body offsets r_i of the feet (the first `count / 2`) and hubs (the rest); zero past `count`.
+    points: [DVec3; 2 * MAX_ROTORS],
+    count: usize,
     stiffness: f64,
     damping: f64,
     friction: f64,
@@ -72,14 +74,21 @@ pub struct Contact {
 }
 
 impl Contact {
-    /// The contact of a vehicle with rotor hubs at `hubs` (body frame) and legs `leg_length` long.
-    pub fn new(params: &GroundParams, hubs: [DVec3; 4], leg_length: f64) -> Self {
-        let points = std::array::from_fn(|i| if i < 4 { hubs[i] - DVec3::Z * leg_length } else { hubs[i - 4] });
+    /// The contact of a vehicle with rotor hubs at `hubs` (body frame) and legs `leg_length` long, a foot
+    /// under each hub: the ground's stiffness and damping are the whole vehicle's, shared by its feet.
+    pub fn new(params: &GroundParams, hubs: &[DVec3], leg_length: f64) -> Self {
+        let n = hubs.len().min(MAX_ROTORS);
+        let mut points = [DVec3::ZERO; 2 * MAX_ROTORS];
+        for i in 0..n {
+            points[i] = hubs[i] - DVec3::Z * leg_length;
+            points[n + i] = hubs[i];
+        }
         let reach = points.iter().map(|p| p.length()).fold(0.0, f64::max);
         Self {
             points,
-            stiffness: params.stiffness / 4.0,
-            damping: params.damping / 4.0,
+            count: 2 * n,
+            stiffness: params.stiffness / n as f64,
+            damping: params.damping / n as f64,
             friction: params.friction,
             reach,
         }
@@ -87,7 +96,7 @@ impl Contact {
 
     /// The lowest height of any contact point at position `p` and attitude `q` (m).
     pub fn lowest(&self, p: DVec3, q: DQuat) -> f64 {
-        self.points.iter().map(|r| p.z + quaternion::rotate(q, *r).z).fold(f64::INFINITY, f64::min)
+        self.points[..self.count].iter().map(|r| p.z + quaternion::rotate(q, *r).z).fold(f64::INFINITY, f64::min)
     }
 
     /// The ground's force (N, inertial) and torque (N·m, body) on a vehicle at position `p` with rotation
@@ -98,7 +107,7 @@ impl Contact {
             return (DVec3::ZERO, DVec3::ZERO);
         }
         let (mut force, mut torque) = (DVec3::ZERO, DVec3::ZERO);
-        for r in &self.points {
+        for r in &self.points[..self.count] {
             let height = p.z + (*rotation * *r).z;
             if height >= 0.0 {
                 continue;

@@ -1,5 +1,6 @@
-//! The quadrotor plant of the paper (eqs. 1–4): parameters, state (attitude as a quaternion), rigid-body
-//! dynamics, the Euler-angle view of the attitude, the rotor mixer (eq. 3) and the fixed-step integrator.
+//! The multirotor plant (the paper's eqs. 1–4, generalised to n rotors): parameters, the airframe's layout,
+//! state (attitude as a quaternion), rigid-body dynamics, the Euler-angle view of the attitude, the rotor
+//! mixer (eq. 3) and the fixed-step integrator.
 
 pub mod battery;
 pub mod dynamics;
@@ -14,7 +15,7 @@ pub mod rotor;
 pub mod state;
 
 pub use dynamics::{Environment, Plant, PlantInput};
-pub use frame::Frame;
+pub use frame::{Frame, MAX_ROTORS, PerRotor};
 pub use integrator::{OdeState, rk4, rk4_from};
 pub use params::{Actuation, DragParams, RotorParams, VehicleParams};
 pub use rotor::Mixer;

@@ -3,7 +3,7 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use super::frame::Frame;
+use super::frame::{Frame, Layout, PerRotor, RotorList, RotorPlace};
 use crate::support::check::{Checker, Limit, Range};
 
 /// Rigid-body and rotor coefficients of a quadrotor (Table 2 and its "+" frame by default).
@@ -24,8 +24,12 @@ pub struct VehicleParams {
     pub drag_coefficient: f64,
     /// Gravitational acceleration g (m/s²).
     pub gravity: f64,
-    /// Where the rotors sit: `plus` (the paper's, on the body axes) or `x` (between them).
+    /// Where the rotors sit: `plus` (the paper's, on the body axes), `x` (between them), the six- and
+    /// eight-rotor frames, or `custom` (the rotors of `rotor_layout`).
     pub frame: Frame,
+    /// With `frame = "custom"`: each rotor's hub (x, y) (m, body frame) and spin, 4 to 8 of them.
+    #[serde(skip_serializing_if = "RotorList::is_empty")]
+    pub rotor_layout: RotorList<RotorPlace>,
 }
 
 impl Default for VehicleParams {
@@ -38,14 +42,25 @@ impl Default for VehicleParams {
             drag_coefficient: 2.3e-8,
             gravity: 9.81,
             frame: Frame::Plus,
+            rotor_layout: RotorList::default(),
         }
     }
 }
 
 impl VehicleParams {
-    /// Rotor speed squared (rad²/s²) at which four rotors carry the weight.
+    /// Where the rotors sit and how they turn.
+    pub fn layout(&self) -> Layout {
+        Layout::of(self.frame, self.arm_length, self.rotor_layout.as_slice())
+    }
+
+    /// How many rotors.
+    pub fn rotor_count(&self) -> usize {
+        self.layout().count
+    }
+
+    /// Rotor speed squared (rad²/s²) at which the n rotors, alike, carry the weight: m g / (n b).
     pub fn hover_speed_squared(&self) -> f64 {
-        self.mass * self.gravity / (4.0 * self.lift_coefficient)
+        self.mass * self.gravity / (self.rotor_count() as f64 * self.lift_coefficient)
     }
 }
 
@@ -81,10 +96,10 @@ pub struct RotorParams {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub time_constant_down: Option<f64>,
     /// Each rotor's lift coefficient error ε_i (a fraction): b_i = b (1 + ε_i), manufacturing spread the
-    /// controller's model does not know.
-    pub lift_error: [f64; 4],
+    /// controller's model does not know. One per rotor, or all zero.
+    pub lift_error: RotorList<f64>,
     /// Each rotor's drag (reaction-torque) coefficient error δ_i: d_i = d (1 + δ_i).
-    pub drag_error: [f64; 4],
+    pub drag_error: RotorList<f64>,
     /// The propellers' radius R (m), for the ground effect; 0 (the default) leaves it out.
     pub radius: f64,
     /// Rotor drag (the H force of blade flapping and induced drag, RotorPy's model), per rotor and per
@@ -106,8 +121,8 @@ impl Default for RotorParams {
             max_speed: 2500.0,
             time_constant: 0.0,
             time_constant_down: None,
-            lift_error: [0.0; 4],
-            drag_error: [0.0; 4],
+            lift_error: RotorList::new(&[0.0; 4]),
+            drag_error: RotorList::new(&[0.0; 4]),
             radius: 0.0,
             drag: glam::DVec3::ZERO,
             inertia: 0.0,
@@ -125,8 +140,9 @@ impl RotorParams {
     /// A rotor's lift or drag coefficient error ε_i, δ_i (fraction): −1 would be no rotor at all.
     pub const COEFFICIENT_ERROR: Limit = Limit::new(Range { lo: -1.0, hi: 1.0, lo_open: true, hi_open: false }, "");
 
-    /// The ranges of `vehicle.rotors.*`, and ω_min below ω_max.
-    pub fn check(&self, c: &mut Checker, key: &str) {
+    /// The ranges of `vehicle.rotors.*`, ω_min below ω_max, and one coefficient error per rotor of the
+    /// vehicle's `count`.
+    pub fn check(&self, c: &mut Checker, key: &str, count: usize) {
         c.limit(&format!("{key}.min_speed"), self.min_speed, Self::MIN_SPEED);
         c.limit(&format!("{key}.max_speed"), self.max_speed, Self::MAX_SPEED);
         // Compared only when both are in range (an out-of-range one is its own problem).
@@ -160,10 +176,25 @@ impl RotorParams {
         c.limit(&format!("{key}.radius"), self.radius, Self::RADIUS);
         c.limit3(&format!("{key}.drag"), self.drag, Self::ROTOR_DRAG);
         c.limit(&format!("{key}.inertia"), self.inertia, Self::INERTIA);
-        for i in 0..4 {
-            c.limit(&format!("{key}.lift_error[{i}]"), self.lift_error[i], Self::COEFFICIENT_ERROR);
-            c.limit(&format!("{key}.drag_error[{i}]"), self.drag_error[i], Self::COEFFICIENT_ERROR);
+        for (name, list) in [("lift_error", &self.lift_error), ("drag_error", &self.drag_error)] {
+            for (i, &e) in list.as_slice().iter().enumerate() {
+                c.limit(&format!("{key}.{name}[{i}]"), e, Self::COEFFICIENT_ERROR);
+            }
+            if list.len() != count && list.as_slice().iter().any(|&e| e != 0.0) {
+                c.fail(
+                    &format!("{key}.{name}"),
+                    format!(
+                        "{key}.{name} has {} entries but the vehicle has {count} rotors: give one per rotor",
+                        list.len()
+                    ),
+                );
+            }
         }
+    }
+
+    /// True when some rotor's lift or drag coefficient differs from the nominal one.
+    pub fn has_errors(&self) -> bool {
+        self.lift_error.as_slice().iter().chain(self.drag_error.as_slice()).any(|&e| e != 0.0)
     }
 
     /// True when the motors lag (τ > 0): the rotor speeds are then states of the plant.
@@ -200,14 +231,14 @@ impl RotorParams {
 
 impl RotorParams {
     /// The plant's mixer: `params`' rotors with these coefficient errors and the effectiveness η_i of each.
-    pub fn mixer(&self, params: &VehicleParams, effectiveness: [f64; 4]) -> super::Mixer {
-        let lift = std::array::from_fn(|i| (1.0 + self.lift_error[i]) * effectiveness[i]);
+    pub fn mixer(&self, params: &VehicleParams, effectiveness: PerRotor) -> super::Mixer {
+        let lift = std::array::from_fn(|i| (1.0 + self.lift_error.get(i)) * effectiveness[i]);
         super::Mixer::with_rotors(params, lift, self.drag_scales(effectiveness))
     }
 
     /// Each rotor's reaction-torque coefficient as a multiple of d: (1 + δ_i) η_i.
-    pub fn drag_scales(&self, effectiveness: [f64; 4]) -> [f64; 4] {
-        std::array::from_fn(|i| (1.0 + self.drag_error[i]) * effectiveness[i])
+    pub fn drag_scales(&self, effectiveness: PerRotor) -> PerRotor {
+        std::array::from_fn(|i| (1.0 + self.drag_error.get(i)) * effectiveness[i])
     }
 }
 

@@ -1,4 +1,4 @@
-//! The rigid body of eq. 4 with the attitude as a unit quaternion (13 states), plus the four rotor speeds
+//! The rigid body of eq. 4 with the attitude as a unit quaternion (13 states), plus the rotor speeds
 //! when motors have lag.
 
 use glam::{DQuat, DVec3};
@@ -17,8 +17,9 @@ pub struct State {
     pub attitude: DQuat,
     /// Body angular velocity ω = (p, q, r) (rad/s).
     pub body_rate: DVec3,
-    /// Rotor speeds ωi (rad/s); a state only with motor lag, otherwise the last commanded speeds.
-    pub rotor_speed: [f64; 4],
+    /// Rotor speeds ωi (rad/s); a state only with motor lag, otherwise the last commanded speeds. Zero
+    /// past the vehicle's rotor count.
+    pub rotor_speed: super::frame::PerRotor,
 }
 
 impl State {
@@ -26,8 +27,8 @@ impl State {
     /// through it (and a sum that overflows from finite parts belongs to a diverged run anyway).
     #[inline]
     pub fn is_finite(&self) -> bool {
-        let r = self.rotor_speed;
-        let sum = (self.position + self.velocity + self.body_rate).element_sum() + r[0] + r[1] + r[2] + r[3];
+        let rotors = self.rotor_speed.iter().sum::<f64>();
+        let sum = (self.position + self.velocity + self.body_rate).element_sum() + rotors;
         sum.is_finite() && self.attitude.is_finite()
     }
 

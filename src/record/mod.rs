@@ -160,8 +160,8 @@ pub struct Recorder {
     viewer: Option<viewer::ViewerLink>,
     prefixed: bool,
     rate: Option<f64>,
-    /// How far the mesh turns to put its rotors on the frame's arms (deg).
-    mesh_turn: f64,
+    /// Where the vehicle's rotors sit: the mesh is arranged on them.
+    layout: crate::model::frame::Layout,
     /// The scenario has a world beyond the paper's (wind, drag, faults, rotor errors, a ground): its runs
     /// log the world's series from t = 0.
     world: bool,
@@ -276,14 +276,14 @@ impl Recorder {
             .map_err(RecordError::rerun)?;
         rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP()).map_err(RecordError::rerun)?;
         world::log_reference(&rec, scenario)?;
-        let mesh_turn = scenario.vehicle.params.frame.arm_angles_deg()[0];
+        let layout = scenario.vehicle.params.layout();
         Ok(Self {
             rec,
             sink,
             viewer,
             prefixed,
             rate: None,
-            mesh_turn,
+            layout,
             world: scenario.has_world(),
             sensing: scenario.has_sensing(),
         })
@@ -312,7 +312,7 @@ impl Recorder {
     pub fn run_sink(&self, label: &str, record_period: f64) -> RunSink {
         let prefix = if self.prefixed { format!("{label}/") } else { String::new() };
         let mut sink = RunSink::new(run_sink::Target::Rerun(self.rec.clone()), prefix, label, record_period, self.rate);
-        sink.mesh_turn = self.mesh_turn;
+        sink.layout = self.layout;
         sink.world = self.world;
         sink.sensing = self.sensing;
         sink
@@ -322,7 +322,7 @@ impl Recorder {
     /// and frame decide what the sink logs, and its effective scenario is stored under `<label>/scenario`.
     pub fn run_sink_of(&self, label: &str, scenario: &Scenario) -> Result<RunSink> {
         let mut sink = self.run_sink(label, scenario.sim.dt);
-        sink.mesh_turn = scenario.vehicle.params.frame.arm_angles_deg()[0];
+        sink.layout = scenario.vehicle.params.layout();
         sink.world = scenario.has_world();
         sink.sensing = scenario.has_sensing();
         // A single run's scenario is the recording's own (`/scenario`, logged by `create`).

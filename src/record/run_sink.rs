@@ -43,9 +43,9 @@ pub struct RunSink {
     /// injected live), so that a recording of the paper's ideal world has none of them.
     pub(super) world_started: bool,
     /// Rotor effectiveness of the last record seen, to log each fault as an event.
-    pub(super) effectiveness: [f64; 4],
+    pub(super) effectiveness: crate::model::PerRotor,
     /// The mesh's turn onto the frame's arms (deg).
-    pub(super) mesh_turn: f64,
+    pub(super) layout: crate::model::frame::Layout,
     /// Log the world's series from the first chunk on (the scenario has a world).
     pub(super) world: bool,
     /// Log the sensors' samples and the belief (the scenario has sensing).
@@ -73,8 +73,8 @@ impl RunSink {
             offset: 0,
             path: Vec::new(),
             world_started: false,
-            effectiveness: [1.0; 4],
-            mesh_turn: 0.0,
+            effectiveness: [1.0; crate::model::MAX_ROTORS],
+            layout: crate::model::VehicleParams::default().layout(),
             world: false,
             sensing: false,
             lost_streak: None,
@@ -137,7 +137,7 @@ impl RunSink {
             r.wind != DVec3::ZERO
                 || r.drag_force != DVec3::ZERO
                 || r.contact_force != DVec3::ZERO
-                || r.rotor_effectiveness != [1.0; 4]
+                || r.rotor_effectiveness[..r.rotor_count].iter().any(|&e| e != 1.0)
         };
         let world = self.world || self.world_started || self.buffer.iter().any(eventful);
         let mut sample = 0;
@@ -165,7 +165,7 @@ impl RunSink {
         }
         self.path.extend(w.smooth.iter().map(|r| (f32x3(r.state.position), r.position_error().length())));
         if let Target::Rerun(rec) = &self.target {
-            log_pose(rec, &self.prefix, &w.smooth, first.then_some(self.mesh_turn))?;
+            log_pose(rec, &self.prefix, &w.smooth, first.then_some(&self.layout))?;
             if self.sensing && head.belief.is_some() {
                 log_belief(rec, &self.prefix, &w.smooth)?;
             }
@@ -217,7 +217,8 @@ impl RunSink {
         let Target::Rerun(rec) = &self.target else { return Ok(()) };
         let events = format!("{}{}", self.prefix, paths::EVENTS);
         for r in &self.buffer {
-            for (i, (&now, before)) in r.rotor_effectiveness.iter().zip(&mut self.effectiveness).enumerate() {
+            let n = r.rotor_count;
+            for (i, (&now, before)) in r.rotor_effectiveness[..n].iter().zip(&mut self.effectiveness).enumerate() {
                 if now != *before {
                     let what =
                         if now == 0.0 { "stopped".to_string() } else { format!("effectiveness {before} → {now}") };
@@ -333,8 +334,8 @@ impl SeriesWriter<'_> {
     /// Writes `rows` (time, values) of `signal`, with the series' names and colours when `first`.
     fn columns(&self, signal: &Signal, first: bool, rows: Vec<(f64, Values)>) -> rerun::RecordingStreamResult<()> {
         let entity = format!("{}{}", self.prefix, signal.path);
-        let names: Vec<String> = signal.names.iter().map(|n| format!("{}{n}", self.label)).collect();
-        let n = signal.len();
+        let n = signal.len(self.all.first().map_or(0, |r| r.rotor_count));
+        let names: Vec<String> = signal.names[..n].iter().map(|n| format!("{}{n}", self.label)).collect();
         let rec = match self.target {
             Target::Rerun(rec) => rec,
             Target::Table(table) => {
@@ -343,7 +344,8 @@ impl SeriesWriter<'_> {
             }
         };
         if first {
-            rec.log_static(entity.as_str(), &SeriesLines::new().with_names(names).with_colors(signal.colors.to_vec()))?;
+            let colors = signal.colors[..n].to_vec();
+            rec.log_static(entity.as_str(), &SeriesLines::new().with_names(names).with_colors(colors))?;
         }
         if rows.is_empty() {
             return Ok(());

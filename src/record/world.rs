@@ -59,17 +59,17 @@ pub(super) fn log_belief(
     )
 }
 
-/// The quadrotor's mesh (once, turned by `mesh_turn` onto the frame's arms, in the first chunk) and its pose
+/// The vehicle's mesh (once, arranged on the rotors of `layout`, in the first chunk) and its pose
 /// and force arrow at the smooth rate, for one chunk.
 pub(super) fn log_pose(
     rec: &RecordingStream,
     prefix: &str,
     sampled: &[&StepRecord],
-    mesh_turn: Option<f64>,
+    layout: Option<&crate::model::frame::Layout>,
 ) -> rerun::RecordingStreamResult<()> {
     let force = format!("{prefix}{}", paths::WORLD_FORCE);
-    if let Some(turn) = mesh_turn {
-        let mesh = crate::support::mesh::quadrotor().turned(turn);
+    if let Some(layout) = layout {
+        let mesh = crate::support::mesh::quadrotor().for_layout(layout);
         let (mut positions, mut normals, mut colors) = (Vec::new(), Vec::new(), Vec::new());
         for (p, n, c) in mesh.triangles() {
             positions.push(p);

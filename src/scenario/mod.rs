@@ -205,6 +205,8 @@ impl VehicleSection {
     pub const INITIAL_YAW: Limit = Limit::new(Range::closed(-100.0, 100.0), "rad");
     pub const INITIAL_BODY_RATE: Limit = Limit::new(Range::closed(-1000.0, 1000.0), "rad/s");
     pub const LEG_LENGTH: Limit = Limit::new(Range::closed(0.0, 10.0), "m");
+    /// A custom rotor hub's x or y (m).
+    pub const HUB: Limit = Limit::new(Range::closed(-10.0, 10.0), "m");
 
     /// The ranges of `vehicle.*` (where it may start on a ground is the scenario's rule).
     pub fn check(&self, c: &mut Checker) {
@@ -216,10 +218,61 @@ impl VehicleSection {
         c.limit("vehicle.initial_attitude[1]", eta.y, Self::INITIAL_PITCH);
         c.limit("vehicle.initial_attitude[2]", eta.z, Self::INITIAL_YAW);
         c.limit3("vehicle.initial_body_rate", self.initial_body_rate, Self::INITIAL_BODY_RATE);
-        self.rotors.check(c, "vehicle.rotors");
+        let layout_keys = ["vehicle.frame", "vehicle.rotor_layout"];
+        c.depending_on_all(&layout_keys, |c| self.rotors.check(c, "vehicle.rotors", self.params.rotor_count()));
+        c.depending_on("vehicle.frame", |c| self.layout(c));
         self.battery.check(c, "vehicle.battery");
         self.drag.check(c, "vehicle.drag");
         c.limit("vehicle.leg_length", self.leg_length, Self::LEG_LENGTH);
+    }
+
+    /// A custom frame's rotors (`vehicle.rotor_layout`): 4 to 8 of them, apart from each other, able to make
+    /// the thrust and all three torques. (A layout under a named frame cannot act: a warning.)
+    fn layout(&self, c: &mut Checker) {
+        let p = &self.params;
+        let places = p.rotor_layout.as_slice();
+        if p.frame != Frame::Custom {
+            return;
+        }
+        if places.len() < 4 {
+            c.fail(
+                "vehicle.rotor_layout",
+                format!(
+                    "vehicle.frame = \"custom\" needs vehicle.rotor_layout with 4 to {} rotors (each \
+                     {{ position = [x, y], spin = \"cw\" | \"ccw\" }}); it has {}",
+                    crate::model::MAX_ROTORS,
+                    places.len()
+                ),
+            );
+            return;
+        }
+        for (i, place) in places.iter().enumerate() {
+            for (k, &x) in place.position.iter().enumerate() {
+                c.limit(&format!("vehicle.rotor_layout[{i}].position[{k}]"), x, Self::HUB);
+            }
+            for (j, other) in places.iter().enumerate().skip(i + 1) {
+                let gap = (place.position[0] - other.position[0]).hypot(place.position[1] - other.position[1]);
+                if gap < 1e-3 {
+                    c.fail(
+                        &format!("vehicle.rotor_layout[{j}].position"),
+                        format!(
+                            "vehicle.rotor_layout[{j}].position = {:?} coincides with vehicle.rotor_layout[{i}] \
+                             ({gap:.4} m apart): two rotors cannot share a hub",
+                            other.position
+                        ),
+                    );
+                }
+            }
+        }
+        if c.problems.is_empty() && !crate::model::Mixer::new(p).allocates() {
+            c.fail(
+                "vehicle.rotor_layout",
+                "vehicle.rotor_layout's rotors cannot make the thrust and all three torques independently (their \
+                 effectiveness matrix is singular: the hubs on one line, or every rotor turning the same way); \
+                 spread them around the centre of mass with both spins"
+                    .to_string(),
+            );
+        }
     }
 }
 
@@ -305,6 +358,8 @@ impl ModelSection {
             drag_coefficient: self.drag_coefficient.unwrap_or(vehicle.drag_coefficient),
             gravity: self.gravity.unwrap_or(vehicle.gravity),
             frame: self.frame.unwrap_or(vehicle.frame),
+            // A custom layout is the vehicle's (a model may name another frame, not another custom one).
+            rotor_layout: vehicle.rotor_layout,
         }
     }
 }
@@ -613,6 +668,14 @@ impl Scenario {
             ));
         }
         // Settings that cannot act on this run: said, with what would make them matter.
+        let p = &self.vehicle.params;
+        if p.frame != Frame::Custom && !p.rotor_layout.is_empty() {
+            warnings.push(format!(
+                "vehicle.rotor_layout cannot act: vehicle.frame = \"{}\" places its own rotors; set vehicle.frame = \
+                 \"custom\" to fly the layout",
+                p.frame
+            ));
+        }
         if self.vehicle.drag.is_none() && self.vehicle.rotors.drag == DVec3::ZERO && !self.wind.is_calm() {
             warnings.push(
                 "the wind moves nothing: the vehicle has no drag (vehicle.drag.linear and .quadratic are 0), and \
@@ -707,8 +770,7 @@ impl Scenario {
         self.wind != WindParams::default()
             || !self.vehicle.drag.is_none()
             || !self.faults.rotors.is_empty()
-            || r.lift_error != [0.0; 4]
-            || r.drag_error != [0.0; 4]
+            || r.has_errors()
             || r.drag != DVec3::ZERO
             || self.ground.enabled
     }
@@ -730,7 +792,8 @@ impl Scenario {
     pub fn contact(&self) -> Option<crate::model::ground::Contact> {
         let v = &self.vehicle;
         self.ground.enabled.then(|| {
-            crate::model::ground::Contact::new(&self.ground, crate::model::rotor::hubs(&v.params), v.leg_length)
+            let hubs = crate::model::rotor::hubs(&v.params);
+            crate::model::ground::Contact::new(&self.ground, &hubs[..v.params.rotor_count()], v.leg_length)
         })
     }
 

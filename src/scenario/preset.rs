@@ -22,6 +22,8 @@ crate::named_enum! {
         X500 => "x500",
         /// A 5-inch racing quadrotor (UZH's Agilicious, as Flightmare flies it).
         Racer5 => "racer5",
+        /// The AscTec Firefly hexacopter as RotorS models it.
+        Firefly => "firefly",
     }
 }
 
@@ -34,6 +36,7 @@ impl Preset {
             Self::Hummingbird => include_str!("../../vehicles/hummingbird.toml"),
             Self::X500 => include_str!("../../vehicles/x500.toml"),
             Self::Racer5 => include_str!("../../vehicles/racer5.toml"),
+            Self::Firefly => include_str!("../../vehicles/firefly.toml"),
         }
     }
 
@@ -57,8 +60,17 @@ impl Preset {
 
 /// The `[vehicle]` keys a preset describes: the airframe, its rotors and its drag. The rest (where it
 /// starts, its legs, its actuation, its battery, gravity) is the scenario's.
-const VEHICLE_KEYS: [&str; 8] =
-    ["mass", "inertia", "arm_length", "lift_coefficient", "drag_coefficient", "frame", "rotors", "drag"];
+const VEHICLE_KEYS: [&str; 9] = [
+    "mass",
+    "inertia",
+    "arm_length",
+    "lift_coefficient",
+    "drag_coefficient",
+    "frame",
+    "rotor_layout",
+    "rotors",
+    "drag",
+];
 
 /// Loads `preset` into the `[vehicle]` table of the scenario table `table`: the keys a preset describes
 /// return to their defaults, then the preset's are merged over them (so that one preset's rotor drag or

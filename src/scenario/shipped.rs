@@ -11,6 +11,7 @@ pub const SHIPPED: &[(&str, &str)] = &[
     ("circle_random_wind", include_str!("../../scenarios/circle_random_wind.toml")),
     ("dryden_turbulence", include_str!("../../scenarios/dryden_turbulence.toml")),
     ("gnss_position", include_str!("../../scenarios/gnss_position.toml")),
+    ("hexa_rotor_loss", include_str!("../../scenarios/hexa_rotor_loss.toml")),
     ("hover_gust", include_str!("../../scenarios/hover_gust.toml")),
     ("lemniscate_mass_error", include_str!("../../scenarios/lemniscate_mass_error.toml")),
     ("mocap_mems", include_str!("../../scenarios/mocap_mems.toml")),

@@ -10,15 +10,20 @@ pub use crate::support::check::Problem;
 
 use super::Scenario;
 
+/// The keys that decide how many rotors a vehicle has and where.
+const LAYOUT_KEYS: [&str; 3] = ["vehicle.frame", "vehicle.rotor_layout", "vehicle.arm_length"];
+
 /// Every problem found in `s`, empty when it is valid.
 pub fn problems(s: &Scenario) -> Vec<Problem> {
     let mut c = Checker::default();
     let sim = &s.sim;
     sim.check(&mut c);
     s.vehicle.check(&mut c);
-    s.faults.check(&mut c, "faults");
+    // Which rotors there are, and what the allocation can do without some, is the vehicle's layout.
+    c.depending_on_all(&LAYOUT_KEYS, |c| s.faults.check(c, "faults", &s.vehicle.params));
     // The model's own keys only: one left out is the vehicle's, already checked.
     s.model.check(&mut c, "model");
+    c.depending_on_all(&LAYOUT_KEYS, |c| model_frame(c, s));
     let nyquist = if sim.dt > 0.0 { 0.5 / sim.dt } else { f64::INFINITY };
     let t = &s.trajectory;
     t.check(&mut c, "trajectory");
@@ -39,7 +44,36 @@ pub fn problems(s: &Scenario) -> Vec<Problem> {
     c.problems
 }
 
-/// A battery must hold a hover from its initial charge: the power four rotors draw at the hover speed,
+/// The controller's model allocates to the vehicle's rotors: its frame (`model.frame`, where given) must
+/// have as many, and a custom one is the vehicle's own layout.
+fn model_frame(c: &mut Checker, s: &Scenario) {
+    let Some(frame) = s.model.frame else { return };
+    let vehicle = &s.vehicle.params;
+    let model = s.model_params();
+    if frame == crate::model::Frame::Custom && vehicle.frame != crate::model::Frame::Custom {
+        c.fail(
+            "model.frame",
+            format!(
+                "model.frame = \"custom\" takes the vehicle's vehicle.rotor_layout, but vehicle.frame = \"{}\" has \
+                 none",
+                vehicle.frame
+            ),
+        );
+    } else if model.rotor_count() != vehicle.rotor_count() {
+        c.fail(
+            "model.frame",
+            format!(
+                "model.frame = \"{frame}\" has {} rotors but the vehicle (vehicle.frame = \"{}\") has {}: the \
+                 controller's allocation commands the vehicle's rotors",
+                model.rotor_count(),
+                vehicle.frame,
+                vehicle.rotor_count()
+            ),
+        );
+    }
+}
+
+/// A battery must hold a hover from its initial charge: the power its n rotors draw at the hover speed,
 /// delivered at the voltage it sags to, must leave the motors that speed (`model::battery`).
 fn battery(c: &mut Checker, s: &Scenario) {
     let v = &s.vehicle;
@@ -49,7 +83,8 @@ fn battery(c: &mut Checker, s: &Scenario) {
     }
     let p = &v.params;
     let hover = p.hover_speed_squared().sqrt();
-    let power = b.power(&[p.drag_coefficient; 4], &[hover; 4]);
+    let n = p.rotor_count();
+    let power = b.power(&vec![p.drag_coefficient; n], &vec![hover; n]);
     let e = b.open_circuit(b.initial_charge);
     let (voltage, current) = b.terminal(b.initial_charge, power);
     let top = v.rotors.max_speed * b.speed_fraction(voltage);

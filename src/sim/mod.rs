@@ -18,7 +18,7 @@ use crate::control::{Controller, ControllerKind};
 use crate::metrics::{Metrics, MetricsAccumulator};
 use crate::model::dynamics::{Environment, Loads, gyroscopic_torque, integrate_step};
 use crate::model::euler::{EulerView, euler_accelerations};
-use crate::model::{Actuation, Mixer, Plant, PlantInput, State, quaternion};
+use crate::model::{Actuation, MAX_ROTORS, Mixer, PerRotor, Plant, PlantInput, State, quaternion};
 use crate::scenario::Scenario;
 use crate::sim::measurement::Measurement;
 use crate::sim::phase::{Phase, PhaseClock};
@@ -59,13 +59,13 @@ struct InEffect {
     /// What the flight controller believes it applied (fed to the observers).
     believed: [f64; 4],
     /// The rotor speeds commanded (rad/s); NaN with the ideal wrench, which no rotor makes (never recorded).
-    speed: [f64; 4],
+    speed: PerRotor,
     /// The squared rotor speeds the command asked for, M⁻¹ u (rad²/s², negative where it needs a rotor
     /// to spin backwards).
-    wanted: [f64; 4],
+    wanted: PerRotor,
     /// The squared rotor speeds realised: within the rotors' range, or the wanted ones with the ideal
     /// wrench.
-    realised: [f64; 4],
+    realised: PerRotor,
     unrealisable: bool,
     /// The rotors could not realise the command as asked.
     clamped: bool,
@@ -177,12 +177,15 @@ impl Simulation {
             velocity: v.initial_velocity,
             attitude: quaternion::from_euler(v.initial_attitude),
             body_rate: v.initial_body_rate,
-            rotor_speed: [0.0; 4],
+            rotor_speed: [0.0; MAX_ROTORS],
         };
         if scenario.vehicle.actuation == Actuation::Rotors && plant.rotors.lag() {
             // Lagged motors start at the hover speed, held within the rotors' range.
             let (lower, upper) = plant.rotors.speed_squared_range();
-            state.rotor_speed = [vehicle.hover_speed_squared().clamp(lower, upper).sqrt(); 4];
+            let hover = vehicle.hover_speed_squared().clamp(lower, upper).sqrt();
+            for w in &mut state.rotor_speed[..vehicle.rotor_count()] {
+                *w = hover;
+            }
         }
         let controller = make(&state);
         let metrics = MetricsAccumulator::new(scenario, controller.name(), controller.observer_reports());
@@ -216,9 +219,9 @@ impl Simulation {
             in_effect: InEffect {
                 plant_input: PlantInput::Wrench([0.0; 4]),
                 believed: [0.0; 4],
-                speed: [0.0; 4],
-                wanted: [0.0; 4],
-                realised: [0.0; 4],
+                speed: [0.0; MAX_ROTORS],
+                wanted: [0.0; MAX_ROTORS],
+                realised: [0.0; MAX_ROTORS],
                 unrealisable: false,
                 clamped: false,
             },
@@ -232,6 +235,7 @@ impl Simulation {
             wall_time: 0.0,
         };
         sim.mixers_agree = sim.plant.mixer == sim.model_mixer;
+        sim.record.rotor_count = sim.plant.mixer.count();
         // A vehicle that starts on the ground has not just landed there.
         sim.touching = sim.touches();
         sim
@@ -609,11 +613,12 @@ impl Simulation {
 
     /// The battery's voltage, current and charge over this step with the rotors at `speed`, when there is
     /// one: each rotor draws its shaft power, the plant's own reaction torque times its speed.
-    fn draw_battery(&mut self, speed: Option<[f64; 4]>) -> Option<crate::sim::step::BatteryRecord> {
+    fn draw_battery(&mut self, speed: Option<PerRotor>) -> Option<crate::sim::step::BatteryRecord> {
         let (battery, speed) = (self.battery.as_mut()?, speed?);
         let d = self.plant.params.drag_coefficient;
         let drag = self.plant.rotors.drag_scales(self.faults.effectiveness().plant).map(|scale| d * scale);
-        battery.draw(battery.params.power(&drag, &speed), self.dt);
+        let n = self.record.rotor_count;
+        battery.draw(battery.params.power(&drag[..n], &speed[..n]), self.dt);
         Some(crate::sim::step::BatteryRecord {
             voltage: battery.voltage,
             current: battery.current,
@@ -634,13 +639,13 @@ impl Simulation {
             upper = (upper * battery.speed_fraction().powi(2)).max(lower);
         }
         let wanted = self.model_mixer.speed_squared(u);
-        let unrealisable = wanted.iter().any(|s| !(lower..=upper).contains(s));
+        let unrealisable = wanted[..self.model_mixer.count()].iter().any(|s| !(lower..=upper).contains(s));
         let (realised, speed) = match self.actuation {
             Actuation::Rotors => {
                 let realised = self.model_mixer.desaturate(u, lower, upper);
                 (realised, realised.map(f64::sqrt))
             }
-            Actuation::Wrench => (wanted, [f64::NAN; 4]),
+            Actuation::Wrench => (wanted, [f64::NAN; MAX_ROTORS]),
         };
         let clamped = realised != wanted;
         let believed = if clamped { self.model_mixer.wrench(realised) } else { u };
@@ -683,18 +688,55 @@ impl Simulation {
         self.limit_passed(reference).map(|cause| cause + &self.singularity_note() + &self.lost_rotor_note())
     }
 
-    /// When a rotor has stopped (a fault of effectiveness 0), a clause saying so: a quadrotor with three
-    /// rotors cannot make roll, pitch and yaw torques and the thrust at once, which is then the likely cause.
+    /// When a rotor has stopped (a fault of effectiveness 0), a clause saying so. A quadrotor with three
+    /// rotors cannot make the thrust and all three torques at once, which is then the likely cause; a
+    /// vehicle with more rotors can while the rest still allocate, and the clause says whether its
+    /// controller's allocation knows of the loss.
     fn lost_rotor_note(&self) -> String {
-        let stopped: Vec<String> =
-            (0..4).filter(|&i| self.faults.effectiveness().plant[i] == 0.0).map(|i| (i + 1).to_string()).collect();
-        match stopped.as_slice() {
-            [] => String::new(),
-            [one] => format!(
-                " (rotor {one} has stopped: three rotors cannot make the thrust and all three torques at once, so a \
-                 quadrotor that loses one cannot hold a hover; at best it spins about its yaw axis)"
-            ),
-            many => format!(" (rotors {} have stopped)", many.join(", ")),
+        let n = self.record.rotor_count;
+        let now = self.faults.effectiveness();
+        let stopped: Vec<usize> = (0..n).filter(|&i| now.plant[i] == 0.0).collect();
+        let names = stopped.iter().map(|i| (i + 1).to_string()).collect::<Vec<_>>().join(", ");
+        let rotors = if stopped.len() == 1 { format!("rotor {names} has") } else { format!("rotors {names} have") };
+        if stopped.is_empty() {
+            return String::new();
+        }
+        let healthy = n - stopped.len();
+        let known = stopped.iter().all(|&i| now.model[i] == 0.0);
+        let mixer = Mixer::with_rotors(&self.plant.params, now.plant, now.plant);
+        if !mixer.allocates() {
+            format!(
+                " ({rotors} stopped: the {healthy} left cannot make the thrust and all three torques at once, so the \
+                 vehicle cannot hold a hover; at best it spins about its yaw axis)"
+            )
+        } else if known {
+            // Whether the rotors left can make every torque of either sign about a level hover.
+            let p = &self.plant.params;
+            let weight = p.mass * p.gravity;
+            let reach = p.layout().hubs.iter().map(|(x, y)| x.hypot(*y)).fold(0.0, f64::max);
+            let probe =
+                [0.01 * weight * reach, 0.01 * weight * reach, 0.01 * weight * p.drag_coefficient / p.lift_coefficient];
+            let missing = mixer.missing_authority(weight, self.plant.rotors.speed_squared_range(), probe);
+            let axes = ["roll", "pitch", "yaw"];
+            let lacking: Vec<String> = missing
+                .iter()
+                .map(|&(k, sign)| format!("{} {}", if sign > 0.0 { "positive" } else { "negative" }, axes[k]))
+                .collect();
+            if lacking.is_empty() {
+                format!(" ({rotors} stopped; the {healthy} left can still make the thrust and every torque at a hover)")
+            } else {
+                format!(
+                    " ({rotors} stopped: the {healthy} left hold a hover only with a rotor at its limit, so they cannot \
+                     make {} torque there while holding the others; the allocation gives it up, and the vehicle \
+                     turns away, as an alternating hexacopter does after a rotor loss)",
+                    lacking.join(" or ")
+                )
+            }
+        } else {
+            format!(
+                " ({rotors} stopped and the controller's allocation does not know it (faults.rotors[i].known = \
+                 false): it still commands the stopped rotor, and the others do not take over its share)"
+            )
         }
     }
 

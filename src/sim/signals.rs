@@ -11,9 +11,10 @@
 use glam::DVec3;
 
 use super::step::StepRecord;
+use crate::model::{MAX_ROTORS, PerRotor};
 
-/// The most components a signal has.
-pub const MAX_COMPONENTS: usize = 6;
+/// The most components a signal has (a per-rotor one has one per rotor, up to [`MAX_ROTORS`]).
+pub const MAX_COMPONENTS: usize = MAX_ROTORS;
 
 /// A signal's components at one record (only the first `names.len()` are meaningful).
 pub type Values = [f64; MAX_COMPONENTS];
@@ -126,6 +127,8 @@ pub struct Signal {
     pub presence: Presence,
     /// One colour per component.
     pub colors: &'static [[u8; 3]],
+    /// One component per rotor: `names` has [`MAX_ROTORS`], and a run has the vehicle's rotor count of them.
+    pub per_rotor: bool,
     /// The components at a record (SI), or None where the signal has no value (a sensor between samples).
     pub get: fn(&StepRecord) -> Option<Values>,
 }
@@ -143,14 +146,9 @@ impl PartialEq for Signal {
 }
 
 impl Signal {
-    /// How many components.
-    pub fn len(&self) -> usize {
-        self.names.len()
-    }
-
-    /// Never: a signal has at least one component (the table's test checks).
-    pub fn is_empty(&self) -> bool {
-        self.names.is_empty()
+    /// How many components in a run of a vehicle with `rotors` rotors.
+    pub fn len(&self, rotors: usize) -> usize {
+        if self.per_rotor { rotors.min(self.names.len()) } else { self.names.len() }
     }
 
     /// The signal called `path`.
@@ -185,9 +183,10 @@ impl Signal {
         units.join(" | ")
     }
 
-    /// The CSV's column names of this signal, unit suffix included.
-    pub fn csv_columns(&self) -> impl Iterator<Item = String> + '_ {
-        self.csv.iter().zip(self.units).map(|(name, unit)| format!("{name}{}", unit.csv_suffix()))
+    /// The CSV's column names of this signal for a vehicle with `rotors` rotors, unit suffix included.
+    pub fn csv_columns(&self, rotors: usize) -> impl Iterator<Item = String> + '_ {
+        let n = if self.csv.is_empty() { 0 } else { self.len(rotors) };
+        self.csv.iter().zip(self.units).take(n).map(|(name, unit)| format!("{name}{}", unit.csv_suffix()))
     }
 }
 
@@ -211,25 +210,31 @@ pub fn legible(name: &str) -> String {
     out
 }
 
-/// Every CSV column: `t_s`, then every signal's that has columns, in the table's order.
-pub fn csv_header() -> Vec<String> {
-    std::iter::once("t_s".to_string()).chain(SIGNALS.iter().flat_map(Signal::csv_columns)).collect()
+/// Every CSV column of a run of a vehicle with `rotors` rotors: `t_s`, then every signal's that has
+/// columns, in the table's order.
+pub fn csv_header(rotors: usize) -> Vec<String> {
+    std::iter::once("t_s".to_string()).chain(SIGNALS.iter().flat_map(|s| s.csv_columns(rotors))).collect()
 }
 
 fn v3(v: DVec3) -> Values {
-    [v.x, v.y, v.z, 0.0, 0.0, 0.0]
+    [v.x, v.y, v.z, 0.0, 0.0, 0.0, 0.0, 0.0]
 }
 
 fn v4(v: [f64; 4]) -> Values {
-    [v[0], v[1], v[2], v[3], 0.0, 0.0]
+    [v[0], v[1], v[2], v[3], 0.0, 0.0, 0.0, 0.0]
 }
 
 fn v6(a: DVec3, b: DVec3) -> Values {
-    [a.x, a.y, a.z, b.x, b.y, b.z]
+    [a.x, a.y, a.z, b.x, b.y, b.z, 0.0, 0.0]
 }
 
 fn one(x: f64) -> Values {
-    [x, 0.0, 0.0, 0.0, 0.0, 0.0]
+    [x, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+}
+
+/// A per-rotor quantity as a signal's components (the table's `MAX_COMPONENTS` is `MAX_ROTORS`).
+fn rotors(v: PerRotor) -> Values {
+    v
 }
 
 /// The position observer's estimate, zero without one (the recording then has no such series).
@@ -246,7 +251,17 @@ const XYZ_LIGHT: [[u8; 3]; 3] = [[245, 160, 150], [160, 220, 160], [150, 180, 24
 const XYZ_DARK: [[u8; 3]; 3] = [[140, 30, 25], [30, 100, 30], [25, 50, 140]];
 const SURFACES: [[u8; 3]; 6] =
     [[230, 70, 60], [70, 180, 70], [60, 110, 230], [140, 30, 25], [30, 100, 30], [25, 50, 140]];
-const ROTORS: [[u8; 3]; 4] = [[230, 70, 60], [70, 180, 70], [60, 110, 230], [200, 160, 40]];
+const ROTORS: [[u8; 3]; MAX_ROTORS] = [
+    [230, 70, 60],
+    [70, 180, 70],
+    [60, 110, 230],
+    [200, 160, 40],
+    [160, 70, 200],
+    [40, 170, 180],
+    [120, 120, 120],
+    [230, 130, 40],
+];
+const COMMANDS: [[u8; 3]; 4] = [[230, 70, 60], [70, 180, 70], [60, 110, 230], [200, 160, 40]];
 
 const M3: [Unit; 3] = [Unit::M; 3];
 const MPS3: [Unit; 3] = [Unit::MPerS; 3];
@@ -270,6 +285,25 @@ macro_rules! signal {
             rate: Rate::$rate,
             presence: Presence::$presence,
             colors: &$colors,
+            per_rotor: false,
+            get: $get,
+        }
+    };
+}
+
+/// An entry with one component per rotor: `path, names, unit, csv columns,` / `rate, presence,` / the
+/// getter of the per-rotor array.
+macro_rules! rotor_signal {
+    ($path:expr, $names:expr, $unit:expr, $csv:expr, $rate:ident, $presence:ident, $get:expr) => {
+        Signal {
+            path: $path,
+            names: &$names,
+            units: &[$unit; MAX_ROTORS],
+            csv: &$csv,
+            rate: Rate::$rate,
+            presence: Presence::$presence,
+            colors: &ROTORS,
+            per_rotor: true,
             get: $get,
         }
     };
@@ -316,28 +350,28 @@ pub const THRUST: Signal = signal! {
 pub const TORQUE: Signal = signal! {
     "control/torque", ["u2", "u3", "u4"], NM3, ["u2", "u3", "u4"],
     EveryStep, Always, XYZ,
-    |r| Some([ r.applied[1], r.applied[2], r.applied[3], 0.0, 0.0, 0.0 ])
+    |r| Some(v3(DVec3::new(r.applied[1], r.applied[2], r.applied[3])))
 };
 /// The rotor speeds that made the thrust and torques; none with the ideal wrench.
-pub const ROTOR_SPEED: Signal = signal! {
-    "rotors/speed", ["ω1", "ω2", "ω3", "ω4"], [Unit::RadPerS; 4], ["w1", "w2", "w3", "w4"],
-    EveryStep, Rotors, ROTORS,
-    |r| r.rotor_speed.map(v4)
+pub const ROTOR_SPEED: Signal = rotor_signal! {
+    "rotors/speed", ["ω1", "ω2", "ω3", "ω4", "ω5", "ω6", "ω7", "ω8"], Unit::RadPerS,
+    ["w1", "w2", "w3", "w4", "w5", "w6", "w7", "w8"], EveryStep, Rotors,
+    |r| r.rotor_speed.map(rotors)
 };
 /// What the controller asked for, u1..u4 of its last control step (what acted differs where the rotors
 /// saturated, lag, or a latency delays it).
 pub const COMMAND: Signal = signal! {
     "control/command", ["u1_cmd", "u2_cmd", "u3_cmd", "u4_cmd"], [Unit::N, Unit::Nm, Unit::Nm, Unit::Nm],
     ["u1_cmd", "u2_cmd", "u3_cmd", "u4_cmd"],
-    EveryStep, Rotors, ROTORS,
+    EveryStep, Rotors, COMMANDS,
     |r| Some(v4(r.control.u))
 };
-/// The squared rotor speeds the command in effect needs, M⁻¹ u: negative where a rotor would have to spin
+/// The squared rotor speeds the command in effect needs, B⁺ u: negative where a rotor would have to spin
 /// backwards, above ω_max² where it cannot spin that fast.
-pub const ROTOR_DEMAND: Signal = signal! {
-    "rotors/demand", ["ω1²", "ω2²", "ω3²", "ω4²"], [Unit::RadSqPerS2; 4], ["w1_sq", "w2_sq", "w3_sq", "w4_sq"],
-    EveryStep, Never, ROTORS,
-    |r| Some(v4(r.rotor_demand))
+pub const ROTOR_DEMAND: Signal = rotor_signal! {
+    "rotors/demand", ["ω1²", "ω2²", "ω3²", "ω4²", "ω5²", "ω6²", "ω7²", "ω8²"], Unit::RadSqPerS2,
+    ["w1_sq", "w2_sq", "w3_sq", "w4_sq", "w5_sq", "w6_sq", "w7_sq", "w8_sq"], EveryStep, Never,
+    |r| Some(rotors(r.rotor_demand))
 };
 pub const FORCE_TRUE: Signal = signal! {
     "disturbance/force/true", ["d_fx", "d_fy", "d_fz"], N3, ["dfx", "dfy", "dfz"],
@@ -465,10 +499,10 @@ pub const DRAG_FORCE: Signal = signal! {
     |r| { Some(v3(r.drag_force)) }
 };
 /// Each rotor's effectiveness η (1 healthy, 0 stopped).
-pub const ROTOR_EFFECTIVENESS: Signal = signal! {
-    "rotors/effectiveness", ["η1", "η2", "η3", "η4"], [Unit::One; 4], ["eta1", "eta2", "eta3", "eta4"],
-    Smooth, World, ROTORS,
-    |r| Some(v4(r.rotor_effectiveness))
+pub const ROTOR_EFFECTIVENESS: Signal = rotor_signal! {
+    "rotors/effectiveness", ["η1", "η2", "η3", "η4", "η5", "η6", "η7", "η8"], Unit::One,
+    ["eta1", "eta2", "eta3", "eta4", "eta5", "eta6", "eta7", "eta8"], Smooth, World,
+    |r| Some(rotors(r.rotor_effectiveness))
 };
 /// The ground's force on the vehicle (inertial).
 pub const CONTACT_FORCE: Signal = signal! {
@@ -481,7 +515,7 @@ pub const BATTERY: Signal = signal! {
     "battery", ["voltage", "current", "charge"], [Unit::V, Unit::A, Unit::One],
     ["battery_voltage", "battery_current", "battery_charge"],
     Smooth, Battery, [[200, 160, 40], [230, 70, 60], [70, 180, 70]],
-    |r| r.battery.map(|b| [b.voltage, b.current, b.charge, 0.0, 0.0, 0.0])
+    |r| r.battery.map(|b| [b.voltage, b.current, b.charge, 0.0, 0.0, 0.0, 0.0, 0.0])
 };
 /// Sensor samples at their own sample times: gyro (body), accelerometer (specific force, body), position
 /// and velocity fixes as sampled, heading.
@@ -563,11 +597,16 @@ pub fn markdown() -> String {
     let mut out =
         String::from("| entity | components (unit) | CSV columns | rate | recorded |\n|---|---|---|---|---|\n");
     for s in SIGNALS {
-        let components = format!("{} ({})", s.names.join(", "), s.shown_unit());
-        let columns: Vec<String> = s.csv_columns().collect();
+        let components = if s.per_rotor {
+            format!("{}, {}, … one per rotor ({})", s.names[0], s.names[1], s.shown_unit())
+        } else {
+            format!("{} ({})", s.names.join(", "), s.shown_unit())
+        };
+        let columns: Vec<String> = s.csv_columns(MAX_ROTORS).collect();
         let csv = match columns.as_slice() {
             [] => "—".to_string(),
             [one] => format!("`{one}`"),
+            [first, second, ..] if s.per_rotor => format!("`{first}`, `{second}`, … one per rotor"),
             [first, .., last] => format!("`{first}` … `{last}`"),
         };
         let rate = match s.rate {

@@ -6,8 +6,8 @@
 use glam::DVec3;
 
 use crate::control::ControlOutput;
-use crate::model::State;
 use crate::model::euler::wrap_angle;
+use crate::model::{PerRotor, State};
 use crate::sensors::Samples;
 use crate::world::trajectory::Reference;
 
@@ -38,17 +38,19 @@ pub struct StepRecord {
     pub applied: [f64; 4],
     /// Rotor speeds (rad/s), the ones that made `applied`: the motor states with lag, else the realised
     /// command; None with the ideal wrench (`vehicle.actuation = "wrench"`), which no rotor makes.
-    pub rotor_speed: Option<[f64; 4]>,
-    /// The squared rotor speeds the command in effect asked the allocation for, M⁻¹ u (rad²/s²): negative
+    pub rotor_speed: Option<PerRotor>,
+    /// The squared rotor speeds the command in effect asked the allocation for, B⁺ u (rad²/s²): negative
     /// where it would need a rotor to spin backwards.
-    pub rotor_demand: [f64; 4],
+    pub rotor_demand: PerRotor,
+    /// How many rotors the vehicle has: the per-rotor fields' entries past it are unused.
+    pub rotor_count: usize,
     /// The rotor command needed some ωi outside [ω_min, ω_max] (ωi² < 0 included; ω_max as the battery
     /// lets the motors reach it).
     pub unrealisable: bool,
     /// The battery over this step, when the vehicle has one.
     pub battery: Option<BatteryRecord>,
     /// Each rotor's effectiveness η_i (1 healthy, 0 stopped; faults change it).
-    pub rotor_effectiveness: [f64; 4],
+    pub rotor_effectiveness: PerRotor,
     /// Wind: the air's velocity at t_k (m/s, inertial).
     pub wind: DVec3,
     /// Airframe drag on the vehicle (N, inertial); zero without drag coefficients.

@@ -58,6 +58,75 @@ impl Mesh {
         self
     }
 
+    /// The mesh arranged on the rotors of `layout` (body frame): a four-rotor frame with evenly spaced arms
+    /// is the shipped mesh turned onto rotor 1's arm ([`Mesh::turned`]). Any other gets, for each rotor i,
+    /// the shipped rotor 1's arm, motor and rotor turned onto the hub's direction and moved out to its
+    /// distance (drawn at 0.25 m for the farthest hub, as the shipped mesh is), its rotor named `rotor{i}`.
+    pub fn for_layout(&self, layout: &crate::model::frame::Layout) -> Mesh {
+        let first = layout.first_arm_deg();
+        if layout.count == 4 && self.evenly_spaced(layout) {
+            return self.clone().turned(first);
+        }
+        const ARM: f32 = 0.25;
+        let reach = (0..layout.count).map(|i| layout.hubs[i].0.hypot(layout.hubs[i].1)).fold(0.0, f64::max);
+        // Rotor 1's share of the arms and motors parts: the triangles on +x (rotor 1's arm).
+        let on_first_arm = |part: &MeshPart| -> MeshPart {
+            let mut keep = MeshPart { name: part.name.clone(), material: part.material.clone(), ..Default::default() };
+            for (tri, normals) in part.positions.chunks(3).zip(part.normals.chunks(3)) {
+                let (x, y) = (tri.iter().map(|p| p[0]).sum::<f32>() / 3.0, tri.iter().map(|p| p[1]).sum::<f32>() / 3.0);
+                if x > 0.011 && y.abs() < x {
+                    keep.positions.extend_from_slice(tri);
+                    keep.normals.extend_from_slice(normals);
+                }
+            }
+            keep
+        };
+        let mut out = Mesh { parts: self.parts.iter().filter(|p| p.name == "body").cloned().collect() };
+        let pieces: Vec<MeshPart> = ["arms", "motors", "rotor1"]
+            .iter()
+            .filter_map(|name| self.part(name))
+            .map(|p| if p.name == "rotor1" { p.clone() } else { on_first_arm(p) })
+            .collect();
+        for i in 0..layout.count {
+            let (x, y) = layout.hubs[i];
+            let (s, c) = ((y.atan2(x)).sin() as f32, (y.atan2(x)).cos() as f32);
+            let radius = if reach > 0.0 { ARM * (x.hypot(y) / reach) as f32 } else { ARM };
+            for piece in &pieces {
+                let mut part = piece.clone();
+                let arm = piece.name == "arms";
+                for v in &mut part.positions {
+                    // The arm stretches to the hub; motor and rotor move out along it.
+                    let along = if arm { v[0] * radius / ARM } else { v[0] + radius - ARM };
+                    *v = [c * along - s * v[1], s * along + c * v[1], v[2]];
+                }
+                for n in &mut part.normals {
+                    *n = [c * n[0] - s * n[1], s * n[0] + c * n[1], n[2]];
+                }
+                if piece.name == "rotor1" {
+                    part.name = format!("rotor{}", i + 1);
+                    // The front rotor is the shipped mesh's red one; the others are plain.
+                    if i > 0 {
+                        part.material = self.part("rotor2").map_or(part.material.clone(), |r| r.material.clone());
+                    }
+                }
+                out.parts.push(part);
+            }
+        }
+        out
+    }
+
+    /// True when four rotors sit on arms 90° apart at one distance (the shipped mesh fits them turned).
+    fn evenly_spaced(&self, layout: &crate::model::frame::Layout) -> bool {
+        let first = layout.first_arm_deg().to_radians();
+        let reach = layout.hubs[0].0.hypot(layout.hubs[0].1);
+        (0..4).all(|i| {
+            let angle = first - std::f64::consts::FRAC_PI_2 * i as f64;
+            let (x, y) = layout.hubs[i];
+            (x - reach * angle.cos()).abs() < 1e-9 * reach.max(1.0)
+                && (y - reach * angle.sin()).abs() < 1e-9 * reach.max(1.0)
+        })
+    }
+
     /// All triangles with their colours, in one list.
     pub fn triangles(&self) -> impl Iterator<Item = ([f32; 3], [f32; 3], [u8; 3])> + '_ {
         self.parts.iter().flat_map(|p| {

@@ -3,9 +3,10 @@
 //! A rotor fault sets rotor i's effectiveness η_i ∈ [0, 1] from time `start` on: its thrust becomes
 //! η_i b_i ωi² and its reaction torque η_i d_i ωi² (a damaged or partly blocked propeller; η = 0 is a
 //! stopped rotor). The controller's model does not know of a fault unless the fault says `known = true`,
-//! in which case its mixer allocates with the same η (which needs η > 0: a mixer cannot invert with a
-//! stopped rotor).
+//! in which case its mixer allocates with the same η: with a stopped rotor that needs the others to make
+//! the thrust and all three torques still (a hexacopter's do; a quadrotor's three cannot).
 
+use crate::model::{MAX_ROTORS, Mixer, PerRotor, VehicleParams};
 use crate::support::check::{Checker, Limit, Range};
 use serde::{Deserialize, Serialize};
 
@@ -13,7 +14,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RotorFault {
-    /// Which rotor, 1 to 4 (the frame's numbering).
+    /// Which rotor, 1 to the vehicle's rotor count (the frame's numbering).
     pub rotor: u32,
     /// When the fault happens (s).
     pub start: f64,
@@ -38,25 +39,34 @@ pub struct FaultsSection {
 }
 
 impl FaultsSection {
-    pub const ROTOR: Limit = Limit::new(Range::closed(1.0, 4.0), "");
     pub const START: Limit = Limit::new(Range::closed(0.0, 1e7), "s");
     pub const EFFECTIVENESS: Limit = Limit::new(Range::closed(0.0, 1.0), "");
 
-    /// The ranges of `faults.rotors[i].*`, and a known fault the controller's mixer could not allocate.
-    pub fn check(&self, c: &mut Checker, key: &str) {
+    /// The ranges of `faults.rotors[i].*` (the rotor among the vehicle's `params`), and a known fault the
+    /// controller's mixer could not allocate with.
+    pub fn check(&self, c: &mut Checker, key: &str, params: &VehicleParams) {
+        let count = params.rotor_count();
+        let rotor = Limit::new(Range::closed(1.0, count as f64), "");
+        let mut known = [1.0; MAX_ROTORS];
         for (i, f) in self.rotors.iter().enumerate() {
             let k = format!("{key}.rotors[{i}]");
-            c.limit(&format!("{k}.rotor"), f64::from(f.rotor), Self::ROTOR);
+            c.limit(&format!("{k}.rotor"), f64::from(f.rotor), rotor);
             c.limit(&format!("{k}.start"), f.start, Self::START);
             c.limit(&format!("{k}.effectiveness"), f.effectiveness, Self::EFFECTIVENESS);
-            if f.known && f.effectiveness == 0.0 {
-                c.fail(
-                    &format!("{k}.known"),
-                    format!(
-                        "{k}.known = true with effectiveness = 0: the controller's mixer cannot allocate with a \
-                         stopped rotor it knows of; leave the fault unknown or give an effectiveness in (0, 1]"
-                    ),
-                );
+            let r = f.rotor as usize;
+            if f.known && (1..=count).contains(&r) {
+                known[r - 1] = f.effectiveness;
+                if !Mixer::with_rotors(params, known, known).allocates() {
+                    c.fail(
+                        &format!("{k}.known"),
+                        format!(
+                            "{k}.known = true with effectiveness = {}: the controller's allocation cannot make the \
+                             thrust and all three torques with the rotors left (a {count}-rotor vehicle); leave the \
+                             fault unknown or give an effectiveness in (0, 1]",
+                            f.effectiveness
+                        ),
+                    );
+                }
             }
         }
     }
@@ -65,13 +75,13 @@ impl FaultsSection {
 /// Rotor effectiveness as the plant has it and as the controller's model believes it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Effectiveness {
-    pub plant: [f64; 4],
-    pub model: [f64; 4],
+    pub plant: PerRotor,
+    pub model: PerRotor,
 }
 
 impl Default for Effectiveness {
     fn default() -> Self {
-        Self { plant: [1.0; 4], model: [1.0; 4] }
+        Self { plant: [1.0; MAX_ROTORS], model: [1.0; MAX_ROTORS] }
     }
 }
 
@@ -109,7 +119,7 @@ impl FaultSchedule {
 
     /// Applies `fault` now (a fault injected live, whatever its `start`).
     pub fn apply(&mut self, fault: &RotorFault) {
-        let i = (fault.rotor.clamp(1, 4) - 1) as usize;
+        let i = (fault.rotor.clamp(1, MAX_ROTORS as u32) - 1) as usize;
         self.now.plant[i] = fault.effectiveness;
         if fault.known {
             self.now.model[i] = fault.effectiveness;

@@ -19,7 +19,7 @@ fn trace(scenario: &Scenario, seconds: f64) -> Vec<StepRecord> {
 }
 
 /// Eq. 3 of the "+" frame by hand: rotor 1 on +x, 2 on −y, 3 on −x, 4 on +y.
-fn plus_wrench(p: &VehicleParams, w: [f64; 4]) -> [f64; 4] {
+fn plus_wrench(p: &VehicleParams, w: quadsim::model::PerRotor) -> [f64; 4] {
     let s = w.map(|w| w * w);
     let (l, b, d) = (p.arm_length, p.lift_coefficient, p.drag_coefficient);
     [b * (s[0] + s[1] + s[2] + s[3]), l * b * (s[3] - s[1]), l * b * (s[2] - s[0]), d * (s[0] - s[1] + s[2] - s[3])]
@@ -77,7 +77,7 @@ fn no_rotor_goes_below_its_idle_speed() {
     let scenario = Scenario::load(&root().join("scenarios/pitch_step.toml"), &[]).unwrap();
     let idle = scenario.with_overrides(&["vehicle.rotors.min_speed=1200".into()]).unwrap();
     let records = trace(&idle, 2.0);
-    let lowest = records.iter().flat_map(|r| r.rotor_speed.unwrap()).fold(f64::INFINITY, f64::min);
+    let lowest = records.iter().flat_map(|r| r.rotor_speed.unwrap()[..4].to_vec()).fold(f64::INFINITY, f64::min);
     assert!(lowest >= 1200.0 - 1e-9, "lowest rotor speed {lowest}");
     // ... and the floor is reached: without it the step drives a rotor lower.
     let free = trace(&scenario, 2.0).iter().flat_map(|r| r.rotor_speed.unwrap()).fold(f64::INFINITY, f64::min);
@@ -129,8 +129,8 @@ fn motors_spin_up_and_down_with_their_own_time_constants() {
     let plant = Plant::new(params, rotors);
     let (w0, up, down) = (800.0, 1200.0, 400.0);
     let h = 1e-4;
-    let mut x = State { rotor_speed: [w0, w0, w0, w0], ..State::default() };
-    let input = PlantInput::RotorCommand([up, up, down, down]);
+    let mut x = State { rotor_speed: quadsim::model::frame::per_rotor(&[w0, w0, w0, w0]), ..State::default() };
+    let input = PlantInput::RotorCommand(quadsim::model::frame::per_rotor(&[up, up, down, down]));
     let env = Environment::default();
     let t_end = 0.02;
     let steps = (t_end / h) as usize;

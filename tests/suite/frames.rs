@@ -80,7 +80,7 @@ fn tilted_state(eta: DVec3) -> State {
         velocity: DVec3::new(2.5, -1.2, 0.8),
         attitude: attitude_of(eta),
         body_rate: DVec3::new(0.3, -0.2, 0.1),
-        rotor_speed: [0.0; 4],
+        rotor_speed: [0.0; quadsim::model::MAX_ROTORS],
     }
 }
 
@@ -249,7 +249,7 @@ fn ground_contact_torque_on_a_tilted_vehicle_is_the_moment_of_the_point_forces()
     let leg = 0.1;
     let ground = GroundParams { enabled: true, stiffness: 4000.0, damping: 60.0, friction: 0.45, crash_speed: 2.0 };
     let (hubs, points) = contact_points(p.arm_length, leg);
-    let contact = Contact::new(&ground, hubs, leg);
+    let contact = Contact::new(&ground, &hubs, leg);
     let plant = Plant::new(p, RotorParams::default()).with_world(DragParams::default(), Some(contact));
     // (η, position, velocity, body rate, which points touch): by hand, at TILT foot 2 (body −y) sinks
     // 35 mm and foot 3 (body −x) 8 mm; rolled over, foot 2 sinks 19 mm and the hub above it 7 mm.
@@ -264,7 +264,13 @@ fn ground_contact_torque_on_a_tilted_vehicle_is_the_moment_of_the_point_forces()
         ),
     ];
     for (eta, position, velocity, body_rate, touching) in cases {
-        let x = State { position, velocity, attitude: attitude_of(eta), body_rate, rotor_speed: [0.0; 4] };
+        let x = State {
+            position,
+            velocity,
+            attitude: attitude_of(eta),
+            body_rate,
+            rotor_speed: [0.0; quadsim::model::MAX_ROTORS],
+        };
         let r = rotation_by_hand(eta);
         let hand = contact_by_hand(&points, &ground, &r, &x);
         let indices: Vec<usize> = hand.touches.iter().map(|t| t.index).collect();

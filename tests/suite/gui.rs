@@ -316,7 +316,7 @@ fn wind_and_faults_panel_and_fail_rotor_now() {
     h.run_ok();
     let app = h.state();
     let last = app.live.last.expect("a step");
-    assert_eq!(last.rotor_effectiveness, [1.0, 1.0, 0.0, 1.0]);
+    assert_eq!(last.rotor_effectiveness[..4], [1.0, 1.0, 0.0, 1.0]);
     let fault = quadsim::gui::scene::srgb(quadsim::gui::scene::style::FAULT_COLOR, 1.0);
     assert!(app.geometry().triangles.iter().any(|v| v.color == fault), "the stopped rotor is drawn magenta");
     assert!(app.bench.settings.faults.rotors.iter().all(|f| f.rotor == 1), "the live fault is not a setting");

@@ -18,6 +18,7 @@ mod live;
 mod margins;
 mod math;
 mod metric_table;
+mod multirotor;
 mod outputs;
 mod paper_like;
 mod physics;

@@ -100,7 +100,7 @@ fn mixer_round_trips_and_matches_eq3() {
     let params = VehicleParams::default();
     let mixer = Mixer::new(&params);
     let speed_sq = [2.1e6, 2.6e6, 2.3e6, 2.9e6];
-    let u = mixer.wrench(speed_sq);
+    let u = mixer.wrench(quadsim::model::frame::per_rotor(&speed_sq));
     let (b, l, d) = (params.lift_coefficient, params.arm_length, params.drag_coefficient);
     let [s1, s2, s3, s4] = speed_sq;
     assert_close(u[0], b * (s1 + s2 + s3 + s4), 1e-12, "u1");
@@ -112,8 +112,8 @@ fn mixer_round_trips_and_matches_eq3() {
         assert_close(back[i], speed_sq[i], 1e-6, "ω² round trip");
     }
     let hover = mixer.speed_squared([params.mass * params.gravity, 0.0, 0.0, 0.0]);
-    for s in hover {
-        assert_close(s, 1.2 * 9.81 / (4.0 * 1.2e-6), 1e-6, "hover ω²");
+    for s in &hover[..4] {
+        assert_close(*s, 1.2 * 9.81 / (4.0 * 1.2e-6), 1e-6, "hover ω²");
         assert_close(s.sqrt(), 1566.0, 1.0, "hover speed (EQUATIONS.md: about 1566 rad/s)");
     }
 }

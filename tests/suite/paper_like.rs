@@ -58,7 +58,7 @@ fn first_command(overrides: &[&str]) -> (ControlOutput, Scenario) {
         velocity: r.velocity + DVec3::new(-0.001, 0.0005, 0.0),
         attitude: quadsim::model::quaternion::from_euler(DVec3::new(0.002, -0.001, 0.001)),
         body_rate: DVec3::new(0.004, -0.003, 0.002),
-        rotor_speed: [0.0; 4],
+        rotor_speed: [0.0; quadsim::model::MAX_ROTORS],
     };
     let measured = Measurement::of_state(0.0, &x);
     let mut c = quadsim::control::build(&s.controller, &model, s.sim.dt, &measured);

@@ -20,7 +20,7 @@ fn some_state() -> State {
         velocity: DVec3::new(0.4, 0.2, -0.1),
         attitude: quaternion::from_euler(ETA),
         body_rate: DVec3::new(0.7, -1.3, 0.4),
-        rotor_speed: [0.0; 4],
+        rotor_speed: [0.0; quadsim::model::MAX_ROTORS],
     }
 }
 
@@ -313,8 +313,8 @@ fn simulation_integrator_is_fourth_order_with_disturbances_at_stage_times() {
 fn lagged_motors_approach_their_command() {
     let rotors = RotorParams { max_speed: 2500.0, time_constant: 0.05, ..RotorParams::default() };
     let plant = Plant::new(VehicleParams::default(), rotors);
-    let mut x = State { rotor_speed: [1000.0; 4], ..State::default() };
-    let input = PlantInput::RotorCommand([1500.0, 1400.0, 1600.0, 1500.0]);
+    let mut x = State { rotor_speed: quadsim::model::frame::per_rotor(&[1000.0; 4]), ..State::default() };
+    let input = PlantInput::RotorCommand(quadsim::model::frame::per_rotor(&[1500.0, 1400.0, 1600.0, 1500.0]));
     for k in 0..100 {
         x = rk4(k as f64 * 1e-3, 1e-3, &x, |_, x| derivative(&plant, x, &input, DVec3::ZERO, DVec3::ZERO));
     }

@@ -202,7 +202,7 @@ fn a_recording_holds_the_air_the_rotors_and_each_fault() {
         let r = &trace.records[10 * i];
         assert_eq!(a.1, vec![2.0, -1.0, 0.0]);
         assert_eq!(d.1, r.drag_force.to_array().to_vec());
-        assert_eq!(e.1, r.rotor_effectiveness.to_vec());
+        assert_eq!(e.1, r.rotor_effectiveness[..4].to_vec());
         assert_eq!(e.1[1], if r.t < 1.5 { 1.0 } else { 0.6 }, "at t = {}", r.t);
     }
     let event = &contents.texts[paths::EVENTS];

@@ -6,6 +6,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::process::Command;
 
+use quadsim::model::MAX_ROTORS;
 use quadsim::sim::signals::{MAX_COMPONENTS, Rate, SIGNALS, Signal, csv_header};
 
 use crate::common::root;
@@ -15,20 +16,30 @@ fn every_signal_is_well_formed_and_named_once() {
     let mut paths = BTreeSet::new();
     for s in SIGNALS {
         assert!(paths.insert(s.path), "{}: two signals with one path", s.path);
-        assert!((1..=MAX_COMPONENTS).contains(&s.len()), "{}: {} components", s.path, s.len());
-        assert_eq!(s.units.len(), s.len(), "{}: a unit per component", s.path);
-        assert_eq!(s.colors.len(), s.len(), "{}: a colour per component", s.path);
+        // The most components: a per-rotor signal's, for the most rotors.
+        let n = s.len(MAX_ROTORS);
+        assert!((1..=MAX_COMPONENTS).contains(&n), "{}: {n} components", s.path);
+        assert_eq!(s.units.len(), n, "{}: a unit per component", s.path);
+        assert_eq!(s.colors.len(), n, "{}: a colour per component", s.path);
+        assert_eq!(s.names.len(), n, "{}: a name per component", s.path);
         let names: BTreeSet<_> = s.names.iter().collect();
-        assert_eq!(names.len(), s.len(), "{}: its components are told apart", s.path);
+        assert_eq!(names.len(), n, "{}: its components are told apart", s.path);
         // A sensor's samples exist at its own times only: a row per step cannot hold them.
         assert_eq!(s.csv.is_empty(), s.rate == Rate::Samples, "{}: CSV columns but for samples", s.path);
-        assert!(s.csv.is_empty() || s.csv.len() == s.len(), "{}: a column per component", s.path);
+        assert!(s.csv.is_empty() || s.csv.len() == n, "{}: a column per component", s.path);
+        // A quadrotor's per-rotor signals have four components, a hexacopter's six.
+        assert_eq!(s.len(4), if s.per_rotor { 4 } else { n }, "{}", s.path);
+        assert_eq!(s.len(6), if s.per_rotor { 6 } else { n }, "{}", s.path);
         assert_eq!(Signal::find(s.path), Some(s));
     }
-    let header = csv_header();
-    let unique: BTreeSet<_> = header.iter().collect();
-    assert_eq!(unique.len(), header.len(), "no two CSV columns share a name: {header:?}");
-    assert_eq!(header[0], "t_s");
+    for rotors in [4, 6, 8] {
+        let header = csv_header(rotors);
+        let unique: BTreeSet<_> = header.iter().collect();
+        assert_eq!(unique.len(), header.len(), "no two CSV columns share a name: {header:?}");
+        assert_eq!(header[0], "t_s");
+        let speeds = header.iter().filter(|h| h.starts_with('w') && h.ends_with("_rad_s")).count();
+        assert_eq!(speeds, rotors, "a speed column per rotor: {header:?}");
+    }
 }
 
 /// A short run with an observer, sensors, an estimator and a world (wind on drag), written as CSV and as a
@@ -54,7 +65,7 @@ fn csv_and_recording() -> (Vec<String>, Vec<Vec<f64>>, crate::recording::Content
 #[test]
 fn the_csv_and_the_recording_carry_each_signal_as_the_table_says() {
     let (header, rows, recording) = csv_and_recording();
-    assert_eq!(header, csv_header());
+    assert_eq!(header, csv_header(4));
     let column: BTreeMap<&str, usize> = header.iter().enumerate().map(|(i, h)| (h.as_str(), i)).collect();
     let at = |row: &[f64], name: &str| row[column[name]];
 
@@ -77,11 +88,11 @@ fn the_csv_and_the_recording_carry_each_signal_as_the_table_says() {
     let mut checked = 0;
     for (entity, samples) in &recording.scalars {
         let signal = Signal::find(entity).unwrap_or_else(|| panic!("{entity}: a series that is no signal"));
-        assert!(samples.iter().all(|(_, v)| v.len() == signal.len()), "{entity}: one value per component");
+        assert!(samples.iter().all(|(_, v)| v.len() == signal.len(4)), "{entity}: one value per component");
         if signal.csv.is_empty() {
             continue;
         }
-        let columns: Vec<usize> = signal.csv_columns().map(|c| column[c.as_str()]).collect();
+        let columns: Vec<usize> = signal.csv_columns(4).map(|c| column[c.as_str()]).collect();
         for (t, values) in samples {
             let row = by_time[&((t * 1e9).round() as u64)];
             for (k, (&c, &v)) in columns.iter().zip(values).enumerate() {
@@ -135,7 +146,7 @@ fn a_hatted_name_reads_without_the_combining_circumflex_on_a_plot() {
     assert_eq!(legible("d_fx"), "d_fx");
     assert_eq!(legible("η̈_φ − u/I"), "η''_φ − u/I");
     for s in SIGNALS {
-        for i in 0..s.len() {
+        for i in 0..s.len(MAX_ROTORS) {
             let label = s.label(i);
             assert!(!label.chars().any(|c| ('\u{300}'..='\u{36f}').contains(&c)), "{}: {label}", s.path);
         }

@@ -12,31 +12,37 @@ fn the_plus_frame_is_eq_3_exactly() {
     let p = VehicleParams::default();
     let (b, l, d) = (p.lift_coefficient, p.arm_length, p.drag_coefficient);
     let lb = l * b;
-    let eq3 = [[b, b, b, b], [0.0, -lb, 0.0, lb], [-lb, 0.0, lb, 0.0], [d, -d, d, -d]];
+    let eq3 = [[b, b, b, b], [0.0, -lb, 0.0, lb], [-lb, 0.0, lb, 0.0], [d, -d, d, -d]].map(|row| row.to_vec());
     assert_eq!(Mixer::new(&p).matrix(), eq3);
 }
 
 #[test]
 fn every_frame_mixes_as_forces_at_the_arm_tips_and_inverts() {
-    // Rotor i at r_i = l (cos α_i, sin α_i, 0) lifting b along body z: torque r_i × (0, 0, b), plus the
-    // reaction c_i d about z; and M M⁻¹ = I.
-    for frame in Frame::ALL {
+    // Rotor i of an n-rotor frame at r_i = l (cos α_i, sin α_i, 0), α_i = α_1 − i 360°/n (clockwise seen from
+    // above), lifting b along body z: torque r_i × (0, 0, b), plus the reaction c_i d about z with spins
+    // alternating from clockwise (c = +1); and B B⁺ = I.
+    let frames = [(Frame::Plus, 4, 0.0), (Frame::X, 4, 45.0), (Frame::HexaPlus, 6, 0.0), (Frame::HexaX, 6, 30.0)];
+    let frames = frames.into_iter().chain([(Frame::OctoPlus, 8, 0.0), (Frame::OctoX, 8, 22.5)]);
+    for (frame, n, first) in frames {
         let p = VehicleParams { frame, ..VehicleParams::default() };
         let mixer = Mixer::new(&p);
+        assert_eq!(mixer.count(), n);
         let m = mixer.matrix();
-        for (i, alpha) in frame.arm_angles_deg().iter().enumerate() {
-            let r = p.arm_length * DVec3::new(alpha.to_radians().cos(), alpha.to_radians().sin(), 0.0);
-            let torque = r.cross(DVec3::Z * p.lift_coefficient) + DVec3::Z * Frame::SPINS[i] * p.drag_coefficient;
+        for i in 0..n {
+            let alpha = (first - 360.0 / n as f64 * i as f64).to_radians();
+            let spin = if i % 2 == 0 { 1.0 } else { -1.0 };
+            let r = p.arm_length * DVec3::new(alpha.cos(), alpha.sin(), 0.0);
+            let torque = r.cross(DVec3::Z * p.lift_coefficient) + DVec3::Z * spin * p.drag_coefficient;
             let column = [m[0][i], m[1][i], m[2][i], m[3][i]];
             assert_close(column[0], p.lift_coefficient, 1e-20, "lift");
             for k in 0..3 {
-                assert_close(column[k + 1], torque[k], 1e-20, &format!("{frame} rotor {} torque {k}", i + 1));
+                assert_close(column[k + 1], torque[k], 1e-18, &format!("{frame} rotor {} torque {k}", i + 1));
             }
         }
         let u = [11.0, 0.05, -0.03, 0.004];
         let back = mixer.wrench(mixer.speed_squared(u));
         for k in 0..4 {
-            assert_close(back[k], u[k], 1e-12 * u[k].abs().max(1.0), "M M⁻¹ u = u");
+            assert_close(back[k], u[k], 1e-12 * u[k].abs().max(1.0), "B B⁺ u = u");
         }
     }
     // The x frame needs √2 more roll torque per rotor-speed difference than the plus frame's arm gives.
@@ -62,7 +68,7 @@ fn hover_trim_with_a_weakened_rotor_matches_the_hand_computation() {
     // 1.2 · 9.81 / 4.8e-6 = 2 452 500 rad²/s²: ω = 1566.05 rad/s for the healthy rotors and
     // 1566.05/√0.7 = 1871.8 rad/s for rotor 1.
     let r = hover(&["faults.rotors=[{ rotor = 1, start = 2.0, effectiveness = 0.7 }]"]);
-    assert_eq!(r.rotor_effectiveness, [0.7, 1.0, 1.0, 1.0]);
+    assert_eq!(r.rotor_effectiveness[..4], [0.7, 1.0, 1.0, 1.0]);
     let healthy = (2_452_500.0f64).sqrt();
     let expected = [healthy / 0.7f64.sqrt(), healthy, healthy, healthy];
     for (i, (speed, want)) in r.rotor_speed.unwrap().iter().zip(expected).enumerate() {
@@ -94,7 +100,7 @@ fn bad_fault_keys_name_the_key_and_range() {
     let m = msg("faults.rotors=[{ rotor = 2, start = 1.0, effectiveness = 1.5 }]");
     assert!(m.contains("faults.rotors[0].effectiveness = 1.5 is out of range: allowed [0, 1]"), "{m}");
     let m = msg("faults.rotors=[{ rotor = 2, start = 1.0, effectiveness = 0.0, known = true }]");
-    assert!(m.contains("faults.rotors[0].known") && m.contains("stopped rotor"), "{m}");
+    assert!(m.contains("faults.rotors[0].known") && m.contains("cannot make the thrust and all three torques"), "{m}");
     let m = msg("vehicle.rotors.lift_error[2]=-1");
     assert!(m.contains("vehicle.rotors.lift_error[2] = -1 is out of range: allowed (-1, 1]"), "{m}");
     let m = msg("vehicle.frame=h");
@@ -377,7 +383,8 @@ fn desaturation_with_a_known_weak_rotor_keeps_the_most_thrust_that_fits() {
     // thrust is 2 (T1 + T3); rotor 1 tops out at η b ω_max² = 5.25 N, so T3 = 6.85 N (below 7.5 N) and the
     // most thrust that fits is 24.2 N.
     let p = VehicleParams::default();
-    let mixer = Mixer::with_rotors(&p, [0.7, 1.0, 1.0, 1.0], [0.7, 1.0, 1.0, 1.0]);
+    let weak = quadsim::model::frame::per_rotor(&[0.7, 1.0, 1.0, 1.0]);
+    let mixer = Mixer::with_rotors(&p, weak, weak);
     let upper = 2500.0f64 * 2500.0;
     let s = mixer.desaturate([26.0, 0.0, 0.4, 0.0], 0.0, upper);
     assert!(s.iter().all(|x| (0.0..=upper).contains(x)), "{s:?}");
@@ -482,7 +489,8 @@ fn rotor_drag_is_rotorpys_h_force() {
     let plant = Plant::new(params, rotors).with_world(DragParams::default(), None);
     let speeds = [1000.0, 1100.0, 900.0, 1050.0];
     let (v, w) = (DVec3::new(2.0, -1.0, 0.5), DVec3::new(0.3, -0.2, 0.1));
-    let x = State { velocity: v, body_rate: w, rotor_speed: speeds, ..State::default() };
+    let x =
+        State { velocity: v, body_rate: w, rotor_speed: quadsim::model::frame::per_rotor(&speeds), ..State::default() };
     let wind = DVec3::new(0.5, 0.0, 0.0);
     let env = Environment { wind, ..Environment::default() };
     let rate = plant.derivative(&x, &PlantInput::Wrench([0.0; 4]), &env);
@@ -540,16 +548,16 @@ fn spinning_rotors_are_a_gyroscope_and_react_on_the_body() {
     let params = VehicleParams::default();
     let rotors = RotorParams { inertia: j, time_constant: 0.05, ..RotorParams::default() };
     let plant = Plant::new(params, rotors);
-    let speeds = [1200.0, 1000.0, 1200.0, 1000.0];
+    let speeds = quadsim::model::frame::per_rotor(&[1200.0, 1000.0, 1200.0, 1000.0]);
     let x = State { body_rate: DVec3::new(2.0, 0.0, 0.0), rotor_speed: speeds, ..State::default() };
     // The motors held at their speeds: no change of momentum, only the gyroscope.
     let held = plant.derivative(&x, &PlantInput::RotorCommand(speeds), &Environment::default());
-    let made = Mixer::with_rotors(&params, [1.0; 4], [1.0; 4]).wrench(speeds.map(|w| w * w));
+    let made = Mixer::new(&params).wrench(speeds.map(|w| w * w));
     let rigid = -x.body_rate.cross(params.inertia * x.body_rate);
     let expected = (DVec3::new(made[1], made[2], made[3]) + rigid + DVec3::new(0.0, -800.0 * j, 0.0)) / params.inertia;
     assert_close((held.body_rate - expected).length(), 0.0, 1e-12, "the rotors' gyroscopic torque");
     // Rotors 1 and 3 commanded 50 rad/s faster with τ = 0.05 s: ω̇ = 1000 rad/s² each.
-    let command = [1250.0, 1000.0, 1250.0, 1000.0];
+    let command = quadsim::model::frame::per_rotor(&[1250.0, 1000.0, 1250.0, 1000.0]);
     let spun = plant.derivative(&x, &PlantInput::RotorCommand(command), &Environment::default());
     assert_close(spun.rotor_speed[0], 1000.0, 1e-9, "the motor's rate");
     let reaction = (spun.body_rate - held.body_rate) * params.inertia;

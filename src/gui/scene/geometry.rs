@@ -88,8 +88,8 @@ impl Geometry {
         &mut self,
         mesh: &Mesh,
         (position, q): (DVec3, DQuat),
-        (turn, rotor_angles): (f64, [f32; 4]),
-        effectiveness: [f64; 4],
+        (turn, rotor_angles): (f64, [f32; crate::model::MAX_ROTORS]),
+        effectiveness: crate::model::PerRotor,
         shadow: bool,
     ) {
         let attitude = Quat::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32);
@@ -97,7 +97,11 @@ impl Geometry {
         let origin = position.as_vec3();
         let start = self.triangles.len();
         for part in &mesh.parts {
-            let rotor = part.name.strip_prefix("rotor").and_then(|i| i.parse::<usize>().ok()).map(|i| (i - 1).min(3));
+            let rotor = part
+                .name
+                .strip_prefix("rotor")
+                .and_then(|i| i.parse::<usize>().ok())
+                .map(|i| (i - 1).min(crate::model::MAX_ROTORS - 1));
             let spin = rotor.map(|i| {
                 let c = part.centroid();
                 (Vec3::new(c[0], c[1], 0.0), Quat::from_rotation_z(rotor_angles[i]))

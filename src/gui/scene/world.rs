@@ -10,6 +10,7 @@ use crate::analysis::band::Band;
 use crate::gui::LiveRun;
 use crate::gui::Preview;
 use crate::gui::pinned::Pinned;
+use crate::model::Frame;
 use crate::support::mesh::Mesh;
 
 /// What the view shows.
@@ -74,12 +75,19 @@ pub fn build(w: &World<'_>) -> Geometry {
     });
     if let Some(r) = shown {
         let pose = (r.state.position, r.state.attitude);
-        let turn = w.live.scenario.vehicle.params.frame.arm_angles_deg()[0];
-        g.quadrotor(w.mesh, pose, (turn, w.live.rotor_angles), r.rotor_effectiveness, true);
+        // The shipped mesh turned at draw time where it fits the frame; any other arranged on its rotors.
+        let layout = w.live.scenario.vehicle.params.layout();
+        let frame = w.live.scenario.vehicle.params.frame;
+        let arranged = (!matches!(frame, Frame::Plus | Frame::X)).then(|| w.mesh.for_layout(&layout));
+        let (mesh, turn) = match &arranged {
+            None => (w.mesh, layout.first_arm_deg()),
+            Some(mesh) => (mesh, 0.0),
+        };
+        g.quadrotor(mesh, pose, (turn, w.live.rotor_angles), r.rotor_effectiveness, true);
         if let Some(b) = r.belief {
             // The believed pose, from the belief's Euler view (what the controller reads).
             let q = crate::model::quaternion::from_euler(b.attitude);
-            g.ghost(w.mesh, (b.position, q), turn);
+            g.ghost(mesh, (b.position, q), turn);
         }
         let arrow = (r.force_disturbance * style::FORCE_ARROW_SCALE).as_vec3();
         g.arrow(r.state.position.as_vec3(), arrow, srgb(style::FORCE_ARROW, 1.0));
