@@ -104,6 +104,12 @@ impl BatteryParams {
         drag.iter().zip(speed).map(|(d, w)| d * w * w * w.abs()).sum::<f64>() / self.efficiency
     }
 
+    /// The electrical power (W) rotors draw whose reaction torques are d_i σ_i at `speed` (rad/s): a thrust
+    /// curve's rotors, whose σ_i = T(ωi)/b are not ωi².
+    pub fn power_from_units(&self, drag: &[f64], units: &[f64], speed: &[f64]) -> f64 {
+        drag.iter().zip(units).zip(speed).map(|((d, s), w)| d * s * w.abs()).sum::<f64>() / self.efficiency
+    }
+
     /// The fraction of `vehicle.rotors.max_speed` the motors reach at terminal voltage `voltage`.
     pub fn speed_fraction(&self, voltage: f64) -> f64 {
         (voltage / (self.cells * self.cell_full)).min(1.0)

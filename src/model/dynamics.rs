@@ -8,7 +8,8 @@
 //! ground ([`super::ground`]) its contact force and torque join the sums, and with a propeller radius the
 //! thrust gains the ground effect ([`super::params::RotorParams::ground_effect`]). Rotor drag (RotorPy's
 //! H force, `vehicle.rotors.drag`): rotor i at hub r_i feels H_i = −ωi K (v_a + ω × r_i) (body), which
-//! joins f_drag and adds Σ r_i × H_i to the torque. Spinning rotors of inertia J_r
+//! joins f_drag and adds Σ r_i × H_i to the torque; translational lift (RotorPy's k_h,
+//! `vehicle.rotors.translational_lift`) adds k_h (v_i,x² + v_i,y²) e3 at each turning rotor's hub the same way. Spinning rotors of inertia J_r
 //! (`vehicle.rotors.inertia`) carry h = −J_r Σ c_i ωi along body z (c_i = +1 turns clockwise seen from
 //! above, about −z) and add −ω × h e3 − ḣ e3, with ω̇i the motors' own rate (zero without lag).
 //!
@@ -88,7 +89,7 @@ impl Plant {
             drag: DragParams::default(),
             mixer: rotors.mixer(&params, [1.0; MAX_ROTORS]),
             ground: None,
-            bare: rotors.drag == DVec3::ZERO,
+            bare: !rotors.has_aero(),
             ground_effect: false,
             count: layout.count,
             hubs: layout.hubs3(),
@@ -108,7 +109,7 @@ impl Plant {
     pub fn with_world(mut self, drag: DragParams, contact: Option<Contact>) -> Self {
         self.drag = drag;
         self.ground = contact;
-        self.bare = self.drag.is_none() && self.ground.is_none() && self.rotors.drag == DVec3::ZERO;
+        self.bare = self.drag.is_none() && self.ground.is_none() && !self.rotors.has_aero();
         self.ground_effect = self.ground.is_some() && self.rotors.radius > 0.0;
         self
     }
@@ -138,7 +139,10 @@ impl Plant {
     pub fn wrench(&self, x: &State, input: &PlantInput) -> [f64; 4] {
         let mut u = match input {
             PlantInput::Wrench(u) => *u,
-            PlantInput::RotorCommand(_) => self.mixer.wrench(x.rotor_speed.map(|w| w * w)),
+            PlantInput::RotorCommand(_) => {
+                let b = self.params.lift_coefficient;
+                self.mixer.wrench(x.rotor_speed.map(|w| self.rotors.thrust_units(w, b)))
+            }
         };
         if self.ground_effect {
             u[0] *= self.rotors.ground_effect(x.position.z);
@@ -158,19 +162,25 @@ impl Plant {
         *rotation * body
     }
 
-    /// Rotor drag (RotorPy's H force): each rotor's −ωi K (v_air + ω × r_i) at its hub; the force
-    /// (N, inertial) and its torque about the centre of mass (N·m, body). The speeds are the state's (the
-    /// motors' with lag, the commanded ones without); none with the ideal wrench, whose state has none.
+    /// The rotors' own aerodynamics (RotorPy's): each rotor's drag, the H force −ωi K v_i, and its
+    /// translational lift k_h (v_i,x² + v_i,y²) along body z while it turns, at its hub, with
+    /// v_i = v_air + ω × r_i its hub's airspeed (body axes); the force (N, inertial) and its torque about
+    /// the centre of mass (N·m, body). The speeds are the state's (the motors' with lag, the commanded
+    /// ones without); none with the ideal wrench, whose state has none.
     #[inline]
-    fn rotor_drag(&self, rotation: &DMat3, x: &State, wind: DVec3) -> (DVec3, DVec3) {
-        let k = self.rotors.drag;
-        if k == DVec3::ZERO {
+    fn rotor_aero(&self, rotation: &DMat3, x: &State, wind: DVec3) -> (DVec3, DVec3) {
+        let (k, lift) = (self.rotors.drag, self.rotors.translational_lift);
+        if !self.rotors.has_aero() {
             return (DVec3::ZERO, DVec3::ZERO);
         }
         let air = rotation.transpose() * (x.velocity - wind);
         let (mut force, mut torque) = (DVec3::ZERO, DVec3::ZERO);
         for (hub, w) in self.hubs.iter().zip(x.rotor_speed).take(self.count) {
-            let h = -w * (k * (air + x.body_rate.cross(*hub)));
+            let local = air + x.body_rate.cross(*hub);
+            let mut h = -w * (k * local);
+            if lift != 0.0 && w != 0.0 {
+                h.z += lift * (local.x * local.x + local.y * local.y);
+            }
             force += h;
             torque += hub.cross(h);
         }
@@ -247,7 +257,7 @@ impl Plant {
             (quaternion::body_z(q), DVec3::ZERO, (DVec3::ZERO, DVec3::ZERO))
         } else {
             let rotation = quaternion::matrix(q);
-            let (rotor_force, rotor_torque) = self.rotor_drag(&rotation, x, env.wind);
+            let (rotor_force, rotor_torque) = self.rotor_aero(&rotation, x, env.wind);
             let (contact, contact_torque) = self.contact_with(x, &rotation);
             let drag = self.drag_with(&rotation, x.velocity, env.wind) + rotor_force;
             (rotation.z_axis, drag, (contact, contact_torque + rotor_torque))

@@ -1,8 +1,9 @@
 //! What a vehicle can do, derived from its parameters and rotors (`quadsim show`, the app): the figures a
 //! control engineer checks before tuning.
 //!
-//! - hover rotor speed ω_h = √(m g / Σ b_i) with the n rotors alike: √(m g / (n b));
-//! - thrust-to-weight T/W = n b ω_max² / (m g);
+//! - hover rotor speed ω_h = √(m g / Σ b_i) with the n rotors alike: √(m g / (n b)) (with a thrust
+//!   curve T(ω), the ω at which T(ω) = m g / n);
+//! - thrust-to-weight T/W = n b ω_max² / (m g) (n T(ω_max) / (m g));
 //! - the largest tilt that still holds altitude, θ_max = acos(1 / (T/W)) (all the thrust's vertical part
 //!   carries the weight);
 //! - the largest angular acceleration about each body axis, u_max / I: each torque's row r of the mixer
@@ -34,14 +35,15 @@ impl Figures {
     /// The figures of `params` on `rotors`.
     pub fn of(params: &VehicleParams, rotors: &RotorParams) -> Self {
         let weight = params.mass * params.gravity;
-        let n = params.rotor_count() as f64;
-        let thrust_to_weight = n * params.lift_coefficient * rotors.max_speed * rotors.max_speed / weight;
-        let (lower, upper) = rotors.speed_squared_range();
+        let (n, b) = (params.rotor_count() as f64, params.lift_coefficient);
+        // In the mixer's units σ (ω², or T(ω)/b with a thrust curve): b σ is a rotor's thrust.
+        let (lower, upper) = rotors.units_range(b, 1.0);
+        let thrust_to_weight = n * b * upper / weight;
         let rows = Mixer::new(params).matrix();
         let torque = |row: &[f64]| row.iter().map(|r| if *r > 0.0 { r * upper } else { r * lower }).sum::<f64>();
         let max_torque = DVec3::new(torque(&rows[1]), torque(&rows[2]), torque(&rows[3]));
         Self {
-            hover_speed: params.hover_speed_squared().sqrt(),
+            hover_speed: rotors.speed_of(params.hover_speed_squared(), b),
             thrust_to_weight,
             max_level_tilt_deg: (thrust_to_weight >= 1.0).then(|| (1.0 / thrust_to_weight).acos().to_degrees()),
             max_angular_acceleration: max_torque / params.inertia,

@@ -95,6 +95,13 @@ pub struct RotorParams {
     /// The time constant spinning down (s), where it differs (PX4's and Gazebo's motor models have both).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub time_constant_down: Option<f64>,
+    /// A thrust-stand fit in place of b ω²: one rotor's thrust T(ω) = c0 + c1 ω + c2 ω² (N), from
+    /// `[c0, c1, c2]`, non-negative and increasing over [ω_min, ω_max]. Its reaction torque is (d/b) T(ω):
+    /// `drag_coefficient / lift_coefficient` is then the moment constant (N·m per N), as Gazebo's and
+    /// RotorS's motor models have it, and b itself no longer sets the thrust (the allocation works in
+    /// thrust, which it cancels from).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub thrust_curve: Option<[f64; 3]>,
     /// Each rotor's lift coefficient error ε_i (a fraction): b_i = b (1 + ε_i), manufacturing spread the
     /// controller's model does not know. One per rotor, or all zero.
     pub lift_error: RotorList<f64>,
@@ -107,6 +114,10 @@ pub struct RotorParams {
     /// at ωi in air moving at v_i = v_air + ω × r_i past it, feels H_i = −ωi K v_i at its hub. 0 (the
     /// default) leaves it out.
     pub drag: glam::DVec3,
+    /// Translational lift (RotorPy's k_h, an induced-inflow effect) (N per (m/s)²): a turning rotor whose hub
+    /// meets the air at v_i = v_air + ω × r_i (body axes) lifts k_h (v_i,x² + v_i,y²) more along body z, at
+    /// its hub; edgewise flow feeds it fresh air. 0 (the default) leaves it out.
+    pub translational_lift: f64,
     /// Each rotor's (propeller and motor bell's) moment of inertia about its axis J_r (kg·m²): spinning
     /// rotors carry the angular momentum h = −J_r Σ c_i ωi along body z (c_i = +1 for a rotor turning
     /// clockwise seen from above, so about −z), which turns with the body, −ω × h e3, and whose change
@@ -121,10 +132,12 @@ impl Default for RotorParams {
             max_speed: 2500.0,
             time_constant: 0.0,
             time_constant_down: None,
+            thrust_curve: None,
             lift_error: RotorList::new(&[0.0; 4]),
             drag_error: RotorList::new(&[0.0; 4]),
             radius: 0.0,
             drag: glam::DVec3::ZERO,
+            translational_lift: 0.0,
             inertia: 0.0,
         }
     }
@@ -137,6 +150,7 @@ impl RotorParams {
     pub const RADIUS: Limit = Limit::new(Range::closed(0.0, 5.0), "m");
     pub const INERTIA: Limit = Limit::new(Range::closed(0.0, 1.0), "kg·m²");
     pub const ROTOR_DRAG: Limit = Limit::new(Range::closed(0.0, 1.0), "N·s/m per rad/s");
+    pub const TRANSLATIONAL_LIFT: Limit = Limit::new(Range::closed(0.0, 1.0), "N·s²/m²");
     /// A rotor's lift or drag coefficient error ε_i, δ_i (fraction): −1 would be no rotor at all.
     pub const COEFFICIENT_ERROR: Limit = Limit::new(Range { lo: -1.0, hi: 1.0, lo_open: true, hi_open: false }, "");
 
@@ -173,8 +187,28 @@ impl RotorParams {
                 );
             }
         }
+        if let Some([c0, c1, c2]) = self.thrust_curve {
+            let key = format!("{key}.thrust_curve");
+            let (low, high) = (self.min_speed, self.max_speed);
+            let at = |w: f64| c0 + c1 * w + c2 * w * w;
+            if ![c0, c1, c2].iter().all(|c| c.is_finite()) || c2 < 0.0 {
+                c.fail(&key, format!("{key} = [{c0}, {c1}, {c2}]: the coefficients must be numbers, c2 ≥ 0"));
+            } else if at(low) < 0.0 || c1 + 2.0 * c2 * low < 0.0 || at(high) <= at(low) {
+                c.fail(
+                    &key,
+                    format!(
+                        "{key} = [{c0}, {c1}, {c2}] is not a thrust over the rotors' speeds: T(ω) = c0 + c1 ω + c2 ω² \
+                         must be ≥ 0 and increasing on [min_speed, max_speed] = [{low}, {high}] rad/s; it is {:.4} N at \
+                         {low} rad/s and {:.4} N at {high} rad/s",
+                        at(low),
+                        at(high)
+                    ),
+                );
+            }
+        }
         c.limit(&format!("{key}.radius"), self.radius, Self::RADIUS);
         c.limit3(&format!("{key}.drag"), self.drag, Self::ROTOR_DRAG);
+        c.limit(&format!("{key}.translational_lift"), self.translational_lift, Self::TRANSLATIONAL_LIFT);
         c.limit(&format!("{key}.inertia"), self.inertia, Self::INERTIA);
         for (name, list) in [("lift_error", &self.lift_error), ("drag_error", &self.drag_error)] {
             for (i, &e) in list.as_slice().iter().enumerate() {
@@ -210,6 +244,12 @@ impl RotorParams {
         (1.0 / self.time_constant, 1.0 / down)
     }
 
+    /// True when the rotors feel the air they move through: rotor drag or translational lift.
+    #[inline]
+    pub fn has_aero(&self) -> bool {
+        self.drag != glam::DVec3::ZERO || self.translational_lift != 0.0
+    }
+
     /// The ground effect on the thrust of rotors whose plane is `height` above the ground (Cheeseman and
     /// Bennett 1955, from the method of images): T / T_∞ = 1 / (1 − (R / 4z)²). The formula is singular
     /// at z = R/4 and is not meant below about z = R/2, where it gives 4/3: the height is taken at least
@@ -226,6 +266,50 @@ impl RotorParams {
     #[inline]
     pub fn speed_squared_range(&self) -> (f64, f64) {
         (self.min_speed * self.min_speed, self.max_speed * self.max_speed)
+    }
+
+    /// What the mixer multiplies by b for a rotor at ω (rad/s): ω², or T(ω)/b with a thrust curve (so
+    /// that b σ is its thrust and d σ its reaction torque either way).
+    #[inline(always)]
+    pub fn thrust_units(&self, w: f64, b: f64) -> f64 {
+        match self.thrust_curve {
+            None => w * w,
+            Some([c0, c1, c2]) => (c0 + c1 * w + c2 * w * w) / b,
+        }
+    }
+
+    /// The rotor speed (rad/s) whose [`RotorParams::thrust_units`] are `sigma`: √σ, or the thrust curve's
+    /// inverse, the root of c2 ω² + c1 ω + c0 = b σ on its increasing branch (never below zero).
+    #[inline]
+    pub fn speed_of(&self, sigma: f64, b: f64) -> f64 {
+        match self.thrust_curve {
+            None => sigma.sqrt(),
+            Some([c0, c1, c2]) => {
+                let thrust = b * sigma;
+                let w = if c2 > 0.0 {
+                    (-c1 + (c1 * c1 - 4.0 * c2 * (c0 - thrust)).max(0.0).sqrt()) / (2.0 * c2)
+                } else {
+                    (thrust - c0) / c1
+                };
+                w.max(0.0)
+            }
+        }
+    }
+
+    /// The thrust units the rotors can hold, [σ(ω_min), σ(ω_top)], with ω_top = `fraction` ω_max (what a
+    /// battery's voltage lets the motors reach; 1 without one): the allocation's bounds.
+    #[inline]
+    pub fn units_range(&self, b: f64, fraction: f64) -> (f64, f64) {
+        match self.thrust_curve {
+            None => {
+                let (lower, upper) = self.speed_squared_range();
+                if fraction == 1.0 { (lower, upper) } else { (lower, (upper * fraction.powi(2)).max(lower)) }
+            }
+            Some(_) => {
+                let top = (self.max_speed * fraction).max(self.min_speed);
+                (self.thrust_units(self.min_speed, b), self.thrust_units(top, b))
+            }
+        }
     }
 }
 

@@ -31,6 +31,7 @@ fn template() -> &'static Table {
         s.model = s.vehicle.params.into();
         s.sim.control_dt = Some(s.sim.dt);
         s.vehicle.rotors.time_constant_down = Some(0.0);
+        s.vehicle.rotors.thrust_curve = Some([0.0; 3]);
         s.vehicle.params.rotor_layout = crate::model::frame::RotorList::new(&[Default::default()]);
         s.vehicle.preset = Some(super::preset::Preset::Paper);
         for d in [&mut s.disturbance.force, &mut s.disturbance.torque] {

@@ -676,7 +676,7 @@ impl Scenario {
                 p.frame
             ));
         }
-        if self.vehicle.drag.is_none() && self.vehicle.rotors.drag == DVec3::ZERO && !self.wind.is_calm() {
+        if self.vehicle.drag.is_none() && !self.vehicle.rotors.has_aero() && !self.wind.is_calm() {
             warnings.push(
                 "the wind moves nothing: the vehicle has no drag (vehicle.drag.linear and .quadratic are 0), and \
                  the air acts through drag alone; give drag coefficients (e.g. vehicle.drag.linear = [0.3, 0.3, 0.1])"
@@ -700,18 +700,21 @@ impl Scenario {
             }
         }
         let figures = crate::model::figures::Figures::of(&self.vehicle.params, &self.vehicle.rotors);
-        let idle_thrust = 4.0 * self.vehicle.params.lift_coefficient * self.vehicle.rotors.min_speed.powi(2);
+        let p = &self.vehicle.params;
+        let idle_units = self.vehicle.rotors.units_range(p.lift_coefficient, 1.0).0;
+        let idle_thrust = p.rotor_count() as f64 * p.lift_coefficient * idle_units;
+        let rotors = p.rotor_count();
         let weight = self.vehicle.params.mass * self.vehicle.params.gravity;
         if self.vehicle.actuation == Actuation::Rotors && idle_thrust > weight {
             warnings.push(format!(
-                "the vehicle cannot descend: four rotors at vehicle.rotors.min_speed = {} rad/s lift {idle_thrust:.2} N, \
+                "the vehicle cannot descend: its {rotors} rotors at vehicle.rotors.min_speed = {} rad/s lift {idle_thrust:.2} N, \
                  more than its weight {weight:.2} N (hovering needs {:.0} rad/s)",
                 self.vehicle.rotors.min_speed, figures.hover_speed
             ));
         }
         if self.vehicle.actuation == Actuation::Rotors && figures.thrust_to_weight < 1.0 {
             warnings.push(format!(
-                "the vehicle cannot hover: four rotors at vehicle.rotors.max_speed = {} rad/s lift {:.2} N, less than \
+                "the vehicle cannot hover: its {rotors} rotors at vehicle.rotors.max_speed = {} rad/s lift {:.2} N, less than \
                  its weight m g = {:.2} N (thrust-to-weight {:.2}; hovering needs {:.0} rad/s)",
                 self.vehicle.rotors.max_speed,
                 figures.thrust_to_weight * self.vehicle.params.mass * self.vehicle.params.gravity,
@@ -736,6 +739,8 @@ impl Scenario {
                 r.lag().then(|| format!("vehicle.rotors.time_constant = {} s", r.time_constant)),
                 r.time_constant_down.map(|t| format!("vehicle.rotors.time_constant_down = {t} s")),
                 (r.drag != DVec3::ZERO).then(|| format!("vehicle.rotors.drag = {:?}", r.drag.to_array())),
+                (r.translational_lift != 0.0)
+                    .then(|| format!("vehicle.rotors.translational_lift = {}", r.translational_lift)),
                 (r.inertia != 0.0).then(|| format!("vehicle.rotors.inertia = {} kg·m²", r.inertia)),
                 (r.radius != 0.0 && self.ground.enabled).then(|| format!("vehicle.rotors.radius = {} m", r.radius)),
             ];
@@ -771,7 +776,7 @@ impl Scenario {
             || !self.vehicle.drag.is_none()
             || !self.faults.rotors.is_empty()
             || r.has_errors()
-            || r.drag != DVec3::ZERO
+            || r.has_aero()
             || self.ground.enabled
     }
 

@@ -82,9 +82,12 @@ fn battery(c: &mut Checker, s: &Scenario) {
         return;
     }
     let p = &v.params;
-    let hover = p.hover_speed_squared().sqrt();
     let n = p.rotor_count();
-    let power = b.power(&vec![p.drag_coefficient; n], &vec![hover; n]);
+    let hover = v.rotors.speed_of(p.hover_speed_squared(), p.lift_coefficient);
+    let power = match v.rotors.thrust_curve {
+        None => b.power(&vec![p.drag_coefficient; n], &vec![hover; n]),
+        Some(_) => b.power_from_units(&vec![p.drag_coefficient; n], &vec![p.hover_speed_squared(); n], &vec![hover; n]),
+    };
     let e = b.open_circuit(b.initial_charge);
     let (voltage, current) = b.terminal(b.initial_charge, power);
     let top = v.rotors.max_speed * b.speed_fraction(voltage);

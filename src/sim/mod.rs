@@ -164,7 +164,8 @@ impl Simulation {
         let rotors = match scenario.vehicle.actuation {
             Actuation::Rotors => scenario.vehicle.rotors,
             Actuation::Wrench => {
-                crate::model::RotorParams { radius: 0.0, drag: DVec3::ZERO, inertia: 0.0, ..scenario.vehicle.rotors }
+                let rotors = scenario.vehicle.rotors;
+                crate::model::RotorParams { radius: 0.0, drag: DVec3::ZERO, translational_lift: 0.0, inertia: 0.0, ..rotors }
             }
         };
         let plant = Plant::new(vehicle, rotors).with_world(scenario.vehicle.drag, scenario.contact());
@@ -181,8 +182,9 @@ impl Simulation {
         };
         if scenario.vehicle.actuation == Actuation::Rotors && plant.rotors.lag() {
             // Lagged motors start at the hover speed, held within the rotors' range.
-            let (lower, upper) = plant.rotors.speed_squared_range();
-            let hover = vehicle.hover_speed_squared().clamp(lower, upper).sqrt();
+            let b = vehicle.lift_coefficient;
+            let (lower, upper) = plant.rotors.units_range(b, 1.0);
+            let hover = plant.rotors.speed_of(vehicle.hover_speed_squared().clamp(lower, upper), b);
             for w in &mut state.rotor_speed[..vehicle.rotor_count()] {
                 *w = hover;
             }
@@ -618,7 +620,15 @@ impl Simulation {
         let d = self.plant.params.drag_coefficient;
         let drag = self.plant.rotors.drag_scales(self.faults.effectiveness().plant).map(|scale| d * scale);
         let n = self.record.rotor_count;
-        battery.draw(battery.params.power(&drag[..n], &speed[..n]), self.dt);
+        let power = match self.plant.rotors.thrust_curve {
+            None => battery.params.power(&drag[..n], &speed[..n]),
+            Some(_) => {
+                let b = self.plant.params.lift_coefficient;
+                let units: Vec<f64> = speed[..n].iter().map(|&w| self.plant.rotors.thrust_units(w, b)).collect();
+                battery.params.power_from_units(&drag[..n], &units, &speed[..n])
+            }
+        };
+        battery.draw(power, self.dt);
         Some(crate::sim::step::BatteryRecord {
             voltage: battery.voltage,
             current: battery.current,
@@ -633,17 +643,17 @@ impl Simulation {
     /// battery, ω_max is the speed its voltage of the last step lets the motors reach.
     fn actuate(&self, u: [f64; 4]) -> InEffect {
         let rotors = &self.plant.rotors;
-        let (lower, mut upper) = rotors.speed_squared_range();
-        if let Some(battery) = &self.battery {
-            // The motors' top speed as the battery's voltage now lets them reach it.
-            upper = (upper * battery.speed_fraction().powi(2)).max(lower);
-        }
+        // The motors' top speed as the battery's voltage now lets them reach it.
+        let fraction = self.battery.as_ref().map_or(1.0, |battery| battery.speed_fraction());
+        let b = self.plant.params.lift_coefficient;
+        let (lower, upper) = rotors.units_range(b, fraction);
         let wanted = self.model_mixer.speed_squared(u);
         let unrealisable = wanted[..self.model_mixer.count()].iter().any(|s| !(lower..=upper).contains(s));
         let (realised, speed) = match self.actuation {
             Actuation::Rotors => {
                 let realised = self.model_mixer.desaturate(u, lower, upper);
-                (realised, realised.map(f64::sqrt))
+                let n = self.model_mixer.count();
+                (realised, std::array::from_fn(|i| if i < n { rotors.speed_of(realised[i], b) } else { 0.0 }))
             }
             Actuation::Wrench => (wanted, [f64::NAN; MAX_ROTORS]),
         };
@@ -716,7 +726,8 @@ impl Simulation {
             let reach = p.layout().hubs.iter().map(|(x, y)| x.hypot(*y)).fold(0.0, f64::max);
             let probe =
                 [0.01 * weight * reach, 0.01 * weight * reach, 0.01 * weight * p.drag_coefficient / p.lift_coefficient];
-            let missing = mixer.missing_authority(weight, self.plant.rotors.speed_squared_range(), probe);
+            let range = self.plant.rotors.units_range(p.lift_coefficient, 1.0);
+            let missing = mixer.missing_authority(weight, range, probe);
             let axes = ["roll", "pitch", "yaw"];
             let lacking: Vec<String> = missing
                 .iter()

@@ -24,6 +24,7 @@ mod paper_like;
 mod physics;
 mod plugin;
 mod properties;
+mod propulsion;
 mod recording;
 mod scenarios;
 mod sensing;
