@@ -5,6 +5,7 @@ pub mod args;
 mod bench;
 mod console;
 mod csv;
+mod design;
 mod margins;
 mod run;
 mod table;
@@ -82,6 +83,20 @@ pub enum Command {
         /// Write the margins and the observers' reports as JSON (`-`: standard output).
         #[arg(long, value_name = "PATH")]
         json: Option<PathBuf>,
+    },
+    /// Derive a complete set of gains for the scenario's vehicle, control rate and latency (loop bandwidths
+    /// from the motor, the rate and the rotors' authority; pole placement; observers from the loops), checked
+    /// on the loop model until every loop keeps 30° of phase and two control periods of delay margin, and
+    /// write the scenario with them.
+    Design {
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        /// Controller: smc-ieso, smc-eso, smc, pid or pid-eso (default: the scenario's).
+        #[arg(long, value_name = "NAME")]
+        controller: Option<ControllerKind>,
+        /// The scenario file to write, with the designed gains and a header saying how they were derived.
+        #[arg(long, value_name = "FILE.toml")]
+        out: PathBuf,
     },
     /// Run several controllers on one scenario and print one table.
     Compare {
@@ -231,6 +246,7 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         }
         Command::Show { scenario, controller } => run::show(&scenario, controller),
         Command::Margins { scenario, controller, json } => margins::margins(&scenario, controller, json.as_deref()),
+        Command::Design { scenario, controller, out } => design::design(&scenario, controller, &out),
         Command::Bench { scenario, repeat } => bench::bench(scenario.as_deref(), repeat),
         Command::Sweep { scenario, args } => analysis::run_sweep(&scenario, &args),
         Command::Montecarlo { scenario, args } => analysis::run_montecarlo(&scenario, &args),

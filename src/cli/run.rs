@@ -64,9 +64,10 @@ fn vehicle_header(scenario: &Scenario) -> String {
     let v = &scenario.vehicle;
     let name = match v.preset {
         Some(preset) => format!("preset `{preset}`: {}", preset.description()),
-        None => "quadsim's default vehicle (the paper's)".to_string(),
+        None => "quadsim's default vehicle (the paper's airframe)".to_string(),
     };
-    let mut lines = vec![format!("# The vehicle: {name}; actuation \"{}\".", v.actuation)];
+    let frame = format!("{} rotors, frame \"{}\"", v.params.rotor_count(), v.params.frame);
+    let mut lines = vec![format!("# The vehicle: {name}; {frame}; actuation \"{}\".", v.actuation)];
     if v.actuation == crate::model::Actuation::Wrench {
         lines.push(
             "#   the ideal wrench: thrust and torques act as commanded; the rotor figures below do not bind".into(),

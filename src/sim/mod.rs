@@ -165,7 +165,13 @@ impl Simulation {
             Actuation::Rotors => scenario.vehicle.rotors,
             Actuation::Wrench => {
                 let rotors = scenario.vehicle.rotors;
-                crate::model::RotorParams { radius: 0.0, drag: DVec3::ZERO, translational_lift: 0.0, inertia: 0.0, ..rotors }
+                crate::model::RotorParams {
+                    radius: 0.0,
+                    drag: DVec3::ZERO,
+                    translational_lift: 0.0,
+                    inertia: 0.0,
+                    ..rotors
+                }
             }
         };
         let plant = Plant::new(vehicle, rotors).with_world(scenario.vehicle.drag, scenario.contact());

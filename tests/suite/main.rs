@@ -9,6 +9,7 @@ mod band;
 mod battery;
 mod cli;
 mod common;
+mod design;
 mod estimation;
 mod experiment;
 mod frames;

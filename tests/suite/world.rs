@@ -28,12 +28,12 @@ fn every_frame_mixes_as_forces_at_the_arm_tips_and_inverts() {
         let mixer = Mixer::new(&p);
         assert_eq!(mixer.count(), n);
         let m = mixer.matrix();
-        for i in 0..n {
+        let columns: Vec<[f64; 4]> = (0..n).map(|i| std::array::from_fn(|row| m[row][i])).collect();
+        for (i, column) in columns.iter().enumerate() {
             let alpha = (first - 360.0 / n as f64 * i as f64).to_radians();
             let spin = if i % 2 == 0 { 1.0 } else { -1.0 };
             let r = p.arm_length * DVec3::new(alpha.cos(), alpha.sin(), 0.0);
             let torque = r.cross(DVec3::Z * p.lift_coefficient) + DVec3::Z * spin * p.drag_coefficient;
-            let column = [m[0][i], m[1][i], m[2][i], m[3][i]];
             assert_close(column[0], p.lift_coefficient, 1e-20, "lift");
             for k in 0..3 {
                 assert_close(column[k + 1], torque[k], 1e-18, &format!("{frame} rotor {} torque {k}", i + 1));

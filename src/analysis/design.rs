@@ -1,0 +1,284 @@
+//! `quadsim design`: a complete set of gains for one controller, derived from the vehicle (its mass,
+//! inertia, the torque and thrust its rotors can give, their lag), the control period and latency, and then
+//! checked on the loop model of [`super::margins`] (motor lag, hold, latency, observer), backing off until
+//! every loop keeps its margins.
+//!
+//! Each loop axis is a double integrator in acceleration units (a = u/I, u/m); the rules:
+//!
+//! - **Bandwidths.** The attitude loop's ω_a is at most the motor's bandwidth over 2 (1/(2 τ), τ the slower
+//!   time constant), a tenth of the control rate's Nyquist frequency (π/(10 h)) and 1/(4 τ_d) for a
+//!   latency τ_d; and no larger than lets a 10° error ask for half the rotors' largest angular
+//!   acceleration α_max (figures): 3 ω_a² · 0.1745 ≤ α_max/2, so gains never ask what ω_max cannot give.
+//!   Yaw takes the same rule with its own (small) α_max. The position loop's ω_p = ω_a/5 (a stated
+//!   separation of 5), and on z at most what a 0.5 m error may ask of the thrust margin (T/W − 1) g / 2.
+//! - **PID** by pole placement: the three closed-loop poles of s³ + kd s² + kp s + ki at −ω:
+//!   kd = 3 ω, kp = 3 ω², ki = ω³.
+//! - **Sliding mode** inside its boundary layer is the PD f = (c + k_s/Φ) ė + (c k_s/Φ) e with poles at −c
+//!   and −k_s/Φ: c = ω and k_s/Φ = 2 ω. The sliding gain k_s is the disturbance bound it must reject: a
+//!   tenth of the authority (α_max/10 for attitude, (T/W − 1) g/10 for position); then Φ = k_s/(2 ω).
+//! - **Observers** at ω0 = 10 ω of their loop (faster than the loop they serve), at most π/(5 h) (a
+//!   discrete observer well inside its step's limit) and the motors' 1/τ (faster, they would read the
+//!   motors' lag as a disturbance to cancel); the IESO's k = β2 = 3 ω0², the value under which the
+//!   Euler-discretised observer's β2 e_o term is cancelled exactly (the paper's Table 3 keeps the same
+//!   relation, k = β2 = 3e4 at ω0 = 100 rad/s).
+//! - **Command filter** at 3 ω_a, so that the attitude commands it smooths are not slowed below the loop.
+//!
+//! Then the margins of every loop axis the model covers (attitude φ, θ, ψ and position z): where a phase
+//! margin is below 30° (the least a design may have) or a delay margin below two control periods, every bandwidth is scaled by 0.8 and
+//! the gains derived again, at most [`BACKOFF_STEPS`] times; a design that never gets there is refused,
+//! naming the loop and the limit that bound it.
+
+use std::fmt::Write as _;
+
+use glam::DVec3;
+
+use super::margins::{LoopReport, report};
+use crate::control::ControllerKind;
+use crate::control::{LoopGains, PidLoopGains};
+use crate::model::figures::Figures;
+use crate::scenario::Scenario;
+
+/// The phase margin every loop keeps (deg). Scaling every bandwidth down does not raise it where the
+/// motors do not lag (the loop is then scale-free): what binds is the structure, so the rule asks no more
+/// than a design needs.
+pub const PHASE_MARGIN_DEG: f64 = 30.0;
+/// The delay margin every loop keeps, in control periods.
+pub const DELAY_MARGIN_PERIODS: f64 = 2.0;
+/// How many times the bandwidths may be scaled by 0.8 (0.8³⁰ ≈ 1e-3).
+pub const BACKOFF_STEPS: usize = 30;
+/// The separation of the position loop below the attitude loop.
+pub const SEPARATION: f64 = 5.0;
+/// An observer's bandwidth over its loop's.
+pub const OBSERVER_RATIO: f64 = 10.0;
+
+/// A design: the scenario with the derived gains, how they were derived, and their margins.
+#[derive(Clone, Debug)]
+pub struct Design {
+    pub scenario: Scenario,
+    /// Roll/pitch and yaw attitude bandwidths and the position bandwidths (x/y, z) (rad/s).
+    pub attitude_bandwidth: (f64, f64),
+    pub position_bandwidth: (f64, f64),
+    /// Scale applied by the backing off (1: the first bandwidths kept their margins).
+    pub backoff: f64,
+    pub margins: Vec<LoopReport>,
+    /// What was derived from what, a line each (the output file's header).
+    pub derivation: Vec<String>,
+}
+
+/// Why no design: which limit binds, and by how much.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct DesignError(pub String);
+
+/// The bandwidths a vehicle allows before any backing off (rad/s), and why each took its value.
+struct Budget {
+    /// Roll/pitch and yaw.
+    attitude: (f64, f64),
+    /// x/y and z.
+    position: (f64, f64),
+    why: Vec<String>,
+}
+
+/// The bandwidth budget of `scenario`'s vehicle.
+fn budget(scenario: &Scenario) -> Result<Budget, DesignError> {
+    let v = &scenario.vehicle;
+    let figures = Figures::of(&v.params, &v.rotors);
+    let weight = v.params.mass * v.params.gravity;
+    if figures.thrust_to_weight < 1.05 {
+        return Err(DesignError(format!(
+            "the vehicle cannot hold a hover with room to control it: its rotors at full speed lift {:.2} N against \
+             a weight of {weight:.2} N (thrust-to-weight {:.2}, below 1.05)",
+            figures.thrust_to_weight * weight,
+            figures.thrust_to_weight
+        )));
+    }
+    let h = scenario.sim.control_every() as f64 * scenario.sim.dt;
+    let latency = scenario.sim.control_latency;
+    let mut why = Vec::new();
+    let mut limits: Vec<(f64, String)> = vec![(
+        std::f64::consts::PI / (10.0 * h),
+        format!("a tenth of the control rate's Nyquist frequency, π/(10 h) with h = {h} s"),
+    )];
+    if v.actuation == crate::model::Actuation::Rotors && v.rotors.lag() {
+        let (up, down) = v.rotors.lag_rates();
+        let tau = 1.0 / up.min(down);
+        limits.push((0.5 / tau, format!("half the motor bandwidth, 1/(2 τ) with τ = {tau} s (the slower way)")));
+    }
+    if latency > 0.0 {
+        limits.push((0.25 / latency, format!("1/(4 τ_d) for the control latency τ_d = {latency} s")));
+    }
+    let tilt = 10f64.to_radians();
+    let alpha = figures.max_angular_acceleration;
+    let authority = |a: f64| (0.5 * a / (3.0 * tilt)).sqrt();
+    let (rate_limit, rate_why) =
+        limits.iter().cloned().fold((f64::INFINITY, String::new()), |best, l| if l.0 < best.0 { l } else { best });
+    let roll_pitch = authority(alpha.x.min(alpha.y));
+    let yaw = authority(alpha.z);
+    let (w_rp, rp_why) = if roll_pitch < rate_limit {
+        (
+            roll_pitch,
+            format!("a 10° error asking at most half the rotors' {:.1} rad/s² of roll/pitch", alpha.x.min(alpha.y)),
+        )
+    } else {
+        (rate_limit, rate_why.clone())
+    };
+    let (w_yaw, yaw_why) = if yaw < w_rp {
+        (yaw, format!("a 10° error asking at most half the rotors' {:.1} rad/s² of yaw", alpha.z))
+    } else {
+        (w_rp, "the roll/pitch bandwidth".to_string())
+    };
+    why.push(format!("attitude bandwidth roll/pitch {w_rp:.2} rad/s: {rp_why}"));
+    why.push(format!("attitude bandwidth yaw {w_yaw:.2} rad/s: {yaw_why}"));
+    let w_xy = w_rp / SEPARATION;
+    let thrust_room = (figures.thrust_to_weight - 1.0) * v.params.gravity;
+    let z_authority = (0.5 * thrust_room / (3.0 * 0.5)).sqrt();
+    let (w_z, z_why) = if z_authority < w_xy {
+        (z_authority, format!("a 0.5 m error asking at most half the {thrust_room:.2} m/s² of thrust margin"))
+    } else {
+        (w_xy, format!("the attitude bandwidth over the separation {SEPARATION}"))
+    };
+    why.push(format!(
+        "position bandwidth x/y {w_xy:.2} rad/s: the attitude bandwidth over the separation {SEPARATION}"
+    ));
+    why.push(format!("position bandwidth z {w_z:.2} rad/s: {z_why}"));
+    Ok(Budget { attitude: (w_rp, w_yaw), position: (w_xy, w_z), why })
+}
+
+/// The gains of `kind` for attitude bandwidths `att` (roll/pitch, yaw) and position ones `pos` (x/y, z),
+/// into `scenario`'s controller.
+fn apply(scenario: &mut Scenario, kind: ControllerKind, att: (f64, f64), pos: (f64, f64), h: f64) {
+    let v = &scenario.vehicle;
+    let figures = Figures::of(&v.params, &v.rotors);
+    let c = &mut scenario.controller;
+    c.kind = kind;
+    let att_w = DVec3::new(att.0, att.0, att.1);
+    let pos_w = DVec3::new(pos.0, pos.0, pos.1);
+    c.pid.attitude = PidLoopGains { kp: 3.0 * att_w * att_w, ki: att_w * att_w * att_w, kd: 3.0 * att_w };
+    c.pid.position = PidLoopGains { kp: 3.0 * pos_w * pos_w, ki: pos_w * pos_w * pos_w, kd: 3.0 * pos_w };
+    let alpha = figures.max_angular_acceleration;
+    let thrust_room = (figures.thrust_to_weight - 1.0) * v.params.gravity;
+    // One boundary layer per loop (the gains are per axis, the layer is not): the widest the axes' bounds
+    // need, Φ = max k_s/(2 ω); then k_s = 2 ω Φ per axis keeps k_s/Φ = 2 ω, at least the bound.
+    let sliding = |w: DVec3, bound: DVec3| {
+        let phi = (bound / (2.0 * w)).max_element();
+        (2.0 * w * phi, phi)
+    };
+    let (ks_att, phi_att) = sliding(att_w, alpha / 10.0);
+    let (ks_pos, phi_pos) = sliding(pos_w, DVec3::splat(thrust_room / 10.0));
+    // An observer faster than the motors would read their lag as a disturbance to cancel: capped at 1/τ.
+    let motor = if v.actuation == crate::model::Actuation::Rotors && v.rotors.lag() {
+        let (up, down) = v.rotors.lag_rates();
+        up.min(down)
+    } else {
+        f64::INFINITY
+    };
+    let observer = |w: f64| (OBSERVER_RATIO * w).min(std::f64::consts::PI / (5.0 * h)).min(motor);
+    let w0_att = observer(att.0);
+    let w0_pos = observer(pos.0.min(pos.1));
+    let loop_gains = |c: DVec3, k_s: DVec3, phi: f64, w0: f64, ieso: bool| LoopGains {
+        c,
+        k_s,
+        beta: [3.0 * w0, 3.0 * w0 * w0, w0 * w0 * w0],
+        omega0: Some(w0),
+        k: DVec3::splat(if ieso { 3.0 * w0 * w0 } else { 0.0 }),
+        switching: None,
+        boundary_layer: Some(phi),
+    };
+    let ieso = kind == ControllerKind::SmcIeso;
+    c.attitude = loop_gains(att_w, ks_att, phi_att, w0_att, ieso);
+    c.position = loop_gains(pos_w, ks_pos, phi_pos, w0_pos, ieso);
+    c.command_filter.natural_frequency = 3.0 * att.0;
+}
+
+/// The least phase margin (deg) and delay margin (in control periods) over `loops`, with the loop of each.
+fn worst(loops: &[LoopReport], h: f64) -> Option<((f64, String), (f64, String))> {
+    let mut pm: Option<(f64, String)> = None;
+    let mut dm: Option<(f64, String)> = None;
+    for l in loops {
+        let m = l.margins.as_ref()?;
+        let p = m.phase_margin_deg.unwrap_or(if m.stable { 180.0 } else { -180.0 });
+        let d = m.delay_margin_s.map_or(f64::INFINITY, |d| d / h);
+        if pm.as_ref().is_none_or(|(x, _)| p < *x) {
+            pm = Some((p, l.name.clone()));
+        }
+        if dm.as_ref().is_none_or(|(x, _)| d < *x) {
+            dm = Some((d, l.name.clone()));
+        }
+    }
+    Some((pm?, dm?))
+}
+
+/// Designs `kind`'s gains for `scenario`'s vehicle, control rate and latency.
+pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, DesignError> {
+    if !kind.is_feedback() {
+        return Err(DesignError(format!("controller `{kind}` has no feedback to design")));
+    }
+    let h = scenario.sim.control_every() as f64 * scenario.sim.dt;
+    let Budget { attitude: att, position: pos, mut why } = budget(scenario)?;
+    let mut scale = 1.0;
+    let mut last = String::new();
+    for _ in 0..=BACKOFF_STEPS {
+        let mut designed = scenario.clone();
+        let a = (att.0 * scale, att.1 * scale);
+        let p = (pos.0 * scale, pos.1 * scale);
+        apply(&mut designed, kind, a, p, h);
+        let loops = report(&designed);
+        match worst(&loops, h) {
+            Some(((pm, pm_loop), (dm, dm_loop))) if pm >= PHASE_MARGIN_DEG && dm >= DELAY_MARGIN_PERIODS => {
+                if scale < 1.0 {
+                    why.push(format!(
+                        "backed off to {:.0} % of those bandwidths, where every loop keeps {PHASE_MARGIN_DEG}° of \
+                         phase and {DELAY_MARGIN_PERIODS} control periods of delay margin ({last})",
+                        100.0 * scale
+                    ));
+                }
+                why.push(format!(
+                    "least phase margin {pm:.1}° ({pm_loop}), least delay margin {dm:.1} control periods ({dm_loop})"
+                ));
+                return Ok(Design {
+                    scenario: designed,
+                    attitude_bandwidth: a,
+                    position_bandwidth: p,
+                    backoff: scale,
+                    margins: loops,
+                    derivation: why,
+                });
+            }
+            Some(((pm, pm_loop), (dm, dm_loop))) => {
+                last = format!(
+                    "at {:.0} %: phase margin {pm:.1}° on {pm_loop}, delay margin {dm:.2} periods on {dm_loop}",
+                    100.0 * scale
+                );
+            }
+            None => {
+                let why_not = loops.iter().find_map(|l| l.not_linear.clone()).unwrap_or_default();
+                return Err(DesignError(format!("the loops cannot be analysed linearly: {why_not}")));
+            }
+        }
+        scale *= 0.8;
+    }
+    Err(DesignError(format!(
+        "no bandwidth keeps {PHASE_MARGIN_DEG}° of phase and {DELAY_MARGIN_PERIODS} control periods of delay \
+         margin on every loop: the last try, {last}; the control period h = {h} s, the latency or the motor lag \
+         is too slow for this vehicle"
+    )))
+}
+
+impl Design {
+    /// The output file: a header saying what was derived from what, then the effective scenario.
+    pub fn to_toml(&self, source: &str) -> String {
+        let mut out = String::new();
+        let kind = self.scenario.controller.kind;
+        let _ = writeln!(out, "# Gains for `{kind}` designed by `quadsim design` from {source}:");
+        for line in &self.derivation {
+            let _ = writeln!(out, "#   {line}");
+        }
+        let _ = writeln!(
+            out,
+            "#   PID: kp = 3 ω², ki = ω³, kd = 3 ω (poles at −ω); sliding mode: c = ω, k_s/Φ = 2 ω, k_s a tenth of \
+             the authority; observers at 10 ω (at most π/(5 h) and 1/τ), IESO k = 3 ω0²; command filter at 3 ω_a."
+        );
+        let _ = writeln!(out, "#   (src/analysis/design.rs states the rules and their reasons.)");
+        out + &self.scenario.to_toml()
+    }
+}
