@@ -169,7 +169,13 @@ pub fn run_merge(shards: &[PathBuf], output: Outputs) -> Result<ExitCode> {
 /// `quadsim tune`.
 pub fn run_tune(s: &ScenarioArgs, args: &TuneArgs) -> Result<ExitCode> {
     let spec = &args.study();
-    let base = load(s, spec.controller)?;
+    let mut base = load(s, spec.controller)?;
+    if args.from_design {
+        let designed = crate::analysis::design::design(&base, base.controller.kind)
+            .map_err(|e| anyhow::anyhow!("--from-design: {e}"))?;
+        say!("quadsim tune: starting from the designed gains ({})", designed.derivation.join("; "));
+        base = designed.scenario;
+    }
     let TuneOutput { tuned: result, files } = tune(&base, spec, &args.outputs())?;
     // A cost at or above DIVERGED_COST is no result: say when the run diverged instead.
     let cost = |cost: f64, m: &Metrics| match (cost < DIVERGED_COST, m.divergence_time_s) {

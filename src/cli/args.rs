@@ -144,6 +144,9 @@ pub struct TuneArgs {
     /// Controller to tune (default: the scenario's).
     #[arg(long)]
     pub controller: Option<ControllerKind>,
+    /// Start from the gains `quadsim design` derives for the vehicle, not the scenario's.
+    #[arg(long)]
+    pub from_design: bool,
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// Also record the runs before and after tuning.

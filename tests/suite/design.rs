@@ -79,3 +79,28 @@ fn a_vehicle_that_cannot_hover_has_no_design() {
     let e = design(&heavy, ControllerKind::Pid).unwrap_err().to_string();
     assert!(e.contains("thrust-to-weight") && e.contains("below 1.05"), "{e}");
 }
+
+/// `tune --from-design` starts from the designed gains: what it does not tune stays the design's.
+#[test]
+fn tuning_starts_from_the_design_when_asked() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_quadsim"))
+        .current_dir(root())
+        .args(["tune", "hover_gust", "--set", "vehicle.preset=crazyflie", "--controller", "pid", "--from-design"])
+        // The gust scaled to the 30 g vehicle (hover_gust's 1.5 N is five times its weight).
+        .args(["--set", "disturbance.force.gusts[0].value=[0.0375, 0, 0]"])
+        .args(["--set", "disturbance.torque.gusts[0].value=[0, 0, 1.576e-5]"])
+        .args(["--objective", "position_rmse_after_transient_m.norm", "--params", "controller.pid.position.kp"])
+        .args(["--budget", "4", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("starting from the designed gains"), "{stdout}");
+    let tuned = Scenario::load(&dir.path().join("tuned.toml"), &[]).unwrap();
+    let set = ["vehicle.preset=crazyflie".parse().unwrap()];
+    let base = Scenario::load(&root().join("scenarios/hover_gust.toml"), &set).unwrap();
+    let designed = design(&base, ControllerKind::Pid).unwrap().scenario;
+    assert_eq!(tuned.controller.pid.attitude, designed.controller.pid.attitude, "the untuned gains are the design's");
+}
