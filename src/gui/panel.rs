@@ -28,8 +28,19 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
     let mut changed = false;
     let nyquist = 0.5 / s.sim.dt;
     let c = &mut s.controller;
+    let design_id = egui::Id::unique("quadsim-design-for-this-vehicle");
+    let mut design_asked = false;
     egui::CollapsingHeader::new("Controller").default_open(true).show(ui, |ui| {
         changed |= choice(ui, "Controller", &mut c.kind, &ControllerKind::ALL, ControllerKind::name);
+        if c.kind.is_feedback() {
+            let hint = "Derive this controller's gains from the vehicle, its rotors and motors, the control rate and \
+                        latency (quadsim design), checked on the loop model for 30° of phase and two control periods \
+                        of delay margin";
+            design_asked = ui.button("Design for this vehicle").on_hover_text(hint).clicked();
+            if let Some(said) = ui.ctx().data(|d| d.get_temp::<String>(design_id)) {
+                ui.label(egui::RichText::new(said).small());
+            }
+        }
         if c.kind.is_sliding_mode() {
             changed |= choice(ui, "Switching function", &mut c.switching, &Switching::ALL, Switching::name);
             if c.switching != Switching::Sign {
@@ -178,6 +189,30 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
             CommandDerivatives::None => {}
         }
     });
+    if design_asked {
+        // The designed gains replace the controller's (its kind and options stay); what binds is said.
+        let said = match crate::analysis::design::design(s, s.controller.kind) {
+            Ok(d) => {
+                s.controller = d.scenario.controller;
+                changed = true;
+                let (a, p) = (d.attitude_bandwidth, d.position_bandwidth);
+                format!(
+                    "designed: attitude {:.1} rad/s (yaw {:.1}), position {:.1} rad/s (z {:.1}){}",
+                    a.0,
+                    a.1,
+                    p.0,
+                    p.1,
+                    if d.backoff < 1.0 {
+                        format!(", backed off to {:.0} % for the margins", 100.0 * d.backoff)
+                    } else {
+                        String::new()
+                    }
+                )
+            }
+            Err(e) => format!("no design: {e}"),
+        };
+        ui.ctx().data_mut(|d| d.insert_temp(design_id, said));
+    }
     egui::CollapsingHeader::new("Disturbances").show(ui, |ui| {
         for (name, d, unit, axes) in
             [("Force", &mut s.disturbance.force, "N", XYZ), ("Torque", &mut s.disturbance.torque, "N·m", EULER)]

@@ -1005,3 +1005,18 @@ fn vehicle_panel_screenshot() {
     h.run_ok();
     h.render().unwrap().save(out.join("vehicle_panel.png")).unwrap();
 }
+
+/// *Design for this vehicle* puts the designed gains into the bench (those `quadsim design` writes) and
+/// says what it derived; the preview flies them.
+#[test]
+fn design_for_this_vehicle_sets_the_designed_gains() {
+    let crazyflie =
+        short_paper().with_overrides(&["vehicle.preset=crazyflie".into(), "controller.kind=pid".into()]).unwrap();
+    let expected = quadsim::analysis::design::design(&crazyflie, quadsim::ControllerKind::Pid).unwrap();
+    let mut h = harness(crazyflie);
+    h.get_by_label("Design for this vehicle").click();
+    h.run_ok();
+    assert_eq!(h.state().bench.settings.controller.pid, expected.scenario.controller.pid);
+    assert!(h.query_by_label_contains("designed: attitude").is_some(), "it says what it derived");
+    assert!(h.state_mut().wait_for_preview(WAIT));
+}
