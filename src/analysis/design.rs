@@ -215,6 +215,16 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
     }
     let h = scenario.sim.control_every() as f64 * scenario.sim.dt;
     let Budget { attitude: att, position: pos, mut why } = budget(scenario)?;
+    // The loop model has no estimator: with one, the margins are of the loop reading the truth (the latency
+    // kept), which the derivation says; the flown run has the estimator.
+    let sensing = !scenario.sensors.is_ideal() || scenario.estimator.kind != crate::estimator::EstimatorKind::Ideal;
+    if sensing {
+        why.push(
+            "the margins below are of the loops without the sensors and estimator, which the loop model does not \
+             hold: fly the design to see what they cost"
+                .to_string(),
+        );
+    }
     let mut scale = 1.0;
     let mut last = String::new();
     for _ in 0..=BACKOFF_STEPS {
@@ -222,7 +232,14 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
         let a = (att.0 * scale, att.1 * scale);
         let p = (pos.0 * scale, pos.1 * scale);
         apply(&mut designed, kind, a, p, h);
-        let loops = report(&designed);
+        let loops = if sensing {
+            let mut truth = designed.clone();
+            truth.sensors = Default::default();
+            truth.estimator.kind = crate::estimator::EstimatorKind::Ideal;
+            report(&truth)
+        } else {
+            report(&designed)
+        };
         match worst(&loops, h) {
             Some(((pm, pm_loop), (dm, dm_loop))) if pm >= PHASE_MARGIN_DEG && dm >= DELAY_MARGIN_PERIODS => {
                 if scale < 1.0 {

@@ -104,3 +104,20 @@ fn tuning_starts_from_the_design_when_asked() {
     let designed = design(&base, ControllerKind::Pid).unwrap().scenario;
     assert_eq!(tuned.controller.pid.attitude, designed.controller.pid.attitude, "the untuned gains are the design's");
 }
+
+/// With sensors and the fusion estimator (`mocap_mems`: MEMS IMU, mocap fixes, real rotors), the loop model
+/// holds no estimator: the design checks the loops reading the truth, says so, and the flown designs (with
+/// the estimator) all fly the paper's spiral, where the paper's gains diverge with four of the five.
+#[test]
+fn designs_with_an_estimator_say_what_the_margins_leave_out_and_fly() {
+    let s = Scenario::load(&root().join("scenarios/mocap_mems.toml"), &[]).unwrap();
+    let mut paper_diverged = 0;
+    for kind in ControllerKind::ALL.into_iter().filter(|k| k.is_feedback()) {
+        let d = design(&s, kind).unwrap_or_else(|e| panic!("{kind}: {e}"));
+        assert!(d.derivation.iter().any(|l| l.contains("without the sensors and estimator")), "{:?}", d.derivation);
+        let m = Simulation::new(&d.scenario).run(&mut ());
+        assert!(!m.diverged, "{kind} designed: {}", m.status_line());
+        paper_diverged += usize::from(Simulation::with_controller(&s, kind).run(&mut ()).diverged);
+    }
+    assert_eq!(paper_diverged, 4, "the paper's gains on real rotors with sensing");
+}
