@@ -78,6 +78,19 @@ fn vehicle_header(scenario: &Scenario) -> String {
     lines.join("\n")
 }
 
+/// A run's metrics as the `--metrics` file holds them: every metric of the registry, then `loop_margins`,
+/// the loop model's margins of `scenario` flown by `kind` (as `quadsim margins` prints them, from the same
+/// code; computed here, once per file, not in every run of a sweep).
+fn with_margins(metrics: &Metrics, scenario: &Scenario, kind: ControllerKind) -> Result<serde_json::Value> {
+    let mut json = serde_json::to_value(metrics)?;
+    let mut flown = scenario.clone();
+    flown.controller.kind = kind;
+    if let serde_json::Value::Object(map) = &mut json {
+        map.insert("loop_margins".into(), serde_json::to_value(crate::analysis::margins::report(&flown))?);
+    }
+    Ok(json)
+}
+
 /// Prints a warning for each unstable observer; the run goes on.
 fn warn_unstable(sim: &Simulation) {
     for report in sim.observer_reports() {
@@ -213,7 +226,8 @@ pub fn run(args: &ScenarioArgs, controller: Option<ControllerKind>, paths: Outpu
         tell_finished(&recorder.finish()?);
     }
     if let Some(file) = outputs.metrics {
-        say!("metrics: {}", file.commit_bytes(serde_json::to_string_pretty(&metrics)?.as_bytes())?);
+        let json = with_margins(&metrics, &scenario, kind)?;
+        say!("metrics: {}", file.commit_bytes(serde_json::to_string_pretty(&json)?.as_bytes())?);
     }
     if let Some(csv) = csv {
         say!("csv: {}", csv.finish()?);
@@ -266,8 +280,11 @@ pub fn compare(args: &ScenarioArgs, kinds: &[ControllerKind], paths: OutputPaths
         tell_finished(&recorder.finish()?);
     }
     if let Some(file) = outputs.metrics {
-        let object: serde_json::Map<String, serde_json::Value> =
-            runs.iter().map(|m| Ok((m.controller.clone(), serde_json::to_value(m)?))).collect::<Result<_>>()?;
+        let object: serde_json::Map<String, serde_json::Value> = runs
+            .iter()
+            .zip(kinds)
+            .map(|(m, &kind)| Ok((m.controller.clone(), with_margins(m, &scenario, kind)?)))
+            .collect::<Result<_>>()?;
         say!("metrics: {}", file.commit_bytes(serde_json::to_string_pretty(&object)?.as_bytes())?);
     }
     if let Some(message) = divergence_error(&all) {

@@ -333,3 +333,35 @@ fn margins_are_scriptable_and_the_models_own() {
     let printed = text(&quadsim(&["margins", "scenarios/pitch_step.toml"]).stdout);
     assert!(printed.contains("poles -100.0, -100.0, -100.0;"), "{printed}");
 }
+
+/// The metrics file of `run` and of `compare` carries the same loop margins as `quadsim margins`, per
+/// controller flown.
+#[test]
+fn the_metrics_file_carries_the_loop_margins() {
+    let dir = tempfile::tempdir().unwrap();
+    let (run, cmp, margins) = (dir.path().join("run.json"), dir.path().join("cmp.json"), dir.path().join("m.json"));
+    let set = ["--set", "vehicle.rotors.time_constant=0.008", "--set", "sim.duration=1"];
+    let ok = |args: &[&str]| assert!(quadsim(args).status.success(), "{args:?}");
+    ok(&[
+        &["run", "scenarios/pitch_step.toml", "--controller", "pid"][..],
+        &set,
+        &["--metrics", run.to_str().unwrap()],
+    ]
+    .concat());
+    ok(&[
+        &["compare", "scenarios/pitch_step.toml", "--controllers", "smc,pid"][..],
+        &set,
+        &["--metrics", cmp.to_str().unwrap()],
+    ]
+    .concat());
+    ok(&[
+        &["margins", "scenarios/pitch_step.toml", "--controller", "pid"][..],
+        &set,
+        &["--json", margins.to_str().unwrap()],
+    ]
+    .concat());
+    let (run, cmp, margins) = (json(&run), json(&cmp), json(&margins));
+    assert_eq!(run["loop_margins"], margins["loops"]);
+    assert_eq!(cmp["pid"]["loop_margins"], margins["loops"]);
+    assert_ne!(cmp["smc"]["loop_margins"], margins["loops"], "each controller its own");
+}
