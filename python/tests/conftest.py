@@ -34,10 +34,16 @@ def without_wall_time(value):
     return {k: v for k, v in value.items() if k != "wall_time_s"}
 
 
+def without_margins(metrics: dict) -> dict:
+    """The CLI's ``--metrics`` file less its ``loop_margins`` (the loop model's margins, which Python's runs
+    leave to ``quadsim.margins``)."""
+    return {k: v for k, v in metrics.items() if k != "loop_margins"}
+
+
 def cli_metrics(tmp_path: Path, scenario: Path, *args: str) -> dict:
     out = tmp_path / "cli-metrics.json"
     cli("run", scenario, *args, "--metrics", out)
-    return json.loads(out.read_text())
+    return without_margins(json.loads(out.read_text()))
 
 
 def recorded_series(path: Path) -> dict:

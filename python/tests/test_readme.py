@@ -6,7 +6,7 @@ import re
 
 import pytest
 
-from conftest import ROOT, cli, without_wall_time
+from conftest import ROOT, cli, without_margins, without_wall_time
 
 
 def readme_example() -> str:
@@ -31,4 +31,4 @@ def test_the_readme_example_runs_and_agrees_with_the_cli(tmp_path, monkeypatch):
     cli("run", ROOT / "scenarios" / "paper_spiral.toml", "--set", "sim.duration=20", "--set", "metrics.transient=5",
         "--set", f"controller.position.k_s=[{k!r}, {k!r}, {k!r}]", "--metrics", out)
     best = names["runs"][names["gains"].index(k)]
-    assert without_wall_time(best.metrics) == without_wall_time(json.loads(out.read_text()))
+    assert without_wall_time(best.metrics) == without_wall_time(without_margins(json.loads(out.read_text())))

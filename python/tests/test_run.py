@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import quadsim
-from conftest import SCENARIOS, cli, cli_metrics, recorded_series, without_wall_time
+from conftest import SCENARIOS, cli, cli_metrics, recorded_series, without_margins, without_wall_time
 
 # Short runs keep the suite quick; the scenarios keep their worlds (wind, sensors, faults).
 SHORT = ["sim.duration=3"]
@@ -131,7 +131,10 @@ def test_compare_equals_the_cli(tmp_path):
     expected = json.loads(out.read_text())
     assert list(runs) == ["smc-ieso", "smc-eso", "pid"]
     assert {c: without_wall_time(r.metrics) for c, r in runs.items()} == \
-        {c: without_wall_time(m) for c, m in expected.items()}
+        {c: without_wall_time(without_margins(m)) for c, m in expected.items()}
+    # The file's loop margins, per controller, are quadsim.margins' (one code).
+    for c, m in expected.items():
+        assert m["loop_margins"] == quadsim.margins(scenario, c)["loops"]
 
 
 def test_scenarios_pickle():
