@@ -184,12 +184,26 @@ def margins(scenario: Scenario, controller: Optional[str] = None) -> Dict[str, A
     return json.loads(_native.margins(scenario, controller))
 
 
-def compare(scenario: Scenario, controllers: Sequence[str] = CONTROLLERS, *, trace: bool = True,
+def compare(scenario: Scenario, controllers: Sequence[Any] = CONTROLLERS, *, trace: bool = True,
             rate: Optional[float] = None) -> Dict[str, Run]:
-    """Flies ``scenario`` with each controller, in parallel on all cores: controller name -> :class:`Run`."""
+    """Flies ``scenario`` with each controller: controller name -> :class:`Run`, in the order given. The
+    built-in ones (named) fly in parallel on all cores; a Python controller (any object ``run`` flies) flies
+    after them, in this thread, keyed by its ``name`` (or its class's name). A Python controller that fails
+    raises :class:`ControllerError`, as ``run`` does."""
     controllers = list(controllers)
-    results = _native.compare(scenario, controllers, trace, rate)
-    return {c: _flown(scenario, c, r, rate) for c, r in zip(controllers, results)}
+    named = [c for c in controllers if isinstance(c, str)]
+    flown = dict(zip(named, (_flown(scenario, c, r, rate) for c, r in
+                             zip(named, _native.compare(scenario, named, trace, rate) if named else []))))
+    out: Dict[str, Run] = {}
+    for c in controllers:
+        if isinstance(c, str):
+            out[c] = flown[c]
+            continue
+        name = getattr(c, "name", None) or type(c).__name__
+        if name in out or name in named:
+            raise ValueError(f"controllers: two runs named {name!r}; give the Python controller a distinct name")
+        out[name] = run(scenario, controller=c, trace=trace, rate=rate)
+    return out
 
 
 class MonteCarlo:

@@ -206,3 +206,17 @@ def test_a_python_port_of_the_built_in_pid_gives_its_metrics(name):
                 assert a == b, key
     assert compared > 40
     assert builtin["rotor_command_unrealisable_fraction"] > 0 or name == "paper_spiral"
+
+
+def test_compare_flies_python_controllers_beside_the_built_in_ones():
+    """``compare`` takes names and Python controllers in one list: each run is what ``run`` gives it, keyed by
+    the controller's name, in the order given; two runs of one name are refused."""
+    s = quadsim.Scenario.load(str(SCENARIOS / "paper_spiral.toml"), ["sim.duration=3", "controller.kind=pid"])
+    runs = quadsim.compare(s, ["smc", PortedPid(s), "pid"], trace=False)
+    assert list(runs) == ["smc", "pid (python port)", "pid"]
+    alone = quadsim.run(s, PortedPid(s), trace=False).metrics
+    assert {k: v for k, v in runs["pid (python port)"].metrics.items() if k != "wall_time_s"} == \
+        {k: v for k, v in alone.items() if k != "wall_time_s"}
+    assert runs["smc"].metrics == {**quadsim.run(s, "smc", trace=False).metrics, "wall_time_s": runs["smc"].metrics["wall_time_s"]}
+    with pytest.raises(ValueError, match="two runs named"):
+        quadsim.compare(s, [PortedPid(s), PortedPid(s)], trace=False)
