@@ -3,7 +3,7 @@
     import quadsim
     s = quadsim.Scenario.paper()
     s.set("sim.duration", 10.0)
-    s.set("controller.position.k_s", [1.0, 1.0, 1.0])   # the checks and messages of --set
+    s.set("controller.position.k_s", [1.0, 1.0, 1.0])   # the checks of --set; errors name this call
     r = quadsim.run(s)                                    # the GIL is released while it flies
     r.metrics["position_rmse_after_transient_m"]          # the keys of `quadsim run --metrics`
     r.trace["position/error"]["x"]                        # numpy, named like the recording's entities
@@ -44,6 +44,11 @@ __all__ = [
 ]
 
 __version__: str = _native.version()
+
+
+def __dir__() -> List[str]:
+    """The package's public names (``__all__``), not the helpers and imports it uses."""
+    return sorted(__all__ + ["__version__"])
 
 #: Every controller with feedback quadsim flies (the core's list, without the open-loop `none`).
 CONTROLLERS: Tuple[str, ...] = tuple(c for c in _native.controllers() if c != "none")

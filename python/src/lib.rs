@@ -114,7 +114,18 @@ impl PyScenario {
     /// Sets one key (`controller.position.k_s`, `vehicle.inertia[2]`) with the checks of `--set`; on an
     /// error (a `ValueError` with `--set`'s message) the scenario is left as it was.
     fn set(&mut self, key: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
-        self.inner.set(key, toml_value(value)?).map_err(scenario_error)
+        self.inner.set(key, toml_value(value)?).map_err(|e| {
+            // The core words it for the command line (`--set KEY=VALUE: why`); here it is this call.
+            let text = e.to_string();
+            let why = text.strip_prefix("--set ").and_then(|rest| rest.split_once(": ")).map(|(_, why)| why);
+            match why {
+                Some(why) => {
+                    let shown = value.repr().map_or_else(|_| "…".to_string(), |r| r.to_string());
+                    PyValueError::new_err(format!("Scenario.set('{key}', {shown}): {why}"))
+                }
+                None => scenario_error(e),
+            }
+        })
     }
 
     /// The current value of a key: a float, an int or a list of floats.

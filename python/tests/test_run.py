@@ -64,7 +64,11 @@ def test_set_errors_are_the_clis(key, value, assignment):
         scenario.set(key, value)
     done = cli("show", SCENARIOS / "paper_spiral.toml", "--set", assignment, check=False)
     assert done.returncode != 0
-    assert str(raised.value) in done.stderr, f"python: {raised.value}\ncli: {done.stderr}"
+    # The same reason; each names its own call: `Scenario.set('KEY', VALUE)`, `--set KEY=VALUE`.
+    ours = str(raised.value)
+    assert ours.startswith(f"Scenario.set({key!r}, {value!r}): "), ours
+    why = ours.split(": ", 1)[1]
+    assert f"--set {assignment}: {why}" in done.stderr, f"python: {raised.value}\ncli: {done.stderr}"
     assert scenario.to_toml() == before, "a refused edit changed the scenario"
 
 
@@ -176,3 +180,16 @@ def test_margins_equal_the_clis(tmp_path, name, controller):
     cli("margins", str(path), *(["--controller", controller] if controller else []), "--json", str(out))
     assert ours == json.loads(out.read_text())
     assert [loop["name"] for loop in ours["loops"]] == ["attitude φ", "attitude θ", "attitude ψ", "position z"]
+
+
+def test_the_package_shows_its_public_names_and_set_speaks_for_the_call():
+    """``dir(quadsim)`` is the package's public names; ``Scenario.set``'s errors name the call, not ``--set``."""
+    public = [n for n in dir(quadsim) if not n.startswith("__")]
+    assert public == sorted(quadsim.__all__), public
+    assert "np" not in dir(quadsim) and "Any" not in dir(quadsim)
+    s = quadsim.Scenario.paper()
+    with pytest.raises(ValueError) as raised:
+        s.set("vehicle.mass", -1)
+    message = str(raised.value)
+    assert message.startswith("Scenario.set('vehicle.mass', -1): vehicle.mass = -1 kg is out of range"), message
+    assert "--set" not in message
