@@ -178,6 +178,31 @@ pub fn partial_image_path(path: &std::path::Path) -> std::path::PathBuf {
         .with_file_name(format!("{}.{ext}", partial.file_name().map_or_else(Default::default, |n| n.to_string_lossy())))
 }
 
+/// A tick label on a linear axis over `range`: as many decimals as a tenth of its span needs (plotters
+/// draws about ten), and never "-0" (a tiny range around 1 reads 1.000004, not 1.0 on every tick); an axis
+/// whose values are all below 1e-3 reads in powers of ten (8.0e-9). On a log axis, three significant digits.
+pub fn tick_label(v: f64, range: (f64, f64), log: bool) -> String {
+    if log {
+        return format!("{}", crate::support::format::round_sig(v, 3));
+    }
+    let (lo, hi) = range;
+    if lo.abs().max(hi.abs()) < 1e-3 {
+        // A tick at zero may come out as rounding's 1e-27.
+        // As many digits as tell a tenth of the span apart at the axis' magnitude.
+        let magnitude = lo.abs().max(hi.abs()).log10().floor();
+        let step = ((hi - lo) / 10.0).log10().floor();
+        let digits = if (magnitude - step).is_finite() { (magnitude - step).clamp(1.0, 6.0) as usize } else { 1 };
+        return if v.abs() <= 1e-9 * (hi - lo) { "0".to_string() } else { format!("{v:.digits$e}") };
+    }
+    let step = (hi - lo) / 10.0;
+    let decimals = if step > 0.0 && step.is_finite() { (-step.log10().floor()).clamp(0.0, 10.0) as usize } else { 1 };
+    let text = format!("{v:.decimals$}");
+    match text.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => text,
+    }
+}
+
 /// Converts a plotters error.
 pub fn plot_error<E: std::fmt::Debug>(e: E) -> anyhow::Error {
     anyhow!("plotting failed: {e:?}")
@@ -200,10 +225,13 @@ pub fn lines<DB: DrawingBackend>(
     macro_rules! draw_chart {
         ($chart:expr) => {{
             let mut chart = $chart;
+            let (x_span, y_span) = ((x.start, x.end), (y.start, y.end));
             chart
                 .configure_mesh()
                 .x_desc(x_label)
                 .y_desc(y_label)
+                .x_label_formatter(&|v| tick_label(*v, x_span, log_x))
+                .y_label_formatter(&|v| tick_label(*v, y_span, log_y))
                 .label_style((FONT, 13))
                 .draw()
                 .map_err(plot_error)?;
@@ -290,13 +318,12 @@ pub fn spans_decades(curves: &[Curve]) -> bool {
 pub fn heat_map<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     title: &str,
-    x_label: &str,
-    y_label: &str,
+    (x_label, y_label, unit): (&str, &str, &str),
     xs: &[f64],
     ys: &[f64],
     values: &[Vec<f64>],
 ) -> Result<Axes> {
-    let (plot, bar) = area.split_horizontally(area.dim_in_pixel().0.saturating_sub(90));
+    let (plot, bar) = area.split_horizontally(area.dim_in_pixel().0.saturating_sub(110));
     let edges = |v: &[f64]| -> Vec<f64> {
         if v.len() == 1 {
             return vec![v[0] - 0.5, v[0] + 0.5];
@@ -364,10 +391,24 @@ pub fn heat_map<DB: DrawingBackend>(
         .margin_top(40)
         .margin_bottom(54)
         .margin_right(8)
-        .y_label_area_size(50)
+        .y_label_area_size(70)
         .build_cartesian_2d(0.0..1.0, lo..hi)
         .map_err(plot_error)?;
-    legend.configure_mesh().disable_mesh().disable_x_axis().label_style((FONT, 11)).draw().map_err(plot_error)?;
+    // The colour bar says what its colours are: the metric's unit (its log10 where coloured so).
+    let bar_unit = match (log, unit.is_empty()) {
+        (true, false) => format!("log10 ({unit})"),
+        (true, true) => "log10".to_string(),
+        (false, _) => unit.to_string(),
+    };
+    legend
+        .configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_desc(bar_unit)
+        .y_label_formatter(&|v| tick_label(*v, (lo, hi), false))
+        .label_style((FONT, 11))
+        .draw()
+        .map_err(plot_error)?;
     let steps = 64;
     for k in 0..steps {
         let (a, b) = (lo + (hi - lo) * k as f64 / steps as f64, lo + (hi - lo) * (k + 1) as f64 / steps as f64);
@@ -408,7 +449,17 @@ pub fn histograms<DB: DrawingBackend>(
         .y_label_area_size(50)
         .build_cartesian_2d(x.clone(), y.clone())
         .map_err(plot_error)?;
-    chart.configure_mesh().x_desc(x_label).y_desc("runs").label_style((FONT, 13)).draw().map_err(plot_error)?;
+    let span = (x.start, x.end);
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc("runs")
+        .x_label_formatter(&|v| tick_label(*v, span, false))
+        // Counts are whole numbers.
+        .y_label_formatter(&|v| if v.fract() == 0.0 { format!("{v:.0}") } else { String::new() })
+        .label_style((FONT, 13))
+        .draw()
+        .map_err(plot_error)?;
     // Side by side within each bin, so that no colour mixes with another.
     let slot = width / samples.len().max(1) as f64;
     for (k, ((label, _), c)) in samples.iter().zip(&counts).enumerate() {

@@ -347,6 +347,15 @@ impl MetricSelector {
     pub fn text(&self) -> &str {
         &self.text
     }
+
+    /// The unit of the number it selects: the component's, for `NAME[i]` (u1's N against u2's N·m), else
+    /// the metric's.
+    pub fn unit(&self) -> &'static str {
+        match self.reduce {
+            Reduce::Index(i) => self.metric.unit_of(i),
+            _ => self.metric.unit,
+        }
+    }
 }
 
 /// Splits `a + 2*b - c` into signed terms; a `+` or `-` inside a number's exponent (`1e-3`) is not a split.

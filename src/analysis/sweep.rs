@@ -169,7 +169,12 @@ fn pictures(out: &Path, study: &SweepStudy, rows: &[Row]) -> Result<Vec<PathBuf>
                     let path = out.join(format!("heatmap_{}_{}.png", slug(metric.text()), c.name()));
                     let title = format!("{} ({}), grey: diverged", metric.text(), c.name());
                     figure!(&path, Format::Png, (900, 640), |area| plot::heat_map(
-                        &area, &title, &x.key, &y.key, &x.values, &y.values, &values
+                        &area,
+                        &title,
+                        (&x.key, &y.key, metric.unit()),
+                        &x.values,
+                        &y.values,
+                        &values
                     ))?;
                     files.push(path);
                 }

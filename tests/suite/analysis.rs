@@ -321,3 +321,28 @@ fn monte_carlo_draws_meet_checks_that_join_two_keys() {
     }
     assert!(redrawn > 0, "some combinations were out of range and drawn again");
 }
+
+/// Tick labels read at any scale: enough decimals for a tiny range around 1, powers of ten for tiny values,
+/// no "-0", whole numbers for whole steps.
+#[test]
+fn tick_labels_tell_their_ticks_apart() {
+    use quadsim::analysis::plot::tick_label;
+    let near_one: Vec<String> = (0..5).map(|i| tick_label(1.0 + 2e-7 * i as f64, (1.0, 1.000001), false)).collect();
+    let unique: std::collections::BTreeSet<_> = near_one.iter().collect();
+    assert_eq!(unique.len(), 5, "{near_one:?}");
+    assert_eq!(tick_label(8e-9, (-1e-8, 9e-8), false), "8.0e-9");
+    assert_eq!(tick_label(-1.6e-27, (-1e-11, 2e-11), false), "0");
+    assert_eq!(tick_label(-0.0001, (-0.5, 0.5), false), "0.0");
+    assert_eq!(tick_label(4.0, (0.0, 12.0), false), "4");
+    assert_eq!(tick_label(0.0025, (0.001, 1.0), true), "0.0025");
+}
+
+/// Small values in a narrow range keep the digits that tell them apart (5.42e-4, not 5.4e-4 three times).
+#[test]
+fn small_tick_labels_keep_their_digits() {
+    use quadsim::analysis::plot::tick_label;
+    let ticks: Vec<String> =
+        (0..5).map(|i| tick_label(5.40e-4 + 0.05e-4 * i as f64, (5.4e-4, 5.6e-4), false)).collect();
+    let unique: std::collections::BTreeSet<_> = ticks.iter().collect();
+    assert_eq!(unique.len(), 5, "{ticks:?}");
+}
