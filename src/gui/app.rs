@@ -647,6 +647,17 @@ impl QuadsimApp {
     /// The right-hand panel, top to bottom: the numbers, the loops, tuning, the band, the exports, the
     /// status line.
     pub(super) fn side_panel(&mut self, ui: &mut egui::Ui) {
+        // A failure (a scenario that did not open, a viewer that cannot be reached, an export that failed)
+        // is said at the top, where it is seen, until dismissed; other news goes at the bottom.
+        if self.status_failed() {
+            ui.horizontal_wrapped(|ui| {
+                ui.colored_label(egui::Color32::from_rgb(240, 90, 80), &self.status);
+                if ui.small_button("Dismiss").clicked() {
+                    self.status.clear();
+                }
+            });
+            ui.separator();
+        }
         self.numbers_panel(ui);
         ui.separator();
         self.loops.ui(ui);
@@ -664,11 +675,14 @@ impl QuadsimApp {
         }
         ui.separator();
         self.exports_panel(ui);
-        if !self.status.is_empty() {
-            let failed = self.status.starts_with("could not") || self.status.contains("cannot");
-            let color = if failed { egui::Color32::from_rgb(240, 90, 80) } else { ui.visuals().text_color() };
-            ui.colored_label(color, &self.status);
+        if !self.status.is_empty() && !self.status_failed() {
+            ui.label(&self.status);
         }
+    }
+
+    /// The status says something failed.
+    fn status_failed(&self) -> bool {
+        self.status.starts_with("could not") || self.status.contains("cannot") || self.status.contains(" is off: ")
     }
 
     fn view3d(&mut self, ui: &mut egui::Ui) {

@@ -212,8 +212,12 @@ fn a_scenario_that_fails_to_load_is_shown_in_the_app() {
         .wgpu()
         .build_eframe(move |cc| QuadsimApp::new(cc, options));
     h.run_ok();
-    assert!(h.query_by_label_contains("could not open the scenario: bad.toml: vehicle.mass").is_some());
+    let said = h.get_by_label_contains("could not open the scenario: bad.toml: vehicle.mass").rect();
+    assert!(said.top() < 120.0, "said at the top of the panel, where it is seen: {said:?}");
     assert_eq!(h.state().bench.settings, Scenario::paper(), "the app opens the paper's experiment instead");
+    h.get_by_label("Dismiss").click();
+    h.run_ok();
+    assert!(h.query_by_label_contains("could not open the scenario").is_none(), "until dismissed");
 }
 
 #[test]
