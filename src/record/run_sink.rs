@@ -46,6 +46,9 @@ pub struct RunSink {
     pub(super) effectiveness: crate::model::PerRotor,
     /// The mesh's turn onto the frame's arms (deg).
     pub(super) layout: crate::model::frame::Layout,
+    /// In a recording of several runs, this run's colour: its series are shades of it, so that two runs'
+    /// x (or φ) never share one colour in a view. None for a run alone, coloured by axis.
+    pub(super) run_color: Option<[u8; 3]>,
     /// Log the world's series from the first chunk on (the scenario has a world).
     pub(super) world: bool,
     /// Log the sensors' samples and the belief (the scenario has sensing).
@@ -75,6 +78,7 @@ impl RunSink {
             world_started: false,
             effectiveness: [1.0; crate::model::MAX_ROTORS],
             layout: crate::model::VehicleParams::default().layout(),
+            run_color: None,
             world: false,
             sensing: false,
             lost_streak: None,
@@ -131,6 +135,7 @@ impl RunSink {
             every_step: sampled(&self.buffer, self.offset, self.fast),
             smooth: sampled(&self.buffer, self.offset, self.slow),
             all: &self.buffer,
+            run_color: self.run_color,
         };
         let head = &self.buffer[0];
         let eventful = |r: &StepRecord| {
@@ -291,6 +296,8 @@ pub(super) struct SeriesWriter<'a> {
     smooth: Vec<&'a StepRecord>,
     /// All of the chunk's records (sensor samples are thinned by their own times).
     all: &'a [StepRecord],
+    /// The run's colour in a recording of several runs.
+    run_color: Option<[u8; 3]>,
 }
 
 /// The records of a chunk whose first record is the run's `offset`-th that a series sampled every `every`
@@ -344,7 +351,16 @@ impl SeriesWriter<'_> {
             }
         };
         if first {
-            let colors = signal.colors[..n].to_vec();
+            let colors = match self.run_color {
+                // Component k lightened towards white by k/n of the way: x darkest, z lightest.
+                Some(base) => (0..n)
+                    .map(|k| {
+                        let t = 0.55 * k as f32 / n.max(1) as f32;
+                        base.map(|c| (f32::from(c) + (255.0 - f32::from(c)) * t).round() as u8)
+                    })
+                    .collect(),
+                None => signal.colors[..n].to_vec(),
+            };
             rec.log_static(entity.as_str(), &SeriesLines::new().with_names(names).with_colors(colors))?;
         }
         if rows.is_empty() {

@@ -21,6 +21,8 @@ pub struct Contents {
     pub has_footer: bool,
     pub has_blueprint: bool,
     pub entities: Vec<String>,
+    /// Each series' line colours (RGBA as u32), as logged with its names.
+    pub colors: BTreeMap<String, Vec<u32>>,
 }
 
 /// Decodes a whole `.rrd` file.
@@ -31,6 +33,7 @@ pub fn read(path: &Path) -> Contents {
     let scalars = rerun::Scalars::descriptor_scalars().component;
     let text = rerun::TextDocument::descriptor_text().component;
     let log_text = rerun::TextLog::descriptor_text().component;
+    let colors = rerun::SeriesLines::descriptor_colors().component;
     let mut out = Contents::default();
     for msg in &mut decoder {
         let LogMsg::ArrowMsg(store, arrow) = msg.expect("a valid message") else { continue };
@@ -46,6 +49,9 @@ pub fn read(path: &Path) -> Contents {
         }
         for (t, values) in chunk.iter_component_indices(timeline, scalars).zip(chunk.iter_slices::<f64>(scalars)) {
             out.scalars.entry(entity.clone()).or_default().push((t.0.as_i64() as f64 * 1e-9, values.to_vec()));
+        }
+        for c in chunk.iter_slices::<u32>(colors) {
+            out.colors.insert(entity.clone(), c.to_vec());
         }
         for component in [text, log_text] {
             for s in chunk.iter_slices::<String>(component) {
@@ -291,4 +297,38 @@ fn a_run_diverging_under_noise_leaves_a_complete_recording_that_says_when_and_wh
     let sensed = trace.records.iter().filter(|r| r.samples.gyro.is_some()).count();
     assert_eq!(sensed, trace.records.len() - 1);
     assert_eq!(contents.scalars[paths::SENSOR_GYRO].len(), sensed);
+}
+
+/// In a recording of several runs each run has its own colour, its axes shades of it, so that two runs' x
+/// never share one colour in a view; a run alone is coloured by axis, as the signal table says.
+#[test]
+fn runs_in_one_recording_have_their_own_colours() {
+    let dir = tempfile::tempdir().unwrap();
+    let (both, one) = (dir.path().join("both.rrd"), dir.path().join("one.rrd"));
+    let quadsim = |args: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_quadsim"))
+            .current_dir(crate::common::root())
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    };
+    quadsim(&[
+        "compare",
+        "pitch_step",
+        "--controllers",
+        "smc-ieso,pid",
+        "--set",
+        "sim.duration=0.5",
+        "--rrd",
+        both.to_str().unwrap(),
+    ]);
+    quadsim(&["run", "pitch_step", "--set", "sim.duration=0.5", "--rrd", one.to_str().unwrap()]);
+    let (both, one) = (read(&both), read(&one));
+    let (a, b) = (&both.colors["smc-ieso/position/error"], &both.colors["pid/position/error"]);
+    assert_eq!((a.len(), b.len()), (3, 3));
+    assert!(a.iter().all(|c| !b.contains(c)), "no colour shared between the runs: {a:x?} {b:x?}");
+    let rgba = |[r, g, b]: [u8; 3]| u32::from_be_bytes([r, g, b, 255]);
+    let table: Vec<u32> = quadsim::sim::signals::POSITION_ERROR.colors.iter().map(|c| rgba(*c)).collect();
+    assert_eq!(one.colors["position/error"], table, "a run alone keeps the table's axis colours");
 }
