@@ -296,6 +296,37 @@ fn norm(v: [f64; 3]) -> f64 {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
 
+/// Each controller's loop margins from the linear loop model, as `quadsim margins` prints them (one code:
+/// [`super::margins::report`]).
+fn margins_section(scenario: &Scenario, runs: &[Run]) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "\n## Loop margins (the linear loop model, as `quadsim margins` prints them)\n");
+    let _ = writeln!(
+        md,
+        "| controller | loop | gain margin | phase margin | at | delay margin |\n|---|---|---|---|---|---|"
+    );
+    let opt =
+        |v: Option<f64>, unit: &str, digits: usize| v.map_or("—".to_string(), |x| format!("{x:.digits$} {unit}"));
+    for r in runs {
+        let mut flown = scenario.clone();
+        flown.controller.kind = r.kind;
+        for l in super::margins::report(&flown) {
+            let row = match &l.margins {
+                Some(m) => format!(
+                    "{} | {} | {} | {}",
+                    opt(m.gain_margin_db, "dB", 1),
+                    m.phase_margin_deg.map_or("—".to_string(), |x| format!("{x:.1}°")),
+                    opt(m.gain_crossover_hz, "Hz", 2),
+                    opt(m.delay_margin_s.map(|d| 1e3 * d), "ms", 1)
+                ),
+                None => format!("not linear: {} | | |", cell(l.not_linear.as_deref().unwrap_or(""))),
+            };
+            let _ = writeln!(md, "| {} | {} | {row} |", r.kind.name(), l.name);
+        }
+    }
+    md
+}
+
 #[allow(clippy::too_many_arguments)] // the report's sections each need their own runs
 fn markdown(
     scenario: &Scenario,
@@ -365,6 +396,8 @@ fn markdown(
             m.divergence_time_s.map_or("flew".into(), |t| format!("diverged at {t:.2} s"))
         );
     }
+
+    md += &margins_section(scenario, runs);
 
     let _ = writeln!(md, "\n## The paper's claims (Section 4.3)\n");
     let paper_experiment = scenario.is_paper_experiment();

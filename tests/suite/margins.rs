@@ -247,3 +247,29 @@ fn the_delay_margin_with_motor_lag_is_the_one_flown_on_real_rotors() {
     let (diverged, late, _) = fly(above);
     assert!(diverged || late > 0.005, "{above} s of latency (margin {dm} s): the loop blows up, {late} rad");
 }
+
+/// `report` carries each controller's loop margins, the loop model's own numbers.
+#[test]
+fn the_report_carries_the_loop_margins() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_quadsim"))
+        .current_dir(crate::common::root())
+        .args(["report", "pitch_step", "--no-svg", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+    let mut scenario = quadsim::Scenario::load(&crate::common::root().join("scenarios/pitch_step.toml"), &[]).unwrap();
+    scenario.controller.kind = quadsim::ControllerKind::Pid;
+    let theta = quadsim::analysis::margins::report(&scenario).remove(1);
+    let m = theta.margins.unwrap();
+    let row = format!(
+        "| pid | attitude θ | {:.1} dB | {:.1}° | {:.2} Hz | {:.1} ms |",
+        m.gain_margin_db.unwrap(),
+        m.phase_margin_deg.unwrap(),
+        m.gain_crossover_hz.unwrap(),
+        1e3 * m.delay_margin_s.unwrap()
+    );
+    assert!(md.contains(&row), "{row} not in:\n{md}");
+}
