@@ -83,17 +83,23 @@ pub enum Format {
     Svg,
 }
 
-/// Palette for series.
-pub const PALETTE: [RGBColor; 8] = [
-    RGBColor(214, 64, 52),
-    RGBColor(52, 150, 60),
-    RGBColor(50, 100, 200),
-    RGBColor(230, 150, 40),
-    RGBColor(130, 80, 170),
-    RGBColor(40, 160, 170),
-    RGBColor(120, 120, 120),
-    RGBColor(200, 90, 150),
-];
+/// Palette for series: [`crate::support::style::SERIES_COLORS`] as plotters colours.
+pub const PALETTE: [RGBColor; 8] = {
+    let c = crate::support::style::SERIES_COLORS;
+    let mut out = [RGBColor(0, 0, 0); 8];
+    let mut i = 0;
+    while i < out.len() {
+        out[i] = RGBColor(c[i][0], c[i][1], c[i][2]);
+        i += 1;
+    }
+    out
+};
+
+/// The colour of run `label` ([`crate::support::style::run_color`]) as a plotters colour.
+pub fn run_color(label: &str) -> RGBColor {
+    let [r, g, b] = crate::support::style::run_color(label);
+    RGBColor(r, g, b)
+}
 
 /// One line of a line plot.
 pub struct Curve {

@@ -603,10 +603,9 @@ fn draw_figures(path: &dyn Fn(&str) -> PathBuf, format: Format, main: &Run, runs
                 )?;
                 let errors: Vec<Curve> = comparison
                     .iter()
-                    .enumerate()
-                    .map(|(k, run)| {
+                    .map(|run| {
                         let e = series(&run.trace.records, |x| value(x, i) - desired(x, i));
-                        Curve::line(run.kind.name(), e, PALETTE[[0, 3, 4][k.min(2)]])
+                        Curve::line(run.kind.name(), e, plot::run_color(run.kind.name()))
                     })
                     .collect();
                 plot::lines(

@@ -313,7 +313,7 @@ impl Recorder {
         let prefix = if self.prefixed { format!("{label}/") } else { String::new() };
         let mut sink = RunSink::new(run_sink::Target::Rerun(self.rec.clone()), prefix, label, record_period, self.rate);
         sink.layout = self.layout;
-        sink.run_color = self.prefixed.then(|| run_color(label));
+        sink.run_color = self.prefixed.then(|| crate::support::style::run_color(label));
         sink.world = self.world;
         sink.sensing = self.sensing;
         sink
@@ -378,24 +378,4 @@ impl Recorder {
 /// FNV-1a of `bytes`: a stable fingerprint (recording ids, a study's chunks).
 pub fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3))
-}
-
-/// The colour of the run `label` in a recording of several: a built-in controller's own (in the order of
-/// [`crate::control::ControllerKind::ALL`]), any other label's from its hash, out of eight well apart.
-pub fn run_color(label: &str) -> [u8; 3] {
-    const RUNS: [[u8; 3]; 8] = [
-        [214, 64, 52],
-        [230, 150, 40],
-        [52, 150, 60],
-        [130, 80, 170],
-        [50, 100, 200],
-        [40, 160, 170],
-        [120, 120, 120],
-        [200, 90, 150],
-    ];
-    let index = crate::control::ControllerKind::ALL
-        .iter()
-        .position(|k| k.name() == label)
-        .unwrap_or_else(|| fnv1a(label.as_bytes()) as usize);
-    RUNS[index % RUNS.len()]
 }
