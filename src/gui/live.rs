@@ -48,6 +48,10 @@ pub struct LiveRun {
     pub rotor_angles: [f32; crate::model::MAX_ROTORS],
     /// The reference path sampled at 20 Hz, computed once for the 3D view.
     pub reference_path: Vec<glam::Vec3>,
+    /// Where the vehicle's rotors sit, and the mesh arranged on them where the shipped one, turned, does
+    /// not fit (built once per run, not per frame).
+    pub layout: crate::model::frame::Layout,
+    pub arranged_mesh: Option<crate::support::mesh::Mesh>,
     stream: Option<Stream>,
 }
 
@@ -60,7 +64,12 @@ impl LiveRun {
         let n = (scenario.sim.duration * 20.0).ceil() as usize;
         let reference_path =
             (0..=n).map(|i| scenario.trajectory.reference(i as f64 * 0.05).position.as_vec3()).collect();
+        let layout = scenario.vehicle.params.layout();
+        let arranged_mesh = (!crate::support::mesh::fits_turned(&layout))
+            .then(|| crate::support::mesh::quadrotor().for_layout(&layout));
         let mut run = Self {
+            layout,
+            arranged_mesh,
             scenario,
             sim,
             history,
@@ -151,7 +160,7 @@ impl LiveRun {
             // A rotor turning at ω appears to turn at ω/400: hover (1566 rad/s) is about 0.6 turns a second,
             // each the way it spins (c_i = +1 is clockwise seen from above, negative about +z). A stopped
             // rotor (effectiveness 0) stands still.
-            let spins = self.scenario.vehicle.params.layout().spins;
+            let spins = self.layout.spins;
             for (i, (angle, w)) in self.rotor_angles.iter_mut().zip(r.rotor_speed.unwrap_or_default()).enumerate() {
                 let direction = if r.rotor_effectiveness[i] == 0.0 { 0.0 } else { -spins[i] as f32 };
                 *angle = (*angle + direction * (w * advanced / 400.0) as f32) % std::f32::consts::TAU;

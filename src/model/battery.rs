@@ -104,10 +104,16 @@ impl BatteryParams {
         drag.iter().zip(speed).map(|(d, w)| d * w * w * w.abs()).sum::<f64>() / self.efficiency
     }
 
-    /// The electrical power (W) rotors draw whose reaction torques are d_i σ_i at `speed` (rad/s): a thrust
-    /// curve's rotors, whose σ_i = T(ωi)/b are not ωi².
-    pub fn power_from_units(&self, drag: &[f64], units: &[f64], speed: &[f64]) -> f64 {
-        drag.iter().zip(units).zip(speed).map(|((d, s), w)| d * s * w.abs()).sum::<f64>() / self.efficiency
+    /// The electrical power (W) `rotors` with reaction-torque coefficients `drag` draw at `speed` (rad/s):
+    /// [`BatteryParams::power`], or with a thrust curve d_i σ_i |ωi|, its σ_i = T(ωi)/b not being ωi².
+    pub fn rotor_power(&self, drag: &[f64], speed: &[f64], rotors: &super::params::RotorParams, b: f64) -> f64 {
+        match rotors.thrust_curve {
+            None => self.power(drag, speed),
+            Some(_) => {
+                let shaft = drag.iter().zip(speed).map(|(d, &w)| d * rotors.thrust_units(w, b) * w.abs());
+                shaft.sum::<f64>() / self.efficiency
+            }
+        }
     }
 
     /// The fraction of `vehicle.rotors.max_speed` the motors reach at terminal voltage `voltage`.

@@ -63,9 +63,8 @@ impl Mesh {
     /// the shipped rotor 1's arm, motor and rotor turned onto the hub's direction and moved out to its
     /// distance (drawn at 0.25 m for the farthest hub, as the shipped mesh is), its rotor named `rotor{i}`.
     pub fn for_layout(&self, layout: &crate::model::frame::Layout) -> Mesh {
-        let first = layout.first_arm_deg();
-        if layout.count == 4 && self.evenly_spaced(layout) {
-            return self.clone().turned(first);
+        if fits_turned(layout) {
+            return self.clone().turned(layout.first_arm_deg());
         }
         const ARM: f32 = 0.25;
         let reach = (0..layout.count).map(|i| layout.hubs[i].0.hypot(layout.hubs[i].1)).fold(0.0, f64::max);
@@ -115,8 +114,19 @@ impl Mesh {
         out
     }
 
-    /// True when four rotors sit on arms 90° apart at one distance (the shipped mesh fits them turned).
-    fn evenly_spaced(&self, layout: &crate::model::frame::Layout) -> bool {
+    /// All triangles with their colours, in one list.
+    pub fn triangles(&self) -> impl Iterator<Item = ([f32; 3], [f32; 3], [u8; 3])> + '_ {
+        self.parts.iter().flat_map(|p| {
+            let c = p.color();
+            p.positions.iter().zip(&p.normals).map(move |(v, n)| (*v, *n, c))
+        })
+    }
+}
+
+/// True when the shipped mesh fits `layout` turned onto rotor 1's arm: four rotors on arms 90° apart at
+/// one distance, numbered clockwise.
+pub fn fits_turned(layout: &crate::model::frame::Layout) -> bool {
+    layout.count == 4 && {
         let first = layout.first_arm_deg().to_radians();
         let reach = layout.hubs[0].0.hypot(layout.hubs[0].1);
         (0..4).all(|i| {
@@ -124,14 +134,6 @@ impl Mesh {
             let (x, y) = layout.hubs[i];
             (x - reach * angle.cos()).abs() < 1e-9 * reach.max(1.0)
                 && (y - reach * angle.sin()).abs() < 1e-9 * reach.max(1.0)
-        })
-    }
-
-    /// All triangles with their colours, in one list.
-    pub fn triangles(&self) -> impl Iterator<Item = ([f32; 3], [f32; 3], [u8; 3])> + '_ {
-        self.parts.iter().flat_map(|p| {
-            let c = p.color();
-            p.positions.iter().zip(&p.normals).map(move |(v, n)| (*v, *n, c))
         })
     }
 }

@@ -10,7 +10,6 @@ use crate::analysis::band::Band;
 use crate::gui::LiveRun;
 use crate::gui::Preview;
 use crate::gui::pinned::Pinned;
-use crate::model::Frame;
 use crate::support::mesh::Mesh;
 
 /// What the view shows.
@@ -76,11 +75,8 @@ pub fn build(w: &World<'_>) -> Geometry {
     if let Some(r) = shown {
         let pose = (r.state.position, r.state.attitude);
         // The shipped mesh turned at draw time where it fits the frame; any other arranged on its rotors.
-        let layout = w.live.scenario.vehicle.params.layout();
-        let frame = w.live.scenario.vehicle.params.frame;
-        let arranged = (!matches!(frame, Frame::Plus | Frame::X)).then(|| w.mesh.for_layout(&layout));
-        let (mesh, turn) = match &arranged {
-            None => (w.mesh, layout.first_arm_deg()),
+        let (mesh, turn) = match &w.live.arranged_mesh {
+            None => (w.mesh, w.live.layout.first_arm_deg()),
             Some(mesh) => (mesh, 0.0),
         };
         g.quadrotor(mesh, pose, (turn, w.live.rotor_angles), r.rotor_effectiveness, true);
