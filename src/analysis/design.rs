@@ -65,10 +65,49 @@ pub struct Design {
     pub derivation: Vec<String>,
 }
 
+/// Roll/pitch and yaw attitude bandwidths, then x/y and z position ones (rad/s).
+type Bandwidths = ((f64, f64), (f64, f64));
+
 /// Why no design: which limit binds, and by how much.
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
 pub struct DesignError(pub String);
+
+/// What the rules read of the vehicle and its loop, found once.
+struct Facts {
+    /// Control period h and latency τ_d (s).
+    h: f64,
+    latency: f64,
+    /// The motors' slower time constant (s), on real rotors that lag.
+    motor_lag: Option<f64>,
+    /// The rotors' largest angular accelerations (rad/s²), and the thrust margin (T/W − 1) g (m/s²).
+    alpha: DVec3,
+    thrust_room: f64,
+}
+
+impl Facts {
+    /// The facts of `scenario`, or why its vehicle has no design.
+    fn of(scenario: &Scenario) -> Result<Self, DesignError> {
+        let v = &scenario.vehicle;
+        let figures = Figures::of(&v.params, &v.rotors);
+        let weight = v.params.mass * v.params.gravity;
+        if figures.thrust_to_weight < 1.05 {
+            return Err(DesignError(format!(
+                "the vehicle cannot hold a hover with room to control it: its rotors at full speed lift {:.2} N \
+                 against a weight of {weight:.2} N (thrust-to-weight {:.2}, below 1.05)",
+                figures.thrust_to_weight * weight,
+                figures.thrust_to_weight
+            )));
+        }
+        Ok(Self {
+            h: scenario.sim.control_every() as f64 * scenario.sim.dt,
+            latency: scenario.sim.control_latency,
+            motor_lag: scenario.motor_lag(),
+            alpha: figures.max_angular_acceleration,
+            thrust_room: (figures.thrust_to_weight - 1.0) * v.params.gravity,
+        })
+    }
+}
 
 /// The bandwidths a vehicle allows before any backing off (rad/s), and why each took its value.
 struct Budget {
@@ -79,36 +118,21 @@ struct Budget {
     why: Vec<String>,
 }
 
-/// The bandwidth budget of `scenario`'s vehicle.
-fn budget(scenario: &Scenario) -> Result<Budget, DesignError> {
-    let v = &scenario.vehicle;
-    let figures = Figures::of(&v.params, &v.rotors);
-    let weight = v.params.mass * v.params.gravity;
-    if figures.thrust_to_weight < 1.05 {
-        return Err(DesignError(format!(
-            "the vehicle cannot hold a hover with room to control it: its rotors at full speed lift {:.2} N against \
-             a weight of {weight:.2} N (thrust-to-weight {:.2}, below 1.05)",
-            figures.thrust_to_weight * weight,
-            figures.thrust_to_weight
-        )));
-    }
-    let h = scenario.sim.control_every() as f64 * scenario.sim.dt;
-    let latency = scenario.sim.control_latency;
+/// The bandwidth budget of a vehicle with `facts`.
+fn budget(facts: &Facts) -> Budget {
+    let Facts { h, latency, alpha, thrust_room, .. } = *facts;
     let mut why = Vec::new();
     let mut limits: Vec<(f64, String)> = vec![(
         std::f64::consts::PI / (10.0 * h),
         format!("a tenth of the control rate's Nyquist frequency, π/(10 h) with h = {h} s"),
     )];
-    if v.actuation == crate::model::Actuation::Rotors && v.rotors.lag() {
-        let (up, down) = v.rotors.lag_rates();
-        let tau = 1.0 / up.min(down);
+    if let Some(tau) = facts.motor_lag {
         limits.push((0.5 / tau, format!("half the motor bandwidth, 1/(2 τ) with τ = {tau} s (the slower way)")));
     }
     if latency > 0.0 {
         limits.push((0.25 / latency, format!("1/(4 τ_d) for the control latency τ_d = {latency} s")));
     }
     let tilt = 10f64.to_radians();
-    let alpha = figures.max_angular_acceleration;
     let authority = |a: f64| (0.5 * a / (3.0 * tilt)).sqrt();
     let (rate_limit, rate_why) =
         limits.iter().cloned().fold((f64::INFINITY, String::new()), |best, l| if l.0 < best.0 { l } else { best });
@@ -130,7 +154,6 @@ fn budget(scenario: &Scenario) -> Result<Budget, DesignError> {
     why.push(format!("attitude bandwidth roll/pitch {w_rp:.2} rad/s: {rp_why}"));
     why.push(format!("attitude bandwidth yaw {w_yaw:.2} rad/s: {yaw_why}"));
     let w_xy = w_rp / SEPARATION;
-    let thrust_room = (figures.thrust_to_weight - 1.0) * v.params.gravity;
     let z_authority = (0.5 * thrust_room / (3.0 * 0.5)).sqrt();
     let (w_z, z_why) = if z_authority < w_xy {
         (z_authority, format!("a 0.5 m error asking at most half the {thrust_room:.2} m/s² of thrust margin"))
@@ -141,22 +164,18 @@ fn budget(scenario: &Scenario) -> Result<Budget, DesignError> {
         "position bandwidth x/y {w_xy:.2} rad/s: the attitude bandwidth over the separation {SEPARATION}"
     ));
     why.push(format!("position bandwidth z {w_z:.2} rad/s: {z_why}"));
-    Ok(Budget { attitude: (w_rp, w_yaw), position: (w_xy, w_z), why })
+    Budget { attitude: (w_rp, w_yaw), position: (w_xy, w_z), why }
 }
 
-/// The gains of `kind` for attitude bandwidths `att` (roll/pitch, yaw) and position ones `pos` (x/y, z),
-/// into `scenario`'s controller.
-fn apply(scenario: &mut Scenario, kind: ControllerKind, att: (f64, f64), pos: (f64, f64), h: f64) {
-    let v = &scenario.vehicle;
-    let figures = Figures::of(&v.params, &v.rotors);
-    let c = &mut scenario.controller;
+/// The gains of `kind` for attitude bandwidths `att` (roll/pitch, yaw) and position ones `pos` (x/y, z) on
+/// a vehicle with `facts`, into the controller `c`.
+fn apply(c: &mut crate::control::ControllerParams, kind: ControllerKind, (att, pos): Bandwidths, facts: &Facts) {
     c.kind = kind;
     let att_w = DVec3::new(att.0, att.0, att.1);
     let pos_w = DVec3::new(pos.0, pos.0, pos.1);
     c.pid.attitude = PidLoopGains { kp: 3.0 * att_w * att_w, ki: att_w * att_w * att_w, kd: 3.0 * att_w };
     c.pid.position = PidLoopGains { kp: 3.0 * pos_w * pos_w, ki: pos_w * pos_w * pos_w, kd: 3.0 * pos_w };
-    let alpha = figures.max_angular_acceleration;
-    let thrust_room = (figures.thrust_to_weight - 1.0) * v.params.gravity;
+    let Facts { h, alpha, thrust_room, .. } = *facts;
     // One boundary layer per loop (the gains are per axis, the layer is not): the widest the axes' bounds
     // need, Φ = max k_s/(2 ω); then k_s = 2 ω Φ per axis keeps k_s/Φ = 2 ω, at least the bound.
     let sliding = |w: DVec3, bound: DVec3| {
@@ -166,12 +185,7 @@ fn apply(scenario: &mut Scenario, kind: ControllerKind, att: (f64, f64), pos: (f
     let (ks_att, phi_att) = sliding(att_w, alpha / 10.0);
     let (ks_pos, phi_pos) = sliding(pos_w, DVec3::splat(thrust_room / 10.0));
     // An observer faster than the motors would read their lag as a disturbance to cancel: capped at 1/τ.
-    let motor = if v.actuation == crate::model::Actuation::Rotors && v.rotors.lag() {
-        let (up, down) = v.rotors.lag_rates();
-        up.min(down)
-    } else {
-        f64::INFINITY
-    };
+    let motor = facts.motor_lag.map_or(f64::INFINITY, |tau| 1.0 / tau);
     let observer = |w: f64| (OBSERVER_RATIO * w).min(std::f64::consts::PI / (5.0 * h)).min(motor);
     let w0_att = observer(att.0);
     let w0_pos = observer(pos.0.min(pos.1));
@@ -213,12 +227,15 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
     if !kind.is_feedback() {
         return Err(DesignError(format!("controller `{kind}` has no feedback to design")));
     }
-    let h = scenario.sim.control_every() as f64 * scenario.sim.dt;
-    let Budget { attitude: att, position: pos, mut why } = budget(scenario)?;
+    let facts = Facts::of(scenario)?;
+    let h = facts.h;
+    let Budget { attitude: att, position: pos, mut why } = budget(&facts);
     // The loop model has no estimator: with one, the margins are of the loop reading the truth (the latency
     // kept), which the derivation says; the flown run has the estimator.
-    let sensing = !scenario.sensors.is_ideal() || scenario.estimator.kind != crate::estimator::EstimatorKind::Ideal;
-    if sensing {
+    let mut analysed = scenario.clone();
+    if scenario.reads_estimates() {
+        analysed.sensors = Default::default();
+        analysed.estimator.kind = crate::estimator::EstimatorKind::Ideal;
         why.push(
             "the margins below are of the loops without the sensors and estimator, which the loop model does not \
              hold: fly the design to see what they cost"
@@ -228,18 +245,10 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
     let mut scale = 1.0;
     let mut last = String::new();
     for _ in 0..=BACKOFF_STEPS {
-        let mut designed = scenario.clone();
         let a = (att.0 * scale, att.1 * scale);
         let p = (pos.0 * scale, pos.1 * scale);
-        apply(&mut designed, kind, a, p, h);
-        let loops = if sensing {
-            let mut truth = designed.clone();
-            truth.sensors = Default::default();
-            truth.estimator.kind = crate::estimator::EstimatorKind::Ideal;
-            report(&truth)
-        } else {
-            report(&designed)
-        };
+        apply(&mut analysed.controller, kind, (a, p), &facts);
+        let loops = report(&analysed);
         match worst(&loops, h) {
             Some(((pm, pm_loop), (dm, dm_loop))) if pm >= PHASE_MARGIN_DEG && dm >= DELAY_MARGIN_PERIODS => {
                 if scale < 1.0 {
@@ -252,6 +261,8 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
                 why.push(format!(
                     "least phase margin {pm:.1}° ({pm_loop}), least delay margin {dm:.1} control periods ({dm_loop})"
                 ));
+                let mut designed = scenario.clone();
+                designed.controller = analysed.controller;
                 return Ok(Design {
                     scenario: designed,
                     attitude_bandwidth: a,

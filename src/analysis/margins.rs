@@ -114,13 +114,8 @@ impl LoopModel {
         if which == Loop::Position && axis < 2 {
             return Err(NotLinear::Coupled);
         }
-        let rotors = &scenario.vehicle.rotors;
-        let motor_lag = if scenario.vehicle.actuation == crate::model::Actuation::Rotors && rotors.lag() {
-            rotors.time_constant.max(rotors.time_constant_down.unwrap_or(0.0))
-        } else {
-            0.0
-        };
-        if !scenario.sensors.is_ideal() || scenario.estimator.kind != crate::estimator::EstimatorKind::Ideal {
+        let motor_lag = scenario.motor_lag().unwrap_or(0.0);
+        if scenario.reads_estimates() {
             return Err(NotLinear::NotModelled("an estimator's dynamics (sensors and estimator)"));
         }
         // The controller's model sets the law's and the observer's units; the vehicle, the plant's gain.

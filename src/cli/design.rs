@@ -28,17 +28,7 @@ pub fn design(args: &ScenarioArgs, controller: Option<ControllerKind>, out: &Pat
     for line in &designed.derivation {
         say!("  {line}");
     }
-    for l in &designed.margins {
-        if let Some(m) = &l.margins {
-            let opt = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map_or("—".to_string(), f);
-            say!(
-                "  {:<12} phase margin {:>8}, delay margin {:>9}",
-                l.name,
-                opt(m.phase_margin_deg, &|x| format!("{x:.1}°")),
-                opt(m.delay_margin_s, &|x| format!("{:.1} ms", 1e3 * x))
-            );
-        }
-    }
+    super::margins::print_loops(&designed.margins);
     let written = output.commit_bytes(designed.to_toml(&args.scenario.display().to_string()).as_bytes())?;
     say!("scenario: {written}");
     Ok(ExitCode::SUCCESS)

@@ -45,12 +45,30 @@ pub fn margins(args: &ScenarioArgs, controller: Option<ControllerKind>, json: Op
 }
 
 fn print(args: &ScenarioArgs, kind: &str, loops: &[LoopReport], observers: &[ObserverReport]) {
-    let opt =
-        |v: Option<f64>, unit: &str, digits: usize| v.map_or("—".to_string(), |x| format!("{x:.digits$} {unit}"));
     say!(
         "quadsim margins: {} — {kind}, linear inside the boundary layer, at the control rate",
         args.scenario.display()
     );
+    print_loops(loops);
+    for o in observers {
+        let verdict = if o.stable { "stable".to_string() } else { o.violation().unwrap_or_default() };
+        say!(
+            "observer {} ({}): poles {}; discrete radius {:.4}; {verdict}",
+            o.name,
+            o.axis,
+            o.poles_text(),
+            o.discrete_spectral_radius
+        );
+    }
+    if observers.is_empty() {
+        say!("no observer");
+    }
+}
+
+/// Every loop's margins and crossovers, a line each under a header (`quadsim margins`, `quadsim design`).
+pub(super) fn print_loops(loops: &[LoopReport]) {
+    let opt =
+        |v: Option<f64>, unit: &str, digits: usize| v.map_or("—".to_string(), |x| format!("{x:.digits$} {unit}"));
     say!(
         "{:<12} {:>10} {:>12} {:>10} {:>12} {:>11} {:>9}",
         "loop",
@@ -76,18 +94,5 @@ fn print(args: &ScenarioArgs, kind: &str, loops: &[LoopReport], observers: &[Obs
             ),
             (None, why) => say!("{:<12} not linear: {}", l.name, why.as_deref().unwrap_or("")),
         }
-    }
-    for o in observers {
-        let verdict = if o.stable { "stable".to_string() } else { o.violation().unwrap_or_default() };
-        say!(
-            "observer {} ({}): poles {}; discrete radius {:.4}; {verdict}",
-            o.name,
-            o.axis,
-            o.poles_text(),
-            o.discrete_spectral_radius
-        );
-    }
-    if observers.is_empty() {
-        say!("no observer");
     }
 }

@@ -303,7 +303,7 @@ impl RotorParams {
         match self.thrust_curve {
             None => {
                 let (lower, upper) = self.speed_squared_range();
-                if fraction == 1.0 { (lower, upper) } else { (lower, (upper * fraction.powi(2)).max(lower)) }
+                (lower, (upper * fraction.powi(2)).max(lower))
             }
             Some(_) => {
                 let top = (self.max_speed * fraction).max(self.min_speed);

@@ -62,7 +62,12 @@ impl Mixer {
         if layout.count == 4 {
             // Square: the inverse itself (the pseudo-inverse's formula would round differently).
             let matrix = DMat4::from_cols(columns[0], columns[1], columns[2], columns[3]);
-            let inverse = if matrix.determinant() != 0.0 { matrix.inverse() } else { DMat4::NAN };
+            // Singular to rounding, relative to Hadamard's bound Π ‖row_k‖ (a ratio the rows' units, N
+            // against N·m, do not change): a stopped rotor's zero column, or hubs nearly on one line.
+            let t = matrix.transpose();
+            let bound = t.x_axis.length() * t.y_axis.length() * t.z_axis.length() * t.w_axis.length();
+            let singular = matrix.determinant().abs() <= 1e-6 * bound;
+            let inverse = if singular { DMat4::NAN } else { matrix.inverse() };
             let t = inverse.transpose();
             rows[..4].copy_from_slice(&[t.x_axis, t.y_axis, t.z_axis, t.w_axis]);
         } else {
@@ -71,10 +76,11 @@ impl Mixer {
                 let c = columns[i];
                 g + DMat4::from_cols(c * c.x, c * c.y, c * c.z, c * c.w)
             });
-            // Singular, relative to its diagonal's scale (the rows' units differ: N against N·m).
-            let scale = gram.x_axis.x * gram.y_axis.y * gram.z_axis.z * gram.w_axis.w;
-            let inverse =
-                if scale > 0.0 && gram.determinant().abs() > 1e-12 * scale { gram.inverse() } else { DMat4::NAN };
+            // Singular to rounding, relative to its diagonal's product Π ‖row_k‖² (the square of the bound
+            // above: the same test on B).
+            let bound = gram.x_axis.x * gram.y_axis.y * gram.z_axis.z * gram.w_axis.w;
+            let singular = gram.determinant().abs() <= 1e-12 * bound;
+            let inverse = if singular { DMat4::NAN } else { gram.inverse() };
             for i in 0..layout.count {
                 rows[i] = inverse * columns[i];
             }

@@ -234,6 +234,7 @@ impl VehicleSection {
         if p.frame != Frame::Custom {
             return;
         }
+        let before = c.problems.len();
         if places.len() < 4 {
             c.fail(
                 "vehicle.rotor_layout",
@@ -264,7 +265,8 @@ impl VehicleSection {
                 }
             }
         }
-        if c.problems.is_empty() && !crate::model::Mixer::new(p).allocates() {
+        // The layout's own problems first: a matrix of rotors out of range says nothing more.
+        if c.problems.len() == before && !crate::model::Mixer::new(p).allocates() {
             c.fail(
                 "vehicle.rotor_layout",
                 "vehicle.rotor_layout's rotors cannot make the thrust and all three torques independently (their \
@@ -783,9 +785,20 @@ impl Scenario {
     /// True when the flight computer does not read the truth: sensors beyond the ideal, an estimator, or
     /// a control latency.
     pub fn has_sensing(&self) -> bool {
-        !self.sensors.is_ideal()
-            || self.estimator.kind != crate::estimator::EstimatorKind::Ideal
-            || self.sim.control_latency > 0.0
+        self.reads_estimates() || self.sim.control_latency > 0.0
+    }
+
+    /// True when the controller reads an estimator's belief: sensors beyond the ideal, or an estimator.
+    pub fn reads_estimates(&self) -> bool {
+        !self.sensors.is_ideal() || self.estimator.kind != crate::estimator::EstimatorKind::Ideal
+    }
+
+    /// The motors' time constant a linear loop takes (s): the slower of spinning up and down, on real
+    /// rotors that lag; None on the ideal wrench or without lag.
+    pub fn motor_lag(&self) -> Option<f64> {
+        let rotors = &self.vehicle.rotors;
+        (self.vehicle.actuation == Actuation::Rotors && rotors.lag())
+            .then(|| rotors.time_constant.max(rotors.time_constant_down.unwrap_or(0.0)))
     }
 
     /// Integration steps between sampling and applying a command.

@@ -20,7 +20,7 @@ pub fn problems(s: &Scenario) -> Vec<Problem> {
     sim.check(&mut c);
     s.vehicle.check(&mut c);
     // Which rotors there are, and what the allocation can do without some, is the vehicle's layout.
-    c.depending_on_all(&LAYOUT_KEYS, |c| s.faults.check(c, "faults", &s.vehicle.params));
+    c.depending_on_all(&LAYOUT_KEYS, |c| s.faults.check(c, "faults", &s.model_params()));
     // The model's own keys only: one left out is the vehicle's, already checked.
     s.model.check(&mut c, "model");
     c.depending_on_all(&LAYOUT_KEYS, |c| model_frame(c, s));
@@ -84,10 +84,7 @@ fn battery(c: &mut Checker, s: &Scenario) {
     let p = &v.params;
     let n = p.rotor_count();
     let hover = v.rotors.speed_of(p.hover_speed_squared(), p.lift_coefficient);
-    let power = match v.rotors.thrust_curve {
-        None => b.power(&vec![p.drag_coefficient; n], &vec![hover; n]),
-        Some(_) => b.power_from_units(&vec![p.drag_coefficient; n], &vec![p.hover_speed_squared(); n], &vec![hover; n]),
-    };
+    let power = b.rotor_power(&vec![p.drag_coefficient; n], &vec![hover; n], &v.rotors, p.lift_coefficient);
     let e = b.open_circuit(b.initial_charge);
     let (voltage, current) = b.terminal(b.initial_charge, power);
     let top = v.rotors.max_speed * b.speed_fraction(voltage);

@@ -626,15 +626,8 @@ impl Simulation {
         let d = self.plant.params.drag_coefficient;
         let drag = self.plant.rotors.drag_scales(self.faults.effectiveness().plant).map(|scale| d * scale);
         let n = self.record.rotor_count;
-        let power = match self.plant.rotors.thrust_curve {
-            None => battery.params.power(&drag[..n], &speed[..n]),
-            Some(_) => {
-                let b = self.plant.params.lift_coefficient;
-                let units: Vec<f64> = speed[..n].iter().map(|&w| self.plant.rotors.thrust_units(w, b)).collect();
-                battery.params.power_from_units(&drag[..n], &units, &speed[..n])
-            }
-        };
-        battery.draw(power, self.dt);
+        let b = self.plant.params.lift_coefficient;
+        battery.draw(battery.params.rotor_power(&drag[..n], &speed[..n], &self.plant.rotors, b), self.dt);
         Some(crate::sim::step::BatteryRecord {
             voltage: battery.voltage,
             current: battery.current,
@@ -712,11 +705,11 @@ impl Simulation {
         let n = self.record.rotor_count;
         let now = self.faults.effectiveness();
         let stopped: Vec<usize> = (0..n).filter(|&i| now.plant[i] == 0.0).collect();
-        let names = stopped.iter().map(|i| (i + 1).to_string()).collect::<Vec<_>>().join(", ");
-        let rotors = if stopped.len() == 1 { format!("rotor {names} has") } else { format!("rotors {names} have") };
         if stopped.is_empty() {
             return String::new();
         }
+        let names = stopped.iter().map(|i| (i + 1).to_string()).collect::<Vec<_>>().join(", ");
+        let rotors = if stopped.len() == 1 { format!("rotor {names} has") } else { format!("rotors {names} have") };
         let healthy = n - stopped.len();
         let known = stopped.iter().all(|&i| now.model[i] == 0.0);
         let mixer = Mixer::with_rotors(&self.plant.params, now.plant, now.plant);

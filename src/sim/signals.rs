@@ -185,7 +185,7 @@ impl Signal {
 
     /// The CSV's column names of this signal for a vehicle with `rotors` rotors, unit suffix included.
     pub fn csv_columns(&self, rotors: usize) -> impl Iterator<Item = String> + '_ {
-        let n = if self.csv.is_empty() { 0 } else { self.len(rotors) };
+        let n = self.len(rotors);
         self.csv.iter().zip(self.units).take(n).map(|(name, unit)| format!("{name}{}", unit.csv_suffix()))
     }
 }
@@ -261,7 +261,8 @@ const ROTORS: [[u8; 3]; MAX_ROTORS] = [
     [120, 120, 120],
     [230, 130, 40],
 ];
-const COMMANDS: [[u8; 3]; 4] = [[230, 70, 60], [70, 180, 70], [60, 110, 230], [200, 160, 40]];
+/// u1..u4 drawn as the first four rotors are.
+const COMMANDS: [[u8; 3]; 4] = [ROTORS[0], ROTORS[1], ROTORS[2], ROTORS[3]];
 
 const M3: [Unit; 3] = [Unit::M; 3];
 const MPS3: [Unit; 3] = [Unit::MPerS; 3];

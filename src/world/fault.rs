@@ -42,10 +42,12 @@ impl FaultsSection {
     pub const START: Limit = Limit::new(Range::closed(0.0, 1e7), "s");
     pub const EFFECTIVENESS: Limit = Limit::new(Range::closed(0.0, 1.0), "");
 
-    /// The ranges of `faults.rotors[i].*` (the rotor among the vehicle's `params`), and a known fault the
-    /// controller's mixer could not allocate with.
+    /// The ranges of `faults.rotors[i].*` (the rotor among the controller's model `params`, whose rotors
+    /// are the vehicle's), and a known fault the controller's allocation could not allocate around. A
+    /// layout that cannot allocate at all is its own problem, not the faults'.
     pub fn check(&self, c: &mut Checker, key: &str, params: &VehicleParams) {
         let count = params.rotor_count();
+        let layout_allocates = Mixer::new(params).allocates();
         let rotor = Limit::new(Range::closed(1.0, count as f64), "");
         let mut known = [1.0; MAX_ROTORS];
         for (i, f) in self.rotors.iter().enumerate() {
@@ -54,7 +56,7 @@ impl FaultsSection {
             c.limit(&format!("{k}.start"), f.start, Self::START);
             c.limit(&format!("{k}.effectiveness"), f.effectiveness, Self::EFFECTIVENESS);
             let r = f.rotor as usize;
-            if f.known && (1..=count).contains(&r) {
+            if f.known && layout_allocates && (1..=count).contains(&r) {
                 known[r - 1] = f.effectiveness;
                 if !Mixer::with_rotors(params, known, known).allocates() {
                     c.fail(
