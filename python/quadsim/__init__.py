@@ -197,8 +197,8 @@ def compare(scenario: Scenario, controllers: Sequence[Any] = CONTROLLERS, *, tra
     raises :class:`ControllerError`, as ``run`` does."""
     controllers = list(controllers)
     named = [c for c in controllers if isinstance(c, str)]
-    flown = dict(zip(named, (_flown(scenario, c, r, rate) for c, r in
-                             zip(named, _native.compare(scenario, named, trace, rate) if named else []))))
+    results = _native.compare(scenario, named, trace, rate) if named else []
+    flown = {c: _flown(scenario, c, r, rate) for c, r in zip(named, results)}
     out: Dict[str, Run] = {}
     for c in controllers:
         if isinstance(c, str):

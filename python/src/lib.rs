@@ -115,16 +115,17 @@ impl PyScenario {
     /// error (a `ValueError` with `--set`'s message) the scenario is left as it was.
     fn set(&mut self, key: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
         self.inner.set(key, toml_value(value)?).map_err(|e| {
-            // The core words it for the command line (`--set KEY=VALUE: why`); here it is this call.
-            let text = e.to_string();
-            let why = text.strip_prefix("--set ").and_then(|rest| rest.split_once(": ")).map(|(_, why)| why);
-            match why {
-                Some(why) => {
-                    let shown = value.repr().map_or_else(|_| "…".to_string(), |r| r.to_string());
-                    PyValueError::new_err(format!("Scenario.set('{key}', {shown}): {why}"))
+            // The core names the command line's `--set KEY=VALUE` as the origin; here it is this call.
+            let why = match &e {
+                ScenarioError::Override { message, .. } => message.clone(),
+                ScenarioError::Schema { key, message, .. } => format!("{key}: {message}"),
+                ScenarioError::Invalid { problems } => {
+                    problems.iter().map(|(_, p)| p.message.as_str()).collect::<Vec<_>>().join("; ")
                 }
-                None => scenario_error(e),
-            }
+                _ => return scenario_error(e),
+            };
+            let shown = value.repr().map_or_else(|_| "…".to_string(), |r| r.to_string());
+            PyValueError::new_err(format!("Scenario.set('{key}', {shown}): {why}"))
         })
     }
 
