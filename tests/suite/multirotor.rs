@@ -44,6 +44,9 @@ fn the_pseudo_inverse_allocates_every_frame_with_the_least_speeds() {
             let bz = apply(&rows, &z);
             assert!(bz.iter().all(|x| x.abs() < 1e-9), "{frame}: e_k − B⁺B e_k is in the null space: {bz:?}");
             if n > 4 {
+                // Least norm: s is orthogonal to every null direction (so any step along one lengthens it).
+                let along: f64 = (0..n).map(|i| s[i] * z[i]).sum();
+                assert!(along.abs() < 1e-9 * norm(&s[..n]).sqrt(), "{frame}: B⁺ u ⟂ null(B): {along:e}");
                 let moved: Vec<f64> = (0..n).map(|i| s[i] + scale * z[i]).collect();
                 assert!(norm(&moved) > norm(&s[..n]), "{frame}: B⁺ u has the least norm");
             }
