@@ -7,6 +7,7 @@ mod console;
 mod csv;
 mod design;
 mod margins;
+mod px4;
 mod run;
 mod table;
 
@@ -45,7 +46,7 @@ pub enum Command {
     Run {
         #[command(flatten)]
         scenario: ScenarioArgs,
-        /// Controller: smc-ieso, smc-eso, smc, pid or pid-eso (default: the scenario's).
+        /// Controller: smc-ieso, smc-eso, smc, pid, pid-eso, se3, se3-eso or px4 (default: the scenario's).
         #[arg(long, value_name = "NAME")]
         controller: Option<ControllerKind>,
         /// Write a Rerun recording (`-`: standard output, when it is not a terminal).
@@ -68,7 +69,7 @@ pub enum Command {
     Show {
         #[command(flatten)]
         scenario: ScenarioArgs,
-        /// Controller: smc-ieso, smc-eso, smc, pid or pid-eso (default: the scenario's).
+        /// Controller: smc-ieso, smc-eso, smc, pid, pid-eso, se3, se3-eso or px4 (default: the scenario's).
         #[arg(long, value_name = "NAME")]
         controller: Option<ControllerKind>,
     },
@@ -77,12 +78,36 @@ pub enum Command {
     Margins {
         #[command(flatten)]
         scenario: ScenarioArgs,
-        /// Controller: smc-ieso, smc-eso, smc, pid or pid-eso (default: the scenario's).
+        /// Controller: smc-ieso, smc-eso, smc, pid, pid-eso, se3, se3-eso or px4 (default: the scenario's).
         #[arg(long, value_name = "NAME")]
         controller: Option<ControllerKind>,
         /// Write the margins and the observers' reports as JSON (`-`: standard output).
         #[arg(long, value_name = "PATH")]
         json: Option<PathBuf>,
+    },
+    /// Write the scenario's controller for another tool: `px4-params`, QGroundControl's parameter file of
+    /// its [controller.px4] (every parameter quadsim holds, PX4's names, values and types), which QGC loads.
+    Export {
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        /// What to write: px4-params.
+        #[arg(long, value_name = "FORMAT")]
+        format: String,
+        /// The file to write (refused where it exists).
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+    },
+    /// Read a QGroundControl parameter file (.params) into the scenario's [controller.px4], fly px4, and write
+    /// the scenario; the parameters quadsim does not model are listed and ignored.
+    Import {
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        /// The .params file QGroundControl saved (vehicle id, component id, name, value, type per line).
+        #[arg(long = "px4-params", value_name = "FILE.params")]
+        px4_params: PathBuf,
+        /// The scenario file to write.
+        #[arg(long, value_name = "FILE.toml")]
+        out: PathBuf,
     },
     /// Derive a complete set of gains for the scenario's vehicle, control rate and latency (loop bandwidths
     /// from the motor, the rate and the rotors' authority; pole placement; observers from the loops), checked
@@ -91,7 +116,7 @@ pub enum Command {
     Design {
         #[command(flatten)]
         scenario: ScenarioArgs,
-        /// Controller: smc-ieso, smc-eso, smc, pid or pid-eso (default: the scenario's).
+        /// Controller: smc-ieso, smc-eso, smc, pid, pid-eso, se3, se3-eso or px4 (default: the scenario's).
         #[arg(long, value_name = "NAME")]
         controller: Option<ControllerKind>,
         /// The scenario file to write, with the designed gains and a header saying how they were derived.
@@ -103,7 +128,12 @@ pub enum Command {
         #[command(flatten)]
         scenario: ScenarioArgs,
         /// Comma-separated controllers.
-        #[arg(long, alias = "controller", value_delimiter = ',', default_value = "smc-ieso,smc-eso,smc,pid,pid-eso")]
+        #[arg(
+            long,
+            alias = "controller",
+            value_delimiter = ',',
+            default_value = "smc-ieso,smc-eso,smc,pid,pid-eso,se3,se3-eso,px4"
+        )]
         controllers: Vec<ControllerKind>,
         /// Write one Rerun recording holding every run (`-`: standard output, when it is not a terminal).
         #[arg(long, value_name = "PATH")]
@@ -247,6 +277,8 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         Command::Show { scenario, controller } => run::show(&scenario, controller),
         Command::Margins { scenario, controller, json } => margins::margins(&scenario, controller, json.as_deref()),
         Command::Design { scenario, controller, out } => design::design(&scenario, controller, &out),
+        Command::Export { scenario, format, out } => px4::export(&scenario, &format, &out),
+        Command::Import { scenario, px4_params, out } => px4::import(&scenario, &px4_params, &out),
         Command::Bench { scenario, repeat } => bench::bench(scenario.as_deref(), repeat),
         Command::Sweep { scenario, args } => analysis::run_sweep(&scenario, &args),
         Command::Montecarlo { scenario, args } => analysis::run_montecarlo(&scenario, &args),

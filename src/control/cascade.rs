@@ -31,8 +31,8 @@ use crate::world::trajectory::Reference;
 
 /// One loop's observer with the gain its law applies to the innovation.
 #[derive(Clone, Debug)]
-struct ObservedLoop {
-    eso: EsoLoop,
+pub(crate) struct ObservedLoop {
+    pub(crate) eso: EsoLoop,
     /// k·m (position) or k (attitude): the compensation is d̂ + `innovation_gain` · e_o.
     innovation_gain: DVec3,
 }
@@ -66,7 +66,7 @@ impl ObservedLoop {
     }
 
     #[inline]
-    fn estimate(&self, y: DVec3) -> Estimate {
+    pub(crate) fn estimate(&self, y: DVec3) -> Estimate {
         let innovation = self.eso.innovation(y);
         let disturbance = self.eso.disturbance();
         Estimate {
@@ -102,6 +102,24 @@ pub struct Cascade<L: LoopLaw> {
     resets: EstimatorReset,
 }
 
+/// The position loop's observer as the cascade wires it (world frame, the disturbance in N), started on
+/// `initial`, with its stability report (the cascade's own, and what `se3-eso` feeds forward).
+pub(crate) fn position_observer(
+    params: &ControllerParams,
+    model: &VehicleParams,
+    control_dt: f64,
+    initial: &Measurement,
+) -> (ObservedLoop, ObserverReport) {
+    let spec = LoopSpec {
+        name: "position",
+        axes: ["x", "y", "z"],
+        beta3_name: "β3/m",
+        input_gain: 1.0 / model.mass,
+        unit_scale: model.mass,
+    };
+    ObservedLoop::new(&spec, &params.position, params, control_dt, (initial.position(), initial.velocity()))
+}
+
 impl<L: LoopLaw> Cascade<L> {
     /// A controller configured by `params` that believes the vehicle is `model`, runs every `control_dt`
     /// seconds and starts its observers on the `initial` measurement.
@@ -110,13 +128,6 @@ impl<L: LoopLaw> Cascade<L> {
         let mut position_observer = None;
         let mut attitude_observer = None;
         if params.kind.has_observer() {
-            let position = LoopSpec {
-                name: "position",
-                axes: ["x", "y", "z"],
-                beta3_name: "β3/m",
-                input_gain: 1.0 / model.mass,
-                unit_scale: model.mass,
-            };
             let attitude = LoopSpec {
                 name: "attitude",
                 axes: ["φ", "θ", "ψ"],
@@ -124,8 +135,7 @@ impl<L: LoopLaw> Cascade<L> {
                 input_gain: 1.0,
                 unit_scale: 1.0,
             };
-            let start = (initial.position(), initial.velocity());
-            let (observer, report) = ObservedLoop::new(&position, &params.position, params, control_dt, start);
+            let (observer, report) = self::position_observer(params, model, control_dt, initial);
             position_observer = Some(observer);
             reports.push(report);
             let start = (initial.attitude(), initial.euler_rates());

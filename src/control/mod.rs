@@ -3,14 +3,17 @@
 //! Every controller is the same cascade (Figure 2): a position loop that produces the virtual control
 //! u_v, the thrust u1 and the attitude commands φ_d, θ_d (eqs. 14, 37–38), a command filter for their
 //! derivatives, and an attitude loop that produces u2..u4 (eq. 51). The kinds differ in the law of each loop
-//! (sliding mode or PID) and in what the extended state observers contribute.
+//! (sliding mode or PID) and in what the extended state observers contribute. Beside them, the geometric
+//! controller on SE(3) (`geometric`), which has no Euler-angle loop at all, and PX4's cascade (`px4`).
 
 mod cascade;
 pub mod command_filter;
+pub mod geometric;
 pub mod law;
 pub mod observer;
 mod open_loop;
 mod params;
+pub mod px4;
 pub mod switching;
 
 pub use cascade::{Cascade, wired_observer_gains};
@@ -18,8 +21,8 @@ pub use command_filter::{CommandDerivatives, CommandFilter, CommandFilterParams}
 pub use law::{Loop, LoopLaw, Pid, SlidingMode};
 pub use open_loop::OpenLoop;
 pub use params::{
-    ControllerKind, ControllerParams, Law, LoopGains, ObserverFeed, Observers, PidLoopGains, PidParams, VelocitySource,
-    XyObserverInput,
+    ControllerKind, ControllerParams, Law, LoopGains, ObserverFeed, Observers, PidLoopGains, PidParams, Se3Gains,
+    VelocitySource, XyObserverInput,
 };
 pub use switching::Switching;
 
@@ -133,17 +136,21 @@ pub trait Controller: Send {
     }
 }
 
-/// The controller `params.kind` names, believing the vehicle is `model`, run every `control_dt` seconds and
+/// The controller `params.kind` names, believing the vehicle is `model` with the rotors `rotors` (what a
+/// controller in normalised units, `px4`, scales its commands by), run every `control_dt` seconds and
 /// started on the `initial` measurement: the cascade with the kind's law (the one place a law is chosen).
 pub fn build(
     params: &ControllerParams,
     model: &VehicleParams,
+    rotors: &crate::model::RotorParams,
     control_dt: f64,
     initial: &Measurement,
 ) -> Box<dyn Controller> {
     match params.kind.design().0 {
         Law::SlidingMode => Box::new(Cascade::<SlidingMode>::new(params, model, control_dt, initial)),
         Law::Pid => Box::new(Cascade::<Pid>::new(params, model, control_dt, initial)),
+        Law::Geometric => Box::new(geometric::Se3::new(params, model, control_dt, initial)),
+        Law::Px4 => Box::new(px4::Px4::new(params, model, rotors, control_dt)),
         Law::OpenLoop => Box::new(OpenLoop::new(params, model)),
     }
 }

@@ -21,6 +21,15 @@ crate::named_enum! {
         Pid => "pid",
         /// PID with reference feed-forward and ESO compensation of d̂.
         PidEso => "pid-eso",
+        /// The geometric tracking controller on SE(3) of Lee, Leok and McClamroch (2010): the attitude error
+        /// on the rotation matrix, no Euler angles, no observer (`[controller.se3]`).
+        Se3 => "se3",
+        /// se3 with disturbance observers fed forward: the position ESO's d̂ off the force, a body-rate
+        /// observer's D̂ off the torque.
+        Se3Eso => "se3-eso",
+        /// PX4's multicopter cascade (position P, velocity PID, quaternion attitude P, rate PID) with PX4's
+        /// parameters under their names (`[controller.px4]`).
+        Px4 => "px4",
         /// No feedback: a constant thrust (`controller.open_loop_thrust`) and zero torques, for exercising
         /// the plant alone.
         None => "none",
@@ -32,6 +41,10 @@ crate::named_enum! {
 pub enum Law {
     SlidingMode,
     Pid,
+    /// The geometric law on SE(3): force and body torque from the rotation matrix (the kind `se3`).
+    Geometric,
+    /// PX4's cascade, in PX4's normalised units (the kind `px4`).
+    Px4,
     /// No loop at all (the kind `none`).
     OpenLoop,
 }
@@ -56,6 +69,9 @@ impl ControllerKind {
             Self::Smc => (Law::SlidingMode, Observers::None),
             Self::Pid => (Law::Pid, Observers::None),
             Self::PidEso => (Law::Pid, Observers::Eso),
+            Self::Se3 => (Law::Geometric, Observers::None),
+            Self::Se3Eso => (Law::Geometric, Observers::Eso),
+            Self::Px4 => (Law::Px4, Observers::None),
             Self::None => (Law::OpenLoop, Observers::None),
         }
     }
@@ -88,6 +104,21 @@ impl ControllerKind {
             Some("it is the thrust of the open-loop controller none")
         } else if rest.starts_with("pid.") && self.design().0 != Law::Pid {
             Some("it is a PID gain")
+        } else if rest.starts_with("se3.") && self.design().0 != Law::Geometric {
+            Some("it is a gain of the geometric controller se3")
+        } else if self.design().0 == Law::Geometric && matches!(rest, "xy_observer_input" | "observer_feed") {
+            Some("se3-eso feeds its observers the acceleration that acted, always")
+        } else if self.design().0 == Law::Geometric
+            && (rest.starts_with("command_filter.") || matches!(rest, "command_derivatives" | "velocity_source"))
+        {
+            Some("the geometric controller se3 takes its attitude from the force it asks, with no Euler-angle command")
+        } else if rest.starts_with("px4.") && self.design().0 != Law::Px4 {
+            Some("it is a PX4 parameter of the controller px4")
+        } else if self.design().0 == Law::Px4
+            && (rest.starts_with("command_filter.")
+                || matches!(rest, "command_derivatives" | "velocity_source" | "max_tilt_deg"))
+        {
+            Some("the controller px4 reads its own parameters (controller.px4.*; its tilt limit is MPC_TILTMAX_AIR)")
         } else if (in_loop && matches!(field, "c" | "k_s" | "switching" | "boundary_layer")
             || matches!(rest, "switching" | "boundary_layer"))
             && !self.is_sliding_mode()
@@ -288,11 +319,56 @@ impl Default for PidParams {
     }
 }
 
+/// Gains of the geometric controller `se3` (`[controller.se3]`), per axis and in acceleration units: per
+/// unit of the model's mass (k_x, k_v) and inertia (k_R, k_Ω). The defaults are Lee, Leok and McClamroch's
+/// example (k_x = 16 m, k_v = 5.6 m, k_R = 8.81, k_Ω = 2.54 for m = 4.34 kg, J = diag(0.0820, 0.0845,
+/// 0.1377) kg·m²) per unit of their vehicle.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Se3Gains {
+    /// Position gain k_x per axis (1/s²).
+    pub k_x: DVec3,
+    /// Velocity gain k_v per axis (1/s).
+    pub k_v: DVec3,
+    /// Attitude gain k_R per body axis (1/s²): torque J k_R e_R.
+    pub k_r: DVec3,
+    /// Body-rate gain k_Ω per body axis (1/s).
+    pub k_omega: DVec3,
+}
+
+impl Default for Se3Gains {
+    fn default() -> Self {
+        // Lee et al.'s inertia, by which their k_R and k_Ω are divided.
+        let inertia = DVec3::new(0.0820, 0.0845, 0.1377);
+        Self {
+            k_x: DVec3::splat(16.0),
+            k_v: DVec3::splat(5.6),
+            k_r: DVec3::splat(8.81) / inertia,
+            k_omega: DVec3::splat(2.54) / inertia,
+        }
+    }
+}
+
+impl Se3Gains {
+    pub const K_X: Limit = Limit::new(Range::closed(0.0, 1e8), "1/s²");
+    pub const K_V: Limit = Limit::new(Range::closed(0.0, 1e8), "1/s");
+    pub const K_R: Limit = Limit::new(Range::closed(0.0, 1e8), "1/s²");
+    pub const K_OMEGA: Limit = Limit::new(Range::closed(0.0, 1e8), "1/s");
+
+    /// The ranges of `controller.se3.*`.
+    pub fn check(&self, c: &mut Checker, key: &str) {
+        c.limit3(&format!("{key}.k_x"), self.k_x, Self::K_X);
+        c.limit3(&format!("{key}.k_v"), self.k_v, Self::K_V);
+        c.limit3(&format!("{key}.k_r"), self.k_r, Self::K_R);
+        c.limit3(&format!("{key}.k_omega"), self.k_omega, Self::K_OMEGA);
+    }
+}
+
 /// The `[controller]` table.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerParams {
-    /// Which controller flies (`smc-ieso`, `smc-eso`, `smc`, `pid`, `pid-eso`, or `none`: open loop).
+    /// Which controller flies (`smc-ieso`, `smc-eso`, `smc`, `pid`, `pid-eso`, `se3`, `px4`, or `none`: open loop).
     pub kind: ControllerKind,
     /// Switching function of the sliding-mode laws (`sign`, `sat`, `tanh`): the shorthand for both loops,
     /// each of which may set its own (`controller.position.switching`).
@@ -303,7 +379,7 @@ pub struct ControllerParams {
     /// How the attitude loop gets φ̇_d, φ̈_d, θ̇_d, θ̈_d: `filter` (the command filter), `none` (taken as
     /// zero) or `difference` (backward differences, optionally low-passed).
     pub command_derivatives: CommandDerivatives,
-    /// Roll and pitch command limit (deg), Remark 3.
+    /// Roll and pitch command limit (deg), Remark 3; for `se3`, the largest tilt of the force direction b3d.
     pub max_tilt_deg: f64,
     /// What the observers are fed: `applied` (our reading) or `paper-eq16`.
     pub observer_feed: ObserverFeed,
@@ -320,6 +396,10 @@ pub struct ControllerParams {
     pub command_filter: CommandFilterParams,
     /// Gains of the PID baselines.
     pub pid: PidParams,
+    /// Gains of the geometric controller `se3`.
+    pub se3: Se3Gains,
+    /// PX4's parameters for the controller `px4`, under PX4's names.
+    pub px4: super::px4::Px4Params,
     /// Thrust of the open-loop controller `none`, as a multiple of the model's weight m̂ ĝ (1 holds it,
     /// 0 is free fall).
     pub open_loop_thrust: f64,
@@ -350,6 +430,8 @@ impl Default for ControllerParams {
             attitude: LoopGains::paper_attitude(),
             command_filter: CommandFilterParams::default(),
             pid: PidParams::default(),
+            se3: Se3Gains::default(),
+            px4: super::px4::Px4Params::default(),
             open_loop_thrust: 1.0,
             velocity_source: VelocitySource::Estimate,
         }
@@ -371,6 +453,8 @@ impl ControllerParams {
         self.command_filter.check(c, "controller.command_filter");
         self.pid.position.check(c, "controller.pid.position");
         self.pid.attitude.check(c, "controller.pid.attitude");
+        self.se3.check(c, "controller.se3");
+        self.px4.check(c, "controller.px4");
         if self.velocity_source == VelocitySource::Observer && !self.kind.has_observer() {
             c.depending_on("controller.kind", |c| {
                 c.fail(

@@ -13,6 +13,7 @@ mod design;
 mod estimation;
 mod experiment;
 mod frames;
+mod geometric;
 #[cfg(feature = "gui")]
 mod gui;
 mod live;
@@ -26,6 +27,7 @@ mod physics;
 mod plugin;
 mod properties;
 mod propulsion;
+mod px4;
 mod recording;
 mod scenarios;
 mod sensing;
