@@ -13,6 +13,13 @@
 //!   separation of 5), and on z at most what a 0.5 m error may ask of the thrust margin (T/W − 1) g / 2.
 //! - **PID** by pole placement: the three closed-loop poles of s³ + kd s² + kp s + ki at −ω:
 //!   kd = 3 ω, kp = 3 ω², ki = ω³.
+//! - **PX4 (px4)** in PX4's own terms: MC_*_P = ω_a; the rate loop's crossover 4 ω_a, MC_*RATE_P = 4 ω_a I/N
+//!   (N the normalised torque's unit), MC_*RATE_I = P · 4 ω_a/10, no D; MPC_*_P = ω_p, the velocity P at
+//!   PX4's default ratio (2 ω_p on x/y, 4 ω_p on z), its I with the PI corner at ω_p/2; MPC_THR_HOVER the
+//!   vehicle's hover thrust, MPC_THR_MIN at most half of it; each held to PX4's range.
+//! - **Geometric (se3)**, a PD about hover, with both poles at −ω: k_x = ω², k_v = 2 ω (position) and
+//!   k_R = ω², k_Ω = 2 ω (attitude); `se3-eso`'s observers take the observers' rule below (its body-rate
+//!   observer the attitude loop's ω0).
 //! - **Sliding mode** inside its boundary layer is the PD f = (c + k_s/Φ) ė + (c k_s/Φ) e with poles at −c
 //!   and −k_s/Φ: c = ω and k_s/Φ = 2 ω. The sliding gain k_s is the disturbance bound it must reject: a
 //!   tenth of the authority (α_max/10 for attitude, (T/W − 1) g/10 for position); then Φ = k_s/(2 ω).
@@ -34,7 +41,7 @@ use glam::DVec3;
 
 use super::margins::{LoopReport, report};
 use crate::control::ControllerKind;
-use crate::control::{LoopGains, PidLoopGains};
+use crate::control::{LoopGains, PidLoopGains, Se3Gains};
 use crate::model::figures::Figures;
 use crate::scenario::Scenario;
 
@@ -83,6 +90,10 @@ struct Facts {
     /// The rotors' largest angular accelerations (rad/s²), and the thrust margin (T/W − 1) g (m/s²).
     alpha: DVec3,
     thrust_room: f64,
+    /// PX4's normalised torque per unit, over the model's inertia (rad/s² per unit), per axis, and the
+    /// normalised thrust that holds the model's weight.
+    px4_torque_scale: DVec3,
+    px4_hover: f64,
 }
 
 impl Facts {
@@ -99,12 +110,17 @@ impl Facts {
                 figures.thrust_to_weight
             )));
         }
+        let model = scenario.model_params();
+        let px4_scale =
+            crate::control::px4::Normalisation::of(&model, crate::control::px4::rotor_thrust_max(&model, &v.rotors));
         Ok(Self {
             h: scenario.sim.control_every() as f64 * scenario.sim.dt,
             latency: scenario.sim.control_latency,
             motor_lag: scenario.motor_lag(),
             alpha: figures.max_angular_acceleration,
             thrust_room: (figures.thrust_to_weight - 1.0) * v.params.gravity,
+            px4_torque_scale: px4_scale.torque / model.inertia,
+            px4_hover: model.mass * model.gravity / px4_scale.thrust,
         })
     }
 }
@@ -175,6 +191,11 @@ fn apply(c: &mut crate::control::ControllerParams, kind: ControllerKind, (att, p
     let pos_w = DVec3::new(pos.0, pos.0, pos.1);
     c.pid.attitude = PidLoopGains { kp: 3.0 * att_w * att_w, ki: att_w * att_w * att_w, kd: 3.0 * att_w };
     c.pid.position = PidLoopGains { kp: 3.0 * pos_w * pos_w, ki: pos_w * pos_w * pos_w, kd: 3.0 * pos_w };
+    // The geometric law is a PD about hover: both poles at −ω.
+    c.se3 = Se3Gains { k_x: pos_w * pos_w, k_v: 2.0 * pos_w, k_r: att_w * att_w, k_omega: 2.0 * att_w };
+    if kind == ControllerKind::Px4 {
+        apply_px4(&mut c.px4, att_w, pos_w, facts.px4_torque_scale, facts.px4_hover);
+    }
     let Facts { h, alpha, thrust_room, .. } = *facts;
     // One boundary layer per loop (the gains are per axis, the layer is not): the widest the axes' bounds
     // need, Φ = max k_s/(2 ω); then k_s = 2 ω Φ per axis keeps k_s/Φ = 2 ω, at least the bound.
@@ -204,6 +225,52 @@ fn apply(c: &mut crate::control::ControllerParams, kind: ControllerKind, (att, p
     c.command_filter.natural_frequency = 3.0 * att.0;
 }
 
+/// The rate loop's bandwidth over the attitude loop's in the `px4` design.
+pub const PX4_RATE_SEPARATION: f64 = 4.0;
+
+/// PX4's parameters for attitude bandwidths `att_w` and position ones `pos_w` (roll, pitch, yaw; x, y, z;
+/// rad/s), on a vehicle whose normalised torque gives `torque_scale` rad/s² per unit: the attitude P is the
+/// attitude bandwidth; the rate P makes the rate loop's crossover 4 times it (P N/I = ω_r), its I the
+/// integral corner a tenth of that, no D; the velocity P is PX4's default ratio to the position P (2 on x/y,
+/// 4 on z) times the position bandwidth, its I the PI corner at half of it; `MPC_THR_HOVER` the vehicle's
+/// `hover` thrust and `MPC_THR_MIN` at most half of it. Each is held to PX4's range.
+fn apply_px4(p: &mut crate::control::px4::Px4Params, att_w: DVec3, pos_w: DVec3, torque_scale: DVec3, hover: f64) {
+    let rate = PX4_RATE_SEPARATION * att_w;
+    let rate_p = rate / torque_scale;
+    let set = |p: &mut crate::control::px4::Px4Params, name: &str, value: f64| {
+        let range = crate::control::px4::Px4Params::TABLE.iter().find(|e| e.0 == name).map(|e| e.2);
+        let value = range.map_or(value, |r| value.clamp(r.lo, r.hi));
+        p.set(name, value);
+    };
+    for (axis, (outer, (rp, ri, rd))) in [
+        ("MC_ROLL_P", ("MC_ROLLRATE_P", "MC_ROLLRATE_I", "MC_ROLLRATE_D")),
+        ("MC_PITCH_P", ("MC_PITCHRATE_P", "MC_PITCHRATE_I", "MC_PITCHRATE_D")),
+        ("MC_YAW_P", ("MC_YAWRATE_P", "MC_YAWRATE_I", "MC_YAWRATE_D")),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        set(p, outer, att_w[axis]);
+        set(p, rp, rate_p[axis]);
+        set(p, ri, rate_p[axis] * rate[axis] / 10.0);
+        set(p, rd, 0.0);
+    }
+    for name in ["MC_ROLLRATE_K", "MC_PITCHRATE_K", "MC_YAWRATE_K"] {
+        set(p, name, 1.0);
+    }
+    let (xy, z) = (pos_w.x, pos_w.z);
+    set(p, "MPC_XY_P", xy);
+    set(p, "MPC_Z_P", z);
+    set(p, "MPC_XY_VEL_P_ACC", 2.0 * xy);
+    set(p, "MPC_XY_VEL_I_ACC", 2.0 * xy * xy / 2.0);
+    set(p, "MPC_Z_VEL_P_ACC", 4.0 * z);
+    set(p, "MPC_Z_VEL_I_ACC", 4.0 * z * z / 2.0);
+    // The vehicle's own hover thrust, and a minimum below it (PX4's 0.12 would be above a vehicle that
+    // hovers at a tenth of its thrust).
+    set(p, "MPC_THR_HOVER", hover);
+    set(p, "MPC_THR_MIN", (0.5 * hover).min(0.12));
+}
+
 /// The least phase margin (deg) and delay margin (in control periods) over `loops`, with the loop of each.
 fn worst(loops: &[LoopReport], h: f64) -> Option<((f64, String), (f64, String))> {
     let mut pm: Option<(f64, String)> = None;
@@ -227,6 +294,7 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
     if !kind.is_feedback() {
         return Err(DesignError(format!("controller `{kind}` has no feedback to design")));
     }
+
     let facts = Facts::of(scenario)?;
     let h = facts.h;
     let Budget { attitude: att, position: pos, mut why } = budget(&facts);
@@ -303,7 +371,7 @@ impl Design {
         }
         let _ = writeln!(
             out,
-            "#   PID: kp = 3 ω², ki = ω³, kd = 3 ω (poles at −ω); sliding mode: c = ω, k_s/Φ = 2 ω, k_s a tenth of \
+            "#   PID: kp = 3 ω², ki = ω³, kd = 3 ω (poles at −ω); se3: k_x, k_R = ω², k_v, k_Ω = 2 ω; px4: MC_*_P = ω_a, rate crossover 4 ω_a, MPC_*_P = ω_p; sliding mode: c = ω, k_s/Φ = 2 ω, k_s a tenth of \
              the authority; observers at 10 ω (at most π/(5 h) and 1/τ), IESO k = 3 ω0²; command filter at 3 ω_a."
         );
         let _ = writeln!(out, "#   (src/analysis/design.rs states the rules and their reasons.)");

@@ -6,7 +6,9 @@
 //! double integrator held over h, y/w = P(z) = h² (z + 1)/(2 (z − 1)²), its velocity v/w = h/(z − 1). The
 //! controller at step k reads y_k and its observer's state ẑ_k, and commands
 //! a_c = −f(e, ė) − comp, with, inside the boundary layer (sw(s) = s/Φ) or for PID,
-//! f = (c + k_s/Φ) ė + (c k_s/Φ) e  or  f = kp e + kd ė + ki h/(z − 1) e,
+//! f = (c + k_s/Φ) ė + (c k_s/Φ) e  or  f = kp e + kd ė + ki h/(z − 1) e (the geometric law's linearisation
+//! about hover is the PD kp = k_x, kd = k_v on position and kp = k_R, kd = k_Ω on attitude, e_R → δη;
+//! PX4's cascade, an outer P on an inner rate PID with its filters, is written out at [`Px4Loop`]),
 //! ė the observer's rate (or the measured velocity), comp = ẑ3 + k e_o (IESO; ẑ3 for ESO; none without an
 //! observer), e_o = y − ẑ1. The observer ẑ⁺ = F ẑ + G a + L (y − ẑ1) is fed the command in effect, so
 //! ẑ = Z_y(z) y + Z_a(z) a and a_c = A_y y + A_a a_obs. The plant gets the command a latency τ later,
@@ -53,7 +55,7 @@ pub struct LoopModel {
     pub latency: f64,
     /// The observer is fed the command in effect (after the latency), not the one just issued.
     observer_delayed: bool,
-    law: Law,
+    law: Feedback,
     observer: Option<Observer>,
     /// From the observer's rate (else the measured velocity).
     rate_from_observer: bool,
@@ -71,6 +73,37 @@ fn vehicle_inertia(which: Loop, axis: usize, vehicle: &crate::model::VehiclePara
         Loop::Position => vehicle.mass,
         Loop::Attitude => vehicle.inertia[axis],
     }
+}
+
+/// What closes the loop: a law on the error and its rate, that law less a body-rate observer's D̂
+/// (`se3-eso`'s attitude), or PX4's cascade.
+///
+/// The body-rate observer Ω̂⁺ = Ω̂ + h (a + D̂ + l1 (v − Ω̂)), D̂⁺ = D̂ + h l2 (v − Ω̂), fed the measured rate v
+/// and the acceleration a in effect, gives D̂ = h l2 ((z − 1) v − h a)/Δ with Δ = (z − 1)(z − 1 + h l1) +
+/// h² l2; the command a_c = −kp y − kd v − D̂.
+#[derive(Clone, Copy, Debug)]
+enum Feedback {
+    Law(Law),
+    RateObserved { law: Law, l1: f64, l2: f64 },
+    Px4(Px4Loop),
+}
+
+/// PX4's cascade on one axis about hover: an outer P (`outer`: MC_*_P on the attitude, MPC_Z_P on the
+/// position) makes the setpoint of an inner PID on the rate (the measured rate through `rate_filter`, the
+/// derivative through its first-order low-pass of coefficient `derivative_alpha`, the feed-forward of the
+/// setpoint), whose output `scale` turns into acceleration: N/I for PX4's normalised torque, N_T T_h/(m g)
+/// for its acceleration setpoint through the thrust. Linearised: a_c = scale [(kp + I + ff)(−outer y) −
+/// (kp + I + kd D) G v] with I = ki h/(z − 1), D = α/(1 − (1 − α) z⁻¹) · (1 − z⁻¹)/h, G the rate filter.
+#[derive(Clone, Copy, Debug)]
+struct Px4Loop {
+    outer: f64,
+    kp: f64,
+    ki: f64,
+    kd: f64,
+    ff: f64,
+    scale: f64,
+    rate_filter: Option<([f64; 3], [f64; 2])>,
+    derivative_alpha: f64,
 }
 
 /// The law's feedback f = kd ė + kp e (+ ki Σ h e): sliding mode inside its boundary layer, or PID.
@@ -125,7 +158,9 @@ impl LoopModel {
             Loop::Attitude => (1.0, model.inertia[axis] / vehicle.inertia[axis]),
         };
         let h = scenario.sim.control_every() as f64 * scenario.sim.dt;
-        let law = if kind.is_sliding_mode() {
+        let law = if kind.design().0 == crate::control::Law::Px4 {
+            Feedback::Px4(px4_loop(scenario, which, axis, h))
+        } else if kind.is_sliding_mode() {
             let gains = which.pick(&c.position, &c.attitude);
             let (switching, phi) = c.switching_of(gains);
             if switching == Switching::Sign {
@@ -133,12 +168,25 @@ impl LoopModel {
             }
             // sat and tanh have slope 1/Φ at s = 0.
             let (cc, ks) = (gains.c[axis], gains.k_s[axis] / phi);
-            Law { kp: cc * ks, kd: cc + ks, ki: 0.0 }
+            Feedback::Law(Law { kp: cc * ks, kd: cc + ks, ki: 0.0 })
+        } else if kind.design().0 == crate::control::Law::Geometric {
+            // Linearised about hover, e_R is the small rotation and e_Ω its rate: a PD on each axis.
+            let g = &c.se3;
+            let (kp, kd) = *which.pick(&(g.k_x[axis], g.k_v[axis]), &(g.k_r[axis], g.k_omega[axis]));
+            let law = Law { kp, kd, ki: 0.0 };
+            if kind.has_observer() && which == Loop::Attitude {
+                // se3-eso's body-rate observer, both poles at −ω0 (see `control::geometric`).
+                let omega0 = c.attitude.omega0.unwrap_or(c.attitude.beta[0] / 3.0);
+                Feedback::RateObserved { law, l1: 2.0 * omega0, l2: omega0 * omega0 }
+            } else {
+                Feedback::Law(law)
+            }
         } else {
             let p = which.pick(&c.pid.position, &c.pid.attitude);
-            Law { kp: p.kp[axis], kd: p.kd[axis], ki: p.ki[axis] }
+            Feedback::Law(Law { kp: p.kp[axis], kd: p.kd[axis], ki: p.ki[axis] })
         };
-        let observer = kind.has_observer().then(|| {
+        let rate_observed = matches!(law, Feedback::RateObserved { .. });
+        let observer = (kind.has_observer() && !rate_observed).then(|| {
             let gains = which.pick(&c.position, &c.attitude);
             let k = if kind.design().1 == Observers::Ieso { gains.k[axis] } else { 0.0 };
             let eso: EsoGains = crate::control::wired_observer_gains(gains, g, k, c.observer_feed);
@@ -170,7 +218,29 @@ impl LoopModel {
     fn controller(&self, omega: f64) -> (Complex64, Complex64, Complex64) {
         let z = self.z(omega);
         let (zero, one) = (Complex64::new(0.0, 0.0), Complex64::new(1.0, 0.0));
-        let Law { kp, kd, ki } = self.law;
+        let Law { kp, kd, ki } = match self.law {
+            Feedback::Law(law) => law,
+            Feedback::RateObserved { law, l1, l2 } => {
+                let h = self.h;
+                let delta = (z - one) * (z - one + h * l1) + h * h * l2;
+                let a_y = Complex64::new(-law.kp, 0.0);
+                let a_v = -law.kd - h * l2 * (z - one) / delta;
+                let a_a = h * h * l2 / delta;
+                return (a_y, a_v, a_a);
+            }
+            Feedback::Px4(p) => {
+                let inv = one / z;
+                let integral = Complex64::new(p.ki * self.h, 0.0) / (z - one);
+                let a = p.derivative_alpha;
+                let derivative = a / (one - (1.0 - a) * inv) * (one - inv) / self.h;
+                let filter = p.rate_filter.map_or(one, |(b, den)| {
+                    (b[0] + b[1] * inv + b[2] * inv * inv) / (one + den[0] * inv + den[1] * inv * inv)
+                });
+                let a_y = -p.scale * (p.kp + integral + p.ff) * p.outer;
+                let a_v = -p.scale * (p.kp + integral + p.kd * derivative) * filter;
+                return (a_y, a_v, zero);
+            }
+        };
         let integral = if ki != 0.0 { Complex64::new(ki * self.h, 0.0) / (z - one) } else { zero };
         match &self.observer {
             // a_c = −(kp + ki I) y − kd v.
@@ -303,6 +373,36 @@ impl LoopModel {
             delay_margin_s: gain_crossings.iter().map(|&(w, pm)| pm.max(0.0).to_radians() / w).reduce(f64::min),
             stable: phase.is_none_or(|p| p.1 > 0.0) && gain.is_none_or(|g| g.1 > 0.0),
         }
+    }
+}
+
+/// PX4's cascade on `which` loop's `axis` of `scenario` as the controller `px4` runs it (see [`Px4Loop`]),
+/// from the same [`crate::control::px4::Tuning`]; x and y are refused before this.
+fn px4_loop(scenario: &Scenario, which: Loop, axis: usize, h: f64) -> Px4Loop {
+    let model = scenario.model_params();
+    let t = crate::control::px4::Tuning::of(&scenario.controller.px4, &model, &scenario.vehicle.rotors, h);
+    match which {
+        Loop::Attitude => Px4Loop {
+            outer: t.attitude_gain[axis],
+            kp: t.rate.p[axis],
+            ki: t.rate.i[axis],
+            kd: t.rate.d[axis],
+            ff: t.rate.ff[axis],
+            scale: t.normalisation.torque[axis] / model.inertia[axis],
+            rate_filter: t.gyro_filter.coefficients(),
+            derivative_alpha: t.angular_accel_filter.alpha(),
+        },
+        Loop::Position => Px4Loop {
+            outer: t.position.position_p.z,
+            kp: t.position.velocity_p.z,
+            ki: t.position.velocity_i.z,
+            kd: t.position.velocity_d.z,
+            ff: 0.0,
+            scale: t.normalisation.thrust * t.position.hover_thrust
+                / (model.mass * crate::control::px4::position::ONE_G),
+            rate_filter: None,
+            derivative_alpha: t.velocity_alpha,
+        },
     }
 }
 

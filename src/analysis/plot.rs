@@ -84,9 +84,9 @@ pub enum Format {
 }
 
 /// Palette for series: [`crate::support::style::SERIES_COLORS`] as plotters colours.
-pub const PALETTE: [RGBColor; 8] = {
+pub const PALETTE: [RGBColor; crate::support::style::SERIES_COLORS.len()] = {
     let c = crate::support::style::SERIES_COLORS;
-    let mut out = [RGBColor(0, 0, 0); 8];
+    let mut out = [RGBColor(0, 0, 0); crate::support::style::SERIES_COLORS.len()];
     let mut i = 0;
     while i < out.len() {
         out[i] = RGBColor(c[i][0], c[i][1], c[i][2]);

@@ -9,6 +9,14 @@ use quadsim::{ControllerKind, Scenario, Simulation};
 
 use crate::common::root;
 
+/// The controllers `design` has rules for: every feedback kind but `px4` and `se3-eso` (the loop model
+/// holds neither PX4's cascade nor the body-rate observer yet; `design` refuses them and says so).
+fn designed() -> impl Iterator<Item = ControllerKind> {
+    ControllerKind::ALL
+        .into_iter()
+        .filter(|k| k.is_feedback() && !matches!(k, ControllerKind::Px4 | ControllerKind::Se3Eso))
+}
+
 /// `hover_gust` on `preset`, its gusts scaled to the vehicle: the paper vehicle's 1.5 N force gust and 0.03 N·m
 /// yaw step become the same accelerations (1.25 m/s², 0.55 rad/s²) on this one.
 fn hover_gust(preset: Preset) -> Scenario {
@@ -26,7 +34,7 @@ fn designed_gains_keep_their_margins_and_fly_every_preset() {
     for preset in Preset::ALL {
         let scenario = hover_gust(preset);
         let h = scenario.sim.control_every() as f64 * scenario.sim.dt;
-        for kind in ControllerKind::ALL.into_iter().filter(|k| k.is_feedback()) {
+        for kind in designed() {
             let d = design(&scenario, kind).unwrap_or_else(|e| panic!("{preset} {kind}: {e}"));
             for l in &d.margins {
                 let m = l.margins.as_ref().unwrap_or_else(|| panic!("{preset} {kind} {}: not linear", l.name));
@@ -112,7 +120,7 @@ fn tuning_starts_from_the_design_when_asked() {
 fn designs_with_an_estimator_say_what_the_margins_leave_out_and_fly() {
     let s = Scenario::load(&root().join("scenarios/mocap_mems.toml"), &[]).unwrap();
     let mut paper_diverged = 0;
-    for kind in ControllerKind::ALL.into_iter().filter(|k| k.is_feedback()) {
+    for kind in designed() {
         let d = design(&s, kind).unwrap_or_else(|e| panic!("{kind}: {e}"));
         assert!(d.derivation.iter().any(|l| l.contains("without the sensors and estimator")), "{:?}", d.derivation);
         let m = Simulation::new(&d.scenario).run(&mut ());

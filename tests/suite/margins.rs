@@ -9,6 +9,8 @@ use quadsim::analysis::spec::GridAxis;
 use quadsim::control::Loop;
 use quadsim::{ControllerKind, Scenario, Simulation};
 
+use crate::common::pitch_error_after;
+
 fn paper(overrides: &[&str]) -> Scenario {
     Scenario::paper().with_overrides(&overrides.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap()
 }
@@ -105,10 +107,7 @@ fn a_pid_attitude_loop_scaled_across_its_gain_margin_goes_unstable_there() {
         s.controller.pid.attitude.kp = p.kp * scale;
         s.controller.pid.attitude.ki = p.ki * scale;
         s.controller.pid.attitude.kd = p.kd * scale;
-        let mut trace = quadsim::Trace::new(1, s.sim.steps() + 1);
-        let m = Simulation::new(&s).run(&mut trace);
-        let late = trace.records.iter().filter(|r| r.t >= 1.5).map(|r| r.attitude_error().y.abs()).fold(0.0, f64::max);
-        (m.diverged, late)
+        pitch_error_after(&s, 1.5)
     };
     let (diverged, late) = fly(0.9 * factor);
     assert!(!diverged && late < 1e-4, "at 0.9 × the margin ({factor:.1}×) the loop settles: {late} rad");
@@ -193,10 +192,7 @@ fn a_pid_attitude_loop_flown_across_its_delay_margin_goes_unstable_there() {
                 || latency > dm,
             "the latency is counted in the model: what is left is the margin less it"
         );
-        let mut trace = quadsim::Trace::new(1, s.sim.steps() + 1);
-        let m = Simulation::new(&s).run(&mut trace);
-        let late = trace.records.iter().filter(|r| r.t >= 2.5).map(|r| r.attitude_error().y.abs()).fold(0.0, f64::max);
-        (m.diverged, late)
+        pitch_error_after(&s, 2.5)
     };
     let (diverged, late) = fly(below);
     assert!(!diverged && late < 1e-4, "{below} s of latency (margin {dm} s): the loop settles, {late} rad");
