@@ -45,7 +45,13 @@ fn core(c: &mut Criterion) {
     let state = State { position: DVec3::new(0.1, -0.2, 1.0), attitude, ..State::default() };
     let measured = Measurement::of_state(3.0, &state);
     let reference = paper.trajectory.reference(3.0);
-    let mut controller = quadsim::control::build(&paper.controller, &paper.model_params(), paper.sim.dt, &measured);
+    let mut controller = quadsim::control::build(
+        &paper.controller,
+        &paper.model_params(),
+        &paper.vehicle.rotors,
+        paper.sim.dt,
+        &measured,
+    );
     c.bench_function("controller update (command + observe)", |b| {
         b.iter(|| {
             let out = controller.command(black_box(&measured), &reference);

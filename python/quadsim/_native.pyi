@@ -35,7 +35,7 @@ class Scenario:
     def description(self) -> str: ...
     @property
     def controller(self) -> str:
-        """The controller it flies: smc-ieso, smc-eso, smc, pid, pid-eso or none."""
+        """The controller it flies: smc-ieso, smc-eso, smc, pid, pid-eso, se3, se3-eso, px4 or none."""
     def __eq__(self, other: object) -> bool: ...
 
 class MonteCarloStudy:

@@ -19,7 +19,8 @@ SHORT = ["sim.duration=3"]
 
 @pytest.mark.parametrize(
     "name,controller",
-    [("paper_spiral", None), ("paper_spiral", "pid-eso"), ("mocap_mems", None), ("rotor_fault", "smc")],
+    [("paper_spiral", None), ("paper_spiral", "pid-eso"), ("mocap_mems", None), ("rotor_fault", "smc"),
+     ("tilt_recovery", "px4"), ("hover_gust", "se3-eso")],
 )
 def test_metrics_equal_the_cli(tmp_path, name, controller):
     path = SCENARIOS / f"{name}.toml"
@@ -193,3 +194,16 @@ def test_the_package_shows_its_public_names_and_set_speaks_for_the_call():
     message = str(raised.value)
     assert message.startswith("Scenario.set('vehicle.mass', -1): vehicle.mass = -1 kg is out of range"), message
     assert "--set" not in message
+
+
+def test_px4_parameters_are_keys_under_pxs_names(tmp_path):
+    """PX4's parameters set from Python fly as the CLI's --set of the same key does."""
+    path = SCENARIOS / "hover_gust.toml"
+    scenario = quadsim.Scenario.load(str(path), SHORT)
+    scenario.set("controller.px4.MC_ROLLRATE_P", 0.21)
+    run = quadsim.run(scenario, "px4", trace=False)
+    cli = cli_metrics(tmp_path, path, "--set", SHORT[0], "--set", "controller.px4.MC_ROLLRATE_P=0.21",
+                      "--controller", "px4")
+    assert without_wall_time(run.metrics) == without_wall_time(cli)
+    with pytest.raises(Exception, match=r"\[0\.01, 0\.5\]"):
+        scenario.set("controller.px4.MC_ROLLRATE_P", 0.9)

@@ -112,7 +112,8 @@ pub fn bench(path: Option<&Path>, repeat: usize) -> Result<ExitCode> {
     let state = State { position: DVec3::new(0.1, -0.2, 1.0), ..State::default() };
     let model = scenario.model_params();
     let measured = Measurement::of_state(0.0, &state);
-    let mut controller = crate::control::build(&scenario.controller, &model, scenario.sim.dt, &measured);
+    let mut controller =
+        crate::control::build(&scenario.controller, &model, &scenario.vehicle.rotors, scenario.sim.dt, &measured);
     let n = 200_000;
     let start = Instant::now();
     for i in 0..n {

@@ -5,8 +5,8 @@ use super::widgets::{choice, slider, vec3};
 use crate::control::command_filter::CommandFilterParams;
 use crate::control::observer::Discretization;
 use crate::control::{
-    CommandDerivatives, ControllerKind, ControllerParams, LoopGains, ObserverFeed, PidLoopGains, Switching,
-    XyObserverInput,
+    CommandDerivatives, ControllerKind, ControllerParams, Law, LoopGains, ObserverFeed, PidLoopGains, Se3Gains,
+    Switching, XyObserverInput,
 };
 use crate::model::battery::BatteryParams;
 use crate::model::ground::GroundParams;
@@ -89,9 +89,9 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
                 }
             }
         }
-        if c.kind.is_feedback() {
+        if c.kind.is_feedback() && c.kind.design().0 != Law::Px4 {
             changed |= slider(ui, "Tilt limit", &mut c.max_tilt_deg, 5.0..=89.0, ControllerParams::MAX_TILT_DEG, false);
-        } else {
+        } else if !c.kind.is_feedback() {
             changed |= slider(
                 ui,
                 "Open-loop thrust",
@@ -112,6 +112,37 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
             changed |=
                 vec3(ui, "Attitude k_s", &mut c.attitude.k_s, 0.0..=100.0, LoopGains::ATTITUDE_K_S, false, EULER);
         });
+    } else if c.kind.design().0 == Law::Px4 {
+        egui::CollapsingHeader::new("PX4 parameters").default_open(true).show(ui, |ui| {
+            // PX4's own names and ranges, straight from the parameter table.
+            for &(name, default, range, unit) in crate::control::px4::Px4Params::TABLE {
+                let Some(mut value) = c.px4.get(name) else { continue };
+                if crate::control::px4::params::INTEGERS.contains(&name) {
+                    // PX4's booleans: a tick box, not a slider between 0 and 1.
+                    let mut on = value >= 0.5;
+                    if ui.checkbox(&mut on, name).changed() {
+                        c.px4.set(name, if on { 1.0 } else { 0.0 });
+                        changed = true;
+                    }
+                    continue;
+                }
+                let limit = crate::support::check::Limit::new(range, unit);
+                // A parameter without PX4 maximum gets a slider to ten times its default.
+                let top = if range.hi.is_finite() { range.hi } else { (10.0 * default).max(1.0) };
+                if slider(ui, name, &mut value, range.lo..=top, limit, false) {
+                    c.px4.set(name, value);
+                    changed = true;
+                }
+            }
+        });
+    } else if c.kind.design().0 == Law::Geometric {
+        egui::CollapsingHeader::new("Geometric (SE(3)) gains").default_open(true).show(ui, |ui| {
+            let g = &mut c.se3;
+            changed |= vec3(ui, "Position k_x", &mut g.k_x, 0.0..=200.0, Se3Gains::K_X, false, XYZ);
+            changed |= vec3(ui, "Velocity k_v", &mut g.k_v, 0.0..=50.0, Se3Gains::K_V, false, XYZ);
+            changed |= vec3(ui, "Attitude k_R", &mut g.k_r, 0.0..=5000.0, Se3Gains::K_R, false, XYZ);
+            changed |= vec3(ui, "Rate k_Ω", &mut g.k_omega, 0.0..=500.0, Se3Gains::K_OMEGA, false, XYZ);
+        });
     } else {
         egui::CollapsingHeader::new("PID gains").default_open(true).show(ui, |ui| {
             for (name, g, axes) in [("Position", &mut c.pid.position, XYZ), ("Attitude", &mut c.pid.attitude, EULER)] {
@@ -123,8 +154,18 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
     }
     if c.kind.has_observer() {
         egui::CollapsingHeader::new("Observers (ESO)").default_open(true).show(ui, |ui| {
+            let geometric = c.kind.design().0 == Law::Geometric;
             for (name, gains, axes) in [("Position", &mut c.position, XYZ), ("Attitude", &mut c.attitude, EULER)] {
                 ui.label(egui::RichText::new(format!("{name} loop")).strong());
+                if geometric && name == "Attitude" {
+                    // se3-eso's body-rate observer has one bandwidth (both poles at −ω0); β1 = 3 ω0 stands in.
+                    let mut w = gains.omega0.unwrap_or(gains.beta[0] / 3.0);
+                    if slider(ui, "Body-rate observer ω0", &mut w, 1.0..=2000.0, LoopGains::OMEGA0, true) {
+                        gains.omega0 = Some(w);
+                        changed = true;
+                    }
+                    continue;
+                }
                 let mut bandwidth = gains.omega0.is_some();
                 if ui.checkbox(&mut bandwidth, format!("{name}: bandwidth ω0 (triple pole)")).changed() {
                     gains.omega0 = bandwidth.then_some(100.0);
@@ -141,54 +182,59 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
                     changed |= vec3(ui, &format!("{name} k"), &mut gains.k, 0.0..=1e6, LoopGains::K, false, axes);
                 }
             }
-            changed |= choice(ui, "Observer feed", &mut c.observer_feed, &ObserverFeed::ALL, ObserverFeed::name);
-            let inputs = &XyObserverInput::ALL;
-            changed |= choice(ui, "x/y observer input", &mut c.xy_observer_input, inputs, XyObserverInput::name);
+            if !geometric {
+                changed |= choice(ui, "Observer feed", &mut c.observer_feed, &ObserverFeed::ALL, ObserverFeed::name);
+                let inputs = &XyObserverInput::ALL;
+                changed |= choice(ui, "x/y observer input", &mut c.xy_observer_input, inputs, XyObserverInput::name);
+            }
             let methods = &Discretization::ALL;
             changed |= choice(ui, "Discretisation", &mut c.observer_discretization, methods, Discretization::name);
         });
     }
-    egui::CollapsingHeader::new("Command filter").show(ui, |ui| {
-        changed |= choice(
-            ui,
-            "Command derivatives",
-            &mut c.command_derivatives,
-            &CommandDerivatives::ALL,
-            CommandDerivatives::name,
-        );
-        match c.command_derivatives {
-            CommandDerivatives::Filter => {
-                changed |= slider(
-                    ui,
-                    "Filter ωn",
-                    &mut c.command_filter.natural_frequency,
-                    1.0..=500.0,
-                    CommandFilterParams::NATURAL_FREQUENCY,
-                    true,
-                );
-                changed |= slider(
-                    ui,
-                    "Filter ζ",
-                    &mut c.command_filter.damping,
-                    0.1..=3.0,
-                    CommandFilterParams::DAMPING,
-                    false,
-                );
+    let filtered = c.kind.is_feedback() && !matches!(c.kind.design().0, Law::Geometric | Law::Px4);
+    if filtered {
+        egui::CollapsingHeader::new("Command filter").show(ui, |ui| {
+            changed |= choice(
+                ui,
+                "Command derivatives",
+                &mut c.command_derivatives,
+                &CommandDerivatives::ALL,
+                CommandDerivatives::name,
+            );
+            match c.command_derivatives {
+                CommandDerivatives::Filter => {
+                    changed |= slider(
+                        ui,
+                        "Filter ωn",
+                        &mut c.command_filter.natural_frequency,
+                        1.0..=500.0,
+                        CommandFilterParams::NATURAL_FREQUENCY,
+                        true,
+                    );
+                    changed |= slider(
+                        ui,
+                        "Filter ζ",
+                        &mut c.command_filter.damping,
+                        0.1..=3.0,
+                        CommandFilterParams::DAMPING,
+                        false,
+                    );
+                }
+                CommandDerivatives::Difference => {
+                    let tau = &mut c.command_filter.difference_time_constant;
+                    changed |= slider(
+                        ui,
+                        "Difference low-pass τ",
+                        tau,
+                        0.0..=0.5,
+                        CommandFilterParams::DIFFERENCE_TIME_CONSTANT,
+                        false,
+                    );
+                }
+                CommandDerivatives::None => {}
             }
-            CommandDerivatives::Difference => {
-                let tau = &mut c.command_filter.difference_time_constant;
-                changed |= slider(
-                    ui,
-                    "Difference low-pass τ",
-                    tau,
-                    0.0..=0.5,
-                    CommandFilterParams::DIFFERENCE_TIME_CONSTANT,
-                    false,
-                );
-            }
-            CommandDerivatives::None => {}
-        }
-    });
+        });
+    }
     if design_asked {
         // The designed gains replace the controller's (its kind and options stay); what binds is said.
         let said = match crate::analysis::design::design(s, s.controller.kind) {

@@ -192,9 +192,16 @@ impl Metrics {
             ));
         }
         if self.tilt_limited_fraction > 0.5 {
+            // The Euler-angle laws limit roll and pitch; se3 and px4 the tilt itself, px4 under PX4's name.
+            use crate::control::ControllerKind;
+            let (what, key) = match ControllerKind::from_name(&self.controller) {
+                Some(ControllerKind::Px4) => ("tilt command", "controller.px4.MPC_TILTMAX_AIR"),
+                Some(ControllerKind::Se3) => ("tilt command", "controller.max_tilt_deg"),
+                _ => ("roll or pitch command", "controller.max_tilt_deg"),
+            };
             warnings.push(format!(
-                "{} spent {:.0} % of the run with its roll or pitch command at controller.max_tilt_deg: the tilt \
-                 limit, not the controller, shaped this run",
+                "{} spent {:.0} % of the run with its {what} at {key}: the tilt limit, not the controller, shaped \
+                 this run",
                 self.controller,
                 100.0 * self.tilt_limited_fraction
             ));

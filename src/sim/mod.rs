@@ -129,7 +129,13 @@ fn controller(scenario: &Scenario, kind: ControllerKind, initial: &State) -> Box
     let mut params = scenario.controller;
     params.kind = kind;
     let control_dt = scenario.sim.control_every() as f64 * scenario.sim.dt;
-    crate::control::build(&params, &scenario.model_params(), control_dt, &Measurement::of_state(0.0, initial))
+    crate::control::build(
+        &params,
+        &scenario.model_params(),
+        &scenario.vehicle.rotors,
+        control_dt,
+        &Measurement::of_state(0.0, initial),
+    )
 }
 
 /// The stability reports of `scenario`'s observers as wired, without preparing a run (they do not depend

@@ -2,7 +2,7 @@
 //! so that the two read alike: the scales of the arrows and the colour ramp of the flown path.
 
 /// The colours of series drawn side by side (the figures' palette), well apart from each other.
-pub const SERIES_COLORS: [[u8; 3]; 8] = [
+pub const SERIES_COLORS: [[u8; 3]; 9] = [
     [214, 64, 52],
     [52, 150, 60],
     [50, 100, 200],
@@ -11,10 +11,11 @@ pub const SERIES_COLORS: [[u8; 3]; 8] = [
     [40, 160, 170],
     [120, 120, 120],
     [200, 90, 150],
+    [150, 110, 60],
 ];
 
 /// Each controller's colour where several runs share a figure or a view (the report, a recording of
-/// several runs): smc-ieso red, smc-eso green, smc orange, pid purple, pid-eso blue, none grey; any other
+/// several runs): smc-ieso red, smc-eso green, smc orange, pid purple, pid-eso blue, se3 teal, se3-eso brown, px4 pink, none grey; any other
 /// run (a plug-in, a labelled point) a colour from the hash of its label.
 pub fn run_color(label: &str) -> [u8; 3] {
     use crate::control::ControllerKind;
@@ -24,6 +25,9 @@ pub fn run_color(label: &str) -> [u8; 3] {
         Some(ControllerKind::Smc) => 3,
         Some(ControllerKind::Pid) => 4,
         Some(ControllerKind::PidEso) => 2,
+        Some(ControllerKind::Se3) => 5,
+        Some(ControllerKind::Se3Eso) => 8,
+        Some(ControllerKind::Px4) => 7,
         Some(ControllerKind::None) => 6,
         None => crate::record::fnv1a(label.as_bytes()) as usize,
     };

@@ -365,3 +365,47 @@ fn the_metrics_file_carries_the_loop_margins() {
     assert_eq!(cmp["pid"]["loop_margins"], margins["loops"]);
     assert_ne!(cmp["smc"]["loop_margins"], margins["loops"], "each controller its own");
 }
+
+/// `quadsim export --format px4-params` writes QGC's file of the scenario's PX4 parameters, and `quadsim
+/// import --px4-params` reads a vehicle's file (with parameters quadsim does not model, which it names)
+/// into a scenario that flies px4 with those values; a format without an exporter is refused.
+#[test]
+fn px4_parameters_go_out_to_qgc_and_come_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let params = dir.path().join("tuned.params");
+    let out = quadsim(&[
+        "export",
+        "scenarios/hover_gust.toml",
+        "--set",
+        "controller.px4.MC_ROLLRATE_P=0.21",
+        "--format",
+        "px4-params",
+        "--out",
+        params.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let mut file = std::fs::read_to_string(&params).unwrap();
+    assert!(file.contains("1\t1\tMC_ROLLRATE_P\t0.21\t9\n"), "{file}");
+    file += "1\t1\tSYS_AUTOSTART\t4001\t6\n";
+    std::fs::write(&params, file).unwrap();
+    let scenario = dir.path().join("imported.toml");
+    let out = quadsim(&[
+        "import",
+        "scenarios/hover_gust.toml",
+        "--px4-params",
+        params.to_str().unwrap(),
+        "--out",
+        scenario.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("not modelled by quadsim and were ignored: SYS_AUTOSTART"),
+        "{}",
+        text(&out.stderr)
+    );
+    let s = quadsim::Scenario::load(&scenario, &[]).unwrap();
+    assert_eq!(s.controller.kind, quadsim::ControllerKind::Px4);
+    assert_eq!(s.controller.px4.mc_rollrate_p, 0.21);
+    let out = quadsim(&["export", "scenarios/hover_gust.toml", "--format", "c", "--out", params.to_str().unwrap()]);
+    assert!(!out.status.success() && text(&out.stderr).contains("no exporter"), "{}", text(&out.stderr));
+}

@@ -8,18 +8,22 @@ pub fn paper_with(overrides: &[&str]) -> Scenario {
     Scenario::paper().with_overrides(&overrides).expect("valid overrides")
 }
 
-/// The paper's vehicle on real rotors hovering at 1 m without disturbances, with `extra`: the hover the
-/// hand computations of trim, faults and the battery start from.
-pub fn quiet_hover(extra: &[&str]) -> Scenario {
+/// The paper's vehicle hovering at 1 m without disturbances on the paper's ideal wrench, with `extra`.
+pub fn hover(extra: &[&str]) -> Scenario {
     let base = [
         "trajectory.kind=hover",
         "trajectory.yaw_amplitude=0",
         "disturbance.force.amplitude=0",
         "disturbance.torque.amplitude=0",
         "vehicle.initial_position=[0, 0, 1]",
-        "vehicle.actuation=rotors",
     ];
     paper_with(&[&base[..], extra].concat())
+}
+
+/// [`hover`] on real rotors, with `extra`: the hover the hand computations of trim, faults and the battery
+/// start from.
+pub fn quiet_hover(extra: &[&str]) -> Scenario {
+    hover(&[&["vehicle.actuation=rotors"][..], extra].concat())
 }
 
 /// Runs a scenario without outputs.
@@ -36,4 +40,21 @@ pub fn assert_close(a: f64, b: f64, tol: f64, what: &str) {
 /// The repository root, where `scenarios/` lives.
 pub fn root() -> std::path::PathBuf {
     std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Every step of `scenario`.
+pub fn trace(scenario: &Scenario) -> Vec<quadsim::StepRecord> {
+    let mut sim = Simulation::new(scenario);
+    let mut trace = quadsim::Trace::new(1, sim.total_steps());
+    sim.run(&mut trace);
+    trace.records
+}
+
+/// Flies `scenario` recording every step: whether it diverged, and its largest pitch error (rad) from
+/// `from` seconds on (how the loop-margin tests tell a loop that settles from one that blows up).
+pub fn pitch_error_after(scenario: &Scenario, from: f64) -> (bool, f64) {
+    let mut trace = quadsim::Trace::new(1, scenario.sim.steps() + 1);
+    let m = Simulation::new(scenario).run(&mut trace);
+    let late = trace.records.iter().filter(|r| r.t >= from).map(|r| r.attitude_error().y.abs()).fold(0.0, f64::max);
+    (m.diverged, late)
 }

@@ -172,8 +172,8 @@ fn runs_are_deterministic() {
 }
 
 /// The README's "what each controller survives" tables (the harsher world's and the sensors'): scenario
-/// name → the five cells, in the order
-/// smc-ieso, smc-eso, smc, pid, pid-eso.
+/// name → one cell per feedback controller, in the order of `ControllerKind::ALL` (smc-ieso, smc-eso, smc,
+/// pid, pid-eso, se3).
 fn survival_table() -> std::collections::BTreeMap<String, Vec<String>> {
     let readme = std::fs::read_to_string(crate::common::root().join("README.md")).unwrap();
     ["### A harsher world", "### Truth and belief"]
@@ -188,7 +188,9 @@ fn survival_table() -> std::collections::BTreeMap<String, Vec<String>> {
                 .map(|l| {
                     let cells: Vec<String> = l.split('|').map(|c| c.trim().to_string()).collect();
                     let name = cells[1].split('`').nth(1).expect("a scenario name in backquotes").to_string();
-                    (name, cells[2..7].to_vec())
+                    let kinds = ControllerKind::ALL.iter().filter(|k| k.is_feedback()).count();
+                    assert_eq!(cells.len(), kinds + 3, "a cell per controller: {l}");
+                    (name, cells[2..2 + kinds].to_vec())
                 })
                 .collect::<Vec<_>>()
         })

@@ -61,7 +61,7 @@ fn first_command(overrides: &[&str]) -> (ControlOutput, Scenario) {
         rotor_speed: [0.0; quadsim::model::MAX_ROTORS],
     };
     let measured = Measurement::of_state(0.0, &x);
-    let mut c = quadsim::control::build(&s.controller, &model, s.sim.dt, &measured);
+    let mut c = quadsim::control::build(&s.controller, &model, &s.vehicle.rotors, s.sim.dt, &measured);
     (c.command(&measured, &r), s)
 }
 

@@ -41,7 +41,13 @@ fn a_built_in_flown_as_a_plug_in_is_the_built_in() {
         let control_dt = s.sim.control_every() as f64 * s.sim.dt;
         let mut built_in = Simulation::new(&s).run(&mut ());
         let mut plugged = Simulation::with_plugin(&s, |initial| {
-            Box::new(Delegate(quadsim::control::build(&s.controller, &s.model_params(), control_dt, initial)))
+            Box::new(Delegate(quadsim::control::build(
+                &s.controller,
+                &s.model_params(),
+                &s.vehicle.rotors,
+                control_dt,
+                initial,
+            )))
         })
         .run(&mut ());
         assert_eq!(plugged.controller, "delegate");

@@ -4,7 +4,7 @@
 use glam::DVec3;
 use quadsim::{Scenario, Simulation};
 
-use crate::common::{paper_with, root, run};
+use crate::common::{paper_with, root, run, trace};
 
 /// `mocap_mems` on the paper's ideal wrench: these tests are of the sensors and the estimator, and on real
 /// rotors the paper's gains saturate them on these sensors until the run diverges (5.7 s for smc-ieso).
@@ -15,12 +15,6 @@ fn mocap() -> Scenario {
 fn with(s: &Scenario, overrides: &[&str]) -> Scenario {
     let overrides: Vec<String> = overrides.iter().map(|o| o.to_string()).collect();
     s.with_overrides(&overrides).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn trace(s: &Scenario) -> Vec<quadsim::sim::StepRecord> {
-    let mut trace = quadsim::sim::Trace::new(1, s.sim.steps());
-    Simulation::new(s).run(&mut trace);
-    trace.records
 }
 
 #[test]
