@@ -47,19 +47,13 @@ impl Measurement {
         Self::from_view(time, state.position, state.velocity, euler, state.body_rate)
     }
 
-    /// A measurement whose attitude is the Euler view `euler` (angles and their trigonometry, already
-    /// consistent).
+    /// A measurement whose attitude is the Euler angles of the view `euler`. Their trigonometry is
+    /// evaluated from the angles here, not taken from the view (which has it from the quaternion, equal to
+    /// rounding): what a controller computes is then a function of the numbers it is given alone, which a
+    /// controller exported as code (`codegen`) can reproduce to the bit from the same numbers.
     #[inline]
     pub(crate) fn from_view(time: f64, position: DVec3, velocity: DVec3, euler: &EulerView, body_rate: DVec3) -> Self {
-        Self {
-            time,
-            position,
-            velocity,
-            attitude: euler.angles,
-            body_rate,
-            trig: euler.trig,
-            resets: EstimatorReset::default(),
-        }
+        Self::new(time, position, velocity, euler.angles, body_rate)
     }
 
     /// This measurement with the estimator's resets so far.
