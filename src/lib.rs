@@ -14,6 +14,7 @@
 
 pub mod analysis;
 pub mod cli;
+pub mod codegen;
 pub mod control;
 pub mod estimator;
 #[cfg(feature = "gui")]

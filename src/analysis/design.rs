@@ -114,7 +114,7 @@ impl Facts {
         let px4_scale =
             crate::control::px4::Normalisation::of(&model, crate::control::px4::rotor_thrust_max(&model, &v.rotors));
         Ok(Self {
-            h: scenario.sim.control_every() as f64 * scenario.sim.dt,
+            h: scenario.sim.control_period(),
             latency: scenario.sim.control_latency,
             motor_lag: scenario.motor_lag(),
             alpha: figures.max_angular_acceleration,

@@ -157,7 +157,7 @@ impl LoopModel {
             Loop::Position => (1.0 / model.mass, model.mass / vehicle.mass),
             Loop::Attitude => (1.0, model.inertia[axis] / vehicle.inertia[axis]),
         };
-        let h = scenario.sim.control_every() as f64 * scenario.sim.dt;
+        let h = scenario.sim.control_period();
         let law = if kind.design().0 == crate::control::Law::Px4 {
             Feedback::Px4(px4_loop(scenario, which, axis, h))
         } else if kind.is_sliding_mode() {

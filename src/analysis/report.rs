@@ -253,7 +253,7 @@ fn scenario_section(scenario: &Scenario) -> String {
     let _ = writeln!(md, "## The scenario\n");
     let t = &scenario.trajectory;
     let sim = &scenario.sim;
-    let control_dt = sim.control_every() as f64 * sim.dt;
+    let control_dt = sim.control_period();
     let _ = writeln!(
         md,
         "- flight: `{}` trajectory, {} s, integrated every {} s, controlled every {} s",

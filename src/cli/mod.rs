@@ -3,6 +3,7 @@
 mod analysis;
 pub mod args;
 mod bench;
+mod codegen;
 mod console;
 mod csv;
 mod design;
@@ -85,16 +86,29 @@ pub enum Command {
         #[arg(long, value_name = "PATH")]
         json: Option<PathBuf>,
     },
-    /// Write the scenario's controller for another tool: `px4-params`, QGroundControl's parameter file of
-    /// its [controller.px4] (every parameter quadsim holds, PX4's names, values and types), which QGC loads.
+    /// Write the scenario's controller for another tool: with --lang c or rust, the controller as code for a
+    /// flight computer, with a replay of the run and a check that the code gives quadsim's commands; with
+    /// --format px4-params, QGroundControl's parameter file of its [controller.px4] (every parameter quadsim
+    /// holds, PX4's names, values and types), which QGC loads.
     Export {
         #[command(flatten)]
         scenario: ScenarioArgs,
-        /// What to write: px4-params.
+        /// The controller as code: c (C99) or rust (a no_std crate); --out is then a new folder.
+        #[arg(long, value_name = "LANG", conflicts_with = "format", required_unless_present = "format")]
+        lang: Option<crate::codegen::Language>,
+        /// A file for another tool: px4-params.
         #[arg(long, value_name = "FORMAT")]
-        format: String,
-        /// The file to write (refused where it exists).
-        #[arg(long, value_name = "FILE")]
+        format: Option<String>,
+        /// With --lang: the controller to export (default: the scenario's): smc-ieso, smc-eso, smc, pid or
+        /// pid-eso.
+        #[arg(long, value_name = "NAME")]
+        controller: Option<ControllerKind>,
+        /// With --lang: how much of the run the replay holds, from its start (s; default 10, or the run's
+        /// duration when shorter).
+        #[arg(long, value_name = "S")]
+        replay_seconds: Option<f64>,
+        /// The file (--format) or new folder (--lang) to write; refused where it exists.
+        #[arg(long, value_name = "PATH")]
         out: PathBuf,
     },
     /// Read a QGroundControl parameter file (.params) into the scenario's [controller.px4], fly px4, and write
@@ -277,7 +291,16 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         Command::Show { scenario, controller } => run::show(&scenario, controller),
         Command::Margins { scenario, controller, json } => margins::margins(&scenario, controller, json.as_deref()),
         Command::Design { scenario, controller, out } => design::design(&scenario, controller, &out),
-        Command::Export { scenario, format, out } => px4::export(&scenario, &format, &out),
+        Command::Export { scenario, lang, format, controller, replay_seconds, out } => match (lang, format) {
+            (Some(lang), _) => codegen::export(&scenario, lang, controller, replay_seconds, &out),
+            (None, Some(format)) => {
+                if controller.is_some() || replay_seconds.is_some() {
+                    console::tell!("warning: --controller and --replay-seconds act only with --lang; ignored");
+                }
+                px4::export(&scenario, &format, &out)
+            }
+            (None, None) => unreachable!("clap requires --lang or --format"),
+        },
         Command::Import { scenario, px4_params, out } => px4::import(&scenario, &px4_params, &out),
         Command::Bench { scenario, repeat } => bench::bench(scenario.as_deref(), repeat),
         Command::Sweep { scenario, args } => analysis::run_sweep(&scenario, &args),

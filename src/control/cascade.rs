@@ -34,7 +34,7 @@ use crate::world::trajectory::Reference;
 pub(crate) struct ObservedLoop {
     pub(crate) eso: EsoLoop,
     /// k·m (position) or k (attitude): the compensation is d̂ + `innovation_gain` · e_o.
-    innovation_gain: DVec3,
+    pub(crate) innovation_gain: DVec3,
 }
 
 /// What tells the two observed loops apart.
@@ -120,6 +120,18 @@ pub(crate) fn position_observer(
     ObservedLoop::new(&spec, &params.position, params, control_dt, (initial.position(), initial.velocity()))
 }
 
+/// The attitude loop's observer as the cascade wires it (Euler angles, the disturbance in rad/s²), started
+/// on `initial`, with its stability report.
+pub(crate) fn attitude_observer(
+    params: &ControllerParams,
+    control_dt: f64,
+    initial: &Measurement,
+) -> (ObservedLoop, ObserverReport) {
+    let spec =
+        LoopSpec { name: "attitude", axes: ["φ", "θ", "ψ"], beta3_name: "β3", input_gain: 1.0, unit_scale: 1.0 };
+    ObservedLoop::new(&spec, &params.attitude, params, control_dt, (initial.attitude(), initial.euler_rates()))
+}
+
 impl<L: LoopLaw> Cascade<L> {
     /// A controller configured by `params` that believes the vehicle is `model`, runs every `control_dt`
     /// seconds and starts its observers on the `initial` measurement.
@@ -128,18 +140,10 @@ impl<L: LoopLaw> Cascade<L> {
         let mut position_observer = None;
         let mut attitude_observer = None;
         if params.kind.has_observer() {
-            let attitude = LoopSpec {
-                name: "attitude",
-                axes: ["φ", "θ", "ψ"],
-                beta3_name: "β3",
-                input_gain: 1.0,
-                unit_scale: 1.0,
-            };
             let (observer, report) = self::position_observer(params, model, control_dt, initial);
             position_observer = Some(observer);
             reports.push(report);
-            let start = (initial.attitude(), initial.euler_rates());
-            let (observer, report) = ObservedLoop::new(&attitude, &params.attitude, params, control_dt, start);
+            let (observer, report) = self::attitude_observer(params, control_dt, initial);
             attitude_observer = Some(observer);
             reports.push(report);
         }

@@ -58,6 +58,19 @@ impl CommandFilterParams {
     }
 }
 
+/// A [`CommandFilter`]'s constants: its mode, period h, the difference low-pass gain 1 − e^{−h/τ}, ωn, ζ,
+/// and the zero-order-hold transition x⁺ = Φ x + Γ u.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FilterCoefficients {
+    pub mode: CommandDerivatives,
+    pub h: f64,
+    pub smoothing: f64,
+    pub omega: f64,
+    pub zeta: f64,
+    pub phi: [[f64; 2]; 2],
+    pub gamma: [f64; 2],
+}
+
 /// A bank of identical second-order filters, one per component of a `DVec2` input (roll and pitch).
 #[derive(Clone, Debug, PartialEq)]
 pub struct CommandFilter {
@@ -109,6 +122,19 @@ impl CommandFilter {
             value: DVec2::ZERO,
             rate: DVec2::ZERO,
             started: false,
+        }
+    }
+
+    /// The filter's constants, for code that must run this very filter elsewhere (`codegen`).
+    pub fn coefficients(&self) -> FilterCoefficients {
+        FilterCoefficients {
+            mode: self.mode,
+            h: self.h,
+            smoothing: self.smoothing,
+            omega: self.omega,
+            zeta: self.zeta,
+            phi: self.phi,
+            gamma: self.gamma,
         }
     }
 

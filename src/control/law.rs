@@ -55,6 +55,13 @@ pub struct SlidingMode {
     boundary_layer: f64,
 }
 
+impl SlidingMode {
+    /// c, k_s, the switching function and the boundary layer Φ, for code that runs this law elsewhere.
+    pub fn parts(&self) -> (DVec3, DVec3, Switching, f64) {
+        (self.c, self.k_s, self.switching, self.boundary_layer)
+    }
+}
+
 impl LoopLaw for SlidingMode {
     fn new(params: &ControllerParams, which: Loop) -> Self {
         let gains = which.pick(&params.position, &params.attitude);
@@ -81,6 +88,13 @@ pub struct Pid {
     ki: DVec3,
     kd: DVec3,
     integral: DVec3,
+}
+
+impl Pid {
+    /// kp, ki, kd, for code that runs this law elsewhere.
+    pub fn gains(&self) -> (DVec3, DVec3, DVec3) {
+        (self.kp, self.ki, self.kd)
+    }
 }
 
 impl LoopLaw for Pid {

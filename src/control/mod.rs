@@ -17,6 +17,7 @@ pub mod px4;
 pub mod switching;
 
 pub use cascade::{Cascade, wired_observer_gains};
+pub(crate) use cascade::{attitude_observer, position_observer};
 pub use command_filter::{CommandDerivatives, CommandFilter, CommandFilterParams};
 pub use law::{Loop, LoopLaw, Pid, SlidingMode};
 pub use open_loop::OpenLoop;

@@ -200,6 +200,21 @@ impl ObserverReport {
     }
 }
 
+/// The coefficients of an [`EsoLoop`]'s update, as [`EsoLoop::update`] applies them:
+/// ŷ⁺ = ŷ + f01 v̂ + f02 â + g0 a + l[0] e_o, v̂⁺ = v̂ + f12 â + g1 a + l[1] e_o, â⁺ = â + l[2] e_o, and
+/// d̂ = `disturbance_scale` â.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EsoCoefficients {
+    pub f01: f64,
+    pub f02: f64,
+    pub f12: f64,
+    pub g0: f64,
+    pub g1: f64,
+    /// Rows (value, rate, disturbance) of the innovation gain, per axis.
+    pub l: [DVec3; 3],
+    pub disturbance_scale: f64,
+}
+
 /// The discrete update z⁺ = F z + G a + L e_o shared by the three channels of one loop, the channels held
 /// as columns: `value` = (ŷx, ŷy, ŷz), and so on.
 #[derive(Clone, Debug, PartialEq)]
@@ -247,6 +262,19 @@ impl EsoLoop {
             value: y0,
             rate: rate0,
             accel: DVec3::ZERO,
+        }
+    }
+
+    /// The update's coefficients, for code that must run this very update elsewhere (`codegen`).
+    pub fn coefficients(&self) -> EsoCoefficients {
+        EsoCoefficients {
+            f01: self.f01,
+            f02: self.f02,
+            f12: self.f12,
+            g0: self.g0,
+            g1: self.g1,
+            l: self.l,
+            disturbance_scale: self.disturbance_scale,
         }
     }
 

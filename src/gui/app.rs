@@ -112,6 +112,7 @@ pub struct QuadsimApp {
     pub(super) mesh: Mesh,
     pub(super) export_scenario: String,
     pub(super) export_rrd: String,
+    pub(super) export_code: String,
     pub(super) session_path: String,
     pub(super) status: String,
     pub(super) screenshot: Option<ScreenshotRequest>,
@@ -167,6 +168,7 @@ impl QuadsimApp {
             export_scenario: "tuned.toml".into(),
             session_path: "session.toml".into(),
             export_rrd: "tuned.rrd".into(),
+            export_code: "controller".into(),
             status: options
                 .load_error
                 .map(|e| format!("could not open the scenario: {e}"))

@@ -65,6 +65,32 @@ impl QuadsimApp {
             }
         });
         ui.horizontal(|ui| {
+            ui.add(egui::TextEdit::singleline(&mut self.export_code).desired_width(150.0).hint_text("folder"))
+                .labelled_by(ui.label("Controller").id);
+            let kind = self.bench.settings.controller.kind;
+            let exportable = crate::codegen::exportable(kind);
+            let hover = if exportable {
+                format!(
+                    "{kind} with the current gains as code for a flight computer, with a replay of the run and \
+                     the check that the code gives quadsim's commands (quadsim export --lang)"
+                )
+            } else {
+                format!(
+                    "quadsim has no code generator for {kind}; it has one for {}",
+                    crate::codegen::exportable_names()
+                )
+            };
+            for language in crate::codegen::Language::ALL {
+                let button = egui::Button::new(format!("Export {}", language.name().to_uppercase()));
+                if ui.add_enabled(exportable, button).on_hover_text(&hover).on_disabled_hover_text(&hover).clicked() {
+                    let path = PathBuf::from(&self.export_code);
+                    if let Err(e) = self.export_code(&path, language) {
+                        self.status = format!("{e:#}");
+                    }
+                }
+            }
+        });
+        ui.horizontal(|ui| {
             ui.add(egui::TextEdit::singleline(&mut self.session_path).desired_width(150.0).hint_text("session.toml"))
                 .labelled_by(ui.label("Session").id);
             let hover = "the settings, the scenario they came from and every pinned run, as TOML";
@@ -93,6 +119,25 @@ impl QuadsimApp {
         let file = crate::support::output::Output::create("save scenario", path)?;
         file.commit_bytes(self.bench.settings.to_toml().as_bytes())?;
         self.status = format!("saved {}", path.display());
+        Ok(())
+    }
+
+    /// Writes the current controller with the current gains as code in `language` into the new folder
+    /// `path`, with the replay of the current settings' run and its check: what `quadsim export --lang`
+    /// writes for the saved scenario.
+    pub fn export_code(&mut self, path: &Path, language: crate::codegen::Language) -> anyhow::Result<()> {
+        crate::support::output::check_new_folder("export controller", path)?;
+        let settings = &self.bench.settings;
+        let kind = settings.controller.kind;
+        let origin = format!(
+            "Exported by the quadsim {} app (controller {kind}, control period {} s).",
+            env!("CARGO_PKG_VERSION"),
+            settings.sim.control_period()
+        );
+        let seconds = Some(crate::codegen::REPLAY_SECONDS);
+        let export = crate::codegen::export(settings, kind, language, seconds, &origin)?;
+        let shown = crate::support::output::commit_folder("export controller", path, &export.files)?;
+        self.status = format!("{kind} as {language}: {shown} ({} control steps in replay.csv)", export.steps);
         Ok(())
     }
 

@@ -80,6 +80,12 @@ impl SimParams {
         self.control_dt.map_or(1, |c| (c / self.dt).round().max(1.0) as usize)
     }
 
+    /// The control period h (s) as flown: a whole number of integration steps, `sim.control_dt` rounded to
+    /// one.
+    pub fn control_period(&self) -> f64 {
+        self.control_every() as f64 * self.dt
+    }
+
     /// The ranges of `sim.*`: the step, the control period a whole number of steps, the latency a whole
     /// number of control periods.
     pub fn check(&self, c: &mut Checker) {
@@ -110,7 +116,7 @@ impl SimParams {
         c.limit("sim.divergence.max_body_rate", div.max_body_rate, Self::MAX_BODY_RATE);
         c.delay("sim.control_latency", self.control_latency, self.dt, self.duration);
         // A command takes effect at a control step, where the observers expect the command in effect.
-        let control_dt = self.control_every() as f64 * self.dt;
+        let control_dt = self.control_period();
         if self.control_every() > 1 && !is_whole(self.control_latency / control_dt) {
             c.depending_on("sim.control_dt", |c| {
                 c.fail(

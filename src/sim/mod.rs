@@ -125,23 +125,17 @@ pub struct Simulation {
 }
 
 /// `scenario`'s controller flown as `kind`, believing the controller's model, started on `initial`.
-fn controller(scenario: &Scenario, kind: ControllerKind, initial: &State) -> Box<dyn Controller> {
+fn controller(scenario: &Scenario, kind: ControllerKind, initial: &Measurement) -> Box<dyn Controller> {
     let mut params = scenario.controller;
     params.kind = kind;
-    let control_dt = scenario.sim.control_every() as f64 * scenario.sim.dt;
-    crate::control::build(
-        &params,
-        &scenario.model_params(),
-        &scenario.vehicle.rotors,
-        control_dt,
-        &Measurement::of_state(0.0, initial),
-    )
+    let control_dt = scenario.sim.control_period();
+    crate::control::build(&params, &scenario.model_params(), &scenario.vehicle.rotors, control_dt, initial)
 }
 
 /// The stability reports of `scenario`'s observers as wired, without preparing a run (they do not depend
 /// on the state the observers start from).
 pub fn observer_reports(scenario: &Scenario) -> Vec<ObserverReport> {
-    controller(scenario, scenario.controller.kind, &State::default()).observer_reports()
+    controller(scenario, scenario.controller.kind, &Measurement::of_state(0.0, &State::default())).observer_reports()
 }
 
 impl Simulation {
@@ -152,7 +146,20 @@ impl Simulation {
 
     /// A run of `scenario` flown by `kind` instead of the scenario's controller.
     pub fn with_controller(scenario: &Scenario, kind: ControllerKind) -> Self {
-        Self::flown_by(scenario, |initial| controller(scenario, kind, initial))
+        Self::flown_by(scenario, |initial| controller(scenario, kind, &Measurement::of_state(0.0, initial)))
+    }
+
+    /// A run of `scenario` flown by `kind` handed to `wrap` with the measurement it starts on: a wrapper
+    /// that watches the built-in controller (`codegen`'s replay recorder) flies the run the built-in flies.
+    pub fn with_wrapped(
+        scenario: &Scenario,
+        kind: ControllerKind,
+        wrap: impl FnOnce(&Measurement, Box<dyn Controller>) -> Box<dyn Controller>,
+    ) -> Self {
+        Self::flown_by(scenario, |initial| {
+            let start = Measurement::of_state(0.0, initial);
+            wrap(&start, controller(scenario, kind, &start))
+        })
     }
 
     /// A run of `scenario` flown by a controller of the caller's (a plug-in: any [`Controller`]), made by

@@ -358,6 +358,59 @@ fn follow_links(path: &Path) -> Result<PathBuf> {
     bail!("too many levels of symbolic links")
 }
 
+/// Checks that `target` can become a new folder of outputs for `flag`: it must not exist (quadsim never
+/// replaces a folder, nor writes into one that is not its own), and its parent must be a folder.
+pub fn check_new_folder(flag: &str, target: &Path) -> Result<()> {
+    let shown = target.display();
+    if std::fs::symlink_metadata(target).is_ok() {
+        bail!("{flag} {shown}: exists; give a new folder (quadsim does not write into or replace one)");
+    }
+    let parent = folder_of(target);
+    if !parent.is_dir() {
+        bail!("{flag} {shown}: the folder {} does not exist", parent.display());
+    }
+    Ok(())
+}
+
+/// Writes `files` (name, content) as the new folder `target`, whole or not at all: into a hidden partial
+/// folder beside it, each file fsynced, then renamed into place (a signal meanwhile removes the partial
+/// folder). Refused as [`check_new_folder`] refuses. Returns the folder as shown.
+pub fn commit_folder(flag: &str, target: &Path, files: &[(String, Vec<u8>)]) -> Result<String> {
+    check_new_folder(flag, target)?;
+    let shown = target.display().to_string();
+    let partial = partial_path(target);
+    {
+        let mut partials = lock(&PARTIALS);
+        std::fs::create_dir(&partial).with_context(|| format!("{flag} {shown}: cannot create the folder"))?;
+        partials.push(partial.clone());
+    }
+    let written = (|| -> Result<()> {
+        for (name, bytes) in files {
+            let path = partial.join(name);
+            if let Some(folder) = path.parent() {
+                std::fs::create_dir_all(folder)?;
+            }
+            let mut file = File::create(path)?;
+            file.write_all(bytes)?;
+            file.sync_all()?;
+        }
+        check_new_folder(flag, target)?;
+        let partials = lock(&PARTIALS);
+        std::fs::rename(&partial, target)?;
+        drop(partials);
+        Ok(())
+    })();
+    let mut partials = lock(&PARTIALS);
+    partials.retain(|p| p != &partial);
+    if let Err(e) = written {
+        let _ = std::fs::remove_dir_all(&partial);
+        return Err(e.context(format!("{flag} {shown}: cannot write the folder")));
+    }
+    drop(partials);
+    let _ = File::open(folder_of(target)).and_then(|f| f.sync_all());
+    Ok(shown)
+}
+
 /// Says what the process is doing, for the message a signal prints ("run scenarios/paper_spiral.toml").
 pub fn set_activity(what: impl Into<String>) {
     *lock(&ACTIVITY) = what.into();
@@ -376,7 +429,7 @@ pub fn install_signal_handlers() -> Result<()> {
                 let partials = lock(&PARTIALS);
                 let removed: Vec<String> = partials
                     .iter()
-                    .filter(|p| std::fs::remove_file(p).is_ok())
+                    .filter(|p| std::fs::remove_file(p).is_ok() || std::fs::remove_dir_all(p).is_ok())
                     .map(|p| p.display().to_string())
                     .collect();
                 let name = if signal == SIGINT { "SIGINT" } else { "SIGTERM" };

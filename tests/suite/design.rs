@@ -33,7 +33,7 @@ fn designed_gains_keep_their_margins_and_fly_every_preset() {
     let mut paper_diverged = 0;
     for preset in Preset::ALL {
         let scenario = hover_gust(preset);
-        let h = scenario.sim.control_every() as f64 * scenario.sim.dt;
+        let h = scenario.sim.control_period();
         for kind in designed() {
             let d = design(&scenario, kind).unwrap_or_else(|e| panic!("{preset} {kind}: {e}"));
             for l in &d.margins {

@@ -141,6 +141,31 @@ fn exported_scenarios_reload_and_recordings_match_the_headless_ones() {
     assert_eq!(rows[4321].1, (r.state.position - r.reference.position).to_array().to_vec());
 }
 
+/// The app's *Export C* writes what `quadsim export --lang c` writes for the current settings (the replay
+/// of their run, the gains as they are now); an existing folder and a kind without a generator are errors.
+#[test]
+fn the_controller_exports_as_code_from_the_app() {
+    use quadsim::codegen::{self, Language};
+    let dir = tempfile::tempdir().unwrap();
+    let mut h = harness(short_paper());
+    h.state_mut().bench.settings.vehicle.params.mass = 1.3;
+    let out = dir.path().join("c");
+    h.state_mut().export_code(&out, Language::C).unwrap();
+    let settings = h.state().bench.settings.clone();
+    let source = std::fs::read_to_string(out.join("quadsim_controller.c")).unwrap();
+    assert!(source.contains(&format!("QS_MASS = {:?};", settings.model_params().mass)), "the gains as they are now");
+    let headless =
+        codegen::export(&settings, settings.controller.kind, Language::C, Some(codegen::REPLAY_SECONDS), "t").unwrap();
+    let replay = &headless.files.iter().find(|(name, _)| name == "replay.csv").unwrap().1;
+    assert!(std::fs::read(out.join("replay.csv")).unwrap() == *replay, "the headless export's replay");
+    let again = h.state_mut().export_code(&out, Language::C).unwrap_err().to_string();
+    assert!(again.contains("exists"), "{again}");
+    h.state_mut().bench.settings.controller.kind = quadsim::ControllerKind::Px4;
+    let px4 = h.state_mut().export_code(&dir.path().join("px4"), Language::Rust).unwrap_err().to_string();
+    assert!(px4.contains("no code generator for it"), "{px4}");
+    assert!(!dir.path().join("px4").exists());
+}
+
 /// The colour at pixel (x, y) of an RGBA8 image `w` wide.
 fn pixel(pixels: &[u8], w: u32, x: f32, y: f32) -> [u8; 3] {
     let i = ((y.round() as u32 * w + x.round() as u32) * 4) as usize;

@@ -8,6 +8,7 @@ mod audit;
 mod band;
 mod battery;
 mod cli;
+mod codegen;
 mod common;
 mod design;
 mod estimation;

@@ -38,7 +38,7 @@ fn a_built_in_flown_as_a_plug_in_is_the_built_in() {
     for (file, kind) in [("paper_spiral", "smc-ieso"), ("mocap_mems", "pid-eso"), ("rotor_limits", "smc")] {
         let settings = ["sim.duration=4".parse().unwrap(), format!("controller.kind={kind}").parse().unwrap()];
         let s = Scenario::load(&root().join(format!("scenarios/{file}.toml")), &settings).unwrap();
-        let control_dt = s.sim.control_every() as f64 * s.sim.dt;
+        let control_dt = s.sim.control_period();
         let mut built_in = Simulation::new(&s).run(&mut ());
         let mut plugged = Simulation::with_plugin(&s, |initial| {
             Box::new(Delegate(quadsim::control::build(
