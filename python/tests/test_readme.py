@@ -1,4 +1,5 @@
-"""The README's Python example runs as a new user would run it, and its numbers are the CLI's."""
+"""The docs' Python example (docs/src/python.md) runs as a new user would run it, and its numbers are the
+CLI's."""
 
 import json
 import os
@@ -10,10 +11,9 @@ from conftest import ROOT, cli, without_margins, without_wall_time
 
 
 def readme_example() -> str:
-    text = (ROOT / "README.md").read_text()
-    section = text.split("\n## From Python\n", 1)[1].split("\n## ", 1)[0]
+    section = (ROOT / "docs" / "src" / "python.md").read_text().split("\n## ", 1)[0]
     blocks = re.findall(r"```python\n(.*?)```", section, re.S)
-    assert blocks, "the README's From Python section has no python block"
+    assert blocks, "docs/src/python.md has no python block"
     return blocks[0]
 
 
@@ -23,7 +23,7 @@ def test_the_readme_example_runs_and_agrees_with_the_cli(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     os.symlink(ROOT / "scenarios", tmp_path / "scenarios")
     names = {}
-    exec(compile(readme_example(), "README.md (From Python)", "exec"), names)
+    exec(compile(readme_example(), "docs/src/python.md", "exec"), names)
     assert (tmp_path / "sweep.png").stat().st_size > 0
     assert (tmp_path / "best.rrd").stat().st_size > 0
     k = names["best"]

@@ -81,7 +81,7 @@ pub fn value_of(scenario: &Scenario, key: &str) -> Result<Value> {
     let node =
         crate::scenario::current_value(&table, &segments).with_context(|| match crate::scenario::suggest(name) {
             Some(near) => format!("`{key}` is not a scenario key; did you mean `{near}`?"),
-            None => format!("`{key}` is not a scenario key (see the README's key table, or `quadsim show`)"),
+            None => format!("`{key}` is not a scenario key (see docs/src/keys.md, or `quadsim show`)"),
         })?;
     // An entry of a list of tables must exist: the template would otherwise answer for it.
     for at in (0..segments.len()).filter(|&at| segments[at].ends_with(']')) {

@@ -41,7 +41,7 @@ pub fn print_table4(m: &Metrics) {
         };
         say!("{label:<52} {}   {}", fmt(paper), fmt(ours));
     }
-    say!("(attitude disturbance against the paper's truth, eq. 46; see the README for what differs and why)");
+    say!("(attitude disturbance against the paper's truth, eq. 46; see docs/src/paper.md for what differs and why)");
 }
 
 /// One table for several runs: a row per metric and axis, a column per controller.

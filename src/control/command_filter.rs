@@ -1,5 +1,5 @@
 //! Where eq. 51 gets φ̇_d, φ̈_d, θ̇_d, θ̈_d from, which the paper does not say (`controller.command_derivatives`):
-//! - `filter` (EQUATIONS.md, decision 3): the second-order command filter ẋ1 = x2,
+//! - `filter` (decision 3, docs/src/decisions.md): the second-order command filter ẋ1 = x2,
 //!   ẋ2 = ωn² (u − x1) − 2ζωn x2, discretised exactly for an input held over the control period; its rate
 //!   and acceleration are the derivatives;
 //! - `none`: the derivatives taken as zero, as a paper that does not mention them may have done;

@@ -148,7 +148,7 @@ crate::named_enum! {
 }
 
 crate::named_enum! {
-    /// What the observers are fed (EQUATIONS.md, decision 1).
+    /// What the observers are fed (decision 1, docs/src/decisions.md).
     pub enum ObserverFeed {
         /// The control actually applied, compensation included: the standard ESO error dynamics
         /// λ³ + β1 λ² + β2 λ + β3' (our reading).
@@ -160,7 +160,7 @@ crate::named_enum! {
 }
 
 crate::named_enum! {
-    /// What the x/y observers take as their acceleration input (EQUATIONS.md, decision 2).
+    /// What the x/y observers take as their acceleration input (decision 2, docs/src/decisions.md).
     pub enum XyObserverInput {
         /// The acceleration realised at the measured attitude, u1 (R(η) e3)_{x,y} / m, as eq. 10 does for z.
         Realised => "realised",

@@ -1,4 +1,4 @@
-//! The simulation loop: one control step as EQUATIONS.md's decision 4 fixes it, at the controller's rate,
+//! The simulation loop: one control step as decision 4 fixes it (docs/src/decisions.md), at the controller's rate,
 //! with RK4 integration of the plant in between. The desktop app, the headless runs and the tests all
 //! drive this one loop.
 

@@ -1,5 +1,5 @@
 //! Sense and estimate: the stage of the loop between the plant's truth and the controller
-//! (truth → sensors → estimator → controller, DESIGN.md).
+//! (truth → sensors → estimator → controller; docs/src/robustness.md).
 //!
 //! At each integration step the sensors due sample the truth at t_k (the accelerometer its left-limit
 //! specific force: the force held over the period that ends at t_k, so its first sample is at the end of

@@ -88,7 +88,7 @@ fn no_rotor_goes_below_its_idle_speed() {
 /// The paper's experiment names its idealisation: the thrust and torques act as commanded, no rotor speed
 /// is recorded as if a rotor had made them, and the squared speeds its command needs (recorded beside it)
 /// are eq. 3 inverted by hand — negative at the start, where the paper's own run needs a rotor to spin
-/// backwards, and all positive after 0.13 s (the README's claim).
+/// backwards, and all positive after 0.13 s (the docs' claim, docs/src/scenarios.md).
 #[test]
 fn the_ideal_wrench_is_named_and_records_no_rotor_speeds() {
     let paper = Scenario::load(&root().join("scenarios/paper_spiral.toml"), &[]).unwrap();

@@ -48,7 +48,7 @@ fn designed_gains_keep_their_margins_and_fly_every_preset() {
             }
             let m = Simulation::new(&d.scenario).run(&mut ());
             assert!(!m.diverged, "{preset} {kind} designed: {}", m.status_line());
-            // It holds the hover through the gust; how tightly is tuning's job (the README's table).
+            // It holds the hover through the gust; how tightly is tuning's job (the design table of docs/src/design.md).
             let worst = m.position_max_error_m.iter().copied().fold(0.0, f64::max);
             assert!(worst < 10.0, "{preset} {kind} designed holds the hover: max error {worst} m");
             let paper = Simulation::with_controller(&scenario, kind).run(&mut ());

@@ -1,5 +1,5 @@
 //! The paper's experiment: bounds a correct implementation must meet and a wrong one would miss, and the
-//! paper's comparative claims where our own independent checks support them (README: "Reproducing the
+//! paper's comparative claims where our own independent checks support them (docs/src/paper.md: "Reproducing the
 //! paper" lists the claims that do not hold).
 
 use quadsim::control::ControllerKind;
@@ -70,7 +70,7 @@ fn force_disturbances_are_estimated_within_a_tenth_of_a_second() {
 }
 
 #[test]
-fn the_paper_literal_wirings_fail_as_equations_md_says() {
+fn the_paper_literal_wirings_fail_as_decisions_1_and_2_say() {
     // Decision 1: the eq. 16 loop with k = β2 violates Routh–Hurwitz and diverges.
     let m = run(&paper_with(&["controller.observer_feed=paper-eq16"]));
     assert!(!m.observer_stable);
@@ -99,7 +99,7 @@ fn ieso_compensation_beats_a_plain_eso_and_no_observer() {
     for axis in 0..3 {
         assert!(effective[axis] * 4.0 < plain[axis], "axis {axis}: {effective:?} vs {plain:?}");
     }
-    // k does not change d̂ itself (EQUATIONS.md): the raw estimates agree closely.
+    // k does not change d̂ itself (docs/src/decisions.md): the raw estimates agree closely.
     let (a, b) = (
         ieso.force_disturbance_estimation_rmse_after_transient_n.unwrap(),
         eso.force_disturbance_estimation_rmse_after_transient_n.unwrap(),
@@ -171,15 +171,15 @@ fn runs_are_deterministic() {
     assert_ne!(run(&other).position_rmse_m, a.position_rmse_m, "the seed matters");
 }
 
-/// The README's "what each controller survives" tables (the harsher world's and the sensors'): scenario
+/// The docs' "what each controller survives" tables (`docs/src/robustness.md`) (the harsher world's and the sensors'): scenario
 /// name → one cell per feedback controller, in the order of `ControllerKind::ALL` (smc-ieso, smc-eso, smc,
 /// pid, pid-eso, se3).
 fn survival_table() -> std::collections::BTreeMap<String, Vec<String>> {
-    let readme = std::fs::read_to_string(crate::common::root().join("README.md")).unwrap();
-    ["### A harsher world", "### Truth and belief"]
+    let readme = std::fs::read_to_string(crate::common::root().join("docs/src/robustness.md")).unwrap();
+    ["## A harsher world", "## Truth and belief"]
         .iter()
         .flat_map(|heading| {
-            let section = readme.split(heading).nth(1).expect("the README's survival table").to_string();
+            let section = readme.split(heading).nth(1).expect("the docs' survival table").to_string();
             section
                 .lines()
                 .skip_while(|l| !l.starts_with("| scenario"))
@@ -198,8 +198,8 @@ fn survival_table() -> std::collections::BTreeMap<String, Vec<String>> {
 }
 
 #[test]
-fn every_shipped_scenario_runs_and_fails_only_where_the_readme_says() {
-    // Each scenario flies with every controller; a run may diverge or crash only where the README's
+fn every_shipped_scenario_runs_and_fails_only_where_the_docs_say() {
+    // Each scenario flies with every controller; a run may diverge or crash only where the docs'
     // survival table says it does, and every run the table calls a crash or a divergence must be one.
     let table = survival_table();
     assert_eq!(table.len(), 9, "{table:?}");
@@ -214,10 +214,10 @@ fn every_shipped_scenario_runs_and_fails_only_where_the_readme_says() {
                 let m = Simulation::with_controller(&scenario, kind).run(&mut ());
                 let said = table.get(&name).map(|cells| &cells[i]);
                 let fails = said.is_some_and(|c| c.contains("crashes") || c.contains("diverges"));
-                assert_eq!(m.diverged, fails, "{name} with {kind}: {} (README: {said:?})", m.status_line());
+                assert_eq!(m.diverged, fails, "{name} with {kind}: {} (docs: {said:?})", m.status_line());
                 if let Some(cell) = said.filter(|c| c.contains("crashes")) {
                     let cause = m.divergence_cause.unwrap_or_default();
-                    assert!(cause.contains("hit the ground"), "{name} with {kind}: {cause} (README: {cell})");
+                    assert!(cause.contains("hit the ground"), "{name} with {kind}: {cause} (docs: {cell})");
                 }
             }
             assert!(run(&scenario).observer_stable, "{}", path.display());

@@ -879,7 +879,7 @@ fn the_bode_plot_and_the_locus_are_the_librarys() {
     }
 }
 
-/// The README's tuning workflow, flown through the app as a user would and photographed (not run by CI:
+/// The tuning workflow of docs/src/design.md, flown through the app as a user would and photographed (not run by CI:
 /// `cargo test --release --test suite -- --ignored readme_workflow` writes `target/readme/*.png`, which
 /// go into `assets/readme/` as 256-colour PNGs, the first scaled to 1200 px wide).
 #[test]

@@ -11,6 +11,7 @@ mod cli;
 mod codegen;
 mod common;
 mod design;
+mod docs;
 mod estimation;
 mod experiment;
 mod frames;

@@ -114,7 +114,7 @@ fn mixer_round_trips_and_matches_eq3() {
     let hover = mixer.speed_squared([params.mass * params.gravity, 0.0, 0.0, 0.0]);
     for s in &hover[..4] {
         assert_close(*s, 1.2 * 9.81 / (4.0 * 1.2e-6), 1e-6, "hover ω²");
-        assert_close(s.sqrt(), 1566.0, 1.0, "hover speed (EQUATIONS.md: about 1566 rad/s)");
+        assert_close(s.sqrt(), 1566.0, 1.0, "hover speed (the paper's Table 2: about 1566 rad/s)");
     }
 }
 
@@ -156,7 +156,7 @@ fn bandwidth_gains_put_a_triple_pole_at_minus_omega0() {
 
 #[test]
 fn table3_position_gains_are_not_a_triple_pole() {
-    // EQUATIONS.md: with d̂ in newtons the position ESO's constant term is β3/m, not ω0³.
+    // docs/src/decisions.md: with d̂ in newtons the position ESO's constant term is β3/m, not ω0³.
     let gains = EsoGains { beta1: 300.0, beta2: 3.0e4, beta3: 1.0e6 };
     let p = error_polynomial(&gains, 1.0 / 1.2);
     assert_close(p.a0, 1.0e6 / 1.2, 1e-6, "β3/m");

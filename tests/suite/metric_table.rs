@@ -1,4 +1,4 @@
-//! The metric registry against what it must agree with: the README's documented keys and order, the JSON,
+//! The metric registry against what it must agree with: the documented keys and order (docs/src/metrics.md), the JSON,
 //! the units the keys' suffixes promise, and the selectors.
 
 use quadsim::metrics::registry::Window;
@@ -7,11 +7,10 @@ use quadsim::{Scenario, Simulation};
 
 use crate::common::{paper_with, root};
 
-/// The keys of the README's Metrics table, in order, read from the README itself.
+/// The keys of the Metrics reference (`docs/src/metrics.md`), in order, read from the page itself.
 fn readme_keys() -> Vec<String> {
-    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
-    let section = readme.split("\n## Metrics\n").nth(1).expect("a Metrics section");
-    let section = section.split("\n## ").next().unwrap();
+    let page = std::fs::read_to_string(root().join("docs/src/metrics.md")).unwrap();
+    let section = page.split("\n## ").next().unwrap();
     let mut keys = Vec::new();
     for line in section.lines().filter(|l| l.starts_with("| `")) {
         let first_cell = line.trim_start_matches('|').split(" | ").next().unwrap();
@@ -23,7 +22,7 @@ fn readme_keys() -> Vec<String> {
 #[test]
 fn the_registry_is_the_readmes_table_and_the_json() {
     let registry: Vec<String> = METRICS.iter().map(|d| d.key.to_string()).collect();
-    assert_eq!(readme_keys(), registry, "README's Metrics table lists the registry's keys in its order");
+    assert_eq!(readme_keys(), registry, "docs/src/metrics.md's table lists the registry's keys in its order");
     let mut unique = registry.clone();
     unique.sort();
     unique.dedup();

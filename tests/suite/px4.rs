@@ -317,7 +317,7 @@ fn pxs_parameters_carry_its_names_defaults_and_ranges() {
     assert_eq!(s.controller.px4.mc_roll_p, 7.0);
 }
 
-/// At PX4's defaults, px4 flies the shipped scenarios where the README's survival tables say so (see
+/// At PX4's defaults, px4 flies the shipped scenarios where the docs' survival tables say so (`docs/src/robustness.md`) (see
 /// `experiment`), rights the 120° upset and ends on its setpoint, and a hover holds its altitude
 /// with the hover thrust the estimator would have found.
 #[test]

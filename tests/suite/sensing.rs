@@ -145,7 +145,7 @@ fn an_outage_loses_its_fixes_and_is_measured() {
     assert_eq!(m.outage_max_error_m, Some(o.max_error_during_m));
 }
 
-/// The study of the README and the report: with noise the position error after the transient has an
+/// The study of docs/src/robustness.md and the report: with noise the position error after the transient has an
 /// interior minimum over the position observer's bandwidth, and raising the noise moves it to a lower
 /// bandwidth; without noise more bandwidth always helps.
 #[test]

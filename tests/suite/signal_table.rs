@@ -115,9 +115,9 @@ fn the_csv_and_the_recording_carry_each_signal_as_the_table_says() {
 
 #[test]
 fn the_readme_lists_the_signal_table() {
-    // The README's reference of the series is generated from the table: run this test with
+    // The docs' reference of the series (`docs/src/recordings.md`) is generated from the table: run this test with
     // QUADSIM_WRITE_DOCS=1 to write it after changing the table.
-    let path = root().join("README.md");
+    let path = root().join("docs/src/recordings.md");
     let readme = std::fs::read_to_string(&path).unwrap();
     let (begin, end) = ("<!-- signals:begin", "<!-- signals:end -->");
     let start = readme.find(begin).expect("a signals:begin marker")
@@ -132,7 +132,7 @@ fn the_readme_lists_the_signal_table() {
     assert_eq!(
         readme[start..stop],
         table,
-        "README.md's signal table is not the table's; QUADSIM_WRITE_DOCS=1 writes it"
+        "docs/src/recordings.md's signal table is not the table's; QUADSIM_WRITE_DOCS=1 writes it"
     );
 }
 

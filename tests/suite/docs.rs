@@ -1,0 +1,141 @@
+//! The documentation as a reader meets it: the README a front page, the book's chapters all in its table of
+//! contents, every relative link and anchor leading somewhere, and no citation of a file the repository
+//! does not hold.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+use crate::common::root;
+
+/// The Markdown files a reader opens: the README, CONTRIBUTING.md and the book's chapters.
+fn pages() -> Vec<PathBuf> {
+    let mut pages = vec![root().join("README.md"), root().join("CONTRIBUTING.md")];
+    let mut chapters: Vec<PathBuf> = std::fs::read_dir(root().join("docs/src"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "md"))
+        .collect();
+    chapters.sort();
+    pages.extend(chapters);
+    pages
+}
+
+/// A heading's anchor as GitHub and mdBook make it: lower case, spaces to hyphens, punctuation dropped.
+fn anchor(heading: &str) -> String {
+    heading
+        .trim()
+        .to_lowercase()
+        .chars()
+        .filter(|c| c.is_alphanumeric() || *c == '-' || *c == ' ' || *c == '_')
+        .map(|c| if c == ' ' { '-' } else { c })
+        .collect()
+}
+
+/// The lines of `text` outside fenced code blocks.
+fn prose(text: &str) -> Vec<&str> {
+    let mut fenced = false;
+    text.lines()
+        .filter(|l| {
+            if l.starts_with("```") {
+                fenced = !fenced;
+                return false;
+            }
+            !fenced
+        })
+        .collect()
+}
+
+fn anchors(page: &Path) -> BTreeSet<String> {
+    let text = std::fs::read_to_string(page).unwrap();
+    prose(&text).into_iter().filter_map(|l| l.strip_prefix('#')).map(|l| anchor(l.trim_start_matches('#'))).collect()
+}
+
+/// The relative links of a page: (target path, anchor).
+fn links(text: &str) -> Vec<(String, Option<String>)> {
+    let mut found = Vec::new();
+    for line in prose(text) {
+        let mut rest = line;
+        while let Some(at) = rest.find("](") {
+            let after = &rest[at + 2..];
+            let end = after.find(')').unwrap_or(after.len());
+            let target = &after[..end];
+            rest = &after[end..];
+            if target.starts_with("http") || target.starts_with("mailto:") || target.contains(' ') {
+                continue;
+            }
+            let (path, anchor) = match target.split_once('#') {
+                Some((p, a)) => (p.to_string(), Some(a.to_string())),
+                None => (target.to_string(), None),
+            };
+            found.push((path, anchor));
+        }
+    }
+    found
+}
+
+#[test]
+fn every_relative_link_and_anchor_leads_somewhere() {
+    let mut checked = 0;
+    for page in pages() {
+        let text = std::fs::read_to_string(&page).unwrap();
+        for (path, fragment) in links(&text) {
+            let target = if path.is_empty() { page.clone() } else { page.parent().unwrap().join(&path) };
+            assert!(target.exists(), "{}: the link {path} leads nowhere", page.display());
+            if let Some(fragment) = fragment {
+                assert!(
+                    anchors(&target).contains(&fragment),
+                    "{}: {path}#{fragment} is no heading of {}",
+                    page.display(),
+                    target.display()
+                );
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked > 40, "{checked} links checked");
+}
+
+#[test]
+fn the_readme_is_a_front_page_and_the_book_lists_every_chapter() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    assert!(readme.lines().count() < 250, "the README is {} lines", readme.lines().count());
+    let summary = std::fs::read_to_string(root().join("docs/src/SUMMARY.md")).unwrap();
+    let listed: BTreeSet<String> = links(&summary).into_iter().map(|(p, _)| p).collect();
+    for page in pages().iter().filter(|p| p.starts_with(root().join("docs/src"))) {
+        let name = page.file_name().unwrap().to_string_lossy().into_owned();
+        if name != "SUMMARY.md" {
+            assert!(listed.contains(&name), "docs/src/{name} is not in SUMMARY.md");
+        }
+    }
+}
+
+/// The project's equations and decisions are its own pages; nothing cites working files it does not ship.
+#[test]
+fn nothing_cites_a_file_the_repository_does_not_hold() {
+    let mut files = pages();
+    for dir in ["src", "tests", "scenarios", "python/quadsim", "python/tests", "examples", "benches"] {
+        let mut stack = vec![root().join(dir)];
+        while let Some(d) = stack.pop() {
+            for e in std::fs::read_dir(&d).unwrap() {
+                let p = e.unwrap().path();
+                if p.is_dir() {
+                    stack.push(p);
+                } else {
+                    files.push(p);
+                }
+            }
+        }
+    }
+    // Spelled in two halves, so that this file does not cite them itself.
+    let cited = [format!("{}.md", "EQUATIONS"), format!("{}.md", "DESIGN")];
+    for file in files {
+        let Ok(text) = std::fs::read_to_string(&file) else { continue };
+        for name in &cited {
+            assert!(
+                !text.contains(name.as_str()),
+                "{} cites {name}, which the repository does not hold",
+                file.display()
+            );
+        }
+    }
+}
