@@ -293,7 +293,8 @@ impl QuadsimApp {
 
     /// "Fail rotor now": which rotor, to what effectiveness, and the button.
     pub(super) fn live_fault_row(&mut self, ui: &mut egui::Ui) {
-        ui.horizontal_wrapped(|ui| {
+        // Two rows: the three side by side are wider than the panel is at 1280 points.
+        ui.horizontal(|ui| {
             let mut rotor = f64::from(self.live_fault.rotor);
             let rotors = self.live.scenario.vehicle.params.rotor_count() as f64;
             if ui
@@ -304,7 +305,6 @@ impl QuadsimApp {
             {
                 self.live_fault.rotor = rotor as u32;
             }
-            ui.add(egui::Slider::new(&mut self.live_fault.effectiveness, 0.0..=1.0).text("Live fault η"));
             let fail = ui
                 .button("Fail rotor now")
                 .on_hover_text("sets the rotor's effectiveness to η in the live run, now, unknown to the controller");
@@ -312,6 +312,7 @@ impl QuadsimApp {
                 self.fail_rotor_now();
             }
         });
+        ui.add(egui::Slider::new(&mut self.live_fault.effectiveness, 0.0..=1.0).text("Live fault η"));
     }
 
     /// "Lose position now": for how long, and the button (with sensors only).
@@ -836,8 +837,9 @@ impl eframe::App for QuadsimApp {
             .default_size((0.38 * width).max(380.0))
             .max_size(0.42 * width)
             .show(ui, |ui| {
-                // Both ways: the metrics grid is wider than the panel may be.
-                egui::ScrollArea::both().show(ui, |ui| self.side_panel(ui));
+                // Down only, so that text and rows of controls wrap at the panel's width; a grid wider than
+                // the panel (the metrics, the margins) scrolls sideways in its own area.
+                egui::ScrollArea::vertical().show(ui, |ui| self.side_panel(ui));
             });
         let plots_start = Instant::now();
         let band = self.preview.as_ref().and_then(|p| Some((p.band.as_ref()?.as_ref().ok()?, p.generation)));

@@ -139,6 +139,11 @@ impl Loops {
     }
 
     fn margins_table(&self, ui: &mut egui::Ui) {
+        // Sideways in its own area where the panel is narrower than the table.
+        egui::ScrollArea::horizontal().id_salt("margins").show(ui, |ui| self.margins_grid(ui));
+    }
+
+    fn margins_grid(&self, ui: &mut egui::Ui) {
         egui::Grid::new("margins").striped(true).show(ui, |ui| {
             for heading in ["loop", "gain margin", "phase margin", "delay margin"] {
                 ui.strong(heading);

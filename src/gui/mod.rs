@@ -11,6 +11,7 @@ mod numbers;
 mod panel;
 mod pinned;
 mod plots;
+pub use plots::time_step;
 mod preview;
 pub mod scene;
 mod sensing;

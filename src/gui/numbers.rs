@@ -11,20 +11,24 @@ impl QuadsimApp {
     /// The numbers: the live run's metrics with its live faults and streaming, the whole-run preview's
     /// A/B/pinned/band grid, and the pinned runs.
     pub(super) fn numbers_panel(&mut self, ui: &mut egui::Ui) {
-        ui.heading("Live run");
-        self.stream_row(ui);
-        let live = self.live.sim.metrics();
-        ui.label(live.status_line());
-        warn(ui, &live.warnings());
-        self.live_fault_row(ui);
-        self.live_outage_row(ui);
-        if self.live.scenario != self.bench.settings {
-            ui.colored_label(
-                egui::Color32::from_rgb(230, 180, 60),
-                "the settings changed: Restart with new gains to fly them",
-            );
-        }
-        metrics_grid(ui, "live", &[Column::Run("live", &live)]);
+        // Folded at the start of a test signal's scenario, whose preview holds the same step metrics: the
+        // loop margins, which tuning a loop starts from, are then on the first screen.
+        let test = self.live.scenario.trajectory.test.is_on();
+        egui::CollapsingHeader::new(egui::RichText::new("Live run").heading()).default_open(!test).show(ui, |ui| {
+            self.stream_row(ui);
+            let live = self.live.sim.metrics();
+            ui.label(live.status_line());
+            warn(ui, &live.warnings());
+            self.live_fault_row(ui);
+            self.live_outage_row(ui);
+            if self.live.scenario != self.bench.settings {
+                ui.colored_label(
+                    egui::Color32::from_rgb(230, 180, 60),
+                    "the settings changed: Restart with new gains to fly them",
+                );
+            }
+            metrics_grid(ui, "live", &[Column::Run("live", &live)]);
+        });
         ui.separator();
         ui.heading("Whole-run preview");
         if let Some(e) = &self.settings_error {
@@ -194,6 +198,16 @@ impl Column<'_> {
 /// [`GRID_METRICS`] (after the registry's step metrics for a step test, before [`SENSING_METRICS`] with an estimator)
 /// as a grid with one column per run (or band).
 fn metrics_grid(ui: &mut egui::Ui, id: &str, columns: &[Column]) {
+    // The metric's name wraps at 40 % of the panel, so that the values keep the rest; a grid still wider
+    // scrolls sideways.
+    // In a panel too narrow for a run's axes side by side (about 250 points a column), they stack.
+    let width = ui.available_width();
+    let label_width = (0.4 * width).max(140.0);
+    let stacked = width < label_width + 250.0 * columns.len() as f32;
+    egui::ScrollArea::horizontal().id_salt(id).show(ui, |ui| metrics_grid_rows(ui, id, columns, label_width, stacked));
+}
+
+fn metrics_grid_rows(ui: &mut egui::Ui, id: &str, columns: &[Column], label_width: f32, stacked: bool) {
     egui::Grid::new(id).striped(true).num_columns(columns.len() + 1).show(ui, |ui| {
         ui.label("");
         for c in columns {
@@ -206,10 +220,13 @@ fn metrics_grid(ui: &mut egui::Ui, id: &str, columns: &[Column]) {
         let first: Vec<&str> = if step { step_metrics().collect() } else { Vec::new() };
         for key in first.iter().chain(&GRID_METRICS).chain(extra) {
             let metric = MetricDef::find(key).expect("a registered metric");
-            ui.label(metric.heading());
+            ui.scope(|ui| {
+                ui.set_max_width(label_width);
+                ui.add(egui::Label::new(metric.heading()).wrap());
+            });
             for c in columns {
                 let values: Vec<String> = c.values(metric).into_iter().map(format_value).collect();
-                ui.monospace(values.join("  "));
+                ui.monospace(values.join(if stacked { "\n" } else { "  " }));
             }
             ui.end_row();
         }

@@ -4,7 +4,7 @@
 //! series: at each sample time the lowest and highest value over its members (the nominal one included).
 
 use eframe::egui;
-use egui_plot::{Corner, FilledArea, Legend, Line, Plot, PlotPoints, VLine};
+use egui_plot::{AxisHints, Corner, FilledArea, Legend, Line, Plot, PlotPoints, VLine, uniform_grid_spacer};
 
 use crate::analysis::band::Band;
 use crate::metrics::step_response::on_axis;
@@ -135,47 +135,84 @@ fn plot(
     lines: Vec<Series>,
 ) {
     let stride = records.len().div_ceil(MAX_POINTS).max(1);
-    ui.label(egui::RichText::new(title).small().strong());
+    // One line, however narrow the column: the whole title on hover.
+    ui.add(egui::Label::new(egui::RichText::new(title).small().strong()).truncate());
     let link = egui::Id::unique("quadsim-time-axis");
-    Plot::new(id)
+    let mut plot = Plot::new(id)
         .height(130.0)
-        .legend(
-            // Axis order (φ, θ, ψ), not alphabetical order, which would put θ first.
+        // Time in seconds, with labels on every plot however narrow (see `time_step`).
+        .custom_x_axes(vec![AxisHints::new_x().label_spacing(28.0..=40.0).formatter(|mark, _| seconds(mark.value))])
+        .x_grid_spacer(uniform_grid_spacer(|input| {
+            let major = time_step(input.bounds.1 - input.bounds.0);
+            [major / 5.0, major, 5.0 * major]
+        }));
+    if legends_shown(ui) {
+        // Translucent, and hidden with the plots' *Legends* box. Axis order (φ, θ, ψ), not alphabetical order,
+        // which would put θ first.
+        plot = plot.legend(
             Legend::default()
                 .position(Corner::LeftTop)
-                .background_alpha(0.6)
+                .background_alpha(0.25)
                 .text_style(egui::TextStyle::Small)
                 .follow_insertion_order(true),
-        )
-        .link_axis(link, [true, false])
-        .link_cursor(link, [true, false])
-        .show(ui, |p| {
-            if let Some(view) = band {
-                for (i, s) in lines.iter().enumerate() {
-                    let (t, low, high) =
-                        view.envelopes.get(view.generation, (id, i), || envelope(view.band, &*s.value));
-                    let fill = s.color.gamma_multiply(0.22);
-                    // Unnamed: the legend lists the lines, not their envelopes.
-                    p.add(FilledArea::new("", t, low, high).fill_color(fill));
-                }
+        );
+    }
+    plot.link_axis(link, [true, false]).link_cursor(link, [true, false]).show(ui, |p| {
+        if let Some(view) = band {
+            for (i, s) in lines.iter().enumerate() {
+                let (t, low, high) = view.envelopes.get(view.generation, (id, i), || envelope(view.band, &*s.value));
+                let fill = s.color.gamma_multiply(0.22);
+                // Unnamed: the legend lists the lines, not their envelopes.
+                p.add(FilledArea::new("", t, low, high).fill_color(fill));
             }
-            for o in overlays {
-                let stride = o.records.len().div_ceil(MAX_OVERLAY_POINTS).max(1);
-                for s in &lines {
-                    let points: PlotPoints = o.records.iter().step_by(stride).map(|r| [r.t, (s.value)(r)]).collect();
-                    // Named like the pinned run: the legend shows one entry per run, in its colour.
-                    p.line(Line::new(o.name, points).color(o.color.gamma_multiply(0.7)).width(1.0));
-                }
-            }
+        }
+        for o in overlays {
+            let stride = o.records.len().div_ceil(MAX_OVERLAY_POINTS).max(1);
             for s in &lines {
-                let points: PlotPoints = records.iter().step_by(stride).map(|r| [r.t, (s.value)(r)]).collect();
-                p.line(Line::new(s.name.as_str(), points).color(s.color).width(1.2));
+                let points: PlotPoints = o.records.iter().step_by(stride).map(|r| [r.t, (s.value)(r)]).collect();
+                // Named like the pinned run: the legend shows one entry per run, in its colour.
+                p.line(Line::new(o.name, points).color(o.color.gamma_multiply(0.7)).width(1.0));
             }
-            if let Some(t) = cursor {
-                p.vline(VLine::new("", t).color(egui::Color32::GRAY));
-            }
-        });
+        }
+        for s in &lines {
+            let points: PlotPoints = records.iter().step_by(stride).map(|r| [r.t, (s.value)(r)]).collect();
+            p.line(Line::new(s.name.as_str(), points).color(s.color).width(1.2));
+        }
+        if let Some(t) = cursor {
+            p.vline(VLine::new("", t).color(egui::Color32::GRAY));
+        }
+    });
 }
+
+/// The labelled step of a time axis spanning `span` seconds: the smallest 1, 2 or 5 × 10ⁿ s that puts at
+/// most four labels on it, so that a plot a few hundred points wide still reads 0, 20, 40 s (the default
+/// powers of ten gave a 150-point plot of a 60 s run one label, "0").
+pub fn time_step(span: f64) -> f64 {
+    if !(span > 0.0 && span.is_finite()) {
+        return 1.0;
+    }
+    let rough = span / 3.0;
+    let decade = 10f64.powf(rough.log10().floor());
+    [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * decade)
+        .find(|step| *step >= rough * (1.0 - 1e-12))
+        .unwrap_or(10.0 * decade)
+}
+
+/// A time tick: "20 s", "0.5 s".
+fn seconds(t: f64) -> String {
+    let text = format!("{t:.3}");
+    let text = text.trim_end_matches('0').trim_end_matches('.');
+    format!("{} s", if text == "-0" { "0" } else { text })
+}
+
+/// Whether the plots show their legends (the *Legends* box above them; on unless unticked).
+fn legends_shown(ui: &egui::Ui) -> bool {
+    ui.ctx().data_mut(|d| d.get_persisted::<bool>(egui::Id::unique(LEGENDS))).unwrap_or(true)
+}
+
+const LEGENDS: &str = "quadsim-plot-legends";
 
 /// Draws the plot grid for the history of a run; `cursor` marks the scrubbed time. With a test signal on
 /// `test`, its setpoint against the response leads the first column.
@@ -187,6 +224,14 @@ pub fn show(
     test: Option<SignalAxis>,
 ) {
     let records = &history.records[..];
+    let mut legends = legends_shown(ui);
+    if ui
+        .checkbox(&mut legends, "Legends")
+        .on_hover_text("the plots' legends (a legend entry clicked hides its line)")
+        .changed()
+    {
+        ui.ctx().data_mut(|d| d.insert_persisted(egui::Id::unique(LEGENDS), legends));
+    }
     let deg = 180.0 / std::f64::consts::PI;
     let title = |what: &str, s: &Signal| format!("{what} ({})", s.shown_unit());
     ui.columns(3, |cols| {

@@ -315,7 +315,9 @@ impl Tuner {
             ui.add(egui::ProgressBar::new(fraction).text(format!("tuning: {done} of {} evaluations", job.budget)));
         }
         if let Some(e) = &self.error {
-            ui.colored_label(egui::Color32::from_rgb(240, 90, 80), e);
+            // One line (a metric's error lists every known metric): the whole message on hover.
+            let text = egui::RichText::new(e).color(egui::Color32::from_rgb(240, 90, 80));
+            ui.add(egui::Label::new(text).truncate());
         }
         if !self.costs.is_empty() {
             let best = self.costs.iter().copied().fold(f64::INFINITY, f64::min);

@@ -166,6 +166,19 @@ fn the_controller_exports_as_code_from_the_app() {
     assert!(!dir.path().join("px4").exists());
 }
 
+/// A plot's time axis is labelled in 1, 2 or 5 × 10ⁿ s steps that put two to four labels on it, whatever
+/// its span (powers of ten alone left a 60 s run one label, "0").
+#[test]
+fn every_time_axis_gets_two_to_four_labels() {
+    for span in [0.5, 1.0, 3.0, 4.0, 8.0, 10.0, 30.0, 60.0, 66.0, 100.0, 600.0] {
+        let step = quadsim::gui::time_step(span);
+        let labels = (span / step + 1e-9).floor() + 1.0;
+        assert!((2.0..=4.0).contains(&labels), "{span} s: step {step}, {labels} labels");
+        let mantissa = step / 10f64.powf(step.log10().floor());
+        assert!([1.0, 2.0, 5.0].iter().any(|m| (mantissa - m).abs() < 1e-9), "{span} s: step {step}");
+    }
+}
+
 /// The colour at pixel (x, y) of an RGBA8 image `w` wide.
 fn pixel(pixels: &[u8], w: u32, x: f32, y: f32) -> [u8; 3] {
     let i = ((y.round() as u32 * w + x.round() as u32) * 4) as usize;
@@ -737,7 +750,9 @@ fn tuning_from_the_app_improves_the_objective_and_can_be_accepted() {
     h.get_by_label("Start tuning").click();
     h.run_ok();
     assert!(!h.state().tuner.running());
-    assert!(h.query_by_label_contains("`overshoot` is not a metric").is_some());
+    let error = h.state().tuner.error.clone();
+    assert!(error.as_deref().is_some_and(|e| e.contains("`overshoot` is not a metric")), "{error:?}");
+    assert!(h.query_by_label_contains("`overshoot` is not a metric").is_some(), "the panel shows {error:?}");
 }
 
 /// eframe's storage in memory, as the app sees it at exit and at the next start.
