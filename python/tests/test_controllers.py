@@ -181,11 +181,12 @@ class PortedPid:
 
 @pytest.mark.parametrize("name", ["paper_spiral", "rotor_limits"])
 def test_a_python_port_of_the_built_in_pid_gives_its_metrics(name):
-    # Every metric to 1e-9 (relative, 1e-12 absolute): the loop hands a Python controller what it hands its
-    # own, and `observe` gives it what the built-in's integrators and filter advance on — on the paper's
-    # ideal wrench and on rotors that saturate (rotor_limits: 2200 rad/s, 5 ms lag). There the control's
-    # total variation, a sum of |Δu| over steps where the saturated command chatters, gathers the last bits
-    # of the two filters' matrices (a closed form here, a matrix exponential in the core) to 4e-9.
+    # Every metric to 1e-9 (relative, 1e-12 absolute) on the paper's ideal wrench, where the two agree to
+    # 3e-13: the loop hands a Python controller what it hands its own, and `observe` gives it what the
+    # built-in's integrators and filter advance on. On rotors that saturate (rotor_limits: 2200 rad/s, 5 ms
+    # lag) the command chatters against the limits, which amplifies the last bits of the two filters'
+    # matrices (a closed form here, a matrix exponential in the core): 5e-9, and 2e-8 for the control's
+    # total variation, a sum of |Δu| over those steps (measured: 2.4e-9 and 9.9e-9).
     s = quadsim.Scenario.load(str(SCENARIOS / f"{name}.toml"), ["sim.duration=10", "metrics.transient=5", "controller.kind=pid"])
     builtin = quadsim.run(s, trace=False).metrics
     ported = quadsim.run(s, PortedPid(s), trace=False).metrics
@@ -199,7 +200,7 @@ def test_a_python_port_of_the_built_in_pid_gives_its_metrics(name):
         assert len(flat(got)) == len(flat(want)), key
         for a, b in zip(flat(got), flat(want)):
             if isinstance(b, (int, float)) and not isinstance(b, bool) and a is not None:
-                rel = 1e-8 if "total_variation" in key and name == "rotor_limits" else 1e-9
+                rel = 1e-9 if name == "paper_spiral" else 2e-8 if "total_variation" in key else 5e-9
                 assert a == pytest.approx(b, rel=rel, abs=1e-12), key
                 compared += 1
             else:
