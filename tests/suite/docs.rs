@@ -139,3 +139,67 @@ fn nothing_cites_a_file_the_repository_does_not_hold() {
         }
     }
 }
+
+/// The keys of the reference table (`docs/src/keys.md`): each row's first cell, `.kd` after
+/// `controller.pid.position.kp` meaning `controller.pid.position.kd`, `table.*` the whole table; list
+/// indices dropped.
+fn documented_keys() -> BTreeSet<String> {
+    let page = std::fs::read_to_string(root().join("docs/src/keys.md")).unwrap();
+    let mut keys = BTreeSet::new();
+    for line in prose(&page).into_iter().filter(|l| l.starts_with("| `")) {
+        let first_cell = line.trim_start_matches('|').split(" | ").next().unwrap();
+        let mut previous = String::new();
+        for token in first_cell.split('`').skip(1).step_by(2) {
+            let key = match token.strip_prefix('.') {
+                Some(field) => format!("{}.{field}", previous.rsplit_once('.').map_or("", |(p, _)| p)),
+                None => token.to_string(),
+            };
+            // `table.*` documents every key of the table (`controller.px4.*`, `disturbance.torque.*`).
+            let key = key.strip_suffix(".*").map_or(key.clone(), str::to_string);
+            keys.insert(normalised(&key));
+            previous = key;
+        }
+    }
+    keys
+}
+
+/// A key with its list indices (`[i]`, `[0]`) dropped.
+fn normalised(key: &str) -> String {
+    let mut out = String::new();
+    let mut depth = 0;
+    for c in key.chars() {
+        match c {
+            '[' => depth += 1,
+            ']' => depth -= 1,
+            _ if depth == 0 => out.push(c),
+            _ => {}
+        }
+    }
+    out
+}
+
+/// The key reference is the scenario's keys: every key a scenario has is documented (itself, or the table
+/// or list it belongs to), and every documented key is one a scenario has.
+#[test]
+fn the_key_reference_documents_every_key_and_only_keys() {
+    let documented = documented_keys();
+    let real: BTreeSet<String> = quadsim::scenario::keys().iter().map(|k| normalised(k)).collect();
+    let covered = |key: &str| {
+        let mut prefix = key.to_string();
+        loop {
+            if documented.contains(&prefix) {
+                return true;
+            }
+            match prefix.rsplit_once('.') {
+                Some((p, _)) => prefix = p.to_string(),
+                None => return false,
+            }
+        }
+    };
+    let undocumented: Vec<&String> = real.iter().filter(|k| !covered(k)).collect();
+    assert!(undocumented.is_empty(), "keys missing from docs/src/keys.md: {undocumented:?}");
+    let unknown: Vec<&String> =
+        documented.iter().filter(|d| !real.iter().any(|k| k == *d || k.starts_with(&format!("{d}.")))).collect();
+    assert!(unknown.is_empty(), "docs/src/keys.md documents what is no scenario key: {unknown:?}");
+    assert!(documented.len() > 100, "{} keys documented", documented.len());
+}
