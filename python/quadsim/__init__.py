@@ -38,6 +38,7 @@ __all__ = [
     "Scenario",
     "Series",
     "compare",
+    "export_code",
     "margins",
     "montecarlo",
     "run",
@@ -181,6 +182,16 @@ def run(scenario: Scenario, controller: Any = None, *, trace: bool = True,
     if failure is not None:
         raise ControllerError(failure, flown)
     return flown
+
+
+def export_code(scenario: Scenario, lang: str, out: Any, *, controller: Optional[str] = None,
+                replay_seconds: Optional[float] = None) -> List[str]:
+    """``quadsim export --lang``: the scenario's controller (or ``controller``) as code for a flight computer,
+    ``lang`` ``"c"`` (C99) or ``"rust"`` (a ``no_std`` crate), with ``replay.csv`` (the run's first
+    ``replay_seconds``, default 10) and the check that replays it, written as the new folder ``out``
+    (refused where it exists). Returns the files' names, relative to ``out``."""
+    files, _steps = _native.export_code(scenario, lang, str(out), controller, replay_seconds)
+    return files
 
 
 def margins(scenario: Scenario, controller: Optional[str] = None) -> Dict[str, Any]:

@@ -665,6 +665,43 @@ fn margins(scenario: &PyScenario, controller: Option<&str>) -> PyResult<String> 
     Ok(json.to_string())
 }
 
+/// `quadsim export --lang`: `scenario`'s controller (`controller` instead, if given) as code in `lang` ("c"
+/// or "rust"), with the replay of its run's first `replay_seconds` and the check, written as the new folder
+/// `out` (refused where it exists). Returns the files written and the replay's control steps.
+#[pyfunction]
+#[pyo3(signature = (scenario, lang, out, controller=None, replay_seconds=None))]
+fn export_code(
+    py: Python<'_>,
+    scenario: &PyScenario,
+    lang: &str,
+    out: PathBuf,
+    controller: Option<&str>,
+    replay_seconds: Option<f64>,
+) -> PyResult<(Vec<String>, usize)> {
+    use quadsim::codegen::{self, Language};
+    let language = Language::from_name(lang).ok_or_else(|| {
+        let names: Vec<&str> = Language::ALL.iter().map(|l| l.name()).collect();
+        PyValueError::new_err(format!("lang {lang:?}: the languages are {}", names.join(", ")))
+    })?;
+    let kind = match controller {
+        Some(name) => self::controller(name)?,
+        None => scenario.inner.controller.kind,
+    };
+    let seconds = replay_seconds.unwrap_or(codegen::REPLAY_SECONDS);
+    if !(seconds > 0.0 && seconds.is_finite()) {
+        return Err(PyValueError::new_err(format!("replay_seconds {seconds}: give a positive number of seconds")));
+    }
+    let s = &scenario.inner;
+    py.detach(|| -> anyhow::Result<(Vec<String>, usize)> {
+        quadsim::support::output::check_new_folder("out", &out)?;
+        let origin = format!("Exported by quadsim {} from Python (controller {kind}).", quadsim::VERSION);
+        let export = codegen::export(s, kind, language, Some(seconds), &origin)?;
+        quadsim::support::output::commit_folder("out", &out, &export.files)?;
+        Ok((export.files.iter().map(|(name, _)| name.clone()).collect(), export.steps))
+    })
+    .map_err(value_error)
+}
+
 /// The core's version: a chunk is only assembled by the build that ran it.
 #[pyfunction]
 fn version() -> &'static str {
@@ -687,6 +724,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(version, m)?)?;
     m.add_function(wrap_pyfunction!(controllers, m)?)?;
     m.add_function(wrap_pyfunction!(margins, m)?)?;
+    m.add_function(wrap_pyfunction!(export_code, m)?)?;
     m.add_function(wrap_pyfunction!(run_python, m)?)?;
     m.add_class::<PyMeasurement>()?;
     m.add_class::<PyReference>()?;

@@ -207,3 +207,26 @@ def test_px4_parameters_are_keys_under_pxs_names(tmp_path):
     assert without_wall_time(run.metrics) == without_wall_time(cli)
     with pytest.raises(Exception, match=r"\[0\.01, 0\.5\]"):
         scenario.set("controller.px4.MC_ROLLRATE_P", 0.9)
+
+
+def test_export_code_writes_what_the_cli_writes_and_the_c_replays_it(tmp_path):
+    """``quadsim.export_code`` is ``quadsim export --lang``: the C it writes, compiled by the system's
+    compiler, replays the run to the bit; an existing folder, an unknown language and a kind without a
+    generator are errors that say so."""
+    s = quadsim.Scenario.load("paper_spiral", ["sim.duration=2"])
+    out = tmp_path / "c"
+    files = quadsim.export_code(s, "c", out, replay_seconds=1.0)
+    assert sorted(files) == ["check.c", "quadsim_config.h", "quadsim_controller.c", "quadsim_controller.h",
+                             "replay.csv"]
+    subprocess.run(["cc", "-std=c99", "-O2", "-ffp-contract=off", "-o", "check", "check.c",
+                    "quadsim_controller.c", "-lm"], cwd=out, check=True)
+    check = subprocess.run(["./check", "replay.csv"], cwd=out, capture_output=True, text=True)
+    assert check.returncode == 0, check.stdout
+    assert "1000 control steps" in check.stdout and "largest difference: 0.000e+00" in check.stdout
+    with pytest.raises(ValueError, match="exists"):
+        quadsim.export_code(s, "c", out)
+    with pytest.raises(ValueError, match="the languages are c, rust"):
+        quadsim.export_code(s, "fortran", tmp_path / "f")
+    with pytest.raises(ValueError, match="no code generator"):
+        quadsim.export_code(s, "rust", tmp_path / "p", controller="px4")
+    assert not (tmp_path / "f").exists() and not (tmp_path / "p").exists()
