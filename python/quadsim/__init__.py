@@ -266,31 +266,62 @@ def _variations(vary: Union[Iterable[str], Mapping[str, str]]) -> List[str]:
 
 
 def montecarlo(scenario: Scenario, runs: int = 100, vary: Union[Iterable[str], Mapping[str, str]] = (),
-               seed: int = 1, *, controllers: Optional[Sequence[str]] = None, executor: Any = None,
+               seed: int = 1, *, controllers: Optional[Sequence[Any]] = None, executor: Any = None,
                chunk_size: Optional[int] = None, out: Optional[str] = None) -> MonteCarlo:
     """``quadsim montecarlo``: ``runs`` seeded draws of the ``vary`` keys (``"vehicle.mass=±20%"``,
     ``"KEY=uniform(a,b)"``, ``"KEY=normal(mean,std)"``, or a dict ``{KEY: DIST}``), each flown by every
     controller (default: the scenario's) on the same draws; the plant is drawn, the controller's model stays.
 
-    With ``executor=None`` the runs go to all local cores (the GIL released). Given any executor with
+    ``controllers`` may hold Python controllers (any object ``run`` flies) beside the built-in ones' names:
+    each flies every draw in this thread, after the built-in ones, keyed by its ``name`` (or its class's
+    name); its rows and statistics are made as the built-in ones' are. A Python controller that fails
+    raises :class:`ControllerError`, as ``run`` does. ``out`` (the CLI's folder) takes built-in ones only.
+
+    With ``executor=None`` the built-in runs go to all local cores (the GIL released). Given any executor with
     ``map(fn, iterable)`` — a ``concurrent.futures`` pool, ``distributed.Client(...).get_executor()``,
     ``ray.util.multiprocessing.Pool`` — chunks of ``chunk_size`` run indices (default: about 32 chunks,
     at most 256 runs each) are mapped over it; the workers need this same quadsim installed. Draws depend
     on (seed, run index) only: the table is the same whatever the executor and the chunking, and the same
     as the CLI's. ``out`` writes the folder ``quadsim montecarlo --out`` writes.
     """
-    study = MonteCarloStudy(scenario, runs, _variations(vary), seed,
-                            list(controllers) if controllers is not None else None)
+    given = list(controllers) if controllers is not None else []
+    named = [c for c in given if isinstance(c, str)]
+    python = [c for c in given if not isinstance(c, str)]
+    if python and out is not None:
+        raise ValueError("out: the folder quadsim montecarlo writes holds built-in controllers only; with a "
+                         "Python controller, write MonteCarlo.to_pandas() (or .rows, .stats) yourself")
+    names = [getattr(c, "name", None) or type(c).__name__ for c in python]
+    for i, name in enumerate(names):
+        if name in named or name in names[:i]:
+            raise ValueError(f"controllers: two runs named {name!r}; give the Python controller a distinct name")
+    # The study draws for every controller; with Python controllers alone it flies none of its own.
+    study = MonteCarloStudy(scenario, runs, _variations(vary), seed, named or None)
     if out is not None:
         study.check_out(str(out))  # before anything flies, as the CLI does
-    jobs = list(range(study.jobs))
-    if executor is None:
-        chunks = [study.run(jobs)]
-    else:
-        size = chunk_size if chunk_size is not None else min(256, max(1, math.ceil(len(jobs) / 32)))
-        if size < 1:
-            raise ValueError(f"chunk_size {size}: give at least 1")
-        tasks = [(study, jobs[i:i + size]) for i in range(0, len(jobs), size)]
-        chunks = list(executor.map(_run_chunk, tasks))
-    rows, stats, redrawn, files = study.finish(chunks, None if out is None else str(out))
-    return MonteCarlo(json.loads(rows), json.loads(stats), redrawn, files)
+    rows: List[Dict[str, Any]] = []
+    stats: List[Dict[str, Any]] = []
+    redrawn, files = 0, []
+    if named or not python:
+        jobs = list(range(study.jobs))
+        if executor is None:
+            chunks = [study.run(jobs)]
+        else:
+            size = chunk_size if chunk_size is not None else min(256, max(1, math.ceil(len(jobs) / 32)))
+            if size < 1:
+                raise ValueError(f"chunk_size {size}: give at least 1")
+            tasks = [(study, jobs[i:i + size]) for i in range(0, len(jobs), size)]
+            chunks = list(executor.map(_run_chunk, tasks))
+        table, summary, redrawn, files = study.finish(chunks, None if out is None else str(out))
+        rows, stats = json.loads(table), json.loads(summary)
+    if python:
+        draws = [study.draw(i) for i in range(runs)]
+        if not named:
+            redrawn = sum(d[2] for d in draws)
+        for controller, name in zip(python, names):
+            flown = [run(drawn, controller=controller, trace=False).metrics for drawn, _, _ in draws]
+            for (_, keys, _), metrics in zip(draws, flown):
+                row: Dict[str, Any] = {"controller": name, **json.loads(keys)}
+                row.update((k, v) for k, v in metrics.items() if k not in ("controller", "observers"))
+                rows.append(row)
+            stats.extend(json.loads(study.summary_of(name, [json.dumps(m) for m in flown])))
+    return MonteCarlo(rows, stats, redrawn, files)

@@ -50,6 +50,10 @@ class MonteCarloStudy:
     def controllers(self) -> List[str]: ...
     def run(self, jobs: Sequence[int]) -> bytes:
         """Runs these jobs on all local cores, the GIL released; their rows, for ``finish``."""
+    def draw(self, run: int) -> Tuple[Scenario, str, int]:
+        """Run ``run``'s drawn scenario, its drawn keys as JSON, and its redraws."""
+    def summary_of(self, name: str, metrics: Sequence[str]) -> str:
+        """``summary.json``'s entries for the runs (metrics as JSON) of a controller named ``name``."""
     def check_out(self, out: str) -> None:
         """Creates the folder ``out`` and checks it is writable."""
     def finish(self, chunks: Sequence[bytes], out: Optional[str] = ...) -> Tuple[str, str, int, List[str]]:

@@ -634,6 +634,44 @@ impl PyMonteCarlo {
         .map_err(value_error)
     }
 
+    /// Run `run`'s draws as the scenario they give (its model pinned, as every job's), with the drawn keys
+    /// as JSON (`{key: value}`) and how many draws fell outside their range and were drawn again: what a
+    /// Python controller flies for that run, the same draws the built-in ones fly.
+    fn draw(&self, run: usize) -> PyResult<(PyScenario, String, usize)> {
+        if run >= self.study.runs {
+            return Err(PyValueError::new_err(format!("run {run}: the study has runs 0 to {}", self.study.runs - 1)));
+        }
+        let draws =
+            montecarlo::draws(&self.pinned, &self.study.variations, self.study.seed, run).map_err(value_error)?;
+        let job = quadsim::analysis::Job { controller: self.pinned.controller.kind, keys: draws.keys.clone() };
+        let scenario = job.scenario(&self.pinned).map_err(value_error)?;
+        let keys: serde_json::Map<String, serde_json::Value> = draws
+            .keys
+            .iter()
+            .map(|(k, v)| {
+                let v = match v {
+                    quadsim::analysis::spec::Value::Scalar(x) => serde_json::json!(x),
+                    quadsim::analysis::spec::Value::Vector(x) => serde_json::json!(x),
+                    quadsim::analysis::spec::Value::Integer(x) => serde_json::json!(x),
+                };
+                (k.clone(), v)
+            })
+            .collect();
+        Ok((PyScenario { inner: scenario }, serde_json::Value::Object(keys).to_string(), draws.redrawn))
+    }
+
+    /// The study's statistics (`summary.json`'s entries) of the runs of a controller the study does not
+    /// fly itself, named `name`, from their metrics as JSON.
+    fn summary_of(&self, name: &str, metrics: Vec<String>) -> PyResult<String> {
+        let runs: Vec<quadsim::Metrics> = metrics
+            .iter()
+            .map(|m| serde_json::from_str(m).map_err(|e| PyValueError::new_err(format!("metrics: {e}"))))
+            .collect::<PyResult<_>>()?;
+        let refs: Vec<&quadsim::Metrics> = runs.iter().collect();
+        let stats = montecarlo::summary_of(name, &refs).map_err(value_error)?;
+        serde_json::to_string(&stats).map_err(value_error)
+    }
+
     /// Creates the folder `out` and checks it can be written, before any job flies (as the CLI does).
     fn check_out(&self, out: PathBuf) -> PyResult<()> {
         Outputs::folder(out).prepare().map(drop).map_err(value_error)

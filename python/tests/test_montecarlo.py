@@ -2,6 +2,7 @@
 executor and the chunking, a two-worker Dask cluster on loopback included."""
 
 import json
+import math
 import os
 import pickle
 from concurrent.futures import ThreadPoolExecutor
@@ -137,3 +138,42 @@ def test_bad_studies_are_the_clis_errors(scenario, tmp_path):
         quadsim.montecarlo(scenario, runs=2, vary=["vehicle.mass=20"])
     with pytest.raises(ValueError, match="not a controller"):
         quadsim.montecarlo(scenario, runs=2, controllers=["lqr"])
+
+
+def test_a_python_controller_flies_every_draw_as_the_built_in_it_ports(tmp_path):
+    """A Python controller in ``controllers`` flies the study's draws: the Python port of the built-in PID
+    gives the built-in's rows (the same drawn keys, its metrics to 1e-9) and statistics; ``out=`` with a
+    Python controller is refused, nothing written."""
+    from test_controllers import PortedPid
+
+    s = quadsim.Scenario.load(str(SCENARIOS / "paper_spiral.toml"),
+                              ["sim.duration=4", "metrics.transient=2", "controller.kind=pid"])
+
+    class Port(PortedPid):
+        def reset(self):  # each draw starts the controller afresh, as the built-in's is built afresh
+            PortedPid.__init__(self, s)
+
+    port = Port(s)
+    vary = ["vehicle.mass=±20%", "vehicle.inertia=±10%"]
+    m = quadsim.montecarlo(s, runs=3, vary=vary, seed=7, controllers=["pid", port])
+    builtin = [r for r in m.rows if r["controller"] == "pid"]
+    ported = [r for r in m.rows if r["controller"] == "pid (python port)"]
+    assert len(builtin) == len(ported) == 3
+    masses = {r["vehicle.mass"] for r in builtin}
+    assert len(masses) == 3, "three different draws"
+    for b, p in zip(builtin, ported):
+        assert (b["vehicle.mass"], b["vehicle.inertia"], b["sim.seed"]) == (p["vehicle.mass"], p["vehicle.inertia"], p["sim.seed"])
+        for key in ("position_rmse_m", "attitude_rmse_deg", "thrust_max_n"):
+            assert p[key] == pytest.approx(b[key], rel=1e-9, abs=1e-12), key
+    metrics = {st["metric"] for st in m.stats}
+    assert len(metrics) > 3
+    for metric in metrics:
+        b, p = m.stat(metric, "pid"), m.stat(metric, "pid (python port)")
+        assert p["runs"] == b["runs"] == 3
+        for field in ("mean", "p50", "max", "diverged_fraction"):
+            if b[field] is None or (isinstance(b[field], float) and math.isnan(b[field])):
+                continue
+            assert p[field] == pytest.approx(b[field], rel=1e-9, abs=1e-12), (metric, field)
+    with pytest.raises(ValueError, match="built-in controllers only"):
+        quadsim.montecarlo(s, runs=2, vary=vary, controllers=[port], out=str(tmp_path / "mc"))
+    assert not (tmp_path / "mc").exists()

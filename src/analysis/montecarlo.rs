@@ -13,6 +13,7 @@ use super::sweep::slug;
 use super::{Job, Outputs, Row, best_and_worst, record, run_jobs, write_tables};
 use crate::control::ControllerKind;
 use crate::figure;
+use crate::metrics::Metrics;
 use crate::scenario::{Scenario, Setting};
 use crate::support::rng::SplitMix64;
 
@@ -141,22 +142,36 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 
 /// The finite values of `metric` over the runs of `controller` that did not diverge, in run order.
 fn finite_values(rows: &[Row], controller: ControllerKind, metric: &MetricSelector) -> Vec<f64> {
-    rows.iter()
-        .filter(|r| r.controller == controller && !r.metrics.diverged)
-        .map(|r| metric.eval(&r.metrics))
-        .filter(|v| v.is_finite())
-        .collect()
+    let mine: Vec<&Metrics> = rows.iter().filter(|r| r.controller == controller).map(|r| &r.metrics).collect();
+    finite_of(&mine, metric)
+}
+
+/// The finite values of `metric` over the runs `mine` that did not diverge, in their order.
+fn finite_of(mine: &[&Metrics], metric: &MetricSelector) -> Vec<f64> {
+    mine.iter().filter(|m| !m.diverged).map(|m| metric.eval(m)).filter(|v| v.is_finite()).collect()
 }
 
 /// Statistics of `metric` over the rows of `controller`.
 pub fn stats(rows: &[Row], controller: ControllerKind, metric: &MetricSelector) -> Stats {
-    let mine: Vec<&Row> = rows.iter().filter(|r| r.controller == controller).collect();
-    let mut values = finite_values(rows, controller, metric);
+    let mine: Vec<&Metrics> = rows.iter().filter(|r| r.controller == controller).map(|r| &r.metrics).collect();
+    stats_of(controller.name(), &mine, metric)
+}
+
+/// The study's statistics ([`SUMMARY_METRICS`]) of the runs `runs` of a controller named `name`: what
+/// [`summary`] gives a built-in one, for a controller the study does not know (a Python controller).
+pub fn summary_of(name: &str, runs: &[&Metrics]) -> Result<Vec<Stats>> {
+    SUMMARY_METRICS.iter().map(|m| Ok(stats_of(name, runs, &MetricSelector::parse(m)?))).collect()
+}
+
+/// Statistics of `metric` over the runs `mine` of the controller `name`: over those that did not diverge
+/// and gave a finite value, with the fraction that diverged.
+pub fn stats_of(name: &str, mine: &[&Metrics], metric: &MetricSelector) -> Stats {
+    let mut values = finite_of(mine, metric);
     values.sort_by(f64::total_cmp);
-    let diverged = mine.iter().filter(|r| r.metrics.diverged).count();
+    let diverged = mine.iter().filter(|m| m.diverged).count();
     Stats {
         metric: metric.text().to_string(),
-        controller: controller.name().to_string(),
+        controller: name.to_string(),
         mean: if values.is_empty() { f64::NAN } else { values.iter().sum::<f64>() / values.len() as f64 },
         p5: percentile(&values, 5.0),
         p50: percentile(&values, 50.0),
