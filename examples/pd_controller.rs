@@ -5,7 +5,8 @@
 //! recording.
 //!
 //! `cargo run --release --example pd_controller [SCENARIO]` flies it on `hover_gust` (or SCENARIO) and
-//! prints its metrics beside the built-in PID's.
+//! prints its metrics beside the built-in PID's; `cargo run --release --example pd_controller -- quadsim gui
+//! hover_gust --set controller.plugin=pd-cascade` opens the app with it registered and flying.
 
 use glam::DVec3;
 use quadsim::control::{ControlOutput, Controller};
@@ -79,7 +80,20 @@ impl Controller for PdCascade {
     }
 }
 
-fn main() -> anyhow::Result<()> {
+/// Registers the PD cascade as the plug-in `pd-cascade`: one call, after which the whole of quadsim run
+/// from this program (`quadsim::cli::main`: the app's *Plug-in* menu, `run`, sweeps, Monte Carlo, tune)
+/// flies it wherever a scenario says `controller.plugin = "pd-cascade"`.
+pub fn register() -> Result<quadsim::control::plugins::PluginName, String> {
+    quadsim::control::plugins::register("pd-cascade", |scenario, _initial| Box::new(PdCascade::new(scenario)))
+}
+
+fn main() -> anyhow::Result<std::process::ExitCode> {
+    // `cargo run --release --example pd_controller -- quadsim ARGS…` is the quadsim command line with the
+    // plug-in registered: `… -- quadsim gui hover_gust --set controller.plugin=pd-cascade`.
+    if std::env::args().nth(1).as_deref() == Some("quadsim") {
+        register().map_err(anyhow::Error::msg)?;
+        return Ok(quadsim::cli::main_with_args(std::env::args_os().skip(1)));
+    }
     let name = std::env::args().nth(1).unwrap_or_else(|| "hover_gust".into());
     let scenario = Scenario::load(std::path::Path::new(&name), &[])?;
     let ours = Simulation::with_plugin(&scenario, |_| Box::new(PdCascade::new(&scenario))).run(&mut ());
@@ -92,5 +106,5 @@ fn main() -> anyhow::Result<()> {
             e[0], e[1], e[2], m.thrust_min_n, m.thrust_max_n
         );
     }
-    Ok(())
+    Ok(std::process::ExitCode::SUCCESS)
 }

@@ -144,6 +144,9 @@ impl LoopModel {
         if kind == ControllerKind::None {
             return Err(NotLinear::NoFeedback(kind.name()));
         }
+        if c.plugin.is_some() {
+            return Err(NotLinear::NotModelled("a plug-in controller's law"));
+        }
         if which == Loop::Position && axis < 2 {
             return Err(NotLinear::Coupled);
         }

@@ -247,8 +247,15 @@ pub enum Command {
 /// Runs the command line and returns the process exit code: 0 success, 1 a run diverged, 2 bad input or
 /// an output that cannot be written.
 pub fn main() -> ExitCode {
-    let cli = Cli::parse();
-    let activity: Vec<String> = std::env::args().skip(1).collect();
+    main_with_args(std::env::args_os())
+}
+
+/// [`main`] on `args` (the program's name first): the command line of a program that links quadsim, say
+/// one that registers a plug-in controller first ([`crate::control::plugins::register`]).
+pub fn main_with_args(args: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
+    let args: Vec<std::ffi::OsString> = args.into_iter().collect();
+    let cli = Cli::parse_from(&args);
+    let activity: Vec<String> = args.iter().skip(1).map(|a| a.to_string_lossy().into_owned()).collect();
     crate::support::output::set_activity(if activity.is_empty() { "gui".to_string() } else { activity.join(" ") });
     if let Err(err) = crate::support::output::install_signal_handlers() {
         tell!("warning: {err:#}; Ctrl-C may leave partial files behind");

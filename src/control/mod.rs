@@ -13,6 +13,7 @@ pub mod law;
 pub mod observer;
 mod open_loop;
 mod params;
+pub mod plugins;
 pub mod px4;
 pub mod switching;
 

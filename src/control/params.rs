@@ -405,6 +405,9 @@ pub struct ControllerParams {
     pub open_loop_thrust: f64,
     /// Which velocity the surfaces use: `estimate` (the measured one, the paper's) or `observer` (x̂2).
     pub velocity_source: VelocitySource,
+    /// A plug-in controller this program registered (`plugins::register`), flown instead of `kind`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plugin: Option<super::plugins::PluginName>,
 }
 
 impl ControllerParams {
@@ -434,6 +437,7 @@ impl Default for ControllerParams {
             px4: super::px4::Px4Params::default(),
             open_loop_thrust: 1.0,
             velocity_source: VelocitySource::Estimate,
+            plugin: None,
         }
     }
 }

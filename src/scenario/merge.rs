@@ -55,6 +55,7 @@ fn template() -> &'static Table {
         s.sensors.heading.rate = Some(10.0);
         s.estimator.position.fix_noise = Some(glam::DVec3::ONE);
         s.estimator.position.velocity_noise = Some(glam::DVec3::ONE);
+        s.controller.plugin = Some(crate::control::plugins::PluginName::TEMPLATE);
         for gains in [&mut s.controller.position, &mut s.controller.attitude] {
             gains.omega0 = Some(1.0);
             gains.switching = Some(s.controller.switching);

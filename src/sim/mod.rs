@@ -132,19 +132,28 @@ fn controller(scenario: &Scenario, kind: ControllerKind, initial: &Measurement) 
     crate::control::build(&params, &scenario.model_params(), &scenario.vehicle.rotors, control_dt, initial)
 }
 
+/// `scenario`'s own controller: the plug-in it names (`controller.plugin`), else its `controller.kind`.
+fn own_controller(scenario: &Scenario, initial: &Measurement) -> Box<dyn Controller> {
+    match scenario.controller.plugin {
+        Some(name) => crate::control::plugins::build(name, scenario, initial),
+        None => controller(scenario, scenario.controller.kind, initial),
+    }
+}
+
 /// The stability reports of `scenario`'s observers as wired, without preparing a run (they do not depend
 /// on the state the observers start from).
 pub fn observer_reports(scenario: &Scenario) -> Vec<ObserverReport> {
-    controller(scenario, scenario.controller.kind, &Measurement::of_state(0.0, &State::default())).observer_reports()
+    own_controller(scenario, &Measurement::of_state(0.0, &State::default())).observer_reports()
 }
 
 impl Simulation {
-    /// A run of `scenario` with its own controller.
+    /// A run of `scenario` with its own controller: the plug-in it names (`controller.plugin`), else its
+    /// `controller.kind`.
     pub fn new(scenario: &Scenario) -> Self {
-        Self::with_controller(scenario, scenario.controller.kind)
+        Self::flown_by(scenario, |initial| own_controller(scenario, &Measurement::of_state(0.0, initial)))
     }
 
-    /// A run of `scenario` flown by `kind` instead of the scenario's controller.
+    /// A run of `scenario` flown by the built-in `kind` instead of the scenario's controller (or plug-in).
     pub fn with_controller(scenario: &Scenario, kind: ControllerKind) -> Self {
         Self::flown_by(scenario, |initial| controller(scenario, kind, &Measurement::of_state(0.0, initial)))
     }

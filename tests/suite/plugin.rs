@@ -70,3 +70,61 @@ fn the_examples_controller_flies_the_sensing_spiral() {
     let pid = Simulation::with_controller(&s, quadsim::ControllerKind::Pid).run(&mut ());
     assert!(pid.diverged, "the comparison the example prints: {}", pid.status_line());
 }
+
+/// A registered plug-in flies wherever a scenario names it (`controller.plugin`): `Simulation::new`, and so
+/// the app's preview and band, sweeps, Monte Carlo and tuning, give the run `with_plugin` gives; its loops are
+/// not modelled (the margins say so, never the built-in kind's); an unregistered name is an error that
+/// names what is registered; a name is registered once.
+#[test]
+fn a_registered_plug_in_flies_wherever_a_scenario_names_it() {
+    use quadsim::control::plugins;
+    let name = "delegate-to-smc (test)";
+    plugins::register(name, |s, initial| {
+        let mut params = s.controller;
+        params.kind = quadsim::ControllerKind::Smc;
+        Box::new(Delegate(quadsim::control::build(
+            &params,
+            &s.model_params(),
+            &s.vehicle.rotors,
+            s.sim.control_period(),
+            initial,
+        )))
+    })
+    .unwrap();
+    assert!(plugins::register(name, |_, _| unreachable!()).unwrap_err().contains("already registered"));
+    let settings = ["sim.duration=3".parse().unwrap(), format!("controller.plugin={name:?}").parse().unwrap()];
+    let s = Scenario::load(&root().join("scenarios/rotor_limits.toml"), &settings).unwrap();
+    assert_eq!(s.controller.plugin.map(|p| p.name()), Some(name));
+    let named = Simulation::new(&s).run(&mut ());
+    assert_eq!(named.controller, "delegate");
+    let mut smc = s.clone();
+    smc.controller.plugin = None;
+    let plugged = Simulation::with_plugin(&smc, |initial| {
+        Box::new(Delegate(quadsim::control::build(
+            &quadsim::control::ControllerParams { kind: quadsim::ControllerKind::Smc, ..smc.controller },
+            &smc.model_params(),
+            &smc.vehicle.rotors,
+            smc.sim.control_period(),
+            initial,
+        )))
+    })
+    .run(&mut ());
+    let (mut a, mut b) = (named.clone(), plugged);
+    (a.wall_time_s, b.wall_time_s) = (0.0, 0.0);
+    assert_eq!(format!("{a:?}"), format!("{b:?}"), "the named plug-in is the plug-in");
+    let built_in = Simulation::new(&smc).run(&mut ());
+    assert_ne!(built_in.position_rmse_m, named.position_rmse_m, "smc-ieso is not what flew");
+    // The app's preview flies it too.
+    let preview = quadsim::analysis::band::predict(&s, &|| false).unwrap();
+    assert_eq!(preview.metrics.controller, "delegate");
+    // Its loops are not the built-in kind's.
+    let margins = quadsim::analysis::margins::report(&s);
+    assert!(margins.iter().all(|l| l.margins.is_none()), "{margins:?}");
+    // The scenario says which plug-in flies, and reads back.
+    assert!(s.to_toml().contains(&format!("plugin = {name:?}")));
+    let error =
+        Scenario::load(&root().join("scenarios/rotor_limits.toml"), &["controller.plugin=\"nobody\"".parse().unwrap()])
+            .unwrap_err()
+            .to_string();
+    assert!(error.contains("no plug-in named \"nobody\"") && error.contains(name), "{error}");
+}
