@@ -58,3 +58,18 @@ pub fn pitch_error_after(scenario: &Scenario, from: f64) -> (bool, f64) {
     let late = trace.records.iter().filter(|r| r.t >= from).map(|r| r.attitude_error().y.abs()).fold(0.0, f64::max);
     (m.diverged, late)
 }
+
+/// A key with its list indices (`[i]`, `[0]`) dropped.
+pub fn without_indices(key: &str) -> String {
+    let mut out = String::new();
+    let mut depth = 0;
+    for c in key.chars() {
+        match c {
+            '[' => depth += 1,
+            ']' => depth -= 1,
+            _ if depth == 0 => out.push(c),
+            _ => {}
+        }
+    }
+    out
+}

@@ -5,7 +5,7 @@
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
-use crate::common::root;
+use crate::common::{root, without_indices};
 
 /// The Markdown files a reader opens: the README, CONTRIBUTING.md and the book's chapters.
 fn pages() -> Vec<PathBuf> {
@@ -156,26 +156,11 @@ fn documented_keys() -> BTreeSet<String> {
             };
             // `table.*` documents every key of the table (`controller.px4.*`, `disturbance.torque.*`).
             let key = key.strip_suffix(".*").map_or(key.clone(), str::to_string);
-            keys.insert(normalised(&key));
+            keys.insert(without_indices(&key));
             previous = key;
         }
     }
     keys
-}
-
-/// A key with its list indices (`[i]`, `[0]`) dropped.
-fn normalised(key: &str) -> String {
-    let mut out = String::new();
-    let mut depth = 0;
-    for c in key.chars() {
-        match c {
-            '[' => depth += 1,
-            ']' => depth -= 1,
-            _ if depth == 0 => out.push(c),
-            _ => {}
-        }
-    }
-    out
 }
 
 /// The key reference is the scenario's keys: every key a scenario has is documented (itself, or the table
@@ -183,7 +168,7 @@ fn normalised(key: &str) -> String {
 #[test]
 fn the_key_reference_documents_every_key_and_only_keys() {
     let documented = documented_keys();
-    let real: BTreeSet<String> = quadsim::scenario::keys().iter().map(|k| normalised(k)).collect();
+    let real: BTreeSet<String> = quadsim::scenario::keys().iter().map(|k| without_indices(k)).collect();
     let covered = |key: &str| {
         let mut prefix = key.to_string();
         loop {

@@ -65,19 +65,7 @@ proptest! {
 
 /// True when the dotted keys `a` and `b` are one key, or one holds the other (component indices aside).
 fn related(a: &str, b: &str) -> bool {
-    let plain = |k: &str| {
-        let mut out = String::new();
-        let mut depth = 0;
-        for c in k.chars() {
-            match c {
-                '[' => depth += 1,
-                ']' => depth -= 1,
-                _ if depth == 0 => out.push(c),
-                _ => {}
-            }
-        }
-        out
-    };
+    let plain = crate::common::without_indices;
     let (a, b) = (plain(a), plain(b));
     a == b || a.starts_with(&format!("{b}.")) || b.starts_with(&format!("{a}."))
 }
