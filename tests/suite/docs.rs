@@ -188,3 +188,49 @@ fn the_key_reference_documents_every_key_and_only_keys() {
     assert!(unknown.is_empty(), "docs/src/keys.md documents what is no scenario key: {unknown:?}");
     assert!(documented.len() > 100, "{} keys documented", documented.len());
 }
+
+/// A documented default that is a number or a list of numbers (`60`, `1.2e-6`, `[0, 0, 0.5]`) as numbers.
+fn numbers(cell: &str) -> Option<Vec<f64>> {
+    let cell = cell.trim();
+    let inner = cell.strip_prefix('[').and_then(|c| c.strip_suffix(']')).unwrap_or(cell);
+    if inner.is_empty() {
+        return None;
+    }
+    inner.split(',').map(|v| v.trim().parse::<f64>().ok()).collect()
+}
+
+/// Where the key reference states a default as plain numbers, they are the scenario's default: the table
+/// is written by hand beside the code, and this keeps the two from drifting.
+#[test]
+fn the_key_references_numeric_defaults_are_the_defaults() {
+    let page = std::fs::read_to_string(root().join("docs/src/keys.md")).unwrap();
+    let defaults = quadsim::scenario::defaults();
+    let (mut checked, mut wrong) = (0, Vec::new());
+    for line in prose(&page).into_iter().filter(|l| l.starts_with("| `")) {
+        let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
+        let keys: Vec<&str> = cells[0].split('`').skip(1).step_by(2).collect();
+        let (Some(documented), [key]) = (cells.get(2).and_then(|c| numbers(c)), keys.as_slice()) else { continue };
+        let segments: Vec<&str> = key.split('.').collect();
+        let Some(value) = quadsim::scenario::lookup(defaults, &segments) else { continue };
+        let actual: Option<Vec<f64>> = match value {
+            toml::Value::Array(items) => {
+                items.iter().map(|v| v.as_float().or(v.as_integer().map(|i| i as f64))).collect()
+            }
+            v => v.as_float().or(v.as_integer().map(|i| i as f64)).map(|x| vec![x]),
+        };
+        let Some(actual) = actual else { continue };
+        // A number given for a list sets every component (`k_s = 0.5`), and so may the docs.
+        let same = if documented.len() == 1 {
+            actual.iter().all(|a| (a - documented[0]).abs() <= 1e-12 * a.abs().max(1.0))
+        } else {
+            documented.len() == actual.len()
+                && documented.iter().zip(&actual).all(|(d, a)| (a - d).abs() <= 1e-12 * a.abs().max(1.0))
+        };
+        if !same {
+            wrong.push(format!("{key}: documented {documented:?}, default {actual:?}"));
+        }
+        checked += 1;
+    }
+    assert!(wrong.is_empty(), "docs/src/keys.md states defaults that are not the defaults: {wrong:#?}");
+    assert!(checked > 40, "{checked} defaults checked");
+}
