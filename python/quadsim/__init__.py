@@ -200,6 +200,15 @@ def margins(scenario: Scenario, controller: Optional[str] = None) -> Dict[str, A
     return json.loads(_native.margins(scenario, controller))
 
 
+def _name_of(controller: Any) -> str:
+    """A Python controller's name in tables: its ``name``, or its class's name."""
+    return getattr(controller, "name", None) or type(controller).__name__
+
+
+def _same_name(name: str) -> ValueError:
+    return ValueError(f"controllers: two runs named {name!r}; give the Python controller a distinct name")
+
+
 def compare(scenario: Scenario, controllers: Sequence[Any] = CONTROLLERS, *, trace: bool = True,
             rate: Optional[float] = None) -> Dict[str, Run]:
     """Flies ``scenario`` with each controller: controller name -> :class:`Run`, in the order given. The
@@ -215,9 +224,9 @@ def compare(scenario: Scenario, controllers: Sequence[Any] = CONTROLLERS, *, tra
         if isinstance(c, str):
             out[c] = flown[c]
             continue
-        name = getattr(c, "name", None) or type(c).__name__
+        name = _name_of(c)
         if name in out or name in named:
-            raise ValueError(f"controllers: two runs named {name!r}; give the Python controller a distinct name")
+            raise _same_name(name)
         out[name] = run(scenario, controller=c, trace=trace, rate=rate)
     return out
 
@@ -290,10 +299,10 @@ def montecarlo(scenario: Scenario, runs: int = 100, vary: Union[Iterable[str], M
     if python and out is not None:
         raise ValueError("out: the folder quadsim montecarlo writes holds built-in controllers only; with a "
                          "Python controller, write MonteCarlo.to_pandas() (or .rows, .stats) yourself")
-    names = [getattr(c, "name", None) or type(c).__name__ for c in python]
+    names = [_name_of(c) for c in python]
     for i, name in enumerate(names):
         if name in named or name in names[:i]:
-            raise ValueError(f"controllers: two runs named {name!r}; give the Python controller a distinct name")
+            raise _same_name(name)
     # The study draws for every controller; with Python controllers alone it flies none of its own.
     study = MonteCarloStudy(scenario, runs, _variations(vary), seed, named or None)
     if out is not None:

@@ -645,18 +645,8 @@ impl PyMonteCarlo {
             montecarlo::draws(&self.pinned, &self.study.variations, self.study.seed, run).map_err(value_error)?;
         let job = quadsim::analysis::Job { controller: self.pinned.controller.kind, keys: draws.keys.clone() };
         let scenario = job.scenario(&self.pinned).map_err(value_error)?;
-        let keys: serde_json::Map<String, serde_json::Value> = draws
-            .keys
-            .iter()
-            .map(|(k, v)| {
-                let v = match v {
-                    quadsim::analysis::spec::Value::Scalar(x) => serde_json::json!(x),
-                    quadsim::analysis::spec::Value::Vector(x) => serde_json::json!(x),
-                    quadsim::analysis::spec::Value::Integer(x) => serde_json::json!(x),
-                };
-                (k.clone(), v)
-            })
-            .collect();
+        let keys: serde_json::Map<String, serde_json::Value> =
+            draws.keys.iter().map(|(k, v)| (k.clone(), v.into())).collect();
         Ok((PyScenario { inner: scenario }, serde_json::Value::Object(keys).to_string(), draws.redrawn))
     }
 

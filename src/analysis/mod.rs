@@ -153,12 +153,7 @@ pub fn table_rows(rows: &[Row]) -> Vec<serde_json::Value> {
             let mut object = serde_json::Map::new();
             object.insert("controller".into(), row.controller.name().into());
             for (key, value) in &row.keys {
-                let v = match value {
-                    Value::Scalar(x) => serde_json::json!(x),
-                    Value::Vector(x) => serde_json::json!(x),
-                    Value::Integer(x) => serde_json::json!(x),
-                };
-                object.insert(key.clone(), v);
+                object.insert(key.clone(), value.into());
             }
             if let serde_json::Value::Object(metrics) = serde_json::to_value(&row.metrics).expect("metrics serialise") {
                 for (k, v) in metrics {

@@ -18,6 +18,17 @@ pub enum Value {
     Integer(i64),
 }
 
+impl From<&Value> for serde_json::Value {
+    /// As a table of results holds it: a number, a list of numbers, a whole number.
+    fn from(value: &Value) -> Self {
+        match value {
+            Value::Scalar(x) => serde_json::json!(x),
+            Value::Vector(x) => serde_json::json!(x),
+            Value::Integer(x) => serde_json::json!(x),
+        }
+    }
+}
+
 impl From<&Value> for toml::Value {
     fn from(value: &Value) -> Self {
         match value {

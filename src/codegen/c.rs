@@ -12,9 +12,9 @@ use anyhow::Result;
 use glam::DVec3;
 
 use super::{Wiring, literal as num, replay};
+use crate::control::Switching;
 use crate::control::command_filter::CommandDerivatives;
 use crate::control::observer::EsoCoefficients;
-use crate::control::{Switching, VelocitySource, XyObserverInput};
 
 const HEADER: &str = include_str!("c/quadsim_controller.h");
 const SOURCE: &str = include_str!("c/quadsim_controller.c");
@@ -75,8 +75,8 @@ pub fn files(wiring: &Wiring, origin: &str) -> Result<Vec<(String, String)>> {
         h = num(wiring.h)?,
         sliding = flag(wiring.sliding),
         observers = flag(wiring.observers.is_some()),
-        from_observer = flag(p.velocity_source == VelocitySource::Observer && wiring.observers.is_some()),
-        commanded = flag(p.xy_observer_input == XyObserverInput::Commanded),
+        from_observer = flag(wiring.velocity_from_observer),
+        commanded = flag(wiring.xy_input_commanded),
     );
 
     let mut constants = String::new();

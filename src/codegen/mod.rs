@@ -17,7 +17,9 @@ use glam::DVec3;
 
 use crate::control::command_filter::{CommandFilter, FilterCoefficients};
 use crate::control::observer::EsoCoefficients;
-use crate::control::{ControllerKind, ControllerParams, Law, Loop, LoopLaw, Pid, SlidingMode, Switching};
+use crate::control::{
+    ControllerKind, ControllerParams, Law, Loop, LoopLaw, Pid, SlidingMode, Switching, VelocitySource, XyObserverInput,
+};
 use crate::control::{attitude_observer, position_observer};
 use crate::metrics::Metrics;
 use crate::model::VehicleParams;
@@ -58,6 +60,10 @@ pub struct Wiring {
     pub max_tilt: f64,
     /// Sliding-mode laws (else PID).
     pub sliding: bool,
+    /// The laws use the observers' rates (`controller.velocity_source = "observer"`, with observers).
+    pub velocity_from_observer: bool,
+    /// The x/y observers take the commanded u_v (`controller.xy_observer_input = "commanded"`).
+    pub xy_input_commanded: bool,
     pub position: LawGains,
     pub attitude: LawGains,
     /// The position and attitude observers' updates with their innovation gains (k m, k).
@@ -124,6 +130,8 @@ impl Wiring {
             h,
             max_tilt: params.max_tilt_deg.to_radians(),
             sliding,
+            velocity_from_observer: params.velocity_source == VelocitySource::Observer && observers.is_some(),
+            xy_input_commanded: params.xy_observer_input == XyObserverInput::Commanded,
             position: law(Loop::Position),
             attitude: law(Loop::Attitude),
             observers,

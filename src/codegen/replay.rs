@@ -65,6 +65,10 @@ pub const COLUMNS: [&str; 45] = [
     "clamped",
 ];
 
+/// How many of the [`COLUMNS`] a measurement fills (event and time included); the reference, the command
+/// and what acted follow.
+const MEASUREMENT_COLUMNS: usize = 21;
+
 /// One control step at the door.
 #[derive(Clone, Copy, Debug)]
 pub struct Step {
@@ -155,15 +159,16 @@ impl Replay {
             values.extend(r.position.to_array());
             values.extend(r.velocity.to_array());
             values.extend_from_slice(rest);
+            debug_assert_eq!(values.len(), COLUMNS.len(), "a replay row fills every column");
             let cells: Vec<String> = values.iter().map(|v| format!("{v:?}")).collect();
             text.push_str(&cells.join(","));
             text.push('\n');
         };
-        row(0, &self.initial, &[0.0; COLUMNS.len() - 21]);
+        row(0, &self.initial, &[0.0; COLUMNS.len() - MEASUREMENT_COLUMNS]);
         for s in &self.steps {
             let r = &s.reference;
             let tilt = r.tilt.unwrap_or_default();
-            let mut rest = Vec::with_capacity(COLUMNS.len() - 21);
+            let mut rest = Vec::with_capacity(COLUMNS.len() - MEASUREMENT_COLUMNS);
             for v in [r.position, r.velocity, r.acceleration] {
                 rest.extend(v.to_array());
             }

@@ -8,9 +8,9 @@ use anyhow::Result;
 use glam::DVec3;
 
 use super::{Wiring, literal, replay};
+use crate::control::Switching;
 use crate::control::command_filter::CommandDerivatives;
 use crate::control::observer::EsoCoefficients;
-use crate::control::{Switching, VelocitySource, XyObserverInput};
 
 const LIB: &str = include_str!("rust/lib.rs");
 const CHECK: &str = include_str!("rust/check.rs");
@@ -53,9 +53,9 @@ pub fn files(wiring: &Wiring, origin: &str) -> Result<Vec<(String, String)>> {
     )?;
     writeln!(k, "/// Sliding-mode laws (else PID).\nconst SLIDING_MODE: bool = {};", wiring.sliding)?;
     writeln!(k, "/// Extended state observers compensate the disturbance.\nconst OBSERVERS: bool = {has_observers};")?;
-    let from_observer = p.velocity_source == VelocitySource::Observer && has_observers;
+    let from_observer = wiring.velocity_from_observer;
     writeln!(k, "/// The laws use the observers' rates.\nconst VELOCITY_FROM_OBSERVER: bool = {from_observer};")?;
-    let commanded = p.xy_observer_input == XyObserverInput::Commanded;
+    let commanded = wiring.xy_input_commanded;
     writeln!(
         k,
         "/// The x/y observers take u_v, not the realised acceleration.\nconst XY_INPUT_COMMANDED: bool = {commanded};"

@@ -100,7 +100,8 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
                 }
             }
         }
-        if c.kind.is_feedback() && c.kind.design().0 != Law::Px4 {
+        // Shown where the controller reads it: `ignores` is the one rule (px4 has MPC_TILTMAX_AIR).
+        if c.kind.ignores("controller.max_tilt_deg").is_none() {
             changed |= slider(ui, "Tilt limit", &mut c.max_tilt_deg, 5.0..=89.0, ControllerParams::MAX_TILT_DEG, false);
         } else if !c.kind.is_feedback() {
             changed |= slider(
@@ -202,7 +203,8 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
             changed |= choice(ui, "Discretisation", &mut c.observer_discretization, methods, Discretization::name);
         });
     }
-    let filtered = c.kind.is_feedback() && !matches!(c.kind.design().0, Law::Geometric | Law::Px4);
+    // Shown where the controller reads it, by the rule that warns of a key that cannot act.
+    let filtered = c.kind.ignores("controller.command_derivatives").is_none();
     if filtered {
         egui::CollapsingHeader::new("Command filter").show(ui, |ui| {
             changed |= choice(

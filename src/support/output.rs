@@ -394,19 +394,18 @@ pub fn commit_folder(flag: &str, target: &Path, files: &[(String, Vec<u8>)]) -> 
             file.write_all(bytes)?;
             file.sync_all()?;
         }
-        check_new_folder(flag, target)?;
-        let partials = lock(&PARTIALS);
-        std::fs::rename(&partial, target)?;
-        drop(partials);
-        Ok(())
+        check_new_folder(flag, target)
     })();
+    // Renamed and unregistered under the registry's lock, so that a signal sees the folder either as partial
+    // (and removes it) or as finished; a failure removes what was written.
     let mut partials = lock(&PARTIALS);
-    partials.retain(|p| p != &partial);
-    if let Err(e) = written {
+    let placed = written.and_then(|()| Ok(std::fs::rename(&partial, target)?));
+    if placed.is_err() {
         let _ = std::fs::remove_dir_all(&partial);
-        return Err(e.context(format!("{flag} {shown}: cannot write the folder")));
     }
+    partials.retain(|p| p != &partial);
     drop(partials);
+    placed.with_context(|| format!("{flag} {shown}: cannot write the folder"))?;
     let _ = File::open(folder_of(target)).and_then(|f| f.sync_all());
     Ok(shown)
 }
