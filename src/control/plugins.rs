@@ -82,6 +82,11 @@ pub fn register(
     Ok(PluginName(name))
 }
 
+/// True once any plug-in is registered (the app asks every frame; [`registered`] makes a list).
+pub fn any() -> bool {
+    !REGISTRY.read().unwrap_or_else(std::sync::PoisonError::into_inner).is_empty()
+}
+
 /// The registered plug-ins' names, in registration order.
 pub fn registered() -> Vec<PluginName> {
     let registry = REGISTRY.read().unwrap_or_else(std::sync::PoisonError::into_inner);

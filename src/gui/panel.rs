@@ -33,10 +33,10 @@ pub fn parameters(ui: &mut egui::Ui, s: &mut Scenario) -> bool {
     egui::CollapsingHeader::new("Controller").default_open(true).show(ui, |ui| {
         changed |= choice(ui, "Controller", &mut c.kind, &ControllerKind::ALL, ControllerKind::name);
         // The plug-ins this program registered (quadsim::control::plugins::register), flown instead.
-        let plugins = crate::control::plugins::registered();
-        if !plugins.is_empty() || c.plugin.is_some() {
-            use crate::control::plugins::PluginName;
-            let options: Vec<Option<PluginName>> = std::iter::once(None).chain(plugins.into_iter().map(Some)).collect();
+        if crate::control::plugins::any() || c.plugin.is_some() {
+            use crate::control::plugins::{PluginName, registered};
+            let options: Vec<Option<PluginName>> =
+                std::iter::once(None).chain(registered().into_iter().map(Some)).collect();
             changed |= choice(ui, "Plug-in", &mut c.plugin, &options, |p| p.map_or("none", PluginName::name));
             if let Some(p) = c.plugin {
                 let note = format!("{} flies; the gains below are {}'s, which it does not read", p.name(), c.kind);
