@@ -234,3 +234,117 @@ fn the_key_references_numeric_defaults_are_the_defaults() {
     assert!(wrong.is_empty(), "docs/src/keys.md states defaults that are not the defaults: {wrong:#?}");
     assert!(checked > 40, "{checked} defaults checked");
 }
+
+/// An interval the reference states as a key's allowed values: `(0, 1000]`, `[−100, 100] each`.
+#[derive(Debug)]
+struct Interval {
+    lo: f64,
+    lo_closed: bool,
+    hi: f64,
+    hi_closed: bool,
+    /// Nothing but the interval (and "each") is stated: no further condition between keys.
+    alone: bool,
+}
+
+fn interval(cell: &str) -> Option<Interval> {
+    let cell = cell.trim().replace('−', "-");
+    let lo_closed = match cell.chars().next()? {
+        '[' => true,
+        '(' => false,
+        _ => return None,
+    };
+    let close = cell.find([']', ')'])?;
+    let (lo, hi) = cell[1..close].split_once(',')?;
+    let rest = cell[close + 1..].trim();
+    // Two intervals (`[−1e3, 1e3] m, [−60, 60] deg`) depend on another key; they are not probed here.
+    if rest.contains(['[', '(']) {
+        return None;
+    }
+    Some(Interval {
+        lo: lo.trim().parse().ok()?,
+        lo_closed,
+        hi: hi.trim().parse().ok()?,
+        hi_closed: cell[close..].starts_with(']'),
+        alone: rest.is_empty() || rest == "each",
+    })
+}
+
+/// Names the reference lists as a key's only values: `` `rotors`, `wrench` ``.
+fn names(cell: &str) -> Option<Vec<&str>> {
+    let parts: Vec<&str> = cell.trim().split(", ").collect();
+    parts
+        .iter()
+        .all(|p| p.len() > 2 && p.starts_with('`') && p.ends_with('`') && !p[1..p.len() - 1].contains('`'))
+        .then(|| parts.iter().map(|p| &p[1..p.len() - 1]).collect())
+}
+
+/// The reference's allowed values are the checks the scenario makes: for every key stated with an interval,
+/// a value past each end is refused with an error naming the key, and a closed end stated alone is accepted;
+/// for every key stated with a list of names, another name is refused by an error that lists exactly those
+/// names (some need a companion key before they fly, so they are not set alone here). The table is
+/// written by hand, and this keeps it from drifting from the checks beside the defaults.
+#[test]
+fn the_key_references_allowed_values_are_the_checks() {
+    let page = std::fs::read_to_string(root().join("docs/src/keys.md")).unwrap();
+    let defaults = quadsim::scenario::defaults();
+    let base = quadsim::scenario::Scenario::paper();
+    let (mut probed, mut wrong) = (0, Vec::new());
+    for line in prose(&page).into_iter().filter(|l| l.starts_with("| `")) {
+        let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
+        let keys: Vec<&str> = cells[0].split('`').skip(1).step_by(2).collect();
+        let ([key], Some(allowed)) = (keys.as_slice(), cells.get(3)) else { continue };
+        let segments: Vec<&str> = key.split('.').collect();
+        let Some(default) = quadsim::scenario::lookup(defaults, &segments) else { continue };
+        // A list's first component stands for all ("each").
+        let (target, scalar) = match default {
+            toml::Value::Array(items) if !items.is_empty() => (format!("{key}[0]"), items[0].clone()),
+            toml::Value::Array(_) => continue,
+            v => (key.to_string(), v.clone()),
+        };
+        let mut probe = |value: toml::Value, accept: bool| {
+            let shown = value.to_string();
+            let outcome = quadsim::scenario::Setting::new(&target, value).and_then(|s| base.with_settings(&[s]));
+            probed += 1;
+            match (outcome, accept) {
+                (Ok(_), false) => wrong.push(format!("{target} = {shown} is accepted; the reference allows {allowed}")),
+                (Err(e), true) => {
+                    wrong.push(format!("{target} = {shown} is refused ({e}); the reference allows {allowed}"))
+                }
+                (Err(e), false) if !e.to_string().contains(*key) => {
+                    wrong.push(format!("{target} = {shown} is refused without naming the key: {e}"))
+                }
+                (Err(e), false) => return Some(e.to_string()),
+                _ => {}
+            }
+            None
+        };
+        if let Some(range) = interval(allowed) {
+            let integer = scalar.is_integer();
+            let value = |x: f64| if integer { toml::Value::Integer(x as i64) } else { toml::Value::Float(x) };
+            let step = |x: f64| if integer { 1.0 } else { (x.abs() * 1e-6).max(1e-9) };
+            let below = if range.lo_closed { range.lo - step(range.lo) } else { range.lo };
+            let above = if range.hi_closed { range.hi + step(range.hi) } else { range.hi };
+            probe(value(below), false);
+            probe(value(above), false);
+            if range.alone {
+                if range.lo_closed {
+                    probe(value(range.lo), true);
+                }
+                if range.hi_closed {
+                    probe(value(range.hi), true);
+                }
+            }
+        } else if let (Some(list), toml::Value::String(_)) = (names(allowed), &scalar) {
+            let Some(message) = probe(toml::Value::String("no-such-name".into()), false) else { continue };
+            let offered: BTreeSet<&str> = match message.split_once("expected one of ") {
+                Some((_, rest)) => rest.split(" in `").next().unwrap().split('`').skip(1).step_by(2).collect(),
+                None => list.iter().copied().filter(|name| message.contains(name)).collect(),
+            };
+            if offered != list.iter().copied().collect() {
+                wrong.push(format!("{key}: the reference lists {list:?}, the check offers {offered:?} ({message})"));
+            }
+        }
+    }
+    assert!(wrong.is_empty(), "docs/src/keys.md states allowed values the checks do not: {wrong:#?}");
+    assert!(probed > 80, "{probed} values probed");
+}
