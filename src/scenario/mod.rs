@@ -676,6 +676,14 @@ impl Scenario {
             ));
         }
         // Settings that cannot act on this run: said, with what would make them matter.
+        let test = &self.trajectory.test;
+        if !test.is_on() && *test != crate::world::signal::TestSignal::default() {
+            warnings.push(
+                "trajectory.test's settings cannot act: trajectory.test.kind = \"none\" flies no test signal; set \
+                 trajectory.test.kind = \"step\", \"doublet\" or \"chirp\""
+                    .into(),
+            );
+        }
         let p = &self.vehicle.params;
         if p.frame != Frame::Custom && !p.rotor_layout.is_empty() {
             warnings.push(format!(

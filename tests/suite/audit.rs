@@ -504,8 +504,9 @@ mod no_ops {
 
     use crate::common::{paper_with, root};
 
-    const NO_OP: [&str; 4] = [
+    const NO_OP: [&str; 5] = [
         "the wind moves nothing",
+        "trajectory.test's settings cannot act",
         "the sensors do not reach the controller",
         "never acts",
         "cannot act: vehicle.actuation",
@@ -517,7 +518,7 @@ mod no_ops {
 
     /// Settings that cannot act passed in silence: a 5 m/s wind without drag (position RMSE 0), sensor
     /// noise with the ideal estimator, a fault after the end of the run, a rotor speed limit on the ideal
-    /// wrench. Each is a warning naming what would make it matter, and goes away when it does.
+    /// wrench, a test signal's amplitude with no test signal. Each is a warning naming what would make it matter, and goes away when it does.
     #[test]
     fn settings_that_cannot_act_are_said() {
         let cases = [
@@ -529,6 +530,7 @@ mod no_ops {
                 "faults.rotors[0] starts at 70 s",
             ),
             (vec!["vehicle.rotors.max_speed=2000"], vec!["vehicle.actuation=rotors"], "vehicle.actuation = \"rotors\""),
+            (vec!["trajectory.test.amplitude=2"], vec!["trajectory.test.kind=step"], "trajectory.test.kind = \"step\""),
         ];
         for (setting, remedy, named) in cases {
             let s = paper_with(&setting);
@@ -539,11 +541,12 @@ mod no_ops {
             assert!(no_ops(&fixed).is_empty(), "{setting:?} with its remedy: {:?}", no_ops(&fixed));
         }
         assert!(no_ops(&Scenario::paper()).is_empty());
-        // No shipped scenario sets what it cannot use.
+        // No shipped scenario sets what it cannot use, nor warns at all (pitch_step and altitude_step once
+        // measured "after transient" from 15 s, past their ends).
         for entry in std::fs::read_dir(root().join("scenarios")).unwrap() {
             let path = entry.unwrap().path();
             let s = Scenario::load(&path, &[]).unwrap();
-            assert!(no_ops(&s).is_empty(), "{}: {:?}", path.display(), no_ops(&s));
+            assert!(s.warnings().is_empty(), "{}: {:?}", path.display(), s.warnings());
         }
     }
 }

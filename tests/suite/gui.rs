@@ -745,7 +745,10 @@ fn tuning_from_the_app_improves_the_objective_and_can_be_accepted() {
     assert_eq!(h.state().bench.pinned.len(), 1, "nothing pinned");
     assert_eq!(h.state().tuner.params, "controller.position.c[2], controller.position.k_s[2]", "z's gains now");
 
-    // An objective that is no metric is the panel's error, naming it; nothing starts.
+    // An objective that is no metric is the panel's error, naming it; nothing starts. (The new scenario's
+    // preview first: its arrival moves the panel, and a click aimed before it would miss the button.)
+    assert!(h.state_mut().wait_for_preview(WAIT));
+    h.run_ok();
     h.state_mut().tuner.objective = "overshoot".into();
     h.get_by_label("Start tuning").click();
     h.run_ok();
