@@ -25,14 +25,19 @@
 //! 1/(s² (τ s + 1)) and 1/(s (τ s + 1)) by partial fractions; τ = 0 gives the unlagged ones). The
 //! observer is fed the command, not the lagged acceleration, as the controller runs.
 //!
+//! The estimator: the controller reads y_m = E_yy y and v_m = E_vy y + E_vv v, the belief's linear map of
+//! [`BeliefModel`] (sensor ages, the attitude filter's correction, the direct estimator's fixes), so that
+//! L = −D (A_y E_yy P + A_v (E_vy P + E_vv V))/(1 − A_a D_obs), A_v the command per unit of read rate.
+//!
 //! Which loops: the attitude loop as it flies in an attitude test (the position loop off), and the
 //! position loop on z, which the thrust drives directly. x and y act through the attitude loop (its lag, the
-//! command filter between the loops), which is not in this model: they are refused, as is an estimator.
+//! command filter between the loops), which is not in this model: they are refused.
 //! A controller model that differs from the vehicle scales the plant's gain. The model is of the loop
 //! inside the rotors' limits: a saturated loop is not linear.
 
 use num_complex::Complex64;
 
+use super::belief::{BeliefModel, Unmodelled};
 use crate::control::observer::{EsoGains, discrete_observer};
 use crate::control::{ControllerKind, Loop, Observers, Switching};
 use crate::scenario::Scenario;
@@ -65,6 +70,8 @@ pub struct LoopModel {
     plant_gain: f64,
     /// The motors' time constant τ (s), 0 without lag (or on the ideal wrench).
     pub motor_lag: f64,
+    /// What the controller reads of the truth: the estimator's map ([`BeliefModel`]).
+    pub belief: BeliefModel,
 }
 
 /// The vehicle's mass (position) or inertia about `axis` (attitude).
@@ -151,9 +158,13 @@ impl LoopModel {
             return Err(NotLinear::Coupled);
         }
         let motor_lag = scenario.motor_lag().unwrap_or(0.0);
-        if scenario.reads_estimates() {
-            return Err(NotLinear::NotModelled("an estimator's dynamics (sensors and estimator)"));
-        }
+        let belief = BeliefModel::of(scenario, which, axis).map_err(|e| match e {
+            Unmodelled::NoPosition => NotLinear::NotModelled("a position loop with no position source"),
+            Unmodelled::AccelerometerVertical => NotLinear::NotModelled(
+                "an attitude test read through the accelerometer as the vertical \
+                 (estimator.attitude.linear_acceleration_time_constant = 0: the tilt drifts)",
+            ),
+        })?;
         // The controller's model sets the law's and the observer's units; the vehicle, the plant's gain.
         let (model, vehicle) = (scenario.model_params(), scenario.vehicle.params);
         let (g, plant_gain) = match which {
@@ -208,6 +219,7 @@ impl LoopModel {
             inertia: vehicle_inertia(which, axis, &vehicle),
             plant_gain,
             motor_lag,
+            belief,
         })
     }
 
@@ -295,6 +307,9 @@ impl LoopModel {
     pub fn loop_gain(&self, omega: f64) -> Complex64 {
         let one = Complex64::new(1.0, 0.0);
         let (p, v) = self.plant(omega);
+        // What the controller reads of them: the belief's y_m = E_yy y, v_m = E_vy y + E_vv v.
+        let (e_yy, e_vy, e_vv) = self.belief.at(omega);
+        let (p, v) = (e_yy * p, e_vy * p + e_vv * v);
         let delay = Complex64::from_polar(1.0, -omega * self.latency);
         let (a_y, a_v, a_a) = self.controller(omega);
         let observed = if self.observer_delayed { delay } else { one };

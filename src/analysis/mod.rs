@@ -5,6 +5,7 @@
 
 pub mod band;
 pub mod bandwidth;
+pub mod belief;
 pub mod design;
 pub mod freqresp;
 pub mod margins;

@@ -269,3 +269,103 @@ fn the_report_carries_the_loop_margins() {
     );
     assert!(md.contains(&row), "{row} not in:\n{md}");
 }
+
+/// The delay margin with an estimator, flown. The controller reads the belief, not the truth: a gyro
+/// sampled at 100 Hz by a 1 kHz loop (the `direct` estimator's attitude and rate, 4.5 ms old on average),
+/// position fixes at 50 Hz arriving 20 ms late with the velocity differenced from them (`direct` on z), and
+/// the fusion estimator's attitude filter on a 250 Hz IMU. Each takes delay margin from the loop reading the
+/// truth, and the model's margin is the one the flight finds: 0.8 × it of latency settles, 1.2 × it grows
+/// (for the first two, below the truth's margin, so a model without the estimator would call that flight
+/// stable). PID on the ideal wrench, small steps, no noise: the linear loop.
+#[test]
+fn the_delay_margin_with_an_estimator_is_the_one_flown() {
+    let cases: [(Loop, usize, &[&str], bool); 3] = [
+        (Loop::Attitude, 1, &["estimator.kind=direct", "sensors.gyro.rate=100"], true),
+        (
+            Loop::Position,
+            2,
+            &["estimator.kind=direct", "sensors.position.rate=50", "sensors.position.latency=0.02"],
+            true,
+        ),
+        (
+            Loop::Attitude,
+            1,
+            &["estimator.kind=fusion", "sensors.gyro.rate=250", "sensors.accel.rate=250", "sensors.position.rate=100"],
+            false,
+        ),
+    ];
+    for (which, axis, sensing, below_truth) in cases {
+        let (file, amplitude) = match which {
+            Loop::Attitude => ("scenarios/pitch_step.toml", "trajectory.test.amplitude=0.2"),
+            Loop::Position => ("scenarios/altitude_step.toml", "trajectory.test.amplitude=0.02"),
+        };
+        let mut settings: Vec<String> =
+            ["controller.kind=pid", "sim.duration=6", "vehicle.actuation=wrench", amplitude].map(String::from).into();
+        settings.extend(sensing.iter().map(|s| s.to_string()));
+        let base = Scenario::load(std::path::Path::new(file), &[]).unwrap().with_overrides(&settings).unwrap();
+        let mut truth = base.clone();
+        truth.estimator.kind = quadsim::estimator::EstimatorKind::Ideal;
+        let margin = |s: &Scenario| LoopModel::new(s, which, axis).unwrap().margins().delay_margin_s.unwrap();
+        let (dm, without) = (margin(&base), margin(&truth));
+        assert!(dm < without, "{sensing:?}: the estimator takes margin, {dm} s against {without} s");
+        let dt = base.sim.dt;
+        let (below, above) = ((0.8 * dm / dt).floor() * dt, (1.2 * dm / dt).ceil() * dt);
+        assert_eq!(above < without, below_truth, "{sensing:?}: {above} s against the truth's margin {without} s");
+        // The error's peak in a window: growing from one second to the last where the loop is unstable. (The
+        // direct estimator keeps the small offset its integration made during the step: a constant floor.)
+        let grows = |latency: f64| {
+            let s = base.with_overrides(&[format!("sim.control_latency={latency}")]).unwrap();
+            let mut trace = quadsim::Trace::new(1, s.sim.steps() + 1);
+            let m = Simulation::new(&s).run(&mut trace);
+            let error = |r: &quadsim::StepRecord| match which {
+                Loop::Attitude => r.attitude_error()[axis].abs(),
+                Loop::Position => r.position_error()[axis].abs(),
+            };
+            let peak = |from: f64, to: f64| {
+                trace.records.iter().filter(|r| r.t >= from && r.t < to).map(error).fold(0.0, f64::max)
+            };
+            let (middle, late) = (peak(3.0, 4.0), peak(5.0, 6.0));
+            (m.diverged || late > 1.5 * middle + 1e-5, middle, late)
+        };
+        let (unstable, middle, late) = grows(below);
+        assert!(!unstable, "{sensing:?}: {below} s of latency (margin {dm} s) settles: {middle} then {late}");
+        let (unstable, middle, late) = grows(above);
+        assert!(unstable, "{sensing:?}: {above} s of latency (margin {dm} s) grows: {middle} then {late}");
+    }
+}
+
+/// A held sample's mean age at the loop's reads, counted by hand: a 100 Hz gyro read at 1 kHz is
+/// 0, 1, …, 9 ms old (4.5 ms on average); a 250 Hz one read every 3 ms is 0, 3, 2, 1 ms old (1.5 ms); a
+/// source as fast as the loop, on its steps, is always fresh.
+#[test]
+fn a_held_samples_mean_age_is_counted_over_the_reads() {
+    use quadsim::analysis::belief::mean_age;
+    assert!((mean_age(0.01, 0.001, 0.001) - 0.0045).abs() < 1e-15);
+    assert!((mean_age(0.004, 0.003, 0.001) - 0.0015).abs() < 1e-15);
+    assert_eq!(mean_age(0.001, 0.001, 0.001), 0.0);
+    assert_eq!(mean_age(0.002, 0.004, 0.001), 0.0);
+}
+
+/// An attitude test read through an accelerometer taken as the vertical drifts: the vehicle accelerates
+/// sideways by g θ, which a quadrotor's accelerometer sees as level, so the filter pulls its estimate
+/// back to level and the controller tilts further. No margin describes that: the model refuses the loop,
+/// and the flight shows the drift (the error a second after the step is many times the step's settled one).
+#[test]
+fn an_attitude_test_on_an_accelerometer_vertical_drifts_and_the_model_says_so() {
+    let s = Scenario::load(std::path::Path::new("scenarios/pitch_step.toml"), &[])
+        .unwrap()
+        .with_overrides(&[
+            "controller.kind=pid".into(),
+            "vehicle.actuation=wrench".into(),
+            "trajectory.test.amplitude=0.2".into(),
+            "estimator.kind=fusion".into(),
+            "estimator.attitude.linear_acceleration_time_constant=0".into(),
+        ])
+        .unwrap();
+    let refused = LoopModel::new(&s, Loop::Attitude, 1).unwrap_err().to_string();
+    assert!(refused.contains("linear_acceleration_time_constant"), "{refused}");
+    assert!(LoopModel::new(&s, Loop::Attitude, 2).is_ok(), "yaw reads the gyro and the heading");
+    let (_, late) = pitch_error_after(&s, 3.5);
+    let (_, settled) = pitch_error_after(&s.with_overrides(&["estimator.kind=ideal".into()]).unwrap(), 3.5);
+    assert!(late > 10.0 * settled.max(1e-6), "the tilt drifts: {late} rad against {settled} rad on the truth");
+}
