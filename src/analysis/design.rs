@@ -30,10 +30,24 @@
 //!   relation, k = β2 = 3e4 at ω0 = 100 rad/s).
 //! - **Command filter** at 3 ω_a, so that the attitude commands it smooths are not slowed below the loop.
 //!
-//! Then the margins of every loop axis the model covers (attitude φ, θ, ψ and position z): where a phase
-//! margin is below 30° (the least a design may have) or a delay margin below two control periods, every bandwidth is scaled by 0.8 and
-//! the gains derived again, at most [`BACKOFF_STEPS`] times; a design that never gets there is refused,
-//! naming the loop and the limit that bound it.
+//! Then the margins of every loop axis the model covers (attitude φ, θ, ψ and position z, each read through
+//! the estimator's belief, [`super::belief`]): where a phase margin is below 30° (the least a design may
+//! have) or a delay margin below two control periods, every bandwidth is scaled by 0.8 and the gains
+//! derived again, at most [`BACKOFF_STEPS`] times; a design that never gets there is refused, naming the
+//! loop and the limit that bound it.
+//!
+//! - **Sensors.** With an estimator and sensors that are not ideal, the design that keeps its margins then
+//!   flies a quiet hover ([`super::noise_probe`]): the command's noise must stay within [`NOISE_SHARE`] of
+//!   the authority (σ of the commanded angular acceleration against α_max per axis, of the vertical one
+//!   against the thrust margin) with the rotors unrealisable at under [`MAX_NOISE_SATURATION`] of the
+//!   steps. Where it does not, the observers are slowed first ([`OBSERVER_RATIOS`]: an ESO passes noise
+//!   amplified by up to ω0³, so a slower observer is the cheapest cut), then every bandwidth by 0.8; an
+//!   observer slowed until the margins fail is given back, for good. Sliding-mode boundary layers are then
+//!   at least 3 σ of their sliding variables' noise in that hover (k_s with them, so that k_s/Φ, the linear
+//!   gain the margins saw, is kept). Noise that needs the bandwidths below [`MIN_NOISE_SCALE`] of those that
+//!   keep the margins is an error: the sensors are too poor for a design.
+//! - **Limits.** A thrust-to-weight under 1.05 has no design; nor a control rate whose π/(10 h) is under
+//!   [`MIN_RATE_SHARE`] of the motors' 1/(2 τ). Each error says which limit binds and by how much.
 
 use std::fmt::Write as _;
 
@@ -55,8 +69,18 @@ pub const DELAY_MARGIN_PERIODS: f64 = 2.0;
 pub const BACKOFF_STEPS: usize = 30;
 /// The separation of the position loop below the attitude loop.
 pub const SEPARATION: f64 = 5.0;
-/// An observer's bandwidth over its loop's.
-pub const OBSERVER_RATIO: f64 = 10.0;
+/// An observer's bandwidth over its loop's: 10, lowered to 5 and then 3 where the sensors' noise asks.
+pub const OBSERVER_RATIOS: [f64; 3] = [10.0, 5.0, 3.0];
+/// The share of the authority the command's noise (σ) may use in a quiet hover.
+pub const NOISE_SHARE: f64 = 0.1;
+/// The share of a quiet hover's steps whose rotor speeds may be unrealisable.
+pub const MAX_NOISE_SATURATION: f64 = 0.01;
+/// The least share of the bandwidths that keep the margins a noise-limited design may keep: below it the
+/// sensors are too poor for a design.
+pub const MIN_NOISE_SCALE: f64 = 0.1;
+/// The least share of the motors' bandwidth limit the control rate's may be: below it the control rate is
+/// too slow for the motors.
+pub const MIN_RATE_SHARE: f64 = 0.1;
 
 /// A design: the scenario with the derived gains, how they were derived, and their margins.
 #[derive(Clone, Debug)]
@@ -110,11 +134,26 @@ impl Facts {
                 figures.thrust_to_weight
             )));
         }
+        let h = scenario.sim.control_period();
+        if let Some(tau) = scenario.motor_lag() {
+            let (rate_limit, motor_limit) = (std::f64::consts::PI / (10.0 * h), 0.5 / tau);
+            if rate_limit < MIN_RATE_SHARE * motor_limit {
+                return Err(DesignError(format!(
+                    "the control rate is too slow for the motors: 1/h = {:.1} Hz allows the attitude loop \
+                     π/(10 h) = {rate_limit:.2} rad/s, {:.1} % of the {motor_limit:.1} rad/s the motors (τ = {tau} s) \
+                     allow; a design needs at least {:.0} % (sim.control_dt at most {:.4} s)",
+                    1.0 / h,
+                    100.0 * rate_limit / motor_limit,
+                    100.0 * MIN_RATE_SHARE,
+                    std::f64::consts::PI / (10.0 * MIN_RATE_SHARE * motor_limit)
+                )));
+            }
+        }
         let model = scenario.model_params();
         let px4_scale =
             crate::control::px4::Normalisation::of(&model, crate::control::px4::rotor_thrust_max(&model, &v.rotors));
         Ok(Self {
-            h: scenario.sim.control_period(),
+            h,
             latency: scenario.sim.control_latency,
             motor_lag: scenario.motor_lag(),
             alpha: figures.max_angular_acceleration,
@@ -185,7 +224,13 @@ fn budget(facts: &Facts) -> Budget {
 
 /// The gains of `kind` for attitude bandwidths `att` (roll/pitch, yaw) and position ones `pos` (x/y, z) on
 /// a vehicle with `facts`, into the controller `c`.
-fn apply(c: &mut crate::control::ControllerParams, kind: ControllerKind, (att, pos): Bandwidths, facts: &Facts) {
+fn apply(
+    c: &mut crate::control::ControllerParams,
+    kind: ControllerKind,
+    (att, pos): Bandwidths,
+    facts: &Facts,
+    observer_ratio: f64,
+) {
     c.kind = kind;
     let att_w = DVec3::new(att.0, att.0, att.1);
     let pos_w = DVec3::new(pos.0, pos.0, pos.1);
@@ -207,7 +252,7 @@ fn apply(c: &mut crate::control::ControllerParams, kind: ControllerKind, (att, p
     let (ks_pos, phi_pos) = sliding(pos_w, DVec3::splat(thrust_room / 10.0));
     // An observer faster than the motors would read their lag as a disturbance to cancel: capped at 1/τ.
     let motor = facts.motor_lag.map_or(f64::INFINITY, |tau| 1.0 / tau);
-    let observer = |w: f64| (OBSERVER_RATIO * w).min(std::f64::consts::PI / (5.0 * h)).min(motor);
+    let observer = |w: f64| (observer_ratio * w).min(std::f64::consts::PI / (5.0 * h)).min(motor);
     let w0_att = observer(att.0);
     let w0_pos = observer(pos.0.min(pos.1));
     let loop_gains = |c: DVec3, k_s: DVec3, phi: f64, w0: f64, ieso: bool| LoopGains {
@@ -298,66 +343,169 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
     let facts = Facts::of(scenario)?;
     let h = facts.h;
     let Budget { attitude: att, position: pos, mut why } = budget(&facts);
-    // The loop model has no estimator: with one, the margins are of the loop reading the truth (the latency
-    // kept), which the derivation says; the flown run has the estimator.
+    // The margins are of the loops as they read the estimator's belief (`super::belief`).
     let mut analysed = scenario.clone();
-    if scenario.reads_estimates() {
-        analysed.sensors = Default::default();
-        analysed.estimator.kind = crate::estimator::EstimatorKind::Ideal;
-        why.push(
-            "the margins below are of the loops without the sensors and estimator, which the loop model does not \
-             hold: fly the design to see what they cost"
-                .to_string(),
-        );
-    }
-    let mut scale = 1.0;
+    // Noise reaches the controller only through an estimator.
+    let noisy = scenario.estimator.kind != crate::estimator::EstimatorKind::Ideal && !scenario.sensors.is_ideal();
+    let ratios: &[f64] = if kind.has_observer() { &OBSERVER_RATIOS } else { &OBSERVER_RATIOS[..1] };
+    let (mut scale, mut ratio) = (1.0, 0);
+    // The slowest observer ratio still allowed (an index into `ratios`).
+    let mut slowest = ratios.len() - 1;
+    // The scale at which the margins first held: what the noise takes is counted from there.
+    let mut margins_held: Option<f64> = None;
     let mut last = String::new();
-    for _ in 0..=BACKOFF_STEPS {
+    let mut noise_note: Option<String> = None;
+    for _ in 0..=2 * BACKOFF_STEPS {
         let a = (att.0 * scale, att.1 * scale);
         let p = (pos.0 * scale, pos.1 * scale);
-        apply(&mut analysed.controller, kind, (a, p), &facts);
+        apply(&mut analysed.controller, kind, (a, p), &facts, ratios[ratio]);
         let loops = report(&analysed);
-        match worst(&loops, h) {
-            Some(((pm, pm_loop), (dm, dm_loop))) if pm >= PHASE_MARGIN_DEG && dm >= DELAY_MARGIN_PERIODS => {
-                if scale < 1.0 {
-                    why.push(format!(
-                        "backed off to {:.0} % of those bandwidths, where every loop keeps {PHASE_MARGIN_DEG}° of \
-                         phase and {DELAY_MARGIN_PERIODS} control periods of delay margin ({last})",
-                        100.0 * scale
-                    ));
-                }
-                why.push(format!(
-                    "least phase margin {pm:.1}° ({pm_loop}), least delay margin {dm:.1} control periods ({dm_loop})"
-                ));
-                let mut designed = scenario.clone();
-                designed.controller = analysed.controller;
-                return Ok(Design {
-                    scenario: designed,
-                    attitude_bandwidth: a,
-                    position_bandwidth: p,
-                    backoff: scale,
-                    margins: loops,
-                    derivation: why,
-                });
+        let Some(((pm, pm_loop), (dm, dm_loop))) = worst(&loops, h) else {
+            let why_not = loops.iter().find_map(|l| l.not_linear.clone()).unwrap_or_default();
+            return Err(DesignError(format!("the loops cannot be analysed linearly: {why_not}")));
+        };
+        if pm < PHASE_MARGIN_DEG || dm < DELAY_MARGIN_PERIODS {
+            last = format!(
+                "at {:.0} %: phase margin {pm:.1}° on {pm_loop}, delay margin {dm:.2} periods on {dm_loop}",
+                100.0 * scale
+            );
+            if margins_held.is_some() && ratio > 0 {
+                // An observer lowered for the noise came too close to its loop: back to the faster one, for
+                // good, and the noise is taken by the bandwidths instead.
+                ratio -= 1;
+                slowest = ratio;
             }
-            Some(((pm, pm_loop), (dm, dm_loop))) => {
-                last = format!(
-                    "at {:.0} %: phase margin {pm:.1}° on {pm_loop}, delay margin {dm:.2} periods on {dm_loop}",
-                    100.0 * scale
-                );
+            scale *= 0.8;
+            if scale < 0.8f64.powi(BACKOFF_STEPS as i32) {
+                break;
             }
-            None => {
-                let why_not = loops.iter().find_map(|l| l.not_linear.clone()).unwrap_or_default();
-                return Err(DesignError(format!("the loops cannot be analysed linearly: {why_not}")));
-            }
+            continue;
         }
-        scale *= 0.8;
+        let first = margins_held.is_none();
+        let held = *margins_held.get_or_insert(scale);
+        if first && held < 1.0 {
+            why.push(format!(
+                "backed off to {:.0} % of those bandwidths, where every loop keeps {PHASE_MARGIN_DEG}° of phase \
+                 and {DELAY_MARGIN_PERIODS} control periods of delay margin ({last})",
+                100.0 * held
+            ));
+        }
+        if noisy {
+            let probe = super::noise_probe::probe(&analysed);
+            let (share, on) = noise_share(&probe, &facts);
+            if share > 1.0 || probe.saturated > MAX_NOISE_SATURATION || probe.diverged {
+                let said = format!(
+                    "in a quiet hover the sensors' noise moves the command on {on} by {:.0} % of the authority \
+                     (σ; at most {:.0} %), the rotors saturated at {:.1} % of the steps",
+                    100.0 * share * NOISE_SHARE,
+                    100.0 * NOISE_SHARE,
+                    100.0 * probe.saturated
+                );
+                let tried = scale / held;
+                if ratio < slowest {
+                    ratio += 1;
+                } else {
+                    scale *= 0.8;
+                }
+                if scale / held < MIN_NOISE_SCALE {
+                    return Err(DesignError(format!(
+                        "the sensors are too poor for a design on this vehicle: at {:.0} % of the bandwidths that \
+                         keep the margins, {said}; lower would keep under {:.0} % of them, which is no design. \
+                         The command on {on} moves with {}",
+                        100.0 * tried,
+                        100.0 * MIN_NOISE_SCALE,
+                        noise_sources(on)
+                    )));
+                }
+                noise_note = Some(said);
+                continue;
+            }
+            if let Some(said) = noise_note.take() {
+                why.push(format!(
+                    "lowered for the sensors' noise ({said} before): observers at {} ω, bandwidths at {:.0} %",
+                    ratios[ratio],
+                    100.0 * scale / held
+                ));
+            }
+            if kind.is_sliding_mode() {
+                widen_boundary_layers(&mut analysed.controller, &probe, &mut why);
+            }
+            why.push(format!(
+                "in a quiet hover the sensors' noise moves the command by {:.1} % of the authority at most (σ, on \
+                 {on}), the rotors saturated at {:.1} % of the steps",
+                100.0 * share * NOISE_SHARE,
+                100.0 * probe.saturated
+            ));
+        }
+        why.push(format!(
+            "least phase margin {pm:.1}° ({pm_loop}), least delay margin {dm:.1} control periods ({dm_loop})"
+        ));
+        let mut designed = scenario.clone();
+        designed.controller = analysed.controller;
+        return Ok(Design {
+            scenario: designed,
+            attitude_bandwidth: a,
+            position_bandwidth: p,
+            backoff: scale,
+            margins: loops,
+            derivation: why,
+        });
     }
     Err(DesignError(format!(
         "no bandwidth keeps {PHASE_MARGIN_DEG}° of phase and {DELAY_MARGIN_PERIODS} control periods of delay \
          margin on every loop: the last try, {last}; the control period h = {h} s, the latency or the motor lag \
          is too slow for this vehicle"
     )))
+}
+
+/// The worst share of its noise budget the probe's command used, and on which loop: σ of the commanded
+/// angular acceleration against [`NOISE_SHARE`] of the rotors' largest on each axis, σ of the commanded
+/// vertical acceleration against that share of the thrust margin.
+fn noise_share(probe: &super::noise_probe::NoiseProbe, facts: &Facts) -> (f64, &'static str) {
+    let budget = |authority: f64| NOISE_SHARE * authority;
+    [
+        (probe.attitude_command.x / budget(facts.alpha.x), "roll"),
+        (probe.attitude_command.y / budget(facts.alpha.y), "pitch"),
+        (probe.attitude_command.z / budget(facts.alpha.z), "yaw"),
+        (probe.thrust_command / budget(facts.thrust_room), "the thrust"),
+    ]
+    .into_iter()
+    .fold((0.0, "roll"), |worst, x| if x.0 > worst.0 { x } else { worst })
+}
+
+/// What the command on `on` (a [`noise_share`] loop) reads, for the error that names the sensors.
+fn noise_sources(on: &str) -> &'static str {
+    match on {
+        "the thrust" => "the position and velocity belief on z ([sensors.position], [sensors.velocity], [estimator])",
+        "yaw" => "the gyro and the heading ([sensors.gyro], [sensors.heading])",
+        _ => {
+            "the attitude belief ([sensors.gyro], [sensors.accel]) and, through the x/y commands, the position \
+             belief ([sensors.position], [sensors.velocity])"
+        }
+    }
+}
+
+/// Boundary layers at least 3 σ of the sliding variables' noise in the quiet hover, so that noise alone
+/// keeps the law inside its linear region; k_s follows (k_s/Φ, the loop's linear gain, is kept).
+fn widen_boundary_layers(
+    c: &mut crate::control::ControllerParams,
+    probe: &super::noise_probe::NoiseProbe,
+    why: &mut Vec<String>,
+) {
+    for (gains, sigma, name) in
+        [(&mut c.position, probe.position_surface, "position"), (&mut c.attitude, probe.attitude_surface, "attitude")]
+    {
+        let Some(phi) = gains.boundary_layer else { continue };
+        let wanted = 3.0 * sigma.max_element();
+        if wanted > phi {
+            gains.k_s *= wanted / phi;
+            gains.boundary_layer = Some(wanted);
+            why.push(format!(
+                "the {name} boundary layer widened from {phi:.3} to {wanted:.3}: 3 σ of its sliding variables' noise \
+                 in a quiet hover (k_s with it, k_s/Φ kept)"
+            ));
+        }
+    }
 }
 
 impl Design {
@@ -372,7 +520,7 @@ impl Design {
         let _ = writeln!(
             out,
             "#   PID: kp = 3 ω², ki = ω³, kd = 3 ω (poles at −ω); se3: k_x, k_R = ω², k_v, k_Ω = 2 ω; px4: MC_*_P = ω_a, rate crossover 4 ω_a, MPC_*_P = ω_p; sliding mode: c = ω, k_s/Φ = 2 ω, k_s a tenth of \
-             the authority; observers at 10 ω (at most π/(5 h) and 1/τ), IESO k = 3 ω0²; command filter at 3 ω_a."
+             the authority; observers at 10 ω (at most π/(5 h) and 1/τ; 5 ω or 3 ω where the sensors' noise asks), IESO k = 3 ω0²; command filter at 3 ω_a."
         );
         let _ = writeln!(out, "#   (src/analysis/design.rs states the rules and their reasons.)");
         out + &self.scenario.to_toml()

@@ -10,6 +10,7 @@ pub mod design;
 pub mod freqresp;
 pub mod margins;
 pub mod montecarlo;
+pub mod noise_probe;
 pub mod paper;
 pub mod plot;
 pub mod report;

@@ -324,11 +324,19 @@ fn margins_are_scriptable_and_the_models_own() {
     assert_eq!(theta["delay_margin_s"].as_f64(), model.delay_margin_s);
     assert_eq!(theta["phase_margin_deg"].as_f64(), model.phase_margin_deg);
     assert_eq!(theta["motor_lag_s"].as_f64(), Some(0.008));
-    // With an estimator the loops are not linear in this model, and the output says so.
+    // With an estimator the loops are read through its belief: the model's numbers all the same.
     let out = quadsim(&["margins", "scenarios/mocap_mems.toml", "--json", "-"]);
     let listed: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert!(listed["loops"][0]["not_linear"].as_str().unwrap().contains("estimator"), "{listed}");
-    assert_eq!(listed["observers"].as_array().unwrap().len(), 2, "the observers' reports are there all the same");
+    let sensing = quadsim::Scenario::load(&root().join("scenarios/mocap_mems.toml"), &[]).unwrap();
+    let model = LoopModel::new(&sensing, Loop::Attitude, 0).unwrap().margins();
+    assert_eq!(listed["loops"][0]["phase_margin_deg"].as_f64(), model.phase_margin_deg, "{listed}");
+    assert!(listed["loops"][0]["not_linear"].is_null(), "{listed}");
+    assert_eq!(listed["observers"].as_array().unwrap().len(), 2, "the observers' reports");
+    // A loop the model cannot hold says why.
+    let vertical = ["--set", "estimator.attitude.linear_acceleration_time_constant=0"];
+    let out = quadsim(&[&["margins", "scenarios/mocap_mems.toml", "--json", "-"][..], &vertical].concat());
+    let listed: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(listed["loops"][0]["not_linear"].as_str().unwrap().contains("accelerometer"), "{listed}");
     // The attitude ESO's triple pole at −100 reads as three reals, not "−100.0+0.0j, −100.0−0.0j".
     let printed = text(&quadsim(&["margins", "scenarios/pitch_step.toml"]).stdout);
     assert!(printed.contains("poles -100.0, -100.0, -100.0;"), "{printed}");

@@ -73,3 +73,23 @@ pub fn without_indices(key: &str) -> String {
     }
     out
 }
+
+/// The block of `file` (from the repository's root) between `<!-- NAME:begin ... -->` and
+/// `<!-- NAME:end -->` is `generated`; with QUADSIM_WRITE_DOCS=1 it is written there instead.
+pub fn generated_block(file: &str, name: &str, generated: &str) {
+    let path = root().join(file);
+    let text = std::fs::read_to_string(&path).unwrap();
+    let (begin, end) = (format!("<!-- {name}:begin"), format!("<!-- {name}:end -->"));
+    let at = text.find(&begin).unwrap_or_else(|| panic!("{file} has no {begin} marker"));
+    let start = at + text[at..].find('\n').unwrap() + 1;
+    let stop = text.find(&end).unwrap_or_else(|| panic!("{file} has no {end} marker"));
+    if std::env::var_os("QUADSIM_WRITE_DOCS").is_some() {
+        std::fs::write(&path, format!("{}{generated}{}", &text[..start], &text[stop..])).unwrap();
+        return;
+    }
+    assert_eq!(
+        text[start..stop],
+        *generated,
+        "{file}'s {name} block is not what the code makes; QUADSIM_WRITE_DOCS=1 writes it"
+    );
+}

@@ -9,12 +9,9 @@ use quadsim::{ControllerKind, Scenario, Simulation};
 
 use crate::common::root;
 
-/// The controllers `design` has rules for: every feedback kind but `px4` and `se3-eso` (the loop model
-/// holds neither PX4's cascade nor the body-rate observer yet; `design` refuses them and says so).
+/// The controllers `design` has rules for: every feedback kind.
 fn designed() -> impl Iterator<Item = ControllerKind> {
-    ControllerKind::ALL
-        .into_iter()
-        .filter(|k| k.is_feedback() && !matches!(k, ControllerKind::Px4 | ControllerKind::Se3Eso))
+    ControllerKind::ALL.into_iter().filter(|k| k.is_feedback())
 }
 
 /// `hover_gust` on `preset`, its gusts scaled to the vehicle: the paper vehicle's 1.5 N force gust and 0.03 N·m
@@ -113,19 +110,151 @@ fn tuning_starts_from_the_design_when_asked() {
     assert_eq!(tuned.controller.pid.attitude, designed.controller.pid.attitude, "the untuned gains are the design's");
 }
 
-/// With sensors and the fusion estimator (`mocap_mems`: MEMS IMU, mocap fixes, real rotors), the loop model
-/// holds no estimator: the design checks the loops reading the truth, says so, and the flown designs (with
-/// the estimator) all fly the paper's spiral, where the paper's gains diverge with four of the five.
+/// The sensing each preset is designed and flown with: a MEMS IMU and the fusion estimator with
+/// mocap-class fixes (`mocap_mems`'s sensors: 100 Hz, 0.5 mm, 10 ms late) and with GNSS-class ones
+/// (`gnss_position`'s: 10 Hz, 1–2 m, 100 ms late, Doppler velocity and a magnetometer).
+const SENSING: [(&str, &str); 2] = [("mocap", "mocap_mems"), ("GNSS", "gnss_position")];
+
+/// `scenario` with the sensors and estimator of `source`.
+fn with_sensing(mut scenario: Scenario, source: &Scenario) -> Scenario {
+    scenario.sensors = source.sensors.clone();
+    scenario.estimator = source.estimator;
+    scenario
+}
+
+/// The paper's spiral on `preset`, on real rotors, for 30 s, its disturbances scaled to the vehicle (the
+/// same accelerations as on the paper's 1.2 kg, [0.035, 0.045, 0.055] kg·m²).
+fn spiral(preset: Preset) -> Scenario {
+    let set = [format!("vehicle.preset={}", preset.name()).parse().unwrap(), "sim.duration=30".parse().unwrap()];
+    let mut s = Scenario::load(&root().join("scenarios/paper_spiral.toml"), &set).unwrap();
+    s.vehicle.actuation = quadsim::model::Actuation::Rotors;
+    let p = s.vehicle.params;
+    s.disturbance.force.amplitude *= p.mass / 1.2;
+    s.disturbance.torque.amplitude *= p.inertia / glam::DVec3::new(0.035, 0.045, 0.055);
+    s
+}
+
+/// For every preset, on its real rotors and their lag, a MEMS IMU and the fusion estimator with mocap-class
+/// and with GNSS-class fixes, every controller's designed gains keep every loop's margins (read through
+/// the estimator: attitude φ, θ, ψ and position z) and fly `hover_gust` and the spiral scaled to the vehicle
+/// without diverging. Beside them the paper's gains (Table 3; for `se3`, `se3-eso` and `px4` their
+/// defaults) on the same runs: which of those diverge is the docs' table (`docs/src/design.md`, written
+/// with QUADSIM_WRITE_DOCS=1).
 #[test]
-fn designs_with_an_estimator_say_what_the_margins_leave_out_and_fly() {
-    let s = Scenario::load(&root().join("scenarios/mocap_mems.toml"), &[]).unwrap();
-    let mut paper_diverged = 0;
-    for kind in designed() {
-        let d = design(&s, kind).unwrap_or_else(|e| panic!("{kind}: {e}"));
-        assert!(d.derivation.iter().any(|l| l.contains("without the sensors and estimator")), "{:?}", d.derivation);
-        let m = Simulation::new(&d.scenario).run(&mut ());
-        assert!(!m.diverged, "{kind} designed: {}", m.status_line());
-        paper_diverged += usize::from(Simulation::with_controller(&s, kind).run(&mut ()).diverged);
+fn designs_with_sensors_keep_their_margins_and_fly_every_preset() {
+    use rayon::prelude::*;
+    let sources: Vec<Scenario> = SENSING
+        .iter()
+        .map(|(_, file)| Scenario::load(&root().join(format!("scenarios/{file}.toml")), &[]).unwrap())
+        .collect();
+    let kinds: Vec<ControllerKind> = ControllerKind::ALL.into_iter().filter(|k| k.is_feedback()).collect();
+    let jobs: Vec<(Preset, usize, ControllerKind)> = Preset::ALL
+        .into_iter()
+        .flat_map(|p| (0..SENSING.len()).flat_map(move |s| ControllerKind::ALL.into_iter().map(move |k| (p, s, k))))
+        .filter(|j| j.2.is_feedback())
+        .collect();
+    let outcomes: Vec<(bool, bool)> = jobs
+        .par_iter()
+        .map(|&(preset, sensing, kind)| {
+            let hover = with_sensing(hover_gust(preset), &sources[sensing]);
+            let spiral = with_sensing(spiral(preset), &sources[sensing]);
+            let name = format!("{preset} {} {kind}", SENSING[sensing].0);
+            let d = design(&hover, kind).unwrap_or_else(|e| panic!("{name}: {e}"));
+            let h = hover.sim.control_period();
+            for l in &d.margins {
+                let m = l.margins.as_ref().unwrap_or_else(|| panic!("{name} {}: {:?}", l.name, l.not_linear));
+                assert!(m.stable, "{name} {}: unstable", l.name);
+                let pm = m.phase_margin_deg.unwrap_or(180.0);
+                assert!(pm >= PHASE_MARGIN_DEG - 1e-9, "{name} {}: phase margin {pm}", l.name);
+                let dm = m.delay_margin_s.unwrap_or(f64::INFINITY);
+                assert!(dm >= DELAY_MARGIN_PERIODS * h - 1e-12, "{name} {}: delay margin {dm}", l.name);
+            }
+            let flown = Simulation::new(&d.scenario).run(&mut ());
+            assert!(!flown.diverged, "{name} designed, hover: {}", flown.status_line());
+            let mut designed_spiral = spiral.clone();
+            designed_spiral.controller = d.scenario.controller;
+            let flown = Simulation::new(&designed_spiral).run(&mut ());
+            assert!(!flown.diverged, "{name} designed, spiral: {}", flown.status_line());
+            (
+                Simulation::with_controller(&hover, kind).run(&mut ()).diverged,
+                Simulation::with_controller(&spiral, kind).run(&mut ()).diverged,
+            )
+        })
+        .collect();
+    let mut table = format!(
+        "| preset | fixes | {} |\n|---|---|{}\n",
+        kinds.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(" | "),
+        "---|".repeat(kinds.len())
+    );
+    for (row, chunk) in outcomes.chunks(kinds.len()).enumerate() {
+        let (preset, sensing, _) = jobs[row * kinds.len()];
+        let cells: Vec<&str> = chunk
+            .iter()
+            .map(|&o| match o {
+                (false, false) => "flies",
+                (true, false) => "hover diverges",
+                (false, true) => "spiral diverges",
+                (true, true) => "**both diverge**",
+            })
+            .collect();
+        table += &format!("| `{}` | {} | {} |\n", preset.name(), SENSING[sensing].0, cells.join(" | "));
     }
-    assert_eq!(paper_diverged, 4, "the paper's gains on real rotors with sensing");
+    let diverged = outcomes.iter().map(|&(a, b)| usize::from(a) + usize::from(b)).sum::<usize>();
+    assert!(diverged > 40, "the paper's gains diverge in {diverged} of {} runs", 2 * outcomes.len());
+    crate::common::generated_block("docs/src/design.md", "sensing-designs", &table);
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let said = format!("the paper’s gains diverge in {diverged} of {} runs", 2 * outcomes.len());
+    assert!(readme.contains(&said), "the README's tour says \"{said}\"");
+}
+
+/// What designing with the sensors buys: the Hummingbird's PID designed on the truth (its bandwidths set
+/// by its rotors and fast motors alone) flies `hover_gust` through a MEMS IMU and mocap with its rotors
+/// saturated at most steps, the x/y commands' noise turned into torque by the command filter's derivatives,
+/// and drifts metres away; designed with its sensors (the quiet hover slows it until the noise fits) it
+/// holds the hover, within 1 m through the gust.
+#[test]
+fn designing_with_the_sensors_is_what_holds_the_hummingbird() {
+    let mocap = Scenario::load(&root().join("scenarios/mocap_mems.toml"), &[]).unwrap();
+    let flown = with_sensing(hover_gust(Preset::Hummingbird), &mocap);
+    let mut truth = flown.clone();
+    truth.estimator.kind = quadsim::estimator::EstimatorKind::Ideal;
+    let worst = |controller: &quadsim::control::ControllerParams| {
+        let mut s = flown.clone();
+        s.controller = *controller;
+        let mut trace = quadsim::Trace::new(1, s.sim.steps() + 1);
+        let m = Simulation::new(&s).run(&mut trace);
+        let saturated = trace.records.iter().filter(|r| r.unrealisable).count() as f64 / trace.records.len() as f64;
+        (m.diverged || m.position_max_error_m.iter().any(|e| *e > 5.0), saturated, m.position_max_error_m)
+    };
+    let blind = design(&truth, ControllerKind::Pid).unwrap();
+    let (lost, saturated, error) = worst(&blind.scenario.controller);
+    assert!(lost && saturated > 0.5, "designed on the truth: saturated {saturated}, max error {error:?} m");
+    let seeing = design(&flown, ControllerKind::Pid).unwrap();
+    assert!(seeing.derivation.iter().any(|l| l.contains("lowered for the sensors' noise")), "{:?}", seeing.derivation);
+    let (lost, saturated, error) = worst(&seeing.scenario.controller);
+    assert!(!lost && error.iter().all(|e| *e < 1.0), "designed with the sensors: saturated {saturated}, {error:?} m");
+}
+
+/// Sensors too poor for any design, and a control rate too slow for the motors, are errors that say which
+/// limit binds and by how much.
+#[test]
+fn sensors_too_poor_and_a_control_rate_too_slow_have_no_design() {
+    let mocap = Scenario::load(&root().join("scenarios/mocap_mems.toml"), &[]).unwrap();
+    // 5 Hz fixes of σ 5 m read as they come: a velocity differenced from them of σ √2 · 5 m · 5 Hz.
+    let poor = with_sensing(hover_gust(Preset::Paper), &mocap)
+        .with_overrides(&[
+            "estimator.kind=direct".into(),
+            "sensors.position.rate=5".into(),
+            "sensors.position.noise=[5, 5, 5]".into(),
+        ])
+        .unwrap();
+    let e = design(&poor, ControllerKind::Pid).unwrap_err().to_string();
+    assert!(e.contains("the sensors are too poor") && e.contains("% of the authority"), "{e}");
+    assert!(e.contains("[sensors.position]"), "it names the sensors that feed the loop: {e}");
+    let slow = hover_gust(Preset::Hummingbird).with_overrides(&["sim.control_dt=0.05".into()]).unwrap();
+    let e = design(&slow, ControllerKind::Pid).unwrap_err().to_string();
+    assert!(
+        e.contains("too slow for the motors") && e.contains("6.3 %") && e.contains("sim.control_dt at most"),
+        "{e}"
+    );
 }

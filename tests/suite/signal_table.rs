@@ -117,23 +117,7 @@ fn the_csv_and_the_recording_carry_each_signal_as_the_table_says() {
 fn the_readme_lists_the_signal_table() {
     // The docs' reference of the series (`docs/src/recordings.md`) is generated from the table: run this test with
     // QUADSIM_WRITE_DOCS=1 to write it after changing the table.
-    let path = root().join("docs/src/recordings.md");
-    let readme = std::fs::read_to_string(&path).unwrap();
-    let (begin, end) = ("<!-- signals:begin", "<!-- signals:end -->");
-    let start = readme.find(begin).expect("a signals:begin marker")
-        + readme[readme.find(begin).unwrap()..].find('\n').unwrap()
-        + 1;
-    let stop = readme.find(end).expect("a signals:end marker");
-    let table = quadsim::sim::signals::markdown();
-    if std::env::var_os("QUADSIM_WRITE_DOCS").is_some() {
-        std::fs::write(&path, format!("{}{table}{}", &readme[..start], &readme[stop..])).unwrap();
-        return;
-    }
-    assert_eq!(
-        readme[start..stop],
-        table,
-        "docs/src/recordings.md's signal table is not the table's; QUADSIM_WRITE_DOCS=1 writes it"
-    );
+    crate::common::generated_block("docs/src/recordings.md", "signals", &quadsim::sim::signals::markdown());
 }
 
 #[test]
