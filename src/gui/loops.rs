@@ -114,9 +114,11 @@ impl Loops {
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         ui.heading("Loop margins");
         ui.label(
-            "Linear, inside the boundary layer, at the control rate; attitude as an attitude test flies it, position on z (x, y act through attitude).",
+            "Linear, inside the boundary layer, at the control rate, reading the estimator's belief; attitude as an attitude test flies it, position on z (x, y act through attitude).",
         )
-        .on_hover_text("analysis::margins: the loop broken at the plant input, observer, hold and latency included");
+        .on_hover_text(
+            "analysis::margins: the loop broken at the plant input; observer, hold, latency, motor lag and the estimator (sensor ages, filters) included",
+        );
         self.margins_table(ui);
         let mut chosen = self.bode_loop;
         egui::ComboBox::from_label("Bode plot of").selected_text(LOOPS[chosen].2).show_ui(ui, |ui| {

@@ -27,10 +27,18 @@ impl Difference {
     }
 }
 
-/// A value in few characters: numbers as Rust prints them, an array of equal numbers as one.
+/// A value in few characters: numbers as Rust prints them, or to four significant digits where that is
+/// longer (a tuner's 60.93505859375 reads 60.94), an array of equal numbers as one.
 fn short(v: &toml::Value) -> String {
     match v {
-        toml::Value::Float(x) => format!("{x}"),
+        toml::Value::Float(x) => {
+            let exact = format!("{x}");
+            if exact.len() <= 7 || !x.is_finite() || *x == 0.0 {
+                return exact;
+            }
+            let decimals = (3 - x.abs().log10().floor() as i32).clamp(0, 12) as usize;
+            if x.abs() >= 1e6 || x.abs() < 1e-3 { format!("{x:.3e}") } else { format!("{x:.decimals$}") }
+        }
         toml::Value::Integer(i) => format!("{i}"),
         toml::Value::String(s) => s.clone(),
         toml::Value::Boolean(b) => format!("{b}"),

@@ -940,7 +940,7 @@ fn readme_workflow_screenshots() {
     h.run_ok();
     let shot = h.render().unwrap();
     let (w, height) = shot.dimensions();
-    let x = w * 1115 / 1600;
+    let x = w * 990 / 1600;
     image::imageops::crop_imm(&shot, x, 0, w - x, height).to_image().save(out.join("workflow_tuned.png")).unwrap();
     h.get_by_label(&format!("Accept {name}")).click();
     h.run_ok();
