@@ -28,7 +28,7 @@ use crate::world::wind::WindParams;
 pub use diff::{Difference, describe, differences};
 pub use merge::{defaults, keys, suggest};
 pub use overrides::{Setting, current_value, lookup, parse_value, split_index};
-pub use validate::Problem;
+pub use validate::{Problem, checks};
 
 /// Integration and stopping settings (`[sim]`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

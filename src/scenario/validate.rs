@@ -15,6 +15,16 @@ const LAYOUT_KEYS: [&str; 3] = ["vehicle.frame", "vehicle.rotor_layout", "vehicl
 
 /// Every problem found in `s`, empty when it is valid.
 pub fn problems(s: &Scenario) -> Vec<Problem> {
+    check(s).problems
+}
+
+/// Every numeric check `s` is given (key, range, unit), in order: what the key reference documents.
+pub fn checks(s: &Scenario) -> Vec<crate::support::check::Checked> {
+    check(s).checked
+}
+
+/// The checker after every check of `s`.
+fn check(s: &Scenario) -> Checker {
     let mut c = Checker::default();
     let sim = &s.sim;
     sim.check(&mut c);
@@ -41,7 +51,7 @@ pub fn problems(s: &Scenario) -> Vec<Problem> {
     estimation(&mut c, s);
     s.controller.check(&mut c);
     s.metrics.check(&mut c);
-    c.problems
+    c
 }
 
 /// The controller's model allocates to the vehicle's rotors: its frame (`model.frame`, where given) must

@@ -88,9 +88,19 @@ pub struct Problem {
     pub message: String,
 }
 
+/// One numeric check made: the key, its allowed range and unit (what the key reference documents).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Checked {
+    pub key: String,
+    pub range: Range,
+    pub unit: String,
+}
+
 #[derive(Default)]
 pub struct Checker {
     pub problems: Vec<Problem>,
+    /// Every numeric check made, passed or not, in order.
+    pub checked: Vec<Checked>,
     /// The keys the checks being made now also depend on.
     depends: Vec<&'static str>,
 }
@@ -101,6 +111,7 @@ impl Checker {
     }
     /// [`Checker::num`] whose message ends with why the range is what it is (`why` in parentheses).
     pub fn num_because(&mut self, key: &str, x: f64, range: Range, unit: &str, why: &str) {
+        self.checked.push(Checked { key: key.to_string(), range, unit: unit.to_string() });
         if !range.contains(x) {
             let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
             let what = if x.is_nan() { "is not a number".to_string() } else { format!("= {x}{unit} is out of range") };

@@ -348,3 +348,32 @@ fn the_key_references_allowed_values_are_the_checks() {
     assert!(wrong.is_empty(), "docs/src/keys.md states allowed values the checks do not: {wrong:#?}");
     assert!(probed > 80, "{probed} values probed");
 }
+
+/// The key reference's units are the checks' own: for every key a shipped scenario checks against a range
+/// with a unit, the reference's unit cell is that unit.
+#[test]
+fn the_key_references_units_are_the_checks() {
+    let page = std::fs::read_to_string(root().join("docs/src/keys.md")).unwrap();
+    // The checks every shipped scenario is given: some keys are checked only where their section acts.
+    let mut checks = Vec::new();
+    for entry in std::fs::read_dir(root().join("scenarios")).unwrap() {
+        let scenario = quadsim::scenario::Scenario::load(&entry.unwrap().path(), &[]).unwrap();
+        checks.extend(quadsim::scenario::checks(&scenario));
+    }
+    let (mut compared, mut wrong) = (0, Vec::new());
+    for line in prose(&page).into_iter().filter(|l| l.starts_with("| `")) {
+        let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
+        let keys: Vec<&str> = cells[0].split('`').skip(1).step_by(2).collect();
+        let ([key], Some(unit)) = (keys.as_slice(), cells.get(1)) else { continue };
+        // A unit that depends on another key is stated as its alternatives (`m or deg`).
+        let stated: Vec<&str> = unit.split(" or ").collect();
+        for check in checks.iter().filter(|c| c.key == *key || c.key == format!("{key}[0]")) {
+            if !check.unit.is_empty() && !stated.contains(&check.unit.as_str()) {
+                wrong.push(format!("{key}: the reference says `{unit}`, the check `{}`", check.unit));
+            }
+            compared += usize::from(!check.unit.is_empty());
+        }
+    }
+    assert!(wrong.is_empty(), "docs/src/keys.md's units are not the checks': {wrong:#?}");
+    assert!(compared > 70, "{compared} units compared");
+}
