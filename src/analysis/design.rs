@@ -320,8 +320,14 @@ fn apply_px4(p: &mut crate::control::px4::Px4Params, att_w: DVec3, pos_w: DVec3,
 fn worst(loops: &[LoopReport], h: f64) -> Option<((f64, String), (f64, String))> {
     let mut pm: Option<(f64, String)> = None;
     let mut dm: Option<(f64, String)> = None;
+    let coupled = super::margins::NotLinear::Coupled.to_string();
     for l in loops {
-        let m = l.margins.as_ref()?;
+        // x and y of the laws whose horizontal loops the model does not hold (se3, px4) are not checked.
+        let m = match l.margins.as_ref() {
+            Some(m) => m,
+            None if l.not_linear.as_deref() == Some(coupled.as_str()) => continue,
+            None => return None,
+        };
         let p = m.phase_margin_deg.unwrap_or(if m.stable { 180.0 } else { -180.0 });
         let d = m.delay_margin_s.map_or(f64::INFINITY, |d| d / h);
         if pm.as_ref().is_none_or(|(x, _)| p < *x) {
@@ -349,6 +355,8 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
     let noisy = scenario.estimator.kind != crate::estimator::EstimatorKind::Ideal && !scenario.sensors.is_ideal();
     let ratios: &[f64] = if kind.has_observer() { &OBSERVER_RATIOS } else { &OBSERVER_RATIOS[..1] };
     let (mut scale, mut ratio) = (1.0, 0);
+    // x and y fly on the tilt loop: where they lack margin they are separated further from it, alone.
+    let mut xy_scale = 1.0;
     // The slowest observer ratio still allowed (an index into `ratios`).
     let mut slowest = ratios.len() - 1;
     // The scale at which the margins first held: what the noise takes is counted from there.
@@ -357,7 +365,7 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
     let mut noise_note: Option<String> = None;
     for _ in 0..=2 * BACKOFF_STEPS {
         let a = (att.0 * scale, att.1 * scale);
-        let p = (pos.0 * scale, pos.1 * scale);
+        let p = (pos.0 * scale * xy_scale, pos.1 * scale);
         apply(&mut analysed.controller, kind, (a, p), &facts, ratios[ratio]);
         let loops = report(&analysed);
         let Some(((pm, pm_loop), (dm, dm_loop))) = worst(&loops, h) else {
@@ -375,14 +383,27 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
                 ratio -= 1;
                 slowest = ratio;
             }
-            scale *= 0.8;
-            if scale < 0.8f64.powi(BACKOFF_STEPS as i32) {
+            let horizontal = |name: &str| name == "position x" || name == "position y";
+            let short = if pm < PHASE_MARGIN_DEG { &pm_loop } else { &dm_loop };
+            if horizontal(short) {
+                xy_scale *= 0.8;
+            } else {
+                scale *= 0.8;
+            }
+            if scale * xy_scale < 0.8f64.powi(BACKOFF_STEPS as i32) {
                 break;
             }
             continue;
         }
         let first = margins_held.is_none();
         let held = *margins_held.get_or_insert(scale);
+        if first && xy_scale < 1.0 {
+            why.push(format!(
+                "x/y separated further from the attitude loop: their bandwidth at {:.0} % of the rule's, where x and \
+                 y keep {PHASE_MARGIN_DEG}° of phase and {DELAY_MARGIN_PERIODS} periods of delay margin",
+                100.0 * xy_scale
+            ));
+        }
         if first && held < 1.0 {
             why.push(format!(
                 "backed off to {:.0} % of those bandwidths, where every loop keeps {PHASE_MARGIN_DEG}° of phase \

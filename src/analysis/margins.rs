@@ -29,9 +29,14 @@
 //! [`BeliefModel`] (sensor ages, the attitude filter's correction, the direct estimator's fixes), so that
 //! L = −D (A_y E_yy P + A_v (E_vy P + E_vv V))/(1 − A_a D_obs), A_v the command per unit of read rate.
 //!
-//! Which loops: the attitude loop as it flies in an attitude test (the position loop off), and the
-//! position loop on z, which the thrust drives directly. x and y act through the attitude loop (its lag, the
-//! command filter between the loops), which is not in this model: they are refused.
+//! Which loops: the attitude loop as it flies in an attitude test (the position loop off), the position
+//! loop on z, which the thrust drives directly, and x and y, which act through the tilt loop: the law's
+//! acceleration u is the tilt command u/g (eq. 38 about hover), through the command filter's derivatives
+//! into the tilt law's reference path R = ÿ_d + kd ẏ_d + kp y_d (+ ki Σ h y_d), and the tilt θ is the
+//! acceleration g θ; so the x plant is T(z) P(z), T = θ/θ_c = P_θ D R/((1 − A_a D_obs)(1 + L_θ)) the tilt
+//! loop closed (its lag, latency and estimator included), and the x observer fed the realised acceleration
+//! sees E_θ T (the tilt it reads). Broken at the x law's output. The laws whose horizontal loops act
+//! through another cascade (`se3`'s thrust vector, PX4's) are refused on x and y.
 //! A controller model that differs from the vehicle scales the plant's gain. The model is of the loop
 //! inside the rotors' limits: a saturated loop is not linear.
 
@@ -43,12 +48,14 @@ use crate::control::{ControllerKind, Loop, Observers, Switching};
 use crate::scenario::Scenario;
 
 /// The loop axes the model covers, named as the app shows them: the attitude loop (as an attitude test flies
-/// it) and the position loop on z; x and y act through the attitude loop, which the model leaves out.
-pub const LOOP_AXES: [(Loop, usize, &str); 4] = [
+/// it), the position loop on z, and x and y on the tilt loop (the order keeps the first four's places).
+pub const LOOP_AXES: [(Loop, usize, &str); 6] = [
     (Loop::Attitude, 0, "attitude φ"),
     (Loop::Attitude, 1, "attitude θ"),
     (Loop::Attitude, 2, "attitude ψ"),
     (Loop::Position, 2, "position z"),
+    (Loop::Position, 0, "position x"),
+    (Loop::Position, 1, "position y"),
 ];
 
 /// One axis of one loop, linearised as the controller runs it.
@@ -72,6 +79,40 @@ pub struct LoopModel {
     pub motor_lag: f64,
     /// What the controller reads of the truth: the estimator's map ([`BeliefModel`]).
     pub belief: BeliefModel,
+    /// x and y: the tilt loop that turns the law's acceleration into the vehicle's.
+    inner: Option<Box<Inner>>,
+}
+
+/// Inside an x or y loop: its tilt loop (pitch for x, roll for y) and the command filter between them. The
+/// law's acceleration u becomes the tilt command u/g (eq. 38 about hover), the tilt θ the acceleration g θ,
+/// so the loop's plant is the tilt's closed-loop response times the double integrator.
+#[derive(Clone, Debug)]
+struct Inner {
+    tilt: LoopModel,
+    filter: crate::control::command_filter::FilterCoefficients,
+}
+
+/// The command filter's rate and acceleration per unit of command at z, as `CommandFilter` makes them:
+/// the filter's state X = (zI − Φ)⁻¹ Γ U, rate X2 and ω² (U − X1) − 2 ζ ω X2 (`filter`); backward
+/// differences d = (1 − z⁻¹)/h through the low-pass a/(1 − (1 − a) z⁻¹), d and d² (`difference`); zero (`none`).
+fn command_derivatives(f: &crate::control::command_filter::FilterCoefficients, z: Complex64) -> (Complex64, Complex64) {
+    use crate::control::CommandDerivatives;
+    let one = Complex64::new(1.0, 0.0);
+    match f.mode {
+        CommandDerivatives::None => (Complex64::new(0.0, 0.0), Complex64::new(0.0, 0.0)),
+        CommandDerivatives::Filter => {
+            let ([p00, p01], [p10, p11]) = (f.phi[0], f.phi[1]);
+            let det = (z - p00) * (z - p11) - p01 * p10;
+            let x1 = ((z - p11) * f.gamma[0] + p01 * f.gamma[1]) / det;
+            let x2 = (p10 * f.gamma[0] + (z - p00) * f.gamma[1]) / det;
+            (x2, f.omega * f.omega * (one - x1) - 2.0 * f.zeta * f.omega * x2)
+        }
+        CommandDerivatives::Difference => {
+            let d = (one - one / z) / f.h;
+            let low_pass = f.smoothing / (one - (1.0 - f.smoothing) / z);
+            (low_pass * d, low_pass * d * d)
+        }
+    }
 }
 
 /// The vehicle's mass (position) or inertia about `axis` (attitude).
@@ -137,7 +178,7 @@ pub enum NotLinear {
     NoFeedback(&'static str),
     #[error("sign switching has no linear region (use sat or tanh for a boundary layer)")]
     Sign,
-    #[error("x and y act through the attitude loop, which this model does not include")]
+    #[error("x and y of this law act through its attitude cascade, which this model does not include")]
     Coupled,
     #[error("{0} is not in the linear model")]
     NotModelled(&'static str),
@@ -154,7 +195,8 @@ impl LoopModel {
         if c.plugin.is_some() {
             return Err(NotLinear::NotModelled("a plug-in controller's law"));
         }
-        if which == Loop::Position && axis < 2 {
+        let horizontal = which == Loop::Position && axis < 2;
+        if horizontal && matches!(kind.design().0, crate::control::Law::Px4 | crate::control::Law::Geometric) {
             return Err(NotLinear::Coupled);
         }
         let motor_lag = scenario.motor_lag().unwrap_or(0.0);
@@ -207,20 +249,49 @@ impl LoopModel {
             let (f, g_in, l) = discrete_observer(&eso, g, h, c.observer_discretization);
             Observer { f, g: g_in, l, k }
         });
-        let commanded_xy =
-            which == Loop::Position && axis < 2 && c.xy_observer_input == crate::control::XyObserverInput::Commanded;
+        let commanded_xy = horizontal && c.xy_observer_input == crate::control::XyObserverInput::Commanded;
+        // x flies on pitch and y on roll: the tilt loop closed inside, as the cascade runs it.
+        let inner = if horizontal {
+            let tilt = LoopModel::new(scenario, Loop::Attitude, 1 - axis)?;
+            let filter = crate::control::CommandFilter::new(&c.command_filter, c.command_derivatives, h).coefficients();
+            Some(Box::new(Inner { tilt, filter }))
+        } else {
+            None
+        };
         Ok(Self {
             h,
-            latency: scenario.latency_steps() as f64 * scenario.sim.dt,
+            latency: if horizontal { 0.0 } else { scenario.latency_steps() as f64 * scenario.sim.dt },
             observer_delayed: !commanded_xy,
             law,
             rate_from_observer: observer.is_some() && c.velocity_source == crate::control::VelocitySource::Observer,
             observer,
             inertia: vehicle_inertia(which, axis, &vehicle),
             plant_gain,
-            motor_lag,
+            motor_lag: if horizontal { 0.0 } else { motor_lag },
             belief,
+            inner,
         })
+    }
+
+    /// The motor time constant the model holds (s): its own plant's, or the tilt loop's inside it.
+    pub fn motor_lag(&self) -> f64 {
+        self.inner.as_ref().map_or(self.motor_lag, |i| i.tilt.motor_lag)
+    }
+
+    /// The true tilt per unit of raw tilt command, the loop closed (this model an attitude loop): the law's
+    /// reference path R = ÿ_d + kd ẏ_d + kp y_d (+ ki Σ h y_d), ẏ_d and ÿ_d the command filter's, through the
+    /// closed loop: θ/θ_c = P D R / ((1 − A_a D_obs)(1 + L)).
+    fn tilt_response(&self, omega: f64, filter: &crate::control::command_filter::FilterCoefficients) -> Complex64 {
+        let (z, one) = (self.z(omega), Complex64::new(1.0, 0.0));
+        let Feedback::Law(Law { kp, kd, ki }) = self.law else { unreachable!("x and y are refused for these laws") };
+        let (rate, accel) = command_derivatives(filter, z);
+        let integral = if ki != 0.0 { Complex64::new(ki * self.h, 0.0) / (z - one) } else { Complex64::new(0.0, 0.0) };
+        let reference = accel + kd * rate + kp + integral;
+        let (p, _) = self.plant(omega);
+        let delay = Complex64::from_polar(1.0, -omega * self.latency);
+        let (_, _, a_a) = self.controller(omega);
+        let observed = if self.observer_delayed { delay } else { one };
+        p * delay * reference / ((one - a_a * observed) * (one + self.loop_gain(omega)))
     }
 
     /// z = e^(jωh) at `omega` (rad/s).
@@ -300,7 +371,14 @@ impl LoopModel {
             p += -tau * h / (z - one) + tau * tau - tau * tau * lagged;
             v += -tau + tau * lagged;
         }
-        (k * p, k * v)
+        match &self.inner {
+            // x and y: the tilt loop between the law and the double integrator.
+            Some(inner) => {
+                let tilt = inner.tilt.tilt_response(omega, &inner.filter);
+                (k * p * tilt, k * v * tilt)
+            }
+            None => (k * p, k * v),
+        }
     }
 
     /// The loop transfer function at the plant input, L(e^(jωh)), at `omega` (rad/s).
@@ -312,7 +390,14 @@ impl LoopModel {
         let (p, v) = (e_yy * p, e_vy * p + e_vv * v);
         let delay = Complex64::from_polar(1.0, -omega * self.latency);
         let (a_y, a_v, a_a) = self.controller(omega);
-        let observed = if self.observer_delayed { delay } else { one };
+        let observed = match &self.inner {
+            // x and y fed the realised acceleration: g times the tilt the controller reads.
+            Some(inner) if self.observer_delayed => {
+                inner.tilt.belief.at(omega).0 * inner.tilt.tilt_response(omega, &inner.filter)
+            }
+            _ if self.observer_delayed => delay,
+            _ => one,
+        };
         -delay * (a_y * p + a_v * v) / (one - a_a * observed)
     }
 
@@ -501,7 +586,7 @@ pub fn report(scenario: &Scenario) -> Vec<LoopReport> {
             Ok(model) => LoopReport {
                 name: name.to_string(),
                 margins: Some(model.margins()),
-                motor_lag_s: Some(model.motor_lag),
+                motor_lag_s: Some(model.motor_lag()),
                 not_linear: None,
             },
             Err(e) => {

@@ -114,7 +114,7 @@ impl Loops {
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         ui.heading("Loop margins");
         ui.label(
-            "Linear, inside the boundary layer, at the control rate, reading the estimator's belief; attitude as an attitude test flies it, position on z (x, y act through attitude).",
+            "Linear, inside the boundary layer, at the control rate, reading the estimator's belief; attitude as an attitude test flies it; x and y on the tilt loop.",
         )
         .on_hover_text(
             "analysis::margins: the loop broken at the plant input; observer, hold, latency, motor lag and the estimator (sensor ages, filters) included",

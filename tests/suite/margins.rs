@@ -369,3 +369,92 @@ fn an_attitude_test_on_an_accelerometer_vertical_drifts_and_the_model_says_so() 
     let (_, settled) = pitch_error_after(&s.with_overrides(&["estimator.kind=ideal".into()]).unwrap(), 3.5);
     assert!(late > 10.0 * settled.max(1e-6), "the tilt drifts: {late} rad against {settled} rad on the truth");
 }
+
+/// The x loop: the position law on the tilt loop closed inside it (pitch, through the command filter).
+/// Its gain margin flown: every PID gain of x scaled by k scales the x loop's L by k, so 0.8 × the margin's
+/// gain settles an x step and 1.2 × it grows, where y, untouched, stays put. With motor lag (8 ms) too: the
+/// lag inside the tilt loop moves the x margin, and the lagged model's is the one flown.
+#[test]
+fn the_x_loop_through_the_tilt_loop_goes_unstable_at_its_gain_margin() {
+    for lag in [0.0, 0.008] {
+        let base = Scenario::load(std::path::Path::new("scenarios/altitude_step.toml"), &[])
+            .unwrap()
+            .with_overrides(&[
+                "controller.kind=pid".into(),
+                "trajectory.test.axis=x".into(),
+                "trajectory.test.amplitude=0.002".into(),
+                "sim.duration=8".into(),
+                // Motor lag needs the rotors; without it the ideal wrench, as the linear model assumes.
+                format!("vehicle.actuation={}", if lag > 0.0 { "rotors" } else { "wrench" }),
+                format!("vehicle.rotors.time_constant={lag}"),
+            ])
+            .unwrap();
+        let m = LoopModel::new(&base, Loop::Position, 0).unwrap().margins();
+        let gm = 10f64.powf(m.gain_margin_db.unwrap() / 20.0);
+        let scaled = |k: f64| {
+            let mut s = base.clone();
+            let p = &mut s.controller.pid.position;
+            (p.kp[0], p.kd[0], p.ki[0]) = (k * p.kp[0], k * p.kd[0], k * p.ki[0]);
+            s
+        };
+        let model_at = |k: f64| LoopModel::new(&scaled(k), Loop::Position, 0).unwrap().margins();
+        assert!(model_at(0.8 * gm).stable && !model_at(1.2 * gm).stable, "lag {lag}: the model's own margin");
+        let grows = |k: f64| {
+            let s = scaled(k);
+            let mut trace = quadsim::Trace::new(1, s.sim.steps() + 1);
+            let run = Simulation::new(&s).run(&mut trace);
+            let peak = |from: f64, to: f64, axis: usize| {
+                trace
+                    .records
+                    .iter()
+                    .filter(|r| r.t >= from && r.t < to)
+                    .map(|r| r.position_error()[axis].abs())
+                    .fold(0.0, f64::max)
+            };
+            let (middle, late) = (peak(4.0, 5.0, 0), peak(7.0, 8.0, 0));
+            let y = peak(0.0, 8.0, 1);
+            assert!(run.diverged || y < 1e-3 * (1.0 + late / 0.002), "lag {lag}, × {k}: y stays put: {y} m");
+            (run.diverged || late > 1.5 * middle + 1e-6, middle, late)
+        };
+        let (unstable, middle, late) = grows(0.8 * gm);
+        assert!(!unstable, "lag {lag}: 0.8 × the gain margin {gm:.2} settles: {middle} then {late}");
+        let (unstable, middle, late) = grows(1.2 * gm);
+        assert!(unstable, "lag {lag}: 1.2 × the gain margin {gm:.2} grows: {middle} then {late}");
+    }
+}
+
+/// The x loop of `pid-eso`, its observer fed the realised acceleration (g times the tilt it reads): a
+/// vehicle lighter than the controller's model by k realises k times the acceleration asked, which scales
+/// the x loop's gain by k and nothing the observer is fed. 0.8 × the x gain margin settles an x step, 1.2 ×
+/// does not (z's margin is far larger and holds). (The sliding-mode laws with observers are conservative
+/// here: `smc-eso`'s x margin, 2.77 ×, is flown at 3.10 ×, `smc-ieso`'s, 3.36 ×, at 4.36 ×.)
+#[test]
+fn the_x_loop_with_its_observer_goes_unstable_at_its_gain_margin() {
+    let base = Scenario::load(std::path::Path::new("scenarios/altitude_step.toml"), &[])
+        .unwrap()
+        .with_overrides(&[
+            "controller.kind=pid-eso".into(),
+            "trajectory.test.axis=x".into(),
+            "trajectory.test.amplitude=0.002".into(),
+            "sim.duration=8".into(),
+            "vehicle.actuation=wrench".into(),
+            "model.mass=1.2".into(),
+        ])
+        .unwrap();
+    let m = LoopModel::new(&base, Loop::Position, 0).unwrap().margins();
+    let gm = 10f64.powf(m.gain_margin_db.unwrap() / 20.0);
+    let lighter = |k: f64| base.with_overrides(&[format!("vehicle.mass={}", 1.2 / k)]).unwrap();
+    assert!(LoopModel::new(&lighter(1.2 * gm), Loop::Position, 2).unwrap().margins().stable, "z holds");
+    // Settled: the x error a second before the end is under 5 % of the step.
+    let settles = |k: f64| {
+        let s = lighter(k);
+        let mut trace = quadsim::Trace::new(1, s.sim.steps() + 1);
+        let run = Simulation::new(&s).run(&mut trace);
+        let late = trace.records.iter().filter(|r| r.t >= 7.0).map(|r| r.position_error().x.abs()).fold(0.0, f64::max);
+        (!run.diverged && late < 1e-4, late)
+    };
+    let (settled, late) = settles(0.8 * gm);
+    assert!(settled, "0.8 × the gain margin {gm:.2} settles: {late} m");
+    let (settled, late) = settles(1.2 * gm);
+    assert!(!settled, "1.2 × the gain margin {gm:.2} does not: {late} m");
+}
