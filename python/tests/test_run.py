@@ -180,7 +180,9 @@ def test_margins_equal_the_clis(tmp_path, name, controller):
     out = tmp_path / "margins.json"
     cli("margins", str(path), *(["--controller", controller] if controller else []), "--json", str(out))
     assert ours == json.loads(out.read_text())
-    assert [loop["name"] for loop in ours["loops"]] == ["attitude φ", "attitude θ", "attitude ψ", "position z"]
+    assert [loop["name"] for loop in ours["loops"]] == [
+        "attitude φ", "attitude θ", "attitude ψ", "position z", "position x", "position y"
+    ]
 
 
 def test_the_package_shows_its_public_names_and_set_speaks_for_the_call():
