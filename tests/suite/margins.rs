@@ -423,38 +423,50 @@ fn the_x_loop_through_the_tilt_loop_goes_unstable_at_its_gain_margin() {
     }
 }
 
-/// The x loop of `pid-eso`, its observer fed the realised acceleration (g times the tilt it reads): a
-/// vehicle lighter than the controller's model by k realises k times the acceleration asked, which scales
-/// the x loop's gain by k and nothing the observer is fed. 0.8 × the x gain margin settles an x step, 1.2 ×
-/// does not (z's margin is far larger and holds). (The sliding-mode laws with observers are conservative
-/// here: `smc-eso`'s x margin, 2.77 ×, is flown at 3.10 ×, `smc-ieso`'s, 3.36 ×, at 4.36 ×.)
+/// The x loops with observers fed the realised acceleration (g times the tilt they read), `pid-eso` and
+/// `smc-ieso`: a vehicle lighter than the controller's model by k realises k times the acceleration asked,
+/// which scales the x loop's gain by k and nothing the observer is fed. With 0.8 × the x gain margin an x
+/// step decays to nothing; with 1.2 × it does not: PID-ESO diverges, and SMC-IESO, whose switching bounds
+/// its command, is left in a limit cycle that holds its amplitude (z's margin is far larger and holds).
 #[test]
 fn the_x_loop_with_its_observer_goes_unstable_at_its_gain_margin() {
-    let base = Scenario::load(std::path::Path::new("scenarios/altitude_step.toml"), &[])
-        .unwrap()
-        .with_overrides(&[
-            "controller.kind=pid-eso".into(),
-            "trajectory.test.axis=x".into(),
-            "trajectory.test.amplitude=0.002".into(),
-            "sim.duration=8".into(),
-            "vehicle.actuation=wrench".into(),
-            "model.mass=1.2".into(),
-        ])
-        .unwrap();
-    let m = LoopModel::new(&base, Loop::Position, 0).unwrap().margins();
-    let gm = 10f64.powf(m.gain_margin_db.unwrap() / 20.0);
-    let lighter = |k: f64| base.with_overrides(&[format!("vehicle.mass={}", 1.2 / k)]).unwrap();
-    assert!(LoopModel::new(&lighter(1.2 * gm), Loop::Position, 2).unwrap().margins().stable, "z holds");
-    // Settled: the x error a second before the end is under 5 % of the step.
-    let settles = |k: f64| {
-        let s = lighter(k);
-        let mut trace = quadsim::Trace::new(1, s.sim.steps() + 1);
-        let run = Simulation::new(&s).run(&mut trace);
-        let late = trace.records.iter().filter(|r| r.t >= 7.0).map(|r| r.position_error().x.abs()).fold(0.0, f64::max);
-        (!run.diverged && late < 1e-4, late)
-    };
-    let (settled, late) = settles(0.8 * gm);
-    assert!(settled, "0.8 × the gain margin {gm:.2} settles: {late} m");
-    let (settled, late) = settles(1.2 * gm);
-    assert!(!settled, "1.2 × the gain margin {gm:.2} does not: {late} m");
+    for kind in ["pid-eso", "smc-ieso"] {
+        let base = Scenario::load(std::path::Path::new("scenarios/altitude_step.toml"), &[])
+            .unwrap()
+            .with_overrides(&[
+                format!("controller.kind={kind}"),
+                "trajectory.test.axis=x".into(),
+                "trajectory.test.amplitude=0.002".into(),
+                "sim.duration=30".into(),
+                "vehicle.actuation=wrench".into(),
+                "model.mass=1.2".into(),
+            ])
+            .unwrap();
+        let m = LoopModel::new(&base, Loop::Position, 0).unwrap().margins();
+        let gm = 10f64.powf(m.gain_margin_db.unwrap() / 20.0);
+        let lighter = |k: f64| base.with_overrides(&[format!("vehicle.mass={}", 1.2 / k)]).unwrap();
+        assert!(LoopModel::new(&lighter(1.2 * gm), Loop::Position, 2).unwrap().margins().stable, "{kind}: z holds");
+        // The x error's peak from 10 to 15 s and from 25 to 30 s.
+        let fly = |k: f64| {
+            let s = lighter(k);
+            let mut trace = quadsim::Trace::new(1, s.sim.steps() + 1);
+            let run = Simulation::new(&s).run(&mut trace);
+            let peak = |from: f64, to: f64| {
+                trace
+                    .records
+                    .iter()
+                    .filter(|r| r.t >= from && r.t < to)
+                    .map(|r| r.position_error().x.abs())
+                    .fold(0.0, f64::max)
+            };
+            (run.diverged, peak(10.0, 15.0), peak(25.0, 30.0))
+        };
+        let (diverged, middle, late) = fly(0.8 * gm);
+        assert!(!diverged && late < 1e-9, "{kind}: 0.8 × the gain margin {gm:.2} decays: {middle} then {late} m");
+        let (diverged, middle, late) = fly(1.2 * gm);
+        assert!(
+            diverged || (late > 1e-6 && late > 0.5 * middle),
+            "{kind}: 1.2 × {gm:.2} does not: {middle} then {late} m"
+        );
+    }
 }
