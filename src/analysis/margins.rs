@@ -417,7 +417,14 @@ impl LoopModel {
     /// (rad/s, increasing).
     pub fn bode(&self, omegas: &[f64]) -> Vec<(f64, f64, f64)> {
         let mut out = Vec::with_capacity(omegas.len());
-        let mut last: Option<f64> = None;
+        // The first phase on the branch its integrators set: n of them (the slope of |L| there, −20 n dB per
+        // decade) give −90° n, so that a phase unwrapped from it is the loop's own (a margin below −180°,
+        // far past a delay margin, is negative and not wrapped back to a positive one).
+        let mut last: Option<f64> = omegas.first().map(|&w| {
+            let lower = 0.999 * w;
+            let slope = (self.loop_gain(w).norm() / self.loop_gain(lower).norm()).ln() / (w / lower).ln();
+            -90.0 * (-slope).round()
+        });
         for &w in omegas {
             let l = self.loop_gain(w);
             let mut phase = l.arg().to_degrees();
@@ -444,7 +451,9 @@ impl LoopModel {
             if (g0 >= 0.0) != (g1 >= 0.0) {
                 let w = refine(w0, w1, |w| self.loop_gain(w).norm().ln());
                 let phase = p0 + (p1 - p0) * (w - w0) / (w1 - w0);
-                gain_crossings.push((w, wrap180(phase + 180.0)));
+                // The unwrapped phase: a margin past −180° is still negative (wrapped, it would read positive).
+                let margin = phase + 180.0;
+                gain_crossings.push((w, if margin > 180.0 { wrap180(margin) } else { margin }));
             }
             let turns0 = ((p0 + 180.0) / 360.0 + 1e-9).floor();
             let turns1 = ((p1 + 180.0) / 360.0 + 1e-9).floor();

@@ -198,6 +198,14 @@ fn a_pid_attitude_loop_flown_across_its_delay_margin_goes_unstable_there() {
     assert!(!diverged && late < 1e-4, "{below} s of latency (margin {dm} s): the loop settles, {late} rad");
     let (diverged, late) = fly(above);
     assert!(diverged || late > 0.05, "{above} s of latency (margin {dm} s): the loop blows up, {late} rad");
+    // Far past the margin the phase at the crossover is below −360°: still unstable, not a wrapped margin.
+    for times in [2.5, 5.0] {
+        let latency = (times * dm / dt).round() * dt;
+        let s = base.with_overrides(&[format!("sim.control_latency={latency}")]).unwrap();
+        let m = LoopModel::new(&s, Loop::Attitude, 1).unwrap().margins();
+        assert!(!m.stable && m.phase_margin_deg.unwrap() < 0.0, "{latency} s: {m:?}");
+        assert!(pitch_error_after(&s, 2.5).0 || pitch_error_after(&s, 2.5).1 > 0.05, "{latency} s flies unstable");
+    }
 }
 
 /// The delay margin with motor lag, flown on real rotors: the motors' first-order lag (τ = 8 ms) takes
