@@ -30,11 +30,12 @@
 //!   relation, k = β2 = 3e4 at ω0 = 100 rad/s).
 //! - **Command filter** at 3 ω_a, so that the attitude commands it smooths are not slowed below the loop.
 //!
-//! Then the margins of every loop axis the model covers (attitude φ, θ, ψ and position z, each read through
-//! the estimator's belief, [`super::belief`]): where a phase margin is below 30° (the least a design may
-//! have) or a delay margin below two control periods, every bandwidth is scaled by 0.8 and the gains
-//! derived again, at most [`BACKOFF_STEPS`] times; a design that never gets there is refused, naming the
-//! loop and the limit that bound it.
+//! Then the margins of every loop axis the model covers (attitude φ, θ, ψ, position z, and x and y for the
+//! cascade's laws, each read through the estimator's belief, [`super::belief`]): where a phase margin is
+//! below 30° (the least a design may have) or a delay margin below two control periods, every bandwidth is
+//! scaled by 0.8 and the gains derived again, at most [`BACKOFF_STEPS`] times; where the loop short of
+//! margin is x or y, their bandwidth alone (a wider separation from the attitude loop). A design that never
+//! gets there is refused, naming the loop and the limit that bound it.
 //!
 //! - **Sensors.** With an estimator and sensors that are not ideal, the design that keeps its margins then
 //!   flies a quiet hover ([`super::noise_probe`]): the command's noise must stay within [`NOISE_SHARE`] of
