@@ -35,6 +35,7 @@
 
 use num_complex::Complex64;
 
+use super::margins::NotLinear;
 use crate::control::Loop;
 use crate::estimator::EstimatorKind;
 use crate::scenario::Scenario;
@@ -58,16 +59,6 @@ pub struct Tilt {
     tau: f64,
 }
 
-/// Why a belief has no linear model.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Unmodelled {
-    /// The `direct` estimator with no position source: the position is never measured.
-    NoPosition,
-    /// A tilt axis of an attitude test read through an accelerometer taken as the vertical: the true tilt
-    /// drifts.
-    AccelerometerVertical,
-}
-
 /// The mean age (s) of the latest sample of a source sampled every `period` s at a read every `h` s, both
 /// whole multiples of `dt`.
 pub fn mean_age(period: f64, h: f64, dt: f64) -> f64 {
@@ -84,7 +75,7 @@ pub fn mean_age(period: f64, h: f64, dt: f64) -> f64 {
 
 impl BeliefModel {
     /// The belief `scenario`'s controller reads on `which` loop's `axis`.
-    pub fn of(scenario: &Scenario, which: Loop, axis: usize) -> Result<Self, Unmodelled> {
+    pub fn of(scenario: &Scenario, which: Loop, axis: usize) -> Result<Self, NotLinear> {
         let estimator = &scenario.estimator;
         if estimator.kind == EstimatorKind::Ideal {
             return Ok(Self::Ideal);
@@ -100,7 +91,10 @@ impl BeliefModel {
                 let fused = kind == EstimatorKind::Fusion && a.kp > 0.0 && axis < 2;
                 let tau = a.linear_acceleration_time_constant;
                 if fused && tau == 0.0 {
-                    return Err(Unmodelled::AccelerometerVertical);
+                    return Err(NotLinear::NotModelled(
+                        "an attitude test read through the accelerometer as the vertical \
+                         (estimator.attitude.linear_acceleration_time_constant = 0: the tilt drifts)",
+                    ));
                 }
                 let tilt = (fused && fixes).then_some(Tilt { kp: a.kp, ki: a.ki, tau });
                 Self::Sampled { output_age: gyro_age, rate_age: gyro_age, tilt, difference: None }
@@ -108,7 +102,7 @@ impl BeliefModel {
             (Loop::Position, EstimatorKind::Fusion) => Self::Ideal,
             (Loop::Position, _) => {
                 if !fixes {
-                    return Err(Unmodelled::NoPosition);
+                    return Err(NotLinear::NotModelled("a position loop with no position source"));
                 }
                 let p = &sensors.position;
                 let fix_period = period(p.rate);

@@ -317,25 +317,28 @@ fn apply_px4(p: &mut crate::control::px4::Px4Params, att_w: DVec3, pos_w: DVec3,
     set(p, "MPC_THR_MIN", (0.5 * hover).min(0.12));
 }
 
-/// The least phase margin (deg) and delay margin (in control periods) over `loops`, with the loop of each.
-fn worst(loops: &[LoopReport], h: f64) -> Option<((f64, String), (f64, String))> {
-    let mut pm: Option<(f64, String)> = None;
-    let mut dm: Option<(f64, String)> = None;
-    let coupled = super::margins::NotLinear::Coupled.to_string();
+/// The least phase margin and the least delay margin of a design's loops, each with its loop.
+type Worst<'a> = ((f64, &'a LoopReport), (f64, &'a LoopReport));
+
+/// The least phase margin (deg) and delay margin (in control periods) over `loops`, with the loop of each;
+/// None when a loop the model should hold has no margins. x and y of the laws whose horizontal loops act
+/// through a cascade the model does not hold (se3, px4) are not checked.
+fn worst(loops: &[LoopReport], h: f64) -> Option<Worst<'_>> {
+    let mut pm: Option<(f64, &LoopReport)> = None;
+    let mut dm: Option<(f64, &LoopReport)> = None;
     for l in loops {
-        // x and y of the laws whose horizontal loops the model does not hold (se3, px4) are not checked.
         let m = match l.margins.as_ref() {
             Some(m) => m,
-            None if l.not_linear.as_deref() == Some(coupled.as_str()) => continue,
+            None if l.not_linear == Some(super::margins::NotLinear::Coupled) => continue,
             None => return None,
         };
         let p = m.phase_margin_deg.unwrap_or(if m.stable { 180.0 } else { -180.0 });
         let d = m.delay_margin_s.map_or(f64::INFINITY, |d| d / h);
-        if pm.as_ref().is_none_or(|(x, _)| p < *x) {
-            pm = Some((p, l.name.clone()));
+        if pm.is_none_or(|(x, _)| p < x) {
+            pm = Some((p, l));
         }
-        if dm.as_ref().is_none_or(|(x, _)| d < *x) {
-            dm = Some((d, l.name.clone()));
+        if dm.is_none_or(|(x, _)| d < x) {
+            dm = Some((d, l));
         }
     }
     Some((pm?, dm?))
@@ -369,10 +372,11 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
         let p = (pos.0 * scale * xy_scale, pos.1 * scale);
         apply(&mut analysed.controller, kind, (a, p), &facts, ratios[ratio]);
         let loops = report(&analysed);
-        let Some(((pm, pm_loop), (dm, dm_loop))) = worst(&loops, h) else {
-            let why_not = loops.iter().find_map(|l| l.not_linear.clone()).unwrap_or_default();
+        let Some(((pm, pm_at), (dm, dm_at))) = worst(&loops, h) else {
+            let why_not = loops.iter().find_map(|l| l.not_linear.as_ref().map(ToString::to_string)).unwrap_or_default();
             return Err(DesignError(format!("the loops cannot be analysed linearly: {why_not}")));
         };
+        let (pm_loop, dm_loop) = (pm_at.name.clone(), dm_at.name.clone());
         if pm < PHASE_MARGIN_DEG || dm < DELAY_MARGIN_PERIODS {
             last = format!(
                 "at {:.0} %: phase margin {pm:.1}° on {pm_loop}, delay margin {dm:.2} periods on {dm_loop}",
@@ -384,9 +388,8 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
                 ratio -= 1;
                 slowest = ratio;
             }
-            let horizontal = |name: &str| name == "position x" || name == "position y";
-            let short = if pm < PHASE_MARGIN_DEG { &pm_loop } else { &dm_loop };
-            if horizontal(short) {
+            let short = if pm < PHASE_MARGIN_DEG { pm_at } else { dm_at };
+            if short.is_horizontal() {
                 xy_scale *= 0.8;
             } else {
                 scale *= 0.8;
@@ -417,8 +420,9 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
             let (share, on) = noise_share(&probe, &facts);
             if share > 1.0 || probe.saturated > MAX_NOISE_SATURATION || probe.diverged {
                 let said = format!(
-                    "in a quiet hover the sensors' noise moves the command on {on} by {:.0} % of the authority \
+                    "in a quiet hover the sensors' noise moves the command on {} by {:.0} % of the authority \
                      (σ; at most {:.0} %), the rotors saturated at {:.1} % of the steps",
+                    on.name(),
                     100.0 * share * NOISE_SHARE,
                     100.0 * NOISE_SHARE,
                     100.0 * probe.saturated
@@ -433,10 +437,11 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
                     return Err(DesignError(format!(
                         "the sensors are too poor for a design on this vehicle: at {:.0} % of the bandwidths that \
                          keep the margins, {said}; lower would keep under {:.0} % of them, which is no design. \
-                         The command on {on} moves with {}",
+                         The command on {} moves with {}",
                         100.0 * tried,
                         100.0 * MIN_NOISE_SCALE,
-                        noise_sources(on)
+                        on.name(),
+                        on.sources()
                     )));
                 }
                 noise_note = Some(said);
@@ -454,8 +459,9 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
             }
             why.push(format!(
                 "in a quiet hover the sensors' noise moves the command by {:.1} % of the authority at most (σ, on \
-                 {on}), the rotors saturated at {:.1} % of the steps",
+                 {}), the rotors saturated at {:.1} % of the steps",
                 100.0 * share * NOISE_SHARE,
+                on.name(),
                 100.0 * probe.saturated
             ));
         }
@@ -480,31 +486,53 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
     )))
 }
 
-/// The worst share of its noise budget the probe's command used, and on which loop: σ of the commanded
-/// angular acceleration against [`NOISE_SHARE`] of the rotors' largest on each axis, σ of the commanded
-/// vertical acceleration against that share of the thrust margin.
-fn noise_share(probe: &super::noise_probe::NoiseProbe, facts: &Facts) -> (f64, &'static str) {
-    let budget = |authority: f64| NOISE_SHARE * authority;
-    [
-        (probe.attitude_command.x / budget(facts.alpha.x), "roll"),
-        (probe.attitude_command.y / budget(facts.alpha.y), "pitch"),
-        (probe.attitude_command.z / budget(facts.alpha.z), "yaw"),
-        (probe.thrust_command / budget(facts.thrust_room), "the thrust"),
-    ]
-    .into_iter()
-    .fold((0.0, "roll"), |worst, x| if x.0 > worst.0 { x } else { worst })
+/// A commanded acceleration the quiet hover measures, against its own authority.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Channel {
+    Roll,
+    Pitch,
+    Yaw,
+    Thrust,
 }
 
-/// What the command on `on` (a [`noise_share`] loop) reads, for the error that names the sensors.
-fn noise_sources(on: &str) -> &'static str {
-    match on {
-        "the thrust" => "the position and velocity belief on z ([sensors.position], [sensors.velocity], [estimator])",
-        "yaw" => "the gyro and the heading ([sensors.gyro], [sensors.heading])",
-        _ => {
-            "the attitude belief ([sensors.gyro], [sensors.accel]) and, through the x/y commands, the position \
-             belief ([sensors.position], [sensors.velocity])"
+impl Channel {
+    fn name(self) -> &'static str {
+        match self {
+            Self::Roll => "roll",
+            Self::Pitch => "pitch",
+            Self::Yaw => "yaw",
+            Self::Thrust => "the thrust",
         }
     }
+
+    /// What the command on this channel reads, for the error that names the sensors.
+    fn sources(self) -> &'static str {
+        match self {
+            Self::Thrust => {
+                "the position and velocity belief on z ([sensors.position], [sensors.velocity], [estimator])"
+            }
+            Self::Yaw => "the gyro and the heading ([sensors.gyro], [sensors.heading])",
+            Self::Roll | Self::Pitch => {
+                "the attitude belief ([sensors.gyro], [sensors.accel]) and, through the x/y commands, the position \
+                 belief ([sensors.position], [sensors.velocity])"
+            }
+        }
+    }
+}
+
+/// The worst share of its noise budget the probe's command used, and on which channel: σ of the commanded
+/// angular acceleration against [`NOISE_SHARE`] of the rotors' largest on each axis, σ of the commanded
+/// vertical acceleration against that share of the thrust margin.
+fn noise_share(probe: &super::noise_probe::NoiseProbe, facts: &Facts) -> (f64, Channel) {
+    let budget = |authority: f64| NOISE_SHARE * authority;
+    [
+        (probe.attitude_command.x / budget(facts.alpha.x), Channel::Roll),
+        (probe.attitude_command.y / budget(facts.alpha.y), Channel::Pitch),
+        (probe.attitude_command.z / budget(facts.alpha.z), Channel::Yaw),
+        (probe.thrust_command / budget(facts.thrust_room), Channel::Thrust),
+    ]
+    .into_iter()
+    .fold((0.0, Channel::Roll), |worst, x| if x.0 > worst.0 { x } else { worst })
 }
 
 /// Boundary layers at least 3 σ of the sliding variables' noise in the quiet hover, so that noise alone

@@ -42,7 +42,7 @@
 
 use num_complex::Complex64;
 
-use super::belief::{BeliefModel, Unmodelled};
+use super::belief::BeliefModel;
 use crate::control::observer::{EsoGains, discrete_observer};
 use crate::control::{ControllerKind, Loop, Observers, Switching};
 use crate::scenario::Scenario;
@@ -200,13 +200,7 @@ impl LoopModel {
             return Err(NotLinear::Coupled);
         }
         let motor_lag = scenario.motor_lag().unwrap_or(0.0);
-        let belief = BeliefModel::of(scenario, which, axis).map_err(|e| match e {
-            Unmodelled::NoPosition => NotLinear::NotModelled("a position loop with no position source"),
-            Unmodelled::AccelerometerVertical => NotLinear::NotModelled(
-                "an attitude test read through the accelerometer as the vertical \
-                 (estimator.attitude.linear_acceleration_time_constant = 0: the tilt drifts)",
-            ),
-        })?;
+        let belief = BeliefModel::of(scenario, which, axis)?;
         // The controller's model sets the law's and the observer's units; the vehicle, the plant's gain.
         let (model, vehicle) = (scenario.model_params(), scenario.vehicle.params);
         let (g, plant_gain) = match which {
@@ -360,6 +354,16 @@ impl LoopModel {
 
     /// The plant held over h, per unit of input acceleration: position P(z) and velocity V(z).
     fn plant(&self, omega: f64) -> (Complex64, Complex64) {
+        self.plant_with(omega, self.tilt(omega))
+    }
+
+    /// x and y: the tilt loop's response at `omega` (None for the other loops).
+    fn tilt(&self, omega: f64) -> Option<Complex64> {
+        self.inner.as_ref().map(|inner| inner.tilt.tilt_response(omega, &inner.filter))
+    }
+
+    /// [`Self::plant`] with the tilt loop's response `tilt` already evaluated at `omega`.
+    fn plant_with(&self, omega: f64, tilt: Option<Complex64>) -> (Complex64, Complex64) {
         let z = self.z(omega);
         let one = Complex64::new(1.0, 0.0);
         let (k, h, tau) = (self.plant_gain, self.h, self.motor_lag);
@@ -371,12 +375,9 @@ impl LoopModel {
             p += -tau * h / (z - one) + tau * tau - tau * tau * lagged;
             v += -tau + tau * lagged;
         }
-        match &self.inner {
+        match tilt {
             // x and y: the tilt loop between the law and the double integrator.
-            Some(inner) => {
-                let tilt = inner.tilt.tilt_response(omega, &inner.filter);
-                (k * p * tilt, k * v * tilt)
-            }
+            Some(tilt) => (k * p * tilt, k * v * tilt),
             None => (k * p, k * v),
         }
     }
@@ -384,7 +385,9 @@ impl LoopModel {
     /// The loop transfer function at the plant input, L(e^(jωh)), at `omega` (rad/s).
     pub fn loop_gain(&self, omega: f64) -> Complex64 {
         let one = Complex64::new(1.0, 0.0);
-        let (p, v) = self.plant(omega);
+        // x and y: the tilt loop's response, once for the plant and the observer's input.
+        let tilt = self.tilt(omega);
+        let (p, v) = self.plant_with(omega, tilt);
         // What the controller reads of them: the belief's y_m = E_yy y, v_m = E_vy y + E_vv v.
         let (e_yy, e_vy, e_vv) = self.belief.at(omega);
         let (p, v) = (e_yy * p, e_vy * p + e_vv * v);
@@ -392,9 +395,7 @@ impl LoopModel {
         let (a_y, a_v, a_a) = self.controller(omega);
         let observed = match &self.inner {
             // x and y fed the realised acceleration: g times the tilt the controller reads.
-            Some(inner) if self.observer_delayed => {
-                inner.tilt.belief.at(omega).0 * inner.tilt.tilt_response(omega, &inner.filter)
-            }
+            Some(inner) if self.observer_delayed => inner.tilt.belief.at(omega).0 * tilt.expect("x and y have one"),
             _ if self.observer_delayed => delay,
             _ => one,
         };
@@ -582,8 +583,27 @@ pub struct LoopReport {
     pub margins: Option<Margins>,
     /// The motor time constant the model included (s).
     pub motor_lag_s: Option<f64>,
-    /// Why there are no margins, in a phrase.
-    pub not_linear: Option<String>,
+    /// Why there are no margins (written as its phrase).
+    #[serde(serialize_with = "as_phrase")]
+    pub not_linear: Option<NotLinear>,
+    /// Which loop and axis ([`LOOP_AXES`]).
+    #[serde(skip)]
+    pub axis: (Loop, usize),
+}
+
+impl LoopReport {
+    /// x or y: a position loop that acts through the tilt loop.
+    pub fn is_horizontal(&self) -> bool {
+        self.axis.0 == Loop::Position && self.axis.1 < 2
+    }
+}
+
+/// A reason not to be linear as the phrase it displays.
+fn as_phrase<S: serde::Serializer>(reason: &Option<NotLinear>, s: S) -> Result<S::Ok, S::Error> {
+    match reason {
+        Some(r) => s.serialize_str(&r.to_string()),
+        None => s.serialize_none(),
+    }
 }
 
 /// Every loop axis of `scenario`'s controller ([`LOOP_AXES`]), as `quadsim margins`, the app's table and
@@ -597,10 +617,15 @@ pub fn report(scenario: &Scenario) -> Vec<LoopReport> {
                 margins: Some(model.margins()),
                 motor_lag_s: Some(model.motor_lag()),
                 not_linear: None,
+                axis: (which, axis),
             },
-            Err(e) => {
-                LoopReport { name: name.to_string(), margins: None, motor_lag_s: None, not_linear: Some(e.to_string()) }
-            }
+            Err(e) => LoopReport {
+                name: name.to_string(),
+                margins: None,
+                motor_lag_s: None,
+                not_linear: Some(e),
+                axis: (which, axis),
+            },
         })
         .collect()
 }

@@ -54,13 +54,9 @@ pub fn quiet(scenario: &Scenario) -> Scenario {
     s.trajectory.yaw_amplitude = 0.0;
     s.trajectory.yaw_offset = s.vehicle.initial_attitude.z;
     s.trajectory.test = Default::default();
-    for d in [&mut s.disturbance.force, &mut s.disturbance.torque] {
-        d.amplitude = DVec3::ZERO;
-        d.constant = DVec3::ZERO;
-        d.sinusoids.clear();
-        d.gusts.clear();
-        d.random.std = DVec3::ZERO;
-    }
+    // A channel's default is no disturbance at all (the scenario's defaults are the paper's).
+    s.disturbance.force = Default::default();
+    s.disturbance.torque = Default::default();
     s.wind = Default::default();
     s.faults = Default::default();
     s

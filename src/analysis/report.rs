@@ -319,7 +319,10 @@ fn margins_section(scenario: &Scenario, runs: &[Run]) -> String {
                     opt(m.gain_crossover_hz, "Hz", 2),
                     opt(m.delay_margin_s.map(|d| 1e3 * d), "ms", 1)
                 ),
-                None => format!("not linear: {} | | |", cell(l.not_linear.as_deref().unwrap_or(""))),
+                None => format!(
+                    "not linear: {} | | |",
+                    cell(&l.not_linear.as_ref().map(ToString::to_string).unwrap_or_default())
+                ),
             };
             let _ = writeln!(md, "| {} | {} | {row} |", r.kind.name(), l.name);
         }

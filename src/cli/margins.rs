@@ -92,7 +92,9 @@ pub(super) fn print_loops(loops: &[LoopReport]) {
                 opt(l.motor_lag_s.filter(|t| *t > 0.0).map(|t| 1e3 * t), "ms", 1),
                 if m.stable { "" } else { "  UNSTABLE" }
             ),
-            (None, why) => say!("{:<12} not linear: {}", l.name, why.as_deref().unwrap_or("")),
+            (None, why) => {
+                say!("{:<12} not linear: {}", l.name, why.as_ref().map(ToString::to_string).unwrap_or_default())
+            }
         }
     }
 }

@@ -15,17 +15,16 @@ const LAYOUT_KEYS: [&str; 3] = ["vehicle.frame", "vehicle.rotor_layout", "vehicl
 
 /// Every problem found in `s`, empty when it is valid.
 pub fn problems(s: &Scenario) -> Vec<Problem> {
-    check(s).problems
+    check(s, Checker::default()).problems
 }
 
 /// Every numeric check `s` is given (key, range, unit), in order: what the key reference documents.
 pub fn checks(s: &Scenario) -> Vec<crate::support::check::Checked> {
-    check(s).checked
+    check(s, Checker::recording()).checked
 }
 
-/// The checker after every check of `s`.
-fn check(s: &Scenario) -> Checker {
-    let mut c = Checker::default();
+/// `c` after every check of `s`.
+fn check(s: &Scenario, mut c: Checker) -> Checker {
     let sim = &s.sim;
     sim.check(&mut c);
     s.vehicle.check(&mut c);

@@ -99,19 +99,28 @@ pub struct Checked {
 #[derive(Default)]
 pub struct Checker {
     pub problems: Vec<Problem>,
-    /// Every numeric check made, passed or not, in order.
+    /// Every numeric check made, passed or not, in order, when `recording` (the key reference's tests ask;
+    /// a scenario's own validation keeps none).
     pub checked: Vec<Checked>,
+    recording: bool,
     /// The keys the checks being made now also depend on.
     depends: Vec<&'static str>,
 }
 
 impl Checker {
+    /// A checker that also records every numeric check it makes ([`Checker::checked`]).
+    pub fn recording() -> Self {
+        Self { recording: true, ..Self::default() }
+    }
+
     pub fn num(&mut self, key: &str, x: f64, range: Range, unit: &str) {
         self.num_because(key, x, range, unit, "");
     }
     /// [`Checker::num`] whose message ends with why the range is what it is (`why` in parentheses).
     pub fn num_because(&mut self, key: &str, x: f64, range: Range, unit: &str, why: &str) {
-        self.checked.push(Checked { key: key.to_string(), range, unit: unit.to_string() });
+        if self.recording {
+            self.checked.push(Checked { key: key.to_string(), range, unit: unit.to_string() });
+        }
         if !range.contains(x) {
             let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
             let what = if x.is_nan() { "is not a number".to_string() } else { format!("= {x}{unit} is out of range") };

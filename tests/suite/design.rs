@@ -14,11 +14,11 @@ fn designed() -> impl Iterator<Item = ControllerKind> {
     ControllerKind::ALL.into_iter().filter(|k| k.is_feedback())
 }
 
-/// Whether the loop model holds `kind`'s loop `name`: every loop, but x and y of the laws whose horizontal
+/// Whether the loop model holds `kind`'s loop `l`: every loop, but x and y of the laws whose horizontal
 /// loops act through a cascade the model leaves out (`se3`, `se3-eso`, `px4`).
-fn modelled(kind: ControllerKind, name: &str) -> bool {
+fn modelled(kind: ControllerKind, l: &quadsim::analysis::margins::LoopReport) -> bool {
     let cascade_elsewhere = matches!(kind, ControllerKind::Se3 | ControllerKind::Se3Eso | ControllerKind::Px4);
-    !(cascade_elsewhere && (name == "position x" || name == "position y"))
+    !(cascade_elsewhere && l.is_horizontal())
 }
 
 /// `hover_gust` on `preset`, its gusts scaled to the vehicle: the paper vehicle's 1.5 N force gust and 0.03 N·m
@@ -40,7 +40,7 @@ fn designed_gains_keep_their_margins_and_fly_every_preset() {
         let h = scenario.sim.control_period();
         for kind in designed() {
             let d = design(&scenario, kind).unwrap_or_else(|e| panic!("{preset} {kind}: {e}"));
-            for l in d.margins.iter().filter(|l| modelled(kind, &l.name)) {
+            for l in d.margins.iter().filter(|l| modelled(kind, l)) {
                 let m = l.margins.as_ref().unwrap_or_else(|| panic!("{preset} {kind} {}: not linear", l.name));
                 assert!(m.stable, "{preset} {kind} {}: unstable", l.name);
                 if let Some(pm) = m.phase_margin_deg {
@@ -168,7 +168,7 @@ fn designs_with_sensors_keep_their_margins_and_fly_every_preset() {
             let name = format!("{preset} {} {kind}", SENSING[sensing].0);
             let d = design(&hover, kind).unwrap_or_else(|e| panic!("{name}: {e}"));
             let h = hover.sim.control_period();
-            for l in d.margins.iter().filter(|l| modelled(kind, &l.name)) {
+            for l in d.margins.iter().filter(|l| modelled(kind, l)) {
                 let m = l.margins.as_ref().unwrap_or_else(|| panic!("{name} {}: {:?}", l.name, l.not_linear));
                 assert!(m.stable, "{name} {}: unstable", l.name);
                 let pm = m.phase_margin_deg.unwrap_or(180.0);

@@ -189,6 +189,22 @@ fn the_key_reference_documents_every_key_and_only_keys() {
     assert!(documented.len() > 100, "{} keys documented", documented.len());
 }
 
+/// The rows of the key reference (`docs/src/keys.md`) that document a single key: the key and the row's
+/// cells (key, unit, default, allowed, meaning).
+fn single_key_rows() -> Vec<(String, Vec<String>)> {
+    let page = std::fs::read_to_string(root().join("docs/src/keys.md")).unwrap();
+    prose(&page)
+        .into_iter()
+        .filter(|l| l.starts_with("| `"))
+        .filter_map(|line| {
+            let cells: Vec<String> = line.trim_matches('|').split('|').map(|c| c.trim().to_string()).collect();
+            let keys: Vec<&str> = cells[0].split('`').skip(1).step_by(2).collect();
+            let [key] = keys.as_slice() else { return None };
+            Some((key.to_string(), cells.clone()))
+        })
+        .collect()
+}
+
 /// A documented default that is a number or a list of numbers (`60`, `1.2e-6`, `[0, 0, 0.5]`) as numbers.
 fn numbers(cell: &str) -> Option<Vec<f64>> {
     let cell = cell.trim();
@@ -203,13 +219,10 @@ fn numbers(cell: &str) -> Option<Vec<f64>> {
 /// is written by hand beside the code, and this keeps the two from drifting.
 #[test]
 fn the_key_references_numeric_defaults_are_the_defaults() {
-    let page = std::fs::read_to_string(root().join("docs/src/keys.md")).unwrap();
     let defaults = quadsim::scenario::defaults();
     let (mut checked, mut wrong) = (0, Vec::new());
-    for line in prose(&page).into_iter().filter(|l| l.starts_with("| `")) {
-        let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
-        let keys: Vec<&str> = cells[0].split('`').skip(1).step_by(2).collect();
-        let (Some(documented), [key]) = (cells.get(2).and_then(|c| numbers(c)), keys.as_slice()) else { continue };
+    for (key, cells) in single_key_rows() {
+        let Some(documented) = cells.get(2).and_then(|c| numbers(c)) else { continue };
         let segments: Vec<&str> = key.split('.').collect();
         let Some(value) = quadsim::scenario::lookup(defaults, &segments) else { continue };
         let actual: Option<Vec<f64>> = match value {
@@ -285,14 +298,12 @@ fn names(cell: &str) -> Option<Vec<&str>> {
 /// written by hand, and this keeps it from drifting from the checks beside the defaults.
 #[test]
 fn the_key_references_allowed_values_are_the_checks() {
-    let page = std::fs::read_to_string(root().join("docs/src/keys.md")).unwrap();
     let defaults = quadsim::scenario::defaults();
     let base = quadsim::scenario::Scenario::paper();
     let (mut probed, mut wrong) = (0, Vec::new());
-    for line in prose(&page).into_iter().filter(|l| l.starts_with("| `")) {
-        let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
-        let keys: Vec<&str> = cells[0].split('`').skip(1).step_by(2).collect();
-        let ([key], Some(allowed)) = (keys.as_slice(), cells.get(3)) else { continue };
+    for (key, cells) in single_key_rows() {
+        let key = key.as_str();
+        let Some(allowed) = cells.get(3).map(String::as_str) else { continue };
         let segments: Vec<&str> = key.split('.').collect();
         let Some(default) = quadsim::scenario::lookup(defaults, &segments) else { continue };
         // A list's first component stands for all ("each").
@@ -310,7 +321,7 @@ fn the_key_references_allowed_values_are_the_checks() {
                 (Err(e), true) => {
                     wrong.push(format!("{target} = {shown} is refused ({e}); the reference allows {allowed}"))
                 }
-                (Err(e), false) if !e.to_string().contains(*key) => {
+                (Err(e), false) if !e.to_string().contains(key) => {
                     wrong.push(format!("{target} = {shown} is refused without naming the key: {e}"))
                 }
                 (Err(e), false) => return Some(e.to_string()),
@@ -353,7 +364,6 @@ fn the_key_references_allowed_values_are_the_checks() {
 /// with a unit, the reference's unit cell is that unit.
 #[test]
 fn the_key_references_units_are_the_checks() {
-    let page = std::fs::read_to_string(root().join("docs/src/keys.md")).unwrap();
     // The checks every shipped scenario is given: some keys are checked only where their section acts.
     let mut checks = Vec::new();
     for entry in std::fs::read_dir(root().join("scenarios")).unwrap() {
@@ -361,10 +371,8 @@ fn the_key_references_units_are_the_checks() {
         checks.extend(quadsim::scenario::checks(&scenario));
     }
     let (mut compared, mut wrong) = (0, Vec::new());
-    for line in prose(&page).into_iter().filter(|l| l.starts_with("| `")) {
-        let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
-        let keys: Vec<&str> = cells[0].split('`').skip(1).step_by(2).collect();
-        let ([key], Some(unit)) = (keys.as_slice(), cells.get(1)) else { continue };
+    for (key, cells) in single_key_rows() {
+        let Some(unit) = cells.get(1) else { continue };
         // A unit that depends on another key is stated as its alternatives (`m or deg`).
         let stated: Vec<&str> = unit.split(" or ").collect();
         for check in checks.iter().filter(|c| c.key == *key || c.key == format!("{key}[0]")) {
