@@ -30,12 +30,13 @@
 //!   relation, k = β2 = 3e4 at ω0 = 100 rad/s).
 //! - **Command filter** at 3 ω_a, so that the attitude commands it smooths are not slowed below the loop.
 //!
-//! Then the margins of every loop axis the model covers (attitude φ, θ, ψ, position z, and x and y for the
-//! cascade's laws, each read through the estimator's belief, [`super::belief`]): where a phase margin is
-//! below 30° (the least a design may have) or a delay margin below two control periods, every bandwidth is
-//! scaled by 0.8 and the gains derived again, at most [`BACKOFF_STEPS`] times; where the loop short of
-//! margin is x or y, their bandwidth alone (a wider separation from the attitude loop). A design that never
-//! gets there is refused, naming the loop and the limit that bound it.
+//! Then the margins of every loop axis (attitude φ, θ, ψ, position z, x and y, each read through the
+//! estimator's belief, [`super::belief`]): where a phase margin is below 30° (the least a design may have)
+//! or a delay margin below two control periods, every bandwidth is scaled by 0.8 and the gains derived
+//! again, at most [`BACKOFF_STEPS`] times; where the loop short of margin is x or y, their bandwidth alone
+//! (a wider separation from the attitude loop) while that raises their margin, since a parameter's range
+//! can hold their gains (PX4's `MPC_XY_VEL_P_ACC` ≥ 1.2). A design that never gets there is refused, naming
+//! the loop and the limit that bound it.
 //!
 //! - **Sensors.** With an estimator and sensors that are not ideal, the design that keeps its margins then
 //!   flies a quiet hover ([`super::noise_probe`]): the command's noise must stay within [`NOISE_SHARE`] of
@@ -321,17 +322,12 @@ fn apply_px4(p: &mut crate::control::px4::Px4Params, att_w: DVec3, pos_w: DVec3,
 type Worst<'a> = ((f64, &'a LoopReport), (f64, &'a LoopReport));
 
 /// The least phase margin (deg) and delay margin (in control periods) over `loops`, with the loop of each;
-/// None when a loop the model should hold has no margins. x and y of the laws whose horizontal loops act
-/// through a cascade the model does not hold (se3, px4) are not checked.
+/// None when a loop has no margins.
 fn worst(loops: &[LoopReport], h: f64) -> Option<Worst<'_>> {
     let mut pm: Option<(f64, &LoopReport)> = None;
     let mut dm: Option<(f64, &LoopReport)> = None;
     for l in loops {
-        let m = match l.margins.as_ref() {
-            Some(m) => m,
-            None if l.not_linear == Some(super::margins::NotLinear::Coupled) => continue,
-            None => return None,
-        };
+        let m = l.margins.as_ref()?;
         let p = m.phase_margin_deg.unwrap_or(if m.stable { 180.0 } else { -180.0 });
         let d = m.delay_margin_s.map_or(f64::INFINITY, |d| d / h);
         if pm.is_none_or(|(x, _)| p < x) {
@@ -361,6 +357,8 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
     let (mut scale, mut ratio) = (1.0, 0);
     // x and y fly on the tilt loop: where they lack margin they are separated further from it, alone.
     let mut xy_scale = 1.0;
+    // The least phase margin when x or y was last slowed alone.
+    let mut horizontal_pm: Option<f64> = None;
     // The slowest observer ratio still allowed (an index into `ratios`).
     let mut slowest = ratios.len() - 1;
     // The scale at which the margins first held: what the noise takes is counted from there.
@@ -389,10 +387,15 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
                 slowest = ratio;
             }
             let short = if pm < PHASE_MARGIN_DEG { pm_at } else { dm_at };
-            if short.is_horizontal() {
+            // x and y alone while that helps them: where a range holds their gains (PX4's MPC_XY_VEL_P_ACC ≥
+            // 1.2) slowing x and y can stop helping, and the tilt loop under them is slowed with the rest.
+            let helped = horizontal_pm.is_none_or(|last| pm > last + 0.5);
+            if short.is_horizontal() && helped {
                 xy_scale *= 0.8;
+                horizontal_pm = Some(pm);
             } else {
                 scale *= 0.8;
+                horizontal_pm = None;
             }
             if scale * xy_scale < 0.8f64.powi(BACKOFF_STEPS as i32) {
                 break;

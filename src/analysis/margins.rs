@@ -35,8 +35,14 @@
 //! into the tilt law's reference path R = ÿ_d + kd ẏ_d + kp y_d (+ ki Σ h y_d), and the tilt θ is the
 //! acceleration g θ; so the x plant is T(z) P(z), T = θ/θ_c = P_θ D R/((1 − A_a D_obs)(1 + L_θ)) the tilt
 //! loop closed (its lag, latency and estimator included), and the x observer fed the realised acceleration
-//! sees E_θ T (the tilt it reads). Broken at the x law's output. The laws whose horizontal loops act
-//! through another cascade (`se3`'s thrust vector, PX4's) are refused on x and y.
+//! sees E_θ T (the tilt it reads). PX4's x is its velocity PID on the position P (as on z, without the
+//! thrust's scale) tilting by a_sp/g with no command filter, the tilt loop's reference its attitude P alone.
+//! The geometric law's R_d = F/|F| tilts by u/g, and its Ω_d = Ḟ/|F|, made of the velocity it reads, enters
+//! the tilt law's rate error: a second path from x's velocity to the tilt ([`TiltCommand::Geometric`]). x is
+//! broken at the acceleration its double integrator receives, where both paths are cut (see
+//! [`LoopModel::loop_gain`]); broken at the law's output instead, the second path would sit closed inside
+//! the plant, which has unstable poles at high gains, and the margins (which assume none) would call an
+//! unstable loop stable. With one path the two breaks are the same.
 //! A controller model that differs from the vehicle scales the plant's gain. The model is of the loop
 //! inside the rotors' limits: a saturated loop is not linear.
 
@@ -83,13 +89,28 @@ pub struct LoopModel {
     inner: Option<Box<Inner>>,
 }
 
-/// Inside an x or y loop: its tilt loop (pitch for x, roll for y) and the command filter between them. The
-/// law's acceleration u becomes the tilt command u/g (eq. 38 about hover), the tilt θ the acceleration g θ,
-/// so the loop's plant is the tilt's closed-loop response times the double integrator.
+/// Inside an x or y loop: its tilt loop (pitch for x, roll for y) and how the law's output reaches it. The
+/// law's acceleration u becomes the tilt command u/g (eq. 38 about hover, `se3`'s F/|F|, PX4's body z along
+/// (−a_x, −a_y, g)), the tilt θ the acceleration g θ, so the loop's plant is the tilt's closed-loop response
+/// times the double integrator.
 #[derive(Clone, Debug)]
 struct Inner {
     tilt: LoopModel,
-    filter: crate::control::command_filter::FilterCoefficients,
+    command: TiltCommand,
+}
+
+/// How a tilt command enters the tilt law.
+#[derive(Clone, Debug)]
+enum TiltCommand {
+    /// The cascade: through the command filter, whose rate and acceleration enter the law's reference path
+    /// ÿ_d + kd ẏ_d + kp y_d (+ ki Σ h y_d).
+    Filtered(crate::control::command_filter::FilterCoefficients),
+    /// PX4: the setpoint alone, into its attitude P and the rate PID's P, I and feed-forward.
+    Setpoint,
+    /// `se3`: the attitude error from R_d = F/|F| and the rate error from Ω_d = Ḟ/|F|, Ḟ made of the velocity
+    /// the law reads (m (−k_x e_v − k_v ė_v), ė_v a backward difference): θ = T_θ θ_c + T_Ω Ω_d, so the
+    /// acceleration feeds back on itself through the rate, g Ω_d = k B v_m with B = −k_x − k_v (1 − z⁻¹)/h.
+    Geometric { k_x: f64, k_v: f64 },
 }
 
 /// The command filter's rate and acceleration per unit of command at z, as `CommandFilter` makes them:
@@ -178,8 +199,6 @@ pub enum NotLinear {
     NoFeedback(&'static str),
     #[error("sign switching has no linear region (use sat or tanh for a boundary layer)")]
     Sign,
-    #[error("x and y of this law act through its attitude cascade, which this model does not include")]
-    Coupled,
     #[error("{0} is not in the linear model")]
     NotModelled(&'static str),
 }
@@ -196,19 +215,21 @@ impl LoopModel {
             return Err(NotLinear::NotModelled("a plug-in controller's law"));
         }
         let horizontal = which == Loop::Position && axis < 2;
-        if horizontal && matches!(kind.design().0, crate::control::Law::Px4 | crate::control::Law::Geometric) {
-            return Err(NotLinear::Coupled);
-        }
         let motor_lag = scenario.motor_lag().unwrap_or(0.0);
         let belief = BeliefModel::of(scenario, which, axis)?;
         // The controller's model sets the law's and the observer's units; the vehicle, the plant's gain.
         let (model, vehicle) = (scenario.model_params(), scenario.vehicle.params);
+        let law_kind = kind.design().0;
         let (g, plant_gain) = match which {
+            // PX4 tilts by a_sp/g with its own g, and its vertical integrator makes the thrust the weight.
+            Loop::Position if horizontal && law_kind == crate::control::Law::Px4 => {
+                (1.0 / model.mass, vehicle.gravity / crate::control::px4::position::ONE_G)
+            }
             Loop::Position => (1.0 / model.mass, model.mass / vehicle.mass),
             Loop::Attitude => (1.0, model.inertia[axis] / vehicle.inertia[axis]),
         };
         let h = scenario.sim.control_period();
-        let law = if kind.design().0 == crate::control::Law::Px4 {
+        let law = if law_kind == crate::control::Law::Px4 {
             Feedback::Px4(px4_loop(scenario, which, axis, h))
         } else if kind.is_sliding_mode() {
             let gains = which.pick(&c.position, &c.attitude);
@@ -219,7 +240,7 @@ impl LoopModel {
             // sat and tanh have slope 1/Φ at s = 0.
             let (cc, ks) = (gains.c[axis], gains.k_s[axis] / phi);
             Feedback::Law(Law { kp: cc * ks, kd: cc + ks, ki: 0.0 })
-        } else if kind.design().0 == crate::control::Law::Geometric {
+        } else if law_kind == crate::control::Law::Geometric {
             // Linearised about hover, e_R is the small rotation and e_Ω its rate: a PD on each axis.
             let g = &c.se3;
             let (kp, kd) = *which.pick(&(g.k_x[axis], g.k_v[axis]), &(g.k_r[axis], g.k_omega[axis]));
@@ -244,11 +265,17 @@ impl LoopModel {
             Observer { f, g: g_in, l, k }
         });
         let commanded_xy = horizontal && c.xy_observer_input == crate::control::XyObserverInput::Commanded;
-        // x flies on pitch and y on roll: the tilt loop closed inside, as the cascade runs it.
+        // x flies on pitch and y on roll: the tilt loop closed inside, as the controller runs it.
         let inner = if horizontal {
             let tilt = LoopModel::new(scenario, Loop::Attitude, 1 - axis)?;
-            let filter = crate::control::CommandFilter::new(&c.command_filter, c.command_derivatives, h).coefficients();
-            Some(Box::new(Inner { tilt, filter }))
+            let command = match law_kind {
+                crate::control::Law::Px4 => TiltCommand::Setpoint,
+                crate::control::Law::Geometric => TiltCommand::Geometric { k_x: c.se3.k_x[axis], k_v: c.se3.k_v[axis] },
+                _ => TiltCommand::Filtered(
+                    crate::control::CommandFilter::new(&c.command_filter, c.command_derivatives, h).coefficients(),
+                ),
+            };
+            Some(Box::new(Inner { tilt, command }))
         } else {
             None
         };
@@ -257,7 +284,10 @@ impl LoopModel {
             latency: if horizontal { 0.0 } else { scenario.latency_steps() as f64 * scenario.sim.dt },
             observer_delayed: !commanded_xy,
             law,
-            rate_from_observer: observer.is_some() && c.velocity_source == crate::control::VelocitySource::Observer,
+            // The geometric law reads the measured velocity whatever `velocity_source` says.
+            rate_from_observer: observer.is_some()
+                && law_kind != crate::control::Law::Geometric
+                && c.velocity_source == crate::control::VelocitySource::Observer,
             observer,
             inertia: vehicle_inertia(which, axis, &vehicle),
             plant_gain,
@@ -272,20 +302,30 @@ impl LoopModel {
         self.inner.as_ref().map_or(self.motor_lag, |i| i.tilt.motor_lag)
     }
 
-    /// The true tilt per unit of raw tilt command, the loop closed (this model an attitude loop): the law's
-    /// reference path R = ÿ_d + kd ẏ_d + kp y_d (+ ki Σ h y_d), ẏ_d and ÿ_d the command filter's, through the
-    /// closed loop: θ/θ_c = P D R / ((1 − A_a D_obs)(1 + L)).
-    fn tilt_response(&self, omega: f64, filter: &crate::control::command_filter::FilterCoefficients) -> Complex64 {
-        let (z, one) = (self.z(omega), Complex64::new(1.0, 0.0));
-        let Feedback::Law(Law { kp, kd, ki }) = self.law else { unreachable!("x and y are refused for these laws") };
-        let (rate, accel) = command_derivatives(filter, z);
-        let integral = if ki != 0.0 { Complex64::new(ki * self.h, 0.0) / (z - one) } else { Complex64::new(0.0, 0.0) };
-        let reference = accel + kd * rate + kp + integral;
+    /// The true tilt per unit of tilt command and per unit of desired tilt rate, the loop closed (this model an
+    /// attitude loop), for a command that enters as `command` says: the law's reference path R through the
+    /// closed loop, θ = P D R / ((1 − A_a D_obs)(1 + L)). The cascade's R = ÿ_d + kd ẏ_d + kp y_d (+ ki Σ h
+    /// y_d), ẏ_d and ÿ_d the command filter's; PX4's R = −A_y (its attitude P into the rate PID's P, I and
+    /// feed-forward); the geometric law's kp on the angle and kd on the desired rate Ω_d.
+    fn tilt_response(&self, omega: f64, command: &TiltCommand) -> (Complex64, Complex64) {
+        let (z, one, zero) = (self.z(omega), Complex64::new(1.0, 0.0), Complex64::new(0.0, 0.0));
         let (p, _) = self.plant(omega);
         let delay = Complex64::from_polar(1.0, -omega * self.latency);
-        let (_, _, a_a) = self.controller(omega);
+        let (a_y, _, a_a) = self.controller(omega);
         let observed = if self.observer_delayed { delay } else { one };
-        p * delay * reference / ((one - a_a * observed) * (one + self.loop_gain(omega)))
+        let closed = p * delay / ((one - a_a * observed) * (one + self.loop_gain(omega)));
+        match (command, self.law) {
+            (TiltCommand::Filtered(filter), Feedback::Law(Law { kp, kd, ki })) => {
+                let (rate, accel) = command_derivatives(filter, z);
+                let integral = if ki != 0.0 { Complex64::new(ki * self.h, 0.0) / (z - one) } else { zero };
+                (closed * (accel + kd * rate + kp + integral), zero)
+            }
+            (TiltCommand::Setpoint, Feedback::Px4(_)) => (-closed * a_y, zero),
+            (TiltCommand::Geometric { .. }, Feedback::Law(law) | Feedback::RateObserved { law, .. }) => {
+                (closed * law.kp, closed * law.kd)
+            }
+            _ => unreachable!("the tilt command is chosen with the law"),
+        }
     }
 
     /// z = e^(jωh) at `omega` (rad/s).
@@ -352,18 +392,9 @@ impl LoopModel {
         }
     }
 
-    /// The plant held over h, per unit of input acceleration: position P(z) and velocity V(z).
+    /// The plant held over h, per unit of input acceleration: position P(z) and velocity V(z) (for x and y,
+    /// the double integrator after the tilt loop).
     fn plant(&self, omega: f64) -> (Complex64, Complex64) {
-        self.plant_with(omega, self.tilt(omega))
-    }
-
-    /// x and y: the tilt loop's response at `omega` (None for the other loops).
-    fn tilt(&self, omega: f64) -> Option<Complex64> {
-        self.inner.as_ref().map(|inner| inner.tilt.tilt_response(omega, &inner.filter))
-    }
-
-    /// [`Self::plant`] with the tilt loop's response `tilt` already evaluated at `omega`.
-    fn plant_with(&self, omega: f64, tilt: Option<Complex64>) -> (Complex64, Complex64) {
         let z = self.z(omega);
         let one = Complex64::new(1.0, 0.0);
         let (k, h, tau) = (self.plant_gain, self.h, self.motor_lag);
@@ -375,36 +406,52 @@ impl LoopModel {
             p += -tau * h / (z - one) + tau * tau - tau * tau * lagged;
             v += -tau + tau * lagged;
         }
-        match tilt {
-            // x and y: the tilt loop between the law and the double integrator.
-            Some(tilt) => (k * p * tilt, k * v * tilt),
-            None => (k * p, k * v),
-        }
+        (k * p, k * v)
     }
 
-    /// The loop transfer function at the plant input, L(e^(jωh)), at `omega` (rad/s).
+    /// x and y: the tilt loop's response at `omega` to the law's tilt command and to the desired rate per
+    /// unit of read velocity, (T_θ, T_Ω B) (B = 0 but for the geometric law); None for the other loops.
+    fn tilt(&self, omega: f64) -> Option<(Complex64, Complex64)> {
+        let inner = self.inner.as_ref()?;
+        let (through_angle, through_rate) = inner.tilt.tilt_response(omega, &inner.command);
+        let TiltCommand::Geometric { k_x, k_v } = inner.command else {
+            return Some((through_angle, Complex64::new(0.0, 0.0)));
+        };
+        let one = Complex64::new(1.0, 0.0);
+        Some((through_angle, through_rate * (-k_x - k_v * (one - one / self.z(omega)) / self.h)))
+    }
+
+    /// The loop transfer function at the plant input, L(e^(jωh)), at `omega` (rad/s). For x and y the plant
+    /// input is the acceleration g θ that x's double integrator receives: a = k (T_θ u + T_Ω B v_m), u the
+    /// law's output, so L = −(T_θ (A_y y_m + A_v v_m) + T_Ω B v_m)/(1 − A_a E_θ T_θ) per unit of a, the
+    /// observer fed the tilt it reads (E_θ T_θ) closed inside as on the other loops. With one path (B = 0)
+    /// this is also the loop broken at the law's output.
     pub fn loop_gain(&self, omega: f64) -> Complex64 {
         let one = Complex64::new(1.0, 0.0);
-        // x and y: the tilt loop's response, once for the plant and the observer's input.
-        let tilt = self.tilt(omega);
-        let (p, v) = self.plant_with(omega, tilt);
+        let (p, v) = self.plant(omega);
         // What the controller reads of them: the belief's y_m = E_yy y, v_m = E_vy y + E_vv v.
         let (e_yy, e_vy, e_vv) = self.belief.at(omega);
-        let (p, v) = (e_yy * p, e_vy * p + e_vv * v);
-        let delay = Complex64::from_polar(1.0, -omega * self.latency);
+        let (y_m, v_m) = (e_yy * p, e_vy * p + e_vv * v);
         let (a_y, a_v, a_a) = self.controller(omega);
-        let observed = match &self.inner {
-            // x and y fed the realised acceleration: g times the tilt the controller reads.
-            Some(inner) if self.observer_delayed => inner.tilt.belief.at(omega).0 * tilt.expect("x and y have one"),
-            _ if self.observer_delayed => delay,
-            _ => one,
-        };
-        -delay * (a_y * p + a_v * v) / (one - a_a * observed)
+        let law = a_y * y_m + a_v * v_m;
+        match (self.tilt(omega), &self.inner) {
+            (Some((through_angle, through_rate)), Some(inner)) => {
+                // x and y fed the realised acceleration: g times the tilt the controller reads.
+                let observed = if self.observer_delayed { inner.tilt.belief.at(omega).0 * through_angle } else { one };
+                -(through_angle * law + through_rate * v_m) / (one - a_a * observed)
+            }
+            _ => {
+                let delay = Complex64::from_polar(1.0, -omega * self.latency);
+                let observed = if self.observer_delayed { delay } else { one };
+                -delay * law / (one - a_a * observed)
+            }
+        }
     }
 
     /// The closed loop's error per unit of disturbance at `omega`: m/N (position) or rad/(N·m) (attitude).
     pub fn disturbance_response(&self, omega: f64) -> Complex64 {
-        // A force d accelerates the vehicle by d/m_vehicle; P holds the model's gain, which d does not see.
+        // A force d accelerates the vehicle by d/m_vehicle at the plant input (for x and y after the tilt
+        // loop); P holds the model's gain, which d does not see.
         let (p, _) = self.plant(omega);
         p / (self.plant_gain * self.inertia * (Complex64::new(1.0, 0.0) + self.loop_gain(omega)))
     }
@@ -490,7 +537,7 @@ impl LoopModel {
 }
 
 /// PX4's cascade on `which` loop's `axis` of `scenario` as the controller `px4` runs it (see [`Px4Loop`]),
-/// from the same [`crate::control::px4::Tuning`]; x and y are refused before this.
+/// from the same [`crate::control::px4::Tuning`].
 fn px4_loop(scenario: &Scenario, which: Loop, axis: usize, h: f64) -> Px4Loop {
     let model = scenario.model_params();
     let t = crate::control::px4::Tuning::of(&scenario.controller.px4, &model, &scenario.vehicle.rotors, h);
@@ -506,13 +553,17 @@ fn px4_loop(scenario: &Scenario, which: Loop, axis: usize, h: f64) -> Px4Loop {
             derivative_alpha: t.angular_accel_filter.alpha(),
         },
         Loop::Position => Px4Loop {
-            outer: t.position.position_p.z,
-            kp: t.position.velocity_p.z,
-            ki: t.position.velocity_i.z,
-            kd: t.position.velocity_d.z,
+            outer: t.position.position_p[axis],
+            kp: t.position.velocity_p[axis],
+            ki: t.position.velocity_i[axis],
+            kd: t.position.velocity_d[axis],
             ff: 0.0,
-            scale: t.normalisation.thrust * t.position.hover_thrust
-                / (model.mass * crate::control::px4::position::ONE_G),
+            // z: the acceleration setpoint through the normalised thrust; x and y: the tilt a_sp/g itself.
+            scale: if axis == 2 {
+                t.normalisation.thrust * t.position.hover_thrust / (model.mass * crate::control::px4::position::ONE_G)
+            } else {
+                1.0
+            },
             rate_filter: None,
             derivative_alpha: t.velocity_alpha,
         },

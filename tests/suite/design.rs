@@ -1,7 +1,7 @@
 //! `quadsim design`: gains derived from the vehicle, checked by flying them. For every preset of `vehicles/`
-//! and every feedback controller, the designed gains keep every modelled loop's margins (30° of phase, two
-//! control periods of delay) and fly `hover_gust` on that vehicle (its real rotors, their lag, the gusts
-//! scaled to it) without diverging, where the paper's Table 3 gains diverge on several.
+//! and every feedback controller, the designed gains keep every loop's margins, x and y included (30° of
+//! phase, two control periods of delay), and fly `hover_gust` on that vehicle (its real rotors, their lag,
+//! the gusts scaled to it) without diverging, where the paper's Table 3 gains diverge on several.
 
 use quadsim::analysis::design::{DELAY_MARGIN_PERIODS, PHASE_MARGIN_DEG, design};
 use quadsim::scenario::preset::Preset;
@@ -12,13 +12,6 @@ use crate::common::root;
 /// The controllers `design` has rules for: every feedback kind.
 fn designed() -> impl Iterator<Item = ControllerKind> {
     ControllerKind::ALL.into_iter().filter(|k| k.is_feedback())
-}
-
-/// Whether the loop model holds `kind`'s loop `l`: every loop, but x and y of the laws whose horizontal
-/// loops act through a cascade the model leaves out (`se3`, `se3-eso`, `px4`).
-fn modelled(kind: ControllerKind, l: &quadsim::analysis::margins::LoopReport) -> bool {
-    let cascade_elsewhere = matches!(kind, ControllerKind::Se3 | ControllerKind::Se3Eso | ControllerKind::Px4);
-    !(cascade_elsewhere && l.is_horizontal())
 }
 
 /// `hover_gust` on `preset`, its gusts scaled to the vehicle: the paper vehicle's 1.5 N force gust and 0.03 N·m
@@ -32,15 +25,29 @@ fn hover_gust(preset: Preset) -> Scenario {
     s
 }
 
+/// A length in metres as the design chapter's tables give it: two significant figures, in mm under 0.1 m.
+fn length(m: f64) -> String {
+    let (value, unit) = if m < 0.1 { (1000.0 * m, "mm") } else { (m, "m") };
+    let decimals = (1 - value.log10().floor() as i32).max(0) as usize;
+    format!("{value:.decimals$} {unit}")
+}
+
+/// Every preset's `hover_gust` with every controller designed: every loop keeps its margins and the hover
+/// holds. Beside each, the paper's gains on the same run. The test writes the table of x's RMSE after the
+/// transient in `docs/src/design.md` and checks the count of the paper's laws' runs that diverge there.
 #[test]
 fn designed_gains_keep_their_margins_and_fly_every_preset() {
-    let mut paper_diverged = 0;
-    for preset in Preset::ALL {
-        let scenario = hover_gust(preset);
-        let h = scenario.sim.control_period();
-        for kind in designed() {
+    use rayon::prelude::*;
+    let kinds: Vec<ControllerKind> = designed().collect();
+    let jobs: Vec<(Preset, ControllerKind)> =
+        Preset::ALL.into_iter().flat_map(|p| kinds.iter().map(move |&k| (p, k))).collect();
+    let cells: Vec<(f64, Option<f64>)> = jobs
+        .par_iter()
+        .map(|&(preset, kind)| {
+            let scenario = hover_gust(preset);
+            let h = scenario.sim.control_period();
             let d = design(&scenario, kind).unwrap_or_else(|e| panic!("{preset} {kind}: {e}"));
-            for l in d.margins.iter().filter(|l| modelled(kind, l)) {
+            for l in d.margins.iter() {
                 let m = l.margins.as_ref().unwrap_or_else(|| panic!("{preset} {kind} {}: not linear", l.name));
                 assert!(m.stable, "{preset} {kind} {}: unstable", l.name);
                 if let Some(pm) = m.phase_margin_deg {
@@ -52,15 +59,41 @@ fn designed_gains_keep_their_margins_and_fly_every_preset() {
             }
             let m = Simulation::new(&d.scenario).run(&mut ());
             assert!(!m.diverged, "{preset} {kind} designed: {}", m.status_line());
-            // It holds the hover through the gust; how tightly is tuning's job (the design table of docs/src/design.md).
+            // It holds the hover through the gust; how tightly is tuning's job.
             let worst = m.position_max_error_m.iter().copied().fold(0.0, f64::max);
             assert!(worst < 10.0, "{preset} {kind} designed holds the hover: max error {worst} m");
             let paper = Simulation::with_controller(&scenario, kind).run(&mut ());
-            paper_diverged += usize::from(paper.diverged);
-        }
+            (
+                m.position_rmse_after_transient_m[0],
+                (!paper.diverged).then_some(paper.position_rmse_after_transient_m[0]),
+            )
+        })
+        .collect();
+    let mut table = format!(
+        "| preset | {} |\n|---|{}\n",
+        kinds.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(" | "),
+        "---|".repeat(kinds.len())
+    );
+    for (row, chunk) in cells.chunks(kinds.len()).enumerate() {
+        let cells: Vec<String> = chunk
+            .iter()
+            .map(|&(designed, paper)| {
+                format!("{} ({})", length(designed), paper.map_or("**diverges**".to_string(), length))
+            })
+            .collect();
+        table += &format!("| `{}` | {} |\n", jobs[row * kinds.len()].0.name(), cells.join(" | "));
     }
-    // The paper's gains diverge on several vehicles (every controller on the Crazyflie): what the design is for.
-    assert!(paper_diverged >= 5, "the paper's gains diverged {paper_diverged} times");
+    crate::common::generated_block("docs/src/design.md", "hover-designs", &table);
+    // The paper's own five laws (the others' defaults are not Table 3's).
+    let paper_laws =
+        |k: ControllerKind| !matches!(k, ControllerKind::Se3 | ControllerKind::Se3Eso | ControllerKind::Px4);
+    let runs = jobs.iter().filter(|j| paper_laws(j.1)).count();
+    let diverged = jobs.iter().zip(&cells).filter(|(j, c)| paper_laws(j.1) && c.1.is_none()).count();
+    // The paper's gains diverge on several vehicles: what the design is for.
+    assert!(diverged >= 5, "the paper's gains diverged {diverged} times");
+    let chapter = std::fs::read_to_string(root().join("docs/src/design.md")).unwrap();
+    let said = format!("the paper's diverge in {diverged} of the {runs} runs of its five laws");
+    assert!(chapter.contains(&said), "docs/src/design.md says \"{said}\"");
 }
 
 /// The file `quadsim design` writes loads as a scenario with the designed gains, its header saying how.
@@ -168,7 +201,7 @@ fn designs_with_sensors_keep_their_margins_and_fly_every_preset() {
             let name = format!("{preset} {} {kind}", SENSING[sensing].0);
             let d = design(&hover, kind).unwrap_or_else(|e| panic!("{name}: {e}"));
             let h = hover.sim.control_period();
-            for l in d.margins.iter().filter(|l| modelled(kind, l)) {
+            for l in d.margins.iter() {
                 let m = l.margins.as_ref().unwrap_or_else(|| panic!("{name} {}: {:?}", l.name, l.not_linear));
                 assert!(m.stable, "{name} {}: unstable", l.name);
                 let pm = m.phase_margin_deg.unwrap_or(180.0);

@@ -478,3 +478,94 @@ fn the_x_loop_with_its_observer_goes_unstable_at_its_gain_margin() {
         );
     }
 }
+
+/// The least k in [1, 1000] at which `stable(k)` fails, by bisection on a log scale (it holds at 1).
+fn threshold(stable: impl Fn(f64) -> bool) -> f64 {
+    let (mut lo, mut hi) = (1.0f64, 1000.0f64);
+    assert!(stable(lo) && !stable(hi), "a threshold inside [1, 1000]");
+    for _ in 0..40 {
+        let mid = (lo * hi).sqrt();
+        if stable(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    (lo * hi).sqrt()
+}
+
+/// An x step of 2 mm flown on `s` (30 s): whether the run diverged, and the x error's peak from 10 to 15 s
+/// and from 25 to 30 s. y, never stepped, must stay put.
+fn x_step_peaks(s: &Scenario, what: &str) -> (bool, f64, f64) {
+    let mut trace = quadsim::Trace::new(1, s.sim.steps() + 1);
+    let run = Simulation::new(s).run(&mut trace);
+    let peak = |from: f64, to: f64, axis: usize| {
+        trace
+            .records
+            .iter()
+            .filter(|r| r.t >= from && r.t < to)
+            .map(|r| r.position_error()[axis].abs())
+            .fold(0.0, f64::max)
+    };
+    let (middle, late) = (peak(10.0, 15.0, 0), peak(25.0, 30.0, 0));
+    let y = peak(0.0, 30.0, 1);
+    assert!(run.diverged || y < 1e-3 * (1.0 + late / 0.002), "{what}: y stays put: {y} m");
+    (run.diverged, middle, late)
+}
+
+/// The x loops of the laws that tilt through their own cascades, flown across the model's threshold.
+/// PX4: its velocity PID's P, I and D on x and y scaled by k scale x's L by k (no thrust or mass enters:
+/// the tilt is a_sp/g), so the threshold is the gain margin. `se3` and `se3-eso`: x's bandwidth scaled by k
+/// (k_x by k², k_v by k, on x alone) also scales the desired-rate path Ω_d = Ḟ/|F| inside the tilt's
+/// response, so the model's own threshold is bisected. At 0.8 × it an x step decays; at 1.2 × it does not
+/// (PX4's grows to a limit cycle of 28 mm, se3's holds one of 2.7 mm). On the ideal wrench and on rotors
+/// with 8 ms of lag, which the tilt loop inside holds.
+#[test]
+fn the_x_loops_through_their_own_cascades_go_unstable_where_the_model_says() {
+    for (kind, lag) in [("px4", 0.0), ("se3", 0.0), ("se3-eso", 0.0), ("px4", 0.008), ("se3", 0.008)] {
+        let base = Scenario::load(std::path::Path::new("scenarios/altitude_step.toml"), &[])
+            .unwrap()
+            .with_overrides(&[
+                format!("controller.kind={kind}"),
+                "trajectory.test.axis=x".into(),
+                "trajectory.test.amplitude=0.002".into(),
+                "trajectory.test.duration=29".into(),
+                "sim.duration=30".into(),
+                // Motor lag needs the rotors; without it the ideal wrench.
+                format!("vehicle.actuation={}", if lag > 0.0 { "rotors" } else { "wrench" }),
+                format!("vehicle.rotors.time_constant={lag}"),
+            ])
+            .unwrap();
+        let scaled = |k: f64| {
+            let mut s = base.clone();
+            if kind == "px4" {
+                let p = &mut s.controller.px4;
+                (p.mpc_xy_vel_p_acc, p.mpc_xy_vel_i_acc, p.mpc_xy_vel_d_acc) =
+                    (k * p.mpc_xy_vel_p_acc, k * p.mpc_xy_vel_i_acc, k * p.mpc_xy_vel_d_acc);
+            } else {
+                let g = &mut s.controller.se3;
+                (g.k_x[0], g.k_v[0]) = (k * k * g.k_x[0], k * g.k_v[0]);
+            }
+            s
+        };
+        let model_at = |k: f64| LoopModel::new(&scaled(k), Loop::Position, 0).unwrap().margins();
+        let k_star = threshold(|k| model_at(k).stable);
+        if kind == "px4" {
+            let gm = 10f64.powf(model_at(1.0).gain_margin_db.unwrap() / 20.0);
+            assert!(
+                (k_star / gm - 1.0).abs() < 1e-3,
+                "px4: L scales by k, so the threshold {k_star} is the margin {gm}"
+            );
+        }
+        let what = |k: f64| format!("{kind}, lag {lag} s, × {k:.3} (the model's threshold {k_star:.3})");
+        let (diverged, middle, late) = x_step_peaks(&scaled(0.8 * k_star), &what(0.8 * k_star));
+        assert!(!diverged && late < 0.5 * middle.max(2e-9), "{}: decays: {middle} then {late} m", what(0.8 * k_star));
+        let (diverged, middle, late) = x_step_peaks(&scaled(1.2 * k_star), &what(1.2 * k_star));
+        assert!(
+            diverged || (late > 1e-6 && late > 0.5 * middle),
+            "{}: does not decay: {middle} then {late} m",
+            what(1.2 * k_star)
+        );
+        eprintln!("{}: {middle:.3e} then {late:.3e}", what(1.2 * k_star));
+    }
+}

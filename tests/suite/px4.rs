@@ -192,6 +192,21 @@ fn position_idle_thrust_input() {
 
 /// `constrainXY`: the sum when it fits; else as much of the first vector (the priority) as fits, the rest
 /// along the second, on the circle.
+/// A tilt too small for single precision to resolve keeps its direction: the corner case of parallel vectors
+/// is for those alone (at f32's threshold a tilt of −1e-4 rad came out as +1e-4).
+#[test]
+fn a_small_tilt_keeps_its_sign() {
+    use quadsim::control::px4::position::limit_tilt;
+    for tilt in [-1e-4, 1e-4, -1e-6, 3e-4] {
+        let body = DVec3::new(tilt, -0.5 * tilt, 1.0).normalize();
+        let (out, limited) = limit_tilt(body, DVec3::Z, 0.5);
+        assert!(!limited);
+        // acos near 1 resolves a tilt θ to about 1e-16/θ.
+        assert_close(out.x, body.x, 1e-3 * tilt.abs(), "x");
+        assert_close(out.y, body.y, 1e-3 * tilt.abs(), "y");
+    }
+}
+
 #[test]
 fn constrain_xy_keeps_the_priority() {
     use quadsim::control::px4::position::constrain_xy;
