@@ -38,6 +38,14 @@ impl BandwidthStudy {
     }
 }
 
+/// The study's criterion: the norm of the position RMSE after the transient flying `scenario` (m), infinite
+/// when it diverged. The design picks its observers' speed by it too.
+pub fn tracking_error(scenario: &Scenario) -> f64 {
+    let m = Simulation::new(scenario).run(&mut ());
+    let e = m.position_rmse_after_transient_m;
+    if m.diverged { f64::INFINITY } else { (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt() }
+}
+
 /// The study's scenario, with `settings` applied.
 pub fn scenario(settings: &[Setting]) -> Result<Scenario> {
     Ok(Scenario::from_toml_str(SCENARIO, "scenarios/bandwidth_noise.toml", settings)?)
@@ -58,9 +66,7 @@ pub fn study(base: &Scenario, omegas: &[f64], noises: &[f64]) -> Result<Bandwidt
                 settings.push(Setting::new("sensors.gyro.noise_density", 0.0)?);
                 settings.push(Setting::new("sensors.accel.noise_density", 0.0)?);
             }
-            let m = Simulation::new(&base.with_settings(&settings)?).run(&mut ());
-            let e = m.position_rmse_after_transient_m;
-            Ok(if m.diverged { f64::INFINITY } else { (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt() })
+            Ok(tracking_error(&base.with_settings(&settings)?))
         })
         .collect();
     let mut rmse = vec![vec![0.0; omegas.len()]; noises.len()];

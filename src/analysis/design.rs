@@ -47,7 +47,10 @@
 //!   observer slowed until the margins fail is given back, for good. Sliding-mode boundary layers are then
 //!   at least 3 σ of their sliding variables' noise in that hover (k_s with them, so that k_s/Φ, the linear
 //!   gain the margins saw, is kept). Noise that needs the bandwidths below [`MIN_NOISE_SCALE`] of those that
-//!   keep the margins is an error: the sensors are too poor for a design.
+//!   keep the margins is an error: the sensors are too poor for a design. Of the observer speed the budget
+//!   leaves and the slower ones that keep the margins and the budget too, the design keeps the one of
+//!   least tracking error flown on the scenario ([`super::bandwidth::tracking_error`], the bandwidth–noise
+//!   study's criterion): the trade-off's optimum on the user's own disturbances and noise, on that grid.
 //! - **Limits.** A thrust-to-weight under 1.05 has no design; nor a control rate whose π/(10 h) is under
 //!   [`MIN_RATE_SHARE`] of the motors' 1/(2 τ). Each error says which limit binds and by how much.
 
@@ -369,12 +372,12 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
         let a = (att.0 * scale, att.1 * scale);
         let p = (pos.0 * scale * xy_scale, pos.1 * scale);
         apply(&mut analysed.controller, kind, (a, p), &facts, ratios[ratio]);
-        let loops = report(&analysed);
-        let Some(((pm, pm_at), (dm, dm_at))) = worst(&loops, h) else {
+        let mut loops = report(&analysed);
+        let Some(((mut pm, mut pm_at), (mut dm, mut dm_at))) = worst(&loops, h) else {
             let why_not = loops.iter().find_map(|l| l.not_linear.as_ref().map(ToString::to_string)).unwrap_or_default();
             return Err(DesignError(format!("the loops cannot be analysed linearly: {why_not}")));
         };
-        let (pm_loop, dm_loop) = (pm_at.name.clone(), dm_at.name.clone());
+        let (mut pm_loop, mut dm_loop) = (pm_at.name.clone(), dm_at.name.clone());
         if pm < PHASE_MARGIN_DEG || dm < DELAY_MARGIN_PERIODS {
             last = format!(
                 "at {:.0} %: phase margin {pm:.1}° on {pm_loop}, delay margin {dm:.2} periods on {dm_loop}",
@@ -419,8 +422,8 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
             ));
         }
         if noisy {
-            let probe = super::noise_probe::probe(&analysed);
-            let (share, on) = noise_share(&probe, &facts);
+            let mut probe = super::noise_probe::probe(&analysed);
+            let (mut share, mut on) = noise_share(&probe, &facts);
             if share > 1.0 || probe.saturated > MAX_NOISE_SATURATION || probe.diverged {
                 let said = format!(
                     "in a quiet hover the sensors' noise moves the command on {} by {:.0} % of the authority \
@@ -457,6 +460,27 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
                     100.0 * scale / held
                 ));
             }
+            // The observers at the optimum of the rejection/noise trade-off, as `super::bandwidth` finds it:
+            // of this observer speed and the slower ones that keep the margins and the noise budget, the one
+            // of least tracking error flown on this scenario (a faster one is over the budget).
+            if kind.has_observer() && ratio < slowest {
+                let (chosen, flown) = observer_optimum(&analysed, kind, (a, p), &facts, (ratio, slowest), h);
+                if chosen != ratio {
+                    ratio = chosen;
+                    apply(&mut analysed.controller, kind, (a, p), &facts, ratios[ratio]);
+                    probe = super::noise_probe::probe(&analysed);
+                    (share, on) = noise_share(&probe, &facts);
+                    loops = report(&analysed);
+                    ((pm, pm_at), (dm, dm_at)) = worst(&loops, h).expect("the chosen observers keep the margins");
+                    (pm_loop, dm_loop) = (pm_at.name.clone(), dm_at.name.clone());
+                }
+                why.push(format!(
+                    "observers at {} ω: the least position RMSE flown on this scenario of the observer speeds that \
+                     keep the margins and the noise budget ({})",
+                    ratios[ratio],
+                    flown.iter().map(|(r, e)| format!("{r} ω: {:.3} m", e)).collect::<Vec<_>>().join(", ")
+                ));
+            }
             if kind.is_sliding_mode() {
                 widen_boundary_layers(&mut analysed.controller, &probe, &mut why);
             }
@@ -487,6 +511,40 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
          margin on every loop: the last try, {last}; the control period h = {h} s, the latency or the motor lag \
          is too slow for this vehicle"
     )))
+}
+
+/// Of the observer ratios `from..=slowest` (an index into [`OBSERVER_RATIOS`]) of a design at bandwidths `bw`,
+/// `from` having kept the margins and the noise budget: the one of least tracking error
+/// ([`super::bandwidth::tracking_error`]) flown on `scenario` among those that keep both (each with its
+/// boundary layers widened for its own noise, as the design then does), and the errors flown.
+fn observer_optimum(
+    scenario: &Scenario,
+    kind: ControllerKind,
+    bw: Bandwidths,
+    facts: &Facts,
+    (from, slowest): (usize, usize),
+    h: f64,
+) -> (usize, Vec<(f64, f64)>) {
+    let flown_with = |r: usize| -> Option<f64> {
+        let mut candidate = scenario.clone();
+        apply(&mut candidate.controller, kind, bw, facts, OBSERVER_RATIOS[r]);
+        let ((pm, _), (dm, _)) = worst(&report(&candidate), h)?;
+        if r != from && (pm < PHASE_MARGIN_DEG || dm < DELAY_MARGIN_PERIODS) {
+            return None;
+        }
+        let probe = super::noise_probe::probe(&candidate);
+        let (share, _) = noise_share(&probe, facts);
+        if r != from && (share > 1.0 || probe.saturated > MAX_NOISE_SATURATION || probe.diverged) {
+            return None;
+        }
+        if kind.is_sliding_mode() {
+            widen_boundary_layers(&mut candidate.controller, &probe, &mut Vec::new());
+        }
+        Some(super::bandwidth::tracking_error(&candidate))
+    };
+    let flown: Vec<(usize, f64)> = (from..=slowest).filter_map(|r| flown_with(r).map(|e| (r, e))).collect();
+    let best = flown.iter().min_by(|a, b| a.1.total_cmp(&b.1)).map_or(from, |b| b.0);
+    (best, flown.into_iter().map(|(r, e)| (OBSERVER_RATIOS[r], e)).collect())
 }
 
 /// A commanded acceleration the quiet hover measures, against its own authority.

@@ -77,6 +77,9 @@ pub fn without_indices(key: &str) -> String {
 /// The block of `file` (from the repository's root) between `<!-- NAME:begin ... -->` and
 /// `<!-- NAME:end -->` is `generated`; with QUADSIM_WRITE_DOCS=1 it is written there instead.
 pub fn generated_block(file: &str, name: &str, generated: &str) {
+    // Tests run in parallel and two may write blocks of one file: one read-modify-write at a time.
+    static WRITING: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _one_at_a_time = WRITING.lock().unwrap_or_else(|e| e.into_inner());
     let path = root().join(file);
     let text = std::fs::read_to_string(&path).unwrap();
     let (begin, end) = (format!("<!-- {name}:begin"), format!("<!-- {name}:end -->"));

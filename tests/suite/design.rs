@@ -298,3 +298,38 @@ fn sensors_too_poor_and_a_control_rate_too_slow_have_no_design() {
         "{e}"
     );
 }
+
+/// With noisy sensors the observers' speed is the flown optimum of the rejection/noise trade-off: the header
+/// lists the position RMSE (`analysis::bandwidth`'s criterion) of each observer speed that keeps the margins
+/// and the noise budget, the one chosen is the least of them, and the written scenario flies to it.
+#[test]
+fn the_observers_are_at_the_flown_optimum_of_rejection_and_noise() {
+    let mut chose_slower = false;
+    for (file, kind) in [("mocap_mems", ControllerKind::SmcIeso), ("mocap_mems", ControllerKind::PidEso)] {
+        let s = Scenario::load(&root().join(format!("scenarios/{file}.toml")), &[]).unwrap();
+        let d = design(&s, kind).unwrap();
+        let line = d
+            .derivation
+            .iter()
+            .find(|l| l.contains("the least position RMSE flown on this scenario"))
+            .unwrap_or_else(|| panic!("{file} {kind}: {:?}", d.derivation));
+        let chosen: f64 = line["observers at ".len()..].split(' ').next().unwrap().parse().unwrap();
+        let listed: Vec<(f64, f64)> = line[line.rfind('(').unwrap() + 1..line.rfind(')').unwrap()]
+            .split(", ")
+            .map(|item| {
+                let (r, e) = item.split_once(" ω: ").unwrap();
+                (r.parse().unwrap(), e.trim_end_matches(" m").parse().unwrap())
+            })
+            .collect();
+        assert!(listed.len() >= 2, "{file} {kind}: more than one speed flown: {line}");
+        let least = listed.iter().map(|l| l.1).fold(f64::INFINITY, f64::min);
+        let of_chosen = listed.iter().find(|l| l.0 == chosen).unwrap().1;
+        assert_eq!(of_chosen, least, "{file} {kind}: the least is chosen: {line}");
+        chose_slower |= chosen < listed[0].0;
+        let flown = quadsim::analysis::bandwidth::tracking_error(&d.scenario);
+        assert!((flown - of_chosen).abs() < 5e-4, "{file} {kind}: the written gains fly {flown} m: {line}");
+        let written = Scenario::from_toml_str(&d.to_toml(file), file, &[]).unwrap();
+        assert_eq!(quadsim::analysis::bandwidth::tracking_error(&written), flown, "{file} {kind}: the file flies it");
+    }
+    assert!(chose_slower, "a noisy case where a slower observer than the budget's flies better");
+}
