@@ -385,18 +385,13 @@ fn an_attitude_test_on_an_accelerometer_vertical_drifts_and_the_model_says_so() 
 #[test]
 fn the_x_loop_through_the_tilt_loop_goes_unstable_at_its_gain_margin() {
     for lag in [0.0, 0.008] {
-        let base = Scenario::load(std::path::Path::new("scenarios/altitude_step.toml"), &[])
-            .unwrap()
-            .with_overrides(&[
-                "controller.kind=pid".into(),
-                "trajectory.test.axis=x".into(),
-                "trajectory.test.amplitude=0.002".into(),
-                "sim.duration=8".into(),
-                // Motor lag needs the rotors; without it the ideal wrench, as the linear model assumes.
-                format!("vehicle.actuation={}", if lag > 0.0 { "rotors" } else { "wrench" }),
-                format!("vehicle.rotors.time_constant={lag}"),
-            ])
-            .unwrap();
+        let base = x_step(&[
+            "controller.kind=pid".into(),
+            "sim.duration=8".into(),
+            // Motor lag needs the rotors; without it the ideal wrench, as the linear model assumes.
+            format!("vehicle.actuation={}", if lag > 0.0 { "rotors" } else { "wrench" }),
+            format!("vehicle.rotors.time_constant={lag}"),
+        ]);
         let m = LoopModel::new(&base, Loop::Position, 0).unwrap().margins();
         let gm = 10f64.powf(m.gain_margin_db.unwrap() / 20.0);
         let scaled = |k: f64| {
@@ -408,21 +403,9 @@ fn the_x_loop_through_the_tilt_loop_goes_unstable_at_its_gain_margin() {
         let model_at = |k: f64| LoopModel::new(&scaled(k), Loop::Position, 0).unwrap().margins();
         assert!(model_at(0.8 * gm).stable && !model_at(1.2 * gm).stable, "lag {lag}: the model's own margin");
         let grows = |k: f64| {
-            let s = scaled(k);
-            let mut trace = quadsim::Trace::new(1, s.sim.steps() + 1);
-            let run = Simulation::new(&s).run(&mut trace);
-            let peak = |from: f64, to: f64, axis: usize| {
-                trace
-                    .records
-                    .iter()
-                    .filter(|r| r.t >= from && r.t < to)
-                    .map(|r| r.position_error()[axis].abs())
-                    .fold(0.0, f64::max)
-            };
-            let (middle, late) = (peak(4.0, 5.0, 0), peak(7.0, 8.0, 0));
-            let y = peak(0.0, 8.0, 1);
-            assert!(run.diverged || y < 1e-3 * (1.0 + late / 0.002), "lag {lag}, × {k}: y stays put: {y} m");
-            (run.diverged || late > 1.5 * middle + 1e-6, middle, late)
+            let (diverged, middle, late) =
+                x_error_peaks(&scaled(k), [(4.0, 5.0), (7.0, 8.0)], &format!("lag {lag}, × {k}"));
+            (diverged || late > 1.5 * middle + 1e-6, middle, late)
         };
         let (unstable, middle, late) = grows(0.8 * gm);
         assert!(!unstable, "lag {lag}: 0.8 × the gain margin {gm:.2} settles: {middle} then {late}");
@@ -439,36 +422,18 @@ fn the_x_loop_through_the_tilt_loop_goes_unstable_at_its_gain_margin() {
 #[test]
 fn the_x_loop_with_its_observer_goes_unstable_at_its_gain_margin() {
     for kind in ["pid-eso", "smc-ieso"] {
-        let base = Scenario::load(std::path::Path::new("scenarios/altitude_step.toml"), &[])
-            .unwrap()
-            .with_overrides(&[
-                format!("controller.kind={kind}"),
-                "trajectory.test.axis=x".into(),
-                "trajectory.test.amplitude=0.002".into(),
-                "sim.duration=30".into(),
-                "vehicle.actuation=wrench".into(),
-                "model.mass=1.2".into(),
-            ])
-            .unwrap();
+        let base = x_step(&[
+            format!("controller.kind={kind}"),
+            "sim.duration=30".into(),
+            "vehicle.actuation=wrench".into(),
+            "model.mass=1.2".into(),
+        ]);
         let m = LoopModel::new(&base, Loop::Position, 0).unwrap().margins();
         let gm = 10f64.powf(m.gain_margin_db.unwrap() / 20.0);
         let lighter = |k: f64| base.with_overrides(&[format!("vehicle.mass={}", 1.2 / k)]).unwrap();
         assert!(LoopModel::new(&lighter(1.2 * gm), Loop::Position, 2).unwrap().margins().stable, "{kind}: z holds");
         // The x error's peak from 10 to 15 s and from 25 to 30 s.
-        let fly = |k: f64| {
-            let s = lighter(k);
-            let mut trace = quadsim::Trace::new(1, s.sim.steps() + 1);
-            let run = Simulation::new(&s).run(&mut trace);
-            let peak = |from: f64, to: f64| {
-                trace
-                    .records
-                    .iter()
-                    .filter(|r| r.t >= from && r.t < to)
-                    .map(|r| r.position_error().x.abs())
-                    .fold(0.0, f64::max)
-            };
-            (run.diverged, peak(10.0, 15.0), peak(25.0, 30.0))
-        };
+        let fly = |k: f64| x_error_peaks(&lighter(k), [(10.0, 15.0), (25.0, 30.0)], &format!("{kind} × {k}"));
         let (diverged, middle, late) = fly(0.8 * gm);
         assert!(!diverged && late < 1e-9, "{kind}: 0.8 × the gain margin {gm:.2} decays: {middle} then {late} m");
         let (diverged, middle, late) = fly(1.2 * gm);
@@ -494,12 +459,21 @@ fn threshold(stable: impl Fn(f64) -> bool) -> f64 {
     (lo * hi).sqrt()
 }
 
-/// An x step of 2 mm flown on `s` (30 s): whether the run diverged, and the x error's peak from 10 to 15 s
-/// and from 25 to 30 s. y, never stepped, must stay put.
-fn x_step_peaks(s: &Scenario, what: &str) -> (bool, f64, f64) {
+/// `altitude_step` turned into an x step of 2 mm, with `overrides`.
+fn x_step(overrides: &[String]) -> Scenario {
+    let step = ["trajectory.test.axis=x".to_string(), "trajectory.test.amplitude=0.002".to_string()];
+    Scenario::load(std::path::Path::new("scenarios/altitude_step.toml"), &[])
+        .unwrap()
+        .with_overrides(&[&step[..], overrides].concat())
+        .unwrap()
+}
+
+/// An x step flown on `s`: whether the run diverged and the x error's peak over each of `windows` (s). y,
+/// never stepped, must stay put (within 1 mm, more where x's error grows).
+fn x_error_peaks(s: &Scenario, windows: [(f64, f64); 2], what: &str) -> (bool, f64, f64) {
     let mut trace = quadsim::Trace::new(1, s.sim.steps() + 1);
     let run = Simulation::new(s).run(&mut trace);
-    let peak = |from: f64, to: f64, axis: usize| {
+    let peak = |(from, to): (f64, f64), axis: usize| {
         trace
             .records
             .iter()
@@ -507,8 +481,8 @@ fn x_step_peaks(s: &Scenario, what: &str) -> (bool, f64, f64) {
             .map(|r| r.position_error()[axis].abs())
             .fold(0.0, f64::max)
     };
-    let (middle, late) = (peak(10.0, 15.0, 0), peak(25.0, 30.0, 0));
-    let y = peak(0.0, 30.0, 1);
+    let (middle, late) = (peak(windows[0], 0), peak(windows[1], 0));
+    let y = peak((0.0, f64::INFINITY), 1);
     assert!(run.diverged || y < 1e-3 * (1.0 + late / 0.002), "{what}: y stays put: {y} m");
     (run.diverged, middle, late)
 }
@@ -523,19 +497,14 @@ fn x_step_peaks(s: &Scenario, what: &str) -> (bool, f64, f64) {
 #[test]
 fn the_x_loops_through_their_own_cascades_go_unstable_where_the_model_says() {
     for (kind, lag) in [("px4", 0.0), ("se3", 0.0), ("se3-eso", 0.0), ("px4", 0.008), ("se3", 0.008)] {
-        let base = Scenario::load(std::path::Path::new("scenarios/altitude_step.toml"), &[])
-            .unwrap()
-            .with_overrides(&[
-                format!("controller.kind={kind}"),
-                "trajectory.test.axis=x".into(),
-                "trajectory.test.amplitude=0.002".into(),
-                "trajectory.test.duration=29".into(),
-                "sim.duration=30".into(),
-                // Motor lag needs the rotors; without it the ideal wrench.
-                format!("vehicle.actuation={}", if lag > 0.0 { "rotors" } else { "wrench" }),
-                format!("vehicle.rotors.time_constant={lag}"),
-            ])
-            .unwrap();
+        let base = x_step(&[
+            format!("controller.kind={kind}"),
+            "trajectory.test.duration=29".into(),
+            "sim.duration=30".into(),
+            // Motor lag needs the rotors; without it the ideal wrench.
+            format!("vehicle.actuation={}", if lag > 0.0 { "rotors" } else { "wrench" }),
+            format!("vehicle.rotors.time_constant={lag}"),
+        ]);
         let scaled = |k: f64| {
             let mut s = base.clone();
             if kind == "px4" {
@@ -558,9 +527,10 @@ fn the_x_loops_through_their_own_cascades_go_unstable_where_the_model_says() {
             );
         }
         let what = |k: f64| format!("{kind}, lag {lag} s, × {k:.3} (the model's threshold {k_star:.3})");
-        let (diverged, middle, late) = x_step_peaks(&scaled(0.8 * k_star), &what(0.8 * k_star));
+        let windows = [(10.0, 15.0), (25.0, 30.0)];
+        let (diverged, middle, late) = x_error_peaks(&scaled(0.8 * k_star), windows, &what(0.8 * k_star));
         assert!(!diverged && late < 0.5 * middle.max(2e-9), "{}: decays: {middle} then {late} m", what(0.8 * k_star));
-        let (diverged, middle, late) = x_step_peaks(&scaled(1.2 * k_star), &what(1.2 * k_star));
+        let (diverged, middle, late) = x_error_peaks(&scaled(1.2 * k_star), windows, &what(1.2 * k_star));
         assert!(
             diverged || (late > 1e-6 && late > 0.5 * middle),
             "{}: does not decay: {middle} then {late} m",
