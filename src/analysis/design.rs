@@ -33,9 +33,9 @@
 //! Then the margins of every loop axis (attitude φ, θ, ψ, position z, x and y, each read through the
 //! estimator's belief, [`super::belief`]): where a phase margin is below 30° (the least a design may have)
 //! or a delay margin below two control periods, every bandwidth is scaled by 0.8 and the gains derived
-//! again, at most [`BACKOFF_STEPS`] times; where the loop short of margin is x or y, their bandwidth alone
-//! (a wider separation from the attitude loop) while that raises their margin, since a parameter's range
-//! can hold their gains (PX4's `MPC_XY_VEL_P_ACC` ≥ 1.2). A design that never gets there is refused, naming
+//! again, at most [`BACKOFF_STEPS`] times; where only x or y is short of margin, their bandwidth alone (a
+//! wider separation from the attitude loop; the loops inside first) while that raises their margin, since
+//! a parameter's range can hold their gains (PX4's `MPC_XY_VEL_P_ACC` ≥ 1.2). A design that never gets there is refused, naming
 //! the loop and the limit that bound it.
 //!
 //! - **Sensors.** With an estimator and sensors that are not ideal, the design that keeps its margins then
@@ -321,6 +321,15 @@ fn apply_px4(p: &mut crate::control::px4::Px4Params, att_w: DVec3, pos_w: DVec3,
     set(p, "MPC_THR_MIN", (0.5 * hover).min(0.12));
 }
 
+/// Whether loop `l` keeps [`PHASE_MARGIN_DEG`] and [`DELAY_MARGIN_PERIODS`] (of the control period `h`).
+fn keeps_margins(l: &LoopReport, h: f64) -> bool {
+    l.margins.as_ref().is_some_and(|m| {
+        m.stable
+            && m.phase_margin_deg.is_none_or(|pm| pm >= PHASE_MARGIN_DEG)
+            && m.delay_margin_s.is_none_or(|dm| dm >= DELAY_MARGIN_PERIODS * h)
+    })
+}
+
 /// The least phase margin and the least delay margin of a design's loops, each with its loop.
 type Worst<'a> = ((f64, &'a LoopReport), (f64, &'a LoopReport));
 
@@ -389,11 +398,12 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
                 ratio -= 1;
                 slowest = ratio;
             }
-            let short = if pm < PHASE_MARGIN_DEG { pm_at } else { dm_at };
-            // x and y alone while that helps them: where a range holds their gains (PX4's MPC_XY_VEL_P_ACC ≥
-            // 1.2) slowing x and y can stop helping, and the tilt loop under them is slowed with the rest.
+            // The loops inside first: x and y alone only when every other loop keeps its margins, and while
+            // that helps them (where a range holds their gains, PX4's MPC_XY_VEL_P_ACC ≥ 1.2, slowing x and y
+            // can stop helping, and the tilt loop under them is slowed with the rest).
+            let inner_short = loops.iter().any(|l| !l.is_horizontal() && !keeps_margins(l, h));
             let helped = horizontal_pm.is_none_or(|last| pm > last + 0.5);
-            if short.is_horizontal() && helped {
+            if !inner_short && helped {
                 xy_scale *= 0.8;
                 horizontal_pm = Some(pm);
             } else {
