@@ -25,6 +25,12 @@
 //! 1/(s² (τ s + 1)) and 1/(s (τ s + 1)) by partial fractions; τ = 0 gives the unlagged ones). The
 //! observer is fed the command, not the lagged acceleration, as the controller runs.
 //!
+//! The allocation: within the rotors' limits the vehicle's mixer makes the wrench it is asked (B B⁺ = I), and
+//! linearised each rotor's thrust follows its share through the same motor lag (δT_i = 2 b ω_i δω_i with
+//! δω_i lagging the command δ(ω_i²)/(2 ω_i)), so the wrench lags the command by that one first order, on
+//! every axis, whatever the layout or the operating speeds. PX4's normalisation is its own scale (see
+//! [`Px4Loop`]). The allocation's limits and desaturation are the loop's nonlinear part, outside the model.
+//!
 //! The estimator: the controller reads y_m = E_yy y and v_m = E_vy y + E_vv v, the belief's linear map of
 //! [`BeliefModel`] (sensor ages, the attitude filter's correction, the direct estimator's fixes), so that
 //! L = −D (A_y E_yy P + A_v (E_vy P + E_vv V))/(1 − A_a D_obs), A_v the command per unit of read rate.
