@@ -129,17 +129,20 @@ def test_save_rrd_equals_the_clis_recording(tmp_path):
 
 def test_compare_equals_the_cli(tmp_path):
     scenario = quadsim.Scenario.load(str(SCENARIOS / "paper_spiral.toml"), SHORT)
-    runs = quadsim.compare(scenario, ["smc-ieso", "smc-eso", "pid"], trace=False)
+    runs = quadsim.compare(scenario, ["smc-ieso", "smc-eso", "pid", "px4"], trace=False)
     out = tmp_path / "compare.json"
-    cli("compare", SCENARIOS / "paper_spiral.toml", "--set", SHORT[0], "--controllers", "smc-ieso,smc-eso,pid",
+    cli("compare", SCENARIOS / "paper_spiral.toml", "--set", SHORT[0], "--controllers", "smc-ieso,smc-eso,pid,px4",
         "--metrics", out)
     expected = json.loads(out.read_text())
-    assert list(runs) == ["smc-ieso", "smc-eso", "pid"]
+    assert list(runs) == ["smc-ieso", "smc-eso", "pid", "px4"]
     assert {c: without_wall_time(r.metrics) for c, r in runs.items()} == \
         {c: without_wall_time(without_margins(m)) for c, m in expected.items()}
     # The file's loop margins, per controller, are quadsim.margins' (one code).
     for c, m in expected.items():
         assert m["loop_margins"] == quadsim.margins(scenario, c)["loops"]
+    # Every loop has margins, x and y of PX4's cascade included.
+    px4 = {loop["name"]: loop for loop in expected["px4"]["loop_margins"]}
+    assert px4["position x"]["not_linear"] is None and px4["position x"]["stable"], px4["position x"]
 
 
 def test_scenarios_pickle():
