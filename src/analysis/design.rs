@@ -321,6 +321,15 @@ fn apply_px4(p: &mut crate::control::px4::Px4Params, att_w: DVec3, pos_w: DVec3,
     set(p, "MPC_THR_MIN", (0.5 * hover).min(0.12));
 }
 
+/// The least phase margin (deg) and delay margin (control periods of `h`) of the x and y loops of `loops`.
+fn horizontal_margins(loops: &[LoopReport], h: f64) -> (f64, f64) {
+    let horizontal = loops.iter().filter(|l| l.is_horizontal()).filter_map(|l| l.margins.as_ref());
+    horizontal.fold((f64::INFINITY, f64::INFINITY), |(pm, dm), m| {
+        let p = m.phase_margin_deg.unwrap_or(if m.stable { 180.0 } else { -180.0 });
+        (pm.min(p), dm.min(m.delay_margin_s.map_or(f64::INFINITY, |d| d / h)))
+    })
+}
+
 /// Whether loop `l` keeps [`PHASE_MARGIN_DEG`] and [`DELAY_MARGIN_PERIODS`] (of the control period `h`).
 fn keeps_margins(l: &LoopReport, h: f64) -> bool {
     l.margins.as_ref().is_some_and(|m| {
@@ -369,8 +378,10 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
     let (mut scale, mut ratio) = (1.0, 0);
     // x and y fly on the tilt loop: where they lack margin they are separated further from it, alone.
     let mut xy_scale = 1.0;
-    // The least phase margin when x or y was last slowed alone.
-    let mut horizontal_pm: Option<f64> = None;
+    // x and y's own least margins before the last step that slowed them alone (None once anything else
+    // changed), and whether slowing them alone has stopped helping.
+    let mut before_xy_step: Option<(f64, f64)> = None;
+    let mut xy_stuck = false;
     // The slowest observer ratio still allowed (an index into `ratios`).
     let mut slowest = ratios.len() - 1;
     // The scale at which the margins first held: what the noise takes is counted from there.
@@ -392,23 +403,29 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
                 "at {:.0} %: phase margin {pm:.1}° on {pm_loop}, delay margin {dm:.2} periods on {dm_loop}",
                 100.0 * scale
             );
-            if margins_held.is_some() && ratio > 0 {
+            let restored = margins_held.is_some() && ratio > 0;
+            if restored {
                 // An observer lowered for the noise came too close to its loop: back to the faster one, for
                 // good, and the noise is taken by the bandwidths instead.
                 ratio -= 1;
                 slowest = ratio;
             }
             // The loops inside first: x and y alone only when every other loop keeps its margins, and while
-            // that helps them (where a range holds their gains, PX4's MPC_XY_VEL_P_ACC ≥ 1.2, slowing x and y
-            // can stop helping, and the tilt loop under them is slowed with the rest).
+            // that helps them. Where a range holds their gains (PX4's MPC_XY_VEL_P_ACC ≥ 1.2) it stops
+            // helping: that step is undone and the tilt loop under them is slowed with the rest from then on.
+            let xy_now = horizontal_margins(&loops, h);
+            if let Some(before) = before_xy_step.take()
+                && !(xy_now.0 > before.0 + 0.5 || xy_now.1 > 1.01 * before.1)
+            {
+                xy_scale /= 0.8;
+                xy_stuck = true;
+            }
             let inner_short = loops.iter().any(|l| !l.is_horizontal() && !keeps_margins(l, h));
-            let helped = horizontal_pm.is_none_or(|last| pm > last + 0.5);
-            if !inner_short && helped {
+            if !inner_short && !xy_stuck {
                 xy_scale *= 0.8;
-                horizontal_pm = Some(pm);
+                before_xy_step = (!restored).then_some(xy_now);
             } else {
                 scale *= 0.8;
-                horizontal_pm = None;
             }
             if scale * xy_scale < 0.8f64.powi(BACKOFF_STEPS as i32) {
                 break;
@@ -444,6 +461,7 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
                     100.0 * probe.saturated
                 );
                 let tried = scale / held;
+                before_xy_step = None;
                 if ratio < slowest {
                     ratio += 1;
                 } else {

@@ -270,7 +270,10 @@ impl LoopModel {
             let (f, g_in, l) = discrete_observer(&eso, g, h, c.observer_discretization);
             Observer { f, g: g_in, l, k }
         });
-        let commanded_xy = horizontal && c.xy_observer_input == crate::control::XyObserverInput::Commanded;
+        // se3-eso feeds its observer the acceleration that acted whatever `xy_observer_input` says.
+        let commanded_xy = horizontal
+            && law_kind != crate::control::Law::Geometric
+            && c.xy_observer_input == crate::control::XyObserverInput::Commanded;
         // x flies on pitch and y on roll: the tilt loop closed inside, as the controller runs it.
         let inner = if horizontal {
             let tilt = LoopModel::new(scenario, Loop::Attitude, 1 - axis)?;

@@ -539,3 +539,20 @@ fn the_x_loops_through_their_own_cascades_go_unstable_where_the_model_says() {
         eprintln!("{}: {middle:.3e} then {late:.3e}", what(1.2 * k_star));
     }
 }
+
+/// Keys the geometric law does not read leave its model alone: `se3-eso` feeds its observer the acceleration
+/// that acted and reads the measured velocity, whatever `xy_observer_input` and `velocity_source` say.
+#[test]
+fn keys_se3_eso_ignores_leave_its_loop_model_alone() {
+    let base = x_step(&["controller.kind=se3-eso".into()]);
+    let ignored = base
+        .with_overrides(&[
+            "controller.xy_observer_input=commanded".into(),
+            "controller.velocity_source=observer".into(),
+        ])
+        .unwrap();
+    for (which, axis) in [(Loop::Position, 0), (Loop::Position, 2)] {
+        let margins = |s: &Scenario| LoopModel::new(s, which, axis).unwrap().margins();
+        assert_eq!(margins(&base), margins(&ignored), "{which:?} {axis}");
+    }
+}

@@ -89,8 +89,8 @@ pub fn limit_tilt(body: DVec3, world: DVec3, max_angle: f64) -> (DVec3, bool) {
     let mut rejection = body - dot * world;
     // The corner case of exactly parallel vectors. PX4 tests against FLT_EPSILON in single precision, where
     // acosf already reads a tilt under 3.4e-4 rad as none; in double precision that threshold would turn
-    // such a tilt towards +x whatever its sign (a relay that limit-cycled a hover), so it is f64's.
-    if rejection.length_squared() < f64::EPSILON {
+    // such a tilt towards +x whatever its sign (a relay that limit-cycled a hover), so it is exactly none.
+    if rejection.length_squared() == 0.0 {
         rejection.x = 1.0;
     }
     (angle.cos() * world + angle.sin() * rejection.normalize(), limited)
