@@ -58,7 +58,7 @@ use std::fmt::Write as _;
 
 use glam::DVec3;
 
-use super::margins::{LoopReport, report};
+use super::margins::{LoopReport, Margins, report};
 use crate::control::ControllerKind;
 use crate::control::{LoopGains, PidLoopGains, Se3Gains};
 use crate::model::figures::Figures;
@@ -321,21 +321,31 @@ fn apply_px4(p: &mut crate::control::px4::Px4Params, att_w: DVec3, pos_w: DVec3,
     set(p, "MPC_THR_MIN", (0.5 * hover).min(0.12));
 }
 
+/// A loop's phase margin (deg; ±180 without a gain crossover, as it is stable or not) and delay margin in
+/// control periods of `h` (infinite without one): what the design's limits are compared with.
+fn margins_of(m: &Margins, h: f64) -> (f64, f64) {
+    (
+        m.phase_margin_deg.unwrap_or(if m.stable { 180.0 } else { -180.0 }),
+        m.delay_margin_s.map_or(f64::INFINITY, |d| d / h),
+    )
+}
+
+/// Whether a phase margin `pm` (deg) and delay margin `dm` (control periods) meet the design's limits.
+fn enough(pm: f64, dm: f64) -> bool {
+    pm >= PHASE_MARGIN_DEG && dm >= DELAY_MARGIN_PERIODS
+}
+
 /// The least phase margin (deg) and delay margin (control periods of `h`) of the x and y loops of `loops`.
 fn horizontal_margins(loops: &[LoopReport], h: f64) -> (f64, f64) {
     let horizontal = loops.iter().filter(|l| l.is_horizontal()).filter_map(|l| l.margins.as_ref());
-    horizontal.fold((f64::INFINITY, f64::INFINITY), |(pm, dm), m| {
-        let p = m.phase_margin_deg.unwrap_or(if m.stable { 180.0 } else { -180.0 });
-        (pm.min(p), dm.min(m.delay_margin_s.map_or(f64::INFINITY, |d| d / h)))
-    })
+    horizontal.map(|m| margins_of(m, h)).fold((f64::INFINITY, f64::INFINITY), |(pm, dm), (p, d)| (pm.min(p), dm.min(d)))
 }
 
-/// Whether loop `l` keeps [`PHASE_MARGIN_DEG`] and [`DELAY_MARGIN_PERIODS`] (of the control period `h`).
+/// Whether loop `l` is stable and keeps [`PHASE_MARGIN_DEG`] and [`DELAY_MARGIN_PERIODS`].
 fn keeps_margins(l: &LoopReport, h: f64) -> bool {
     l.margins.as_ref().is_some_and(|m| {
-        m.stable
-            && m.phase_margin_deg.is_none_or(|pm| pm >= PHASE_MARGIN_DEG)
-            && m.delay_margin_s.is_none_or(|dm| dm >= DELAY_MARGIN_PERIODS * h)
+        let (pm, dm) = margins_of(m, h);
+        m.stable && enough(pm, dm)
     })
 }
 
@@ -348,9 +358,7 @@ fn worst(loops: &[LoopReport], h: f64) -> Option<Worst<'_>> {
     let mut pm: Option<(f64, &LoopReport)> = None;
     let mut dm: Option<(f64, &LoopReport)> = None;
     for l in loops {
-        let m = l.margins.as_ref()?;
-        let p = m.phase_margin_deg.unwrap_or(if m.stable { 180.0 } else { -180.0 });
-        let d = m.delay_margin_s.map_or(f64::INFINITY, |d| d / h);
+        let (p, d) = margins_of(l.margins.as_ref()?, h);
         if pm.is_none_or(|(x, _)| p < x) {
             pm = Some((p, l));
         }
@@ -398,7 +406,7 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
             return Err(DesignError(format!("the loops cannot be analysed linearly: {why_not}")));
         };
         let (mut pm_loop, mut dm_loop) = (pm_at.name.clone(), dm_at.name.clone());
-        if pm < PHASE_MARGIN_DEG || dm < DELAY_MARGIN_PERIODS {
+        if !enough(pm, dm) {
             last = format!(
                 "at {:.0} %: phase margin {pm:.1}° on {pm_loop}, delay margin {dm:.2} periods on {dm_loop}",
                 100.0 * scale
@@ -451,7 +459,7 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
         if noisy {
             let mut probe = super::noise_probe::probe(&analysed);
             let (mut share, mut on) = noise_share(&probe, &facts);
-            if share > 1.0 || probe.saturated > MAX_NOISE_SATURATION || probe.diverged {
+            if !within_budget(&probe, share) {
                 let said = format!(
                     "in a quiet hover the sensors' noise moves the command on {} by {:.0} % of the authority \
                      (σ; at most {:.0} %), the rotors saturated at {:.1} % of the steps",
@@ -493,12 +501,12 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
             // of least tracking error flown on this scenario (a faster one is over the budget).
             if kind.has_observer() && ratio < slowest {
                 let (chosen, flown) = observer_optimum(&analysed, kind, (a, p), &facts, (ratio, slowest), h);
-                if chosen != ratio {
-                    ratio = chosen;
-                    apply(&mut analysed.controller, kind, (a, p), &facts, ratios[ratio]);
-                    probe = super::noise_probe::probe(&analysed);
+                if chosen.ratio != ratio {
+                    ratio = chosen.ratio;
+                    analysed.controller = chosen.controller;
+                    probe = chosen.probe;
                     (share, on) = noise_share(&probe, &facts);
-                    loops = report(&analysed);
+                    loops = chosen.loops;
                     ((pm, pm_at), (dm, dm_at)) = worst(&loops, h).expect("the chosen observers keep the margins");
                     (pm_loop, dm_loop) = (pm_at.name.clone(), dm_at.name.clone());
                 }
@@ -541,6 +549,20 @@ pub fn design(scenario: &Scenario, kind: ControllerKind) -> Result<Design, Desig
     )))
 }
 
+/// Whether a quiet hover's `probe`, which used `share` of its noise budget, is within it.
+fn within_budget(probe: &super::noise_probe::NoiseProbe, share: f64) -> bool {
+    share <= 1.0 && probe.saturated <= MAX_NOISE_SATURATION && !probe.diverged
+}
+
+/// One observer speed of a design tried by [`observer_optimum`]: its controller (boundary layers not yet
+/// widened), its loops and its quiet hover.
+struct Candidate {
+    ratio: usize,
+    controller: crate::control::ControllerParams,
+    loops: Vec<LoopReport>,
+    probe: super::noise_probe::NoiseProbe,
+}
+
 /// Of the observer ratios `from..=slowest` (an index into [`OBSERVER_RATIOS`]) of a design at bandwidths `bw`,
 /// `from` having kept the margins and the noise budget: the one of least tracking error
 /// ([`super::bandwidth::tracking_error`]) flown on `scenario` among those that keep both (each with its
@@ -552,27 +574,27 @@ fn observer_optimum(
     facts: &Facts,
     (from, slowest): (usize, usize),
     h: f64,
-) -> (usize, Vec<(f64, f64)>) {
-    let flown_with = |r: usize| -> Option<f64> {
+) -> (Candidate, Vec<(f64, f64)>) {
+    let flown_with = |ratio: usize| -> Option<(Candidate, f64)> {
         let mut candidate = scenario.clone();
-        apply(&mut candidate.controller, kind, bw, facts, OBSERVER_RATIOS[r]);
-        let ((pm, _), (dm, _)) = worst(&report(&candidate), h)?;
-        if r != from && (pm < PHASE_MARGIN_DEG || dm < DELAY_MARGIN_PERIODS) {
-            return None;
-        }
+        apply(&mut candidate.controller, kind, bw, facts, OBSERVER_RATIOS[ratio]);
+        let loops = report(&candidate);
+        let ((pm, _), (dm, _)) = worst(&loops, h)?;
         let probe = super::noise_probe::probe(&candidate);
-        let (share, _) = noise_share(&probe, facts);
-        if r != from && (share > 1.0 || probe.saturated > MAX_NOISE_SATURATION || probe.diverged) {
+        if !enough(pm, dm) || !within_budget(&probe, noise_share(&probe, facts).0) {
             return None;
         }
+        let controller = candidate.controller;
         if kind.is_sliding_mode() {
             widen_boundary_layers(&mut candidate.controller, &probe, &mut Vec::new());
         }
-        Some(super::bandwidth::tracking_error(&candidate))
+        let error = super::bandwidth::tracking_error(&candidate);
+        Some((Candidate { ratio, controller, loops, probe }, error))
     };
-    let flown: Vec<(usize, f64)> = (from..=slowest).filter_map(|r| flown_with(r).map(|e| (r, e))).collect();
-    let best = flown.iter().min_by(|a, b| a.1.total_cmp(&b.1)).map_or(from, |b| b.0);
-    (best, flown.into_iter().map(|(r, e)| (OBSERVER_RATIOS[r], e)).collect())
+    let mut flown: Vec<(Candidate, f64)> = (from..=slowest).filter_map(flown_with).collect();
+    let errors = flown.iter().map(|(c, e)| (OBSERVER_RATIOS[c.ratio], *e)).collect();
+    let best = (0..flown.len()).min_by(|&a, &b| flown[a].1.total_cmp(&flown[b].1)).expect("`from` keeps both");
+    (flown.swap_remove(best).0, errors)
 }
 
 /// A commanded acceleration the quiet hover measures, against its own authority.

@@ -318,11 +318,11 @@ impl LoopModel {
     /// feed-forward); the geometric law's kp on the angle and kd on the desired rate Ω_d.
     fn tilt_response(&self, omega: f64, command: &TiltCommand) -> (Complex64, Complex64) {
         let (z, one, zero) = (self.z(omega), Complex64::new(1.0, 0.0), Complex64::new(0.0, 0.0));
-        let (p, _) = self.plant(omega);
+        let (plant, controller) = (self.plant(omega), self.controller(omega));
+        let ((p, _), (a_y, _, a_a)) = (plant, controller);
         let delay = Complex64::from_polar(1.0, -omega * self.latency);
-        let (a_y, _, a_a) = self.controller(omega);
         let observed = if self.observer_delayed { delay } else { one };
-        let closed = p * delay / ((one - a_a * observed) * (one + self.loop_gain(omega)));
+        let closed = p * delay / ((one - a_a * observed) * (one + self.loop_gain_of(omega, plant, controller)));
         match (command, self.law) {
             (TiltCommand::Filtered(filter), Feedback::Law(Law { kp, kd, ki })) => {
                 let (rate, accel) = command_derivatives(filter, z);
@@ -418,16 +418,15 @@ impl LoopModel {
         (k * p, k * v)
     }
 
-    /// x and y: the tilt loop's response at `omega` to the law's tilt command and to the desired rate per
-    /// unit of read velocity, (T_θ, T_Ω B) (B = 0 but for the geometric law); None for the other loops.
-    fn tilt(&self, omega: f64) -> Option<(Complex64, Complex64)> {
-        let inner = self.inner.as_ref()?;
+    /// x and y: the tilt loop `inner`'s response at `omega` to the law's tilt command and to the desired rate
+    /// per unit of read velocity, (T_θ, T_Ω B) (B = 0 but for the geometric law).
+    fn tilt(&self, inner: &Inner, omega: f64) -> (Complex64, Complex64) {
         let (through_angle, through_rate) = inner.tilt.tilt_response(omega, &inner.command);
         let TiltCommand::Geometric { k_x, k_v } = inner.command else {
-            return Some((through_angle, Complex64::new(0.0, 0.0)));
+            return (through_angle, Complex64::new(0.0, 0.0));
         };
         let one = Complex64::new(1.0, 0.0);
-        Some((through_angle, through_rate * (-k_x - k_v * (one - one / self.z(omega)) / self.h)))
+        (through_angle, through_rate * (-k_x - k_v * (one - one / self.z(omega)) / self.h))
     }
 
     /// The loop transfer function at the plant input, L(e^(jωh)), at `omega` (rad/s). For x and y the plant
@@ -436,20 +435,29 @@ impl LoopModel {
     /// observer fed the tilt it reads (E_θ T_θ) closed inside as on the other loops. With one path (B = 0)
     /// this is also the loop broken at the law's output.
     pub fn loop_gain(&self, omega: f64) -> Complex64 {
+        self.loop_gain_of(omega, self.plant(omega), self.controller(omega))
+    }
+
+    /// [`Self::loop_gain`] from the plant's (P, V) and the controller's (A_y, A_v, A_a) at `omega`.
+    fn loop_gain_of(
+        &self,
+        omega: f64,
+        (p, v): (Complex64, Complex64),
+        (a_y, a_v, a_a): (Complex64, Complex64, Complex64),
+    ) -> Complex64 {
         let one = Complex64::new(1.0, 0.0);
-        let (p, v) = self.plant(omega);
         // What the controller reads of them: the belief's y_m = E_yy y, v_m = E_vy y + E_vv v.
         let (e_yy, e_vy, e_vv) = self.belief.at(omega);
         let (y_m, v_m) = (e_yy * p, e_vy * p + e_vv * v);
-        let (a_y, a_v, a_a) = self.controller(omega);
         let law = a_y * y_m + a_v * v_m;
-        match (self.tilt(omega), &self.inner) {
-            (Some((through_angle, through_rate)), Some(inner)) => {
+        match &self.inner {
+            Some(inner) => {
+                let (through_angle, through_rate) = self.tilt(inner, omega);
                 // x and y fed the realised acceleration: g times the tilt the controller reads.
                 let observed = if self.observer_delayed { inner.tilt.belief.at(omega).0 * through_angle } else { one };
                 -(through_angle * law + through_rate * v_m) / (one - a_a * observed)
             }
-            _ => {
+            None => {
                 let delay = Complex64::from_polar(1.0, -omega * self.latency);
                 let observed = if self.observer_delayed { delay } else { one };
                 -delay * law / (one - a_a * observed)

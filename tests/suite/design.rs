@@ -25,6 +25,13 @@ fn hover_gust(preset: Preset) -> Scenario {
     s
 }
 
+/// A markdown table's header: the `first` columns, then one per controller of `kinds`.
+fn table_header(first: &[&str], kinds: &[ControllerKind]) -> String {
+    let names: Vec<String> =
+        first.iter().map(|c| c.to_string()).chain(kinds.iter().map(|k| format!("`{k}`"))).collect();
+    format!("| {} |\n|{}\n", names.join(" | "), "---|".repeat(names.len()))
+}
+
 /// A length in metres as the design chapter's tables give it: two significant figures, in mm under 0.1 m.
 fn length(m: f64) -> String {
     let (value, unit) = if m < 0.1 { (1000.0 * m, "mm") } else { (m, "m") };
@@ -69,11 +76,7 @@ fn designed_gains_keep_their_margins_and_fly_every_preset() {
             )
         })
         .collect();
-    let mut table = format!(
-        "| preset | {} |\n|---|{}\n",
-        kinds.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(" | "),
-        "---|".repeat(kinds.len())
-    );
+    let mut table = table_header(&["preset"], &kinds);
     for (row, chunk) in cells.chunks(kinds.len()).enumerate() {
         let cells: Vec<String> = chunk
             .iter()
@@ -221,11 +224,7 @@ fn designs_with_sensors_keep_their_margins_and_fly_every_preset() {
             )
         })
         .collect();
-    let mut table = format!(
-        "| preset | fixes | {} |\n|---|---|{}\n",
-        kinds.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(" | "),
-        "---|".repeat(kinds.len())
-    );
+    let mut table = table_header(&["preset", "fixes"], &kinds);
     for (row, chunk) in outcomes.chunks(kinds.len()).enumerate() {
         let (preset, sensing, _) = jobs[row * kinds.len()];
         let cells: Vec<&str> = chunk
